@@ -1,0 +1,17 @@
+# Script mode: cmake -DCLANG_FORMAT=... -DMODE=fix|check -DROOT=... -P C3Format.cmake
+set(_files "")
+foreach(d kin rt hal comms firmware tests)
+  file(GLOB_RECURSE _f ${ROOT}/${d}/*.cpp ${ROOT}/${d}/*.hpp ${ROOT}/${d}/*.h)
+  list(APPEND _files ${_f})
+endforeach()
+# Files that are test inputs for the compile-flag probes are formatted too; nothing is excluded.
+list(LENGTH _files _n)
+if(MODE STREQUAL "fix")
+  execute_process(COMMAND ${CLANG_FORMAT} -i ${_files} RESULT_VARIABLE rc)
+else()
+  execute_process(COMMAND ${CLANG_FORMAT} --dry-run --Werror ${_files} RESULT_VARIABLE rc)
+endif()
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "clang-format ${MODE} failed on some of ${_n} files (run the 'format' target)")
+endif()
+message(STATUS "clang-format ${MODE}: ${_n} files ok")

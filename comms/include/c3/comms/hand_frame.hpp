@@ -1,0 +1,50 @@
+// HandFrame: one validated tracker frame as the controller sees it. Plain data, copied
+// by value through the frame mailbox (seqlock) and across processes (POSIX shm), so it
+// must stay trivially copyable and free of pointers.
+//
+// Frame of reference: the tracker's device frame (Leap Motion: right-handed, origin at
+// the top centre of the device, +x right, +y up, +z toward the user).
+// Units: positions mm, velocities mm/s (the tracker's units, named in the fields);
+// directions are unit vectors; strengths and confidence 0..1; time ns on CLOCK_MONOTONIC.
+// RT safety: plain data, safe anywhere.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <type_traits>
+
+#include "c3/core/config.hpp"
+
+namespace c3::comms {
+
+using Vec3d = std::array<double, 3>;
+
+struct HandSample {
+  bool present = false;
+  std::int32_t tracking_id = -1;      // tracker's id; changes when a hand is re-acquired
+  Vec3d palm_position_mm{};           // device frame
+  Vec3d palm_velocity_mm_s{};         // device frame, tracker-filtered
+  Vec3d palm_normal{0.0, -1.0, 0.0};  // unit, out of the palm (down when the palm faces down)
+  Vec3d direction{0.0, 0.0, -1.0};    // unit, palm centre toward the fingers
+  float grab_strength = 0.0F;         // 0 open .. 1 fist
+  float pinch_strength = 0.0F;        // 0 .. 1
+  float confidence = 0.0F;            // 0 .. 1
+  std::uint8_t extended_fingers = 0;  // count of extended fingers, 0..5 (0 if unknown)
+};
+
+struct HandFrame {
+  std::int64_t timestamp_ns = 0;         // CLOCK_MONOTONIC of the host when the frame was taken
+  std::int64_t source_timestamp_us = 0;  // tracker's own clock (Leap: us, arbitrary epoch)
+  std::uint64_t sequence = 0;            // strictly increasing per source
+  std::int64_t source_frame_id = 0;      // tracker's frame id (may skip)
+  std::array<HandSample, cfg::kHands> hands{};  // [0] left hand, [1] right hand
+
+  const HandSample& hand(cfg::Hand h) const { return hands[cfg::index(h)]; }
+  HandSample& hand(cfg::Hand h) { return hands[cfg::index(h)]; }
+};
+
+static_assert(std::is_trivially_copyable_v<HandFrame>, "HandFrame crosses process boundaries");
+
+const char* to_string(cfg::Hand h) noexcept;  // "left" / "right"
+
+}  // namespace c3::comms

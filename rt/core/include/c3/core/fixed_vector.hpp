@@ -1,0 +1,87 @@
+// A vector with its capacity fixed at compile time and its storage inline: the
+// container for results whose size varies but is bounded (IK candidates, zone vertices).
+//
+// RT safety: never allocates, never throws. push_back() on a full vector returns false and
+// changes nothing; indexing out of range is a programming error (assert).
+#pragma once
+
+#include <array>
+#include <cassert>
+#include <cstddef>
+#include <type_traits>
+
+namespace c3 {
+
+template <class T, std::size_t N>
+class FixedVector {
+  static_assert(std::is_trivially_destructible_v<T>, "FixedVector holds plain data only");
+  static_assert(std::is_default_constructible_v<T>);
+
+ public:
+  using value_type = T;
+  using iterator = T*;
+  using const_iterator = const T*;
+
+  static constexpr std::size_t capacity() noexcept { return N; }
+  [[nodiscard]] constexpr std::size_t size() const noexcept { return size_; }
+  [[nodiscard]] constexpr bool empty() const noexcept { return size_ == 0; }
+  [[nodiscard]] constexpr bool full() const noexcept { return size_ == N; }
+  constexpr void clear() noexcept { size_ = 0; }
+
+  // Returns false (and stores nothing) when full.
+  [[nodiscard]] constexpr bool push_back(const T& v) noexcept {
+    if (size_ == N) {
+      return false;
+    }
+    data_[size_++] = v;
+    return true;
+  }
+
+  constexpr void pop_back() noexcept {
+    assert(size_ > 0);
+    --size_;
+  }
+
+  // Shrinks or grows (value-initialising new elements) up to capacity; returns false and
+  // changes nothing if n > capacity.
+  [[nodiscard]] constexpr bool resize(std::size_t n) noexcept {
+    if (n > N) {
+      return false;
+    }
+    for (std::size_t i = size_; i < n; ++i) {
+      data_[i] = T{};
+    }
+    size_ = n;
+    return true;
+  }
+
+  constexpr T& operator[](std::size_t i) noexcept {
+    assert(i < size_);
+    return data_[i];
+  }
+  constexpr const T& operator[](std::size_t i) const noexcept {
+    assert(i < size_);
+    return data_[i];
+  }
+  constexpr T& back() noexcept {
+    assert(size_ > 0);
+    return data_[size_ - 1];
+  }
+  constexpr const T& back() const noexcept {
+    assert(size_ > 0);
+    return data_[size_ - 1];
+  }
+
+  constexpr T* begin() noexcept { return data_.data(); }
+  constexpr T* end() noexcept { return data_.data() + size_; }
+  constexpr const T* begin() const noexcept { return data_.data(); }
+  constexpr const T* end() const noexcept { return data_.data() + size_; }
+  constexpr T* data() noexcept { return data_.data(); }
+  constexpr const T* data() const noexcept { return data_.data(); }
+
+ private:
+  std::array<T, N> data_{};
+  std::size_t size_ = 0;
+};
+
+}  // namespace c3

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs everything the build, the tests and the main job need, from Debian 12's archive.
+# Idempotent; run as root or with sudo. Used by run-main.sh and test-all.sh.
+set -euo pipefail
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then
+  SUDO="sudo"
+fi
+
+PACKAGES=(
+  # toolchain
+  build-essential cmake ninja-build pkg-config git
+  g++-12 clang-14 libclang-rt-14-dev clang-format-14 clang-tidy-14
+  # test and benchmark frameworks
+  libgtest-dev libgmock-dev libbenchmark-dev valgrind
+  # core dependencies
+  libeigen3-dev
+  # host-side libraries (config, CLI, JSON, WebSocket, crypto)
+  libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libboost-dev libsodium-dev
+  # reference kinematics for tests and benchmarks
+  liborocos-kdl-dev
+  # real-time and CAN tools, and the qemu guest for the real-kernel SocketCAN test
+  rt-tests can-utils iproute2 qemu-system-x86 busybox-static cpio kmod xz-utils zstd
+  # plots for the reports
+  python3 python3-matplotlib python3-numpy
+)
+
+export DEBIAN_FRONTEND=noninteractive
+echo "setup: apt-get update"
+$SUDO apt-get update -qq
+echo "setup: apt-get install ${#PACKAGES[@]} packages (already installed ones are kept)"
+$SUDO apt-get install -y -qq --no-install-recommends "${PACKAGES[@]}" >/dev/null
+echo "setup: done"

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# The README's test command: set up, then build and run every test.
+#   dev   (g++, Debug, ASan + UBSan)  all tests
+#   tsan  (g++, ThreadSanitizer)      tests labelled tsan (the lock-free hand-offs)
+#   clang (clang 14, ASan + UBSan)    all tests, including the bounded libFuzzer runs
+# Exits non-zero on the first failure.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+bash scripts/setup.sh
+
+jobs=$(nproc)
+for preset in dev tsan clang; do
+  echo "== ${preset}: configure and build =="
+  cmake --preset "${preset}" >/dev/null
+  cmake --build --preset "${preset}" -j "${jobs}"
+  echo "== ${preset}: test =="
+  ctest --preset "${preset}" -j "${jobs}"
+done
+echo "test-all: every test passed"

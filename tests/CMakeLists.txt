@@ -1,0 +1,30 @@
+# Tests. Every test binary links the allocation guard and GoogleTest; CTest labels:
+#   unit         fast, pure, deterministic
+#   integration  several modules or processes together
+#   build        compile-flag probes (they invoke the build system)
+#   vm           real SocketCAN inside a qemu guest
+#   fuzz         bounded libFuzzer runs (clang preset)
+#   tsan         tests meant to run under ThreadSanitizer (the tsan test preset filters on it)
+# No test asserts a wall time (the machine is shared); speed lives in bench/.
+# c3_add_gtest(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s])
+function(c3_add_gtest name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} c3_alloc_guard GTest::gtest GTest::gtest_main)
+  c3_test_flags(${name})
+  if(NOT ARG_LABELS)
+    set(ARG_LABELS unit)
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  # One CTest test per binary (gtest_discover_tests in CMake 3.25 cannot carry more
+  # than one label). GoogleTest's output names the failing case.
+  add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
+  set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+endfunction()
+
+add_subdirectory(support)
+add_subdirectory(build)
+add_subdirectory(core)
+add_subdirectory(kin)
