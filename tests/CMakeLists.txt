@@ -24,7 +24,26 @@ function(c3_add_gtest name)
   set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
 endfunction()
 
+# c3_add_benchmark(<name> SOURCES ... [LIBS ...]): a Google Benchmark binary in bin/.
+# Benchmarks are not tests; run them from the release preset (docs/development.md).
+function(c3_add_benchmark name)
+  if(NOT C3_BUILD_BENCHMARKS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+  c3_test_flags(${name})
+endfunction()
+
 add_subdirectory(support)
 add_subdirectory(build)
-add_subdirectory(core)
-add_subdirectory(kin)
+# Every other folder with a CMakeLists.txt is a module's tests (kin, rt, hal, comms, ...).
+file(GLOB _c3_test_dirs LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+list(SORT _c3_test_dirs)
+foreach(d IN LISTS _c3_test_dirs)
+  get_filename_component(_name ${d} NAME)
+  if(IS_DIRECTORY ${d} AND EXISTS ${d}/CMakeLists.txt AND NOT _name MATCHES "^(support|build)$")
+    add_subdirectory(${d})
+  endif()
+endforeach()
