@@ -5,9 +5,10 @@ find_package(nlohmann_json REQUIRED)
 add_library(c3_app STATIC
   src/config_schema.cpp
   src/control_channel.cpp
+  src/metrics.cpp
 )
 add_library(c3::app ALIAS c3_app)
 target_include_directories(c3_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(c3_app PUBLIC nlohmann_json::nlohmann_json Threads::Threads
+target_link_libraries(c3_app PUBLIC nlohmann_json::nlohmann_json Threads::Threads Eigen3::Eigen
                       PRIVATE tomlplusplus::tomlplusplus)
 c3_host_target(c3_app)
