@@ -1,0 +1,59 @@
+// The cell: two Epson C3 arms mounted on the ceiling side by side, and the world frame they
+// share.
+//
+// World frame W (right-handed, m):
+//   origin  on the ceiling plane (the arms' mounting plates), midway between the two J1 axes
+//   +x      forward: the direction both arms face at q1 = 0 (toward the operator's station)
+//   +y      to the robot's left (seen from behind the robot, looking along +x)
+//   +z      up (so the working volume has z < 0)
+// "Left" and "right" are the robot's own: the left arm (cfg::Arm::kLeft) is at +y.
+// An operator facing the robot sees the left arm on their right-hand side.
+//
+// Arm base frame B (one per arm; the seed's M_L / M_R): Epson's floor-mount base frame,
+// origin at the centre of the mounting plate on the J1 axis, z_B along J1 away from the
+// plate, x_B the arm's forward at q1 = 0. Ceiling mounting turns it upside down about x:
+//   world_from_base = Trans(0, +-separation/2, mount_z) * RotX(pi)
+// so x_B = +x_W (forward), y_B = -y_W, z_B = -z_W (down, toward the floor).
+//
+// Units: m. RT safety: CellModel is plain data; its functions are noexcept and never
+// allocate. Errors: CellConfig::validate() names the bad key.
+#pragma once
+
+#include <array>
+
+#include "c3/core/config.hpp"
+#include "c3/kin/c3_model.hpp"
+#include "c3/kin/types.hpp"
+
+namespace c3::kin {
+
+struct CellConfig {
+  // Distance between the two J1 axes (m). Assumption (no drawing of the real cage): 0.60 m
+  // leaves 0.36 m between the default safe boxes of docs/kinematics.md. Range (0.2, 3].
+  double separation = 0.60;
+  // World z of the mounting plates (m); 0 puts the world origin on the ceiling plane.
+  double mount_z = 0.0;
+
+  // Keys: "cell.separation", "cell.mount_z".
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+struct CellModel {
+  std::array<ArmModel, cfg::kArms> arm{};          // [0] left, [1] right
+  std::array<Pose, cfg::kArms> world_from_base{};  // per arm
+
+  const ArmModel& model(cfg::Arm a) const noexcept { return arm[cfg::index(a)]; }
+  const Pose& base(cfg::Arm a) const noexcept { return world_from_base[cfg::index(a)]; }
+};
+
+// Builds the cell from a validated config; both arms get `arm_model` (give each its own
+// tool afterwards if they differ).
+CellModel make_cell(const CellConfig& cfg, const ArmModel& arm_model) noexcept;
+inline CellModel make_default_cell() noexcept {
+  return make_cell(CellConfig{}, c3_default_model());
+}
+
+// The rotation part shared by both arms: world_from_base.R = RotX(pi).
+Mat3 ceiling_mount_rotation() noexcept;
+
+}  // namespace c3::kin

@@ -1,0 +1,147 @@
+// Hand-to-robot mapping (seed 3.4-3.5): one HandMapper per arm turns a tracked palm into a
+// desired TCP pose and twist in that arm's base frame.
+//
+//   capture(hand, tcp_ref)      the clutch: remembers the hand (clamped into the interaction
+//                               box) and the arm's current TCP pose; no jump on engage
+//   map(hand)                   clamp the palm into the interaction box (seed 3.5), take its
+//                               displacement from the reference, scale it per axis so that
+//                               the interaction box spans the safe box (eq. 3.11-3.13), swap
+//                               and sign the axes, mirror the lateral axis in mirror mode,
+//                               add it to the reference and clamp into the safe box; the
+//                               palm's rotation relative to its reference, mapped the same
+//                               way, is applied to the reference orientation.
+//
+// Frames. Input: the tracker's device frame (Leap: +x right, +y up, +z toward the user,
+// positions mm, velocities mm/s). The seed's manipulator frame M (eq. 3.11-3.13) is the
+// robot's own view: x_M = the robot's right, y_M = the robot's forward, z_M = up:
+//   x_M = kx * dx_L,   y_M = -ky * dz_L,   z_M = kz * dy_L,   k = safe extent / box extent
+// i.e. the operator's right, forward (away from themselves) and up become the robot's. In
+// the world frame (cell.hpp) x_M = -y_W, y_M = +x_W, z_M = +z_W, and the base frame of a
+// ceiling-mounted arm is RotX(pi) from the world. Modes:
+//   kDirect  right hand -> right arm, left -> left; as if the operator were the robot
+//            (standing behind it, or watching from its viewpoint).
+//   kMirror  the operator faces the robot, which acts as their mirror image: the right hand
+//            drives the left arm (on the operator's right), and x_M is negated, so a hand
+//            moving to the operator's right moves its arm to the operator's right too.
+// A = base_from_device (a signed permutation; a reflection in mirror mode) is the one matrix
+// both position and orientation go through. Velocities scale the same way, so the twist is
+// the time derivative of the pose map (zero along an axis while that axis is clamped).
+//
+// Units: device mm, mm/s in HandInput; m, m/s, rad, rad/s out.
+// RT safety: capture(), map(), reset() are noexcept and allocation-free.
+// Errors: MapStatus; MapperConfig::validate() names the bad key; a failed call changes nothing.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "c3/core/config.hpp"
+#include "c3/core/result.hpp"
+#include "c3/kin/cell.hpp"
+#include "c3/kin/types.hpp"
+
+namespace c3::kin {
+
+enum class MapMode : std::uint8_t {
+  kMirror = 0,  // operator faces the robot; right hand -> left arm; lateral axis mirrored
+  kDirect = 1,  // right hand -> right arm; the operator's axes are the robot's
+};
+const char* to_string(MapMode m) noexcept;
+
+// Which hand drives `arm` in `mode`.
+cfg::Hand hand_for_arm(MapMode mode, cfg::Arm arm) noexcept;
+
+// One hand sample in plain values (the rt IK task fills it from comms::HandSample).
+struct HandInput {
+  std::array<double, 3> palm_position_mm{};           // device frame
+  std::array<double, 3> palm_velocity_mm_s{};         // device frame
+  std::array<double, 3> palm_normal{0.0, -1.0, 0.0};  // unit, out of the palm
+  std::array<double, 3> direction{0.0, 0.0, -1.0};    // unit, palm centre -> fingers
+  std::int64_t timestamp_ns = 0;  // monotonic; used to estimate the angular velocity
+};
+
+struct MapperConfig {
+  MapMode mode = MapMode::kMirror;
+  // Per hand ([0] left, [1] right), device frame, mm. Default: the Leap's standard
+  // interaction box, 240 x 240 x 160 mm centred 220 mm above the device.
+  std::array<Box, cfg::kHands> interaction_box_mm{
+      Box{Vec3{-120.0, 100.0, -80.0}, Vec3{120.0, 340.0, 80.0}},
+      Box{Vec3{-120.0, 100.0, -80.0}, Vec3{120.0, 340.0, 80.0}}};
+  // Per arm ([0] left, [1] right), TCP position in that arm's base frame, m. The default is
+  // the same box for both arms (mirror-symmetric in the world): 0.14 m deep, 0.24 m wide,
+  // 0.18 m high, 0.28..0.42 m in front of J1, 0.48..0.66 m below the plate. It keeps, with
+  // the flange within 45 deg of pointing down, every point reachable with q inside the
+  // ranges and every singularity measure above its DLS threshold (tests/kin checks this),
+  // and 0.36 m between the two arms' boxes at the default separation.
+  std::array<Box, cfg::kArms> safe_box{Box{Vec3{0.28, -0.12, 0.48}, Vec3{0.42, 0.12, 0.66}},
+                                       Box{Vec3{0.28, -0.12, 0.48}, Vec3{0.42, 0.12, 0.66}}};
+  bool orientation_enabled = true;  // false: keep the reference orientation
+  double orientation_scale = 1.0;   // [0, 2]: gain on the relative rotation angle
+  double max_sample_gap_s = 0.1;    // (0, 1]: longer gaps give zero angular velocity
+  double max_angular_rate = 6.0;    // rad/s, > 0: estimated hand rates are clamped to this
+
+  // Keys: "mapping.mode", "mapping.interaction_box.{left,right}", "mapping.safe_box.
+  // {left,right}", "mapping.orientation_scale", "mapping.max_sample_gap_s",
+  // "mapping.max_angular_rate". Boxes need lo < hi and finite values.
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+enum class [[nodiscard]] MapStatus : std::uint8_t{
+    kOk = 0,
+    kInvalidInput,         // non-finite values, or a degenerate palm normal/direction
+    kNoReference,          // map() before capture()
+    kReferenceOutsideBox,  // capture(): the arm's TCP is not inside its safe box
+};
+const char* to_string(MapStatus s) noexcept;
+
+struct MappedTarget {
+  Pose pose{};                      // desired TCP pose in the arm base frame
+  Vec6 twist = Vec6::Zero();        // desired TCP twist (v; w) in the base frame, m/s and rad/s
+  std::uint8_t hand_clamped = 0;    // bit i: device axis i was clamped to the interaction box
+  std::uint8_t target_clamped = 0;  // bit i: base axis i was clamped to the safe box
+};
+
+class HandMapper {
+ public:
+  // `cfg` must be valid. The mapper keeps copies; it does not reference cfg or cell.
+  HandMapper(const MapperConfig& cfg, const CellModel& cell, cfg::Arm arm) noexcept;
+
+  // Engage: reference hand sample and the arm's TCP pose (base frame) at this instant.
+  [[nodiscard]] MapStatus capture(const HandInput& hand, const Pose& tcp_ref) noexcept;
+  // Desired TCP pose and twist for a hand sample.
+  [[nodiscard]] Result<MappedTarget, MapStatus> map(const HandInput& hand) noexcept;
+  // Disengage: forget the reference.
+  void reset() noexcept;
+
+  [[nodiscard]] bool has_reference() const noexcept { return has_ref_; }
+  [[nodiscard]] cfg::Arm arm() const noexcept { return arm_; }
+  [[nodiscard]] cfg::Hand hand() const noexcept { return hand_; }
+  // base_from_device axis map A (unitless signed permutation, det -1 in mirror mode).
+  [[nodiscard]] const Mat3& axis_map() const noexcept { return A_; }
+  // Per device axis: safe extent / interaction extent (m per m).
+  [[nodiscard]] const Vec3& scale() const noexcept { return k_; }
+  // A * diag(scale) * 1e-3: base displacement (m) per device displacement (mm).
+  [[nodiscard]] const Mat3& gain_m_per_mm() const noexcept { return G_; }
+
+ private:
+  Box box_mm_{};
+  Box safe_{};
+  Mat3 A_ = Mat3::Identity();
+  Mat3 G_ = Mat3::Identity();
+  Vec3 k_ = Vec3::Ones();
+  MapperConfig cfg_{};
+  cfg::Arm arm_ = cfg::Arm::kLeft;
+  cfg::Hand hand_ = cfg::Hand::kLeft;
+
+  bool has_ref_ = false;
+  Vec3 hand_ref_mm_ = Vec3::Zero();
+  Mat3 hand_R_ref_ = Mat3::Identity();
+  Pose tcp_ref_{};
+  Mat3 prev_R_ = Mat3::Identity();
+  std::int64_t prev_t_ns_ = 0;
+};
+
+// The base_from_device axis map for (mode, arm) in a cell (exposed for tests and the CLI).
+Mat3 base_from_device(MapMode mode, const Pose& world_from_base) noexcept;
+
+}  // namespace c3::kin

@@ -1,0 +1,83 @@
+// Small geometric types shared by the kinematics: fixed-size Eigen vectors and matrices, a
+// rigid transform (Pose), an axis-aligned box, and the config-check result every
+// validate() returns.
+//
+// Units: m, rad, m/s, rad/s unless a name says otherwise.
+// RT safety: plain fixed-size data; every function here is noexcept and never allocates.
+// Errors: none (pure math); callers validate inputs where they enter kin.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cstddef>
+#include <cstdint>
+
+namespace c3::kin {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+using Vec6 = Eigen::Matrix<double, 6, 1>;  // twist: (v_x, v_y, v_z, w_x, w_y, w_z)
+using Mat6 = Eigen::Matrix<double, 6, 6>;  // Jacobian: rows (v; w), columns joints 1..6
+
+// A rigid transform a_T_b: maps coordinates in frame b to frame a (p_a = R p_b + t).
+// Named as a_from_b at call sites (world_from_base, base_from_tcp, ...).
+struct Pose {
+  Mat3 R = Mat3::Identity();  // rotation; columns are b's axes expressed in a
+  Vec3 t = Vec3::Zero();      // origin of b expressed in a (m)
+
+  static Pose identity() noexcept { return Pose{}; }
+  static Pose from(const Mat3& r, const Vec3& p) noexcept { return Pose{r, p}; }
+  Pose operator*(const Pose& o) const noexcept { return Pose{R * o.R, R * o.t + t}; }
+  Vec3 operator*(const Vec3& p) const noexcept { return R * p + t; }
+  Pose inverse() const noexcept { return Pose{R.transpose(), -(R.transpose() * t)}; }
+  Eigen::Isometry3d isometry() const noexcept {
+    Eigen::Isometry3d iso = Eigen::Isometry3d::Identity();
+    iso.linear() = R;
+    iso.translation() = t;
+    return iso;
+  }
+};
+
+// Axis-aligned box [lo, hi] per axis, in the units of the frame it lives in.
+struct Box {
+  Vec3 lo = Vec3::Zero();
+  Vec3 hi = Vec3::Zero();
+
+  Vec3 size() const noexcept { return hi - lo; }
+  Vec3 centre() const noexcept { return 0.5 * (lo + hi); }
+  bool contains(const Vec3& p) const noexcept {
+    return (p.array() >= lo.array()).all() && (p.array() <= hi.array()).all();
+  }
+  // Clamps p into the box; bit i of the returned mask is set when axis i was clamped.
+  std::uint8_t clamp(Vec3& p) const noexcept;
+};
+
+// Result of every config validate(): ok() or the offending key (the TOML key a loader maps
+// onto the field, dotted: "mapping.safe_box.left.lo") and a reason. Both point at static
+// strings, so the result is RT-safe to copy and print.
+struct ConfigError {
+  const char* key = nullptr;
+  const char* reason = nullptr;
+
+  [[nodiscard]] bool ok() const noexcept { return key == nullptr; }
+  static ConfigError none() noexcept { return ConfigError{}; }
+  static ConfigError bad(const char* k, const char* why) noexcept { return ConfigError{k, why}; }
+};
+
+// True when R is a proper rotation to within tol (||R^T R - I||_max <= tol, det > 0) and
+// every entry is finite.
+bool is_rotation(const Mat3& R, double tol = 1e-6) noexcept;
+
+// Skew-symmetric matrix of v (so that skew(v) * u == v.cross(u)).
+Mat3 skew(const Vec3& v) noexcept;
+
+// Rotation vector (axis * angle, angle in [0, pi]) of a rotation matrix, and its inverse.
+// Robust at 0 and at pi.
+Vec3 rotation_log(const Mat3& R) noexcept;
+Mat3 rotation_exp(const Vec3& w) noexcept;
+
+// Orientation error e with R_target = exp(e) * R_actual (spatial frame), |e| in [0, pi].
+Vec3 orientation_error(const Mat3& R_target, const Mat3& R_actual) noexcept;
+
+}  // namespace c3::kin
