@@ -2,6 +2,17 @@
 add_library(c3_rt STATIC
   src/clock.cpp
   src/host_check.cpp
+  src/controller.cpp
+  src/events.cpp
+  src/executive.cpp
+  src/geometry.cpp
+  src/ik_step.cpp
+  src/interpolator.cpp
+  src/live_runtime.cpp
+  src/sim_driver.cpp
+  src/state_machine.cpp
+  src/supervisor.cpp
+  src/telemetry.cpp
 )
 add_library(c3::rt ALIAS c3_rt)
 target_include_directories(c3_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

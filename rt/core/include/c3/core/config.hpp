@@ -59,6 +59,12 @@ inline constexpr std::size_t kEventRingCapacity = 1U << 10;
 inline constexpr std::size_t kTargetQueueCapacity = 8;      // IK task -> RT task
 inline constexpr std::size_t kHandFrameQueueCapacity = 16;  // input -> IK task
 
+// --- RT core (rt/) -------------------------------------------------------------------
+inline constexpr std::size_t kCommandQueueCapacity = 32;  // control API -> RT task
+inline constexpr std::size_t kStatusFaultsKept = 8;       // last faults in the status snapshot
+inline constexpr std::size_t kLinkPointsPerArm = 8;       // FK points the capsules are built on
+inline constexpr std::size_t kJitterHistogramBuckets = 1000;  // c3-jitter, 1 us buckets
+
 // --- CAN -----------------------------------------------------------------------------
 inline constexpr std::size_t kMaxCanBuses = 4;
 inline constexpr std::size_t kCanRxBatch = 64;  // frames drained per RT tick and bus
@@ -94,6 +100,7 @@ constexpr bool is_pow2(std::size_t n) {
 static_assert(is_pow2(kTelemetryRingCapacity) && is_pow2(kIkTelemetryRingCapacity) &&
               is_pow2(kEventRingCapacity) && is_pow2(kTargetQueueCapacity) &&
               is_pow2(kHandFrameQueueCapacity));
+static_assert(is_pow2(kCommandQueueCapacity));
 static_assert(kRtTask.priority > kIkTask.priority, "RT task must preempt the IK task");
 static_assert(kRtPeriodNs >= kMinRtPeriodNs && kRtPeriodNs <= kMaxRtPeriodNs);
 static_assert(kBusExchangeTicks >= 1);

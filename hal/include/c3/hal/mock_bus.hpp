@@ -1,0 +1,87 @@
+// MockBus: a ServoBus for unit tests. Records every call (counts, last arguments, a short
+// history of power requests), returns injected statuses, serves injected feedback, and by
+// default behaves like an ideal drive (feedback = last setpoint, power follows requests at
+// once) so a controller can be driven without a plant.
+//
+// RT safety: the ServoBus methods are noexcept and allocation-free. Injection methods are
+// for the test thread (between steps).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "c3/core/config.hpp"
+#include "c3/hal/servo_bus.hpp"
+
+namespace c3::hal {
+
+struct MockCalls {
+  std::uint64_t open = 0;
+  std::uint64_t close = 0;
+  std::uint64_t read_feedback = 0;
+  std::uint64_t write_setpoints = 0;
+  std::uint64_t request_power = 0;
+  std::uint64_t quick_stop = 0;
+  std::uint64_t fault_reset = 0;
+};
+
+struct PowerRequest {
+  cfg::Arm arm = cfg::Arm::kLeft;
+  bool on = false;
+  std::int64_t at_ns = 0;  // the last read/write time seen before the call
+};
+
+class MockBus final : public ServoBus {
+ public:
+  MockBus() noexcept;
+
+  BusStatus open() override;
+  void close() override;
+  BusStatus read_feedback(std::int64_t now_ns, Feedback& out) noexcept override;
+  BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
+  BusStatus request_power(cfg::Arm arm, bool on) noexcept override;
+  BusStatus quick_stop(cfg::Arm arm) noexcept override;
+  BusStatus fault_reset() noexcept override;
+  [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override { return exchange_; }
+  [[nodiscard]] const char* name() const noexcept override { return "mock"; }
+
+  // --- Behaviour -----------------------------------------------------------------------
+  bool follow_setpoints = true;  // feedback q := last active setpoint (ideal drive)
+  bool auto_power = true;        // request_power completes at once
+  std::int32_t exchange_ = 1;
+
+  // --- Injection -----------------------------------------------------------------------
+  void set_status_read(BusStatus s) noexcept { st_read_ = s; }
+  void set_status_write(BusStatus s) noexcept { st_write_ = s; }
+  void set_status_power(BusStatus s) noexcept { st_power_ = s; }
+  void inject_faults(std::uint32_t bus_faults) noexcept { fb_.faults |= bus_faults; }
+  void set_power(cfg::Arm arm, PowerState p) noexcept { fb_.power[cfg::index(arm)] = p; }
+  void set_positions(const std::array<double, cfg::kJoints>& q) noexcept { fb_.q_rad = q; }
+  void freeze(bool frozen) noexcept { frozen_ = frozen; }  // sample_seq stops advancing
+
+  // --- Inspection ----------------------------------------------------------------------
+  [[nodiscard]] const MockCalls& calls() const noexcept { return calls_; }
+  [[nodiscard]] const Setpoints& last_setpoints() const noexcept { return last_sp_; }
+  [[nodiscard]] std::int64_t last_write_ns() const noexcept { return last_write_ns_; }
+  [[nodiscard]] const Feedback& feedback() const noexcept { return fb_; }
+  static constexpr std::size_t kPowerHistory = 16;
+  [[nodiscard]] const std::array<PowerRequest, kPowerHistory>& power_history() const noexcept {
+    return power_hist_;
+  }
+  [[nodiscard]] std::size_t power_history_size() const noexcept { return power_hist_n_; }
+
+ private:
+  MockCalls calls_{};
+  Feedback fb_{};
+  Setpoints last_sp_{};
+  std::int64_t last_write_ns_ = 0;
+  std::int64_t last_ns_ = 0;
+  BusStatus st_read_ = BusStatus::kOk;
+  BusStatus st_write_ = BusStatus::kOk;
+  BusStatus st_power_ = BusStatus::kOk;
+  bool frozen_ = false;
+  std::array<PowerRequest, kPowerHistory> power_hist_{};
+  std::size_t power_hist_n_ = 0;
+};
+
+}  // namespace c3::hal

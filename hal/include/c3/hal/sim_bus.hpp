@@ -1,0 +1,101 @@
+// SimBus: a plant model behind the ServoBus interface, for host simulation and tests.
+//
+// Per joint: the setpoint reaches the servo after a transport delay (ticks of the caller's
+// clock), then a second-order position loop
+//     qdd = w^2 (q_sp - q) - 2 zeta w qd   (+ velocity feed-forward term kv * w * qd_sp)
+// with velocity and acceleration saturation, integrated semi-implicitly on every
+// write_setpoints(); feedback is quantised to the encoder resolution. Injectable: a drive
+// fault on one joint, frozen feedback (no new samples), and delay spikes (extra transport
+// delay for a while). Power on takes enable_delay_s; the drive holds its actual position
+// as target when it is enabled (no jump).
+//
+// Units: rad, rad/s, s, ns. RT safety: read_feedback/write_setpoints/request_power/
+// quick_stop/fault_reset are noexcept and allocation-free (storage is inline). The
+// injection calls are for tests and the simulation driver; call them from the thread that
+// steps the bus (or between steps).
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "c3/core/config.hpp"
+#include "c3/hal/servo_bus.hpp"
+
+namespace c3::hal {
+
+inline constexpr std::size_t kSimDelayTicksMax = 1024;  // 102 ms at 10 kHz
+
+struct SimBusConfig {
+  std::int64_t period_ns = cfg::kRtPeriodNs;  // the caller's tick (sizes the delay line)
+  std::array<double, cfg::kJoints> transport_delay_s{};  // per joint, default 0.0005 s
+  double natural_freq_hz = 40.0;   // position loop bandwidth
+  double damping = 1.0;            // critically damped by default
+  double velocity_feedforward = 1.0;  // 0..1: use of the setpoint velocity
+  std::array<double, cfg::kJoints> max_velocity{};  // rad/s, default Table 4.1 speeds
+  std::array<double, cfg::kJoints> max_accel{};     // rad/s^2, default 4x qd_max / 0.1 s
+  std::uint32_t encoder_counts_per_rev = 1U << 17;  // quantisation of the feedback
+  double enable_delay_s = 0.05;
+  std::array<double, cfg::kJoints> initial_q{};  // rad, where the arms are at start
+  std::int32_t exchange_period_ticks = 1;
+  SimBusConfig() noexcept;
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+class SimBus final : public ServoBus {
+ public:
+  explicit SimBus(const SimBusConfig& cfg) noexcept;
+
+  BusStatus open() override;
+  void close() override;
+  BusStatus read_feedback(std::int64_t now_ns, Feedback& out) noexcept override;
+  BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
+  BusStatus request_power(cfg::Arm arm, bool on) noexcept override;
+  BusStatus quick_stop(cfg::Arm arm) noexcept override;
+  BusStatus fault_reset() noexcept override;
+  [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override {
+    return cfg_.exchange_period_ticks;
+  }
+  [[nodiscard]] const char* name() const noexcept override { return "sim"; }
+
+  // --- Injection -----------------------------------------------------------------------
+  void inject_drive_fault(std::size_t joint) noexcept;   // that joint's arm goes to kFault
+  void set_feedback_frozen(bool frozen) noexcept { frozen_ = frozen; }
+  // Extra transport delay for every joint from now_ns for duration_s.
+  void inject_delay_spike(std::int64_t now_ns, double extra_s, double duration_s) noexcept;
+  // Teleports the plant (test set-up): position and velocity of every joint.
+  void set_state(const std::array<double, cfg::kJoints>& q) noexcept;
+
+  // --- Inspection (the plant's true, unquantised state) -------------------------------
+  [[nodiscard]] const std::array<double, cfg::kJoints>& true_q() const noexcept { return q_; }
+  [[nodiscard]] const std::array<double, cfg::kJoints>& true_qd() const noexcept { return qd_; }
+  [[nodiscard]] std::uint64_t writes() const noexcept { return writes_; }
+
+ private:
+  std::int32_t delay_ticks(std::size_t j, std::int64_t now_ns) const noexcept;
+
+  SimBusConfig cfg_;
+  bool open_ = false;
+  std::array<double, cfg::kJoints> q_{};
+  std::array<double, cfg::kJoints> qd_{};
+  std::array<std::array<double, cfg::kJoints>, kSimDelayTicksMax> hist_q_{};
+  std::array<std::array<double, cfg::kJoints>, kSimDelayTicksMax> hist_qd_{};
+  std::array<bool, kSimDelayTicksMax> hist_active_{};
+  std::uint64_t hist_head_ = 0;  // number of setpoints written
+  std::array<PowerState, cfg::kArms> power_{};
+  std::array<std::int64_t, cfg::kArms> power_change_ns_{};
+  std::array<bool, cfg::kArms> power_pending_on_{};
+  std::array<bool, cfg::kArms> power_pending_off_{};
+  std::uint32_t faults_ = kFaultNone;
+  std::array<std::uint32_t, cfg::kJoints> joint_faults_{};
+  bool frozen_ = false;
+  Feedback last_{};
+  std::uint64_t seq_ = 0;
+  std::int64_t last_now_ns_ = 0;
+  bool have_now_ = false;
+  std::int64_t spike_until_ns_ = 0;
+  double spike_extra_s_ = 0.0;
+  std::int64_t now_ns_ = 0;
+  std::uint64_t writes_ = 0;
+};
+
+}  // namespace c3::hal

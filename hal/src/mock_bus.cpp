@@ -1,0 +1,83 @@
+#include "c3/hal/mock_bus.hpp"
+
+namespace c3::hal {
+
+MockBus::MockBus() noexcept {
+  fb_.power.fill(PowerState::kOff);
+}
+
+BusStatus MockBus::open() {
+  ++calls_.open;
+  return BusStatus::kOk;
+}
+
+void MockBus::close() {
+  ++calls_.close;
+}
+
+BusStatus MockBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
+  ++calls_.read_feedback;
+  last_ns_ = now_ns;
+  if (!frozen_) {
+    fb_.timestamp_ns = now_ns;
+    ++fb_.sample_seq;
+  }
+  out = fb_;
+  return st_read_;
+}
+
+BusStatus MockBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept {
+  ++calls_.write_setpoints;
+  last_ns_ = now_ns;
+  last_sp_ = sp;
+  last_write_ns_ = now_ns;
+  if (follow_setpoints && !frozen_) {
+    for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+      const std::size_t a = k / cfg::kJointsPerArm;
+      if (sp.active[a] && fb_.power[a] == PowerState::kOn) {
+        fb_.q_rad[k] = sp.q_rad[k];
+        fb_.qd_rad_s[k] = sp.qd_rad_s[k];
+      }
+    }
+  }
+  return st_write_;
+}
+
+BusStatus MockBus::request_power(cfg::Arm arm, bool on) noexcept {
+  ++calls_.request_power;
+  power_hist_[power_hist_n_ % kPowerHistory] = PowerRequest{arm, on, last_ns_};
+  ++power_hist_n_;
+  if (st_power_ != BusStatus::kOk) {
+    return st_power_;
+  }
+  PowerState& p = fb_.power[cfg::index(arm)];
+  if (p == PowerState::kFault) {
+    return BusStatus::kFault;
+  }
+  if (auto_power) {
+    p = on ? PowerState::kOn : PowerState::kOff;
+  } else {
+    p = on ? PowerState::kEnabling : PowerState::kDisabling;
+  }
+  return BusStatus::kOk;
+}
+
+BusStatus MockBus::quick_stop(cfg::Arm arm) noexcept {
+  ++calls_.quick_stop;
+  (void)arm;
+  return BusStatus::kOk;
+}
+
+BusStatus MockBus::fault_reset() noexcept {
+  ++calls_.fault_reset;
+  fb_.faults = kFaultNone;
+  fb_.joint_faults.fill(kFaultNone);
+  for (auto& p : fb_.power) {
+    if (p == PowerState::kFault) {
+      p = PowerState::kOff;
+    }
+  }
+  return BusStatus::kOk;
+}
+
+}  // namespace c3::hal

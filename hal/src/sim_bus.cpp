@@ -1,0 +1,255 @@
+#include "c3/hal/sim_bus.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace c3::hal {
+namespace {
+
+constexpr std::array<double, cfg::kJointsPerArm> kTable41DegS{450.0, 450.0, 514.0,
+                                                              553.0, 553.0, 720.0};
+
+}  // namespace
+
+SimBusConfig::SimBusConfig() noexcept {
+  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+    const double vmax = kTable41DegS[k % cfg::kJointsPerArm] * std::numbers::pi / 180.0;
+    transport_delay_s[k] = 0.0005;
+    max_velocity[k] = vmax;
+    max_accel[k] = 4.0 * vmax / 0.1;
+  }
+}
+
+const char* SimBusConfig::validate() const noexcept {
+  if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
+    return "sim.period_ns: outside the RT period range";
+  }
+  const double max_delay = static_cast<double>(kSimDelayTicksMax - 1) * static_cast<double>(period_ns) * 1e-9;
+  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+    if (!(transport_delay_s[k] >= 0.0 && transport_delay_s[k] <= max_delay)) {
+      return "sim.transport_delay_s: must be in [0, 1023 periods]";
+    }
+    if (!(max_velocity[k] > 0.0) || !(max_accel[k] > 0.0)) {
+      return "sim.max_velocity/max_accel: must be > 0";
+    }
+    if (!std::isfinite(initial_q[k])) {
+      return "sim.initial_q: must be finite";
+    }
+  }
+  if (!(natural_freq_hz > 0.0 && natural_freq_hz < 0.25e9 / static_cast<double>(period_ns))) {
+    return "sim.natural_freq_hz: must be > 0 and well below the tick rate";
+  }
+  if (!(damping > 0.0) || !(velocity_feedforward >= 0.0 && velocity_feedforward <= 1.0)) {
+    return "sim.damping/velocity_feedforward: damping > 0, feed-forward in [0, 1]";
+  }
+  if (encoder_counts_per_rev < 16U) {
+    return "sim.encoder_counts_per_rev: must be >= 16";
+  }
+  if (!(enable_delay_s >= 0.0 && enable_delay_s <= 10.0)) {
+    return "sim.enable_delay_s: must be in [0, 10] s";
+  }
+  if (exchange_period_ticks < 1) {
+    return "sim.exchange_period_ticks: must be >= 1";
+  }
+  return nullptr;
+}
+
+SimBus::SimBus(const SimBusConfig& cfg) noexcept : cfg_(cfg) {
+  set_state(cfg.initial_q);
+}
+
+BusStatus SimBus::open() {
+  open_ = true;
+  return BusStatus::kOk;
+}
+
+void SimBus::close() {
+  power_.fill(PowerState::kOff);
+  open_ = false;
+}
+
+void SimBus::set_state(const std::array<double, cfg::kJoints>& q) noexcept {
+  q_ = q;
+  qd_.fill(0.0);
+  for (auto& h : hist_q_) {
+    h = q;
+  }
+  for (auto& h : hist_qd_) {
+    h.fill(0.0);
+  }
+  hist_active_.fill(false);
+}
+
+std::int32_t SimBus::delay_ticks(std::size_t j, std::int64_t now_ns) const noexcept {
+  double d = cfg_.transport_delay_s[j];
+  if (now_ns < spike_until_ns_) {
+    d += spike_extra_s_;
+  }
+  const double ticks = d / (static_cast<double>(cfg_.period_ns) * 1e-9);
+  return static_cast<std::int32_t>(
+      std::clamp(std::lround(ticks), 0L, static_cast<long>(kSimDelayTicksMax - 1)));
+}
+
+BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
+  if (!open_) {
+    return BusStatus::kNotOpen;
+  }
+  now_ns_ = now_ns;
+  // Power transitions complete after the enable delay.
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    const auto delay = static_cast<std::int64_t>(cfg_.enable_delay_s * 1e9);
+    if (power_pending_on_[a] && now_ns - power_change_ns_[a] >= delay) {
+      power_pending_on_[a] = false;
+      power_[a] = PowerState::kOn;
+    }
+    if (power_pending_off_[a] && now_ns - power_change_ns_[a] >= delay / 2) {
+      power_pending_off_[a] = false;
+      power_[a] = PowerState::kOff;
+    }
+  }
+  if (!frozen_) {
+    const double res = 2.0 * std::numbers::pi / static_cast<double>(cfg_.encoder_counts_per_rev);
+    last_.timestamp_ns = now_ns;
+    last_.sample_seq = ++seq_;
+    for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+      last_.q_rad[k] = std::round(q_[k] / res) * res;
+      last_.qd_rad_s[k] = qd_[k];
+    }
+  }
+  last_.power = power_;
+  last_.faults = faults_;
+  last_.joint_faults = joint_faults_;
+  out = last_;
+  return faults_ != kFaultNone ? BusStatus::kFault : BusStatus::kOk;
+}
+
+BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept {
+  if (!open_) {
+    return BusStatus::kNotOpen;
+  }
+  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+    if (!std::isfinite(sp.q_rad[k]) || !std::isfinite(sp.qd_rad_s[k])) {
+      return BusStatus::kInvalidArgument;
+    }
+  }
+  ++writes_;
+  double dt = static_cast<double>(cfg_.period_ns) * 1e-9;
+  if (have_now_) {
+    dt = std::clamp(static_cast<double>(now_ns - last_now_ns_) * 1e-9, 0.0, 0.01);
+  }
+  last_now_ns_ = now_ns;
+  have_now_ = true;
+
+  // Record this tick's setpoint into the delay line (inactive arms: hold actual).
+  auto& slot_q = hist_q_[hist_head_ % kSimDelayTicksMax];
+  auto& slot_qd = hist_qd_[hist_head_ % kSimDelayTicksMax];
+  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+    const std::size_t a = k / cfg::kJointsPerArm;
+    const bool on = sp.active[a] && power_[a] == PowerState::kOn;
+    slot_q[k] = on ? sp.q_rad[k] : q_[k];
+    slot_qd[k] = on ? sp.qd_rad_s[k] : 0.0;
+  }
+  ++hist_head_;
+
+  const double w = 2.0 * std::numbers::pi * cfg_.natural_freq_hz;
+  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+    const std::size_t a = k / cfg::kJointsPerArm;
+    if (power_[a] != PowerState::kOn) {
+      qd_[k] = 0.0;  // brakes hold an unpowered (or faulted) axis
+      continue;
+    }
+    const auto d = static_cast<std::uint64_t>(delay_ticks(k, now_ns));
+    const std::uint64_t idx = hist_head_ - 1 - std::min<std::uint64_t>(d, hist_head_ - 1);
+    const double target = hist_q_[idx % kSimDelayTicksMax][k];
+    const double vff = hist_qd_[idx % kSimDelayTicksMax][k] * cfg_.velocity_feedforward;
+    double acc = w * w * (target - q_[k]) + 2.0 * cfg_.damping * w * (vff - qd_[k]);
+    acc = std::clamp(acc, -cfg_.max_accel[k], cfg_.max_accel[k]);
+    qd_[k] = std::clamp(qd_[k] + acc * dt, -cfg_.max_velocity[k], cfg_.max_velocity[k]);
+    q_[k] += qd_[k] * dt;
+  }
+  return BusStatus::kOk;
+}
+
+BusStatus SimBus::request_power(cfg::Arm arm, bool on) noexcept {
+  if (!open_) {
+    return BusStatus::kNotOpen;
+  }
+  const std::size_t a = cfg::index(arm);
+  if (power_[a] == PowerState::kFault) {
+    return BusStatus::kFault;
+  }
+  power_change_ns_[a] = now_ns_;
+  if (on) {
+    if (power_[a] == PowerState::kOn) {
+      return BusStatus::kOk;
+    }
+    // The drive takes its actual position as target (no jump on enable).
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      const std::size_t k = cfg::joint_index(arm, j);
+      for (auto& h : hist_q_) {
+        h[k] = q_[k];
+      }
+      for (auto& h : hist_qd_) {
+        h[k] = 0.0;
+      }
+    }
+    power_[a] = PowerState::kEnabling;
+    power_pending_on_[a] = true;
+    power_pending_off_[a] = false;
+  } else {
+    if (power_[a] == PowerState::kOff) {
+      return BusStatus::kOk;
+    }
+    power_[a] = PowerState::kDisabling;
+    power_pending_off_[a] = true;
+    power_pending_on_[a] = false;
+  }
+  return BusStatus::kOk;
+}
+
+BusStatus SimBus::quick_stop(cfg::Arm arm) noexcept {
+  if (!open_) {
+    return BusStatus::kNotOpen;
+  }
+  const std::size_t a = cfg::index(arm);
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    qd_[cfg::joint_index(arm, j)] = 0.0;
+  }
+  if (power_[a] != PowerState::kFault) {
+    power_[a] = PowerState::kOff;
+    power_pending_on_[a] = false;
+    power_pending_off_[a] = false;
+  }
+  return BusStatus::kOk;
+}
+
+BusStatus SimBus::fault_reset() noexcept {
+  if (!open_) {
+    return BusStatus::kNotOpen;
+  }
+  faults_ = kFaultNone;
+  joint_faults_.fill(kFaultNone);
+  for (auto& p : power_) {
+    if (p == PowerState::kFault) {
+      p = PowerState::kOff;
+    }
+  }
+  return BusStatus::kOk;
+}
+
+void SimBus::inject_drive_fault(std::size_t joint) noexcept {
+  const std::size_t a = joint / cfg::kJointsPerArm;
+  power_[a] = PowerState::kFault;
+  power_pending_on_[a] = false;
+  power_pending_off_[a] = false;
+  faults_ |= kFaultDrive;
+  joint_faults_[joint] |= kFaultDrive;
+}
+
+void SimBus::inject_delay_spike(std::int64_t now_ns, double extra_s, double duration_s) noexcept {
+  spike_extra_s_ = extra_s;
+  spike_until_ns_ = now_ns + static_cast<std::int64_t>(duration_s * 1e9);
+}
+
+}  // namespace c3::hal

@@ -1,0 +1,257 @@
+// Controller: the RT core as one object, bound to a ServoBus. It owns the state machine,
+// the interpolators, the safety supervisor, the IK step, every hand-off (JointTarget queue,
+// command queue, status and published-state seqlocks) and the telemetry/event rings.
+//
+// Two pure, allocation-free, noexcept steps carry all behaviour:
+//   rt_step(now_ns, timing)   RT task, every period: commands -> feedback -> targets ->
+//                             state machine -> interpolate / stop -> supervisor ->
+//                             setpoints -> telemetry -> status
+//   ik_process(frame, now_ns) IK task, per hand frame: clutch, mapping, IK, branch
+//                             selection, end velocity for both arms -> JointTarget queue
+// The same code runs live (LiveRuntime: RT thread on the periodic executive, IK thread on
+// a FrameSource) and in simulated time (SimDriver). See docs/realtime.md.
+//
+// Control API (servo_on/off, estop, reset, inject_fault, status): callable from any non-RT
+// thread; commands go through a lock-free queue (producers serialised by a spin flag on
+// the non-RT side), status is a seqlock snapshot refreshed every status_every_ticks.
+//
+// Units: rad, rad/s, m, s, ns. Errors: ControllerConfig::validate(); runtime faults are
+// states (Fault + FaultReason), never exceptions.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+
+#include "c3/comms/hand_frame.hpp"
+#include "c3/core/config.hpp"
+#include "c3/hal/servo_bus.hpp"
+#include "c3/rt/events.hpp"
+#include "c3/rt/ik_step.hpp"
+#include "c3/rt/interpolator.hpp"
+#include "c3/rt/seqlock.hpp"
+#include "c3/rt/spsc_ring.hpp"
+#include "c3/rt/state_machine.hpp"
+#include "c3/rt/supervisor.hpp"
+#include "c3/rt/types.hpp"
+
+namespace c3::rt {
+
+struct SlipBudget {
+  int max_consecutive = 3;   // this many slipped cycles in a row -> Fault
+  int max_per_second = 20;   // more slipped cycles than this within one second -> Fault
+};
+
+struct ControllerConfig {
+  std::int64_t period_ns = cfg::kRtPeriodNs;
+  std::array<bool, cfg::kArms> arm_enabled{true, true};
+  InterpolatorConfig interp{};
+  SafetyConfig safety{};  // period_s is overwritten from period_ns
+  IkStepConfig ik{};
+  // Input staleness: no JointTarget for stale_intervals x the measured frame interval
+  // (clamped to [stale_min_s, stale_max_s]) stops teleoperation.
+  double stale_intervals = 3.0;
+  double stale_min_s = 0.020;
+  double stale_max_s = 0.100;
+  SlipBudget slips{};
+  double power_timeout_s = 3.0;        // servo on/off must complete within this
+  double feedback_timeout_s = 0.020;   // powered and no new feedback sample for this long
+  double following_error_max = 0.25;   // rad, |q_act - q_cmd| while powered
+  std::int32_t status_every_ticks = 10;  // status snapshot refresh (1 ms at 10 kHz)
+  std::uint32_t telemetry_every_ticks = 1;  // RT telemetry row decimation in the ring
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+// Default config with the default zones (add_default_zones) already filled in and the
+// supervisor's mounts taken from kin's cell model.
+ControllerConfig default_controller_config() noexcept;
+
+// A documented start pose for both arms (Epson q, rad): (0, 0, -15, 0, 105, 0) deg puts the
+// flange at (0.341, 0, 0.570) m in the base frame pointing along +z_B (down in the cell),
+// inside kin's default safe box, away from the wrist singularity (|sin q5| = 0.97).
+JointVec default_home_q() noexcept;
+
+struct FaultRecord {
+  std::int64_t tick = 0;
+  std::int64_t t_ns = 0;
+  FaultReason reason = FaultReason::kNone;
+  std::uint32_t bus_faults = 0;
+};
+
+struct TimingStats {
+  std::int64_t period_ns = 0;
+  std::int64_t wake_last_ns = 0;
+  std::int64_t wake_max_ns = 0;
+  double wake_mean_ns = 0.0;
+  std::int64_t exec_last_ns = 0;
+  std::int64_t exec_max_ns = 0;
+  double exec_mean_ns = 0.0;
+  std::uint64_t slips = 0;
+  std::int32_t consecutive_slips = 0;
+  std::int32_t slips_last_second = 0;
+};
+
+struct ControllerStatus {
+  std::int64_t tick = 0;
+  std::int64_t t_ns = 0;
+  State state = State::kServoOff;
+  std::uint64_t epoch = 0;
+  bool rt_scheduling = false;  // live runtime: SCHED_FIFO + mlockall active
+  bool simulated = false;
+  std::array<hal::PowerState, cfg::kArms> power{};
+  std::uint32_t bus_faults = 0;
+  FaultReason last_fault = FaultReason::kNone;
+  std::array<FaultRecord, cfg::kStatusFaultsKept> faults{};  // newest at faults_count-1 % N
+  std::uint32_t faults_count = 0;
+  std::array<bool, cfg::kArms> arm_following{};
+  std::array<JointVec, cfg::kArms> q_cmd{};
+  std::array<JointVec, cfg::kArms> q_act{};
+  double min_distance = 0.0;
+  std::uint64_t targets_taken = 0;
+  std::uint64_t targets_wrong_epoch = 0;
+  std::uint64_t stop_requests = 0;
+  std::uint64_t stale_events = 0;
+  std::uint64_t hand_lost_events = 0;
+  std::uint64_t commands_accepted = 0;
+  std::uint64_t commands_refused = 0;
+  std::array<std::array<std::uint64_t, 11>, cfg::kArms> interventions{};  // by SupervisorFlag bit
+  std::uint64_t rt_events_dropped = 0;
+  std::uint64_t rt_telemetry_dropped = 0;
+  std::uint64_t ik_frames = 0;
+  std::uint64_t ik_frames_skipped = 0;
+  std::uint64_t ik_failures = 0;
+  std::uint64_t ik_events_dropped = 0;
+  std::uint64_t ik_telemetry_dropped = 0;
+  std::uint64_t targets_dropped = 0;
+  TimingStats timing{};
+};
+
+// What the executive measured about the cycle (live); zero in simulation.
+struct TickTiming {
+  std::int64_t wake_latency_ns = 0;
+  std::int64_t prev_exec_ns = 0;  // execution time of the previous cycle
+  bool slipped = false;           // the previous cycle overran its period
+  std::int64_t late_ns = 0;
+};
+
+class RingEventSink final : public EventSink {
+ public:
+  void emit(const Event& e) noexcept override { (void)ring.try_push(e); }
+  SpscRing<Event, cfg::kEventRingCapacity> ring;
+};
+
+enum class CommandStatus : std::uint8_t { kOk = 0, kQueueFull };
+
+class Controller {
+ public:
+  Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept;
+  Controller(const Controller&) = delete;
+  Controller& operator=(const Controller&) = delete;
+
+  // --- RT task ------------------------------------------------------------------------
+  void rt_step(std::int64_t now_ns, const TickTiming& timing = {}) noexcept;
+
+  // --- IK task ------------------------------------------------------------------------
+  // Processes one frame; pushes a JointTarget (counts a drop when the queue is full).
+  void ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
+                  std::int64_t exec_ns = 0) noexcept;
+  void ik_note_skipped(std::uint64_t n) noexcept { ik_skipped_.fetch_add(n, std::memory_order_relaxed); }
+
+  // --- Control API (any non-RT thread) ------------------------------------------------
+  CommandStatus servo_on() noexcept { return command(CommandKind::kServoOn); }
+  CommandStatus servo_off() noexcept { return command(CommandKind::kServoOff); }
+  CommandStatus estop() noexcept { return command(CommandKind::kEstop); }
+  CommandStatus reset() noexcept { return command(CommandKind::kReset); }
+  CommandStatus inject_fault() noexcept { return command(CommandKind::kInjectFault); }
+  CommandStatus command(CommandKind k) noexcept;
+  [[nodiscard]] ControllerStatus status() const noexcept { return status_.load(); }
+  void set_runtime_info(bool rt_scheduling, bool simulated) noexcept;
+
+  // --- Consumers (one logger thread) --------------------------------------------------
+  SpscRing<RtTelemetry, cfg::kTelemetryRingCapacity>& rt_telemetry() noexcept { return rt_tel_; }
+  SpscRing<IkTelemetry, cfg::kIkTelemetryRingCapacity>& ik_telemetry() noexcept { return ik_tel_; }
+  SpscRing<Event, cfg::kEventRingCapacity>& rt_events() noexcept { return rt_events_.ring; }
+  SpscRing<Event, cfg::kEventRingCapacity>& ik_events() noexcept { return ik_events_.ring; }
+
+  // --- Inspection (tests, same thread as rt_step) -------------------------------------
+  [[nodiscard]] State state() const noexcept { return state_; }
+  [[nodiscard]] const Supervisor& supervisor() const noexcept { return sup_; }
+  [[nodiscard]] const ControllerConfig& config() const noexcept { return cfg_; }
+  [[nodiscard]] const hal::Setpoints& last_setpoints() const noexcept { return sp_; }
+  [[nodiscard]] const hal::Feedback& last_feedback() const noexcept { return fb_; }
+  [[nodiscard]] std::int64_t tick() const noexcept { return tick_; }
+  [[nodiscard]] const IkStep& ik() const noexcept { return ik_; }
+  [[nodiscard]] FaultReason last_fault() const noexcept { return last_fault_; }
+
+ private:
+  enum class ArmMode : std::uint8_t { kHold, kFollow, kStop };
+
+  void handle_commands(std::int64_t now_ns) noexcept;
+  void take_targets(std::int64_t now_ns) noexcept;
+  void enter(State next, FaultReason why, std::int64_t now_ns) noexcept;
+  void arm_stop(std::size_t a) noexcept;
+  void produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kArms>& want) noexcept;
+  void account_timing(const TickTiming& t, std::int64_t now_ns) noexcept;
+  void publish(std::int64_t now_ns, const SupervisorResult& sr,
+               const std::array<JointVec, cfg::kArms>& want) noexcept;
+  void emit(std::int64_t now_ns, EventKind k, std::uint8_t arm, double value,
+            double limit = 0.0) noexcept;
+  bool bus_fatal() const noexcept;
+
+  ControllerConfig cfg_;
+  hal::ServoBus& bus_;
+  double dt_;
+  Supervisor sup_;
+  std::array<ArmInterpolator, cfg::kArms> interp_;
+  std::array<ArmMode, cfg::kArms> mode_{};
+  IkStep ik_;
+
+  // Hand-offs.
+  SpscRing<JointTarget, cfg::kTargetQueueCapacity> targets_;
+  SpscRing<Command, cfg::kCommandQueueCapacity> commands_;
+  std::atomic_flag command_lock_ = ATOMIC_FLAG_INIT;
+  std::atomic<std::uint64_t> command_id_{0};
+  Seqlock<ControllerStatus> status_;
+  Seqlock<RtPublished> published_;
+  SpscRing<RtTelemetry, cfg::kTelemetryRingCapacity> rt_tel_;
+  SpscRing<IkTelemetry, cfg::kIkTelemetryRingCapacity> ik_tel_;
+  RingEventSink rt_events_;
+  RingEventSink ik_events_;
+  std::atomic<std::uint64_t> ik_skipped_{0};
+  std::atomic<bool> rt_scheduling_{false};
+  std::atomic<bool> simulated_{false};
+
+  // RT-task state.
+  State state_ = State::kServoOff;
+  std::int64_t tick_ = 0;
+  std::uint64_t epoch_ = 0;
+  hal::Feedback fb_{};
+  hal::Setpoints sp_{};
+  bool servo_on_req_ = false;
+  bool servo_off_req_ = false;
+  bool reset_req_ = false;
+  bool estop_latched_ = false;
+  bool inject_fault_ = false;
+  std::int64_t power_req_ns_ = 0;
+  bool engaged_ = false;
+  bool segment_pending_ = false;
+  std::int64_t reset_req_ns_ = 0;
+  JointTarget last_target_{};
+  bool have_target_ = false;
+  std::int64_t last_target_ns_ = 0;
+  double frame_interval_s_ = 0.0;  // EMA of segment durations
+  std::uint64_t last_fb_seq_ = 0;
+  std::int64_t last_fb_change_ns_ = 0;
+  bool feedback_error_ = false;
+  FaultReason last_fault_ = FaultReason::kNone;
+  SupervisorResult last_sr_{};
+  ControllerStatus st_{};  // RT-side working copy, published through status_
+  // Slip accounting: ring of slip tick times within the last second.
+  std::array<std::int64_t, 64> slip_times_{};
+  std::size_t slip_head_ = 0;
+  double wake_sum_ = 0.0;
+  double exec_sum_ = 0.0;
+  std::uint64_t timed_ticks_ = 0;
+};
+
+}  // namespace c3::rt

@@ -1,0 +1,52 @@
+// Events: what the RT side tells the operator and the log: every supervisor intervention,
+// every state change and every fault, with arm, joint and tick. Produced on the RT/IK
+// tasks into an SPSC ring (never blocking), drained by the non-RT logger.
+// RT safety: plain data.
+#pragma once
+
+#include <cstdint>
+
+namespace c3::rt {
+
+enum class EventKind : std::uint8_t {
+  kNone = 0,
+  // Supervisor interventions (soft: clamp/scale; hard: brake).
+  kClampVelocity,    // joint velocity capped
+  kClampAccel,       // joint acceleration capped
+  kClampRange,       // joint range / braking distance capped the velocity
+  kScaleTcpSpeed,    // TCP speed cap scaled the step
+  kBrakeZone,        // a forbidden joint-space zone would be entered: brake
+  kBrakeDistance,    // arms closer than the minimum distance plus margin: brake
+  kBrakeBox,         // a link point would leave the cell box: brake
+  kPredictZone,      // soft prediction: zone ahead -> controlled stop
+  kPredictDistance,  // soft prediction: arms converging -> controlled stop
+  kPredictBox,       // soft prediction: box boundary ahead -> controlled stop
+  kNonFinite,        // a NaN/inf target was refused
+  // State machine.
+  kStateChange,  // value = new state, limit = old state
+  kFault,        // value = FaultReason
+  kClutch,       // reference captured (IK task), joint = hand index
+  kHandLost,     // arm's hand lost
+  kStale,        // input stale
+  kSlip,         // executive cycle slip (value = lateness ns)
+  kCommand,      // control command accepted (value = Command kind)
+  kCommandRefused,
+  kIkFailed,  // IK found no admissible branch for a frame (joint = arm)
+};
+
+const char* to_string(EventKind k) noexcept;
+
+inline constexpr std::uint8_t kNoJoint = 0xFF;
+inline constexpr std::uint8_t kBothArms = 0xFE;
+
+struct Event {
+  std::int64_t tick = 0;  // RT tick number (IK events: tick of the last RT tick seen)
+  std::int64_t t_ns = 0;
+  EventKind kind = EventKind::kNone;
+  std::uint8_t arm = kBothArms;
+  std::uint8_t joint = kNoJoint;
+  double value = 0.0;  // what was wanted (rad/s, rad/s^2, m, m/s...) or a code
+  double limit = 0.0;  // the limit it met
+};
+
+}  // namespace c3::rt

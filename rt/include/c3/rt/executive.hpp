@@ -1,0 +1,135 @@
+// PeriodicExecutive: the RT thread. One pthread on absolute-time
+// clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME) at a fixed period, SCHED_FIFO at the
+// given priority, pinned to a CPU, with the process memory locked (mlockall) and its
+// stack prefaulted before the first cycle. Every cycle it measures the wake-up latency
+// (actual wake - planned release) and the execution time of the cycle function, counts
+// slips (a cycle that ends after the next release) and skips missed releases instead of
+// bursting to catch up.
+//
+// Where SCHED_FIFO, affinity or mlockall is not permitted it runs with what it got and
+// says so in SchedulingReport (never silently); require_rt refuses to start instead.
+//
+// RT safety: start()/join() are NOT RT-safe (thread creation, mlockall). The cycle loop
+// itself does not allocate, lock or log; stats are written only by the RT thread and read
+// after join() (or approximately, via relaxed atomics in live()).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <pthread.h>
+
+#include "c3/core/config.hpp"
+
+namespace c3::rt {
+
+struct TickTiming;
+
+struct ExecutiveConfig {
+  std::int64_t period_ns = cfg::kRtPeriodNs;
+  int priority = cfg::kRtTask.priority;  // SCHED_FIFO 1..99
+  int cpu = cfg::kRtTask.cpu;            // -1: no pinning
+  std::size_t stack_bytes = cfg::kRtTask.stack_bytes;  // thread stack, prefaulted
+  bool lock_memory = true;   // mlockall(MCL_CURRENT | MCL_FUTURE)
+  bool require_rt = false;   // fail start() when SCHED_FIFO is not permitted
+  std::int64_t loops = 0;        // stop after this many cycles (0: no limit)
+  std::int64_t duration_ns = 0;  // stop after this long (0: no limit)
+  const char* name = "c3-rt";
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+struct SchedulingReport {
+  bool fifo = false;      // SCHED_FIFO in effect
+  bool affinity = false;  // pinned as asked (or no pinning asked)
+  bool mlocked = false;   // mlockall succeeded (or was not asked)
+  int priority = 0;
+  int cpu = -1;
+  std::array<char, 192> note{};  // human-readable summary, always filled
+};
+
+struct CycleSample {
+  std::int32_t wake_ns = 0;
+  std::int32_t exec_ns = 0;
+};
+
+struct ExecutiveStats {
+  std::uint64_t cycles = 0;
+  std::uint64_t slips = 0;           // cycles that ended after the next release
+  std::uint64_t missed_releases = 0; // releases skipped after an overrun
+  std::int64_t wake_min_ns = 0;
+  std::int64_t wake_max_ns = 0;
+  double wake_sum_ns = 0.0;
+  std::int64_t exec_min_ns = 0;
+  std::int64_t exec_max_ns = 0;
+  double exec_sum_ns = 0.0;
+  // 1 us buckets (cyclictest --histogram style); overflow counts beyond the last bucket.
+  std::array<std::uint64_t, cfg::kJitterHistogramBuckets> wake_hist{};
+  std::array<std::uint64_t, cfg::kJitterHistogramBuckets> exec_hist{};
+  std::uint64_t wake_overflow = 0;
+  std::uint64_t exec_overflow = 0;
+};
+
+// The cycle function: now_ns is the measured wake-up time.
+using CycleFn = void (*)(void* ctx, std::int64_t now_ns, const TickTiming& timing) noexcept;
+
+enum class [[nodiscard]] ExecStatus : std::uint8_t {
+  kOk = 0,
+  kInvalidConfig,
+  kRtNotPermitted,  // require_rt and SCHED_FIFO (or mlockall) refused
+  kThreadFailed,
+  kAlreadyRunning,
+};
+const char* to_string(ExecStatus s) noexcept;
+
+class PeriodicExecutive {
+ public:
+  PeriodicExecutive() = default;
+  PeriodicExecutive(const PeriodicExecutive&) = delete;
+  PeriodicExecutive& operator=(const PeriodicExecutive&) = delete;
+  ~PeriodicExecutive();
+
+  // Starts the RT thread. samples (optional, caller-owned, preallocated) receive one
+  // CycleSample per cycle up to capacity (for percentiles); later cycles only update stats.
+  ExecStatus start(const ExecutiveConfig& cfg, CycleFn fn, void* ctx,
+                   CycleSample* samples = nullptr, std::size_t capacity = 0) noexcept;
+  void request_stop() noexcept { stop_.store(true, std::memory_order_relaxed); }
+  void join() noexcept;
+  [[nodiscard]] bool running() const noexcept { return running_.load(std::memory_order_acquire); }
+  [[nodiscard]] const SchedulingReport& report() const noexcept { return report_; }
+  // Valid after join().
+  [[nodiscard]] const ExecutiveStats& stats() const noexcept { return stats_; }
+  [[nodiscard]] std::size_t samples_written() const noexcept { return samples_n_; }
+  [[nodiscard]] std::uint64_t cycles_live() const noexcept {
+    return cycles_live_.load(std::memory_order_relaxed);
+  }
+
+ private:
+  static void* thread_main(void* self) noexcept;
+  void loop() noexcept;
+
+  ExecutiveConfig cfg_{};
+  CycleFn fn_ = nullptr;
+  void* ctx_ = nullptr;
+  CycleSample* samples_ = nullptr;
+  std::size_t capacity_ = 0;
+  std::size_t samples_n_ = 0;
+  pthread_t thread_{};
+  bool joinable_ = false;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> running_{false};
+  std::atomic<std::uint64_t> cycles_live_{0};
+  SchedulingReport report_{};
+  ExecutiveStats stats_{};
+};
+
+// Creates a thread with SCHED_FIFO `priority` (falling back to normal scheduling when not
+// permitted, unless require_rt) pinned to `cpu` (-1: none). Fills `report`. NOT RT-safe.
+ExecStatus spawn_thread(pthread_t& t, void* (*fn)(void*), void* arg, int priority, int cpu,
+                        std::size_t stack_bytes, bool require_rt, const char* name,
+                        SchedulingReport& report) noexcept;
+
+// Touches `bytes` of the calling thread's stack so that no page fault happens later.
+void prefault_stack(std::size_t bytes) noexcept;
+
+}  // namespace c3::rt

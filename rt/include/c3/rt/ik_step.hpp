@@ -1,0 +1,109 @@
+// IK step: what the IK task does with one hand frame, for both arms (seed 3.4-3.6):
+//   clutch     an arm engages (captures its hand's reference and its own commanded pose,
+//              so nothing jumps) only while the RT task is in Standby or Teleop, after the
+//              hand has been present with the same tracking id for confirm_frames frames
+//              and is slower than confirm_max_speed_mm_s; a new tracking id, a lost hand
+//              or a new RT engagement epoch disengages it (re-capture after confirmation)
+//   mapping    kin::HandMapper (interaction-box clamp, scale, mirror/direct, orientation)
+//   IK         kin::solve_ik (all branches) -> kin::BranchSelector (reachable within the
+//              segment, hysteresis) -> end velocity by kin::DlsSolver (damped J^-1)
+//   output     JointTarget {q_f, qd_f, segment = measured frame interval, epoch}
+// An IK/selection failure repeats the previous target at zero end velocity (hold) for up
+// to max_hold_failures frames, then the arm's target is invalid (the RT task stops it).
+//
+// Units: mm and mm/s in (HandFrame), m, rad, rad/s, s out. RT safety: process() is
+// noexcept and allocation-free (fixed-size Eigen only). Errors: IkArmStatus per arm.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "c3/comms/hand_frame.hpp"
+#include "c3/core/config.hpp"
+#include "c3/kin/cell.hpp"
+#include "c3/kin/dls.hpp"
+#include "c3/kin/mapping.hpp"
+#include "c3/kin/selection.hpp"
+#include "c3/rt/events.hpp"
+#include "c3/rt/types.hpp"
+
+namespace c3::rt {
+
+class EventSink;
+
+struct IkStepConfig {
+  kin::CellConfig cell{};
+  kin::MapperConfig mapping{};
+  kin::SelectorConfig selector{};
+  kin::DlsConfig dls{};
+  std::int32_t confirm_frames = 5;          // stable-hand confirmation before the clutch
+  double confirm_max_speed_mm_s = 400.0;    // palm speed must be below this to engage
+  float min_confidence = 0.0F;              // 0..1; frames below count as hand absent
+  double end_velocity_gain = 1.0;           // [0, 1.5] on the DLS end velocity
+  double nominal_segment_s = 0.010;         // first frame's interval (no previous frame)
+  std::int32_t max_hold_failures = 10;      // consecutive IK failures tolerated (hold)
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+enum class IkArmStatus : std::uint8_t {
+  kIdle = 0,       // no hand / not allowed to engage
+  kConfirming,     // hand seen, stable-hand confirmation running
+  kEngaged,        // valid target
+  kHoldIkFailed,   // IK/selection failed: holding the previous target
+  kMapFailed,      // mapping refused the sample (invalid input or reference outside box)
+  kDisengaged,     // too many failures: target invalid
+};
+const char* to_string(IkArmStatus s) noexcept;
+
+struct IkArmCounters {
+  std::uint64_t engaged = 0;      // clutch captures
+  std::uint64_t ik_failures = 0;  // frames with no admissible branch
+  std::uint64_t map_failures = 0;
+  std::uint64_t branch_changes = 0;
+};
+
+class IkStep {
+ public:
+  IkStep(const IkStepConfig& cfg, const kin::ArmModel& model, double min_segment_s,
+         double max_segment_s) noexcept;
+
+  // One frame. `rt` is the RT task's latest published state (state, epoch, commanded q).
+  // Fills `out` (seq, epoch, per-arm targets) and `tel`; events go to `events` (nullable).
+  void process(const comms::HandFrame& frame, const RtPublished& rt, std::int64_t now_ns,
+               JointTarget& out, IkTelemetry& tel, EventSink* events) noexcept;
+
+  [[nodiscard]] IkArmStatus arm_status(std::size_t a) const noexcept { return arm_[a].status; }
+  [[nodiscard]] const IkArmCounters& counters(std::size_t a) const noexcept { return arm_[a].counters; }
+  [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
+  [[nodiscard]] const kin::CellModel& cell() const noexcept { return cell_; }
+
+ private:
+  struct ArmState {
+    IkArmStatus status = IkArmStatus::kIdle;
+    bool engaged = false;
+    std::int32_t tracking_id = -1;
+    std::int32_t confirm = 0;
+    std::int32_t failures = 0;
+    JointVec q_last{};  // previous target (start of the next segment for the selector)
+    IkArmCounters counters{};
+  };
+
+  void disengage(std::size_t a) noexcept;
+
+  IkStepConfig cfg_;
+  kin::ArmModel model_;
+  kin::CellModel cell_;
+  double min_segment_s_;
+  double max_segment_s_;
+  std::array<kin::HandMapper, cfg::kArms> mapper_;
+  std::array<kin::BranchSelector, cfg::kArms> selector_;
+  kin::DlsSolver dls_;
+  std::array<ArmState, cfg::kArms> arm_{};
+  std::uint64_t seq_ = 0;
+  std::uint64_t frames_ = 0;
+  std::uint64_t epoch_ = 0;
+  std::int64_t last_frame_ns_ = 0;
+  bool have_frame_ = false;
+};
+
+}  // namespace c3::rt

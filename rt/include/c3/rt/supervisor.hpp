@@ -1,0 +1,220 @@
+// Safety supervisor: runs on every RT tick for both arms, between the interpolator and
+// the servo bus. Nothing reaches the bus without passing it. docs/safety.md is the
+// hazard-by-hazard description; this header is the contract.
+//
+// Per tick and arm, on the wanted position q_want (interpolator output):
+//  1. non-finite input                         -> refused, hold, Fault request
+//  2. joint velocity cap (fraction of Table 4.1) -> clamp                 (soft)
+//  3. joint acceleration cap                     -> clamp                 (soft)
+//  4. joint range with margin and braking distance: the velocity is capped so that
+//     braking at the acceleration cap stops inside [q_min + m, q_max - m] -> clamp (soft)
+//  5. TCP (tool tip) speed cap                    -> scale the step        (soft)
+//  6. forbidden zones in (q1,q2) and (q2,q3): the joint box swept while braking at the
+//     cap must not touch a zone; else this arm brakes at the cap        (hard)
+//  7. cell workspace box for the moving link points, shrunk by the braking travel; else
+//     brake                                                             (hard)
+//  8. inter-arm distance over capsules (6 per arm, tool included) >= min_distance plus
+//     the relative link speed times the braking time; else both arms brake (hard)
+//  Soft predictions (6-8 with the Stopping profile's deceleration, jerk ramp and
+//  margins) ask the state machine for a controlled stop before a hard brake is needed.
+//  A braked state that still violates 6-8, or an unsafe state at servo-on, is an
+//  inconsistency: Fault.
+// By construction every commanded tick satisfies |qd| <= v_cap, |qdd| <= a_cap and the
+// range (qd is the backward difference of q, so an outside checker sees the same).
+//
+// Units: rad, rad/s, rad/s^2, m, m/s, s. RT safety: step() is noexcept, allocation-free,
+// bounded (fixed loops over joints, zones, capsule pairs). Errors: via SupervisorResult.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "c3/core/config.hpp"
+#include "c3/core/fixed_vector.hpp"
+#include "c3/kin/c3_model.hpp"
+#include "c3/rt/events.hpp"
+#include "c3/rt/geometry.hpp"
+#include "c3/rt/interpolator.hpp"
+
+namespace c3::rt {
+
+// Capsules per arm built on LinkPoints.
+enum CapsuleIndex : std::size_t {
+  kCapBaseColumn = 0,  // base -> J2 column (fixed while J1 turns: the arm's base housing)
+  kCapShoulder,        // J2 column -> shoulder (J2 axis)
+  kCapUpperArm,        // shoulder -> elbow
+  kCapForearm,         // elbow -> wrist centre
+  kCapWrist,           // wrist centre -> flange
+  kCapTool,            // flange -> tool tip
+  kCapsuleCount
+};
+static_assert(kCapsuleCount <= cfg::kCapsulesPerArm);
+
+struct SafetyConfig {
+  kin::ArmModel model = kin::c3_default_model();
+  double period_s = 1e-4;  // RT tick; set from the executive's period
+
+  // Cell layout, the same world frame as kin/cell.hpp (assumption, docs/safety.md): origin
+  // on the ceiling plane midway between the J1 axes, x forward, y to the robot's left, z up;
+  // bases 0.60 m apart, mounted upside down (RotX(pi)).
+  std::array<Pose3, cfg::kArms> mount{ceiling_mount({0.0, 0.30, 0.0}),
+                                      ceiling_mount({0.0, -0.30, 0.0})};
+  double tool_length = 0.10;  // m, flange to tool tip
+
+  // Joint limits: range margin inside the Epson range; velocity = fraction x Table 4.1;
+  // acceleration cap per joint (Table 4.1 speed reached in accel_ramp_s).
+  JointVec range_margin{0.035, 0.035, 0.035, 0.035, 0.035, 0.035};  // 2 deg
+  double velocity_fraction = 0.5;
+  double accel_ramp_s = 0.1;  // a_cap = qd_max(Table 4.1) / accel_ramp_s
+  double tcp_speed_max = 1.5;  // m/s, tool tip
+
+  // Stopping profile (state Stopping): fraction of the acceleration cap, jerk.
+  double stop_decel_fraction = 0.6;
+  double stop_jerk_time_s = 0.02;  // jerk = a_stop / stop_jerk_time_s
+
+  // Forbidden zones per arm (defaults: default_zones()).
+  std::array<FixedVector<Zone, cfg::kMaxZonesPerArm>, cfg::kArms> zones{};
+  double zone_margin = 0.035;  // rad, soft prediction margin around zones
+
+  // Capsule radii (m) per CapsuleIndex: Epson C3 envelope (assumption, docs/safety.md).
+  std::array<double, kCapsuleCount> capsule_radius{0.090, 0.080, 0.065, 0.055, 0.045, 0.030};
+  double min_distance = 0.040;       // m, hard: never less between the two arms' surfaces
+  double distance_soft_margin = 0.050;  // m, extra for the soft prediction
+
+  // Cell box (cell frame) the moving link points must stay in.
+  Vec3 box_min{-0.40, -0.95, -1.00};
+  Vec3 box_max{0.85, 0.95, -0.02};
+  double box_soft_margin = 0.03;  // m
+
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+// The default zones, per arm (assumption, docs/safety.md): with the arms facing the same
+// way, J1 turned toward the other arm with the upper arm low enough for the forearm to
+// reach across the middle plane (q1,q2), and the forearm folded back over the base
+// (q2,q3). The right arm's zones mirror the left's in q1.
+void add_default_zones(SafetyConfig& cfg) noexcept;
+
+// Per-joint caps derived from a config (rad/s, rad/s^2, rad).
+struct JointCaps {
+  JointVec v_max{};
+  JointVec a_max{};
+  JointVec a_stop{};
+  JointVec jerk_stop{};
+  JointVec q_lo{};  // range minus margin
+  JointVec q_hi{};
+  JointVec q_min{};  // hard range
+  JointVec q_max{};
+};
+JointCaps derive_caps(const SafetyConfig& cfg) noexcept;
+
+enum class FaultReason : std::uint8_t {
+  kNone = 0,
+  kNonFiniteTarget,
+  kUnsafeStartState,  // commanded state at servo-on outside range/zone/distance
+  kBrakeInsufficient,  // a braked state still violates a hard limit (should never happen)
+  kEstop,
+  kDriveFault,
+  kBusError,
+  kSlipBudget,
+  kFeedbackError,  // following error / frozen feedback detected by the RT step
+  kCommandedFault,  // control API asked for it (test, operator)
+};
+const char* to_string(FaultReason r) noexcept;
+
+// Intervention bits of one tick (SupervisorResult::flags).
+enum SupervisorFlag : std::uint32_t {
+  kSupNone = 0,
+  kSupVel = 1U << 0,
+  kSupAcc = 1U << 1,
+  kSupRange = 1U << 2,
+  kSupTcp = 1U << 3,
+  kSupBrakeZone = 1U << 4,
+  kSupBrakeBox = 1U << 5,
+  kSupBrakeDistance = 1U << 6,
+  kSupPredictZone = 1U << 7,
+  kSupPredictBox = 1U << 8,
+  kSupPredictDistance = 1U << 9,
+  kSupNonFinite = 1U << 10,
+};
+
+struct SupervisorResult {
+  std::uint32_t flags = 0;         // SupervisorFlag bits, both arms
+  bool stop_request = false;       // controlled stop wanted (soft prediction or hard brake)
+  FaultReason fault = FaultReason::kNone;
+  double min_distance = 0.0;       // m, between the two arms' capsules this tick
+  double tcp_speed[cfg::kArms]{};  // m/s
+};
+
+// Counters (ticks on which each intervention acted), per arm.
+struct SupervisorCounters {
+  std::array<std::array<std::uint64_t, 11>, cfg::kArms> by_flag{};  // index = bit number
+  std::uint64_t stop_requests = 0;
+  std::uint64_t faults = 0;
+};
+
+class EventSink {
+ public:
+  EventSink() = default;
+  EventSink(const EventSink&) = delete;
+  EventSink& operator=(const EventSink&) = delete;
+  virtual ~EventSink() = default;
+  // RT-safe: must not block or allocate; may drop (and count) when full.
+  virtual void emit(const Event& e) noexcept = 0;
+};
+
+struct ArmCmd {
+  JointVec q{};
+  JointVec qd{};
+  bool active = false;  // the arm is commanded (servo on); inactive arms track feedback
+};
+
+class Supervisor {
+ public:
+  explicit Supervisor(const SafetyConfig& cfg) noexcept;
+
+  // Commanded state := q at rest for the given arm (servo on / off, reset). Returns a
+  // fault reason when that state is unsafe (outside range, in a zone, arms too close).
+  FaultReason reset_arm(std::size_t arm, const JointVec& q, bool active) noexcept;
+
+  // One tick. want[a] is used only for active arms; braking[a] asks for a controlled
+  // stop profile (the caller supplies want from it). Inactive arms keep their commanded
+  // state (set by reset_arm from feedback).
+  SupervisorResult step(std::int64_t tick, std::int64_t now_ns,
+                        const std::array<JointVec, cfg::kArms>& want, EventSink* events) noexcept;
+
+  // Check a state without changing anything (used at servo-on and by tests).
+  [[nodiscard]] FaultReason check_static(const std::array<JointVec, cfg::kArms>& q) const noexcept;
+
+  [[nodiscard]] const ArmCmd& cmd(std::size_t arm) const noexcept { return cmd_[arm]; }
+  [[nodiscard]] const JointVec& accel(std::size_t arm) const noexcept { return acc_[arm]; }
+  [[nodiscard]] const JointCaps& caps() const noexcept { return caps_; }
+  [[nodiscard]] const SafetyConfig& config() const noexcept { return cfg_; }
+  [[nodiscard]] const SupervisorCounters& counters() const noexcept { return counters_; }
+  [[nodiscard]] const LinkPoints& points(std::size_t arm) const noexcept { return pts_[arm]; }
+
+  // Capsules of an arm from its link points (cell frame).
+  void capsules(const LinkPoints& p, std::array<Capsule, kCapsuleCount>& out) const noexcept;
+  // Minimum surface distance between the two arms' capsules, with a broad phase.
+  [[nodiscard]] double arm_distance(const LinkPoints& a, const LinkPoints& b) const noexcept;
+
+ private:
+  void filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,
+                          std::uint32_t& flags, std::uint32_t& jmask) const noexcept;
+  void brake_step(std::size_t arm, JointVec& v_out) const noexcept;
+  [[nodiscard]] bool zone_hit(std::size_t arm, const JointVec& q, const JointVec& v, bool soft) const noexcept;
+  [[nodiscard]] bool box_hit(const LinkPoints& p, double travel, double margin) const noexcept;
+  [[nodiscard]] double brake_time(std::size_t arm, const JointVec& v, bool soft) const noexcept;
+  void note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, std::uint32_t flags,
+            std::uint32_t jmask_first, EventSink* events) noexcept;
+
+  SafetyConfig cfg_;
+  JointCaps caps_;
+  std::array<ArmCmd, cfg::kArms> cmd_{};
+  std::array<JointVec, cfg::kArms> acc_{};
+  std::array<LinkPoints, cfg::kArms> pts_{};
+  std::array<std::uint32_t, cfg::kArms> last_flags_{};
+  SupervisorCounters counters_{};
+};
+
+}  // namespace c3::rt

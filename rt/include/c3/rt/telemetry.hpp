@@ -1,0 +1,73 @@
+// TelemetryLogger: the non-RT consumer of the Controller's rings. It drains the RT
+// telemetry ring, the IK telemetry ring and both event rings into CSV files; producers
+// never wait for it (a full ring drops and counts, see ControllerStatus::*_dropped).
+//
+// Files (in the directory given to open()), one header line each, '.' decimal, ',' separator:
+//   telemetry.csv  one row per RT tick taken (every rt_decimation-th row of the ring):
+//     t_s, tick, state, sup_flags, min_dist_m, target_seq, exec_ns, wake_ns,
+//     then for arm in (left, right):
+//       <arm>_q_want1..6 (rad, interpolator output), <arm>_q_cmd1..6 (rad, supervised
+//       setpoint), <arm>_qd_cmd1..6 (rad/s), <arm>_q_act1..6 (rad, feedback)
+//   ik.csv         one row per hand frame processed:
+//     t_s (frame time), frame_seq, target_seq, exec_ns, then for arm in (left, right):
+//       <arm>_valid, <arm>_status (IkArmStatus name), <arm>_x_des, _y_des, _z_des (m, TCP
+//       in the arm base frame), <arm>_roll_des, _pitch_des, _yaw_des (rad, Euler XYZ),
+//       <arm>_q_tgt1..6 (rad, selected IK target), <arm>_qd_tgt1..6 (rad/s, end velocity)
+//   events.csv     t_s, tick, source (rt|ik), kind, arm (left|right|both), joint (1..6 or
+//                  empty), value, limit
+// t_s = (t_ns - t0_ns) / 1e9 with t0_ns given to open() (e.g. the first frame's time).
+// state is the State name (ServoOff, Standby, Teleop, Stopping, Fault).
+//
+// RT safety: NOT RT-safe (file I/O). Run it on the logger thread or, in simulation, from
+// the SimDriver hook. Errors: open() returns false and errno-style text in error().
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <cstdio>
+
+#include "c3/rt/controller.hpp"
+
+namespace c3::rt {
+
+struct LoggerOptions {
+  std::uint32_t rt_decimation = 1;  // write every N-th RT row (1 = all)
+  std::int64_t t0_ns = 0;
+};
+
+struct LoggerCounters {
+  std::uint64_t rt_rows_seen = 0;
+  std::uint64_t rt_rows_written = 0;
+  std::uint64_t ik_rows = 0;
+  std::uint64_t events = 0;
+};
+
+class TelemetryLogger {
+ public:
+  TelemetryLogger() = default;
+  TelemetryLogger(const TelemetryLogger&) = delete;
+  TelemetryLogger& operator=(const TelemetryLogger&) = delete;
+  ~TelemetryLogger();
+
+  bool open(const char* dir, const LoggerOptions& opt) noexcept;
+  // Drains everything currently in the controller's rings. Returns rows+events taken.
+  std::uint64_t drain(Controller& c) noexcept;
+  void close() noexcept;
+  [[nodiscard]] const LoggerCounters& counters() const noexcept { return n_; }
+  [[nodiscard]] const char* error() const noexcept { return err_.data(); }
+
+  // SimDriver hook: ctx = TelemetryLogger*.
+  static void sim_hook(void* ctx, Controller& c, std::int64_t now_ns) noexcept;
+
+ private:
+  void write_event(const Event& e, const char* source) noexcept;
+
+  std::FILE* rt_ = nullptr;
+  std::FILE* ik_ = nullptr;
+  std::FILE* ev_ = nullptr;
+  LoggerOptions opt_{};
+  LoggerCounters n_{};
+  std::array<char, 256> err_{};
+};
+
+}  // namespace c3::rt

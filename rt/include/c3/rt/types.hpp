@@ -1,0 +1,90 @@
+// Records that cross threads in the RT core: the IK task's JointTarget, control commands,
+// telemetry rows and what the RT task publishes for the IK task. All plain data, copied by
+// value through SpscRing / Seqlock.
+// Units: rad, rad/s, m, ns. RT safety: plain data.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "c3/core/config.hpp"
+#include "c3/rt/interpolator.hpp"
+
+namespace c3::rt {
+
+enum class State : std::uint8_t { kServoOff = 0, kStandby, kTeleop, kStopping, kFault };
+const char* to_string(State s) noexcept;
+
+// One arm's target from the IK task for the segment that starts when the RT task takes it.
+struct ArmTarget {
+  bool valid = false;  // false: no engaged hand (not captured, lost, IK failed) -> stop arm
+  JointVec q{};        // rad, Epson q: end of segment
+  JointVec qd{};       // rad/s: end velocity (DLS from the palm velocity)
+};
+
+struct JointTarget {
+  std::uint64_t seq = 0;            // IK output sequence, strictly increasing
+  std::uint64_t frame_seq = 0;      // HandFrame::sequence it came from
+  std::int64_t frame_time_ns = 0;   // HandFrame::timestamp_ns
+  std::int64_t produced_ns = 0;     // when the IK step finished
+  double segment_s = 0.0;           // measured frame interval: the cubic's duration
+  std::uint64_t epoch = 0;          // RT engagement epoch the clutch was captured in
+  std::array<ArmTarget, cfg::kArms> arm{};
+};
+
+// Published by the RT task every tick for the IK task (clutch capture, epoch).
+struct RtPublished {
+  std::int64_t tick = 0;
+  std::int64_t t_ns = 0;
+  State state = State::kServoOff;
+  std::uint64_t epoch = 0;                       // increments on each entry to Standby
+  std::array<JointVec, cfg::kArms> q_cmd{};      // commanded (supervised) positions
+  std::array<bool, cfg::kArms> arm_following{};  // arm is following targets in Teleop
+};
+
+enum class CommandKind : std::uint8_t {
+  kNone = 0,
+  kServoOn,
+  kServoOff,
+  kEstop,
+  kReset,
+  kInjectFault,  // tests/diagnostics: raise Fault(kCommandedFault)
+};
+const char* to_string(CommandKind k) noexcept;
+
+struct Command {
+  CommandKind kind = CommandKind::kNone;
+  std::uint64_t id = 0;  // caller's id, echoed in events
+};
+
+// One telemetry row per RT tick (the logger may decimate).
+struct RtTelemetry {
+  std::int64_t tick = 0;
+  std::int64_t t_ns = 0;
+  State state = State::kServoOff;
+  std::uint32_t sup_flags = 0;
+  std::array<JointVec, cfg::kArms> q_want{};   // interpolator output
+  std::array<JointVec, cfg::kArms> q_cmd{};    // supervised setpoint
+  std::array<JointVec, cfg::kArms> qd_cmd{};   // supervised velocity
+  std::array<JointVec, cfg::kArms> q_act{};    // feedback
+  double min_distance = 0.0;                   // m
+  std::uint64_t target_seq = 0;                // newest JointTarget taken
+  std::int32_t exec_ns = 0;                    // step execution time (live runtime)
+  std::int32_t wake_latency_ns = 0;
+};
+
+// One IK telemetry row per processed hand frame.
+struct IkTelemetry {
+  std::int64_t frame_time_ns = 0;
+  std::uint64_t frame_seq = 0;
+  std::uint64_t target_seq = 0;
+  std::int64_t exec_ns = 0;  // IK step execution (0 in simulation)
+  std::array<bool, cfg::kArms> valid{};
+  std::array<std::array<double, 3>, cfg::kArms> pos_des{};  // m, desired TCP, arm base frame
+  std::array<std::array<double, 3>, cfg::kArms> rpy_des{};  // rad, desired TCP orientation
+  std::array<JointVec, cfg::kArms> q_target{};               // selected IK target
+  std::array<JointVec, cfg::kArms> qd_target{};
+  std::array<std::uint8_t, cfg::kArms> status{};  // IkArmStatus
+};
+
+}  // namespace c3::rt

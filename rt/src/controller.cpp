@@ -1,0 +1,595 @@
+#include "c3/rt/controller.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "c3/kin/cell.hpp"
+#include "c3/rt/stop_profile.hpp"
+
+namespace c3::rt {
+namespace {
+
+constexpr std::uint32_t kFatalBusFaults = ~static_cast<std::uint32_t>(hal::kFaultWarning);
+
+Pose3 to_pose3(const kin::Pose& p) noexcept {
+  Pose3 o;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) {
+      o.r[static_cast<std::size_t>(r * 3 + c)] = p.R(r, c);
+    }
+  }
+  o.t = Vec3{p.t.x(), p.t.y(), p.t.z()};
+  return o;
+}
+
+}  // namespace
+
+ControllerConfig default_controller_config() noexcept {
+  ControllerConfig c;
+  add_default_zones(c.safety);
+  // One cell model: the supervisor's mounts come from kin's cell.
+  const kin::CellModel cell = kin::make_cell(c.ik.cell, c.safety.model);
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    c.safety.mount[a] = to_pose3(cell.world_from_base[a]);
+  }
+  return c;
+}
+
+JointVec default_home_q() noexcept {
+  constexpr double kDeg = 3.14159265358979323846 / 180.0;
+  return {0.0, 0.0, -15.0 * kDeg, 0.0, 105.0 * kDeg, 0.0};
+}
+
+const char* ControllerConfig::validate() const noexcept {
+  if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
+    return "rt.period_us: outside [20, 10000] us";
+  }
+  if (!arm_enabled[0] && !arm_enabled[1]) {
+    return "rt.arms: at least one arm must be enabled";
+  }
+  if (const char* e = interp.validate()) {
+    return e;
+  }
+  if (const char* e = safety.validate()) {
+    return e;
+  }
+  if (const char* e = ik.validate()) {
+    return e;
+  }
+  if (!(stale_intervals >= 1.0 && stale_intervals <= 50.0)) {
+    return "rt.stale_intervals: must be in [1, 50]";
+  }
+  if (!(stale_min_s > 0.0 && stale_max_s >= stale_min_s && stale_max_s <= 1.0)) {
+    return "rt.stale_min_s/stale_max_s: need 0 < min <= max <= 1 s";
+  }
+  if (slips.max_consecutive < 1 || slips.max_consecutive > 1000) {
+    return "rt.slips.max_consecutive: must be in [1, 1000]";
+  }
+  if (slips.max_per_second < 1 || slips.max_per_second > 63) {
+    return "rt.slips.max_per_second: must be in [1, 63]";
+  }
+  if (!(power_timeout_s > 0.0 && power_timeout_s <= 60.0)) {
+    return "rt.power_timeout_s: must be in (0, 60] s";
+  }
+  if (!(feedback_timeout_s > 0.0 && feedback_timeout_s <= 1.0)) {
+    return "rt.feedback_timeout_s: must be in (0, 1] s";
+  }
+  if (!(following_error_max > 0.0 && following_error_max <= 3.0)) {
+    return "rt.following_error_max: must be in (0, 3] rad";
+  }
+  if (status_every_ticks < 1 || telemetry_every_ticks < 1) {
+    return "rt.status_every_ticks/telemetry_every_ticks: must be >= 1";
+  }
+  return nullptr;
+}
+
+Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept
+    : cfg_(cfg),
+      bus_(bus),
+      dt_(static_cast<double>(cfg.period_ns) * 1e-9),
+      sup_([&] {
+        SafetyConfig s = cfg.safety;
+        s.period_s = static_cast<double>(cfg.period_ns) * 1e-9;
+        return s;
+      }()),
+      interp_{ArmInterpolator(cfg.interp), ArmInterpolator(cfg.interp)},
+      ik_(cfg.ik, cfg.safety.model, cfg.interp.min_segment_s, cfg.interp.max_segment_s) {
+  frame_interval_s_ = cfg.ik.nominal_segment_s;
+  st_.timing.period_ns = cfg.period_ns;
+}
+
+void Controller::set_runtime_info(bool rt_scheduling, bool simulated) noexcept {
+  rt_scheduling_.store(rt_scheduling, std::memory_order_relaxed);
+  simulated_.store(simulated, std::memory_order_relaxed);
+}
+
+CommandStatus Controller::command(CommandKind k) noexcept {
+  // Producers are non-RT threads; a spin flag makes the SPSC ring multi-producer-safe.
+  while (command_lock_.test_and_set(std::memory_order_acquire)) {
+  }
+  Command c;
+  c.kind = k;
+  c.id = command_id_.fetch_add(1, std::memory_order_relaxed) + 1;
+  const bool ok = commands_.try_push(c);
+  command_lock_.clear(std::memory_order_release);
+  return ok ? CommandStatus::kOk : CommandStatus::kQueueFull;
+}
+
+void Controller::emit(std::int64_t now_ns, EventKind k, std::uint8_t arm, double value,
+                      double limit) noexcept {
+  Event e;
+  e.tick = tick_;
+  e.t_ns = now_ns;
+  e.kind = k;
+  e.arm = arm;
+  e.value = value;
+  e.limit = limit;
+  rt_events_.emit(e);
+}
+
+bool Controller::bus_fatal() const noexcept {
+  if ((fb_.faults & kFatalBusFaults) != 0U) {
+    return true;
+  }
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (cfg_.arm_enabled[a] && fb_.power[a] == hal::PowerState::kFault) {
+      return true;
+    }
+  }
+  return false;
+}
+
+void Controller::handle_commands(std::int64_t now_ns) noexcept {
+  Command c;
+  while (commands_.try_pop(c)) {
+    bool accepted = true;
+    switch (c.kind) {
+      case CommandKind::kServoOn:
+        if (state_ == State::kServoOff && !servo_on_req_) {
+          servo_on_req_ = true;
+          power_req_ns_ = now_ns;
+          for (std::size_t a = 0; a < cfg::kArms; ++a) {
+            if (cfg_.arm_enabled[a]) {
+              (void)bus_.request_power(static_cast<cfg::Arm>(a), true);
+            }
+          }
+        } else {
+          accepted = false;
+        }
+        break;
+      case CommandKind::kServoOff:
+        if (state_ == State::kStandby || state_ == State::kTeleop || state_ == State::kStopping) {
+          servo_off_req_ = true;
+        } else if (state_ == State::kServoOff && servo_on_req_) {
+          servo_on_req_ = false;
+          for (std::size_t a = 0; a < cfg::kArms; ++a) {
+            (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+          }
+        } else {
+          accepted = false;
+        }
+        break;
+      case CommandKind::kEstop: estop_latched_ = true; break;
+      case CommandKind::kReset:
+        if (state_ == State::kFault) {
+          reset_req_ = true;
+          reset_req_ns_ = now_ns;
+          estop_latched_ = false;
+          inject_fault_ = false;
+          feedback_error_ = false;
+          (void)bus_.fault_reset();
+        } else {
+          accepted = false;
+        }
+        break;
+      case CommandKind::kInjectFault: inject_fault_ = true; break;
+      case CommandKind::kNone: accepted = false; break;
+    }
+    if (accepted) {
+      ++st_.commands_accepted;
+      emit(now_ns, EventKind::kCommand, kBothArms, static_cast<double>(c.kind),
+           static_cast<double>(c.id));
+    } else {
+      ++st_.commands_refused;
+      emit(now_ns, EventKind::kCommandRefused, kBothArms, static_cast<double>(c.kind),
+           static_cast<double>(c.id));
+    }
+  }
+}
+
+void Controller::account_timing(const TickTiming& t, std::int64_t now_ns) noexcept {
+  TimingStats& ts = st_.timing;
+  ts.wake_last_ns = t.wake_latency_ns;
+  ts.exec_last_ns = t.prev_exec_ns;
+  ts.wake_max_ns = std::max(ts.wake_max_ns, t.wake_latency_ns);
+  ts.exec_max_ns = std::max(ts.exec_max_ns, t.prev_exec_ns);
+  ++timed_ticks_;
+  wake_sum_ += static_cast<double>(t.wake_latency_ns);
+  exec_sum_ += static_cast<double>(t.prev_exec_ns);
+  ts.wake_mean_ns = wake_sum_ / static_cast<double>(timed_ticks_);
+  ts.exec_mean_ns = exec_sum_ / static_cast<double>(timed_ticks_);
+  if (!t.slipped) {
+    ts.consecutive_slips = 0;
+    return;
+  }
+  ++ts.slips;
+  ++ts.consecutive_slips;
+  slip_times_[slip_head_ % slip_times_.size()] = now_ns;
+  ++slip_head_;
+  emit(now_ns, EventKind::kSlip, kBothArms, static_cast<double>(t.late_ns));
+  // Slips within the last second.
+  std::int32_t n = 0;
+  for (std::size_t i = 0; i < std::min(slip_head_, slip_times_.size()); ++i) {
+    if (now_ns - slip_times_[i] < 1'000'000'000) {
+      ++n;
+    }
+  }
+  ts.slips_last_second = n;
+}
+
+void Controller::arm_stop(std::size_t a) noexcept {
+  if (mode_[a] != ArmMode::kHold) {
+    mode_[a] = ArmMode::kStop;
+  }
+}
+
+void Controller::enter(State next, FaultReason why, std::int64_t now_ns) noexcept {
+  const State prev = state_;
+  state_ = next;
+  emit(now_ns, EventKind::kStateChange, kBothArms, static_cast<double>(next),
+       static_cast<double>(prev));
+  switch (next) {
+    case State::kServoOff:
+      for (std::size_t a = 0; a < cfg::kArms; ++a) {
+        (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+        (void)sup_.reset_arm(a, sup_.cmd(a).q, false);
+        mode_[a] = ArmMode::kHold;
+      }
+      servo_on_req_ = false;
+      servo_off_req_ = false;
+      reset_req_ = false;
+      break;
+    case State::kStandby:
+      if (prev == State::kServoOff) {
+        std::array<JointVec, cfg::kArms> q{};
+        for (std::size_t a = 0; a < cfg::kArms; ++a) {
+          for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+            q[a][j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+          }
+        }
+        for (std::size_t a = 0; a < cfg::kArms; ++a) {
+          const FaultReason f = sup_.reset_arm(a, q[a], cfg_.arm_enabled[a]);
+          if (f != FaultReason::kNone) {
+            enter(State::kFault, f, now_ns);
+            return;
+          }
+        }
+      }
+      for (std::size_t a = 0; a < cfg::kArms; ++a) {
+        interp_[a].reset(sup_.cmd(a).q);
+        mode_[a] = ArmMode::kHold;
+      }
+      ++epoch_;
+      have_target_ = false;
+      engaged_ = false;
+      servo_on_req_ = false;
+      break;
+    case State::kTeleop: segment_pending_ = true; break;
+    case State::kStopping:
+      for (std::size_t a = 0; a < cfg::kArms; ++a) {
+        arm_stop(a);
+      }
+      break;
+    case State::kFault: {
+      for (std::size_t a = 0; a < cfg::kArms; ++a) {
+        (void)bus_.quick_stop(static_cast<cfg::Arm>(a));
+        (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+        (void)sup_.reset_arm(a, sup_.cmd(a).q, false);
+        mode_[a] = ArmMode::kHold;
+      }
+      last_fault_ = why;
+      FaultRecord r;
+      r.tick = tick_;
+      r.t_ns = now_ns;
+      r.reason = why;
+      r.bus_faults = fb_.faults;
+      st_.faults[st_.faults_count % cfg::kStatusFaultsKept] = r;
+      ++st_.faults_count;
+      st_.last_fault = why;
+      servo_on_req_ = false;
+      servo_off_req_ = false;
+      reset_req_ = false;
+      emit(now_ns, EventKind::kFault, kBothArms, static_cast<double>(why),
+           static_cast<double>(fb_.faults));
+      break;
+    }
+  }
+}
+
+void Controller::take_targets(std::int64_t now_ns) noexcept {
+  JointTarget t;
+  if (targets_.pop_latest(t) == 0) {
+    return;
+  }
+  if (t.epoch != epoch_) {
+    ++st_.targets_wrong_epoch;
+    return;
+  }
+  ++st_.targets_taken;
+  last_target_ = t;
+  have_target_ = true;
+  last_target_ns_ = now_ns;
+  frame_interval_s_ = 0.9 * frame_interval_s_ + 0.1 * t.segment_s;
+  if (state_ == State::kTeleop) {
+    segment_pending_ = true;
+  }
+}
+
+void Controller::produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kArms>& want) noexcept {
+  if (state_ == State::kTeleop && segment_pending_) {
+    segment_pending_ = false;
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      if (!sup_.cmd(a).active) {
+        continue;
+      }
+      const ArmTarget& at = last_target_.arm[a];
+      if (at.valid) {
+        interp_[a].start_segment(now_ns, sup_.cmd(a).q, sup_.cmd(a).qd, at.q, at.qd,
+                                 last_target_.segment_s);
+        mode_[a] = ArmMode::kFollow;
+      } else if (mode_[a] == ArmMode::kFollow) {
+        ++st_.hand_lost_events;
+        emit(now_ns, EventKind::kHandLost, static_cast<std::uint8_t>(a), 0.0);
+        arm_stop(a);
+      }
+    }
+  }
+  const JointCaps& caps = sup_.caps();
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    const ArmCmd& c = sup_.cmd(a);
+    if (!c.active) {
+      want[a] = c.q;
+      continue;
+    }
+    switch (mode_[a]) {
+      case ArmMode::kHold: want[a] = c.q; break;
+      case ArmMode::kFollow: {
+        JointVec qd{};
+        interp_[a].sample(now_ns, want[a], qd);
+        break;
+      }
+      case ArmMode::kStop: {
+        bool rest = true;
+        for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+          const StopJoint s = stop_step(StopJoint{c.q[j], c.qd[j], sup_.accel(a)[j]}, caps.a_stop[j],
+                                        caps.jerk_stop[j], dt_);
+          want[a][j] = s.q;
+          rest = rest && s.v == 0.0;
+        }
+        if (rest) {
+          mode_[a] = ArmMode::kHold;
+          interp_[a].reset(want[a]);
+        }
+        break;
+      }
+    }
+  }
+}
+
+void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
+                         const std::array<JointVec, cfg::kArms>& want) noexcept {
+  RtPublished p;
+  p.tick = tick_;
+  p.t_ns = now_ns;
+  p.state = state_;
+  p.epoch = epoch_;
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    p.q_cmd[a] = sup_.cmd(a).q;
+    p.arm_following[a] = mode_[a] == ArmMode::kFollow;
+  }
+  published_.store(p);
+
+  if (tick_ % static_cast<std::int64_t>(cfg_.telemetry_every_ticks) == 0) {
+    RtTelemetry t;
+    t.tick = tick_;
+    t.t_ns = now_ns;
+    t.state = state_;
+    t.sup_flags = sr.flags;
+    t.min_distance = sr.min_distance;
+    t.target_seq = last_target_.seq;
+    t.exec_ns = static_cast<std::int32_t>(st_.timing.exec_last_ns);
+    t.wake_latency_ns = static_cast<std::int32_t>(st_.timing.wake_last_ns);
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      t.q_want[a] = want[a];
+      t.q_cmd[a] = sup_.cmd(a).q;
+      t.qd_cmd[a] = sup_.cmd(a).qd;
+      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+        t.q_act[a][j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+      }
+    }
+    (void)rt_tel_.try_push(t);
+  }
+
+  if (tick_ % cfg_.status_every_ticks == 0 || st_.state != state_) {
+    st_.tick = tick_;
+    st_.t_ns = now_ns;
+    st_.state = state_;
+    st_.epoch = epoch_;
+    st_.rt_scheduling = rt_scheduling_.load(std::memory_order_relaxed);
+    st_.simulated = simulated_.load(std::memory_order_relaxed);
+    st_.power = fb_.power;
+    st_.bus_faults = fb_.faults;
+    st_.min_distance = sr.min_distance;
+    st_.stop_requests = sup_.counters().stop_requests;
+    st_.interventions = sup_.counters().by_flag;
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      st_.arm_following[a] = mode_[a] == ArmMode::kFollow;
+      st_.q_cmd[a] = sup_.cmd(a).q;
+      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+        st_.q_act[a][j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+      }
+    }
+    st_.rt_events_dropped = rt_events_.ring.dropped();
+    st_.rt_telemetry_dropped = rt_tel_.dropped();
+    st_.ik_frames = ik_.frames();
+    st_.ik_frames_skipped = ik_skipped_.load(std::memory_order_relaxed);
+    st_.ik_failures = ik_.counters(0).ik_failures + ik_.counters(1).ik_failures;
+    st_.ik_events_dropped = ik_events_.ring.dropped();
+    st_.ik_telemetry_dropped = ik_tel_.dropped();
+    st_.targets_dropped = targets_.dropped();
+    status_.store(st_);
+  }
+}
+
+void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept {
+  ++tick_;
+  account_timing(timing, now_ns);
+  const bool slip_exceeded = st_.timing.consecutive_slips >= cfg_.slips.max_consecutive ||
+                             st_.timing.slips_last_second > cfg_.slips.max_per_second;
+  handle_commands(now_ns);
+
+  const hal::BusStatus rs = bus_.read_feedback(now_ns, fb_);
+  const bool bus_io_error = rs == hal::BusStatus::kIoError || rs == hal::BusStatus::kNotOpen;
+  const bool powered_state =
+      state_ == State::kStandby || state_ == State::kTeleop || state_ == State::kStopping;
+  if (fb_.sample_seq != last_fb_seq_ || !powered_state) {
+    last_fb_seq_ = fb_.sample_seq;
+    last_fb_change_ns_ = now_ns;
+  }
+  if (powered_state) {
+    const auto timeout_ns = static_cast<std::int64_t>(cfg_.feedback_timeout_s * 1e9);
+    if (now_ns - last_fb_change_ns_ > timeout_ns) {
+      feedback_error_ = true;
+    }
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      if (!sup_.cmd(a).active) {
+        continue;
+      }
+      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+        const double e = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)] - sup_.cmd(a).q[j];
+        if (!(std::fabs(e) <= cfg_.following_error_max)) {
+          feedback_error_ = true;
+        }
+      }
+    }
+  }
+
+  take_targets(now_ns);
+  engaged_ = false;
+  if (have_target_) {
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      engaged_ = engaged_ || (cfg_.arm_enabled[a] && last_target_.arm[a].valid);
+    }
+  }
+  const double stale_s = std::clamp(cfg_.stale_intervals * frame_interval_s_, cfg_.stale_min_s,
+                                    cfg_.stale_max_s);
+  const bool stale = state_ == State::kTeleop &&
+                     static_cast<double>(now_ns - last_target_ns_) * 1e-9 > stale_s;
+  if (stale) {
+    ++st_.stale_events;
+    emit(now_ns, EventKind::kStale, kBothArms, static_cast<double>(now_ns - last_target_ns_) * 1e-9,
+         stale_s);
+  }
+
+  StateInputs in;
+  in.servo_on_requested = servo_on_req_;
+  in.servo_off_requested = servo_off_req_;
+  in.reset_requested = reset_req_;
+  in.estop = estop_latched_;
+  bool powered = true;
+  bool unpowered = true;
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (cfg_.arm_enabled[a]) {
+      powered = powered && fb_.power[a] == hal::PowerState::kOn;
+    }
+    unpowered = unpowered && fb_.power[a] == hal::PowerState::kOff;
+  }
+  in.powered = powered;
+  in.unpowered = unpowered;
+  in.bus_fault = bus_fatal() || bus_io_error;
+  in.slip_budget_exceeded = slip_exceeded;
+  in.supervisor_fault = inject_fault_ ? FaultReason::kCommandedFault : last_sr_.fault;
+  in.feedback_error = feedback_error_;
+  in.stop_request = last_sr_.stop_request;
+  in.engaged = engaged_;
+  in.stale = stale;
+  bool at_rest = true;
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (sup_.cmd(a).active) {
+      for (double v : sup_.cmd(a).qd) {
+        at_rest = at_rest && v == 0.0;
+      }
+      at_rest = at_rest && mode_[a] != ArmMode::kStop;
+    }
+  }
+  in.at_rest = at_rest;
+
+  const Transition tr = next_state(state_, in);
+  if (tr.next != state_) {
+    if (state_ == State::kFault) {
+      feedback_error_ = false;
+    }
+    FaultReason why = tr.fault;
+    if (tr.next == State::kFault && in.bus_fault && bus_io_error && !bus_fatal()) {
+      why = FaultReason::kBusError;
+    }
+    enter(tr.next, why, now_ns);
+  }
+  if (state_ == State::kServoOff && servo_on_req_ &&
+      now_ns - power_req_ns_ > static_cast<std::int64_t>(cfg_.power_timeout_s * 1e9)) {
+    servo_on_req_ = false;
+    ++st_.commands_refused;
+    emit(now_ns, EventKind::kCommandRefused, kBothArms, static_cast<double>(CommandKind::kServoOn));
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+    }
+  }
+  if (state_ == State::kFault && reset_req_ &&
+      now_ns - reset_req_ns_ > static_cast<std::int64_t>(cfg_.power_timeout_s * 1e9)) {
+    reset_req_ = false;
+  }
+  if (state_ == State::kServoOff || state_ == State::kFault) {
+    // Unpowered arms: the commanded state follows the measured one, so the supervisor
+    // starts from the truth at the next servo-on.
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      JointVec q{};
+      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+        q[j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+      }
+      (void)sup_.reset_arm(a, q, false);
+    }
+  }
+
+  std::array<JointVec, cfg::kArms> want{};
+  produce_wants(now_ns, want);
+  const SupervisorResult sr = sup_.step(tick_, now_ns, want, &rt_events_);
+
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    const ArmCmd& c = sup_.cmd(a);
+    sp_.active[a] = c.active;
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      const std::size_t k = cfg::joint_index(static_cast<cfg::Arm>(a), j);
+      sp_.q_rad[k] = c.q[j];
+      sp_.qd_rad_s[k] = c.qd[j];
+    }
+  }
+  (void)bus_.write_setpoints(now_ns, sp_);
+  last_sr_ = sr;
+  publish(now_ns, sr, want);
+}
+
+void Controller::ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
+                            std::int64_t exec_ns) noexcept {
+  RtPublished p;
+  if (!published_.try_load(p)) {
+    p = published_.load();  // the writer holds the line for ~100 ns
+  }
+  JointTarget t;
+  IkTelemetry tel;
+  ik_.process(frame, p, now_ns, t, tel, &ik_events_);
+  tel.exec_ns = exec_ns;
+  (void)targets_.try_push(t);
+  (void)ik_tel_.try_push(tel);
+}
+
+}  // namespace c3::rt

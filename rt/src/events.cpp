@@ -1,0 +1,32 @@
+#include "c3/rt/events.hpp"
+
+namespace c3::rt {
+
+const char* to_string(EventKind k) noexcept {
+  switch (k) {
+    case EventKind::kNone: return "none";
+    case EventKind::kClampVelocity: return "clamp_velocity";
+    case EventKind::kClampAccel: return "clamp_accel";
+    case EventKind::kClampRange: return "clamp_range";
+    case EventKind::kScaleTcpSpeed: return "scale_tcp_speed";
+    case EventKind::kBrakeZone: return "brake_zone";
+    case EventKind::kBrakeDistance: return "brake_distance";
+    case EventKind::kBrakeBox: return "brake_box";
+    case EventKind::kPredictZone: return "predict_zone";
+    case EventKind::kPredictDistance: return "predict_distance";
+    case EventKind::kPredictBox: return "predict_box";
+    case EventKind::kNonFinite: return "non_finite";
+    case EventKind::kStateChange: return "state_change";
+    case EventKind::kFault: return "fault";
+    case EventKind::kClutch: return "clutch";
+    case EventKind::kHandLost: return "hand_lost";
+    case EventKind::kStale: return "stale";
+    case EventKind::kSlip: return "slip";
+    case EventKind::kCommand: return "command";
+    case EventKind::kCommandRefused: return "command_refused";
+    case EventKind::kIkFailed: return "ik_failed";
+  }
+  return "unknown";
+}
+
+}  // namespace c3::rt

@@ -1,0 +1,256 @@
+#include "c3/rt/executive.hpp"
+
+#include <alloca.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <ctime>
+
+#include "c3/rt/clock.hpp"
+#include "c3/rt/controller.hpp"
+
+namespace c3::rt {
+
+const char* to_string(ExecStatus s) noexcept {
+  switch (s) {
+    case ExecStatus::kOk: return "ok";
+    case ExecStatus::kInvalidConfig: return "invalid_config";
+    case ExecStatus::kRtNotPermitted: return "rt_not_permitted";
+    case ExecStatus::kThreadFailed: return "thread_failed";
+    case ExecStatus::kAlreadyRunning: return "already_running";
+  }
+  return "unknown";
+}
+
+const char* ExecutiveConfig::validate() const noexcept {
+  if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
+    return "executive.period: outside [20 us, 10 ms]";
+  }
+  if (priority < 1 || priority > 99) {
+    return "executive.priority: must be in [1, 99]";
+  }
+  if (cpu < -1 || cpu >= CPU_SETSIZE) {
+    return "executive.cpu: must be -1 or a CPU number";
+  }
+  if (stack_bytes < 64U * 1024U || stack_bytes > 64U * 1024U * 1024U) {
+    return "executive.stack_bytes: must be in [64 KiB, 64 MiB]";
+  }
+  if (loops < 0 || duration_ns < 0) {
+    return "executive.loops/duration: must be >= 0";
+  }
+  return nullptr;
+}
+
+void prefault_stack(std::size_t bytes) noexcept {
+  // Writes every page of a stack block of `bytes` (the frame is released on return, but
+  // the pages stay mapped and, with mlockall(MCL_FUTURE), resident).
+  auto* p = static_cast<volatile unsigned char*>(alloca(bytes));
+  for (std::size_t i = 0; i < bytes; i += 4096) {
+    p[i] = 0;
+  }
+}
+
+ExecStatus spawn_thread(pthread_t& t, void* (*fn)(void*), void* arg, int priority, int cpu,
+                        std::size_t stack_bytes, bool require_rt, const char* name,
+                        SchedulingReport& report) noexcept {
+  report.priority = priority;
+  report.cpu = cpu;
+  pthread_attr_t attr;
+  pthread_attr_init(&attr);
+  pthread_attr_setstacksize(&attr, stack_bytes);
+  pthread_attr_setinheritsched(&attr, PTHREAD_EXPLICIT_SCHED);
+  pthread_attr_setschedpolicy(&attr, SCHED_FIFO);
+  sched_param sp{};
+  sp.sched_priority = priority;
+  pthread_attr_setschedparam(&attr, &sp);
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (cpu >= 0) {
+    CPU_SET(static_cast<unsigned>(cpu), &set);
+    pthread_attr_setaffinity_np(&attr, sizeof(set), &set);
+  }
+  int rc = pthread_create(&t, &attr, fn, arg);
+  report.fifo = rc == 0;
+  report.affinity = rc == 0;
+  if (rc == EPERM && require_rt) {
+    pthread_attr_destroy(&attr);
+    std::snprintf(report.note.data(), report.note.size(),
+                  "%s: SCHED_FIFO %d not permitted and require_rt is set: not started", name,
+                  priority);
+    return ExecStatus::kRtNotPermitted;
+  }
+  if (rc == EPERM || rc == EINVAL) {
+    // Not permitted (no CAP_SYS_NICE / RLIMIT_RTPRIO): normal scheduling, still pinned.
+    pthread_attr_setinheritsched(&attr, PTHREAD_INHERIT_SCHED);
+    rc = pthread_create(&t, &attr, fn, arg);
+    report.affinity = rc == 0;
+    if (rc != 0 && cpu >= 0) {
+      // The CPU may not exist here: no pinning either.
+      pthread_attr_destroy(&attr);
+      pthread_attr_init(&attr);
+      pthread_attr_setstacksize(&attr, stack_bytes);
+      rc = pthread_create(&t, &attr, fn, arg);
+      report.affinity = false;
+    }
+  }
+  if (cpu < 0) {
+    report.affinity = true;
+  }
+  pthread_attr_destroy(&attr);
+  if (rc != 0) {
+    std::snprintf(report.note.data(), report.note.size(), "%s: pthread_create failed: %s", name,
+                  std::strerror(rc));
+    return ExecStatus::kThreadFailed;
+  }
+  pthread_setname_np(t, name);
+  if (report.fifo) {
+    std::snprintf(report.note.data(), report.note.size(), "%s: SCHED_FIFO priority %d, cpu %d",
+                  name, priority, cpu);
+  } else {
+    std::snprintf(report.note.data(), report.note.size(),
+                  "%s: WARNING: SCHED_FIFO not permitted, running with normal scheduling "
+                  "(SCHED_OTHER), cpu %d: timing is not guaranteed",
+                  name, cpu);
+  }
+  return ExecStatus::kOk;
+}
+
+PeriodicExecutive::~PeriodicExecutive() {
+  request_stop();
+  join();
+}
+
+ExecStatus PeriodicExecutive::start(const ExecutiveConfig& cfg, CycleFn fn, void* ctx,
+                                    CycleSample* samples, std::size_t capacity) noexcept {
+  if (joinable_) {
+    return ExecStatus::kAlreadyRunning;
+  }
+  if (cfg.validate() != nullptr || fn == nullptr) {
+    return ExecStatus::kInvalidConfig;
+  }
+  cfg_ = cfg;
+  fn_ = fn;
+  ctx_ = ctx;
+  samples_ = samples;
+  capacity_ = samples != nullptr ? capacity : 0;
+  samples_n_ = 0;
+  stats_ = ExecutiveStats{};
+  stop_.store(false);
+  report_ = SchedulingReport{};
+  report_.mlocked = !cfg.lock_memory;
+  if (cfg.lock_memory) {
+    report_.mlocked = mlockall(MCL_CURRENT | MCL_FUTURE) == 0;
+    if (!report_.mlocked && cfg.require_rt) {
+      std::snprintf(report_.note.data(), report_.note.size(),
+                    "%s: mlockall failed (%s) and require_rt is set: not started", cfg.name,
+                    std::strerror(errno));
+      return ExecStatus::kRtNotPermitted;
+    }
+  }
+  // Touch the sample buffer so the RT loop never page-faults on it.
+  for (std::size_t i = 0; i < capacity_; i += 512) {
+    samples_[i] = CycleSample{};
+  }
+  running_.store(true, std::memory_order_release);
+  const ExecStatus s = spawn_thread(thread_, &PeriodicExecutive::thread_main, this, cfg.priority,
+                                    cfg.cpu, cfg.stack_bytes, cfg.require_rt, cfg.name, report_);
+  if (s != ExecStatus::kOk) {
+    running_.store(false);
+    return s;
+  }
+  if (!report_.mlocked) {
+    const std::size_t n = std::strlen(report_.note.data());
+    std::snprintf(report_.note.data() + n, report_.note.size() - n, "; mlockall not permitted");
+  }
+  joinable_ = true;
+  return ExecStatus::kOk;
+}
+
+void PeriodicExecutive::join() noexcept {
+  if (joinable_) {
+    pthread_join(thread_, nullptr);
+    joinable_ = false;
+  }
+}
+
+void* PeriodicExecutive::thread_main(void* self) noexcept {
+  auto* e = static_cast<PeriodicExecutive*>(self);
+  prefault_stack(std::min<std::size_t>(e->cfg_.stack_bytes / 2, 128U * 1024U));
+  e->loop();
+  e->running_.store(false, std::memory_order_release);
+  return nullptr;
+}
+
+void PeriodicExecutive::loop() noexcept {
+  const std::int64_t period = cfg_.period_ns;
+  ExecutiveStats& st = stats_;
+  st.wake_min_ns = INT64_MAX;
+  st.exec_min_ns = INT64_MAX;
+  const std::int64_t t_start = monotonic_ns();
+  std::int64_t next = t_start + period;
+  TickTiming timing{};
+  while (!stop_.load(std::memory_order_relaxed)) {
+    const timespec ts = to_timespec(next);
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    const std::int64_t t_wake = monotonic_ns();
+    const std::int64_t wake = t_wake - next;
+    timing.wake_latency_ns = wake;
+    fn_(ctx_, t_wake, timing);
+    const std::int64_t t_end = monotonic_ns();
+    const std::int64_t exec = t_end - t_wake;
+
+    // Slip: this cycle ended after the next release.
+    next += period;
+    timing.slipped = t_end > next;
+    timing.late_ns = t_end - next;
+    timing.prev_exec_ns = exec;
+    if (timing.slipped) {
+      ++st.slips;
+      const std::int64_t missed = (t_end - next) / period + 1;
+      st.missed_releases += static_cast<std::uint64_t>(missed);
+      next += missed * period;  // skip, do not burst
+    }
+
+    ++st.cycles;
+    st.wake_min_ns = std::min(st.wake_min_ns, wake);
+    st.wake_max_ns = std::max(st.wake_max_ns, wake);
+    st.wake_sum_ns += static_cast<double>(wake);
+    st.exec_min_ns = std::min(st.exec_min_ns, exec);
+    st.exec_max_ns = std::max(st.exec_max_ns, exec);
+    st.exec_sum_ns += static_cast<double>(exec);
+    const std::int64_t wb = std::max<std::int64_t>(wake, 0) / 1000;
+    const std::int64_t eb = exec / 1000;
+    if (wb < static_cast<std::int64_t>(cfg::kJitterHistogramBuckets)) {
+      ++st.wake_hist[static_cast<std::size_t>(wb)];
+    } else {
+      ++st.wake_overflow;
+    }
+    if (eb < static_cast<std::int64_t>(cfg::kJitterHistogramBuckets)) {
+      ++st.exec_hist[static_cast<std::size_t>(eb)];
+    } else {
+      ++st.exec_overflow;
+    }
+    if (samples_n_ < capacity_) {
+      samples_[samples_n_++] = CycleSample{static_cast<std::int32_t>(std::min<std::int64_t>(wake, INT32_MAX)),
+                                           static_cast<std::int32_t>(std::min<std::int64_t>(exec, INT32_MAX))};
+    }
+    cycles_live_.store(st.cycles, std::memory_order_relaxed);
+    if (cfg_.loops > 0 && static_cast<std::int64_t>(st.cycles) >= cfg_.loops) {
+      break;
+    }
+    if (cfg_.duration_ns > 0 && t_end - t_start >= cfg_.duration_ns) {
+      break;
+    }
+  }
+  if (st.cycles == 0) {
+    st.wake_min_ns = 0;
+    st.exec_min_ns = 0;
+  }
+}
+
+}  // namespace c3::rt

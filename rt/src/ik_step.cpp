@@ -1,0 +1,275 @@
+#include "c3/rt/ik_step.hpp"
+
+#include <cmath>
+
+#include "c3/kin/fk.hpp"
+#include "c3/kin/ik.hpp"
+#include "c3/kin/orientation.hpp"
+#include "c3/rt/supervisor.hpp"
+
+namespace c3::rt {
+namespace {
+
+kin::HandInput to_input(const comms::HandSample& h, std::int64_t t_ns) noexcept {
+  kin::HandInput in;
+  in.palm_position_mm = h.palm_position_mm;
+  in.palm_velocity_mm_s = h.palm_velocity_mm_s;
+  in.palm_normal = h.palm_normal;
+  in.direction = h.direction;
+  in.timestamp_ns = t_ns;
+  return in;
+}
+
+double speed(const comms::Vec3d& v) noexcept {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+bool finite3(const comms::Vec3d& v) noexcept {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+}  // namespace
+
+const char* to_string(IkArmStatus s) noexcept {
+  switch (s) {
+    case IkArmStatus::kIdle: return "idle";
+    case IkArmStatus::kConfirming: return "confirming";
+    case IkArmStatus::kEngaged: return "engaged";
+    case IkArmStatus::kHoldIkFailed: return "hold_ik_failed";
+    case IkArmStatus::kMapFailed: return "map_failed";
+    case IkArmStatus::kDisengaged: return "disengaged";
+  }
+  return "unknown";
+}
+
+const char* IkStepConfig::validate() const noexcept {
+  if (!cell.validate().ok()) {
+    return cell.validate().key;
+  }
+  if (!mapping.validate().ok()) {
+    return mapping.validate().key;
+  }
+  if (!selector.validate().ok()) {
+    return selector.validate().key;
+  }
+  if (!dls.validate().ok()) {
+    return dls.validate().key;
+  }
+  if (confirm_frames < 1 || confirm_frames > 1000) {
+    return "ik.confirm_frames: must be in [1, 1000]";
+  }
+  if (!(confirm_max_speed_mm_s > 0.0)) {
+    return "ik.confirm_max_speed_mm_s: must be > 0";
+  }
+  if (!(min_confidence >= 0.0F && min_confidence <= 1.0F)) {
+    return "ik.min_confidence: must be in [0, 1]";
+  }
+  if (!(end_velocity_gain >= 0.0 && end_velocity_gain <= 1.5)) {
+    return "ik.end_velocity_gain: must be in [0, 1.5]";
+  }
+  if (!(nominal_segment_s > 0.0 && nominal_segment_s < 1.0)) {
+    return "ik.nominal_segment_s: must be in (0, 1) s";
+  }
+  if (max_hold_failures < 0 || max_hold_failures > 10000) {
+    return "ik.max_hold_failures: must be in [0, 10000]";
+  }
+  return nullptr;
+}
+
+IkStep::IkStep(const IkStepConfig& cfg, const kin::ArmModel& model, double min_segment_s,
+               double max_segment_s) noexcept
+    : cfg_(cfg),
+      model_(model),
+      cell_(kin::make_cell(cfg.cell, model)),
+      min_segment_s_(min_segment_s),
+      max_segment_s_(max_segment_s),
+      mapper_{kin::HandMapper(cfg.mapping, cell_, cfg::Arm::kLeft),
+              kin::HandMapper(cfg.mapping, cell_, cfg::Arm::kRight)},
+      selector_{kin::BranchSelector(model, cfg.selector), kin::BranchSelector(model, cfg.selector)},
+      dls_(model, cfg.dls) {}
+
+void IkStep::disengage(std::size_t a) noexcept {
+  ArmState& s = arm_[a];
+  s.engaged = false;
+  s.confirm = 0;
+  s.failures = 0;
+  s.status = IkArmStatus::kIdle;
+  mapper_[a].reset();
+  selector_[a].reset();
+}
+
+void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::int64_t now_ns,
+                     JointTarget& out, IkTelemetry& tel, EventSink* events) noexcept {
+  ++frames_;
+  double seg = cfg_.nominal_segment_s;
+  if (have_frame_) {
+    seg = static_cast<double>(frame.timestamp_ns - last_frame_ns_) * 1e-9;
+  }
+  if (!(seg >= min_segment_s_)) {
+    seg = min_segment_s_;  // also catches non-monotonic timestamps
+  }
+  if (seg > max_segment_s_) {
+    seg = max_segment_s_;
+  }
+  last_frame_ns_ = frame.timestamp_ns;
+  have_frame_ = true;
+
+  const bool allowed = rt.state == State::kStandby || rt.state == State::kTeleop;
+  if (rt.epoch != epoch_) {
+    // A new engagement session (the RT task re-entered Standby): every clutch re-captures.
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      disengage(a);
+    }
+    epoch_ = rt.epoch;
+  }
+
+  out = JointTarget{};
+  out.seq = ++seq_;
+  out.frame_seq = frame.sequence;
+  out.frame_time_ns = frame.timestamp_ns;
+  out.segment_s = seg;
+  out.epoch = epoch_;
+  tel = IkTelemetry{};
+  tel.frame_time_ns = frame.timestamp_ns;
+  tel.frame_seq = frame.sequence;
+  tel.target_seq = out.seq;
+
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    ArmState& s = arm_[a];
+    const cfg::Hand h = kin::hand_for_arm(cfg_.mapping.mode, static_cast<cfg::Arm>(a));
+    const comms::HandSample& hs = frame.hands[cfg::index(h)];
+    const bool usable = hs.present && hs.confidence >= cfg_.min_confidence &&
+                        finite3(hs.palm_position_mm) && finite3(hs.palm_velocity_mm_s) &&
+                        finite3(hs.palm_normal) && finite3(hs.direction);
+    if (!usable || !allowed) {
+      if (s.engaged && events != nullptr) {
+        Event e;
+        e.tick = rt.tick;
+        e.t_ns = now_ns;
+        e.kind = EventKind::kHandLost;
+        e.arm = static_cast<std::uint8_t>(a);
+        events->emit(e);
+      }
+      disengage(a);
+      s.tracking_id = usable ? hs.tracking_id : -1;
+      tel.status[a] = static_cast<std::uint8_t>(s.status);
+      continue;
+    }
+    if (hs.tracking_id != s.tracking_id) {
+      if (s.engaged && events != nullptr) {
+        Event e;
+        e.tick = rt.tick;
+        e.t_ns = now_ns;
+        e.kind = EventKind::kHandLost;
+        e.arm = static_cast<std::uint8_t>(a);
+        e.value = static_cast<double>(hs.tracking_id);
+        events->emit(e);
+      }
+      disengage(a);
+      s.tracking_id = hs.tracking_id;
+    }
+    const kin::HandInput in = to_input(hs, frame.timestamp_ns);
+    if (!s.engaged) {
+      s.status = IkArmStatus::kConfirming;
+      s.confirm = speed(hs.palm_velocity_mm_s) <= cfg_.confirm_max_speed_mm_s ? s.confirm + 1 : 0;
+      if (s.confirm < cfg_.confirm_frames) {
+        tel.status[a] = static_cast<std::uint8_t>(s.status);
+        continue;
+      }
+      // Clutch: the hand's pose now <-> the arm's commanded pose now.
+      const JointVec q_ref = rt.q_cmd[a];
+      const kin::Pose tcp_ref = kin::fk_tcp(model_, q_ref);
+      if (mapper_[a].capture(in, tcp_ref) != kin::MapStatus::kOk) {
+        ++s.counters.map_failures;
+        s.status = IkArmStatus::kMapFailed;
+        s.confirm = 0;
+        tel.status[a] = static_cast<std::uint8_t>(s.status);
+        continue;
+      }
+      selector_[a].reset();
+      selector_[a].seed(kin::branch_of(model_, q_ref));
+      s.q_last = q_ref;
+      s.engaged = true;
+      s.failures = 0;
+      ++s.counters.engaged;
+      if (events != nullptr) {
+        Event e;
+        e.tick = rt.tick;
+        e.t_ns = now_ns;
+        e.kind = EventKind::kClutch;
+        e.arm = static_cast<std::uint8_t>(a);
+        e.joint = static_cast<std::uint8_t>(cfg::index(h));
+        events->emit(e);
+      }
+    }
+
+    const auto mapped = mapper_[a].map(in);
+    bool ok = mapped.ok();
+    JointVec q_t = s.q_last;
+    JointVec qd_t{};
+    if (!ok) {
+      ++s.counters.map_failures;
+    } else {
+      const kin::MappedTarget& mt = mapped.value();
+      for (std::size_t i = 0; i < 3; ++i) {
+        tel.pos_des[a][i] = mt.pose.t[static_cast<Eigen::Index>(i)];
+      }
+      const kin::Vec3 rpy = kin::euler_xyz_from_rotation(mt.pose.R);
+      for (std::size_t i = 0; i < 3; ++i) {
+        tel.rpy_des[a][i] = rpy[static_cast<Eigen::Index>(i)];
+      }
+      kin::IkResult ik;
+      (void)kin::solve_ik(model_, mt.pose, s.q_last, ik);
+      const auto sel = selector_[a].select(ik, s.q_last, seg);
+      if (!sel.ok()) {
+        ok = false;
+        ++s.counters.ik_failures;
+        if (events != nullptr && s.failures == 0) {
+          Event e;
+          e.tick = rt.tick;
+          e.t_ns = now_ns;
+          e.kind = EventKind::kIkFailed;
+          e.arm = static_cast<std::uint8_t>(a);
+          e.value = static_cast<double>(sel.error());
+          events->emit(e);
+        }
+      } else {
+        q_t = sel.value().q;
+        if (sel.value().branch_changed) {
+          ++s.counters.branch_changes;
+        }
+        const auto d = dls_.solve(q_t, mt.twist);
+        if (d.ok()) {
+          for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+            qd_t[j] = cfg_.end_velocity_gain * d.value().qd[j];
+          }
+        }
+      }
+    }
+    if (ok) {
+      s.failures = 0;
+      s.status = IkArmStatus::kEngaged;
+    } else {
+      ++s.failures;
+      s.status = s.failures > cfg_.max_hold_failures ? IkArmStatus::kDisengaged
+                                                     : IkArmStatus::kHoldIkFailed;
+    }
+    if (s.status == IkArmStatus::kDisengaged) {
+      disengage(a);
+      s.status = IkArmStatus::kDisengaged;
+      tel.status[a] = static_cast<std::uint8_t>(s.status);
+      continue;
+    }
+    s.q_last = q_t;
+    out.arm[a].valid = true;
+    out.arm[a].q = q_t;
+    out.arm[a].qd = qd_t;
+    tel.valid[a] = true;
+    tel.q_target[a] = q_t;
+    tel.qd_target[a] = qd_t;
+    tel.status[a] = static_cast<std::uint8_t>(s.status);
+  }
+  out.produced_ns = now_ns;
+}
+
+}  // namespace c3::rt

@@ -1,0 +1,80 @@
+#include "c3/rt/state_machine.hpp"
+
+namespace c3::rt {
+
+const char* to_string(State s) noexcept {
+  switch (s) {
+    case State::kServoOff: return "ServoOff";
+    case State::kStandby: return "Standby";
+    case State::kTeleop: return "Teleop";
+    case State::kStopping: return "Stopping";
+    case State::kFault: return "Fault";
+  }
+  return "unknown";
+}
+
+const char* to_string(CommandKind k) noexcept {
+  switch (k) {
+    case CommandKind::kNone: return "none";
+    case CommandKind::kServoOn: return "servo_on";
+    case CommandKind::kServoOff: return "servo_off";
+    case CommandKind::kEstop: return "estop";
+    case CommandKind::kReset: return "reset";
+    case CommandKind::kInjectFault: return "inject_fault";
+  }
+  return "unknown";
+}
+
+Transition next_state(State s, const StateInputs& in) noexcept {
+  // Faults first, from every state but Fault itself: they win over everything else.
+  if (s != State::kFault) {
+    if (in.estop) {
+      return {State::kFault, FaultReason::kEstop};
+    }
+    if (in.bus_fault) {
+      return {State::kFault, FaultReason::kDriveFault};
+    }
+    if (in.slip_budget_exceeded) {
+      return {State::kFault, FaultReason::kSlipBudget};
+    }
+    if (in.supervisor_fault != FaultReason::kNone) {
+      return {State::kFault, in.supervisor_fault};
+    }
+    if (in.feedback_error && s != State::kServoOff) {
+      return {State::kFault, FaultReason::kFeedbackError};
+    }
+  }
+  switch (s) {
+    case State::kServoOff:
+      if (in.servo_on_requested && in.powered) {
+        return {State::kStandby, FaultReason::kNone};
+      }
+      return {State::kServoOff, FaultReason::kNone};
+    case State::kStandby:
+      if (in.servo_off_requested) {
+        return {State::kServoOff, FaultReason::kNone};
+      }
+      if (in.engaged && !in.stop_request) {
+        return {State::kTeleop, FaultReason::kNone};
+      }
+      return {State::kStandby, FaultReason::kNone};
+    case State::kTeleop:
+      if (in.servo_off_requested || !in.engaged || in.stale || in.stop_request) {
+        return {State::kStopping, FaultReason::kNone};
+      }
+      return {State::kTeleop, FaultReason::kNone};
+    case State::kStopping:
+      if (in.at_rest) {
+        return {in.servo_off_requested ? State::kServoOff : State::kStandby, FaultReason::kNone};
+      }
+      return {State::kStopping, FaultReason::kNone};
+    case State::kFault:
+      if (in.reset_requested && !in.estop && !in.bus_fault) {
+        return {State::kServoOff, FaultReason::kNone};
+      }
+      return {State::kFault, FaultReason::kNone};
+  }
+  return {State::kFault, FaultReason::kCommandedFault};
+}
+
+}  // namespace c3::rt

@@ -1,0 +1,513 @@
+#include "c3/rt/supervisor.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+namespace c3::rt {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+bool finite(const JointVec& v) noexcept {
+  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+}
+
+Zone make_zone(ZonePlane plane, std::initializer_list<Point2> deg) noexcept {
+  Zone z;
+  z.plane = plane;
+  for (const Point2& p : deg) {
+    (void)z.vertices.push_back(Point2{p.u * kDeg, p.v * kDeg});
+  }
+  return z;
+}
+
+// Moving link points (the base column never moves).
+constexpr std::array<std::size_t, 5> kMovingPoints{kShoulder, kElbow, kWrist, kFlange, kToolTip};
+
+std::uint32_t bit_index(std::uint32_t flag) noexcept {
+  std::uint32_t i = 0;
+  while ((flag >> i) != 1U) {
+    ++i;
+  }
+  return i;
+}
+
+EventKind kind_of(std::uint32_t flag) noexcept {
+  switch (flag) {
+    case kSupVel: return EventKind::kClampVelocity;
+    case kSupAcc: return EventKind::kClampAccel;
+    case kSupRange: return EventKind::kClampRange;
+    case kSupTcp: return EventKind::kScaleTcpSpeed;
+    case kSupBrakeZone: return EventKind::kBrakeZone;
+    case kSupBrakeBox: return EventKind::kBrakeBox;
+    case kSupBrakeDistance: return EventKind::kBrakeDistance;
+    case kSupPredictZone: return EventKind::kPredictZone;
+    case kSupPredictBox: return EventKind::kPredictBox;
+    case kSupPredictDistance: return EventKind::kPredictDistance;
+    case kSupNonFinite: return EventKind::kNonFinite;
+    default: return EventKind::kNone;
+  }
+}
+
+}  // namespace
+
+const char* to_string(FaultReason r) noexcept {
+  switch (r) {
+    case FaultReason::kNone: return "none";
+    case FaultReason::kNonFiniteTarget: return "non_finite_target";
+    case FaultReason::kUnsafeStartState: return "unsafe_start_state";
+    case FaultReason::kBrakeInsufficient: return "brake_insufficient";
+    case FaultReason::kEstop: return "estop";
+    case FaultReason::kDriveFault: return "drive_fault";
+    case FaultReason::kBusError: return "bus_error";
+    case FaultReason::kSlipBudget: return "slip_budget";
+    case FaultReason::kFeedbackError: return "feedback_error";
+    case FaultReason::kCommandedFault: return "commanded_fault";
+  }
+  return "unknown";
+}
+
+void add_default_zones(SafetyConfig& cfg) noexcept {
+  for (auto& z : cfg.zones) {
+    z.clear();
+  }
+  // Left arm (mount y = +0.35 m): q1 > 0 turns it toward the right arm. A hexagon in
+  // (q1, q2) where the forearm reaches across the middle plane.
+  (void)cfg.zones[0].push_back(make_zone(
+      ZonePlane::kQ1Q2, {{60, 65}, {120, 65}, {130, -40}, {110, -120}, {70, -120}, {50, -40}}));
+  (void)cfg.zones[1].push_back(make_zone(
+      ZonePlane::kQ1Q2,
+      {{-60, 65}, {-120, 65}, {-130, -40}, {-110, -120}, {-70, -120}, {-50, -40}}));
+  // Both arms: upper arm swung far back with the forearm folded onto it (q2, q3).
+  for (auto& z : cfg.zones) {
+    (void)z.push_back(make_zone(ZonePlane::kQ2Q3, {{-160, 170}, {-115, 170}, {-115, 225}, {-160, 225}}));
+  }
+}
+
+const char* SafetyConfig::validate() const noexcept {
+  if (!(period_s >= 1e-6 && period_s <= 0.01)) {
+    return "safety.period_s: must be in [1e-6, 0.01] s";
+  }
+  if (!(velocity_fraction > 0.0 && velocity_fraction <= 1.0)) {
+    return "safety.velocity_fraction: must be in (0, 1] (fraction of Table 4.1 speeds)";
+  }
+  if (!(accel_ramp_s >= 0.01 && accel_ramp_s <= 10.0)) {
+    return "safety.accel_ramp_s: must be in [0.01, 10] s";
+  }
+  if (!(tcp_speed_max > 0.0 && tcp_speed_max <= 5.0)) {
+    return "safety.tcp_speed_max: must be in (0, 5] m/s";
+  }
+  if (!(stop_decel_fraction > 0.05 && stop_decel_fraction <= 1.0)) {
+    return "safety.stop_decel_fraction: must be in (0.05, 1]";
+  }
+  if (!(stop_jerk_time_s > 0.0 && stop_jerk_time_s <= 0.5)) {
+    return "safety.stop_jerk_time_s: must be in (0, 0.5] s";
+  }
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    const double span = model.limits.q_max[j] - model.limits.q_min[j];
+    if (!(range_margin[j] >= 0.0 && 2.0 * range_margin[j] < span)) {
+      return "safety.range_margin: must be >= 0 and leave a non-empty range";
+    }
+  }
+  if (!(min_distance >= 0.0 && min_distance < 0.5)) {
+    return "safety.min_distance: must be in [0, 0.5) m";
+  }
+  if (!(distance_soft_margin >= 0.0) || !(zone_margin >= 0.0) || !(box_soft_margin >= 0.0)) {
+    return "safety.*_margin: margins must be >= 0";
+  }
+  for (double r : capsule_radius) {
+    if (!(r > 0.0 && r < 0.5)) {
+      return "safety.capsule_radius: every radius must be in (0, 0.5) m";
+    }
+  }
+  if (!(box_min.x < box_max.x && box_min.y < box_max.y && box_min.z < box_max.z)) {
+    return "safety.box: box_min must be below box_max on every axis";
+  }
+  if (!(tool_length >= 0.0 && tool_length < 0.5)) {
+    return "safety.tool_length: must be in [0, 0.5) m";
+  }
+  for (const auto& arm_zones : zones) {
+    for (const Zone& z : arm_zones) {
+      if (z.vertices.size() < 3) {
+        return "safety.zones: a zone needs at least 3 vertices";
+      }
+    }
+  }
+  return nullptr;
+}
+
+JointCaps derive_caps(const SafetyConfig& cfg) noexcept {
+  JointCaps c;
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    const double qd_max = cfg.model.limits.qd_max[j];
+    c.v_max[j] = cfg.velocity_fraction * qd_max;
+    c.a_max[j] = qd_max / cfg.accel_ramp_s;
+    c.a_stop[j] = cfg.stop_decel_fraction * c.a_max[j];
+    c.jerk_stop[j] = c.a_stop[j] / cfg.stop_jerk_time_s;
+    c.q_min[j] = cfg.model.limits.q_min[j];
+    c.q_max[j] = cfg.model.limits.q_max[j];
+    c.q_lo[j] = c.q_min[j] + cfg.range_margin[j];
+    c.q_hi[j] = c.q_max[j] - cfg.range_margin[j];
+  }
+  return c;
+}
+
+Supervisor::Supervisor(const SafetyConfig& cfg) noexcept : cfg_(cfg), caps_(derive_caps(cfg)) {
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    (void)reset_arm(a, JointVec{}, false);
+  }
+}
+
+void Supervisor::capsules(const LinkPoints& p, std::array<Capsule, kCapsuleCount>& out) const noexcept {
+  const auto& r = cfg_.capsule_radius;
+  out[kCapBaseColumn] = {p[kBase], p[kJ2Column], r[kCapBaseColumn]};
+  out[kCapShoulder] = {p[kJ2Column], p[kShoulder], r[kCapShoulder]};
+  out[kCapUpperArm] = {p[kShoulder], p[kElbow], r[kCapUpperArm]};
+  out[kCapForearm] = {p[kElbow], p[kWrist], r[kCapForearm]};
+  out[kCapWrist] = {p[kWrist], p[kFlange], r[kCapWrist]};
+  out[kCapTool] = {p[kFlange], p[kToolTip], r[kCapTool]};
+}
+
+double Supervisor::arm_distance(const LinkPoints& a, const LinkPoints& b) const noexcept {
+  std::array<Capsule, kCapsuleCount> ca{};
+  std::array<Capsule, kCapsuleCount> cb{};
+  capsules(a, ca);
+  capsules(b, cb);
+  // Broad phase: bounding spheres (centre = segment midpoint, radius = half length + r).
+  std::array<Vec3, kCapsuleCount> ma{};
+  std::array<Vec3, kCapsuleCount> mb{};
+  std::array<double, kCapsuleCount> ra{};
+  std::array<double, kCapsuleCount> rb{};
+  for (std::size_t i = 0; i < kCapsuleCount; ++i) {
+    ma[i] = 0.5 * (ca[i].a + ca[i].b);
+    mb[i] = 0.5 * (cb[i].a + cb[i].b);
+    ra[i] = 0.5 * norm(ca[i].b - ca[i].a) + ca[i].radius;
+    rb[i] = 0.5 * norm(cb[i].b - cb[i].a) + cb[i].radius;
+  }
+  double best = 1e9;
+  for (std::size_t i = 0; i < kCapsuleCount; ++i) {
+    for (std::size_t j = 0; j < kCapsuleCount; ++j) {
+      const double lower = norm(ma[i] - mb[j]) - ra[i] - rb[j];  // <= true distance
+      if (lower >= best) {
+        continue;
+      }
+      best = std::min(best, capsule_distance(ca[i], cb[j]));
+    }
+  }
+  return best;
+}
+
+FaultReason Supervisor::reset_arm(std::size_t arm, const JointVec& q, bool active) noexcept {
+  cmd_[arm].q = q;
+  cmd_[arm].qd.fill(0.0);
+  cmd_[arm].active = active;
+  acc_[arm].fill(0.0);
+  last_flags_[arm] = 0;
+  link_points(cfg_.model, cfg_.mount[arm], cfg_.tool_length, q, pts_[arm]);
+  if (!active) {
+    return FaultReason::kNone;
+  }
+  std::array<JointVec, cfg::kArms> all{cmd_[0].q, cmd_[1].q};
+  return check_static(all);
+}
+
+FaultReason Supervisor::check_static(const std::array<JointVec, cfg::kArms>& q) const noexcept {
+  std::array<LinkPoints, cfg::kArms> p{};
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (!finite(q[a])) {
+      return FaultReason::kNonFiniteTarget;
+    }
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      if (q[a][j] < caps_.q_min[j] || q[a][j] > caps_.q_max[j]) {
+        return FaultReason::kUnsafeStartState;
+      }
+    }
+    for (const Zone& z : cfg_.zones[a]) {
+      const Point2 pt = z.plane == ZonePlane::kQ1Q2 ? Point2{q[a][0], q[a][1]} : Point2{q[a][1], q[a][2]};
+      if (point_in_polygon(z, pt)) {
+        return FaultReason::kUnsafeStartState;
+      }
+    }
+    link_points(cfg_.model, cfg_.mount[a], cfg_.tool_length, q[a], p[a]);
+  }
+  if (arm_distance(p[0], p[1]) < cfg_.min_distance) {
+    return FaultReason::kUnsafeStartState;
+  }
+  return FaultReason::kNone;
+}
+
+void Supervisor::filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,
+                                    std::uint32_t& flags, std::uint32_t& jmask) const noexcept {
+  const double dt = cfg_.period_s;
+  const ArmCmd& c = cmd_[arm];
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    const double a = caps_.a_max[j];
+    const double vp = c.qd[j];
+    double v = (want[j] - c.q[j]) / dt;
+    const double vmax = caps_.v_max[j];
+    if (std::fabs(v) > vmax) {
+      v = std::copysign(vmax, v);
+      flags |= kSupVel;
+      jmask |= 1U << j;
+    }
+    const double lo = vp - a * dt;
+    const double hi = vp + a * dt;
+    if (v < lo || v > hi) {
+      v = std::clamp(v, lo, hi);
+      flags |= kSupAcc;
+      jmask |= 1U << j;
+    }
+    // Braking distance to the range with margin: after this tick (q + v dt) the joint
+    // must still stop inside at a_max, with one tick of slack for the discretisation:
+    //   q + 2 v dt + v^2 / (2 a) <= q_hi   ->   v <= a (-2 dt + sqrt(4 dt^2 + 2 room / a)).
+    if (v > 0.0) {
+      const double room = caps_.q_hi[j] - c.q[j];
+      const double vlim = room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
+      if (v > vlim) {
+        v = std::max(vlim, lo);
+        flags |= kSupRange;
+        jmask |= 1U << j;
+      }
+    } else if (v < 0.0) {
+      const double room = c.q[j] - caps_.q_lo[j];
+      const double vlim = room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
+      if (-v > vlim) {
+        v = std::min(-vlim, hi);
+        flags |= kSupRange;
+        jmask |= 1U << j;
+      }
+    }
+    v_out[j] = v;
+  }
+}
+
+void Supervisor::brake_step(std::size_t arm, JointVec& v_out) const noexcept {
+  const double dt = cfg_.period_s;
+  const ArmCmd& c = cmd_[arm];
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    const double dv = caps_.a_max[j] * dt;
+    const double vp = c.qd[j];
+    v_out[j] = std::fabs(vp) <= dv ? 0.0 : vp - std::copysign(dv, vp);
+  }
+}
+
+double Supervisor::brake_time(std::size_t, const JointVec& v, bool soft) const noexcept {
+  double t = 0.0;
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    const double a = soft ? caps_.a_stop[j] : caps_.a_max[j];
+    double tj = std::fabs(v[j]) / a;
+    if (soft) {
+      tj += caps_.a_stop[j] / caps_.jerk_stop[j];
+    }
+    t = std::max(t, tj);
+  }
+  return t + cfg_.period_s;
+}
+
+bool Supervisor::zone_hit(std::size_t arm, const JointVec& q, const JointVec& v, bool soft) const noexcept {
+  if (cfg_.zones[arm].empty()) {
+    return false;
+  }
+  const double dt = cfg_.period_s;
+  // Per joint the interval swept while braking (monotone per joint, so the joint-space
+  // path stays inside the box spanned by these intervals).
+  std::array<double, 3> lo{};
+  std::array<double, 3> hi{};
+  for (std::size_t j = 0; j < 3; ++j) {
+    const double av = std::fabs(v[j]);
+    double travel = 0.0;
+    if (soft) {
+      travel = av * av / (2.0 * caps_.a_stop[j]) + av * (caps_.a_stop[j] / caps_.jerk_stop[j] + dt);
+    } else {
+      travel = av * av / (2.0 * caps_.a_max[j]) + av * dt;
+    }
+    const double end = q[j] + std::copysign(travel, v[j]);
+    const double m = soft ? cfg_.zone_margin : 0.0;
+    lo[j] = std::min(q[j], end) - m;
+    hi[j] = std::max(q[j], end) + m;
+  }
+  for (const Zone& z : cfg_.zones[arm]) {
+    const bool p12 = z.plane == ZonePlane::kQ1Q2;
+    const Point2 rlo = p12 ? Point2{lo[0], lo[1]} : Point2{lo[1], lo[2]};
+    const Point2 rhi = p12 ? Point2{hi[0], hi[1]} : Point2{hi[1], hi[2]};
+    if (rect_intersects_polygon(z, rlo, rhi)) {
+      return true;
+    }
+  }
+  return false;
+}
+
+bool Supervisor::box_hit(const LinkPoints& p, double travel, double margin) const noexcept {
+  const double m = travel + margin;
+  for (std::size_t i : kMovingPoints) {
+    const Vec3& x = p[i];
+    if (x.x < cfg_.box_min.x + m || x.x > cfg_.box_max.x - m || x.y < cfg_.box_min.y + m ||
+        x.y > cfg_.box_max.y - m || x.z < cfg_.box_min.z + m || x.z > cfg_.box_max.z - m) {
+      return true;
+    }
+  }
+  return false;
+}
+
+void Supervisor::note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, std::uint32_t flags,
+                      std::uint32_t jmask_first, EventSink* events) noexcept {
+  std::uint32_t f = flags;
+  while (f != 0U) {
+    const std::uint32_t bit = f & (~f + 1U);
+    f &= ~bit;
+    ++counters_.by_flag[arm][bit_index(bit)];
+    // Log the first tick of an episode only: the ring must not flood with one event per
+    // tick of a long clamp (the counters carry the totals).
+    if (events != nullptr && (last_flags_[arm] & bit) == 0U) {
+      Event e;
+      e.tick = tick;
+      e.t_ns = now_ns;
+      e.kind = kind_of(bit);
+      e.arm = static_cast<std::uint8_t>(arm);
+      e.joint = kNoJoint;
+      if ((bit & (kSupVel | kSupAcc | kSupRange)) != 0U && jmask_first != 0U) {
+        e.joint = static_cast<std::uint8_t>(__builtin_ctz(jmask_first));
+      }
+      events->emit(e);
+    }
+  }
+  last_flags_[arm] = flags;
+}
+
+SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
+                                  const std::array<JointVec, cfg::kArms>& want,
+                                  EventSink* events) noexcept {
+  const double dt = cfg_.period_s;
+  SupervisorResult res;
+  std::array<JointVec, cfg::kArms> v{};
+  std::array<JointVec, cfg::kArms> qn{};
+  std::array<LinkPoints, cfg::kArms> pn = pts_;
+  std::array<double, cfg::kArms> vpt{};
+  std::array<std::uint32_t, cfg::kArms> fl{};
+  std::array<std::uint32_t, cfg::kArms> jm{};
+
+  auto apply = [&](std::size_t a) noexcept {
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      qn[a][j] = cmd_[a].q[j] + v[a][j] * dt;
+    }
+    link_points(cfg_.model, cfg_.mount[a], cfg_.tool_length, qn[a], pn[a]);
+    double s = 0.0;
+    for (std::size_t i : kMovingPoints) {
+      s = std::max(s, norm(pn[a][i] - pts_[a][i]));
+    }
+    vpt[a] = s / dt;
+    res.tcp_speed[a] = norm(pn[a][kToolTip] - pts_[a][kToolTip]) / dt;
+  };
+  auto brake = [&](std::size_t a) noexcept {
+    brake_step(a, v[a]);
+    apply(a);
+    res.stop_request = true;
+  };
+
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (!cmd_[a].active) {
+      v[a].fill(0.0);
+      qn[a] = cmd_[a].q;
+      continue;
+    }
+    if (!finite(want[a])) {
+      fl[a] |= kSupNonFinite;
+      res.fault = FaultReason::kNonFiniteTarget;
+      brake(a);
+      continue;
+    }
+    filter_joint_space(a, want[a], v[a], fl[a], jm[a]);
+    apply(a);
+    if (res.tcp_speed[a] > cfg_.tcp_speed_max) {
+      const double k = 0.999 * cfg_.tcp_speed_max / res.tcp_speed[a];
+      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+        const double ad = caps_.a_max[j] * dt;
+        v[a][j] = std::clamp(k * v[a][j], cmd_[a].qd[j] - ad, cmd_[a].qd[j] + ad);
+      }
+      fl[a] |= kSupTcp;
+      apply(a);
+    }
+    if (zone_hit(a, qn[a], v[a], false)) {
+      fl[a] |= kSupBrakeZone;
+      brake(a);
+      if (zone_hit(a, qn[a], v[a], false)) {
+        res.fault = FaultReason::kBrakeInsufficient;
+      }
+    }
+    if (box_hit(pn[a], vpt[a] * brake_time(a, v[a], false), 0.0)) {
+      fl[a] |= kSupBrakeBox;
+      brake(a);
+      if (box_hit(pn[a], 0.0, 0.0)) {
+        res.fault = FaultReason::kBrakeInsufficient;
+      }
+    }
+  }
+
+  // Inter-arm distance (hard): surfaces must keep min_distance plus what both arms can
+  // still travel while braking at the cap.
+  double d = arm_distance(pn[0], pn[1]);
+  const double t_hard = std::max(brake_time(0, v[0], false), brake_time(1, v[1], false));
+  if (d < cfg_.min_distance + (vpt[0] + vpt[1]) * t_hard) {
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      if (cmd_[a].active) {
+        fl[a] |= kSupBrakeDistance;
+        brake(a);
+      }
+    }
+    d = arm_distance(pn[0], pn[1]);
+    if (d < cfg_.min_distance) {
+      res.fault = FaultReason::kBrakeInsufficient;
+    }
+  }
+  res.min_distance = d;
+
+  // Soft predictions with the Stopping profile: ask for a controlled stop in time.
+  const double t_soft = std::max(brake_time(0, v[0], true), brake_time(1, v[1], true));
+  const bool any_active = cmd_[0].active || cmd_[1].active;
+  if (any_active && d < cfg_.min_distance + cfg_.distance_soft_margin + (vpt[0] + vpt[1]) * t_soft) {
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      if (cmd_[a].active) {
+        fl[a] |= kSupPredictDistance;
+      }
+    }
+    res.stop_request = true;
+  }
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (!cmd_[a].active) {
+      continue;
+    }
+    if (zone_hit(a, qn[a], v[a], true)) {
+      fl[a] |= kSupPredictZone;
+      res.stop_request = true;
+    }
+    if (box_hit(pn[a], vpt[a] * brake_time(a, v[a], true), cfg_.box_soft_margin)) {
+      fl[a] |= kSupPredictBox;
+      res.stop_request = true;
+    }
+  }
+
+  // Commit.
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (!cmd_[a].active) {
+      continue;
+    }
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      acc_[a][j] = (v[a][j] - cmd_[a].qd[j]) / dt;
+    }
+    cmd_[a].q = qn[a];
+    cmd_[a].qd = v[a];
+    pts_[a] = pn[a];
+    res.flags |= fl[a];
+    note(tick, now_ns, a, fl[a], jm[a], events);
+  }
+  if (res.stop_request) {
+    ++counters_.stop_requests;
+  }
+  if (res.fault != FaultReason::kNone) {
+    ++counters_.faults;
+  }
+  return res;
+}
+
+}  // namespace c3::rt

@@ -1,0 +1,163 @@
+#include "c3/rt/telemetry.hpp"
+
+#include <cerrno>
+#include <cstring>
+
+#include "c3/rt/ik_step.hpp"
+
+namespace c3::rt {
+namespace {
+
+constexpr std::array<const char*, cfg::kArms> kArmName{"left", "right"};
+
+std::FILE* open_in(const char* dir, const char* name, std::array<char, 256>& err) noexcept {
+  std::array<char, 1024> path{};
+  std::snprintf(path.data(), path.size(), "%s/%s", dir, name);
+  std::FILE* f = std::fopen(path.data(), "w");
+  if (f == nullptr) {
+    std::snprintf(err.data(), err.size(), "cannot open %s: %s", path.data(), std::strerror(errno));
+  }
+  return f;
+}
+
+void header_joints(std::FILE* f, const char* arm, const char* what) noexcept {
+  for (int j = 1; j <= 6; ++j) {
+    std::fprintf(f, ",%s_%s%d", arm, what, j);
+  }
+}
+
+void write_joints(std::FILE* f, const JointVec& v) noexcept {
+  for (double x : v) {
+    std::fprintf(f, ",%.9g", x);
+  }
+}
+
+}  // namespace
+
+TelemetryLogger::~TelemetryLogger() {
+  close();
+}
+
+bool TelemetryLogger::open(const char* dir, const LoggerOptions& opt) noexcept {
+  close();
+  opt_ = opt;
+  if (opt_.rt_decimation == 0) {
+    opt_.rt_decimation = 1;
+  }
+  n_ = LoggerCounters{};
+  rt_ = open_in(dir, "telemetry.csv", err_);
+  ik_ = rt_ != nullptr ? open_in(dir, "ik.csv", err_) : nullptr;
+  ev_ = ik_ != nullptr ? open_in(dir, "events.csv", err_) : nullptr;
+  if (ev_ == nullptr) {
+    close();
+    return false;
+  }
+  std::fprintf(rt_, "t_s,tick,state,sup_flags,min_dist_m,target_seq,exec_ns,wake_ns");
+  for (const char* a : kArmName) {
+    header_joints(rt_, a, "q_want");
+    header_joints(rt_, a, "q_cmd");
+    header_joints(rt_, a, "qd_cmd");
+    header_joints(rt_, a, "q_act");
+  }
+  std::fprintf(rt_, "\n");
+  std::fprintf(ik_, "t_s,frame_seq,target_seq,exec_ns");
+  for (const char* a : kArmName) {
+    std::fprintf(ik_, ",%s_valid,%s_status,%s_x_des,%s_y_des,%s_z_des,%s_roll_des,%s_pitch_des,%s_yaw_des",
+                 a, a, a, a, a, a, a, a);
+    header_joints(ik_, a, "q_tgt");
+    header_joints(ik_, a, "qd_tgt");
+  }
+  std::fprintf(ik_, "\n");
+  std::fprintf(ev_, "t_s,tick,source,kind,arm,joint,value,limit\n");
+  return true;
+}
+
+void TelemetryLogger::close() noexcept {
+  for (std::FILE** f : {&rt_, &ik_, &ev_}) {
+    if (*f != nullptr) {
+      std::fclose(*f);
+      *f = nullptr;
+    }
+  }
+}
+
+void TelemetryLogger::write_event(const Event& e, const char* source) noexcept {
+  const char* arm = e.arm == 0 ? "left" : e.arm == 1 ? "right" : "both";
+  std::fprintf(ev_, "%.7f,%lld,%s,%s,%s,", static_cast<double>(e.t_ns - opt_.t0_ns) * 1e-9,
+               static_cast<long long>(e.tick), source, to_string(e.kind), arm);
+  if (e.joint != kNoJoint) {
+    std::fprintf(ev_, "%d", e.joint + 1);
+  }
+  if (e.kind == EventKind::kStateChange) {
+    std::fprintf(ev_, ",%s,%s\n", to_string(static_cast<State>(static_cast<int>(e.value))),
+                 to_string(static_cast<State>(static_cast<int>(e.limit))));
+  } else if (e.kind == EventKind::kFault) {
+    std::fprintf(ev_, ",%s,%.9g\n", to_string(static_cast<FaultReason>(static_cast<int>(e.value))),
+                 e.limit);
+  } else if (e.kind == EventKind::kCommand || e.kind == EventKind::kCommandRefused) {
+    std::fprintf(ev_, ",%s,%.9g\n", to_string(static_cast<CommandKind>(static_cast<int>(e.value))),
+                 e.limit);
+  } else {
+    std::fprintf(ev_, ",%.9g,%.9g\n", e.value, e.limit);
+  }
+  ++n_.events;
+}
+
+std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
+  if (rt_ == nullptr) {
+    return 0;
+  }
+  std::uint64_t taken = 0;
+  RtTelemetry t;
+  while (c.rt_telemetry().try_pop(t)) {
+    ++taken;
+    if (n_.rt_rows_seen++ % opt_.rt_decimation != 0) {
+      continue;
+    }
+    std::fprintf(rt_, "%.7f,%lld,%s,%u,%.6f,%llu,%d,%d",
+                 static_cast<double>(t.t_ns - opt_.t0_ns) * 1e-9, static_cast<long long>(t.tick),
+                 to_string(t.state), t.sup_flags, t.min_distance,
+                 static_cast<unsigned long long>(t.target_seq), t.exec_ns, t.wake_latency_ns);
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      write_joints(rt_, t.q_want[a]);
+      write_joints(rt_, t.q_cmd[a]);
+      write_joints(rt_, t.qd_cmd[a]);
+      write_joints(rt_, t.q_act[a]);
+    }
+    std::fprintf(rt_, "\n");
+    ++n_.rt_rows_written;
+  }
+  IkTelemetry k;
+  while (c.ik_telemetry().try_pop(k)) {
+    ++taken;
+    std::fprintf(ik_, "%.7f,%llu,%llu,%lld", static_cast<double>(k.frame_time_ns - opt_.t0_ns) * 1e-9,
+                 static_cast<unsigned long long>(k.frame_seq),
+                 static_cast<unsigned long long>(k.target_seq), static_cast<long long>(k.exec_ns));
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      std::fprintf(ik_, ",%d,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", k.valid[a] ? 1 : 0,
+                   to_string(static_cast<IkArmStatus>(k.status[a])), k.pos_des[a][0],
+                   k.pos_des[a][1], k.pos_des[a][2], k.rpy_des[a][0], k.rpy_des[a][1],
+                   k.rpy_des[a][2]);
+      write_joints(ik_, k.q_target[a]);
+      write_joints(ik_, k.qd_target[a]);
+    }
+    std::fprintf(ik_, "\n");
+    ++n_.ik_rows;
+  }
+  Event e;
+  while (c.rt_events().try_pop(e)) {
+    ++taken;
+    write_event(e, "rt");
+  }
+  while (c.ik_events().try_pop(e)) {
+    ++taken;
+    write_event(e, "ik");
+  }
+  return taken;
+}
+
+void TelemetryLogger::sim_hook(void* ctx, Controller& c, std::int64_t) noexcept {
+  static_cast<TelemetryLogger*>(ctx)->drain(c);
+}
+
+}  // namespace c3::rt

@@ -1,0 +1,12 @@
+# rt core tests. test_rt_unit: pure parts and buses; test_rt_controller: the composed
+# controller in simulated time; test_rt_adversarial: >= 1e6 ticks against an independent
+# checker; test_rt_handoff: the lock-free hand-offs under threads (also run by the tsan
+# preset). bench_rt: the RT and IK step benchmarks.
+c3_add_gtest(test_rt_unit
+  SOURCES interpolator_test.cpp geometry_test.cpp supervisor_test.cpp state_machine_test.cpp
+          buses_test.cpp
+  LIBS c3::rt)
+c3_add_gtest(test_rt_controller SOURCES controller_test.cpp LIBS c3::rt)
+c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3::rt TIMEOUT 1200)
+c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")
+c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)

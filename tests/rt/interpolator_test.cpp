@@ -1,0 +1,141 @@
+// Interpolator: eq. 3.16-3.19 boundary conditions (they catch the seed's eq. 3.23
+// erratum), continuity across segments, and the bounded behaviour without new targets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "c3/rt/interpolator.hpp"
+
+namespace c3::rt {
+namespace {
+
+// The cubic as the seed prints it (eq. 3.23 without the velocity term).
+Cubic seed_cubic(double q0, double v0, double qf, double vf, double tf) {
+  Cubic c;
+  c.tf = tf;
+  c.a0 = q0;
+  c.a1 = v0;
+  c.a2 = 3.0 * (qf - q0) / (tf * tf);
+  c.a3 = -2.0 * (qf - q0) / (tf * tf * tf) + (vf + v0) / (tf * tf);
+  return c;
+}
+
+TEST(Cubic, BoundaryConditions316To319) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> q(-3.0, 3.0);
+  std::uniform_real_distribution<double> v(-5.0, 5.0);
+  std::uniform_real_distribution<double> t(0.002, 0.05);
+  for (int i = 0; i < 10000; ++i) {
+    const double q0 = q(rng), qf = q(rng), v0 = v(rng), vf = v(rng), tf = t(rng);
+    const Cubic c = make_cubic(q0, v0, qf, vf, tf);
+    const CubicSample s0 = eval(c, 0.0);
+    const CubicSample s1 = eval(c, tf);
+    ASSERT_NEAR(s0.q, q0, 1e-12);   // 3.16
+    ASSERT_NEAR(s1.q, qf, 1e-9);    // 3.17
+    ASSERT_NEAR(s0.qd, v0, 1e-12);  // 3.18
+    ASSERT_NEAR(s1.qd, vf, 1e-8);   // 3.19
+  }
+}
+
+TEST(Cubic, SeedEquation323MissesTheEndPointByTheVelocityTerm) {
+  // The check above must be able to fail: with the printed a2 the end point is off by
+  // exactly (2 v0 + vf) tf, as C3.md states.
+  const double q0 = 0.1, v0 = 1.0, qf = 0.3, vf = 0.5, tf = 0.01;
+  const Cubic bad = seed_cubic(q0, v0, qf, vf, tf);
+  EXPECT_NEAR(eval(bad, tf).q - qf, (2.0 * v0 + vf) * tf, 1e-12);
+  EXPECT_GT(std::fabs(eval(bad, tf).q - qf), 1e-3);
+  const Cubic good = make_cubic(q0, v0, qf, vf, tf);
+  EXPECT_NEAR(eval(good, tf).q, qf, 1e-12);
+  // Zero velocities: both agree (why the erratum hides in rest-to-rest tests).
+  EXPECT_NEAR(eval(seed_cubic(q0, 0, qf, 0, tf), tf / 3).q, eval(make_cubic(q0, 0, qf, 0, tf), tf / 3).q,
+              1e-12);
+}
+
+TEST(Cubic, EvaluationClampsTime) {
+  const Cubic c = make_cubic(0.0, 0.0, 1.0, 0.0, 0.01);
+  EXPECT_DOUBLE_EQ(eval(c, -1.0).q, 0.0);
+  EXPECT_NEAR(eval(c, 1.0).q, 1.0, 1e-12);
+}
+
+constexpr std::int64_t kTick = 100'000;
+
+TEST(ArmInterpolator, ContinuousAcrossSegments) {
+  ArmInterpolator ip;
+  JointVec q{}, qd{};
+  ip.reset(q);
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> dq(-0.02, 0.02);
+  std::uniform_real_distribution<double> v(-1.0, 1.0);
+  std::int64_t now = 0;
+  JointVec prev_q = q;
+  JointVec prev_qd{};
+  for (int seg = 0; seg < 200; ++seg) {
+    JointVec qf{}, vf{};
+    for (std::size_t j = 0; j < 6; ++j) {
+      qf[j] = prev_q[j] + dq(rng);
+      vf[j] = v(rng);
+    }
+    // Start each new segment from the current state, mid-way through the previous one
+    // (targets arrive at irregular times).
+    ip.start_segment(now, prev_q, prev_qd, qf, vf, 0.009);
+    const int ticks = 60 + seg % 50;
+    for (int k = 0; k < ticks; ++k) {
+      JointVec qn{}, qdn{};
+      ip.sample(now, qn, qdn);
+      for (std::size_t j = 0; j < 6; ++j) {
+        // Position continuity: a step of at most |qd| dt + O(dt^2).
+        ASSERT_LE(std::fabs(qn[j] - prev_q[j]), (std::fabs(prev_qd[j]) + 50.0 * 1e-4) * 1e-4 + 1e-7)
+            << "seg " << seg << " tick " << k;
+        // Velocity continuity: bounded change per tick (finite acceleration).
+        ASSERT_LE(std::fabs(qdn[j] - prev_qd[j]), 0.2) << "seg " << seg << " tick " << k;
+      }
+      prev_q = qn;
+      prev_qd = qdn;
+      now += kTick;
+    }
+  }
+}
+
+TEST(ArmInterpolator, NoTargetMeansBoundedRampThenHold) {
+  InterpolatorConfig cfg;
+  ArmInterpolator ip(cfg);
+  JointVec q0{}, v0{}, qf{}, vf{};
+  for (std::size_t j = 0; j < 6; ++j) {
+    qf[j] = 0.01;
+    vf[j] = 2.0;  // ends fast: without a new target it must not run away
+  }
+  ip.start_segment(0, q0, v0, qf, vf, 0.01);
+  JointVec q{}, qd{};
+  std::int64_t now = 0;
+  double max_q = 0.0;
+  for (int k = 0; k < 20000; ++k) {  // 2 s
+    ip.sample(now, q, qd);
+    max_q = std::max(max_q, q[0]);
+    now += kTick;
+  }
+  EXPECT_EQ(ip.phase(), SegmentPhase::kHold);
+  EXPECT_EQ(qd[0], 0.0);
+  // Extra travel after the segment end is v^2 / (2 a): 4 / 50 = 0.08 rad.
+  const double bound = 0.01 + 2.0 * 2.0 / (2.0 * cfg.hold_decel[0]) + 1e-6;
+  EXPECT_LE(max_q, bound);
+  EXPECT_NEAR(q[0], bound, 1e-3);
+}
+
+TEST(ArmInterpolator, DurationIsClamped) {
+  InterpolatorConfig cfg;
+  ArmInterpolator ip(cfg);
+  JointVec z{}, one{};
+  one.fill(1.0);
+  ip.start_segment(0, z, z, one, z, 10.0);  // a 10 s gap is spread over max_segment_s
+  JointVec q{}, qd{};
+  ip.sample(static_cast<std::int64_t>(cfg.max_segment_s * 1e9), q, qd);
+  EXPECT_NEAR(q[0], 1.0, 1e-9);
+  EXPECT_EQ(InterpolatorConfig{}.validate(), nullptr);
+  InterpolatorConfig bad;
+  bad.max_segment_s = 0.001;
+  EXPECT_NE(bad.validate(), nullptr);
+}
+
+}  // namespace
+}  // namespace c3::rt

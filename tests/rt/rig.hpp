@@ -1,0 +1,125 @@
+// Test rig: a Controller on a MockBus or SimBus, simulated time, synthetic hand frames.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "c3/hal/mock_bus.hpp"
+#include "c3/hal/sim_bus.hpp"
+#include "c3/rt/controller.hpp"
+#include "c3/test/alloc_guard.hpp"
+
+namespace c3::rt::test_rig {
+
+inline std::array<double, cfg::kJoints> home_all() {
+  std::array<double, cfg::kJoints> q{};
+  const JointVec h = default_home_q();
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t j = 0; j < 6; ++j) q[a * 6 + j] = h[j];
+  }
+  return q;
+}
+
+struct Hands {
+  bool left = true;
+  bool right = true;
+  comms::Vec3d left_mm{-80.0, 220.0, 0.0};
+  comms::Vec3d right_mm{80.0, 220.0, 0.0};
+  comms::Vec3d vel_mm_s{};
+  std::int32_t left_id = 1;
+  std::int32_t right_id = 2;
+};
+
+struct Rig {
+  explicit Rig(bool sim = false, ControllerConfig c = default_controller_config()) : cfg(c) {
+    if (sim) {
+      hal::SimBusConfig sc;
+      sc.initial_q = home_all();
+      sc.enable_delay_s = 0.002;
+      simbus = std::make_unique<hal::SimBus>(sc);
+      bus = simbus.get();
+    } else {
+      mock = std::make_unique<hal::MockBus>();
+      mock->set_positions(home_all());
+      bus = mock.get();
+    }
+    (void)bus->open();
+    ctl = std::make_unique<Controller>(cfg, *bus);
+  }
+
+  void tick(const TickTiming& t = {}) {
+    {
+      c3::test::NoAllocGuard g;
+      ctl->rt_step(now, t);
+    }
+    now += cfg.period_ns;
+  }
+
+  comms::HandFrame frame(const Hands& h) {
+    comms::HandFrame f;
+    f.timestamp_ns = now;
+    f.sequence = ++seq;
+    f.hands[0].present = h.left;
+    f.hands[0].tracking_id = h.left_id;
+    f.hands[0].palm_position_mm = h.left_mm;
+    f.hands[0].palm_velocity_mm_s = h.vel_mm_s;
+    f.hands[0].confidence = 1.0F;
+    f.hands[1].present = h.right;
+    f.hands[1].tracking_id = h.right_id;
+    f.hands[1].palm_position_mm = h.right_mm;
+    f.hands[1].palm_velocity_mm_s = h.vel_mm_s;
+    f.hands[1].confidence = 1.0F;
+    return f;
+  }
+
+  void deliver(const Hands& h) {
+    const comms::HandFrame f = frame(h);
+    c3::test::NoAllocGuard g;
+    ctl->ik_process(f, now);
+  }
+
+  // Runs `ms` of simulated time with a frame every frame_ns (hands or none).
+  void run_ms(double ms, const Hands* h, std::int64_t frame_ns = 10'000'000) {
+    const std::int64_t end = now + static_cast<std::int64_t>(ms * 1e6);
+    while (now < end) {
+      if (h != nullptr && now >= next_frame_ns) {
+        deliver(*h);
+        next_frame_ns = now + frame_ns;
+      }
+      tick();
+    }
+  }
+
+  // Ticks until the state is s (or max_ticks); returns ticks taken, -1 if never.
+  int ticks_until(State s, int max_ticks, const Hands* h = nullptr, std::int64_t frame_ns = 10'000'000) {
+    for (int i = 0; i < max_ticks; ++i) {
+      if (ctl->state() == s) return i;
+      if (h != nullptr && now >= next_frame_ns) {
+        deliver(*h);
+        next_frame_ns = now + frame_ns;
+      }
+      tick();
+    }
+    return ctl->state() == s ? max_ticks : -1;
+  }
+
+  void to_teleop() {
+    ASSERT_EQ(ctl->servo_on(), CommandStatus::kOk);
+    ASSERT_GE(ticks_until(State::kStandby, 1000), 0);
+    Hands h;
+    ASSERT_GE(ticks_until(State::kTeleop, 2000, &h), 0);
+  }
+
+  ControllerConfig cfg;
+  std::unique_ptr<hal::MockBus> mock;
+  std::unique_ptr<hal::SimBus> simbus;
+  hal::ServoBus* bus = nullptr;
+  std::unique_ptr<Controller> ctl;
+  std::int64_t now = 1'000'000'000;
+  std::int64_t next_frame_ns = 0;
+  std::uint64_t seq = 0;
+};
+
+}  // namespace c3::rt::test_rig
