@@ -1,1 +1,17 @@
-c3_add_gtest(test_kin SOURCES c3_model_test.cpp LIBS c3::kin)
+# Kinematics tests (label unit) and the kinematics benchmark.
+# Orocos KDL is a test- and benchmark-only reference (C3.md). Code that links it must not
+# be built with -march=native: Debian's KDL is built without AVX.
+set(_kin_tests
+  c3_model_test.cpp
+  fk_test.cpp
+  ik_test.cpp
+)
+c3_add_gtest(test_kin SOURCES ${_kin_tests} LIBS c3::kin)
+target_include_directories(test_kin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+if(orocos_kdl_FOUND)
+  target_link_libraries(test_kin PRIVATE ${orocos_kdl_LIBRARIES})
+  target_compile_definitions(test_kin PRIVATE C3_HAVE_KDL=1)
+else()
+  message(WARNING "orocos_kdl not found: the KDL comparison tests are skipped")
+  target_compile_definitions(test_kin PRIVATE C3_HAVE_KDL=0)
+endif()

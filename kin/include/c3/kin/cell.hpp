@@ -48,7 +48,7 @@ struct CellModel {
 
 // Builds the cell from a validated config; both arms get `arm_model` (give each its own
 // tool afterwards if they differ).
-CellModel make_cell(const CellConfig& cfg, const ArmModel& arm_model) noexcept;
+CellModel make_cell(const CellConfig& config, const ArmModel& arm_model) noexcept;
 inline CellModel make_default_cell() noexcept {
   return make_cell(CellConfig{}, c3_default_model());
 }

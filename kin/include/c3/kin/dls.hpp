@@ -69,7 +69,7 @@ struct DlsOutput {
 
 class DlsSolver {
  public:
-  DlsSolver(const ArmModel& model, const DlsConfig& cfg) noexcept;
+  DlsSolver(const ArmModel& model, const DlsConfig& config) noexcept;
 
   // twist = (v; w) of the TCP in the base frame (m/s, rad/s), at joints q.
   [[nodiscard]] Result<DlsOutput, DlsStatus> solve(const JointArray& q,

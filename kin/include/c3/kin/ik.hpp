@@ -21,7 +21,9 @@
 //   wrist    (|sin q5| < kWristSingularEps): J4 is kept at q_ref[3] (flip branch: q_ref[3]
 //            +- pi) and J6 takes the whole rotation about the aligned axes;
 //   shoulder (r_wc < kShoulderSingularEps m): J1 is kept at q_ref[0] (back branch: +- pi);
-//   elbow    (reach within kReachEps of a2 + d4): the two elbow branches coincide.
+//   elbow    (|cos q3| < kElbowSingularEps, arm stretched): the two elbow branches
+//            coincide; both are returned. A wrist centre up to kReachEps (relative, on the
+//            cosine of the elbow angle) beyond reach is solved as the stretched arm.
 // Targets beyond reach (wrist centre farther than a2 + d4 from the J2 axis, or closer than
 // |a2 - d4|) give no candidates for that shoulder branch.
 //
@@ -55,6 +57,7 @@ inline constexpr std::size_t kIkBranches = 8;
 inline constexpr double kWristSingularEps = 1e-9;     // |sin q5| below: wrist-singular
 inline constexpr double kShoulderSingularEps = 1e-9;  // m, r_wc below: shoulder-singular
 inline constexpr double kReachEps = 1e-9;             // relative, on cos(elbow angle)
+inline constexpr double kElbowSingularEps = 1e-6;     // |cos q3| below: elbow-singular
 
 // Flags in IkResult::singular.
 inline constexpr std::uint8_t kSingularWrist = 1U << 0U;

@@ -103,8 +103,8 @@ struct MappedTarget {
 
 class HandMapper {
  public:
-  // `cfg` must be valid. The mapper keeps copies; it does not reference cfg or cell.
-  HandMapper(const MapperConfig& cfg, const CellModel& cell, cfg::Arm arm) noexcept;
+  // `config` must be valid. The mapper keeps copies; it references neither argument.
+  HandMapper(const MapperConfig& config, const CellModel& cell, cfg::Arm arm) noexcept;
 
   // Engage: reference hand sample and the arm's TCP pose (base frame) at this instant.
   [[nodiscard]] MapStatus capture(const HandInput& hand, const Pose& tcp_ref) noexcept;

@@ -70,7 +70,7 @@ struct SelectionDiagnostics {
 
 class BranchSelector {
  public:
-  BranchSelector(const ArmModel& model, const SelectorConfig& cfg) noexcept;
+  BranchSelector(const ArmModel& model, const SelectorConfig& config) noexcept;
 
   // Chooses among ik.candidates for a segment of `segment_duration` seconds starting at
   // q_now (the joints at the start of the segment: the last commanded target).

@@ -1,0 +1,35 @@
+#include "c3/kin/cell.hpp"
+
+#include <cmath>
+
+namespace c3::kin {
+
+ConfigError CellConfig::validate() const noexcept {
+  if (!std::isfinite(separation) || separation <= 0.2 || separation > 3.0) {
+    return ConfigError::bad("cell.separation", "must be in (0.2, 3] m");
+  }
+  if (!std::isfinite(mount_z) || std::abs(mount_z) > 10.0) {
+    return ConfigError::bad("cell.mount_z", "must be finite, |mount_z| <= 10 m");
+  }
+  return ConfigError::none();
+}
+
+Mat3 ceiling_mount_rotation() noexcept {
+  Mat3 r;
+  r << 1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0;  // RotX(pi), exact
+  return r;
+}
+
+CellModel make_cell(const CellConfig& config, const ArmModel& arm_model) noexcept {
+  CellModel cell;
+  cell.arm[cfg::index(cfg::Arm::kLeft)] = arm_model;
+  cell.arm[cfg::index(cfg::Arm::kRight)] = arm_model;
+  const Mat3 r = ceiling_mount_rotation();
+  cell.world_from_base[cfg::index(cfg::Arm::kLeft)] =
+      Pose{r, Vec3{0.0, +0.5 * config.separation, config.mount_z}};
+  cell.world_from_base[cfg::index(cfg::Arm::kRight)] =
+      Pose{r, Vec3{0.0, -0.5 * config.separation, config.mount_z}};
+  return cell;
+}
+
+}  // namespace c3::kin

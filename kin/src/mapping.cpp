@@ -1,0 +1,210 @@
+#include "c3/kin/mapping.hpp"
+
+#include <cmath>
+
+#include "c3/kin/orientation.hpp"
+
+namespace c3::kin {
+
+namespace {
+
+Vec3 vec(const std::array<double, 3>& a) noexcept {
+  return Vec3{a[0], a[1], a[2]};
+}
+
+bool finite(const HandInput& h) noexcept {
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!std::isfinite(h.palm_position_mm[i]) || !std::isfinite(h.palm_velocity_mm_s[i]) ||
+        !std::isfinite(h.palm_normal[i]) || !std::isfinite(h.direction[i])) {
+      return false;
+    }
+  }
+  return true;
+}
+
+bool valid_box(const Box& b) noexcept {
+  return b.lo.allFinite() && b.hi.allFinite() && (b.lo.array() < b.hi.array()).all();
+}
+
+// The seed's manipulator frame M from the device frame L (eq. 3.11-3.13 without the
+// scale): x_M = x_L, y_M = -z_L, z_M = y_L.
+Mat3 m_from_device() noexcept {
+  Mat3 p;
+  p << 1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0;
+  return p;
+}
+
+// World from M: x_M = robot's right = -y_W, y_M = robot's forward = +x_W, z_M = up = +z_W.
+Mat3 world_from_m() noexcept {
+  Mat3 r;
+  r << 0.0, 1.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.0;
+  return r;
+}
+
+void zero_masked(Vec3& v, std::uint8_t mask) noexcept {
+  for (int i = 0; i < 3; ++i) {
+    if ((mask & (1U << static_cast<unsigned>(i))) != 0U) {
+      v[i] = 0.0;
+    }
+  }
+}
+
+}  // namespace
+
+const char* to_string(MapMode m) noexcept {
+  switch (m) {
+    case MapMode::kMirror: return "mirror";
+    case MapMode::kDirect: return "direct";
+  }
+  return "?";
+}
+
+const char* to_string(MapStatus s) noexcept {
+  switch (s) {
+    case MapStatus::kOk: return "ok";
+    case MapStatus::kInvalidInput: return "invalid hand sample";
+    case MapStatus::kNoReference: return "no reference captured";
+    case MapStatus::kReferenceOutsideBox: return "arm TCP outside its safe box at capture";
+  }
+  return "?";
+}
+
+cfg::Hand hand_for_arm(MapMode mode, cfg::Arm arm) noexcept {
+  const bool left_arm = arm == cfg::Arm::kLeft;
+  if (mode == MapMode::kMirror) {
+    return left_arm ? cfg::Hand::kRight : cfg::Hand::kLeft;
+  }
+  return left_arm ? cfg::Hand::kLeft : cfg::Hand::kRight;
+}
+
+Mat3 base_from_device(MapMode mode, const Pose& world_from_base) noexcept {
+  Mat3 s = Mat3::Identity();
+  if (mode == MapMode::kMirror) {
+    s(0, 0) = -1.0;  // the lateral axis of M
+  }
+  return world_from_base.R.transpose() * world_from_m() * s * m_from_device();
+}
+
+ConfigError MapperConfig::validate() const noexcept {
+  if (mode != MapMode::kMirror && mode != MapMode::kDirect) {
+    return ConfigError::bad("mapping.mode", "must be mirror or direct");
+  }
+  if (!valid_box(interaction_box_mm[cfg::index(cfg::Hand::kLeft)])) {
+    return ConfigError::bad("mapping.interaction_box.left", "need finite lo < hi on every axis");
+  }
+  if (!valid_box(interaction_box_mm[cfg::index(cfg::Hand::kRight)])) {
+    return ConfigError::bad("mapping.interaction_box.right", "need finite lo < hi on every axis");
+  }
+  if (!valid_box(safe_box[cfg::index(cfg::Arm::kLeft)])) {
+    return ConfigError::bad("mapping.safe_box.left", "need finite lo < hi on every axis");
+  }
+  if (!valid_box(safe_box[cfg::index(cfg::Arm::kRight)])) {
+    return ConfigError::bad("mapping.safe_box.right", "need finite lo < hi on every axis");
+  }
+  if (!std::isfinite(orientation_scale) || orientation_scale < 0.0 || orientation_scale > 2.0) {
+    return ConfigError::bad("mapping.orientation_scale", "must be in [0, 2]");
+  }
+  if (!std::isfinite(max_sample_gap_s) || max_sample_gap_s <= 0.0 || max_sample_gap_s > 1.0) {
+    return ConfigError::bad("mapping.max_sample_gap_s", "must be in (0, 1] s");
+  }
+  if (!std::isfinite(max_angular_rate) || max_angular_rate <= 0.0 || max_angular_rate > 100.0) {
+    return ConfigError::bad("mapping.max_angular_rate", "must be in (0, 100] rad/s");
+  }
+  return ConfigError::none();
+}
+
+HandMapper::HandMapper(const MapperConfig& config, const CellModel& cell, cfg::Arm arm) noexcept
+    : cfg_(config), arm_(arm), hand_(hand_for_arm(config.mode, arm)) {
+  box_mm_ = cfg_.interaction_box_mm[cfg::index(hand_)];
+  safe_ = cfg_.safe_box[cfg::index(arm_)];
+  A_ = base_from_device(cfg_.mode, cell.base(arm_));
+  // Eq. 3.11-3.13: device axis j spans the safe box along the base axis it maps onto.
+  const Vec3 box_m = box_mm_.size() * 1e-3;
+  const Vec3 safe = safe_.size();
+  for (int j = 0; j < 3; ++j) {
+    Eigen::Index i = 0;
+    A_.col(j).cwiseAbs().maxCoeff(&i);
+    k_[j] = safe[i] / box_m[j];
+  }
+  G_ = A_ * k_.asDiagonal() * 1e-3;
+}
+
+void HandMapper::reset() noexcept {
+  has_ref_ = false;
+}
+
+MapStatus HandMapper::capture(const HandInput& hand, const Pose& tcp_ref) noexcept {
+  if (!finite(hand) || !tcp_ref.t.allFinite() || !is_rotation(tcp_ref.R)) {
+    return MapStatus::kInvalidInput;
+  }
+  const auto r = hand_rotation(vec(hand.palm_normal), vec(hand.direction));
+  if (!r.ok()) {
+    return MapStatus::kInvalidInput;
+  }
+  constexpr double kTol = 1e-9;  // m: a TCP on the box surface is inside
+  if (!Box{safe_.lo.array() - kTol, safe_.hi.array() + kTol}.contains(tcp_ref.t)) {
+    return MapStatus::kReferenceOutsideBox;
+  }
+  Vec3 h = vec(hand.palm_position_mm);
+  (void)box_mm_.clamp(h);
+  hand_ref_mm_ = h;
+  hand_R_ref_ = r.value();
+  tcp_ref_ = tcp_ref;
+  prev_R_ = r.value();
+  prev_t_ns_ = hand.timestamp_ns;
+  has_ref_ = true;
+  return MapStatus::kOk;
+}
+
+Result<MappedTarget, MapStatus> HandMapper::map(const HandInput& hand) noexcept {
+  if (!has_ref_) {
+    return MapStatus::kNoReference;
+  }
+  if (!finite(hand)) {
+    return MapStatus::kInvalidInput;
+  }
+  const auto r = hand_rotation(vec(hand.palm_normal), vec(hand.direction));
+  if (!r.ok()) {
+    return MapStatus::kInvalidInput;
+  }
+  const Mat3& R_now = r.value();
+
+  MappedTarget out;
+  Vec3 h = vec(hand.palm_position_mm);
+  out.hand_clamped = box_mm_.clamp(h);
+  Vec3 p = tcp_ref_.t + G_ * (h - hand_ref_mm_);
+  out.target_clamped = safe_.clamp(p);
+  out.pose.t = p;
+
+  const double s = cfg_.orientation_enabled ? cfg_.orientation_scale : 0.0;
+  if (s != 0.0) {
+    const Mat3 rel = scale_rotation(relative_rotation(R_now, hand_R_ref_), s);
+    out.pose.R = rotation_in(A_, rel) * tcp_ref_.R;
+  } else {
+    out.pose.R = tcp_ref_.R;
+  }
+
+  // Linear: the derivative of the position map; nothing moves along a clamped axis.
+  Vec3 v_dev = vec(hand.palm_velocity_mm_s);
+  zero_masked(v_dev, out.hand_clamped);
+  Vec3 v = G_ * v_dev;
+  zero_masked(v, out.target_clamped);
+  // Angular: the tracker gives none; difference consecutive orientations.
+  Vec3 w = Vec3::Zero();
+  const double dt = static_cast<double>(hand.timestamp_ns - prev_t_ns_) * 1e-9;
+  if (s != 0.0 && dt > 0.0 && dt <= cfg_.max_sample_gap_s) {
+    Vec3 w_dev = rotation_log(R_now * prev_R_.transpose()) / dt;
+    const double n = w_dev.norm();
+    if (n > cfg_.max_angular_rate) {
+      w_dev *= cfg_.max_angular_rate / n;
+    }
+    w = s * angular_velocity_in(A_, w_dev);
+  }
+  out.twist.head<3>() = v;
+  out.twist.tail<3>() = w;
+  prev_R_ = R_now;
+  prev_t_ns_ = hand.timestamp_ns;
+  return out;
+}
+
+}  // namespace c3::kin

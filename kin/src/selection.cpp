@@ -1,0 +1,144 @@
+#include "c3/kin/selection.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+
+namespace c3::kin {
+
+const char* to_string(SelectStatus s) noexcept {
+  switch (s) {
+    case SelectStatus::kOk: return "ok";
+    case SelectStatus::kInvalidInput: return "invalid input";
+    case SelectStatus::kNoValidCandidate: return "no valid candidate";
+    case SelectStatus::kUnreachable: return "no candidate reachable within the segment";
+  }
+  return "?";
+}
+
+ConfigError SelectorConfig::validate() const noexcept {
+  if (!std::isfinite(speed_fraction) || speed_fraction <= 0.0 || speed_fraction > 1.0) {
+    return ConfigError::bad("selector.speed_fraction", "must be in (0, 1]");
+  }
+  if (!std::isfinite(sum_weight) || sum_weight < 0.0 || sum_weight > 10.0) {
+    return ConfigError::bad("selector.sum_weight", "must be in [0, 10]");
+  }
+  if (!std::isfinite(hysteresis_s) || hysteresis_s < 0.0 || hysteresis_s > 1.0) {
+    return ConfigError::bad("selector.hysteresis_s", "must be in [0, 1] s");
+  }
+  if (!std::isfinite(hysteresis_ratio) || hysteresis_ratio < 0.0 || hysteresis_ratio >= 1.0) {
+    return ConfigError::bad("selector.hysteresis_ratio", "must be in [0, 1)");
+  }
+  return ConfigError::none();
+}
+
+BranchSelector::BranchSelector(const ArmModel& model, const SelectorConfig& config) noexcept
+    : cfg_(config) {
+  for (std::size_t i = 0; i < kDof; ++i) {
+    inv_qd_max_[i] = 1.0 / model.limits.qd_max[i];
+  }
+}
+
+void BranchSelector::reset() noexcept {
+  has_branch_ = false;
+  branch_ = 0;
+  diag_ = SelectionDiagnostics{};
+}
+
+void BranchSelector::seed(std::uint8_t branch) noexcept {
+  branch_ = static_cast<std::uint8_t>(branch & (kIkBranches - 1));
+  has_branch_ = true;
+}
+
+Result<Selection, SelectStatus> BranchSelector::select(const IkResult& ik, const JointArray& q_now,
+                                                       double segment_duration) noexcept {
+  diag_ = SelectionDiagnostics{};
+  const bool q_ok =
+      std::all_of(q_now.begin(), q_now.end(), [](double v) { return std::isfinite(v); });
+  if (!q_ok || !std::isfinite(segment_duration) || segment_duration <= 0.0) {
+    diag_.status = SelectStatus::kInvalidInput;
+    return diag_.status;
+  }
+
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::array<double, kIkBranches> best_cost{};
+  std::array<double, kIkBranches> best_time{};
+  std::array<std::size_t, kIkBranches> best_idx{};
+  best_cost.fill(kInf);
+  const double t_allowed = cfg_.speed_fraction * segment_duration;
+  double fastest = kInf;
+  unsigned n_valid = 0;
+  unsigned n_reach = 0;
+
+  for (std::size_t k = 0; k < ik.candidates.size(); ++k) {
+    const IkCandidate& c = ik.candidates[k];
+    if (!c.valid) {
+      continue;
+    }
+    ++n_valid;
+    double t_max = 0.0;
+    double t_sum = 0.0;
+    for (std::size_t i = 0; i < kDof; ++i) {
+      const double t = std::abs(c.q[i] - q_now[i]) * inv_qd_max_[i];
+      t_max = std::max(t_max, t);
+      t_sum += t;
+    }
+    fastest = std::min(fastest, t_max);
+    if (!(t_max <= t_allowed)) {
+      continue;
+    }
+    ++n_reach;
+    const double cost = t_max + cfg_.sum_weight * t_sum;
+    const std::size_t b = c.branch & (kIkBranches - 1);
+    if (cost < best_cost[b]) {
+      best_cost[b] = cost;
+      best_time[b] = t_max;
+      best_idx[b] = k;
+    }
+  }
+
+  diag_.n_valid = static_cast<std::uint8_t>(n_valid);
+  diag_.n_reachable = static_cast<std::uint8_t>(n_reach);
+  diag_.fastest_time = n_valid > 0 ? fastest : 0.0;
+  if (n_valid == 0) {
+    diag_.status = SelectStatus::kNoValidCandidate;
+    return diag_.status;
+  }
+  if (n_reach == 0) {
+    diag_.status = SelectStatus::kUnreachable;
+    return diag_.status;
+  }
+
+  std::size_t best = 0;
+  for (std::size_t b = 1; b < kIkBranches; ++b) {
+    if (best_cost[b] < best_cost[best]) {
+      best = b;
+    }
+  }
+  std::size_t chosen = best;
+  if (has_branch_ && best != branch_ && best_cost[branch_] < kInf) {
+    const double kept = best_cost[branch_];
+    const double challenger = best_cost[best];
+    const bool clearly_better =
+        challenger < kept - cfg_.hysteresis_s && challenger < (1.0 - cfg_.hysteresis_ratio) * kept;
+    if (!clearly_better) {
+      chosen = branch_;
+      diag_.held_by_hysteresis = true;
+    }
+  }
+
+  Selection s;
+  s.index = best_idx[chosen];
+  s.q = ik.candidates[s.index].q;
+  s.branch = static_cast<std::uint8_t>(chosen);
+  s.required_time = best_time[chosen];
+  s.cost = best_cost[chosen];
+  s.branch_changed = has_branch_ && chosen != branch_;
+  branch_ = static_cast<std::uint8_t>(chosen);
+  has_branch_ = true;
+  diag_.status = SelectStatus::kOk;
+  return s;
+}
+
+}  // namespace c3::kin
