@@ -185,6 +185,7 @@ void Controller::handle_commands(std::int64_t now_ns) noexcept {
       case CommandKind::kInjectFault: inject_fault_ = true; break;
       case CommandKind::kNone: accepted = false; break;
     }
+    status_dirty_ = true;
     if (accepted) {
       ++st_.commands_accepted;
       emit(now_ns, EventKind::kCommand, kBothArms, static_cast<double>(c.kind),
@@ -410,7 +411,8 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     (void)rt_tel_.try_push(t);
   }
 
-  if (tick_ % cfg_.status_every_ticks == 0 || st_.state != state_) {
+  if (tick_ % cfg_.status_every_ticks == 0 || st_.state != state_ || status_dirty_) {
+    status_dirty_ = false;
     st_.tick = tick_;
     st_.t_ns = now_ns;
     st_.state = state_;

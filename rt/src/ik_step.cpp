@@ -70,6 +70,9 @@ const char* IkStepConfig::validate() const noexcept {
   if (!(nominal_segment_s > 0.0 && nominal_segment_s < 1.0)) {
     return "ik.nominal_segment_s: must be in (0, 1) s";
   }
+  if (!(catch_up_segment_s >= nominal_segment_s && catch_up_segment_s <= 10.0)) {
+    return "ik.catch_up_segment_s: must be in [nominal_segment_s, 10] s";
+  }
   if (max_hold_failures < 0 || max_hold_failures > 10000) {
     return "ik.max_hold_failures: must be in [0, 10000]";
   }
@@ -220,7 +223,13 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       }
       kin::IkResult ik;
       (void)kin::solve_ik(model_, mt.pose, s.q_last, ik);
-      const auto sel = selector_[a].select(ik, s.q_last, seg);
+      auto sel = selector_[a].select(ik, s.q_last, seg);
+      if (!sel.ok() && sel.error() == kin::SelectStatus::kUnreachable) {
+        // A jump the joints cannot make within one frame (the hand moved faster than the
+        // arm can follow): keep the branch the joints can reach soonest; the interpolator
+        // and the supervisor cap the speed, so the arm follows as fast as it may.
+        sel = selector_[a].select(ik, s.q_last, cfg_.catch_up_segment_s);
+      }
       if (!sel.ok()) {
         ok = false;
         ++s.counters.ik_failures;

@@ -10,3 +10,11 @@ c3_add_gtest(test_rt_controller SOURCES controller_test.cpp LIBS c3::rt)
 c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3::rt TIMEOUT 1200)
 c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")
 c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
+
+# The buses and the event sink are polymorphic classes compiled without RTTI (RT flags);
+# UBSan's vptr check in the test code would need their typeinfo.
+if(C3_SANITIZE MATCHES "undefined")
+  foreach(t test_rt_unit test_rt_controller test_rt_adversarial test_rt_handoff)
+    target_compile_options(${t} PRIVATE -fno-sanitize=vptr)
+  endforeach()
+endif()

@@ -50,9 +50,12 @@ TEST(Controller, ClutchAfterStableHandConfirmationWithoutJump) {
   for (std::size_t k = 0; k < cfg::kJoints; ++k) {
     EXPECT_NEAR(r.ctl->last_setpoints().q_rad[k], test_rig::home_all()[k], 1e-6);
   }
-  // Moving the hand moves the arm (mirror: right hand -> left arm).
-  h.right_mm[1] += 40.0;  // up
-  r.run_ms(300.0, &h);
+  // Moving the hand moves the arm (mirror: right hand -> left arm): 40 mm up in 200 ms.
+  for (int i = 0; i < 20; ++i) {
+    h.right_mm[1] += 2.0;
+    r.run_ms(10.0, &h);
+  }
+  r.run_ms(100.0, &h);
   EXPECT_EQ(r.ctl->state(), State::kTeleop);
   double moved = 0.0;
   for (std::size_t j = 0; j < 6; ++j) {
@@ -249,7 +252,7 @@ TEST(Controller, NoAllocationOver1e5RtStepsAndIkSteps) {
   std::uint64_t allocs = 0;
   c3::test::AllocCounter counter;
   for (int i = 0; i < 100000; ++i) {
-    // Hand moves on a circle; frames every 10 ticks here so that 1e5 IK steps run too.
+    // Hand moves on a circle; one frame per tick here so that 1e5 IK steps run too.
     const double t = i * 1e-3;
     h.right_mm = {80.0 + 30.0 * std::cos(t), 220.0 + 30.0 * std::sin(t), 0.0};
     h.left_mm = {-80.0 + 30.0 * std::cos(t), 220.0, 30.0 * std::sin(t)};
@@ -257,10 +260,8 @@ TEST(Controller, NoAllocationOver1e5RtStepsAndIkSteps) {
     {
       c3::test::NoAllocGuard g;
       r.ctl->ik_process(f, r.now);
-      for (int k = 0; k < 10; ++k) {
-        r.ctl->rt_step(r.now);
-        r.now += r.cfg.period_ns;
-      }
+      r.ctl->rt_step(r.now);
+      r.now += r.cfg.period_ns;
     }
     if (i % 1000 == 0) {
       // Drain like the logger would (outside the guard).

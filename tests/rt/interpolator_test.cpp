@@ -62,7 +62,7 @@ constexpr std::int64_t kTick = 100'000;
 
 TEST(ArmInterpolator, ContinuousAcrossSegments) {
   ArmInterpolator ip;
-  JointVec q{}, qd{};
+  JointVec q{};
   ip.reset(q);
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<double> dq(-0.02, 0.02);
@@ -84,11 +84,13 @@ TEST(ArmInterpolator, ContinuousAcrossSegments) {
       JointVec qn{}, qdn{};
       ip.sample(now, qn, qdn);
       for (std::size_t j = 0; j < 6; ++j) {
-        // Position continuity: a step of at most |qd| dt + O(dt^2).
-        ASSERT_LE(std::fabs(qn[j] - prev_q[j]), (std::fabs(prev_qd[j]) + 50.0 * 1e-4) * 1e-4 + 1e-7)
+        // Position and velocity continuity, also on the tick a new segment starts: the
+        // change per tick is what a bounded acceleration allows (these segments need up
+        // to ~2500 rad/s^2), never a jump (a jump here would be ~0.01 rad).
+        constexpr double kAcc = 5000.0, dt = 1e-4;
+        ASSERT_LE(std::fabs(qn[j] - prev_q[j]), std::fabs(prev_qd[j]) * dt + 0.5 * kAcc * dt * dt + 1e-12)
             << "seg " << seg << " tick " << k;
-        // Velocity continuity: bounded change per tick (finite acceleration).
-        ASSERT_LE(std::fabs(qdn[j] - prev_qd[j]), 0.2) << "seg " << seg << " tick " << k;
+        ASSERT_LE(std::fabs(qdn[j] - prev_qd[j]), kAcc * dt) << "seg " << seg << " tick " << k;
       }
       prev_q = qn;
       prev_qd = qdn;

@@ -39,7 +39,7 @@ JointVec home() {
   return default_home_q();
 }
 
-struct Run {
+struct DriveResult {
   std::array<JointVec, 2> q_prev{};
   std::array<JointVec, 2> qd_prev{};
   double max_v_ratio = 0.0;
@@ -53,8 +53,8 @@ struct Run {
 
 // Steps the supervisor `ticks` times toward `want` and checks velocity/accel/range on
 // every tick from the outputs alone (finite differences).
-Run drive(Supervisor& s, const std::array<JointVec, 2>& want, int ticks, Recorder* rec = nullptr) {
-  Run r;
+DriveResult drive(Supervisor& s, const std::array<JointVec, 2>& want, int ticks, Recorder* rec = nullptr) {
+  DriveResult r;
   const double dt = s.config().period_s;
   const JointCaps& c = s.caps();
   for (std::size_t a = 0; a < 2; ++a) r.q_prev[a] = s.cmd(a).q, r.qd_prev[a] = s.cmd(a).qd;
@@ -62,7 +62,7 @@ Run drive(Supervisor& s, const std::array<JointVec, 2>& want, int ticks, Recorde
     SupervisorResult res;
     {
       test::NoAllocGuard g;
-      res = s.step(k, k * 100'000, want, rec);
+      res = s.step(k, std::int64_t{k} * 100'000, want, rec);
     }
     r.any_fault |= res.fault != FaultReason::kNone;
     r.any_stop |= res.stop_request;
@@ -103,7 +103,7 @@ TEST(Supervisor, AccelerationCapFromRest) {
   std::array<JointVec, 2> want{home(), home()};
   want[0][3] += 1.0;  // a 1 rad jump on J4 in one tick
   Recorder rec;
-  const Run r = drive(s, want, 1, &rec);
+  const DriveResult r = drive(s, want, 1, &rec);
   EXPECT_NEAR(s.cmd(0).qd[3], s.caps().a_max[3] * 1e-4, 1e-9);
   EXPECT_LE(r.max_a_ratio, 1.0 + 1e-9);
   EXPECT_TRUE(r.flags & kSupAcc);
@@ -117,7 +117,7 @@ TEST(Supervisor, VelocityCap) {
   ASSERT_EQ(s.reset_arm(0, home(), true), FaultReason::kNone);
   std::array<JointVec, 2> want{home(), home()};
   want[0][5] += 6.0;  // J6 far away
-  const Run r = drive(s, want, 3000);
+  const DriveResult r = drive(s, want, 3000);
   EXPECT_LE(r.max_v_ratio, 1.0 + 1e-9);
   EXPECT_GT(r.max_v_ratio, 0.999);  // it does reach the cap
   EXPECT_LE(r.max_a_ratio, 1.0 + 1e-9);
@@ -129,7 +129,7 @@ TEST(Supervisor, RangeWithBrakingDistance) {
   ASSERT_EQ(s.reset_arm(0, home(), true), FaultReason::kNone);
   std::array<JointVec, 2> want{home(), home()};
   want[0][3] = 10.0;  // far beyond J4's +200 deg
-  const Run r = drive(s, want, 20000);
+  const DriveResult r = drive(s, want, 20000);
   EXPECT_LE(r.max_a_ratio, 1.0 + 1e-9);  // it braked within the acceleration cap
   EXPECT_LE(s.cmd(0).q[3], s.caps().q_hi[3] + 1e-9);
   EXPECT_NEAR(s.cmd(0).q[3], s.caps().q_hi[3], 1e-3);  // and it got there
@@ -137,7 +137,7 @@ TEST(Supervisor, RangeWithBrakingDistance) {
   EXPECT_TRUE(r.flags & kSupRange);
   // The lower side too.
   want[0][3] = -10.0;
-  const Run r2 = drive(s, want, 30000);
+  const DriveResult r2 = drive(s, want, 30000);
   EXPECT_GE(s.cmd(0).q[3], s.caps().q_lo[3] - 1e-9);
   EXPECT_LE(r2.max_a_ratio, 1.0 + 1e-9);
 }
@@ -145,13 +145,14 @@ TEST(Supervisor, RangeWithBrakingDistance) {
 TEST(Supervisor, TcpSpeedCap) {
   SafetyConfig cfg = base_config();
   cfg.zones = {};
+  cfg.tcp_speed_max = 0.8;  // J1 at its cap moves the tool tip at ~1.2 m/s in this pose
   Supervisor s(cfg);
   JointVec q = home();
   q[2] = 0.0;  // forearm forward: long lever about J1
   ASSERT_EQ(s.reset_arm(0, q, true), FaultReason::kNone);
   std::array<JointVec, 2> want{q, home()};
   want[0][0] -= 1.2;  // swing J1 outward at full speed
-  const Run r = drive(s, want, 3000);
+  const DriveResult r = drive(s, want, 3000);
   EXPECT_TRUE(r.flags & kSupTcp);
   EXPECT_LE(r.max_tcp, cfg.tcp_speed_max * 1.02);
   EXPECT_LE(r.max_a_ratio, 1.0 + 1e-9);
@@ -164,7 +165,7 @@ TEST(Supervisor, ForbiddenZoneIsNeverEntered) {
   std::array<JointVec, 2> want{home(), home()};
   want[0][0] = 90 * kDeg;  // left arm J1 straight at the right arm: inside zone 0
   Recorder rec;
-  const Run r = drive(s, want, 10000, &rec);
+  const DriveResult r = drive(s, want, 10000, &rec);
   EXPECT_TRUE(r.flags & kSupBrakeZone);
   EXPECT_TRUE(r.flags & kSupPredictZone);
   EXPECT_TRUE(r.any_stop);
@@ -190,7 +191,7 @@ TEST(Supervisor, InterArmDistanceKeepsTheMinimum) {
   std::array<JointVec, 2> want{home(), home()};
   want[0][0] = 90 * kDeg;   // left arm toward the right one
   want[1][0] = -90 * kDeg;  // right arm toward the left one
-  const Run r = drive(s, want, 10000);
+  const DriveResult r = drive(s, want, 10000);
   EXPECT_TRUE(r.flags & kSupBrakeDistance);
   EXPECT_TRUE(r.any_stop);
   EXPECT_FALSE(r.any_fault);
@@ -208,7 +209,7 @@ TEST(Supervisor, CellBox) {
   std::array<JointVec, 2> want{home(), home()};
   want[0][1] = 60 * kDeg;  // swing the upper arm: the tool goes down and out
   want[0][2] = -40 * kDeg;
-  const Run r = drive(s, want, 10000);
+  const DriveResult r = drive(s, want, 10000);
   EXPECT_TRUE(r.flags & (kSupBrakeBox | kSupPredictBox));
   EXPECT_FALSE(r.any_fault);
   for (std::size_t i = kShoulder; i < kLinkPointCount; ++i) {
@@ -252,7 +253,7 @@ TEST(Supervisor, OrdinaryMotionIsNotClipped) {
       want[1][j] += 0.1 * (1.0 - std::cos(2 * std::numbers::pi * 1.0 * t));
     }
     want[1][0] = -want[1][0];
-    const SupervisorResult r = s.step(k, k * 100'000, want, nullptr);
+    const SupervisorResult r = s.step(k, std::int64_t{k} * 100'000, want, nullptr);
     flags |= r.flags;
     for (std::size_t j = 0; j < 6; ++j) {
       ASSERT_NEAR(s.cmd(0).q[j], want[0][j], 1e-9) << k;

@@ -235,6 +235,7 @@ class Controller {
   std::int64_t power_req_ns_ = 0;
   bool engaged_ = false;
   bool segment_pending_ = false;
+  bool status_dirty_ = false;
   std::int64_t reset_req_ns_ = 0;
   JointTarget last_target_{};
   bool have_target_ = false;

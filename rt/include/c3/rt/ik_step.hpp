@@ -8,8 +8,10 @@
 //   IK         kin::solve_ik (all branches) -> kin::BranchSelector (reachable within the
 //              segment, hysteresis) -> end velocity by kin::DlsSolver (damped J^-1)
 //   output     JointTarget {q_f, qd_f, segment = measured frame interval, epoch}
-// An IK/selection failure repeats the previous target at zero end velocity (hold) for up
-// to max_hold_failures frames, then the arm's target is invalid (the RT task stops it).
+// A target no branch reaches within one frame is selected again over catch_up_segment_s
+// (the arm then follows at its capped speed). An IK/selection failure repeats the
+// previous target at zero end velocity (hold) for up to max_hold_failures frames, then the
+// arm's target is invalid (the RT task stops it).
 //
 // Units: mm and mm/s in (HandFrame), m, rad, rad/s, s out. RT safety: process() is
 // noexcept and allocation-free (fixed-size Eigen only). Errors: IkArmStatus per arm.
@@ -42,6 +44,9 @@ struct IkStepConfig {
   double end_velocity_gain = 1.0;           // [0, 1.5] on the DLS end velocity
   double nominal_segment_s = 0.010;         // first frame's interval (no previous frame)
   std::int32_t max_hold_failures = 10;      // consecutive IK failures tolerated (hold)
+  // Selection horizon for a target no branch reaches within one frame (s): such a jump is
+  // followed at the capped speed on the branch reachable within this time.
+  double catch_up_segment_s = 0.5;
   [[nodiscard]] const char* validate() const noexcept;
 };
 
