@@ -1,9 +1,45 @@
-# c3_comms: the hand-frame types and hand-offs the RT side uses. RT flags.
-# (Parsers and network clients that need exceptions go into a separate host target.)
+# c3_comms: the hand-frame types, the validator and the mailboxes the RT side uses. RT flags:
+# no exceptions, no RTTI, no allocation on the read paths.
 add_library(c3_comms STATIC
   src/hand_frame.cpp
+  src/validator.cpp
+  src/mailbox.cpp
+  src/shm_mailbox.cpp
 )
 add_library(c3::comms ALIAS c3_comms)
 target_include_directories(c3_comms PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(c3_comms PUBLIC c3::core)
 c3_rt_target(c3_comms)
+
+# c3_comms_io: the host-side inputs (Leap WebSocket client, recordings, UDP, the threaded
+# sources and their spec strings). Exceptions allowed inside (nlohmann-json, Boost.Beast);
+# never linked into an RT path. Debian packages: nlohmann-json3-dev, libboost-dev,
+# libsodium-dev, zlib1g-dev.
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+
+add_library(c3_comms_io STATIC
+  src/io/leap_json.cpp
+  src/io/recording.cpp
+  src/io/udp.cpp
+  src/io/input_source.cpp
+  src/io/replay_source.cpp
+  src/io/leap_client.cpp
+  src/io/net_sources.cpp
+  src/io/source_spec.cpp
+)
+add_library(c3::comms_io ALIAS c3_comms_io)
+target_include_directories(c3_comms_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(c3_comms_io
+  PUBLIC c3::comms PkgConfig::SODIUM Threads::Threads
+  PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB)
+c3_host_target(c3_comms_io)
+
+if(C3_FUZZ)
+  # Coverage instrumentation for the parsers the fuzz targets drive (tests/comms/).
+  target_compile_options(c3_comms PRIVATE -fsanitize=fuzzer-no-link)
+  target_compile_options(c3_comms_io PRIVATE -fsanitize=fuzzer-no-link)
+endif()

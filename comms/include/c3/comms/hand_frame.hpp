@@ -30,6 +30,10 @@ struct HandSample {
   float pinch_strength = 0.0F;        // 0 .. 1
   float confidence = 0.0F;            // 0 .. 1
   std::uint8_t extended_fingers = 0;  // count of extended fingers, 0..5 (0 if unknown)
+  // Acquisition epoch, set by the validator: 0 = never seen; it increases whenever this
+  // hand's track starts anew (new tracking id, left/right swap, stream gap or reconnect),
+  // so a consumer that skips frames still sees that the clutch must re-capture.
+  std::uint32_t acquisition = 0;
 };
 
 struct HandFrame {

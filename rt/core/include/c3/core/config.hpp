@@ -59,6 +59,11 @@ inline constexpr std::size_t kEventRingCapacity = 1U << 10;
 inline constexpr std::size_t kTargetQueueCapacity = 8;      // IK task -> RT task
 inline constexpr std::size_t kHandFrameQueueCapacity = 16;  // input -> IK task
 
+// --- Hand input ----------------------------------------------------------------------
+// Hands one tracker frame may carry into validation (more is a malformed frame); two of
+// them can be used (left, right), the rest exist so that "two hands of one type" is seen.
+inline constexpr std::size_t kMaxCandidateHands = 4;
+
 // --- CAN -----------------------------------------------------------------------------
 inline constexpr std::size_t kMaxCanBuses = 4;
 inline constexpr std::size_t kCanRxBatch = 64;  // frames drained per RT tick and bus

@@ -1,0 +1,45 @@
+// FrameCandidate: one tracker frame as a parser produced it, before validation. Every
+// input (Leap JSON, UDP datagram, shared memory) fills one of these; the FrameValidator
+// (validator.hpp) turns it into a HandFrame or rejects it.
+//
+// Units: as HandFrame (mm, mm/s, unit vectors, 0..1), source time in the tracker's us.
+// Values are doubles so that a value out of float range is still seen as out of range.
+// RT safety: plain data, safe anywhere.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "c3/comms/hand_frame.hpp"
+#include "c3/core/config.hpp"
+
+namespace c3::comms {
+
+enum class HandType : std::uint8_t { kLeft = 0, kRight = 1, kUnknown = 2 };
+
+const char* to_string(HandType t) noexcept;  // "left" / "right" / "unknown"
+
+struct CandidateHand {
+  HandType type = HandType::kUnknown;
+  std::int32_t tracking_id = -1;
+  Vec3d palm_position_mm{};
+  Vec3d palm_velocity_mm_s{};
+  Vec3d palm_normal{};
+  Vec3d direction{};
+  double grab_strength = 0.0;
+  double pinch_strength = 0.0;
+  double confidence = 1.0;
+  std::int32_t extended_fingers = -1;  // -1: unknown (no finger data in the message)
+  // An upstream validator's acquisition epoch (shared memory from a bridge), 0 if none:
+  // when it changes, the hand is treated as re-acquired.
+  std::uint32_t acquisition_hint = 0;
+};
+
+struct FrameCandidate {
+  std::int64_t source_timestamp_us = 0;  // tracker clock
+  std::int64_t source_frame_id = 0;      // tracker frame id
+  std::uint8_t hand_count = 0;           // valid entries in hands
+  std::array<CandidateHand, cfg::kMaxCandidateHands> hands{};
+};
+
+}  // namespace c3::comms

@@ -1,0 +1,45 @@
+// ReplaySource: plays a .v6.jsonl(.gz) recording through the same parser and validator as
+// the live client, at the recorded timing (optionally sped up) or as fast as possible,
+// once or in a loop. Each loop continues the source clock, frame ids and tracking ids
+// (ids + loops * 1000), so the validator sees a continuous stream in which the hands are
+// re-acquired at the start of every loop (the clutch re-captures; no jump).
+//
+// For deterministic batch simulation use load_recording() (recording.hpp) instead: the
+// mailbox here keeps only the newest frame.
+//
+// Host only (target c3_comms_io).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "c3/comms/input_source.hpp"
+
+namespace c3::comms {
+
+struct ReplayConfig {
+  bool loop = false;
+  // Recorded timing divided by speed (2 = twice as fast). Ignored when fast is set.
+  double speed = 1.0;
+  bool fast = false;  // as fast as possible (host timestamps are then the publish times)
+  // Returns an empty string when valid, else "input.replay.<key>: <reason>".
+  [[nodiscard]] std::string validate() const;
+};
+
+class ReplaySource final : public InputSource {
+ public:
+  ReplaySource(std::string path, const ReplayConfig& config, const ValidatorConfig& validation);
+  ~ReplaySource() override;
+
+ protected:
+  bool prepare(std::string* error) override;
+  void run(std::stop_token st) override;
+
+ private:
+  std::string path_;
+  ReplayConfig cfg_;
+  std::vector<std::string> lines_;
+};
+
+}  // namespace c3::comms

@@ -1,0 +1,196 @@
+// FrameValidator: the one stateful check every hand-frame source runs before a frame may
+// reach the controller. It turns a FrameCandidate (candidate.hpp) into a HandFrame, or
+// rejects it, and counts every rejection with its reason.
+//
+// What is rejected whole-frame and what per hand (docs/inputs.md has the full table):
+//  - whole frame (nothing is published): timestamps going backwards, repeating or jumping,
+//    an interval shorter than min_interval_us, a smoothed frame rate outside
+//    [min_rate_hz, max_rate_hz], a frame id that does not increase, host time going back.
+//    A clock that really restarted (tracker restart, replay loop) is followed again after
+//    resync_frames consistent frames: the last of them is accepted as a new stream.
+//  - per hand (that hand is published as absent, the other hand is kept): NaN/inf, values
+//    out of range, normal or direction not unit or not perpendicular, strengths out of
+//    0..1, low confidence, bad finger count or tracking id, unknown type, two hands of one
+//    type, two hands with one id, a left/right swap, a position jump faster than
+//    max_speed_mm_s. A jump that persists for resync_frames frames is taken as a new track.
+//  - accepted with a new acquisition epoch (HandSample::acquisition, so the clutch
+//    re-captures): a changed tracking id, the frame after a swap, a gap longer than
+//    gap_interval_us, a resync, an explicit mark_discontinuity() (reconnect).
+//
+// Units: as HandFrame; config times in us of the tracker clock, speeds mm/s.
+// RT safety: validate() and every other member is noexcept, allocation-free and lock-free;
+// it runs on the input thread. counters() may be called from any thread (relaxed atomics).
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+
+#include "c3/comms/candidate.hpp"
+#include "c3/comms/hand_frame.hpp"
+
+namespace c3::comms {
+
+enum class RejectReason : std::uint8_t {
+  kNone = 0,
+  // whole frame
+  kTimestampBackwards,
+  kTimestampRepeated,
+  kTimestampJump,
+  kIntervalTooShort,
+  kRateOutOfRange,
+  kFrameIdNotIncreasing,
+  kHostTimeBackwards,
+  // per hand
+  kNonFinite,
+  kPositionOutOfRange,
+  kVelocityOutOfRange,
+  kNormalNotUnit,
+  kDirectionNotUnit,
+  kNotPerpendicular,
+  kStrengthOutOfRange,
+  kLowConfidence,
+  kFingerCountOutOfRange,
+  kBadTrackingId,
+  kUnknownHandType,
+  kDuplicateHandType,
+  kDuplicateTrackingId,
+  kHandSwap,
+  kPositionJump,
+  kCount
+};
+
+inline constexpr std::size_t kRejectReasonCount = static_cast<std::size_t>(RejectReason::kCount);
+
+const char* to_string(RejectReason r) noexcept;  // snake_case name, e.g. "timestamp_backwards"
+bool is_whole_frame(RejectReason r) noexcept;    // true for the frame-level reasons
+
+struct ValidatorConfig {
+  // Palm position box in the device frame, mm (Leap's useful range is ~600 mm).
+  Vec3d position_min_mm{-800.0, -100.0, -800.0};
+  Vec3d position_max_mm{800.0, 1000.0, 800.0};
+  // Hand speed, mm/s: bound on |palmVelocity| and on the speed implied by two positions.
+  double max_speed_mm_s = 5000.0;
+  // Added to max_speed_mm_s * dt before a position change counts as a jump, mm.
+  double jump_slack_mm = 30.0;
+  // | |v| - 1 | for palmNormal and direction (recordings: < 1e-6).
+  double unit_tolerance = 1e-3;
+  // |normal . direction| (recordings: < 2e-6).
+  double perpendicular_tolerance = 1e-2;
+  // A hand below this confidence is dropped; 0 disables (Leap's confidence is advisory).
+  double min_confidence = 0.0;
+  // Shortest accepted interval between frames, us (500 Hz).
+  std::int64_t min_interval_us = 2'000;
+  // A longer interval is a gap: the frame is accepted and both hands re-acquired, us.
+  std::int64_t gap_interval_us = 100'000;
+  // A longer interval (or any step backwards) is a clock jump: rejected until resync, us.
+  std::int64_t max_jump_us = 1'000'000;
+  // Smoothed frame rate bounds, Hz, checked once rate_window frames have been seen.
+  double min_rate_hz = 15.0;
+  double max_rate_hz = 300.0;
+  std::int32_t rate_window = 16;  // frames; smoothing constant of the rate estimate
+  // Consistent frames after which a jumped clock or a jumped hand is followed, >= 1.
+  std::int32_t resync_frames = 3;
+
+  // Returns nullptr when valid, else "input.validation.<key>: <reason>".
+  [[nodiscard]] const char* validate() const noexcept;
+};
+
+// Snapshot of the validator's counters (plain data).
+struct ValidatorCounters {
+  std::uint64_t frames_in = 0;
+  std::uint64_t frames_accepted = 0;
+  std::uint64_t frames_rejected = 0;
+  std::uint64_t hands_accepted = 0;
+  std::uint64_t hands_rejected = 0;
+  std::array<std::uint64_t, kRejectReasonCount> by_reason{};  // frame and hand rejections
+  std::uint64_t acquisitions = 0;     // acquisition epochs started (both hands)
+  std::uint64_t gaps = 0;             // intervals > gap_interval_us
+  std::uint64_t resyncs = 0;          // clock resyncs after a jump
+  std::uint64_t discontinuities = 0;  // mark_discontinuity() calls
+  double rate_hz = 0.0;               // smoothed frame rate (0 until known)
+
+  [[nodiscard]] std::uint64_t rejected(RejectReason r) const noexcept {
+    return by_reason[static_cast<std::size_t>(r)];
+  }
+};
+
+struct Verdict {
+  bool accepted = false;
+  RejectReason frame_reason = RejectReason::kNone;  // why the whole frame was rejected
+  std::uint8_t hands_rejected = 0;                  // hands dropped from an accepted frame
+};
+
+class FrameValidator {
+ public:
+  explicit FrameValidator(const ValidatorConfig& config = {}) noexcept;
+
+  // Checks c against the stream so far. On acceptance out holds the frame (hands by
+  // type: [0] left, [1] right, acquisition epochs set), with out.timestamp_ns =
+  // host_time_ns and out.sequence one more than the previous accepted frame's; on
+  // rejection out is left unchanged. host_time_ns must be CLOCK_MONOTONIC-like.
+  Verdict validate(const FrameCandidate& c, std::int64_t host_time_ns, HandFrame& out) noexcept;
+
+  // The stream restarts (reconnect, new file): timing starts afresh and the next frame's
+  // hands start new acquisition epochs. Sequence numbers keep increasing.
+  void mark_discontinuity() noexcept;
+
+  [[nodiscard]] ValidatorCounters counters() const noexcept;
+  [[nodiscard]] const ValidatorConfig& config() const noexcept { return cfg_; }
+
+  // Stateless per-hand field check (finite, ranges, unit, perpendicular, strengths,
+  // fingers, id, type); kNone when the fields are sound.
+  static RejectReason check_hand(const CandidateHand& h, const ValidatorConfig& cfg) noexcept;
+  // The same check on the present hands of a published frame (used by the shm reader).
+  static RejectReason check_frame(const HandFrame& f, const ValidatorConfig& cfg) noexcept;
+
+ private:
+  struct Track {
+    std::int32_t id = -1;  // last accepted tracking id (-1: none)
+    Vec3d position_mm{};
+    std::int64_t ts_us = 0;
+    std::uint32_t epoch = 0;
+    std::uint32_t hint = 0;
+    std::int32_t jumps = 0;
+    bool has_reference = false;  // position_mm/ts_us hold an accepted sample
+    bool force_new = false;      // next accepted sample starts a new epoch
+  };
+
+  RejectReason check_timing(const FrameCandidate& c, bool& discontinuity) noexcept;
+  void count(RejectReason r) noexcept;
+  static void bump(std::atomic<std::uint64_t>& c) noexcept {
+    c.store(c.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+  }
+
+  ValidatorConfig cfg_;
+  // timing state
+  bool have_base_ = false;
+  std::int64_t last_ts_us_ = 0;
+  std::int64_t last_frame_id_ = 0;
+  std::int64_t last_host_ns_ = 0;
+  bool have_host_ = false;
+  double interval_ema_us_ = 0.0;
+  std::int32_t intervals_seen_ = 0;
+  std::int32_t pending_count_ = 0;
+  std::int64_t pending_ts_us_ = 0;
+  std::int64_t pending_frame_id_ = 0;
+  bool discontinuity_pending_ = false;
+  std::uint64_t sequence_ = 0;
+  std::array<Track, cfg::kHands> tracks_{};
+
+  // counters (single writer: this validator; read from any thread)
+  std::atomic<std::uint64_t> frames_in_{0};
+  std::atomic<std::uint64_t> frames_accepted_{0};
+  std::atomic<std::uint64_t> frames_rejected_{0};
+  std::atomic<std::uint64_t> hands_accepted_{0};
+  std::atomic<std::uint64_t> hands_rejected_{0};
+  std::array<std::atomic<std::uint64_t>, kRejectReasonCount> by_reason_{};
+  std::atomic<std::uint64_t> acquisitions_{0};
+  std::atomic<std::uint64_t> gaps_{0};
+  std::atomic<std::uint64_t> resyncs_{0};
+  std::atomic<std::uint64_t> discontinuities_{0};
+  std::atomic<double> rate_hz_{0.0};
+};
+
+}  // namespace c3::comms

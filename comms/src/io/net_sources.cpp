@@ -1,0 +1,295 @@
+#include "c3/comms/net_sources.hpp"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstring>
+#include <thread>
+
+namespace c3::comms {
+
+// --- UDP --------------------------------------------------------------------------------
+
+std::string UdpReceiverConfig::validate() const {
+  in6_addr a6{};
+  in_addr a4{};
+  if (inet_pton(AF_INET, bind_address.c_str(), &a4) != 1 &&
+      inet_pton(AF_INET6, bind_address.c_str(), &a6) != 1) {
+    return "input.udp.bind_address: \"" + bind_address + "\" is not a numeric IPv4/IPv6 address";
+  }
+  if (allow.empty()) {
+    return "input.udp.allow: must list at least one address (nobody could send)";
+  }
+  AllowList probe;
+  std::string err;
+  for (const std::string& a : allow) {
+    if (!probe.add(a, &err)) {
+      return err;
+    }
+  }
+  if (max_clock_skew_ms < 0 || max_clock_skew_ms > 3'600'000) {
+    return "input.udp.max_clock_skew_ms: must be in [0, 3600000] (0 disables)";
+  }
+  if (stall_timeout_ms < 10 || stall_timeout_ms > 600'000) {
+    return "input.udp.stall_timeout_ms: must be in [10, 600000]";
+  }
+  return {};
+}
+
+UdpSource::UdpSource(std::uint16_t port, const UdpReceiverConfig& config,
+                     const ValidatorConfig& validation)
+    : InputSource("udp:" + std::to_string(port), validation), port_(port), cfg_(config) {}
+
+UdpSource::UdpSource(std::uint16_t port, const UdpKey& key, const UdpReceiverConfig& config,
+                     const ValidatorConfig& validation)
+    : InputSource("udp:" + std::to_string(port), validation),
+      port_(port),
+      cfg_(config),
+      key_(key) {}
+
+UdpSource::~UdpSource() {
+  stop();
+  if (fd_ >= 0) {
+    ::close(fd_);
+  }
+}
+
+bool UdpSource::prepare(std::string* error) {
+  if (std::string bad = cfg_.validate(); !bad.empty()) {
+    *error = bad;
+    return false;
+  }
+  if (!key_) {
+    if (cfg_.key_file.empty()) {
+      *error = "input.udp.key_file: required (a file with the 32-byte pre-shared key)";
+      return false;
+    }
+    UdpKey k;
+    if (!load_udp_key(cfg_.key_file, k, error)) {
+      *error = "input.udp.key_file: " + *error;
+      return false;
+    }
+    key_ = k;
+  }
+  AllowList allow;
+  for (const std::string& a : cfg_.allow) {
+    (void)allow.add(a, nullptr);  // validated above
+  }
+  receiver_.emplace(*key_, std::move(allow), cfg_.sender_id, cfg_.max_clock_skew_ms * 1000);
+
+  sockaddr_storage ss{};
+  socklen_t len = 0;
+  int family = AF_INET;
+  if (auto* in4 = reinterpret_cast<sockaddr_in*>(&ss);
+      inet_pton(AF_INET, cfg_.bind_address.c_str(), &in4->sin_addr) == 1) {
+    in4->sin_family = AF_INET;
+    in4->sin_port = htons(port_);
+    len = sizeof(sockaddr_in);
+  } else {
+    auto* in6 = reinterpret_cast<sockaddr_in6*>(&ss);
+    (void)inet_pton(AF_INET6, cfg_.bind_address.c_str(), &in6->sin6_addr);
+    in6->sin6_family = AF_INET6;
+    in6->sin6_port = htons(port_);
+    len = sizeof(sockaddr_in6);
+    family = AF_INET6;
+  }
+  fd_ = ::socket(family, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd_ < 0) {
+    *error = std::string("udp socket: ") + std::strerror(errno);
+    return false;
+  }
+  if (family == AF_INET6) {
+    const int off = 0;
+    (void)setsockopt(fd_, IPPROTO_IPV6, IPV6_V6ONLY, &off, sizeof(off));
+  }
+  // A short receive timeout lets the thread notice stop requests and stalls.
+  timeval tv{};
+  tv.tv_usec = 20'000;
+  (void)setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  if (::bind(fd_, reinterpret_cast<sockaddr*>(&ss), len) != 0) {
+    *error =
+        "udp bind " + cfg_.bind_address + ":" + std::to_string(port_) + ": " + std::strerror(errno);
+    ::close(fd_);
+    fd_ = -1;
+    return false;
+  }
+  sockaddr_storage bound{};
+  socklen_t blen = sizeof(bound);
+  if (getsockname(fd_, reinterpret_cast<sockaddr*>(&bound), &blen) == 0) {
+    const auto p = bound.ss_family == AF_INET ? reinterpret_cast<sockaddr_in*>(&bound)->sin_port
+                                              : reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port;
+    bound_port_.store(ntohs(p));
+  }
+  update([](SourceStatus& s) { ++s.connects; });
+  return true;
+}
+
+void UdpSource::run(std::stop_token st) {
+  set_state(SourceState::kConnecting);
+  std::array<std::uint8_t, kUdpMaxDatagramBytes + 1> buf{};
+  auto last_ok = std::chrono::steady_clock::now();
+  bool stalled = false;
+  bool streaming = false;
+  while (!st.stop_requested()) {
+    sockaddr_storage from{};
+    socklen_t from_len = sizeof(from);
+    const ssize_t n = ::recvfrom(fd_, buf.data(), buf.size(), MSG_TRUNC,
+                                 reinterpret_cast<sockaddr*>(&from), &from_len);
+    const auto now = std::chrono::steady_clock::now();
+    if (n < 0) {
+      if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
+        set_error(std::string("udp recv: ") + std::strerror(errno));
+      }
+    } else {
+      const std::int64_t host_ns = monotonic_now_ns();
+      const auto real_len = static_cast<std::size_t>(n);
+      const std::size_t have = real_len < buf.size() ? real_len : buf.size();
+      FrameCandidate c;
+      const DatagramStatus ds = receiver_->process(
+          reinterpret_cast<const sockaddr*>(&from), from_len,
+          std::span<const std::uint8_t>(buf.data(), have), real_len, unix_now_us(), c);
+      update([&](SourceStatus& s) {
+        ++s.messages;
+        s.datagrams = receiver_->counts();
+      });
+      if (ds == DatagramStatus::kOk) {
+        last_ok = now;
+        if (stalled || !streaming) {
+          stalled = false;
+          streaming = true;
+          set_state(SourceState::kStreaming);
+        }
+        submit(c, host_ns);
+      }
+    }
+    const auto quiet_ms =
+        std::chrono::duration_cast<std::chrono::milliseconds>(now - last_ok).count();
+    if (streaming && !stalled && quiet_ms > cfg_.stall_timeout_ms) {
+      stalled = true;
+      update([](SourceStatus& s) {
+        ++s.stalls;
+        s.state = SourceState::kStalled;
+      });
+    }
+  }
+}
+
+// --- shared memory ----------------------------------------------------------------------
+
+std::string ShmInputConfig::validate() const {
+  if (open_retry_ms < 1 || open_retry_ms > 60'000) {
+    return "input.shm.open_retry_ms: must be in [1, 60000]";
+  }
+  if (stall_timeout_ms < 10 || stall_timeout_ms > 600'000) {
+    return "input.shm.stall_timeout_ms: must be in [10, 600000]";
+  }
+  return {};
+}
+
+ShmSource::ShmSource(std::string name, const ShmInputConfig& config,
+                     const ValidatorConfig& validation)
+    : InputSource("shm:" + name, validation),
+      name_(std::move(name)),
+      cfg_(config),
+      validation_(validation) {}
+
+ShmSource::~ShmSource() {
+  stop();
+}
+
+bool ShmSource::prepare(std::string* error) {
+  if (std::string bad = cfg_.validate(); !bad.empty()) {
+    *error = bad;
+    return false;
+  }
+  char obj[208];
+  if (!shm_object_name(name_.c_str(), obj, sizeof(obj))) {
+    *error = "shm name \"" + name_ + "\": " + to_string(ShmStatus::kBadName);
+    return false;
+  }
+  return true;
+}
+
+void ShmSource::run(std::stop_token st) {
+  ShmMailboxReader reader(validation_);
+  std::uint64_t after = 0;
+  auto last_frame = std::chrono::steady_clock::now();
+  bool stalled = false;
+  while (!st.stop_requested()) {
+    if (!reader.is_open()) {
+      set_state(SourceState::kConnecting);
+      const ShmStatus os = reader.open(name_.c_str());
+      if (os != ShmStatus::kOk) {
+        set_error("shm " + name_ + ": " + to_string(os));
+        set_state(SourceState::kBackoff);
+        std::this_thread::sleep_for(std::chrono::milliseconds(cfg_.open_retry_ms));
+        continue;
+      }
+      after = 0;
+      stream_reset();
+      update([](SourceStatus& s) { ++s.connects; });
+      last_frame = std::chrono::steady_clock::now();
+      stalled = false;
+    }
+    HandFrame f;
+    const WaitStatus ws = reader.wait_next(after, 20'000'000, f);
+    const auto now = std::chrono::steady_clock::now();
+    if (ws == WaitStatus::kOk) {
+      after = f.sequence;
+      last_frame = now;
+      if (stalled) {
+        stalled = false;
+      }
+      update([](SourceStatus& s) { ++s.messages; });
+      set_state(SourceState::kStreaming);
+      FrameCandidate c;
+      c.source_timestamp_us = f.source_timestamp_us;
+      c.source_frame_id = f.source_frame_id;
+      for (std::size_t s = 0; s < cfg::kHands; ++s) {
+        const HandSample& h = f.hands[s];
+        if (!h.present) {
+          continue;
+        }
+        CandidateHand& ch = c.hands[c.hand_count++];
+        ch.type = s == cfg::index(cfg::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
+        ch.tracking_id = h.tracking_id;
+        ch.palm_position_mm = h.palm_position_mm;
+        ch.palm_velocity_mm_s = h.palm_velocity_mm_s;
+        ch.palm_normal = h.palm_normal;
+        ch.direction = h.direction;
+        ch.grab_strength = static_cast<double>(h.grab_strength);
+        ch.pinch_strength = static_cast<double>(h.pinch_strength);
+        ch.confidence = static_cast<double>(h.confidence);
+        ch.extended_fingers = h.extended_fingers;
+        ch.acquisition_hint = h.acquisition;
+      }
+      // The bridge's receive time is this host's CLOCK_MONOTONIC too, and closer to the
+      // tracker than ours.
+      submit(c, f.timestamp_ns);
+      continue;
+    }
+    if (ws == WaitStatus::kClosed || ws == WaitStatus::kCorrupt) {
+      set_error("shm " + name_ + ": " +
+                (ws == WaitStatus::kClosed ? "writer closed or exited" : "region corrupt"));
+      update([](SourceStatus& s) { ++s.disconnects; });
+      reader.close();
+      set_state(SourceState::kBackoff);
+      continue;
+    }
+    const auto quiet_ms =
+        std::chrono::duration_cast<std::chrono::milliseconds>(now - last_frame).count();
+    if (!stalled && quiet_ms > cfg_.stall_timeout_ms) {
+      stalled = true;
+      update([](SourceStatus& s) {
+        ++s.stalls;
+        s.state = SourceState::kStalled;
+      });
+    }
+  }
+}
+
+}  // namespace c3::comms

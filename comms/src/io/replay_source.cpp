@@ -1,0 +1,128 @@
+#include "c3/comms/replay_source.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <mutex>
+
+#include "c3/comms/recording.hpp"
+
+namespace c3::comms {
+
+namespace {
+
+// Offsets applied per loop to keep the replayed stream continuous and its tracks new.
+constexpr std::int32_t kLoopIdOffset = 1000;
+
+std::int32_t loop_id(std::int32_t id, std::uint64_t loop) {
+  const std::int64_t shifted =
+      static_cast<std::int64_t>(id) + static_cast<std::int64_t>(loop % 1'000'000) * kLoopIdOffset;
+  return static_cast<std::int32_t>(shifted % 2'000'000'000);
+}
+
+}  // namespace
+
+std::string ReplayConfig::validate() const {
+  if (!fast && !(speed > 0.0 && speed <= 1000.0 && std::isfinite(speed))) {
+    return "input.replay.speed: must be in (0, 1000]";
+  }
+  return {};
+}
+
+ReplaySource::ReplaySource(std::string path, const ReplayConfig& config,
+                           const ValidatorConfig& validation)
+    : InputSource("replay:" + path, validation), path_(std::move(path)), cfg_(config) {}
+
+ReplaySource::~ReplaySource() {
+  stop();
+}
+
+bool ReplaySource::prepare(std::string* error) {
+  if (std::string bad = cfg_.validate(); !bad.empty()) {
+    *error = bad;
+    return false;
+  }
+  set_state(SourceState::kConnecting);
+  std::string why;
+  if (read_lines(path_, lines_, &why) != LoadStatus::kOk) {
+    *error = why;
+    return false;
+  }
+  update([](SourceStatus& s) { ++s.connects; });
+  return true;
+}
+
+void ReplaySource::run(std::stop_token st) {
+  // First pass: parse every line once (the file is small), keep the frames.
+  std::vector<FrameCandidate> frames;
+  frames.reserve(lines_.size());
+  ParsedMessage msg;
+  for (const std::string& line : lines_) {
+    if (line.find_first_not_of(" \t") == std::string::npos) {
+      continue;
+    }
+    update([](SourceStatus& s) { ++s.messages; });
+    const ParseStatus ps = parse_leap_message(line, msg);
+    if (ps != ParseStatus::kOk) {
+      count_parse_error(ps);
+      continue;
+    }
+    if (msg.kind == MessageKind::kVersion) {
+      update([&](SourceStatus& s) {
+        s.protocol_version = msg.version;
+        s.service_version = msg.service_version;
+      });
+    } else if (msg.kind == MessageKind::kFrame) {
+      frames.push_back(msg.frame);
+    }
+  }
+  lines_.clear();
+  if (frames.empty()) {
+    set_error(path_ + ": no frames");
+    set_state(SourceState::kFailed);
+    return;
+  }
+  set_state(SourceState::kStreaming);
+
+  std::mutex mu;
+  std::condition_variable_any cv;
+  const std::int64_t first_us = frames.front().source_timestamp_us;
+  const std::int64_t span_us = frames.back().source_timestamp_us - first_us;
+  const std::int64_t id_span = frames.back().source_frame_id - frames.front().source_frame_id;
+  // One typical interval between the last frame of a loop and the first of the next.
+  const std::int64_t gap_us =
+      frames.size() > 1 ? span_us / static_cast<std::int64_t>(frames.size() - 1) : 10'000;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::uint64_t loop = 0; !st.stop_requested(); ++loop) {
+    const std::int64_t loop_us = static_cast<std::int64_t>(loop) * (span_us + gap_us);
+    for (const FrameCandidate& f0 : frames) {
+      if (st.stop_requested()) {
+        return;
+      }
+      FrameCandidate f = f0;
+      if (loop > 0) {
+        f.source_timestamp_us += loop_us;
+        f.source_frame_id += static_cast<std::int64_t>(loop) * (id_span + 1);
+        for (std::size_t i = 0; i < f.hand_count; ++i) {
+          f.hands[i].tracking_id = loop_id(f.hands[i].tracking_id, loop);
+        }
+      }
+      if (!cfg_.fast) {
+        const double at_us = static_cast<double>(f.source_timestamp_us - first_us) / cfg_.speed;
+        const auto due = t0 + std::chrono::microseconds(static_cast<std::int64_t>(at_us));
+        std::unique_lock<std::mutex> lock(mu);
+        if (cv.wait_until(lock, st, due, [] { return false; }); st.stop_requested()) {
+          return;
+        }
+      }
+      submit(f, monotonic_now_ns());
+    }
+    update([](SourceStatus& s) { ++s.loops; });
+    if (!cfg_.loop) {
+      set_state(SourceState::kFinished);
+      return;
+    }
+  }
+}
+
+}  // namespace c3::comms

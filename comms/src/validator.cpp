@@ -1,0 +1,462 @@
+#include "c3/comms/validator.hpp"
+
+#include <cmath>
+
+namespace c3::comms {
+
+namespace {
+
+bool finite3(const Vec3d& v) noexcept {
+  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+}
+
+double norm(const Vec3d& v) noexcept {
+  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
+}
+
+double dot(const Vec3d& a, const Vec3d& b) noexcept {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+double distance(const Vec3d& a, const Vec3d& b) noexcept {
+  const Vec3d d{a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+  return norm(d);
+}
+
+bool in_unit_range(double v) noexcept {
+  constexpr double kTol = 1e-6;  // trackers print 0..1 with rounding
+  return v >= -kTol && v <= 1.0 + kTol;
+}
+
+float clamp01(double v) noexcept {
+  return static_cast<float>(v < 0.0 ? 0.0 : (v > 1.0 ? 1.0 : v));
+}
+
+std::size_t slot_of(HandType t) noexcept {
+  return t == HandType::kLeft ? cfg::index(cfg::Hand::kLeft) : cfg::index(cfg::Hand::kRight);
+}
+
+}  // namespace
+
+const char* to_string(HandType t) noexcept {
+  switch (t) {
+    case HandType::kLeft: return "left";
+    case HandType::kRight: return "right";
+    case HandType::kUnknown: return "unknown";
+  }
+  return "unknown";
+}
+
+const char* to_string(RejectReason r) noexcept {
+  switch (r) {
+    case RejectReason::kNone: return "none";
+    case RejectReason::kTimestampBackwards: return "timestamp_backwards";
+    case RejectReason::kTimestampRepeated: return "timestamp_repeated";
+    case RejectReason::kTimestampJump: return "timestamp_jump";
+    case RejectReason::kIntervalTooShort: return "interval_too_short";
+    case RejectReason::kRateOutOfRange: return "rate_out_of_range";
+    case RejectReason::kFrameIdNotIncreasing: return "frame_id_not_increasing";
+    case RejectReason::kHostTimeBackwards: return "host_time_backwards";
+    case RejectReason::kNonFinite: return "non_finite";
+    case RejectReason::kPositionOutOfRange: return "position_out_of_range";
+    case RejectReason::kVelocityOutOfRange: return "velocity_out_of_range";
+    case RejectReason::kNormalNotUnit: return "normal_not_unit";
+    case RejectReason::kDirectionNotUnit: return "direction_not_unit";
+    case RejectReason::kNotPerpendicular: return "not_perpendicular";
+    case RejectReason::kStrengthOutOfRange: return "strength_out_of_range";
+    case RejectReason::kLowConfidence: return "low_confidence";
+    case RejectReason::kFingerCountOutOfRange: return "finger_count_out_of_range";
+    case RejectReason::kBadTrackingId: return "bad_tracking_id";
+    case RejectReason::kUnknownHandType: return "unknown_hand_type";
+    case RejectReason::kDuplicateHandType: return "duplicate_hand_type";
+    case RejectReason::kDuplicateTrackingId: return "duplicate_tracking_id";
+    case RejectReason::kHandSwap: return "hand_swap";
+    case RejectReason::kPositionJump: return "position_jump";
+    case RejectReason::kCount: break;
+  }
+  return "unknown";
+}
+
+bool is_whole_frame(RejectReason r) noexcept {
+  return r >= RejectReason::kTimestampBackwards && r <= RejectReason::kHostTimeBackwards;
+}
+
+const char* ValidatorConfig::validate() const noexcept {
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (!std::isfinite(position_min_mm[i]) || !std::isfinite(position_max_mm[i]) ||
+        !(position_min_mm[i] < position_max_mm[i])) {
+      return "input.validation.position_min_mm/position_max_mm: each axis needs finite min < max";
+    }
+  }
+  if (!(max_speed_mm_s > 0.0) || !std::isfinite(max_speed_mm_s)) {
+    return "input.validation.max_speed_mm_s: must be > 0";
+  }
+  if (!(jump_slack_mm >= 0.0) || !std::isfinite(jump_slack_mm)) {
+    return "input.validation.jump_slack_mm: must be >= 0";
+  }
+  if (!(unit_tolerance > 0.0 && unit_tolerance < 0.5)) {
+    return "input.validation.unit_tolerance: must be in (0, 0.5)";
+  }
+  if (!(perpendicular_tolerance > 0.0 && perpendicular_tolerance < 1.0)) {
+    return "input.validation.perpendicular_tolerance: must be in (0, 1)";
+  }
+  if (!(min_confidence >= 0.0 && min_confidence <= 1.0)) {
+    return "input.validation.min_confidence: must be in [0, 1]";
+  }
+  if (min_interval_us < 1) {
+    return "input.validation.min_interval_us: must be >= 1";
+  }
+  if (gap_interval_us <= min_interval_us) {
+    return "input.validation.gap_interval_us: must be > min_interval_us";
+  }
+  if (max_jump_us < gap_interval_us) {
+    return "input.validation.max_jump_us: must be >= gap_interval_us";
+  }
+  if (!(min_rate_hz >= 0.0) || !std::isfinite(min_rate_hz)) {
+    return "input.validation.min_rate_hz: must be >= 0";
+  }
+  if (!(max_rate_hz > min_rate_hz) || !std::isfinite(max_rate_hz)) {
+    return "input.validation.max_rate_hz: must be finite and > min_rate_hz";
+  }
+  if (rate_window < 1 || rate_window > 10'000) {
+    return "input.validation.rate_window: must be in [1, 10000]";
+  }
+  if (resync_frames < 1 || resync_frames > 1'000) {
+    return "input.validation.resync_frames: must be in [1, 1000]";
+  }
+  return nullptr;
+}
+
+FrameValidator::FrameValidator(const ValidatorConfig& config) noexcept : cfg_(config) {}
+
+RejectReason FrameValidator::check_hand(const CandidateHand& h,
+                                        const ValidatorConfig& cfg) noexcept {
+  if (h.type == HandType::kUnknown) {
+    return RejectReason::kUnknownHandType;
+  }
+  if (h.tracking_id < 0) {
+    return RejectReason::kBadTrackingId;
+  }
+  if (!finite3(h.palm_position_mm) || !finite3(h.palm_velocity_mm_s) || !finite3(h.palm_normal) ||
+      !finite3(h.direction) || !std::isfinite(h.grab_strength) ||
+      !std::isfinite(h.pinch_strength) || !std::isfinite(h.confidence)) {
+    return RejectReason::kNonFinite;
+  }
+  for (std::size_t i = 0; i < 3; ++i) {
+    if (h.palm_position_mm[i] < cfg.position_min_mm[i] ||
+        h.palm_position_mm[i] > cfg.position_max_mm[i]) {
+      return RejectReason::kPositionOutOfRange;
+    }
+  }
+  if (norm(h.palm_velocity_mm_s) > cfg.max_speed_mm_s) {
+    return RejectReason::kVelocityOutOfRange;
+  }
+  const double n = norm(h.palm_normal);
+  if (std::fabs(n - 1.0) > cfg.unit_tolerance) {
+    return RejectReason::kNormalNotUnit;
+  }
+  const double d = norm(h.direction);
+  if (std::fabs(d - 1.0) > cfg.unit_tolerance) {
+    return RejectReason::kDirectionNotUnit;
+  }
+  if (std::fabs(dot(h.palm_normal, h.direction)) / (n * d) > cfg.perpendicular_tolerance) {
+    return RejectReason::kNotPerpendicular;
+  }
+  if (!in_unit_range(h.grab_strength) || !in_unit_range(h.pinch_strength) ||
+      !in_unit_range(h.confidence)) {
+    return RejectReason::kStrengthOutOfRange;
+  }
+  if (h.confidence < cfg.min_confidence) {
+    return RejectReason::kLowConfidence;
+  }
+  if (h.extended_fingers < -1 || h.extended_fingers > 5) {
+    return RejectReason::kFingerCountOutOfRange;
+  }
+  return RejectReason::kNone;
+}
+
+RejectReason FrameValidator::check_frame(const HandFrame& f, const ValidatorConfig& cfg) noexcept {
+  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+    const HandSample& hs = f.hands[s];
+    if (!hs.present) {
+      continue;
+    }
+    CandidateHand h;
+    h.type = s == cfg::index(cfg::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
+    h.tracking_id = hs.tracking_id;
+    h.palm_position_mm = hs.palm_position_mm;
+    h.palm_velocity_mm_s = hs.palm_velocity_mm_s;
+    h.palm_normal = hs.palm_normal;
+    h.direction = hs.direction;
+    h.grab_strength = static_cast<double>(hs.grab_strength);
+    h.pinch_strength = static_cast<double>(hs.pinch_strength);
+    h.confidence = static_cast<double>(hs.confidence);
+    h.extended_fingers = hs.extended_fingers;
+    const RejectReason r = check_hand(h, cfg);
+    if (r != RejectReason::kNone) {
+      return r;
+    }
+  }
+  return RejectReason::kNone;
+}
+
+void FrameValidator::count(RejectReason r) noexcept {
+  bump(by_reason_[static_cast<std::size_t>(r)]);
+}
+
+void FrameValidator::mark_discontinuity() noexcept {
+  have_base_ = false;
+  pending_count_ = 0;
+  intervals_seen_ = 0;
+  interval_ema_us_ = 0.0;
+  discontinuity_pending_ = true;
+  bump(discontinuities_);
+}
+
+RejectReason FrameValidator::check_timing(const FrameCandidate& c, bool& discontinuity) noexcept {
+  if (!have_base_) {
+    return RejectReason::kNone;
+  }
+  const std::int64_t dt = c.source_timestamp_us - last_ts_us_;
+  RejectReason r = RejectReason::kNone;
+  if (dt < 0) {
+    r = RejectReason::kTimestampBackwards;
+  } else if (dt == 0) {
+    r = RejectReason::kTimestampRepeated;
+  } else if (dt > cfg_.max_jump_us) {
+    r = RejectReason::kTimestampJump;
+  } else if (c.source_frame_id <= last_frame_id_) {
+    r = RejectReason::kFrameIdNotIncreasing;
+  } else if (dt < cfg_.min_interval_us) {
+    return RejectReason::kIntervalTooShort;  // a flood or duplicate: never a resync
+  }
+  if (r != RejectReason::kNone) {
+    // A clock that restarted is followed once resync_frames frames agree with each other.
+    const bool consistent = pending_count_ > 0 && c.source_timestamp_us > pending_ts_us_ &&
+                            c.source_timestamp_us - pending_ts_us_ <= cfg_.gap_interval_us &&
+                            c.source_frame_id > pending_frame_id_;
+    pending_count_ = consistent ? pending_count_ + 1 : 1;
+    pending_ts_us_ = c.source_timestamp_us;
+    pending_frame_id_ = c.source_frame_id;
+    if (pending_count_ < cfg_.resync_frames) {
+      return r;
+    }
+    bump(resyncs_);
+    discontinuity = true;
+    return RejectReason::kNone;
+  }
+  if (dt > cfg_.gap_interval_us) {
+    bump(gaps_);
+    discontinuity = true;
+  }
+  return RejectReason::kNone;
+}
+
+Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time_ns,
+                                 HandFrame& out) noexcept {
+  bump(frames_in_);
+  Verdict v;
+  bool discontinuity = discontinuity_pending_;
+  RejectReason fr = check_timing(c, discontinuity);
+  if (fr == RejectReason::kNone && have_host_ && host_time_ns <= last_host_ns_) {
+    fr = RejectReason::kHostTimeBackwards;
+  }
+
+  // Frame rate, smoothed over rate_window intervals. A frame rejected for the rate alone
+  // still advances the timing base: it is a real frame, the stream is just too slow/fast.
+  bool advance_only = false;
+  if (fr == RejectReason::kNone && have_base_ && !discontinuity) {
+    const auto dt = static_cast<double>(c.source_timestamp_us - last_ts_us_);
+    if (intervals_seen_ == 0) {
+      interval_ema_us_ = dt;
+    } else {
+      interval_ema_us_ += (dt - interval_ema_us_) / static_cast<double>(cfg_.rate_window);
+    }
+    ++intervals_seen_;
+    const double rate = 1e6 / interval_ema_us_;
+    rate_hz_.store(rate, std::memory_order_relaxed);
+    if (intervals_seen_ >= cfg_.rate_window &&
+        (rate < cfg_.min_rate_hz || rate > cfg_.max_rate_hz)) {
+      fr = RejectReason::kRateOutOfRange;
+      advance_only = true;
+    }
+  } else if (discontinuity) {
+    intervals_seen_ = 0;
+  }
+
+  if (fr != RejectReason::kNone) {
+    if (advance_only) {
+      last_ts_us_ = c.source_timestamp_us;
+      last_frame_id_ = c.source_frame_id;
+    }
+    bump(frames_rejected_);
+    count(fr);
+    v.frame_reason = fr;
+    return v;
+  }
+
+  // --- per hand ---------------------------------------------------------------------
+  const std::size_t n = c.hand_count <= c.hands.size() ? c.hand_count : c.hands.size();
+  std::array<RejectReason, cfg::kMaxCandidateHands> reason{};
+  for (std::size_t i = 0; i < n; ++i) {
+    reason[i] = check_hand(c.hands[i], cfg_);
+  }
+  // Two hands of one type or one id: the tracker is confused about which is which, so
+  // none of them is trusted (their field errors, if any, are counted instead).
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t j = i + 1; j < n; ++j) {
+      const CandidateHand& a = c.hands[i];
+      const CandidateHand& b = c.hands[j];
+      if (a.type != HandType::kUnknown && a.type == b.type) {
+        for (std::size_t k : {i, j}) {
+          if (reason[k] == RejectReason::kNone) {
+            reason[k] = RejectReason::kDuplicateHandType;
+          }
+        }
+      } else if (a.tracking_id >= 0 && a.tracking_id == b.tracking_id) {
+        for (std::size_t k : {i, j}) {
+          if (reason[k] == RejectReason::kNone) {
+            reason[k] = RejectReason::kDuplicateTrackingId;
+          }
+        }
+      }
+    }
+  }
+
+  // Decide per slot against the previous track state, then update the state.
+  std::array<int, cfg::kHands> cand{-1, -1};
+  for (std::size_t i = 0; i < n; ++i) {
+    if (reason[i] == RejectReason::kNone) {
+      cand[slot_of(c.hands[i].type)] = static_cast<int>(i);
+    }
+  }
+  const std::array<Track, cfg::kHands> before = tracks_;
+  if (discontinuity) {
+    for (Track& t : tracks_) {
+      t.force_new = true;
+      t.has_reference = false;
+      t.jumps = 0;
+    }
+  }
+  HandFrame f;
+  f.source_timestamp_us = c.source_timestamp_us;
+  f.source_frame_id = c.source_frame_id;
+  f.timestamp_ns = host_time_ns;
+  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+    f.hands[s].acquisition = tracks_[s].epoch;
+  }
+  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+    if (cand[s] < 0) {
+      continue;
+    }
+    const auto i = static_cast<std::size_t>(cand[s]);
+    const CandidateHand& h = c.hands[i];
+    const std::size_t other = 1 - s;
+    Track& t = tracks_[s];
+    // Left/right swap: this id was the other hand's in the previous frames.
+    if (!discontinuity && before[other].id >= 0 && before[other].id == h.tracking_id &&
+        before[s].id != h.tracking_id) {
+      reason[i] = RejectReason::kHandSwap;
+      t.id = h.tracking_id;
+      t.position_mm = h.palm_position_mm;
+      t.ts_us = c.source_timestamp_us;
+      t.has_reference = true;
+      t.force_new = true;
+      t.jumps = 0;
+      if (cand[other] < 0 ||
+          c.hands[static_cast<std::size_t>(cand[other])].tracking_id == before[s].id) {
+        tracks_[other].id = -1;  // the other track is gone (or swapped too, handled there)
+        tracks_[other].has_reference = false;
+      }
+      continue;
+    }
+    const bool same_track = t.id == h.tracking_id && !t.force_new &&
+                            (h.acquisition_hint == 0 || h.acquisition_hint == t.hint);
+    if (same_track && t.has_reference) {
+      const double dt_s = static_cast<double>(c.source_timestamp_us - t.ts_us) * 1e-6;
+      const double allowed = cfg_.max_speed_mm_s * dt_s + cfg_.jump_slack_mm;
+      if (distance(h.palm_position_mm, t.position_mm) > allowed) {
+        ++t.jumps;
+        if (t.jumps < cfg_.resync_frames) {
+          reason[i] = RejectReason::kPositionJump;
+          continue;
+        }
+        t.force_new = true;  // the jump persisted: a new track from here
+      }
+    }
+    if (!same_track || t.force_new) {
+      ++t.epoch;
+      bump(acquisitions_);
+    }
+    t.id = h.tracking_id;
+    t.hint = h.acquisition_hint;
+    t.position_mm = h.palm_position_mm;
+    t.ts_us = c.source_timestamp_us;
+    t.has_reference = true;
+    t.force_new = false;
+    t.jumps = 0;
+
+    HandSample& o = f.hands[s];
+    o.present = true;
+    o.tracking_id = h.tracking_id;
+    o.palm_position_mm = h.palm_position_mm;
+    o.palm_velocity_mm_s = h.palm_velocity_mm_s;
+    o.palm_normal = h.palm_normal;
+    o.direction = h.direction;
+    o.grab_strength = clamp01(h.grab_strength);
+    o.pinch_strength = clamp01(h.pinch_strength);
+    o.confidence = clamp01(h.confidence);
+    o.extended_fingers = static_cast<std::uint8_t>(h.extended_fingers < 0 ? 0 : h.extended_fingers);
+    o.acquisition = t.epoch;
+  }
+
+  std::uint8_t rejected = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (reason[i] != RejectReason::kNone) {
+      count(reason[i]);
+      ++rejected;
+    }
+  }
+  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+    if (f.hands[s].present) {
+      bump(hands_accepted_);
+    }
+  }
+  for (std::uint8_t k = 0; k < rejected; ++k) {
+    bump(hands_rejected_);
+  }
+
+  have_base_ = true;
+  last_ts_us_ = c.source_timestamp_us;
+  last_frame_id_ = c.source_frame_id;
+  have_host_ = true;
+  last_host_ns_ = host_time_ns;
+  pending_count_ = 0;
+  discontinuity_pending_ = false;
+  f.sequence = ++sequence_;
+  out = f;
+  bump(frames_accepted_);
+  v.accepted = true;
+  v.hands_rejected = rejected;
+  return v;
+}
+
+ValidatorCounters FrameValidator::counters() const noexcept {
+  ValidatorCounters c;
+  c.frames_in = frames_in_.load(std::memory_order_relaxed);
+  c.frames_accepted = frames_accepted_.load(std::memory_order_relaxed);
+  c.frames_rejected = frames_rejected_.load(std::memory_order_relaxed);
+  c.hands_accepted = hands_accepted_.load(std::memory_order_relaxed);
+  c.hands_rejected = hands_rejected_.load(std::memory_order_relaxed);
+  for (std::size_t i = 0; i < kRejectReasonCount; ++i) {
+    c.by_reason[i] = by_reason_[i].load(std::memory_order_relaxed);
+  }
+  c.acquisitions = acquisitions_.load(std::memory_order_relaxed);
+  c.gaps = gaps_.load(std::memory_order_relaxed);
+  c.resyncs = resyncs_.load(std::memory_order_relaxed);
+  c.discontinuities = discontinuities_.load(std::memory_order_relaxed);
+  c.rate_hz = rate_hz_.load(std::memory_order_relaxed);
+  return c;
+}
+
+}  // namespace c3::comms
