@@ -65,6 +65,11 @@ inline constexpr std::size_t kStatusFaultsKept = 8;       // last faults in the 
 inline constexpr std::size_t kLinkPointsPerArm = 8;       // FK points the capsules are built on
 inline constexpr std::size_t kJitterHistogramBuckets = 1000;  // c3-jitter, 1 us buckets
 
+// --- Hand input ----------------------------------------------------------------------
+// Hands one tracker frame may carry into validation (more is a malformed frame); two of
+// them can be used (left, right), the rest exist so that "two hands of one type" is seen.
+inline constexpr std::size_t kMaxCandidateHands = 4;
+
 // --- CAN -----------------------------------------------------------------------------
 inline constexpr std::size_t kMaxCanBuses = 4;
 inline constexpr std::size_t kCanRxBatch = 64;  // frames drained per RT tick and bus
