@@ -69,6 +69,10 @@ const char* to_string(MapStatus s) noexcept {
   return "?";
 }
 
+JointArray default_teleop_home() noexcept {
+  return JointArray{0.0, 0.0, 0.0, 0.0, deg2rad(90.0), 0.0};
+}
+
 cfg::Hand hand_for_arm(MapMode mode, cfg::Arm arm) noexcept {
   const bool left_arm = arm == cfg::Arm::kLeft;
   if (mode == MapMode::kMirror) {

@@ -5,6 +5,10 @@ set(_kin_tests
   c3_model_test.cpp
   fk_test.cpp
   ik_test.cpp
+  selection_test.cpp
+  dls_test.cpp
+  orientation_test.cpp
+  mapping_test.cpp
 )
 c3_add_gtest(test_kin SOURCES ${_kin_tests} LIBS c3::kin)
 target_include_directories(test_kin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

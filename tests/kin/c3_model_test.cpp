@@ -40,3 +40,53 @@ TEST(C3Model, EpsonRangesAndSpeeds) {
 }
 
 }  // namespace
+
+namespace {
+
+using namespace c3::kin;
+
+TEST(C3Model, ValidateNamesTheBadKey) {
+  ArmModel m = c3_default_model();
+  EXPECT_TRUE(m.validate().ok());
+  m.dim.a2 = 0.0;
+  EXPECT_STREQ(m.validate().key, "arm.dim.a2");
+  m = c3_default_model();
+  m.mapping.sign[3] = 0.5;
+  EXPECT_STREQ(m.validate().key, "arm.mapping.sign");
+  m = c3_default_model();
+  m.limits.q_min[2] = m.limits.q_max[2];
+  EXPECT_STREQ(m.validate().key, "arm.limits.q_min");
+  m = c3_default_model();
+  m.limits.qd_max[5] = -1.0;
+  EXPECT_STREQ(m.validate().key, "arm.limits.qd_max");
+  m = c3_default_model();
+  m.tool.R(0, 0) = 2.0;
+  EXPECT_STREQ(m.validate().key, "arm.tool");
+  EXPECT_NE(m.validate().reason, nullptr);
+}
+
+TEST(C3Model, DhTableIsTheSeedsTable42) {
+  const auto t = dh_table(C3Dimensions{});
+  constexpr double h = std::numbers::pi / 2;
+  const double expect[6][3] = {{0.100, -h, 0.320}, {0.250, 0, 0}, {0, -h, 0},
+                               {0, h, 0.250},      {0, -h, 0},    {0, 0, 0.065}};
+  for (std::size_t i = 0; i < 6; ++i) {
+    EXPECT_EQ(t[i].a, expect[i][0]);
+    EXPECT_EQ(t[i].alpha, expect[i][1]);
+    EXPECT_EQ(t[i].d, expect[i][2]);
+  }
+}
+
+TEST(C3Model, WrapAndViolations) {
+  constexpr double pi = std::numbers::pi;
+  EXPECT_NEAR(wrap_pi(3 * pi), pi, 1e-12);
+  EXPECT_NEAR(wrap_pi(-pi), pi, 1e-12);  // (-pi, pi]
+  EXPECT_NEAR(wrap_pi(0.5 - 4 * pi), 0.5, 1e-12);
+  const JointLimits lim = c3_default_limits();
+  EXPECT_EQ(limit_violations(lim, JointArray{}), 0);
+  EXPECT_EQ(limit_violations(lim, JointArray{3.0, 0, 0, 0, 0, 0}), 0b000001);
+  EXPECT_EQ(limit_violations(lim, JointArray{0, 0, -1.0, 0, 2.4, 0}), 0b010100);
+  EXPECT_EQ(limit_violations(lim, JointArray{0, 0, 0, 0, 0, std::nan("")}), 0b100000);
+}
+
+}  // namespace

@@ -67,14 +67,15 @@ struct MapperConfig {
   std::array<Box, cfg::kHands> interaction_box_mm{
       Box{Vec3{-120.0, 100.0, -80.0}, Vec3{120.0, 340.0, 80.0}},
       Box{Vec3{-120.0, 100.0, -80.0}, Vec3{120.0, 340.0, 80.0}}};
-  // Per arm ([0] left, [1] right), TCP position in that arm's base frame, m. The default is
-  // the same box for both arms (mirror-symmetric in the world): 0.14 m deep, 0.24 m wide,
-  // 0.18 m high, 0.28..0.42 m in front of J1, 0.48..0.66 m below the plate. It keeps, with
-  // the flange within 45 deg of pointing down, every point reachable with q inside the
-  // ranges and every singularity measure above its DLS threshold (tests/kin checks this),
-  // and 0.36 m between the two arms' boxes at the default separation.
-  std::array<Box, cfg::kArms> safe_box{Box{Vec3{0.28, -0.12, 0.48}, Vec3{0.42, 0.12, 0.66}},
-                                       Box{Vec3{0.28, -0.12, 0.48}, Vec3{0.42, 0.12, 0.66}}};
+  // Per arm ([0] left, [1] right), TCP position in that arm's base frame, m. Default (an
+  // assumption, see docs/kinematics.md): the same box for both arms, mirror-symmetric in
+  // the world: 0.30..0.42 m in front of J1, +-0.12 m across, 0.57..0.69 m below the plate,
+  // around default_teleop_home(). With the flange within 30 deg of pointing down, every
+  // point has a valid front / elbow-A / no-flip solution with every singularity measure
+  // above its DLS threshold (tests/kin checks a grid), and the two arms' boxes stay 0.36 m
+  // apart at the default separation.
+  std::array<Box, cfg::kArms> safe_box{Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}},
+                                       Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}}};
   bool orientation_enabled = true;  // false: keep the reference orientation
   double orientation_scale = 1.0;   // [0, 2]: gain on the relative rotation angle
   double max_sample_gap_s = 0.1;    // (0, 1]: longer gaps give zero angular velocity
@@ -140,6 +141,11 @@ class HandMapper {
   Mat3 prev_R_ = Mat3::Identity();
   std::int64_t prev_t_ns_ = 0;
 };
+
+// A start pose for teleoperation: Epson zero with J5 at +90 deg, i.e. upper arm hanging
+// down, forearm forward, flange pointing down (+z_B, toward the floor) at (0.350, 0, 0.635) m
+// in the base frame, inside the default safe box; singularity measures 1, 1 and 0.58.
+JointArray default_teleop_home() noexcept;
 
 // The base_from_device axis map for (mode, arm) in a cell (exposed for tests and the CLI).
 Mat3 base_from_device(MapMode mode, const Pose& world_from_base) noexcept;

@@ -37,7 +37,8 @@ const char* to_string(OrientStatus s) noexcept;
 
 // Minimum |normal x direction| (after normalising both) for a usable hand basis.
 inline constexpr double kMinHandBasisSine = 0.1;
-inline constexpr double kGimbalEps = 1e-9;
+inline constexpr double kGimbalEps = 1e-12;  // |cos y| below: on the lock (the error of
+                                             // keeping x is <= 2 pi |cos y|)
 
 // R_device_hand (columns x_H, y_H, z_H in device coordinates) from the tracker's unit vectors.
 Result<Mat3, OrientStatus> hand_rotation(const Vec3& palm_normal, const Vec3& direction) noexcept;
