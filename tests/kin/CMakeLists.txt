@@ -19,3 +19,10 @@ else()
   message(WARNING "orocos_kdl not found: the KDL comparison tests are skipped")
   target_compile_definitions(test_kin PRIVATE C3_HAVE_KDL=0)
 endif()
+
+# The c3-kin command line tool, end to end (Python's standard library only).
+if(TARGET c3-kin)
+  add_test(NAME test_c3_kin_cli
+           COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/c3_kin_cli_test.py $<TARGET_FILE:c3-kin>)
+  set_tests_properties(test_c3_kin_cli PROPERTIES LABELS "integration" TIMEOUT 120)
+endif()
