@@ -112,7 +112,6 @@ void BM_IkAllBranches(benchmark::State& st) {
   std::size_t k = 0;
   for (auto _ : st) {
     benchmark::DoNotOptimize(solve_ik(t.model, t.pose[k], t.prev(k), r));
-    benchmark::ClobberMemory();
     k = (k + 1) % kSteps;
   }
 }
