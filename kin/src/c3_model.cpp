@@ -80,6 +80,15 @@ ConfigError ArmModel::validate() const noexcept {
     if (!positive_finite(limits.qd_max[i])) {
       return ConfigError::bad("arm.limits.qd_max", "every speed limit must be finite and > 0");
     }
+    // The IK enumerates one value of J1, J2, J3, J5, at most 2 of J4 and 3 of J6: that is
+    // what sizes cfg::kMaxIkCandidates (8 x 2 x 3).
+    constexpr double kTwoPi = 2.0 * std::numbers::pi;
+    const double span = limits.q_max[i] - limits.q_min[i];
+    const double max_span = i == 3 ? 2.0 * kTwoPi - 1e-9 : (i == 5 ? 2.0 * kTwoPi : kTwoPi);
+    if (span > max_span) {
+      return ConfigError::bad("arm.limits.q_max",
+                              "range too wide: J1/J2/J3/J5 <= 360 deg, J4 < 720, J6 <= 720");
+    }
   }
   if (!is_rotation(tool.R, 1e-9) || !tool.t.allFinite()) {
     return ConfigError::bad("arm.tool", "rotation must be proper orthonormal, offset finite");

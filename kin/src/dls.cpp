@@ -82,14 +82,14 @@ Result<DlsOutput, DlsStatus> DlsSolver::solve(const JointArray& q,
   return solve(jacobian(model_, q), singularity_measures(model_, q), twist);
 }
 
-Result<DlsOutput, DlsStatus> DlsSolver::solve(const Mat6& J, const SingularityMeasures& s,
+Result<DlsOutput, DlsStatus> DlsSolver::solve(const Mat6& jac, const SingularityMeasures& s,
                                               const Vec6& twist) const noexcept {
-  if (!J.allFinite() || !twist.allFinite()) {
+  if (!jac.allFinite() || !twist.allFinite()) {
     return DlsStatus::kInvalidInput;
   }
   const double inv_l = 1.0 / cfg_.char_length;
-  Mat6 Jw = J;
-  Jw.topRows<3>() *= inv_l;
+  Mat6 jac_w = jac;
+  jac_w.topRows<3>() *= inv_l;
   Vec6 tw = twist;
   tw.head<3>() *= inv_l;
 
@@ -99,16 +99,16 @@ Result<DlsOutput, DlsStatus> DlsSolver::solve(const Mat6& J, const SingularityMe
   Vec6 qd;
   if (out.lambda == 0.0) {
     // Outside every threshold: the exact inverse (J is well conditioned here).
-    const Eigen::PartialPivLU<Mat6> lu(Jw);
+    const Eigen::PartialPivLU<Mat6> lu(jac_w);
     qd = lu.solve(tw);
   } else {
-    Mat6 a = Jw * Jw.transpose();
+    Mat6 a = jac_w * jac_w.transpose();
     a.diagonal().array() += out.lambda * out.lambda;
     const Eigen::LLT<Mat6> llt(a);
     if (llt.info() != Eigen::Success) {
       return DlsStatus::kSolveFailed;
     }
-    qd = Jw.transpose() * llt.solve(tw);
+    qd = jac_w.transpose() * llt.solve(tw);
   }
   if (!qd.allFinite()) {
     return DlsStatus::kSolveFailed;

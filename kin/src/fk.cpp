@@ -38,12 +38,12 @@ void fill_points(const ArmModel& m, ArmKinematics& k) noexcept {
 Pose fk_flange(const ArmModel& m, const JointArray& q) noexcept {
   const JointArray th = dh_from_epson(m.mapping, q);
   const auto table = dh_table(m.dim);
-  Pose T;
+  Pose pose;
   for (std::size_t i = 0; i < kDof; ++i) {
-    detail::dh_step(T, std::cos(th[i]), std::sin(th[i]), table[i],
+    detail::dh_step(pose, std::cos(th[i]), std::sin(th[i]), table[i],
                     detail::twist_trig(table[i].alpha));
   }
-  return T;
+  return pose;
 }
 
 Pose fk_tcp(const ArmModel& m, const JointArray& q) noexcept {

@@ -1,6 +1,7 @@
 #include "c3/kin/ik.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -22,6 +23,17 @@ bool finite(const JointArray& q) noexcept {
 // The representative of angle a in [lo, lo + 2 pi).
 double wrap_from(double a, double lo) noexcept {
   return a - kTwoPi * std::floor((a - lo) / kTwoPi);
+}
+
+// How many of lo, lo + 2 pi, lo + 4 pi (at most 3) are <= hi.
+int count_equivalents(double lo, double hi) noexcept {
+  int n = 0;
+  for (int k = 0; k < 3; ++k) {
+    if (lo + kTwoPi * k <= hi) {
+      ++n;
+    }
+  }
+  return n;
 }
 
 // Emits the candidates of one branch given its (unwrapped) Epson angles.
@@ -49,9 +61,15 @@ void emit_branch(const JointLimits& lim, const JointArray& q_raw, std::uint8_t b
     return;
   }
   // Every in-range 2 pi-equivalent of J4 and J6 (ranges spanning >= 360 deg always give
-  // at least one).
-  for (double q4 = wrap_from(q_raw[kJ4], lim.q_min[kJ4]); q4 <= lim.q_max[kJ4]; q4 += kTwoPi) {
-    for (double q6 = wrap_from(q_raw[kJ6], lim.q_min[kJ6]); q6 <= lim.q_max[kJ6]; q6 += kTwoPi) {
+  // at least one). Integer counts (at most 2 and 3) keep the loops bounded.
+  const double q4_lo = wrap_from(q_raw[kJ4], lim.q_min[kJ4]);
+  const double q6_lo = wrap_from(q_raw[kJ6], lim.q_min[kJ6]);
+  const int n4 = count_equivalents(q4_lo, lim.q_max[kJ4]);
+  const int n6 = count_equivalents(q6_lo, lim.q_max[kJ6]);
+  for (int i4 = 0; i4 < n4; ++i4) {
+    const double q4 = q4_lo + kTwoPi * i4;
+    for (int i6 = 0; i6 < n6; ++i6) {
+      const double q6 = q6_lo + kTwoPi * i6;
       q[kJ4] = q4;
       q[kJ6] = q6;
       const std::uint8_t v = limit_violations(lim, q);
@@ -104,8 +122,8 @@ IkStatus solve_ik(const ArmModel& m, const Pose& tcp_in_base, const JointArray& 
   const C3Dimensions& d = m.dim;
   const auto table = dh_table(d);
   const Pose flange = detail::compose_inverse(tcp_in_base, m.tool);
-  const Mat3& R = flange.R;
-  const Vec3 wc = flange.t - d.d6 * R.col(2);
+  const Mat3& rot = flange.R;
+  const Vec3 wc = flange.t - d.d6 * rot.col(2);
   const JointArray th_ref = dh_from_epson(m.mapping, q_ref);
 
   // --- J1: two shoulder branches (front: the J2 offset a1 points toward the wrist centre).
@@ -151,11 +169,11 @@ IkStatus solve_ik(const ArmModel& m, const Pose& tcp_in_base, const JointArray& 
       detail::dh_step(t03, std::cos(th3), std::sin(th3), table[2],
                       detail::twist_trig(table[2].alpha));
       // r36 = R03^T R (scalar: see dh.hpp on debug-build speed).
-      double r36[3][3];
+      std::array<std::array<double, 3>, 3> r36{};
       const double* a03 = t03.R.data();  // column-major
-      const double* rt = R.data();
-      for (int i = 0; i < 3; ++i) {
-        for (int j = 0; j < 3; ++j) {
+      const double* rt = rot.data();
+      for (std::size_t i = 0; i < 3; ++i) {
+        for (std::size_t j = 0; j < 3; ++j) {
           r36[i][j] = a03[3 * i] * rt[3 * j] + a03[3 * i + 1] * rt[3 * j + 1] +
                       a03[3 * i + 2] * rt[3 * j + 2];
         }

@@ -6,7 +6,7 @@
 namespace c3::kin {
 
 Mat6 jacobian(const ArmModel& m, const ArmKinematics& k) noexcept {
-  Mat6 J;
+  Mat6 jac;
   const Vec3& p = k.tcp.t;
   for (std::size_t i = 0; i < kDof; ++i) {
     // Joint i+1 turns about z of DH frame i, through its origin.
@@ -14,10 +14,10 @@ Mat6 jacobian(const ArmModel& m, const ArmKinematics& k) noexcept {
     const Vec3 v = z.cross(p - k.frame[i].t);
     const double s = m.mapping.sign[i];  // d theta / d q
     const auto c = static_cast<Eigen::Index>(i);
-    J.block<3, 1>(0, c) = s * v;
-    J.block<3, 1>(3, c) = s * z;
+    jac.block<3, 1>(0, c) = s * v;
+    jac.block<3, 1>(3, c) = s * z;
   }
-  return J;
+  return jac;
 }
 
 Mat6 jacobian(const ArmModel& m, const JointArray& q) noexcept {

@@ -121,16 +121,16 @@ HandMapper::HandMapper(const MapperConfig& config, const CellModel& cell, cfg::A
     : cfg_(config), arm_(arm), hand_(hand_for_arm(config.mode, arm)) {
   box_mm_ = cfg_.interaction_box_mm[cfg::index(hand_)];
   safe_ = cfg_.safe_box[cfg::index(arm_)];
-  A_ = base_from_device(cfg_.mode, cell.base(arm_));
+  axis_map_ = base_from_device(cfg_.mode, cell.base(arm_));
   // Eq. 3.11-3.13: device axis j spans the safe box along the base axis it maps onto.
   const Vec3 box_m = box_mm_.size() * 1e-3;
   const Vec3 safe = safe_.size();
   for (int j = 0; j < 3; ++j) {
     Eigen::Index i = 0;
-    A_.col(j).cwiseAbs().maxCoeff(&i);
+    axis_map_.col(j).cwiseAbs().maxCoeff(&i);
     k_[j] = safe[i] / box_m[j];
   }
-  G_ = A_ * k_.asDiagonal() * 1e-3;
+  gain_ = axis_map_ * k_.asDiagonal() * 1e-3;
 }
 
 void HandMapper::reset() noexcept {
@@ -152,9 +152,9 @@ MapStatus HandMapper::capture(const HandInput& hand, const Pose& tcp_ref) noexce
   Vec3 h = vec(hand.palm_position_mm);
   (void)box_mm_.clamp(h);
   hand_ref_mm_ = h;
-  hand_R_ref_ = r.value();
+  hand_rot_ref_ = r.value();
   tcp_ref_ = tcp_ref;
-  prev_R_ = r.value();
+  prev_rot_ = r.value();
   prev_t_ns_ = hand.timestamp_ns;
   has_ref_ = true;
   return MapStatus::kOk;
@@ -171,19 +171,19 @@ Result<MappedTarget, MapStatus> HandMapper::map(const HandInput& hand) noexcept 
   if (!r.ok()) {
     return MapStatus::kInvalidInput;
   }
-  const Mat3& R_now = r.value();
+  const Mat3& rot_now = r.value();
 
   MappedTarget out;
   Vec3 h = vec(hand.palm_position_mm);
   out.hand_clamped = box_mm_.clamp(h);
-  Vec3 p = tcp_ref_.t + G_ * (h - hand_ref_mm_);
+  Vec3 p = tcp_ref_.t + gain_ * (h - hand_ref_mm_);
   out.target_clamped = safe_.clamp(p);
   out.pose.t = p;
 
   const double s = cfg_.orientation_enabled ? cfg_.orientation_scale : 0.0;
   if (s != 0.0) {
-    const Mat3 rel = scale_rotation(relative_rotation(R_now, hand_R_ref_), s);
-    out.pose.R = rotation_in(A_, rel) * tcp_ref_.R;
+    const Mat3 rel = scale_rotation(relative_rotation(rot_now, hand_rot_ref_), s);
+    out.pose.R = rotation_in(axis_map_, rel) * tcp_ref_.R;
   } else {
     out.pose.R = tcp_ref_.R;
   }
@@ -191,22 +191,22 @@ Result<MappedTarget, MapStatus> HandMapper::map(const HandInput& hand) noexcept 
   // Linear: the derivative of the position map; nothing moves along a clamped axis.
   Vec3 v_dev = vec(hand.palm_velocity_mm_s);
   zero_masked(v_dev, out.hand_clamped);
-  Vec3 v = G_ * v_dev;
+  Vec3 v = gain_ * v_dev;
   zero_masked(v, out.target_clamped);
   // Angular: the tracker gives none; difference consecutive orientations.
   Vec3 w = Vec3::Zero();
   const double dt = static_cast<double>(hand.timestamp_ns - prev_t_ns_) * 1e-9;
   if (s != 0.0 && dt > 0.0 && dt <= cfg_.max_sample_gap_s) {
-    Vec3 w_dev = rotation_log(R_now * prev_R_.transpose()) / dt;
+    Vec3 w_dev = rotation_log(rot_now * prev_rot_.transpose()) / dt;
     const double n = w_dev.norm();
     if (n > cfg_.max_angular_rate) {
       w_dev *= cfg_.max_angular_rate / n;
     }
-    w = s * angular_velocity_in(A_, w_dev);
+    w = s * angular_velocity_in(axis_map_, w_dev);
   }
   out.twist.head<3>() = v;
   out.twist.tail<3>() = w;
-  prev_R_ = R_now;
+  prev_rot_ = rot_now;
   prev_t_ns_ = hand.timestamp_ns;
   return out;
 }

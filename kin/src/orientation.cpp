@@ -49,14 +49,14 @@ Mat3 rotation_from_euler_xyz(const Vec3& e) noexcept {
   return r;
 }
 
-Vec3 euler_xyz_from_rotation(const Mat3& R, double x_at_lock) noexcept {
-  const double cy = std::hypot(R(1, 2), R(2, 2));  // |cos y|
-  const double y = std::atan2(R(0, 2), cy);        // eq. 3.8, in [-pi/2, pi/2]
+Vec3 euler_xyz_from_rotation(const Mat3& rot, double x_at_lock) noexcept {
+  const double cy = std::hypot(rot(1, 2), rot(2, 2));  // |cos y|
+  const double y = std::atan2(rot(0, 2), cy);          // eq. 3.8, in [-pi/2, pi/2]
   double x = 0.0;
   if (cy < kGimbalEps) {
     x = x_at_lock;  // only x + z (or z - x) is defined; keep x
   } else {
-    x = std::atan2(-R(1, 2), R(2, 2));  // eq. 3.7 with atan2
+    x = std::atan2(-rot(1, 2), rot(2, 2));  // eq. 3.7 with atan2
   }
   // z from what remains after Rx(x) Ry(y): exact whichever x was chosen (equals eq. 3.9,
   // atan2(-r12, r11), away from the lock).
@@ -64,37 +64,37 @@ Vec3 euler_xyz_from_rotation(const Mat3& R, double x_at_lock) noexcept {
   const double sx = std::sin(x);
   // Rem = Ry(y)^T Rx(x)^T R = Rz(z); z = atan2(Rem(1,0), Rem(0,0)). Rem(1,0) is row 1 of
   // Rx(x)^T R (Ry leaves y untouched) at column 0.
-  const double m10 = cx * R(1, 0) + sx * R(2, 0);
-  const double row0 = R(0, 0);
-  const double row2 = -sx * R(1, 0) + cx * R(2, 0);
+  const double m10 = cx * rot(1, 0) + sx * rot(2, 0);
+  const double row0 = rot(0, 0);
+  const double row2 = -sx * rot(1, 0) + cx * rot(2, 0);
   const double m00 = std::cos(y) * row0 - std::sin(y) * row2;
   const double z = std::atan2(m10, m00);
   return Vec3{x, y, z};
 }
 
-Mat3 relative_rotation(const Mat3& R_now, const Mat3& R_ref) noexcept {
-  return R_now * R_ref.transpose();
+Mat3 relative_rotation(const Mat3& rot_now, const Mat3& rot_ref) noexcept {
+  return rot_now * rot_ref.transpose();
 }
 
-Mat3 rotation_in(const Mat3& A, const Mat3& R_device) noexcept {
-  return A * R_device * A.transpose();
+Mat3 rotation_in(const Mat3& axes, const Mat3& rot_device) noexcept {
+  return axes * rot_device * axes.transpose();
 }
 
-Vec3 angular_velocity_in(const Mat3& A, const Vec3& w_device) noexcept {
-  const double s = A.determinant() < 0.0 ? -1.0 : 1.0;
-  return s * (A * w_device);
+Vec3 angular_velocity_in(const Mat3& axes, const Vec3& w_device) noexcept {
+  const double s = axes.determinant() < 0.0 ? -1.0 : 1.0;
+  return s * (axes * w_device);
 }
 
-Mat3 compose_relative(const Mat3& A, const Mat3& R_hand_now, const Mat3& R_hand_ref,
-                      const Mat3& R_tcp_ref) noexcept {
-  return rotation_in(A, relative_rotation(R_hand_now, R_hand_ref)) * R_tcp_ref;
+Mat3 compose_relative(const Mat3& axes, const Mat3& rot_hand_now, const Mat3& rot_hand_ref,
+                      const Mat3& rot_tcp_ref) noexcept {
+  return rotation_in(axes, relative_rotation(rot_hand_now, rot_hand_ref)) * rot_tcp_ref;
 }
 
-Mat3 scale_rotation(const Mat3& R, double s) noexcept {
+Mat3 scale_rotation(const Mat3& rot, double s) noexcept {
   if (s == 1.0) {
-    return R;
+    return rot;
   }
-  return rotation_exp(s * rotation_log(R));
+  return rotation_exp(s * rotation_log(rot));
 }
 
 }  // namespace c3::kin

@@ -18,20 +18,20 @@ std::uint8_t Box::clamp(Vec3& p) const noexcept {
   return mask;
 }
 
-bool is_rotation(const Mat3& R, double tol) noexcept {
+bool is_rotation(const Mat3& rot, double tol) noexcept {
   // Scalar loops: called on every IK input, and fast in debug builds too.
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
-      const double d = R(0, i) * R(0, j) + R(1, i) * R(1, j) + R(2, i) * R(2, j);
+      const double d = rot(0, i) * rot(0, j) + rot(1, i) * rot(1, j) + rot(2, i) * rot(2, j);
       const double e = d - (i == j ? 1.0 : 0.0);
       if (!(std::abs(e) <= tol)) {  // also false for NaN
         return false;
       }
     }
   }
-  const double det = R(0, 0) * (R(1, 1) * R(2, 2) - R(1, 2) * R(2, 1)) -
-                     R(0, 1) * (R(1, 0) * R(2, 2) - R(1, 2) * R(2, 0)) +
-                     R(0, 2) * (R(1, 0) * R(2, 1) - R(1, 1) * R(2, 0));
+  const double det = rot(0, 0) * (rot(1, 1) * rot(2, 2) - rot(1, 2) * rot(2, 1)) -
+                     rot(0, 1) * (rot(1, 0) * rot(2, 2) - rot(1, 2) * rot(2, 0)) +
+                     rot(0, 2) * (rot(1, 0) * rot(2, 1) - rot(1, 1) * rot(2, 0));
   return det > 0.0;
 }
 
@@ -41,9 +41,9 @@ Mat3 skew(const Vec3& v) noexcept {
   return s;
 }
 
-Vec3 rotation_log(const Mat3& R) noexcept {
+Vec3 rotation_log(const Mat3& rot) noexcept {
   // Via the quaternion: accurate near 0 and well defined at pi (Eigen picks a valid axis).
-  const Eigen::AngleAxisd aa(R);
+  const Eigen::AngleAxisd aa(rot);
   double angle = aa.angle();
   Vec3 axis = aa.axis();
   if (angle > std::numbers::pi) {  // Eigen returns [0, 2 pi); fold into [0, pi]
@@ -61,8 +61,8 @@ Mat3 rotation_exp(const Vec3& w) noexcept {
   return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
 }
 
-Vec3 orientation_error(const Mat3& R_target, const Mat3& R_actual) noexcept {
-  return rotation_log(R_target * R_actual.transpose());
+Vec3 orientation_error(const Mat3& rot_target, const Mat3& rot_actual) noexcept {
+  return rotation_log(rot_target * rot_actual.transpose());
 }
 
 }  // namespace c3::kin

@@ -57,6 +57,12 @@ TEST(C3Model, ValidateNamesTheBadKey) {
   m.limits.q_min[2] = m.limits.q_max[2];
   EXPECT_STREQ(m.validate().key, "arm.limits.q_min");
   m = c3_default_model();
+  m.limits.q_max[0] = deg2rad(200.0);  // J1 over 360 deg
+  EXPECT_STREQ(m.validate().key, "arm.limits.q_max");
+  m = c3_default_model();
+  m.limits.q_max[3] = deg2rad(520.0);  // J4 over 720 deg
+  EXPECT_STREQ(m.validate().key, "arm.limits.q_max");
+  m = c3_default_model();
   m.limits.qd_max[5] = -1.0;
   EXPECT_STREQ(m.validate().key, "arm.limits.qd_max");
   m = c3_default_model();

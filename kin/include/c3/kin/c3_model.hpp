@@ -54,9 +54,9 @@ struct DhRow {
 // Seed Table 4.2: (a1, -pi/2, d1), (a2, 0, 0), (0, -pi/2, 0), (0, +pi/2, d4), (0, -pi/2, 0),
 // (0, 0, d6). The closed-form IK depends on this structure; only the lengths are data.
 constexpr std::array<DhRow, kDof> dh_table(const C3Dimensions& d) {
-  constexpr double h = std::numbers::pi / 2.0;
-  return {DhRow{d.a1, -h, d.d1}, DhRow{d.a2, 0.0, 0.0}, DhRow{0.0, -h, 0.0},
-          DhRow{0.0, +h, d.d4},  DhRow{0.0, -h, 0.0},   DhRow{0.0, 0.0, d.d6}};
+  constexpr double kHalfPi = std::numbers::pi / 2.0;
+  return {DhRow{d.a1, -kHalfPi, d.d1}, DhRow{d.a2, 0.0, 0.0},     DhRow{0.0, -kHalfPi, 0.0},
+          DhRow{0.0, +kHalfPi, d.d4},  DhRow{0.0, -kHalfPi, 0.0}, DhRow{0.0, 0.0, d.d6}};
 }
 
 // The q <-> theta mapping: theta_i = sign_i * q_i + offset_i. Correct it here, and only
@@ -80,8 +80,9 @@ struct ArmModel {
   Pose tool{};  // flange_from_tcp: the tool centre point in the flange (DH frame 6); identity
                 // = no tool, TCP at the flange centre
 
-  // Dimensions > 0 and finite; signs +-1; offsets finite; q_min < q_max; qd_max > 0; tool
-  // rotation proper. Keys: "arm.dim.*", "arm.mapping.*", "arm.limits.*", "arm.tool".
+  // Dimensions > 0 and finite; signs +-1; offsets finite; q_min < q_max; ranges no wider
+  // than the IK's capacity assumes (J1/J2/J3/J5 <= 360 deg, J4 < 720, J6 <= 720); qd_max > 0;
+  // tool rotation proper. Keys: "arm.dim.*", "arm.mapping.*", "arm.limits.*", "arm.tool".
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 

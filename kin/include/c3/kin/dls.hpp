@@ -75,7 +75,7 @@ class DlsSolver {
   [[nodiscard]] Result<DlsOutput, DlsStatus> solve(const JointArray& q,
                                                    const Vec6& twist) const noexcept;
   // Same with the Jacobian and measures already computed for q.
-  [[nodiscard]] Result<DlsOutput, DlsStatus> solve(const Mat6& J, const SingularityMeasures& s,
+  [[nodiscard]] Result<DlsOutput, DlsStatus> solve(const Mat6& jac, const SingularityMeasures& s,
                                                    const Vec6& twist) const noexcept;
 
   [[nodiscard]] const DlsTuning& tuning() const noexcept { return tuning_; }

@@ -118,17 +118,17 @@ class HandMapper {
   [[nodiscard]] cfg::Arm arm() const noexcept { return arm_; }
   [[nodiscard]] cfg::Hand hand() const noexcept { return hand_; }
   // base_from_device axis map A (unitless signed permutation, det -1 in mirror mode).
-  [[nodiscard]] const Mat3& axis_map() const noexcept { return A_; }
+  [[nodiscard]] const Mat3& axis_map() const noexcept { return axis_map_; }
   // Per device axis: safe extent / interaction extent (m per m).
   [[nodiscard]] const Vec3& scale() const noexcept { return k_; }
   // A * diag(scale) * 1e-3: base displacement (m) per device displacement (mm).
-  [[nodiscard]] const Mat3& gain_m_per_mm() const noexcept { return G_; }
+  [[nodiscard]] const Mat3& gain_m_per_mm() const noexcept { return gain_; }
 
  private:
   Box box_mm_{};
   Box safe_{};
-  Mat3 A_ = Mat3::Identity();
-  Mat3 G_ = Mat3::Identity();
+  Mat3 axis_map_ = Mat3::Identity();
+  Mat3 gain_ = Mat3::Identity();
   Vec3 k_ = Vec3::Ones();
   MapperConfig cfg_{};
   cfg::Arm arm_ = cfg::Arm::kLeft;
@@ -136,9 +136,9 @@ class HandMapper {
 
   bool has_ref_ = false;
   Vec3 hand_ref_mm_ = Vec3::Zero();
-  Mat3 hand_R_ref_ = Mat3::Identity();
+  Mat3 hand_rot_ref_ = Mat3::Identity();
   Pose tcp_ref_{};
-  Mat3 prev_R_ = Mat3::Identity();
+  Mat3 prev_rot_ = Mat3::Identity();
   std::int64_t prev_t_ns_ = 0;
 };
 

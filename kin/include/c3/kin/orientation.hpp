@@ -44,26 +44,26 @@ inline constexpr double kGimbalEps = 1e-12;  // |cos y| below: on the lock (the 
 Result<Mat3, OrientStatus> hand_rotation(const Vec3& palm_normal, const Vec3& direction) noexcept;
 
 Mat3 rotation_from_euler_xyz(const Vec3& xyz) noexcept;
-Vec3 euler_xyz_from_rotation(const Mat3& R, double x_at_lock = 0.0) noexcept;
+Vec3 euler_xyz_from_rotation(const Mat3& rot, double x_at_lock = 0.0) noexcept;
 
 // Rotation of the hand now relative to its reference, in the device frame (spatial):
 // R_now = R_rel * R_ref.
-Mat3 relative_rotation(const Mat3& R_now, const Mat3& R_ref) noexcept;
+Mat3 relative_rotation(const Mat3& rot_now, const Mat3& rot_ref) noexcept;
 
 // A device-frame rotation expressed in another frame by the linear map A (target_from_device;
 // a proper rotation, or a reflection for mirror modes): A R A^-1 with A^-1 = A^T. The result
 // is a proper rotation in both cases (a mirrored rotation turns the other way).
-Mat3 rotation_in(const Mat3& A, const Mat3& R_device) noexcept;
+Mat3 rotation_in(const Mat3& axes, const Mat3& rot_device) noexcept;
 // An angular velocity under the same map: det(A) * A * w (a pseudovector).
-Vec3 angular_velocity_in(const Mat3& A, const Vec3& w_device) noexcept;
+Vec3 angular_velocity_in(const Mat3& axes, const Vec3& w_device) noexcept;
 
 // The arm's target orientation: the hand's rotation relative to its reference, mapped by A
 // into the arm base frame and applied (spatially) to the TCP's reference orientation:
 // R_target = rotation_in(A, relative_rotation(R_now, R_ref)) * R_tcp_ref.
-Mat3 compose_relative(const Mat3& A, const Mat3& R_hand_now, const Mat3& R_hand_ref,
-                      const Mat3& R_tcp_ref) noexcept;
+Mat3 compose_relative(const Mat3& axes, const Mat3& rot_hand_now, const Mat3& rot_hand_ref,
+                      const Mat3& rot_tcp_ref) noexcept;
 
 // Scales a rotation's angle about its own axis (exp(s * log(R))); s = 1 returns R.
-Mat3 scale_rotation(const Mat3& R, double s) noexcept;
+Mat3 scale_rotation(const Mat3& rot, double s) noexcept;
 
 }  // namespace c3::kin

@@ -23,7 +23,8 @@ using Mat6 = Eigen::Matrix<double, 6, 6>;  // Jacobian: rows (v; w), columns joi
 // A rigid transform a_T_b: maps coordinates in frame b to frame a (p_a = R p_b + t).
 // Named as a_from_b at call sites (world_from_base, base_from_tcp, ...).
 struct Pose {
-  Mat3 R = Mat3::Identity();  // rotation; columns are b's axes expressed in a
+  // R and t are the textbook names (rotation, translation); kept short on purpose.
+  Mat3 R = Mat3::Identity();  // NOLINT(readability-identifier-naming): columns = b's axes in a
   Vec3 t = Vec3::Zero();      // origin of b expressed in a (m)
 
   static Pose identity() noexcept { return Pose{}; }
@@ -67,17 +68,17 @@ struct ConfigError {
 
 // True when R is a proper rotation to within tol (||R^T R - I||_max <= tol, det > 0) and
 // every entry is finite.
-bool is_rotation(const Mat3& R, double tol = 1e-6) noexcept;
+bool is_rotation(const Mat3& rot, double tol = 1e-6) noexcept;
 
 // Skew-symmetric matrix of v (so that skew(v) * u == v.cross(u)).
 Mat3 skew(const Vec3& v) noexcept;
 
 // Rotation vector (axis * angle, angle in [0, pi]) of a rotation matrix, and its inverse.
 // Robust at 0 and at pi.
-Vec3 rotation_log(const Mat3& R) noexcept;
+Vec3 rotation_log(const Mat3& rot) noexcept;
 Mat3 rotation_exp(const Vec3& w) noexcept;
 
 // Orientation error e with R_target = exp(e) * R_actual (spatial frame), |e| in [0, pi].
-Vec3 orientation_error(const Mat3& R_target, const Mat3& R_actual) noexcept;
+Vec3 orientation_error(const Mat3& rot_target, const Mat3& rot_actual) noexcept;
 
 }  // namespace c3::kin
