@@ -13,7 +13,7 @@
 //   lambda^2 = lambda_max^2 * max_k (1 - (m_k / m0_k)^2)_+
 // The thresholds are where the undamped inverse would need a joint beyond its speed limit
 // for the design twist (C3.md):
-//   wrist    m0 = w_design / qd_max[J4]             = 1 / 9.65 = 0.104 (|q5| < 6.0 deg)
+//   wrist    m0 = w_design / qd_max[J4]             = 1 / 9.65 = 0.104 (|q5| < 5.9 deg)
 //   elbow    m0 = v_design (a2 + d4) / (a2 d4 qd_max[J3]) = 0.446 (reach > 97 %)
 //   shoulder m0 = v_design / (qd_max[J1] (a1 + a2 + d4)) = 0.106 (r_wc < 64 mm)
 // (not MoveIt Servo's condition-number thresholds: a condition number mixes units and the
