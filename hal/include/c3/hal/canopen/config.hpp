@@ -1,0 +1,140 @@
+// Configuration of the CANopen CiA 402 servo bus: topology (buses, node id per joint),
+// exchange timing, encoder scaling per joint, boot, power and monitoring timeouts, the
+// bus-load limit and the candump log. Plain structs with documented defaults; validate()
+// names the offending key and the reason. make_default_canopen_config() is the documented
+// default topology: one 1 Mbit/s classic CAN bus per arm (can0 = left arm nodes 1..6,
+// can1 = right arm nodes 1..6), SYNC every 25 RT ticks (2.5 ms, 400 Hz), 64.5 % worst-case
+// load per bus (docs/canopen.md).
+//
+// Units: SI unless the name says otherwise (_ns, _ms, _counts, _ticks); bit/s for rates.
+// RT safety: the structs are non-RT (std::string, std::vector); the scaling functions are
+// RT-safe (pure, noexcept).
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "c3/core/config.hpp"
+
+namespace c3::hal {
+
+// Why a configuration was refused: the dotted key (with the element index of arrays) and
+// the reason. ok() when valid.
+struct ConfigError {
+  const char* key = nullptr;    // e.g. "timing.sync_period_ticks" or "joints"; nullptr: valid
+  int index = -1;               // element of an array key (bus or joint), -1 when none
+  const char* field = nullptr;  // key inside that element, e.g. "scaling.gear_ratio"
+  const char* reason = nullptr;
+
+  [[nodiscard]] bool ok() const noexcept { return key == nullptr; }
+  // "joints[3].node_id: must be 1..127", "timing.tpdo_miss_limit: must be ...", or "ok".
+  [[nodiscard]] std::string message() const;
+};
+
+// Joint angle <-> drive position counts:
+//   counts = zero_offset_counts + direction * q_rad * counts_per_rev * gear_ratio / (2 pi)
+struct JointScaling {
+  double counts_per_rev = 131072.0;     // encoder counts per motor revolution (17-bit)
+  double gear_ratio = 100.0;            // motor revolutions per joint revolution (> 0)
+  std::int64_t zero_offset_counts = 0;  // drive position at Epson q = 0
+  int direction = 1;                    // +1: counts grow with q; -1: they fall
+
+  [[nodiscard]] double counts_per_rad() const noexcept;
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+// RT-safe. False (and counts unchanged) when q is not finite or the result leaves int32.
+[[nodiscard]] bool joint_to_counts(const JointScaling& s, double q_rad,
+                                   std::int32_t& counts) noexcept;
+// RT-safe.
+[[nodiscard]] double counts_to_joint(const JointScaling& s, std::int64_t counts) noexcept;
+
+struct CanBusConfig {
+  std::string interface = "can0";          // SocketCAN interface (the virtual transport ignores it)
+  std::uint32_t bitrate = 1'000'000;       // nominal bit rate, bit/s (set with `ip link`)
+  bool fd = false;                         // PDOs as CAN FD frames with bit-rate switch
+  std::uint32_t data_bitrate = 5'000'000;  // CAN FD data phase, bit/s (fd only)
+};
+
+struct JointBinding {
+  std::uint8_t bus = 0;      // index into CanOpenConfig::buses
+  std::uint8_t node_id = 1;  // CANopen node id, 1..127, unique per bus
+  JointScaling scaling;
+};
+
+struct CanOpenTiming {
+  std::int64_t rt_period_ns = cfg::kRtPeriodNs;             // the RT tick the bus is called at
+  std::int32_t sync_period_ticks = cfg::kBusExchangeTicks;  // SYNC + PDO exchange every N ticks
+  bool sync_counter = false;  // SYNC carries a 1-byte counter (0x1019 = 240 on the drives)
+  // A TPDO is on time when it arrives within this fraction of the SYNC period after its
+  // SYNC (SocketCAN receive timestamps; the virtual bus stamps delivery times).
+  double tpdo_deadline_fraction = 0.8;
+  // Consecutive SYNC cycles without an on-time TPDO from a node before
+  // kFaultFeedbackMissing: 2 cycles = 5 ms at the default period.
+  std::int32_t tpdo_miss_limit = 2;
+  std::uint16_t drive_heartbeat_ms = 20;    // 0x1017 written to every drive
+  std::uint16_t heartbeat_timeout_ms = 50;  // master: a drive heartbeat older than this is lost
+  std::uint16_t master_heartbeat_ms = 20;   // master heartbeat producer period (0: off)
+  std::uint8_t master_node_id = 127;        // node id of the master's heartbeat
+  // 0x1016:01 written to every drive: the drive faults when the master's heartbeat is
+  // missing this long (0: not configured; requires master_heartbeat_ms > 0).
+  std::uint16_t drive_master_timeout_ms = 100;
+
+  [[nodiscard]] std::int64_t sync_period_ns() const noexcept {
+    return rt_period_ns * sync_period_ticks;
+  }
+};
+
+struct CanOpenBootConfig {
+  std::int64_t bootup_timeout_ns = 3'000'000'000;    // all boot-ups after NMT reset comm
+  std::int64_t sdo_timeout_ns = 100'000'000;         // one SDO request / response
+  std::int32_t sdo_retries = 2;                      // extra attempts after a timeout
+  std::int64_t mode_check_timeout_ns = 500'000'000;  // 0x6061 must read 8 (CSP) within this
+  std::int64_t start_timeout_ns = 1'000'000'000;     // NMT start -> operational + first TPDO
+  bool check_device_type = true;                     // 0x1000 low word must be 402
+};
+
+struct CanOpenPowerConfig {
+  // Each CiA 402 transition of servo on/off (0x06, 0x07, 0x0F; 0x07, 0x06) must show in
+  // the statusword within this, else kFaultPowerTimeout (and the arm is quick-stopped).
+  std::int64_t step_timeout_ns = 200'000'000;
+  // Quick stop must reach switch on disabled within this.
+  std::int64_t quick_stop_timeout_ns = 2'000'000'000;
+};
+
+struct CanOpenMonitorConfig {
+  // kFaultFeedbackFrozen when a node's position stays bit-identical for this many SYNC
+  // cycles while its target moved by more than frozen_min_motion_rad in total (0: off).
+  std::int32_t frozen_cycles = 20;
+  double frozen_min_motion_rad = 0.005;
+  // A drive's warning bit (statusword bit 7) sets kFaultWarning (informational).
+  bool report_warnings = true;
+};
+
+struct CandumpLogConfig {
+  std::string path;                   // candump -L log of every frame; empty: no log
+  std::size_t ring_capacity = 16384;  // frames buffered between the RT path and the writer
+};
+
+struct CanOpenConfig {
+  std::vector<CanBusConfig> buses;                // 1..cfg::kMaxCanBuses
+  std::array<JointBinding, cfg::kJoints> joints;  // joint j (Epson order, arm-major)
+  bool torque_feedback = true;  // TPDO1 = statusword + position + torque (8 bytes) vs 6 bytes
+  CanOpenTiming timing;
+  CanOpenBootConfig boot;
+  CanOpenPowerConfig power;
+  CanOpenMonitorConfig monitor;
+  CandumpLogConfig log;
+  double bus_load_limit = 0.70;  // open() refuses a topology above this worst-case load
+
+  [[nodiscard]] ConfigError validate() const;
+};
+
+// The default topology: buses can0 (left arm, joints 0..5 = nodes 1..6) and can1 (right
+// arm, joints 6..11 = nodes 1..6), 1 Mbit/s classic CAN, SYNC every kBusExchangeTicks.
+CanOpenConfig make_default_canopen_config();
+
+}  // namespace c3::hal

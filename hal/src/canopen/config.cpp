@@ -1,0 +1,208 @@
+#include "c3/hal/canopen/config.hpp"
+
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include "c3/hal/canopen/protocol.hpp"
+
+namespace c3::hal {
+
+namespace {
+
+ConfigError err(const char* key, const char* reason) noexcept {
+  return ConfigError{key, -1, nullptr, reason};
+}
+
+ConfigError err_at(const char* key, int index, const char* field, const char* reason) noexcept {
+  return ConfigError{key, index, field, reason};
+}
+
+}  // namespace
+
+std::string ConfigError::message() const {
+  if (ok()) {
+    return "ok";
+  }
+  std::string k = key;
+  if (index >= 0) {
+    k += "[" + std::to_string(index) + "]";
+  }
+  if (field != nullptr) {
+    k += ".";
+    k += field;
+  }
+  return k + ": " + (reason != nullptr ? reason : "invalid");
+}
+
+double JointScaling::counts_per_rad() const noexcept {
+  return counts_per_rev * gear_ratio / (2.0 * std::numbers::pi);
+}
+
+ConfigError JointScaling::validate() const noexcept {
+  if (!std::isfinite(counts_per_rev) || counts_per_rev < 1.0 || counts_per_rev > 1e9) {
+    return err("scaling.counts_per_rev", "must be finite and 1..1e9");
+  }
+  if (!std::isfinite(gear_ratio) || gear_ratio <= 0.0 || gear_ratio > 1e5) {
+    return err("scaling.gear_ratio", "must be finite and in (0, 1e5]");
+  }
+  if (direction != 1 && direction != -1) {
+    return err("scaling.direction", "must be +1 or -1");
+  }
+  constexpr auto kMax = static_cast<std::int64_t>(std::numeric_limits<std::int32_t>::max());
+  if (zero_offset_counts > kMax || zero_offset_counts < -kMax) {
+    return err("scaling.zero_offset_counts", "must fit a 32-bit drive position");
+  }
+  // One joint revolution each way must be representable in the drive's 32-bit position.
+  const double rev = counts_per_rev * gear_ratio;
+  if (std::abs(static_cast<double>(zero_offset_counts)) + rev >= static_cast<double>(kMax)) {
+    return err("scaling.counts_per_rev", "one joint revolution (x gear_ratio) exceeds int32");
+  }
+  return {};
+}
+
+bool joint_to_counts(const JointScaling& s, double q_rad, std::int32_t& counts) noexcept {
+  if (!std::isfinite(q_rad)) {
+    return false;
+  }
+  const double c = static_cast<double>(s.zero_offset_counts) +
+                   static_cast<double>(s.direction) * q_rad * s.counts_per_rad();
+  const double r = std::nearbyint(c);
+  if (!(r >= static_cast<double>(std::numeric_limits<std::int32_t>::min()) &&
+        r <= static_cast<double>(std::numeric_limits<std::int32_t>::max()))) {
+    return false;
+  }
+  counts = static_cast<std::int32_t>(r);
+  return true;
+}
+
+double counts_to_joint(const JointScaling& s, std::int64_t counts) noexcept {
+  return static_cast<double>(s.direction) * static_cast<double>(counts - s.zero_offset_counts) /
+         s.counts_per_rad();
+}
+
+ConfigError CanOpenConfig::validate() const {
+  if (buses.empty() || buses.size() > cfg::kMaxCanBuses) {
+    return err("buses", "must list 1..4 buses (cfg::kMaxCanBuses)");
+  }
+  for (std::size_t b = 0; b < buses.size(); ++b) {
+    const CanBusConfig& bc = buses[b];
+    const int i = static_cast<int>(b);
+    if (bc.interface.empty() || bc.interface.size() > 15) {
+      return err_at("buses", i, "interface", "must be 1..15 characters (IFNAMSIZ)");
+    }
+    for (std::size_t o = 0; o < b; ++o) {
+      if (buses[o].interface == bc.interface) {
+        return err_at("buses", i, "interface", "used by two buses");
+      }
+    }
+    if (bc.bitrate < 10'000 || bc.bitrate > 1'000'000) {
+      return err_at("buses", i, "bitrate", "must be 10000..1000000 bit/s");
+    }
+    if (bc.fd && (bc.data_bitrate < bc.bitrate || bc.data_bitrate > 12'000'000)) {
+      return err_at("buses", i, "data_bitrate", "must be bitrate..12000000 bit/s");
+    }
+  }
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    const JointBinding& jb = joints[j];
+    const int i = static_cast<int>(j);
+    if (jb.bus >= buses.size()) {
+      return err_at("joints", i, "bus", "names a bus that is not configured");
+    }
+    if (!co::valid_node_id(jb.node_id)) {
+      return err_at("joints", i, "node_id", "must be 1..127");
+    }
+    if (jb.node_id == timing.master_node_id) {
+      return err_at("joints", i, "node_id", "equals timing.master_node_id");
+    }
+    for (std::size_t o = 0; o < j; ++o) {
+      if (joints[o].bus == jb.bus && joints[o].node_id == jb.node_id) {
+        return err_at("joints", i, "node_id", "used twice on the same bus");
+      }
+    }
+    const ConfigError se = jb.scaling.validate();
+    if (!se.ok()) {
+      return err_at("joints", i, se.key, se.reason);
+    }
+  }
+  if (timing.rt_period_ns < cfg::kMinRtPeriodNs || timing.rt_period_ns > cfg::kMaxRtPeriodNs) {
+    return err("timing.rt_period_ns", "must be within cfg::kMinRtPeriodNs..kMaxRtPeriodNs");
+  }
+  if (timing.sync_period_ticks < 1 || timing.sync_period_ticks > 10'000) {
+    return err("timing.sync_period_ticks", "must be 1..10000");
+  }
+  if (!co::encode_interpolation_period(timing.sync_period_ns()).ok()) {
+    return err("timing.sync_period_ticks",
+               "the SYNC period cannot be written to 0x60C2 (value <= 255, exponent -6..-1)");
+  }
+  if (timing.sync_period_ns() < 250'000 || timing.sync_period_ns() > 100'000'000) {
+    return err("timing.sync_period_ticks", "SYNC period must be 0.25..100 ms");
+  }
+  if (!std::isfinite(timing.tpdo_deadline_fraction) || timing.tpdo_deadline_fraction <= 0.0 ||
+      timing.tpdo_deadline_fraction > 1.0) {
+    return err("timing.tpdo_deadline_fraction", "must be in (0, 1]");
+  }
+  if (timing.tpdo_miss_limit < 1 || timing.tpdo_miss_limit > 100) {
+    return err("timing.tpdo_miss_limit", "must be 1..100 cycles");
+  }
+  if (timing.drive_heartbeat_ms < 1) {
+    return err("timing.drive_heartbeat_ms", "must be >= 1 ms");
+  }
+  if (timing.heartbeat_timeout_ms <= timing.drive_heartbeat_ms) {
+    return err("timing.heartbeat_timeout_ms", "must exceed timing.drive_heartbeat_ms");
+  }
+  if (!co::valid_node_id(timing.master_node_id)) {
+    return err("timing.master_node_id", "must be 1..127");
+  }
+  if (timing.drive_master_timeout_ms != 0 &&
+      (timing.master_heartbeat_ms == 0 ||
+       timing.drive_master_timeout_ms <= timing.master_heartbeat_ms)) {
+    return err("timing.drive_master_timeout_ms",
+               "needs timing.master_heartbeat_ms > 0 and must exceed it (or 0: off)");
+  }
+  if (boot.bootup_timeout_ns <= 0 || boot.sdo_timeout_ns <= 0 || boot.mode_check_timeout_ns <= 0 ||
+      boot.start_timeout_ns <= 0) {
+    return err("boot", "every timeout must be > 0");
+  }
+  if (boot.sdo_retries < 0 || boot.sdo_retries > 10) {
+    return err("boot.sdo_retries", "must be 0..10");
+  }
+  if (power.step_timeout_ns < timing.sync_period_ns() * 2) {
+    return err("power.step_timeout_ns", "must be at least two SYNC periods");
+  }
+  if (power.quick_stop_timeout_ns < timing.sync_period_ns() * 2) {
+    return err("power.quick_stop_timeout_ns", "must be at least two SYNC periods");
+  }
+  if (monitor.frozen_cycles < 0 || monitor.frozen_cycles > 10'000) {
+    return err("monitor.frozen_cycles", "must be 0..10000 (0: off)");
+  }
+  if (!std::isfinite(monitor.frozen_min_motion_rad) || monitor.frozen_min_motion_rad <= 0.0) {
+    return err("monitor.frozen_min_motion_rad", "must be finite and > 0");
+  }
+  if (!log.path.empty() && (log.ring_capacity < 64 || log.ring_capacity > (1U << 22))) {
+    return err("log.ring_capacity", "must be 64..4194304 frames");
+  }
+  if (!std::isfinite(bus_load_limit) || bus_load_limit <= 0.0 || bus_load_limit > 1.0) {
+    return err("bus_load_limit", "must be in (0, 1]");
+  }
+  return {};
+}
+
+CanOpenConfig make_default_canopen_config() {
+  CanOpenConfig c;
+  c.buses.resize(cfg::kArms);
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    c.buses[a].interface = "can" + std::to_string(a);
+  }
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      JointBinding& b = c.joints[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+      b.bus = static_cast<std::uint8_t>(a);
+      b.node_id = static_cast<std::uint8_t>(j + 1);
+    }
+  }
+  return c;
+}
+
+}  // namespace c3::hal

@@ -1,0 +1,889 @@
+#include "c3/hal/canopen/fake_drive.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace c3::hal {
+
+using co::Cia402State;
+using co::NmtState;
+
+namespace {
+
+constexpr std::uint32_t kVendorId = 0x000000C3;
+constexpr std::uint32_t kProductCode = 0x00000402;
+
+std::uint8_t type_size(std::uint8_t bits) noexcept {
+  return static_cast<std::uint8_t>(bits / 8U);
+}
+
+bool valid_transmission_type(std::uint32_t t) noexcept {
+  return t <= 240U || t == 254U || t == 255U;
+}
+
+}  // namespace
+
+FakeDrive::FakeDrive(const FakeDriveConfig& config, CanChannel& channel) noexcept
+    : cfg_(config), ch_(&channel) {
+  reset_application();
+  reset_communication();
+  pos_ = static_cast<double>(cfg_.initial_position_counts);
+  demand_ = pos_;
+  seg_start_ = pos_;
+  seg_end_ = pos_;
+  target_ = cfg_.initial_position_counts;
+}
+
+ChannelOptions FakeDrive::default_rx_filter(std::uint8_t node_id, std::uint8_t master_node_id) {
+  ChannelOptions o;
+  (void)o.ids.push_back(co::kCobNmt);
+  (void)o.ids.push_back(co::kCobSync);
+  for (const std::uint32_t base : co::kCobRpdo) {
+    (void)o.ids.push_back(base + node_id);
+  }
+  (void)o.ids.push_back(co::kCobSdoRx + node_id);
+  (void)o.ids.push_back(co::kCobHeartbeat + master_node_id);
+  return o;
+}
+
+void FakeDrive::reset_application() noexcept {
+  state_ = Cia402State::kNotReadyToSwitchOn;
+  controlword_ = 0;
+  mode_ = 0;
+  mode_display_ = 0;
+  fe_window_ = cfg_.following_error_window_counts;
+  fe_timeout_ms_ = cfg_.following_error_timeout_ms;
+  qs_decel_ = static_cast<std::uint32_t>(std::min(cfg_.quick_stop_decel_counts_s2, 4.0e9));
+  ip_value_ = 1;
+  ip_exponent_ = -3;
+  error_code_ = 0;
+  error_register_ = 0;
+  following_error_ = false;
+  fe_since_ns_ = -1;
+  vel_ = 0.0;
+  demand_ = pos_;
+  seg_start_ = pos_;
+  seg_end_ = pos_;
+  target_ = static_cast<std::int32_t>(std::lround(pos_));
+}
+
+void FakeDrive::reset_communication() noexcept {
+  const std::uint8_t id = cfg_.node_id;
+  sync_cob_ = co::kCobSync;
+  cycle_period_us_ = 0;
+  consumer_heartbeat_ = 0;
+  heartbeat_ms_ = 0;
+  sync_overflow_ = 0;
+  master_heartbeat_ns_ = -1;
+  consumer_tripped_ = false;
+  for (std::size_t n = 0; n < kPdos; ++n) {
+    rpdo_[n] = Pdo{};
+    tpdo_[n] = Pdo{};
+    rpdo_[n].cob_id = co::kCobRpdo[n] + id;
+    tpdo_[n].cob_id = co::kCobTpdo[n] + id;
+    rpdo_[n].transmission_type = 255;
+    tpdo_[n].transmission_type = 255;
+    if (n != 0) {
+      rpdo_[n].cob_id |= co::kCobInvalid;
+      tpdo_[n].cob_id |= co::kCobInvalid;
+    }
+  }
+  // Factory default as many CiA 402 drives ship: RPDO1 = controlword, TPDO1 = statusword.
+  rpdo_[0].count = 1;
+  rpdo_[0].map[0] = co::pdo_map_entry(co::kObjControlword, 0, 16);
+  tpdo_[0].count = 1;
+  tpdo_[0].map[0] = co::pdo_map_entry(co::kObjStatusword, 0, 16);
+}
+
+std::int64_t FakeDrive::interpolation_period_ns() const noexcept {
+  return co::interpolation_period_ns(co::InterpolationPeriod{ip_value_, ip_exponent_});
+}
+
+std::uint16_t FakeDrive::statusword() const noexcept {
+  std::uint16_t sw = co::statusword_for(state_);
+  sw = static_cast<std::uint16_t>(sw | co::kSwRemote);
+  if (warning_) {
+    sw = static_cast<std::uint16_t>(sw | co::kSwWarning);
+  }
+  if (state_ == Cia402State::kOperationEnabled && mode_display_ == co::kModeCsp) {
+    sw = static_cast<std::uint16_t>(sw | co::kSwCspFollowing);
+    if (following_error_ || forced_following_error_) {
+      sw = static_cast<std::uint16_t>(sw | co::kSwCspFollowingError);
+    }
+    if (std::abs(demand_ - pos_) < 100.0) {
+      sw = static_cast<std::uint16_t>(sw | co::kSwTargetReached);
+    }
+  }
+  return sw;
+}
+
+void FakeDrive::send(const CanFrame& f) noexcept {
+  if (silent_) {
+    return;
+  }
+  const CanIoResult r = ch_->send(&f, 1);
+  if (r.count != 1) {
+    ++counters_.tx_failures;
+  }
+}
+
+void FakeDrive::send_emcy(std::uint16_t code) noexcept {
+  co::Emergency e;
+  e.error_code = code;
+  e.error_register = error_register_;
+  if (nmt_ == NmtState::kStopped || !booted_) {
+    return;  // EMCY is not sent in stopped or before boot-up
+  }
+  ++counters_.emcy;
+  send(co::make_emcy(cfg_.node_id, e));
+}
+
+void FakeDrive::inject_fault(std::uint16_t error_code) noexcept {
+  if (state_ == Cia402State::kFault || state_ == Cia402State::kFaultReactionActive) {
+    return;
+  }
+  error_code_ = error_code;
+  error_register_ = static_cast<std::uint8_t>(error_register_ | 0x01U);  // generic error
+  state_ = Cia402State::kFaultReactionActive;
+  fault_reaction_until_ns_ = last_ns_ + 1'000'000;  // 1 ms reaction (brake engages)
+  send_emcy(error_code);
+}
+
+void FakeDrive::set_position_frozen(bool on) noexcept {
+  if (on && !frozen_) {
+    frozen_pos_ = pos_;
+  }
+  frozen_ = on;
+}
+
+void FakeDrive::power_cycle() noexcept {
+  reset_application();
+  reset_communication();
+  booted_ = false;
+  nmt_ = NmtState::kBootUp;
+  boot_at_ns_ = last_ns_ + cfg_.boot_delay_ns;
+}
+
+void FakeDrive::step(std::int64_t now_ns) noexcept {
+  if (!started_) {
+    started_ = true;
+    last_ns_ = now_ns;
+    boot_at_ns_ = now_ns + cfg_.boot_delay_ns;
+  }
+  advance_motion(now_ns);
+  // Receive everything that arrived (a booting node discards it, as its CAN stack is down).
+  for (;;) {
+    const CanIoResult r = ch_->receive(rx_.data(), rx_.size());
+    for (std::size_t i = 0; i < r.count; ++i) {
+      if (booted_) {
+        handle(rx_[i], now_ns);
+      }
+    }
+    if (r.count < rx_.size()) {
+      break;
+    }
+  }
+  if (!booted_ && now_ns >= boot_at_ns_) {
+    booted_ = true;
+    nmt_ = NmtState::kPreOperational;
+    if (state_ == Cia402State::kNotReadyToSwitchOn) {
+      state_ = Cia402State::kSwitchOnDisabled;  // self-test passed
+    }
+    send(co::make_heartbeat(cfg_.node_id, NmtState::kBootUp));
+    ++counters_.heartbeats;
+    next_heartbeat_ns_ = now_ns + static_cast<std::int64_t>(heartbeat_ms_) * 1'000'000;
+  }
+  if (!booted_) {
+    return;
+  }
+  if (heartbeat_ms_ > 0 && now_ns >= next_heartbeat_ns_) {
+    if (!heartbeat_muted_) {
+      send(co::make_heartbeat(cfg_.node_id, nmt_));
+      ++counters_.heartbeats;
+    }
+    next_heartbeat_ns_ += static_cast<std::int64_t>(heartbeat_ms_) * 1'000'000;
+    if (next_heartbeat_ns_ <= now_ns) {
+      next_heartbeat_ns_ = now_ns + static_cast<std::int64_t>(heartbeat_ms_) * 1'000'000;
+    }
+  }
+  // Heartbeat consumer: the master's heartbeat, once seen, must keep coming.
+  const std::uint32_t consumer_ms = consumer_heartbeat_ & 0xFFFFU;
+  if (consumer_ms > 0 && master_heartbeat_ns_ >= 0 && !consumer_tripped_ &&
+      now_ns - master_heartbeat_ns_ > static_cast<std::int64_t>(consumer_ms) * 1'000'000) {
+    consumer_tripped_ = true;
+    if (state_ == Cia402State::kOperationEnabled || state_ == Cia402State::kSwitchedOn ||
+        state_ == Cia402State::kQuickStopActive) {
+      inject_fault(co::kEmcyHeartbeatError);
+    } else {
+      send_emcy(co::kEmcyHeartbeatError);
+    }
+  }
+  mode_display_ = mode_;  // the mode switch completes within one step
+}
+
+void FakeDrive::handle(const CanRxFrame& rx, std::int64_t now_ns) noexcept {
+  const CanFrame& f = rx.frame;
+  if (f.is_error() || f.is_extended() || f.is_rtr()) {
+    return;
+  }
+  if (f.id == co::kCobNmt) {
+    handle_nmt(f, now_ns);
+    return;
+  }
+  const std::uint32_t consumer_node = (consumer_heartbeat_ >> 16U) & 0x7FU;
+  if (consumer_node != 0 && f.id == co::kCobHeartbeat + consumer_node) {
+    master_heartbeat_ns_ = now_ns;
+    consumer_tripped_ = false;
+    return;
+  }
+  if (nmt_ == NmtState::kStopped) {
+    return;
+  }
+  if (f.id == co::kCobSdoRx + cfg_.node_id) {
+    handle_sdo(f);
+    return;
+  }
+  if (nmt_ != NmtState::kOperational) {
+    return;
+  }
+  if (f.id == (sync_cob_ & kCanSffMask)) {
+    handle_sync(now_ns);
+    return;
+  }
+  for (Pdo& p : rpdo_) {
+    if ((p.cob_id & co::kCobInvalid) == 0 && f.id == (p.cob_id & kCanSffMask)) {
+      if (p.transmission_type <= 240U) {
+        p.pending = true;  // latest value wins until the SYNC
+        p.pending_frame = f;
+      } else {
+        apply_rpdo(p, f);
+      }
+      return;
+    }
+  }
+}
+
+void FakeDrive::handle_nmt(const CanFrame& f, std::int64_t now_ns) noexcept {
+  const auto m = co::decode_nmt(f);
+  if (!m.ok() || (m.value().node != 0 && m.value().node != cfg_.node_id)) {
+    return;
+  }
+  switch (m.value().command) {
+    case co::NmtCommand::kStart: nmt_ = NmtState::kOperational; break;
+    case co::NmtCommand::kStop: nmt_ = NmtState::kStopped; break;
+    case co::NmtCommand::kEnterPreOperational: nmt_ = NmtState::kPreOperational; break;
+    case co::NmtCommand::kResetNode:
+      reset_application();
+      reset_communication();
+      booted_ = false;
+      nmt_ = NmtState::kBootUp;
+      boot_at_ns_ = now_ns + cfg_.boot_delay_ns;
+      break;
+    case co::NmtCommand::kResetCommunication:
+      reset_communication();
+      booted_ = false;
+      nmt_ = NmtState::kBootUp;
+      boot_at_ns_ = now_ns + cfg_.reset_comm_delay_ns;
+      break;
+  }
+}
+
+void FakeDrive::handle_sdo(const CanFrame& f) noexcept {
+  const auto r = co::decode_sdo(f, false);
+  if (!r.ok()) {
+    if (r.error() == co::FrameStatus::kBadCommand) {
+      ++counters_.sdo_aborts;
+      send(co::make_sdo_abort(cfg_.node_id, get_u16(&f.data[1]), f.data[3], co::kSdoAbortCommand,
+                              true));
+    }
+    return;  // a frame of the wrong length is not an SDO request
+  }
+  const co::SdoMessage& m = r.value();
+  ++counters_.sdo_requests;
+  std::uint32_t abort = 0;
+  switch (m.kind) {
+    case co::SdoKind::kUploadRequest: {
+      std::uint32_t value = 0;
+      std::uint8_t size = 0;
+      abort = read_object(m.index, m.sub, value, size);
+      if (abort == 0) {
+        send(co::make_sdo_upload_response(cfg_.node_id, m.index, m.sub, value, size));
+        return;
+      }
+      break;
+    }
+    case co::SdoKind::kDownloadRequest:
+      abort = write_object(m.index, m.sub, m.value, m.size);
+      if (abort == 0) {
+        send(co::make_sdo_download_response(cfg_.node_id, m.index, m.sub));
+        return;
+      }
+      break;
+    case co::SdoKind::kSegmented: abort = co::kSdoAbortCommand; break;
+    case co::SdoKind::kAbort: return;  // the client gave up; nothing to answer
+    case co::SdoKind::kUploadResponse:
+    case co::SdoKind::kDownloadResponse: abort = co::kSdoAbortCommand; break;
+  }
+  ++counters_.sdo_aborts;
+  send(co::make_sdo_abort(cfg_.node_id, m.index, m.sub, abort, true));
+}
+
+void FakeDrive::handle_sync(std::int64_t now_ns) noexcept {
+  ++counters_.syncs;
+  last_sync_ns_ = now_ns;
+  // Synchronous RPDOs received since the last SYNC take effect now ...
+  for (Pdo& p : rpdo_) {
+    if (p.pending) {
+      p.pending = false;
+      apply_rpdo(p, p.pending_frame);
+    }
+  }
+  // ... the newest target becomes the end of the next interpolation segment ...
+  if (state_ == Cia402State::kOperationEnabled && mode_display_ == co::kModeCsp) {
+    seg_start_ = demand_;
+    seg_end_ = static_cast<double>(target_);
+    seg_t0_ns_ = now_ns;
+  }
+  // ... and synchronous TPDOs report the state sampled at this SYNC.
+  for (std::size_t n = 0; n < kPdos; ++n) {
+    Pdo& p = tpdo_[n];
+    if ((p.cob_id & co::kCobInvalid) != 0 || p.transmission_type > 240U) {
+      continue;
+    }
+    const std::uint8_t every = p.transmission_type == 0 ? 1 : p.transmission_type;
+    if (p.sync_countdown == 0) {
+      p.sync_countdown = every;
+    }
+    if (--p.sync_countdown == 0) {
+      send_tpdo(n);
+    }
+  }
+}
+
+void FakeDrive::apply_rpdo(const Pdo& p, const CanFrame& f) noexcept {
+  std::uint32_t bits = 0;
+  for (std::size_t i = 0; i < p.count; ++i) {
+    bits += p.map[i] & 0xFFU;
+  }
+  if (static_cast<std::uint32_t>(f.len) * 8U < bits) {
+    ++counters_.rpdo_errors;
+    send_emcy(0x8210);  // PDO not processed due to length error
+    return;
+  }
+  ++counters_.rpdos;
+  std::uint32_t offset = 0;  // in bytes; every mappable object is whole bytes
+  for (std::size_t i = 0; i < p.count; ++i) {
+    const std::uint32_t e = p.map[i];
+    const auto nbytes = static_cast<std::uint8_t>((e & 0xFFU) / 8U);
+    std::uint32_t v = 0;
+    for (std::uint32_t b = 0; b < nbytes; ++b) {
+      v |= static_cast<std::uint32_t>(f.data[offset + b]) << (8U * b);
+    }
+    offset += nbytes;
+    (void)write_object(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>(e >> 8U), v,
+                       nbytes);
+  }
+}
+
+void FakeDrive::send_tpdo(std::size_t n) noexcept {
+  if (tpdo_muted_) {
+    return;
+  }
+  const Pdo& p = tpdo_[n];
+  CanFrame f;
+  f.id = p.cob_id & kCanSffMask;
+  std::uint32_t offset = 0;
+  for (std::size_t i = 0; i < p.count; ++i) {
+    const std::uint32_t e = p.map[i];
+    std::uint32_t v = 0;
+    std::uint8_t size = 0;
+    (void)read_object(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>(e >> 8U), v,
+                      size);
+    const std::uint8_t nbytes = type_size(static_cast<std::uint8_t>(e & 0xFFU));
+    for (std::uint32_t b = 0; b < nbytes && offset + b < kCanFdMaxData; ++b) {
+      f.data[offset + b] = static_cast<std::uint8_t>((v >> (8U * b)) & 0xFFU);
+    }
+    offset += nbytes;
+  }
+  f.len = static_cast<std::uint8_t>(offset);
+  if (cfg_.fd) {
+    f.flags = kCanFlagFd | kCanFlagBrs;
+    f.len = can_fd_round_len(offset);
+  }
+  ++counters_.tpdos;
+  send(f);
+}
+
+void FakeDrive::apply_controlword(std::uint16_t cw) noexcept {
+  const bool reset_edge = (cw & co::kCwFaultReset) != 0 && (controlword_ & co::kCwFaultReset) == 0;
+  controlword_ = cw;
+  if (ignore_controlword_) {
+    return;
+  }
+  const co::Cia402Command c = co::decode_controlword(cw);
+  const auto hold_here = [this] {
+    demand_ = pos_;
+    seg_start_ = pos_;
+    seg_end_ = pos_;
+    vel_ = 0.0;
+  };
+  switch (state_) {
+    case Cia402State::kNotReadyToSwitchOn:
+    case Cia402State::kFaultReactionActive:
+    case Cia402State::kUnknown: break;
+    case Cia402State::kFault:
+      if (reset_edge) {
+        state_ = Cia402State::kSwitchOnDisabled;
+        error_code_ = 0;
+        error_register_ = 0;
+        following_error_ = false;
+        fe_since_ns_ = -1;
+        send_emcy(co::kEmcyNoError);  // error reset
+      }
+      break;
+    case Cia402State::kSwitchOnDisabled:
+      if (c == co::Cia402Command::kShutdown) {
+        state_ = Cia402State::kReadyToSwitchOn;
+      }
+      break;
+    case Cia402State::kReadyToSwitchOn:
+      if (c == co::Cia402Command::kSwitchOn || c == co::Cia402Command::kEnableOperation) {
+        state_ = Cia402State::kSwitchedOn;
+      } else if (c == co::Cia402Command::kDisableVoltage || c == co::Cia402Command::kQuickStop) {
+        state_ = Cia402State::kSwitchOnDisabled;
+      }
+      break;
+    case Cia402State::kSwitchedOn:
+      if (c == co::Cia402Command::kEnableOperation) {
+        state_ = Cia402State::kOperationEnabled;
+        hold_here();
+      } else if (c == co::Cia402Command::kShutdown) {
+        state_ = Cia402State::kReadyToSwitchOn;
+      } else if (c == co::Cia402Command::kDisableVoltage || c == co::Cia402Command::kQuickStop) {
+        state_ = Cia402State::kSwitchOnDisabled;
+      }
+      break;
+    case Cia402State::kOperationEnabled:
+      if (c == co::Cia402Command::kSwitchOn) {  // disable operation: stop and hold (brake)
+        state_ = Cia402State::kSwitchedOn;
+        hold_here();
+      } else if (c == co::Cia402Command::kShutdown) {
+        state_ = Cia402State::kReadyToSwitchOn;
+        hold_here();
+      } else if (c == co::Cia402Command::kDisableVoltage) {
+        state_ = Cia402State::kSwitchOnDisabled;
+        hold_here();
+      } else if (c == co::Cia402Command::kQuickStop) {
+        state_ = Cia402State::kQuickStopActive;
+      }
+      break;
+    case Cia402State::kQuickStopActive:
+      if (c == co::Cia402Command::kDisableVoltage) {
+        state_ = Cia402State::kSwitchOnDisabled;
+        hold_here();
+      }
+      break;
+  }
+}
+
+void FakeDrive::advance_motion(std::int64_t now_ns) noexcept {
+  const double dt = static_cast<double>(now_ns - last_ns_) * 1e-9;
+  last_ns_ = now_ns;
+  if (dt <= 0.0) {
+    return;
+  }
+  if (state_ == Cia402State::kFaultReactionActive && now_ns >= fault_reaction_until_ns_) {
+    state_ = Cia402State::kFault;
+  }
+  if (state_ == Cia402State::kOperationEnabled) {
+    const double period = static_cast<double>(interpolation_period_ns()) * 1e-9;
+    const double s =
+        period > 0.0
+            ? std::clamp(static_cast<double>(now_ns - seg_t0_ns_) * 1e-9 / period, 0.0, 1.0)
+            : 1.0;
+    demand_ = seg_start_ + (seg_end_ - seg_start_) * s;
+    const double tau = std::max(cfg_.lag_time_constant_s, 1e-6);
+    double d = (demand_ - pos_) * (1.0 - std::exp(-dt / tau));
+    const double dmax = cfg_.max_velocity_counts_s * dt;
+    d = std::clamp(d, -dmax, dmax);
+    pos_ += d;
+    vel_ = d / dt;
+    // Following error (0x6065 window for longer than 0x6066).
+    if (std::abs(demand_ - pos_) > static_cast<double>(fe_window_)) {
+      if (fe_since_ns_ < 0) {
+        fe_since_ns_ = now_ns;
+      }
+      if (now_ns - fe_since_ns_ > static_cast<std::int64_t>(fe_timeout_ms_) * 1'000'000 &&
+          !following_error_) {
+        following_error_ = true;
+        if (cfg_.following_error_faults) {
+          inject_fault(co::kEmcyFollowingError);
+        }
+      }
+    } else {
+      fe_since_ns_ = -1;
+      following_error_ = false;
+    }
+  } else if (state_ == Cia402State::kQuickStopActive) {
+    const double dv = static_cast<double>(qs_decel_) * dt;
+    if (std::abs(vel_) <= dv) {
+      vel_ = 0.0;
+      state_ = Cia402State::kSwitchOnDisabled;  // quick stop option code 2: then disable
+    } else {
+      vel_ -= std::copysign(dv, vel_);
+    }
+    pos_ += vel_ * dt;
+    demand_ = pos_;
+  } else {
+    vel_ = 0.0;  // not enabled: the brake holds the axis
+    demand_ = pos_;
+  }
+}
+
+FakeDrive::ValueType FakeDrive::mappable_type(std::uint32_t entry, bool rpdo) const noexcept {
+  const auto index = static_cast<std::uint16_t>(entry >> 16U);
+  const auto sub = static_cast<std::uint8_t>(entry >> 8U);
+  const auto bits = static_cast<std::uint8_t>(entry & 0xFFU);
+  if (sub != 0) {
+    return ValueType::kNone;
+  }
+  struct M {
+    std::uint16_t index;
+    std::uint8_t bits;
+    ValueType type;
+    bool rx;
+  };
+  static constexpr M kMappable[] = {
+      {co::kObjControlword, 16, ValueType::kU16, true},
+      {co::kObjTargetPosition, 32, ValueType::kI32, true},
+      {co::kObjModesOfOperation, 8, ValueType::kI8, true},
+      {co::kObjStatusword, 16, ValueType::kU16, false},
+      {co::kObjPositionActual, 32, ValueType::kI32, false},
+      {co::kObjVelocityActual, 32, ValueType::kI32, false},
+      {co::kObjTorqueActual, 16, ValueType::kI16, false},
+      {co::kObjModesOfOperationDisplay, 8, ValueType::kI8, false},
+      {co::kObjErrorCode, 16, ValueType::kU16, false},
+  };
+  for (const M& m : kMappable) {
+    if (m.index == index && m.bits == bits && m.rx == rpdo) {
+      return m.type;
+    }
+  }
+  return ValueType::kNone;
+}
+
+std::uint32_t FakeDrive::check_mapping(const Pdo& p, std::uint8_t count, bool rpdo) const noexcept {
+  if (count > kMapEntries) {
+    return co::kSdoAbortValueRange;
+  }
+  std::uint32_t bits = 0;
+  for (std::size_t i = 0; i < count; ++i) {
+    if (mappable_type(p.map[i], rpdo) == ValueType::kNone) {
+      return co::kSdoAbortNotMappable;
+    }
+    bits += p.map[i] & 0xFFU;
+  }
+  if (bits > (cfg_.fd ? 512U : 64U)) {
+    return co::kSdoAbortMappingLength;
+  }
+  return 0;
+}
+
+std::uint32_t FakeDrive::read_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
+                                     std::uint8_t& size) const noexcept {
+  const auto only_sub0 = [&](std::uint32_t v, std::uint8_t s) -> std::uint32_t {
+    if (sub != 0) {
+      return co::kSdoAbortNoSubindex;
+    }
+    value = v;
+    size = s;
+    return 0;
+  };
+  const auto u = [](std::int32_t v) { return static_cast<std::uint32_t>(v); };
+  if (index >= co::kObjRpdoComm && index < co::kObjRpdoComm + kPdos) {
+    const Pdo& p = rpdo_[index - co::kObjRpdoComm];
+    if (sub == 0) {
+      value = 2;
+      size = 1;
+      return 0;
+    }
+    if (sub == 1) {
+      value = p.cob_id;
+      size = 4;
+      return 0;
+    }
+    if (sub == 2) {
+      value = p.transmission_type;
+      size = 1;
+      return 0;
+    }
+    return co::kSdoAbortNoSubindex;
+  }
+  if (index >= co::kObjTpdoComm && index < co::kObjTpdoComm + kPdos) {
+    const Pdo& p = tpdo_[index - co::kObjTpdoComm];
+    if (sub == 0) {
+      value = 2;
+      size = 1;
+      return 0;
+    }
+    if (sub == 1) {
+      value = p.cob_id;
+      size = 4;
+      return 0;
+    }
+    if (sub == 2) {
+      value = p.transmission_type;
+      size = 1;
+      return 0;
+    }
+    return co::kSdoAbortNoSubindex;
+  }
+  const bool rmap = index >= co::kObjRpdoMap && index < co::kObjRpdoMap + kPdos;
+  const bool tmap = index >= co::kObjTpdoMap && index < co::kObjTpdoMap + kPdos;
+  if (rmap || tmap) {
+    const Pdo& p = rmap ? rpdo_[index - co::kObjRpdoMap] : tpdo_[index - co::kObjTpdoMap];
+    if (sub == 0) {
+      value = p.count;
+      size = 1;
+      return 0;
+    }
+    if (sub <= kMapEntries) {
+      value = p.map[sub - 1U];
+      size = 4;
+      return 0;
+    }
+    return co::kSdoAbortNoSubindex;
+  }
+  switch (index) {
+    case co::kObjDeviceType: return only_sub0(cfg_.device_type, 4);
+    case co::kObjErrorRegister: return only_sub0(error_register_, 1);
+    case co::kObjSyncCobId: return only_sub0(sync_cob_, 4);
+    case co::kObjCyclePeriod: return only_sub0(cycle_period_us_, 4);
+    case co::kObjConsumerHeartbeat:
+      if (sub == 0) {
+        value = 1;
+        size = 1;
+        return 0;
+      }
+      if (sub == 1) {
+        value = consumer_heartbeat_;
+        size = 4;
+        return 0;
+      }
+      return co::kSdoAbortNoSubindex;
+    case co::kObjProducerHeartbeat: return only_sub0(heartbeat_ms_, 2);
+    case 0x1018:
+      switch (sub) {
+        case 0:
+          value = 4;
+          size = 1;
+          return 0;
+        case 1:
+          value = kVendorId;
+          size = 4;
+          return 0;
+        case 2:
+          value = kProductCode;
+          size = 4;
+          return 0;
+        case 3:
+          value = 1;
+          size = 4;
+          return 0;
+        case 4:
+          value = cfg_.node_id;
+          size = 4;
+          return 0;
+        default: return co::kSdoAbortNoSubindex;
+      }
+    case co::kObjSyncOverflow: return only_sub0(sync_overflow_, 1);
+    case co::kObjFaultInject: return sub == 0 ? co::kSdoAbortWriteOnly : co::kSdoAbortNoSubindex;
+    case co::kObjErrorCode: return only_sub0(error_code_, 2);
+    case co::kObjControlword: return only_sub0(controlword_, 2);
+    case co::kObjStatusword: return only_sub0(statusword(), 2);
+    case co::kObjModesOfOperation: return only_sub0(static_cast<std::uint8_t>(mode_), 1);
+    case co::kObjModesOfOperationDisplay:
+      return only_sub0(static_cast<std::uint8_t>(mode_display_), 1);
+    case co::kObjPositionActual:
+      return only_sub0(u(static_cast<std::int32_t>(std::lround(frozen_ ? frozen_pos_ : pos_))), 4);
+    case co::kObjFollowingErrorWindow: return only_sub0(fe_window_, 4);
+    case co::kObjFollowingErrorTimeout: return only_sub0(fe_timeout_ms_, 2);
+    case co::kObjVelocityActual:
+      return only_sub0(u(static_cast<std::int32_t>(std::lround(frozen_ ? 0.0 : vel_))), 4);
+    case co::kObjTorqueActual: {
+      const double t =
+          std::clamp(cfg_.torque_permille_per_count * (demand_ - pos_), -3000.0, 3000.0);
+      return only_sub0(static_cast<std::uint16_t>(static_cast<std::int16_t>(std::lround(t))), 2);
+    }
+    case co::kObjTargetPosition: return only_sub0(u(target_), 4);
+    case co::kObjQuickStopDecel: return only_sub0(qs_decel_, 4);
+    case co::kObjInterpolationPeriod:
+      switch (sub) {
+        case 0:
+          value = 2;
+          size = 1;
+          return 0;
+        case 1:
+          value = ip_value_;
+          size = 1;
+          return 0;
+        case 2:
+          value = static_cast<std::uint8_t>(ip_exponent_);
+          size = 1;
+          return 0;
+        default: return co::kSdoAbortNoSubindex;
+      }
+    default: return co::kSdoAbortNoObject;
+  }
+}
+
+std::uint32_t FakeDrive::write_object(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                                      std::uint8_t size) noexcept {
+  std::uint32_t current = 0;
+  std::uint8_t expected = 0;
+  if (index == co::kObjFaultInject) {
+    if (sub != 0) {
+      return co::kSdoAbortNoSubindex;
+    }
+    expected = 2;
+  } else {
+    const std::uint32_t a = read_object(index, sub, current, expected);
+    if (a != 0) {
+      return a;
+    }
+  }
+  if (size != 0 && size != expected) {
+    return co::kSdoAbortLength;
+  }
+  const auto i8 = [&] { return static_cast<std::int8_t>(static_cast<std::uint8_t>(value)); };
+
+  const bool rcomm = index >= co::kObjRpdoComm && index < co::kObjRpdoComm + kPdos;
+  const bool tcomm = index >= co::kObjTpdoComm && index < co::kObjTpdoComm + kPdos;
+  if (rcomm || tcomm) {
+    Pdo& p = rcomm ? rpdo_[index - co::kObjRpdoComm] : tpdo_[index - co::kObjTpdoComm];
+    if (sub == 0) {
+      return co::kSdoAbortReadOnly;
+    }
+    if (sub == 1) {
+      if ((value & (1U << 29U)) != 0 || (value & 0x1FFFF800U) != 0) {
+        return co::kSdoAbortValueRange;  // extended ids are not supported
+      }
+      const bool valid_now = (p.cob_id & co::kCobInvalid) == 0;
+      const bool valid_new = (value & co::kCobInvalid) == 0;
+      if (valid_now && valid_new && (value & kCanSffMask) != (p.cob_id & kCanSffMask)) {
+        return co::kSdoAbortValueRange;  // change the id only while the PDO is invalid
+      }
+      if (valid_new) {
+        const std::uint32_t a = check_mapping(p, p.count, rcomm);
+        if (a != 0) {
+          return a;
+        }
+      }
+      p.cob_id = value & (co::kCobInvalid | kCanSffMask);
+      p.pending = false;
+      p.sync_countdown = 0;
+      return 0;
+    }
+    if (!valid_transmission_type(value)) {
+      return co::kSdoAbortValueRange;
+    }
+    p.transmission_type = static_cast<std::uint8_t>(value);
+    return 0;
+  }
+  const bool rmap = index >= co::kObjRpdoMap && index < co::kObjRpdoMap + kPdos;
+  const bool tmap = index >= co::kObjTpdoMap && index < co::kObjTpdoMap + kPdos;
+  if (rmap || tmap) {
+    Pdo& p = rmap ? rpdo_[index - co::kObjRpdoMap] : tpdo_[index - co::kObjTpdoMap];
+    if ((p.cob_id & co::kCobInvalid) == 0) {
+      return co::kSdoAbortDeviceState;  // remap only while the PDO is invalid
+    }
+    if (sub == 0) {
+      if (value > kMapEntries) {
+        return co::kSdoAbortValueRange;
+      }
+      const auto n = static_cast<std::uint8_t>(value);
+      const std::uint32_t a = check_mapping(p, n, rmap);
+      if (a != 0) {
+        return a;
+      }
+      p.count = n;
+      return 0;
+    }
+    if (p.count != 0) {
+      return co::kSdoAbortDeviceState;  // entries change only while sub0 = 0
+    }
+    if (mappable_type(value, rmap) == ValueType::kNone) {
+      return co::kSdoAbortNotMappable;
+    }
+    p.map[sub - 1U] = value;
+    return 0;
+  }
+  switch (index) {
+    case co::kObjSyncCobId:
+      if ((value & 0x1FFFF800U) != 0) {
+        return co::kSdoAbortValueRange;
+      }
+      sync_cob_ = value;
+      return 0;
+    case co::kObjCyclePeriod: cycle_period_us_ = value; return 0;
+    case co::kObjConsumerHeartbeat:
+      if (sub == 0) {
+        return co::kSdoAbortReadOnly;
+      }
+      if (((value >> 16U) & 0xFFU) > co::kMaxNodeId || (value >> 24U) != 0) {
+        return co::kSdoAbortValueRange;
+      }
+      consumer_heartbeat_ = value;
+      master_heartbeat_ns_ = -1;
+      consumer_tripped_ = false;
+      return 0;
+    case co::kObjProducerHeartbeat:
+      heartbeat_ms_ = static_cast<std::uint16_t>(value);
+      next_heartbeat_ns_ = last_ns_ + static_cast<std::int64_t>(heartbeat_ms_) * 1'000'000;
+      return 0;
+    case co::kObjSyncOverflow:
+      if (value == 1 || value > 240) {
+        return co::kSdoAbortValueRange;
+      }
+      sync_overflow_ = static_cast<std::uint8_t>(value);
+      return 0;
+    case co::kObjFaultInject: inject_fault(static_cast<std::uint16_t>(value)); return 0;
+    case co::kObjControlword: apply_controlword(static_cast<std::uint16_t>(value)); return 0;
+    case co::kObjModesOfOperation:
+      if (i8() != co::kModeCsp && i8() != 0) {
+        return co::kSdoAbortValueRange;  // this drive offers CSP only
+      }
+      if (state_ == Cia402State::kOperationEnabled && i8() != mode_) {
+        return co::kSdoAbortDeviceState;
+      }
+      mode_ = i8();
+      return 0;
+    case co::kObjFollowingErrorWindow: fe_window_ = value; return 0;
+    case co::kObjFollowingErrorTimeout:
+      fe_timeout_ms_ = static_cast<std::uint16_t>(value);
+      return 0;
+    case co::kObjTargetPosition: target_ = static_cast<std::int32_t>(value); return 0;
+    case co::kObjQuickStopDecel:
+      if (value == 0) {
+        return co::kSdoAbortValueRange;
+      }
+      qs_decel_ = value;
+      return 0;
+    case co::kObjInterpolationPeriod:
+      if (sub == 0) {
+        return co::kSdoAbortReadOnly;
+      }
+      if (sub == 1) {
+        ip_value_ = static_cast<std::uint8_t>(value);
+        return 0;
+      }
+      if (i8() < -9 || i8() > 0) {
+        return co::kSdoAbortValueRange;
+      }
+      ip_exponent_ = i8();
+      return 0;
+    default: return co::kSdoAbortReadOnly;  // the object exists (read succeeded) but is RO
+  }
+}
+
+}  // namespace c3::hal

@@ -1,0 +1,132 @@
+#include "c3/hal/canopen/stack.hpp"
+
+#include <cmath>
+#include <string>
+#include <utility>
+
+namespace c3::hal {
+
+const char* to_string(CanTransportKind k) noexcept {
+  switch (k) {
+    case CanTransportKind::kSocketCan: return "socketcan";
+    case CanTransportKind::kVirtual: return "virtual";
+  }
+  return "unknown";
+}
+
+bool parse_transport_kind(std::string_view s, CanTransportKind& out) noexcept {
+  if (s == "socketcan") {
+    out = CanTransportKind::kSocketCan;
+    return true;
+  }
+  if (s == "virtual") {
+    out = CanTransportKind::kVirtual;
+    return true;
+  }
+  return false;
+}
+
+std::unique_ptr<CanOpenStack> CanOpenStack::create(const CanOpenConfig& config,
+                                                   CanTransportKind kind,
+                                                   const VirtualRigConfig& rig) {
+  std::unique_ptr<CanOpenStack> s(new CanOpenStack());
+  s->kind_ = kind;
+  if (kind == CanTransportKind::kSocketCan) {
+    std::vector<std::string> names;
+    for (const CanBusConfig& b : config.buses) {
+      names.push_back(b.interface);
+    }
+    s->socketcan_ = std::make_unique<SocketCanTransport>(std::move(names));
+    s->master_ = std::make_unique<CanOpenBus>(config, *s->socketcan_);
+    return s;
+  }
+  const std::size_t nbus = config.buses.empty() ? 1 : config.buses.size();
+  s->world_ = std::make_unique<VirtualCanWorld>(nbus, rig.bus, config.timing.rt_period_ns);
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    const JointBinding& jb = config.joints[j];
+    if (jb.bus >= nbus) {
+      continue;  // invalid topology: open() refuses it with the config error
+    }
+    ChannelOptions o = FakeDrive::default_rx_filter(jb.node_id, config.timing.master_node_id);
+    o.fd = jb.bus < config.buses.size() && config.buses[jb.bus].fd;
+    s->ports_.push_back(s->world_->bus(jb.bus).attach(o));
+    FakeDriveConfig dc = rig.drive;
+    dc.node_id = jb.node_id;
+    dc.fd = o.fd;
+    std::int32_t counts = 0;
+    dc.initial_position_counts =
+        joint_to_counts(jb.scaling, rig.initial_q_rad[j], counts) ? counts : 0;
+    s->drives_.push_back(std::make_unique<FakeDrive>(dc, *s->ports_.back()));
+    s->world_->add_participant(s->drives_.back().get());
+  }
+  s->master_ = std::make_unique<CanOpenBus>(config, *s->world_);
+  return s;
+}
+
+CanOpenStack::~CanOpenStack() {
+  if (master_) {
+    master_->close();
+  }
+}
+
+FakeDrive* CanOpenStack::drive(std::size_t joint) noexcept {
+  return joint < drives_.size() ? drives_[joint].get() : nullptr;
+}
+
+std::int64_t CanOpenStack::to_world(std::int64_t now_ns) noexcept {
+  if (!world_) {
+    return now_ns;
+  }
+  if (!synced_) {
+    synced_ = true;
+    offset_ns_ = now_ns - world_->now();
+  }
+  const std::int64_t t = now_ns - offset_ns_;
+  world_->advance_to(t);
+  return t;
+}
+
+BusStatus CanOpenStack::open() {
+  synced_ = false;
+  return master_->open();
+}
+
+void CanOpenStack::close() {
+  master_->close();
+}
+
+BusStatus CanOpenStack::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
+  const std::int64_t t = to_world(now_ns);
+  const BusStatus s = master_->read_feedback(t, out);
+  if (world_ && out.timestamp_ns != 0) {
+    out.timestamp_ns += offset_ns_;
+  }
+  return s;
+}
+
+BusStatus CanOpenStack::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept {
+  const std::int64_t t = world_ ? now_ns - offset_ns_ : now_ns;
+  return master_->write_setpoints(t, sp);
+}
+
+BusStatus CanOpenStack::request_power(cfg::Arm arm, bool on) noexcept {
+  return master_->request_power(arm, on);
+}
+
+BusStatus CanOpenStack::quick_stop(cfg::Arm arm) noexcept {
+  return master_->quick_stop(arm);
+}
+
+BusStatus CanOpenStack::fault_reset() noexcept {
+  return master_->fault_reset();
+}
+
+std::int32_t CanOpenStack::exchange_period_ticks() const noexcept {
+  return master_->exchange_period_ticks();
+}
+
+const char* CanOpenStack::name() const noexcept {
+  return kind_ == CanTransportKind::kVirtual ? "canopen-virtual" : "canopen";
+}
+
+}  // namespace c3::hal

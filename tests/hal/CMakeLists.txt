@@ -1,0 +1,18 @@
+# hal tests: CAN frames, CANopen protocol, config and bus load, the virtual bus, the fake
+# CiA 402 drive, the master against 12 fake drives, the candump log. All on the in-process
+# virtual bus (this kernel has no SocketCAN); the real-kernel test is tests/vm/.
+c3_add_gtest(test_hal_can SOURCES can_frame_test.cpp protocol_test.cpp config_test.cpp
+             virtual_can_test.cpp LIBS c3::canopen LABELS "unit")
+c3_add_gtest(test_hal_fake_drive SOURCES fake_drive_test.cpp LIBS c3::canopen LABELS "unit")
+c3_add_gtest(test_hal_canopen SOURCES canopen_bus_test.cpp LIBS c3::canopen LABELS "integration")
+c3_add_gtest(test_hal_candump SOURCES candump_log_test.cpp LIBS c3::canopen LABELS "unit;tsan")
+c3_add_benchmark(bench_hal_canopen SOURCES canopen_bench.cpp LIBS c3::canopen)
+
+# UBSan's vptr check needs the typeinfo of polymorphic classes, which the RT libraries
+# (-fno-rtti) do not emit; code built with RTTI that uses them (these tests) cannot link
+# with it. Every other UBSan check stays on.
+if("undefined" IN_LIST C3_SANITIZE)
+  foreach(t test_hal_can test_hal_fake_drive test_hal_canopen test_hal_candump)
+    target_compile_options(${t} PRIVATE -fno-sanitize=vptr)
+  endforeach()
+endif()

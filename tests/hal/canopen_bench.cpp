@@ -1,0 +1,106 @@
+// Cyclic HAL cost: one RT tick of CanOpenBus (read_feedback + write_setpoints) for 12 axes
+// on two virtual buses, with 12 fake drives. The world (wire model + drives) is stepped
+// outside the timed region; the benchmark times only what the RT task would run.
+// Run from the release preset:
+//   ./build/release/bin/bench_hal_canopen --benchmark_repetitions=5
+//       --benchmark_report_aggregates_only=true   (one command line)
+#include <cmath>
+#include <cstdio>
+
+#include <benchmark/benchmark.h>
+
+#include "c3/hal/can/virtual_can.hpp"
+#include "c3/hal/canopen/canopen_bus.hpp"
+#include "c3/hal/canopen/fake_drive.hpp"
+
+namespace {
+
+using namespace c3::hal;
+
+struct World {
+  VirtualCanWorld world{2, VirtualBusConfig{}, c3::cfg::kRtPeriodNs};
+  std::vector<std::unique_ptr<VirtualCanPort>> ports;
+  std::vector<std::unique_ptr<FakeDrive>> drives;
+  CanOpenConfig cfg = make_default_canopen_config();
+  std::unique_ptr<CanOpenBus> bus;
+  Feedback fb{};
+  Setpoints sp{};
+  std::int64_t t = 0;
+
+  World() {
+    for (std::size_t j = 0; j < c3::cfg::kJoints; ++j) {
+      const JointBinding& jb = cfg.joints[j];
+      ports.push_back(world.bus(jb.bus).attach(FakeDrive::default_rx_filter(jb.node_id, 127)));
+      FakeDriveConfig dc;
+      dc.node_id = jb.node_id;
+      drives.push_back(std::make_unique<FakeDrive>(dc, *ports.back()));
+      world.add_participant(drives.back().get());
+    }
+    bus = std::make_unique<CanOpenBus>(cfg, world);
+    if (bus->open() != BusStatus::kOk) {
+      std::fprintf(stderr, "open failed: %s\n", bus->boot_report().message.c_str());
+      std::abort();
+    }
+    t = world.now();
+    tick();
+    (void)bus->request_power(c3::cfg::Arm::kLeft, true);
+    (void)bus->request_power(c3::cfg::Arm::kRight, true);
+    for (int i = 0; i < 400; ++i) {
+      tick();
+    }
+    sp.active = {true, true};
+    sp.q_rad = fb.q_rad;
+  }
+  void tick() {
+    t += c3::cfg::kRtPeriodNs;
+    world.advance_to(t);
+    (void)bus->read_feedback(t, fb);
+    (void)bus->write_setpoints(t, sp);
+  }
+};
+
+void BM_CanOpenCyclicTick(benchmark::State& state) {
+  World w;
+  if (w.fb.power[0] != PowerState::kOn || w.fb.power[1] != PowerState::kOn) {
+    state.SkipWithError("servo on failed");
+    return;
+  }
+  std::int64_t k = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    w.t += c3::cfg::kRtPeriodNs;
+    w.world.advance_to(w.t);  // the wire and the drives: not the RT task's work
+    for (std::size_t j = 0; j < c3::cfg::kJoints; ++j) {
+      w.sp.q_rad[j] = w.fb.q_rad[j] + 1e-4 * std::sin(static_cast<double>(k) * 1e-3);
+    }
+    ++k;
+    state.ResumeTiming();
+    benchmark::DoNotOptimize(w.bus->read_feedback(w.t, w.fb));
+    benchmark::DoNotOptimize(w.bus->write_setpoints(w.t, w.sp));
+  }
+  state.counters["faults"] = static_cast<double>(w.fb.faults);
+}
+// PauseTiming costs more than the work; whole SYNC cycles without pausing give the mean
+// per tick including the exchange tick (1 of 25).
+BENCHMARK(BM_CanOpenCyclicTick);
+
+void BM_CanOpenSyncCycle(benchmark::State& state) {
+  World w;
+  std::int64_t k = 0;
+  for (auto _ : state) {
+    // 25 ticks = one SYNC cycle; the world's stepping is included here (see the name).
+    for (int i = 0; i < c3::cfg::kBusExchangeTicks; ++i) {
+      w.t += c3::cfg::kRtPeriodNs;
+      w.world.advance_to(w.t);
+      w.sp.q_rad[0] = 1e-4 * std::sin(static_cast<double>(k++) * 1e-3);
+      benchmark::DoNotOptimize(w.bus->read_feedback(w.t, w.fb));
+      benchmark::DoNotOptimize(w.bus->write_setpoints(w.t, w.sp));
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * c3::cfg::kBusExchangeTicks);
+}
+BENCHMARK(BM_CanOpenSyncCycle);
+
+}  // namespace
+
+BENCHMARK_MAIN();

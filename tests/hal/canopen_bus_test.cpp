@@ -1,0 +1,635 @@
+// The CANopen master with 12 fake CiA 402 drives on two virtual buses: boot, servo on, CSP
+// tracking, servo off, quick stop, and every fault path with its reaction and its bound
+// (docs/canopen.md, "Faults"). Time is simulated: bounds are in RT ticks (100 us).
+#include "c3/hal/canopen/canopen_bus.hpp"
+
+#include <linux/can/error.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <numbers>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "c3/hal/can/can_frame.hpp"
+#include "c3/hal/canopen/stack.hpp"
+#include "c3/test/alloc_guard.hpp"
+
+namespace c3::hal {
+namespace {
+
+using co::Cia402State;
+
+constexpr std::int64_t kTick = cfg::kRtPeriodNs;
+constexpr int kN = cfg::kBusExchangeTicks;  // ticks per SYNC cycle
+
+struct Rig {
+  CanOpenConfig cfg;
+  std::unique_ptr<CanOpenStack> stack;
+  std::int64_t t = 0;
+  Feedback fb{};
+  Setpoints sp{};
+  BusStatus last_write = BusStatus::kOk;
+
+  explicit Rig(CanOpenConfig c = make_default_canopen_config(), VirtualRigConfig rig = {})
+      : cfg(std::move(c)) {
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      rig.initial_q_rad[j] = rig.initial_q_rad[j] != 0.0 ? rig.initial_q_rad[j] : 0.1 * double(j);
+    }
+    stack = CanOpenStack::create(cfg, CanTransportKind::kVirtual, rig);
+  }
+
+  void open() {
+    ASSERT_EQ(stack->open(), BusStatus::kOk) << stack->master().boot_report().message;
+    t = stack->world()->now();
+  }
+
+  void tick() {
+    t += kTick;
+    ASSERT_EQ(stack->read_feedback(t, fb), BusStatus::kOk);
+    last_write = stack->write_setpoints(t, sp);
+  }
+
+  // Ticks until pred holds (checked after each tick), or -1 after max ticks.
+  int until(const std::function<bool()>& pred, int max) {
+    for (int i = 1; i <= max; ++i) {
+      tick();
+      if (pred()) {
+        return i;
+      }
+    }
+    return -1;
+  }
+  void run(int ticks) {
+    for (int i = 0; i < ticks; ++i) {
+      tick();
+    }
+  }
+
+  FakeDrive& drive(std::size_t j) { return *stack->drive(j); }
+  VirtualCanBus& bus(std::size_t b) { return stack->world()->bus(b); }
+  CanOpenDiagnostics diag() const {
+    CanOpenDiagnostics d;
+    stack->master().diagnostics(d);
+    return d;
+  }
+
+  void hold_here() {
+    sp.q_rad = fb.q_rad;
+    sp.active = {true, true};
+  }
+
+  // Both arms on, setpoints = feedback.
+  void power_on() {
+    run(1);
+    hold_here();
+    ASSERT_EQ(stack->request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
+    ASSERT_EQ(stack->request_power(cfg::Arm::kRight, true), BusStatus::kOk);
+    const int n = until(
+        [&] { return fb.power[0] == PowerState::kOn && fb.power[1] == PowerState::kOn; }, 40 * kN);
+    ASSERT_GT(n, 0) << "servo on did not complete";
+    hold_here();
+  }
+};
+
+TEST(CanOpenBus, BootsTwelveDrivesIntoCsp) {
+  Rig r;
+  r.open();
+  const BootReport& rep = r.stack->master().boot_report();
+  EXPECT_EQ(rep.status, BusStatus::kOk);
+  EXPECT_GT(rep.sdo_transfers, 12U * 25U);
+  EXPECT_EQ(r.stack->exchange_period_ticks(), kN);
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    FakeDrive& d = r.drive(j);
+    EXPECT_EQ(d.nmt_state(), co::NmtState::kOperational) << j;
+    EXPECT_EQ(d.mode_display(), co::kModeCsp) << j;
+    EXPECT_EQ(d.interpolation_period_ns(), 2'500'000) << j;
+    EXPECT_EQ(d.heartbeat_period_ms(), 20) << j;
+    EXPECT_EQ(d.state(), Cia402State::kSwitchOnDisabled) << j;
+  }
+  r.run(2 * kN);
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    EXPECT_NEAR(r.fb.q_rad[j], 0.1 * double(j), 1e-5) << j;
+  }
+  EXPECT_EQ(r.fb.faults, 0U);
+  EXPECT_EQ(r.fb.power[0], PowerState::kOff);
+  EXPECT_GT(r.fb.sample_seq, 0U);
+}
+
+TEST(CanOpenBus, ServoOnTracksCspAndServoOff) {
+  Rig r;
+  r.open();
+  r.run(1);
+  r.hold_here();
+  ASSERT_EQ(r.stack->request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
+  ASSERT_EQ(r.stack->request_power(cfg::Arm::kRight, true), BusStatus::kOk);
+  EXPECT_EQ(r.fb.power[0], PowerState::kOff);
+  r.tick();
+  EXPECT_EQ(r.fb.power[0], PowerState::kEnabling);
+  // 3 transitions, each one SYNC to reach the drive and one to be reported: <= 8 cycles.
+  const int on = r.until(
+      [&] { return r.fb.power[0] == PowerState::kOn && r.fb.power[1] == PowerState::kOn; }, 8 * kN);
+  ASSERT_GT(on, 0);
+  const std::array<double, cfg::kJoints> q0 = r.fb.q_rad;
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    EXPECT_NEAR(q0[j], 0.1 * double(j), 1e-5) << "servo on must not move joint " << j;
+    EXPECT_EQ(r.drive(j).state(), Cia402State::kOperationEnabled);
+  }
+  // A 1 Hz sine of 0.2 rad on every joint for 2 s.
+  double worst = 0.0;
+  const double f = 1.0;
+  for (int k = 0; k < 20000; ++k) {
+    const double tt = k * 1e-4;
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      r.sp.q_rad[j] = q0[j] + 0.2 * std::sin(2 * std::numbers::pi * f * tt);
+    }
+    r.tick();
+    ASSERT_EQ(r.last_write, BusStatus::kOk);
+    if (k > 2000) {  // after the start-up transient
+      for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+        const double cmd = q0[j] + 0.2 * std::sin(2 * std::numbers::pi * f * tt);
+        worst = std::max(worst, std::abs(cmd - r.fb.q_rad[j]));
+      }
+    }
+  }
+  // Latency from setpoint to feedback: <= 2.5 ms to the exchange, 2.5 ms to the SYNC that
+  // applies it, 2.5 ms of interpolation, the drive's 4 ms lag (a ramp's steady error is
+  // v * tau), <= 2.6 ms until the sample is read: <= 14.1 ms at up to 1.26 rad/s.
+  EXPECT_LT(worst, 1.26 * 0.0141) << "tracking error " << worst << " rad";
+  EXPECT_GT(worst, 0.001) << "a real lag must show";
+  EXPECT_EQ(r.fb.faults, 0U);
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    EXPECT_NE(r.fb.qd_rad_s[j], 0.0) << "velocity estimate";
+  }
+  const CanOpenDiagnostics d = r.diag();
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    EXPECT_EQ(d.nodes[j].tpdo_missed, 0U) << j;
+    EXPECT_EQ(d.nodes[j].tpdo_late, 0U) << j;
+  }
+  // Servo off: disable operation, then shutdown; each step within its timeout.
+  ASSERT_EQ(r.stack->request_power(cfg::Arm::kLeft, false), BusStatus::kOk);
+  r.tick();
+  EXPECT_EQ(r.fb.power[0], PowerState::kDisabling);
+  const int off = r.until([&] { return r.fb.power[0] == PowerState::kOff; }, 4 * kN);
+  ASSERT_GT(off, 0);
+  EXPECT_EQ(r.fb.power[1], PowerState::kOn) << "the other arm is unaffected";
+  r.run(4 * kN);
+  for (std::size_t j = 0; j < 6; ++j) {
+    EXPECT_EQ(r.drive(j).state(), Cia402State::kReadyToSwitchOn) << j;
+  }
+}
+
+TEST(CanOpenBus, InactiveArmHoldsItsTarget) {
+  Rig r;
+  r.open();
+  r.power_on();
+  const std::int32_t held = r.drive(2).target_counts();
+  r.sp.active = {false, true};
+  r.sp.q_rad[2] += 0.5;
+  r.run(10 * kN);
+  EXPECT_EQ(r.drive(2).target_counts(), held);
+  r.sp.active = {true, true};
+  r.run(2 * kN + 2);  // next exchange sends it, the SYNC after applies it
+  EXPECT_NE(r.drive(2).target_counts(), held);
+}
+
+TEST(CanOpenBus, RefusesNonFiniteAndUnrepresentableSetpoints) {
+  Rig r;
+  r.open();
+  r.power_on();
+  const std::int32_t held = r.drive(0).target_counts();
+  Setpoints bad = r.sp;
+  bad.q_rad[0] = std::nan("");
+  r.t += kTick;
+  ASSERT_EQ(r.stack->read_feedback(r.t, r.fb), BusStatus::kOk);
+  EXPECT_EQ(r.stack->write_setpoints(r.t, bad), BusStatus::kInvalidArgument);
+  bad.q_rad[0] = 1e9;
+  EXPECT_EQ(r.stack->write_setpoints(r.t, bad), BusStatus::kInvalidArgument);
+  r.run(3 * kN);
+  EXPECT_EQ(r.drive(0).target_counts(), held);
+  // An inactive arm's setpoints are not looked at.
+  bad.active = {false, true};
+  EXPECT_EQ(r.stack->write_setpoints(r.t, bad), BusStatus::kOk);
+}
+
+// Every fault: inject, count ticks to the BusFault bit, and check the reaction.
+struct FaultCase {
+  const char* name;
+  std::uint32_t bit;
+  int bound_ticks;
+  std::function<void(Rig&)> inject;
+};
+
+class FaultPaths : public ::testing::TestWithParam<int> {};
+
+std::vector<FaultCase> fault_cases() {
+  const CanOpenConfig c = make_default_canopen_config();
+  const int hb_ticks = c.timing.heartbeat_timeout_ms * 10;
+  // A statusword bit reaches the master with the TPDO of the next SYNC: at most one cycle
+  // to that SYNC, plus the TPDO deadline (0.8 cycle), plus the tick that reads it.
+  const int sw_ticks = kN + static_cast<int>(c.timing.tpdo_deadline_fraction * kN) + 1;
+  return {
+      {"drive fault", kFaultDrive, sw_ticks,
+       [](Rig& r) { r.drive(3).inject_fault(co::kEmcyOverCurrent); }},
+      // EMCY: sent at once; a frame in flight (<= 135 us) + the EMCY (135 us) + one tick.
+      {"emcy", kFaultEmergency, 4, [](Rig& r) { r.drive(3).emit_emcy(0x4310); }},
+      {"heartbeat loss", kFaultHeartbeatLost, hb_ticks + 2,
+       [](Rig& r) { r.drive(3).set_heartbeat_muted(true); }},
+      // TPDO loss: miss_limit (2) cycles without an on-time TPDO, + 1 cycle of phase.
+      {"tpdo loss", kFaultFeedbackMissing, (c.timing.tpdo_miss_limit + 1) * kN,
+       [](Rig& r) { r.drive(3).set_tpdo_muted(true); }},
+      {"late tpdo", kFaultFeedbackMissing, (c.timing.tpdo_miss_limit + 1) * kN,
+       [](Rig& r) {
+         FaultRule late;
+         late.id = 0x184;
+         late.action = FaultAction::kDelay;
+         // Node 4's TPDO normally arrives ~0.7 ms after its SYNC; 1.5 ms later puts it past
+         // the 2 ms deadline (0.8 x 2.5 ms) but still inside the cycle.
+         late.delay_ns = 1'500'000;
+         ASSERT_TRUE(r.bus(0).add_rule(late));
+       }},
+      {"bus off", kFaultBusOff, 1, [](Rig& r) { r.bus(0).set_bus_off(true); }},
+      {"following error", kFaultFollowingError, sw_ticks,
+       [](Rig& r) { r.drive(3).force_following_error(true); }},
+      {"frozen feedback", kFaultFeedbackFrozen, (c.monitor.frozen_cycles + 2) * kN,
+       [](Rig& r) { r.drive(3).set_position_frozen(true); }},
+      {"tx overrun", kFaultTxOverrun, kN,
+       [](Rig& r) {
+         // The master's cyclic port is the last one attached on bus 0.
+         VirtualCanBus& b = r.bus(0);
+         b.port(b.port_count() - 1)->set_tx_full(true);
+       }},
+      {"controller rx overflow", kFaultRxOverflow, 1,
+       [](Rig& r) { r.bus(0).inject_error_frame(0, CAN_ERR_CRTL_RX_OVERFLOW); }},
+  };
+}
+
+TEST_P(FaultPaths, DetectedWithinBoundAndTheArmStops) {
+  const FaultCase fc = fault_cases()[static_cast<std::size_t>(GetParam())];
+  SCOPED_TRACE(fc.name);
+  Rig r;
+  r.open();
+  r.power_on();
+  // Move both arms so that frozen feedback and following are meaningful.
+  const std::array<double, cfg::kJoints> q0 = r.sp.q_rad;
+  int k = 0;
+  const auto moving_tick = [&] {
+    ++k;
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      r.sp.q_rad[j] = q0[j] + 0.1 * std::sin(2 * std::numbers::pi * 0.5 * k * 1e-4);
+    }
+    r.tick();
+  };
+  for (int i = 0; i < 3 * kN + 7; ++i) {  // inject at an arbitrary phase of the cycle
+    moving_tick();
+  }
+  ASSERT_EQ(r.fb.faults, 0U);
+  fc.inject(r);
+  int ticks = -1;
+  for (int i = 1; i <= fc.bound_ticks + 20 * kN; ++i) {
+    moving_tick();
+    if ((r.fb.faults & fc.bit) != 0) {
+      ticks = i;
+      break;
+    }
+  }
+  ASSERT_GT(ticks, 0) << "not detected";
+  std::printf("[ fault    ] %-22s detected after %3d ticks (bound %d)\n", fc.name, ticks,
+              fc.bound_ticks);
+  EXPECT_LE(ticks, fc.bound_ticks) << "detected after " << ticks << " ticks";
+  EXPECT_NE(r.fb.joint_faults[3] & fc.bit, 0U) << "reported on the joint";
+  EXPECT_EQ(r.fb.joint_faults[9] & fc.bit, 0U) << "not on the other arm's joint";
+  // Reaction: the left arm reports Fault at once and its drives leave operation; the right
+  // arm keeps following.
+  EXPECT_EQ(r.fb.power[0], PowerState::kFault);
+  if (std::string(fc.name) == "late tpdo") {
+    EXPECT_GT(r.diag().nodes[3].tpdo_late, 0U);
+  }
+  for (int i = 0; i < 30 * kN; ++i) {
+    moving_tick();
+  }
+  EXPECT_EQ(r.fb.power[1], PowerState::kOn);
+  if (fc.bit != kFaultBusOff && fc.bit != kFaultTxOverrun) {  // those cannot reach the drives
+    for (std::size_t j = 0; j < 6; ++j) {
+      if (j == 3) {
+        continue;
+      }
+      EXPECT_NE(r.drive(j).state(), Cia402State::kOperationEnabled) << "joint " << j;
+    }
+  }
+  EXPECT_EQ(r.stack->request_power(cfg::Arm::kLeft, true), BusStatus::kFault)
+      << "no servo on while a stop fault is latched";
+}
+
+INSTANTIATE_TEST_SUITE_P(All, FaultPaths, ::testing::Range(0, 10),
+                         [](const ::testing::TestParamInfo<int>& i) {
+                           std::string n = fault_cases()[static_cast<std::size_t>(i.param)].name;
+                           for (char& c : n) {
+                             c = c == ' ' ? '_' : c;
+                           }
+                           return n;
+                         });
+
+TEST(CanOpenBus, FaultResetRecoversADriveFault) {
+  Rig r;
+  r.open();
+  r.power_on();
+  r.drive(4).inject_fault(co::kEmcyOverTemperature);
+  ASSERT_GT(r.until([&] { return r.fb.power[0] == PowerState::kFault; }, 2 * kN), 0);
+  EXPECT_NE(r.fb.faults & kFaultEmergency, 0U);
+  r.run(4 * kN);
+  EXPECT_EQ(r.diag().nodes[4].last_emcy_code, co::kEmcyOverTemperature);
+  ASSERT_EQ(r.stack->fault_reset(), BusStatus::kOk);
+  const int n =
+      r.until([&] { return r.fb.faults == 0 && r.fb.power[0] == PowerState::kOff; }, 8 * kN);
+  ASSERT_GT(n, 0) << "fault reset did not complete";
+  EXPECT_LE(n, 5 * kN);
+  EXPECT_EQ(r.drive(4).state(), Cia402State::kSwitchOnDisabled);
+  r.hold_here();
+  ASSERT_EQ(r.stack->request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
+  ASSERT_GT(r.until([&] { return r.fb.power[0] == PowerState::kOn; }, 10 * kN), 0);
+}
+
+TEST(CanOpenBus, FaultResetKeepsWhatIsStillBroken) {
+  Rig r;
+  r.open();
+  r.power_on();
+  r.drive(1).set_heartbeat_muted(true);
+  r.drive(1).set_tpdo_muted(true);
+  ASSERT_GT(r.until([&] { return (r.fb.faults & kFaultHeartbeatLost) != 0; }, 1000), 0);
+  ASSERT_EQ(r.stack->fault_reset(), BusStatus::kOk);
+  r.run(6 * kN);
+  EXPECT_NE(r.fb.joint_faults[1] & kFaultHeartbeatLost, 0U);
+  EXPECT_NE(r.fb.joint_faults[1] & kFaultFeedbackMissing, 0U);
+  EXPECT_EQ(r.fb.power[0], PowerState::kFault);
+  EXPECT_EQ(r.fb.power[1], PowerState::kOn);
+}
+
+TEST(CanOpenBus, BusOffRecoveryNeedsRestartAndReset) {
+  Rig r;
+  r.open();
+  r.power_on();
+  r.bus(1).set_bus_off(true);
+  r.run(3);
+  EXPECT_NE(r.fb.faults & kFaultBusOff, 0U);
+  EXPECT_EQ(r.fb.power[1], PowerState::kFault);
+  EXPECT_EQ(r.fb.power[0], PowerState::kOn);
+  ASSERT_EQ(r.stack->fault_reset(), BusStatus::kOk);
+  r.run(2 * kN);
+  EXPECT_NE(r.fb.faults & kFaultBusOff, 0U) << "still off: the bit stays";
+  r.bus(1).set_bus_off(false);  // the controller restarts (restart-ms)
+  r.run(2 * kN);
+  ASSERT_EQ(r.stack->fault_reset(), BusStatus::kOk);
+  // The arm was quick-stopped as soon as frames could reach it again; the reset clears
+  // the bus-level bits now that the controller is back.
+  const int n = r.until([&] { return r.fb.faults == 0; }, 12 * kN);
+  EXPECT_GT(n, 0) << std::hex << r.fb.faults;
+}
+
+TEST(CanOpenBus, QuickStopRampsTheArmDown) {
+  Rig r;
+  r.open();
+  r.power_on();
+  const std::array<double, cfg::kJoints> q0 = r.sp.q_rad;
+  for (int k = 0; k < 200; ++k) {
+    for (std::size_t j = 0; j < 6; ++j) {
+      r.sp.q_rad[j] = q0[j] + 1.0 * k * 1e-4;  // 1 rad/s
+    }
+    r.tick();
+  }
+  ASSERT_EQ(r.stack->quick_stop(cfg::Arm::kLeft), BusStatus::kOk);
+  r.tick();
+  EXPECT_EQ(r.fb.power[0], PowerState::kDisabling);
+  const int n = r.until([&] { return r.fb.power[0] == PowerState::kOff; }, 2000);
+  ASSERT_GT(n, 0);
+  for (std::size_t j = 0; j < 6; ++j) {
+    EXPECT_EQ(r.drive(j).state(), Cia402State::kSwitchOnDisabled) << j;
+  }
+  EXPECT_EQ(r.fb.faults, 0U);
+}
+
+TEST(CanOpenBus, PowerTimeoutWhenADriveDoesNotFollow) {
+  Rig r;
+  r.open();
+  r.run(1);
+  r.hold_here();
+  r.drive(8).set_ignore_controlword(true);
+  ASSERT_EQ(r.stack->request_power(cfg::Arm::kRight, true), BusStatus::kOk);
+  const int n = r.until([&] { return (r.fb.faults & kFaultPowerTimeout) != 0; }, 400 * kN);
+  ASSERT_GT(n, 0);
+  const int bound = static_cast<int>(r.cfg.power.step_timeout_ns / kTick) + 2 * kN;
+  EXPECT_LE(n, bound);
+  EXPECT_NE(r.fb.joint_faults[8] & kFaultPowerTimeout, 0U);
+  EXPECT_EQ(r.fb.power[1], PowerState::kFault);
+}
+
+TEST(CanOpenBus, WarningIsReportedButDoesNotStop) {
+  Rig r;
+  r.open();
+  r.power_on();
+  r.drive(7).set_warning(true);
+  ASSERT_GT(r.until([&] { return (r.fb.faults & kFaultWarning) != 0; }, 2 * kN), 0);
+  r.run(4 * kN);
+  EXPECT_EQ(r.fb.power[1], PowerState::kOn);
+}
+
+TEST(CanOpenBus, MalformedFramesAreCountedAndDropped) {
+  Rig r;
+  r.open();
+  r.power_on();
+  FaultRule bent;
+  bent.id = 0x182;
+  bent.action = FaultAction::kCorrupt;
+  bent.corrupt_len = 5;
+  bent.count = 1;
+  ASSERT_TRUE(r.bus(0).add_rule(bent));
+  const double before = r.fb.q_rad[1];
+  r.run(3 * kN);
+  EXPECT_NE(r.fb.joint_faults[1] & kFaultProtocol, 0U);
+  EXPECT_EQ(r.diag().nodes[1].malformed, 1U);
+  EXPECT_NEAR(r.fb.q_rad[1], before, 1e-4);
+  EXPECT_EQ(r.fb.power[0], PowerState::kOn) << "one bad frame is not a stop";
+}
+
+TEST(CanOpenBus, RxQueueOverflowWhenTheRtTaskStalls) {
+  VirtualRigConfig rig;
+  rig.bus.port_rx_capacity = 32;
+  Rig r(make_default_canopen_config(), rig);
+  r.open();
+  r.power_on();
+  // The drives keep sending heartbeats; the master does not read for 1 s.
+  r.stack->world()->advance_to(r.t + 1'000'000'000);
+  r.t += 1'000'000'000;
+  r.tick();
+  EXPECT_NE(r.fb.faults & kFaultRxOverflow, 0U);
+  EXPECT_GT(r.diag().buses[0].rx_dropped, 0U);
+}
+
+TEST(CanOpenBus, BootFailsClearlyWhenANodeIsMissing) {
+  Rig r;
+  r.drive(10).set_silent(true);
+  EXPECT_EQ(r.stack->open(), BusStatus::kTimeout);
+  const BootReport& rep = r.stack->master().boot_report();
+  EXPECT_STREQ(rep.step, "boot-up");
+  EXPECT_NE(rep.message.find("5@can1"), std::string::npos) << rep.message;
+  Feedback fb;
+  EXPECT_EQ(r.stack->read_feedback(0, fb), BusStatus::kNotOpen);
+}
+
+TEST(CanOpenBus, BootRefusesANonCia402Device) {
+  VirtualRigConfig rig;
+  rig.drive.device_type = 0x00000191;  // CiA 401 I/O module
+  Rig r(make_default_canopen_config(), rig);
+  EXPECT_EQ(r.stack->open(), BusStatus::kFault);
+  EXPECT_STREQ(r.stack->master().boot_report().step, "device type");
+}
+
+TEST(CanOpenBus, BootRefusesTooMuchBusLoadAndBadConfig) {
+  CanOpenConfig c = make_default_canopen_config();
+  c.timing.sync_period_ticks = 10;  // 1 kHz on two buses: 160 % per bus
+  Rig r(c);
+  EXPECT_EQ(r.stack->open(), BusStatus::kInvalidArgument);
+  EXPECT_STREQ(r.stack->master().boot_report().step, "bus load");
+  EXPECT_NE(r.stack->master().boot_report().message.find("bus_load_limit"), std::string::npos);
+  CanOpenConfig bad = make_default_canopen_config();
+  bad.joints[5].node_id = 200;
+  Rig r2(bad);
+  EXPECT_EQ(r2.stack->open(), BusStatus::kInvalidArgument);
+  EXPECT_EQ(r2.stack->master().boot_report().message,
+            "invalid CANopen configuration: joints[5].node_id: must be 1..127");
+}
+
+TEST(CanOpenBus, TorqueLessMappingAndCanFd) {
+  CanOpenConfig c = make_default_canopen_config();
+  c.torque_feedback = false;
+  for (CanBusConfig& b : c.buses) {
+    b.fd = true;
+  }
+  Rig r(c);
+  r.open();
+  r.power_on();
+  r.sp.q_rad[0] += 0.05;
+  r.run(40 * kN);
+  EXPECT_NEAR(r.fb.q_rad[0], r.sp.q_rad[0], 1e-3);
+  EXPECT_EQ(r.fb.faults, 0U);
+}
+
+TEST(CanOpenBus, CloseTurnsServosOffAndResetsCommunication) {
+  Rig r;
+  r.open();
+  r.power_on();
+  r.stack->close();
+  EXPECT_FALSE(r.stack->master().is_open());
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    EXPECT_NE(r.drive(j).state(), Cia402State::kOperationEnabled) << j;
+  }
+  r.stack->world()->advance_to(r.stack->world()->now() + 50'000'000);
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    EXPECT_EQ(r.drive(j).nmt_state(), co::NmtState::kPreOperational) << j;
+    EXPECT_EQ(r.drive(j).heartbeat_period_ms(), 0) << j;
+  }
+  // And it opens again.
+  ASSERT_EQ(r.stack->open(), BusStatus::kOk) << r.stack->master().boot_report().message;
+}
+
+TEST(CanOpenBus, CyclicPathDoesNotAllocate) {
+  CanOpenConfig c = make_default_canopen_config();
+  c.log.path = ::testing::TempDir() + "c3_canopen_noalloc.log";
+  Rig r(c);
+  r.open();
+  r.power_on();
+  const std::array<double, cfg::kJoints> q0 = r.sp.q_rad;
+  {
+    c3::test::NoAllocGuard guard;
+    for (int k = 0; k < 20000; ++k) {  // 2 s, 800 SYNC cycles, logging every frame
+      for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+        r.sp.q_rad[j] = q0[j] + 0.1 * std::sin(k * 1e-3);
+      }
+      r.t += kTick;
+      (void)r.stack->read_feedback(r.t, r.fb);
+      (void)r.stack->write_setpoints(r.t, r.sp);
+      if (k == 10000) {
+        r.drive(2).inject_fault(co::kEmcyOverCurrent);  // the fault paths too
+      }
+      if (k == 15000) {
+        (void)r.stack->fault_reset();
+      }
+    }
+  }
+  EXPECT_EQ(r.diag().nodes[2].emcy_received, 2U) << "the fault and its reset";
+  EXPECT_EQ(r.fb.faults, 0U);
+  EXPECT_EQ(r.diag().log_dropped, 0U);
+}
+
+TEST(CanOpenBus, IsDeterministic) {
+  const auto run = [] {
+    Rig r;
+    r.open();
+    r.power_on();
+    std::uint64_t h = 1469598103934665603ULL;
+    for (int k = 0; k < 5000; ++k) {
+      r.sp.q_rad[0] = 0.3 * std::sin(k * 1e-3);
+      r.tick();
+      for (const double q : r.fb.q_rad) {
+        h = (h ^ static_cast<std::uint64_t>(std::llround(q * 1e9))) * 1099511628211ULL;
+      }
+    }
+    return h;
+  };
+  EXPECT_EQ(run(), run());
+}
+
+TEST(CanOpenBus, CandumpLogOfTheRun) {
+  CanOpenConfig c = make_default_canopen_config();
+  c.log.path = ::testing::TempDir() + "c3_canopen_run.log";
+  {
+    Rig r(c);
+    r.open();
+    r.power_on();
+    r.run(10 * kN);
+    r.stack->close();
+    EXPECT_EQ(r.diag().log_dropped, 0U);
+  }
+  std::ifstream in(c.log.path);
+  std::string line;
+  int lines = 0;
+  int syncs = 0;
+  int sdo = 0;
+  bool saw_can1 = false;
+  while (std::getline(in, line)) {
+    CandumpRecord rec;
+    ASSERT_EQ(parse_candump(line.c_str(), line.size(), rec), CandumpStatus::kOk) << line;
+    ++lines;
+    syncs += rec.frame.id == 0x080 && !rec.frame.is_error() ? 1 : 0;
+    sdo += (rec.frame.id & ~0x7FU) == 0x600 ? 1 : 0;
+    saw_can1 = saw_can1 || std::string(rec.iface.data()) == "can1";
+  }
+  EXPECT_GT(lines, 1000);
+  EXPECT_GT(syncs, 20);
+  EXPECT_GT(sdo, 12 * 25) << "the boot's SDO traffic is in the log too";
+  EXPECT_TRUE(saw_can1);
+}
+
+TEST(SocketCanTransport, FailsClearlyWithoutTheInterface) {
+  CanOpenConfig c = make_default_canopen_config();
+  c.buses[0].interface = "c3nosuchcan0";
+  c.buses[1].interface = "c3nosuchcan1";
+  auto s = CanOpenStack::create(c, CanTransportKind::kSocketCan);
+  const BusStatus st = s->open();
+  EXPECT_NE(st, BusStatus::kOk);
+  const BootReport& rep = s->master().boot_report();
+  EXPECT_STREQ(rep.step, "channels");
+  EXPECT_NE(rep.message.find("c3nosuchcan0"), std::string::npos) << rep.message;
+  // On a kernel without AF_CAN (this build machine) the reason is named; with AF_CAN the
+  // interface does not exist.
+  const bool no_af_can = rep.message.find("Address family not supported") != std::string::npos;
+  const bool no_dev = rep.message.find("No such device") != std::string::npos;
+  EXPECT_TRUE(no_af_can || no_dev) << rep.message;
+  EXPECT_EQ(st, no_af_can ? BusStatus::kUnsupported : BusStatus::kIoError);
+}
+
+}  // namespace
+}  // namespace c3::hal
