@@ -31,4 +31,8 @@ echo "setup: apt-get update"
 $SUDO apt-get update -qq
 echo "setup: apt-get install ${#PACKAGES[@]} packages (already installed ones are kept)"
 $SUDO apt-get install -y -qq --no-install-recommends "${PACKAGES[@]}" >/dev/null
+# The guest kernel of the real-SocketCAN VM test (tests/vm/): downloaded and unpacked, not
+# installed.
+echo "setup: guest kernel for the VM test"
+$SUDO env C3_VM_CACHE="${C3_VM_CACHE:-/var/cache/c3-vm}" bash "$(dirname "$0")/../tests/vm/fetch_kernel.sh"
 echo "setup: done"

@@ -1,6 +1,7 @@
 #include "c3/hal/canopen/config.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <string>
@@ -25,15 +26,16 @@ std::string ConfigError::message() const {
   if (ok()) {
     return "ok";
   }
-  std::string k = key;
+  // snprintf rather than string concatenation: g++ 12 -O3 reports a false -Wrestrict in
+  // std::operator+ (GCC bug 105329).
+  char buf[256];
+  char idx[16] = "";
   if (index >= 0) {
-    k += "[" + std::to_string(index) + "]";
+    std::snprintf(idx, sizeof idx, "[%d]", index);
   }
-  if (field != nullptr) {
-    k += ".";
-    k += field;
-  }
-  return k + ": " + (reason != nullptr ? reason : "invalid");
+  std::snprintf(buf, sizeof buf, "%s%s%s%s: %s", key, idx, field != nullptr ? "." : "",
+                field != nullptr ? field : "", reason != nullptr ? reason : "invalid");
+  return buf;
 }
 
 double JointScaling::counts_per_rad() const noexcept {

@@ -1,0 +1,404 @@
+// c3-canopen-check: the CANopen master against real (or fake) CiA 402 drives on SocketCAN.
+//
+//   c3-canopen-check --iface can0,can1                  # boot, servo on, move, servo off
+//   c3-canopen-check --iface vcan0,vcan1 --inject-fake-fault --log run.log
+//   c3-canopen-check --iface can0,can1 --bus-load       # print the load, touch nothing
+//
+// Steps, each printed as "check: <step>: ok|FAIL ...": bus load, boot (open), servo on of
+// both arms, a sine of --amplitude-rad about the start position on every joint for
+// --seconds, optionally a fault injected into a fake drive (SDO 0x2F00; refused unless
+// 0x1018:01 shows the fake drive's vendor id) with its detection time and a fault reset,
+// servo off, close. The last line is "RESULT PASS" or "RESULT FAIL: <reason>"; the exit
+// status is 0 on pass, 1 on fail, 2 on bad arguments.
+//
+// --relaxed widens the timing supervision (TPDO deadline = the whole cycle, 10 missed
+// cycles, 0.5 s heartbeat timeout) for machines without real-time behaviour, such as a
+// TCG-emulated VM; timings there mean nothing, the protocol is what is checked.
+#include <sched.h>
+#include <sys/mman.h>
+#include <time.h>
+
+#include <CLI/CLI.hpp>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "c3/hal/can/socketcan.hpp"
+#include "c3/hal/canopen/bus_load.hpp"
+#include "c3/hal/canopen/canopen_bus.hpp"
+#include "c3/hal/canopen/protocol.hpp"
+
+namespace {
+
+using namespace c3::hal;
+namespace cfg = c3::cfg;
+
+constexpr std::uint32_t kFakeVendorId = 0x000000C3;  // FakeDrive's 0x1018:01
+
+struct Loop {
+  CanOpenBus& bus;
+  std::int64_t period_ns;
+  std::int64_t next = 0;
+  std::uint64_t ticks = 0;
+  std::uint64_t late = 0;  // slips: ticks that started more than a period late (skipped)
+  Feedback fb{};
+  Setpoints sp{};
+  BusStatus last_read = BusStatus::kOk;
+  BusStatus last_write = BusStatus::kOk;
+
+  void tick() {
+    if (next == 0) {
+      next = monotonic_now_ns();
+    }
+    next += period_ns;
+    timespec ts{static_cast<time_t>(next / 1'000'000'000), static_cast<long>(next % 1'000'000'000)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+    }
+    const std::int64_t now = monotonic_now_ns();
+    if (now - next > period_ns) {
+      // Slipped by more than a tick: skip the missed ticks instead of replaying them in a
+      // burst (that would send SYNCs back to back), and count the slip.
+      ++late;
+      next = now;
+    }
+    last_read = bus.read_feedback(now, fb);
+    last_write = bus.write_setpoints(now, sp);
+    ++ticks;
+  }
+  // Ticks until pred(), or -1 after max_ticks.
+  long until(const std::function<bool()>& pred, long max_ticks,
+             const std::function<void()>& each = {}) {
+    for (long i = 1; i <= max_ticks; ++i) {
+      if (each) {
+        each();
+      }
+      tick();
+      if (pred()) {
+        return i;
+      }
+    }
+    return -1;
+  }
+};
+
+std::vector<std::string> split(const std::string& s, char sep) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  std::string item;
+  while (std::getline(in, item, sep)) {
+    if (!item.empty()) {
+      out.push_back(item);
+    }
+  }
+  return out;
+}
+
+int fail(const std::string& why) {
+  std::printf("RESULT FAIL: %s\n", why.c_str());
+  std::fflush(stdout);
+  return 1;
+}
+
+std::string faults_text(std::uint32_t f) {
+  static const char* const kNames[] = {
+      "drive",         "emergency",  "heartbeat_lost", "feedback_missing", "following_error",
+      "bus_off",       "tx_overrun", "rx_overflow",    "bus_error",        "feedback_frozen",
+      "power_timeout", "protocol",   "warning"};
+  std::string s;
+  for (unsigned b = 0; b < 13; ++b) {
+    if ((f & (1U << b)) != 0) {
+      s += (s.empty() ? "" : ",");
+      s += kNames[b];
+    }
+  }
+  return s.empty() ? "none" : s;
+}
+
+// One expedited SDO on a raw channel, without blocking the RT loop: the request goes out
+// now; the loop's per-tick hook looks for the answer.
+struct RawSdo {
+  SocketCanChannel ch;
+  std::uint8_t node;
+  bool answered = false;
+  co::SdoMessage answer{};
+
+  RawSdo(const std::string& iface, std::uint8_t n) : ch(iface, options(n)), node(n) {}
+  static ChannelOptions options(std::uint8_t n) {
+    ChannelOptions o;
+    (void)o.ids.push_back(co::kCobSdoTx + n);
+    return o;
+  }
+  bool send(const CanFrame& f) {
+    answered = false;
+    return ch.send(&f, 1).count == 1;
+  }
+  void poll() {
+    CanRxFrame rx[8];
+    const CanIoResult r = ch.receive(rx, 8);
+    for (std::size_t i = 0; i < r.count; ++i) {
+      const auto m = co::decode_sdo(rx[i].frame, true);
+      if (m.ok()) {
+        answer = m.value();
+        answered = true;
+      }
+    }
+  }
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"CANopen CiA 402 master check on SocketCAN"};
+  std::string ifaces = "can0,can1";
+  int nodes_per_bus = 6;
+  std::string log_path;
+  int tick_us = 100;
+  int sync_ticks = cfg::kBusExchangeTicks;
+  double seconds = 2.0;
+  double amplitude = 0.05;
+  bool inject = false;
+  bool relaxed = false;
+  bool bus_load_only = false;
+  bool fd = false;
+  bool rt = false;
+  app.add_option("--iface", ifaces, "SocketCAN interfaces, one bus each, comma separated")
+      ->capture_default_str();
+  app.add_option("--nodes-per-bus", nodes_per_bus, "joints per bus (node ids 1..n)")
+      ->check(CLI::Range(1, 12))
+      ->capture_default_str();
+  app.add_option("--log", log_path, "candump -L log of every frame");
+  app.add_option("--tick-us", tick_us, "RT tick")
+      ->check(CLI::Range(20, 10000))
+      ->capture_default_str();
+  app.add_option("--sync-ticks", sync_ticks, "SYNC period in ticks")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
+  app.add_option("--seconds", seconds, "duration of the motion")->capture_default_str();
+  app.add_option("--amplitude-rad", amplitude, "sine amplitude per joint")->capture_default_str();
+  app.add_flag("--inject-fake-fault", inject, "fault a fake drive (0x2F00) and reset it");
+  app.add_flag("--relaxed", relaxed, "wide timing supervision (emulated machines)");
+  app.add_flag("--bus-load", bus_load_only, "print the bus load of the topology and exit");
+  app.add_flag("--fd", fd, "CAN FD PDOs");
+  app.add_flag("--rt", rt, "SCHED_FIFO 90 and mlockall (needs the privilege)");
+  CLI11_PARSE(app, argc, argv);
+
+  CanOpenConfig c = make_default_canopen_config();
+  const std::vector<std::string> names = split(ifaces, ',');
+  const std::size_t need = (cfg::kJoints + static_cast<std::size_t>(nodes_per_bus) - 1) /
+                           static_cast<std::size_t>(nodes_per_bus);
+  if (names.size() < need || names.size() > cfg::kMaxCanBuses) {
+    std::fprintf(stderr, "c3-canopen-check: %zu joints at %d per bus need %zu interfaces\n",
+                 cfg::kJoints, nodes_per_bus, need);
+    return 2;
+  }
+  c.buses.clear();
+  for (std::size_t b = 0; b < need; ++b) {
+    CanBusConfig bc;
+    bc.interface = names[b];
+    bc.fd = fd;
+    c.buses.push_back(bc);
+  }
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    c.joints[j].bus = static_cast<std::uint8_t>(j / static_cast<std::size_t>(nodes_per_bus));
+    c.joints[j].node_id =
+        static_cast<std::uint8_t>(j % static_cast<std::size_t>(nodes_per_bus) + 1);
+  }
+  c.timing.rt_period_ns = static_cast<std::int64_t>(tick_us) * 1000;
+  c.timing.sync_period_ticks = sync_ticks;
+  c.log.path = log_path;
+  if (relaxed) {
+    c.timing.tpdo_deadline_fraction = 1.0;
+    c.timing.tpdo_miss_limit = 10;
+    c.timing.heartbeat_timeout_ms = 500;
+    c.timing.drive_master_timeout_ms = 1000;
+    c.power.step_timeout_ns = 2'000'000'000;
+    c.monitor.frozen_cycles = 0;
+    c.boot.sdo_timeout_ns = 500'000'000;
+  }
+  const ConfigError ce = c.validate();
+  if (!ce.ok()) {
+    std::fprintf(stderr, "c3-canopen-check: %s\n", ce.message().c_str());
+    return 2;
+  }
+  const BusLoadReport load = compute_bus_load(c);
+  std::printf("%s", format_bus_load(load, c).c_str());
+  if (bus_load_only) {
+    return load.within_limit ? 0 : 1;
+  }
+  std::printf("check: bus load: %s\n", load.within_limit ? "ok" : "FAIL");
+  if (!load.within_limit) {
+    return fail("bus load above the limit");
+  }
+  if (rt) {
+    sched_param p{};
+    p.sched_priority = cfg::kRtTask.priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0 || mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+      std::printf("check: rt: FAIL (%s); continuing without\n", std::strerror(errno));
+    }
+  }
+
+  SocketCanTransport transport(names);
+  CanOpenBus bus(c, transport);
+  const BusStatus open = bus.open();
+  std::printf("check: boot: %s (%s) %s\n", open == BusStatus::kOk ? "ok" : "FAIL", to_string(open),
+              bus.boot_report().message.c_str());
+  if (open != BusStatus::kOk) {
+    return fail(std::string("boot: ") + bus.boot_report().message);
+  }
+  std::fflush(stdout);
+  Loop loop{bus, c.timing.rt_period_ns};
+  const long per_s = 1'000'000'000L / c.timing.rt_period_ns;
+  loop.tick();
+  loop.sp.q_rad = loop.fb.q_rad;
+  loop.sp.active = {true, true};
+  const std::array<double, cfg::kJoints> q0 = loop.fb.q_rad;
+  const auto both_on = [&] {
+    return loop.fb.power[0] == PowerState::kOn && loop.fb.power[1] == PowerState::kOn;
+  };
+  (void)bus.request_power(cfg::Arm::kLeft, true);
+  (void)bus.request_power(cfg::Arm::kRight, true);
+  const long on_ticks = loop.until(both_on, 3 * per_s);
+  std::printf("check: servo on: %s after %ld ticks, faults %s\n", on_ticks > 0 ? "ok" : "FAIL",
+              on_ticks, faults_text(loop.fb.faults).c_str());
+  if (on_ticks < 0) {
+    return fail("servo on did not complete");
+  }
+
+  // CSP motion.
+  double worst = 0.0;
+  const long motion_ticks = static_cast<long>(seconds * static_cast<double>(per_s));
+  const double dt = static_cast<double>(c.timing.rt_period_ns) * 1e-9;
+  std::array<double, cfg::kJoints> cmd{};
+  for (long k = 0; k < motion_ticks; ++k) {
+    const double t = static_cast<double>(k) * dt;
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      cmd[j] = q0[j] + amplitude * std::sin(2.0 * std::numbers::pi * 0.5 * t);
+      loop.sp.q_rad[j] = cmd[j];
+    }
+    loop.tick();
+    if (loop.fb.faults != 0) {
+      return fail("fault during motion: " + faults_text(loop.fb.faults));
+    }
+    if (t > 0.3) {
+      for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+        worst = std::max(worst, std::abs(cmd[j] - loop.fb.q_rad[j]));
+      }
+    }
+  }
+  std::printf("check: csp motion: %s, %.1f s, max |command - feedback| %.5f rad\n",
+              worst < amplitude ? "ok" : "FAIL", seconds, worst);
+  if (worst >= amplitude) {
+    return fail("the drives did not follow");
+  }
+  // Back to the start, slowly.
+  for (long k = 0; k < per_s / 2; ++k) {
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      loop.sp.q_rad[j] =
+          cmd[j] + (q0[j] - cmd[j]) * static_cast<double>(k) / (static_cast<double>(per_s) / 2.0);
+    }
+    loop.tick();
+  }
+  loop.sp.q_rad = q0;
+
+  if (inject) {
+    const std::size_t j = 2;  // left arm, node 3 on the first bus
+    RawSdo sdo(names[0], c.joints[j].node_id);
+    if (sdo.ch.status() != CanStatus::kOk) {
+      return fail("raw SDO channel: " + sdo.ch.error_text());
+    }
+    (void)sdo.send(co::make_sdo_upload_request(sdo.node, 0x1018, 1));
+    (void)loop.until([&] { return sdo.answered; }, per_s, [&] { sdo.poll(); });
+    if (!sdo.answered || sdo.answer.kind != co::SdoKind::kUploadResponse ||
+        sdo.answer.value != kFakeVendorId) {
+      return fail("refusing to inject a fault: node is not a c3 fake drive (0x1018:01)");
+    }
+    (void)sdo.send(
+        co::make_sdo_download_request(sdo.node, co::kObjFaultInject, 0, co::kEmcyOverCurrent, 2));
+    const long seen = loop.until(
+        [&] {
+          return (loop.fb.joint_faults[j] & (kFaultDrive | kFaultEmergency)) != 0 &&
+                 loop.fb.power[0] == PowerState::kFault;
+        },
+        per_s, [&] { sdo.poll(); });
+    std::printf("check: injected drive fault: %s after %ld ticks, faults %s, left %s right %s\n",
+                seen > 0 ? "detected" : "FAIL", seen, faults_text(loop.fb.faults).c_str(),
+                to_string(loop.fb.power[0]), to_string(loop.fb.power[1]));
+    if (seen < 0) {
+      return fail("the injected fault was not detected");
+    }
+    if (loop.fb.power[1] != PowerState::kOn) {
+      return fail("the right arm stopped for a left-arm fault");
+    }
+    // Let the quick stop of the left arm complete, then reset.
+    (void)loop.until([] { return false; }, per_s / 5);
+    (void)bus.fault_reset();
+    const long reset = loop.until(
+        [&] { return loop.fb.faults == 0 && loop.fb.power[0] == PowerState::kOff; }, 2 * per_s);
+    std::printf("check: fault reset: %s after %ld ticks\n", reset > 0 ? "ok" : "FAIL", reset);
+    if (reset < 0) {
+      return fail("fault reset did not clear: " + faults_text(loop.fb.faults));
+    }
+    loop.sp.q_rad = loop.fb.q_rad;
+    (void)bus.request_power(cfg::Arm::kLeft, true);
+    const long again = loop.until(both_on, 3 * per_s);
+    std::printf("check: servo on after reset: %s after %ld ticks\n", again > 0 ? "ok" : "FAIL",
+                again);
+    if (again < 0) {
+      return fail("servo on after the reset did not complete");
+    }
+  }
+
+  (void)bus.request_power(cfg::Arm::kLeft, false);
+  (void)bus.request_power(cfg::Arm::kRight, false);
+  const long off = loop.until(
+      [&] { return loop.fb.power[0] == PowerState::kOff && loop.fb.power[1] == PowerState::kOff; },
+      3 * per_s);
+  std::printf("check: servo off: %s after %ld ticks\n", off > 0 ? "ok" : "FAIL", off);
+  if (off < 0) {
+    return fail("servo off did not complete");
+  }
+  CanOpenDiagnostics d;
+  bus.diagnostics(d);
+  bus.close();
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    const CanOpenNodeDiag& n = d.nodes[j];
+    std::printf(
+        "node: joint %2zu bus %u id %3u %-20s tpdo %llu late %llu missed %llu emcy %llu "
+        "malformed %llu faults %s\n",
+        j, n.bus, n.node_id, co::to_string(n.state),
+        static_cast<unsigned long long>(n.tpdo_received),
+        static_cast<unsigned long long>(n.tpdo_late),
+        static_cast<unsigned long long>(n.tpdo_missed),
+        static_cast<unsigned long long>(n.emcy_received),
+        static_cast<unsigned long long>(n.malformed), faults_text(n.faults).c_str());
+  }
+  for (std::size_t b = 0; b < d.buses.size(); ++b) {
+    const CanOpenBusDiag& x = d.buses[b];
+    std::printf(
+        "bus: %zu %s syncs %llu sent %llu received %llu tx_overruns %llu rx_dropped %llu "
+        "error_frames %llu unexpected %llu\n",
+        b, names[b].c_str(), static_cast<unsigned long long>(x.syncs_sent),
+        static_cast<unsigned long long>(x.frames_sent),
+        static_cast<unsigned long long>(x.frames_received),
+        static_cast<unsigned long long>(x.tx_overruns),
+        static_cast<unsigned long long>(x.rx_dropped),
+        static_cast<unsigned long long>(x.error_frames),
+        static_cast<unsigned long long>(x.unexpected));
+  }
+  std::printf("check: rt loop: %llu ticks, %llu started more than one period late\n",
+              static_cast<unsigned long long>(loop.ticks),
+              static_cast<unsigned long long>(loop.late));
+  if (!log_path.empty()) {
+    std::printf("check: candump log: %s (%llu frames, %llu dropped)\n", log_path.c_str(),
+                static_cast<unsigned long long>(d.log_written),
+                static_cast<unsigned long long>(d.log_dropped));
+  }
+  std::printf("RESULT PASS\n");
+  return 0;
+}

@@ -1,0 +1,148 @@
+// c3-fake-drive: one or more fake CiA 402 drives (hal/.../fake_drive.hpp) on a SocketCAN
+// interface, one raw socket per node, stepped in a poll() loop on CLOCK_MONOTONIC.
+//
+//   c3-fake-drive --iface vcan0 --nodes 1-6
+//   c3-fake-drive --iface can1 --nodes 1,2,3 --fd --seconds 60
+//
+// Runs until SIGINT/SIGTERM (or --seconds), then prints each drive's counters. The drives
+// answer SDO, NMT, SYNC and RPDOs like the real ones the master configures; an SDO write of
+// an error code to 0x2F00 makes a drive fault (EMCY + Fault state), for fault tests.
+#include <poll.h>
+#include <signal.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "c3/hal/can/socketcan.hpp"
+#include "c3/hal/canopen/fake_drive.hpp"
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void on_signal(int) {
+  g_stop.store(true);
+}
+
+// "1-6", "1,3,5", "2-3,7"
+bool parse_nodes(const std::string& s, std::vector<std::uint8_t>& out, std::string& err) {
+  std::size_t p = 0;
+  while (p < s.size()) {
+    const std::size_t comma = s.find(',', p);
+    const std::string item =
+        s.substr(p, comma == std::string::npos ? std::string::npos : comma - p);
+    p = comma == std::string::npos ? s.size() : comma + 1;
+    const std::size_t dash = item.find('-');
+    try {
+      const int a = std::stoi(item.substr(0, dash));
+      const int b = dash == std::string::npos ? a : std::stoi(item.substr(dash + 1));
+      if (a < 1 || b > 127 || a > b) {
+        err = "node range '" + item + "' outside 1..127";
+        return false;
+      }
+      for (int n = a; n <= b; ++n) {
+        out.push_back(static_cast<std::uint8_t>(n));
+      }
+    } catch (const std::exception&) {
+      err = "cannot read node list item '" + item + "'";
+      return false;
+    }
+  }
+  return !out.empty();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Fake CiA 402 servo drives on a SocketCAN interface"};
+  std::string iface = "vcan0";
+  std::string nodes_arg = "1-6";
+  int master_id = 127;
+  bool fd = false;
+  double lag_ms = 4.0;
+  double boot_ms = 20.0;
+  double seconds = 0.0;
+  double start_rad = 0.0;
+  app.add_option("--iface", iface, "SocketCAN interface")->capture_default_str();
+  app.add_option("--nodes", nodes_arg, "node ids: 1-6, 1,2,5, ...")->capture_default_str();
+  app.add_option("--master-id", master_id, "node id of the master's heartbeat")
+      ->check(CLI::Range(1, 127))
+      ->capture_default_str();
+  app.add_flag("--fd", fd, "CAN FD frames (the interface must have MTU 72)");
+  app.add_option("--lag-ms", lag_ms, "CSP following lag time constant")->capture_default_str();
+  app.add_option("--boot-ms", boot_ms, "power-on to boot-up time")->capture_default_str();
+  app.add_option("--start-counts-per-node", start_rad,
+                 "initial position of node n: n x this many counts")
+      ->capture_default_str();
+  app.add_option("--seconds", seconds, "stop after this long (0: until SIGINT/SIGTERM)")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  std::vector<std::uint8_t> ids;
+  std::string err;
+  if (!parse_nodes(nodes_arg, ids, err)) {
+    std::fprintf(stderr, "c3-fake-drive: --nodes: %s\n", err.c_str());
+    return 2;
+  }
+  std::vector<std::unique_ptr<c3::hal::SocketCanChannel>> channels;
+  std::vector<std::unique_ptr<c3::hal::FakeDrive>> drives;
+  std::vector<pollfd> fds;
+  for (const std::uint8_t id : ids) {
+    c3::hal::ChannelOptions o =
+        c3::hal::FakeDrive::default_rx_filter(id, static_cast<std::uint8_t>(master_id));
+    o.fd = fd;
+    auto ch = std::make_unique<c3::hal::SocketCanChannel>(iface, o);
+    if (ch->status() != c3::hal::CanStatus::kOk) {
+      std::fprintf(stderr, "c3-fake-drive: node %u: %s\n", id, ch->error_text().c_str());
+      return 1;
+    }
+    c3::hal::FakeDriveConfig dc;
+    dc.node_id = id;
+    dc.fd = fd;
+    dc.lag_time_constant_s = lag_ms * 1e-3;
+    dc.boot_delay_ns = static_cast<std::int64_t>(boot_ms * 1e6);
+    dc.initial_position_counts = static_cast<std::int32_t>(start_rad * id);
+    fds.push_back(pollfd{ch->fd(), POLLIN, 0});
+    drives.push_back(std::make_unique<c3::hal::FakeDrive>(dc, *ch));
+    channels.push_back(std::move(ch));
+  }
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  std::printf("c3-fake-drive: %zu node(s) on %s (%s)\n", drives.size(), iface.c_str(),
+              nodes_arg.c_str());
+  std::fflush(stdout);
+
+  const std::int64_t t0 = c3::hal::monotonic_now_ns();
+  const std::int64_t end =
+      seconds > 0.0 ? t0 + static_cast<std::int64_t>(seconds * 1e9) : INT64_MAX;
+  while (!g_stop.load()) {
+    // Wake for frames, or every millisecond for heartbeats and motion.
+    (void)::poll(fds.data(), fds.size(), 1);
+    const std::int64_t now = c3::hal::monotonic_now_ns();
+    for (auto& d : drives) {
+      d->step(now);
+    }
+    if (now >= end) {
+      break;
+    }
+  }
+  for (const auto& d : drives) {
+    const auto& c = d->counters();
+    std::printf(
+        "node %3u: %-22s nmt %-15s pos %12.0f syncs %llu rpdos %llu tpdos %llu sdo %llu "
+        "(aborts %llu) emcy %llu tx_fail %llu\n",
+        d->node_id(), c3::hal::co::to_string(d->state()), c3::hal::co::to_string(d->nmt_state()),
+        d->position_counts(), static_cast<unsigned long long>(c.syncs),
+        static_cast<unsigned long long>(c.rpdos), static_cast<unsigned long long>(c.tpdos),
+        static_cast<unsigned long long>(c.sdo_requests),
+        static_cast<unsigned long long>(c.sdo_aborts), static_cast<unsigned long long>(c.emcy),
+        static_cast<unsigned long long>(c.tx_failures));
+  }
+  return 0;
+}
