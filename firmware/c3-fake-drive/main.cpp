@@ -66,7 +66,7 @@ int main(int argc, char** argv) {
   double lag_ms = 4.0;
   double boot_ms = 20.0;
   double seconds = 0.0;
-  double start_rad = 0.0;
+  double start_counts = 0.0;
   app.add_option("--iface", iface, "SocketCAN interface")->capture_default_str();
   app.add_option("--nodes", nodes_arg, "node ids: 1-6, 1,2,5, ...")->capture_default_str();
   app.add_option("--master-id", master_id, "node id of the master's heartbeat")
@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
   app.add_flag("--fd", fd, "CAN FD frames (the interface must have MTU 72)");
   app.add_option("--lag-ms", lag_ms, "CSP following lag time constant")->capture_default_str();
   app.add_option("--boot-ms", boot_ms, "power-on to boot-up time")->capture_default_str();
-  app.add_option("--start-counts-per-node", start_rad,
+  app.add_option("--start-counts-per-node", start_counts,
                  "initial position of node n: n x this many counts")
       ->capture_default_str();
   app.add_option("--seconds", seconds, "stop after this long (0: until SIGINT/SIGTERM)")
@@ -105,7 +105,11 @@ int main(int argc, char** argv) {
     dc.fd = fd;
     dc.lag_time_constant_s = lag_ms * 1e-3;
     dc.boot_delay_ns = static_cast<std::int64_t>(boot_ms * 1e6);
-    dc.initial_position_counts = static_cast<std::int32_t>(start_rad * id);
+    dc.initial_position_counts = static_cast<std::int32_t>(start_counts * id);
+    if (const char* why = dc.validate()) {
+      std::fprintf(stderr, "c3-fake-drive: %s\n", why);
+      return 2;
+    }
     fds.push_back(pollfd{ch->fd(), POLLIN, 0});
     drives.push_back(std::make_unique<c3::hal::FakeDrive>(dc, *ch));
     channels.push_back(std::move(ch));

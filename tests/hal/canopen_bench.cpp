@@ -1,11 +1,14 @@
 // Cyclic HAL cost: one RT tick of CanOpenBus (read_feedback + write_setpoints) for 12 axes
-// on two virtual buses, with 12 fake drives. The world (wire model + drives) is stepped
-// outside the timed region; the benchmark times only what the RT task would run.
+// on two virtual buses, with 12 fake drives following CSP. BM_CanOpenCyclicTick and
+// BM_CanOpenExchangeTick time only what the RT task runs (manual timing around the two
+// calls; the simulated wire and drives step outside); BM_CanOpenSyncCycle is a whole
+// 25-tick SYNC cycle including the simulation.
 // Run from the release preset:
 //   ./build/release/bin/bench_hal_canopen --benchmark_repetitions=5
 //       --benchmark_report_aggregates_only=true   (one command line)
 #include <cmath>
 #include <cstdio>
+#include <ctime>
 
 #include <benchmark/benchmark.h>
 
@@ -59,7 +62,17 @@ struct World {
   }
 };
 
-void BM_CanOpenCyclicTick(benchmark::State& state) {
+std::int64_t now_ns() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+// One benchmark iteration = one RT tick; only read_feedback + write_setpoints are timed
+// (manual time), the world (wire model + 12 drives) advances outside the timed region.
+// only_exchange: time just the exchange ticks (1 in 25: SYNC + 6 RPDOs per bus sent, the
+// TPDOs of the previous cycle processed), the RT task's worst tick.
+void cyclic(benchmark::State& state, bool only_exchange) {
   World w;
   if (w.fb.power[0] != PowerState::kOn || w.fb.power[1] != PowerState::kOn) {
     state.SkipWithError("servo on failed");
@@ -67,22 +80,38 @@ void BM_CanOpenCyclicTick(benchmark::State& state) {
   }
   std::int64_t k = 0;
   for (auto _ : state) {
-    state.PauseTiming();
-    w.t += c3::cfg::kRtPeriodNs;
-    w.world.advance_to(w.t);  // the wire and the drives: not the RT task's work
-    for (std::size_t j = 0; j < c3::cfg::kJoints; ++j) {
-      w.sp.q_rad[j] = w.fb.q_rad[j] + 1e-4 * std::sin(static_cast<double>(k) * 1e-3);
-    }
-    ++k;
-    state.ResumeTiming();
-    benchmark::DoNotOptimize(w.bus->read_feedback(w.t, w.fb));
-    benchmark::DoNotOptimize(w.bus->write_setpoints(w.t, w.sp));
+    double elapsed = 0.0;
+    do {
+      w.t += c3::cfg::kRtPeriodNs;
+      w.world.advance_to(w.t);
+      for (std::size_t j = 0; j < c3::cfg::kJoints; ++j) {
+        w.sp.q_rad[j] = w.fb.q_rad[j] + 1e-4 * std::sin(static_cast<double>(k) * 1e-3);
+      }
+      const bool exchange = k % c3::cfg::kBusExchangeTicks == 0;
+      ++k;
+      const std::int64_t t0 = now_ns();
+      benchmark::DoNotOptimize(w.bus->read_feedback(w.t, w.fb));
+      benchmark::DoNotOptimize(w.bus->write_setpoints(w.t, w.sp));
+      const std::int64_t t1 = now_ns();
+      if (!only_exchange || exchange) {
+        elapsed = static_cast<double>(t1 - t0) * 1e-9;
+        break;
+      }
+    } while (true);
+    state.SetIterationTime(elapsed);
   }
   state.counters["faults"] = static_cast<double>(w.fb.faults);
 }
-// PauseTiming costs more than the work; whole SYNC cycles without pausing give the mean
-// per tick including the exchange tick (1 of 25).
-BENCHMARK(BM_CanOpenCyclicTick);
+
+void BM_CanOpenCyclicTick(benchmark::State& state) {
+  cyclic(state, false);
+}
+BENCHMARK(BM_CanOpenCyclicTick)->UseManualTime();
+
+void BM_CanOpenExchangeTick(benchmark::State& state) {
+  cyclic(state, true);
+}
+BENCHMARK(BM_CanOpenExchangeTick)->UseManualTime();
 
 void BM_CanOpenSyncCycle(benchmark::State& state) {
   World w;

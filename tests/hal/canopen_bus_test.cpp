@@ -517,6 +517,22 @@ TEST(CanOpenBus, TorqueLessMappingAndCanFd) {
   EXPECT_EQ(r.fb.faults, 0U);
 }
 
+TEST(CanOpenStack, RefusesAnInvalidRig) {
+  VirtualRigConfig rig;
+  rig.drive.max_velocity_counts_s = -1.0;
+  std::string why;
+  EXPECT_EQ(
+      CanOpenStack::create(make_default_canopen_config(), CanTransportKind::kVirtual, rig, &why),
+      nullptr);
+  EXPECT_EQ(why, "rig.drive.max_velocity_counts_s: must be finite and > 0");
+  CanTransportKind k{};
+  EXPECT_TRUE(parse_transport_kind("virtual", k));
+  EXPECT_EQ(k, CanTransportKind::kVirtual);
+  EXPECT_TRUE(parse_transport_kind("socketcan", k));
+  EXPECT_EQ(k, CanTransportKind::kSocketCan);
+  EXPECT_FALSE(parse_transport_kind("usb", k));
+}
+
 TEST(CanOpenBus, CloseTurnsServosOffAndResetsCommunication) {
   Rig r;
   r.open();

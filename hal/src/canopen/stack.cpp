@@ -28,7 +28,22 @@ bool parse_transport_kind(std::string_view s, CanTransportKind& out) noexcept {
 
 std::unique_ptr<CanOpenStack> CanOpenStack::create(const CanOpenConfig& config,
                                                    CanTransportKind kind,
-                                                   const VirtualRigConfig& rig) {
+                                                   const VirtualRigConfig& rig,
+                                                   std::string* error) {
+  if (kind == CanTransportKind::kVirtual) {
+    const char* why = rig.bus.validate();
+    const char* prefix = "rig.bus.";
+    if (why == nullptr) {
+      why = rig.drive.validate();
+      prefix = "rig.drive.";
+    }
+    if (why != nullptr) {
+      if (error != nullptr) {
+        *error = std::string(prefix) + why;
+      }
+      return nullptr;
+    }
+  }
   std::unique_ptr<CanOpenStack> s(new CanOpenStack());
   s->kind_ = kind;
   if (kind == CanTransportKind::kSocketCan) {

@@ -55,6 +55,9 @@ struct FakeDriveConfig {
   bool following_error_faults = false;     // CSP following error: also fault (EMCY 0x8611)
   std::uint32_t device_type = 0x00020192;  // CiA 402, servo drive
   bool fd = false;                         // send TPDOs as CAN FD frames with BRS
+
+  // nullptr when valid, else "key: reason".
+  [[nodiscard]] const char* validate() const noexcept;
 };
 
 struct FakeDriveCounters {

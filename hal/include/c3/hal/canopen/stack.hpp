@@ -19,6 +19,7 @@
 #include <array>
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -48,8 +49,11 @@ struct VirtualRigConfig {
 
 class CanOpenStack final : public ServoBus {
  public:
+  // nullptr (and *error, if given, says why) when the virtual rig's configuration is
+  // invalid; the CANopen configuration itself is checked by open().
   static std::unique_ptr<CanOpenStack> create(const CanOpenConfig& config, CanTransportKind kind,
-                                              const VirtualRigConfig& rig = {});
+                                              const VirtualRigConfig& rig = {},
+                                              std::string* error = nullptr);
   ~CanOpenStack() override;
 
   BusStatus open() override;
