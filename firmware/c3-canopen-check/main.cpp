@@ -4,7 +4,8 @@
 //   c3-canopen-check --iface vcan0,vcan1 --inject-fake-fault --log run.log
 //   c3-canopen-check --iface can0,can1 --bus-load       # print the load, touch nothing
 //
-// Steps, each printed as "check: <step>: ok|FAIL ...": bus load, boot (open), servo on of
+// Steps, each printed as "check: <step>: ok|FAIL ...": bus load, optionally a self-test of
+// the SocketCAN channel (--socketcan-selftest), boot (open), servo on of
 // both arms, a sine of --amplitude-rad about the start position on every joint for
 // --seconds, optionally a fault injected into a fake drive (SDO 0x2F00; refused unless
 // 0x1018:01 shows the fake drive's vendor id) with its detection time and a fault reset,
@@ -151,6 +152,96 @@ struct RawSdo {
   }
 };
 
+// The SocketCAN channel against the real kernel, on ids no CANopen node uses (0x7E1..3):
+// exact-id filters, batched sends (more than one sendmmsg batch), receive timestamps, and
+// the SO_RXQ_OVFL drop count of a socket with a tiny receive buffer. The kernel stamps a
+// received frame with the drops that happened before it was queued, so the drops of a
+// burst show on the first frame after it.
+bool socketcan_selftest(const std::string& iface, std::string& why) {
+  ChannelOptions plain;
+  ChannelOptions filtered;
+  (void)filtered.ids.push_back(0x7E1);
+  (void)filtered.ids.push_back(0x7E3);
+  ChannelOptions tiny;
+  tiny.rx_buffer_bytes = 1;  // the kernel raises it to its minimum: a few frames
+  SocketCanChannel tx(iface, plain);
+  SocketCanChannel rx(iface, filtered);
+  SocketCanChannel small(iface, tiny);
+  for (const SocketCanChannel* ch : {&tx, &rx, &small}) {
+    if (ch->status() != CanStatus::kOk) {
+      why = ch->error_text();
+      return false;
+    }
+  }
+  constexpr std::size_t kFrames = 120;
+  std::vector<CanFrame> frames(kFrames);
+  for (std::size_t i = 0; i < kFrames; ++i) {
+    frames[i].id = 0x7E1 + static_cast<std::uint32_t>(i % 3);
+    frames[i].len = 2;
+    frames[i].data[0] = static_cast<std::uint8_t>(i);
+  }
+  const std::int64_t t0 = monotonic_now_ns();
+  const CanIoResult sent = tx.send(frames.data(), kFrames);
+  const std::int64_t t1 = monotonic_now_ns();
+  if (sent.count != kFrames) {
+    why = "sent " + std::to_string(sent.count) + " of " + std::to_string(kFrames) + " (" +
+          to_string(sent.status) + ")";
+    return false;
+  }
+  std::vector<CanRxFrame> got(2 * kFrames);
+  std::size_t n = 0;
+  for (int tries = 0; tries < 100 && n < 80; ++tries) {
+    n += rx.receive(got.data() + n, got.size() - n).count;
+    if (n < 80) {
+      rx.wait_readable(10'000'000);
+    }
+  }
+  if (n != 80) {
+    why = "filtered socket received " + std::to_string(n) + " frames, expected 80";
+    return false;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const CanRxFrame& f = got[i];
+    const std::size_t want = (i / 2) * 3 + (i % 2 == 0 ? 0 : 2);  // 0x7E1, 0x7E3 in order
+    if (f.frame.id == 0x7E2 || f.frame.data[0] != static_cast<std::uint8_t>(want)) {
+      why = "filtered socket: unexpected frame " + std::to_string(f.frame.id) + " at " +
+            std::to_string(i);
+      return false;
+    }
+    // SO_TIMESTAMPNS (realtime) converted to monotonic: inside the send call, give or take
+    // the clock conversion and an emulated machine's slowness.
+    if (f.timestamp_ns < t0 - 50'000'000 || f.timestamp_ns > t1 + 50'000'000) {
+      why = "receive timestamp " + std::to_string(f.timestamp_ns - t0) + " ns after the send";
+      return false;
+    }
+  }
+  std::size_t k = 0;
+  for (;;) {
+    const CanIoResult r = small.receive(got.data(), got.size());
+    k += r.count;
+    if (r.count == 0) {
+      break;
+    }
+  }
+  const CanFrame probe = frames[0];
+  (void)tx.send(&probe, 1);
+  small.wait_readable(100'000'000);
+  k += small.receive(got.data(), got.size()).count;
+  const std::uint64_t dropped = small.rx_dropped();
+  std::printf(
+      "check: socketcan self-test on %s: %zu frames in %zu-frame batches, filters "
+      "passed 80/120, timestamps within the send, tiny-buffer socket kept %zu and "
+      "SO_RXQ_OVFL reported %llu dropped\n",
+      iface.c_str(), kFrames, static_cast<std::size_t>(cfg::kCanTxBatch), k,
+      static_cast<unsigned long long>(dropped));
+  if (dropped == 0 || k + dropped != kFrames + 1) {
+    why = "SO_RXQ_OVFL: kept " + std::to_string(k) + " + dropped " + std::to_string(dropped) +
+          " != " + std::to_string(kFrames + 1);
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -167,6 +258,7 @@ int main(int argc, char** argv) {
   bool bus_load_only = false;
   bool fd = false;
   bool rt = false;
+  bool selftest = false;
   app.add_option("--iface", ifaces, "SocketCAN interfaces, one bus each, comma separated")
       ->capture_default_str();
   app.add_option("--nodes-per-bus", nodes_per_bus, "joints per bus (node ids 1..n)")
@@ -186,6 +278,9 @@ int main(int argc, char** argv) {
   app.add_flag("--bus-load", bus_load_only, "print the bus load of the topology and exit");
   app.add_flag("--fd", fd, "CAN FD PDOs");
   app.add_flag("--rt", rt, "SCHED_FIFO 90 and mlockall (needs the privilege)");
+  app.add_flag("--socketcan-selftest", selftest,
+               "first test the SocketCAN channel itself (filters, batches, timestamps, "
+               "overflow count) on ids 0x7E1..0x7E3 of the first interface");
   CLI11_PARSE(app, argc, argv);
 
   CanOpenConfig c = make_default_canopen_config();
@@ -240,6 +335,14 @@ int main(int argc, char** argv) {
     p.sched_priority = cfg::kRtTask.priority;
     if (sched_setscheduler(0, SCHED_FIFO, &p) != 0 || mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
       std::printf("check: rt: FAIL (%s); continuing without\n", std::strerror(errno));
+    }
+  }
+
+  if (selftest) {
+    std::string why;
+    if (!socketcan_selftest(names[0], why)) {
+      std::printf("check: socketcan self-test: FAIL %s\n", why.c_str());
+      return fail("socketcan self-test: " + why);
     }
   }
 

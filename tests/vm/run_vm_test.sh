@@ -96,7 +96,7 @@ if [ $ok = 1 ]; then
   c3-fake-drive --iface vcan1 --nodes 1-6 --start-counts-per-node -100000 >/tmp/fd1.txt 2>&1 &
   fd1=$!
   c3-canopen-check --iface vcan0,vcan1 --tick-us 1000 --sync-ticks 5 --seconds 2 --relaxed \
-    --inject-fake-fault --log /tmp/c3-canopen.log
+    --inject-fake-fault --socketcan-selftest --log /tmp/c3-canopen.log
   check_rc=$?
   kill $fd0 $fd1
   wait $fd0 $fd1
