@@ -502,9 +502,10 @@ TEST(CanOpenBus, BootRefusesTooMuchBusLoadAndBadConfig) {
             "invalid CANopen configuration: joints[5].node_id: must be 1..127");
 }
 
-TEST(CanOpenBus, TorqueLessMappingAndCanFd) {
+TEST(CanOpenBus, TorqueLessMappingCanFdAndSyncCounter) {
   CanOpenConfig c = make_default_canopen_config();
   c.torque_feedback = false;
+  c.timing.sync_counter = true;
   for (CanBusConfig& b : c.buses) {
     b.fd = true;
   }

@@ -361,6 +361,10 @@ struct CanOpenBus::Impl {
                st)) {
       return st;
     }
+    // SYNC counter (1..240) when configured; a drive without 0x1019 simply ignores it.
+    if (t.sync_counter && !write(n, co::kObjSyncOverflow, 0, 240, 1, st, true)) {
+      return st;
+    }
     if (!write(n, co::kObjModesOfOperation, 0, static_cast<std::uint8_t>(co::kModeCsp), 1, st)) {
       return st;
     }
