@@ -9,6 +9,9 @@ if(C3_SANITIZE)
   if("undefined" IN_LIST C3_SANITIZE)
     # A UB report must fail the test, not scroll by.
     add_compile_options(-fno-sanitize-recover=undefined)
+    # The RT libraries are built with -fno-rtti, so they emit no typeinfo for UBSan's vptr
+    # check to use: code that calls into their polymorphic classes would fail to link.
+    add_compile_options(-fno-sanitize=vptr)
   endif()
   if("thread" IN_LIST C3_SANITIZE)
     add_compile_definitions(C3_TSAN=1)
