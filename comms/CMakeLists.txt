@@ -15,11 +15,11 @@ c3_rt_target(c3_comms)
 # sources and their spec strings). Exceptions allowed inside (nlohmann-json, Boost.Beast);
 # never linked into an RT path. Debian packages: nlohmann-json3-dev, libboost-dev,
 # libsodium-dev, zlib1g-dev.
-find_package(nlohmann_json 3.10 REQUIRED)
-find_package(Boost 1.74 REQUIRED)
-find_package(ZLIB REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED GLOBAL)
+find_package(Boost 1.74 REQUIRED GLOBAL)
+find_package(ZLIB REQUIRED GLOBAL)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET GLOBAL libsodium)
 
 add_library(c3_comms_io STATIC
   src/io/leap_json.cpp

@@ -198,10 +198,6 @@ void ShmMailboxWriter::close() noexcept {
 
 // --- reader ---------------------------------------------------------------------------
 
-ShmMailboxReader::~ShmMailboxReader() {
-  close();
-}
-
 ShmStatus ShmMailboxReader::open(const char* name) noexcept {
   close();
   char obj[208];
@@ -253,7 +249,7 @@ bool ShmMailboxReader::writer_gone() const noexcept {
          !pid_alive(h.writer_pid.load(std::memory_order_acquire));
 }
 
-WaitStatus ShmMailboxReader::wait_next(std::uint64_t after_seq, std::int64_t timeout_ns,
+WaitStatus ShmMailboxReader::wait_impl(std::uint64_t after_seq, std::int64_t timeout_ns,
                                        HandFrame& out) noexcept {
   if (region_ == nullptr) {
     return WaitStatus::kClosed;

@@ -106,6 +106,9 @@ bool UdpSource::prepare(std::string* error) {
     const int off = 0;
     (void)setsockopt(fd_, IPPROTO_IPV6, IPV6_V6ONLY, &off, sizeof(off));
   }
+  // Room for bursts (best effort: the kernel caps it at net.core.rmem_max).
+  const int rcvbuf = 1 << 20;
+  (void)setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
   // A short receive timeout lets the thread notice stop requests and stalls.
   timeval tv{};
   tv.tv_usec = 20'000;

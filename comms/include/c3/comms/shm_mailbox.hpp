@@ -94,7 +94,9 @@ class ShmMailboxReader final : public FrameSource {
   // check: the stateless per-field check applied to every frame read (defence in depth:
   // the writer is another process); frames failing it are skipped and counted.
   explicit ShmMailboxReader(const ValidatorConfig& check = {}) noexcept : check_(check) {}
-  ~ShmMailboxReader() override;
+  // The virtual members are inline on purpose: no key function in this RT (no-RTTI)
+  // library, so code built with RTTI (tests, UBSan's vptr check) emits the type info.
+  ~ShmMailboxReader() override { close(); }
 
   ShmStatus open(const char* name) noexcept;
   void close() noexcept;
@@ -104,7 +106,9 @@ class ShmMailboxReader final : public FrameSource {
   // kCorrupt if the magic changed under us; kClosed once the writer closed or died (a
   // writer that vanished without closing is noticed on a timeout, via its pid).
   WaitStatus wait_next(std::uint64_t after_seq, std::int64_t timeout_ns,
-                       HandFrame& out) noexcept override;
+                       HandFrame& out) noexcept override {
+    return wait_impl(after_seq, timeout_ns, out);
+  }
   [[nodiscard]] std::uint64_t rejected_frames() const noexcept {
     return rejected_.load(std::memory_order_relaxed);
   }
@@ -114,6 +118,7 @@ class ShmMailboxReader final : public FrameSource {
   [[nodiscard]] std::int32_t writer_pid() const noexcept;
 
  private:
+  WaitStatus wait_impl(std::uint64_t after_seq, std::int64_t timeout_ns, HandFrame& out) noexcept;
   bool writer_gone() const noexcept;
 
   const ShmRegion* region_ = nullptr;

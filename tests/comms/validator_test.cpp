@@ -1,0 +1,449 @@
+// FrameValidator: one case per rejection reason, the whole-frame vs per-hand split,
+// acquisition epochs (re-acquisition, swap, gap, resync), counters and config checks.
+#include "c3/comms/validator.hpp"
+
+#include <cmath>
+#include <limits>
+
+#include <gtest/gtest.h>
+
+#include "c3/test/alloc_guard.hpp"
+
+namespace c3::comms {
+namespace {
+
+constexpr std::int64_t kDtUs = 9'000;  // a typical Leap interval
+
+CandidateHand good_hand(HandType t, std::int32_t id, double x = 0.0) {
+  CandidateHand h;
+  h.type = t;
+  h.tracking_id = id;
+  h.palm_position_mm = {x + (t == HandType::kLeft ? -80.0 : 80.0), 180.0, 10.0};
+  h.palm_velocity_mm_s = {100.0, -20.0, 5.0};
+  h.palm_normal = {0.0, -1.0, 0.0};
+  h.direction = {0.0, 0.0, -1.0};
+  h.grab_strength = 0.2;
+  h.pinch_strength = 0.1;
+  h.confidence = 0.9;
+  h.extended_fingers = 5;
+  return h;
+}
+
+FrameCandidate frame(std::int64_t k, std::initializer_list<CandidateHand> hands) {
+  FrameCandidate c;
+  c.source_timestamp_us = 1'000'000 + k * kDtUs;
+  c.source_frame_id = 500 + k;
+  for (const CandidateHand& h : hands) {
+    c.hands[c.hand_count++] = h;
+  }
+  return c;
+}
+
+std::int64_t host(std::int64_t k) {
+  return 10'000'000'000 + k * kDtUs * 1000;
+}
+
+class ValidatorTest : public ::testing::Test {
+ protected:
+  // Feeds frames 0..n-1 with both hands (ids 1 left, 2 right), all must be accepted.
+  void warm_up(int n) {
+    for (int k = 0; k < n; ++k) {
+      ASSERT_TRUE(
+          accept(frame(k, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)}), k));
+    }
+    next_ = n;
+  }
+  bool accept(const FrameCandidate& c, std::int64_t k) {
+    Verdict v;
+    {
+      test::NoAllocGuard g;
+      v = val_.validate(c, host(k), out_);
+    }
+    last_ = v;
+    return v.accepted;
+  }
+  std::uint64_t rejected(RejectReason r) const { return val_.counters().rejected(r); }
+
+  FrameValidator val_;
+  HandFrame out_;
+  Verdict last_;
+  std::int64_t next_ = 0;
+};
+
+TEST_F(ValidatorTest, AcceptsAGoodStreamAndSortsHandsByType) {
+  warm_up(20);
+  // Right hand listed first: the output still has [0] left, [1] right.
+  ASSERT_TRUE(
+      accept(frame(20, {good_hand(HandType::kRight, 2), good_hand(HandType::kLeft, 1)}), 20));
+  EXPECT_TRUE(out_.hand(cfg::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).tracking_id, 1);
+  EXPECT_EQ(out_.hand(cfg::Hand::kRight).tracking_id, 2);
+  EXPECT_EQ(out_.sequence, 21U);
+  EXPECT_EQ(out_.timestamp_ns, host(20));
+  EXPECT_EQ(out_.source_frame_id, 520);
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 1U);  // one track since the start
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).extended_fingers, 5);
+  EXPECT_FLOAT_EQ(out_.hand(cfg::Hand::kRight).confidence, 0.9F);
+  const ValidatorCounters c = val_.counters();
+  EXPECT_EQ(c.frames_accepted, 21U);
+  EXPECT_EQ(c.frames_rejected, 0U);
+  EXPECT_EQ(c.hands_rejected, 0U);
+  EXPECT_EQ(c.acquisitions, 2U);
+  EXPECT_NEAR(c.rate_hz, 1e6 / kDtUs, 1.0);
+}
+
+TEST_F(ValidatorTest, RejectedFrameLeavesOutputAndSequenceUnchanged) {
+  warm_up(3);
+  const HandFrame before = out_;
+  EXPECT_FALSE(accept(frame(1, {good_hand(HandType::kLeft, 1)}), 3));  // time went back
+  EXPECT_EQ(out_.sequence, before.sequence);
+  ASSERT_TRUE(accept(frame(3, {good_hand(HandType::kLeft, 1)}), 4));
+  EXPECT_EQ(out_.sequence, before.sequence + 1);
+}
+
+// --- whole-frame reasons ----------------------------------------------------------------
+
+TEST_F(ValidatorTest, TimestampBackwardsRepeatedAndJump) {
+  warm_up(5);
+  auto c = frame(5, {good_hand(HandType::kLeft, 1)});
+  c.source_timestamp_us = frame(3, {}).source_timestamp_us;
+  EXPECT_FALSE(accept(c, 5));
+  EXPECT_EQ(last_.frame_reason, RejectReason::kTimestampBackwards);
+  c.source_timestamp_us = frame(4, {}).source_timestamp_us;
+  EXPECT_FALSE(accept(c, 6));
+  EXPECT_EQ(last_.frame_reason, RejectReason::kTimestampRepeated);
+  c.source_timestamp_us = frame(4, {}).source_timestamp_us + 5'000'000;  // 5 s ahead
+  EXPECT_FALSE(accept(c, 7));
+  EXPECT_EQ(last_.frame_reason, RejectReason::kTimestampJump);
+  EXPECT_EQ(rejected(RejectReason::kTimestampBackwards), 1U);
+  EXPECT_EQ(rejected(RejectReason::kTimestampRepeated), 1U);
+  EXPECT_EQ(rejected(RejectReason::kTimestampJump), 1U);
+  EXPECT_TRUE(is_whole_frame(RejectReason::kTimestampJump));
+  // The stream goes on from its last good frame.
+  EXPECT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 1)}), 8));
+}
+
+TEST_F(ValidatorTest, IntervalTooShortIsAFloodNotAResync) {
+  warm_up(5);
+  for (int i = 0; i < 10; ++i) {
+    auto c = frame(4, {good_hand(HandType::kLeft, 1)});
+    c.source_timestamp_us += 500 + i;  // 0.5 ms after the last: 2 kHz
+    c.source_frame_id = 600 + i;
+    EXPECT_FALSE(accept(c, 5 + i));
+    EXPECT_EQ(last_.frame_reason, RejectReason::kIntervalTooShort);
+  }
+  EXPECT_EQ(rejected(RejectReason::kIntervalTooShort), 10U);
+  EXPECT_EQ(val_.counters().resyncs, 0U);
+}
+
+TEST_F(ValidatorTest, FrameIdMustIncrease) {
+  warm_up(5);
+  auto c = frame(5, {good_hand(HandType::kLeft, 1)});
+  c.source_frame_id = frame(4, {}).source_frame_id;
+  EXPECT_FALSE(accept(c, 5));
+  EXPECT_EQ(last_.frame_reason, RejectReason::kFrameIdNotIncreasing);
+}
+
+TEST_F(ValidatorTest, HostTimeMustIncrease) {
+  warm_up(5);
+  Verdict v;
+  {
+    test::NoAllocGuard g;
+    v = val_.validate(frame(5, {good_hand(HandType::kLeft, 1)}), host(3), out_);
+  }
+  EXPECT_FALSE(v.accepted);
+  EXPECT_EQ(v.frame_reason, RejectReason::kHostTimeBackwards);
+}
+
+TEST_F(ValidatorTest, SmoothedRateOutOfRange) {
+  ValidatorConfig cfg;
+  cfg.rate_window = 4;
+  cfg.min_rate_hz = 50.0;  // the stream below runs at ~33 Hz
+  FrameValidator v(cfg);
+  HandFrame out;
+  int rejected_rate = 0;
+  for (int k = 0; k < 12; ++k) {
+    FrameCandidate c = frame(0, {good_hand(HandType::kLeft, 1)});
+    c.source_timestamp_us = 1'000'000 + k * 30'000;
+    c.source_frame_id = 10 + k;
+    const Verdict r = v.validate(c, host(k * 4), out);
+    if (!r.accepted) {
+      EXPECT_EQ(r.frame_reason, RejectReason::kRateOutOfRange);
+      ++rejected_rate;
+    }
+  }
+  EXPECT_GT(rejected_rate, 0);
+  EXPECT_EQ(v.counters().rejected(RejectReason::kRateOutOfRange),
+            static_cast<std::uint64_t>(rejected_rate));
+  EXPECT_NEAR(v.counters().rate_hz, 33.3, 0.5);
+}
+
+TEST_F(ValidatorTest, ClockRestartIsFollowedAfterResyncFrames) {
+  warm_up(10);
+  const std::uint32_t epoch_before = out_.hand(cfg::Hand::kLeft).acquisition;
+  // The tracker restarted: its clock and frame ids start again from small values.
+  int accepted_at = -1;
+  for (int i = 0; i < 5 && accepted_at < 0; ++i) {
+    FrameCandidate c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
+    c.source_timestamp_us = 1000 + i * kDtUs;
+    c.source_frame_id = 1 + i;
+    if (accept(c, 10 + i)) {
+      accepted_at = i;
+    } else {
+      EXPECT_EQ(last_.frame_reason, RejectReason::kTimestampBackwards);
+    }
+  }
+  EXPECT_EQ(accepted_at, val_.config().resync_frames - 1);
+  EXPECT_EQ(val_.counters().resyncs, 1U);
+  EXPECT_GT(out_.hand(cfg::Hand::kLeft).acquisition, epoch_before);  // clutch re-captures
+}
+
+TEST_F(ValidatorTest, GapIsAcceptedButStartsNewEpochs) {
+  warm_up(10);
+  const std::uint32_t e = out_.hand(cfg::Hand::kRight).acquisition;
+  auto c = frame(10, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
+  c.source_timestamp_us += 200'000;  // 200 ms without frames
+  ASSERT_TRUE(accept(c, 40));
+  EXPECT_EQ(val_.counters().gaps, 1U);
+  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, e + 1);
+}
+
+TEST_F(ValidatorTest, MarkDiscontinuityRestartsTimingAndEpochs) {
+  warm_up(10);
+  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  val_.mark_discontinuity();
+  auto c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
+  c.source_timestamp_us = 42;  // a new service clock: no resync needed after a reconnect
+  c.source_frame_id = 1;
+  ASSERT_TRUE(accept(c, 11));
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+  EXPECT_EQ(val_.counters().discontinuities, 1U);
+}
+
+// --- per-hand reasons -------------------------------------------------------------------
+
+struct HandCase {
+  const char* name;
+  RejectReason reason;
+  void (*spoil)(CandidateHand&);
+};
+
+class HandReasonTest : public ValidatorTest, public ::testing::WithParamInterface<HandCase> {};
+
+TEST_P(HandReasonTest, DropsOnlyThatHand) {
+  warm_up(5);
+  CandidateHand bad = good_hand(HandType::kLeft, 1);
+  GetParam().spoil(bad);
+  ASSERT_TRUE(accept(frame(5, {bad, good_hand(HandType::kRight, 2)}), 5));
+  EXPECT_EQ(last_.hands_rejected, 1);
+  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(rejected(GetParam().reason), 1U) << to_string(GetParam().reason);
+  EXPECT_FALSE(is_whole_frame(GetParam().reason));
+  EXPECT_EQ(val_.counters().hands_rejected, 1U);
+}
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+INSTANTIATE_TEST_SUITE_P(
+    Reasons, HandReasonTest,
+    ::testing::Values(HandCase{"nan_position", RejectReason::kNonFinite,
+                               [](CandidateHand& h) { h.palm_position_mm[1] = kNaN; }},
+                      HandCase{"inf_velocity", RejectReason::kNonFinite,
+                               [](CandidateHand& h) { h.palm_velocity_mm_s[0] = kInf; }},
+                      HandCase{"nan_normal", RejectReason::kNonFinite,
+                               [](CandidateHand& h) { h.palm_normal[2] = kNaN; }},
+                      HandCase{"nan_confidence", RejectReason::kNonFinite,
+                               [](CandidateHand& h) { h.confidence = kNaN; }},
+                      HandCase{"position_far", RejectReason::kPositionOutOfRange,
+                               [](CandidateHand& h) { h.palm_position_mm[0] = 5000.0; }},
+                      HandCase{"position_below", RejectReason::kPositionOutOfRange,
+                               [](CandidateHand& h) { h.palm_position_mm[1] = -500.0; }},
+                      HandCase{"velocity", RejectReason::kVelocityOutOfRange,
+                               [](CandidateHand& h) {
+                                 h.palm_velocity_mm_s = {4000.0, 4000.0, 0.0};
+                               }},
+                      HandCase{"normal_long", RejectReason::kNormalNotUnit,
+                               [](CandidateHand& h) {
+                                 h.palm_normal = {0.0, -1.1, 0.0};
+                               }},
+                      HandCase{"normal_zero", RejectReason::kNormalNotUnit,
+                               [](CandidateHand& h) {
+                                 h.palm_normal = {0.0, 0.0, 0.0};
+                               }},
+                      HandCase{"direction_short", RejectReason::kDirectionNotUnit,
+                               [](CandidateHand& h) {
+                                 h.direction = {0.0, 0.0, -0.9};
+                               }},
+                      HandCase{"not_perpendicular", RejectReason::kNotPerpendicular,
+                               [](CandidateHand& h) {
+                                 h.direction = {0.0, -std::sqrt(0.5), -std::sqrt(0.5)};
+                               }},
+                      HandCase{"grab", RejectReason::kStrengthOutOfRange,
+                               [](CandidateHand& h) { h.grab_strength = 1.5; }},
+                      HandCase{"pinch", RejectReason::kStrengthOutOfRange,
+                               [](CandidateHand& h) { h.pinch_strength = -0.2; }},
+                      HandCase{"confidence", RejectReason::kStrengthOutOfRange,
+                               [](CandidateHand& h) { h.confidence = 2.0; }},
+                      HandCase{"fingers", RejectReason::kFingerCountOutOfRange,
+                               [](CandidateHand& h) { h.extended_fingers = 6; }},
+                      HandCase{"tracking_id", RejectReason::kBadTrackingId,
+                               [](CandidateHand& h) { h.tracking_id = -3; }},
+                      HandCase{"type", RejectReason::kUnknownHandType,
+                               [](CandidateHand& h) { h.type = HandType::kUnknown; }},
+                      HandCase{"jump", RejectReason::kPositionJump,
+                               [](CandidateHand& h) { h.palm_position_mm[0] += 200.0; }}),
+    [](const ::testing::TestParamInfo<HandCase>& i) { return std::string(i.param.name); });
+
+TEST_F(ValidatorTest, LowConfidenceWhenConfigured) {
+  ValidatorConfig cfg;
+  cfg.min_confidence = 0.5;
+  FrameValidator v(cfg);
+  HandFrame out;
+  CandidateHand h = good_hand(HandType::kRight, 2);
+  h.confidence = 0.3;
+  ASSERT_TRUE(v.validate(frame(0, {h}), host(0), out).accepted);
+  EXPECT_FALSE(out.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(v.counters().rejected(RejectReason::kLowConfidence), 1U);
+}
+
+TEST_F(ValidatorTest, TwoHandsOfOneTypeAreBothDropped) {
+  warm_up(5);
+  ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 1), good_hand(HandType::kLeft, 7, 30.0),
+                               good_hand(HandType::kRight, 2)}),
+                     5));
+  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(rejected(RejectReason::kDuplicateHandType), 2U);
+  EXPECT_EQ(last_.hands_rejected, 2);
+}
+
+TEST_F(ValidatorTest, TwoHandsWithOneIdAreBothDropped) {
+  warm_up(5);
+  ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 9), good_hand(HandType::kRight, 9)}), 5));
+  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
+  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(rejected(RejectReason::kDuplicateTrackingId), 2U);
+}
+
+TEST_F(ValidatorTest, ChangedTrackingIdIsAReacquisition) {
+  warm_up(5);
+  const std::uint32_t e = out_.hand(cfg::Hand::kRight).acquisition;
+  // A new id may appear anywhere: no jump check across tracks.
+  ASSERT_TRUE(
+      accept(frame(5, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 33, 150.0)}), 5));
+  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(cfg::Hand::kRight).tracking_id, 33);
+  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 1U);  // untouched
+  EXPECT_EQ(last_.hands_rejected, 0);
+}
+
+TEST_F(ValidatorTest, LostAndFoundWithTheSameIdKeepsTheEpoch) {
+  warm_up(5);
+  ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 1)}), 5));  // right hand not seen
+  ASSERT_TRUE(accept(frame(6, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)}), 6));
+  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, 1U);
+}
+
+TEST_F(ValidatorTest, LeftRightSwapIsRejectedThenReacquired) {
+  warm_up(5);
+  // The tracker relabels both hands: id 1 (was left) now "right", id 2 now "left".
+  CandidateHand l = good_hand(HandType::kLeft, 2);
+  CandidateHand r = good_hand(HandType::kRight, 1);
+  ASSERT_TRUE(accept(frame(5, {l, r}), 5));
+  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
+  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(rejected(RejectReason::kHandSwap), 2U);
+  // The labels stay: both hands are new tracks now (new epochs, clutch re-captures).
+  ASSERT_TRUE(accept(frame(6, {l, r}), 6));
+  EXPECT_TRUE(out_.hand(cfg::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).tracking_id, 2);
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 2U);
+  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, 2U);
+}
+
+TEST_F(ValidatorTest, OneHandSwapWhileTheOtherIsAbsent) {
+  for (int k = 0; k < 5; ++k) {
+    ASSERT_TRUE(accept(frame(k, {good_hand(HandType::kLeft, 4)}), k));
+  }
+  ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kRight, 4)}), 5));
+  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_EQ(rejected(RejectReason::kHandSwap), 1U);
+  ASSERT_TRUE(accept(frame(6, {good_hand(HandType::kRight, 4)}), 6));
+  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+}
+
+TEST_F(ValidatorTest, PersistentJumpBecomesANewTrack) {
+  warm_up(5);
+  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  int accepted_at = -1;
+  for (int i = 0; i < 5 && accepted_at < 0; ++i) {
+    ASSERT_TRUE(accept(frame(5 + i, {good_hand(HandType::kLeft, 1, 300.0)}), 5 + i));
+    if (out_.hand(cfg::Hand::kLeft).present) {
+      accepted_at = i;
+    }
+  }
+  EXPECT_EQ(accepted_at, val_.config().resync_frames - 1);
+  EXPECT_EQ(rejected(RejectReason::kPositionJump),
+            static_cast<std::uint64_t>(val_.config().resync_frames - 1));
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+}
+
+TEST_F(ValidatorTest, AcquisitionHintChangeIsAReacquisition) {
+  warm_up(2);
+  CandidateHand h = good_hand(HandType::kLeft, 1);
+  h.acquisition_hint = 7;
+  ASSERT_TRUE(accept(frame(2, {h}), 2));
+  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  ASSERT_TRUE(accept(frame(3, {h}), 3));
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e);
+  h.acquisition_hint = 8;  // the upstream validator started a new track
+  ASSERT_TRUE(accept(frame(4, {h}), 4));
+  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+}
+
+TEST(ValidatorConfig, DefaultsAreValidAndBadValuesNamed) {
+  EXPECT_EQ(ValidatorConfig{}.validate(), nullptr);
+  ValidatorConfig c;
+  c.max_speed_mm_s = -1.0;
+  ASSERT_NE(c.validate(), nullptr);
+  EXPECT_NE(std::string(c.validate()).find("input.validation.max_speed_mm_s"), std::string::npos);
+  c = ValidatorConfig{};
+  c.position_min_mm[2] = 900.0;
+  EXPECT_NE(std::string(c.validate()).find("position_min_mm"), std::string::npos);
+  c = ValidatorConfig{};
+  c.max_rate_hz = 10.0;  // below min_rate_hz
+  EXPECT_NE(std::string(c.validate()).find("max_rate_hz"), std::string::npos);
+  c = ValidatorConfig{};
+  c.gap_interval_us = 1000;
+  EXPECT_NE(std::string(c.validate()).find("gap_interval_us"), std::string::npos);
+  c = ValidatorConfig{};
+  c.resync_frames = 0;
+  EXPECT_NE(std::string(c.validate()).find("resync_frames"), std::string::npos);
+  c = ValidatorConfig{};
+  c.unit_tolerance = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(c.validate(), nullptr);
+}
+
+TEST(ValidatorNames, EveryReasonHasAName) {
+  for (std::size_t i = 0; i < kRejectReasonCount; ++i) {
+    EXPECT_STRNE(to_string(static_cast<RejectReason>(i)), "unknown") << i;
+  }
+}
+
+TEST(ValidatorCheckFrame, FindsBadFieldsInAPublishedFrame) {
+  HandFrame f;
+  f.hands[1].present = true;
+  f.hands[1].tracking_id = 3;
+  f.hands[1].palm_position_mm = {0.0, 200.0, 0.0};
+  EXPECT_EQ(FrameValidator::check_frame(f, {}), RejectReason::kNone);
+  f.hands[1].palm_normal = {0.0, 0.0, -1.0};  // parallel to direction
+  EXPECT_EQ(FrameValidator::check_frame(f, {}), RejectReason::kNotPerpendicular);
+}
+
+}  // namespace
+}  // namespace c3::comms
