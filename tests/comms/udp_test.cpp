@@ -239,6 +239,17 @@ TEST_F(ReceiverTest, EveryRejectionIsCountedByReason) {
   EXPECT_EQ(count(DatagramStatus::kClockSkew), 3U);
 }
 
+TEST_F(ReceiverTest, ClockSkewCheckHasNoOverflowAtTheExtremes) {
+  // Found by fuzz_udp_datagram: now - max_skew overflowed for a clock near INT64_MIN.
+  const UdpKey k = key_of(1);
+  now_us_ = INT64_MIN;
+  EXPECT_EQ(feed(build(20, INT64_MAX, k)), DatagramStatus::kClockSkew);
+  EXPECT_EQ(feed(build(21, INT64_MIN + 5, k)), DatagramStatus::kOk);
+  now_us_ = INT64_MAX;
+  EXPECT_EQ(feed(build(22, INT64_MIN, k)), DatagramStatus::kClockSkew);
+  EXPECT_EQ(feed(build(23, INT64_MAX - 5, k)), DatagramStatus::kOk);
+}
+
 TEST_F(ReceiverTest, AForgedHighSequenceCannotBlockTheSender) {
   const UdpKey k = key_of(1);
   EXPECT_EQ(feed(build(5, now_us_, k)), DatagramStatus::kOk);

@@ -460,10 +460,14 @@ DatagramStatus DatagramReceiver::process(const sockaddr* from, socklen_t from_le
   if (w == DatagramStatus::kReplayed) {
     return done(w);
   }
-  // Compared without subtracting the (authenticated but arbitrary) send time: no overflow.
-  if (max_skew_us_ > 0 && (h.send_time_unix_us < now_unix_us - max_skew_us_ ||
-                           h.send_time_unix_us > now_unix_us + max_skew_us_)) {
-    return done(DatagramStatus::kClockSkew);
+  // |send - now| > max, computed without overflow for any (authenticated but arbitrary)
+  // send time and any clock value.
+  if (max_skew_us_ > 0) {
+    std::int64_t diff = 0;
+    if (__builtin_sub_overflow(h.send_time_unix_us, now_unix_us, &diff) || diff > max_skew_us_ ||
+        diff < -max_skew_us_) {
+      return done(DatagramStatus::kClockSkew);
+    }
   }
   window_.accept(h.sequence);  // a late one too, so that its copy counts as replayed
   if (w == DatagramStatus::kLate) {
