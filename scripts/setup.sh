@@ -17,7 +17,7 @@ PACKAGES=(
   # core dependencies
   libeigen3-dev
   # host-side libraries (config, CLI, JSON, WebSocket, crypto)
-  libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libboost-dev libsodium-dev
+  libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libboost-dev libsodium-dev zlib1g-dev
   # reference kinematics for tests and benchmarks
   liborocos-kdl-dev
   # real-time and CAN tools, and the qemu guest for the real-kernel SocketCAN test

@@ -42,12 +42,14 @@ Load load_once(const SeqlockSlot& slot, HandFrame& out, std::uint32_t& seq_seen)
   if ((s1 & 1U) != 0) {
     return Load::kBusy;
   }
+  // Acquire loads: if any word comes from a newer write, that write's odd sequence store
+  // happens-before the re-read below, which then differs from s1 (no fences needed; on
+  // x86 these are plain loads).
   std::array<std::uint64_t, SeqlockSlot::kWords> buf;
   for (std::size_t i = 0; i < SeqlockSlot::kWords; ++i) {
-    buf[i] = slot.words[i].load(std::memory_order_relaxed);
+    buf[i] = slot.words[i].load(std::memory_order_acquire);
   }
-  const std::uint64_t pub = slot.published.load(std::memory_order_relaxed);
-  std::atomic_thread_fence(std::memory_order_acquire);
+  const std::uint64_t pub = slot.published.load(std::memory_order_acquire);
   const std::uint32_t s2 = slot.seq.load(std::memory_order_relaxed);
   if (s1 != s2) {
     seq_seen = s2;
@@ -83,12 +85,12 @@ void store(SeqlockSlot& slot, const HandFrame& f, bool shared) noexcept {
   std::memcpy(buf.data(), &f, sizeof(HandFrame));
   const std::uint32_t s = slot.seq.load(std::memory_order_relaxed);
   slot.seq.store(s + 1, std::memory_order_relaxed);
-  std::atomic_thread_fence(std::memory_order_release);
+  // Release stores: each word carries "the sequence is odd" to a reader that sees it.
   for (std::size_t i = 0; i < SeqlockSlot::kWords; ++i) {
-    slot.words[i].store(buf[i], std::memory_order_relaxed);
+    slot.words[i].store(buf[i], std::memory_order_release);
   }
   slot.published.store(slot.published.load(std::memory_order_relaxed) + 1,
-                       std::memory_order_relaxed);
+                       std::memory_order_release);
   slot.seq.store(s + 2, std::memory_order_release);
   futex_wake_all(&slot.seq, shared);
 }

@@ -7,8 +7,10 @@
 // FrameMailbox is the in-process mailbox and a FrameSource.
 //
 // Concurrency: exactly one writer per slot; any number of readers. The payload is copied
-// as relaxed 64-bit atomic words between acquire/release fences (Boehm's seqlock), so it
-// is data-race free under the C++ memory model and clean under ThreadSanitizer.
+// as 64-bit atomic words, stored with release and loaded with acquire (a seqlock without
+// fences, after Boehm, "Can seqlocks get along with programming language memory
+// models?"), so it is data-race free under the C++ memory model and understood by
+// ThreadSanitizer; on x86 every one of these is a plain move.
 // RT safety: read and wait paths never allocate, lock or throw; wait_next() blocks only
 // in futex(FUTEX_WAIT_BITSET) up to its deadline. A reader that finds a write in progress
 // sleeps on the futex instead of spinning, so a preempted writer cannot be starved by a
