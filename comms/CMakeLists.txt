@@ -38,6 +38,14 @@ target_link_libraries(c3_comms_io
   PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB)
 c3_host_target(c3_comms_io)
 
+# g++ 12 refuses std::atomic_thread_fence under -fsanitize=thread (-Wtsan); Boost.Asio uses
+# fences in its handler invocation. Our io_contexts run on one thread each, so nothing
+# relies on those fences for synchronisation: downgrade the diagnostic for Asio users only.
+if("thread" IN_LIST C3_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(C3_ASIO_TSAN_FLAGS -Wno-tsan CACHE INTERNAL "")
+  target_compile_options(c3_comms_io PRIVATE ${C3_ASIO_TSAN_FLAGS})
+endif()
+
 if(C3_FUZZ)
   # Coverage instrumentation for the parsers the fuzz targets drive (tests/comms/).
   target_compile_options(c3_comms PRIVATE -fsanitize=fuzzer-no-link)

@@ -75,6 +75,10 @@ bool UdpSource::prepare(std::string* error) {
     }
     key_ = k;
   }
+  if (fd_ >= 0) {  // started again after a stop
+    ::close(fd_);
+    fd_ = -1;
+  }
   AllowList allow;
   for (const std::string& a : cfg_.allow) {
     (void)allow.add(a, nullptr);  // validated above
