@@ -78,6 +78,7 @@ const char* to_string(ShmStatus s) noexcept {
     case ShmStatus::kBadVersion: return "layout version differs from this build's";
     case ShmStatus::kBadLayout: return "header sizes differ from this build's";
     case ShmStatus::kNotOpen: return "not open";
+    case ShmStatus::kWriterGone: return "its writer closed it or exited";
   }
   return "unknown";
 }
@@ -228,6 +229,10 @@ ShmStatus ShmMailboxReader::open(const char* name) noexcept {
   }
   region_ = r;
   errno_ = 0;
+  if (writer_gone()) {  // a closed or stale region: its frames are old
+    close();
+    return ShmStatus::kWriterGone;
+  }
   return ShmStatus::kOk;
 }
 

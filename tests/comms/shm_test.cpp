@@ -183,6 +183,9 @@ TEST(ShmMailbox, ReaderRefusesWrongSizeMagicVersionLayout) {
   EXPECT_EQ(altered([](ShmHeader& h) { h.version = kShmVersion + 1; }), ShmStatus::kBadVersion);
   EXPECT_EQ(altered([](ShmHeader& h) { h.frame_bytes += 8; }), ShmStatus::kBadLayout);
   EXPECT_EQ(altered([](ShmHeader& h) { h.magic.store(1); }), ShmStatus::kBadMagic);
+  // Closed by its writer but not unlinked yet (close() unlinks right after): old frames.
+  EXPECT_EQ(altered([](ShmHeader& h) { h.writer_state.store(2); }), ShmStatus::kWriterGone);
+  EXPECT_EQ(altered([](ShmHeader& h) { h.writer_pid.store(0); }), ShmStatus::kWriterGone);
 }
 
 TEST(ShmMailbox, MagicChangedUnderAReaderIsCorrupt) {
@@ -219,7 +222,10 @@ TEST(ShmMailbox, DeadWriterIsNoticedAndItsRegionReplaced) {
   ASSERT_EQ(r.wait_next(0, 0, f), WaitStatus::kOk);
   EXPECT_EQ(w.wait(), 0);  // exited (and reaped) without closing the mailbox
   EXPECT_EQ(r.wait_next(f.sequence, 5'000'000, f), WaitStatus::kClosed);
-  // The name is still there; a new writer takes it over.
+  // The name is still there, but a reader takes no frames from a dead writer...
+  ShmMailboxReader late;
+  EXPECT_EQ(late.open(name.c_str()), ShmStatus::kWriterGone);
+  // ...and a new writer takes it over.
   ShmMailboxWriter w2;
   EXPECT_EQ(w2.create(name.c_str()), ShmStatus::kOk);
 }

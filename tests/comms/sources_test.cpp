@@ -378,7 +378,7 @@ TEST(ShmSource, ReadsABridgeProcessAndReopensWhenItRestarts) {
     EXPECT_EQ(bridge.wait(), 0);
   }
   const SourceStatus st = src->status();
-  EXPECT_GE(st.connects, 2U);
+  EXPECT_EQ(st.connects, 2U) << format_status(st);  // one per bridge run, no stale reopen
   EXPECT_EQ(st.validation.frames_rejected, 0U) << format_status(st);
   const auto frames = tap.copy();
   // The same frames as the recording, as far as they were read (the mailbox keeps the

@@ -5,8 +5,8 @@
 // The writer creates /dev/shm/<name> with mode 0600, fills the header and publishes the
 // magic last (release); a reader refuses a region that is not a regular file owned by its
 // own user with mode 0600, whose size is not exactly sizeof(ShmRegion), or whose magic,
-// version or recorded sizes differ from its own build's. Readers map it read-only and wait
-// on the sequence word with a shared futex.
+// version or recorded sizes differ from its own build's, or whose writer has closed it or
+// died. Readers map it read-only and wait on the sequence word with a shared futex.
 //
 // Errors: ShmStatus values, never exceptions. open()/create() do syscalls and belong to
 // start-up; wait_next() and read_latest() are RT-safe (no allocation, no lock, blocking
@@ -61,6 +61,7 @@ enum class [[nodiscard]] ShmStatus : std::uint8_t{
     kBadVersion,  // another layout version
     kBadLayout,   // header sizes differ from this build's
     kNotOpen,     // operation on a closed object
+    kWriterGone,  // the region's writer closed it or died (reader: try again later)
 };
 
 const char* to_string(ShmStatus s) noexcept;
