@@ -66,7 +66,7 @@ TEST(ShmMailbox, TwoProcessesFastWriterNoTornRead) {
     const bool poll = (polls++ % 2) == 1;
     {
       c3::test::NoAllocGuard g;
-      s = r.wait_next(last, poll ? 0 : 2'000'000'000, f);
+      s = r.wait_next(last, poll ? 0 : 30'000'000'000, f);  // hang guard
     }
     if (s == WaitStatus::kTimeout && poll) {
       continue;

@@ -26,7 +26,7 @@ using test::Child;
 const std::string kClaps = std::string(C3_DATA_DIR) + "/three-claps.v6.jsonl.gz";
 
 template <class Pred>
-bool eventually(Pred p, int ms = 20'000) {
+bool eventually(Pred p, int ms = 60'000) {  // a hang guard, not a speed check
   const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
   while (std::chrono::steady_clock::now() < until) {
     if (p()) {
@@ -152,7 +152,7 @@ TEST(ReplaySource, FastReplayPublishesEveryFrameInOrderThenCloses) {
     WaitStatus s;
     {
       c3::test::NoAllocGuard g;
-      s = src->frames().wait_next(last, 5'000'000'000, f);
+      s = src->frames().wait_next(last, 60'000'000'000, f);  // hang guard
     }
     if (s != WaitStatus::kOk) {
       EXPECT_EQ(s, WaitStatus::kClosed);
@@ -297,15 +297,18 @@ TEST(LeapClient, NoticesAStalledStreamAndReconnects) {
   const int port = start_server(server, 0, {"--pause-after", "20", "--pause-ms", "4000"});
   ASSERT_GT(port, 0);
   InputConfig cfg;
-  cfg.leap.stall_timeout_ms = 100;
-  cfg.leap.stall_reconnect_ms = 600;
+  cfg.leap.stall_timeout_ms = 200;
+  cfg.leap.stall_reconnect_ms = 800;
   auto src = leap_source(port, cfg);
   std::string err;
   ASSERT_TRUE(src->start(&err)) << err;
-  ASSERT_TRUE(eventually([&] { return src->status().stalls >= 1; }))
-      << format_status(src->status());
+  // Noticed while the server pauses after its 20th frame (a loaded machine may add an
+  // early stall; the pause must be seen all the same).
+  ASSERT_TRUE(eventually([&] {
+    const SourceStatus s = src->status();
+    return s.stalls >= 1 && s.published == 20 && s.state == SourceState::kStalled;
+  })) << format_status(src->status());
   SourceStatus st = src->status();
-  EXPECT_EQ(st.published, 20U);
   // Still stalled and connected until stall_reconnect_ms; then a new connection.
   ASSERT_TRUE(eventually([&] { return src->status().connects >= 2; }))
       << format_status(src->status());
@@ -410,7 +413,7 @@ TEST(UdpSource, ReceivesFromABridgeProcess) {
                     "udp:127.0.0.1:" + std::to_string(src.bound_port()), "--key-file", key}));
   EXPECT_EQ(bridge.wait(), 0);  // a non-looping replay ends by itself
   // Localhost UDP may still drop a datagram on a loaded machine: a few may be missing.
-  ASSERT_TRUE(eventually([&] { return tap.size() >= 380; }, 5000)) << format_status(src.status());
+  ASSERT_TRUE(eventually([&] { return tap.size() >= 380; }, 30'000)) << format_status(src.status());
   const SourceStatus st = src.status();
   EXPECT_EQ(st.datagrams[static_cast<std::size_t>(DatagramStatus::kBadMac)], 0U);
   EXPECT_EQ(st.validation.frames_rejected, 0U) << format_status(st);

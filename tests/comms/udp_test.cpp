@@ -322,7 +322,7 @@ HandFrame sample_frame(std::int64_t k) {
 }
 
 template <class Pred>
-bool eventually(Pred p, int ms = 5000) {
+bool eventually(Pred p, int ms = 30'000) {  // a hang guard, not a speed check
   const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
   while (std::chrono::steady_clock::now() < until) {
     if (p()) {
