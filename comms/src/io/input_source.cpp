@@ -42,6 +42,9 @@ std::string format_status(const SourceStatus& s) {
   o << "input.disconnects " << s.disconnects << "\n";
   o << "input.stalls " << s.stalls << "\n";
   o << "input.loops " << s.loops << "\n";
+  if (s.shm_rejected != 0) {
+    o << "input.shm_rejected " << s.shm_rejected << "\n";
+  }
   o << "input.last_frame_ns " << s.last_frame_ns << "\n";
   for (std::size_t i = 1; i < kParseStatusCount; ++i) {
     if (s.parse_errors[i] != 0) {

@@ -243,8 +243,12 @@ void ShmSource::run(std::stop_token st) {
       stalled = false;
     }
     HandFrame f;
+    const std::uint64_t rejected_before = reader.rejected_frames();
     const WaitStatus ws = reader.wait_next(after, 20'000'000, f);
     const auto now = std::chrono::steady_clock::now();
+    if (const std::uint64_t r = reader.rejected_frames() - rejected_before; r != 0) {
+      update([&](SourceStatus& s) { s.shm_rejected += r; });
+    }
     if (ws == WaitStatus::kOk) {
       after = f.sequence;
       last_frame = now;

@@ -49,6 +49,7 @@ struct SourceStatus {
   std::uint64_t disconnects = 0;
   std::uint64_t stalls = 0;        // times the stream went quiet beyond the stall timeout
   std::uint64_t loops = 0;         // replay loops completed
+  std::uint64_t shm_rejected = 0;  // shm frames failing the field check before validation
   std::int64_t last_frame_ns = 0;  // CLOCK_MONOTONIC of the last published frame
   ParseCounters parse_errors{};
   std::array<std::uint64_t, kDatagramStatusCount> datagrams{};  // UDP, by status
