@@ -1,9 +1,53 @@
-# c3_comms: the hand-frame types and hand-offs the RT side uses. RT flags.
-# (Parsers and network clients that need exceptions go into a separate host target.)
+# c3_comms: the hand-frame types, the validator and the mailboxes the RT side uses. RT flags:
+# no exceptions, no RTTI, no allocation on the read paths.
 add_library(c3_comms STATIC
   src/hand_frame.cpp
+  src/validator.cpp
+  src/mailbox.cpp
+  src/shm_mailbox.cpp
 )
 add_library(c3::comms ALIAS c3_comms)
 target_include_directories(c3_comms PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(c3_comms PUBLIC c3::core)
 c3_rt_target(c3_comms)
+
+# c3_comms_io: the host-side inputs (Leap WebSocket client, recordings, UDP, the threaded
+# sources and their spec strings). Exceptions allowed inside (nlohmann-json, Boost.Beast);
+# never linked into an RT path. Debian packages: nlohmann-json3-dev, libboost-dev,
+# libsodium-dev, zlib1g-dev.
+find_package(nlohmann_json 3.10 REQUIRED GLOBAL)
+find_package(Boost 1.74 REQUIRED GLOBAL)
+find_package(ZLIB REQUIRED GLOBAL)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET GLOBAL libsodium)
+
+add_library(c3_comms_io STATIC
+  src/io/leap_json.cpp
+  src/io/recording.cpp
+  src/io/udp.cpp
+  src/io/input_source.cpp
+  src/io/replay_source.cpp
+  src/io/leap_client.cpp
+  src/io/net_sources.cpp
+  src/io/source_spec.cpp
+)
+add_library(c3::comms_io ALIAS c3_comms_io)
+target_include_directories(c3_comms_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(c3_comms_io
+  PUBLIC c3::comms PkgConfig::SODIUM Threads::Threads
+  PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB)
+c3_host_target(c3_comms_io)
+
+# g++ 12 refuses std::atomic_thread_fence under -fsanitize=thread (-Wtsan); Boost.Asio uses
+# fences in its handler invocation. Our io_contexts run on one thread each, so nothing
+# relies on those fences for synchronisation: downgrade the diagnostic for Asio users only.
+if("thread" IN_LIST C3_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(C3_ASIO_TSAN_FLAGS -Wno-tsan CACHE INTERNAL "")
+  target_compile_options(c3_comms_io PRIVATE ${C3_ASIO_TSAN_FLAGS})
+endif()
+
+if(C3_FUZZ)
+  # Coverage instrumentation for the parsers the fuzz targets drive (tests/comms/).
+  target_compile_options(c3_comms PRIVATE -fsanitize=fuzzer-no-link)
+  target_compile_options(c3_comms_io PRIVATE -fsanitize=fuzzer-no-link)
+endif()
