@@ -15,11 +15,11 @@ c3_rt_target(c3_comms)
 # sources and their spec strings). Exceptions allowed inside (nlohmann-json, Boost.Beast);
 # never linked into an RT path. Debian packages: nlohmann-json3-dev, libboost-dev,
 # libsodium-dev, zlib1g-dev.
-find_package(nlohmann_json 3.10 REQUIRED)
-find_package(Boost 1.74 REQUIRED)
-find_package(ZLIB REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED GLOBAL)
+find_package(Boost 1.74 REQUIRED GLOBAL)
+find_package(ZLIB REQUIRED GLOBAL)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET GLOBAL libsodium)
 
 add_library(c3_comms_io STATIC
   src/io/leap_json.cpp
@@ -37,6 +37,14 @@ target_link_libraries(c3_comms_io
   PUBLIC c3::comms PkgConfig::SODIUM Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB)
 c3_host_target(c3_comms_io)
+
+# g++ 12 refuses std::atomic_thread_fence under -fsanitize=thread (-Wtsan); Boost.Asio uses
+# fences in its handler invocation. Our io_contexts run on one thread each, so nothing
+# relies on those fences for synchronisation: downgrade the diagnostic for Asio users only.
+if("thread" IN_LIST C3_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set(C3_ASIO_TSAN_FLAGS -Wno-tsan CACHE INTERNAL "")
+  target_compile_options(c3_comms_io PRIVATE ${C3_ASIO_TSAN_FLAGS})
+endif()
 
 if(C3_FUZZ)
   # Coverage instrumentation for the parsers the fuzz targets drive (tests/comms/).

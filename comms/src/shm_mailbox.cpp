@@ -78,6 +78,7 @@ const char* to_string(ShmStatus s) noexcept {
     case ShmStatus::kBadVersion: return "layout version differs from this build's";
     case ShmStatus::kBadLayout: return "header sizes differ from this build's";
     case ShmStatus::kNotOpen: return "not open";
+    case ShmStatus::kWriterGone: return "its writer closed it or exited";
   }
   return "unknown";
 }
@@ -198,10 +199,6 @@ void ShmMailboxWriter::close() noexcept {
 
 // --- reader ---------------------------------------------------------------------------
 
-ShmMailboxReader::~ShmMailboxReader() {
-  close();
-}
-
 ShmStatus ShmMailboxReader::open(const char* name) noexcept {
   close();
   char obj[208];
@@ -232,6 +229,10 @@ ShmStatus ShmMailboxReader::open(const char* name) noexcept {
   }
   region_ = r;
   errno_ = 0;
+  if (writer_gone()) {  // a closed or stale region: its frames are old
+    close();
+    return ShmStatus::kWriterGone;
+  }
   return ShmStatus::kOk;
 }
 
@@ -253,7 +254,7 @@ bool ShmMailboxReader::writer_gone() const noexcept {
          !pid_alive(h.writer_pid.load(std::memory_order_acquire));
 }
 
-WaitStatus ShmMailboxReader::wait_next(std::uint64_t after_seq, std::int64_t timeout_ns,
+WaitStatus ShmMailboxReader::wait_impl(std::uint64_t after_seq, std::int64_t timeout_ns,
                                        HandFrame& out) noexcept {
   if (region_ == nullptr) {
     return WaitStatus::kClosed;

@@ -75,6 +75,10 @@ bool UdpSource::prepare(std::string* error) {
     }
     key_ = k;
   }
+  if (fd_ >= 0) {  // started again after a stop
+    ::close(fd_);
+    fd_ = -1;
+  }
   AllowList allow;
   for (const std::string& a : cfg_.allow) {
     (void)allow.add(a, nullptr);  // validated above
@@ -106,6 +110,9 @@ bool UdpSource::prepare(std::string* error) {
     const int off = 0;
     (void)setsockopt(fd_, IPPROTO_IPV6, IPV6_V6ONLY, &off, sizeof(off));
   }
+  // Room for bursts (best effort: the kernel caps it at net.core.rmem_max).
+  const int rcvbuf = 1 << 20;
+  (void)setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
   // A short receive timeout lets the thread notice stop requests and stalls.
   timeval tv{};
   tv.tv_usec = 20'000;
@@ -236,8 +243,12 @@ void ShmSource::run(std::stop_token st) {
       stalled = false;
     }
     HandFrame f;
+    const std::uint64_t rejected_before = reader.rejected_frames();
     const WaitStatus ws = reader.wait_next(after, 20'000'000, f);
     const auto now = std::chrono::steady_clock::now();
+    if (const std::uint64_t r = reader.rejected_frames() - rejected_before; r != 0) {
+      update([&](SourceStatus& s) { s.shm_rejected += r; });
+    }
     if (ws == WaitStatus::kOk) {
       after = f.sequence;
       last_frame = now;

@@ -5,8 +5,8 @@
 // The writer creates /dev/shm/<name> with mode 0600, fills the header and publishes the
 // magic last (release); a reader refuses a region that is not a regular file owned by its
 // own user with mode 0600, whose size is not exactly sizeof(ShmRegion), or whose magic,
-// version or recorded sizes differ from its own build's. Readers map it read-only and wait
-// on the sequence word with a shared futex.
+// version or recorded sizes differ from its own build's, or whose writer has closed it or
+// died. Readers map it read-only and wait on the sequence word with a shared futex.
 //
 // Errors: ShmStatus values, never exceptions. open()/create() do syscalls and belong to
 // start-up; wait_next() and read_latest() are RT-safe (no allocation, no lock, blocking
@@ -61,6 +61,7 @@ enum class [[nodiscard]] ShmStatus : std::uint8_t{
     kBadVersion,  // another layout version
     kBadLayout,   // header sizes differ from this build's
     kNotOpen,     // operation on a closed object
+    kWriterGone,  // the region's writer closed it or died (reader: try again later)
 };
 
 const char* to_string(ShmStatus s) noexcept;
@@ -94,7 +95,9 @@ class ShmMailboxReader final : public FrameSource {
   // check: the stateless per-field check applied to every frame read (defence in depth:
   // the writer is another process); frames failing it are skipped and counted.
   explicit ShmMailboxReader(const ValidatorConfig& check = {}) noexcept : check_(check) {}
-  ~ShmMailboxReader() override;
+  // The virtual members are inline on purpose: no key function in this RT (no-RTTI)
+  // library, so code built with RTTI (tests, UBSan's vptr check) emits the type info.
+  ~ShmMailboxReader() override { close(); }
 
   ShmStatus open(const char* name) noexcept;
   void close() noexcept;
@@ -104,7 +107,9 @@ class ShmMailboxReader final : public FrameSource {
   // kCorrupt if the magic changed under us; kClosed once the writer closed or died (a
   // writer that vanished without closing is noticed on a timeout, via its pid).
   WaitStatus wait_next(std::uint64_t after_seq, std::int64_t timeout_ns,
-                       HandFrame& out) noexcept override;
+                       HandFrame& out) noexcept override {
+    return wait_impl(after_seq, timeout_ns, out);
+  }
   [[nodiscard]] std::uint64_t rejected_frames() const noexcept {
     return rejected_.load(std::memory_order_relaxed);
   }
@@ -114,6 +119,7 @@ class ShmMailboxReader final : public FrameSource {
   [[nodiscard]] std::int32_t writer_pid() const noexcept;
 
  private:
+  WaitStatus wait_impl(std::uint64_t after_seq, std::int64_t timeout_ns, HandFrame& out) noexcept;
   bool writer_gone() const noexcept;
 
   const ShmRegion* region_ = nullptr;
