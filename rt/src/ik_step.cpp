@@ -70,6 +70,9 @@ const char* IkStepConfig::validate() const noexcept {
   if (!(nominal_segment_s > 0.0 && nominal_segment_s < 1.0)) {
     return "ik.nominal_segment_s: must be in (0, 1) s";
   }
+  if (!(capture_tolerance_m >= 0.0 && capture_tolerance_m <= 0.1)) {
+    return "ik.capture_tolerance_m: must be in [0, 0.1] m";
+  }
   if (!(catch_up_segment_s >= nominal_segment_s && catch_up_segment_s <= 10.0)) {
     return "ik.catch_up_segment_s: must be in [nominal_segment_s, 10] s";
   }
@@ -181,8 +184,14 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       }
       // Clutch: the hand's pose now <-> the arm's commanded pose now.
       const JointVec q_ref = rt.q_cmd[a];
-      const kin::Pose tcp_ref = kin::fk_tcp(model_, q_ref);
-      if (mapper_[a].capture(in, tcp_ref) != kin::MapStatus::kOk) {
+      kin::Pose tcp_ref = kin::fk_tcp(model_, q_ref);
+      // An arm that came to rest just outside its safe box (a stop overshoots the last
+      // target) is re-engaged with its reference moved onto the box: a small, rate-
+      // limited approach instead of an arm that can never be engaged again.
+      const kin::Vec3 before = tcp_ref.t;
+      (void)cfg_.mapping.safe_box[a].clamp(tcp_ref.t);
+      if ((tcp_ref.t - before).norm() > cfg_.capture_tolerance_m ||
+          mapper_[a].capture(in, tcp_ref) != kin::MapStatus::kOk) {
         ++s.counters.map_failures;
         s.status = IkArmStatus::kMapFailed;
         s.confirm = 0;

@@ -462,10 +462,14 @@ SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
   }
   res.min_distance = d;
 
-  // Soft predictions with the Stopping profile: ask for a controlled stop in time.
+  // Soft predictions with the Stopping profile: ask for a controlled stop in time. They
+  // fire when motion carries an arm into its margin band (not while it rests in it or
+  // moves out of it), so an arm stopped near a limit can be driven away again; inside
+  // the band the hard checks above still hold the line.
   const double t_soft = std::max(brake_time(0, v[0], true), brake_time(1, v[1], true));
   const bool any_active = cmd_[0].active || cmd_[1].active;
-  if (any_active && d < cfg_.min_distance + cfg_.distance_soft_margin + (vpt[0] + vpt[1]) * t_soft) {
+  if (any_active && d < last_distance_ &&
+      d < cfg_.min_distance + cfg_.distance_soft_margin + (vpt[0] + vpt[1]) * t_soft) {
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
       if (cmd_[a].active) {
         fl[a] |= kSupPredictDistance;
@@ -473,15 +477,18 @@ SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
     }
     res.stop_request = true;
   }
+  last_distance_ = d;
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
     if (!cmd_[a].active) {
       continue;
     }
-    if (zone_hit(a, qn[a], v[a], true)) {
+    const JointVec zero{};
+    if (zone_hit(a, qn[a], v[a], true) && !zone_hit(a, cmd_[a].q, zero, true)) {
       fl[a] |= kSupPredictZone;
       res.stop_request = true;
     }
-    if (box_hit(pn[a], vpt[a] * brake_time(a, v[a], true), cfg_.box_soft_margin)) {
+    if (box_hit(pn[a], vpt[a] * brake_time(a, v[a], true), cfg_.box_soft_margin) &&
+        !box_hit(pts_[a], 0.0, cfg_.box_soft_margin)) {
       fl[a] |= kSupPredictBox;
       res.stop_request = true;
     }

@@ -7,7 +7,23 @@ c3_add_gtest(test_rt_unit
           buses_test.cpp
   LIBS c3::rt)
 c3_add_gtest(test_rt_controller SOURCES controller_test.cpp LIBS c3::rt)
-c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3::rt TIMEOUT 1200)
+# The adversarial run links an optimised (-O2) build of the RT, kin, hal and comms sources,
+# still with the preset's sanitizers, so that >= 1e6 ticks stay fast in the Debug presets.
+set(_c3_opt_sources "")
+foreach(lib c3_rt c3_kin c3_hal c3_comms)
+  get_target_property(_src ${lib} SOURCES)
+  get_target_property(_dir ${lib} SOURCE_DIR)
+  foreach(f IN LISTS _src)
+    list(APPEND _c3_opt_sources ${_dir}/${f})
+  endforeach()
+endforeach()
+add_library(c3_rt_opt STATIC ${_c3_opt_sources})
+target_include_directories(c3_rt_opt PUBLIC ${PROJECT_SOURCE_DIR}/rt/include ${PROJECT_SOURCE_DIR}/kin/include
+                                            ${PROJECT_SOURCE_DIR}/hal/include ${PROJECT_SOURCE_DIR}/comms/include)
+target_link_libraries(c3_rt_opt PUBLIC c3::core Eigen3::Eigen Threads::Threads)
+target_compile_options(c3_rt_opt PRIVATE ${C3_RT_FLAGS} -O2)
+c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3_rt_opt TIMEOUT 1200)
+target_compile_options(test_rt_adversarial PRIVATE -O2)
 c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")
 c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 

@@ -156,6 +156,11 @@ class Controller {
   void ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
                   std::int64_t exec_ns = 0) noexcept;
   void ik_note_skipped(std::uint64_t n) noexcept { ik_skipped_.fetch_add(n, std::memory_order_relaxed); }
+  // IK-task side: hands over a JointTarget computed elsewhere (tests, another solver).
+  // Same single producer as ik_process(). False (and a counted drop) when the queue is full.
+  bool submit_target(const JointTarget& t) noexcept { return targets_.try_push(t); }
+  // What the RT task last published (state, epoch, commanded q); any thread.
+  [[nodiscard]] RtPublished published() const noexcept { return published_.load(); }
 
   // --- Control API (any non-RT thread) ------------------------------------------------
   CommandStatus servo_on() noexcept { return command(CommandKind::kServoOn); }

@@ -47,6 +47,9 @@ struct IkStepConfig {
   // Selection horizon for a target no branch reaches within one frame (s): such a jump is
   // followed at the capped speed on the branch reachable within this time.
   double catch_up_segment_s = 0.5;
+  // The clutch engages an arm whose TCP is at most this far outside its safe box (m), with
+  // the reference moved onto the box; farther away it refuses (kMapFailed).
+  double capture_tolerance_m = 0.05;
   [[nodiscard]] const char* validate() const noexcept;
 };
 

@@ -16,7 +16,8 @@
 //  8. inter-arm distance over capsules (6 per arm, tool included) >= min_distance plus
 //     the relative link speed times the braking time; else both arms brake (hard)
 //  Soft predictions (6-8 with the Stopping profile's deceleration, jerk ramp and
-//  margins) ask the state machine for a controlled stop before a hard brake is needed.
+//  margins) ask the state machine for a controlled stop before a hard brake is needed;
+//  they fire when motion carries an arm into a margin band, not while it rests there.
 //  A braked state that still violates 6-8, or an unsafe state at servo-on, is an
 //  inconsistency: Fault.
 // By construction every commanded tick satisfies |qd| <= v_cap, |qdd| <= a_cap and the
@@ -214,6 +215,7 @@ class Supervisor {
   std::array<JointVec, cfg::kArms> acc_{};
   std::array<LinkPoints, cfg::kArms> pts_{};
   std::array<std::uint32_t, cfg::kArms> last_flags_{};
+  double last_distance_ = 1e9;
   SupervisorCounters counters_{};
 };
 
