@@ -10,7 +10,7 @@ namespace {
 
 constexpr std::array<const char*, cfg::kArms> kArmName{"left", "right"};
 
-std::FILE* open_in(const char* dir, const char* name, std::array<char, 256>& err) noexcept {
+std::FILE* open_in(const char* dir, const char* name, std::array<char, 1200>& err) noexcept {
   std::array<char, 1024> path{};
   std::snprintf(path.data(), path.size(), "%s/%s", dir, name);
   std::FILE* f = std::fopen(path.data(), "w");

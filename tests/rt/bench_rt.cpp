@@ -1,2 +1,193 @@
+// Benchmarks of the RT core (run from the release preset, see docs/realtime.md):
+//   BM_RtStep        Controller::rt_step, both arms following moving targets, the full
+//                    supervisor (joint caps, TCP, zones, box, capsules), MockBus
+//   BM_RtStepSimBus  the same on the SimBus plant (what simulation runs)
+//   BM_IkStep        Controller::ik_process, both hands moving: clutch, mapping, all-branch
+//                    IK, branch selection, DLS end velocity for both arms
+//   BM_Supervisor    Supervisor::step alone
+// Each reports, besides Google Benchmark's mean, per-call percentiles measured with
+// CLOCK_MONOTONIC around every call (p50_ns, p99_ns, p999_ns, max_ns).
 #include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "c3/hal/mock_bus.hpp"
+#include "c3/hal/sim_bus.hpp"
+#include "c3/rt/clock.hpp"
+#include "c3/rt/controller.hpp"
+
+namespace c3::rt {
+namespace {
+
+std::array<double, cfg::kJoints> home_all() {
+  std::array<double, cfg::kJoints> q{};
+  const JointVec h = default_home_q();
+  for (std::size_t k = 0; k < cfg::kJoints; ++k) q[k] = h[k % 6];
+  return q;
+}
+
+void percentiles(benchmark::State& state, std::vector<std::int64_t>& ns) {
+  if (ns.empty()) return;
+  std::sort(ns.begin(), ns.end());
+  auto at = [&](double p) {
+    return static_cast<double>(ns[std::min(ns.size() - 1, static_cast<std::size_t>(p * static_cast<double>(ns.size())))]);
+  };
+  state.counters["p50_ns"] = at(0.50);
+  state.counters["p99_ns"] = at(0.99);
+  state.counters["p999_ns"] = at(0.999);
+  state.counters["max_ns"] = static_cast<double>(ns.back());
+}
+
+comms::HandFrame hands_at(std::int64_t t_ns, std::uint64_t seq) {
+  comms::HandFrame f;
+  f.timestamp_ns = t_ns;
+  f.sequence = seq;
+  const double t = static_cast<double>(t_ns) * 1e-9;
+  for (std::size_t h = 0; h < 2; ++h) {
+    comms::HandSample& s = f.hands[h];
+    s.present = true;
+    s.tracking_id = static_cast<std::int32_t>(h + 1);
+    const double sx = h == 0 ? -80.0 : 80.0;
+    s.palm_position_mm = {sx + 40.0 * std::sin(2.0 * t), 220.0 + 30.0 * std::sin(3.0 * t), 25.0 * std::cos(2.0 * t)};
+    s.palm_velocity_mm_s = {80.0 * std::cos(2.0 * t), 90.0 * std::cos(3.0 * t), -50.0 * std::sin(2.0 * t)};
+    s.confidence = 1.0F;
+  }
+  return f;
+}
+
+// A controller in Teleop with both arms following frames every 9 ms.
+struct Bench {
+  explicit Bench(bool sim) {
+    cfg = default_controller_config();
+    if (sim) {
+      hal::SimBusConfig sc;
+      sc.initial_q = home_all();
+      sc.enable_delay_s = 0.001;
+      simbus = std::make_unique<hal::SimBus>(sc);
+      bus = simbus.get();
+    } else {
+      mock = std::make_unique<hal::MockBus>();
+      mock->set_positions(home_all());
+      bus = mock.get();
+    }
+    (void)bus->open();
+    ctl = std::make_unique<Controller>(cfg, *bus);
+    (void)ctl->servo_on();
+    for (int i = 0; i < 20000 && ctl->state() != State::kTeleop; ++i) tick();
+  }
+  void tick() {
+    if (now >= next_frame) {
+      ctl->ik_process(hands_at(now, ++seq), now);
+      next_frame = now + 9'000'000;
+    }
+    ctl->rt_step(now);
+    now += cfg.period_ns;
+    if ((now / cfg.period_ns) % 4096 == 0) drain();
+  }
+  void drain() {
+    RtTelemetry t;
+    while (ctl->rt_telemetry().try_pop(t)) {
+    }
+    IkTelemetry k;
+    while (ctl->ik_telemetry().try_pop(k)) {
+    }
+    Event e;
+    while (ctl->rt_events().try_pop(e)) {
+    }
+    while (ctl->ik_events().try_pop(e)) {
+    }
+  }
+  ControllerConfig cfg;
+  std::unique_ptr<hal::MockBus> mock;
+  std::unique_ptr<hal::SimBus> simbus;
+  hal::ServoBus* bus = nullptr;
+  std::unique_ptr<Controller> ctl;
+  std::int64_t now = 1'000'000'000;
+  std::int64_t next_frame = 0;
+  std::uint64_t seq = 0;
+};
+
+void rt_step_bench(benchmark::State& state, bool sim) {
+  Bench b(sim);
+  if (b.ctl->state() != State::kTeleop) {
+    state.SkipWithError("controller did not reach Teleop");
+    return;
+  }
+  std::vector<std::int64_t> ns;
+  ns.reserve(4'000'000);
+  for (auto _ : state) {
+    if (b.now >= b.next_frame) {  // the IK step is not part of the RT step's time
+      state.PauseTiming();
+      b.ctl->ik_process(hands_at(b.now, ++b.seq), b.now);
+      b.next_frame = b.now + 9'000'000;
+      b.drain();
+      state.ResumeTiming();
+    }
+    const std::int64_t t0 = monotonic_ns();
+    b.ctl->rt_step(b.now);
+    const std::int64_t t1 = monotonic_ns();
+    b.now += b.cfg.period_ns;
+    if (ns.size() < ns.capacity()) ns.push_back(t1 - t0);
+  }
+  state.counters["teleop"] = b.ctl->state() == State::kTeleop ? 1 : 0;
+  percentiles(state, ns);
+}
+
+void BM_RtStep(benchmark::State& state) { rt_step_bench(state, false); }
+void BM_RtStepSimBus(benchmark::State& state) { rt_step_bench(state, true); }
+
+void BM_IkStep(benchmark::State& state) {
+  Bench b(false);
+  std::vector<std::int64_t> ns;
+  ns.reserve(1'000'000);
+  for (auto _ : state) {
+    const comms::HandFrame f = hands_at(b.now, ++b.seq);
+    const std::int64_t t0 = monotonic_ns();
+    b.ctl->ik_process(f, b.now);
+    const std::int64_t t1 = monotonic_ns();
+    state.PauseTiming();
+    // Keep the RT side consuming targets (one frame interval of ticks is too slow for a
+    // benchmark loop; one tick keeps the queue from filling).
+    b.ctl->rt_step(b.now);
+    b.now += 9'000'000;
+    if (b.seq % 512 == 0) b.drain();
+    state.ResumeTiming();
+    if (ns.size() < ns.capacity()) ns.push_back(t1 - t0);
+  }
+  state.counters["engaged"] = b.ctl->ik().arm_status(0) == IkArmStatus::kEngaged &&
+                                      b.ctl->ik().arm_status(1) == IkArmStatus::kEngaged
+                                  ? 1
+                                  : 0;
+  percentiles(state, ns);
+}
+
+void BM_Supervisor(benchmark::State& state) {
+  SafetyConfig sc = default_controller_config().safety;
+  Supervisor s(sc);
+  (void)s.reset_arm(0, default_home_q(), true);
+  (void)s.reset_arm(1, default_home_q(), true);
+  std::int64_t k = 0;
+  for (auto _ : state) {
+    const double t = static_cast<double>(k) * 1e-4;
+    std::array<JointVec, 2> want{default_home_q(), default_home_q()};
+    for (std::size_t j = 0; j < 6; ++j) {
+      want[0][j] += 0.1 * std::sin(2.0 * t + static_cast<double>(j));
+      want[1][j] -= 0.1 * std::sin(2.0 * t + static_cast<double>(j));
+    }
+    benchmark::DoNotOptimize(s.step(k, k * 100'000, want, nullptr));
+    ++k;
+  }
+}
+
+BENCHMARK(BM_RtStep)->Iterations(2'000'000);
+BENCHMARK(BM_RtStepSimBus)->Iterations(2'000'000);
+BENCHMARK(BM_IkStep)->Iterations(200'000);
+BENCHMARK(BM_Supervisor);
+
+}  // namespace
+}  // namespace c3::rt
+
 BENCHMARK_MAIN();

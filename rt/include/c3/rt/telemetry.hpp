@@ -67,7 +67,7 @@ class TelemetryLogger {
   std::FILE* ev_ = nullptr;
   LoggerOptions opt_{};
   LoggerCounters n_{};
-  std::array<char, 256> err_{};
+  std::array<char, 1200> err_{};
 };
 
 }  // namespace c3::rt

@@ -1,0 +1,369 @@
+// c3-jitter: runs the controller's real periodic executive (rt::PeriodicExecutive:
+// absolute-time clock_nanosleep, SCHED_FIFO, affinity, mlockall, stack prefault) and
+// reports its wake-up latency and execution time, so that it can be compared with
+// cyclictest (rt-tests) on the same host, period and priority.
+//
+// Work per cycle (--work):
+//   full   (default) the controller's RT step: both arms interpolating toward synthetic
+//          moving targets, the full safety supervisor (joint caps, TCP speed, zones, cell
+//          box, capsule distance), state machine, telemetry, on a MockBus
+//   empty  nothing: the bare executive, as cyclictest measures it
+//
+// Flags shared with cyclictest keep their meaning:
+//   -i/--interval US  -p/--priority N  -a/--affinity CPU  -D/--duration TIME  -l/--loops N
+//   -h/--histogram US (dump a histogram of wake-up latency, 1 us buckets, up to US)
+//   --histfile PATH (the histogram goes there instead of stdout)  --json PATH  -q/--quiet
+// Own flags: --work full|empty, --png PATH (plot via /usr/bin/python3 + matplotlib),
+//   --exec-histfile PATH (the execution-time histogram, same format), --require-rt.
+// Exit: 0 ok; 1 bad arguments; 2 the executive could not start; 3 cycles slipped.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "c3/hal/mock_bus.hpp"
+#include "c3/rt/clock.hpp"
+#include "c3/rt/controller.hpp"
+#include "c3/rt/executive.hpp"
+
+namespace {
+
+using c3::rt::CycleSample;
+using c3::rt::ExecutiveStats;
+
+struct Work {
+  c3::hal::MockBus bus;
+  std::unique_ptr<c3::rt::Controller> ctl;
+  std::int64_t next_target_ns = 0;
+  std::uint64_t seq = 0;
+  bool full = true;
+};
+
+// Synthetic IK output: both arms on smooth joint-space sines around the home pose.
+c3::rt::JointTarget synthetic_target(const c3::rt::Controller& c, std::int64_t now_ns, std::uint64_t seq) {
+  c3::rt::JointTarget t;
+  t.seq = seq;
+  t.epoch = c.published().epoch;
+  t.segment_s = 0.009;
+  const double s = static_cast<double>(now_ns) * 1e-9;
+  const c3::rt::JointVec h = c3::rt::default_home_q();
+  for (std::size_t a = 0; a < c3::cfg::kArms; ++a) {
+    t.arm[a].valid = true;
+    for (std::size_t j = 0; j < c3::cfg::kJointsPerArm; ++j) {
+      const double w = 2.0 + 0.3 * static_cast<double>(j);
+      t.arm[a].q[j] = h[j] + 0.15 * std::sin(w * s + static_cast<double>(a));
+      t.arm[a].qd[j] = 0.15 * w * std::cos(w * s + static_cast<double>(a));
+    }
+  }
+  return t;
+}
+
+void cycle(void* ctx, std::int64_t now_ns, const c3::rt::TickTiming& timing) noexcept {
+  auto* w = static_cast<Work*>(ctx);
+  if (!w->full) {
+    return;
+  }
+  if (now_ns >= w->next_target_ns) {
+    (void)w->ctl->submit_target(synthetic_target(*w->ctl, now_ns, ++w->seq));
+    w->next_target_ns = now_ns + 9'000'000;
+  }
+  w->ctl->rt_step(now_ns, timing);
+}
+
+bool parse_duration(const std::string& s, std::int64_t& ns) {
+  if (s.empty()) {
+    return false;
+  }
+  char* end = nullptr;
+  const double v = std::strtod(s.c_str(), &end);
+  if (end == s.c_str() || v < 0) {
+    return false;
+  }
+  double mult = 1.0;
+  const std::string suf(end);
+  if (suf.empty() || suf == "s") {
+    mult = 1.0;
+  } else if (suf == "m") {
+    mult = 60.0;
+  } else if (suf == "h") {
+    mult = 3600.0;
+  } else if (suf == "d") {
+    mult = 86400.0;
+  } else {
+    return false;
+  }
+  ns = static_cast<std::int64_t>(v * mult * 1e9);
+  return true;
+}
+
+struct Pct {
+  double min = 0, avg = 0, p50 = 0, p99 = 0, p999 = 0, p9999 = 0, max = 0;
+};
+
+Pct percentiles(std::vector<std::int32_t>& v, double min_all, double max_all, double avg_all) {
+  Pct p;
+  p.min = min_all;
+  p.max = max_all;
+  p.avg = avg_all;
+  if (v.empty()) {
+    return p;
+  }
+  std::sort(v.begin(), v.end());
+  auto at = [&](double q) {
+    const auto i = std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
+    return static_cast<double>(v[i]);
+  };
+  p.p50 = at(0.5);
+  p.p99 = at(0.99);
+  p.p999 = at(0.999);
+  p.p9999 = at(0.9999);
+  return p;
+}
+
+void write_hist(std::FILE* f, const std::array<std::uint64_t, c3::cfg::kJitterHistogramBuckets>& h,
+                std::uint64_t overflow, std::size_t max_us, std::uint64_t total, std::int64_t min_ns,
+                double avg_ns, std::int64_t max_ns) {
+  // cyclictest --histogram layout (one thread column).
+  std::fprintf(f, "# Histogram\n");
+  const std::size_t n = std::min<std::size_t>(max_us, h.size());
+  std::uint64_t over = overflow;
+  for (std::size_t i = n; i < h.size(); ++i) {
+    over += h[i];
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    std::fprintf(f, "%06zu %06llu\n", i, static_cast<unsigned long long>(h[i]));
+  }
+  std::fprintf(f, "# Total: %09llu\n", static_cast<unsigned long long>(total));
+  std::fprintf(f, "# Min Latencies: %05lld\n", static_cast<long long>(min_ns / 1000));
+  std::fprintf(f, "# Avg Latencies: %05lld\n", static_cast<long long>(std::llround(avg_ns / 1000.0)));
+  std::fprintf(f, "# Max Latencies: %05lld\n", static_cast<long long>(max_ns / 1000));
+  std::fprintf(f, "# Histogram Overflows: %05llu\n", static_cast<unsigned long long>(over));
+}
+
+nlohmann::json to_json(const Pct& p) {
+  return {{"min", p.min}, {"avg", p.avg}, {"p50", p.p50}, {"p99", p.p99},
+          {"p99.9", p.p999}, {"p99.99", p.p9999}, {"max", p.max}};
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"c3-jitter: wake-up latency and execution time of the controller's RT executive"};
+  app.set_help_flag("--help", "Print this help and exit");
+  int interval_us = 100;
+  int priority = c3::cfg::kRtTask.priority;
+  int cpu = -1;
+  std::string duration;
+  std::int64_t loops = 0;
+  int hist_us = 0;
+  std::string histfile;
+  std::string exec_histfile;
+  std::string json_path;
+  std::string png;
+  std::string work = "full";
+  bool quiet = false;
+  bool require_rt = false;
+  app.add_option("-i,--interval", interval_us, "period in us (default 100)")->check(CLI::Range(20, 10000));
+  app.add_option("-p,--priority", priority, "SCHED_FIFO priority (default 90)")->check(CLI::Range(1, 99));
+  app.add_option("-a,--affinity", cpu, "pin to this CPU (default: no pinning)")->check(CLI::Range(0, 1023));
+  app.add_option("-D,--duration", duration, "run time: N[s|m|h|d]");
+  app.add_option("-l,--loops", loops, "number of cycles (0: until the duration)")->check(CLI::Range(0L, 1L << 40));
+  app.add_option("-h,--histogram", hist_us, "dump a wake-up latency histogram up to US (1 us buckets)")
+      ->check(CLI::Range(1, static_cast<int>(c3::cfg::kJitterHistogramBuckets)));
+  app.add_option("--histfile", histfile, "write the histogram to this file instead of stdout");
+  app.add_option("--exec-histfile", exec_histfile, "execution-time histogram, same format");
+  app.add_option("--json", json_path, "write the results as JSON to this file");
+  app.add_option("--png", png, "plot the histogram(s) to this PNG (/usr/bin/python3 + matplotlib)");
+  app.add_option("--work", work, "per-cycle work: full (RT step, both arms, full supervisor) or empty")
+      ->check(CLI::IsMember({"full", "empty"}));
+  app.add_flag("-q,--quiet", quiet, "print only the summary at the end");
+  app.add_flag("--require-rt", require_rt, "refuse to run without SCHED_FIFO and mlockall");
+  CLI11_PARSE(app, argc, argv);
+
+  std::int64_t duration_ns = 0;
+  if (!duration.empty() && !parse_duration(duration, duration_ns)) {
+    std::fprintf(stderr, "c3-jitter: bad --duration '%s' (N[s|m|h|d])\n", duration.c_str());
+    return 1;
+  }
+  if (duration_ns == 0 && loops == 0) {
+    duration_ns = 10'000'000'000;  // 10 s by default
+  }
+  const std::int64_t period_ns = static_cast<std::int64_t>(interval_us) * 1000;
+
+  // Everything is set up before the first cycle: controller, rings, sample buffer.
+  auto w = std::make_unique<Work>();
+  w->full = work == "full";
+  c3::rt::ControllerConfig cc = c3::rt::default_controller_config();
+  cc.period_ns = period_ns;
+  {
+    std::array<double, c3::cfg::kJoints> q{};
+    const c3::rt::JointVec h = c3::rt::default_home_q();
+    for (std::size_t k = 0; k < q.size(); ++k) q[k] = h[k % 6];
+    w->bus.set_positions(q);
+  }
+  (void)w->bus.open();
+  w->ctl = std::make_unique<c3::rt::Controller>(cc, w->bus);
+  if (w->full) {
+    // Bring the controller to Teleop in simulated time with the same step.
+    (void)w->ctl->servo_on();
+    std::int64_t t = c3::rt::monotonic_ns() - 2'000'000'000;
+    for (int i = 0; i < 20000 && w->ctl->state() != c3::rt::State::kTeleop; ++i) {
+      if (t >= w->next_target_ns) {
+        (void)w->ctl->submit_target(synthetic_target(*w->ctl, t, ++w->seq));
+        w->next_target_ns = t + 9'000'000;
+      }
+      w->ctl->rt_step(t);
+      t += period_ns;
+    }
+    if (w->ctl->state() != c3::rt::State::kTeleop) {
+      std::fprintf(stderr, "c3-jitter: the controller did not reach Teleop (state %s)\n",
+                   c3::rt::to_string(w->ctl->state()));
+      return 2;
+    }
+    w->next_target_ns = 0;
+  }
+  std::size_t cap = 0;
+  if (loops > 0) {
+    cap = static_cast<std::size_t>(loops);
+  } else {
+    cap = static_cast<std::size_t>(duration_ns / period_ns + 16);
+  }
+  cap = std::min<std::size_t>(cap, 50'000'000);
+  std::vector<CycleSample> samples(cap);
+
+  c3::rt::ExecutiveConfig ec;
+  ec.period_ns = period_ns;
+  ec.priority = priority;
+  ec.cpu = cpu;
+  ec.loops = loops;
+  ec.duration_ns = loops > 0 ? 0 : duration_ns;
+  ec.require_rt = require_rt;
+  ec.name = "c3-jitter";
+  c3::rt::PeriodicExecutive exec;
+  std::atomic<bool> drain_stop{false};
+  // Non-RT logger stand-in: drains the controller's rings like c3-teleop's logger would.
+  std::thread drainer([&] {
+    while (!drain_stop.load()) {
+      c3::rt::RtTelemetry t;
+      while (w->ctl->rt_telemetry().try_pop(t)) {
+      }
+      c3::rt::Event e;
+      while (w->ctl->rt_events().try_pop(e)) {
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  });
+  const c3::rt::ExecStatus st = exec.start(ec, &cycle, w.get(), samples.data(), samples.size());
+  std::fprintf(stderr, "%s\n", exec.report().note.data());
+  if (st != c3::rt::ExecStatus::kOk) {
+    drain_stop = true;
+    drainer.join();
+    std::fprintf(stderr, "c3-jitter: executive not started: %s\n", c3::rt::to_string(st));
+    return 2;
+  }
+  if (!quiet) {
+    std::fprintf(stderr, "c3-jitter: period %d us, priority %d, cpu %d, work %s, %s\n", interval_us, priority,
+                 cpu, work.c_str(),
+                 loops > 0 ? (std::to_string(loops) + " loops").c_str() : (duration + " run").c_str());
+  }
+  exec.join();
+  drain_stop = true;
+  drainer.join();
+
+  const ExecutiveStats& s = exec.stats();
+  const std::size_t n = exec.samples_written();
+  std::vector<std::int32_t> wake(n), ex(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    wake[i] = samples[i].wake_ns;
+    ex[i] = samples[i].exec_ns;
+  }
+  const double cyc = static_cast<double>(std::max<std::uint64_t>(s.cycles, 1));
+  const Pct pw = percentiles(wake, static_cast<double>(s.wake_min_ns), static_cast<double>(s.wake_max_ns),
+                             s.wake_sum_ns / cyc);
+  const Pct pe = percentiles(ex, static_cast<double>(s.exec_min_ns), static_cast<double>(s.exec_max_ns),
+                             s.exec_sum_ns / cyc);
+  const c3::rt::ControllerStatus cs = w->ctl->status();
+
+  std::printf("c3-jitter: %llu cycles at %d us, priority %d, cpu %d, work %s, sched %s%s\n",
+              static_cast<unsigned long long>(s.cycles), interval_us, priority, cpu, work.c_str(),
+              exec.report().fifo ? "SCHED_FIFO" : "SCHED_OTHER (not permitted!)",
+              exec.report().mlocked ? ", mlockall" : ", memory NOT locked");
+  std::printf("%-14s %9s %9s %9s %9s %9s %9s %9s\n", "(us)", "min", "avg", "p50", "p99", "p99.9", "p99.99", "max");
+  auto row = [](const char* name, const Pct& p) {
+    std::printf("%-14s %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f\n", name, p.min / 1e3, p.avg / 1e3, p.p50 / 1e3,
+                p.p99 / 1e3, p.p999 / 1e3, p.p9999 / 1e3, p.max / 1e3);
+  };
+  row("wake-up", pw);
+  row("execution", pe);
+  std::printf("slips %llu (missed releases %llu)%s\n", static_cast<unsigned long long>(s.slips),
+              static_cast<unsigned long long>(s.missed_releases),
+              w->full ? (std::string(", controller state ") + c3::rt::to_string(cs.state)).c_str() : "");
+
+  if (hist_us > 0) {
+    std::FILE* f = histfile.empty() ? stdout : std::fopen(histfile.c_str(), "w");
+    if (f == nullptr) {
+      std::fprintf(stderr, "c3-jitter: cannot write %s\n", histfile.c_str());
+      return 1;
+    }
+    write_hist(f, s.wake_hist, s.wake_overflow, static_cast<std::size_t>(hist_us), s.cycles, s.wake_min_ns,
+               s.wake_sum_ns / cyc, s.wake_max_ns);
+    if (f != stdout) {
+      std::fclose(f);
+    }
+    if (!exec_histfile.empty()) {
+      std::FILE* g = std::fopen(exec_histfile.c_str(), "w");
+      if (g != nullptr) {
+        write_hist(g, s.exec_hist, s.exec_overflow, static_cast<std::size_t>(hist_us), s.cycles, s.exec_min_ns,
+                   s.exec_sum_ns / cyc, s.exec_max_ns);
+        std::fclose(g);
+      }
+    }
+  }
+  if (!json_path.empty()) {
+    nlohmann::json j = {
+        {"tool", "c3-jitter"},
+        {"interval_us", interval_us},
+        {"priority", priority},
+        {"cpu", cpu},
+        {"work", work},
+        {"cycles", s.cycles},
+        {"slips", s.slips},
+        {"missed_releases", s.missed_releases},
+        {"sched",
+         {{"fifo", exec.report().fifo}, {"mlocked", exec.report().mlocked}, {"affinity", exec.report().affinity},
+          {"note", exec.report().note.data()}}},
+        {"wakeup_ns", to_json(pw)},
+        {"exec_ns", to_json(pe)},
+        {"controller_state", c3::rt::to_string(cs.state)},
+    };
+    std::ofstream o(json_path);
+    o << j.dump(2) << "\n";
+  }
+  if (!png.empty()) {
+    if (hist_us == 0 || histfile.empty()) {
+      std::fprintf(stderr, "c3-jitter: --png needs -h US and --histfile PATH\n");
+      return 1;
+    }
+    std::string script = std::string(argv[0]);
+    script = script.substr(0, script.find_last_of('/') + 1) + "c3-jitter-plot.py";
+    std::string cmd = "/usr/bin/python3 '" + script + "' '" + png + "' 'wake-up=" + histfile + "'";
+    if (!exec_histfile.empty()) {
+      cmd += " 'execution=" + exec_histfile + "'";
+    }
+    cmd += " --title 'c3-jitter " + std::to_string(interval_us) + " us, prio " + std::to_string(priority) +
+           ", work " + work + "'";
+    if (std::system(cmd.c_str()) != 0) {
+      std::fprintf(stderr, "c3-jitter: plotting failed: %s\n", cmd.c_str());
+    }
+  }
+  return s.slips > 0 ? 3 : 0;
+}
