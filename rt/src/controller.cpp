@@ -22,6 +22,19 @@ Pose3 to_pose3(const kin::Pose& p) noexcept {
   return o;
 }
 
+// The interpolator's acceleration limit defaults to a fraction of the supervisor's caps,
+// so the plan is feasible and the supervisor does not clip it.
+InterpolatorConfig interp_config(const ControllerConfig& c) noexcept {
+  InterpolatorConfig i = c.interp;
+  const JointCaps caps = derive_caps(c.safety);
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    if (i.accel_limit[j] == 0.0) {
+      i.accel_limit[j] = i.accel_limit_fraction * caps.a_max[j];
+    }
+  }
+  return i;
+}
+
 }  // namespace
 
 ControllerConfig default_controller_config() noexcept {
@@ -37,7 +50,7 @@ ControllerConfig default_controller_config() noexcept {
 
 JointVec default_home_q() noexcept {
   constexpr double kDeg = 3.14159265358979323846 / 180.0;
-  return {0.0, 0.0, -15.0 * kDeg, 0.0, 105.0 * kDeg, 0.0};
+  return {0.0, 6.0 * kDeg, -19.0 * kDeg, 0.0, 75.0 * kDeg, 0.0};
 }
 
 const char* ControllerConfig::validate() const noexcept {
@@ -92,7 +105,7 @@ Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept
         s.period_s = static_cast<double>(cfg.period_ns) * 1e-9;
         return s;
       }()),
-      interp_{ArmInterpolator(cfg.interp), ArmInterpolator(cfg.interp)},
+      interp_{ArmInterpolator(interp_config(cfg)), ArmInterpolator(interp_config(cfg))},
       ik_(cfg.ik, cfg.safety.model, cfg.interp.min_segment_s, cfg.interp.max_segment_s) {
   frame_interval_s_ = cfg.ik.nominal_segment_s;
   st_.timing.period_ns = cfg.period_ns;

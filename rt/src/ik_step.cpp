@@ -64,6 +64,9 @@ const char* IkStepConfig::validate() const noexcept {
   if (!(min_confidence >= 0.0F && min_confidence <= 1.0F)) {
     return "ik.min_confidence: must be in [0, 1]";
   }
+  if (!(dls_weight >= 0.0 && dls_weight <= 1.0)) {
+    return "ik.dls_weight: must be in [0, 1]";
+  }
   if (!(end_velocity_gain >= 0.0 && end_velocity_gain <= 1.5)) {
     return "ik.end_velocity_gain: must be in [0, 1.5]";
   }
@@ -201,6 +204,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       selector_[a].reset();
       selector_[a].seed(kin::branch_of(model_, q_ref));
       s.q_last = q_ref;
+      s.have_prev = false;
       s.engaged = true;
       s.failures = 0;
       ++s.counters.engaged;
@@ -256,11 +260,22 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
         if (sel.value().branch_changed) {
           ++s.counters.branch_changes;
         }
-        const auto d = dls_.solve(q_t, mt.twist);
-        if (d.ok()) {
-          for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-            qd_t[j] = cfg_.end_velocity_gain * d.value().qd[j];
+        // End velocity: the DLS joint velocity of the hand's twist, blended with the
+        // finite difference of consecutive targets (consistent with the positions by
+        // construction; the tracker's velocity is filtered and its angular rate noisy).
+        JointVec dls_qd{};
+        bool have_dls = false;
+        if (cfg_.dls_weight > 0.0) {
+          const auto d = dls_.solve(q_t, mt.twist);
+          if (d.ok()) {
+            dls_qd = d.value().qd;
+            have_dls = true;
           }
+        }
+        const double w = have_dls ? cfg_.dls_weight : 0.0;
+        for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+          const double fd = s.have_prev ? (q_t[j] - s.q_last[j]) / seg : 0.0;
+          qd_t[j] = cfg_.end_velocity_gain * (w * dls_qd[j] + (1.0 - w) * fd);
         }
       }
     }
@@ -278,6 +293,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       tel.status[a] = static_cast<std::uint8_t>(s.status);
       continue;
     }
+    s.have_prev = true;
     s.q_last = q_t;
     out.arm[a].valid = true;
     out.arm[a].q = q_t;

@@ -26,6 +26,27 @@ CubicSample eval(const Cubic& c, double t) noexcept {
   return s;
 }
 
+double shape_end_velocity(double theta0, double thetadot0, double thetaf, double thetadotf,
+                          double tf, double accel_limit) noexcept {
+  if (!(accel_limit > 0.0)) {
+    return thetadotf;
+  }
+  // qdd(0) = c0 - 2 vf / tf,  qdd(tf) = cT + 4 vf / tf.
+  const double d = thetaf - theta0;
+  const double c0 = 6.0 * d / (tf * tf) - 4.0 * thetadot0 / tf;
+  const double cT = -6.0 * d / (tf * tf) + 2.0 * thetadot0 / tf;
+  const double lo = std::max((c0 - accel_limit) * tf / 2.0, (-accel_limit - cT) * tf / 4.0);
+  const double hi = std::min((c0 + accel_limit) * tf / 2.0, (accel_limit - cT) * tf / 4.0);
+  if (lo <= hi) {
+    return std::clamp(thetadotf, lo, hi);
+  }
+  // Infeasible: the end velocity with the smallest peak acceleration.
+  const double v1 = -(c0 + cT) * tf / 2.0;
+  const double v2 = (c0 - cT) * tf / 6.0;
+  auto peak = [&](double vf) { return std::max(std::fabs(c0 - 2.0 * vf / tf), std::fabs(cT + 4.0 * vf / tf)); };
+  return peak(v1) <= peak(v2) ? v1 : v2;
+}
+
 const char* InterpolatorConfig::validate() const noexcept {
   if (!(min_segment_s > 0.0) || !std::isfinite(min_segment_s)) {
     return "interpolator.min_segment_s: must be > 0";
@@ -37,6 +58,14 @@ const char* InterpolatorConfig::validate() const noexcept {
     if (!(a > 0.0) || !std::isfinite(a)) {
       return "interpolator.hold_decel: every joint must be > 0";
     }
+  }
+  for (double a : accel_limit) {
+    if (!(a >= 0.0) || !std::isfinite(a)) {
+      return "interpolator.accel_limit: every joint must be >= 0 (0 = from the supervisor)";
+    }
+  }
+  if (!(accel_limit_fraction > 0.0 && accel_limit_fraction <= 1.0)) {
+    return "interpolator.accel_limit_fraction: must be in (0, 1]";
   }
   return nullptr;
 }
@@ -53,7 +82,8 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
                                     double duration_s) noexcept {
   const double tf = std::clamp(duration_s, cfg_.min_segment_s, cfg_.max_segment_s);
   for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-    seg_[j] = make_cubic(q0[j], qd0[j], qf[j], qdf[j], tf);
+    const double vf = shape_end_velocity(q0[j], qd0[j], qf[j], qdf[j], tf, cfg_.accel_limit[j]);
+    seg_[j] = make_cubic(q0[j], qd0[j], qf[j], vf, tf);
   }
   t0_ns_ = now_ns;
   phase_ = SegmentPhase::kCubic;

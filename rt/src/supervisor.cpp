@@ -89,11 +89,13 @@ const char* SafetyConfig::validate() const noexcept {
   if (!(period_s >= 1e-6 && period_s <= 0.01)) {
     return "safety.period_s: must be in [1e-6, 0.01] s";
   }
-  if (!(velocity_fraction > 0.0 && velocity_fraction <= 1.0)) {
-    return "safety.velocity_fraction: must be in (0, 1] (fraction of Table 4.1 speeds)";
-  }
-  if (!(accel_ramp_s >= 0.01 && accel_ramp_s <= 10.0)) {
-    return "safety.accel_ramp_s: must be in [0.01, 10] s";
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    if (!(velocity_fraction[j] > 0.0 && velocity_fraction[j] <= 1.0)) {
+      return "safety.velocity_fraction: every joint in (0, 1] (fraction of Table 4.1 speeds)";
+    }
+    if (!(accel_ramp_s[j] >= 0.01 && accel_ramp_s[j] <= 10.0)) {
+      return "safety.accel_ramp_s: every joint in [0.01, 10] s";
+    }
   }
   if (!(tcp_speed_max > 0.0 && tcp_speed_max <= 5.0)) {
     return "safety.tcp_speed_max: must be in (0, 5] m/s";
@@ -141,8 +143,8 @@ JointCaps derive_caps(const SafetyConfig& cfg) noexcept {
   JointCaps c;
   for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
     const double qd_max = cfg.model.limits.qd_max[j];
-    c.v_max[j] = cfg.velocity_fraction * qd_max;
-    c.a_max[j] = qd_max / cfg.accel_ramp_s;
+    c.v_max[j] = cfg.velocity_fraction[j] * qd_max;
+    c.a_max[j] = qd_max / cfg.accel_ramp_s[j];
     c.a_stop[j] = cfg.stop_decel_fraction * c.a_max[j];
     c.jerk_stop[j] = c.a_stop[j] / cfg.stop_jerk_time_s;
     c.q_min[j] = cfg.model.limits.q_min[j];
@@ -203,7 +205,6 @@ FaultReason Supervisor::reset_arm(std::size_t arm, const JointVec& q, bool activ
   cmd_[arm].qd.fill(0.0);
   cmd_[arm].active = active;
   acc_[arm].fill(0.0);
-  last_flags_[arm] = 0;
   link_points(cfg_.model, cfg_.mount[arm], cfg_.tool_length, q, pts_[arm]);
   if (!active) {
     return FaultReason::kNone;
@@ -356,10 +357,14 @@ void Supervisor::note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, s
   while (f != 0U) {
     const std::uint32_t bit = f & (~f + 1U);
     f &= ~bit;
-    ++counters_.by_flag[arm][bit_index(bit)];
-    // Log the first tick of an episode only: the ring must not flood with one event per
-    // tick of a long clamp (the counters carry the totals).
-    if (events != nullptr && (last_flags_[arm] & bit) == 0U) {
+    const std::uint32_t b = bit_index(bit);
+    ++counters_.by_flag[arm][b];
+    // Log an episode once: an intervention that was already active within the last
+    // kEventQuietTicks ticks is counted, not logged again (tracker noise makes the
+    // acceleration clamp flicker; the counters carry the totals).
+    const bool new_episode = tick - last_active_[arm][b] > kEventQuietTicks;
+    last_active_[arm][b] = tick;
+    if (events != nullptr && new_episode) {
       Event e;
       e.tick = tick;
       e.t_ns = now_ns;
@@ -372,7 +377,6 @@ void Supervisor::note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, s
       events->emit(e);
     }
   }
-  last_flags_[arm] = flags;
 }
 
 SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,

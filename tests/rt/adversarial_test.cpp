@@ -91,7 +91,8 @@ struct Checker {
   double q_min[6] = {-170 * kDeg, -160 * kDeg, -51 * kDeg, -200 * kDeg, -135 * kDeg, -360 * kDeg};
   double q_max[6] = {170 * kDeg, 65 * kDeg, 225 * kDeg, 200 * kDeg, 135 * kDeg, 360 * kDeg};
   double speed[6] = {450 * kDeg, 450 * kDeg, 514 * kDeg, 553 * kDeg, 553 * kDeg, 720 * kDeg};
-  double v_frac, accel_ramp_s, dt, min_dist, tool;
+  std::array<double, 6> v_frac{}, accel_ramp_s{};
+  double dt, min_dist, tool;
   std::array<double, 6> radius{};
   const SafetyConfig* safety;
   double base_y[2] = {0.30, -0.30};
@@ -169,8 +170,8 @@ struct Checker {
         if (was_active[arm]) {
           const double v = (q[j] - q_prev[arm][j]) / dt;
           const double acc = (v - v_prev[arm][j]) / dt;
-          const double vcap = v_frac * speed[j];
-          const double acap = speed[j] / accel_ramp_s;
+          const double vcap = v_frac[j] * speed[j];
+          const double acap = speed[j] / accel_ramp_s[j];
           max_v_ratio = std::max(max_v_ratio, std::fabs(v) / vcap);
           max_a_ratio = std::max(max_a_ratio, std::fabs(acc) / acap);
           if (std::fabs(v) > vcap * (1 + 1e-6) + 1e-9) fail("velocity", arm, j, v, vcap);

@@ -90,7 +90,7 @@ DriveResult drive(Supervisor& s, const std::array<JointVec, 2>& want, int ticks,
 TEST(Supervisor, ConfigValidates) {
   EXPECT_EQ(base_config().validate(), nullptr);
   SafetyConfig c = base_config();
-  c.velocity_fraction = 1.5;
+  c.velocity_fraction[2] = 1.5;
   EXPECT_NE(c.validate(), nullptr);
   c = base_config();
   c.box_min.x = 2.0;
@@ -145,7 +145,7 @@ TEST(Supervisor, RangeWithBrakingDistance) {
 TEST(Supervisor, TcpSpeedCap) {
   SafetyConfig cfg = base_config();
   cfg.zones = {};
-  cfg.tcp_speed_max = 0.8;  // J1 at its cap moves the tool tip at ~1.2 m/s in this pose
+  cfg.tcp_speed_max = 0.8;  // J1 at its cap moves the tool tip well above 0.8 m/s here
   Supervisor s(cfg);
   JointVec q = home();
   q[2] = 0.0;  // forearm forward: long lever about J1

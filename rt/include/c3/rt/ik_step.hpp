@@ -41,7 +41,10 @@ struct IkStepConfig {
   std::int32_t confirm_frames = 5;          // stable-hand confirmation before the clutch
   double confirm_max_speed_mm_s = 400.0;    // palm speed must be below this to engage
   float min_confidence = 0.0F;              // 0..1; frames below count as hand absent
-  double end_velocity_gain = 1.0;           // [0, 1.5] on the DLS end velocity
+  double end_velocity_gain = 1.0;           // [0, 1.5] on the end velocity
+  // End velocity = gain x (dls_weight x DLS(J, palm twist) + (1 - dls_weight) x finite
+  // difference of consecutive targets). 0 = finite difference only.
+  double dls_weight = 0.0;
   double nominal_segment_s = 0.010;         // first frame's interval (no previous frame)
   std::int32_t max_hold_failures = 10;      // consecutive IK failures tolerated (hold)
   // Selection horizon for a target no branch reaches within one frame (s): such a jump is
@@ -92,6 +95,7 @@ class IkStep {
     std::int32_t tracking_id = -1;
     std::int32_t confirm = 0;
     std::int32_t failures = 0;
+    bool have_prev = false;  // q_last is a previous target (not the clutch reference)
     JointVec q_last{};  // previous target (start of the next segment for the selector)
     IkArmCounters counters{};
   };

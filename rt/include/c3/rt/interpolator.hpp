@@ -8,6 +8,14 @@
 // The seed prints a2 without its velocity term; with non-zero end velocities that cubic
 // misses theta(tf) by (2 thetadot0 + thetadotf) tf (../shared/design/C3.md, errata).
 //
+// End-velocity shaping: a tracker's velocity is filtered and noisy, so the IK's end
+// velocity often disagrees with the displacement; the resulting cubic would need more
+// acceleration than the joint may have and the supervisor would clip it (lag). Where
+// accel_limit is set, the end velocity is moved into the interval for which both end
+// accelerations |2 a2| and |2 a2 + 6 a3 tf| stay within the limit (the acceleration of
+// a cubic is linear in t, so its extremes are at the ends); if no end velocity can make
+// it, the one with the smallest peak acceleration is taken. theta(tf) = thetaf always.
+//
 // Start state = the current commanded state (position and velocity after the supervisor),
 // so a clipped tick never accumulates drift; end velocity from the IK task; duration =
 // the measured frame interval, clamped to [min_segment_s, max_segment_s].
@@ -49,12 +57,23 @@ struct CubicSample {
 // Evaluates at t (clamped to [0, tf]).
 CubicSample eval(const Cubic& c, double t) noexcept;
 
+// The end velocity closest to thetadotf for which the cubic's peak |acceleration| is at
+// most accel_limit (see the file comment). accel_limit <= 0 returns thetadotf.
+double shape_end_velocity(double theta0, double thetadot0, double thetaf, double thetadotf,
+                          double tf, double accel_limit) noexcept;
+
 struct InterpolatorConfig {
   double min_segment_s = 0.002;  // a frame interval shorter than this is treated as this
   double max_segment_s = 0.050;  // longer gaps (dropped frames) are spread over at most this
   // Deceleration of the after-segment ramp (rad/s^2, per joint). Default: 25 rad/s^2,
   // below every joint's acceleration cap (docs/safety.md), so the ramp is never clipped.
   JointVec hold_decel{25.0, 25.0, 25.0, 25.0, 25.0, 25.0};
+  // End-velocity shaping (rad/s^2 per joint, 0 = off): the end velocity of a segment is
+  // moved, as little as possible, so that the cubic's acceleration stays within this
+  // limit; the end position (3.17) is always kept. The Controller sets it to
+  // accel_limit_fraction x the supervisor's acceleration caps when left at 0.
+  JointVec accel_limit{};
+  double accel_limit_fraction = 0.9;
   // Returns nullptr when valid, else the name of the offending key with its reason.
   [[nodiscard]] const char* validate() const noexcept;
 };

@@ -65,9 +65,11 @@ struct SafetyConfig {
   // Joint limits: range margin inside the Epson range; velocity = fraction x Table 4.1;
   // acceleration cap per joint (Table 4.1 speed reached in accel_ramp_s).
   JointVec range_margin{0.035, 0.035, 0.035, 0.035, 0.035, 0.035};  // 2 deg
-  double velocity_fraction = 0.5;
-  double accel_ramp_s = 0.1;  // a_cap = qd_max(Table 4.1) / accel_ramp_s
-  double tcp_speed_max = 1.5;  // m/s, tool tip
+  // Per joint: J1-J3 move the arm's mass, J4-J6 only the wrist and tool (and carry the
+  // tracker's orientation noise), so the wrist gets more of its catalogue speed.
+  JointVec velocity_fraction{0.7, 0.7, 0.7, 1.0, 1.0, 1.0};
+  JointVec accel_ramp_s{0.1, 0.1, 0.1, 0.05, 0.05, 0.05};  // a_cap = qd_max / accel_ramp_s
+  double tcp_speed_max = 2.0;  // m/s, tool tip
 
   // Stopping profile (state Stopping): fraction of the acceleration cap, jerk.
   double stop_decel_fraction = 0.6;
@@ -214,7 +216,12 @@ class Supervisor {
   std::array<ArmCmd, cfg::kArms> cmd_{};
   std::array<JointVec, cfg::kArms> acc_{};
   std::array<LinkPoints, cfg::kArms> pts_{};
-  std::array<std::uint32_t, cfg::kArms> last_flags_{};
+  static constexpr std::int64_t kEventQuietTicks = 1000;
+  std::array<std::array<std::int64_t, 11>, cfg::kArms> last_active_{
+      {{-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
+        -1'000'000, -1'000'000, -1'000'000},
+       {-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
+        -1'000'000, -1'000'000, -1'000'000}}};
   double last_distance_ = 1e9;
   SupervisorCounters counters_{};
 };
