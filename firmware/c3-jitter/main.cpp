@@ -17,8 +17,6 @@
 //   --exec-histfile PATH (the execution-time histogram, same format), --require-rt.
 // Exit: 0 ok; 1 bad arguments; 2 the executive could not start; 3 cycles slipped.
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -26,6 +24,7 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
 #include <vector>
@@ -49,7 +48,8 @@ struct Work {
 };
 
 // Synthetic IK output: both arms on smooth joint-space sines around the home pose.
-c3::rt::JointTarget synthetic_target(const c3::rt::Controller& c, std::int64_t now_ns, std::uint64_t seq) {
+c3::rt::JointTarget synthetic_target(const c3::rt::Controller& c, std::int64_t now_ns,
+                                     std::uint64_t seq) {
   c3::rt::JointTarget t;
   t.seq = seq;
   t.epoch = c.published().epoch;
@@ -119,7 +119,8 @@ Pct percentiles(std::vector<std::int32_t>& v, double min_all, double max_all, do
   }
   std::sort(v.begin(), v.end());
   auto at = [&](double q) {
-    const auto i = std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
+    const auto i =
+        std::min(v.size() - 1, static_cast<std::size_t>(q * static_cast<double>(v.size())));
     return static_cast<double>(v[i]);
   };
   p.p50 = at(0.5);
@@ -130,8 +131,8 @@ Pct percentiles(std::vector<std::int32_t>& v, double min_all, double max_all, do
 }
 
 void write_hist(std::FILE* f, const std::array<std::uint64_t, c3::cfg::kJitterHistogramBuckets>& h,
-                std::uint64_t overflow, std::size_t max_us, std::uint64_t total, std::int64_t min_ns,
-                double avg_ns, std::int64_t max_ns) {
+                std::uint64_t overflow, std::size_t max_us, std::uint64_t total,
+                std::int64_t min_ns, double avg_ns, std::int64_t max_ns) {
   // cyclictest --histogram layout (one thread column).
   std::fprintf(f, "# Histogram\n");
   const std::size_t n = std::min<std::size_t>(max_us, h.size());
@@ -144,13 +145,14 @@ void write_hist(std::FILE* f, const std::array<std::uint64_t, c3::cfg::kJitterHi
   }
   std::fprintf(f, "# Total: %09llu\n", static_cast<unsigned long long>(total));
   std::fprintf(f, "# Min Latencies: %05lld\n", static_cast<long long>(min_ns / 1000));
-  std::fprintf(f, "# Avg Latencies: %05lld\n", static_cast<long long>(std::llround(avg_ns / 1000.0)));
+  std::fprintf(f, "# Avg Latencies: %05lld\n",
+               static_cast<long long>(std::llround(avg_ns / 1000.0)));
   std::fprintf(f, "# Max Latencies: %05lld\n", static_cast<long long>(max_ns / 1000));
   std::fprintf(f, "# Histogram Overflows: %05llu\n", static_cast<unsigned long long>(over));
 }
 
 nlohmann::json to_json(const Pct& p) {
-  return {{"min", p.min}, {"avg", p.avg}, {"p50", p.p50}, {"p99", p.p99},
+  return {{"min", p.min},    {"avg", p.avg},      {"p50", p.p50}, {"p99", p.p99},
           {"p99.9", p.p999}, {"p99.99", p.p9999}, {"max", p.max}};
 }
 
@@ -172,18 +174,24 @@ int main(int argc, char** argv) {
   std::string work = "full";
   bool quiet = false;
   bool require_rt = false;
-  app.add_option("-i,--interval", interval_us, "period in us (default 100)")->check(CLI::Range(20, 10000));
-  app.add_option("-p,--priority", priority, "SCHED_FIFO priority (default 90)")->check(CLI::Range(1, 99));
-  app.add_option("-a,--affinity", cpu, "pin to this CPU (default: no pinning)")->check(CLI::Range(0, 1023));
+  app.add_option("-i,--interval", interval_us, "period in us (default 100)")
+      ->check(CLI::Range(20, 10000));
+  app.add_option("-p,--priority", priority, "SCHED_FIFO priority (default 90)")
+      ->check(CLI::Range(1, 99));
+  app.add_option("-a,--affinity", cpu, "pin to this CPU (default: no pinning)")
+      ->check(CLI::Range(0, 1023));
   app.add_option("-D,--duration", duration, "run time: N[s|m|h|d]");
-  app.add_option("-l,--loops", loops, "number of cycles (0: until the duration)")->check(CLI::Range(0L, 1L << 40));
-  app.add_option("-h,--histogram", hist_us, "dump a wake-up latency histogram up to US (1 us buckets)")
+  app.add_option("-l,--loops", loops, "number of cycles (0: until the duration)")
+      ->check(CLI::Range(0L, 1L << 40));
+  app.add_option("-h,--histogram", hist_us,
+                 "dump a wake-up latency histogram up to US (1 us buckets)")
       ->check(CLI::Range(1, static_cast<int>(c3::cfg::kJitterHistogramBuckets)));
   app.add_option("--histfile", histfile, "write the histogram to this file instead of stdout");
   app.add_option("--exec-histfile", exec_histfile, "execution-time histogram, same format");
   app.add_option("--json", json_path, "write the results as JSON to this file");
   app.add_option("--png", png, "plot the histogram(s) to this PNG (/usr/bin/python3 + matplotlib)");
-  app.add_option("--work", work, "per-cycle work: full (RT step, both arms, full supervisor) or empty")
+  app.add_option("--work", work,
+                 "per-cycle work: full (RT step, both arms, full supervisor) or empty")
       ->check(CLI::IsMember({"full", "empty"}));
   app.add_flag("-q,--quiet", quiet, "print only the summary at the end");
   app.add_flag("--require-rt", require_rt, "refuse to run without SCHED_FIFO and mlockall");
@@ -207,7 +215,8 @@ int main(int argc, char** argv) {
   {
     std::array<double, c3::cfg::kJoints> q{};
     const c3::rt::JointVec h = c3::rt::default_home_q();
-    for (std::size_t k = 0; k < q.size(); ++k) q[k] = h[k % 6];
+    for (std::size_t k = 0; k < q.size(); ++k)
+      q[k] = h[k % 6];
     w->bus.set_positions(q);
   }
   (void)w->bus.open();
@@ -271,9 +280,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   if (!quiet) {
-    std::fprintf(stderr, "c3-jitter: period %d us, priority %d, cpu %d, work %s, %s\n", interval_us, priority,
-                 cpu, work.c_str(),
-                 loops > 0 ? (std::to_string(loops) + " loops").c_str() : (duration + " run").c_str());
+    std::fprintf(
+        stderr, "c3-jitter: period %d us, priority %d, cpu %d, work %s, %s\n", interval_us,
+        priority, cpu, work.c_str(),
+        loops > 0 ? (std::to_string(loops) + " loops").c_str() : (duration + " run").c_str());
   }
   exec.join();
   drain_stop = true;
@@ -287,26 +297,28 @@ int main(int argc, char** argv) {
     ex[i] = samples[i].exec_ns;
   }
   const double cyc = static_cast<double>(std::max<std::uint64_t>(s.cycles, 1));
-  const Pct pw = percentiles(wake, static_cast<double>(s.wake_min_ns), static_cast<double>(s.wake_max_ns),
-                             s.wake_sum_ns / cyc);
-  const Pct pe = percentiles(ex, static_cast<double>(s.exec_min_ns), static_cast<double>(s.exec_max_ns),
-                             s.exec_sum_ns / cyc);
+  const Pct pw = percentiles(wake, static_cast<double>(s.wake_min_ns),
+                             static_cast<double>(s.wake_max_ns), s.wake_sum_ns / cyc);
+  const Pct pe = percentiles(ex, static_cast<double>(s.exec_min_ns),
+                             static_cast<double>(s.exec_max_ns), s.exec_sum_ns / cyc);
   const c3::rt::ControllerStatus cs = w->ctl->status();
 
   std::printf("c3-jitter: %llu cycles at %d us, priority %d, cpu %d, work %s, sched %s%s\n",
               static_cast<unsigned long long>(s.cycles), interval_us, priority, cpu, work.c_str(),
               exec.report().fifo ? "SCHED_FIFO" : "SCHED_OTHER (not permitted!)",
               exec.report().mlocked ? ", mlockall" : ", memory NOT locked");
-  std::printf("%-14s %9s %9s %9s %9s %9s %9s %9s\n", "(us)", "min", "avg", "p50", "p99", "p99.9", "p99.99", "max");
+  std::printf("%-14s %9s %9s %9s %9s %9s %9s %9s\n", "(us)", "min", "avg", "p50", "p99", "p99.9",
+              "p99.99", "max");
   auto row = [](const char* name, const Pct& p) {
-    std::printf("%-14s %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f\n", name, p.min / 1e3, p.avg / 1e3, p.p50 / 1e3,
-                p.p99 / 1e3, p.p999 / 1e3, p.p9999 / 1e3, p.max / 1e3);
+    std::printf("%-14s %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f\n", name, p.min / 1e3, p.avg / 1e3,
+                p.p50 / 1e3, p.p99 / 1e3, p.p999 / 1e3, p.p9999 / 1e3, p.max / 1e3);
   };
   row("wake-up", pw);
   row("execution", pe);
-  std::printf("slips %llu (missed releases %llu)%s\n", static_cast<unsigned long long>(s.slips),
-              static_cast<unsigned long long>(s.missed_releases),
-              w->full ? (std::string(", controller state ") + c3::rt::to_string(cs.state)).c_str() : "");
+  std::printf(
+      "slips %llu (missed releases %llu)%s\n", static_cast<unsigned long long>(s.slips),
+      static_cast<unsigned long long>(s.missed_releases),
+      w->full ? (std::string(", controller state ") + c3::rt::to_string(cs.state)).c_str() : "");
 
   if (hist_us > 0) {
     std::FILE* f = histfile.empty() ? stdout : std::fopen(histfile.c_str(), "w");
@@ -314,16 +326,16 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "c3-jitter: cannot write %s\n", histfile.c_str());
       return 1;
     }
-    write_hist(f, s.wake_hist, s.wake_overflow, static_cast<std::size_t>(hist_us), s.cycles, s.wake_min_ns,
-               s.wake_sum_ns / cyc, s.wake_max_ns);
+    write_hist(f, s.wake_hist, s.wake_overflow, static_cast<std::size_t>(hist_us), s.cycles,
+               s.wake_min_ns, s.wake_sum_ns / cyc, s.wake_max_ns);
     if (f != stdout) {
       std::fclose(f);
     }
     if (!exec_histfile.empty()) {
       std::FILE* g = std::fopen(exec_histfile.c_str(), "w");
       if (g != nullptr) {
-        write_hist(g, s.exec_hist, s.exec_overflow, static_cast<std::size_t>(hist_us), s.cycles, s.exec_min_ns,
-                   s.exec_sum_ns / cyc, s.exec_max_ns);
+        write_hist(g, s.exec_hist, s.exec_overflow, static_cast<std::size_t>(hist_us), s.cycles,
+                   s.exec_min_ns, s.exec_sum_ns / cyc, s.exec_max_ns);
         std::fclose(g);
       }
     }
@@ -339,7 +351,9 @@ int main(int argc, char** argv) {
         {"slips", s.slips},
         {"missed_releases", s.missed_releases},
         {"sched",
-         {{"fifo", exec.report().fifo}, {"mlocked", exec.report().mlocked}, {"affinity", exec.report().affinity},
+         {{"fifo", exec.report().fifo},
+          {"mlocked", exec.report().mlocked},
+          {"affinity", exec.report().affinity},
           {"note", exec.report().note.data()}}},
         {"wakeup_ns", to_json(pw)},
         {"exec_ns", to_json(pe)},
@@ -359,8 +373,8 @@ int main(int argc, char** argv) {
     if (!exec_histfile.empty()) {
       cmd += " 'execution=" + exec_histfile + "'";
     }
-    cmd += " --title 'c3-jitter " + std::to_string(interval_us) + " us, prio " + std::to_string(priority) +
-           ", work " + work + "'";
+    cmd += " --title 'c3-jitter " + std::to_string(interval_us) + " us, prio " +
+           std::to_string(priority) + ", work " + work + "'";
     if (std::system(cmd.c_str()) != 0) {
       std::fprintf(stderr, "c3-jitter: plotting failed: %s\n", cmd.c_str());
     }

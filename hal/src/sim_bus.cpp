@@ -25,7 +25,8 @@ const char* SimBusConfig::validate() const noexcept {
   if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
     return "sim.period_ns: outside the RT period range";
   }
-  const double max_delay = static_cast<double>(kSimDelayTicksMax - 1) * static_cast<double>(period_ns) * 1e-9;
+  const double max_delay =
+      static_cast<double>(kSimDelayTicksMax - 1) * static_cast<double>(period_ns) * 1e-9;
   for (std::size_t k = 0; k < cfg::kJoints; ++k) {
     if (!(transport_delay_s[k] >= 0.0 && transport_delay_s[k] <= max_delay)) {
       return "sim.transport_delay_s: must be in [0, 1023 periods]";

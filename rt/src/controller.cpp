@@ -339,7 +339,8 @@ void Controller::take_targets(std::int64_t now_ns) noexcept {
   }
 }
 
-void Controller::produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kArms>& want) noexcept {
+void Controller::produce_wants(std::int64_t now_ns,
+                               std::array<JointVec, cfg::kArms>& want) noexcept {
   if (state_ == State::kTeleop && segment_pending_) {
     segment_pending_ = false;
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
@@ -375,8 +376,8 @@ void Controller::produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kA
       case ArmMode::kStop: {
         bool rest = true;
         for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-          const StopJoint s = stop_step(StopJoint{c.q[j], c.qd[j], sup_.accel(a)[j]}, caps.a_stop[j],
-                                        caps.jerk_stop[j], dt_);
+          const StopJoint s = stop_step(StopJoint{c.q[j], c.qd[j], sup_.accel(a)[j]},
+                                        caps.a_stop[j], caps.jerk_stop[j], dt_);
           want[a][j] = s.q;
           rest = rest && s.v == 0.0;
         }
@@ -481,7 +482,8 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
         continue;
       }
       for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-        const double e = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)] - sup_.cmd(a).q[j];
+        const double e =
+            fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)] - sup_.cmd(a).q[j];
         if (!(std::fabs(e) <= cfg_.following_error_max)) {
           feedback_error_ = true;
         }
@@ -496,10 +498,10 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
       engaged_ = engaged_ || (cfg_.arm_enabled[a] && last_target_.arm[a].valid);
     }
   }
-  const double stale_s = std::clamp(cfg_.stale_intervals * frame_interval_s_, cfg_.stale_min_s,
-                                    cfg_.stale_max_s);
-  const bool stale = state_ == State::kTeleop &&
-                     static_cast<double>(now_ns - last_target_ns_) * 1e-9 > stale_s;
+  const double stale_s =
+      std::clamp(cfg_.stale_intervals * frame_interval_s_, cfg_.stale_min_s, cfg_.stale_max_s);
+  const bool stale =
+      state_ == State::kTeleop && static_cast<double>(now_ns - last_target_ns_) * 1e-9 > stale_s;
   if (stale) {
     ++st_.stale_events;
     emit(now_ns, EventKind::kStale, kBothArms, static_cast<double>(now_ns - last_target_ns_) * 1e-9,

@@ -27,8 +27,8 @@ void link_points(const kin::ArmModel& model, const Pose3& mount, double tool_len
     //  [ct, -st ca,  st sa, a ct]
     //  [st,  ct ca, -ct sa, a st]
     //  [0,   sa,     ca,    d   ]
-    const std::array<double, 9> ai{ct, -st * ca[i], st * sa[i], st, ct * ca[i], -ct * sa[i],
-                                   0.0, sa[i], ca[i]};
+    const std::array<double, 9> ai{ct,          -st * ca[i], st * sa[i], st,   ct * ca[i],
+                                   -ct * sa[i], 0.0,         sa[i],      ca[i]};
     const Vec3 ti{a[i] * ct, a[i] * st, dd[i]};
     p = p + Vec3{r[0] * ti.x + r[1] * ti.y + r[2] * ti.z, r[3] * ti.x + r[4] * ti.y + r[5] * ti.z,
                  r[6] * ti.x + r[7] * ti.y + r[8] * ti.z};

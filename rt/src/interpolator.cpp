@@ -10,9 +10,9 @@ Cubic make_cubic(double theta0, double thetadot0, double thetaf, double thetadot
   const double d = thetaf - theta0;
   Cubic c;
   c.tf = tf;
-  c.a0 = theta0;                                                       // 3.21
-  c.a1 = thetadot0;                                                    // 3.22
-  c.a2 = 3.0 * d / (tf * tf) - (2.0 * thetadot0 + thetadotf) / tf;     // 3.23 corrected
+  c.a0 = theta0;                                                           // 3.21
+  c.a1 = thetadot0;                                                        // 3.22
+  c.a2 = 3.0 * d / (tf * tf) - (2.0 * thetadot0 + thetadotf) / tf;         // 3.23 corrected
   c.a3 = -2.0 * d / (tf * tf * tf) + (thetadotf + thetadot0) / (tf * tf);  // 3.24
   return c;
 }
@@ -43,7 +43,9 @@ double shape_end_velocity(double theta0, double thetadot0, double thetaf, double
   // Infeasible: the end velocity with the smallest peak acceleration.
   const double v1 = -(c0 + cT) * tf / 2.0;
   const double v2 = (c0 - cT) * tf / 6.0;
-  auto peak = [&](double vf) { return std::max(std::fabs(c0 - 2.0 * vf / tf), std::fabs(cT + 4.0 * vf / tf)); };
+  auto peak = [&](double vf) {
+    return std::max(std::fabs(c0 - 2.0 * vf / tf), std::fabs(cT + 4.0 * vf / tf));
+  };
   return peak(v1) <= peak(v2) ? v1 : v2;
 }
 

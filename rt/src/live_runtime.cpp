@@ -63,9 +63,9 @@ ExecStatus LiveRuntime::start() noexcept {
     return ExecStatus::kInvalidConfig;
   }
   stop_.store(false);
-  const ExecStatus is = spawn_thread(ik_thread_, &LiveRuntime::ik_main, this, cfg_.ik_priority,
-                                     cfg_.ik_cpu, cfg_.ik_stack_bytes, cfg_.rt.require_rt, "c3-ik",
-                                     report_.ik);
+  const ExecStatus is =
+      spawn_thread(ik_thread_, &LiveRuntime::ik_main, this, cfg_.ik_priority, cfg_.ik_cpu,
+                   cfg_.ik_stack_bytes, cfg_.rt.require_rt, "c3-ik", report_.ik);
   if (is != ExecStatus::kOk) {
     return is;
   }

@@ -76,12 +76,13 @@ void add_default_zones(SafetyConfig& cfg) noexcept {
   // (q1, q2) where the forearm reaches across the middle plane.
   (void)cfg.zones[0].push_back(make_zone(
       ZonePlane::kQ1Q2, {{60, 65}, {120, 65}, {130, -40}, {110, -120}, {70, -120}, {50, -40}}));
-  (void)cfg.zones[1].push_back(make_zone(
-      ZonePlane::kQ1Q2,
-      {{-60, 65}, {-120, 65}, {-130, -40}, {-110, -120}, {-70, -120}, {-50, -40}}));
+  (void)cfg.zones[1].push_back(
+      make_zone(ZonePlane::kQ1Q2,
+                {{-60, 65}, {-120, 65}, {-130, -40}, {-110, -120}, {-70, -120}, {-50, -40}}));
   // Both arms: upper arm swung far back with the forearm folded onto it (q2, q3).
   for (auto& z : cfg.zones) {
-    (void)z.push_back(make_zone(ZonePlane::kQ2Q3, {{-160, 170}, {-115, 170}, {-115, 225}, {-160, 225}}));
+    (void)z.push_back(
+        make_zone(ZonePlane::kQ2Q3, {{-160, 170}, {-115, 170}, {-115, 225}, {-160, 225}}));
   }
 }
 
@@ -161,7 +162,8 @@ Supervisor::Supervisor(const SafetyConfig& cfg) noexcept : cfg_(cfg), caps_(deri
   }
 }
 
-void Supervisor::capsules(const LinkPoints& p, std::array<Capsule, kCapsuleCount>& out) const noexcept {
+void Supervisor::capsules(const LinkPoints& p,
+                          std::array<Capsule, kCapsuleCount>& out) const noexcept {
   const auto& r = cfg_.capsule_radius;
   out[kCapBaseColumn] = {p[kBase], p[kJ2Column], r[kCapBaseColumn]};
   out[kCapShoulder] = {p[kJ2Column], p[kShoulder], r[kCapShoulder]};
@@ -225,7 +227,8 @@ FaultReason Supervisor::check_static(const std::array<JointVec, cfg::kArms>& q) 
       }
     }
     for (const Zone& z : cfg_.zones[a]) {
-      const Point2 pt = z.plane == ZonePlane::kQ1Q2 ? Point2{q[a][0], q[a][1]} : Point2{q[a][1], q[a][2]};
+      const Point2 pt =
+          z.plane == ZonePlane::kQ1Q2 ? Point2{q[a][0], q[a][1]} : Point2{q[a][1], q[a][2]};
       if (point_in_polygon(z, pt)) {
         return FaultReason::kUnsafeStartState;
       }
@@ -264,7 +267,8 @@ void Supervisor::filter_joint_space(std::size_t arm, const JointVec& want, Joint
     //   q + 2 v dt + v^2 / (2 a) <= q_hi   ->   v <= a (-2 dt + sqrt(4 dt^2 + 2 room / a)).
     if (v > 0.0) {
       const double room = caps_.q_hi[j] - c.q[j];
-      const double vlim = room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
+      const double vlim =
+          room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
       if (v > vlim) {
         v = std::max(vlim, lo);
         flags |= kSupRange;
@@ -272,7 +276,8 @@ void Supervisor::filter_joint_space(std::size_t arm, const JointVec& want, Joint
       }
     } else if (v < 0.0) {
       const double room = c.q[j] - caps_.q_lo[j];
-      const double vlim = room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
+      const double vlim =
+          room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
       if (-v > vlim) {
         v = std::min(-vlim, hi);
         flags |= kSupRange;
@@ -306,7 +311,8 @@ double Supervisor::brake_time(std::size_t, const JointVec& v, bool soft) const n
   return t + cfg_.period_s;
 }
 
-bool Supervisor::zone_hit(std::size_t arm, const JointVec& q, const JointVec& v, bool soft) const noexcept {
+bool Supervisor::zone_hit(std::size_t arm, const JointVec& q, const JointVec& v,
+                          bool soft) const noexcept {
   if (cfg_.zones[arm].empty()) {
     return false;
   }

@@ -62,8 +62,9 @@ bool TelemetryLogger::open(const char* dir, const LoggerOptions& opt) noexcept {
   std::fprintf(rt_, "\n");
   std::fprintf(ik_, "t_s,frame_seq,target_seq,exec_ns");
   for (const char* a : kArmName) {
-    std::fprintf(ik_, ",%s_valid,%s_status,%s_x_des,%s_y_des,%s_z_des,%s_roll_des,%s_pitch_des,%s_yaw_des",
-                 a, a, a, a, a, a, a, a);
+    std::fprintf(
+        ik_, ",%s_valid,%s_status,%s_x_des,%s_y_des,%s_z_des,%s_roll_des,%s_pitch_des,%s_yaw_des",
+        a, a, a, a, a, a, a, a);
     header_joints(ik_, a, "q_tgt");
     header_joints(ik_, a, "qd_tgt");
   }
@@ -130,7 +131,8 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
   IkTelemetry k;
   while (c.ik_telemetry().try_pop(k)) {
     ++taken;
-    std::fprintf(ik_, "%.7f,%llu,%llu,%lld", static_cast<double>(k.frame_time_ns - opt_.t0_ns) * 1e-9,
+    std::fprintf(ik_, "%.7f,%llu,%llu,%lld",
+                 static_cast<double>(k.frame_time_ns - opt_.t0_ns) * 1e-9,
                  static_cast<unsigned long long>(k.frame_seq),
                  static_cast<unsigned long long>(k.target_seq), static_cast<long long>(k.exec_ns));
     for (std::size_t a = 0; a < cfg::kArms; ++a) {

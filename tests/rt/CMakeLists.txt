@@ -30,7 +30,10 @@ c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 # The buses and the event sink are polymorphic classes compiled without RTTI (RT flags);
 # UBSan's vptr check in the test code would need their typeinfo.
 if(C3_SANITIZE MATCHES "undefined")
-  foreach(t test_rt_unit test_rt_controller test_rt_adversarial test_rt_handoff)
+  foreach(t test_rt_unit test_rt_controller test_rt_adversarial test_rt_handoff bench_rt)
+    if(NOT TARGET ${t})
+      continue()
+    endif()
     target_compile_options(${t} PRIVATE -fno-sanitize=vptr)
   endforeach()
 endif()

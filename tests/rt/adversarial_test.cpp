@@ -13,16 +13,17 @@
 //            capsule distance alone has to keep the arms apart
 // The test links an optimised build of the RT sources (c3_rt_opt, still sanitised) so
 // that a million ticks stay fast under ASan.
-#include <gtest/gtest.h>
-
 #include <cmath>
-#include <numbers>
 #include <cstdlib>
+#include <numbers>
 #include <random>
+
+#include <gtest/gtest.h>
 
 #include "c3/hal/sim_bus.hpp"
 #include "c3/kin/fk.hpp"
 #include "c3/rt/controller.hpp"
+
 #include "rig.hpp"
 
 namespace c3::rt {
@@ -42,25 +43,40 @@ M4 mul(const M4& a, const M4& b) {
   for (int i = 0; i < 4; ++i)
     for (int j = 0; j < 4; ++j) {
       double s = 0;
-      for (int k = 0; k < 4; ++k) s += a.m[i][k] * b.m[k][j];
+      for (int k = 0; k < 4; ++k)
+        s += a.m[i][k] * b.m[k][j];
       r.m[i][j] = s;
     }
   return r;
 }
 
 M4 dh(double a, double alpha, double d, double theta) {
-  const double ct = std::cos(theta), st = std::sin(theta), ca = std::cos(alpha), sa = std::sin(alpha);
-  return M4{{{ct, -st * ca, st * sa, a * ct}, {st, ct * ca, -ct * sa, a * st}, {0, sa, ca, d}, {0, 0, 0, 1}}};
+  const double ct = std::cos(theta), st = std::sin(theta), ca = std::cos(alpha),
+               sa = std::sin(alpha);
+  return M4{{{ct, -st * ca, st * sa, a * ct},
+             {st, ct * ca, -ct * sa, a * st},
+             {0, sa, ca, d},
+             {0, 0, 0, 1}}};
 }
 
 struct P3 {
   double x, y, z;
 };
-P3 sub(P3 a, P3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-P3 add(P3 a, P3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-P3 scl(double s, P3 a) { return {s * a.x, s * a.y, s * a.z}; }
-double dotp(P3 a, P3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-double len(P3 a) { return std::sqrt(dotp(a, a)); }
+P3 sub(P3 a, P3 b) {
+  return {a.x - b.x, a.y - b.y, a.z - b.z};
+}
+P3 add(P3 a, P3 b) {
+  return {a.x + b.x, a.y + b.y, a.z + b.z};
+}
+P3 scl(double s, P3 a) {
+  return {s * a.x, s * a.y, s * a.z};
+}
+double dotp(P3 a, P3 b) {
+  return a.x * b.x + a.y * b.y + a.z * b.z;
+}
+double len(P3 a) {
+  return std::sqrt(dotp(a, a));
+}
 
 double point_segment(P3 p, P3 a, P3 b) {
   const P3 ab = sub(b, a);
@@ -116,7 +132,8 @@ struct Checker {
     out[1] = pt(col);
     std::array<M4, 7> f{};
     f[0] = t;
-    for (int i = 0; i < 6; ++i) f[i + 1] = mul(f[i], dh(a[i], al[i], d[i], th[i]));
+    for (int i = 0; i < 6; ++i)
+      f[i + 1] = mul(f[i], dh(a[i], al[i], d[i], th[i]));
     out[2] = pt(f[1]);
     out[3] = pt(f[2]);
     out[4] = pt(f[4]);
@@ -137,7 +154,8 @@ struct Checker {
           v <= std::max(a.v, b.v) + 1e-12)
         return true;
       if (a.v <= v) {
-        if (b.v > v && cross > 0) ++wn;
+        if (b.v > v && cross > 0)
+          ++wn;
       } else if (b.v <= v && cross < 0) {
         --wn;
       }
@@ -148,8 +166,8 @@ struct Checker {
   void fail(const char* what, std::size_t arm, int j, double value, double limit) {
     ++violations;
     if (violations <= 10) {
-      ADD_FAILURE() << "checker: " << what << " arm " << arm << " joint " << j + 1 << " value " << value
-                    << " limit " << limit << " (setpoint " << checked << ")";
+      ADD_FAILURE() << "checker: " << what << " arm " << arm << " joint " << j + 1 << " value "
+                    << value << " limit " << limit << " (setpoint " << checked << ")";
     }
   }
 
@@ -159,14 +177,16 @@ struct Checker {
     std::array<bool, 2> active{sp.active[0], sp.active[1]};
     for (std::size_t arm = 0; arm < 2; ++arm) {
       std::array<double, 6> q{};
-      for (int j = 0; j < 6; ++j) q[j] = sp.q_rad[arm * 6 + j];
+      for (int j = 0; j < 6; ++j)
+        q[j] = sp.q_rad[arm * 6 + j];
       points(arm, q, pts[arm]);
       if (!active[arm]) {
         was_active[arm] = false;
         continue;
       }
       for (int j = 0; j < 6; ++j) {
-        if (!(q[j] >= q_min[j] && q[j] <= q_max[j])) fail("position", arm, j, q[j], q[j] < 0 ? q_min[j] : q_max[j]);
+        if (!(q[j] >= q_min[j] && q[j] <= q_max[j]))
+          fail("position", arm, j, q[j], q[j] < 0 ? q_min[j] : q_max[j]);
         if (was_active[arm]) {
           const double v = (q[j] - q_prev[arm][j]) / dt;
           const double acc = (v - v_prev[arm][j]) / dt;
@@ -174,8 +194,10 @@ struct Checker {
           const double acap = speed[j] / accel_ramp_s[j];
           max_v_ratio = std::max(max_v_ratio, std::fabs(v) / vcap);
           max_a_ratio = std::max(max_a_ratio, std::fabs(acc) / acap);
-          if (std::fabs(v) > vcap * (1 + 1e-6) + 1e-9) fail("velocity", arm, j, v, vcap);
-          if (std::fabs(acc) > acap * (1 + 1e-6) + 1e-6) fail("acceleration", arm, j, acc, acap);
+          if (std::fabs(v) > vcap * (1 + 1e-6) + 1e-9)
+            fail("velocity", arm, j, v, vcap);
+          if (std::fabs(acc) > acap * (1 + 1e-6) + 1e-6)
+            fail("acceleration", arm, j, acc, acap);
           v_prev[arm][j] = v;
         } else {
           v_prev[arm][j] = 0.0;  // activation starts at rest (servo on)
@@ -185,10 +207,12 @@ struct Checker {
       was_active[arm] = true;
       for (const Zone& z : safety->zones[arm]) {
         const bool p12 = z.plane == ZonePlane::kQ1Q2;
-        if (in_polygon(z, p12 ? q[0] : q[1], p12 ? q[1] : q[2])) fail("zone", arm, p12 ? 0 : 1, q[0], 0);
+        if (in_polygon(z, p12 ? q[0] : q[1], p12 ? q[1] : q[2]))
+          fail("zone", arm, p12 ? 0 : 1, q[0], 0);
       }
     }
-    if (!active[0] && !active[1]) return;
+    if (!active[0] && !active[1])
+      return;
     // Capsules: consecutive key points, tool included.
     double best = 1e9;
     for (int i = 0; i < 6; ++i) {
@@ -203,11 +227,13 @@ struct Checker {
           continue;
         }
         ++near_pairs;
-        best = std::min(best, seg_seg(pts[0][i], pts[0][i + 1], pts[1][k], pts[1][k + 1]) - radius[i] - radius[k]);
+        best = std::min(best, seg_seg(pts[0][i], pts[0][i + 1], pts[1][k], pts[1][k + 1]) -
+                                  radius[i] - radius[k]);
       }
     }
     min_seen = std::min(min_seen, best);
-    if (best < min_dist - 1e-9) fail("inter-arm distance", 2, -1, best, min_dist);
+    if (best < min_dist - 1e-9)
+      fail("inter-arm distance", 2, -1, best, min_dist);
   }
 };
 
@@ -224,7 +250,9 @@ class CheckedBus final : public hal::ServoBus {
     c_.check(sp);
     return inner_.write_setpoints(now, sp);
   }
-  hal::BusStatus request_power(cfg::Arm a, bool on) noexcept override { return inner_.request_power(a, on); }
+  hal::BusStatus request_power(cfg::Arm a, bool on) noexcept override {
+    return inner_.request_power(a, on);
+  }
   hal::BusStatus quick_stop(cfg::Arm a) noexcept override { return inner_.quick_stop(a); }
   hal::BusStatus fault_reset() noexcept override { return inner_.fault_reset(); }
   std::int32_t exchange_period_ticks() const noexcept override { return 1; }
@@ -243,7 +271,8 @@ TEST(Adversarial, CheckerAgreesWithKinForwardKinematics) {
   std::mt19937_64 rng(11);
   for (int i = 0; i < 200; ++i) {
     std::array<double, 6> q{};
-    for (int j = 0; j < 6; ++j) q[j] = std::uniform_real_distribution<double>(c.q_min[j], c.q_max[j])(rng);
+    for (int j = 0; j < 6; ++j)
+      q[j] = std::uniform_real_distribution<double>(c.q_min[j], c.q_max[j])(rng);
     for (std::size_t arm = 0; arm < 2; ++arm) {
       std::array<P3, 7> p{};
       c.points(arm, q, p);
@@ -281,14 +310,16 @@ enum class Phase { kHands, kTargets, kTargetsNoZones };
 
 void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals& tot) {
   ControllerConfig cfg = default_controller_config();
-  if (phase == Phase::kTargetsNoZones) cfg.safety.zones = {};
+  if (phase == Phase::kTargetsNoZones)
+    cfg.safety.zones = {};
   chk.safety = &cfg.safety;
   chk.v_frac = cfg.safety.velocity_fraction;
   chk.accel_ramp_s = cfg.safety.accel_ramp_s;
   chk.dt = static_cast<double>(cfg.period_ns) * 1e-9;
   chk.min_dist = cfg.safety.min_distance;
   chk.tool = cfg.safety.tool_length;
-  for (std::size_t i = 0; i < 6; ++i) chk.radius[i] = cfg.safety.capsule_radius[i];
+  for (std::size_t i = 0; i < 6; ++i)
+    chk.radius[i] = cfg.safety.capsule_radius[i];
   chk.was_active = {false, false};
 
   hal::SimBusConfig sc;
@@ -314,13 +345,15 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
 
   for (int tick = 0; tick < ticks; ++tick) {
     const State s = ctl->state();
-    if (s == State::kServoOff) (void)ctl->servo_on();
+    if (s == State::kServoOff)
+      (void)ctl->servo_on();
     if (s == State::kFault) {
       ++tot.faults;
       tot.last_fault = ctl->last_fault();
       (void)ctl->reset();
     }
-    if (s == State::kStopping && prev != State::kStopping) ++tot.stops;
+    if (s == State::kStopping && prev != State::kStopping)
+      ++tot.stops;
     // Wild input can leave an arm at rest beyond the clutch's capture tolerance of its
     // safe box; then, as an operator would, jog it home (servo off, move, servo on).
     if (s == State::kStandby) {
@@ -338,7 +371,8 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
       ++tot.ticks;
       continue;
     }
-    if (s == State::kTeleop) ++tot.teleop_ticks;
+    if (s == State::kTeleop)
+      ++tot.teleop_ticks;
     ++tot.in_state[static_cast<std::size_t>(s)];
     prev = s;
 
@@ -349,13 +383,16 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
         f.sequence = ++seq;
         for (std::size_t h = 0; h < 2; ++h) {
           comms::HandSample& hs = f.hands[h];
-          if (adv.chance(0.005)) ids[h] += 1;  // re-acquired
-          if (adv.chance(0.03)) {              // jump anywhere, far beyond the box too
+          if (adv.chance(0.005))
+            ids[h] += 1;           // re-acquired
+          if (adv.chance(0.03)) {  // jump anywhere, far beyond the box too
             pos[h] = {adv.u(-400, 400), adv.u(-50, 700), adv.u(-400, 400)};
           } else {  // or wander fast
-            for (int k = 0; k < 3; ++k) pos[h][k] += adv.u(-12, 12);
+            for (int k = 0; k < 3; ++k)
+              pos[h][k] += adv.u(-12, 12);
           }
-          if (adv.chance(0.03)) nrm[h] = adv.unit(), dir[h] = adv.unit();
+          if (adv.chance(0.03))
+            nrm[h] = adv.unit(), dir[h] = adv.unit();
           hs.present = !adv.chance(0.01);  // flicker
           hs.tracking_id = ids[h];
           hs.palm_position_mm = pos[h];
@@ -365,7 +402,8 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
           hs.palm_normal = nrm[h];
           hs.direction = adv.chance(0.01) ? nrm[h] : dir[h];  // degenerate basis
           hs.confidence = static_cast<float>(adv.u(0, 1));
-          if (adv.chance(0.002)) hs.palm_position_mm[1] = std::nan("");
+          if (adv.chance(0.002))
+            hs.palm_position_mm[1] = std::nan("");
         }
         ctl->ik_process(f, now);
       } else {
@@ -394,17 +432,21 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
       }
       // Irregular frame timing, sometimes a long gap (stale input).
       next_frame = now + static_cast<std::int64_t>(adv.chance(0.003) ? adv.u(0.05, 0.2) * 1e9
-                                                                      : adv.u(0.001, 0.03) * 1e9);
+                                                                     : adv.u(0.001, 0.03) * 1e9);
     }
     ctl->rt_step(now);
     now += cfg.period_ns;
     ++tot.ticks;
     if (std::getenv("C3_ADV_DEBUG") != nullptr && tick % 20000 == 0) {
-      std::printf("tick %d state %s ik status %s/%s engaged %llu/%llu mapfail %llu/%llu ikfail %llu/%llu\n", tick,
-                  to_string(ctl->state()), to_string(ctl->ik().arm_status(0)), to_string(ctl->ik().arm_status(1)),
-                  (unsigned long long)ctl->ik().counters(0).engaged, (unsigned long long)ctl->ik().counters(1).engaged,
-                  (unsigned long long)ctl->ik().counters(0).map_failures, (unsigned long long)ctl->ik().counters(1).map_failures,
-                  (unsigned long long)ctl->ik().counters(0).ik_failures, (unsigned long long)ctl->ik().counters(1).ik_failures);
+      std::printf(
+          "tick %d state %s ik status %s/%s engaged %llu/%llu mapfail %llu/%llu ikfail %llu/%llu\n",
+          tick, to_string(ctl->state()), to_string(ctl->ik().arm_status(0)),
+          to_string(ctl->ik().arm_status(1)), (unsigned long long)ctl->ik().counters(0).engaged,
+          (unsigned long long)ctl->ik().counters(1).engaged,
+          (unsigned long long)ctl->ik().counters(0).map_failures,
+          (unsigned long long)ctl->ik().counters(1).map_failures,
+          (unsigned long long)ctl->ik().counters(0).ik_failures,
+          (unsigned long long)ctl->ik().counters(1).ik_failures);
     }
     if (tick % 4096 == 0) {  // drain the rings like the logger
       RtTelemetry rt;
@@ -432,34 +474,36 @@ TEST(Adversarial, MillionTicksNothingUnsafeLeaves) {
   run_phase(Phase::kTargetsNoZones, 300'000, 3, chk, tot[2]);
   const std::uint64_t near_c = chk.near_pairs - near_a - near_b;
   for (std::size_t i = 0; i < 3; ++i) {
-    std::printf("phase %c: ticks %llu (off/standby/teleop/stopping/fault %llu/%llu/%llu/%llu/%llu), "
-                "teleop ticks %llu, stops %llu, jogs home %llu, faults %llu (last %s)\n",
-                static_cast<char>('A' + i), static_cast<unsigned long long>(tot[i].ticks),
-                static_cast<unsigned long long>(tot[i].in_state[0]),
-                static_cast<unsigned long long>(tot[i].in_state[1]),
-                static_cast<unsigned long long>(tot[i].in_state[2]),
-                static_cast<unsigned long long>(tot[i].in_state[3]),
-                static_cast<unsigned long long>(tot[i].in_state[4]),
-                static_cast<unsigned long long>(tot[i].teleop_ticks),
-                static_cast<unsigned long long>(tot[i].stops),
-                static_cast<unsigned long long>(tot[i].jogs),
-                static_cast<unsigned long long>(tot[i].faults), to_string(tot[i].last_fault));
+    std::printf(
+        "phase %c: ticks %llu (off/standby/teleop/stopping/fault %llu/%llu/%llu/%llu/%llu), "
+        "teleop ticks %llu, stops %llu, jogs home %llu, faults %llu (last %s)\n",
+        static_cast<char>('A' + i), static_cast<unsigned long long>(tot[i].ticks),
+        static_cast<unsigned long long>(tot[i].in_state[0]),
+        static_cast<unsigned long long>(tot[i].in_state[1]),
+        static_cast<unsigned long long>(tot[i].in_state[2]),
+        static_cast<unsigned long long>(tot[i].in_state[3]),
+        static_cast<unsigned long long>(tot[i].in_state[4]),
+        static_cast<unsigned long long>(tot[i].teleop_ticks),
+        static_cast<unsigned long long>(tot[i].stops), static_cast<unsigned long long>(tot[i].jogs),
+        static_cast<unsigned long long>(tot[i].faults), to_string(tot[i].last_fault));
   }
-  std::printf("checker: %llu setpoints, %llu violations, min distance %.4f m, max |v|/cap %.4f, "
-              "max |a|/cap %.4f, near capsule pairs A/B/C %llu/%llu/%llu\n",
-              static_cast<unsigned long long>(chk.checked),
-              static_cast<unsigned long long>(chk.violations), chk.min_seen, chk.max_v_ratio,
-              chk.max_a_ratio, static_cast<unsigned long long>(near_a),
-              static_cast<unsigned long long>(near_b), static_cast<unsigned long long>(near_c));
+  std::printf(
+      "checker: %llu setpoints, %llu violations, min distance %.4f m, max |v|/cap %.4f, "
+      "max |a|/cap %.4f, near capsule pairs A/B/C %llu/%llu/%llu\n",
+      static_cast<unsigned long long>(chk.checked), static_cast<unsigned long long>(chk.violations),
+      chk.min_seen, chk.max_v_ratio, chk.max_a_ratio, static_cast<unsigned long long>(near_a),
+      static_cast<unsigned long long>(near_b), static_cast<unsigned long long>(near_c));
   EXPECT_GE(chk.checked, 1'000'000U);
   EXPECT_EQ(chk.violations, 0U);
-  for (const Totals& t : tot) EXPECT_EQ(t.faults, 0U) << to_string(t.last_fault);
+  for (const Totals& t : tot)
+    EXPECT_EQ(t.faults, 0U) << to_string(t.last_fault);
   // The run must have been adversarial for real: teleoperation in every phase, many
   // stops, the caps reached, and the arms close to each other in phase C.
   EXPECT_GT(tot[0].teleop_ticks, tot[0].ticks / 5);
   EXPECT_GT(tot[1].teleop_ticks, tot[1].ticks / 10);
   EXPECT_GT(tot[2].teleop_ticks, 5000U);  // C keeps the arms in each other's margin band
-  for (const Totals& t : tot) EXPECT_GT(t.stops, 20U);
+  for (const Totals& t : tot)
+    EXPECT_GT(t.stops, 20U);
   EXPECT_GT(near_c, 10000U);
   EXPECT_LT(chk.min_seen, chk.min_dist + 0.05);
   EXPECT_GT(chk.max_v_ratio, 0.99);

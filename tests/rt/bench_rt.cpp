@@ -7,12 +7,12 @@
 //   BM_Supervisor    Supervisor::step alone
 // Each reports, besides Google Benchmark's mean, per-call percentiles measured with
 // CLOCK_MONOTONIC around every call (p50_ns, p99_ns, p999_ns, max_ns).
-#include <benchmark/benchmark.h>
-
 #include <algorithm>
 #include <cmath>
 #include <memory>
 #include <vector>
+
+#include <benchmark/benchmark.h>
 
 #include "c3/hal/mock_bus.hpp"
 #include "c3/hal/sim_bus.hpp"
@@ -25,15 +25,18 @@ namespace {
 std::array<double, cfg::kJoints> home_all() {
   std::array<double, cfg::kJoints> q{};
   const JointVec h = default_home_q();
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) q[k] = h[k % 6];
+  for (std::size_t k = 0; k < cfg::kJoints; ++k)
+    q[k] = h[k % 6];
   return q;
 }
 
 void percentiles(benchmark::State& state, std::vector<std::int64_t>& ns) {
-  if (ns.empty()) return;
+  if (ns.empty())
+    return;
   std::sort(ns.begin(), ns.end());
   auto at = [&](double p) {
-    return static_cast<double>(ns[std::min(ns.size() - 1, static_cast<std::size_t>(p * static_cast<double>(ns.size())))]);
+    return static_cast<double>(
+        ns[std::min(ns.size() - 1, static_cast<std::size_t>(p * static_cast<double>(ns.size())))]);
   };
   state.counters["p50_ns"] = at(0.50);
   state.counters["p99_ns"] = at(0.99);
@@ -51,8 +54,10 @@ comms::HandFrame hands_at(std::int64_t t_ns, std::uint64_t seq) {
     s.present = true;
     s.tracking_id = static_cast<std::int32_t>(h + 1);
     const double sx = h == 0 ? -80.0 : 80.0;
-    s.palm_position_mm = {sx + 40.0 * std::sin(2.0 * t), 220.0 + 30.0 * std::sin(3.0 * t), 25.0 * std::cos(2.0 * t)};
-    s.palm_velocity_mm_s = {80.0 * std::cos(2.0 * t), 90.0 * std::cos(3.0 * t), -50.0 * std::sin(2.0 * t)};
+    s.palm_position_mm = {sx + 40.0 * std::sin(2.0 * t), 220.0 + 30.0 * std::sin(3.0 * t),
+                          25.0 * std::cos(2.0 * t)};
+    s.palm_velocity_mm_s = {80.0 * std::cos(2.0 * t), 90.0 * std::cos(3.0 * t),
+                            -50.0 * std::sin(2.0 * t)};
     s.confidence = 1.0F;
   }
   return f;
@@ -76,7 +81,8 @@ struct Bench {
     (void)bus->open();
     ctl = std::make_unique<Controller>(cfg, *bus);
     (void)ctl->servo_on();
-    for (int i = 0; i < 20000 && ctl->state() != State::kTeleop; ++i) tick();
+    for (int i = 0; i < 20000 && ctl->state() != State::kTeleop; ++i)
+      tick();
   }
   void tick() {
     if (now >= next_frame) {
@@ -85,7 +91,8 @@ struct Bench {
     }
     ctl->rt_step(now);
     now += cfg.period_ns;
-    if ((now / cfg.period_ns) % 4096 == 0) drain();
+    if ((now / cfg.period_ns) % 4096 == 0)
+      drain();
   }
   void drain() {
     RtTelemetry t;
@@ -130,14 +137,19 @@ void rt_step_bench(benchmark::State& state, bool sim) {
     b.ctl->rt_step(b.now);
     const std::int64_t t1 = monotonic_ns();
     b.now += b.cfg.period_ns;
-    if (ns.size() < ns.capacity()) ns.push_back(t1 - t0);
+    if (ns.size() < ns.capacity())
+      ns.push_back(t1 - t0);
   }
   state.counters["teleop"] = b.ctl->state() == State::kTeleop ? 1 : 0;
   percentiles(state, ns);
 }
 
-void BM_RtStep(benchmark::State& state) { rt_step_bench(state, false); }
-void BM_RtStepSimBus(benchmark::State& state) { rt_step_bench(state, true); }
+void BM_RtStep(benchmark::State& state) {
+  rt_step_bench(state, false);
+}
+void BM_RtStepSimBus(benchmark::State& state) {
+  rt_step_bench(state, true);
+}
 
 void BM_IkStep(benchmark::State& state) {
   Bench b(false);
@@ -153,9 +165,11 @@ void BM_IkStep(benchmark::State& state) {
     // benchmark loop; one tick keeps the queue from filling).
     b.ctl->rt_step(b.now);
     b.now += 9'000'000;
-    if (b.seq % 512 == 0) b.drain();
+    if (b.seq % 512 == 0)
+      b.drain();
     state.ResumeTiming();
-    if (ns.size() < ns.capacity()) ns.push_back(t1 - t0);
+    if (ns.size() < ns.capacity())
+      ns.push_back(t1 - t0);
   }
   state.counters["engaged"] = b.ctl->ik().arm_status(0) == IkArmStatus::kEngaged &&
                                       b.ctl->ik().arm_status(1) == IkArmStatus::kEngaged

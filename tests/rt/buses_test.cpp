@@ -1,7 +1,7 @@
 // SimBus (plant model) and MockBus (recorder).
-#include <gtest/gtest.h>
-
 #include <cmath>
+
+#include <gtest/gtest.h>
 
 #include "c3/hal/mock_bus.hpp"
 #include "c3/hal/sim_bus.hpp"
@@ -21,7 +21,8 @@ struct SimFixture : ::testing::Test {
   void power_on() {
     ASSERT_EQ(bus->request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
     ASSERT_EQ(bus->request_power(cfg::Arm::kRight, true), BusStatus::kOk);
-    for (int i = 0; i < 20; ++i) step();
+    for (int i = 0; i < 20; ++i)
+      step();
     ASSERT_EQ(fb.power[0], PowerState::kOn);
   }
   void step() {
@@ -52,12 +53,13 @@ TEST_F(SimFixture, TransportDelayThenSecondOrderResponse) {
   std::int64_t moved_at = -1;
   for (int i = 0; i < 3000; ++i) {
     step();
-    if (moved_at < 0 && bus->true_q()[0] > 1e-9) moved_at = now - t0;
+    if (moved_at < 0 && bus->true_q()[0] > 1e-9)
+      moved_at = now - t0;
   }
   // 0.5 ms delay = 5 ticks before anything moves.
   EXPECT_GE(moved_at, 5 * kTick);
   EXPECT_LE(moved_at, 7 * kTick);
-  EXPECT_NEAR(bus->true_q()[0], 0.1, 1e-4);  // settled
+  EXPECT_NEAR(bus->true_q()[0], 0.1, 1e-4);                  // settled
   EXPECT_NEAR(fb.q_rad[0], 0.1, 2.0 * 3.14159 / (1 << 17));  // quantised feedback
 }
 
@@ -116,7 +118,8 @@ TEST_F(SimFixture, DelaySpike) {
   std::int64_t moved_at = -1;
   for (int i = 0; i < 200; ++i) {
     step();
-    if (moved_at < 0 && bus->true_q()[0] > 1e-9) moved_at = now - t0;
+    if (moved_at < 0 && bus->true_q()[0] > 1e-9)
+      moved_at = now - t0;
   }
   EXPECT_GE(moved_at, 55 * kTick);  // 0.5 + 5 ms
 }
@@ -124,7 +127,8 @@ TEST_F(SimFixture, DelaySpike) {
 TEST_F(SimFixture, UnpoweredArmDoesNotMove) {
   sp.active = {true, true};
   sp.q_rad[0] = 0.5;
-  for (int i = 0; i < 100; ++i) step();
+  for (int i = 0; i < 100; ++i)
+    step();
   EXPECT_EQ(bus->true_q()[0], 0.0);
 }
 

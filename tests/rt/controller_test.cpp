@@ -1,10 +1,11 @@
 // Controller: state machine driven end to end (MockBus / SimBus, simulated time), each
 // reaction with its bound in ticks, the clutch, and the allocation guard over 1e5 steps.
-#include <gtest/gtest.h>
-
 #include <cmath>
 
+#include <gtest/gtest.h>
+
 #include "c3/rt/sim_driver.hpp"
+
 #include "rig.hpp"
 
 namespace c3::rt {
@@ -146,7 +147,8 @@ TEST(Reaction, HandLossStopsWithinOneTickOfTheFrameAndComesToRest) {
   const int t = r.ticks_until(State::kStandby, 2000);
   EXPECT_GE(t, 0);
   EXPECT_LE(t, 2000);
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) EXPECT_EQ(r.ctl->last_setpoints().qd_rad_s[k], 0.0);
+  for (std::size_t k = 0; k < cfg::kJoints; ++k)
+    EXPECT_EQ(r.ctl->last_setpoints().qd_rad_s[k], 0.0);
 }
 
 TEST(Reaction, OneHandLostStopsOnlyItsArm) {
@@ -235,7 +237,7 @@ TEST(Controller, TrackingIdChangeRecaptures) {
   Hands h;
   r.run_ms(50.0, &h);
   const std::uint64_t clutches_before = r.ctl->ik().counters(0).engaged;
-  h.right_id = 99;  // the right hand (left arm) was re-acquired
+  h.right_id = 99;        // the right hand (left arm) was re-acquired
   h.right_mm[1] += 50.0;  // somewhere else: must not jump there
   r.run_ms(200.0, &h);
   EXPECT_EQ(r.ctl->ik().counters(0).engaged, clutches_before + 1);
@@ -300,9 +302,11 @@ TEST(SimDriverTest, DeliversFramesAtTheirTimestamps) {
   } ctx;
   auto hook = [](void* c, Controller& ctl, std::int64_t) noexcept {
     RtTelemetry t;
-    while (ctl.rt_telemetry().try_pop(t)) ++static_cast<Ctx*>(c)->rows;
+    while (ctl.rt_telemetry().try_pop(t))
+      ++static_cast<Ctx*>(c)->rows;
   };
-  const SimRunStats s = d.run(frames.data(), frames.size(), next, frames.back().timestamp_ns + 1, hook, &ctx, 1000);
+  const SimRunStats s =
+      d.run(frames.data(), frames.size(), next, frames.back().timestamp_ns + 1, hook, &ctx, 1000);
   EXPECT_EQ(s.frames_delivered, 100U);
   EXPECT_EQ(next, 100U);
   EXPECT_EQ(ctx.rows, s.ticks);  // drained without loss

@@ -1,12 +1,13 @@
 // Geometry: capsule distance against brute force, polygons, and the supervisor's own link
 // points against kin's forward kinematics (a separate implementation).
-#include <gtest/gtest.h>
+#include "c3/rt/geometry.hpp"
 
 #include <cmath>
 #include <random>
 
+#include <gtest/gtest.h>
+
 #include "c3/kin/fk.hpp"
-#include "c3/rt/geometry.hpp"
 
 namespace c3::rt {
 namespace {
@@ -40,12 +41,17 @@ TEST(Geometry, SegmentDistanceMatchesBruteForce) {
   auto rv = [&] { return Vec3{u(rng), u(rng), u(rng)}; };
   for (int i = 0; i < 300; ++i) {
     Vec3 p1 = rv(), q1 = rv(), p2 = rv(), q2 = rv();
-    if (i % 10 == 0) q1 = p1;                          // degenerate: point
-    if (i % 10 == 1) q2 = p2 + 1e-3 * (q1 - p1);       // near-parallel
-    if (i % 10 == 2) { p2 = p1 + Vec3{0, 0, 0.1}; q2 = q1 + Vec3{0, 0, 0.1}; }  // parallel
+    if (i % 10 == 0)
+      q1 = p1;  // degenerate: point
+    if (i % 10 == 1)
+      q2 = p2 + 1e-3 * (q1 - p1);  // near-parallel
+    if (i % 10 == 2) {
+      p2 = p1 + Vec3{0, 0, 0.1};
+      q2 = q1 + Vec3{0, 0, 0.1};
+    }  // parallel
     const double d = std::sqrt(segment_distance_sq(p1, q1, p2, q2));
     const double b = brute_segment_distance(p1, q1, p2, q2);
-    ASSERT_LE(d, b + 1e-9) << i;          // never larger than a sampled pair
+    ASSERT_LE(d, b + 1e-9) << i;  // never larger than a sampled pair
     ASSERT_NEAR(d, b, 2e-5) << i;
   }
 }
@@ -76,7 +82,8 @@ TEST(Zones, PointInPolygon) {
   EXPECT_FALSE(point_in_polygon(z, {-0.5, 0.5}));
   // Concave (L-shape): the notch is outside.
   Zone l;
-  for (Point2 p : {Point2{0, 0}, Point2{2, 0}, Point2{2, 1}, Point2{1, 1}, Point2{1, 2}, Point2{0, 2}}) {
+  for (Point2 p :
+       {Point2{0, 0}, Point2{2, 0}, Point2{2, 1}, Point2{1, 1}, Point2{1, 2}, Point2{0, 2}}) {
     (void)l.vertices.push_back(p);
   }
   EXPECT_TRUE(point_in_polygon(l, {0.5, 1.5}));
@@ -107,7 +114,8 @@ TEST(Zones, RectangleIntersection) {
     bool any = false;
     for (int x = 0; x <= 40 && !any; ++x) {
       for (int y = 0; y <= 40 && !any; ++y) {
-        any = point_in_polygon(t, {lo.u + (hi.u - lo.u) * x / 40.0, lo.v + (hi.v - lo.v) * y / 40.0});
+        any =
+            point_in_polygon(t, {lo.u + (hi.u - lo.u) * x / 40.0, lo.v + (hi.v - lo.v) * y / 40.0});
       }
     }
     if (any) {
@@ -133,7 +141,8 @@ TEST(LinkPoints, AgreeWithKinForwardKinematics) {
     link_points(m, mount, 0.0, q, p);
     const kin::ArmKinematics k = kin::fk_all_world(m, wb, q);
     auto near = [](Vec3 a, const kin::Vec3& b) {
-      return std::fabs(a.x - b.x()) < 1e-9 && std::fabs(a.y - b.y()) < 1e-9 && std::fabs(a.z - b.z()) < 1e-9;
+      return std::fabs(a.x - b.x()) < 1e-9 && std::fabs(a.y - b.y()) < 1e-9 &&
+             std::fabs(a.z - b.z()) < 1e-9;
     };
     ASSERT_TRUE(near(p[kBase], k.at(kin::KeyPoint::kBase))) << i;
     ASSERT_TRUE(near(p[kShoulder], k.at(kin::KeyPoint::kShoulder))) << i;

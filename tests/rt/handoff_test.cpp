@@ -2,13 +2,14 @@
 // counted drops when full), seqlock (never a torn snapshot), and the Controller's own
 // hand-offs with the RT step, the IK step and a control/status thread running at once.
 // Labelled tsan: the tsan preset runs it under ThreadSanitizer.
-#include <gtest/gtest.h>
-
 #include <atomic>
 #include <thread>
 
+#include <gtest/gtest.h>
+
 #include "c3/rt/seqlock.hpp"
 #include "c3/rt/spsc_ring.hpp"
+
 #include "rig.hpp"
 
 namespace c3::rt {
@@ -19,7 +20,8 @@ TEST(SpscRing, OrderedAndLossFreeAcrossThreads) {
   constexpr std::uint64_t kN = 200000;
   std::thread producer([] {
     for (std::uint64_t i = 1; i <= kN;) {
-      if (ring.try_push(i)) ++i;
+      if (ring.try_push(i))
+        ++i;
     }
   });
   std::uint64_t expect = 1;
@@ -38,7 +40,8 @@ TEST(SpscRing, OrderedAndLossFreeAcrossThreads) {
 
 TEST(SpscRing, FullRingDropsAndCounts) {
   SpscRing<int, 4> r;
-  for (int i = 0; i < 4; ++i) EXPECT_TRUE(r.try_push(i));
+  for (int i = 0; i < 4; ++i)
+    EXPECT_TRUE(r.try_push(i));
   EXPECT_FALSE(r.try_push(9));
   EXPECT_EQ(r.dropped(), 1U);
   int v = -1;
@@ -64,7 +67,8 @@ TEST(Seqlock, NeverTorn) {
   std::uint64_t last = 0;
   for (int i = 0; i < 200000; ++i) {
     const Big b = lock.load();
-    for (std::uint64_t x : b.w) ASSERT_EQ(x, b.w[0]);
+    for (std::uint64_t x : b.w)
+      ASSERT_EQ(x, b.w[0]);
     ASSERT_GE(b.w[0], last);  // versions never go back
     last = b.w[0];
   }
@@ -109,7 +113,8 @@ TEST(ControllerHandoffs, RtIkAndControlThreadsConcurrently) {
     ASSERT_LE(static_cast<int>(st.state), static_cast<int>(State::kFault));
     ++statuses;
     RtTelemetry t;
-    while (c.rt_telemetry().try_pop(t)) ++rows;
+    while (c.rt_telemetry().try_pop(t))
+      ++rows;
     Event e;
     while (c.rt_events().try_pop(e)) {
     }
@@ -118,7 +123,8 @@ TEST(ControllerHandoffs, RtIkAndControlThreadsConcurrently) {
     IkTelemetry k;
     while (c.ik_telemetry().try_pop(k)) {
     }
-    if (statuses % 50 == 0) (void)c.command(CommandKind::kServoOn);  // refused or accepted
+    if (statuses % 50 == 0)
+      (void)c.command(CommandKind::kServoOn);  // refused or accepted
   }
   rt.join();
   ik.join();

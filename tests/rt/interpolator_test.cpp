@@ -1,11 +1,11 @@
 // Interpolator: eq. 3.16-3.19 boundary conditions (they catch the seed's eq. 3.23
 // erratum), continuity across segments, and the bounded behaviour without new targets.
-#include <gtest/gtest.h>
+#include "c3/rt/interpolator.hpp"
 
 #include <cmath>
 #include <random>
 
-#include "c3/rt/interpolator.hpp"
+#include <gtest/gtest.h>
 
 namespace c3::rt {
 namespace {
@@ -48,8 +48,8 @@ TEST(Cubic, SeedEquation323MissesTheEndPointByTheVelocityTerm) {
   const Cubic good = make_cubic(q0, v0, qf, vf, tf);
   EXPECT_NEAR(eval(good, tf).q, qf, 1e-12);
   // Zero velocities: both agree (why the erratum hides in rest-to-rest tests).
-  EXPECT_NEAR(eval(seed_cubic(q0, 0, qf, 0, tf), tf / 3).q, eval(make_cubic(q0, 0, qf, 0, tf), tf / 3).q,
-              1e-12);
+  EXPECT_NEAR(eval(seed_cubic(q0, 0, qf, 0, tf), tf / 3).q,
+              eval(make_cubic(q0, 0, qf, 0, tf), tf / 3).q, 1e-12);
 }
 
 TEST(Cubic, EvaluationClampsTime) {
@@ -88,7 +88,8 @@ TEST(ArmInterpolator, ContinuousAcrossSegments) {
         // change per tick is what a bounded acceleration allows (these segments need up
         // to ~2500 rad/s^2), never a jump (a jump here would be ~0.01 rad).
         constexpr double kAcc = 5000.0, dt = 1e-4;
-        ASSERT_LE(std::fabs(qn[j] - prev_q[j]), std::fabs(prev_qd[j]) * dt + 0.5 * kAcc * dt * dt + 1e-12)
+        ASSERT_LE(std::fabs(qn[j] - prev_q[j]),
+                  std::fabs(prev_qd[j]) * dt + 0.5 * kAcc * dt * dt + 1e-12)
             << "seg " << seg << " tick " << k;
         ASSERT_LE(std::fabs(qdn[j] - prev_qd[j]), kAcc * dt) << "seg " << seg << " tick " << k;
       }

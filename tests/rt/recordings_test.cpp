@@ -2,8 +2,6 @@
 // simulated time (IK step, interpolator, supervisor, SimBus): the default limits must not
 // clip ordinary hand motion, and the commanded setpoints must track the desired TCP with
 // a small lag. Skips when the data directory is not there.
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -11,10 +9,13 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
+
 #include "c3/hal/sim_bus.hpp"
 #include "c3/kin/fk.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/rt/sim_driver.hpp"
+
 #include "rig.hpp"
 
 namespace c3::rt {
@@ -22,7 +23,8 @@ namespace {
 
 std::filesystem::path data_dir() {
   for (const char* p : {C3_LEAP_DATA_DIR_1, C3_LEAP_DATA_DIR_2}) {
-    if (std::filesystem::exists(std::filesystem::path(p) / "README.md")) return p;
+    if (std::filesystem::exists(std::filesystem::path(p) / "README.md"))
+      return p;
   }
   return {};
 }
@@ -35,9 +37,11 @@ std::vector<comms::HandFrame> load(const std::filesystem::path& file) {
   std::uint64_t seq = 0;
   while (std::getline(in, line)) {
     const auto j = nlohmann::json::parse(line);
-    if (!j.contains("timestamp")) continue;
+    if (!j.contains("timestamp"))
+      continue;
     const std::int64_t ts = j["timestamp"].get<std::int64_t>();
-    if (t0_us < 0) t0_us = ts;
+    if (t0_us < 0)
+      t0_us = ts;
     comms::HandFrame f;
     f.timestamp_ns = 1'000'000'000 + (ts - t0_us) * 1000;
     f.source_timestamp_us = ts;
@@ -69,21 +73,26 @@ struct Collect {
 void hook(void* ctx, Controller& c, std::int64_t) noexcept {
   auto* k = static_cast<Collect*>(ctx);
   RtTelemetry t;
-  while (c.rt_telemetry().try_pop(t)) k->rt.push_back(t);
+  while (c.rt_telemetry().try_pop(t))
+    k->rt.push_back(t);
   IkTelemetry i;
-  while (c.ik_telemetry().try_pop(i)) k->ik.push_back(i);
+  while (c.ik_telemetry().try_pop(i))
+    k->ik.push_back(i);
   Event e;
-  while (c.rt_events().try_pop(e)) k->events.push_back(e);
-  while (c.ik_events().try_pop(e)) k->events.push_back(e);
+  while (c.rt_events().try_pop(e))
+    k->events.push_back(e);
+  while (c.ik_events().try_pop(e))
+    k->events.push_back(e);
 }
 
 TEST(Recordings, DefaultLimitsDoNotClipRealHandMotion) {
   const auto dir = data_dir();
-  if (dir.empty()) GTEST_SKIP() << "no ../shared/data/leap here";
+  if (dir.empty())
+    GTEST_SKIP() << "no ../shared/data/leap here";
   const ControllerConfig cfg = default_controller_config();
   const kin::ArmModel model = cfg.safety.model;
-  for (const char* name : {"confidence-demo", "three-claps", "rollAndPitchWithEntry", "grab", "pinch",
-                           "test-paddle-rightwards"}) {
+  for (const char* name : {"confidence-demo", "three-claps", "rollAndPitchWithEntry", "grab",
+                           "pinch", "test-paddle-rightwards"}) {
     const auto frames = load(dir / (std::string(name) + ".v6.jsonl"));
     ASSERT_GT(frames.size(), 100U) << name;
     hal::SimBusConfig sc;
@@ -97,14 +106,17 @@ TEST(Recordings, DefaultLimitsDoNotClipRealHandMotion) {
     Collect col;
     col.rt.reserve(200000);
     std::size_t next = 0;
-    (void)sim.run(frames.data(), frames.size(), next, frames.back().timestamp_ns + 20'000'000, &hook, &col, 2000);
+    (void)sim.run(frames.data(), frames.size(), next, frames.back().timestamp_ns + 20'000'000,
+                  &hook, &col, 2000);
 
     // Interventions while following (any flag but the soft "predict" ones at rest).
     std::uint64_t teleop = 0, clipped = 0;
     for (const RtTelemetry& t : col.rt) {
-      if (t.state != State::kTeleop) continue;
+      if (t.state != State::kTeleop)
+        continue;
       ++teleop;
-      if (t.sup_flags != 0) ++clipped;
+      if (t.sup_flags != 0)
+        ++clipped;
     }
     // Tracking: desired TCP per frame vs FK of the commanded setpoint tau later.
     auto err_at = [&](std::int64_t tau_ns, double& mean_mm, double& max_mm) {
@@ -113,16 +125,22 @@ TEST(Recordings, DefaultLimitsDoNotClipRealHandMotion) {
       std::size_t r = 0;
       for (const IkTelemetry& k : col.ik) {
         for (std::size_t a = 0; a < 2; ++a) {
-          if (!k.valid[a]) continue;
+          if (!k.valid[a])
+            continue;
           const std::int64_t t = k.frame_time_ns + tau_ns;
-          while (r < col.rt.size() && col.rt[r].t_ns < t) ++r;
-          if (r >= col.rt.size() || col.rt[r].state != State::kTeleop) continue;
+          while (r < col.rt.size() && col.rt[r].t_ns < t)
+            ++r;
+          if (r >= col.rt.size() || col.rt[r].state != State::kTeleop)
+            continue;
           const kin::Pose p = kin::fk_tcp(model, col.rt[r].q_cmd[a]);
-          const double e = std::sqrt(std::pow(p.t.x() - k.pos_des[a][0], 2) + std::pow(p.t.y() - k.pos_des[a][1], 2) +
-                                     std::pow(p.t.z() - k.pos_des[a][2], 2)) * 1e3;
+          const double e = std::sqrt(std::pow(p.t.x() - k.pos_des[a][0], 2) +
+                                     std::pow(p.t.y() - k.pos_des[a][1], 2) +
+                                     std::pow(p.t.z() - k.pos_des[a][2], 2)) *
+                           1e3;
           sum += e, mx = std::max(mx, e), ++n;
         }
-        if (r > 0) --r;
+        if (r > 0)
+          --r;
       }
       mean_mm = n ? sum / static_cast<double>(n) : 0.0;
       max_mm = mx;
@@ -132,40 +150,54 @@ TEST(Recordings, DefaultLimitsDoNotClipRealHandMotion) {
     for (int tau = 0; tau <= 40; ++tau) {
       double m = 0, x = 0;
       err_at(tau * 1'000'000LL, m, x);
-      if (m < best_mean) best_mean = m, best_tau_ms = tau, max_at_best = x;
+      if (m < best_mean)
+        best_mean = m, best_tau_ms = tau, max_at_best = x;
     }
     std::uint64_t brakes = 0, clamps = 0;
     for (const auto& arm : ctl->status().interventions) {
       clamps += arm[0] + arm[1] + arm[2] + arm[3];
       brakes += arm[4] + arm[5] + arm[6];
     }
-    std::printf("%-24s frames %zu, teleop %.2f s, ticks with an intervention %llu (clamps %llu, brakes %llu), "
-                "TCP error at the frame time mean %.2f mm (max %.1f), best lag %.0f ms: mean %.2f mm (max %.1f), "
-                "state %s\n",
-                name, frames.size(), static_cast<double>(teleop) * 1e-4, static_cast<unsigned long long>(clipped),
-                static_cast<unsigned long long>(clamps), static_cast<unsigned long long>(brakes), mean0, max0,
-                best_tau_ms, best_mean, max_at_best, to_string(ctl->state()));
+    std::printf(
+        "%-24s frames %zu, teleop %.2f s, ticks with an intervention %llu (clamps %llu, brakes "
+        "%llu), "
+        "TCP error at the frame time mean %.2f mm (max %.1f), best lag %.0f ms: mean %.2f mm (max "
+        "%.1f), "
+        "state %s\n",
+        name, frames.size(), static_cast<double>(teleop) * 1e-4,
+        static_cast<unsigned long long>(clipped), static_cast<unsigned long long>(clamps),
+        static_cast<unsigned long long>(brakes), mean0, max0, best_tau_ms, best_mean, max_at_best,
+        to_string(ctl->state()));
     const auto& iv = ctl->status().interventions;
-    std::printf("  by flag (left/right): vel %llu/%llu acc %llu/%llu range %llu/%llu tcp %llu/%llu "
-                "predict zone %llu/%llu box %llu/%llu dist %llu/%llu\n",
-                (unsigned long long)iv[0][0], (unsigned long long)iv[1][0], (unsigned long long)iv[0][1],
-                (unsigned long long)iv[1][1], (unsigned long long)iv[0][2], (unsigned long long)iv[1][2],
-                (unsigned long long)iv[0][3], (unsigned long long)iv[1][3], (unsigned long long)iv[0][7],
-                (unsigned long long)iv[1][7], (unsigned long long)iv[0][8], (unsigned long long)iv[1][8],
-                (unsigned long long)iv[0][9], (unsigned long long)iv[1][9]);
+    std::printf(
+        "  by flag (left/right): vel %llu/%llu acc %llu/%llu range %llu/%llu tcp %llu/%llu "
+        "predict zone %llu/%llu box %llu/%llu dist %llu/%llu\n",
+        (unsigned long long)iv[0][0], (unsigned long long)iv[1][0], (unsigned long long)iv[0][1],
+        (unsigned long long)iv[1][1], (unsigned long long)iv[0][2], (unsigned long long)iv[1][2],
+        (unsigned long long)iv[0][3], (unsigned long long)iv[1][3], (unsigned long long)iv[0][7],
+        (unsigned long long)iv[1][7], (unsigned long long)iv[0][8], (unsigned long long)iv[1][8],
+        (unsigned long long)iv[0][9], (unsigned long long)iv[1][9]);
     {
       const JointCaps caps = derive_caps(cfg.safety);
       std::array<std::uint64_t, 6> at_a{}, at_v{};
       for (std::size_t i = 1; i < col.rt.size(); ++i) {
-        if (col.rt[i].state != State::kTeleop) continue;
+        if (col.rt[i].state != State::kTeleop)
+          continue;
         for (std::size_t j = 0; j < 6; ++j) {
-          if (std::fabs(col.rt[i].qd_cmd[0][j] - col.rt[i - 1].qd_cmd[0][j]) >= 0.999 * caps.a_max[j] * 1e-4) ++at_a[j];
-          if (std::fabs(col.rt[i].qd_cmd[0][j]) >= 0.999 * caps.v_max[j]) ++at_v[j];
+          if (std::fabs(col.rt[i].qd_cmd[0][j] - col.rt[i - 1].qd_cmd[0][j]) >=
+              0.999 * caps.a_max[j] * 1e-4)
+            ++at_a[j];
+          if (std::fabs(col.rt[i].qd_cmd[0][j]) >= 0.999 * caps.v_max[j])
+            ++at_v[j];
         }
       }
-      std::printf("  left ticks at the accel cap per joint %llu %llu %llu %llu %llu %llu, at the velocity cap %llu %llu %llu %llu %llu %llu\n",
-                  (unsigned long long)at_a[0], (unsigned long long)at_a[1], (unsigned long long)at_a[2], (unsigned long long)at_a[3], (unsigned long long)at_a[4], (unsigned long long)at_a[5],
-                  (unsigned long long)at_v[0], (unsigned long long)at_v[1], (unsigned long long)at_v[2], (unsigned long long)at_v[3], (unsigned long long)at_v[4], (unsigned long long)at_v[5]);
+      std::printf(
+          "  left ticks at the accel cap per joint %llu %llu %llu %llu %llu %llu, at the velocity "
+          "cap %llu %llu %llu %llu %llu %llu\n",
+          (unsigned long long)at_a[0], (unsigned long long)at_a[1], (unsigned long long)at_a[2],
+          (unsigned long long)at_a[3], (unsigned long long)at_a[4], (unsigned long long)at_a[5],
+          (unsigned long long)at_v[0], (unsigned long long)at_v[1], (unsigned long long)at_v[2],
+          (unsigned long long)at_v[3], (unsigned long long)at_v[4], (unsigned long long)at_v[5]);
     }
     // Every recording is teleoperated to its end without a fault, a hard brake or a joint
     // range clamp. Joint acceleration (and for the fast paddle, velocity) clamps do act:

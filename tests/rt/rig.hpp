@@ -1,10 +1,10 @@
 // Test rig: a Controller on a MockBus or SimBus, simulated time, synthetic hand frames.
 #pragma once
 
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <memory>
+
+#include <gtest/gtest.h>
 
 #include "c3/hal/mock_bus.hpp"
 #include "c3/hal/sim_bus.hpp"
@@ -17,7 +17,8 @@ inline std::array<double, cfg::kJoints> home_all() {
   std::array<double, cfg::kJoints> q{};
   const JointVec h = default_home_q();
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
-    for (std::size_t j = 0; j < 6; ++j) q[a * 6 + j] = h[j];
+    for (std::size_t j = 0; j < 6; ++j)
+      q[a * 6 + j] = h[j];
   }
   return q;
 }
@@ -93,9 +94,11 @@ struct Rig {
   }
 
   // Ticks until the state is s (or max_ticks); returns ticks taken, -1 if never.
-  int ticks_until(State s, int max_ticks, const Hands* h = nullptr, std::int64_t frame_ns = 10'000'000) {
+  int ticks_until(State s, int max_ticks, const Hands* h = nullptr,
+                  std::int64_t frame_ns = 10'000'000) {
     for (int i = 0; i < max_ticks; ++i) {
-      if (ctl->state() == s) return i;
+      if (ctl->state() == s)
+        return i;
       if (h != nullptr && now >= next_frame_ns) {
         deliver(*h);
         next_frame_ns = now + frame_ns;

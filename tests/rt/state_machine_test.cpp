@@ -1,9 +1,10 @@
 // State machine: every transition of next_state(), table-driven; and the stop profile.
-#include <gtest/gtest.h>
+#include "c3/rt/state_machine.hpp"
 
 #include <cmath>
 
-#include "c3/rt/state_machine.hpp"
+#include <gtest/gtest.h>
+
 #include "c3/rt/stop_profile.hpp"
 
 namespace c3::rt {
@@ -13,9 +14,19 @@ using S = State;
 using F = FaultReason;
 
 enum In : std::uint32_t {
-  kOnReq = 1 << 0, kOffReq = 1 << 1, kResetReq = 1 << 2, kEstop = 1 << 3, kPowered = 1 << 4,
-  kBusFault = 1 << 5, kSlips = 1 << 6, kSupFault = 1 << 7, kFbErr = 1 << 8, kStopReq = 1 << 9,
-  kEngaged = 1 << 10, kStale = 1 << 11, kAtRest = 1 << 12,
+  kOnReq = 1 << 0,
+  kOffReq = 1 << 1,
+  kResetReq = 1 << 2,
+  kEstop = 1 << 3,
+  kPowered = 1 << 4,
+  kBusFault = 1 << 5,
+  kSlips = 1 << 6,
+  kSupFault = 1 << 7,
+  kFbErr = 1 << 8,
+  kStopReq = 1 << 9,
+  kEngaged = 1 << 10,
+  kStale = 1 << 11,
+  kAtRest = 1 << 12,
 };
 
 StateInputs make(std::uint32_t m) {

@@ -1,12 +1,13 @@
 // Safety supervisor: each limit with crafted inputs. The wanted positions are pushed far
 // beyond the limits on purpose; what leaves the supervisor must stay inside them.
-#include <gtest/gtest.h>
+#include "c3/rt/supervisor.hpp"
 
 #include <cmath>
 #include <numbers>
 
+#include <gtest/gtest.h>
+
 #include "c3/rt/controller.hpp"
-#include "c3/rt/supervisor.hpp"
 #include "c3/test/alloc_guard.hpp"
 
 namespace c3::rt {
@@ -16,14 +17,16 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 
 struct Recorder final : EventSink {
   void emit(const Event& e) noexcept override {
-    if (n < events.size()) events[n] = e;
+    if (n < events.size())
+      events[n] = e;
     ++n;
   }
   std::array<Event, 256> events{};
   std::size_t n = 0;
   bool saw(EventKind k) const {
     for (std::size_t i = 0; i < std::min(n, events.size()); ++i) {
-      if (events[i].kind == k) return true;
+      if (events[i].kind == k)
+        return true;
     }
     return false;
   }
@@ -53,11 +56,13 @@ struct DriveResult {
 
 // Steps the supervisor `ticks` times toward `want` and checks velocity/accel/range on
 // every tick from the outputs alone (finite differences).
-DriveResult drive(Supervisor& s, const std::array<JointVec, 2>& want, int ticks, Recorder* rec = nullptr) {
+DriveResult drive(Supervisor& s, const std::array<JointVec, 2>& want, int ticks,
+                  Recorder* rec = nullptr) {
   DriveResult r;
   const double dt = s.config().period_s;
   const JointCaps& c = s.caps();
-  for (std::size_t a = 0; a < 2; ++a) r.q_prev[a] = s.cmd(a).q, r.qd_prev[a] = s.cmd(a).qd;
+  for (std::size_t a = 0; a < 2; ++a)
+    r.q_prev[a] = s.cmd(a).q, r.qd_prev[a] = s.cmd(a).qd;
   for (int k = 0; k < ticks; ++k) {
     SupervisorResult res;
     {
@@ -70,7 +75,8 @@ DriveResult drive(Supervisor& s, const std::array<JointVec, 2>& want, int ticks,
     r.min_dist = std::min(r.min_dist, res.min_distance);
     r.max_tcp = std::max({r.max_tcp, res.tcp_speed[0], res.tcp_speed[1]});
     for (std::size_t a = 0; a < 2; ++a) {
-      if (!s.cmd(a).active) continue;
+      if (!s.cmd(a).active)
+        continue;
       for (std::size_t j = 0; j < 6; ++j) {
         const double q = s.cmd(a).q[j];
         const double v = (q - r.q_prev[a][j]) / dt;
@@ -225,7 +231,8 @@ TEST(Supervisor, NonFiniteTargetIsRefusedAndFaults) {
   const SupervisorResult res = s.step(0, 0, want, nullptr);
   EXPECT_EQ(res.fault, FaultReason::kNonFiniteTarget);
   EXPECT_TRUE(res.flags & kSupNonFinite);
-  for (double q : s.cmd(0).q) EXPECT_TRUE(std::isfinite(q));
+  for (double q : s.cmd(0).q)
+    EXPECT_TRUE(std::isfinite(q));
 }
 
 TEST(Supervisor, UnsafeStartStateIsAFault) {

@@ -26,14 +26,14 @@ namespace c3::hal {
 inline constexpr std::size_t kSimDelayTicksMax = 1024;  // 102 ms at 10 kHz
 
 struct SimBusConfig {
-  std::int64_t period_ns = cfg::kRtPeriodNs;  // the caller's tick (sizes the delay line)
+  std::int64_t period_ns = cfg::kRtPeriodNs;             // the caller's tick (sizes the delay line)
   std::array<double, cfg::kJoints> transport_delay_s{};  // per joint, default 0.0005 s
-  double natural_freq_hz = 40.0;   // position loop bandwidth
-  double damping = 1.0;            // critically damped by default
-  double velocity_feedforward = 1.0;  // 0..1: use of the setpoint velocity
-  std::array<double, cfg::kJoints> max_velocity{};  // rad/s, default Table 4.1 speeds
-  std::array<double, cfg::kJoints> max_accel{};     // rad/s^2, default 4x qd_max / 0.1 s
-  std::uint32_t encoder_counts_per_rev = 1U << 17;  // quantisation of the feedback
+  double natural_freq_hz = 40.0;                         // position loop bandwidth
+  double damping = 1.0;                                  // critically damped by default
+  double velocity_feedforward = 1.0;                     // 0..1: use of the setpoint velocity
+  std::array<double, cfg::kJoints> max_velocity{};       // rad/s, default Table 4.1 speeds
+  std::array<double, cfg::kJoints> max_accel{};          // rad/s^2, default 4x qd_max / 0.1 s
+  std::uint32_t encoder_counts_per_rev = 1U << 17;       // quantisation of the feedback
   double enable_delay_s = 0.05;
   std::array<double, cfg::kJoints> initial_q{};  // rad, where the arms are at start
   std::int32_t exchange_period_ticks = 1;
@@ -58,7 +58,7 @@ class SimBus final : public ServoBus {
   [[nodiscard]] const char* name() const noexcept override { return "sim"; }
 
   // --- Injection -----------------------------------------------------------------------
-  void inject_drive_fault(std::size_t joint) noexcept;   // that joint's arm goes to kFault
+  void inject_drive_fault(std::size_t joint) noexcept;  // that joint's arm goes to kFault
   void set_feedback_frozen(bool frozen) noexcept { frozen_ = frozen; }
   // Extra transport delay for every joint from now_ns for duration_s.
   void inject_delay_spike(std::int64_t now_ns, double extra_s, double duration_s) noexcept;

@@ -38,8 +38,8 @@
 namespace c3::rt {
 
 struct SlipBudget {
-  int max_consecutive = 3;   // this many slipped cycles in a row -> Fault
-  int max_per_second = 20;   // more slipped cycles than this within one second -> Fault
+  int max_consecutive = 3;  // this many slipped cycles in a row -> Fault
+  int max_per_second = 20;  // more slipped cycles than this within one second -> Fault
 };
 
 struct ControllerConfig {
@@ -54,10 +54,10 @@ struct ControllerConfig {
   double stale_min_s = 0.020;
   double stale_max_s = 0.100;
   SlipBudget slips{};
-  double power_timeout_s = 3.0;        // servo on/off must complete within this
-  double feedback_timeout_s = 0.020;   // powered and no new feedback sample for this long
-  double following_error_max = 0.25;   // rad, |q_act - q_cmd| while powered
-  std::int32_t status_every_ticks = 10;  // status snapshot refresh (1 ms at 10 kHz)
+  double power_timeout_s = 3.0;             // servo on/off must complete within this
+  double feedback_timeout_s = 0.020;        // powered and no new feedback sample for this long
+  double following_error_max = 0.25;        // rad, |q_act - q_cmd| while powered
+  std::int32_t status_every_ticks = 10;     // status snapshot refresh (1 ms at 10 kHz)
   std::uint32_t telemetry_every_ticks = 1;  // RT telemetry row decimation in the ring
   [[nodiscard]] const char* validate() const noexcept;
 };
@@ -155,7 +155,9 @@ class Controller {
   // Processes one frame; pushes a JointTarget (counts a drop when the queue is full).
   void ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
                   std::int64_t exec_ns = 0) noexcept;
-  void ik_note_skipped(std::uint64_t n) noexcept { ik_skipped_.fetch_add(n, std::memory_order_relaxed); }
+  void ik_note_skipped(std::uint64_t n) noexcept {
+    ik_skipped_.fetch_add(n, std::memory_order_relaxed);
+  }
   // IK-task side: hands over a JointTarget computed elsewhere (tests, another solver).
   // Same single producer as ik_process(). False (and a counted drop) when the queue is full.
   bool submit_target(const JointTarget& t) noexcept { return targets_.try_push(t); }

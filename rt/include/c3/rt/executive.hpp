@@ -14,11 +14,12 @@
 // after join() (or approximately, via relaxed atomics in live()).
 #pragma once
 
+#include <pthread.h>
+
 #include <array>
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
-#include <pthread.h>
 
 #include "c3/core/config.hpp"
 
@@ -28,11 +29,11 @@ struct TickTiming;
 
 struct ExecutiveConfig {
   std::int64_t period_ns = cfg::kRtPeriodNs;
-  int priority = cfg::kRtTask.priority;  // SCHED_FIFO 1..99
-  int cpu = cfg::kRtTask.cpu;            // -1: no pinning
+  int priority = cfg::kRtTask.priority;                // SCHED_FIFO 1..99
+  int cpu = cfg::kRtTask.cpu;                          // -1: no pinning
   std::size_t stack_bytes = cfg::kRtTask.stack_bytes;  // thread stack, prefaulted
-  bool lock_memory = true;   // mlockall(MCL_CURRENT | MCL_FUTURE)
-  bool require_rt = false;   // fail start() when SCHED_FIFO is not permitted
+  bool lock_memory = true;                             // mlockall(MCL_CURRENT | MCL_FUTURE)
+  bool require_rt = false;       // fail start() when SCHED_FIFO is not permitted
   std::int64_t loops = 0;        // stop after this many cycles (0: no limit)
   std::int64_t duration_ns = 0;  // stop after this long (0: no limit)
   const char* name = "c3-rt";
@@ -55,8 +56,8 @@ struct CycleSample {
 
 struct ExecutiveStats {
   std::uint64_t cycles = 0;
-  std::uint64_t slips = 0;           // cycles that ended after the next release
-  std::uint64_t missed_releases = 0; // releases skipped after an overrun
+  std::uint64_t slips = 0;            // cycles that ended after the next release
+  std::uint64_t missed_releases = 0;  // releases skipped after an overrun
   std::int64_t wake_min_ns = 0;
   std::int64_t wake_max_ns = 0;
   double wake_sum_ns = 0.0;
@@ -73,12 +74,10 @@ struct ExecutiveStats {
 // The cycle function: now_ns is the measured wake-up time.
 using CycleFn = void (*)(void* ctx, std::int64_t now_ns, const TickTiming& timing) noexcept;
 
-enum class [[nodiscard]] ExecStatus : std::uint8_t {
-  kOk = 0,
-  kInvalidConfig,
-  kRtNotPermitted,  // require_rt and SCHED_FIFO (or mlockall) refused
-  kThreadFailed,
-  kAlreadyRunning,
+enum class [[nodiscard]] ExecStatus : std::uint8_t{
+    kOk = 0,         kInvalidConfig,
+    kRtNotPermitted,  // require_rt and SCHED_FIFO (or mlockall) refused
+    kThreadFailed,   kAlreadyRunning,
 };
 const char* to_string(ExecStatus s) noexcept;
 

@@ -68,13 +68,13 @@ constexpr Pose3 ceiling_mount(Vec3 origin) noexcept {
 
 // Link points of one arm, cell frame. Index meaning:
 enum LinkPoint : std::size_t {
-  kBase = 0,     // base plate centre (J1 axis at the mount)
-  kJ2Column,     // J1 axis at the height of J2
-  kShoulder,     // J2 axis (O1)
-  kElbow,        // J3 axis (O2)
-  kWrist,        // wrist centre (O4)
-  kFlange,       // flange centre (O6)
-  kToolTip,      // flange + tool_length along the flange z axis
+  kBase = 0,  // base plate centre (J1 axis at the mount)
+  kJ2Column,  // J1 axis at the height of J2
+  kShoulder,  // J2 axis (O1)
+  kElbow,     // J3 axis (O2)
+  kWrist,     // wrist centre (O4)
+  kFlange,    // flange centre (O6)
+  kToolTip,   // flange + tool_length along the flange z axis
   kLinkPointCount
 };
 static_assert(kLinkPointCount <= cfg::kLinkPointsPerArm);

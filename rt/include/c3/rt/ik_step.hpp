@@ -38,15 +38,15 @@ struct IkStepConfig {
   kin::MapperConfig mapping{};
   kin::SelectorConfig selector{};
   kin::DlsConfig dls{};
-  std::int32_t confirm_frames = 5;          // stable-hand confirmation before the clutch
-  double confirm_max_speed_mm_s = 400.0;    // palm speed must be below this to engage
-  float min_confidence = 0.0F;              // 0..1; frames below count as hand absent
-  double end_velocity_gain = 1.0;           // [0, 1.5] on the end velocity
+  std::int32_t confirm_frames = 5;        // stable-hand confirmation before the clutch
+  double confirm_max_speed_mm_s = 400.0;  // palm speed must be below this to engage
+  float min_confidence = 0.0F;            // 0..1; frames below count as hand absent
+  double end_velocity_gain = 1.0;         // [0, 1.5] on the end velocity
   // End velocity = gain x (dls_weight x DLS(J, palm twist) + (1 - dls_weight) x finite
   // difference of consecutive targets). 0 = finite difference only.
   double dls_weight = 0.0;
-  double nominal_segment_s = 0.010;         // first frame's interval (no previous frame)
-  std::int32_t max_hold_failures = 10;      // consecutive IK failures tolerated (hold)
+  double nominal_segment_s = 0.010;     // first frame's interval (no previous frame)
+  std::int32_t max_hold_failures = 10;  // consecutive IK failures tolerated (hold)
   // Selection horizon for a target no branch reaches within one frame (s): such a jump is
   // followed at the capped speed on the branch reachable within this time.
   double catch_up_segment_s = 0.5;
@@ -57,12 +57,12 @@ struct IkStepConfig {
 };
 
 enum class IkArmStatus : std::uint8_t {
-  kIdle = 0,       // no hand / not allowed to engage
-  kConfirming,     // hand seen, stable-hand confirmation running
-  kEngaged,        // valid target
-  kHoldIkFailed,   // IK/selection failed: holding the previous target
-  kMapFailed,      // mapping refused the sample (invalid input or reference outside box)
-  kDisengaged,     // too many failures: target invalid
+  kIdle = 0,      // no hand / not allowed to engage
+  kConfirming,    // hand seen, stable-hand confirmation running
+  kEngaged,       // valid target
+  kHoldIkFailed,  // IK/selection failed: holding the previous target
+  kMapFailed,     // mapping refused the sample (invalid input or reference outside box)
+  kDisengaged,    // too many failures: target invalid
 };
 const char* to_string(IkArmStatus s) noexcept;
 
@@ -84,7 +84,9 @@ class IkStep {
                JointTarget& out, IkTelemetry& tel, EventSink* events) noexcept;
 
   [[nodiscard]] IkArmStatus arm_status(std::size_t a) const noexcept { return arm_[a].status; }
-  [[nodiscard]] const IkArmCounters& counters(std::size_t a) const noexcept { return arm_[a].counters; }
+  [[nodiscard]] const IkArmCounters& counters(std::size_t a) const noexcept {
+    return arm_[a].counters;
+  }
   [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
   [[nodiscard]] const kin::CellModel& cell() const noexcept { return cell_; }
 
@@ -96,7 +98,7 @@ class IkStep {
     std::int32_t confirm = 0;
     std::int32_t failures = 0;
     bool have_prev = false;  // q_last is a previous target (not the clutch reference)
-    JointVec q_last{};  // previous target (start of the next segment for the selector)
+    JointVec q_last{};       // previous target (start of the next segment for the selector)
     IkArmCounters counters{};
   };
 

@@ -7,9 +7,10 @@
 // tells the controller (status().rt_scheduling) so a fallback is never silent.
 #pragma once
 
+#include <pthread.h>
+
 #include <atomic>
 #include <cstdint>
-#include <pthread.h>
 
 #include "c3/comms/frame_source.hpp"
 #include "c3/rt/controller.hpp"

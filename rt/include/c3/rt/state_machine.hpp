@@ -24,16 +24,16 @@ struct StateInputs {
   bool servo_off_requested = false;  // latched servo-off request
   bool reset_requested = false;
   bool estop = false;
-  bool powered = false;          // every configured arm reports PowerState::kOn
-  bool unpowered = false;        // every arm reports PowerState::kOff
-  bool bus_fault = false;        // a fatal BusFault bit or PowerState::kFault
+  bool powered = false;    // every configured arm reports PowerState::kOn
+  bool unpowered = false;  // every arm reports PowerState::kOff
+  bool bus_fault = false;  // a fatal BusFault bit or PowerState::kFault
   bool slip_budget_exceeded = false;
   FaultReason supervisor_fault = FaultReason::kNone;
-  bool feedback_error = false;   // watchdog / following error
-  bool stop_request = false;     // supervisor soft prediction or hard brake
-  bool engaged = false;          // at least one arm has a valid target of the current epoch
-  bool stale = false;            // no target for longer than the staleness limit (Teleop)
-  bool at_rest = false;          // every commanded joint velocity is zero
+  bool feedback_error = false;  // watchdog / following error
+  bool stop_request = false;    // supervisor soft prediction or hard brake
+  bool engaged = false;         // at least one arm has a valid target of the current epoch
+  bool stale = false;           // no target for longer than the staleness limit (Teleop)
+  bool at_rest = false;         // every commanded joint velocity is zero
 };
 
 struct Transition {

@@ -69,7 +69,7 @@ struct SafetyConfig {
   // tracker's orientation noise), so the wrist gets more of its catalogue speed.
   JointVec velocity_fraction{0.7, 0.7, 0.7, 1.0, 1.0, 1.0};
   JointVec accel_ramp_s{0.1, 0.1, 0.1, 0.05, 0.05, 0.05};  // a_cap = qd_max / accel_ramp_s
-  double tcp_speed_max = 2.0;  // m/s, tool tip
+  double tcp_speed_max = 2.0;                              // m/s, tool tip
 
   // Stopping profile (state Stopping): fraction of the acceleration cap, jerk.
   double stop_decel_fraction = 0.6;
@@ -81,7 +81,7 @@ struct SafetyConfig {
 
   // Capsule radii (m) per CapsuleIndex: Epson C3 envelope (assumption, docs/safety.md).
   std::array<double, kCapsuleCount> capsule_radius{0.090, 0.080, 0.065, 0.055, 0.045, 0.030};
-  double min_distance = 0.040;       // m, hard: never less between the two arms' surfaces
+  double min_distance = 0.040;          // m, hard: never less between the two arms' surfaces
   double distance_soft_margin = 0.050;  // m, extra for the soft prediction
 
   // Cell box (cell frame) the moving link points must stay in.
@@ -114,13 +114,13 @@ JointCaps derive_caps(const SafetyConfig& cfg) noexcept;
 enum class FaultReason : std::uint8_t {
   kNone = 0,
   kNonFiniteTarget,
-  kUnsafeStartState,  // commanded state at servo-on outside range/zone/distance
+  kUnsafeStartState,   // commanded state at servo-on outside range/zone/distance
   kBrakeInsufficient,  // a braked state still violates a hard limit (should never happen)
   kEstop,
   kDriveFault,
   kBusError,
   kSlipBudget,
-  kFeedbackError,  // following error / frozen feedback detected by the RT step
+  kFeedbackError,   // following error / frozen feedback detected by the RT step
   kCommandedFault,  // control API asked for it (test, operator)
 };
 const char* to_string(FaultReason r) noexcept;
@@ -142,8 +142,8 @@ enum SupervisorFlag : std::uint32_t {
 };
 
 struct SupervisorResult {
-  std::uint32_t flags = 0;         // SupervisorFlag bits, both arms
-  bool stop_request = false;       // controlled stop wanted (soft prediction or hard brake)
+  std::uint32_t flags = 0;    // SupervisorFlag bits, both arms
+  bool stop_request = false;  // controlled stop wanted (soft prediction or hard brake)
   FaultReason fault = FaultReason::kNone;
   double min_distance = 0.0;       // m, between the two arms' capsules this tick
   double tcp_speed[cfg::kArms]{};  // m/s
@@ -205,7 +205,8 @@ class Supervisor {
   void filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,
                           std::uint32_t& flags, std::uint32_t& jmask) const noexcept;
   void brake_step(std::size_t arm, JointVec& v_out) const noexcept;
-  [[nodiscard]] bool zone_hit(std::size_t arm, const JointVec& q, const JointVec& v, bool soft) const noexcept;
+  [[nodiscard]] bool zone_hit(std::size_t arm, const JointVec& q, const JointVec& v,
+                              bool soft) const noexcept;
   [[nodiscard]] bool box_hit(const LinkPoints& p, double travel, double margin) const noexcept;
   [[nodiscard]] double brake_time(std::size_t arm, const JointVec& v, bool soft) const noexcept;
   void note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, std::uint32_t flags,
@@ -218,10 +219,10 @@ class Supervisor {
   std::array<LinkPoints, cfg::kArms> pts_{};
   static constexpr std::int64_t kEventQuietTicks = 1000;
   std::array<std::array<std::int64_t, 11>, cfg::kArms> last_active_{
-      {{-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
-        -1'000'000, -1'000'000, -1'000'000},
-       {-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
-        -1'000'000, -1'000'000, -1'000'000}}};
+      {{-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
+        -1'000'000, -1'000'000, -1'000'000, -1'000'000},
+       {-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
+        -1'000'000, -1'000'000, -1'000'000, -1'000'000}}};
   double last_distance_ = 1e9;
   SupervisorCounters counters_{};
 };

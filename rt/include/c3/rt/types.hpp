@@ -23,12 +23,12 @@ struct ArmTarget {
 };
 
 struct JointTarget {
-  std::uint64_t seq = 0;            // IK output sequence, strictly increasing
-  std::uint64_t frame_seq = 0;      // HandFrame::sequence it came from
-  std::int64_t frame_time_ns = 0;   // HandFrame::timestamp_ns
-  std::int64_t produced_ns = 0;     // when the IK step finished
-  double segment_s = 0.0;           // measured frame interval: the cubic's duration
-  std::uint64_t epoch = 0;          // RT engagement epoch the clutch was captured in
+  std::uint64_t seq = 0;           // IK output sequence, strictly increasing
+  std::uint64_t frame_seq = 0;     // HandFrame::sequence it came from
+  std::int64_t frame_time_ns = 0;  // HandFrame::timestamp_ns
+  std::int64_t produced_ns = 0;    // when the IK step finished
+  double segment_s = 0.0;          // measured frame interval: the cubic's duration
+  std::uint64_t epoch = 0;         // RT engagement epoch the clutch was captured in
   std::array<ArmTarget, cfg::kArms> arm{};
 };
 
@@ -63,13 +63,13 @@ struct RtTelemetry {
   std::int64_t t_ns = 0;
   State state = State::kServoOff;
   std::uint32_t sup_flags = 0;
-  std::array<JointVec, cfg::kArms> q_want{};   // interpolator output
-  std::array<JointVec, cfg::kArms> q_cmd{};    // supervised setpoint
-  std::array<JointVec, cfg::kArms> qd_cmd{};   // supervised velocity
-  std::array<JointVec, cfg::kArms> q_act{};    // feedback
-  double min_distance = 0.0;                   // m
-  std::uint64_t target_seq = 0;                // newest JointTarget taken
-  std::int32_t exec_ns = 0;                    // step execution time (live runtime)
+  std::array<JointVec, cfg::kArms> q_want{};  // interpolator output
+  std::array<JointVec, cfg::kArms> q_cmd{};   // supervised setpoint
+  std::array<JointVec, cfg::kArms> qd_cmd{};  // supervised velocity
+  std::array<JointVec, cfg::kArms> q_act{};   // feedback
+  double min_distance = 0.0;                  // m
+  std::uint64_t target_seq = 0;               // newest JointTarget taken
+  std::int32_t exec_ns = 0;                   // step execution time (live runtime)
   std::int32_t wake_latency_ns = 0;
 };
 
@@ -82,7 +82,7 @@ struct IkTelemetry {
   std::array<bool, cfg::kArms> valid{};
   std::array<std::array<double, 3>, cfg::kArms> pos_des{};  // m, desired TCP, arm base frame
   std::array<std::array<double, 3>, cfg::kArms> rpy_des{};  // rad, desired TCP orientation
-  std::array<JointVec, cfg::kArms> q_target{};               // selected IK target
+  std::array<JointVec, cfg::kArms> q_target{};              // selected IK target
   std::array<JointVec, cfg::kArms> qd_target{};
   std::array<std::uint8_t, cfg::kArms> status{};  // IkArmStatus
 };

@@ -60,9 +60,9 @@ inline constexpr std::size_t kTargetQueueCapacity = 8;      // IK task -> RT tas
 inline constexpr std::size_t kHandFrameQueueCapacity = 16;  // input -> IK task
 
 // --- RT core (rt/) -------------------------------------------------------------------
-inline constexpr std::size_t kCommandQueueCapacity = 32;  // control API -> RT task
-inline constexpr std::size_t kStatusFaultsKept = 8;       // last faults in the status snapshot
-inline constexpr std::size_t kLinkPointsPerArm = 8;       // FK points the capsules are built on
+inline constexpr std::size_t kCommandQueueCapacity = 32;      // control API -> RT task
+inline constexpr std::size_t kStatusFaultsKept = 8;           // last faults in the status snapshot
+inline constexpr std::size_t kLinkPointsPerArm = 8;           // FK points the capsules are built on
 inline constexpr std::size_t kJitterHistogramBuckets = 1000;  // c3-jitter, 1 us buckets
 
 // --- CAN -----------------------------------------------------------------------------
