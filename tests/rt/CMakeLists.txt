@@ -21,7 +21,7 @@ add_library(c3_rt_opt STATIC ${_c3_opt_sources})
 target_include_directories(c3_rt_opt PUBLIC ${PROJECT_SOURCE_DIR}/rt/include ${PROJECT_SOURCE_DIR}/kin/include
                                             ${PROJECT_SOURCE_DIR}/hal/include ${PROJECT_SOURCE_DIR}/comms/include)
 target_link_libraries(c3_rt_opt PUBLIC c3::core Eigen3::Eigen Threads::Threads)
-target_compile_options(c3_rt_opt PRIVATE ${C3_RT_FLAGS} -O2)
+target_compile_options(c3_rt_opt PRIVATE ${C3_WARNINGS} -Werror ${C3_RT_FLAGS} -O2)
 c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3_rt_opt TIMEOUT 1200)
 target_compile_options(test_rt_adversarial PRIVATE -O2)
 c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include "c3/rt/clock.hpp"
+#include "c3/rt/live_runtime.hpp"
 #include "c3/rt/seqlock.hpp"
 #include "c3/rt/spsc_ring.hpp"
 
@@ -133,6 +135,80 @@ TEST(ControllerHandoffs, RtIkAndControlThreadsConcurrently) {
   const ControllerStatus st = c.status();
   EXPECT_NE(st.state, State::kFault);
   EXPECT_GT(st.ik_frames, 0U);
+}
+
+// A FrameSource double: the newest frame in a seqlock; wait_next polls (a test double,
+// not the comms mailbox).
+class TestFrames final : public comms::FrameSource {
+ public:
+  void publish(const comms::HandFrame& f) { latest_.store(f); }
+  void close() { closed_.store(true); }
+  comms::WaitStatus wait_next(std::uint64_t after_seq, std::int64_t timeout_ns,
+                              comms::HandFrame& out) noexcept override {
+    const std::int64_t end = monotonic_ns() + timeout_ns;
+    do {
+      if (closed_.load())
+        return comms::WaitStatus::kClosed;
+      comms::HandFrame f;
+      if (latest_.try_load(f) && f.sequence > after_seq) {
+        out = f;
+        return comms::WaitStatus::kOk;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    } while (monotonic_ns() < end);
+    return comms::WaitStatus::kTimeout;
+  }
+
+ private:
+  Seqlock<comms::HandFrame> latest_;
+  std::atomic<bool> closed_{false};
+};
+
+TEST(LiveRuntime, RunsRtAndIkThreadsAndReportsScheduling) {
+  ControllerConfig cfg = default_controller_config();
+  cfg.period_ns = 1'000'000;  // 1 ms: this test checks the plumbing, not the timing
+  cfg.slips.max_consecutive = 1000;
+  cfg.slips.max_per_second = 63;
+  hal::SimBusConfig sc;
+  sc.period_ns = cfg.period_ns;
+  sc.initial_q = test_rig::home_all();
+  sc.enable_delay_s = 0.005;
+  hal::SimBus bus(sc);
+  ASSERT_EQ(bus.open(), hal::BusStatus::kOk);
+  auto ctl = std::make_unique<Controller>(cfg, bus);
+  TestFrames frames;
+  LiveConfig lc;
+  lc.rt.cpu = -1;
+  lc.ik_cpu = -1;
+  lc.rt.lock_memory = false;  // keep the test process unlocked
+  LiveRuntime rt(*ctl, frames, lc);
+  ASSERT_EQ(rt.start(), ExecStatus::kOk);
+  EXPECT_NE(rt.report().rt.note[0], '\0');  // always says what it got
+  EXPECT_NE(rt.report().ik.note[0], '\0');
+  ASSERT_EQ(ctl->servo_on(), CommandStatus::kOk);
+  test_rig::Hands h;
+  for (std::uint64_t seq = 1; seq <= 60; ++seq) {
+    comms::HandFrame f;
+    f.timestamp_ns = monotonic_ns();
+    f.sequence = seq;
+    for (std::size_t k = 0; k < 2; ++k) {
+      f.hands[k].present = true;
+      f.hands[k].tracking_id = static_cast<std::int32_t>(k + 1);
+      f.hands[k].palm_position_mm = k == 0 ? h.left_mm : h.right_mm;
+      f.hands[k].confidence = 1.0F;
+    }
+    frames.publish(f);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const ControllerStatus st = ctl->status();
+  frames.close();
+  rt.stop();
+  EXPECT_GT(rt.rt_stats().cycles, 100U);
+  EXPECT_GT(st.ik_frames, 10U);
+  EXPECT_EQ(st.rt_scheduling, rt.report().rt_scheduling);
+  EXPECT_FALSE(st.simulated);
+  EXPECT_TRUE(rt.ik_source_closed());
+  EXPECT_NE(st.state, State::kServoOff);  // servo on was served by the RT thread
 }
 
 }  // namespace

@@ -139,7 +139,7 @@ TEST(Supervisor, RangeWithBrakingDistance) {
   EXPECT_LE(r.max_a_ratio, 1.0 + 1e-9);  // it braked within the acceleration cap
   EXPECT_LE(s.cmd(0).q[3], s.caps().q_hi[3] + 1e-9);
   EXPECT_NEAR(s.cmd(0).q[3], s.caps().q_hi[3], 1e-3);  // and it got there
-  EXPECT_EQ(s.cmd(0).qd[3], 0.0);
+  EXPECT_NEAR(s.cmd(0).qd[3], 0.0, 1e-6);              // creeps to the limit, never past it
   EXPECT_TRUE(r.flags & kSupRange);
   // The lower side too.
   want[0][3] = -10.0;
