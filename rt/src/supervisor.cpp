@@ -192,8 +192,11 @@ double Supervisor::arm_distance(const LinkPoints& a, const LinkPoints& b) const 
   double best = 1e9;
   for (std::size_t i = 0; i < kCapsuleCount; ++i) {
     for (std::size_t j = 0; j < kCapsuleCount; ++j) {
-      const double lower = norm(ma[i] - mb[j]) - ra[i] - rb[j];  // <= true distance
-      if (lower >= best) {
+      // |ma - mb| - ra - rb <= true distance: skip the pair when that lower bound cannot
+      // beat the best so far (compared squared, no square root).
+      const Vec3 dm = ma[i] - mb[j];
+      const double reach = best + ra[i] + rb[j];
+      if (reach > 0.0 && dot(dm, dm) >= reach * reach) {
         continue;
       }
       best = std::min(best, capsule_distance(ca[i], cb[j]));
