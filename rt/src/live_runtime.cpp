@@ -78,6 +78,12 @@ ExecStatus LiveRuntime::start() noexcept {
   }
   report_.rt_scheduling = report_.rt.fifo && report_.rt.mlocked && report_.ik.fifo;
   ctl_.set_runtime_info(report_.rt_scheduling, false);
+  // Said at start, always (and kept in status().rt_scheduling): a fallback to normal
+  // scheduling must never go unnoticed.
+  std::fprintf(stderr, "%s\n%s\n", report_.rt.note.data(), report_.ik.note.data());
+  if (!report_.rt_scheduling) {
+    std::fprintf(stderr, "c3-rt: WARNING: real-time scheduling is NOT in effect\n");
+  }
   return ExecStatus::kOk;
 }
 

@@ -3,8 +3,9 @@
 // RT task, same CPU by default) that waits on a FrameSource and calls
 // Controller::ik_process() for each new frame, counting the frames it had to skip.
 //
-// start() is NOT RT-safe (threads, mlockall); it reports what scheduling it obtained and
-// tells the controller (status().rt_scheduling) so a fallback is never silent.
+// start() is NOT RT-safe (threads, mlockall); it prints what scheduling it obtained to
+// stderr, keeps it in report() and tells the controller (status().rt_scheduling), so a
+// fallback to normal scheduling is never silent.
 #pragma once
 
 #include <pthread.h>
