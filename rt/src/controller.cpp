@@ -447,9 +447,9 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     }
     st_.rt_events_dropped = rt_events_.ring.dropped();
     st_.rt_telemetry_dropped = rt_tel_.dropped();
-    st_.ik_frames = ik_.frames();
+    st_.ik_frames = ik_frames_.load(std::memory_order_relaxed);
     st_.ik_frames_skipped = ik_skipped_.load(std::memory_order_relaxed);
-    st_.ik_failures = ik_.counters(0).ik_failures + ik_.counters(1).ik_failures;
+    st_.ik_failures = ik_failures_.load(std::memory_order_relaxed);
     st_.ik_events_dropped = ik_events_.ring.dropped();
     st_.ik_telemetry_dropped = ik_tel_.dropped();
     st_.targets_dropped = targets_.dropped();
@@ -605,6 +605,10 @@ void Controller::ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
   IkTelemetry tel;
   ik_.process(frame, p, now_ns, t, tel, &ik_events_);
   tel.exec_ns = exec_ns;
+  // The IK step's own counters belong to the IK thread; the RT task's status reads these.
+  ik_frames_.store(ik_.frames(), std::memory_order_relaxed);
+  ik_failures_.store(ik_.counters(0).ik_failures + ik_.counters(1).ik_failures,
+                     std::memory_order_relaxed);
   (void)targets_.try_push(t);
   (void)ik_tel_.try_push(tel);
 }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <ctime>
@@ -46,6 +47,25 @@ const char* ExecutiveConfig::validate() const noexcept {
 }
 
 void prefault_stack(std::size_t bytes) noexcept {
+  // Never beyond what this thread's stack has left (glibc carves TLS out of the stack,
+  // and sanitizers use a lot of TLS): keep 32 KiB below the current frame free.
+  pthread_attr_t attr;
+  if (pthread_getattr_np(pthread_self(), &attr) == 0) {
+    void* addr = nullptr;
+    std::size_t size = 0;
+    if (pthread_attr_getstack(&attr, &addr, &size) == 0) {
+      volatile char here = 0;
+      const auto top = reinterpret_cast<std::uintptr_t>(&here);
+      const auto low = reinterpret_cast<std::uintptr_t>(addr);
+      constexpr std::size_t kReserve = 32U * 1024U;
+      const std::size_t avail = top > low ? static_cast<std::size_t>(top - low) : 0U;
+      bytes = avail > kReserve ? std::min(bytes, avail - kReserve) : 0U;
+    }
+    pthread_attr_destroy(&attr);
+  }
+  if (bytes == 0) {
+    return;
+  }
   // Writes every page of a stack block of `bytes` (the frame is released on return, but
   // the pages stay mapped and, with mlockall(MCL_FUTURE), resident).
   auto* p = static_cast<volatile unsigned char*>(alloca(bytes));

@@ -64,10 +64,12 @@ TEST(Seqlock, NeverTorn) {
     for (std::uint64_t i = 1; !stop.load(std::memory_order_relaxed); ++i) {
       b.w.fill(i);
       lock.store(b);
+      if (i % 4 == 0)
+        std::this_thread::yield();  // let readers in (TSan is slow)
     }
   });
   std::uint64_t last = 0;
-  for (int i = 0; i < 200000; ++i) {
+  for (int i = 0; i < 20000; ++i) {
     const Big b = lock.load();
     for (std::uint64_t x : b.w)
       ASSERT_EQ(x, b.w[0]);

@@ -187,6 +187,7 @@ class Controller {
   [[nodiscard]] const hal::Setpoints& last_setpoints() const noexcept { return sp_; }
   [[nodiscard]] const hal::Feedback& last_feedback() const noexcept { return fb_; }
   [[nodiscard]] std::int64_t tick() const noexcept { return tick_; }
+  // The IK step (IK-thread state: read it from the IK thread, or when no IK thread runs).
   [[nodiscard]] const IkStep& ik() const noexcept { return ik_; }
   [[nodiscard]] FaultReason last_fault() const noexcept { return last_fault_; }
 
@@ -225,6 +226,8 @@ class Controller {
   RingEventSink rt_events_;
   RingEventSink ik_events_;
   std::atomic<std::uint64_t> ik_skipped_{0};
+  std::atomic<std::uint64_t> ik_frames_{0};
+  std::atomic<std::uint64_t> ik_failures_{0};
   std::atomic<bool> rt_scheduling_{false};
   std::atomic<bool> simulated_{false};
 

@@ -31,13 +31,14 @@ class Seqlock {
   void store(const T& v) noexcept {
     std::array<std::uint64_t, kWords> buf{};
     std::memcpy(buf.data(), &v, sizeof(T));
-    const std::uint64_t s = seq_.load(std::memory_order_relaxed);
-    seq_.store(s + 1, std::memory_order_relaxed);  // odd: write in progress
-    std::atomic_thread_fence(std::memory_order_release);
+    // Odd: write in progress. The acquire half of the RMW keeps the data stores below it;
+    // release data stores make a reader that sees one of them also see the odd sequence
+    // (no fences: ThreadSanitizer does not model them; on x86 these are plain moves).
+    seq_.fetch_add(1, std::memory_order_acq_rel);
     for (std::size_t i = 0; i < kWords; ++i) {
-      words_[i].store(buf[i], std::memory_order_relaxed);
+      words_[i].store(buf[i], std::memory_order_release);
     }
-    seq_.store(s + 2, std::memory_order_release);
+    seq_.fetch_add(1, std::memory_order_release);
   }
 
   // One attempt; false if a write was in progress (out unchanged).
@@ -48,9 +49,9 @@ class Seqlock {
     }
     std::array<std::uint64_t, kWords> buf{};
     for (std::size_t i = 0; i < kWords; ++i) {
-      buf[i] = words_[i].load(std::memory_order_relaxed);
+      // Acquire loads keep the sequence re-check below them.
+      buf[i] = words_[i].load(std::memory_order_acquire);
     }
-    std::atomic_thread_fence(std::memory_order_acquire);
     if (seq_.load(std::memory_order_relaxed) != s0) {
       return false;
     }
