@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "c3/kin/cell.hpp"
+#include "c3/kin/mapping.hpp"
 #include "c3/rt/stop_profile.hpp"
 
 namespace c3::rt {
@@ -49,8 +50,7 @@ ControllerConfig default_controller_config() noexcept {
 }
 
 JointVec default_home_q() noexcept {
-  constexpr double kDeg = 3.14159265358979323846 / 180.0;
-  return {0.0, 6.0 * kDeg, -19.0 * kDeg, 0.0, 75.0 * kDeg, 0.0};
+  return kin::default_teleop_home();  // one start pose for kin's safe box and the RT core
 }
 
 const char* ControllerConfig::validate() const noexcept {

@@ -66,9 +66,9 @@ struct ControllerConfig {
 // supervisor's mounts taken from kin's cell model.
 ControllerConfig default_controller_config() noexcept;
 
-// A documented start pose for both arms (Epson q, rad): (0, 0, -15, 0, 105, 0) deg puts the
-// flange at (0.341, 0, 0.570) m in the base frame pointing along +z_B (down in the cell),
-// inside kin's default safe box, away from the wrist singularity (|sin q5| = 0.97).
+// The start pose for both arms (Epson q, rad): kin::default_teleop_home(), (0, 0, 0, 0, 90,
+// 0) deg: flange pointing along +z_B (down in the cell) at (0.350, 0, 0.635) m in the base
+// frame, inside kin's default safe box, 90 deg from the wrist singularity.
 JointVec default_home_q() noexcept;
 
 struct FaultRecord {
