@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "c3/kin/cell.hpp"
+#include "c3/kin/mapping.hpp"
 #include "c3/rt/stop_profile.hpp"
 
 namespace c3::rt {
@@ -22,6 +23,19 @@ Pose3 to_pose3(const kin::Pose& p) noexcept {
   return o;
 }
 
+// The interpolator's acceleration limit defaults to a fraction of the supervisor's caps,
+// so the plan is feasible and the supervisor does not clip it.
+InterpolatorConfig interp_config(const ControllerConfig& c) noexcept {
+  InterpolatorConfig i = c.interp;
+  const JointCaps caps = derive_caps(c.safety);
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    if (i.accel_limit[j] == 0.0) {
+      i.accel_limit[j] = i.accel_limit_fraction * caps.a_max[j];
+    }
+  }
+  return i;
+}
+
 }  // namespace
 
 ControllerConfig default_controller_config() noexcept {
@@ -36,8 +50,7 @@ ControllerConfig default_controller_config() noexcept {
 }
 
 JointVec default_home_q() noexcept {
-  constexpr double kDeg = 3.14159265358979323846 / 180.0;
-  return {0.0, 0.0, -15.0 * kDeg, 0.0, 105.0 * kDeg, 0.0};
+  return kin::default_teleop_home();  // one start pose for kin's safe box and the RT core
 }
 
 const char* ControllerConfig::validate() const noexcept {
@@ -92,7 +105,7 @@ Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept
         s.period_s = static_cast<double>(cfg.period_ns) * 1e-9;
         return s;
       }()),
-      interp_{ArmInterpolator(cfg.interp), ArmInterpolator(cfg.interp)},
+      interp_{ArmInterpolator(interp_config(cfg)), ArmInterpolator(interp_config(cfg))},
       ik_(cfg.ik, cfg.safety.model, cfg.interp.min_segment_s, cfg.interp.max_segment_s) {
   frame_interval_s_ = cfg.ik.nominal_segment_s;
   st_.timing.period_ns = cfg.period_ns;
@@ -326,7 +339,8 @@ void Controller::take_targets(std::int64_t now_ns) noexcept {
   }
 }
 
-void Controller::produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kArms>& want) noexcept {
+void Controller::produce_wants(std::int64_t now_ns,
+                               std::array<JointVec, cfg::kArms>& want) noexcept {
   if (state_ == State::kTeleop && segment_pending_) {
     segment_pending_ = false;
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
@@ -362,8 +376,8 @@ void Controller::produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kA
       case ArmMode::kStop: {
         bool rest = true;
         for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-          const StopJoint s = stop_step(StopJoint{c.q[j], c.qd[j], sup_.accel(a)[j]}, caps.a_stop[j],
-                                        caps.jerk_stop[j], dt_);
+          const StopJoint s = stop_step(StopJoint{c.q[j], c.qd[j], sup_.accel(a)[j]},
+                                        caps.a_stop[j], caps.jerk_stop[j], dt_);
           want[a][j] = s.q;
           rest = rest && s.v == 0.0;
         }
@@ -433,9 +447,9 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     }
     st_.rt_events_dropped = rt_events_.ring.dropped();
     st_.rt_telemetry_dropped = rt_tel_.dropped();
-    st_.ik_frames = ik_.frames();
+    st_.ik_frames = ik_frames_.load(std::memory_order_relaxed);
     st_.ik_frames_skipped = ik_skipped_.load(std::memory_order_relaxed);
-    st_.ik_failures = ik_.counters(0).ik_failures + ik_.counters(1).ik_failures;
+    st_.ik_failures = ik_failures_.load(std::memory_order_relaxed);
     st_.ik_events_dropped = ik_events_.ring.dropped();
     st_.ik_telemetry_dropped = ik_tel_.dropped();
     st_.targets_dropped = targets_.dropped();
@@ -468,7 +482,8 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
         continue;
       }
       for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-        const double e = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)] - sup_.cmd(a).q[j];
+        const double e =
+            fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)] - sup_.cmd(a).q[j];
         if (!(std::fabs(e) <= cfg_.following_error_max)) {
           feedback_error_ = true;
         }
@@ -483,10 +498,10 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
       engaged_ = engaged_ || (cfg_.arm_enabled[a] && last_target_.arm[a].valid);
     }
   }
-  const double stale_s = std::clamp(cfg_.stale_intervals * frame_interval_s_, cfg_.stale_min_s,
-                                    cfg_.stale_max_s);
-  const bool stale = state_ == State::kTeleop &&
-                     static_cast<double>(now_ns - last_target_ns_) * 1e-9 > stale_s;
+  const double stale_s =
+      std::clamp(cfg_.stale_intervals * frame_interval_s_, cfg_.stale_min_s, cfg_.stale_max_s);
+  const bool stale =
+      state_ == State::kTeleop && static_cast<double>(now_ns - last_target_ns_) * 1e-9 > stale_s;
   if (stale) {
     ++st_.stale_events;
     emit(now_ns, EventKind::kStale, kBothArms, static_cast<double>(now_ns - last_target_ns_) * 1e-9,
@@ -590,6 +605,10 @@ void Controller::ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
   IkTelemetry tel;
   ik_.process(frame, p, now_ns, t, tel, &ik_events_);
   tel.exec_ns = exec_ns;
+  // The IK step's own counters belong to the IK thread; the RT task's status reads these.
+  ik_frames_.store(ik_.frames(), std::memory_order_relaxed);
+  ik_failures_.store(ik_.counters(0).ik_failures + ik_.counters(1).ik_failures,
+                     std::memory_order_relaxed);
   (void)targets_.try_push(t);
   (void)ik_tel_.try_push(tel);
 }

@@ -64,11 +64,17 @@ const char* IkStepConfig::validate() const noexcept {
   if (!(min_confidence >= 0.0F && min_confidence <= 1.0F)) {
     return "ik.min_confidence: must be in [0, 1]";
   }
+  if (!(dls_weight >= 0.0 && dls_weight <= 1.0)) {
+    return "ik.dls_weight: must be in [0, 1]";
+  }
   if (!(end_velocity_gain >= 0.0 && end_velocity_gain <= 1.5)) {
     return "ik.end_velocity_gain: must be in [0, 1.5]";
   }
   if (!(nominal_segment_s > 0.0 && nominal_segment_s < 1.0)) {
     return "ik.nominal_segment_s: must be in (0, 1) s";
+  }
+  if (!(capture_tolerance_m >= 0.0 && capture_tolerance_m <= 0.1)) {
+    return "ik.capture_tolerance_m: must be in [0, 0.1] m";
   }
   if (!(catch_up_segment_s >= nominal_segment_s && catch_up_segment_s <= 10.0)) {
     return "ik.catch_up_segment_s: must be in [nominal_segment_s, 10] s";
@@ -181,8 +187,14 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       }
       // Clutch: the hand's pose now <-> the arm's commanded pose now.
       const JointVec q_ref = rt.q_cmd[a];
-      const kin::Pose tcp_ref = kin::fk_tcp(model_, q_ref);
-      if (mapper_[a].capture(in, tcp_ref) != kin::MapStatus::kOk) {
+      kin::Pose tcp_ref = kin::fk_tcp(model_, q_ref);
+      // An arm that came to rest just outside its safe box (a stop overshoots the last
+      // target) is re-engaged with its reference moved onto the box: a small, rate-
+      // limited approach instead of an arm that can never be engaged again.
+      const kin::Vec3 before = tcp_ref.t;
+      (void)cfg_.mapping.safe_box[a].clamp(tcp_ref.t);
+      if ((tcp_ref.t - before).norm() > cfg_.capture_tolerance_m ||
+          mapper_[a].capture(in, tcp_ref) != kin::MapStatus::kOk) {
         ++s.counters.map_failures;
         s.status = IkArmStatus::kMapFailed;
         s.confirm = 0;
@@ -192,6 +204,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       selector_[a].reset();
       selector_[a].seed(kin::branch_of(model_, q_ref));
       s.q_last = q_ref;
+      s.have_prev = false;
       s.engaged = true;
       s.failures = 0;
       ++s.counters.engaged;
@@ -247,11 +260,22 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
         if (sel.value().branch_changed) {
           ++s.counters.branch_changes;
         }
-        const auto d = dls_.solve(q_t, mt.twist);
-        if (d.ok()) {
-          for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-            qd_t[j] = cfg_.end_velocity_gain * d.value().qd[j];
+        // End velocity: the DLS joint velocity of the hand's twist, blended with the
+        // finite difference of consecutive targets (consistent with the positions by
+        // construction; the tracker's velocity is filtered and its angular rate noisy).
+        JointVec dls_qd{};
+        bool have_dls = false;
+        if (cfg_.dls_weight > 0.0) {
+          const auto d = dls_.solve(q_t, mt.twist);
+          if (d.ok()) {
+            dls_qd = d.value().qd;
+            have_dls = true;
           }
+        }
+        const double w = have_dls ? cfg_.dls_weight : 0.0;
+        for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+          const double fd = s.have_prev ? (q_t[j] - s.q_last[j]) / seg : 0.0;
+          qd_t[j] = cfg_.end_velocity_gain * (w * dls_qd[j] + (1.0 - w) * fd);
         }
       }
     }
@@ -269,6 +293,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       tel.status[a] = static_cast<std::uint8_t>(s.status);
       continue;
     }
+    s.have_prev = true;
     s.q_last = q_t;
     out.arm[a].valid = true;
     out.arm[a].q = q_t;

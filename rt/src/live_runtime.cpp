@@ -63,9 +63,9 @@ ExecStatus LiveRuntime::start() noexcept {
     return ExecStatus::kInvalidConfig;
   }
   stop_.store(false);
-  const ExecStatus is = spawn_thread(ik_thread_, &LiveRuntime::ik_main, this, cfg_.ik_priority,
-                                     cfg_.ik_cpu, cfg_.ik_stack_bytes, cfg_.rt.require_rt, "c3-ik",
-                                     report_.ik);
+  const ExecStatus is =
+      spawn_thread(ik_thread_, &LiveRuntime::ik_main, this, cfg_.ik_priority, cfg_.ik_cpu,
+                   cfg_.ik_stack_bytes, cfg_.rt.require_rt, "c3-ik", report_.ik);
   if (is != ExecStatus::kOk) {
     return is;
   }
@@ -78,6 +78,12 @@ ExecStatus LiveRuntime::start() noexcept {
   }
   report_.rt_scheduling = report_.rt.fifo && report_.rt.mlocked && report_.ik.fifo;
   ctl_.set_runtime_info(report_.rt_scheduling, false);
+  // Said at start, always (and kept in status().rt_scheduling): a fallback to normal
+  // scheduling must never go unnoticed.
+  std::fprintf(stderr, "%s\n%s\n", report_.rt.note.data(), report_.ik.note.data());
+  if (!report_.rt_scheduling) {
+    std::fprintf(stderr, "c3-rt: WARNING: real-time scheduling is NOT in effect\n");
+  }
   return ExecStatus::kOk;
 }
 

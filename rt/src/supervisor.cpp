@@ -76,12 +76,13 @@ void add_default_zones(SafetyConfig& cfg) noexcept {
   // (q1, q2) where the forearm reaches across the middle plane.
   (void)cfg.zones[0].push_back(make_zone(
       ZonePlane::kQ1Q2, {{60, 65}, {120, 65}, {130, -40}, {110, -120}, {70, -120}, {50, -40}}));
-  (void)cfg.zones[1].push_back(make_zone(
-      ZonePlane::kQ1Q2,
-      {{-60, 65}, {-120, 65}, {-130, -40}, {-110, -120}, {-70, -120}, {-50, -40}}));
+  (void)cfg.zones[1].push_back(
+      make_zone(ZonePlane::kQ1Q2,
+                {{-60, 65}, {-120, 65}, {-130, -40}, {-110, -120}, {-70, -120}, {-50, -40}}));
   // Both arms: upper arm swung far back with the forearm folded onto it (q2, q3).
   for (auto& z : cfg.zones) {
-    (void)z.push_back(make_zone(ZonePlane::kQ2Q3, {{-160, 170}, {-115, 170}, {-115, 225}, {-160, 225}}));
+    (void)z.push_back(
+        make_zone(ZonePlane::kQ2Q3, {{-160, 170}, {-115, 170}, {-115, 225}, {-160, 225}}));
   }
 }
 
@@ -89,11 +90,13 @@ const char* SafetyConfig::validate() const noexcept {
   if (!(period_s >= 1e-6 && period_s <= 0.01)) {
     return "safety.period_s: must be in [1e-6, 0.01] s";
   }
-  if (!(velocity_fraction > 0.0 && velocity_fraction <= 1.0)) {
-    return "safety.velocity_fraction: must be in (0, 1] (fraction of Table 4.1 speeds)";
-  }
-  if (!(accel_ramp_s >= 0.01 && accel_ramp_s <= 10.0)) {
-    return "safety.accel_ramp_s: must be in [0.01, 10] s";
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    if (!(velocity_fraction[j] > 0.0 && velocity_fraction[j] <= 1.0)) {
+      return "safety.velocity_fraction: every joint in (0, 1] (fraction of Table 4.1 speeds)";
+    }
+    if (!(accel_ramp_s[j] >= 0.01 && accel_ramp_s[j] <= 10.0)) {
+      return "safety.accel_ramp_s: every joint in [0.01, 10] s";
+    }
   }
   if (!(tcp_speed_max > 0.0 && tcp_speed_max <= 5.0)) {
     return "safety.tcp_speed_max: must be in (0, 5] m/s";
@@ -141,8 +144,8 @@ JointCaps derive_caps(const SafetyConfig& cfg) noexcept {
   JointCaps c;
   for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
     const double qd_max = cfg.model.limits.qd_max[j];
-    c.v_max[j] = cfg.velocity_fraction * qd_max;
-    c.a_max[j] = qd_max / cfg.accel_ramp_s;
+    c.v_max[j] = cfg.velocity_fraction[j] * qd_max;
+    c.a_max[j] = qd_max / cfg.accel_ramp_s[j];
     c.a_stop[j] = cfg.stop_decel_fraction * c.a_max[j];
     c.jerk_stop[j] = c.a_stop[j] / cfg.stop_jerk_time_s;
     c.q_min[j] = cfg.model.limits.q_min[j];
@@ -159,7 +162,8 @@ Supervisor::Supervisor(const SafetyConfig& cfg) noexcept : cfg_(cfg), caps_(deri
   }
 }
 
-void Supervisor::capsules(const LinkPoints& p, std::array<Capsule, kCapsuleCount>& out) const noexcept {
+void Supervisor::capsules(const LinkPoints& p,
+                          std::array<Capsule, kCapsuleCount>& out) const noexcept {
   const auto& r = cfg_.capsule_radius;
   out[kCapBaseColumn] = {p[kBase], p[kJ2Column], r[kCapBaseColumn]};
   out[kCapShoulder] = {p[kJ2Column], p[kShoulder], r[kCapShoulder]};
@@ -188,8 +192,11 @@ double Supervisor::arm_distance(const LinkPoints& a, const LinkPoints& b) const 
   double best = 1e9;
   for (std::size_t i = 0; i < kCapsuleCount; ++i) {
     for (std::size_t j = 0; j < kCapsuleCount; ++j) {
-      const double lower = norm(ma[i] - mb[j]) - ra[i] - rb[j];  // <= true distance
-      if (lower >= best) {
+      // |ma - mb| - ra - rb <= true distance: skip the pair when that lower bound cannot
+      // beat the best so far (compared squared, no square root).
+      const Vec3 dm = ma[i] - mb[j];
+      const double reach = best + ra[i] + rb[j];
+      if (reach > 0.0 && dot(dm, dm) >= reach * reach) {
         continue;
       }
       best = std::min(best, capsule_distance(ca[i], cb[j]));
@@ -203,7 +210,6 @@ FaultReason Supervisor::reset_arm(std::size_t arm, const JointVec& q, bool activ
   cmd_[arm].qd.fill(0.0);
   cmd_[arm].active = active;
   acc_[arm].fill(0.0);
-  last_flags_[arm] = 0;
   link_points(cfg_.model, cfg_.mount[arm], cfg_.tool_length, q, pts_[arm]);
   if (!active) {
     return FaultReason::kNone;
@@ -224,7 +230,8 @@ FaultReason Supervisor::check_static(const std::array<JointVec, cfg::kArms>& q) 
       }
     }
     for (const Zone& z : cfg_.zones[a]) {
-      const Point2 pt = z.plane == ZonePlane::kQ1Q2 ? Point2{q[a][0], q[a][1]} : Point2{q[a][1], q[a][2]};
+      const Point2 pt =
+          z.plane == ZonePlane::kQ1Q2 ? Point2{q[a][0], q[a][1]} : Point2{q[a][1], q[a][2]};
       if (point_in_polygon(z, pt)) {
         return FaultReason::kUnsafeStartState;
       }
@@ -263,7 +270,8 @@ void Supervisor::filter_joint_space(std::size_t arm, const JointVec& want, Joint
     //   q + 2 v dt + v^2 / (2 a) <= q_hi   ->   v <= a (-2 dt + sqrt(4 dt^2 + 2 room / a)).
     if (v > 0.0) {
       const double room = caps_.q_hi[j] - c.q[j];
-      const double vlim = room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
+      const double vlim =
+          room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
       if (v > vlim) {
         v = std::max(vlim, lo);
         flags |= kSupRange;
@@ -271,7 +279,8 @@ void Supervisor::filter_joint_space(std::size_t arm, const JointVec& want, Joint
       }
     } else if (v < 0.0) {
       const double room = c.q[j] - caps_.q_lo[j];
-      const double vlim = room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
+      const double vlim =
+          room > 0.0 ? a * (-2.0 * dt + std::sqrt(4.0 * dt * dt + 2.0 * room / a)) : 0.0;
       if (-v > vlim) {
         v = std::min(-vlim, hi);
         flags |= kSupRange;
@@ -305,7 +314,8 @@ double Supervisor::brake_time(std::size_t, const JointVec& v, bool soft) const n
   return t + cfg_.period_s;
 }
 
-bool Supervisor::zone_hit(std::size_t arm, const JointVec& q, const JointVec& v, bool soft) const noexcept {
+bool Supervisor::zone_hit(std::size_t arm, const JointVec& q, const JointVec& v,
+                          bool soft) const noexcept {
   if (cfg_.zones[arm].empty()) {
     return false;
   }
@@ -356,10 +366,14 @@ void Supervisor::note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, s
   while (f != 0U) {
     const std::uint32_t bit = f & (~f + 1U);
     f &= ~bit;
-    ++counters_.by_flag[arm][bit_index(bit)];
-    // Log the first tick of an episode only: the ring must not flood with one event per
-    // tick of a long clamp (the counters carry the totals).
-    if (events != nullptr && (last_flags_[arm] & bit) == 0U) {
+    const std::uint32_t b = bit_index(bit);
+    ++counters_.by_flag[arm][b];
+    // Log an episode once: an intervention that was already active within the last
+    // kEventQuietTicks ticks is counted, not logged again (tracker noise makes the
+    // acceleration clamp flicker; the counters carry the totals).
+    const bool new_episode = tick - last_active_[arm][b] > kEventQuietTicks;
+    last_active_[arm][b] = tick;
+    if (events != nullptr && new_episode) {
       Event e;
       e.tick = tick;
       e.t_ns = now_ns;
@@ -372,7 +386,6 @@ void Supervisor::note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, s
       events->emit(e);
     }
   }
-  last_flags_[arm] = flags;
 }
 
 SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
@@ -462,10 +475,14 @@ SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
   }
   res.min_distance = d;
 
-  // Soft predictions with the Stopping profile: ask for a controlled stop in time.
+  // Soft predictions with the Stopping profile: ask for a controlled stop in time. They
+  // fire when motion carries an arm into its margin band (not while it rests in it or
+  // moves out of it), so an arm stopped near a limit can be driven away again; inside
+  // the band the hard checks above still hold the line.
   const double t_soft = std::max(brake_time(0, v[0], true), brake_time(1, v[1], true));
   const bool any_active = cmd_[0].active || cmd_[1].active;
-  if (any_active && d < cfg_.min_distance + cfg_.distance_soft_margin + (vpt[0] + vpt[1]) * t_soft) {
+  if (any_active && d < last_distance_ &&
+      d < cfg_.min_distance + cfg_.distance_soft_margin + (vpt[0] + vpt[1]) * t_soft) {
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
       if (cmd_[a].active) {
         fl[a] |= kSupPredictDistance;
@@ -473,15 +490,18 @@ SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
     }
     res.stop_request = true;
   }
+  last_distance_ = d;
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
     if (!cmd_[a].active) {
       continue;
     }
-    if (zone_hit(a, qn[a], v[a], true)) {
+    const JointVec zero{};
+    if (zone_hit(a, qn[a], v[a], true) && !zone_hit(a, cmd_[a].q, zero, true)) {
       fl[a] |= kSupPredictZone;
       res.stop_request = true;
     }
-    if (box_hit(pn[a], vpt[a] * brake_time(a, v[a], true), cfg_.box_soft_margin)) {
+    if (box_hit(pn[a], vpt[a] * brake_time(a, v[a], true), cfg_.box_soft_margin) &&
+        !box_hit(pts_[a], 0.0, cfg_.box_soft_margin)) {
       fl[a] |= kSupPredictBox;
       res.stop_request = true;
     }

@@ -7,14 +7,44 @@ c3_add_gtest(test_rt_unit
           buses_test.cpp
   LIBS c3::rt)
 c3_add_gtest(test_rt_controller SOURCES controller_test.cpp LIBS c3::rt)
-c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3::rt TIMEOUT 1200)
+# The adversarial run links an optimised (-O2) build of the RT, kin, hal and comms sources,
+# still with the preset's sanitizers, so that >= 1e6 ticks stay fast in the Debug presets.
+set(_c3_opt_sources "")
+foreach(lib c3_rt c3_kin c3_hal c3_comms)
+  get_target_property(_src ${lib} SOURCES)
+  get_target_property(_dir ${lib} SOURCE_DIR)
+  foreach(f IN LISTS _src)
+    list(APPEND _c3_opt_sources ${_dir}/${f})
+  endforeach()
+endforeach()
+add_library(c3_rt_opt STATIC ${_c3_opt_sources})
+target_include_directories(c3_rt_opt PUBLIC ${PROJECT_SOURCE_DIR}/rt/include ${PROJECT_SOURCE_DIR}/kin/include
+                                            ${PROJECT_SOURCE_DIR}/hal/include ${PROJECT_SOURCE_DIR}/comms/include)
+target_link_libraries(c3_rt_opt PUBLIC c3::core Eigen3::Eigen Threads::Threads)
+target_compile_options(c3_rt_opt PRIVATE ${C3_WARNINGS} -Werror ${C3_RT_FLAGS} -O2)
+c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3_rt_opt TIMEOUT 1200)
+target_compile_options(test_rt_adversarial PRIVATE -O2)
 c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")
 c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 
 # The buses and the event sink are polymorphic classes compiled without RTTI (RT flags);
 # UBSan's vptr check in the test code would need their typeinfo.
 if(C3_SANITIZE MATCHES "undefined")
-  foreach(t test_rt_unit test_rt_controller test_rt_adversarial test_rt_handoff)
+  foreach(t test_rt_unit test_rt_controller test_rt_adversarial test_rt_handoff bench_rt)
+    if(NOT TARGET ${t})
+      continue()
+    endif()
     target_compile_options(${t} PRIVATE -fno-sanitize=vptr)
   endforeach()
+endif()
+
+# The real Leap recordings through the whole chain (needs ../shared/data/leap; skips without).
+find_package(nlohmann_json CONFIG REQUIRED)
+c3_add_gtest(test_rt_recordings SOURCES recordings_test.cpp LIBS c3_rt_opt nlohmann_json::nlohmann_json
+             LABELS "integration")
+target_compile_options(test_rt_recordings PRIVATE -O2)
+target_compile_definitions(test_rt_recordings PRIVATE
+  C3_LEAP_DATA_DIR_1="${PROJECT_SOURCE_DIR}/../shared/data/leap" C3_LEAP_DATA_DIR_2="/work/shared/data/leap")
+if(C3_SANITIZE MATCHES "undefined")
+  target_compile_options(test_rt_recordings PRIVATE -fno-sanitize=vptr)
 endif()

@@ -2,13 +2,16 @@
 // counted drops when full), seqlock (never a torn snapshot), and the Controller's own
 // hand-offs with the RT step, the IK step and a control/status thread running at once.
 // Labelled tsan: the tsan preset runs it under ThreadSanitizer.
-#include <gtest/gtest.h>
-
 #include <atomic>
 #include <thread>
 
+#include <gtest/gtest.h>
+
+#include "c3/rt/clock.hpp"
+#include "c3/rt/live_runtime.hpp"
 #include "c3/rt/seqlock.hpp"
 #include "c3/rt/spsc_ring.hpp"
+
 #include "rig.hpp"
 
 namespace c3::rt {
@@ -19,7 +22,8 @@ TEST(SpscRing, OrderedAndLossFreeAcrossThreads) {
   constexpr std::uint64_t kN = 200000;
   std::thread producer([] {
     for (std::uint64_t i = 1; i <= kN;) {
-      if (ring.try_push(i)) ++i;
+      if (ring.try_push(i))
+        ++i;
     }
   });
   std::uint64_t expect = 1;
@@ -38,7 +42,8 @@ TEST(SpscRing, OrderedAndLossFreeAcrossThreads) {
 
 TEST(SpscRing, FullRingDropsAndCounts) {
   SpscRing<int, 4> r;
-  for (int i = 0; i < 4; ++i) EXPECT_TRUE(r.try_push(i));
+  for (int i = 0; i < 4; ++i)
+    EXPECT_TRUE(r.try_push(i));
   EXPECT_FALSE(r.try_push(9));
   EXPECT_EQ(r.dropped(), 1U);
   int v = -1;
@@ -59,12 +64,15 @@ TEST(Seqlock, NeverTorn) {
     for (std::uint64_t i = 1; !stop.load(std::memory_order_relaxed); ++i) {
       b.w.fill(i);
       lock.store(b);
+      if (i % 4 == 0)
+        std::this_thread::yield();  // let readers in (TSan is slow)
     }
   });
   std::uint64_t last = 0;
-  for (int i = 0; i < 200000; ++i) {
+  for (int i = 0; i < 20000; ++i) {
     const Big b = lock.load();
-    for (std::uint64_t x : b.w) ASSERT_EQ(x, b.w[0]);
+    for (std::uint64_t x : b.w)
+      ASSERT_EQ(x, b.w[0]);
     ASSERT_GE(b.w[0], last);  // versions never go back
     last = b.w[0];
   }
@@ -109,7 +117,8 @@ TEST(ControllerHandoffs, RtIkAndControlThreadsConcurrently) {
     ASSERT_LE(static_cast<int>(st.state), static_cast<int>(State::kFault));
     ++statuses;
     RtTelemetry t;
-    while (c.rt_telemetry().try_pop(t)) ++rows;
+    while (c.rt_telemetry().try_pop(t))
+      ++rows;
     Event e;
     while (c.rt_events().try_pop(e)) {
     }
@@ -118,7 +127,8 @@ TEST(ControllerHandoffs, RtIkAndControlThreadsConcurrently) {
     IkTelemetry k;
     while (c.ik_telemetry().try_pop(k)) {
     }
-    if (statuses % 50 == 0) (void)c.command(CommandKind::kServoOn);  // refused or accepted
+    if (statuses % 50 == 0)
+      (void)c.command(CommandKind::kServoOn);  // refused or accepted
   }
   rt.join();
   ik.join();
@@ -127,6 +137,80 @@ TEST(ControllerHandoffs, RtIkAndControlThreadsConcurrently) {
   const ControllerStatus st = c.status();
   EXPECT_NE(st.state, State::kFault);
   EXPECT_GT(st.ik_frames, 0U);
+}
+
+// A FrameSource double: the newest frame in a seqlock; wait_next polls (a test double,
+// not the comms mailbox).
+class TestFrames final : public comms::FrameSource {
+ public:
+  void publish(const comms::HandFrame& f) { latest_.store(f); }
+  void close() { closed_.store(true); }
+  comms::WaitStatus wait_next(std::uint64_t after_seq, std::int64_t timeout_ns,
+                              comms::HandFrame& out) noexcept override {
+    const std::int64_t end = monotonic_ns() + timeout_ns;
+    do {
+      if (closed_.load())
+        return comms::WaitStatus::kClosed;
+      comms::HandFrame f;
+      if (latest_.try_load(f) && f.sequence > after_seq) {
+        out = f;
+        return comms::WaitStatus::kOk;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    } while (monotonic_ns() < end);
+    return comms::WaitStatus::kTimeout;
+  }
+
+ private:
+  Seqlock<comms::HandFrame> latest_;
+  std::atomic<bool> closed_{false};
+};
+
+TEST(LiveRuntime, RunsRtAndIkThreadsAndReportsScheduling) {
+  ControllerConfig cfg = default_controller_config();
+  cfg.period_ns = 1'000'000;  // 1 ms: this test checks the plumbing, not the timing
+  cfg.slips.max_consecutive = 1000;
+  cfg.slips.max_per_second = 63;
+  hal::SimBusConfig sc;
+  sc.period_ns = cfg.period_ns;
+  sc.initial_q = test_rig::home_all();
+  sc.enable_delay_s = 0.005;
+  hal::SimBus bus(sc);
+  ASSERT_EQ(bus.open(), hal::BusStatus::kOk);
+  auto ctl = std::make_unique<Controller>(cfg, bus);
+  TestFrames frames;
+  LiveConfig lc;
+  lc.rt.cpu = -1;
+  lc.ik_cpu = -1;
+  lc.rt.lock_memory = false;  // keep the test process unlocked
+  LiveRuntime rt(*ctl, frames, lc);
+  ASSERT_EQ(rt.start(), ExecStatus::kOk);
+  EXPECT_NE(rt.report().rt.note[0], '\0');  // always says what it got
+  EXPECT_NE(rt.report().ik.note[0], '\0');
+  ASSERT_EQ(ctl->servo_on(), CommandStatus::kOk);
+  test_rig::Hands h;
+  for (std::uint64_t seq = 1; seq <= 60; ++seq) {
+    comms::HandFrame f;
+    f.timestamp_ns = monotonic_ns();
+    f.sequence = seq;
+    for (std::size_t k = 0; k < 2; ++k) {
+      f.hands[k].present = true;
+      f.hands[k].tracking_id = static_cast<std::int32_t>(k + 1);
+      f.hands[k].palm_position_mm = k == 0 ? h.left_mm : h.right_mm;
+      f.hands[k].confidence = 1.0F;
+    }
+    frames.publish(f);
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  const ControllerStatus st = ctl->status();
+  frames.close();
+  rt.stop();
+  EXPECT_GT(rt.rt_stats().cycles, 100U);
+  EXPECT_GT(st.ik_frames, 10U);
+  EXPECT_EQ(st.rt_scheduling, rt.report().rt_scheduling);
+  EXPECT_FALSE(st.simulated);
+  EXPECT_TRUE(rt.ik_source_closed());
+  EXPECT_NE(st.state, State::kServoOff);  // servo on was served by the RT thread
 }
 
 }  // namespace

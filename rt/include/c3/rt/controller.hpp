@@ -38,8 +38,8 @@
 namespace c3::rt {
 
 struct SlipBudget {
-  int max_consecutive = 3;   // this many slipped cycles in a row -> Fault
-  int max_per_second = 20;   // more slipped cycles than this within one second -> Fault
+  int max_consecutive = 3;  // this many slipped cycles in a row -> Fault
+  int max_per_second = 20;  // more slipped cycles than this within one second -> Fault
 };
 
 struct ControllerConfig {
@@ -54,10 +54,10 @@ struct ControllerConfig {
   double stale_min_s = 0.020;
   double stale_max_s = 0.100;
   SlipBudget slips{};
-  double power_timeout_s = 3.0;        // servo on/off must complete within this
-  double feedback_timeout_s = 0.020;   // powered and no new feedback sample for this long
-  double following_error_max = 0.25;   // rad, |q_act - q_cmd| while powered
-  std::int32_t status_every_ticks = 10;  // status snapshot refresh (1 ms at 10 kHz)
+  double power_timeout_s = 3.0;             // servo on/off must complete within this
+  double feedback_timeout_s = 0.020;        // powered and no new feedback sample for this long
+  double following_error_max = 0.25;        // rad, |q_act - q_cmd| while powered
+  std::int32_t status_every_ticks = 10;     // status snapshot refresh (1 ms at 10 kHz)
   std::uint32_t telemetry_every_ticks = 1;  // RT telemetry row decimation in the ring
   [[nodiscard]] const char* validate() const noexcept;
 };
@@ -66,9 +66,9 @@ struct ControllerConfig {
 // supervisor's mounts taken from kin's cell model.
 ControllerConfig default_controller_config() noexcept;
 
-// A documented start pose for both arms (Epson q, rad): (0, 0, -15, 0, 105, 0) deg puts the
-// flange at (0.341, 0, 0.570) m in the base frame pointing along +z_B (down in the cell),
-// inside kin's default safe box, away from the wrist singularity (|sin q5| = 0.97).
+// The start pose for both arms (Epson q, rad): kin::default_teleop_home(), (0, 0, 0, 0, 90,
+// 0) deg: flange pointing along +z_B (down in the cell) at (0.350, 0, 0.635) m in the base
+// frame, inside kin's default safe box, 90 deg from the wrist singularity.
 JointVec default_home_q() noexcept;
 
 struct FaultRecord {
@@ -155,7 +155,14 @@ class Controller {
   // Processes one frame; pushes a JointTarget (counts a drop when the queue is full).
   void ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
                   std::int64_t exec_ns = 0) noexcept;
-  void ik_note_skipped(std::uint64_t n) noexcept { ik_skipped_.fetch_add(n, std::memory_order_relaxed); }
+  void ik_note_skipped(std::uint64_t n) noexcept {
+    ik_skipped_.fetch_add(n, std::memory_order_relaxed);
+  }
+  // IK-task side: hands over a JointTarget computed elsewhere (tests, another solver).
+  // Same single producer as ik_process(). False (and a counted drop) when the queue is full.
+  bool submit_target(const JointTarget& t) noexcept { return targets_.try_push(t); }
+  // What the RT task last published (state, epoch, commanded q); any thread.
+  [[nodiscard]] RtPublished published() const noexcept { return published_.load(); }
 
   // --- Control API (any non-RT thread) ------------------------------------------------
   CommandStatus servo_on() noexcept { return command(CommandKind::kServoOn); }
@@ -180,6 +187,7 @@ class Controller {
   [[nodiscard]] const hal::Setpoints& last_setpoints() const noexcept { return sp_; }
   [[nodiscard]] const hal::Feedback& last_feedback() const noexcept { return fb_; }
   [[nodiscard]] std::int64_t tick() const noexcept { return tick_; }
+  // The IK step (IK-thread state: read it from the IK thread, or when no IK thread runs).
   [[nodiscard]] const IkStep& ik() const noexcept { return ik_; }
   [[nodiscard]] FaultReason last_fault() const noexcept { return last_fault_; }
 
@@ -218,6 +226,8 @@ class Controller {
   RingEventSink rt_events_;
   RingEventSink ik_events_;
   std::atomic<std::uint64_t> ik_skipped_{0};
+  std::atomic<std::uint64_t> ik_frames_{0};
+  std::atomic<std::uint64_t> ik_failures_{0};
   std::atomic<bool> rt_scheduling_{false};
   std::atomic<bool> simulated_{false};
 

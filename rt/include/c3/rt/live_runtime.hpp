@@ -3,13 +3,15 @@
 // RT task, same CPU by default) that waits on a FrameSource and calls
 // Controller::ik_process() for each new frame, counting the frames it had to skip.
 //
-// start() is NOT RT-safe (threads, mlockall); it reports what scheduling it obtained and
-// tells the controller (status().rt_scheduling) so a fallback is never silent.
+// start() is NOT RT-safe (threads, mlockall); it prints what scheduling it obtained to
+// stderr, keeps it in report() and tells the controller (status().rt_scheduling), so a
+// fallback to normal scheduling is never silent.
 #pragma once
+
+#include <pthread.h>
 
 #include <atomic>
 #include <cstdint>
-#include <pthread.h>
 
 #include "c3/comms/frame_source.hpp"
 #include "c3/rt/controller.hpp"

@@ -16,7 +16,8 @@
 //  8. inter-arm distance over capsules (6 per arm, tool included) >= min_distance plus
 //     the relative link speed times the braking time; else both arms brake (hard)
 //  Soft predictions (6-8 with the Stopping profile's deceleration, jerk ramp and
-//  margins) ask the state machine for a controlled stop before a hard brake is needed.
+//  margins) ask the state machine for a controlled stop before a hard brake is needed;
+//  they fire when motion carries an arm into a margin band, not while it rests there.
 //  A braked state that still violates 6-8, or an unsafe state at servo-on, is an
 //  inconsistency: Fault.
 // By construction every commanded tick satisfies |qd| <= v_cap, |qdd| <= a_cap and the
@@ -64,9 +65,11 @@ struct SafetyConfig {
   // Joint limits: range margin inside the Epson range; velocity = fraction x Table 4.1;
   // acceleration cap per joint (Table 4.1 speed reached in accel_ramp_s).
   JointVec range_margin{0.035, 0.035, 0.035, 0.035, 0.035, 0.035};  // 2 deg
-  double velocity_fraction = 0.5;
-  double accel_ramp_s = 0.1;  // a_cap = qd_max(Table 4.1) / accel_ramp_s
-  double tcp_speed_max = 1.5;  // m/s, tool tip
+  // Per joint: J1-J3 move the arm's mass, J4-J6 only the wrist and tool (and carry the
+  // tracker's orientation noise), so the wrist gets more of its catalogue speed.
+  JointVec velocity_fraction{0.7, 0.7, 0.7, 1.0, 1.0, 1.0};
+  JointVec accel_ramp_s{0.1, 0.1, 0.1, 0.05, 0.05, 0.05};  // a_cap = qd_max / accel_ramp_s
+  double tcp_speed_max = 2.0;                              // m/s, tool tip
 
   // Stopping profile (state Stopping): fraction of the acceleration cap, jerk.
   double stop_decel_fraction = 0.6;
@@ -78,7 +81,7 @@ struct SafetyConfig {
 
   // Capsule radii (m) per CapsuleIndex: Epson C3 envelope (assumption, docs/safety.md).
   std::array<double, kCapsuleCount> capsule_radius{0.090, 0.080, 0.065, 0.055, 0.045, 0.030};
-  double min_distance = 0.040;       // m, hard: never less between the two arms' surfaces
+  double min_distance = 0.040;          // m, hard: never less between the two arms' surfaces
   double distance_soft_margin = 0.050;  // m, extra for the soft prediction
 
   // Cell box (cell frame) the moving link points must stay in.
@@ -111,13 +114,13 @@ JointCaps derive_caps(const SafetyConfig& cfg) noexcept;
 enum class FaultReason : std::uint8_t {
   kNone = 0,
   kNonFiniteTarget,
-  kUnsafeStartState,  // commanded state at servo-on outside range/zone/distance
+  kUnsafeStartState,   // commanded state at servo-on outside range/zone/distance
   kBrakeInsufficient,  // a braked state still violates a hard limit (should never happen)
   kEstop,
   kDriveFault,
   kBusError,
   kSlipBudget,
-  kFeedbackError,  // following error / frozen feedback detected by the RT step
+  kFeedbackError,   // following error / frozen feedback detected by the RT step
   kCommandedFault,  // control API asked for it (test, operator)
 };
 const char* to_string(FaultReason r) noexcept;
@@ -139,8 +142,8 @@ enum SupervisorFlag : std::uint32_t {
 };
 
 struct SupervisorResult {
-  std::uint32_t flags = 0;         // SupervisorFlag bits, both arms
-  bool stop_request = false;       // controlled stop wanted (soft prediction or hard brake)
+  std::uint32_t flags = 0;    // SupervisorFlag bits, both arms
+  bool stop_request = false;  // controlled stop wanted (soft prediction or hard brake)
   FaultReason fault = FaultReason::kNone;
   double min_distance = 0.0;       // m, between the two arms' capsules this tick
   double tcp_speed[cfg::kArms]{};  // m/s
@@ -202,7 +205,8 @@ class Supervisor {
   void filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,
                           std::uint32_t& flags, std::uint32_t& jmask) const noexcept;
   void brake_step(std::size_t arm, JointVec& v_out) const noexcept;
-  [[nodiscard]] bool zone_hit(std::size_t arm, const JointVec& q, const JointVec& v, bool soft) const noexcept;
+  [[nodiscard]] bool zone_hit(std::size_t arm, const JointVec& q, const JointVec& v,
+                              bool soft) const noexcept;
   [[nodiscard]] bool box_hit(const LinkPoints& p, double travel, double margin) const noexcept;
   [[nodiscard]] double brake_time(std::size_t arm, const JointVec& v, bool soft) const noexcept;
   void note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, std::uint32_t flags,
@@ -213,7 +217,13 @@ class Supervisor {
   std::array<ArmCmd, cfg::kArms> cmd_{};
   std::array<JointVec, cfg::kArms> acc_{};
   std::array<LinkPoints, cfg::kArms> pts_{};
-  std::array<std::uint32_t, cfg::kArms> last_flags_{};
+  static constexpr std::int64_t kEventQuietTicks = 1000;
+  std::array<std::array<std::int64_t, 11>, cfg::kArms> last_active_{
+      {{-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
+        -1'000'000, -1'000'000, -1'000'000, -1'000'000},
+       {-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
+        -1'000'000, -1'000'000, -1'000'000, -1'000'000}}};
+  double last_distance_ = 1e9;
   SupervisorCounters counters_{};
 };
 
