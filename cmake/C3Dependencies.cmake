@@ -11,3 +11,8 @@ endif()
 if(C3_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()
+
+# Host-side libraries of the controller programs (config, CLI, JSON): never on the RT path.
+find_package(tomlplusplus 3 REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED CONFIG)

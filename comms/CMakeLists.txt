@@ -15,7 +15,7 @@ c3_rt_target(c3_comms)
 # sources and their spec strings). Exceptions allowed inside (nlohmann-json, Boost.Beast);
 # never linked into an RT path. Debian packages: nlohmann-json3-dev, libboost-dev,
 # libsodium-dev, zlib1g-dev.
-find_package(nlohmann_json 3.10 REQUIRED GLOBAL)
+# nlohmann_json: found in cmake/C3Dependencies.cmake
 find_package(Boost 1.74 REQUIRED GLOBAL)
 find_package(ZLIB REQUIRED GLOBAL)
 find_package(PkgConfig REQUIRED)

@@ -1,7 +1,5 @@
 # c3_app: host-side building blocks of the controller programs (not RT): the TOML config
 # schema and the control channel. Exceptions allowed; never linked into RT code paths.
-find_package(tomlplusplus REQUIRED)
-find_package(nlohmann_json REQUIRED)
 add_library(c3_app STATIC
   src/config_schema.cpp
   src/control_channel.cpp

@@ -96,3 +96,21 @@ TEST(Metrics, WrapPi) {
 }
 
 }  // namespace
+
+namespace {
+TEST(Metrics, LatencyIgnoresALaterRevisit) {
+  // The commanded x passes 3 mm beside the target at t = 0.05 s, moves away, and comes back
+  // exactly onto it at t = 0.25 s: the latency is the first pass, not the revisit.
+  using namespace c3::app::metrics;
+  Uniform<Vec3> cmd;
+  cmd.dt = 1e-3;
+  for (int i = 0; i < 400; ++i) {
+    const double t = i * cmd.dt;
+    const double x = 0.1 * std::sin(2.0 * std::numbers::pi * t / 0.2);  // period 0.2 s
+    cmd.v.push_back({x, 0.003 * (t < 0.15 ? 1.0 : 0.0), 0.0});
+  }
+  const auto lat = latency_s({0.0}, {Vec3{0.0, 0.0, 0.0}}, cmd, {});
+  ASSERT_EQ(lat.size(), 1U);
+  EXPECT_LT(lat[0], 0.01);
+}
+}  // namespace

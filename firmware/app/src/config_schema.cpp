@@ -98,9 +98,11 @@ ConfigSchema& ConfigSchema::number(std::string key, double* field, std::string u
   return add({std::move(key), "float", std::move(unit), std::move(doc), apply, current});
 }
 
-ConfigSchema& ConfigSchema::integer(std::string key, std::int64_t* field, std::string unit,
-                                    std::string doc, std::int64_t min, std::int64_t max) {
-  auto apply = [field, min, max](const toml::node& n) -> std::optional<std::string> {
+ConfigSchema& ConfigSchema::integer_with(std::string key, std::string unit, std::string doc,
+                                         std::int64_t min, std::int64_t max,
+                                         std::function<void(std::int64_t)> set,
+                                         std::function<std::int64_t()> get) {
+  auto apply = [set, min, max](const toml::node& n) -> std::optional<std::string> {
     auto v = n.value_exact<std::int64_t>();
     if (!v) {
       return "expected an integer";
@@ -109,28 +111,10 @@ ConfigSchema& ConfigSchema::integer(std::string key, std::int64_t* field, std::s
       return "value " + std::to_string(*v) + " outside [" + std::to_string(min) + ", " +
              std::to_string(max) + "]";
     }
-    *field = *v;
+    set(*v);
     return std::nullopt;
   };
-  auto current = [field] { return std::to_string(*field); };
-  return add({std::move(key), "integer", std::move(unit), std::move(doc), apply, current});
-}
-
-ConfigSchema& ConfigSchema::integer(std::string key, int* field, std::string unit, std::string doc,
-                                    int min, int max) {
-  auto apply = [field, min, max](const toml::node& n) -> std::optional<std::string> {
-    auto v = n.value_exact<std::int64_t>();
-    if (!v) {
-      return "expected an integer";
-    }
-    if (*v < min || *v > max) {
-      return "value " + std::to_string(*v) + " outside [" + std::to_string(min) + ", " +
-             std::to_string(max) + "]";
-    }
-    *field = static_cast<int>(*v);
-    return std::nullopt;
-  };
-  auto current = [field] { return std::to_string(*field); };
+  auto current = [get] { return std::to_string(get()); };
   return add({std::move(key), "integer", std::move(unit), std::move(doc), apply, current});
 }
 
@@ -158,6 +142,34 @@ ConfigSchema& ConfigSchema::text(std::string key, std::string* field, std::strin
   };
   auto current = [field] { return quote(*field); };
   return add({std::move(key), "string", "", std::move(doc), apply, current});
+}
+
+ConfigSchema& ConfigSchema::texts(std::string key, std::vector<std::string>* field,
+                                  std::string doc) {
+  auto apply = [field](const toml::node& node) -> std::optional<std::string> {
+    const toml::array* arr = node.as_array();
+    if (arr == nullptr) {
+      return "expected an array of strings";
+    }
+    std::vector<std::string> tmp;
+    for (std::size_t i = 0; i < arr->size(); ++i) {
+      auto v = arr->get(i)->value_exact<std::string>();
+      if (!v) {
+        return "element " + std::to_string(i) + " is not a string";
+      }
+      tmp.push_back(*v);
+    }
+    *field = std::move(tmp);
+    return std::nullopt;
+  };
+  auto current = [field] {
+    std::string s = "[";
+    for (std::size_t i = 0; i < field->size(); ++i) {
+      s += (i ? ", " : "") + quote((*field)[i]);
+    }
+    return s + "]";
+  };
+  return add({std::move(key), "string[]", "", std::move(doc), apply, current});
 }
 
 ConfigSchema& ConfigSchema::numbers(std::string key, double* field, std::size_t n, std::string unit,

@@ -63,22 +63,37 @@ std::vector<double> latency_s(const std::vector<double>& frame_t, const std::vec
       ++i0;
     }
     const std::size_t i1 = std::min(commanded.v.size() - 1, i0 + horizon);
+    // Walk forward until the commanded position is within tolerance, or until it has
+    // passed its closest approach: the distance has risen clearly above the smallest seen
+    // (a smoother path passes by the desired point and moves on). A later revisit of the
+    // same point (periodic motion) is another pass, not this frame's.
     std::size_t best = i0;
     double best_d = std::numeric_limits<double>::infinity();
-    bool reached = false;
+    std::size_t last = i1;
     for (std::size_t i = i0; i <= i1; ++i) {
       const double d = dist(commanded.v[i], desired[k]);
       if (d <= opt.tolerance_m) {
         best = i;
-        reached = true;
+        best_d = d;
+        last = i;
         break;
       }
       if (d < best_d) {
         best_d = d;
         best = i;
+      } else if (d > best_d + std::max(2.0 * opt.tolerance_m, 0.5 * best_d)) {
+        last = i;
+        break;
       }
     }
-    (void)reached;
+    // The earliest tick of that pass that is as close as the closest (within 5 %): a
+    // flat approach counts from when it got there.
+    for (std::size_t i = i0; i <= std::min(best, last); ++i) {
+      if (dist(commanded.v[i], desired[k]) <= best_d * 1.05 + 1e-9) {
+        best = i;
+        break;
+      }
+    }
     const double t_hit = commanded.t0 + static_cast<double>(best) * commanded.dt;
     out.push_back(std::max(0.0, t_hit - frame_t[k]));
   }

@@ -8,12 +8,14 @@
 // Host code (not RT): allocates, uses toml++ with exceptions. Used at start-up only.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 #include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -42,15 +44,18 @@ class ConfigSchema {
   // unit (e.g. deg -> rad: scale = pi/180); [min, max] applies to the TOML value.
   ConfigSchema& number(std::string key, double* field, std::string unit, std::string doc,
                        double scale = 1.0, double min = -kInf, double max = kInf);
-  // An integer field (int or int64_t), range-checked.
-  ConfigSchema& integer(std::string key, std::int64_t* field, std::string unit, std::string doc,
+  // An integer field of any integral type, range-checked against [min, max] and the type.
+  template <class I>
+  ConfigSchema& integer(std::string key, I* field, std::string unit, std::string doc,
                         std::int64_t min = std::numeric_limits<std::int64_t>::min(),
                         std::int64_t max = std::numeric_limits<std::int64_t>::max());
-  ConfigSchema& integer(std::string key, int* field, std::string unit, std::string doc,
-                        int min = std::numeric_limits<int>::min(),
-                        int max = std::numeric_limits<int>::max());
+  // An integer given through accessors (e.g. a key in us for a field in ns).
+  ConfigSchema& integer_with(std::string key, std::string unit, std::string doc, std::int64_t min,
+                             std::int64_t max, std::function<void(std::int64_t)> set,
+                             std::function<std::int64_t()> get);
   ConfigSchema& boolean(std::string key, bool* field, std::string doc);
   ConfigSchema& text(std::string key, std::string* field, std::string doc);
+  ConfigSchema& texts(std::string key, std::vector<std::string>* field, std::string doc);
   // A fixed-length array of numbers (field[0..n)), each scaled and range-checked.
   ConfigSchema& numbers(std::string key, double* field, std::size_t n, std::string unit,
                         std::string doc, double scale = 1.0, double min = -kInf, double max = kInf);
@@ -104,6 +109,26 @@ class ConfigSchema {
   std::vector<Entry> entries_;
   std::vector<Validator> validators_;
 };
+
+template <class I>
+ConfigSchema& ConfigSchema::integer(std::string key, I* field, std::string unit, std::string doc,
+                                    std::int64_t min, std::int64_t max) {
+  static_assert(std::is_integral_v<I> && !std::is_same_v<I, bool>);
+  // Clip the accepted range to what I can hold.
+  if constexpr (std::is_signed_v<I>) {
+    min = std::max<std::int64_t>(min, static_cast<std::int64_t>(std::numeric_limits<I>::min()));
+  } else {
+    min = std::max<std::int64_t>(min, 0);
+  }
+  if constexpr (sizeof(I) < sizeof(std::int64_t) ||
+                (std::is_signed_v<I> && sizeof(I) == sizeof(std::int64_t))) {
+    max = std::min<std::int64_t>(max, static_cast<std::int64_t>(std::numeric_limits<I>::max()));
+  }
+  return integer_with(
+      std::move(key), std::move(unit), std::move(doc), min, max,
+      [field](std::int64_t v) { *field = static_cast<I>(v); },
+      [field] { return static_cast<std::int64_t>(*field); });
+}
 
 template <class E>
 ConfigSchema& ConfigSchema::choice(std::string key, E* field,

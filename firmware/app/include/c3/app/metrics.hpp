@@ -41,7 +41,8 @@ struct LatencyOptions {
 
 // Seed Fig. 5.1: for each frame k (time frame_t[k], desired position desired[k]), the time
 // from the frame until the commanded position first comes within tolerance of desired[k],
-// or, if it never does within the window, until its closest approach.
+// or, if it does not, until its closest approach on the pass that follows the frame (the
+// first local minimum of the distance; a later revisit of the point does not count).
 std::vector<double> latency_s(const std::vector<double>& frame_t, const std::vector<Vec3>& desired,
                               const Uniform<Vec3>& commanded, const LatencyOptions& opt = {});
 
