@@ -32,6 +32,12 @@ InterpolatorConfig interp_config(const ControllerConfig& c) noexcept {
     if (i.accel_limit[j] == 0.0) {
       i.accel_limit[j] = i.accel_limit_fraction * caps.a_max[j];
     }
+    if (i.hold_decel[j] == 0.0) {
+      i.hold_decel[j] = i.accel_limit[j];
+    }
+    if (i.vel_limit[j] == 0.0) {
+      i.vel_limit[j] = i.vel_limit_fraction * caps.v_max[j];
+    }
   }
   return i;
 }
@@ -349,8 +355,12 @@ void Controller::produce_wants(std::int64_t now_ns,
       }
       const ArmTarget& at = last_target_.arm[a];
       if (at.valid) {
-        interp_[a].start_segment(now_ns, sup_.cmd(a).q, sup_.cmd(a).qd, at.q, at.qd,
-                                 last_target_.segment_s);
+        // The segment starts from the last commanded state, which belongs to the previous
+        // tick: anchoring it there makes this tick's sample advance by qd * dt instead of
+        // repeating the last position (a one-tick velocity dip, i.e. an acceleration spike
+        // the supervisor would clip at every new frame).
+        interp_[a].start_segment(now_ns - cfg_.period_ns, sup_.cmd(a).q, sup_.cmd(a).qd, at.q,
+                                 at.qd, last_target_.segment_s);
         mode_[a] = ArmMode::kFollow;
       } else if (mode_[a] == ArmMode::kFollow) {
         ++st_.hand_lost_events;

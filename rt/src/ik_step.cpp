@@ -1,5 +1,6 @@
 #include "c3/rt/ik_step.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "c3/kin/fk.hpp"
@@ -110,15 +111,31 @@ void IkStep::disengage(std::size_t a) noexcept {
 void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::int64_t now_ns,
                      JointTarget& out, IkTelemetry& tel, EventSink* events) noexcept {
   ++frames_;
-  double seg = cfg_.nominal_segment_s;
+  // `interval`: the measured time since the previous frame (clamped), for the end velocity
+  // (displacement / interval). `seg`: the planned segment duration, the median of the last
+  // kIntervalHistory measured intervals, so one late frame does not make the arm take that
+  // long to catch up (tracker intervals are irregular: median 9 ms, peaks about 3x; ADR 0046).
+  double interval = cfg_.nominal_segment_s;
   if (have_frame_) {
-    seg = static_cast<double>(frame.timestamp_ns - last_frame_ns_) * 1e-9;
+    interval = static_cast<double>(frame.timestamp_ns - last_frame_ns_) * 1e-9;
   }
-  if (!(seg >= min_segment_s_)) {
-    seg = min_segment_s_;  // also catches non-monotonic timestamps
+  if (!(interval >= min_segment_s_)) {
+    interval = min_segment_s_;  // also catches non-monotonic timestamps
   }
-  if (seg > max_segment_s_) {
-    seg = max_segment_s_;
+  if (interval > max_segment_s_) {
+    interval = max_segment_s_;
+  }
+  if (have_frame_) {
+    intervals_[interval_next_ % intervals_.size()] = interval;
+    ++interval_next_;
+  }
+  double seg = interval;
+  if (cfg_.median_segment && interval_next_ > 0) {
+    const std::size_t n = std::min<std::size_t>(interval_next_, intervals_.size());
+    std::array<double, kIntervalHistory> sorted{};
+    std::copy_n(intervals_.begin(), n, sorted.begin());
+    std::sort(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(n));
+    seg = n % 2 == 1 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
   }
   last_frame_ns_ = frame.timestamp_ns;
   have_frame_ = true;
@@ -161,10 +178,13 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       }
       disengage(a);
       s.tracking_id = usable ? hs.tracking_id : -1;
+      s.acquisition = hs.acquisition;
       tel.status[a] = static_cast<std::uint8_t>(s.status);
       continue;
     }
-    if (hs.tracking_id != s.tracking_id) {
+    // A new track id, or the validator's re-acquisition counter moving (gap, swap,
+    // reconnect): the hand is a new one and the clutch must capture again.
+    if (hs.tracking_id != s.tracking_id || hs.acquisition != s.acquisition) {
       if (s.engaged && events != nullptr) {
         Event e;
         e.tick = rt.tick;
@@ -176,6 +196,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
       }
       disengage(a);
       s.tracking_id = hs.tracking_id;
+      s.acquisition = hs.acquisition;
     }
     const kin::HandInput in = to_input(hs, frame.timestamp_ns);
     if (!s.engaged) {
@@ -274,7 +295,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
         }
         const double w = have_dls ? cfg_.dls_weight : 0.0;
         for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-          const double fd = s.have_prev ? (q_t[j] - s.q_last[j]) / seg : 0.0;
+          const double fd = s.have_prev ? (q_t[j] - s.q_last[j]) / interval : 0.0;
           qd_t[j] = cfg_.end_velocity_gain * (w * dls_qd[j] + (1.0 - w) * fd);
         }
       }

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace c3::rt {
 
@@ -49,6 +50,22 @@ double shape_end_velocity(double theta0, double thetadot0, double thetaf, double
   return peak(v1) <= peak(v2) ? v1 : v2;
 }
 
+CubicPeaks peaks(const Cubic& c) noexcept {
+  CubicPeaks p;
+  const double a_start = 2.0 * c.a2;
+  const double a_end = 2.0 * c.a2 + 6.0 * c.a3 * c.tf;  // qdd is linear: extremes at the ends
+  p.a = std::max(std::fabs(a_start), std::fabs(a_end));
+  const double v_end = c.a1 + c.tf * (2.0 * c.a2 + 3.0 * c.tf * c.a3);
+  p.v = std::max(std::fabs(c.a1), std::fabs(v_end));
+  if (c.a3 != 0.0) {
+    const double t_star = -c.a2 / (3.0 * c.a3);  // qdd(t*) = 0: the velocity extremum
+    if (t_star > 0.0 && t_star < c.tf) {
+      p.v = std::max(p.v, std::fabs(c.a1 + t_star * (2.0 * c.a2 + 3.0 * t_star * c.a3)));
+    }
+  }
+  return p;
+}
+
 const char* InterpolatorConfig::validate() const noexcept {
   if (!(min_segment_s > 0.0) || !std::isfinite(min_segment_s)) {
     return "interpolator.min_segment_s: must be > 0";
@@ -57,8 +74,8 @@ const char* InterpolatorConfig::validate() const noexcept {
     return "interpolator.max_segment_s: must be >= min_segment_s";
   }
   for (double a : hold_decel) {
-    if (!(a > 0.0) || !std::isfinite(a)) {
-      return "interpolator.hold_decel: every joint must be > 0";
+    if (!(a >= 0.0) || !std::isfinite(a)) {
+      return "interpolator.hold_decel: every joint must be >= 0 (0 = accel_limit)";
     }
   }
   for (double a : accel_limit) {
@@ -69,10 +86,28 @@ const char* InterpolatorConfig::validate() const noexcept {
   if (!(accel_limit_fraction > 0.0 && accel_limit_fraction <= 1.0)) {
     return "interpolator.accel_limit_fraction: must be in (0, 1]";
   }
+  for (double v : vel_limit) {
+    if (!(v >= 0.0) || !std::isfinite(v)) {
+      return "interpolator.vel_limit: every joint must be >= 0 (0 = from the supervisor)";
+    }
+  }
+  if (!(vel_limit_fraction > 0.0 && vel_limit_fraction <= 1.0)) {
+    return "interpolator.vel_limit_fraction: must be in (0, 1]";
+  }
+  if (!(max_stretch >= 1.0 && max_stretch <= 1000.0)) {
+    return "interpolator.max_stretch: must be in [1, 1000]";
+  }
   return nullptr;
 }
 
-ArmInterpolator::ArmInterpolator(const InterpolatorConfig& cfg) noexcept : cfg_(cfg) {}
+ArmInterpolator::ArmInterpolator(const InterpolatorConfig& cfg) noexcept : cfg_(cfg) {
+  // hold_decel 0 means "as accel_limit"; with no limit either, a gentle 25 rad/s^2.
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    if (!(cfg_.hold_decel[j] > 0.0)) {
+      cfg_.hold_decel[j] = cfg_.accel_limit[j] > 0.0 ? cfg_.accel_limit[j] : 25.0;
+    }
+  }
+}
 
 void ArmInterpolator::reset(const JointVec& q) noexcept {
   phase_ = SegmentPhase::kHold;
@@ -82,13 +117,122 @@ void ArmInterpolator::reset(const JointVec& q) noexcept {
 void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, const JointVec& qd0,
                                     const JointVec& qf, const JointVec& qdf,
                                     double duration_s) noexcept {
-  const double tf = std::clamp(duration_s, cfg_.min_segment_s, cfg_.max_segment_s);
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-    const double vf = shape_end_velocity(q0[j], qd0[j], qf[j], qdf[j], tf, cfg_.accel_limit[j]);
-    seg_[j] = make_cubic(q0[j], qd0[j], qf[j], vf, tf);
+  const double tf0 = std::clamp(duration_s, cfg_.min_segment_s, cfg_.max_segment_s);
+  // The smallest stretch (geometric steps of 10 %) for which every joint's cubic keeps
+  // within its limits; if none up to max_stretch does, the least infeasible one (the
+  // supervisor then clips what remains). A limit of 0 is not checked.
+  constexpr double kStep = 1.1;
+  std::array<Cubic, cfg::kJointsPerArm> best{};
+  double best_excess = std::numeric_limits<double>::infinity();
+  double best_stretch = 1.0;
+  for (double k = 1.0; k <= cfg_.max_stretch * (1.0 + 1e-9); k *= kStep) {
+    const double tf = tf0 * k;
+    std::array<Cubic, cfg::kJointsPerArm> cand{};
+    double excess = 0.0;  // worst ratio peak / limit above 1
+    std::size_t worst_joint = 0;
+    bool worst_is_accel = true;
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      // Time scaling by k scales the target's velocity by 1/k as well: arriving k times
+      // later at the same point at the full end velocity would overshoot it.
+      const double vf =
+          shape_end_velocity(q0[j], qd0[j], qf[j], qdf[j] / k, tf, cfg_.accel_limit[j]);
+      cand[j] = make_cubic(q0[j], qd0[j], qf[j], vf, tf);
+      const CubicPeaks p = peaks(cand[j]);
+      if (cfg_.accel_limit[j] > 0.0 && p.a / cfg_.accel_limit[j] > excess) {
+        excess = p.a / cfg_.accel_limit[j];
+        worst_joint = j;
+        worst_is_accel = true;
+      }
+      if (cfg_.vel_limit[j] > 0.0) {
+        // The start velocity is where the arm is now; only what the plan adds counts.
+        const double v_lim = std::max(cfg_.vel_limit[j], std::fabs(qd0[j]));
+        if (p.v / v_lim > excess) {
+          excess = p.v / v_lim;
+          worst_joint = j;
+          worst_is_accel = false;
+        }
+      }
+    }
+    if (k == 1.0) {
+      ++limits_.segments;
+      if (excess > 1.0 + 1e-9) {
+        // The frame asked for more than the caps give: which joint and which cap.
+        ++(worst_is_accel ? limits_.accel_limited : limits_.vel_limited)[worst_joint];
+      }
+    }
+    if (excess < best_excess) {
+      best_excess = excess;
+      best = cand;
+      best_stretch = k;
+    }
+    if (excess <= 1.0 + 1e-9 || cfg_.max_stretch <= 1.0) {
+      break;
+    }
   }
   t0_ns_ = now_ns;
-  phase_ = SegmentPhase::kCubic;
+  stretch_ = best_stretch;
+  if (best_stretch > 1.0) {
+    ++limits_.stretched;
+  }
+  bool limits = false;
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    limits = limits || (cfg_.accel_limit[j] > 0.0 && cfg_.vel_limit[j] > 0.0);
+  }
+  if (best_excess <= 1.0 + 1e-9 || !limits) {
+    seg_ = best;
+    phase_ = SegmentPhase::kCubic;
+    return;
+  }
+  // Catch-up: track the target line from the current state.
+  ++limits_.catch_ups;
+  cu_qf_ = qf;
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    cu_vf_[j] = std::clamp(qdf[j], -cfg_.vel_limit[j], cfg_.vel_limit[j]);
+  }
+  cu_q_ = q0;
+  cu_v_ = qd0;
+  cu_last_ns_ = now_ns;
+  cu_tf_ = tf0;
+  phase_ = SegmentPhase::kCatchUp;
+}
+
+void ArmInterpolator::step_catch_up(std::int64_t now_ns, JointVec& q, JointVec& qd) noexcept {
+  const double dt = static_cast<double>(now_ns - cu_last_ns_) * 1e-9;
+  if (dt <= 0.0) {
+    q = cu_q_;
+    qd = cu_v_;
+    return;
+  }
+  cu_last_ns_ = now_ns;
+  // The target line passes q_f at t_f (the planned segment end) and moves on at qd_f for
+  // one more segment, then stops: nothing is extrapolated without bound.
+  const double t = static_cast<double>(now_ns - t0_ns_) * 1e-9;
+  const double t_line = std::min(t, 2.0 * cu_tf_);
+  bool settled = true;
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    const double a_max = cfg_.accel_limit[j];
+    const double v_max = cfg_.vel_limit[j];
+    const double moving = t < 2.0 * cu_tf_ ? cu_vf_[j] : 0.0;
+    const double ref = cu_qf_[j] + cu_vf_[j] * (t_line - cu_tf_);
+    const double e = ref - cu_q_[j];
+    // Braking-aware approach speed: the speed from which a_brake stops within |e| (a
+    // margin below a_max leaves room for the reference's own velocity and the tick).
+    const double a_brake = 0.8 * a_max;
+    const double approach = std::sqrt(2.0 * a_brake * std::fabs(e));
+    double v_want = moving + std::copysign(std::min(approach, v_max), e);
+    v_want = std::clamp(v_want, -v_max, v_max);
+    const double dv = std::clamp(v_want - cu_v_[j], -a_max * dt, a_max * dt);
+    cu_v_[j] += dv;
+    cu_q_[j] += cu_v_[j] * dt;
+    settled = settled && std::fabs(e) < 1e-6 && std::fabs(cu_v_[j] - moving) < 1e-6;
+  }
+  q = cu_q_;
+  qd = cu_v_;
+  if (settled && t >= 2.0 * cu_tf_) {
+    hold_q_ = cu_q_;
+    phase_ = SegmentPhase::kHold;
+    qd.fill(0.0);
+  }
 }
 
 void ArmInterpolator::start_ramp(std::int64_t now_ns, const JointVec& q0,
@@ -113,6 +257,10 @@ void ArmInterpolator::sample(std::int64_t now_ns, JointVec& q, JointVec& qd) noe
   if (phase_ == SegmentPhase::kHold) {
     q = hold_q_;
     qd.fill(0.0);
+    return;
+  }
+  if (phase_ == SegmentPhase::kCatchUp) {
+    step_catch_up(now_ns, q, qd);
     return;
   }
   const double t = static_cast<double>(now_ns - t0_ns_) * 1e-9;

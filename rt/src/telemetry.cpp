@@ -10,12 +10,11 @@ namespace {
 
 constexpr std::array<const char*, cfg::kArms> kArmName{"left", "right"};
 
-std::FILE* open_in(const char* dir, const char* name, std::array<char, 1200>& err) noexcept {
-  std::array<char, 1024> path{};
-  std::snprintf(path.data(), path.size(), "%s/%s", dir, name);
-  std::FILE* f = std::fopen(path.data(), "w");
+template <std::size_t N>
+std::FILE* open_path(const char* path, std::array<char, N>& err) noexcept {
+  std::FILE* f = std::fopen(path, "w");
   if (f == nullptr) {
-    std::snprintf(err.data(), err.size(), "cannot open %s: %s", path.data(), std::strerror(errno));
+    std::snprintf(err.data(), err.size(), "cannot open %s: %s", path, std::strerror(errno));
   }
   return f;
 }
@@ -39,19 +38,41 @@ TelemetryLogger::~TelemetryLogger() {
 }
 
 bool TelemetryLogger::open(const char* dir, const LoggerOptions& opt) noexcept {
+  std::array<char, 1024> p_rt{};
+  std::array<char, 1024> p_ik{};
+  std::array<char, 1024> p_ev{};
+  std::snprintf(p_rt.data(), p_rt.size(), "%s/telemetry.csv", dir);
+  std::snprintf(p_ik.data(), p_ik.size(), "%s/ik.csv", dir);
+  std::snprintf(p_ev.data(), p_ev.size(), "%s/events.csv", dir);
+  return open_files(p_rt.data(), p_ik.data(), p_ev.data(), opt);
+}
+
+void TelemetryLogger::open_tap_only(const LoggerOptions& opt) noexcept {
   close();
   opt_ = opt;
   if (opt_.rt_decimation == 0) {
     opt_.rt_decimation = 1;
   }
   n_ = LoggerCounters{};
-  rt_ = open_in(dir, "telemetry.csv", err_);
-  ik_ = rt_ != nullptr ? open_in(dir, "ik.csv", err_) : nullptr;
-  ev_ = ik_ != nullptr ? open_in(dir, "events.csv", err_) : nullptr;
+  active_ = true;
+}
+
+bool TelemetryLogger::open_files(const char* telemetry_csv, const char* ik_csv,
+                                 const char* events_csv, const LoggerOptions& opt) noexcept {
+  open_tap_only(opt);
+  active_ = false;
+  rt_ = open_path(telemetry_csv, err_);
+  ik_ = rt_ != nullptr ? open_path(ik_csv, err_) : nullptr;
+  ev_ = ik_ != nullptr ? open_path(events_csv, err_) : nullptr;
   if (ev_ == nullptr) {
     close();
     return false;
   }
+  active_ = true;
+  return write_headers();
+}
+
+bool TelemetryLogger::write_headers() noexcept {
   std::fprintf(rt_, "t_s,tick,state,sup_flags,min_dist_m,target_seq,exec_ns,wake_ns");
   for (const char* a : kArmName) {
     header_joints(rt_, a, "q_want");
@@ -74,6 +95,7 @@ bool TelemetryLogger::open(const char* dir, const LoggerOptions& opt) noexcept {
 }
 
 void TelemetryLogger::close() noexcept {
+  active_ = false;
   for (std::FILE** f : {&rt_, &ik_, &ev_}) {
     if (*f != nullptr) {
       std::fclose(*f);
@@ -83,6 +105,10 @@ void TelemetryLogger::close() noexcept {
 }
 
 void TelemetryLogger::write_event(const Event& e, const char* source) noexcept {
+  if (ev_ == nullptr) {
+    ++n_.events;
+    return;
+  }
   const char* arm = e.arm == 0 ? "left" : e.arm == 1 ? "right" : "both";
   std::fprintf(ev_, "%.7f,%lld,%s,%s,%s,", static_cast<double>(e.t_ns - opt_.t0_ns) * 1e-9,
                static_cast<long long>(e.tick), source, to_string(e.kind), arm);
@@ -105,14 +131,17 @@ void TelemetryLogger::write_event(const Event& e, const char* source) noexcept {
 }
 
 std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
-  if (rt_ == nullptr) {
+  if (!active_) {
     return 0;
   }
   std::uint64_t taken = 0;
   RtTelemetry t;
   while (c.rt_telemetry().try_pop(t)) {
     ++taken;
-    if (n_.rt_rows_seen++ % opt_.rt_decimation != 0) {
+    if (tap_.rt != nullptr) {
+      tap_.rt(tap_.ctx, t);
+    }
+    if (n_.rt_rows_seen++ % opt_.rt_decimation != 0 || rt_ == nullptr) {
       continue;
     }
     std::fprintf(rt_, "%.7f,%lld,%s,%u,%.6f,%llu,%d,%d",
@@ -131,6 +160,13 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
   IkTelemetry k;
   while (c.ik_telemetry().try_pop(k)) {
     ++taken;
+    if (tap_.ik != nullptr) {
+      tap_.ik(tap_.ctx, k);
+    }
+    ++n_.ik_rows;
+    if (ik_ == nullptr) {
+      continue;
+    }
     std::fprintf(ik_, "%.7f,%llu,%llu,%lld",
                  static_cast<double>(k.frame_time_ns - opt_.t0_ns) * 1e-9,
                  static_cast<unsigned long long>(k.frame_seq),
@@ -144,15 +180,20 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
       write_joints(ik_, k.qd_target[a]);
     }
     std::fprintf(ik_, "\n");
-    ++n_.ik_rows;
   }
   Event e;
   while (c.rt_events().try_pop(e)) {
     ++taken;
+    if (tap_.event != nullptr) {
+      tap_.event(tap_.ctx, e, false);
+    }
     write_event(e, "rt");
   }
   while (c.ik_events().try_pop(e)) {
     ++taken;
+    if (tap_.event != nullptr) {
+      tap_.event(tap_.ctx, e, true);
+    }
     write_event(e, "ik");
   }
   return taken;

@@ -120,7 +120,7 @@ TEST(ArmInterpolator, NoTargetMeansBoundedRampThenHold) {
   EXPECT_EQ(ip.phase(), SegmentPhase::kHold);
   EXPECT_EQ(qd[0], 0.0);
   // Extra travel after the segment end is v^2 / (2 a): 4 / 50 = 0.08 rad.
-  const double bound = 0.01 + 2.0 * 2.0 / (2.0 * cfg.hold_decel[0]) + 1e-6;
+  const double bound = 0.01 + 2.0 * 2.0 / (2.0 * ip.config().hold_decel[0]) + 1e-6;
   EXPECT_LE(max_q, bound);
   EXPECT_NEAR(q[0], bound, 1e-3);
 }

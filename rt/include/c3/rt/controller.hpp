@@ -190,6 +190,9 @@ class Controller {
   // The IK step (IK-thread state: read it from the IK thread, or when no IK thread runs).
   [[nodiscard]] const IkStep& ik() const noexcept { return ik_; }
   [[nodiscard]] FaultReason last_fault() const noexcept { return last_fault_; }
+  [[nodiscard]] const ArmInterpolator& interpolator(std::size_t arm) const noexcept {
+    return interp_[arm];
+  }
 
  private:
   enum class ArmMode : std::uint8_t { kHold, kFollow, kStop };

@@ -53,6 +53,9 @@ struct IkStepConfig {
   // The clutch engages an arm whose TCP is at most this far outside its safe box (m), with
   // the reference moved onto the box; farther away it refuses (kMapFailed).
   double capture_tolerance_m = 0.05;
+  // Segment duration: the median of the last measured frame intervals (true) or the last
+  // interval alone, as the seed did (false). ADR 0046.
+  bool median_segment = true;
   [[nodiscard]] const char* validate() const noexcept;
 };
 
@@ -95,6 +98,7 @@ class IkStep {
     IkArmStatus status = IkArmStatus::kIdle;
     bool engaged = false;
     std::int32_t tracking_id = -1;
+    std::uint32_t acquisition = 0;  // comms::HandSample::acquisition when last seen
     std::int32_t confirm = 0;
     std::int32_t failures = 0;
     bool have_prev = false;  // q_last is a previous target (not the clutch reference)
@@ -117,6 +121,9 @@ class IkStep {
   std::uint64_t frames_ = 0;
   std::uint64_t epoch_ = 0;
   std::int64_t last_frame_ns_ = 0;
+  static constexpr std::size_t kIntervalHistory = 8;
+  std::array<double, kIntervalHistory> intervals_{};
+  std::size_t interval_next_ = 0;
   bool have_frame_ = false;
 };
 

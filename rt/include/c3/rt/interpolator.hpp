@@ -65,15 +65,28 @@ double shape_end_velocity(double theta0, double thetadot0, double thetaf, double
 struct InterpolatorConfig {
   double min_segment_s = 0.002;  // a frame interval shorter than this is treated as this
   double max_segment_s = 0.050;  // longer gaps (dropped frames) are spread over at most this
-  // Deceleration of the after-segment ramp (rad/s^2, per joint). Default: 25 rad/s^2,
-  // below every joint's acceleration cap (docs/safety.md), so the ramp is never clipped.
-  JointVec hold_decel{25.0, 25.0, 25.0, 25.0, 25.0, 25.0};
+  // Deceleration of the after-segment ramp (rad/s^2, per joint): how the arm stops past a
+  // target when the next frame is late. 0 = accel_limit (below the supervisor's caps, so
+  // the ramp is never clipped): the shortest overshoot the caps allow.
+  JointVec hold_decel{};
   // End-velocity shaping (rad/s^2 per joint, 0 = off): the end velocity of a segment is
   // moved, as little as possible, so that the cubic's acceleration stays within this
   // limit; the end position (3.17) is always kept. The Controller sets it to
   // accel_limit_fraction x the supervisor's acceleration caps when left at 0.
   JointVec accel_limit{};
   double accel_limit_fraction = 0.9;
+  // Feasibility (ADR 0046). A segment whose cubic would exceed vel_limit or accel_limit on
+  // any joint is first stretched, all joints together (the path keeps its shape), by the
+  // smallest factor up to max_stretch that makes it feasible. A target further away than
+  // that (the hand outran the arm) is approached in catch-up mode instead: per joint, a
+  // braking-aware tracker of the target line (q_f + qd_f (t - t_f)) with |qdd| <=
+  // accel_limit and |qd| <= vel_limit, which reaches it without overshoot. Without this the
+  // supervisor's caps would clip an infeasible cubic mid-segment, and the arm, no longer on
+  // its plan, overshoots and rings. vel_limit 0 = vel_limit_fraction x the supervisor's
+  // velocity caps.
+  JointVec vel_limit{};
+  double vel_limit_fraction = 0.95;
+  double max_stretch = 3.0;
   // Returns nullptr when valid, else the name of the offending key with its reason.
   [[nodiscard]] const char* validate() const noexcept;
 };
@@ -82,6 +95,25 @@ enum class SegmentPhase : std::uint8_t {
   kHold = 0,  // at rest at hold position
   kCubic,     // following a cubic toward a target
   kRamp,      // segment ended without a new target: velocity ramping to zero
+  kCatchUp,   // target out of the cubic's reach: braking-aware tracking (see config)
+};
+
+// Peak |velocity| and |acceleration| of a cubic over [0, tf].
+struct CubicPeaks {
+  double v = 0.0;
+  double a = 0.0;
+};
+CubicPeaks peaks(const Cubic& c) noexcept;
+
+// How often a frame asked for more than the caps allow (counted once per segment).
+struct PlanLimitCounts {
+  std::uint64_t segments = 0;   // segments planned
+  std::uint64_t stretched = 0;  // slowed down by time scaling (stretch > 1)
+  std::uint64_t catch_ups = 0;  // beyond max_stretch: catch-up tracking
+  // Per joint: the joint and cap (acceleration or velocity) that made the unstretched
+  // cubic infeasible, counted for the worst joint of each such segment.
+  std::array<std::uint64_t, cfg::kJointsPerArm> accel_limited{};
+  std::array<std::uint64_t, cfg::kJointsPerArm> vel_limited{};
 };
 
 // One arm's interpolator: 6 joints.
@@ -104,14 +136,32 @@ class ArmInterpolator {
   void sample(std::int64_t now_ns, JointVec& q, JointVec& qd) noexcept;
 
   [[nodiscard]] SegmentPhase phase() const noexcept { return phase_; }
+  // Duration of the current segment and the stretch factor time scaling applied to it.
+  [[nodiscard]] double segment_duration() const noexcept { return seg_[0].tf; }
+  [[nodiscard]] double last_stretch() const noexcept { return stretch_; }
+  // Segments that went to catch-up mode since construction.
+  [[nodiscard]] std::uint64_t catch_ups() const noexcept { return limits_.catch_ups; }
+  // Which caps shaped the plans since construction.
+  [[nodiscard]] const PlanLimitCounts& plan_limits() const noexcept { return limits_; }
   [[nodiscard]] const InterpolatorConfig& config() const noexcept { return cfg_; }
 
  private:
+  void step_catch_up(std::int64_t now_ns, JointVec& q, JointVec& qd) noexcept;
+
   InterpolatorConfig cfg_;
   SegmentPhase phase_ = SegmentPhase::kHold;
   std::int64_t t0_ns_ = 0;
   std::array<Cubic, cfg::kJointsPerArm> seg_{};
   JointVec hold_q_{};
+  double stretch_ = 1.0;
+  // Catch-up state: the target line and the tracker's own position and velocity.
+  JointVec cu_qf_{};
+  JointVec cu_vf_{};
+  JointVec cu_q_{};
+  JointVec cu_v_{};
+  std::int64_t cu_last_ns_ = 0;
+  double cu_tf_ = 0.0;
+  PlanLimitCounts limits_{};
 };
 
 }  // namespace c3::rt

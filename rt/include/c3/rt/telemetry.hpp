@@ -35,6 +35,15 @@ struct LoggerOptions {
   std::int64_t t0_ns = 0;
 };
 
+// Optional consumer of every record the logger drains (e.g. the simulation report), called
+// on the logger's thread after the record was written (or instead, with no files open).
+struct LoggerTap {
+  void* ctx = nullptr;
+  void (*rt)(void* ctx, const RtTelemetry& row) = nullptr;
+  void (*ik)(void* ctx, const IkTelemetry& row) = nullptr;
+  void (*event)(void* ctx, const Event& e, bool from_ik) = nullptr;
+};
+
 struct LoggerCounters {
   std::uint64_t rt_rows_seen = 0;
   std::uint64_t rt_rows_written = 0;
@@ -50,6 +59,12 @@ class TelemetryLogger {
   ~TelemetryLogger();
 
   bool open(const char* dir, const LoggerOptions& opt) noexcept;
+  // The same three files at explicit paths (c3-teleop --telemetry FILE).
+  bool open_files(const char* telemetry_csv, const char* ik_csv, const char* events_csv,
+                  const LoggerOptions& opt) noexcept;
+  // Without files: drain() only feeds the tap (and counts).
+  void open_tap_only(const LoggerOptions& opt) noexcept;
+  void set_tap(const LoggerTap& tap) noexcept { tap_ = tap; }
   // Drains everything currently in the controller's rings. Returns rows+events taken.
   std::uint64_t drain(Controller& c) noexcept;
   void close() noexcept;
@@ -62,6 +77,10 @@ class TelemetryLogger {
  private:
   void write_event(const Event& e, const char* source) noexcept;
 
+  bool write_headers() noexcept;
+
+  LoggerTap tap_{};
+  bool active_ = false;
   std::FILE* rt_ = nullptr;
   std::FILE* ik_ = nullptr;
   std::FILE* ev_ = nullptr;
