@@ -1,0 +1,339 @@
+// c3-teleop: the dual-arm teleoperation controller.
+//
+//   c3-teleop --bus sim --input replay:FILE --report DIR      simulation report (main job)
+//   c3-teleop --bus sim|mock|canopen --input SPEC              live controller
+//   c3-teleop --bus canopen --bus-load                         bus load of the topology
+//   c3-teleop --print-config | --print-config-markdown         every parameter and default
+//
+// Exit codes: 0 ok; 1 usage; 2 bad configuration; 3 start-up failed (bus, input, socket,
+// files); 4 the run ended in Fault; 5 the simulation found safety violations.
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "c3/app/control_channel.hpp"
+#include "c3/comms/source_spec.hpp"
+#include "c3/hal/canopen/bus_load.hpp"
+#include "c3/hal/canopen/stack.hpp"
+#include "c3/hal/mock_bus.hpp"
+#include "c3/hal/sim_bus.hpp"
+#include "c3/rt/clock.hpp"
+#include "c3/rt/live_runtime.hpp"
+#include "c3/rt/telemetry.hpp"
+#include "sim_report.hpp"
+#include "status_json.hpp"
+#include "teleop_config.hpp"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitUsage = 1;
+constexpr int kExitConfig = 2;
+constexpr int kExitStartup = 3;
+constexpr int kExitFault = 4;
+
+volatile std::sig_atomic_t g_signal = 0;
+extern "C" void on_signal(int s) { g_signal = s; }
+
+std::string default_plot_script() {
+  if (const char* e = std::getenv("C3_PLOT_SCRIPT"); e != nullptr && *e != '\0') {
+    return e;
+  }
+  return C3_SOURCE_DIR "/scripts/plot_report.py";
+}
+
+struct Options {
+  std::string config_file;
+  bool print_config = false;
+  bool print_config_md = false;
+  std::string bus = "sim";
+  std::string canopen_transport = "socketcan";
+  bool bus_load = false;
+  std::string input;
+  std::string mode;
+  std::string report_dir;
+  std::string telemetry;
+  std::string control_socket;
+  double duration_s = 0.0;
+  bool servo_on = false;
+  bool no_plots = false;
+};
+
+int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
+  using namespace c3;
+  // Bus.
+  std::unique_ptr<hal::ServoBus> bus;
+  hal::CanOpenStack* canopen = nullptr;  // no dynamic_cast: the HAL is built without RTTI
+  if (opt.bus == "sim") {
+    bus = std::make_unique<hal::SimBus>(cfg.sim);
+  } else if (opt.bus == "mock") {
+    bus = std::make_unique<hal::MockBus>();
+  } else {
+    hal::CanTransportKind kind{};
+    if (!hal::parse_transport_kind(opt.canopen_transport, kind)) {
+      std::fprintf(stderr, "c3-teleop: --canopen-transport must be socketcan or virtual\n");
+      return kExitUsage;
+    }
+    std::string err;
+    auto b = hal::CanOpenStack::create(cfg.canopen, kind, {}, &err);
+    if (!b) {
+      std::fprintf(stderr, "c3-teleop: canopen: %s\n", err.c_str());
+      return kExitStartup;
+    }
+    canopen = b.get();
+    bus = std::move(b);
+  }
+  std::printf("c3-teleop: opening the %s bus\n", bus->name());
+  if (const hal::BusStatus s = bus->open(); s != hal::BusStatus::kOk) {
+    std::string detail;
+    if (canopen != nullptr) {
+      detail = ": " + canopen->master().boot_report().message;
+    }
+    std::fprintf(stderr, "c3-teleop: the %s bus did not open (%s)%s\n", bus->name(),
+                 hal::to_string(s), detail.c_str());
+    return kExitStartup;
+  }
+  // Input.
+  std::string err;
+  const auto spec = comms::parse_source_spec(opt.input, &err);
+  if (!spec) {
+    std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
+    bus->close();
+    return kExitUsage;
+  }
+  auto source = comms::make_source(*spec, cfg.input, &err);
+  if (!source || !source->start(&err)) {
+    std::fprintf(stderr, "c3-teleop: input %s: %s\n", opt.input.c_str(), err.c_str());
+    bus->close();
+    return kExitStartup;
+  }
+  // Controller and its threads.
+  auto ctl = std::make_unique<rt::Controller>(cfg.controller, *bus);
+  rt::TelemetryLogger logger;
+  rt::LoggerOptions lo;
+  lo.t0_ns = rt::monotonic_ns();
+  if (!opt.telemetry.empty()) {
+    const std::filesystem::path p(opt.telemetry);
+    const std::string stem = (p.parent_path() / p.stem()).string();
+    if (!logger.open_files(opt.telemetry.c_str(), (stem + "-ik.csv").c_str(),
+                           (stem + "-events.csv").c_str(), lo)) {
+      std::fprintf(stderr, "c3-teleop: telemetry: %s\n", logger.error());
+      source->stop();
+      bus->close();
+      return kExitStartup;
+    }
+  } else {
+    logger.open_tap_only(lo);
+  }
+  rt::LiveRuntime runtime(*ctl, source->frames(), cfg.live);
+  if (const rt::ExecStatus s = runtime.start(); s != rt::ExecStatus::kOk) {
+    std::fprintf(stderr, "c3-teleop: the RT threads did not start: %s\n", rt::to_string(s));
+    source->stop();
+    bus->close();
+    return kExitStartup;
+  }
+  // Control channel.
+  const std::string sock =
+      opt.control_socket.empty() ? app::default_control_socket() : opt.control_socket;
+  app::ControlServer server(sock, [&](const std::vector<std::string>& w) -> nlohmann::json {
+    auto cmd = [&](rt::CommandStatus s) -> nlohmann::json {
+      if (s != rt::CommandStatus::kOk) {
+        return {{"ok", false}, {"error", "command queue full"}};
+      }
+      return {{"ok", true}, {"accepted", w[0]}};
+    };
+    if (w.size() > 2 || (w.size() == 2 && w[1] != "both")) {
+      return {{"ok", false},
+              {"error", "servo commands act on the configured arms (rt.arms); the only "
+                        "argument accepted is 'both'"}};
+    }
+    if (w[0] == "servo-on") return cmd(ctl->servo_on());
+    if (w[0] == "servo-off") return cmd(ctl->servo_off());
+    if (w[0] == "estop") return cmd(ctl->estop());
+    if (w[0] == "reset") return cmd(ctl->reset());
+    if (w[0] == "status") {
+      nlohmann::json j = teleop::status_json(ctl->status());
+      j["ok"] = true;
+      j["bus"] = bus->name();
+      j["input"] = teleop::input_status_json(source->status());
+      j["scheduling"] = {{"rt", runtime.report().rt_scheduling}};
+      return j;
+    }
+    return {{"ok", false}, {"error", "unknown command '" + w[0] +
+                                         "' (servo-on, servo-off, estop, reset, status)"}};
+  });
+  if (auto e = server.start()) {
+    std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
+    runtime.stop();
+    source->stop();
+    bus->close();
+    return kExitStartup;
+  }
+  std::printf("c3-teleop: running (bus %s, input %s, mode %s); control: c3-ctl --socket %s\n",
+              bus->name(), opt.input.c_str(), kin::to_string(cfg.controller.ik.mapping.mode),
+              sock.c_str());
+  if (opt.servo_on || cfg.servo_on_at_start) {
+    (void)ctl->servo_on();
+  }
+  std::signal(SIGINT, on_signal);
+  std::signal(SIGTERM, on_signal);
+  const std::int64_t t_start = rt::monotonic_ns();
+  bool fault_seen = false;
+  rt::State last = rt::State::kServoOff;
+  bool source_done = false;
+  while (g_signal == 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    logger.drain(*ctl);
+    const rt::ControllerStatus st = ctl->status();
+    if (st.state != last) {
+      std::printf("c3-teleop: state %s -> %s\n", rt::to_string(last), rt::to_string(st.state));
+      last = st.state;
+    }
+    fault_seen = fault_seen || st.state == rt::State::kFault;
+    if (opt.duration_s > 0.0 &&
+        static_cast<double>(rt::monotonic_ns() - t_start) * 1e-9 >= opt.duration_s) {
+      break;
+    }
+    // A replay that ended: stop once the controller is back at rest.
+    if (runtime.ik_source_closed()) {
+      source_done = true;
+      if (st.state != rt::State::kTeleop && st.state != rt::State::kStopping) {
+        break;
+      }
+    }
+  }
+  std::printf("c3-teleop: %s: controlled stop and servo off\n",
+              g_signal != 0 ? "signal" : source_done ? "input finished" : "duration reached");
+  (void)ctl->servo_off();
+  const std::int64_t deadline =
+      rt::monotonic_ns() + static_cast<std::int64_t>(cfg.shutdown_timeout_s * 1e9);
+  rt::ControllerStatus st = ctl->status();
+  while (rt::monotonic_ns() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    logger.drain(*ctl);
+    st = ctl->status();
+    if (st.state == rt::State::kServoOff || st.state == rt::State::kFault) {
+      bool off = true;
+      for (auto p : st.power) {
+        off = off && (p == hal::PowerState::kOff || p == hal::PowerState::kFault);
+      }
+      if (off) {
+        break;
+      }
+    }
+  }
+  fault_seen = fault_seen || st.state == rt::State::kFault;
+  server.stop();
+  runtime.stop();
+  logger.drain(*ctl);
+  logger.close();
+  source->stop();
+  bus->close();
+  std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),
+              teleop::status_summary(st).c_str());
+  return fault_seen ? kExitFault : kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  CLI::App app{"c3-teleop: hard real-time dual-arm teleoperation controller for the Epson C3"};
+  app.add_option("-c,--config", opt.config_file, "TOML configuration file")
+      ->check(CLI::ExistingFile);
+  app.add_flag("--print-config", opt.print_config,
+               "print every parameter with its current value as TOML, then exit");
+  app.add_flag("--print-config-markdown", opt.print_config_md,
+               "print the parameter table as Markdown, then exit");
+  app.add_option("--bus", opt.bus, "servo bus")->check(CLI::IsMember({"sim", "mock", "canopen"}));
+  app.add_option("--canopen-transport", opt.canopen_transport,
+                 "with --bus canopen: socketcan (the interfaces of canopen.interfaces) or "
+                 "virtual (in-process fake drives)")
+      ->check(CLI::IsMember({"socketcan", "virtual"}));
+  app.add_flag("--bus-load", opt.bus_load,
+               "with --bus canopen: print the bus load of the topology and exit");
+  app.add_option("--input", opt.input, "leap[:URL] | replay:FILE | shm:NAME | udp:[ADDR:]PORT");
+  app.add_option("--mode", opt.mode, "mirror | direct (overrides mapping.mode)")
+      ->check(CLI::IsMember({"mirror", "direct"}));
+  app.add_option("--report", opt.report_dir,
+                 "simulation report: run --input replay:FILE in simulated time and write "
+                 "report.json, report.md and plots into DIR");
+  app.add_option("--telemetry", opt.telemetry,
+                 "write the RT telemetry CSV to FILE (and FILE-ik.csv, FILE-events.csv)");
+  app.add_option("--control-socket", opt.control_socket, "control socket path (live)");
+  app.add_option("--duration", opt.duration_s, "live: stop after this many seconds")
+      ->check(CLI::NonNegativeNumber);
+  app.add_flag("--servo-on", opt.servo_on, "live: servo on at start (else: c3-ctl servo-on)");
+  app.add_flag("--no-plots", opt.no_plots, "report: skip the PNG plots");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? kExitOk : kExitUsage;
+  }
+
+  auto cfg = std::make_unique<c3::teleop::TeleopConfig>();
+  c3::app::ConfigSchema schema = c3::teleop::build_schema(*cfg);
+  if (!opt.config_file.empty()) {
+    if (auto e = schema.load_file(opt.config_file)) {
+      std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->to_string().c_str());
+      return kExitConfig;
+    }
+  } else if (auto e = schema.validate()) {
+    std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->to_string().c_str());
+    return kExitConfig;
+  }
+  if (!opt.mode.empty()) {
+    cfg->controller.ik.mapping.mode =
+        opt.mode == "mirror" ? c3::kin::MapMode::kMirror : c3::kin::MapMode::kDirect;
+  }
+  if (auto e = c3::teleop::finalize(*cfg)) {
+    std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->c_str());
+    return kExitConfig;
+  }
+  if (opt.print_config) {
+    std::printf("# c3-teleop configuration (defaults unless --config changed them)\n%s",
+                schema.to_toml().c_str());
+    return kExitOk;
+  }
+  if (opt.print_config_md) {
+    std::printf("%s", schema.to_markdown().c_str());
+    return kExitOk;
+  }
+  if (opt.bus_load) {
+    if (opt.bus != "canopen") {
+      std::fprintf(stderr, "c3-teleop: --bus-load needs --bus canopen\n");
+      return kExitUsage;
+    }
+    const c3::hal::BusLoadReport r = c3::hal::compute_bus_load(cfg->canopen);
+    std::printf("%s", c3::hal::format_bus_load(r, cfg->canopen).c_str());
+    return r.within_limit ? kExitOk : kExitConfig;
+  }
+  if (opt.input.empty()) {
+    std::fprintf(stderr, "c3-teleop: --input is required (see --help)\n");
+    return kExitUsage;
+  }
+  if (!opt.report_dir.empty()) {
+    if (opt.bus != "sim" || opt.input.rfind("replay:", 0) != 0) {
+      std::fprintf(stderr, "c3-teleop: --report needs --bus sim and --input replay:FILE\n");
+      return kExitUsage;
+    }
+    c3::teleop::SimReportRequest req;
+    req.recording = opt.input.substr(7);
+    req.report_dir = opt.report_dir;
+    req.telemetry_csv = opt.telemetry;
+    req.plot_script = opt.no_plots ? std::string() : default_plot_script();
+    std::printf("c3-teleop: simulating %s (mode %s) in simulated time\n", req.recording.c_str(),
+                c3::kin::to_string(cfg->controller.ik.mapping.mode));
+    const auto res = c3::teleop::run_sim_report(*cfg, req);
+    std::printf("c3-teleop: %s\n", res.message.c_str());
+    return res.exit_code;
+  }
+  return run_live(*cfg, opt);
+}

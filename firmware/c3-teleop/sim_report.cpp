@@ -1,0 +1,841 @@
+#include "sim_report.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <sstream>
+#include <vector>
+
+#include "audit.hpp"
+#include "c3/app/metrics.hpp"
+#include "c3/comms/recording.hpp"
+#include "c3/hal/sim_bus.hpp"
+#include "c3/kin/fk.hpp"
+#include "c3/kin/orientation.hpp"
+#include "c3/rt/sim_driver.hpp"
+#include "c3/rt/supervisor.hpp"
+#include "c3/rt/telemetry.hpp"
+
+namespace c3::teleop {
+namespace {
+
+namespace fs = std::filesystem;
+namespace m = app::metrics;
+using json = nlohmann::json;
+using P3 = m::Vec3;
+
+constexpr const char* kArmName[2] = {"left", "right"};
+constexpr double kRad2Deg = 180.0 / std::numbers::pi;
+
+// Everything one simulated run leaves behind.
+struct Recorder {
+  std::vector<rt::RtTelemetry> rt;
+  std::vector<rt::IkTelemetry> ik;
+  std::vector<rt::Event> events;
+  SafetyAudit* audit = nullptr;
+
+  static void on_rt(void* c, const rt::RtTelemetry& r) {
+    auto* self = static_cast<Recorder*>(c);
+    self->rt.push_back(r);
+    if (self->audit != nullptr) {
+      self->audit->add(r);
+    }
+  }
+  static void on_ik(void* c, const rt::IkTelemetry& r) { static_cast<Recorder*>(c)->ik.push_back(r); }
+  static void on_event(void* c, const rt::Event& e, bool) {
+    static_cast<Recorder*>(c)->events.push_back(e);
+  }
+};
+
+struct RunOutcome {
+  rt::ControllerStatus status{};
+  std::array<rt::PlanLimitCounts, 2> plan{};  // which caps shaped the interpolator's plans
+  std::uint64_t ticks = 0;
+  std::string error;
+};
+
+// One run of the whole controller over `frames` in simulated time from t = 0: servo on,
+// frames at their timestamps, until t_end, then servo off and a short tail.
+RunOutcome simulate(const TeleopConfig& cfg, const std::vector<comms::HandFrame>& frames,
+                    std::int64_t t_end_ns, Recorder& rec, const std::string& telemetry_csv) {
+  RunOutcome out;
+  hal::SimBus bus(cfg.sim);
+  if (bus.open() != hal::BusStatus::kOk) {
+    out.error = "SimBus did not open";
+    return out;
+  }
+  auto ctl = std::make_unique<rt::Controller>(cfg.controller, bus);
+  ctl->set_runtime_info(false, true);
+  rt::TelemetryLogger logger;
+  rt::LoggerOptions lo;
+  lo.t0_ns = 0;
+  if (!telemetry_csv.empty()) {
+    const fs::path p(telemetry_csv);
+    const std::string stem = (p.parent_path() / p.stem()).string();
+    if (!logger.open_files(telemetry_csv.c_str(), (stem + "-ik.csv").c_str(),
+                           (stem + "-events.csv").c_str(), lo)) {
+      out.error = logger.error();
+      return out;
+    }
+  } else {
+    logger.open_tap_only(lo);
+  }
+  logger.set_tap({&rec, &Recorder::on_rt, &Recorder::on_ik, &Recorder::on_event});
+  rt::SimDriver sim(*ctl, 0);
+  (void)ctl->servo_on();
+  std::size_t next = 0;
+  const auto s1 = sim.run(frames.data(), frames.size(), next, t_end_ns,
+                          &rt::TelemetryLogger::sim_hook, &logger, 1000);
+  (void)ctl->servo_off();
+  const auto s2 = sim.run(frames.data(), frames.size(), next, t_end_ns + 500'000'000,
+                          &rt::TelemetryLogger::sim_hook, &logger, 1000);
+  logger.drain(*ctl);
+  out.ticks = s1.ticks + s2.ticks;
+  out.status = ctl->status();
+  for (std::size_t a = 0; a < 2; ++a) {
+    out.plan[a] = ctl->interpolator(a).plan_limits();
+  }
+  logger.close();
+  return out;
+}
+
+// Commanded/plant TCP pose per tick, in the arm base frame.
+struct PoseSeries {
+  m::Uniform<P3> pos;
+  std::vector<P3> rpy;
+};
+
+P3 to_p3(const kin::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+
+PoseSeries tcp_series(const kin::ArmModel& model, const std::vector<rt::RtTelemetry>& rows,
+                      std::size_t arm, bool plant, double dt) {
+  PoseSeries s;
+  s.pos.t0 = rows.empty() ? 0.0 : static_cast<double>(rows.front().t_ns) * 1e-9;
+  s.pos.dt = dt;
+  s.pos.v.reserve(rows.size());
+  s.rpy.reserve(rows.size());
+  for (const auto& r : rows) {
+    const kin::Pose p = kin::fk_tcp(model, plant ? r.q_act[arm] : r.q_cmd[arm]);
+    s.pos.v.push_back(to_p3(p.t));
+    s.rpy.push_back(to_p3(kin::euler_xyz_from_rotation(p.R)));
+  }
+  return s;
+}
+
+json stats_json(const m::Stats& s, double scale) {
+  return {{"mean", s.mean * scale}, {"p95", s.p95 * scale}, {"max", s.max * scale}, {"n", s.n}};
+}
+
+struct ArmMetrics {
+  bool active = false;
+  std::size_t frames = 0;
+  json commanded;
+  json plant;
+  std::vector<double> latency_s;
+};
+
+// The frames that count for an arm: its hand engaged (valid target) while in Teleop.
+std::vector<std::size_t> active_frames(const Recorder& rec, std::size_t arm, double t0,
+                                       double dt) {
+  std::vector<std::size_t> ks;
+  for (std::size_t k = 0; k < rec.ik.size(); ++k) {
+    const auto& f = rec.ik[k];
+    if (!f.valid[arm]) {
+      continue;
+    }
+    const double t = static_cast<double>(f.frame_time_ns) * 1e-9;
+    const auto i = static_cast<std::size_t>(std::max(0.0, std::ceil((t - t0) / dt - 1e-9)));
+    if (i < rec.rt.size() && rec.rt[i].state == rt::State::kTeleop) {
+      ks.push_back(k);
+    }
+  }
+  return ks;
+}
+
+json error_block(const Recorder& rec, const std::vector<std::size_t>& ks, std::size_t arm,
+                 const PoseSeries& ps, const m::LatencyOptions& lopt,
+                 std::vector<double>* latency_out) {
+  std::array<std::vector<double>, 3> pe;
+  std::array<std::vector<double>, 3> oe;
+  std::vector<double> ft;
+  std::vector<P3> des;
+  for (std::size_t k : ks) {
+    const auto& f = rec.ik[k];
+    const double t = static_cast<double>(f.frame_time_ns) * 1e-9;
+    // The tick at (or just after) the frame's time: where the arm is commanded to be when
+    // the hand is where the frame says.
+    std::size_t i = ps.pos.index_at(t);
+    if (ps.pos.t0 + static_cast<double>(i) * ps.pos.dt < t - 1e-12 && i + 1 < ps.pos.v.size()) {
+      ++i;
+    }
+    for (std::size_t d = 0; d < 3; ++d) {
+      pe[d].push_back(std::abs(ps.pos.v[i][d] - f.pos_des[arm][d]));
+      oe[d].push_back(std::abs(m::wrap_pi(ps.rpy[i][d] - f.rpy_des[arm][d])));
+    }
+    ft.push_back(t);
+    des.push_back({f.pos_des[arm][0], f.pos_des[arm][1], f.pos_des[arm][2]});
+  }
+  const std::vector<double> lat = m::latency_s(ft, des, ps.pos, lopt);
+  if (latency_out != nullptr) {
+    *latency_out = lat;
+  }
+  json j;
+  const char* axes[3] = {"x", "y", "z"};
+  const char* angles[3] = {"roll", "pitch", "yaw"};
+  for (std::size_t d = 0; d < 3; ++d) {
+    j["position_error_mm"][axes[d]] = stats_json(m::summarize(pe[d]), 1e3);
+    j["orientation_error_deg"][angles[d]] = stats_json(m::summarize(oe[d]), kRad2Deg);
+  }
+  j["latency_ms"] = stats_json(m::summarize(lat), 1e3);
+  return j;
+}
+
+// --- x-axis sine sweep (seed Fig. 5.15) ----------------------------------------------
+
+struct BodePoint {
+  double omega = 0.0;
+  double gain_cmd = 0.0;
+  double phase_cmd_deg = 0.0;
+  double gain_plant = 0.0;
+  double phase_plant_deg = 0.0;
+  std::uint32_t sup_flags = 0;  // supervisor interventions while measuring
+};
+
+struct Sweep {
+  std::vector<BodePoint> points;
+  m::Bandwidth bw_cmd;
+  m::Bandwidth bw_plant;
+  std::size_t arm = 0;
+  std::size_t axis = 0;
+  std::string limited_by;
+  std::string error;
+};
+
+std::string flag_names(std::uint32_t f) {
+  static const char* names[] = {"joint velocity cap", "joint acceleration cap", "joint range",
+                                "TCP speed cap",      "zone brake",             "box brake",
+                                "distance brake",     "zone prediction",        "box prediction",
+                                "distance prediction", "non-finite target"};
+  std::string s;
+  for (int b = 0; b < 11; ++b) {
+    if ((f & (1U << b)) != 0) {
+      s += (s.empty() ? "" : ", ") + std::string(names[b]);
+    }
+  }
+  return s;
+}
+
+Sweep run_sweep(const TeleopConfig& cfg) {
+  Sweep sw;
+  const ReportConfig& rc = cfg.report;
+  // The right hand, centred in its interaction box, palm down, fingers away from the user;
+  // it drives the left arm in mirror mode, the right arm in direct mode.
+  const cfg::Hand hand = cfg::Hand::kRight;
+  const kin::MapMode mode = cfg.controller.ik.mapping.mode;
+  sw.arm = cfg::index(kin::hand_for_arm(mode, cfg::Arm::kLeft) == hand ? cfg::Arm::kLeft
+                                                                      : cfg::Arm::kRight);
+  const kin::Box& ib = cfg.controller.ik.mapping.interaction_box_mm[cfg::index(hand)];
+  const kin::Vec3 centre = ib.centre();
+  const double dt_frame = rc.sweep_frame_interval_s;
+  std::vector<comms::HandFrame> frames;
+  std::vector<std::pair<double, double>> blocks;  // measuring window per frequency
+  std::vector<double> omegas;
+  for (int i = 0; i < rc.sweep_points; ++i) {
+    omegas.push_back(rc.sweep_omega_min_rad_s *
+                     std::pow(rc.sweep_omega_max_rad_s / rc.sweep_omega_min_rad_s,
+                              static_cast<double>(i) / (rc.sweep_points - 1)));
+  }
+  const double t_start = rc.start_delay_s;
+  double t = t_start;
+  std::uint64_t seq = 0;
+  auto emit = [&](double tf, double x_mm, double vx_mm_s) {
+    comms::HandFrame f;
+    f.timestamp_ns = static_cast<std::int64_t>(std::llround(tf * 1e9));
+    f.source_timestamp_us = static_cast<std::int64_t>(std::llround(tf * 1e6));
+    f.sequence = ++seq;
+    f.source_frame_id = static_cast<std::int64_t>(seq);
+    comms::HandSample& h = f.hand(hand);
+    h.present = true;
+    h.tracking_id = 1;
+    h.palm_position_mm = {centre.x() + x_mm, centre.y(), centre.z()};
+    h.palm_velocity_mm_s = {vx_mm_s, 0.0, 0.0};
+    h.palm_normal = {0.0, -1.0, 0.0};
+    h.direction = {0.0, 0.0, -1.0};
+    h.confidence = 1.0F;
+    h.extended_fingers = 5;
+    frames.push_back(f);
+  };
+  // Hold still long enough for the clutch to engage.
+  for (; t < t_start + 0.3; t += dt_frame) {
+    emit(t, 0.0, 0.0);
+  }
+  const double a = rc.sweep_amplitude_mm;
+  for (double w : omegas) {
+    const double period = 2.0 * std::numbers::pi / w;
+    // Whole periods, so each block ends where the next starts (x = 0).
+    const double settle = std::ceil(rc.sweep_settle_s / period) * period;
+    const double measure = std::ceil(std::max(rc.sweep_measure_s, 3.0 * period) / period) * period;
+    const double t0 = t;
+    for (; t < t0 + settle + measure - 1e-12; t += dt_frame) {
+      const double ph = w * (t - t0);
+      emit(t, a * std::sin(ph), a * w * std::cos(ph));
+    }
+    blocks.emplace_back(t0 + settle, t0 + settle + measure);
+  }
+  for (double te = t + 0.2; t < te; t += dt_frame) {
+    emit(t, 0.0, 0.0);
+  }
+  Recorder rec;
+  const RunOutcome run = simulate(cfg, frames, static_cast<std::int64_t>(t * 1e9), rec, "");
+  if (!run.error.empty()) {
+    sw.error = run.error;
+    return sw;
+  }
+  const kin::ArmModel& model = cfg.controller.safety.model;
+  const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
+  const PoseSeries cmd = tcp_series(model, rec.rt, sw.arm, false, dt);
+  const PoseSeries plant = tcp_series(model, rec.rt, sw.arm, true, dt);
+  // The desired TCP series (per frame) and the axis the hand's x maps to: the one that
+  // moves the most.
+  std::vector<double> ft;
+  std::array<std::vector<double>, 3> des;
+  for (const auto& f : rec.ik) {
+    if (!f.valid[sw.arm]) {
+      continue;
+    }
+    ft.push_back(static_cast<double>(f.frame_time_ns) * 1e-9);
+    for (std::size_t d = 0; d < 3; ++d) {
+      des[d].push_back(f.pos_des[sw.arm][d]);
+    }
+  }
+  if (ft.size() < 10) {
+    sw.error = "the sweep's hand never engaged";
+    return sw;
+  }
+  double best = -1.0;
+  for (std::size_t d = 0; d < 3; ++d) {
+    const auto [mn, mx] = std::minmax_element(des[d].begin(), des[d].end());
+    if (*mx - *mn > best) {
+      best = *mx - *mn;
+      sw.axis = d;
+    }
+  }
+  std::vector<double> gains_cmd;
+  std::vector<double> gains_plant;
+  std::uint32_t binding = 0;
+  for (std::size_t b = 0; b < omegas.size(); ++b) {
+    const double w = omegas[b];
+    const auto [ta, tb] = blocks[b];
+    std::vector<double> td;
+    std::vector<double> yd;
+    for (std::size_t k = 0; k < ft.size(); ++k) {
+      if (ft[k] >= ta && ft[k] < tb) {
+        td.push_back(ft[k]);
+        yd.push_back(des[sw.axis][k]);
+      }
+    }
+    std::vector<double> tt;
+    std::vector<double> yc;
+    std::vector<double> yp;
+    std::uint32_t flags = 0;
+    for (std::size_t i = 0; i < rec.rt.size(); ++i) {
+      const double ti = static_cast<double>(rec.rt[i].t_ns) * 1e-9;
+      if (ti >= ta && ti < tb) {
+        tt.push_back(ti);
+        yc.push_back(cmd.pos.v[i][sw.axis]);
+        yp.push_back(plant.pos.v[i][sw.axis]);
+        flags |= rec.rt[i].sup_flags;
+      }
+    }
+    BodePoint p;
+    p.omega = w;
+    p.sup_flags = flags;
+    if (td.size() >= 4 && tt.size() >= 4) {
+      const m::SineFit fd = m::fit_sine(td, yd, w);
+      const m::SineFit fc = m::fit_sine(tt, yc, w);
+      const m::SineFit fp = m::fit_sine(tt, yp, w);
+      if (fd.amplitude > 0.0) {
+        p.gain_cmd = fc.amplitude / fd.amplitude;
+        p.gain_plant = fp.amplitude / fd.amplitude;
+        p.phase_cmd_deg = m::wrap_pi(fc.phase_rad - fd.phase_rad) * kRad2Deg;
+        p.phase_plant_deg = m::wrap_pi(fp.phase_rad - fd.phase_rad) * kRad2Deg;
+      }
+    }
+    sw.points.push_back(p);
+    gains_cmd.push_back(p.gain_cmd);
+    gains_plant.push_back(p.gain_plant);
+  }
+  sw.bw_cmd = m::bandwidth_3db(omegas, gains_cmd);
+  sw.bw_plant = m::bandwidth_3db(omegas, gains_plant);
+  // Which supervisor limits acted at frequencies up to the commanded bandwidth.
+  for (const auto& p : sw.points) {
+    if (p.omega <= sw.bw_cmd.omega_rad_s * 1.3) {
+      binding |= p.sup_flags;
+    }
+  }
+  sw.limited_by = flag_names(binding);
+  return sw;
+}
+
+// --- outputs -------------------------------------------------------------------------
+
+void write_frames_csv(const fs::path& path, const Recorder& rec, const std::vector<std::size_t>& ks,
+                      std::size_t arm, const PoseSeries& cmd, const PoseSeries& plant,
+                      const std::vector<double>& lat) {
+  std::ofstream o(path);
+  o << "t_s";
+  for (const char* who : {"des", "cmd", "plant"}) {
+    for (const char* c : {"x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"}) {
+      o << "," << who << "_" << c;
+    }
+  }
+  for (int j = 1; j <= 6; ++j) {
+    o << ",ik_q" << j << "_deg";
+  }
+  o << ",latency_ms\n";
+  char buf[64];
+  auto put = [&](double v) {
+    std::snprintf(buf, sizeof(buf), ",%.6f", v);
+    o << buf;
+  };
+  for (std::size_t n = 0; n < ks.size(); ++n) {
+    const auto& f = rec.ik[ks[n]];
+    const double t = static_cast<double>(f.frame_time_ns) * 1e-9;
+    std::snprintf(buf, sizeof(buf), "%.6f", t);
+    o << buf;
+    for (std::size_t d = 0; d < 3; ++d) put(f.pos_des[arm][d] * 1e3);
+    for (std::size_t d = 0; d < 3; ++d) put(f.rpy_des[arm][d] * kRad2Deg);
+    for (const PoseSeries* ps : {&cmd, &plant}) {
+      std::size_t i = ps->pos.index_at(t);
+      if (ps->pos.t0 + static_cast<double>(i) * ps->pos.dt < t - 1e-12 && i + 1 < ps->pos.v.size()) {
+        ++i;
+      }
+      for (std::size_t d = 0; d < 3; ++d) put(ps->pos.v[i][d] * 1e3);
+      for (std::size_t d = 0; d < 3; ++d) {
+        // Unwrap toward the desired angle so the plots do not jump at +-180 deg.
+        put((f.rpy_des[arm][d] + m::wrap_pi(ps->rpy[i][d] - f.rpy_des[arm][d])) * kRad2Deg);
+      }
+    }
+    for (std::size_t j = 0; j < 6; ++j) put(f.q_target[arm][j] * kRad2Deg);
+    put(n < lat.size() ? lat[n] * 1e3 : 0.0);
+    o << "\n";
+  }
+}
+
+void write_ticks_csv(const fs::path& path, const Recorder& rec, std::size_t arm,
+                     const PoseSeries& cmd, const PoseSeries& plant, int decimation,
+                     double t_from, double t_to) {
+  std::ofstream o(path);
+  o << "t_s";
+  for (const char* who : {"cmd", "plant"}) {
+    for (const char* c : {"x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"}) {
+      o << "," << who << "_" << c;
+    }
+  }
+  for (const char* w : {"q_cmd", "q_act"}) {
+    for (int j = 1; j <= 6; ++j) {
+      o << "," << w << j << "_deg";
+    }
+  }
+  o << "\n";
+  char buf[64];
+  auto put = [&](double v) {
+    std::snprintf(buf, sizeof(buf), ",%.6f", v);
+    o << buf;
+  };
+  const std::size_t step = static_cast<std::size_t>(std::max(1, decimation));
+  for (std::size_t i = 0; i < rec.rt.size(); i += step) {
+    const auto& r = rec.rt[i];
+    const double t = static_cast<double>(r.t_ns) * 1e-9;
+    if (t < t_from || t > t_to) {
+      continue;
+    }
+    std::snprintf(buf, sizeof(buf), "%.6f", t);
+    o << buf;
+    for (const PoseSeries* ps : {&cmd, &plant}) {
+      for (std::size_t d = 0; d < 3; ++d) put(ps->pos.v[i][d] * 1e3);
+      for (std::size_t d = 0; d < 3; ++d) put(ps->rpy[i][d] * kRad2Deg);
+    }
+    for (std::size_t j = 0; j < 6; ++j) put(r.q_cmd[arm][j] * kRad2Deg);
+    for (std::size_t j = 0; j < 6; ++j) put(r.q_act[arm][j] * kRad2Deg);
+    o << "\n";
+  }
+}
+
+std::string fmt(double v, int prec = 2) {
+  char b[64];
+  std::snprintf(b, sizeof(b), "%.*f", prec, v);
+  return b;
+}
+
+}  // namespace
+
+SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& req) {
+  SimReportResult res;
+  std::error_code ec;
+  fs::create_directories(req.report_dir, ec);
+  if (ec) {
+    res.exit_code = 3;
+    res.message = "cannot create " + req.report_dir + ": " + ec.message();
+    return res;
+  }
+  comms::LoadOptions lo;
+  lo.validation = cfg.input.validation;
+  lo.start_ns = static_cast<std::int64_t>(cfg.report.start_delay_s * 1e9);
+  std::string err;
+  auto loaded = comms::load_recording(req.recording, lo, &err);
+  if (!loaded) {
+    res.exit_code = 3;
+    res.message = "cannot load " + req.recording + ": " + err;
+    return res;
+  }
+  const comms::Recording& recording = loaded.value();
+  const std::vector<comms::HandFrame>& frames = recording.frames;
+  const std::int64_t t_end = frames.back().timestamp_ns +
+                             static_cast<std::int64_t>(cfg.report.tail_s * 1e9);
+
+  Recorder rec;
+  SafetyAudit audit(cfg.controller);
+  rec.audit = &audit;
+  rec.rt.reserve(static_cast<std::size_t>(t_end / cfg.controller.period_ns) + 10000);
+  const RunOutcome run = simulate(cfg, frames, t_end, rec, req.telemetry_csv);
+  if (!run.error.empty()) {
+    res.exit_code = 3;
+    res.message = run.error;
+    return res;
+  }
+  res.ended_in_fault = run.status.state == rt::State::kFault ||
+                       std::any_of(rec.rt.begin(), rec.rt.end(),
+                                   [](const rt::RtTelemetry& r) { return r.state == rt::State::kFault; });
+  const kin::ArmModel& model = cfg.controller.safety.model;
+  const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
+  m::LatencyOptions lopt;
+  lopt.tolerance_m = cfg.report.latency_tolerance_mm * 1e-3;
+  lopt.window_s = cfg.report.latency_window_s;
+
+  json report;
+  report["recording"] = fs::path(req.recording).filename().string();
+  report["mode"] = kin::to_string(cfg.controller.ik.mapping.mode);
+  report["frames"] = frames.size();
+  report["duration_s"] = recording.stats.duration_s();
+  report["frame_interval_ms"] = {{"min", static_cast<double>(recording.stats.interval_min_us) * 1e-3},
+                                 {"median", static_cast<double>(recording.stats.interval_median_us) * 1e-3},
+                                 {"max", static_cast<double>(recording.stats.interval_max_us) * 1e-3}};
+  report["simulated_ticks"] = run.ticks;
+  report["rt_period_us"] = cfg.controller.period_ns / 1000;
+  report["final_state"] = rt::to_string(run.status.state);
+  report["ended_in_fault"] = res.ended_in_fault;
+
+  std::array<ArmMetrics, 2> am;
+  std::array<std::vector<std::size_t>, 2> arm_frames;
+  std::array<PoseSeries, 2> cmd_series;
+  std::array<PoseSeries, 2> plant_series;
+  const double t0 = rec.rt.empty() ? 0.0 : static_cast<double>(rec.rt.front().t_ns) * 1e-9;
+  for (std::size_t a = 0; a < 2; ++a) {
+    arm_frames[a] = active_frames(rec, a, t0, dt);
+    am[a].frames = arm_frames[a].size();
+    am[a].active = !arm_frames[a].empty();
+    json ja;
+    ja["driven_by"] = std::string(comms::to_string(kin::hand_for_arm(
+                          cfg.controller.ik.mapping.mode, static_cast<cfg::Arm>(a)))) +
+                      " hand";
+    ja["frames_evaluated"] = am[a].frames;
+    if (am[a].active) {
+      cmd_series[a] = tcp_series(model, rec.rt, a, false, dt);
+      plant_series[a] = tcp_series(model, rec.rt, a, true, dt);
+      ja["commanded"] = error_block(rec, arm_frames[a], a, cmd_series[a], lopt, &am[a].latency_s);
+      ja["plant"] = error_block(rec, arm_frames[a], a, plant_series[a], lopt, nullptr);
+    }
+    report[kArmName[a]] = ja;
+  }
+
+  // Interventions (supervisor, per arm and kind) and input rejections (per reason).
+  static const char* flag_keys[] = {"joint_velocity_cap", "joint_acceleration_cap",
+                                    "joint_range",        "tcp_speed_cap",
+                                    "zone_brake",         "box_brake",
+                                    "distance_brake",     "zone_prediction",
+                                    "box_prediction",     "distance_prediction",
+                                    "non_finite_target"};
+  json inter;
+  for (std::size_t a = 0; a < 2; ++a) {
+    for (std::size_t b = 0; b < 11; ++b) {
+      inter[kArmName[a]][flag_keys[b]] = run.status.interventions[a][b];
+    }
+  }
+  inter["stop_requests"] = run.status.stop_requests;
+  report["interventions"] = inter;
+  // What held the figures back: frames whose unstretched cubic exceeded a cap (the
+  // interpolator then slowed the segment down or tracked in catch-up mode), by joint and
+  // cap. The supervisor never sees these: the plan already respects the caps.
+  json plan_limits;
+  std::array<std::string, 2> held_back;
+  for (std::size_t a = 0; a < 2; ++a) {
+    const rt::PlanLimitCounts& pl = run.plan[a];
+    json jl = {{"segments", pl.segments}, {"stretched", pl.stretched}, {"catch_ups", pl.catch_ups}};
+    std::vector<std::pair<std::uint64_t, std::string>> by;
+    for (std::size_t j = 0; j < 6; ++j) {
+      const std::string jn = "J" + std::to_string(j + 1);
+      jl["acceleration_cap"][jn] = pl.accel_limited[j];
+      jl["velocity_cap"][jn] = pl.vel_limited[j];
+      if (pl.accel_limited[j] != 0) by.emplace_back(pl.accel_limited[j], jn + " acceleration cap");
+      if (pl.vel_limited[j] != 0) by.emplace_back(pl.vel_limited[j], jn + " velocity cap");
+    }
+    std::sort(by.begin(), by.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+    for (std::size_t i = 0; i < by.size() && i < 3; ++i) {  // the three that acted most
+      held_back[a] += (i == 0 ? "" : ", ") + by[i].second + " (" + std::to_string(by[i].first) +
+                      " frames)";
+    }
+    jl["held_back_by"] = held_back[a];
+    plan_limits[kArmName[a]] = jl;
+  }
+  report["plan_limits"] = plan_limits;
+  json rej;
+  for (std::size_t r = 1; r < comms::kRejectReasonCount; ++r) {
+    rej[comms::to_string(static_cast<comms::RejectReason>(r))] =
+        recording.validation.by_reason[r];
+  }
+  for (std::size_t p = 1; p < comms::kParseStatusCount; ++p) {
+    const std::uint64_t n = recording.parse_errors[p];
+    if (n != 0) {
+      rej[std::string("parse_") + comms::to_string(static_cast<comms::ParseStatus>(p))] = n;
+    }
+  }
+  report["rejections"] = rej;
+  report["violations"] = audit.violations();
+  report["audit"] = {{"ticks_checked", audit.ticks_checked()},
+                     {"min_arm_distance_m", audit.min_distance_m()},
+                     {"first_violation", audit.first()}};
+  res.violations = audit.total();
+
+  // Sweep.
+  Sweep sw;
+  if (cfg.report.sweep) {
+    sw = run_sweep(cfg);
+    if (!sw.error.empty()) {
+      report["bandwidth_error"] = sw.error;
+    } else {
+      report["bandwidth_rad_s"] = sw.bw_cmd.omega_rad_s;
+      report["bandwidth"] = {
+          {"commanded_rad_s", sw.bw_cmd.omega_rad_s},
+          {"commanded_found", sw.bw_cmd.found},
+          {"plant_rad_s", sw.bw_plant.omega_rad_s},
+          {"plant_found", sw.bw_plant.found},
+          {"arm", kArmName[sw.arm]},
+          {"axis", std::string(1, "xyz"[sw.axis]) + " (arm base frame; the hand's x)"},
+          {"amplitude_mm", cfg.report.sweep_amplitude_mm},
+          {"limited_by", sw.limited_by}};
+      std::ofstream bo(fs::path(req.report_dir) / "bode.csv");
+      bo << "omega_rad_s,gain_cmd,phase_cmd_deg,gain_plant,phase_plant_deg,sup_flags\n";
+      for (const auto& p : sw.points) {
+        bo << p.omega << "," << p.gain_cmd << "," << p.phase_cmd_deg << "," << p.gain_plant << ","
+           << p.phase_plant_deg << "," << p.sup_flags << "\n";
+      }
+    }
+  }
+
+  // CSVs for the plots.
+  for (std::size_t a = 0; a < 2; ++a) {
+    if (!am[a].active) {
+      continue;
+    }
+    const fs::path dir(req.report_dir);
+    write_frames_csv(dir / ("frames_" + std::string(kArmName[a]) + ".csv"), rec, arm_frames[a],
+                     a, cmd_series[a], plant_series[a], am[a].latency_s);
+    const double tf = static_cast<double>(rec.ik[arm_frames[a].front()].frame_time_ns) * 1e-9;
+    const double tl = static_cast<double>(rec.ik[arm_frames[a].back()].frame_time_ns) * 1e-9;
+    write_ticks_csv(dir / ("ticks_" + std::string(kArmName[a]) + ".csv"), rec, a,
+                    cmd_series[a], plant_series[a], cfg.report.tick_csv_decimation, tf - 0.05,
+                    tl + 0.2);
+  }
+  std::vector<std::string> plots;
+  if (!req.plot_script.empty()) {
+    const std::string cmdline = "/usr/bin/python3 '" + req.plot_script + "' '" +
+                                req.report_dir + "' 2>&1";
+    if (FILE* p = popen(cmdline.c_str(), "r")) {
+      char line[1024];
+      while (std::fgets(line, sizeof(line), p) != nullptr) {
+        std::string s(line);
+        while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+        if (s.size() > 4 && s.substr(s.size() - 4) == ".png") {
+          plots.push_back(fs::path(s).filename().string());
+        } else if (!s.empty()) {
+          std::fprintf(stderr, "plot_report: %s\n", s.c_str());
+        }
+      }
+      if (pclose(p) != 0) {
+        report["plot_error"] = "plot_report.py failed (see stderr)";
+      }
+    }
+  }
+  report["plots"] = plots;
+
+  // Goals of issue 5 on the commanded setpoints, stated against the figures.
+  json goals;
+  for (std::size_t a = 0; a < 2; ++a) {
+    if (!am[a].active) {
+      continue;
+    }
+    const json& c = report[kArmName[a]]["commanded"];
+    double pmean = 0.0;
+    double pmax = 0.0;
+    for (const char* ax : {"x", "y", "z"}) {
+      pmean = std::max(pmean, c["position_error_mm"][ax]["mean"].get<double>());
+      pmax = std::max(pmax, c["position_error_mm"][ax]["max"].get<double>());
+    }
+    double omean = 0.0;
+    for (const char* an : {"roll", "pitch", "yaw"}) {
+      omean = std::max(omean, c["orientation_error_deg"][an]["mean"].get<double>());
+    }
+    goals[kArmName[a]] = {
+        {"position_mean_le_2mm", pmean <= 2.0},
+        {"position_max_le_10mm", pmax <= 10.0},
+        {"orientation_mean_le_2deg", omean <= 2.0},
+        {"latency_mean_le_10ms", c["latency_ms"]["mean"].get<double>() <= 10.0},
+        {"latency_max_le_25ms", c["latency_ms"]["max"].get<double>() <= 25.0}};
+  }
+  if (report.contains("bandwidth_rad_s")) {
+    goals["bandwidth_ge_30rad_s"] = report["bandwidth_rad_s"].get<double>() >= 30.0;
+  }
+  goals["no_violations"] = res.violations == 0;
+  report["goals"] = goals;
+
+  {
+    std::ofstream jo(fs::path(req.report_dir) / "report.json");
+    jo << report.dump(2) << "\n";
+  }
+
+  // report.md: the same figures for people.
+  std::ostringstream md;
+  md << "# Simulation report: " << report["recording"].get<std::string>() << "\n\n"
+     << "Mode " << report["mode"].get<std::string>() << ", " << frames.size() << " frames over "
+     << fmt(recording.stats.duration_s()) << " s (frame interval median "
+     << fmt(static_cast<double>(recording.stats.interval_median_us) * 1e-3) << " ms, max "
+     << fmt(static_cast<double>(recording.stats.interval_max_us) * 1e-3) << " ms), " << run.ticks
+     << " RT ticks of " << cfg.controller.period_ns / 1000
+     << " us in simulated time (SimBus). Final state: " << rt::to_string(run.status.state)
+     << ".\n\n"
+     << "Errors are measured at each frame's time between the frame's desired TCP pose (the "
+        "mapping's output) and the commanded (supervised setpoint) or plant (simulated servo) "
+        "TCP pose, in the arm's base frame. Latency per frame is the seed's measure (Fig. 5.1): "
+        "the time until the commanded TCP comes within "
+     << fmt(cfg.report.latency_tolerance_mm, 1)
+     << " mm of the frame's desired position, or its closest approach within "
+     << fmt(cfg.report.latency_window_s * 1e3, 0) << " ms.\n\n";
+  for (std::size_t a = 0; a < 2; ++a) {
+    md << "## " << kArmName[a] << " arm ("
+       << report[kArmName[a]]["driven_by"].get<std::string>() << ")\n\n";
+    if (!am[a].active) {
+      md << "No hand drove this arm in this recording.\n\n";
+      continue;
+    }
+    md << am[a].frames << " frames evaluated.\n\n"
+       << "| measure | commanded mean | commanded max | plant mean | plant max |\n"
+       << "|---|---|---|---|---|\n";
+    const json& c = report[kArmName[a]]["commanded"];
+    const json& p = report[kArmName[a]]["plant"];
+    for (const char* ax : {"x", "y", "z"}) {
+      md << "| position " << ax << " [mm] | " << fmt(c["position_error_mm"][ax]["mean"])
+         << " | " << fmt(c["position_error_mm"][ax]["max"]) << " | "
+         << fmt(p["position_error_mm"][ax]["mean"]) << " | "
+         << fmt(p["position_error_mm"][ax]["max"]) << " |\n";
+    }
+    for (const char* an : {"roll", "pitch", "yaw"}) {
+      md << "| " << an << " [deg] | " << fmt(c["orientation_error_deg"][an]["mean"]) << " | "
+         << fmt(c["orientation_error_deg"][an]["max"]) << " | "
+         << fmt(p["orientation_error_deg"][an]["mean"]) << " | "
+         << fmt(p["orientation_error_deg"][an]["max"]) << " |\n";
+    }
+    md << "| latency [ms] (p95 " << fmt(c["latency_ms"]["p95"]) << " / "
+       << fmt(p["latency_ms"]["p95"]) << ") | " << fmt(c["latency_ms"]["mean"]) << " | "
+       << fmt(c["latency_ms"]["max"]) << " | " << fmt(p["latency_ms"]["mean"]) << " | "
+       << fmt(p["latency_ms"]["max"]) << " |\n\n";
+  }
+  if (report.contains("bandwidth_rad_s")) {
+    md << "## x-axis frequency response (seed Fig. 5.15)\n\n"
+       << "Sine sweep of the right hand along the tracker's x, amplitude "
+       << fmt(cfg.report.sweep_amplitude_mm, 1) << " mm, " << cfg.report.sweep_points
+       << " frequencies from " << fmt(cfg.report.sweep_omega_min_rad_s, 1) << " to "
+       << fmt(cfg.report.sweep_omega_max_rad_s, 0) << " rad/s, frames every "
+       << fmt(cfg.report.sweep_frame_interval_s * 1e3, 1) << " ms, measured on the "
+       << kArmName[sw.arm] << " arm.\n\n"
+       << "- commanded: -3 dB at " << fmt(sw.bw_cmd.omega_rad_s, 1) << " rad/s"
+       << (sw.bw_cmd.found ? "" : " (not reached: gain stays above -3 dB up to here)") << "\n"
+       << "- plant: -3 dB at " << fmt(sw.bw_plant.omega_rad_s, 1) << " rad/s"
+       << (sw.bw_plant.found ? "" : " (not reached)") << "\n"
+       << "- supervisor limits acting up to the commanded bandwidth: "
+       << (sw.limited_by.empty() ? "none" : sw.limited_by) << "\n\n";
+  }
+  md << "## Safety\n\n"
+     << "Independent audit of " << audit.ticks_checked()
+     << " commanded ticks (joint ranges, velocity and acceleration caps, zones, inter-arm "
+        "distance, cell box, TCP speed): "
+     << res.violations << " violations"
+     << (audit.first().empty() ? "" : " (first: " + audit.first() + ")")
+     << "; closest approach between the arms " << fmt(audit.min_distance_m() * 1e3, 1)
+     << " mm.\n\nSupervisor interventions (ticks on which each acted):\n\n"
+     << "| kind | left | right |\n|---|---|---|\n";
+  for (std::size_t b = 0; b < 11; ++b) {
+    md << "| " << flag_keys[b] << " | " << run.status.interventions[0][b] << " | "
+       << run.status.interventions[1][b] << " |\n";
+  }
+  md << "\nInput rejections: ";
+  std::string rj;
+  for (auto it = rej.begin(); it != rej.end(); ++it) {
+    if (it.value().get<std::uint64_t>() != 0) {
+      rj += (rj.empty() ? "" : ", ") + it.key() + " " + std::to_string(it.value().get<std::uint64_t>());
+    }
+  }
+  md << (rj.empty() ? "none" : rj) << ".\n\n## Limits that shaped the motion\n\n"
+     << "Frames whose cubic segment, planned over the frame interval, would have exceeded a "
+        "joint's velocity or acceleration cap (the interpolator slowed the segment down, all "
+        "joints together, or tracked the target in catch-up mode; ADR 0046). These caps are "
+        "what holds the error and latency figures back on fast hand motion.\n\n"
+     << "| arm | segments | stretched | catch-up | limiting joint and cap |\n|---|---|---|---|---|\n";
+  for (std::size_t a = 0; a < 2; ++a) {
+    const rt::PlanLimitCounts& pl = run.plan[a];
+    md << "| " << kArmName[a] << " | " << pl.segments << " | " << pl.stretched << " | "
+       << pl.catch_ups << " | " << (held_back[a].empty() ? "none" : held_back[a]) << " |\n";
+  }
+  md << "\n## Goals (issue 5, commanded setpoints)\n\n";
+  for (auto it = goals.begin(); it != goals.end(); ++it) {
+    if (it.value().is_boolean()) {
+      md << "- " << it.key() << ": " << (it.value().get<bool>() ? "met" : "NOT met") << "\n";
+    } else {
+      for (auto g = it.value().begin(); g != it.value().end(); ++g) {
+        md << "- " << it.key() << " " << g.key() << ": " << (g.value().get<bool>() ? "met" : "NOT met");
+        const std::size_t a = it.key() == "left" ? 0 : 1;
+        if (!g.value().get<bool>() && !held_back[a].empty()) {
+          md << " (held back by the " << kArmName[a] << " arm's " << held_back[a] << ")";
+        }
+        md << "\n";
+      }
+    }
+  }
+  if (!plots.empty()) {
+    md << "\n## Plots\n\n";
+    for (const auto& p : plots) {
+      md << "![" << p << "](" << p << ")\n";
+    }
+  }
+  {
+    std::ofstream mo(fs::path(req.report_dir) / "report.md");
+    mo << md.str();
+  }
+  std::ostringstream msg;
+  msg << "report written to " << req.report_dir << " (report.json, report.md, " << plots.size()
+      << " plots); violations " << res.violations;
+  res.message = msg.str();
+  if (res.violations != 0) {
+    res.exit_code = 5;
+  } else if (res.ended_in_fault) {
+    res.exit_code = 4;
+  }
+  return res;
+}
+
+}  // namespace c3::teleop

@@ -1,0 +1,134 @@
+#include "status_json.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "c3/hal/servo_bus.hpp"
+#include "c3/rt/supervisor.hpp"
+
+namespace c3::teleop {
+namespace {
+
+constexpr const char* kArm[2] = {"left", "right"};
+constexpr const char* kFlag[11] = {"joint_velocity_cap", "joint_acceleration_cap",
+                                   "joint_range",        "tcp_speed_cap",
+                                   "zone_brake",         "box_brake",
+                                   "distance_brake",     "zone_prediction",
+                                   "box_prediction",     "distance_prediction",
+                                   "non_finite_target"};
+
+nlohmann::json deg(const rt::JointVec& q) {
+  nlohmann::json a = nlohmann::json::array();
+  for (double x : q) {
+    a.push_back(std::round(x * 180.0 / std::numbers::pi * 1000.0) / 1000.0);
+  }
+  return a;
+}
+
+nlohmann::json bus_faults(std::uint32_t f) {
+  static const char* names[] = {"drive",          "emergency",       "heartbeat_lost",
+                                "feedback_missing", "following_error", "bus_off",
+                                "tx_overrun",     "rx_overflow",     "bus_error",
+                                "feedback_frozen", "power_timeout",   "protocol",
+                                "warning"};
+  nlohmann::json a = nlohmann::json::array();
+  for (int b = 0; b < 13; ++b) {
+    if ((f & (1U << b)) != 0) {
+      a.push_back(names[b]);
+    }
+  }
+  return a;
+}
+
+}  // namespace
+
+nlohmann::json status_json(const rt::ControllerStatus& s) {
+  nlohmann::json j;
+  j["state"] = rt::to_string(s.state);
+  j["tick"] = s.tick;
+  j["rt_scheduling"] = s.rt_scheduling;
+  j["simulated"] = s.simulated;
+  j["bus_faults"] = bus_faults(s.bus_faults);
+  j["last_fault"] = rt::to_string(s.last_fault);
+  nlohmann::json faults = nlohmann::json::array();
+  const std::uint32_t n = std::min<std::uint32_t>(s.faults_count,
+                                                  static_cast<std::uint32_t>(s.faults.size()));
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const auto idx = (s.faults_count - n + i) % s.faults.size();
+    const rt::FaultRecord& f = s.faults[idx];
+    faults.push_back({{"tick", f.tick},
+                      {"reason", rt::to_string(f.reason)},
+                      {"bus_faults", bus_faults(f.bus_faults)}});
+  }
+  j["faults"] = faults;
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    nlohmann::json arm;
+    arm["power"] = hal::to_string(s.power[a]);
+    arm["following"] = s.arm_following[a];
+    arm["q_cmd_deg"] = deg(s.q_cmd[a]);
+    arm["q_act_deg"] = deg(s.q_act[a]);
+    for (std::size_t b = 0; b < 11; ++b) {
+      arm["interventions"][kFlag[b]] = s.interventions[a][b];
+    }
+    j["arms"][kArm[a]] = arm;
+  }
+  j["min_arm_distance_m"] = s.min_distance;
+  j["counters"] = {{"targets_taken", s.targets_taken},
+                   {"targets_wrong_epoch", s.targets_wrong_epoch},
+                   {"targets_dropped", s.targets_dropped},
+                   {"stop_requests", s.stop_requests},
+                   {"stale_events", s.stale_events},
+                   {"hand_lost_events", s.hand_lost_events},
+                   {"commands_accepted", s.commands_accepted},
+                   {"commands_refused", s.commands_refused},
+                   {"ik_frames", s.ik_frames},
+                   {"ik_frames_skipped", s.ik_frames_skipped},
+                   {"ik_failures", s.ik_failures},
+                   {"rt_events_dropped", s.rt_events_dropped},
+                   {"rt_telemetry_dropped", s.rt_telemetry_dropped},
+                   {"ik_events_dropped", s.ik_events_dropped},
+                   {"ik_telemetry_dropped", s.ik_telemetry_dropped}};
+  const rt::TimingStats& t = s.timing;
+  j["timing"] = {{"period_ns", t.period_ns},     {"wake_last_ns", t.wake_last_ns},
+                 {"wake_max_ns", t.wake_max_ns}, {"wake_mean_ns", t.wake_mean_ns},
+                 {"exec_last_ns", t.exec_last_ns}, {"exec_max_ns", t.exec_max_ns},
+                 {"exec_mean_ns", t.exec_mean_ns}, {"slips", t.slips},
+                 {"slips_last_second", t.slips_last_second}};
+  return j;
+}
+
+nlohmann::json input_status_json(const comms::SourceStatus& s) {
+  nlohmann::json j;
+  j["spec"] = s.spec;
+  j["state"] = comms::to_string(s.state);
+  j["last_error"] = s.last_error;
+  j["messages"] = s.messages;
+  j["frames_in"] = s.frames_in;
+  j["published"] = s.published;
+  j["connects"] = s.connects;
+  j["disconnects"] = s.disconnects;
+  j["stalls"] = s.stalls;
+  j["rate_hz"] = s.validation.rate_hz;
+  nlohmann::json rej = nlohmann::json::object();
+  for (std::size_t r = 1; r < comms::kRejectReasonCount; ++r) {
+    if (s.validation.by_reason[r] != 0) {
+      rej[comms::to_string(static_cast<comms::RejectReason>(r))] = s.validation.by_reason[r];
+    }
+  }
+  j["rejections"] = rej;
+  return j;
+}
+
+std::string status_summary(const rt::ControllerStatus& s) {
+  std::uint64_t inter = 0;
+  for (const auto& arm : s.interventions) {
+    for (std::uint64_t n : arm) {
+      inter += n;
+    }
+  }
+  return "ticks " + std::to_string(s.tick) + ", IK frames " + std::to_string(s.ik_frames) +
+         ", slips " + std::to_string(s.timing.slips) + ", interventions " +
+         std::to_string(inter) + ", last fault " + rt::to_string(s.last_fault);
+}
+
+}  // namespace c3::teleop
