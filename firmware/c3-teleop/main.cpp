@@ -6,7 +6,8 @@
 //   c3-teleop --print-config | --print-config-markdown         every parameter and default
 //
 // Exit codes: 0 ok; 1 usage; 2 bad configuration; 3 start-up failed (bus, input, socket,
-// files); 4 the run ended in Fault; 5 the simulation found safety violations.
+// files); 4 the run ended in Fault (not reset); 5 the simulation found safety violations.
+#include <algorithm>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -80,8 +81,22 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
       std::fprintf(stderr, "c3-teleop: --canopen-transport must be socketcan or virtual\n");
       return kExitUsage;
     }
+    // The virtual rig (fake drives in-process) stands at the teleop home pose, as the
+    // SimBus does, and its drives are faster than Table 4.1 so that only the controller's
+    // own caps shape the motion.
+    hal::VirtualRigConfig rig;
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      rig.initial_q_rad[j] = cfg.sim.initial_q[j];
+    }
+    double fastest_counts_s = 0.0;
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      const double per_rad = cfg.canopen.joints[j].scaling.counts_per_rad();
+      fastest_counts_s = std::max(
+          fastest_counts_s, per_rad * cfg.controller.safety.model.limits.qd_max[j % cfg::kJointsPerArm]);
+    }
+    rig.drive.max_velocity_counts_s = std::max(rig.drive.max_velocity_counts_s, 1.5 * fastest_counts_s);
     std::string err;
-    auto b = hal::CanOpenStack::create(cfg.canopen, kind, {}, &err);
+    auto b = hal::CanOpenStack::create(cfg.canopen, kind, rig, &err);
     if (!b) {
       std::fprintf(stderr, "c3-teleop: canopen: %s\n", err.c_str());
       return kExitStartup;
@@ -184,7 +199,6 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
   const std::int64_t t_start = rt::monotonic_ns();
-  bool fault_seen = false;
   rt::State last = rt::State::kServoOff;
   bool source_done = false;
   while (g_signal == 0) {
@@ -195,7 +209,6 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
       std::printf("c3-teleop: state %s -> %s\n", rt::to_string(last), rt::to_string(st.state));
       last = st.state;
     }
-    fault_seen = fault_seen || st.state == rt::State::kFault;
     if (opt.duration_s > 0.0 &&
         static_cast<double>(rt::monotonic_ns() - t_start) * 1e-9 >= opt.duration_s) {
       break;
@@ -228,7 +241,6 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
       }
     }
   }
-  fault_seen = fault_seen || st.state == rt::State::kFault;
   server.stop();
   runtime.stop();
   logger.drain(*ctl);
@@ -237,7 +249,8 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   bus->close();
   std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),
               teleop::status_summary(st).c_str());
-  return fault_seen ? kExitFault : kExitOk;
+  // A Fault that an operator reset during the run is not the run's outcome.
+  return st.state == rt::State::kFault ? kExitFault : kExitOk;
 }
 
 }  // namespace

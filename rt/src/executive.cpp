@@ -220,7 +220,7 @@ void PeriodicExecutive::loop() noexcept {
     const std::int64_t t_wake = monotonic_ns();
     const std::int64_t wake = t_wake - next;
     timing.wake_latency_ns = wake;
-    fn_(ctx_, t_wake, timing);
+    fn_(ctx_, next, timing);  // the planned release: see CycleFn
     const std::int64_t t_end = monotonic_ns();
     const std::int64_t exec = t_end - t_wake;
 

@@ -132,9 +132,16 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
   double seg = interval;
   if (cfg_.median_segment && interval_next_ > 0) {
     const std::size_t n = std::min<std::size_t>(interval_next_, intervals_.size());
+    // Insertion sort of at most kIntervalHistory values (std::sort's inlined introsort
+    // trips GCC 12's -Warray-bounds under ASan on this tiny array).
     std::array<double, kIntervalHistory> sorted{};
-    std::copy_n(intervals_.begin(), n, sorted.begin());
-    std::sort(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(n));
+    for (std::size_t i = 0; i < n; ++i) {
+      std::size_t k = i;
+      for (; k > 0 && sorted[k - 1] > intervals_[i]; --k) {
+        sorted[k] = sorted[k - 1];
+      }
+      sorted[k] = intervals_[i];
+    }
     seg = n % 2 == 1 ? sorted[n / 2] : 0.5 * (sorted[n / 2 - 1] + sorted[n / 2]);
   }
   last_frame_ns_ = frame.timestamp_ns;

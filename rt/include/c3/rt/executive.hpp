@@ -71,7 +71,10 @@ struct ExecutiveStats {
   std::uint64_t exec_overflow = 0;
 };
 
-// The cycle function: now_ns is the measured wake-up time.
+// The cycle function: now_ns is the cycle's planned release time (t_start + n x period),
+// not the measured wake-up (timing.wake_latency_ns has that): setpoints are samples of
+// the trajectory at evenly spaced instants, as the drives' cyclic synchronous mode
+// expects, so wake-up jitter does not turn into velocity and acceleration noise.
 using CycleFn = void (*)(void* ctx, std::int64_t now_ns, const TickTiming& timing) noexcept;
 
 enum class [[nodiscard]] ExecStatus : std::uint8_t{

@@ -1,0 +1,12 @@
+# c3-teleop: its configuration, the simulation report on the bundled recordings, and the
+# program itself (exit codes, bus load, live runs driven through c3-ctl).
+c3_add_gtest(test_teleop_config SOURCES teleop_config_test.cpp LIBS c3_teleop_lib)
+
+c3_add_gtest(test_teleop_sim SOURCES sim_report_test.cpp LIBS c3_teleop_lib nlohmann_json::nlohmann_json
+             LABELS integration TIMEOUT 1200)
+target_compile_definitions(test_teleop_sim PRIVATE C3_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
+
+add_test(NAME test_teleop_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE_DIR:c3-teleop>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_teleop_cli PROPERTIES LABELS integration TIMEOUT 600)

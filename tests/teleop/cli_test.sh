@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# c3-teleop as a program: exit codes, the bad-config refusal, the bus-load printout, and
+# live runs (SimBus and CANopen with in-process fake drives) driven through c3-ctl.
+# Live runs use a 1 ms RT period: this test must pass on a shared, noisy machine, where a
+# 100 us period slips (docs/realtime.md); the code path is the same.
+# Usage: cli_test.sh BIN_DIR SOURCE_DIR
+set -uo pipefail
+bin=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'kill $(jobs -p) 2>/dev/null; rm -rf "$tmp"' EXIT
+fail=0
+check() {  # check NAME CONDITION...
+  local name=$1
+  shift
+  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
+}
+rec="$src/data/three-claps.v6.jsonl.gz"
+
+# --- usage and configuration ---------------------------------------------------------
+"$bin/c3-teleop" --bus nonsense >/dev/null 2>&1
+check "unknown bus: exit 1" test $? -eq 1
+printf '[safety]\n# comment\ntcp_speed_max_m_s = -1\n' >"$tmp/bad.toml"
+"$bin/c3-teleop" --config "$tmp/bad.toml" --bus sim --input "replay:$rec" 2>"$tmp/bad.err"
+check "bad config: exit 2" test $? -eq 2
+check "bad config: names file, line and key" grep -q "bad.toml:3: key 'safety.tcp_speed_max_m_s'" "$tmp/bad.err"
+printf '[rt]\nperiodus = 100\n' >"$tmp/bad2.toml"
+"$bin/c3-teleop" --config "$tmp/bad2.toml" --print-config 2>"$tmp/bad2.err" >/dev/null
+check "unknown key: exit 2 and named" grep -q "bad2.toml:2: key 'rt.periodus': unknown key" "$tmp/bad2.err"
+"$bin/c3-teleop" --print-config >"$tmp/all.toml"
+check "print-config: exit 0" test $? -eq 0
+"$bin/c3-teleop" --config "$tmp/all.toml" --print-config >"$tmp/all2.toml"
+check "print-config output loads back unchanged" cmp -s <(tail -n +2 "$tmp/all.toml") <(tail -n +2 "$tmp/all2.toml")
+
+# --- bus load --------------------------------------------------------------------------
+"$bin/c3-teleop" --bus canopen --bus-load >"$tmp/load.txt"
+check "bus-load: exit 0 with the default topology" test $? -eq 0
+check "bus-load: two buses, within 70 %" grep -q "verdict: OK" "$tmp/load.txt"
+check "bus-load: per-bus worst case printed" test "$(grep -c 'worst case' "$tmp/load.txt")" -eq 2
+printf '[canopen]\nsync_period_ticks = 5\n' >"$tmp/fast.toml"
+"$bin/c3-teleop" --config "$tmp/fast.toml" --bus canopen --bus-load >"$tmp/load2.txt"
+check "bus-load: over the limit refused (exit 2)" test $? -eq 2
+
+# --- live: SimBus, replay at recorded speed, c3-ctl ------------------------------------
+printf '[rt]\nperiod_us = 1000\n[canopen]\nsync_period_ticks = 3\n' >"$tmp/live.toml"
+sock="$tmp/c3.sock"
+"$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
+  --control-socket "$sock" --duration 30 --telemetry "$tmp/tel.csv" >"$tmp/live.out" 2>&1 &
+pid=$!
+for _ in $(seq 100); do [ -S "$sock" ] && break; sleep 0.05; done
+check "live: control socket is there, mode 0600" test "$(stat -c %a "$sock" 2>/dev/null)" = 600
+ctl() { "$bin/c3-ctl" --socket "$sock" "$@"; }
+state() { ctl status | /usr/bin/env python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'; }
+check "live: starts in ServoOff" test "$(state)" = ServoOff
+ctl bogus >"$tmp/bogus.json"
+check "live: unknown command refused (exit 1 + error)" grep -q '"ok": false' "$tmp/bogus.json"
+ctl servo-on >/dev/null
+for _ in $(seq 100); do s=$(state); [ "$s" = Teleop ] && break; sleep 0.05; done
+check "live: servo-on then hands -> Teleop" test "$s" = Teleop
+ctl estop >/dev/null
+for _ in $(seq 40); do s=$(state); [ "$s" = Fault ] && break; sleep 0.05; done
+check "live: estop -> Fault" test "$s" = Fault
+ctl reset >/dev/null
+for _ in $(seq 40); do s=$(state); [ "$s" = ServoOff ] && break; sleep 0.05; done
+check "live: reset -> ServoOff" test "$s" = ServoOff
+ctl servo-on >/dev/null
+sleep 0.5
+kill -TERM $pid
+wait $pid
+rc=$?
+check "live: SIGTERM -> controlled stop, exit 0 (got $rc)" test $rc -eq 0
+check "live: stopped in ServoOff" grep -q "stopped in ServoOff" "$tmp/live.out"
+check "live: telemetry CSV header" grep -q "^t_s,tick,state," "$tmp/tel.csv"
+check "live: telemetry rows" test "$(wc -l <"$tmp/tel.csv")" -gt 500
+check "live: events log has the estop" grep -q ",estop," "$tmp/tel-events.csv"
+
+# --- live: CANopen master against 12 in-process fake CiA 402 drives ----------------------
+"$bin/c3-teleop" --config "$tmp/live.toml" --bus canopen --canopen-transport virtual \
+  --input "replay:$rec" --control-socket "$tmp/co.sock" --servo-on --duration 20 \
+  >"$tmp/co.out" 2>&1
+rc=$?
+check "canopen virtual: replay to the end, exit 0 (got $rc)" test $rc -eq 0
+check "canopen virtual: reached Teleop" grep -q "Standby -> Teleop" "$tmp/co.out"
+check "canopen virtual: ended in ServoOff" grep -q "stopped in ServoOff" "$tmp/co.out"
+
+if [ $fail -ne 0 ]; then
+  echo "--- live.out"; cat "$tmp/live.out"; echo "--- co.out"; cat "$tmp/co.out"
+fi
+exit $fail
