@@ -1,6 +1,9 @@
 #!/usr/bin/env bash
-# The README's main command: set up, build (release preset) and run the controller's
-# main job. See README.md for what the main job is today.
+# The README's main command: set up, build (release preset) and run the controller's main
+# job: the whole controller (IK task, 100 us RT task, supervisor, SimBus plant) in
+# deterministic simulated time on the bundled two-hand Leap Motion recording, writing the
+# seed's Chapter 5 report. The single-hand recording follows as a second report.
+#   C3_REPORT_DIR  where the reports go (default build/report)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -8,13 +11,17 @@ bash scripts/setup.sh
 cmake --preset release >/dev/null
 cmake --build --preset release
 
-echo
-echo "== main job =="
-echo "The teleoperation controller (c3-teleop) is not built yet. What exists is the"
-echo "foundation: the system configuration and the host check the controller will run at"
-echo "start-up. Running it:"
-echo
+out=${C3_REPORT_DIR:-build/report}
 rc=0
-./build/release/bin/c3-rtcheck || rc=$?
+for rec in three-claps rollAndPitchWithEntry; do
+  echo
+  echo "== main job: c3-teleop --bus sim --input replay:data/${rec}.v6.jsonl.gz --report ${out}/${rec} =="
+  ./build/release/bin/c3-teleop --bus sim --input "replay:data/${rec}.v6.jsonl.gz" \
+    --report "${out}/${rec}" --telemetry "${out}/${rec}/telemetry.csv" || rc=$?
+  # The figures, as the report states them (tables and goals).
+  sed -n '/^## left arm/,/^## Plots/p' "${out}/${rec}/report.md" | grep -v '^## Plots'
+done
 echo
-echo "c3-rtcheck exit code ${rc} (0: RT set-up possible, 2: normal-scheduling fallback)."
+echo "Reports (report.json, report.md, PNG plots, CSVs) are in ${out}/; exit code ${rc}"
+echo "(0: no safety violation; 5: the independent audit found one; 4: ended in Fault)."
+exit "${rc}"

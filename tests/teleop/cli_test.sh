@@ -32,6 +32,10 @@ check "print-config: exit 0" test $? -eq 0
 "$bin/c3-teleop" --config "$tmp/all.toml" --print-config >"$tmp/all2.toml"
 check "print-config output loads back unchanged" cmp -s <(tail -n +2 "$tmp/all.toml") <(tail -n +2 "$tmp/all2.toml")
 
+"$bin/c3-teleop" --print-config-markdown >"$tmp/config.md"
+check "docs/config.md is the current --print-config-markdown" \
+  cmp -s "$tmp/config.md" <(sed -n '/^| key | type/,$p' "$src/docs/config.md")
+
 # --- bus load --------------------------------------------------------------------------
 "$bin/c3-teleop" --bus canopen --bus-load >"$tmp/load.txt"
 check "bus-load: exit 0 with the default topology" test $? -eq 0

@@ -330,11 +330,15 @@ std::string ConfigSchema::to_markdown() const {
   std::ostringstream os;
   os << "| key | type | unit | default | meaning |\n|---|---|---|---|---|\n";
   for (const auto& e : entries_) {
-    std::string cur = e.current();
-    if (cur.size() > 60) {
-      cur = "(see `c3-teleop --print-config`)";
+    std::string cur = "`" + e.current() + "`";
+    if (cur.size() > 62) {
+      cur = "long: see `--print-config`";
     }
-    os << "| `" << e.key << "` | " << e.type << " | " << e.unit << " | `" << cur << "` | " << e.doc
+    std::string doc;  // a '|' in the text would end the Markdown cell
+    for (char ch : e.doc) {
+      doc += ch == '|' ? std::string("\\|") : std::string(1, ch);
+    }
+    os << "| `" << e.key << "` | " << e.type << " | " << e.unit << " | " << cur << " | " << doc
        << " |\n";
   }
   return os.str();
