@@ -10,8 +10,12 @@ namespace {
 
 using P3 = std::array<double, 3>;
 
-P3 sub(const P3& a, const P3& b) { return {a[0] - b[0], a[1] - b[1], a[2] - b[2]}; }
-double dot(const P3& a, const P3& b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+P3 sub(const P3& a, const P3& b) {
+  return {a[0] - b[0], a[1] - b[1], a[2] - b[2]};
+}
+double dot(const P3& a, const P3& b) {
+  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
 
 // Closest distance between segments [p0, p1] and [q0, q1] (Ericson, Real-Time Collision
 // Detection, 5.1.9), written here again on purpose: the audit shares no code with the

@@ -7,6 +7,7 @@
 //
 // Exit codes: 0 ok; 1 usage; 2 bad configuration; 3 start-up failed (bus, input, socket,
 // files); 4 the run ended in Fault (not reset); 5 the simulation found safety violations.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <csignal>
 #include <cstdio>
@@ -15,8 +16,6 @@
 #include <memory>
 #include <string>
 #include <thread>
-
-#include <CLI/CLI.hpp>
 
 #include "c3/app/control_channel.hpp"
 #include "c3/comms/source_spec.hpp"
@@ -27,6 +26,7 @@
 #include "c3/rt/clock.hpp"
 #include "c3/rt/live_runtime.hpp"
 #include "c3/rt/telemetry.hpp"
+
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
@@ -40,7 +40,9 @@ constexpr int kExitStartup = 3;
 constexpr int kExitFault = 4;
 
 volatile std::sig_atomic_t g_signal = 0;
-extern "C" void on_signal(int s) { g_signal = s; }
+extern "C" void on_signal(int s) {
+  g_signal = s;
+}
 
 std::string default_plot_script() {
   if (const char* e = std::getenv("C3_PLOT_SCRIPT"); e != nullptr && *e != '\0') {
@@ -91,10 +93,12 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     double fastest_counts_s = 0.0;
     for (std::size_t j = 0; j < cfg::kJoints; ++j) {
       const double per_rad = cfg.canopen.joints[j].scaling.counts_per_rad();
-      fastest_counts_s = std::max(
-          fastest_counts_s, per_rad * cfg.controller.safety.model.limits.qd_max[j % cfg::kJointsPerArm]);
+      fastest_counts_s =
+          std::max(fastest_counts_s,
+                   per_rad * cfg.controller.safety.model.limits.qd_max[j % cfg::kJointsPerArm]);
     }
-    rig.drive.max_velocity_counts_s = std::max(rig.drive.max_velocity_counts_s, 1.5 * fastest_counts_s);
+    rig.drive.max_velocity_counts_s =
+        std::max(rig.drive.max_velocity_counts_s, 1.5 * fastest_counts_s);
     std::string err;
     auto b = hal::CanOpenStack::create(cfg.canopen, kind, rig, &err);
     if (!b) {
@@ -165,13 +169,18 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     };
     if (w.size() > 2 || (w.size() == 2 && w[1] != "both")) {
       return {{"ok", false},
-              {"error", "servo commands act on the configured arms (rt.arms); the only "
-                        "argument accepted is 'both'"}};
+              {"error",
+               "servo commands act on the configured arms (rt.arms); the only "
+               "argument accepted is 'both'"}};
     }
-    if (w[0] == "servo-on") return cmd(ctl->servo_on());
-    if (w[0] == "servo-off") return cmd(ctl->servo_off());
-    if (w[0] == "estop") return cmd(ctl->estop());
-    if (w[0] == "reset") return cmd(ctl->reset());
+    if (w[0] == "servo-on")
+      return cmd(ctl->servo_on());
+    if (w[0] == "servo-off")
+      return cmd(ctl->servo_off());
+    if (w[0] == "estop")
+      return cmd(ctl->estop());
+    if (w[0] == "reset")
+      return cmd(ctl->reset());
     if (w[0] == "status") {
       nlohmann::json j = teleop::status_json(ctl->status());
       j["ok"] = true;
@@ -180,8 +189,9 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
       j["scheduling"] = {{"rt", runtime.report().rt_scheduling}};
       return j;
     }
-    return {{"ok", false}, {"error", "unknown command '" + w[0] +
-                                         "' (servo-on, servo-off, estop, reset, status)"}};
+    return {
+        {"ok", false},
+        {"error", "unknown command '" + w[0] + "' (servo-on, servo-off, estop, reset, status)"}};
   });
   if (auto e = server.start()) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
@@ -221,8 +231,9 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
       }
     }
   }
-  std::printf("c3-teleop: %s: controlled stop and servo off\n",
-              g_signal != 0 ? "signal" : source_done ? "input finished" : "duration reached");
+  std::printf("c3-teleop: %s: controlled stop and servo off\n", g_signal != 0 ? "signal"
+                                                                : source_done ? "input finished"
+                                                                              : "duration reached");
   (void)ctl->servo_off();
   const std::int64_t deadline =
       rt::monotonic_ns() + static_cast<std::int64_t>(cfg.shutdown_timeout_s * 1e9);

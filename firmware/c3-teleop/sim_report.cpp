@@ -11,7 +11,6 @@
 #include <sstream>
 #include <vector>
 
-#include "audit.hpp"
 #include "c3/app/metrics.hpp"
 #include "c3/comms/recording.hpp"
 #include "c3/hal/sim_bus.hpp"
@@ -20,6 +19,8 @@
 #include "c3/rt/sim_driver.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/telemetry.hpp"
+
+#include "audit.hpp"
 
 namespace c3::teleop {
 namespace {
@@ -46,7 +47,9 @@ struct Recorder {
       self->audit->add(r);
     }
   }
-  static void on_ik(void* c, const rt::IkTelemetry& r) { static_cast<Recorder*>(c)->ik.push_back(r); }
+  static void on_ik(void* c, const rt::IkTelemetry& r) {
+    static_cast<Recorder*>(c)->ik.push_back(r);
+  }
   static void on_event(void* c, const rt::Event& e, bool) {
     static_cast<Recorder*>(c)->events.push_back(e);
   }
@@ -110,7 +113,9 @@ struct PoseSeries {
   std::vector<P3> rpy;
 };
 
-P3 to_p3(const kin::Vec3& v) { return {v.x(), v.y(), v.z()}; }
+P3 to_p3(const kin::Vec3& v) {
+  return {v.x(), v.y(), v.z()};
+}
 
 PoseSeries tcp_series(const kin::ArmModel& model, const std::vector<rt::RtTelemetry>& rows,
                       std::size_t arm, bool plant, double dt) {
@@ -140,8 +145,7 @@ struct ArmMetrics {
 };
 
 // The frames that count for an arm: its hand engaged (valid target) while in Teleop.
-std::vector<std::size_t> active_frames(const Recorder& rec, std::size_t arm, double t0,
-                                       double dt) {
+std::vector<std::size_t> active_frames(const Recorder& rec, std::size_t arm, double t0, double dt) {
   std::vector<std::size_t> ks;
   for (std::size_t k = 0; k < rec.ik.size(); ++k) {
     const auto& f = rec.ik[k];
@@ -217,10 +221,12 @@ struct Sweep {
 };
 
 std::string flag_names(std::uint32_t f) {
-  static const char* names[] = {"joint velocity cap", "joint acceleration cap", "joint range",
-                                "TCP speed cap",      "zone brake",             "box brake",
-                                "distance brake",     "zone prediction",        "box prediction",
-                                "distance prediction", "non-finite target"};
+  static const char* names[] = {"joint velocity cap", "joint acceleration cap",
+                                "joint range",        "TCP speed cap",
+                                "zone brake",         "box brake",
+                                "distance brake",     "zone prediction",
+                                "box prediction",     "distance prediction",
+                                "non-finite target"};
   std::string s;
   for (int b = 0; b < 11; ++b) {
     if ((f & (1U << b)) != 0) {
@@ -238,7 +244,7 @@ Sweep run_sweep(const TeleopConfig& cfg) {
   const cfg::Hand hand = cfg::Hand::kRight;
   const kin::MapMode mode = cfg.controller.ik.mapping.mode;
   sw.arm = cfg::index(kin::hand_for_arm(mode, cfg::Arm::kLeft) == hand ? cfg::Arm::kLeft
-                                                                      : cfg::Arm::kRight);
+                                                                       : cfg::Arm::kRight);
   const kin::Box& ib = cfg.controller.ik.mapping.interaction_box_mm[cfg::index(hand)];
   const kin::Vec3 centre = ib.centre();
   const double dt_frame = rc.sweep_frame_interval_s;
@@ -408,28 +414,33 @@ void write_frames_csv(const fs::path& path, const Recorder& rec, const std::vect
     const double t = static_cast<double>(f.frame_time_ns) * 1e-9;
     std::snprintf(buf, sizeof(buf), "%.6f", t);
     o << buf;
-    for (std::size_t d = 0; d < 3; ++d) put(f.pos_des[arm][d] * 1e3);
-    for (std::size_t d = 0; d < 3; ++d) put(f.rpy_des[arm][d] * kRad2Deg);
+    for (std::size_t d = 0; d < 3; ++d)
+      put(f.pos_des[arm][d] * 1e3);
+    for (std::size_t d = 0; d < 3; ++d)
+      put(f.rpy_des[arm][d] * kRad2Deg);
     for (const PoseSeries* ps : {&cmd, &plant}) {
       std::size_t i = ps->pos.index_at(t);
-      if (ps->pos.t0 + static_cast<double>(i) * ps->pos.dt < t - 1e-12 && i + 1 < ps->pos.v.size()) {
+      if (ps->pos.t0 + static_cast<double>(i) * ps->pos.dt < t - 1e-12 &&
+          i + 1 < ps->pos.v.size()) {
         ++i;
       }
-      for (std::size_t d = 0; d < 3; ++d) put(ps->pos.v[i][d] * 1e3);
+      for (std::size_t d = 0; d < 3; ++d)
+        put(ps->pos.v[i][d] * 1e3);
       for (std::size_t d = 0; d < 3; ++d) {
         // Unwrap toward the desired angle so the plots do not jump at +-180 deg.
         put((f.rpy_des[arm][d] + m::wrap_pi(ps->rpy[i][d] - f.rpy_des[arm][d])) * kRad2Deg);
       }
     }
-    for (std::size_t j = 0; j < 6; ++j) put(f.q_target[arm][j] * kRad2Deg);
+    for (std::size_t j = 0; j < 6; ++j)
+      put(f.q_target[arm][j] * kRad2Deg);
     put(n < lat.size() ? lat[n] * 1e3 : 0.0);
     o << "\n";
   }
 }
 
 void write_ticks_csv(const fs::path& path, const Recorder& rec, std::size_t arm,
-                     const PoseSeries& cmd, const PoseSeries& plant, int decimation,
-                     double t_from, double t_to) {
+                     const PoseSeries& cmd, const PoseSeries& plant, int decimation, double t_from,
+                     double t_to) {
   std::ofstream o(path);
   o << "t_s";
   for (const char* who : {"cmd", "plant"}) {
@@ -458,11 +469,15 @@ void write_ticks_csv(const fs::path& path, const Recorder& rec, std::size_t arm,
     std::snprintf(buf, sizeof(buf), "%.6f", t);
     o << buf;
     for (const PoseSeries* ps : {&cmd, &plant}) {
-      for (std::size_t d = 0; d < 3; ++d) put(ps->pos.v[i][d] * 1e3);
-      for (std::size_t d = 0; d < 3; ++d) put(ps->rpy[i][d] * kRad2Deg);
+      for (std::size_t d = 0; d < 3; ++d)
+        put(ps->pos.v[i][d] * 1e3);
+      for (std::size_t d = 0; d < 3; ++d)
+        put(ps->rpy[i][d] * kRad2Deg);
     }
-    for (std::size_t j = 0; j < 6; ++j) put(r.q_cmd[arm][j] * kRad2Deg);
-    for (std::size_t j = 0; j < 6; ++j) put(r.q_act[arm][j] * kRad2Deg);
+    for (std::size_t j = 0; j < 6; ++j)
+      put(r.q_cmd[arm][j] * kRad2Deg);
+    for (std::size_t j = 0; j < 6; ++j)
+      put(r.q_act[arm][j] * kRad2Deg);
     o << "\n";
   }
 }
@@ -496,8 +511,8 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
   }
   const comms::Recording& recording = loaded.value();
   const std::vector<comms::HandFrame>& frames = recording.frames;
-  const std::int64_t t_end = frames.back().timestamp_ns +
-                             static_cast<std::int64_t>(cfg.report.tail_s * 1e9);
+  const std::int64_t t_end =
+      frames.back().timestamp_ns + static_cast<std::int64_t>(cfg.report.tail_s * 1e9);
 
   Recorder rec;
   SafetyAudit audit(cfg.controller);
@@ -510,8 +525,9 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
     return res;
   }
   res.ended_in_fault = run.status.state == rt::State::kFault ||
-                       std::any_of(rec.rt.begin(), rec.rt.end(),
-                                   [](const rt::RtTelemetry& r) { return r.state == rt::State::kFault; });
+                       std::any_of(rec.rt.begin(), rec.rt.end(), [](const rt::RtTelemetry& r) {
+                         return r.state == rt::State::kFault;
+                       });
   const kin::ArmModel& model = cfg.controller.safety.model;
   const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
   m::LatencyOptions lopt;
@@ -523,9 +539,10 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
   report["mode"] = kin::to_string(cfg.controller.ik.mapping.mode);
   report["frames"] = frames.size();
   report["duration_s"] = recording.stats.duration_s();
-  report["frame_interval_ms"] = {{"min", static_cast<double>(recording.stats.interval_min_us) * 1e-3},
-                                 {"median", static_cast<double>(recording.stats.interval_median_us) * 1e-3},
-                                 {"max", static_cast<double>(recording.stats.interval_max_us) * 1e-3}};
+  report["frame_interval_ms"] = {
+      {"min", static_cast<double>(recording.stats.interval_min_us) * 1e-3},
+      {"median", static_cast<double>(recording.stats.interval_median_us) * 1e-3},
+      {"max", static_cast<double>(recording.stats.interval_max_us) * 1e-3}};
   report["simulated_ticks"] = run.ticks;
   report["rt_period_us"] = cfg.controller.period_ns / 1000;
   report["final_state"] = rt::to_string(run.status.state);
@@ -541,8 +558,8 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
     am[a].frames = arm_frames[a].size();
     am[a].active = !arm_frames[a].empty();
     json ja;
-    ja["driven_by"] = std::string(comms::to_string(kin::hand_for_arm(
-                          cfg.controller.ik.mapping.mode, static_cast<cfg::Arm>(a)))) +
+    ja["driven_by"] = std::string(comms::to_string(kin::hand_for_arm(cfg.controller.ik.mapping.mode,
+                                                                     static_cast<cfg::Arm>(a)))) +
                       " hand";
     ja["frames_evaluated"] = am[a].frames;
     if (am[a].active) {
@@ -582,13 +599,15 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
       const std::string jn = "J" + std::to_string(j + 1);
       jl["acceleration_cap"][jn] = pl.accel_limited[j];
       jl["velocity_cap"][jn] = pl.vel_limited[j];
-      if (pl.accel_limited[j] != 0) by.emplace_back(pl.accel_limited[j], jn + " acceleration cap");
-      if (pl.vel_limited[j] != 0) by.emplace_back(pl.vel_limited[j], jn + " velocity cap");
+      if (pl.accel_limited[j] != 0)
+        by.emplace_back(pl.accel_limited[j], jn + " acceleration cap");
+      if (pl.vel_limited[j] != 0)
+        by.emplace_back(pl.vel_limited[j], jn + " velocity cap");
     }
     std::sort(by.begin(), by.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
     for (std::size_t i = 0; i < by.size() && i < 3; ++i) {  // the three that acted most
-      held_back[a] += (i == 0 ? "" : ", ") + by[i].second + " (" + std::to_string(by[i].first) +
-                      " frames)";
+      held_back[a] +=
+          (i == 0 ? "" : ", ") + by[i].second + " (" + std::to_string(by[i].first) + " frames)";
     }
     jl["held_back_by"] = held_back[a];
     plan_limits[kArmName[a]] = jl;
@@ -596,8 +615,7 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
   report["plan_limits"] = plan_limits;
   json rej;
   for (std::size_t r = 1; r < comms::kRejectReasonCount; ++r) {
-    rej[comms::to_string(static_cast<comms::RejectReason>(r))] =
-        recording.validation.by_reason[r];
+    rej[comms::to_string(static_cast<comms::RejectReason>(r))] = recording.validation.by_reason[r];
   }
   for (std::size_t p = 1; p < comms::kParseStatusCount; ++p) {
     const std::uint64_t n = recording.parse_errors[p];
@@ -644,23 +662,23 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
       continue;
     }
     const fs::path dir(req.report_dir);
-    write_frames_csv(dir / ("frames_" + std::string(kArmName[a]) + ".csv"), rec, arm_frames[a],
-                     a, cmd_series[a], plant_series[a], am[a].latency_s);
+    write_frames_csv(dir / ("frames_" + std::string(kArmName[a]) + ".csv"), rec, arm_frames[a], a,
+                     cmd_series[a], plant_series[a], am[a].latency_s);
     const double tf = static_cast<double>(rec.ik[arm_frames[a].front()].frame_time_ns) * 1e-9;
     const double tl = static_cast<double>(rec.ik[arm_frames[a].back()].frame_time_ns) * 1e-9;
-    write_ticks_csv(dir / ("ticks_" + std::string(kArmName[a]) + ".csv"), rec, a,
-                    cmd_series[a], plant_series[a], cfg.report.tick_csv_decimation, tf - 0.05,
-                    tl + 0.2);
+    write_ticks_csv(dir / ("ticks_" + std::string(kArmName[a]) + ".csv"), rec, a, cmd_series[a],
+                    plant_series[a], cfg.report.tick_csv_decimation, tf - 0.05, tl + 0.2);
   }
   std::vector<std::string> plots;
   if (!req.plot_script.empty()) {
-    const std::string cmdline = "/usr/bin/python3 '" + req.plot_script + "' '" +
-                                req.report_dir + "' 2>&1";
+    const std::string cmdline =
+        "/usr/bin/python3 '" + req.plot_script + "' '" + req.report_dir + "' 2>&1";
     if (FILE* p = popen(cmdline.c_str(), "r")) {
       char line[1024];
       while (std::fgets(line, sizeof(line), p) != nullptr) {
         std::string s(line);
-        while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+        while (!s.empty() && (s.back() == '\n' || s.back() == '\r'))
+          s.pop_back();
         if (s.size() > 4 && s.substr(s.size() - 4) == ".png") {
           plots.push_back(fs::path(s).filename().string());
         } else if (!s.empty()) {
@@ -691,12 +709,11 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
     for (const char* an : {"roll", "pitch", "yaw"}) {
       omean = std::max(omean, c["orientation_error_deg"][an]["mean"].get<double>());
     }
-    goals[kArmName[a]] = {
-        {"position_mean_le_2mm", pmean <= 2.0},
-        {"position_max_le_10mm", pmax <= 10.0},
-        {"orientation_mean_le_2deg", omean <= 2.0},
-        {"latency_mean_le_10ms", c["latency_ms"]["mean"].get<double>() <= 10.0},
-        {"latency_max_le_25ms", c["latency_ms"]["max"].get<double>() <= 25.0}};
+    goals[kArmName[a]] = {{"position_mean_le_2mm", pmean <= 2.0},
+                          {"position_max_le_10mm", pmax <= 10.0},
+                          {"orientation_mean_le_2deg", omean <= 2.0},
+                          {"latency_mean_le_10ms", c["latency_ms"]["mean"].get<double>() <= 10.0},
+                          {"latency_max_le_25ms", c["latency_ms"]["max"].get<double>() <= 25.0}};
   }
   if (report.contains("bandwidth_rad_s")) {
     goals["bandwidth_ge_30rad_s"] = report["bandwidth_rad_s"].get<double>() >= 30.0;
@@ -727,8 +744,8 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
      << " mm of the frame's desired position, or its closest approach within "
      << fmt(cfg.report.latency_window_s * 1e3, 0) << " ms.\n\n";
   for (std::size_t a = 0; a < 2; ++a) {
-    md << "## " << kArmName[a] << " arm ("
-       << report[kArmName[a]]["driven_by"].get<std::string>() << ")\n\n";
+    md << "## " << kArmName[a] << " arm (" << report[kArmName[a]]["driven_by"].get<std::string>()
+       << ")\n\n";
     if (!am[a].active) {
       md << "No hand drove this arm in this recording.\n\n";
       continue;
@@ -739,8 +756,8 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
     const json& c = report[kArmName[a]]["commanded"];
     const json& p = report[kArmName[a]]["plant"];
     for (const char* ax : {"x", "y", "z"}) {
-      md << "| position " << ax << " [mm] | " << fmt(c["position_error_mm"][ax]["mean"])
-         << " | " << fmt(c["position_error_mm"][ax]["max"]) << " | "
+      md << "| position " << ax << " [mm] | " << fmt(c["position_error_mm"][ax]["mean"]) << " | "
+         << fmt(c["position_error_mm"][ax]["max"]) << " | "
          << fmt(p["position_error_mm"][ax]["mean"]) << " | "
          << fmt(p["position_error_mm"][ax]["max"]) << " |\n";
     }
@@ -787,7 +804,8 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
   std::string rj;
   for (auto it = rej.begin(); it != rej.end(); ++it) {
     if (it.value().get<std::uint64_t>() != 0) {
-      rj += (rj.empty() ? "" : ", ") + it.key() + " " + std::to_string(it.value().get<std::uint64_t>());
+      rj += (rj.empty() ? "" : ", ") + it.key() + " " +
+            std::to_string(it.value().get<std::uint64_t>());
     }
   }
   md << (rj.empty() ? "none" : rj) << ".\n\n## Limits that shaped the motion\n\n"
@@ -795,7 +813,8 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
         "joint's velocity or acceleration cap (the interpolator slowed the segment down, all "
         "joints together, or tracked the target in catch-up mode; ADR 0046). These caps are "
         "what holds the error and latency figures back on fast hand motion.\n\n"
-     << "| arm | segments | stretched | catch-up | limiting joint and cap |\n|---|---|---|---|---|\n";
+     << "| arm | segments | stretched | catch-up | limiting joint and cap "
+        "|\n|---|---|---|---|---|\n";
   for (std::size_t a = 0; a < 2; ++a) {
     const rt::PlanLimitCounts& pl = run.plan[a];
     md << "| " << kArmName[a] << " | " << pl.segments << " | " << pl.stretched << " | "
@@ -807,7 +826,8 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
       md << "- " << it.key() << ": " << (it.value().get<bool>() ? "met" : "NOT met") << "\n";
     } else {
       for (auto g = it.value().begin(); g != it.value().end(); ++g) {
-        md << "- " << it.key() << " " << g.key() << ": " << (g.value().get<bool>() ? "met" : "NOT met");
+        md << "- " << it.key() << " " << g.key() << ": "
+           << (g.value().get<bool>() ? "met" : "NOT met");
         const std::size_t a = it.key() == "left" ? 0 : 1;
         if (!g.value().get<bool>() && !held_back[a].empty()) {
           md << " (held back by the " << kArmName[a] << " arm's " << held_back[a] << ")";

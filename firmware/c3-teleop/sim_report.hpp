@@ -18,15 +18,15 @@
 namespace c3::teleop {
 
 struct SimReportRequest {
-  std::string recording;       // .v6.jsonl or .v6.jsonl.gz
-  std::string report_dir;      // created if missing
-  std::string telemetry_csv;   // optional: the RT core's telemetry CSV for this run
-  std::string plot_script;     // scripts/plot_report.py; empty: no plots
+  std::string recording;      // .v6.jsonl or .v6.jsonl.gz
+  std::string report_dir;     // created if missing
+  std::string telemetry_csv;  // optional: the RT core's telemetry CSV for this run
+  std::string plot_script;    // scripts/plot_report.py; empty: no plots
 };
 
 struct SimReportResult {
-  int exit_code = 0;           // 0 ok; see main.cpp for the others
-  std::string message;         // one line for the console
+  int exit_code = 0;    // 0 ok; see main.cpp for the others
+  std::string message;  // one line for the console
   std::uint64_t violations = 0;
   bool ended_in_fault = false;
 };

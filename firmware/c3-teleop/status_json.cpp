@@ -26,11 +26,10 @@ nlohmann::json deg(const rt::JointVec& q) {
 }
 
 nlohmann::json bus_faults(std::uint32_t f) {
-  static const char* names[] = {"drive",          "emergency",       "heartbeat_lost",
-                                "feedback_missing", "following_error", "bus_off",
-                                "tx_overrun",     "rx_overflow",     "bus_error",
-                                "feedback_frozen", "power_timeout",   "protocol",
-                                "warning"};
+  static const char* names[] = {
+      "drive",         "emergency",  "heartbeat_lost", "feedback_missing", "following_error",
+      "bus_off",       "tx_overrun", "rx_overflow",    "bus_error",        "feedback_frozen",
+      "power_timeout", "protocol",   "warning"};
   nlohmann::json a = nlohmann::json::array();
   for (int b = 0; b < 13; ++b) {
     if ((f & (1U << b)) != 0) {
@@ -51,8 +50,8 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
   j["bus_faults"] = bus_faults(s.bus_faults);
   j["last_fault"] = rt::to_string(s.last_fault);
   nlohmann::json faults = nlohmann::json::array();
-  const std::uint32_t n = std::min<std::uint32_t>(s.faults_count,
-                                                  static_cast<std::uint32_t>(s.faults.size()));
+  const std::uint32_t n =
+      std::min<std::uint32_t>(s.faults_count, static_cast<std::uint32_t>(s.faults.size()));
   for (std::uint32_t i = 0; i < n; ++i) {
     const auto idx = (s.faults_count - n + i) % s.faults.size();
     const rt::FaultRecord& f = s.faults[idx];
@@ -89,10 +88,14 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
                    {"ik_events_dropped", s.ik_events_dropped},
                    {"ik_telemetry_dropped", s.ik_telemetry_dropped}};
   const rt::TimingStats& t = s.timing;
-  j["timing"] = {{"period_ns", t.period_ns},     {"wake_last_ns", t.wake_last_ns},
-                 {"wake_max_ns", t.wake_max_ns}, {"wake_mean_ns", t.wake_mean_ns},
-                 {"exec_last_ns", t.exec_last_ns}, {"exec_max_ns", t.exec_max_ns},
-                 {"exec_mean_ns", t.exec_mean_ns}, {"slips", t.slips},
+  j["timing"] = {{"period_ns", t.period_ns},
+                 {"wake_last_ns", t.wake_last_ns},
+                 {"wake_max_ns", t.wake_max_ns},
+                 {"wake_mean_ns", t.wake_mean_ns},
+                 {"exec_last_ns", t.exec_last_ns},
+                 {"exec_max_ns", t.exec_max_ns},
+                 {"exec_mean_ns", t.exec_mean_ns},
+                 {"slips", t.slips},
                  {"slips_last_second", t.slips_last_second}};
   return j;
 }
@@ -127,8 +130,8 @@ std::string status_summary(const rt::ControllerStatus& s) {
     }
   }
   return "ticks " + std::to_string(s.tick) + ", IK frames " + std::to_string(s.ik_frames) +
-         ", slips " + std::to_string(s.timing.slips) + ", interventions " +
-         std::to_string(inter) + ", last fault " + rt::to_string(s.last_fault);
+         ", slips " + std::to_string(s.timing.slips) + ", interventions " + std::to_string(inter) +
+         ", last fault " + rt::to_string(s.last_fault);
 }
 
 }  // namespace c3::teleop

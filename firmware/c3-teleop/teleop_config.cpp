@@ -1,8 +1,9 @@
 #include "teleop_config.hpp"
 
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <numbers>
-#include <toml++/toml.h>
 
 #include "c3/kin/cell.hpp"
 
@@ -26,7 +27,9 @@ std::optional<std::string> from_string(const std::string& e) {
   return e;
 }
 
-const char* plane_name(rt::ZonePlane p) { return p == rt::ZonePlane::kQ1Q2 ? "q1q2" : "q2q3"; }
+const char* plane_name(rt::ZonePlane p) {
+  return p == rt::ZonePlane::kQ1Q2 ? "q1q2" : "q2q3";
+}
 
 // safety.zones.<arm>: an array of tables { plane = "q1q2"|"q2q3", vertices_deg = [[u, v], ...] }.
 void bind_zones(app::ConfigSchema& s, const std::string& key,
@@ -84,11 +87,11 @@ void bind_zones(app::ConfigSchema& s, const std::string& key,
     for (std::size_t i = 0; i < zones->size(); ++i) {
       const rt::Zone& z = (*zones)[i];
       out += std::string(i ? ",\n  " : "\n  ") + "{ plane = \"" + plane_name(z.plane) +
-           "\", vertices_deg = [";
+             "\", vertices_deg = [";
       for (std::size_t k = 0; k < z.vertices.size(); ++k) {
         char buf[64];
-        std::snprintf(buf, sizeof(buf), "%s[%.3f, %.3f]", k ? ", " : "",
-                      z.vertices[k].u / kDeg, z.vertices[k].v / kDeg);
+        std::snprintf(buf, sizeof(buf), "%s[%.3f, %.3f]", k ? ", " : "", z.vertices[k].u / kDeg,
+                      z.vertices[k].v / kDeg);
         out += buf;
       }
       out += "] }";
@@ -152,8 +155,10 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
       },
       [&k] {
         std::string r = "[";
-        if (k.arm_enabled[0]) r += "\"left\"";
-        if (k.arm_enabled[1]) r += std::string(k.arm_enabled[0] ? ", " : "") + "\"right\"";
+        if (k.arm_enabled[0])
+          r += "\"left\"";
+        if (k.arm_enabled[1])
+          r += std::string(k.arm_enabled[0] ? ", " : "") + "\"right\"";
         return r + "]";
       });
   s.integer("rt.priority", &c.live.rt.priority, "", "RT task SCHED_FIFO priority", 1, 99)
@@ -171,12 +176,12 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
       .integer("rt.slip_max_per_second", &k.slips.max_per_second, "cycles",
                "slipped cycles within one second that make a Fault", 1, 100000)
       .number("rt.stale_intervals", &k.stale_intervals, "frame intervals",
-              "input is stale after this many measured frame intervals without a target", 1.0,
-              1.0, 100.0)
-      .number("rt.stale_min_ms", &k.stale_min_s, "ms", "lower clamp of the staleness timeout",
-              kMs, 1.0, 10000.0)
-      .number("rt.stale_max_ms", &k.stale_max_s, "ms", "upper clamp of the staleness timeout",
-              kMs, 1.0, 10000.0)
+              "input is stale after this many measured frame intervals without a target", 1.0, 1.0,
+              100.0)
+      .number("rt.stale_min_ms", &k.stale_min_s, "ms", "lower clamp of the staleness timeout", kMs,
+              1.0, 10000.0)
+      .number("rt.stale_max_ms", &k.stale_max_s, "ms", "upper clamp of the staleness timeout", kMs,
+              1.0, 10000.0)
       .number("rt.power_timeout_s", &k.power_timeout_s, "s",
               "servo on/off must complete within this", 1.0, 0.01, 60.0)
       .number("rt.feedback_timeout_ms", &k.feedback_timeout_s, "ms",
@@ -211,24 +216,21 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
   s.numbers("safety.range_margin_deg", sf.range_margin.data(), 6, "deg",
             "per joint: margin inside Epson's range", kDeg, 0.0, 30.0)
       .numbers("safety.velocity_fraction", sf.velocity_fraction.data(), 6, "",
-               "per joint: velocity cap as a fraction of Table 4.1's maximum speed", 1.0, 0.01,
-               1.0)
+               "per joint: velocity cap as a fraction of Table 4.1's maximum speed", 1.0, 0.01, 1.0)
       .numbers("safety.accel_ramp_s", sf.accel_ramp_s.data(), 6, "s",
                "per joint: acceleration cap = max speed / this", 1.0, 0.005, 10.0)
-      .number("safety.tcp_speed_max_m_s", &sf.tcp_speed_max, "m/s", "tool tip speed cap", 1.0,
-              0.01, 10.0)
-      .number("safety.tool_length_m", &sf.tool_length, "m", "flange to tool tip (capsules)",
-              1.0, 0.0, 1.0)
+      .number("safety.tcp_speed_max_m_s", &sf.tcp_speed_max, "m/s", "tool tip speed cap", 1.0, 0.01,
+              10.0)
+      .number("safety.tool_length_m", &sf.tool_length, "m", "flange to tool tip (capsules)", 1.0,
+              0.0, 1.0)
       .number("safety.stop_decel_fraction", &sf.stop_decel_fraction, "",
-              "controlled stop: deceleration as a fraction of the acceleration cap", 1.0, 0.05,
-              1.0)
+              "controlled stop: deceleration as a fraction of the acceleration cap", 1.0, 0.05, 1.0)
       .number("safety.stop_jerk_time_s", &sf.stop_jerk_time_s, "s",
               "controlled stop: time to reach full deceleration (jerk limit)", 1.0, 0.001, 1.0)
       .number("safety.zone_margin_deg", &sf.zone_margin, "deg",
               "soft prediction margin around the forbidden zones", kDeg, 0.0, 30.0)
-      .numbers("safety.capsule_radius_m", sf.capsule_radius.data(), sf.capsule_radius.size(),
-               "m", "capsule radii: column, shoulder, upper arm, forearm, wrist, tool", 1.0,
-               0.0, 0.5)
+      .numbers("safety.capsule_radius_m", sf.capsule_radius.data(), sf.capsule_radius.size(), "m",
+               "capsule radii: column, shoulder, upper arm, forearm, wrist, tool", 1.0, 0.0, 0.5)
       .number("safety.min_distance_m", &sf.min_distance, "m",
               "hard minimum distance between the two arms' surfaces", 1.0, 0.0, 1.0)
       .number("safety.distance_soft_margin_m", &sf.distance_soft_margin, "m",
@@ -308,8 +310,8 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
       .number("selector.hysteresis_ratio", &ik.selector.hysteresis_ratio, "",
               "relative margin a new branch must win by", 1.0, 0.0, 0.99)
       .number("dls.linear_speed_design_m_s", &ik.dls.linear_speed_design, "m/s",
-              "fastest TCP speed teleoperation asks for (sets the damping thresholds)", 1.0,
-              0.01, 10.0)
+              "fastest TCP speed teleoperation asks for (sets the damping thresholds)", 1.0, 0.01,
+              10.0)
       .number("dls.angular_speed_design_rad_s", &ik.dls.angular_speed_design, "rad/s",
               "fastest TCP rotation rate teleoperation asks for", 1.0, 0.01, 50.0)
       .number("dls.char_length_m", &ik.dls.char_length, "m",
@@ -320,8 +322,8 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
   // --- cell ---------------------------------------------------------------------------
   s.number("cell.separation_m", &ik.cell.separation, "m",
            "distance between the two J1 axes (assumption: 0.60 m)", 1.0, 0.2, 3.0)
-      .number("cell.mount_z_m", &ik.cell.mount_z, "m", "world z of the mounting plates", 1.0,
-              -5.0, 5.0);
+      .number("cell.mount_z_m", &ik.cell.mount_z, "m", "world z of the mounting plates", 1.0, -5.0,
+              5.0);
 
   // --- sim: the SimBus plant ----------------------------------------------------------
   s.number("sim.transport_delay_ms", &c.sim_transport_delay_s, "ms",
@@ -376,8 +378,8 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
                "a longer interval (or a step back) is a clock jump", 1, 600000000)
       .number("input.validation.min_rate_hz", &v.min_rate_hz, "Hz", "smoothed frame rate floor",
               1.0, 0.0, 10000.0)
-      .number("input.validation.max_rate_hz", &v.max_rate_hz, "Hz",
-              "smoothed frame rate ceiling", 1.0, 1.0, 100000.0)
+      .number("input.validation.max_rate_hz", &v.max_rate_hz, "Hz", "smoothed frame rate ceiling",
+              1.0, 1.0, 100000.0)
       .integer("input.validation.rate_window", &v.rate_window, "frames",
                "smoothing of the rate estimate", 1, 10000)
       .integer("input.validation.resync_frames", &v.resync_frames, "frames",
@@ -394,8 +396,8 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
                "stalled this long: reconnect (0: never)", 0, 600000)
       .integer("input.leap.backoff_initial_ms", &lp.backoff_initial_ms, "ms",
                "first reconnect delay", 1, 600000)
-      .integer("input.leap.backoff_max_ms", &lp.backoff_max_ms, "ms", "longest reconnect delay",
-               1, 600000);
+      .integer("input.leap.backoff_max_ms", &lp.backoff_max_ms, "ms", "longest reconnect delay", 1,
+               600000);
   s.boolean("input.replay.loop", &c.input.replay.loop, "replay: start again at the end")
       .number("input.replay.speed", &c.input.replay.speed, "",
               "replay: recorded timing divided by this", 1.0, 0.01, 100.0)
@@ -419,8 +421,8 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
   s.boolean("teleop.servo_on_at_start", &c.servo_on_at_start,
             "live: servo on as soon as the bus is up (else wait for c3-ctl servo-on)")
       .number("teleop.shutdown_timeout_s", &c.shutdown_timeout_s, "s",
-              "SIGINT/SIGTERM: controlled stop and servo off must finish within this", 1.0,
-              0.1, 60.0);
+              "SIGINT/SIGTERM: controlled stop and servo off must finish within this", 1.0, 0.1,
+              60.0);
   ReportConfig& r = c.report;
   s.number("report.start_delay_s", &r.start_delay_s, "s",
            "simulated time from servo on to the first frame", 1.0, 0.1, 10.0)

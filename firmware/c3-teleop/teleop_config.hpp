@@ -19,8 +19,8 @@ namespace c3::teleop {
 
 // The simulation report's own parameters (docs/operator.md).
 struct ReportConfig {
-  double start_delay_s = 0.3;   // simulated time between servo on and the first frame
-  double tail_s = 1.0;          // simulated time after the last frame (stop, servo off)
+  double start_delay_s = 0.3;         // simulated time between servo on and the first frame
+  double tail_s = 1.0;                // simulated time after the last frame (stop, servo off)
   double latency_tolerance_mm = 0.5;  // "reached" distance for the latency measure
   double latency_window_s = 0.3;      // latency search horizon after each frame
   int tick_csv_decimation = 10;       // ticks_<arm>.csv keeps every N-th tick (1 kHz)
@@ -30,10 +30,10 @@ struct ReportConfig {
   double sweep_amplitude_mm = 5.0;  // hand amplitude (maps 1:1 with the default boxes)
   double sweep_omega_min_rad_s = 2.0;
   double sweep_omega_max_rad_s = 250.0;
-  int sweep_points = 20;             // log-spaced
+  int sweep_points = 20;                  // log-spaced
   double sweep_frame_interval_s = 0.009;  // the recordings' median tracker interval
-  double sweep_settle_s = 0.3;       // per frequency, before measuring
-  double sweep_measure_s = 0.6;      // per frequency, at least 3 periods are used
+  double sweep_settle_s = 0.3;            // per frequency, before measuring
+  double sweep_measure_s = 0.6;           // per frequency, at least 3 periods are used
   [[nodiscard]] std::string validate() const;
 };
 
@@ -47,7 +47,7 @@ struct TeleopConfig {
   std::string canopen_log;  // candump log path; empty: none
   comms::InputConfig input{};
   ReportConfig report{};
-  bool servo_on_at_start = false;  // live: servo on as soon as the bus is up
+  bool servo_on_at_start = false;   // live: servo on as soon as the bus is up
   double shutdown_timeout_s = 3.0;  // live: controlled stop + servo off must finish in this
 };
 

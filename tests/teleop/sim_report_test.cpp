@@ -3,15 +3,17 @@
 // violations found by the independent audit, no Fault, every input frame evaluated) and
 // the report's schema; the figures themselves are measured, not asserted, apart from
 // bounds the controller must always keep (the seed's own figures, with a wide margin).
-#include <gtest/gtest.h>
+#include "sim_report.hpp"
+
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <unistd.h>
 #include <string>
 
-#include "sim_report.hpp"
+#include <gtest/gtest.h>
+
 #include "teleop_config.hpp"
 
 namespace c3::teleop {
@@ -23,8 +25,8 @@ using nlohmann::json;
 json run(const std::string& recording, const std::string& mode, bool sweep, int* exit_code) {
   auto cfg = std::make_unique<TeleopConfig>();
   app::ConfigSchema schema = build_schema(*cfg);
-  std::string text = "[mapping]\nmode = \"" + mode + "\"\n[report]\nsweep = " +
-                     (sweep ? "true\nsweep_points = 8\n" : "false\n");
+  std::string text = "[mapping]\nmode = \"" + mode +
+                     "\"\n[report]\nsweep = " + (sweep ? "true\nsweep_points = 8\n" : "false\n");
   const auto e = schema.load_string(text);
   EXPECT_FALSE(e.has_value()) << e->to_string();
   EXPECT_FALSE(finalize(*cfg).has_value());

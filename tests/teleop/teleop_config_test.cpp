@@ -1,11 +1,11 @@
 // c3-teleop's configuration: every default is valid, --print-config's output loads back
 // to itself, and a bad file is refused with the key, the line and the reason.
-#include <gtest/gtest.h>
+#include "teleop_config.hpp"
 
 #include <memory>
 #include <string>
 
-#include "teleop_config.hpp"
+#include <gtest/gtest.h>
 
 namespace c3::teleop {
 namespace {
