@@ -18,6 +18,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 
 def read_csv(path):
@@ -30,15 +31,39 @@ def read_csv(path):
     return cols
 
 
-def plot_series(fr, tk, arm, keys, labels, unit, title, out):
+def unwrap_deg(values):
+    """Removes the +-180 deg jumps of an angle series (Euler angles wrap)."""
+    return list(np.degrees(np.unwrap(np.radians(np.asarray(values, dtype=float)))))
+
+
+def follow(ref_t, ref, t, values):
+    """Unwraps `values` and shifts it by the multiple of 360 deg that puts its start
+    next to the reference series at the same time, so both curves share one branch."""
+    v = unwrap_deg(values)
+    if not v or not ref:
+        return v
+    r0 = float(np.interp(t[0], ref_t, ref))
+    k = round((r0 - v[0]) / 360.0)
+    return [x + 360.0 * k for x in v]
+
+
+def plot_series(fr, tk, arm, keys, labels, unit, title, out, angles=False):
     fig, axes = plt.subplots(len(keys), 1, figsize=(10, 2.4 * len(keys)), sharex=True)
     if len(keys) == 1:
         axes = [axes]
     for ax, key, label in zip(axes, keys, labels):
-        ax.plot(fr["t_s"], fr["des_" + key], ".", ms=3, color="tab:blue", label="desired (per frame)")
-        ax.plot(tk["t_s"], tk["cmd_" + key], "-", lw=1.0, color="tab:red", label="commanded")
-        if "plant_" + key in tk:
-            ax.plot(tk["t_s"], tk["plant_" + key], "-", lw=0.8, color="tab:green", alpha=0.8,
+        des = fr["des_" + key]
+        cmd = tk["cmd_" + key]
+        plant = tk.get("plant_" + key)
+        if angles:
+            des = unwrap_deg(des)
+            cmd = follow(fr["t_s"], des, tk["t_s"], cmd)
+            if plant is not None:
+                plant = follow(fr["t_s"], des, tk["t_s"], plant)
+        ax.plot(fr["t_s"], des, ".", ms=3, color="tab:blue", label="desired (per frame)")
+        ax.plot(tk["t_s"], cmd, "-", lw=1.0, color="tab:red", label="commanded")
+        if plant is not None:
+            ax.plot(tk["t_s"], plant, "-", lw=0.8, color="tab:green", alpha=0.8,
                     label="plant (simulated servo)")
         ax.set_ylabel(f"{label} [{unit}]")
         ax.grid(True, alpha=0.3)
@@ -126,7 +151,7 @@ def main():
         made.append(out)
         out = os.path.join(d, f"fig5_6_8_orientation_{arm}.png")
         plot_series(fr, tk, arm, ["roll_deg", "pitch_deg", "yaw_deg"], ["roll", "pitch", "yaw"],
-                    "deg", "Orientation, desired vs obtained (seed Fig. 5.6-5.8)", out)
+                    "deg", "Orientation, desired vs obtained (seed Fig. 5.6-5.8)", out, angles=True)
         made.append(out)
         out = os.path.join(d, f"fig5_9_14_joints_{arm}.png")
         plot_joints(fr, tk, arm, out)
