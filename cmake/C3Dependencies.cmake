@@ -14,5 +14,18 @@ endif()
 
 # Host-side libraries of the controller programs (config, CLI, JSON): never on the RT path.
 find_package(tomlplusplus 3 REQUIRED)
+# c3::toml: Debian's toml++, as its shared library (default) or header-only
+# (C3_TOML_HEADER_ONLY, for statically linked programs such as the VM test's guest binaries:
+# Debian ships no libtomlplusplus.a).
+option(C3_TOML_HEADER_ONLY "use toml++ header-only instead of libtomlplusplus.so" OFF)
+add_library(c3_toml INTERFACE)
+add_library(c3::toml ALIAS c3_toml)
+if(C3_TOML_HEADER_ONLY)
+  get_target_property(_c3_toml_inc tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
+  target_include_directories(c3_toml SYSTEM INTERFACE ${_c3_toml_inc})
+  target_compile_definitions(c3_toml INTERFACE TOML_HEADER_ONLY=1)
+else()
+  target_link_libraries(c3_toml INTERFACE tomlplusplus::tomlplusplus)
+endif()
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(CLI11 REQUIRED CONFIG)

@@ -164,6 +164,11 @@ bool socketcan_selftest(const std::string& iface, std::string& why) {
   (void)filtered.ids.push_back(0x7E3);
   ChannelOptions tiny;
   tiny.rx_buffer_bytes = 1;  // the kernel raises it to its minimum: a few frames
+  // Only the test's own ids: the fake drives may be booting on the same bus, and a
+  // boot-up frame in this socket would break the kept + dropped count.
+  for (std::uint32_t id = 0x7E1; id <= 0x7E3; ++id) {
+    (void)tiny.ids.push_back(id);
+  }
   SocketCanChannel tx(iface, plain);
   SocketCanChannel rx(iface, filtered);
   SocketCanChannel small(iface, tiny);

@@ -14,10 +14,12 @@
 #include <atomic>
 #include <cstdio>
 #include <memory>
+#include <numbers>
 #include <string>
 #include <vector>
 
 #include "c3/hal/can/socketcan.hpp"
+#include "c3/hal/canopen/config.hpp"
 #include "c3/hal/canopen/fake_drive.hpp"
 
 namespace {
@@ -67,6 +69,8 @@ int main(int argc, char** argv) {
   double boot_ms = 20.0;
   double seconds = 0.0;
   double start_counts = 0.0;
+  std::vector<double> start_deg;
+  double max_deg_s = 0.0;
   app.add_option("--iface", iface, "SocketCAN interface")->capture_default_str();
   app.add_option("--nodes", nodes_arg, "node ids: 1-6, 1,2,5, ...")->capture_default_str();
   app.add_option("--master-id", master_id, "node id of the master's heartbeat")
@@ -78,6 +82,15 @@ int main(int argc, char** argv) {
   app.add_option("--start-counts-per-node", start_counts,
                  "initial position of node n: n x this many counts")
       ->capture_default_str();
+  app.add_option("--start-deg", start_deg,
+                 "initial joint angle of each node, in --nodes order (deg, the master's "
+                 "default scaling: 17-bit encoder, gear 100, no offset); overrides "
+                 "--start-counts-per-node")
+      ->delimiter(',');
+  app.add_option("--max-deg-s", max_deg_s,
+                 "speed limit of the following model (deg/s at the default scaling; "
+                 "0: the drive's default, about 550 deg/s)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--seconds", seconds, "stop after this long (0: until SIGINT/SIGTERM)")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
@@ -88,6 +101,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "c3-fake-drive: --nodes: %s\n", err.c_str());
     return 2;
   }
+  if (!start_deg.empty() && start_deg.size() != ids.size()) {
+    std::fprintf(stderr, "c3-fake-drive: --start-deg needs one angle per node (%zu)\n", ids.size());
+    return 2;
+  }
+  const c3::hal::JointScaling scaling{};  // the master's default
   std::vector<std::unique_ptr<c3::hal::SocketCanChannel>> channels;
   std::vector<std::unique_ptr<c3::hal::FakeDrive>> drives;
   std::vector<pollfd> fds;
@@ -106,6 +124,19 @@ int main(int argc, char** argv) {
     dc.lag_time_constant_s = lag_ms * 1e-3;
     dc.boot_delay_ns = static_cast<std::int64_t>(boot_ms * 1e6);
     dc.initial_position_counts = static_cast<std::int32_t>(start_counts * id);
+    if (!start_deg.empty()) {
+      std::int32_t counts = 0;
+      const double q = start_deg[drives.size()] * std::numbers::pi / 180.0;
+      if (!c3::hal::joint_to_counts(scaling, q, counts)) {
+        std::fprintf(stderr, "c3-fake-drive: --start-deg %g is out of the drive's range\n",
+                     start_deg[drives.size()]);
+        return 2;
+      }
+      dc.initial_position_counts = counts;
+    }
+    if (max_deg_s > 0.0) {
+      dc.max_velocity_counts_s = max_deg_s * std::numbers::pi / 180.0 * scaling.counts_per_rad();
+    }
     if (const char* why = dc.validate()) {
       std::fprintf(stderr, "c3-fake-drive: %s\n", why);
       return 2;

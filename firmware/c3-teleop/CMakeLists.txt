@@ -2,7 +2,7 @@
 add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp audit.cpp status_json.cpp)
 target_include_directories(c3_teleop_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(c3_teleop_lib PUBLIC c3::app c3::rt c3::canopen c3::comms_io
-                      PRIVATE tomlplusplus::tomlplusplus)
+                      PRIVATE c3::toml)
 c3_host_target(c3_teleop_lib)
 target_compile_options(c3_teleop_lib PRIVATE ${C3_ASIO_TSAN_FLAGS})
 

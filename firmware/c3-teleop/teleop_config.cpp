@@ -11,7 +11,6 @@ namespace c3::teleop {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-constexpr double kMm = 1e-3;
 constexpr double kMs = 1e-3;
 
 std::optional<std::string> from_cstr(const char* e) {
@@ -352,7 +351,22 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
       .integer("canopen.heartbeat_timeout_ms", &c.canopen.timing.heartbeat_timeout_ms, "ms",
                "a drive heartbeat older than this is lost", 1, 60000)
       .integer("canopen.tpdo_miss_limit", &c.canopen.timing.tpdo_miss_limit, "cycles",
-               "SYNC cycles without an on-time TPDO before a fault", 1, 1000);
+               "SYNC cycles without an on-time TPDO before a fault", 1, 1000)
+      .number("canopen.tpdo_deadline_fraction", &c.canopen.timing.tpdo_deadline_fraction, "",
+              "a TPDO is on time within this fraction of the SYNC period after its SYNC", 1.0, 0.05,
+              1.0)
+      .integer("canopen.drive_master_timeout_ms", &c.canopen.timing.drive_master_timeout_ms, "ms",
+               "0x1016: a drive faults when the master's heartbeat is missing this long", 0, 60000)
+      .integer("canopen.frozen_cycles", &c.canopen.monitor.frozen_cycles, "cycles",
+               "feedback bit-identical this many SYNC cycles while the target moves: fault "
+               "(0: off)",
+               0, 100000);
+  std::int64_t* step_ns = &c.canopen.power.step_timeout_ns;
+  s.integer_with(
+      "canopen.power_step_timeout_ms", "ms",
+      "each CiA 402 power transition must show in the statusword within this", 1, 60000,
+      [step_ns](std::int64_t v) { *step_ns = v * 1'000'000; },
+      [step_ns] { return *step_ns / 1'000'000; });
 
   // --- input --------------------------------------------------------------------------
   comms::ValidatorConfig& v = c.input.validation;

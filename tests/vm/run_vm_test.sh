@@ -3,7 +3,9 @@
 # initramfs, the CAN modules and two vcan interfaces; inside, 12 fake CiA 402 drives
 # (c3-fake-drive, 6 per bus) and the master (c3-canopen-check: boot, servo on, CSP motion,
 # an injected drive fault with its reset, servo off). canplayer then replays the master's
-# candump log in the guest to prove the format. The host reads the guest console and
+# candump log in the guest to prove the format. Then the controller itself: c3-teleop
+# --bus canopen on vcan0/vcan1 against 12 fresh fake drives, replaying the bundled
+# two-hand recording through servo on, teleoperation and a controlled stop. The host reads the guest console and
 # passes only if the guest reports success; the candump log is copied out of the guest
 # (gzip + base64 between markers on the console) into the build tree.
 #
@@ -44,16 +46,19 @@ step "guest kernel linux-image-$(cat "$cache/ABI")-amd64 from $cache"
 
 # --- guest binaries: Release, no sanitizers, static ---------------------------------------
 step "configure the guest build in $gbuild"
+rm -f "$gbuild/CMakeCache.txt"  # the static-link choices below must not come from an old cache
 cmake -S "$src" -B "$gbuild" -G Ninja \
   -DCMAKE_BUILD_TYPE=Release -DC3_SANITIZE= -DC3_BUILD_TESTS=OFF -DC3_BUILD_BENCHMARKS=OFF \
-  -DC3_EIGEN_NO_MALLOC_CHECK=OFF -DCMAKE_C_COMPILER=gcc -DCMAKE_CXX_COMPILER=g++ \
+  -DC3_EIGEN_NO_MALLOC_CHECK=OFF -DC3_TOML_HEADER_ONLY=ON -DZLIB_USE_STATIC_LIBS=ON \
+  "-Dpkgcfg_lib_SODIUM_sodium=$(pkg-config --variable=libdir libsodium)/libsodium.a" \
+  -DCMAKE_C_COMPILER=gcc -DCMAKE_CXX_COMPILER=g++ \
   -DCMAKE_EXE_LINKER_FLAGS=-static >"$out/guest-configure.log" 2>&1 ||
   { tail -n 30 "$out/guest-configure.log"; die "guest configure failed ($out/guest-configure.log)"; }
-step "build c3-fake-drive and c3-canopen-check (static)"
-cmake --build "$gbuild" --target c3-fake-drive c3-canopen-check -j "$(nproc)" \
+step "build c3-fake-drive, c3-canopen-check and c3-teleop (static)"
+cmake --build "$gbuild" --target c3-fake-drive c3-canopen-check c3-teleop -j "$(nproc)" \
   >"$out/guest-build.log" 2>&1 ||
   { tail -n 40 "$out/guest-build.log"; die "guest build failed ($out/guest-build.log)"; }
-for b in c3-fake-drive c3-canopen-check; do
+for b in c3-fake-drive c3-canopen-check c3-teleop; do
   if ldd "$gbuild/bin/$b" >/dev/null 2>&1; then
     die "$gbuild/bin/$b is not statically linked"
   fi
@@ -66,6 +71,30 @@ mkdir -p "$root"/{bin,sbin,proc,sys,dev,tmp,lib/c3mod,usr/bin}
 cp "$busybox" "$root/bin/busybox"
 cp "$cache"/modules/*.ko "$root/lib/c3mod/"
 cp "$gbuild/bin/c3-fake-drive" "$gbuild/bin/c3-canopen-check" "$root/usr/bin/"
+strip -o "$root/usr/bin/c3-teleop" "$gbuild/bin/c3-teleop"
+mkdir -p "$root/data" "$root/etc"
+cp "$src/data/three-claps.v6.jsonl.gz" "$root/data/"
+# c3-teleop in an emulated guest: one vCPU (no pinning), a 2 ms period and wide timing
+# supervision (TCG timing means nothing; the protocol and the program are what is checked).
+cat >"$root/etc/c3-vm.toml" <<'TOML'
+[rt]
+period_us = 2000
+cpu = -1
+ik_cpu = -1
+slip_max_consecutive = 1000
+slip_max_per_second = 63
+feedback_timeout_ms = 500.0
+stale_max_ms = 500.0
+[canopen]
+interfaces = ["vcan0", "vcan1"]
+sync_period_ticks = 2
+heartbeat_timeout_ms = 500
+tpdo_miss_limit = 10
+tpdo_deadline_fraction = 1.0
+drive_master_timeout_ms = 1000
+frozen_cycles = 0
+power_step_timeout_ms = 2000
+TOML
 # canplayer (dynamic) with its loader and libc, to replay the log inside the guest.
 cp "$(command -v canplayer)" "$root/usr/bin/"
 for lib in $(ldd "$(command -v canplayer)" | grep -o '/[^ ]*'); do
@@ -111,7 +140,25 @@ if [ $ok = 1 ]; then
     echo "C3VM-LOG-END"
   fi
 fi
-echo "C3VM-RESULT check=$check_rc canplayer=$play_rc"
+teleop_rc=99
+if [ $ok = 1 ]; then
+  # The drives stand at the controller's teleop home pose (J5 at 90 deg) and follow faster
+  # than Table 4.1, so that only the controller's caps shape the motion.
+  c3-fake-drive --iface vcan0 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 >/tmp/tfd0.txt 2>&1 &
+  fd0=$!
+  c3-fake-drive --iface vcan1 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 >/tmp/tfd1.txt 2>&1 &
+  fd1=$!
+  c3-teleop --config /etc/c3-vm.toml --bus canopen --input replay:/data/three-claps.v6.jsonl.gz \
+    --servo-on --duration 60 --control-socket /tmp/c3.sock >/tmp/teleop.txt 2>&1
+  teleop_rc=$?
+  kill $fd0 $fd1
+  wait $fd0 $fd1
+  echo "C3VM: c3-teleop --bus canopen (exit $teleop_rc):"
+  sed 's/^/C3VM:   /' /tmp/teleop.txt
+  grep -q "Standby -> Teleop" /tmp/teleop.txt || teleop_rc=98
+  grep -q "stopped in ServoOff" /tmp/teleop.txt || teleop_rc=97
+fi
+echo "C3VM-RESULT check=$check_rc canplayer=$play_rc teleop=$teleop_rc"
 sync
 poweroff -f
 INIT
@@ -152,7 +199,7 @@ echo "vm-test: candump log of the run: $log ($lines frames, $syncs SYNC, $sdo SD
 [ "$syncs" -gt 100 ] && [ "$sdo" -gt 300 ] && [ "$emcy" -ge 1 ] ||
   die "the log lacks the expected traffic (SYNC, boot SDO, the injected EMCY)"
 case "$result" in
-  "C3VM-RESULT check=0 canplayer=0") ;;
-  *) die "guest reported '$result' (check = c3-canopen-check exit status, canplayer = replay)" ;;
+  "C3VM-RESULT check=0 canplayer=0 teleop=0") ;;
+  *) die "guest reported '$result' (check = c3-canopen-check exit status, canplayer = replay, teleop = c3-teleop --bus canopen: 98 never reached Teleop, 97 did not end in ServoOff)" ;;
 esac
 step "PASS"

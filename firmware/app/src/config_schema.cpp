@@ -330,7 +330,9 @@ std::string ConfigSchema::to_markdown() const {
   std::ostringstream os;
   os << "| key | type | unit | default | meaning |\n|---|---|---|---|---|\n";
   for (const auto& e : entries_) {
-    std::string cur = "`" + e.current() + "`";
+    std::string cur(1, '`');  // (not "`" + s: GCC 12 -O3 warns -Wrestrict on it, a false positive)
+    cur += e.current();
+    cur += '`';
     if (cur.size() > 62) {
       cur = "long: see `--print-config`";
     }
