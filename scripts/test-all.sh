@@ -2,7 +2,8 @@
 # The README's test command: set up, then build and run every test.
 #   dev   (g++, Debug, ASan + UBSan)  all tests
 #   tsan  (g++, ThreadSanitizer)      tests labelled tsan (the lock-free hand-offs)
-#   clang (clang 14, ASan + UBSan)    all tests, including the bounded libFuzzer runs
+#   clang (clang 14, ASan + UBSan)    all tests but vm and slow (dev runs those), with the
+#                                     bounded libFuzzer runs
 # Exits non-zero on the first failure.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -13,7 +14,12 @@ jobs=$(nproc)
 for preset in dev tsan clang; do
   echo "== ${preset}: configure and build =="
   cmake --preset "${preset}" >/dev/null
-  cmake --build --preset "${preset}" -j "${jobs}"
+  if [ "${preset}" = tsan ]; then
+    # Only what the tsan test preset runs (label tsan): see tests/CMakeLists.txt.
+    cmake --build --preset tsan --target tsan_tests -j "${jobs}"
+  else
+    cmake --build --preset "${preset}" -j "${jobs}"
+  fi
   echo "== ${preset}: test =="
   ctest --preset "${preset}" -j "${jobs}"
 done

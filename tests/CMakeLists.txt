@@ -5,6 +5,7 @@
 #   vm           real SocketCAN inside a qemu guest
 #   fuzz         bounded libFuzzer runs (clang preset)
 #   tsan         tests meant to run under ThreadSanitizer (the tsan test preset filters on it)
+#   slow         minutes under a sanitizer: dev runs them, the clang test preset skips them
 # No test asserts a wall time (the machine is shared); speed lives in bench/.
 # c3_add_gtest(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s])
 function(c3_add_gtest name)
@@ -22,7 +23,14 @@ function(c3_add_gtest name)
   # than one label). GoogleTest's output names the failing case.
   add_test(NAME ${name} COMMAND ${name} --gtest_color=no)
   set_tests_properties(${name} PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT})
+  if("tsan" IN_LIST ARG_LABELS)
+    add_dependencies(tsan_tests ${name})
+  endif()
 endfunction()
+
+# `tsan_tests` builds what the tsan test preset runs (the tests labelled tsan and the
+# programs they start), so the tsan build in scripts/test-all.sh skips everything else.
+add_custom_target(tsan_tests)
 
 # c3_add_benchmark(<name> SOURCES ... [LIBS ...]): a Google Benchmark binary in bin/.
 # Benchmarks are not tests; run them from the release preset (docs/development.md).

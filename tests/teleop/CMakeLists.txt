@@ -3,7 +3,7 @@
 c3_add_gtest(test_teleop_config SOURCES teleop_config_test.cpp LIBS c3_teleop_lib)
 
 c3_add_gtest(test_teleop_sim SOURCES sim_report_test.cpp LIBS c3_teleop_lib nlohmann_json::nlohmann_json
-             LABELS integration TIMEOUT 1200)
+             LABELS "integration;slow" TIMEOUT 1200)
 target_compile_definitions(test_teleop_sim PRIVATE C3_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
 
 add_test(NAME test_teleop_cli
