@@ -181,18 +181,7 @@ RejectReason FrameValidator::check_frame(const HandFrame& f, const ValidatorConf
     if (!hs.present) {
       continue;
     }
-    CandidateHand h;
-    h.type = s == cfg::index(cfg::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
-    h.tracking_id = hs.tracking_id;
-    h.palm_position_mm = hs.palm_position_mm;
-    h.palm_velocity_mm_s = hs.palm_velocity_mm_s;
-    h.palm_normal = hs.palm_normal;
-    h.direction = hs.direction;
-    h.grab_strength = static_cast<double>(hs.grab_strength);
-    h.pinch_strength = static_cast<double>(hs.pinch_strength);
-    h.confidence = static_cast<double>(hs.confidence);
-    h.extended_fingers = hs.extended_fingers;
-    const RejectReason r = check_hand(h, cfg);
+    const RejectReason r = check_hand(candidate_from_sample(hs, s), cfg);
     if (r != RejectReason::kNone) {
       return r;
     }

@@ -265,18 +265,7 @@ void ShmSource::run(std::stop_token st) {
         if (!h.present) {
           continue;
         }
-        CandidateHand& ch = c.hands[c.hand_count++];
-        ch.type = s == cfg::index(cfg::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
-        ch.tracking_id = h.tracking_id;
-        ch.palm_position_mm = h.palm_position_mm;
-        ch.palm_velocity_mm_s = h.palm_velocity_mm_s;
-        ch.palm_normal = h.palm_normal;
-        ch.direction = h.direction;
-        ch.grab_strength = static_cast<double>(h.grab_strength);
-        ch.pinch_strength = static_cast<double>(h.pinch_strength);
-        ch.confidence = static_cast<double>(h.confidence);
-        ch.extended_fingers = h.extended_fingers;
-        ch.acquisition_hint = h.acquisition;
+        c.hands[c.hand_count++] = candidate_from_sample(h, s);
       }
       // The bridge's receive time is this host's CLOCK_MONOTONIC too, and closer to the
       // tracker than ours.

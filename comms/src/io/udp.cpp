@@ -556,17 +556,7 @@ std::size_t UdpSender::encode(const HandFrame& f, std::span<std::uint8_t> out) n
     if (!hs.present) {
       continue;
     }
-    CandidateHand& c = hands[n++];
-    c.type = s == cfg::index(cfg::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
-    c.tracking_id = hs.tracking_id;
-    c.palm_position_mm = hs.palm_position_mm;
-    c.palm_velocity_mm_s = hs.palm_velocity_mm_s;
-    c.palm_normal = hs.palm_normal;
-    c.direction = hs.direction;
-    c.grab_strength = static_cast<double>(hs.grab_strength);
-    c.pinch_strength = static_cast<double>(hs.pinch_strength);
-    c.confidence = static_cast<double>(hs.confidence);
-    c.extended_fingers = hs.extended_fingers;
+    hands[n++] = candidate_from_sample(hs, s);
   }
   h.hand_count = static_cast<std::uint8_t>(n);
   h.sender_id = sender_id_;

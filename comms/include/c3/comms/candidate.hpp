@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 
 #include "c3/comms/hand_frame.hpp"
@@ -34,6 +35,25 @@ struct CandidateHand {
   // when it changes, the hand is treated as re-acquired.
   std::uint32_t acquisition_hint = 0;
 };
+
+// A validated HandFrame's hand in slot `slot` (cfg::Hand index) as a candidate again:
+// for re-validation (FrameValidator::check_frame), re-encoding (UDP sender) and
+// re-publishing (shared memory). acquisition_hint carries the hand's acquisition epoch.
+inline CandidateHand candidate_from_sample(const HandSample& s, std::size_t slot) noexcept {
+  CandidateHand c;
+  c.type = slot == cfg::index(cfg::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
+  c.tracking_id = s.tracking_id;
+  c.palm_position_mm = s.palm_position_mm;
+  c.palm_velocity_mm_s = s.palm_velocity_mm_s;
+  c.palm_normal = s.palm_normal;
+  c.direction = s.direction;
+  c.grab_strength = static_cast<double>(s.grab_strength);
+  c.pinch_strength = static_cast<double>(s.pinch_strength);
+  c.confidence = static_cast<double>(s.confidence);
+  c.extended_fingers = s.extended_fingers;
+  c.acquisition_hint = s.acquisition;
+  return c;
+}
 
 struct FrameCandidate {
   std::int64_t source_timestamp_us = 0;  // tracker clock
