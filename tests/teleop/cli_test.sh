@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # c3-teleop as a program: exit codes, the bad-config refusal, the bus-load printout, and
 # live runs (SimBus and CANopen with in-process fake drives) driven through c3-ctl.
-# Live runs use a 1 ms RT period: this test must pass on a shared, noisy machine, where a
-# 100 us period slips (docs/realtime.md); the code path is the same.
+# Live runs use a 1 ms RT period and a wide slip budget: this test must pass on a shared,
+# noisy machine, where a 100 us period slips (docs/realtime.md); the code path is the same.
 # Usage: cli_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
 bin=$1
@@ -46,7 +46,10 @@ printf '[canopen]\nsync_period_ticks = 5\n' >"$tmp/fast.toml"
 check "bus-load: over the limit refused (exit 2)" test $? -eq 2
 
 # --- live: SimBus, replay at recorded speed, c3-ctl ------------------------------------
-printf '[rt]\nperiod_us = 1000\n[canopen]\nsync_period_ticks = 3\n' >"$tmp/live.toml"
+# The slip budget is widened: under a sanitizer on a busy machine a 1 ms loop slips too,
+# and this test is about the program, not the machine (the budget has its own tests in
+# tests/rt).
+printf '[rt]\nperiod_us = 1000\nslip_max_consecutive = 1000\nslip_max_per_second = 63\nfeedback_timeout_ms = 200.0\n[canopen]\nsync_period_ticks = 3\nheartbeat_timeout_ms = 500\ntpdo_miss_limit = 10\n' >"$tmp/live.toml"
 sock="$tmp/c3.sock"
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
   --control-socket "$sock" --duration 30 --telemetry "$tmp/tel.csv" >"$tmp/live.out" 2>&1 &
