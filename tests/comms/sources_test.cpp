@@ -185,14 +185,18 @@ TEST(ReplaySource, LoopsContinueTheClockAndStartNewTracks) {
   Tap tap;
   src->set_observer(tap.observer());
   ASSERT_TRUE(src->start(&err)) << err;
-  ASSERT_TRUE(eventually([&] { return src->status().loops >= 2; }));
+  // Wait for three whole loops: the loop counter moves after a loop's last frame, before
+  // the next loop publishes anything, so "two loops done" says nothing about the third.
+  ASSERT_TRUE(eventually([&] { return src->status().loops >= 3; }));
   src->stop();
   const SourceStatus st = src->status();
   EXPECT_EQ(st.validation.frames_rejected, 0U) << format_status(st);
   EXPECT_EQ(st.validation.hands_rejected, 0U) << format_status(st);
-  EXPECT_GE(st.validation.acquisitions, 6U);  // 2 hands x 3 loops (the third one begun)
+  EXPECT_GE(st.validation.acquisitions, 6U);  // 2 hands x 3 loops
   const auto frames = tap.copy();
-  ASSERT_GT(frames.size(), 806U);
+  ASSERT_GE(frames.size(), 3U * 403U);
+  EXPECT_EQ(frames[806].hand(cfg::Hand::kLeft).tracking_id, 23 + 2000);
+  EXPECT_EQ(frames[806].hand(cfg::Hand::kLeft).acquisition, 3U);
   EXPECT_EQ(frames[403].hand(cfg::Hand::kLeft).tracking_id, 23 + 1000);
   EXPECT_EQ(frames[403].hand(cfg::Hand::kLeft).acquisition, 2U);
   EXPECT_GT(frames[403].source_timestamp_us, frames[402].source_timestamp_us);
