@@ -44,9 +44,19 @@ extern "C" void on_signal(int s) {
   g_signal = s;
 }
 
+// The report's plot script: $C3_PLOT_SCRIPT, else c3-teleop-plot.py next to this binary
+// (build/<preset>/bin/ and an installed bin/ both have it), else the source tree's copy.
 std::string default_plot_script() {
   if (const char* e = std::getenv("C3_PLOT_SCRIPT"); e != nullptr && *e != '\0') {
     return e;
+  }
+  std::error_code ec;
+  const auto exe = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const auto next_to = exe.parent_path() / "c3-teleop-plot.py";
+    if (std::filesystem::exists(next_to, ec)) {
+      return next_to.string();
+    }
   }
   return C3_SOURCE_DIR "/scripts/plot_report.py";
 }
