@@ -24,6 +24,9 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(C3Sanitizers)
 include(C3Flags)
 include(C3Dependencies)
+# Install layout (docs/deploy.md): Debian's package name for the documentation folder.
+set(CMAKE_INSTALL_DOCDIR share/doc/c3-teleop CACHE PATH "documentation")
+include(GNUInstallDirs)
 
 if(C3_EIGEN_NO_MALLOC_CHECK)
   # Global so that every translation unit sees the same Eigen inline functions (ODR).
@@ -44,3 +47,4 @@ if(C3_BUILD_TESTS)
 endif()
 
 include(C3Tooling)
+include(C3Package)

@@ -22,6 +22,8 @@ PACKAGES=(
   liborocos-kdl-dev
   # real-time and CAN tools, and the qemu guest for the real-kernel SocketCAN test
   rt-tests can-utils iproute2 qemu-system-x86 busybox-static cpio kmod xz-utils zstd
+  # the deployment test: the Debian package (CPack: dpkg-shlibdeps, file), the unit check
+  dpkg-dev file systemd
   # plots for the reports
   python3 python3-matplotlib python3-numpy
 )
