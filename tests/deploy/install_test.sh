@@ -25,7 +25,7 @@ conf=$root$sysconf/c3/teleop.toml
 "$root$bindir/c3-teleop" --config "$conf" --print-config >"$work/again.toml" ||
   fail "the installed config does not load"
 diff -u "$conf" "$work/again.toml" || fail "the installed config is not the defaults"
-echo "installed config: $(grep -c '=' "$conf") keys, loads and round-trips"
+echo "installed config: $(grep -v '^#' "$conf" | grep -c ' = ') keys, loads and round-trips"
 
 unit=$root$prefix/lib/systemd/system/c3-teleop.service
 [ -f "$unit" ] || fail "systemd unit missing"
