@@ -12,10 +12,16 @@ fail() { echo "FAIL: $*" >&2; exit 1; }
 echo "== cmake --install ${build} (DESTDIR=${root})"
 DESTDIR=$root cmake --install "$build" >"$work/install.log" || { cat "$work/install.log"; fail "install"; }
 
-for p in c3-teleop c3-ctl c3-jitter c3-kin c3-fake-drive c3-leap-replay c3-leap-bridge \
-         c3-rtcheck c3-canopen-check c3-jitter-plot.py c3-teleop-plot.py; do
+# Every program the build made (firmware/ programs and their plot scripts are the c3-*
+# files in build/bin) is installed, executable; the controller and its client above all.
+programs=$(cd "$build/bin" && ls c3-*)
+for p in $programs; do
   [ -x "$root$bindir/$p" ] || fail "$bindir/$p not installed or not executable"
 done
+for p in c3-teleop c3-ctl c3-teleop-plot.py; do
+  echo "$programs" | grep -qx "$p" || fail "$p was not built"
+done
+echo "programs: $(echo $programs | wc -w) installed"
 # No test or benchmark binary goes onto the controller PC.
 if ls "$root$bindir" | grep -E '^(test_|bench_|fuzz_)'; then fail "test binaries installed"; fi
 
