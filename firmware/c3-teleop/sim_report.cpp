@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <new>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <sstream>
@@ -488,9 +489,7 @@ std::string fmt(double v, int prec = 2) {
   return b;
 }
 
-}  // namespace
-
-SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& req) {
+SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req) {
   SimReportResult res;
   std::error_code ec;
   fs::create_directories(req.report_dir, ec);
@@ -513,6 +512,20 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
   const std::vector<comms::HandFrame>& frames = recording.frames;
   const std::int64_t t_end =
       frames.back().timestamp_ns + static_cast<std::int64_t>(cfg.report.tail_s * 1e9);
+  // Bounded before anything is allocated for it: the telemetry keeps a row per tick. The
+  // loader already turned clock jumps into gaps, so this is the stream's real length.
+  const double needed_s = static_cast<double>(t_end) * 1e-9;
+  if (!(needed_s <= cfg.report.max_simulated_s)) {
+    res.exit_code = 3;
+    char b[256];
+    std::snprintf(b, sizeof(b),
+                  "%s needs %.1f s of simulated time (%zu frames over %.1f s), more than "
+                  "report.max_simulated_s = %.1f s: raise it or shorten the recording",
+                  req.recording.c_str(), needed_s, frames.size(), recording.stats.duration_s(),
+                  cfg.report.max_simulated_s);
+    res.message = b;
+    return res;
+  }
 
   Recorder rec;
   SafetyAudit audit(cfg.controller);
@@ -543,7 +556,11 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
       {"min", static_cast<double>(recording.stats.interval_min_us) * 1e-3},
       {"median", static_cast<double>(recording.stats.interval_median_us) * 1e-3},
       {"max", static_cast<double>(recording.stats.interval_max_us) * 1e-3}};
+  report["resyncs"] = recording.stats.resyncs;
   report["simulated_ticks"] = run.ticks;
+  // Times the controller saw its input stop (stale) or a hand go (the clock jumps of a
+  // recording are gaps, so each shows here).
+  report["input_losses"] = run.status.stale_events + run.status.hand_lost_events;
   report["rt_period_us"] = cfg.controller.period_ns / 1000;
   report["final_state"] = rt::to_string(run.status.state);
   report["ended_in_fault"] = res.ended_in_fault;
@@ -856,6 +873,22 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
     res.exit_code = 4;
   }
   return res;
+}
+
+}  // namespace
+
+SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& req) {
+  // report.max_simulated_s bounds what a recording can ask for; this is the backstop for
+  // a host that has less memory than that needs: a clear error, never an abort.
+  try {
+    return run_report(cfg, req);
+  } catch (const std::bad_alloc&) {
+    SimReportResult res;
+    res.exit_code = 3;
+    res.message = "out of memory simulating " + req.recording +
+                  " (lower report.max_simulated_s or shorten the recording)";
+    return res;
+  }
 }
 
 }  // namespace c3::teleop

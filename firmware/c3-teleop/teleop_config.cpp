@@ -442,6 +442,10 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
            "simulated time from servo on to the first frame", 1.0, 0.1, 10.0)
       .number("report.tail_s", &r.tail_s, "s", "simulated time after the last frame", 1.0, 0.0,
               60.0)
+      .number("report.max_simulated_s", &r.max_simulated_s, "s",
+              "refuse a recording that needs more simulated time (each RT tick keeps a telemetry "
+              "row in memory, about 6.5 MB per simulated second at 100 us)",
+              1.0, 1.0, 3600.0)
       .number("report.latency_tolerance_mm", &r.latency_tolerance_mm, "mm",
               "latency: the commanded TCP has reached a frame's pose within this", 1.0, 0.001,
               100.0)

@@ -19,8 +19,11 @@ namespace c3::teleop {
 
 // The simulation report's own parameters (docs/operator.md).
 struct ReportConfig {
-  double start_delay_s = 0.3;         // simulated time between servo on and the first frame
-  double tail_s = 1.0;                // simulated time after the last frame (stop, servo off)
+  double start_delay_s = 0.3;  // simulated time between servo on and the first frame
+  double tail_s = 1.0;         // simulated time after the last frame (stop, servo off)
+  // Refuse a recording that needs more simulated time than this (start delay, frames, tail):
+  // every tick keeps a telemetry row in memory (about 0.65 kB at 100 us: 6.5 MB/s).
+  double max_simulated_s = 300.0;
   double latency_tolerance_mm = 0.5;  // "reached" distance for the latency measure
   double latency_window_s = 0.3;      // latency search horizon after each frame
   int tick_csv_decimation = 10;       // ticks_<arm>.csv keeps every N-th tick (1 kHz)

@@ -542,6 +542,93 @@ TEST_F(LoaderFiles, PlainAndGzipReadTheSame) {
   EXPECT_EQ(plain, gz);
 }
 
+// A Leap v6 frame with one right hand held still at x_mm (generated recordings).
+std::string still_frame(std::int64_t id, std::int64_t ts_us, double x_mm = 0.0) {
+  return "{\"id\":" + std::to_string(id) + ",\"timestamp\":" + std::to_string(ts_us) +
+         ",\"hands\":[{\"id\":7,\"type\":\"right\",\"palmPosition\":[" + std::to_string(x_mm) +
+         ",200,0],\"palmVelocity\":[0,0,0],\"palmNormal\":[0,-1,0],\"direction\":[0,0,-1]," +
+         "\"confidence\":1}]}";
+}
+
+// 100 frames at 10 ms, a clock step of `jump_us`, 100 more frames at 10 ms.
+std::string jumped_recording(std::int64_t jump_us) {
+  std::string content;
+  std::int64_t ts = 1'000'000'000;
+  for (int i = 0; i < 200; ++i) {
+    if (i == 100) {
+      ts += jump_us;
+    } else if (i > 0) {
+      ts += 10'000;
+    }
+    content += still_frame(1000 + i, ts) + "\n";
+  }
+  return content;
+}
+
+// Issue 15 item 7: a clock that jumps (a day forwards or backwards) is followed by the
+// validator as a resync; the derived (simulated) clock must not run through the jump but
+// show it as one gap of max_jump_us, so that a simulation stays short and the controller
+// sees the frames before and after as separate (input loss, new acquisition epochs).
+TEST_F(LoaderFiles, ClockJumpIsOneGapInDerivedTime) {
+  constexpr std::int64_t kDayUs = 86'400'000'000;
+  for (const std::int64_t jump : {kDayUs, -kDayUs}) {
+    SCOPED_TRACE(jump);
+    LoadOptions opt;
+    opt.start_ns = 300'000'000;
+    std::string err;
+    auto r = load_recording(
+        file("jump" + std::to_string(jump > 0) + ".v6.jsonl", jumped_recording(jump)), opt, &err);
+    ASSERT_TRUE(r.ok()) << err;
+    const Recording& rec = r.value();
+    EXPECT_EQ(rec.validation.resyncs, 1U);
+    // resync_frames (3) frames after the jump: the first two are rejected, the third is the
+    // resync; every later one is accepted.
+    ASSERT_EQ(rec.frames.size(), 198U);
+    const std::int64_t gap_ns = opt.validation.max_jump_us * 1000;
+    for (std::size_t i = 1; i < rec.frames.size(); ++i) {
+      const std::int64_t d = rec.frames[i].timestamp_ns - rec.frames[i - 1].timestamp_ns;
+      ASSERT_EQ(d, i == 100 ? gap_ns : 10'000'000) << "frame " << i;
+    }
+    EXPECT_EQ(rec.frames.front().timestamp_ns, opt.start_ns);
+    // The statistics describe the stream, not the jump.
+    EXPECT_EQ(rec.stats.interval_max_us, 10'000);
+    EXPECT_NEAR(rec.stats.duration_s(), 196 * 0.010 + 1.0, 1e-9);  // 197 intervals, one the gap
+    // The hand is re-acquired after the jump: the frames after it are a new track.
+    EXPECT_EQ(rec.frames[99].hand(cfg::Hand::kRight).acquisition, 1U);
+    EXPECT_EQ(rec.frames[100].hand(cfg::Hand::kRight).acquisition, 2U);
+  }
+}
+
+// Bytes after the end of the gzip stream are not part of the recording: refused, not
+// silently ignored.
+TEST_F(LoaderFiles, GzipWithTrailingJunkIsRefused) {
+  std::ifstream in(std::string(C3_DATA_DIR) + "/rollAndPitchWithEntry.v6.jsonl.gz",
+                   std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 100U);
+  std::string err;
+  std::vector<std::string> lines;
+  EXPECT_EQ(read_lines(file("ok.v6.jsonl.gz", bytes), lines, &err), LoadStatus::kOk) << err;
+  const std::size_t n = lines.size();
+  EXPECT_GT(n, 100U);
+  for (const std::string& junk :
+       {std::string("garbage after the stream\n"), std::string(1, '\0')}) {
+    err.clear();
+    EXPECT_EQ(read_lines(file("junk.v6.jsonl.gz", bytes + junk), lines, &err),
+              LoadStatus::kReadFailed)
+        << junk.size();
+    EXPECT_NE(err.find("junk.v6.jsonl.gz"), std::string::npos) << err;
+    EXPECT_NE(err.find("after the gzip stream"), std::string::npos) << err;
+  }
+  // The start of a second member that ends early is a truncated stream.
+  EXPECT_EQ(read_lines(file("half.v6.jsonl.gz", bytes + bytes.substr(0, 12)), lines, &err),
+            LoadStatus::kReadFailed);
+  // Two gzip members one after the other are one valid stream (gzip(1) concatenation).
+  EXPECT_EQ(read_lines(file("twice.v6.jsonl.gz", bytes + bytes), lines, &err), LoadStatus::kOk)
+      << err;
+  EXPECT_EQ(lines.size(), 2 * n);
+}
+
 TEST_F(LoaderFiles, Errors) {
   std::string err;
   auto missing = load_recording(dir_ + "/nope.v6.jsonl", {}, &err);

@@ -110,5 +110,91 @@ TEST(SimReport, RollAndPitchBothModesSafe) {
   }
 }
 
+// --- generated recordings (issue 15 item 7) ---------------------------------------------
+
+// One right hand held still at the interaction box's centre (y 200 mm), 10 ms frames; the
+// clock steps by jump_us after frame 100.
+std::string jumped_recording(std::int64_t jump_us, int frames = 200) {
+  std::string content;
+  std::int64_t ts = 5'000'000'000;
+  for (int i = 0; i < frames; ++i) {
+    if (i == 100) {
+      ts += jump_us;
+    } else if (i > 0) {
+      ts += 10'000;
+    }
+    content += "{\"id\":" + std::to_string(1000 + i) + ",\"timestamp\":" + std::to_string(ts) +
+               ",\"hands\":[{\"id\":7,\"type\":\"right\",\"palmPosition\":[0,200,0],"
+               "\"palmVelocity\":[0,0,0],\"palmNormal\":[0,-1,0],\"direction\":[0,0,-1],"
+               "\"confidence\":1}]}\n";
+  }
+  return content;
+}
+
+struct Generated {
+  SimReportResult res;
+  json report;
+};
+
+Generated run_generated(const std::string& name, const std::string& content,
+                        const std::string& extra_toml = "") {
+  auto cfg = std::make_unique<TeleopConfig>();
+  app::ConfigSchema schema = build_schema(*cfg);
+  const auto e = schema.load_string("[report]\nsweep = false\n" + extra_toml);
+  EXPECT_FALSE(e.has_value()) << e->to_string();
+  EXPECT_FALSE(finalize(*cfg).has_value());
+  const fs::path dir =
+      fs::temp_directory_path() / ("c3-sim-gen-" + name + "-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path rec = dir / (name + ".v6.jsonl");
+  std::ofstream(rec) << content;
+  SimReportRequest req;
+  req.recording = rec.string();
+  req.report_dir = (dir / "report").string();
+  Generated g;
+  g.res = run_sim_report(*cfg, req);
+  std::ifstream in(dir / "report" / "report.json");
+  g.report = json::parse(in, nullptr, false);
+  fs::remove_all(dir);
+  return g;
+}
+
+// A clock that jumps by a day (either way) after 100 frames: the report must neither run
+// the simulated clock through the day (on main it reserved a telemetry row per tick for
+// it and died of bad_alloc) nor lose the frames after the jump. The jump is a gap: the
+// controller sees input loss, then the hand as a new track.
+TEST(SimReport, ClockJumpIsAGapNotADayOfSimulation) {
+  constexpr std::int64_t kDayUs = 86'400'000'000;
+  for (const std::int64_t jump : {kDayUs, -kDayUs}) {
+    SCOPED_TRACE(jump);
+    const Generated g =
+        run_generated(jump > 0 ? "day-forward" : "day-back", jumped_recording(jump));
+    EXPECT_EQ(g.res.exit_code, 0) << g.res.message;
+    ASSERT_TRUE(g.report.is_object()) << g.res.message;
+    EXPECT_EQ(g.report["frames"].get<int>(), 198);  // resync_frames - 1 = 2 frames cost
+    EXPECT_EQ(g.report["resyncs"].get<int>(), 1);
+    // 1.96 s of frames + one 1 s gap (max_jump_us) + start delay + tail + servo-off tail,
+    // in 100 us ticks: about 4.8e4; a day would be 8.6e8.
+    EXPECT_NEAR(g.report["duration_s"].get<double>(), 2.96, 1e-6);
+    EXPECT_LT(g.report["simulated_ticks"].get<double>(), 60'000.0);
+    // The hand drove its arm (mirror: the right hand drives the left arm) before and after
+    // the jump, with an input loss between.
+    EXPECT_GE(g.report["input_losses"].get<int>(), 1);
+    EXPECT_GT(g.report["left"]["frames_evaluated"].get<int>(), 100);
+    EXPECT_EQ(g.res.violations, 0U);
+  }
+}
+
+// Simulated time is bounded by report.max_simulated_s: a recording that needs more is
+// refused with a clear error and a non-zero exit (never an abort), before anything is
+// simulated.
+TEST(SimReport, SimulatedTimeBeyondTheDeclaredMaximumIsRefused) {
+  const Generated g = run_generated("long", jumped_recording(10'000), "max_simulated_s = 2.0\n");
+  EXPECT_EQ(g.res.exit_code, 3);
+  EXPECT_NE(g.res.message.find("report.max_simulated_s"), std::string::npos) << g.res.message;
+  EXPECT_FALSE(g.report.is_object());
+}
+
 }  // namespace
 }  // namespace c3::teleop

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 
 namespace c3::comms {
@@ -20,51 +21,119 @@ const char* to_string(LoadStatus s) noexcept {
   return "unknown";
 }
 
-LoadStatus read_lines(const std::string& path, std::vector<std::string>& lines, std::string* error,
-                      std::size_t max_bytes) {
-  lines.clear();
-  // gzopen reads plain files transparently, so one path serves .jsonl and .jsonl.gz.
-  gzFile f = gzopen(path.c_str(), "rb");
+namespace {
+
+// The whole file, raw, up to max_bytes (a gzip file is much smaller than its content).
+LoadStatus read_raw(const std::string& path, std::string& raw, std::string* error,
+                    std::size_t max_bytes) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
   if (f == nullptr) {
     if (error != nullptr) {
       *error = path + ": " + (errno != 0 ? std::strerror(errno) : "cannot open");
     }
     return LoadStatus::kOpenFailed;
   }
-  std::string data;
   std::vector<char> buf(1U << 16);
   for (;;) {
-    const int n = gzread(f, buf.data(), static_cast<unsigned>(buf.size()));
-    if (n < 0) {
-      int zerr = 0;
-      const char* msg = gzerror(f, &zerr);
-      if (error != nullptr) {
-        *error = path + ": " + (msg != nullptr ? msg : "read error");
-      }
-      gzclose(f);
-      return LoadStatus::kReadFailed;
-    }
-    if (n == 0) {
-      break;
-    }
-    data.append(buf.data(), static_cast<std::size_t>(n));
-    if (data.size() > max_bytes) {
+    const std::size_t n = std::fread(buf.data(), 1, buf.size(), f);
+    raw.append(buf.data(), n);
+    if (raw.size() > max_bytes) {
+      std::fclose(f);
       if (error != nullptr) {
         *error = path + ": larger than " + std::to_string(max_bytes) + " bytes";
       }
-      gzclose(f);
       return LoadStatus::kTooLarge;
     }
+    if (n < buf.size()) {
+      break;
+    }
   }
-  // A truncated gzip stream reads as EOF with Z_BUF_ERROR pending.
-  int zerr = Z_OK;
-  gzerror(f, &zerr);
-  gzclose(f);
-  if (zerr != Z_OK && zerr != Z_STREAM_END) {
+  const bool failed = std::ferror(f) != 0;
+  std::fclose(f);
+  if (failed) {
     if (error != nullptr) {
-      *error = path + ": truncated or corrupt gzip data";
+      *error = path + ": read error";
     }
     return LoadStatus::kReadFailed;
+  }
+  return LoadStatus::kOk;
+}
+
+bool is_gzip(const std::string& raw, std::size_t at) {
+  return raw.size() >= at + 2 && static_cast<unsigned char>(raw[at]) == 0x1F &&
+         static_cast<unsigned char>(raw[at + 1]) == 0x8B;
+}
+
+// Inflates every gzip member of raw into data. Anything after the last member that is not
+// another member is an error: trailing bytes are not part of the recording, and zlib's
+// gzread() would skip them silently.
+LoadStatus gunzip(const std::string& path, const std::string& raw, std::string& data,
+                  std::string* error, std::size_t max_bytes) {
+  auto fail = [&](LoadStatus st, const std::string& why) {
+    if (error != nullptr) {
+      *error = path + ": " + why;
+    }
+    return st;
+  };
+  z_stream z{};
+  if (inflateInit2(&z, 15 + 16) != Z_OK) {  // 15 + 16: a gzip wrapper, not zlib
+    return fail(LoadStatus::kReadFailed, "zlib initialisation failed");
+  }
+  std::vector<char> out(1U << 16);
+  std::size_t at = 0;
+  LoadStatus st = LoadStatus::kOk;
+  while (st == LoadStatus::kOk) {
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(raw.data() + at));
+    z.avail_in = static_cast<uInt>(raw.size() - at);
+    int rc = Z_OK;
+    do {
+      z.next_out = reinterpret_cast<Bytef*>(out.data());
+      z.avail_out = static_cast<uInt>(out.size());
+      rc = inflate(&z, Z_NO_FLUSH);
+      data.append(out.data(), out.size() - z.avail_out);
+      if (data.size() > max_bytes) {
+        st = fail(LoadStatus::kTooLarge, "larger than " + std::to_string(max_bytes) + " bytes");
+        break;
+      }
+    } while (rc == Z_OK && (z.avail_in > 0 || z.avail_out == 0));
+    if (st != LoadStatus::kOk) {
+      break;
+    }
+    if (rc != Z_STREAM_END) {
+      st = fail(LoadStatus::kReadFailed, "truncated or corrupt gzip data");
+      break;
+    }
+    at = raw.size() - z.avail_in;
+    if (at == raw.size()) {
+      break;  // the last member ended at the end of the file
+    }
+    if (!is_gzip(raw, at)) {
+      st = fail(LoadStatus::kReadFailed,
+                std::to_string(raw.size() - at) + " bytes of trailing data after the gzip stream");
+      break;
+    }
+    (void)inflateReset(&z);  // another member (concatenated gzip files are one stream)
+  }
+  inflateEnd(&z);
+  return st;
+}
+
+}  // namespace
+
+LoadStatus read_lines(const std::string& path, std::vector<std::string>& lines, std::string* error,
+                      std::size_t max_bytes) {
+  lines.clear();
+  std::string raw;
+  if (const LoadStatus st = read_raw(path, raw, error, max_bytes); st != LoadStatus::kOk) {
+    return st;
+  }
+  std::string data;
+  if (is_gzip(raw, 0)) {
+    if (const LoadStatus st = gunzip(path, raw, data, error, max_bytes); st != LoadStatus::kOk) {
+      return st;
+    }
+  } else {
+    data = std::move(raw);
   }
   std::size_t pos = 0;
   while (pos < data.size()) {
@@ -99,8 +168,17 @@ c3::Result<Recording, LoadStatus> load_recording(const std::string& path,
   }
   FrameValidator validator(options.validation);
   ParsedMessage msg;
-  bool have_first = false;
-  std::int64_t first_us = 0;
+  // The derived clock follows the recording's clock between consecutive frames, but not
+  // through a clock jump: a frame the validator can only accept as a resync (its step from
+  // the previous accepted frame is backwards, zero or beyond max_jump_us) comes
+  // max_jump_us after it. A simulation then stays as long as the stream really is, and
+  // the controller sees the jump as what it is on a live input: frames stop for longer
+  // than any gap, then a new stream starts (ADR 0065).
+  const std::int64_t jump_gap_ns = options.validation.max_jump_us * 1000;
+  bool have_prev = false;
+  std::int64_t prev_us = 0;  // source timestamp of the last accepted frame
+  std::int64_t prev_ns = 0;  // its derived time
+  std::int64_t span_ns = 0;
   std::vector<std::int64_t> intervals;
   for (const std::string& line : lines) {
     if (line.find_first_not_of(" \t") == std::string::npos) {
@@ -122,20 +200,29 @@ c3::Result<Recording, LoadStatus> load_recording(const std::string& path,
       continue;
     }
     ++rec.stats.frame_messages;
-    if (!have_first) {
-      have_first = true;
-      first_us = msg.frame.source_timestamp_us;
-    }
-    // Derived host time; frames before the first one (clock went back) are rejected by
-    // the validator on their source timestamp before this matters.
-    const std::int64_t t_ns = options.start_ns + (msg.frame.source_timestamp_us - first_us) * 1000;
+    // dt in (0, max_jump_us]: the recorded interval (saturating: timestamps are
+    // arbitrary 64-bit input).
+    std::int64_t dt_us = 0;
+    const bool stepped = have_prev &&
+                         !__builtin_sub_overflow(msg.frame.source_timestamp_us, prev_us, &dt_us) &&
+                         dt_us > 0 && dt_us <= options.validation.max_jump_us;
+    const std::int64_t t_ns =
+        !have_prev ? options.start_ns : prev_ns + (stepped ? dt_us * 1000 : jump_gap_ns);
     HandFrame f;
     if (!validator.validate(msg.frame, t_ns, f).accepted) {
       continue;
     }
-    if (!rec.frames.empty()) {
-      intervals.push_back(f.source_timestamp_us - rec.frames.back().source_timestamp_us);
+    if (have_prev) {
+      span_ns += t_ns - prev_ns;
+      if (stepped) {
+        intervals.push_back(dt_us);
+      } else {
+        ++rec.stats.resyncs;
+      }
     }
+    have_prev = true;
+    prev_us = f.source_timestamp_us;
+    prev_ns = t_ns;
     const bool l = f.hand(cfg::Hand::kLeft).present;
     const bool r = f.hand(cfg::Hand::kRight).present;
     rec.stats.frames_with_left += l ? 1 : 0;
@@ -158,6 +245,7 @@ c3::Result<Recording, LoadStatus> load_recording(const std::string& path,
   }
   rec.stats.first_timestamp_us = rec.frames.front().source_timestamp_us;
   rec.stats.last_timestamp_us = rec.frames.back().source_timestamp_us;
+  rec.stats.span_ns = span_ns;
   if (!intervals.empty()) {
     std::vector<std::int64_t> sorted = intervals;
     std::sort(sorted.begin(), sorted.end());

@@ -4,8 +4,13 @@
 //
 // load_recording() parses and validates every line with the same parser and validator as
 // the live sources and gives the accepted frames with timestamp_ns derived from the
-// recording's own clock: timestamp_ns = start_ns + (timestamp_us - first_timestamp_us) *
-// 1000, so a simulation feeds each frame at its recorded time in simulated time.
+// recording's own clock: the first frame at start_ns, every later one at the previous
+// accepted frame's time plus the recorded interval, so a simulation feeds each frame at
+// its recorded time in simulated time. A clock jump that the validator follows as a resync
+// (a step backwards or longer than max_jump_us) does not carry the derived clock with it:
+// the resynced frame comes max_jump_us after the previous one (one gap: the controller
+// sees input loss, the hands are re-acquired), so simulated time stays bounded by the
+// number of frames (ADR 0065).
 //
 // Host only (target c3_comms_io). Errors are values; nothing throws out of these.
 #pragma once
@@ -25,7 +30,7 @@ namespace c3::comms {
 enum class [[nodiscard]] LoadStatus : std::uint8_t{
     kOk = 0,
     kOpenFailed,  // the file cannot be opened
-    kReadFailed,  // read or decompression error (truncated .gz)
+    kReadFailed,  // read or decompression error (truncated .gz, bytes after the gzip stream)
     kTooLarge,    // more than LoadOptions::max_bytes after decompression
     kNoFrames,    // no line produced an accepted frame
     kBadConfig,   // LoadOptions::validation failed its validate()
@@ -55,14 +60,14 @@ struct RecordingStats {
   std::size_t frames_with_left = 0;
   std::size_t frames_with_right = 0;
   std::size_t frames_with_both = 0;
-  std::int64_t first_timestamp_us = 0;
+  std::size_t resyncs = 0;              // accepted frames that followed a clock jump
+  std::int64_t first_timestamp_us = 0;  // source clock (a jump makes last - first meaningless)
   std::int64_t last_timestamp_us = 0;
-  std::int64_t interval_min_us = 0;  // over accepted frames
+  std::int64_t span_ns = 0;          // derived time from the first to the last accepted frame
+  std::int64_t interval_min_us = 0;  // over accepted frames, resyncs excluded
   std::int64_t interval_median_us = 0;
   std::int64_t interval_max_us = 0;
-  [[nodiscard]] double duration_s() const noexcept {
-    return static_cast<double>(last_timestamp_us - first_timestamp_us) * 1e-6;
-  }
+  [[nodiscard]] double duration_s() const noexcept { return static_cast<double>(span_ns) * 1e-9; }
 };
 
 struct Recording {
