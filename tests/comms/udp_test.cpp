@@ -196,14 +196,21 @@ class ReceiverTest : public ::testing::Test {
     (void)a.add("127.0.0.1", nullptr);
     return a;
   }
-  DatagramStatus feed(const Built& b, const char* from = "127.0.0.1", std::size_t len = 0) {
+  // frame_valid: what the frame validator decides for a datagram that passed (the source
+  // commits the sequence only then).
+  DatagramStatus feed(const Built& b, const char* from = "127.0.0.1", std::size_t len = 0,
+                      bool frame_valid = true) {
     const sockaddr_in s = addr4(from);
     FrameCandidate c;
     const std::size_t n = len == 0 ? b.len : len;
     c3::test::NoAllocGuard g;
-    return rx_.process(reinterpret_cast<const sockaddr*>(&s), sizeof(s),
-                       std::span<const std::uint8_t>(b.bytes.data(), std::min(n, b.bytes.size())),
-                       n, now_us_, c);
+    const DatagramStatus st = rx_.process(
+        reinterpret_cast<const sockaddr*>(&s), sizeof(s),
+        std::span<const std::uint8_t>(b.bytes.data(), std::min(n, b.bytes.size())), n, now_us_, c);
+    if (st == DatagramStatus::kOk && frame_valid) {
+      rx_.commit();
+    }
+    return st;
   }
   std::uint64_t count(DatagramStatus s) const { return rx_.counts()[static_cast<std::size_t>(s)]; }
 
@@ -256,6 +263,25 @@ TEST_F(ReceiverTest, AForgedHighSequenceCannotBlockTheSender) {
   // Without the key, a huge sequence number is just a bad MAC.
   EXPECT_EQ(feed(build(UINT64_MAX, now_us_, key_of(9))), DatagramStatus::kBadMac);
   EXPECT_EQ(feed(build(6, now_us_, k)), DatagramStatus::kOk);
+}
+
+// Issue 15: an authenticated datagram whose frame the validator refuses must not move the
+// window, or one datagram with sequence 2^64-1 locks its sender out until a restart.
+TEST_F(ReceiverTest, OnlyACommittedSequenceMovesTheWindow) {
+  const UdpKey k = key_of(1);
+  EXPECT_EQ(feed(build(5, now_us_, k)), DatagramStatus::kOk);
+  EXPECT_EQ(feed(build(UINT64_MAX, now_us_, k), "127.0.0.1", 0, false), DatagramStatus::kOk);
+  EXPECT_EQ(rx_.highest_sequence(), 5U);
+  EXPECT_EQ(feed(build(6, now_us_, k)), DatagramStatus::kOk);
+  EXPECT_EQ(rx_.highest_sequence(), 6U);
+  // A refused frame's datagram may come again (it is judged again); a committed one not.
+  EXPECT_EQ(feed(build(8, now_us_, k), "127.0.0.1", 0, false), DatagramStatus::kOk);
+  EXPECT_EQ(feed(build(8, now_us_, k)), DatagramStatus::kOk);
+  EXPECT_EQ(feed(build(8, now_us_, k)), DatagramStatus::kReplayed);
+  // commit() without a pending datagram (or twice) does nothing.
+  rx_.commit();
+  EXPECT_EQ(rx_.highest_sequence(), 8U);
+  EXPECT_EQ(feed(build(7, now_us_, k)), DatagramStatus::kLate);
 }
 
 // --- key files --------------------------------------------------------------------------
@@ -386,6 +412,38 @@ TEST(UdpSource, LocalhostEndToEndWithAttacks) {
   EXPECT_NE(format_status(s).find("input.udp.replayed 1"), std::string::npos) << format_status(s);
   src.stop();
   EXPECT_EQ(src.frames().wait_next(f.sequence, 0, f), WaitStatus::kClosed);
+}
+
+// Issue 15, end to end: the sender (holding the key) sends one datagram with sequence
+// 2^64-1 whose frame the validator refuses (its timestamp repeats the previous frame's). The
+// sender's next datagrams must still be accepted.
+TEST(UdpSource, ARefusedFrameDoesNotLockItsSenderOut) {
+  const UdpKey key = key_of(3);
+  UdpReceiverConfig cfg;
+  cfg.bind_address = "127.0.0.1";
+  UdpSource src(0, key, cfg, ValidatorConfig{});
+  std::string err;
+  ASSERT_TRUE(src.start(&err)) << err;
+  UdpSender tx;
+  ASSERT_TRUE(tx.open("127.0.0.1:" + std::to_string(src.bound_port()), key, 1, &err)) << err;
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(tx.send(sample_frame(k)));
+  }
+  ASSERT_TRUE(eventually([&] { return src.status().published == 3; }));
+  const std::uint64_t next = tx.next_sequence();
+  tx.set_next_sequence(UINT64_MAX);
+  ASSERT_TRUE(tx.send(sample_frame(2)));  // authenticated, but timestamp_repeated
+  ASSERT_TRUE(eventually([&] { return src.status().validation.frames_rejected == 1; }));
+  tx.set_next_sequence(next);
+  for (int k = 3; k < 6; ++k) {
+    ASSERT_TRUE(tx.send(sample_frame(k)));
+  }
+  ASSERT_TRUE(eventually([&] { return src.status().messages >= 7; }));
+  EXPECT_TRUE(eventually([&] { return src.status().published == 6; }, 5'000))
+      << format_status(src.status());
+  const SourceStatus s = src.status();
+  EXPECT_EQ(s.datagrams[static_cast<std::size_t>(DatagramStatus::kReplayed)], 0U);
+  src.stop();
 }
 
 TEST(UdpSource, RefusesToStartWithoutAGoodKeyFileOrAllowList) {

@@ -170,7 +170,9 @@ void UdpSource::run(std::stop_token st) {
           streaming = true;
           set_state(SourceState::kStreaming);
         }
-        submit(c, host_ns);
+        if (submit(c, host_ns)) {
+          receiver_->commit();  // only a valid frame moves the replay window
+        }
       }
     }
     const auto quiet_ms =

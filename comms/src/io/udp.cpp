@@ -447,6 +447,7 @@ DatagramStatus DatagramReceiver::process(const sockaddr* from, socklen_t from_le
   if (received_len > bytes.size() || received_len > kUdpMaxDatagramBytes) {
     return done(DatagramStatus::kOversize);
   }
+  pending_seq_ = 0;
   DatagramHeader h;
   FrameCandidate c;
   const DatagramStatus s = decode_datagram(bytes.first(received_len), key_, h, c);
@@ -469,12 +470,22 @@ DatagramStatus DatagramReceiver::process(const sockaddr* from, socklen_t from_le
       return done(DatagramStatus::kClockSkew);
     }
   }
-  window_.accept(h.sequence);  // a late one too, so that its copy counts as replayed
   if (w == DatagramStatus::kLate) {
+    window_.accept(h.sequence);  // so that its copy counts as replayed; highest stays
     return done(w);
   }
+  // The window moves only in commit(), once the validator accepted the frame: an
+  // authenticated datagram with a refused frame must not push it (issue 15).
+  pending_seq_ = h.sequence;
   out = c;
   return done(DatagramStatus::kOk);
+}
+
+void DatagramReceiver::commit() noexcept {
+  if (pending_seq_ != 0) {
+    window_.accept(pending_seq_);
+    pending_seq_ = 0;
+  }
 }
 
 std::int64_t unix_now_us() noexcept {

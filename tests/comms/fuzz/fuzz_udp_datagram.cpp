@@ -79,6 +79,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
   }
   if (s == DatagramStatus::kOk) {
+    rx.commit();  // as the source does once the validator accepted the frame
     FrameCandidate again;
     if (rx.process(sa, sizeof(from), std::span<const std::uint8_t>(buf.data(), len), size - 1, now,
                    again) == DatagramStatus::kOk) {

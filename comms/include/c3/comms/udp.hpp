@@ -9,7 +9,10 @@
 //
 // Order of the receiver's checks (each failure is counted by DatagramStatus and never
 // produces a frame): source allowed -> size -> header -> MAC -> sender id -> replay window
-// -> clock skew -> body. Only an authenticated datagram can move the replay window.
+// -> clock skew -> body. Only a datagram that passed all of them and whose frame the frame
+// validator then accepted moves the replay window (DatagramReceiver::commit()), so one
+// authenticated datagram with a bogus frame and a huge sequence number cannot lock its
+// sender out (docs/adr/0032).
 //
 // RT safety: encode/decode, ReplayWindow, AllowList::allows and DatagramReceiver::process
 // are allocation-free and noexcept; the socket classes and key loading are host code.
@@ -144,9 +147,15 @@ class DatagramReceiver {
   DatagramReceiver(const UdpKey& key, AllowList allow, std::uint32_t sender_id,
                    std::int64_t max_clock_skew_us);
 
+  // kOk: out holds the frame, and its sequence is pending until commit(). Any other status:
+  // out is unchanged. A kLate datagram is marked seen (it cannot move the window forward).
   DatagramStatus process(const sockaddr* from, socklen_t from_len,
                          std::span<const std::uint8_t> bytes, std::size_t received_len,
                          std::int64_t now_unix_us, FrameCandidate& out) noexcept;
+  // Records the sequence of the last kOk datagram in the replay window: call it once the
+  // frame validator accepted that datagram's frame. A datagram that is never committed
+  // leaves the window as it was (its copy is judged again). No-op without a pending one.
+  void commit() noexcept;
 
   [[nodiscard]] const std::array<std::uint64_t, kDatagramStatusCount>& counts() const noexcept {
     return counts_;
@@ -159,6 +168,7 @@ class DatagramReceiver {
   std::uint32_t sender_id_;
   std::int64_t max_skew_us_;
   ReplayWindow window_;
+  std::uint64_t pending_seq_ = 0;  // sequence of the last kOk datagram, 0: none
   std::array<std::uint64_t, kDatagramStatusCount> counts_{};
 };
 
