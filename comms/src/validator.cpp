@@ -57,6 +57,7 @@ const char* to_string(RejectReason r) noexcept {
     case RejectReason::kRateOutOfRange: return "rate_out_of_range";
     case RejectReason::kFrameIdNotIncreasing: return "frame_id_not_increasing";
     case RejectReason::kHostTimeBackwards: return "host_time_backwards";
+    case RejectReason::kSourceClockFast: return "source_clock_fast";
     case RejectReason::kNonFinite: return "non_finite";
     case RejectReason::kPositionOutOfRange: return "position_out_of_range";
     case RejectReason::kVelocityOutOfRange: return "velocity_out_of_range";
@@ -78,7 +79,7 @@ const char* to_string(RejectReason r) noexcept {
 }
 
 bool is_whole_frame(RejectReason r) noexcept {
-  return r >= RejectReason::kTimestampBackwards && r <= RejectReason::kHostTimeBackwards;
+  return r >= RejectReason::kTimestampBackwards && r <= RejectReason::kSourceClockFast;
 }
 
 const char* ValidatorConfig::validate() const noexcept {
@@ -123,6 +124,15 @@ const char* ValidatorConfig::validate() const noexcept {
   }
   if (resync_frames < 1 || resync_frames > 1'000) {
     return "input.validation.resync_frames: must be in [1, 1000]";
+  }
+  if (max_source_lead_us < 0 || max_source_lead_us > 60'000'000) {
+    return "input.validation.max_source_lead_us: must be in [0, 60000000] (0 disables)";
+  }
+  if (source_lead_window_us < 10'000 || source_lead_window_us > 600'000'000) {
+    return "input.validation.source_lead_window_us: must be in [10000, 600000000]";
+  }
+  if (!(source_time_scale >= 0.0 && source_time_scale <= 1000.0)) {
+    return "input.validation.source_time_scale: must be in [0, 1000] (0 disables)";
   }
   return nullptr;
 }
@@ -199,10 +209,53 @@ void FrameValidator::mark_discontinuity() noexcept {
   intervals_seen_ = 0;
   interval_ema_us_ = 0.0;
   discontinuity_pending_ = true;
+  lead_anchored_ = false;
   bump(discontinuities_);
 }
 
-RejectReason FrameValidator::check_timing(const FrameCandidate& c, bool& discontinuity) noexcept {
+bool FrameValidator::source_clock_fast(const FrameCandidate& c, std::int64_t host_time_ns,
+                                       bool restart) noexcept {
+  if (cfg_.max_source_lead_us <= 0 || !(cfg_.source_time_scale > 0.0)) {
+    return false;
+  }
+  // A new stream (reconnect, clock resync) has a new clock: the lead starts afresh. A gap
+  // does not restart it: a real gap passes as much host time as source time.
+  if (restart || !lead_anchored_) {
+    lead_anchored_ = true;
+    lead_source_us_ = c.source_timestamp_us;
+    lead_host_ns_ = host_time_ns;
+    lead_buckets_ = {};
+  }
+  const double u = static_cast<double>(c.source_timestamp_us - lead_source_us_) * 1e3 -
+                   cfg_.source_time_scale * static_cast<double>(host_time_ns - lead_host_ns_);
+  const std::int64_t width_ns =
+      cfg_.source_lead_window_us * 1000 / static_cast<std::int64_t>(kLeadBuckets);
+  const std::int64_t since = host_time_ns - lead_host_ns_;
+  const std::int64_t id = since > 0 ? since / width_ns : 0;
+  // The lowest u seen within the window (the frame that arrived latest relative to its
+  // source time): how far this frame's source time ran ahead of its arrival since then.
+  bool have_min = false;
+  double min_u = 0.0;
+  for (const LeadBucket& b : lead_buckets_) {
+    if (b.id >= 0 && b.id > id - static_cast<std::int64_t>(kLeadBuckets) && b.id <= id &&
+        (!have_min || b.min_u_ns < min_u)) {
+      have_min = true;
+      min_u = b.min_u_ns;
+    }
+  }
+  // Rejected frames are recorded too: a source that keeps running fast stays rejected.
+  LeadBucket& slot = lead_buckets_[static_cast<std::size_t>(id) % kLeadBuckets];
+  if (slot.id != id) {
+    slot.id = id;
+    slot.min_u_ns = u;
+  } else if (u < slot.min_u_ns) {
+    slot.min_u_ns = u;
+  }
+  return have_min && u - min_u > static_cast<double>(cfg_.max_source_lead_us) * 1e3;
+}
+
+RejectReason FrameValidator::check_timing(const FrameCandidate& c, bool& discontinuity,
+                                          bool& restart) noexcept {
   if (!have_base_) {
     return RejectReason::kNone;
   }
@@ -232,6 +285,7 @@ RejectReason FrameValidator::check_timing(const FrameCandidate& c, bool& discont
     }
     bump(resyncs_);
     discontinuity = true;
+    restart = true;
     return RejectReason::kNone;
   }
   if (dt > cfg_.gap_interval_us) {
@@ -246,14 +300,21 @@ Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time
   bump(frames_in_);
   Verdict v;
   bool discontinuity = discontinuity_pending_;
-  RejectReason fr = check_timing(c, discontinuity);
+  bool restart = discontinuity_pending_;
+  RejectReason fr = check_timing(c, discontinuity, restart);
   if (fr == RejectReason::kNone && have_host_ && host_time_ns <= last_host_ns_) {
     fr = RejectReason::kHostTimeBackwards;
   }
 
-  // Frame rate, smoothed over rate_window intervals. A frame rejected for the rate alone
-  // still advances the timing base: it is a real frame, the stream is just too slow/fast.
+  // A frame rejected for the rate or for a fast source clock still advances the timing
+  // base: it is a real frame, the stream is just too slow or too fast (and a source that
+  // stays fast must not slip in later as a "resync" of a jumped clock).
   bool advance_only = false;
+  if (fr == RejectReason::kNone && source_clock_fast(c, host_time_ns, restart)) {
+    fr = RejectReason::kSourceClockFast;
+    advance_only = true;
+  }
+  // Frame rate, smoothed over rate_window intervals.
   if (fr == RejectReason::kNone && have_base_ && !discontinuity) {
     const auto dt = static_cast<double>(c.source_timestamp_us - last_ts_us_);
     if (intervals_seen_ == 0) {

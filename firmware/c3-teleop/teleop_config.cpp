@@ -397,7 +397,13 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
       .integer("input.validation.rate_window", &v.rate_window, "frames",
                "smoothing of the rate estimate", 1, 10000)
       .integer("input.validation.resync_frames", &v.resync_frames, "frames",
-               "consistent frames after which a jump is followed", 1, 1000);
+               "consistent frames after which a jump is followed", 1, 1000)
+      .integer("input.validation.max_source_lead_us", &v.max_source_lead_us, "us",
+               "reject frames whose source clock ran ahead of their arrival by more than this "
+               "within source_lead_window_us (faster than real time; 0: off)",
+               0, 60000000)
+      .integer("input.validation.source_lead_window_us", &v.source_lead_window_us, "us",
+               "host-time window of the source-clock lead check", 10000, 600000000);
   comms::LeapClientConfig& lp = c.input.leap;
   s.text("input.leap.url", &lp.url, "Leap service WebSocket URL (leap:URL overrides it)")
       .boolean("input.leap.background", &lp.background, "ask for frames while not focused")

@@ -245,7 +245,9 @@ TEST(LeapClient, ReceivesEveryFrameInOrderAndReconnectsAfterServerRestart) {
   Child server;
   const int port = start_server(server, 0, {"--loop", "--speed", "3"});
   ASSERT_GT(port, 0);
-  auto src = leap_source(port);
+  InputConfig cfg;
+  cfg.validation.source_time_scale = 3.0;  // the server plays at 3x (else: source_clock_fast)
+  auto src = leap_source(port, cfg);
   Tap tap;
   src->set_observer(tap.observer());
   std::string err;
@@ -357,6 +359,9 @@ TEST(ShmSource, ReadsABridgeProcessAndReopensWhenItRestarts) {
   const std::string name = "c3-test-bridge-" + std::to_string(getpid());
   InputConfig cfg;
   cfg.shm.open_retry_ms = 20;
+  // The bridge replays at 4x: its source clock runs four times as fast as real time, which
+  // the controller's validator refuses unless told (source_time_scale).
+  cfg.validation.source_time_scale = 4.0;
   std::string err;
   auto src = make_source(*parse_source_spec("shm:" + name, nullptr), cfg, &err);
   ASSERT_NE(src, nullptr) << err;
@@ -407,7 +412,11 @@ TEST(UdpSource, ReceivesFromABridgeProcess) {
   ASSERT_TRUE(load_udp_key(key, k, &err)) << err;
   UdpReceiverConfig ucfg;
   ucfg.bind_address = "127.0.0.1";
-  UdpSource src(0, k, ucfg, ValidatorConfig{});
+  // The bridge replays as fast as it can: the receiver's source-clock check (which would
+  // rightly refuse that fast-forward) is off, since this test is about the transport.
+  ValidatorConfig vcfg;
+  vcfg.max_source_lead_us = 0;
+  UdpSource src(0, k, ucfg, vcfg);
   Tap tap;
   src.set_observer(tap.observer());
   ASSERT_TRUE(src.start(&err)) << err;

@@ -446,6 +446,34 @@ TEST(UdpSource, ARefusedFrameDoesNotLockItsSenderOut) {
   src.stop();
 }
 
+// Issue 15: frames with recorded 9 ms timestamps sent as fast as the socket takes them (a
+// flood replaying a recording) are refused once their source clock has run more than
+// max_source_lead_us (250 ms) ahead of their arrival: the arms must not fast-forward.
+TEST(UdpSource, AFloodFasterThanRealTimeIsRejected) {
+  const UdpKey key = key_of(3);
+  UdpReceiverConfig cfg;
+  cfg.bind_address = "127.0.0.1";
+  UdpSource src(0, key, cfg, ValidatorConfig{});
+  std::string err;
+  ASSERT_TRUE(src.start(&err)) << err;
+  UdpSender tx;
+  ASSERT_TRUE(tx.open("127.0.0.1:" + std::to_string(src.bound_port()), key, 1, &err)) << err;
+  for (int k = 0; k < 200; ++k) {  // 1.8 s of source time, sent in a few ms
+    ASSERT_TRUE(tx.send(sample_frame(k)));
+  }
+  // Localhost may drop a few datagrams on a loaded machine.
+  ASSERT_TRUE(eventually([&] { return src.status().frames_in >= 150; }, 5'000))
+      << format_status(src.status());
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const SourceStatus s = src.status();
+  // However slow the host, 200 datagrams take far less than the 1.55 s it would need for
+  // more than ~60 of them to pass.
+  EXPECT_LT(s.published, 100U) << format_status(s);
+  EXPECT_NE(format_status(s).find("input.validation.rejected.source_clock_fast"), std::string::npos)
+      << format_status(s);
+  src.stop();
+}
+
 TEST(UdpSource, RefusesToStartWithoutAGoodKeyFileOrAllowList) {
   UdpReceiverConfig cfg;
   UdpSource no_key(0, cfg, ValidatorConfig{});

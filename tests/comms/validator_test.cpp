@@ -2,8 +2,10 @@
 // acquisition epochs (re-acquisition, swap, gap, resync), counters and config checks.
 #include "c3/comms/validator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -404,6 +406,114 @@ TEST_F(ValidatorTest, AcquisitionHintChangeIsAReacquisition) {
   h.acquisition_hint = 8;  // the upstream validator started a new track
   ASSERT_TRUE(accept(frame(4, {h}), 4));
   EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+}
+
+// --- a source clock that runs faster than real time (issue 15) ------------------------
+
+std::uint64_t clock_fast_rejections(const FrameValidator& v) {
+  for (std::size_t i = 0; i < kRejectReasonCount; ++i) {
+    if (std::string(to_string(static_cast<RejectReason>(i))) == "source_clock_fast") {
+      return v.counters().by_reason[i];
+    }
+  }
+  return 0;  // no such reason
+}
+
+// Frames with the recorded 9 ms spacing of their source timestamps, arriving at host time
+// host_ns(k).
+template <class HostNs>
+int feed_stream(FrameValidator& v, int from, int to, HostNs host_ns, int* accepted_last = nullptr,
+                int last_n = 0) {
+  int accepted = 0;
+  HandFrame out;
+  for (int k = from; k < to; ++k) {
+    const FrameCandidate c = frame(k, {good_hand(HandType::kRight, 2)});
+    Verdict r;
+    {
+      test::NoAllocGuard g;
+      r = v.validate(c, host_ns(k), out);
+    }
+    accepted += r.accepted ? 1 : 0;
+    if (accepted_last != nullptr && k >= to - last_n) {
+      *accepted_last += r.accepted ? 1 : 0;
+    }
+  }
+  return accepted;
+}
+
+// A flood at 30x the recorded rate with the recorded timestamps: on main every frame was
+// accepted (the source-time rate and intervals are normal) and the arms followed a
+// fast-forward. Only the first max_source_lead_us (250 ms) of source time gets through.
+TEST(ValidatorClockRate, AFloodAtThirtyTimesRealTimeIsRejected) {
+  FrameValidator v;
+  const int accepted =
+      feed_stream(v, 0, 600, [](int k) { return 10'000'000'000 + k * kDtUs * 1000 / 30; });
+  EXPECT_LE(accepted, 1 + 250'000 / (kDtUs - kDtUs / 30) + 1);  // about 30 frames
+  EXPECT_GE(clock_fast_rejections(v), 560U);
+  EXPECT_EQ(v.counters().frames_rejected, 600U - static_cast<std::uint64_t>(accepted));
+}
+
+// A real-time stream with arrival jitter (up to 40 ms late) and a 200 ms burst (frames held
+// back by the network and delivered at once) loses nothing.
+TEST(ValidatorClockRate, JitterAndShortBurstsAreAccepted) {
+  FrameValidator v;
+  std::uint64_t seed = 12345;
+  auto host_ns = [&seed](int k) {
+    seed = seed * 6364136223846793005ULL + 1442695040888963407ULL;
+    const std::int64_t jitter_ns = static_cast<std::int64_t>((seed >> 33) % 40'000'000);
+    std::int64_t t = 10'000'000'000 + static_cast<std::int64_t>(k) * kDtUs * 1000 + jitter_ns;
+    if (k >= 300 && k < 322) {  // held back until frame 322 would have arrived
+      t = 10'000'000'000 + 322LL * kDtUs * 1000 + (k - 300) * 10'000;
+    }
+    return t;
+  };
+  // The jitter is drawn so that host times still increase (40 ms > one 9 ms interval would
+  // not): keep them monotonic as a real receiver's are.
+  std::int64_t last = 0;
+  auto mono = [&](int k) {
+    last = std::max(last + 1000, host_ns(k));
+    return last;
+  };
+  EXPECT_EQ(feed_stream(v, 0, 1000, mono), 1000);
+  EXPECT_EQ(clock_fast_rejections(v), 0U);
+}
+
+// A source that ran ahead and then continues at real time is followed again once the
+// fast part is older than source_lead_window_us (1 s); a stall followed by a long burst
+// likewise.
+TEST(ValidatorClockRate, RecoversOneWindowAfterTheFastPart) {
+  FrameValidator v;
+  // 100 frames at real time, 200 at 30x, then real time again.
+  std::int64_t t = 10'000'000'000;
+  auto host_ns = [&t](int k) {
+    t += (k >= 100 && k < 300) ? kDtUs * 1000 / 30 : kDtUs * 1000;
+    return t;
+  };
+  int last_accepted = 0;
+  feed_stream(v, 0, 700, host_ns, &last_accepted, 250);
+  EXPECT_GT(clock_fast_rejections(v), 150U);
+  EXPECT_EQ(last_accepted, 250);  // the last 2.25 s (> 1 s after the flood) all accepted
+}
+
+TEST(ValidatorClockRate, ScaleAndOffAreHonoured) {
+  // A replay at speed 2 runs its source clock twice as fast as real time: with the scale
+  // the replay source sets, nothing is rejected; without it, it is.
+  auto twice = [](int k) { return 10'000'000'000 + k * kDtUs * 1000 / 2; };
+  ValidatorConfig scaled;
+  scaled.source_time_scale = 2.0;
+  FrameValidator a(scaled);
+  EXPECT_EQ(feed_stream(a, 0, 400, twice), 400);
+  FrameValidator b;
+  EXPECT_LT(feed_stream(b, 0, 400, twice), 100);
+  ValidatorConfig off;
+  off.max_source_lead_us = 0;
+  FrameValidator c(off);
+  EXPECT_EQ(feed_stream(c, 0, 400, [](int k) { return 10'000'000'000 + k * 1000; }), 400);
+  ValidatorConfig bad;
+  bad.source_lead_window_us = 0;
+  ASSERT_NE(bad.validate(), nullptr);
+  EXPECT_NE(std::string(bad.validate()).find("input.validation.source_lead_window_us"),
+            std::string::npos);
 }
 
 TEST(ValidatorConfig, DefaultsAreValidAndBadValuesNamed) {

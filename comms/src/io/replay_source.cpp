@@ -20,6 +20,11 @@ std::int32_t loop_id(std::int32_t id, std::uint64_t loop) {
   return static_cast<std::int32_t>(shifted % 2'000'000'000);
 }
 
+ValidatorConfig paced(ValidatorConfig v, const ReplayConfig& r) {
+  v.source_time_scale = r.fast ? 0.0 : r.speed;
+  return v;
+}
+
 }  // namespace
 
 std::string ReplayConfig::validate() const {
@@ -31,7 +36,9 @@ std::string ReplayConfig::validate() const {
 
 ReplaySource::ReplaySource(std::string path, const ReplayConfig& config,
                            const ValidatorConfig& validation)
-    : InputSource("replay:" + path, validation), path_(std::move(path)), cfg_(config) {}
+    : InputSource("replay:" + path, paced(validation, config)),
+      path_(std::move(path)),
+      cfg_(config) {}
 
 ReplaySource::~ReplaySource() {
   stop();

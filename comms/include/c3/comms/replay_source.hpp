@@ -22,11 +22,16 @@ struct ReplayConfig {
   bool loop = false;
   // Recorded timing divided by speed (2 = twice as fast). Ignored when fast is set.
   double speed = 1.0;
-  bool fast = false;  // as fast as possible (host timestamps are then the publish times)
+  // As fast as possible (host timestamps are then the publish times). The validator's
+  // source-clock check is off for it (it is faster than real time by request): for tests
+  // and bridges, never for driving arms.
+  bool fast = false;
   // Returns an empty string when valid, else "input.replay.<key>: <reason>".
   [[nodiscard]] std::string validate() const;
 };
 
+// The validator runs with source_time_scale = speed (0 when fast): a replay at speed 2 is
+// meant to run its source clock twice as fast as real time.
 class ReplaySource final : public InputSource {
  public:
   ReplaySource(std::string path, const ReplayConfig& config, const ValidatorConfig& validation);

@@ -5,7 +5,10 @@
 // What is rejected whole-frame and what per hand (docs/inputs.md has the full table):
 //  - whole frame (nothing is published): timestamps going backwards, repeating or jumping,
 //    an interval shorter than min_interval_us, a smoothed frame rate outside
-//    [min_rate_hz, max_rate_hz], a frame id that does not increase, host time going back.
+//    [min_rate_hz, max_rate_hz], a frame id that does not increase, host time going back,
+//    a source clock that runs ahead of the host's arrival clock by more than
+//    max_source_lead_us within source_lead_window_us (a flood replaying recorded
+//    timestamps faster than real time).
 //    A clock that really restarted (tracker restart, replay loop) is followed again after
 //    resync_frames consistent frames: the last of them is accepted as a new stream.
 //  - per hand (that hand is published as absent, the other hand is kept): NaN/inf, values
@@ -42,6 +45,7 @@ enum class RejectReason : std::uint8_t {
   kRateOutOfRange,
   kFrameIdNotIncreasing,
   kHostTimeBackwards,
+  kSourceClockFast,  // source time ran ahead of arrival time (faster than real time)
   // per hand
   kNonFinite,
   kPositionOutOfRange,
@@ -92,6 +96,17 @@ struct ValidatorConfig {
   std::int32_t rate_window = 16;  // frames; smoothing constant of the rate estimate
   // Consistent frames after which a jumped clock or a jumped hand is followed, >= 1.
   std::int32_t resync_frames = 3;
+  // Source clock against arrival (host) clock: a frame is rejected when, over any stretch
+  // of the stream no longer than source_lead_window_us of host time, its source time ran
+  // ahead of its arrival time by more than max_source_lead_us. The lead absorbs arrival
+  // jitter and a burst of frames held back and then delivered at once; lead / window bounds
+  // a sustained rate: a clock more than 25 % fast (defaults) is rejected. 0 disables, us.
+  std::int64_t max_source_lead_us = 250'000;
+  std::int64_t source_lead_window_us = 1'000'000;  // us of host time
+  // Source seconds per host second the stream is meant to run at: 1 for live trackers, the
+  // replay speed for a replay (ReplaySource sets it), 0: no check (a replay as fast as
+  // possible). Not a config key.
+  double source_time_scale = 1.0;
 
   // Returns nullptr when valid, else "input.validation.<key>: <reason>".
   [[nodiscard]] const char* validate() const noexcept;
@@ -157,7 +172,9 @@ class FrameValidator {
     bool force_new = false;      // next accepted sample starts a new epoch
   };
 
-  RejectReason check_timing(const FrameCandidate& c, bool& discontinuity) noexcept;
+  RejectReason check_timing(const FrameCandidate& c, bool& discontinuity, bool& restart) noexcept;
+  // The source-clock lead check (max_source_lead_us); also records the frame's lead.
+  bool source_clock_fast(const FrameCandidate& c, std::int64_t host_time_ns, bool restart) noexcept;
   void count(RejectReason r) noexcept;
   static void bump(std::atomic<std::uint64_t>& c) noexcept {
     c.store(c.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
@@ -178,6 +195,17 @@ class FrameValidator {
   bool discontinuity_pending_ = false;
   std::uint64_t sequence_ = 0;
   std::array<Track, cfg::kHands> tracks_{};
+  // Source-clock lead: u = source time - scale x host time since an anchor (ns), its minimum
+  // per host-time bucket of source_lead_window_us / kLeadBuckets.
+  static constexpr std::size_t kLeadBuckets = 8;
+  struct LeadBucket {
+    std::int64_t id = -1;  // host-time bucket index since the anchor (-1: empty)
+    double min_u_ns = 0.0;
+  };
+  bool lead_anchored_ = false;
+  std::int64_t lead_source_us_ = 0;
+  std::int64_t lead_host_ns_ = 0;
+  std::array<LeadBucket, kLeadBuckets> lead_buckets_{};
 
   // counters (single writer: this validator; read from any thread)
   std::atomic<std::uint64_t> frames_in_{0};
