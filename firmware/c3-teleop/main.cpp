@@ -279,8 +279,9 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
 int main(int argc, char** argv) {
   Options opt;
   CLI::App app{"c3-teleop: hard real-time dual-arm teleoperation controller for the Epson C3"};
-  app.add_option("-c,--config", opt.config_file, "TOML configuration file")
-      ->check(CLI::ExistingFile);
+  // No CLI11 ExistingFile check: a missing or unreadable file is a bad configuration
+  // (exit 2, from load_file below), like every other config error.
+  app.add_option("-c,--config", opt.config_file, "TOML configuration file");
   app.add_flag("--print-config", opt.print_config,
                "print every parameter with its current value as TOML, then exit");
   app.add_flag("--print-config-markdown", opt.print_config_md,
@@ -331,6 +332,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->c_str());
     return kExitConfig;
   }
+  if (auto e = c3::teleop::check_bus_timing(*cfg, opt.bus, schema)) {
+    std::fprintf(stderr, "c3-teleop: bad configuration for --bus %s: %s\n", opt.bus.c_str(),
+                 e->to_string().c_str());
+    return kExitConfig;
+  }
   if (opt.print_config) {
     std::printf("# c3-teleop configuration (defaults unless --config changed them)\n%s",
                 schema.to_toml().c_str());
@@ -366,7 +372,10 @@ int main(int argc, char** argv) {
     std::printf("c3-teleop: simulating %s (mode %s) in simulated time\n", req.recording.c_str(),
                 c3::kin::to_string(cfg->controller.ik.mapping.mode));
     const auto res = c3::teleop::run_sim_report(*cfg, req);
-    std::printf("c3-teleop: %s\n", res.message.c_str());
+    // A report that could not be made (exit 3: recording, directory, memory) is an error:
+    // stderr. A finished one (0, 4, 5) says where it is on stdout.
+    std::fprintf(res.exit_code == kExitStartup ? stderr : stdout, "c3-teleop: %s\n",
+                 res.message.c_str());
     return res.exit_code;
   }
   return run_live(*cfg, opt);

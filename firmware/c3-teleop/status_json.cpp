@@ -111,7 +111,38 @@ nlohmann::json input_status_json(const comms::SourceStatus& s) {
   j["connects"] = s.connects;
   j["disconnects"] = s.disconnects;
   j["stalls"] = s.stalls;
+  j["loops"] = s.loops;
+  j["last_frame_ns"] = s.last_frame_ns;
+  if (s.protocol_version != 0) {
+    j["protocol_version"] = s.protocol_version;
+  }
+  if (!s.service_version.empty()) {
+    j["service_version"] = s.service_version;
+  }
+  j["shm_rejected"] = s.shm_rejected;
   j["rate_hz"] = s.validation.rate_hz;
+  // Every counter the source keeps (format_status() has the same), by name: parse errors
+  // per reason (Leap, replay), datagrams per receiver status (UDP), the validator's totals.
+  nlohmann::json parse = nlohmann::json::object();
+  for (std::size_t p = 1; p < comms::kParseStatusCount; ++p) {
+    parse[comms::to_string(static_cast<comms::ParseStatus>(p))] = s.parse_errors[p];
+  }
+  j["parse_errors"] = parse;
+  nlohmann::json udp = nlohmann::json::object();
+  for (std::size_t d = 0; d < comms::kDatagramStatusCount; ++d) {
+    udp[comms::to_string(static_cast<comms::DatagramStatus>(d))] = s.datagrams[d];
+  }
+  j["udp"] = udp;
+  const comms::ValidatorCounters& v = s.validation;
+  j["validation"] = {{"frames_in", v.frames_in},
+                     {"frames_accepted", v.frames_accepted},
+                     {"frames_rejected", v.frames_rejected},
+                     {"hands_accepted", v.hands_accepted},
+                     {"hands_rejected", v.hands_rejected},
+                     {"acquisitions", v.acquisitions},
+                     {"gaps", v.gaps},
+                     {"resyncs", v.resyncs},
+                     {"discontinuities", v.discontinuities}};
   nlohmann::json rej = nlohmann::json::object();
   for (std::size_t r = 1; r < comms::kRejectReasonCount; ++r) {
     if (s.validation.by_reason[r] != 0) {

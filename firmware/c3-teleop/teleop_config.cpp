@@ -3,7 +3,10 @@
 #include <toml++/toml.h>
 
 #include <cmath>
+#include <cstdio>
+#include <initializer_list>
 #include <numbers>
+#include <utility>
 
 #include "c3/kin/cell.hpp"
 
@@ -37,6 +40,12 @@ void bind_zones(app::ConfigSchema& s, const std::string& key,
     const toml::array* arr = n.as_array();
     if (arr == nullptr) {
       return "expected an array of zone tables";
+    }
+    if (arr->empty()) {
+      // Almost certainly a mistake, and a dangerous one: it removes every forbidden zone
+      // of this arm. The zones are the cell's (docs/safety.md); list them.
+      return "an empty list would remove every forbidden zone of this arm: list at least one "
+             "zone";
     }
     FixedVector<rt::Zone, cfg::kMaxZonesPerArm> out;
     for (std::size_t i = 0; i < arr->size(); ++i) {
@@ -141,13 +150,20 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
         if (arr == nullptr) {
           return "expected an array of \"left\"/\"right\"";
         }
+        if (arr->empty()) {
+          return "must list at least one arm";
+        }
         std::array<bool, cfg::kArms> on{false, false};
         for (std::size_t i = 0; i < arr->size(); ++i) {
           const auto v = arr->get(i)->value_exact<std::string>();
           if (!v || (*v != "left" && *v != "right")) {
             return "element " + std::to_string(i) + " must be \"left\" or \"right\"";
           }
-          on[*v == "left" ? 0 : 1] = true;
+          bool& arm = on[*v == "left" ? 0 : 1];
+          if (arm) {
+            return "element " + std::to_string(i) + ": \"" + *v + "\" is listed twice";
+          }
+          arm = true;
         }
         k.arm_enabled = on;
         return std::nullopt;
@@ -474,23 +490,110 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
       .number("report.sweep_measure_s", &r.sweep_measure_s, "s",
               "sine sweep: measuring time per frequency (at least 3 periods)", 1.0, 0.05, 60.0);
 
+  // --- the struct-level names the modules' checks use, and the keys that set them -----
+  for (const auto& [from, to] : std::initializer_list<std::pair<const char*, const char*>>{
+           {"rt.stale_min_s", "rt.stale_min_ms"},
+           {"rt.stale_max_s", "rt.stale_max_ms"},
+           {"rt.slips.max_consecutive", "rt.slip_max_consecutive"},
+           {"rt.slips.max_per_second", "rt.slip_max_per_second"},
+           {"rt.feedback_timeout_s", "rt.feedback_timeout_ms"},
+           {"rt.following_error_max", "rt.following_error_max_deg"},
+           {"executive.period", "rt.period_us"},
+           {"executive.priority", "rt.priority"},
+           {"executive.cpu", "rt.cpu"},
+           {"executive.stack_bytes", "rt.stack_bytes"},
+           {"live.ik_priority", "rt.ik_priority"},
+           {"interpolator.min_segment_s", "interp.min_segment_ms"},
+           {"interpolator.max_segment_s", "interp.max_segment_ms"},
+           {"interpolator.hold_decel", "interp.hold_decel_rad_s2"},
+           {"interpolator.accel_limit_fraction", "interp.accel_limit_fraction"},
+           {"interpolator.vel_limit_fraction", "interp.vel_limit_fraction"},
+           {"interpolator.max_stretch", "interp.max_stretch"},
+           {"safety.tcp_speed_max", "safety.tcp_speed_max_m_s"},
+           {"safety.range_margin", "safety.range_margin_deg"},
+           {"safety.min_distance", "safety.min_distance_m"},
+           {"safety.capsule_radius", "safety.capsule_radius_m"},
+           {"safety.box", "safety.box_min_m"},
+           {"safety.tool_length", "safety.tool_length_m"},
+           {"safety.zones", "safety.zones.left"},
+           {"safety.period_s", "rt.period_us"},
+           {"sim.period_ns", "rt.period_us"},
+           {"sim.transport_delay_s", "sim.transport_delay_ms"},
+           {"canopen.timing.rt_period_ns", "rt.period_us"},
+           {"canopen.timing.sync_period_ticks", "canopen.sync_period_ticks"},
+           {"canopen.timing.tpdo_deadline_fraction", "canopen.tpdo_deadline_fraction"},
+           {"canopen.timing.tpdo_miss_limit", "canopen.tpdo_miss_limit"},
+           {"canopen.timing.heartbeat_timeout_ms", "canopen.heartbeat_timeout_ms"},
+           {"canopen.timing.drive_master_timeout_ms", "canopen.drive_master_timeout_ms"},
+       }) {
+    s.alias(from, to);
+  }
+
   // --- whole-struct checks, after all keys ------------------------------------------
   s.validator("rt", [&k] { return from_cstr(k.validate()); })
       .validator("rt", [&c] { return from_cstr(c.live.validate()); })
       .validator("sim", [&c] { return from_cstr(c.sim.validate()); })
       .validator("input", [&c] { return from_string(c.input.validate()); })
       .validator("report", [&c] { return from_string(c.report.validate()); })
-      .validator("canopen", [&c]() -> std::optional<std::string> {
-        if (c.canopen_interfaces.empty() || c.canopen_interfaces.size() > cfg::kMaxCanBuses) {
-          return "canopen.interfaces: 1 to " + std::to_string(cfg::kMaxCanBuses) + " interfaces";
-        }
-        if (c.canopen_interfaces.size() != c.canopen.buses.size()) {
-          return "canopen.interfaces: the default topology has " +
-                 std::to_string(c.canopen.buses.size()) + " buses";
-        }
-        return std::nullopt;
-      });
+      .validator(
+          "canopen",
+          [&c]() -> std::optional<std::string> {
+            if (c.canopen_interfaces.empty() || c.canopen_interfaces.size() > cfg::kMaxCanBuses) {
+              return "canopen.interfaces: 1 to " + std::to_string(cfg::kMaxCanBuses) +
+                     " interfaces";
+            }
+            if (c.canopen_interfaces.size() != c.canopen.buses.size()) {
+              return "canopen.interfaces: the default topology has " +
+                     std::to_string(c.canopen.buses.size()) + " buses";
+            }
+            return std::nullopt;
+          })
+      // What depends on several sections (finalize() derives it and checks the result), so
+      // that its errors too name the key and the line.
+      .validator("config", [&c] { return finalize(c); });
   return s;
+}
+
+std::optional<app::ConfigError> check_bus_timing(const TeleopConfig& c, std::string_view bus,
+                                                 const app::ConfigSchema& schema) {
+  const rt::ControllerConfig& k = c.controller;
+  const double period_ms = static_cast<double>(k.period_ns) * 1e-6;
+  const double timeout_ms = k.feedback_timeout_s * 1e3;
+  char b[512];
+  if (bus == "canopen") {
+    // Feedback arrives once per SYNC, a TPDO up to tpdo_deadline_fraction of a period late:
+    // two samples can be SYNC x (1 + fraction) apart.
+    const hal::CanOpenTiming& t = c.canopen.timing;
+    const double sync_ms = period_ms * t.sync_period_ticks;
+    const double gap_ms = sync_ms * (1.0 + t.tpdo_deadline_fraction);
+    if (!(gap_ms < timeout_ms)) {
+      std::snprintf(b, sizeof(b),
+                    "rt.period_us/canopen.sync_period_ticks/rt.feedback_timeout_ms: the SYNC "
+                    "period is "
+                    "rt.period_us x canopen.sync_period_ticks = %g us x %d = %g ms and a TPDO "
+                    "may come canopen.tpdo_deadline_fraction = %g of it late, so feedback "
+                    "samples can be %g ms apart, not less than rt.feedback_timeout_ms = %g ms: "
+                    "every servo-on would fault (feedback_error). Lower "
+                    "canopen.sync_period_ticks or raise rt.feedback_timeout_ms",
+                    period_ms * 1e3, t.sync_period_ticks, sync_ms, t.tpdo_deadline_fraction, gap_ms,
+                    timeout_ms);
+      // rt.period_us, then canopen.sync_period_ticks, then rt.feedback_timeout_ms: the
+      // first of them the file set gives the line.
+      return schema.error_for(b, "canopen");
+    }
+  } else if (bus == "sim") {
+    const double exchange_ms = period_ms * c.sim.exchange_period_ticks;
+    if (!(exchange_ms < timeout_ms)) {
+      std::snprintf(b, sizeof(b),
+                    "rt.period_us/sim.exchange_period_ticks/rt.feedback_timeout_ms: the SimBus "
+                    "exchanges every rt.period_us x sim.exchange_period_ticks = %g ms, not less "
+                    "than rt.feedback_timeout_ms = %g ms: every servo-on would fault. Lower "
+                    "sim.exchange_period_ticks or raise rt.feedback_timeout_ms",
+                    exchange_ms, timeout_ms);
+      return schema.error_for(b, "sim");
+    }
+  }
+  return std::nullopt;
 }
 
 std::optional<std::string> finalize(TeleopConfig& c) {

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "c3/app/config_schema.hpp"
 #include "c3/comms/source_spec.hpp"
@@ -59,7 +60,16 @@ app::ConfigSchema build_schema(TeleopConfig& c);
 
 // After loading: derive what depends on several keys (one cell for kin and the
 // supervisor, the RT period everywhere it is needed, the SimBus start pose). Returns a
-// reason on failure.
+// reason on failure. Idempotent; the schema runs it as its last validator, so a loaded
+// file has passed it already.
 std::optional<std::string> finalize(TeleopConfig& c);
+
+// The timing the chosen bus (--bus sim|mock|canopen) needs to agree with the rest: the
+// feedback timeout must exceed the longest interval between two feedback samples (canopen:
+// the SYNC period rt.period_us x canopen.sync_period_ticks, plus a late TPDO; sim: the
+// exchange period). Otherwise every servo-on faults. The error names the key and the line
+// of the file loaded into `schema`. Call after finalize().
+std::optional<app::ConfigError> check_bus_timing(const TeleopConfig& c, std::string_view bus,
+                                                 const app::ConfigSchema& schema);
 
 }  // namespace c3::teleop

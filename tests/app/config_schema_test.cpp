@@ -105,6 +105,39 @@ TEST(ConfigSchema, RunsValidators) {
   EXPECT_NE(err->reason.find("must not exceed"), std::string::npos);
 }
 
+// Issue 15: a struct-level check that names its key ("KEY: why") gives an error with that
+// key and the line where the file set it, not the section and line 0.
+TEST(ConfigSchema, ValidatorErrorNamingAKeyCarriesItsKeyAndLine) {
+  Demo d;
+  auto s = schema_for(d);
+  s.validator("rt", [&d]() -> std::optional<std::string> {
+    if (d.priority > 80 && !d.enabled) {
+      return "rt.priority: above 80 needs enabled = true";
+    }
+    return std::nullopt;
+  });
+  auto err = s.load_string("[rt]\nenabled = false\n\npriority = 90\n", "x.toml");
+  ASSERT_TRUE(err);
+  EXPECT_EQ(err->key, "rt.priority");
+  EXPECT_EQ(err->line, 4);
+  EXPECT_EQ(err->to_string(), "x.toml:4: key 'rt.priority': above 80 needs enabled = true");
+  // The named key kept its default (90): the line of the key the reason mentions.
+  auto err2 = s.load_string("[rt]\n\nenabled = false\n", "y.toml");
+  ASSERT_TRUE(err2);
+  EXPECT_EQ(err2->key, "rt.priority");
+  EXPECT_EQ(err2->line, 3);
+  EXPECT_NE(err2->to_string().find("y.toml:3:"), std::string::npos) << err2->to_string();
+}
+
+TEST(ConfigSchema, MissingFileIsAConfigErrorWithTheCause) {
+  Demo d;
+  auto s = schema_for(d);
+  auto err = s.load_file("/nonexistent/c3.toml");
+  ASSERT_TRUE(err);
+  EXPECT_EQ(err->source, "/nonexistent/c3.toml");
+  EXPECT_NE(err->reason.find("No such file"), std::string::npos) << err->reason;
+}
+
 TEST(ConfigSchema, PrintedDefaultsLoadBackUnchanged) {
   Demo d;
   auto s = schema_for(d);

@@ -10,3 +10,9 @@ add_test(NAME test_teleop_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_teleop_cli PROPERTIES LABELS integration TIMEOUT 600)
+
+# Configuration and load errors at the command line (exit codes, stderr); no live run.
+add_test(NAME test_teleop_config_cli
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/config_cli_test.sh $<TARGET_FILE_DIR:c3-teleop>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_teleop_config_cli PROPERTIES LABELS integration TIMEOUT 300)

@@ -3,7 +3,9 @@
 #include <toml++/toml.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -233,10 +235,90 @@ ConfigSchema& ConfigSchema::validator(std::string key,
   return *this;
 }
 
+ConfigSchema& ConfigSchema::alias(std::string struct_name, std::string key) {
+  aliases_.emplace_back(std::move(struct_name), std::move(key));
+  return *this;
+}
+
+ConfigError ConfigSchema::error_for(const std::string& reason, std::string section) const {
+  ConfigError e{source_, std::move(section), 0, reason};
+  // "a.b.c: why" or "a.b.c/d/e: why": the keys named, in order.
+  const auto colon = reason.find(": ");
+  if (colon == std::string::npos || colon == 0) {
+    return e;
+  }
+  const std::string head = reason.substr(0, colon);
+  if (head.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_./[]") != std::string::npos ||
+      head.find('.') == std::string::npos) {
+    return e;
+  }
+  std::vector<std::string> named;
+  std::string first = head.substr(0, head.find('/'));
+  const std::string prefix = first.substr(0, first.rfind('.') + 1);
+  named.push_back(first);
+  for (std::size_t at = head.find('/'); at != std::string::npos;) {
+    const std::size_t next = head.find('/', at + 1);
+    const std::string leaf = head.substr(at + 1, next == std::string::npos ? next : next - at - 1);
+    named.push_back(leaf.find('.') == std::string::npos ? prefix + leaf : leaf);
+    at = next;
+  }
+  auto real = [this](const std::string& k) {
+    for (const auto& [from, to] : aliases_) {
+      if (from == k) {
+        return to;
+      }
+    }
+    return k;
+  };
+  auto line_in_file = [this](const std::string& k) {
+    for (const auto& [key, line] : lines_) {
+      if (key == k) {
+        return line;
+      }
+    }
+    return 0;
+  };
+  for (std::string& k : named) {
+    k = real(k);
+  }
+  if (find(named.front()) == nullptr) {
+    return e;  // not a key of this schema: keep the message as it is
+  }
+  e.key = named.front();
+  e.reason = reason.substr(colon + 2);
+  if (named.size() > 1) {
+    std::string also;
+    for (std::size_t i = 1; i < named.size(); ++i) {
+      also += (i > 1 ? ", " : "") + named[i];
+    }
+    e.reason += " (with " + also + ")";
+  }
+  for (const std::string& k : named) {
+    if (const int line = line_in_file(k); line > 0) {
+      e.line = line;
+      return e;
+    }
+  }
+  // The key itself kept its default: point at a key of the file the reason speaks of.
+  for (const auto& [key, line] : lines_) {
+    const std::string leaf = key.substr(key.rfind('.') + 1);
+    if (reason.find(key) != std::string::npos ||
+        (key.rfind(prefix, 0) == 0 && reason.find(leaf, colon) != std::string::npos)) {
+      e.line = line;
+      e.reason += " (" + key + " is set here)";
+      return e;
+    }
+  }
+  return e;
+}
+
 std::optional<ConfigError> ConfigSchema::load_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) {
-    return ConfigError{path, "", 0, "cannot open the file"};
+    const int err = errno;
+    return ConfigError{path, "", 0,
+                       std::string("cannot open the file") +
+                           (err != 0 ? std::string(": ") + std::strerror(err) : std::string())};
   }
   std::stringstream ss;
   ss << in.rdbuf();
@@ -244,6 +326,8 @@ std::optional<ConfigError> ConfigSchema::load_file(const std::string& path) {
 }
 
 std::optional<ConfigError> ConfigSchema::load_string(std::string_view text, std::string source) {
+  source_ = source;
+  lines_.clear();
   toml::table root;
   try {
     root = toml::parse(text, source);
@@ -262,6 +346,7 @@ std::optional<ConfigError> ConfigSchema::load_string(std::string_view text, std:
           const std::string key =
               prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
           if (const Entry* e = find(key)) {
+            lines_.emplace_back(key, line_of(node));
             if (auto reason = e->apply(node)) {
               err = ConfigError{source, key, line_of(node), *reason};
             }
@@ -278,17 +363,13 @@ std::optional<ConfigError> ConfigSchema::load_string(std::string_view text, std:
   if (err) {
     return err;
   }
-  if (auto v = validate()) {
-    v->source = source;
-    return v;
-  }
-  return std::nullopt;
+  return validate();
 }
 
 std::optional<ConfigError> ConfigSchema::validate() const {
   for (const auto& v : validators_) {
     if (auto reason = v.check()) {
-      return ConfigError{"<config>", v.key, 0, *reason};
+      return error_for(*reason, v.key);
     }
   }
   return std::nullopt;

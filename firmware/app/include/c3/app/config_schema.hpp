@@ -70,8 +70,18 @@ class ConfigSchema {
                        std::function<std::string()> current);
 
   // Struct-level checks, run after all keys are applied, in registration order. `check`
-  // returns a reason on failure; `key` names the section it belongs to.
+  // returns a reason on failure; `key` names the section it belongs to. A reason of the
+  // form "KEY: why" (or "KEY/LEAF2/...: why") names the key it is about: the error then
+  // carries that key (through alias() when the check speaks of a struct field) and the
+  // line where the loaded file set it (or, if it did not, the line of another key of the
+  // file that the reason mentions), so cross-field errors point at the file like any other.
   ConfigSchema& validator(std::string key, std::function<std::optional<std::string>()> check);
+  // A struct-level name a check may use ("rt.feedback_timeout_s") for the key that sets it
+  // ("rt.feedback_timeout_ms").
+  ConfigSchema& alias(std::string struct_name, std::string key);
+  // The error for a "KEY: why" reason from any later check (e.g. one that needs the command
+  // line too), resolved against the last loaded file as for validators.
+  [[nodiscard]] ConfigError error_for(const std::string& reason, std::string section = "") const;
 
   // Parse and apply. On error, fields may be partly applied: the caller must not start.
   [[nodiscard]] std::optional<ConfigError> load_file(const std::string& path);
@@ -108,6 +118,10 @@ class ConfigSchema {
   [[nodiscard]] const Entry* find(std::string_view key) const;
   std::vector<Entry> entries_;
   std::vector<Validator> validators_;
+  std::vector<std::pair<std::string, std::string>> aliases_;
+  // The last loaded file: its name and the line of every key it set.
+  std::string source_ = "<config>";
+  std::vector<std::pair<std::string, int>> lines_;
 };
 
 template <class I>

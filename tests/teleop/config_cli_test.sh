@@ -1,0 +1,65 @@
+#!/usr/bin/env bash
+# c3-teleop's configuration and load errors at the command line (issue 15): a missing
+# config file is a bad configuration (exit 2) like any other; timing that the chosen bus
+# cannot keep is refused at load (exit 2, naming key and line); load errors go to stderr
+# (a recording that cannot be loaded, a gzip with trailing data: exit 3), stdout stays
+# clean. No live run: nothing here depends on the machine's speed.
+# Usage: config_cli_test.sh BIN_DIR SOURCE_DIR
+set -uo pipefail
+bin=$1
+src=$2
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+check() {  # check NAME CONDITION...
+  local name=$1
+  shift
+  if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
+}
+rec="$src/data/three-claps.v6.jsonl.gz"
+
+# A missing config file: exit 2 (was 1, from CLI11's ExistingFile check), the cause on stderr.
+"$bin/c3-teleop" --config "$tmp/nope.toml" --print-config >"$tmp/nope.out" 2>"$tmp/nope.err"
+rc=$?
+check "missing config file: exit 2 (got $rc)" test $rc -eq 2
+check "missing config file: named on stderr" grep -q "nope.toml: cannot open the file: No such file" "$tmp/nope.err"
+check "missing config file: nothing on stdout" test ! -s "$tmp/nope.out"
+
+# rt.period_us = 1000 alone: the CANopen SYNC period becomes 25 ms, longer than the 20 ms
+# feedback timeout; every servo-on faulted. Refused at load for --bus canopen only.
+printf '# a slower RT task\n[rt]\nperiod_us = 1000\n' >"$tmp/p1000.toml"
+"$bin/c3-teleop" --config "$tmp/p1000.toml" --bus canopen --canopen-transport virtual \
+  --input "replay:$rec" --duration 1 >"$tmp/p.out" 2>"$tmp/p.err"
+rc=$?
+check "canopen with a 25 ms SYNC: exit 2 (got $rc)" test $rc -eq 2
+check "canopen timing: names file, line and key" grep -q "p1000.toml:3: key 'rt.period_us'" "$tmp/p.err"
+check "canopen timing: says what to change" grep -q "canopen.sync_period_ticks" "$tmp/p.err"
+check "canopen timing: nothing started" test ! -s "$tmp/p.out"
+"$bin/c3-teleop" --config "$tmp/p1000.toml" --bus sim --print-config >/dev/null 2>&1
+check "the same file with --bus sim: accepted" test $? -eq 0
+printf '[rt]\nperiod_us = 1000\n[canopen]\nsync_period_ticks = 2\n' >"$tmp/p1000ok.toml"
+"$bin/c3-teleop" --config "$tmp/p1000ok.toml" --bus canopen --print-config >/dev/null 2>&1
+check "1 ms period with a 2 ms SYNC: accepted" test $? -eq 0
+
+# A cross-field error names the real key and the line.
+printf '[input.validation]\ngap_interval_us = 2000000\n' >"$tmp/cross.toml"
+"$bin/c3-teleop" --config "$tmp/cross.toml" --print-config >/dev/null 2>"$tmp/cross.err"
+rc=$?
+check "cross-field error: exit 2 (got $rc)" test $rc -eq 2
+check "cross-field error: real key and line" grep -q "cross.toml:2: key 'input.validation.max_jump_us'" "$tmp/cross.err"
+
+# Load errors of the report go to stderr, exit 3.
+"$bin/c3-teleop" --bus sim --input "replay:$tmp/none.v6.jsonl" --report "$tmp/r1" --no-plots \
+  >"$tmp/r1.out" 2>"$tmp/r1.err"
+rc=$?
+check "missing recording: exit 3 (got $rc)" test $rc -eq 3
+check "missing recording: error on stderr" grep -q "cannot load .*none.v6.jsonl" "$tmp/r1.err"
+check "missing recording: not on stdout" bash -c "! grep -q 'cannot load' '$tmp/r1.out'"
+{ cat "$rec"; printf 'trailing junk\n'; } >"$tmp/junk.v6.jsonl.gz"
+"$bin/c3-teleop" --bus sim --input "replay:$tmp/junk.v6.jsonl.gz" --report "$tmp/r2" --no-plots \
+  >"$tmp/r2.out" 2>"$tmp/r2.err"
+rc=$?
+check "gzip with trailing data: exit 3 (got $rc)" test $rc -eq 3
+check "gzip with trailing data: said on stderr" grep -q "trailing data after the gzip stream" "$tmp/r2.err"
+
+exit $fail
