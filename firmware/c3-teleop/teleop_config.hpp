@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 
 #include "c3/app/config_schema.hpp"
 #include "c3/comms/source_spec.hpp"
@@ -19,8 +20,11 @@ namespace c3::teleop {
 
 // The simulation report's own parameters (docs/operator.md).
 struct ReportConfig {
-  double start_delay_s = 0.3;         // simulated time between servo on and the first frame
-  double tail_s = 1.0;                // simulated time after the last frame (stop, servo off)
+  double start_delay_s = 0.3;  // simulated time between servo on and the first frame
+  double tail_s = 1.0;         // simulated time after the last frame (stop, servo off)
+  // Refuse a recording that needs more simulated time than this (start delay, frames, tail):
+  // every tick keeps a telemetry row in memory (about 0.65 kB at 100 us: 6.5 MB/s).
+  double max_simulated_s = 300.0;
   double latency_tolerance_mm = 0.5;  // "reached" distance for the latency measure
   double latency_window_s = 0.3;      // latency search horizon after each frame
   int tick_csv_decimation = 10;       // ticks_<arm>.csv keeps every N-th tick (1 kHz)
@@ -56,7 +60,16 @@ app::ConfigSchema build_schema(TeleopConfig& c);
 
 // After loading: derive what depends on several keys (one cell for kin and the
 // supervisor, the RT period everywhere it is needed, the SimBus start pose). Returns a
-// reason on failure.
+// reason on failure. Idempotent; the schema runs it as its last validator, so a loaded
+// file has passed it already.
 std::optional<std::string> finalize(TeleopConfig& c);
+
+// The timing the chosen bus (--bus sim|mock|canopen) needs to agree with the rest: the
+// feedback timeout must exceed the longest interval between two feedback samples (canopen:
+// the SYNC period rt.period_us x canopen.sync_period_ticks, plus a late TPDO; sim: the
+// exchange period). Otherwise every servo-on faults. The error names the key and the line
+// of the file loaded into `schema`. Call after finalize().
+std::optional<app::ConfigError> check_bus_timing(const TeleopConfig& c, std::string_view bus,
+                                                 const app::ConfigSchema& schema);
 
 }  // namespace c3::teleop
