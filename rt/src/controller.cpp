@@ -122,7 +122,18 @@ void Controller::set_runtime_info(bool rt_scheduling, bool simulated) noexcept {
   simulated_.store(simulated, std::memory_order_relaxed);
 }
 
-CommandStatus Controller::command(CommandKind k) noexcept {
+CommandTicket Controller::submit(CommandKind k) noexcept {
+  if (k == CommandKind::kEstop) {
+    // No queue, no spin flag: a full queue or a preempted producer holding the flag must
+    // not delay or refuse an e-stop. The request is the newest e-stop id (a monotonic max),
+    // which rt_step() reads before anything else.
+    const std::uint64_t id = command_id_.fetch_add(1, std::memory_order_relaxed) + 1;
+    std::uint64_t cur = estop_req_.load(std::memory_order_relaxed);
+    while (cur < id && !estop_req_.compare_exchange_weak(cur, id, std::memory_order_release,
+                                                         std::memory_order_relaxed)) {
+    }
+    return {CommandStatus::kOk, id};
+  }
   // Producers are non-RT threads; a spin flag makes the SPSC ring multi-producer-safe.
   while (command_lock_.test_and_set(std::memory_order_acquire)) {
   }
@@ -131,7 +142,22 @@ CommandStatus Controller::command(CommandKind k) noexcept {
   c.id = command_id_.fetch_add(1, std::memory_order_relaxed) + 1;
   const bool ok = commands_.try_push(c);
   command_lock_.clear(std::memory_order_release);
-  return ok ? CommandStatus::kOk : CommandStatus::kQueueFull;
+  if (!ok) {
+    return {CommandStatus::kQueueFull, 0};
+  }
+  return {CommandStatus::kOk, c.id};
+}
+
+bool Controller::outcome(std::uint64_t id, CommandOutcome& out) const noexcept {
+  if (id == 0) {
+    return false;
+  }
+  const CommandOutcome o = outcomes_[id % kOutcomesKept].load();
+  if (o.id != id) {
+    return false;
+  }
+  out = o;
+  return true;
 }
 
 void Controller::emit(std::int64_t now_ns, EventKind k, std::uint8_t arm, double value,
@@ -158,62 +184,107 @@ bool Controller::bus_fatal() const noexcept {
   return false;
 }
 
+void Controller::record_outcome(const Command& c, CommandReason why, std::int64_t now_ns) noexcept {
+  CommandOutcome o;
+  o.id = c.id;
+  o.kind = c.kind;
+  o.reason = why;
+  o.state = state_;
+  o.tick = tick_;
+  o.t_ns = now_ns;
+  outcomes_[c.id % kOutcomesKept].store(o);
+  if (c.kind == CommandKind::kEstop) {
+    estop_ack_.store(o);
+  }
+  status_dirty_ = true;
+  if (why == CommandReason::kNone) {
+    ++st_.commands_accepted;
+    emit(now_ns, EventKind::kCommand, kBothArms, static_cast<double>(c.kind),
+         static_cast<double>(c.id));
+  } else {
+    ++st_.commands_refused;
+    emit(now_ns, EventKind::kCommandRefused, kBothArms, static_cast<double>(c.kind),
+         static_cast<double>(c.id));
+  }
+}
+
+void Controller::take_estop(std::int64_t now_ns) noexcept {
+  const std::uint64_t e = estop_req_.load(std::memory_order_acquire);
+  if (e == estop_taken_id_) {
+    return;
+  }
+  // Latched here; the state machine enters Fault later in this same tick.
+  estop_taken_id_ = e;
+  estop_latched_ = true;
+  Command c;
+  c.kind = CommandKind::kEstop;
+  c.id = e;
+  record_outcome(c, CommandReason::kNone, now_ns);
+}
+
+CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept {
+  switch (c.kind) {
+    case CommandKind::kServoOn:
+      if (state_ == State::kFault) {
+        return CommandReason::kInFault;
+      }
+      if (state_ != State::kServoOff) {
+        return CommandReason::kNotServoOff;
+      }
+      if (servo_on_req_) {
+        return CommandReason::kAlreadyRequested;
+      }
+      servo_on_req_ = true;
+      power_req_ns_ = now_ns;
+      for (std::size_t a = 0; a < cfg::kArms; ++a) {
+        if (cfg_.arm_enabled[a]) {
+          (void)bus_.request_power(static_cast<cfg::Arm>(a), true);
+        }
+      }
+      return CommandReason::kNone;
+    case CommandKind::kServoOff:
+      if (state_ == State::kStandby || state_ == State::kTeleop || state_ == State::kStopping) {
+        servo_off_req_ = true;
+        return CommandReason::kNone;
+      }
+      if (state_ == State::kServoOff && servo_on_req_) {
+        servo_on_req_ = false;
+        for (std::size_t a = 0; a < cfg::kArms; ++a) {
+          (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+        }
+        return CommandReason::kNone;
+      }
+      return state_ == State::kFault ? CommandReason::kInFault : CommandReason::kAlreadyOff;
+    case CommandKind::kEstop:
+      // Not queued any more (submit() raises estop_req_); kept for a Command pushed by hand.
+      estop_latched_ = true;
+      return CommandReason::kNone;
+    case CommandKind::kReset:
+      if (state_ != State::kFault) {
+        return CommandReason::kNotInFault;
+      }
+      if (c.id < estop_taken_id_) {
+        // The operator pressed e-stop after asking for this reset: the reset must not
+        // undo it (the e-stop was taken first in this tick, ahead of the queue).
+        return CommandReason::kEstopNewer;
+      }
+      reset_req_ = true;
+      reset_req_ns_ = now_ns;
+      estop_latched_ = false;
+      inject_fault_ = false;
+      feedback_error_ = false;
+      (void)bus_.fault_reset();
+      return CommandReason::kNone;
+    case CommandKind::kInjectFault: inject_fault_ = true; return CommandReason::kNone;
+    case CommandKind::kNone: break;
+  }
+  return CommandReason::kInvalid;
+}
+
 void Controller::handle_commands(std::int64_t now_ns) noexcept {
   Command c;
   while (commands_.try_pop(c)) {
-    bool accepted = true;
-    switch (c.kind) {
-      case CommandKind::kServoOn:
-        if (state_ == State::kServoOff && !servo_on_req_) {
-          servo_on_req_ = true;
-          power_req_ns_ = now_ns;
-          for (std::size_t a = 0; a < cfg::kArms; ++a) {
-            if (cfg_.arm_enabled[a]) {
-              (void)bus_.request_power(static_cast<cfg::Arm>(a), true);
-            }
-          }
-        } else {
-          accepted = false;
-        }
-        break;
-      case CommandKind::kServoOff:
-        if (state_ == State::kStandby || state_ == State::kTeleop || state_ == State::kStopping) {
-          servo_off_req_ = true;
-        } else if (state_ == State::kServoOff && servo_on_req_) {
-          servo_on_req_ = false;
-          for (std::size_t a = 0; a < cfg::kArms; ++a) {
-            (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
-          }
-        } else {
-          accepted = false;
-        }
-        break;
-      case CommandKind::kEstop: estop_latched_ = true; break;
-      case CommandKind::kReset:
-        if (state_ == State::kFault) {
-          reset_req_ = true;
-          reset_req_ns_ = now_ns;
-          estop_latched_ = false;
-          inject_fault_ = false;
-          feedback_error_ = false;
-          (void)bus_.fault_reset();
-        } else {
-          accepted = false;
-        }
-        break;
-      case CommandKind::kInjectFault: inject_fault_ = true; break;
-      case CommandKind::kNone: accepted = false; break;
-    }
-    status_dirty_ = true;
-    if (accepted) {
-      ++st_.commands_accepted;
-      emit(now_ns, EventKind::kCommand, kBothArms, static_cast<double>(c.kind),
-           static_cast<double>(c.id));
-    } else {
-      ++st_.commands_refused;
-      emit(now_ns, EventKind::kCommandRefused, kBothArms, static_cast<double>(c.kind),
-           static_cast<double>(c.id));
-    }
+    record_outcome(c, decide(c, now_ns), now_ns);
   }
 }
 
@@ -469,6 +540,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
 
 void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept {
   ++tick_;
+  take_estop(now_ns);  // first: nothing else in this tick can delay or undo it
   account_timing(timing, now_ns);
   const bool slip_exceeded = st_.timing.consecutive_slips >= cfg_.slips.max_consecutive ||
                              st_.timing.slips_last_second > cfg_.slips.max_per_second;

@@ -25,6 +25,20 @@ const char* to_string(CommandKind k) noexcept {
   return "unknown";
 }
 
+const char* to_string(CommandReason r) noexcept {
+  switch (r) {
+    case CommandReason::kNone: return "accepted";
+    case CommandReason::kNotServoOff: return "not_servo_off";
+    case CommandReason::kInFault: return "in_fault";
+    case CommandReason::kAlreadyRequested: return "already_requested";
+    case CommandReason::kAlreadyOff: return "already_off";
+    case CommandReason::kNotInFault: return "not_in_fault";
+    case CommandReason::kEstopNewer: return "estop_newer";
+    case CommandReason::kInvalid: return "invalid";
+  }
+  return "unknown";
+}
+
 Transition next_state(State s, const StateInputs& in) noexcept {
   // Faults first, from every state but Fault itself: they win over everything else.
   if (s != State::kFault) {

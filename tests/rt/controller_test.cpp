@@ -84,6 +84,87 @@ TEST(Controller, FaultRefusesServoOnUntilReset) {
   EXPECT_EQ(r.ticks_until(State::kStandby, 5), 1);
 }
 
+// --- Command outcomes (issue 15 item 8) and the e-stop that cannot be refused (item 1) ----
+
+TEST(CommandOutcome, RefusalsCarryTheirReasonAndAcceptanceIsVisible) {
+  Rig r;
+  // Accepted: servo-on in ServoOff.
+  const CommandTicket on = r.ctl->submit(CommandKind::kServoOn);
+  ASSERT_EQ(on.status, CommandStatus::kOk);
+  ASSERT_NE(on.id, 0U);
+  CommandOutcome o;
+  EXPECT_FALSE(r.ctl->outcome(on.id, o));  // still queued: no verdict yet
+  r.tick();
+  ASSERT_TRUE(r.ctl->outcome(on.id, o));
+  EXPECT_TRUE(o.accepted());
+  EXPECT_EQ(o.kind, CommandKind::kServoOn);
+  EXPECT_EQ(o.state, State::kServoOff);
+  EXPECT_EQ(o.tick, r.ctl->tick());
+  // Refused: reset outside Fault.
+  const CommandTicket rs = r.ctl->submit(CommandKind::kReset);
+  r.tick();
+  ASSERT_TRUE(r.ctl->outcome(rs.id, o));
+  EXPECT_FALSE(o.accepted());
+  EXPECT_EQ(o.reason, CommandReason::kNotInFault);
+  // Refused: servo-on in Fault.
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
+  r.tick();
+  ASSERT_EQ(r.ctl->state(), State::kFault);
+  const CommandTicket on2 = r.ctl->submit(CommandKind::kServoOn);
+  r.tick();
+  ASSERT_TRUE(r.ctl->outcome(on2.id, o));
+  EXPECT_EQ(o.reason, CommandReason::kInFault);
+  EXPECT_STREQ(to_string(o.reason), "in_fault");
+  // A queue-full refusal has no id and no outcome.
+  EXPECT_FALSE(r.ctl->outcome(0, o));
+}
+
+TEST(CommandOutcome, EstopIsTakenAheadOfAFullQueueInTheNextTick) {
+  Rig r;
+  r.to_teleop();
+  // Fill the command queue; the e-stop must still be accepted and act in the next tick.
+  int queued = 0;
+  while (r.ctl->submit(CommandKind::kServoOff).status == CommandStatus::kOk) {
+    ++queued;
+    ASSERT_LT(queued, 1000);
+  }
+  EXPECT_EQ(r.ctl->submit(CommandKind::kServoOff).status, CommandStatus::kQueueFull);
+  const CommandTicket e = r.ctl->submit(CommandKind::kEstop);
+  ASSERT_EQ(e.status, CommandStatus::kOk);
+  EXPECT_LT(r.ctl->estop_taken().id, e.id);
+  r.tick();
+  EXPECT_EQ(r.ctl->state(), State::kFault);
+  EXPECT_EQ(r.ctl->last_fault(), FaultReason::kEstop);
+  const CommandOutcome ack = r.ctl->estop_taken();
+  EXPECT_EQ(ack.id, e.id);
+  EXPECT_EQ(ack.tick, r.ctl->tick());
+  EXPECT_EQ(ack.state, State::kTeleop);  // decided before the Fault entry of the same tick
+}
+
+TEST(CommandOutcome, OlderResetDoesNotUndoANewerEstop) {
+  Rig r;
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
+  r.tick();
+  ASSERT_EQ(r.ctl->state(), State::kFault);
+  // A reset queued before a second e-stop, both taken in the same tick: the e-stop wins.
+  const CommandTicket rs = r.ctl->submit(CommandKind::kReset);
+  const CommandTicket e = r.ctl->submit(CommandKind::kEstop);
+  ASSERT_LT(rs.id, e.id);
+  for (int i = 0; i < 10; ++i) {
+    r.tick();
+  }
+  EXPECT_EQ(r.ctl->state(), State::kFault);
+  CommandOutcome o;
+  ASSERT_TRUE(r.ctl->outcome(rs.id, o));
+  EXPECT_EQ(o.reason, CommandReason::kEstopNewer);
+  EXPECT_EQ(r.ctl->estop_taken().id, e.id);
+  // A reset after it is accepted.
+  const CommandTicket rs2 = r.ctl->submit(CommandKind::kReset);
+  EXPECT_EQ(r.ticks_until(State::kServoOff, 5), 1);
+  ASSERT_TRUE(r.ctl->outcome(rs2.id, o));
+  EXPECT_TRUE(o.accepted());
+}
+
 // --- Reactions, each with its bound ------------------------------------------------------
 
 TEST(Reaction, EstopWithinOneTickServosOff) {

@@ -14,6 +14,11 @@
 // Control API (servo_on/off, estop, reset, inject_fault, status): callable from any non-RT
 // thread; commands go through a lock-free queue (producers serialised by a spin flag on
 // the non-RT side), status is a seqlock snapshot refreshed every status_every_ticks.
+// The e-stop does not queue: it raises an atomic request that rt_step() reads first, so
+// it can never be refused by a full queue and takes effect at the next tick whatever else
+// is queued (ADR 0050). Every command gets an id; the RT task publishes its verdict per id
+// (accepted, or refused with a CommandReason) in a lock-free ring of the last
+// kOutcomesKept outcomes, which the caller polls with outcome() (ADR 0051).
 //
 // Units: rad, rad/s, m, s, ns. Errors: ControllerConfig::validate(); runtime faults are
 // states (Fault + FaultReason), never exceptions.
@@ -142,6 +147,13 @@ class RingEventSink final : public EventSink {
 
 enum class CommandStatus : std::uint8_t { kOk = 0, kQueueFull };
 
+// What submit() returns: whether the command reached the RT task's queue, and its id (the
+// key of its outcome; 0 when it was not queued).
+struct CommandTicket {
+  CommandStatus status = CommandStatus::kOk;
+  std::uint64_t id = 0;
+};
+
 class Controller {
  public:
   Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept;
@@ -167,10 +179,22 @@ class Controller {
   // --- Control API (any non-RT thread) ------------------------------------------------
   CommandStatus servo_on() noexcept { return command(CommandKind::kServoOn); }
   CommandStatus servo_off() noexcept { return command(CommandKind::kServoOff); }
+  // Never kQueueFull: the e-stop bypasses the queue.
   CommandStatus estop() noexcept { return command(CommandKind::kEstop); }
   CommandStatus reset() noexcept { return command(CommandKind::kReset); }
   CommandStatus inject_fault() noexcept { return command(CommandKind::kInjectFault); }
-  CommandStatus command(CommandKind k) noexcept;
+  CommandStatus command(CommandKind k) noexcept { return submit(k).status; }
+  // Queues k (kEstop: raises the e-stop request) and returns its id. Wait-free for the
+  // e-stop; other kinds take a spin flag shared only with other non-RT callers.
+  CommandTicket submit(CommandKind k) noexcept;
+  // The RT task's verdict on command `id`: true and `out` filled once it decided, false
+  // while it is still queued (or when kOutcomesKept newer commands have overwritten it).
+  // An e-stop's outcome: see estop_taken().
+  bool outcome(std::uint64_t id, CommandOutcome& out) const noexcept;
+  // The newest e-stop the RT task has acted on (id 0: none yet). Every e-stop with an id
+  // <= its id has been acted on (several requests between two ticks are taken together).
+  [[nodiscard]] CommandOutcome estop_taken() const noexcept { return estop_ack_.load(); }
+  static constexpr std::size_t kOutcomesKept = 64;
   [[nodiscard]] ControllerStatus status() const noexcept { return status_.load(); }
   void set_runtime_info(bool rt_scheduling, bool simulated) noexcept;
 
@@ -197,7 +221,10 @@ class Controller {
  private:
   enum class ArmMode : std::uint8_t { kHold, kFollow, kStop };
 
+  void take_estop(std::int64_t now_ns) noexcept;
   void handle_commands(std::int64_t now_ns) noexcept;
+  [[nodiscard]] CommandReason decide(const Command& c, std::int64_t now_ns) noexcept;
+  void record_outcome(const Command& c, CommandReason why, std::int64_t now_ns) noexcept;
   void take_targets(std::int64_t now_ns) noexcept;
   void enter(State next, FaultReason why, std::int64_t now_ns) noexcept;
   void arm_stop(std::size_t a) noexcept;
@@ -222,6 +249,9 @@ class Controller {
   SpscRing<Command, cfg::kCommandQueueCapacity> commands_;
   std::atomic_flag command_lock_ = ATOMIC_FLAG_INIT;
   std::atomic<std::uint64_t> command_id_{0};
+  std::atomic<std::uint64_t> estop_req_{0};  // id of the newest e-stop request (0: none)
+  std::array<Seqlock<CommandOutcome>, kOutcomesKept> outcomes_;  // slot id % kOutcomesKept
+  Seqlock<CommandOutcome> estop_ack_;
   Seqlock<ControllerStatus> status_;
   Seqlock<RtPublished> published_;
   SpscRing<RtTelemetry, cfg::kTelemetryRingCapacity> rt_tel_;
@@ -244,6 +274,7 @@ class Controller {
   bool servo_off_req_ = false;
   bool reset_req_ = false;
   bool estop_latched_ = false;
+  std::uint64_t estop_taken_id_ = 0;  // newest e-stop request acted on
   bool inject_fault_ = false;
   std::int64_t power_req_ns_ = 0;
   bool engaged_ = false;

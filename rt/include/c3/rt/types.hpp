@@ -57,6 +57,32 @@ struct Command {
   std::uint64_t id = 0;  // caller's id, echoed in events
 };
 
+// Why the RT task refused a command (kNone: accepted). Decided against the state the RT
+// task is in when it takes the command, so it is the controller's verdict, not a guess of
+// the caller's.
+enum class CommandReason : std::uint8_t {
+  kNone = 0,
+  kNotServoOff,       // servo-on: only from ServoOff (already powered or stopping)
+  kInFault,           // servo-on / servo-off in Fault: reset first (the drives are off)
+  kAlreadyRequested,  // servo-on while one is still powering up
+  kAlreadyOff,        // servo-off in ServoOff with nothing powering up
+  kNotInFault,        // reset outside Fault: nothing to reset
+  kEstopNewer,        // reset older than an e-stop the RT task already took: the e-stop wins
+  kInvalid,           // kNone or an unknown kind
+};
+const char* to_string(CommandReason r) noexcept;
+
+// The RT task's verdict on one command, published per command id (Controller::outcome).
+struct CommandOutcome {
+  std::uint64_t id = 0;  // 0: no command (empty slot)
+  CommandKind kind = CommandKind::kNone;
+  CommandReason reason = CommandReason::kNone;  // kNone: accepted
+  State state = State::kServoOff;               // the state the RT task decided in
+  std::int64_t tick = 0;                        // RT tick that decided
+  std::int64_t t_ns = 0;                        // that tick's time (live: CLOCK_MONOTONIC)
+  [[nodiscard]] bool accepted() const noexcept { return reason == CommandReason::kNone; }
+};
+
 // One telemetry row per RT tick (the logger may decimate).
 struct RtTelemetry {
   std::int64_t tick = 0;
