@@ -2,20 +2,34 @@
 
 #include <fcntl.h>
 #include <poll.h>
+#include <sys/file.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
+#include <sys/time.h>
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstdlib>
 #include <cstring>
+#include <list>
 #include <sstream>
 
 namespace c3::app {
 namespace {
 
-constexpr std::size_t kMaxLine = 4096;
+std::int64_t now_ms() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+bool is_estop_line(const std::string& line) {
+  const auto w = split_words(line);
+  return !w.empty() && w[0] == "estop";
+}
 
 bool fill_addr(const std::string& path, sockaddr_un& addr) {
   std::memset(&addr, 0, sizeof(addr));
@@ -56,36 +70,158 @@ std::vector<std::string> split_words(const std::string& line) {
   return words;
 }
 
-ControlServer::ControlServer(std::string path, Handler handler)
-    : path_(std::move(path)), handler_(std::move(handler)) {}
+ControlServer::ControlServer(std::string path, Handler handler, ControlLimits limits)
+    : path_(std::move(path)), handler_(std::move(handler)), limits_(limits) {}
 
 ControlServer::~ControlServer() {
   stop();
 }
 
-std::optional<std::string> ControlServer::start() {
+std::optional<std::string> ControlServer::claim() {
+  if (listen_fd_ >= 0) {
+    return std::nullopt;
+  }
   sockaddr_un addr{};
   if (!fill_addr(path_, addr)) {
     return "socket path too long: " + path_;
   }
-  listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (listen_fd_ < 0) {
-    return errno_text("socket");
+  // 1. The lock: one controller per path. The loop re-checks that the locked file is still
+  // the one at the path (another process may unlink it in release() between our open()
+  // and flock()), which makes unlinking the lock file at exit safe.
+  const std::string lock = lock_path();
+  for (int attempt = 0;; ++attempt) {
+    lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
+    if (lock_fd_ < 0) {
+      return errno_text(("lock file " + lock).c_str());
+    }
+    if (::flock(lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int e = errno;
+      ::close(lock_fd_);
+      lock_fd_ = -1;
+      if (e == EWOULDBLOCK) {
+        return "another controller is running on " + path_ + " (it holds " + lock +
+               "); stop it first or use another --control-socket";
+      }
+      errno = e;
+      return errno_text(("flock " + lock).c_str());
+    }
+    struct stat held {};
+    struct stat at_path {};
+    if (::fstat(lock_fd_, &held) == 0 && ::stat(lock.c_str(), &at_path) == 0 &&
+        held.st_dev == at_path.st_dev && held.st_ino == at_path.st_ino) {
+      break;
+    }
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+    if (attempt >= 10) {
+      return "lock file " + lock + " keeps changing under us";
+    }
   }
-  ::unlink(path_.c_str());                // a stale socket from a previous run
+  // 2. What is at the path: nothing, a stale socket (unlink it), or anything else (refuse).
+  struct stat st {};
+  if (::lstat(path_.c_str(), &st) == 0) {
+    if (!S_ISSOCK(st.st_mode)) {
+      release();
+      return path_ + " exists and is not a socket: refusing to replace it";
+    }
+    // A socket: is anyone listening? (A controller that does not take the lock, e.g. an
+    // older version, still answers.) Non-blocking, so a full backlog reads as alive.
+    const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+    if (probe < 0) {
+      std::string e = errno_text("socket");
+      release();
+      return e;
+    }
+    const int rc = ::connect(probe, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+    const int e = errno;
+    ::close(probe);
+    if (rc == 0 || e == EAGAIN || e == EINPROGRESS) {
+      release();
+      return "another process is listening on " + path_ + ": refusing to replace its socket";
+    }
+    if (e == ECONNREFUSED) {
+      ::unlink(path_.c_str());  // stale: a socket file nobody listens on
+    } else if (e != ENOENT) {
+      errno = e;
+      std::string t = errno_text(("probe " + path_).c_str());
+      release();
+      return t;
+    }
+  } else if (errno != ENOENT) {
+    std::string e = errno_text(("lstat " + path_).c_str());
+    release();
+    return e;
+  }
+  // 3. Bind and listen.
+  listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+  if (listen_fd_ < 0) {
+    std::string e = errno_text("socket");
+    release();
+    return e;
+  }
   const mode_t old_mask = ::umask(0177);  // the socket is created 0600
   const int rc = ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
   ::umask(old_mask);
   if (rc != 0) {
     std::string e = errno_text(("bind " + path_).c_str());
-    ::close(listen_fd_);
-    listen_fd_ = -1;
+    release();
     return e;
   }
-  if (::listen(listen_fd_, 8) != 0 || ::pipe2(wake_fd_, O_CLOEXEC) != 0) {
+  if (::lstat(path_.c_str(), &st) == 0) {
+    sock_dev_ = st.st_dev;
+    sock_ino_ = st.st_ino;
+  }
+  if (::listen(listen_fd_, SOMAXCONN) != 0 || ::pipe2(wake_fd_, O_CLOEXEC) != 0) {
     std::string e = errno_text("listen");
+    release();
+    return e;
+  }
+  return std::nullopt;
+}
+
+void ControlServer::release() {
+  if (listen_fd_ >= 0) {
     ::close(listen_fd_);
     listen_fd_ = -1;
+    // Only our own socket: never a file another process put there since.
+    struct stat st {};
+    if (sock_ino_ != 0 && ::lstat(path_.c_str(), &st) == 0 && st.st_dev == sock_dev_ &&
+        st.st_ino == sock_ino_) {
+      ::unlink(path_.c_str());
+    }
+    sock_ino_ = 0;
+  }
+  for (int& fd : wake_fd_) {
+    if (fd >= 0) {
+      ::close(fd);
+      fd = -1;
+    }
+  }
+  if (lock_fd_ >= 0) {
+    // Unlinked while still held, then closed: see the re-check in claim().
+    const std::string lock = lock_path();
+    struct stat held {};
+    struct stat at_path {};
+    if (::fstat(lock_fd_, &held) == 0 && ::stat(lock.c_str(), &at_path) == 0 &&
+        held.st_dev == at_path.st_dev && held.st_ino == at_path.st_ino) {
+      ::unlink(lock.c_str());
+    }
+    ::close(lock_fd_);
+    lock_fd_ = -1;
+  }
+}
+
+std::optional<std::string> ControlServer::start(Handler handler) {
+  if (handler) {
+    handler_ = std::move(handler);
+  }
+  if (!handler_) {
+    return std::string("control server: no handler");
+  }
+  if (running_) {
+    return std::nullopt;
+  }
+  if (auto e = claim()) {
     return e;
   }
   running_ = true;
@@ -94,82 +230,287 @@ std::optional<std::string> ControlServer::start() {
 }
 
 void ControlServer::stop() {
-  if (!running_.exchange(false)) {
-    return;
+  if (running_.exchange(false)) {
+    const char b = 'x';
+    [[maybe_unused]] auto n = ::write(wake_fd_[1], &b, 1);
+    if (thread_.joinable()) {
+      thread_.join();
+    }
   }
-  const char b = 'x';
-  [[maybe_unused]] auto n = ::write(wake_fd_[1], &b, 1);
-  if (thread_.joinable()) {
-    thread_.join();
-  }
-  ::close(listen_fd_);
-  ::close(wake_fd_[0]);
-  ::close(wake_fd_[1]);
-  listen_fd_ = -1;
-  ::unlink(path_.c_str());
+  release();
 }
 
+// One connection of the event loop. Everything is non-blocking; a connection moves
+// kRead (collecting its line) -> kWait (deferred reply pending) -> kWrite -> closed.
+struct ControlServer::Conn {
+  enum class Phase : std::uint8_t { kRead, kWait, kWrite, kDone };
+  int fd = -1;
+  std::uint64_t seq = 0;
+  Phase phase = Phase::kRead;
+  std::int64_t deadline_ms = 0;  // kRead / kWrite: close when passed
+  std::int64_t last_ms = 0;      // last activity: the idle measure for eviction
+  std::string in;
+  bool line_ready = false;
+  std::string line;
+  ControlResponse::Poll poll;
+  std::int64_t wait_until_ms = 0;
+  std::string out;
+  std::size_t out_off = 0;
+};
+
 void ControlServer::run() {
-  while (running_) {
-    pollfd fds[2] = {{listen_fd_, POLLIN, 0}, {wake_fd_[0], POLLIN, 0}};
-    if (::poll(fds, 2, -1) < 0) {
+  using Phase = Conn::Phase;
+  std::list<Conn> conns;
+  std::uint64_t seq = 0;
+  const std::int64_t timeout = limits_.client_timeout_ms;
+
+  auto close_conn = [](Conn& c) {
+    if (c.fd >= 0) {
+      ::close(c.fd);
+      c.fd = -1;
+    }
+    c.phase = Phase::kDone;
+  };
+  auto try_send = [&](Conn& c) {
+    while (c.out_off < c.out.size()) {
+      const ssize_t n = ::send(c.fd, c.out.data() + c.out_off, c.out.size() - c.out_off,
+                               MSG_NOSIGNAL | MSG_DONTWAIT);
+      if (n > 0) {
+        c.out_off += static_cast<std::size_t>(n);
+        continue;
+      }
+      if (n < 0 && errno == EINTR) {
+        continue;
+      }
+      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+        return;  // the loop waits for POLLOUT until the deadline
+      }
+      break;
+    }
+    close_conn(c);
+  };
+  auto reply = [&](Conn& c, const nlohmann::json& j, std::int64_t now) {
+    c.out = j.dump() + "\n";
+    c.out_off = 0;
+    c.phase = Phase::kWrite;
+    c.deadline_ms = now + timeout;
+    c.last_ms = now;
+    try_send(c);
+  };
+  auto error_reply = [&](Conn& c, const std::string& text, std::int64_t now) {
+    reply(c, nlohmann::json{{"ok", false}, {"error", text}}, now);
+  };
+  // Closing a connection that still owes a reply: a best-effort error line, never a wait.
+  auto drop = [&](Conn& c, const std::string& text) {
+    if (c.phase == Phase::kRead) {
+      const std::string out = nlohmann::json{{"ok", false}, {"error", text}}.dump() + "\n";
+      [[maybe_unused]] auto n = ::send(c.fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+    }
+    close_conn(c);
+  };
+  auto read_some = [&](Conn& c, std::int64_t now) {
+    char buf[1024];
+    while (c.phase == Phase::kRead && !c.line_ready) {
+      const ssize_t n = ::recv(c.fd, buf, sizeof(buf), MSG_DONTWAIT);
+      if (n > 0) {
+        c.last_ms = now;
+        const std::string_view chunk(buf, static_cast<std::size_t>(n));
+        const auto nl = chunk.find('\n');
+        c.in.append(chunk.substr(0, nl));
+        if (c.in.size() > limits_.max_line) {
+          error_reply(
+              c, "command line too long (max " + std::to_string(limits_.max_line) + " bytes)", now);
+          return;
+        }
+        if (nl != std::string_view::npos) {
+          c.line = std::move(c.in);
+          c.line_ready = true;
+        }
+        continue;
+      }
+      if (n == 0) {  // end of stream: what came is the line (a client without a newline)
+        if (c.in.empty()) {
+          close_conn(c);
+        } else {
+          c.line = std::move(c.in);
+          c.line_ready = true;
+        }
+        return;
+      }
       if (errno == EINTR) {
         continue;
       }
+      if (errno != EAGAIN && errno != EWOULDBLOCK) {
+        close_conn(c);
+      }
       return;
     }
-    if ((fds[1].revents & POLLIN) != 0) {
+  };
+  auto dispatch = [&](Conn& c, std::int64_t now) {
+    c.line_ready = false;
+    const auto words = split_words(c.line);
+    if (words.empty()) {
+      error_reply(c, "empty command", now);
+      return;
+    }
+    try {
+      ControlResponse r = handler_(words);
+      if (r.poll) {
+        c.poll = std::move(r.poll);
+        c.phase = Phase::kWait;
+        c.wait_until_ms = now + std::max(0, r.wait_ms);
+        if (auto j = c.poll(false)) {
+          reply(c, *j, now);
+        }
+      } else {
+        reply(c, r.reply, now);
+      }
+    } catch (const std::exception& e) {
+      error_reply(c, e.what(), now);
+    }
+  };
+  auto evict_one = [&]() -> bool {
+    // The longest-idle connection still reading; else one stuck not taking its reply.
+    // Connections waiting for the RT task's verdict are never dropped.
+    Conn* victim = nullptr;
+    for (Phase p : {Phase::kRead, Phase::kWrite}) {
+      for (Conn& c : conns) {
+        if (c.phase == p && (victim == nullptr || c.last_ms < victim->last_ms)) {
+          victim = &c;
+        }
+      }
+      if (victim != nullptr) {
+        break;
+      }
+    }
+    if (victim == nullptr) {
+      return false;
+    }
+    drop(*victim, "closed: too many connections (" + std::to_string(limits_.max_clients) +
+                      "); this one was idle longest");
+    evicted_.fetch_add(1);
+    return true;
+  };
+  auto live = [&] {
+    return static_cast<std::size_t>(std::count_if(
+        conns.begin(), conns.end(), [](const Conn& c) { return c.phase != Phase::kDone; }));
+  };
+  auto accept_some = [&](std::int64_t now) {
+    // Bounded per pass, so a connect flood cannot starve the lines already read.
+    for (std::size_t i = 0; i < limits_.max_clients; ++i) {
+      if (live() >= limits_.max_clients && !evict_one()) {
+        return;  // everyone is waiting for a verdict: the backlog holds the rest
+      }
+      const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
+      if (fd < 0) {
+        if (errno == EINTR || errno == ECONNABORTED) {
+          continue;
+        }
+        if ((errno == EMFILE || errno == ENFILE) && evict_one()) {
+          continue;
+        }
+        return;  // EAGAIN: none left
+      }
+      Conn c;
+      c.fd = fd;
+      c.seq = ++seq;
+      c.deadline_ms = now + timeout;
+      c.last_ms = now;
+      conns.push_back(std::move(c));
+      read_some(conns.back(), now);  // c3-ctl has usually sent its line already
+    }
+  };
+
+  std::vector<pollfd> fds;
+  std::vector<Conn*> polled;
+  while (running_) {
+    std::int64_t now = now_ms();
+    fds.clear();
+    polled.clear();
+    fds.push_back({wake_fd_[0], POLLIN, 0});
+    fds.push_back({listen_fd_, POLLIN, 0});
+    int wait_ms = -1;
+    for (Conn& c : conns) {
+      short ev = 0;
+      if (c.phase == Phase::kRead) {
+        ev = POLLIN;
+      } else if (c.phase == Phase::kWrite) {
+        ev = POLLOUT;
+      }
+      if (c.phase == Phase::kWait) {
+        wait_ms = 1;  // deferred replies are polled about every millisecond
+      } else {
+        const auto left = static_cast<int>(std::max<std::int64_t>(0, c.deadline_ms - now));
+        wait_ms = wait_ms < 0 ? left : std::min(wait_ms, left);
+      }
+      if (ev != 0) {
+        fds.push_back({c.fd, ev, 0});
+        polled.push_back(&c);
+      }
+    }
+    if (::poll(fds.data(), fds.size(), wait_ms) < 0 && errno != EINTR) {
       return;
     }
     if ((fds[0].revents & POLLIN) != 0) {
-      const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
-      if (fd >= 0) {
-        serve(fd);
-        ::close(fd);
-      }
-    }
-  }
-}
-
-void ControlServer::serve(int fd) {
-  // One line, read with a deadline so a silent client cannot hold the channel.
-  std::string line;
-  char buf[512];
-  while (line.size() < kMaxLine && line.find('\n') == std::string::npos) {
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, 1000) <= 0) {
-      break;
-    }
-    const ssize_t n = ::read(fd, buf, sizeof(buf));
-    if (n <= 0) {
-      break;
-    }
-    line.append(buf, static_cast<std::size_t>(n));
-  }
-  nlohmann::json reply;
-  const auto nl = line.find('\n');
-  if (nl == std::string::npos && line.size() >= kMaxLine) {
-    reply = {{"ok", false}, {"error", "command line too long"}};
-  } else {
-    const auto words = split_words(line.substr(0, nl));
-    if (words.empty()) {
-      reply = {{"ok", false}, {"error", "empty command"}};
-    } else {
-      try {
-        reply = handler_(words);
-      } catch (const std::exception& e) {
-        reply = {{"ok", false}, {"error", e.what()}};
-      }
-    }
-  }
-  const std::string out = reply.dump() + "\n";
-  std::size_t off = 0;
-  while (off < out.size()) {
-    const ssize_t n = ::send(fd, out.data() + off, out.size() - off, MSG_NOSIGNAL);
-    if (n <= 0) {
       return;
     }
-    off += static_cast<std::size_t>(n);
+    now = now_ms();
+    // 1. Read what arrived, 2. accept (and read) new connections, 3. act on complete
+    // lines, e-stops first, 4. deferred replies, 5. writes, 6. deadlines.
+    for (std::size_t i = 0; i < polled.size(); ++i) {
+      Conn& c = *polled[i];
+      const short re = fds[i + 2].revents;
+      if (re == 0) {
+        continue;
+      }
+      if (c.phase == Phase::kRead) {
+        read_some(c, now);
+      } else if (c.phase == Phase::kWrite) {
+        try_send(c);
+      }
+    }
+    if ((fds[1].revents & POLLIN) != 0) {
+      accept_some(now);
+    }
+    for (Conn& c : conns) {
+      if (c.line_ready && c.phase == Phase::kRead && is_estop_line(c.line)) {
+        dispatch(c, now);
+      }
+    }
+    for (Conn& c : conns) {
+      if (c.line_ready && c.phase == Phase::kRead) {
+        dispatch(c, now);
+      }
+    }
+    now = now_ms();
+    for (Conn& c : conns) {
+      if (c.phase == Phase::kWait) {
+        const bool expired = now >= c.wait_until_ms;
+        std::optional<nlohmann::json> j;
+        try {
+          j = c.poll(expired);
+        } catch (const std::exception& e) {
+          j = nlohmann::json{{"ok", false}, {"error", e.what()}};
+        }
+        if (!j && expired) {
+          j = nlohmann::json{{"ok", false}, {"error", "no reply from the handler in time"}};
+        }
+        if (j) {
+          c.poll = nullptr;
+          reply(c, *j, now);
+        }
+      }
+    }
+    for (Conn& c : conns) {
+      if ((c.phase == Phase::kRead || c.phase == Phase::kWrite) && now >= c.deadline_ms) {
+        timed_out_.fetch_add(1);
+        drop(c, "no complete command line within " + std::to_string(timeout) + " ms");
+      }
+    }
+    conns.remove_if([](const Conn& c) { return c.phase == Phase::kDone; });
+  }
+  for (Conn& c : conns) {
+    close_conn(c);
   }
 }
 
@@ -182,6 +523,11 @@ ControlReply control_request(const std::string& path, const std::string& line, i
   if (fd < 0) {
     return {std::nullopt, errno_text("socket")};
   }
+  // Bounds connect() (a full backlog blocks it) and send() by the same timeout.
+  timeval tv{};
+  tv.tv_sec = timeout_ms / 1000;
+  tv.tv_usec = static_cast<suseconds_t>((timeout_ms % 1000) * 1000);
+  (void)::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof(tv));
   if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
     std::string e = errno_text(("connect " + path).c_str());
     ::close(fd);
@@ -191,7 +537,7 @@ ControlReply control_request(const std::string& path, const std::string& line, i
   if (::send(fd, out.data(), out.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(out.size())) {
     std::string e = errno_text("send");
     ::close(fd);
-    return {std::nullopt, e};
+    return {std::nullopt, e, true};  // part of it may have left
   }
   std::string in;
   char buf[4096];
@@ -199,7 +545,7 @@ ControlReply control_request(const std::string& path, const std::string& line, i
     pollfd p{fd, POLLIN, 0};
     if (::poll(&p, 1, timeout_ms) <= 0) {
       ::close(fd);
-      return {std::nullopt, "no reply within " + std::to_string(timeout_ms) + " ms"};
+      return {std::nullopt, "no reply within " + std::to_string(timeout_ms) + " ms", true};
     }
     const ssize_t n = ::read(fd, buf, sizeof(buf));
     if (n <= 0) {
@@ -209,9 +555,9 @@ ControlReply control_request(const std::string& path, const std::string& line, i
   }
   ::close(fd);
   try {
-    return {nlohmann::json::parse(in.substr(0, in.find('\n'))), ""};
+    return {nlohmann::json::parse(in.substr(0, in.find('\n'))), "", true};
   } catch (const std::exception& e) {
-    return {std::nullopt, std::string("malformed reply: ") + e.what()};
+    return {std::nullopt, std::string("malformed reply: ") + e.what(), true};
   }
 }
 
