@@ -133,7 +133,9 @@ TEST(ControlChannel, SilentClientTimedOutLongLineRefusedOldestIdleEvicted) {
   const auto r = c3::app::control_request(path, "status", 5000);
   ASSERT_TRUE(r.reply) << r.error;
   EXPECT_TRUE((*r.reply)["ok"].get<bool>());
-  EXPECT_NE(read_line(idle[0], 5000).find("too many connections"), std::string::npos);
+  const std::string evicted = read_line(idle[0], 5000);
+  EXPECT_NE(evicted.find("too many connections"), std::string::npos) << evicted;
+  EXPECT_NE(evicted.find("\"busy\":true"), std::string::npos) << evicted;
   EXPECT_GE(server.connections_evicted(), 1U);
   for (int fd : idle) {
     ::close(fd);

@@ -301,9 +301,13 @@ void ControlServer::run() {
     reply(c, nlohmann::json{{"ok", false}, {"error", text}}, now);
   };
   // Closing a connection that still owes a reply: a best-effort error line, never a wait.
-  auto drop = [&](Conn& c, const std::string& text) {
+  auto drop = [&](Conn& c, const std::string& text, bool busy) {
     if (c.phase == Phase::kRead) {
-      const std::string out = nlohmann::json{{"ok", false}, {"error", text}}.dump() + "\n";
+      nlohmann::json j{{"ok", false}, {"error", text}};
+      if (busy) {
+        j["busy"] = true;  // nothing was done: the client may try again
+      }
+      const std::string out = j.dump() + "\n";
       [[maybe_unused]] auto n = ::send(c.fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
     }
     close_conn(c);
@@ -386,8 +390,10 @@ void ControlServer::run() {
     if (victim == nullptr) {
       return false;
     }
-    drop(*victim, "closed: too many connections (" + std::to_string(limits_.max_clients) +
-                      "); this one was idle longest");
+    drop(*victim,
+         "closed: too many connections (" + std::to_string(limits_.max_clients) +
+             "); this one was idle longest",
+         true);
     evicted_.fetch_add(1);
     return true;
   };
@@ -504,7 +510,7 @@ void ControlServer::run() {
     for (Conn& c : conns) {
       if ((c.phase == Phase::kRead || c.phase == Phase::kWrite) && now >= c.deadline_ms) {
         timed_out_.fetch_add(1);
-        drop(c, "no complete command line within " + std::to_string(timeout) + " ms");
+        drop(c, "no complete command line within " + std::to_string(timeout) + " ms", false);
       }
     }
     conns.remove_if([](const Conn& c) { return c.phase == Phase::kDone; });

@@ -10,10 +10,11 @@
 // poll() event loop over all connections at once (ADR 0050). No client can hold it: each
 // connection has a deadline for its line and its reply (ControlLimits::client_timeout_ms)
 // and a size bound (max_line); beyond max_clients connections the longest-idle one is
-// closed to make room; an `estop` line is handed to the handler as soon as it is read,
-// ahead of every other line read in the same pass. The handler runs on that thread and
-// must not block: a reply that depends on the RT task is returned as a deferred reply
-// (ControlResponse::deferred) that the loop polls while it keeps serving everyone else.
+// closed to make room (its reply says "busy": true, and c3-ctl retries); an `estop` line is handed
+// to the handler as soon as it is read, ahead of every other line read in the same pass. The
+// handler runs on that thread and must not block: a reply that depends on the RT task is returned
+// as a deferred reply (ControlResponse::deferred) that the loop polls while it keeps serving
+// everyone else.
 //
 // One controller per socket path (ADR 0052): claim() takes an exclusive flock() on
 // "<path>.lock", refuses a path where something answers a connect() or that is not a
@@ -39,7 +40,7 @@ namespace c3::app {
 std::string default_control_socket();
 
 struct ControlLimits {
-  std::size_t max_clients = 32;  // connections served at once; more: the longest-idle closes
+  std::size_t max_clients = 64;  // connections served at once; more: the longest-idle closes
   int client_timeout_ms = 2000;  // from accept: the whole line must arrive, and the reply
                                  // be taken, within this; else the connection is closed
   std::size_t max_line = 4096;   // bytes up to the newline; longer: refused and closed
