@@ -1,8 +1,14 @@
 // c3-ctl: talk to a running c3-teleop over its control socket.
 //   c3-ctl [--socket PATH] [--timeout-ms N] servo-on|servo-off [left|right|both]
 //   c3-ctl [--socket PATH] estop|reset|status
-// Prints the controller's JSON reply. Exit codes: 0 ok, 1 usage, 2 the controller refused
-// the command, 3 no controller reachable.
+// Prints the controller's JSON reply. Exit codes:
+//   0  done: the RT task accepted the command (status: the controller answered)
+//   1  usage
+//   2  refused: the controller (the RT task) said no; the reply has "reason" and "error"
+//   3  no controller reachable: the command was not sent, nothing happened
+//   4  sent, outcome unknown: no reply in time, or the RT task had not decided yet
+//      ("pending": true). The controller may still act on it (an e-stop stays requested).
+#include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -45,12 +51,38 @@ int main(int argc, char** argv) {
   if (line.empty() || timeout_ms <= 0) {
     return usage();
   }
-  const auto r = c3::app::control_request(socket, line, timeout_ms);
+  // A reply with "busy": the server closed this connection unread to make room for
+  // others (nothing was done): try again while the timeout lasts.
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  auto r = c3::app::control_request(socket, line, timeout_ms);
+  while (r.reply && r.reply->value("busy", false)) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                          t_end - std::chrono::steady_clock::now())
+                          .count();
+    if (left <= 0) {
+      break;
+    }
+    r = c3::app::control_request(socket, line, static_cast<int>(left));
+  }
   if (!r.reply) {
+    if (r.sent) {
+      std::fprintf(stderr,
+                   "c3-ctl: %s: the command was sent and the controller may have acted on "
+                   "it; check `c3-ctl status`\n",
+                   r.error.c_str());
+      return 4;
+    }
     std::fprintf(stderr, "c3-ctl: %s\n", r.error.c_str());
     return 3;
   }
   std::printf("%s\n", r.reply->dump(2).c_str());
   const auto ok = r.reply->find("ok");
-  return (ok != r.reply->end() && ok->is_boolean() && ok->get<bool>()) ? 0 : 2;
+  if (ok != r.reply->end() && ok->is_boolean() && ok->get<bool>()) {
+    return 0;
+  }
+  const auto pending = r.reply->find("pending");
+  if (pending != r.reply->end() && pending->is_boolean() && pending->get<bool>()) {
+    return 4;
+  }
+  return 2;
 }

@@ -44,6 +44,75 @@ extern "C" void on_signal(int s) {
   g_signal = s;
 }
 
+// Live runs stop in a controlled way (servo off, files closed) on every signal that asks a
+// program to end: SIGINT, SIGTERM, SIGHUP (a dropped ssh session or terminal) and SIGQUIT.
+// SIGPIPE is ignored: a closed stdout pipe or a client that went away is an EPIPE error
+// of that write, never the end of the robot's controller (docs/operator.md).
+void install_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  for (const int s : {SIGINT, SIGTERM, SIGHUP, SIGQUIT}) {
+    (void)sigaction(s, &sa, nullptr);
+  }
+  struct sigaction ign {};
+  ign.sa_handler = SIG_IGN;
+  sigemptyset(&ign.sa_mask);
+  (void)sigaction(SIGPIPE, &ign, nullptr);
+}
+
+const char* signal_name(int s) {
+  switch (s) {
+    case SIGINT: return "SIGINT";
+    case SIGTERM: return "SIGTERM";
+    case SIGHUP: return "SIGHUP";
+    case SIGQUIT: return "SIGQUIT";
+    default: return "signal";
+  }
+}
+
+// How long the control handler waits for the RT task's verdict on a command. The RT task
+// takes commands every tick (<= 10 ms), so this is only reached when it is not running;
+// it stays well inside c3-ctl's default 2 s timeout.
+constexpr int kVerdictWaitMs = 500;
+
+std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
+  using c3::rt::CommandReason;
+  const std::string state = c3::rt::to_string(s);
+  switch (r) {
+    case CommandReason::kNone: return "accepted";
+    case CommandReason::kNotServoOff:
+      return "the controller is in " + state + "; servo-on needs ServoOff";
+    case CommandReason::kInFault:
+      return "the controller is in Fault (drives off): `c3-ctl reset` first";
+    case CommandReason::kAlreadyRequested: return "a servo-on is already powering up the drives";
+    case CommandReason::kAlreadyOff: return "the drives are already off (ServoOff)";
+    case CommandReason::kNotInFault:
+      return "reset only leaves Fault; the controller is in " + state;
+    case CommandReason::kEstopNewer:
+      return "an e-stop arrived after this reset and stands; reset again to leave Fault";
+    case CommandReason::kInvalid: return "invalid command";
+  }
+  return "refused";
+}
+
+// The reply to a command once the RT task decided: ok only when it accepted it.
+nlohmann::json verdict_json(const std::string& name, std::uint64_t id,
+                            const c3::rt::CommandOutcome& o) {
+  nlohmann::json j = {
+      {"id", id}, {"state", c3::rt::to_string(o.state)}, {"tick", o.tick}, {"t_ns", o.t_ns}};
+  if (o.accepted()) {
+    j["ok"] = true;
+    j["accepted"] = name;
+  } else {
+    j["ok"] = false;
+    j["refused"] = name;
+    j["reason"] = c3::rt::to_string(o.reason);
+    j["error"] = name + " refused: " + refusal_text(o.reason, o.state);
+  }
+  return j;
+}
+
 // The report's plot script: $C3_PLOT_SCRIPT, else c3-teleop-plot.py next to this binary
 // (build/<preset>/bin/ and an installed bin/ both have it), else the source tree's copy.
 std::string default_plot_script() {
@@ -80,6 +149,16 @@ struct Options {
 
 int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   using namespace c3;
+  install_stop_signals();
+  // The control socket first: a second controller on the same path refuses to start here,
+  // before it opens a bus that the first one is driving.
+  const std::string sock =
+      opt.control_socket.empty() ? app::default_control_socket() : opt.control_socket;
+  app::ControlServer server(sock);
+  if (auto e = server.claim()) {
+    std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
+    return kExitStartup;
+  }
   // Bus.
   std::unique_ptr<hal::ServoBus> bus;
   hal::CanOpenStack* canopen = nullptr;  // no dynamic_cast: the HAL is built without RTTI
@@ -167,30 +246,54 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus->close();
     return kExitStartup;
   }
-  // Control channel.
-  const std::string sock =
-      opt.control_socket.empty() ? app::default_control_socket() : opt.control_socket;
-  app::ControlServer server(sock, [&](const std::vector<std::string>& w) -> nlohmann::json {
-    auto cmd = [&](rt::CommandStatus s) -> nlohmann::json {
-      if (s != rt::CommandStatus::kOk) {
-        return {{"ok", false}, {"error", "command queue full"}};
-      }
-      return {{"ok", true}, {"accepted", w[0]}};
-    };
-    if (w.size() > 2 || (w.size() == 2 && w[1] != "both")) {
-      return {{"ok", false},
-              {"error",
-               "servo commands act on the configured arms (rt.arms); the only "
-               "argument accepted is 'both'"}};
+  // Control channel. Commands are answered with the RT task's verdict: the handler
+  // returns a deferred reply that the server's loop polls (it never blocks other clients).
+  const auto queued = [&](const std::string& name, rt::CommandKind k) -> app::ControlResponse {
+    const rt::CommandTicket t = ctl->submit(k);
+    if (t.status != rt::CommandStatus::kOk) {
+      return nlohmann::json{{"ok", false},
+                            {"reason", "queue_full"},
+                            {"error", name + " not queued: the command queue is full"}};
     }
-    if (w[0] == "servo-on")
-      return cmd(ctl->servo_on());
-    if (w[0] == "servo-off")
-      return cmd(ctl->servo_off());
+    const std::uint64_t id = t.id;
+    const bool estop = k == rt::CommandKind::kEstop;
+    return app::ControlResponse::deferred(
+        [&ctl, name, id, estop](bool expired) -> std::optional<nlohmann::json> {
+          rt::CommandOutcome o;
+          const bool decided = estop ? (o = ctl->estop_taken()).id >= id : ctl->outcome(id, o);
+          if (decided) {
+            return verdict_json(name, id, o);
+          }
+          if (!expired) {
+            return std::nullopt;
+          }
+          // Not "failed": the request is still there and the RT task acts on it when it
+          // runs. Saying it failed would be false (issue 15).
+          const std::string what =
+              estop ? "e-stop requested; the RT task has not confirmed it within " +
+                          std::to_string(kVerdictWaitMs) +
+                          " ms. The request stays raised and acts at the RT task's next tick"
+                    : name + " is queued; the RT task has not decided on it within " +
+                          std::to_string(kVerdictWaitMs) + " ms and may still act on it";
+          return nlohmann::json{{"ok", false}, {"pending", true}, {"id", id}, {"error", what}};
+        },
+        kVerdictWaitMs);
+  };
+  auto handler = [&](const std::vector<std::string>& w) -> app::ControlResponse {
+    if (w.size() > 2 || (w.size() == 2 && w[1] != "both")) {
+      return nlohmann::json{{"ok", false},
+                            {"error",
+                             "servo commands act on the configured arms (rt.arms); the only "
+                             "argument accepted is 'both'"}};
+    }
     if (w[0] == "estop")
-      return cmd(ctl->estop());
+      return queued(w[0], rt::CommandKind::kEstop);
+    if (w[0] == "servo-on")
+      return queued(w[0], rt::CommandKind::kServoOn);
+    if (w[0] == "servo-off")
+      return queued(w[0], rt::CommandKind::kServoOff);
     if (w[0] == "reset")
-      return cmd(ctl->reset());
+      return queued(w[0], rt::CommandKind::kReset);
     if (w[0] == "status") {
       nlohmann::json j = teleop::status_json(ctl->status());
       j["ok"] = true;
@@ -199,11 +302,11 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
       j["scheduling"] = {{"rt", runtime.report().rt_scheduling}};
       return j;
     }
-    return {
+    return nlohmann::json{
         {"ok", false},
         {"error", "unknown command '" + w[0] + "' (servo-on, servo-off, estop, reset, status)"}};
-  });
-  if (auto e = server.start()) {
+  };
+  if (auto e = server.start(handler)) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();
     source->stop();
@@ -216,8 +319,6 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   if (opt.servo_on || cfg.servo_on_at_start) {
     (void)ctl->servo_on();
   }
-  std::signal(SIGINT, on_signal);
-  std::signal(SIGTERM, on_signal);
   const std::int64_t t_start = rt::monotonic_ns();
   rt::State last = rt::State::kServoOff;
   bool source_done = false;
@@ -241,7 +342,8 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
       }
     }
   }
-  std::printf("c3-teleop: %s: controlled stop and servo off\n", g_signal != 0 ? "signal"
+  const int sig = g_signal;
+  std::printf("c3-teleop: %s: controlled stop and servo off\n", sig != 0      ? signal_name(sig)
                                                                 : source_done ? "input finished"
                                                                               : "duration reached");
   (void)ctl->servo_off();

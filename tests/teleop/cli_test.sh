@@ -64,13 +64,48 @@ check "live: unknown command refused (exit 1 + error)" grep -q '"ok": false' "$t
 ctl servo-on >/dev/null
 for _ in $(seq 100); do s=$(state); [ "$s" = Teleop ] && break; sleep 0.05; done
 check "live: servo-on then hands -> Teleop" test "$s" = Teleop
-ctl estop >/dev/null
-for _ in $(seq 40); do s=$(state); [ "$s" = Fault ] && break; sleep 0.05; done
-check "live: estop -> Fault" test "$s" = Fault
-ctl reset >/dev/null
+# The e-stop while hostile local clients hold connections (issue 15 item 1): one sending a
+# byte every 0.9 s, 40 silent ones, reconnecting whenever the server closes them. c3-ctl's
+# default 2 s timeout must still get the reply, and the controller must be in Fault.
+python3 "$src/tests/teleop/hostile_clients.py" "$sock" --slow 1 --silent 40 --seconds 8 \
+  >"$tmp/hostile.out" 2>&1 &
+hostile=$!
+for _ in $(seq 100); do grep -q '^ready' "$tmp/hostile.out" && break; sleep 0.05; done
+sleep 0.3
+ctl estop >"$tmp/estop.json" 2>"$tmp/estop.err"
+rc=$?
+check "live: estop under 41 hostile clients answered, exit 0 (got $rc: $(cat "$tmp/estop.err"))" test $rc -eq 0
+check "live: estop reply is the RT task's acceptance" grep -q '"accepted": "estop"' "$tmp/estop.json"
+s=$(state)
+check "live: estop -> Fault at once (state $s)" test "$s" = Fault
+# Refusals carry the RT task's verdict (issue 15 item 8).
+ctl servo-on >"$tmp/on-fault.json"
+rc=$?
+check "live: servo-on in Fault refused, exit 2 (got $rc)" test $rc -eq 2
+check "live: servo-on in Fault: reason in_fault" grep -q '"reason": "in_fault"' "$tmp/on-fault.json"
+kill $hostile 2>/dev/null
+wait $hostile 2>/dev/null
+ctl reset >"$tmp/reset.json"
+rc=$?
+check "live: reset in Fault accepted, exit 0 (got $rc)" test $rc -eq 0
 for _ in $(seq 40); do s=$(state); [ "$s" = ServoOff ] && break; sleep 0.05; done
 check "live: reset -> ServoOff" test "$s" = ServoOff
-ctl servo-on >/dev/null
+ctl reset >"$tmp/reset2.json"
+rc=$?
+check "live: reset outside Fault refused, exit 2 (got $rc)" test $rc -eq 2
+check "live: reset outside Fault: reason not_in_fault" grep -q '"reason": "not_in_fault"' "$tmp/reset2.json"
+ctl servo-on >"$tmp/on.json"
+rc=$?
+check "live: servo-on in ServoOff accepted, exit 0 (got $rc)" test $rc -eq 0
+check "live: servo-on reply says accepted" grep -q '"accepted": "servo-on"' "$tmp/on.json"
+# One controller per socket (issue 15 item 3): a second instance refuses, exit 3, and the
+# first keeps its socket.
+"$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
+  --control-socket "$sock" --duration 5 >"$tmp/second.out" 2>&1
+rc=$?
+check "second instance on the same socket: exit 3 (got $rc)" test $rc -eq 3
+check "second instance: says another controller runs" grep -q "another controller is running" "$tmp/second.out"
+check "first instance still answers on its socket" test "$(state)" != ""
 sleep 0.5
 kill -TERM $pid
 wait $pid
@@ -80,6 +115,49 @@ check "live: stopped in ServoOff" grep -q "stopped in ServoOff" "$tmp/live.out"
 check "live: telemetry CSV header" grep -q "^t_s,tick,state," "$tmp/tel.csv"
 check "live: telemetry rows" test "$(wc -l <"$tmp/tel.csv")" -gt 500
 check "live: events log has the estop" grep -q ",estop," "$tmp/tel-events.csv"
+
+check "live: events log has the refused servo-on" grep -q ",command_refused,both,,servo_on," "$tmp/tel-events.csv"
+
+# --- --control-socket at a regular file: refused, the file is left alone -----------------
+echo precious >"$tmp/not-a-socket"
+"$bin/c3-teleop" --bus sim --input "replay:$rec" --control-socket "$tmp/not-a-socket" \
+  --duration 5 >"$tmp/file.out" 2>&1
+rc=$?
+check "control socket at a regular file: exit 3 (got $rc)" test $rc -eq 3
+check "control socket at a regular file: says not a socket" grep -q "not a socket" "$tmp/file.out"
+check "control socket at a regular file: file intact" test "$(cat "$tmp/not-a-socket")" = precious
+
+# --- signals: SIGHUP / SIGQUIT stop like SIGTERM, SIGPIPE is ignored (issue 15 item 4) ----
+# env --default-signal: a background job of a non-interactive shell starts with SIGINT and
+# SIGQUIT ignored; reset them so that the test sees what a terminal or systemd would.
+for sig in HUP QUIT; do
+  ssock="$tmp/sig-$sig.sock"
+  env --default-signal "$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" --servo-on \
+    --control-socket "$ssock" --duration 60 --telemetry "$tmp/sig-$sig.csv" \
+    >"$tmp/sig-$sig.out" 2>&1 &
+  spid=$!
+  for _ in $(seq 200); do
+    s=$("$bin/c3-ctl" --socket "$ssock" status 2>/dev/null |
+      /usr/bin/env python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])' 2>/dev/null)
+    [ "$s" = Standby ] || [ "$s" = Teleop ] && break
+    sleep 0.05
+  done
+  check "SIG$sig: powered before the signal (state $s)" test "$s" = Standby -o "$s" = Teleop
+  kill -$sig $spid
+  wait $spid
+  rc=$?
+  check "SIG$sig: controlled stop, exit 0 (got $rc)" test $rc -eq 0
+  check "SIG$sig: said so" grep -q "SIG$sig: controlled stop and servo off" "$tmp/sig-$sig.out"
+  check "SIG$sig: stopped in ServoOff, servos off" grep -q "stopped in ServoOff" "$tmp/sig-$sig.out"
+  check "SIG$sig: events CSV has the servo-off" grep -q ",command,both,,servo_off," "$tmp/sig-$sig-events.csv"
+  check "SIG$sig: events CSV has the ServoOff entry" grep -q ",state_change,both,,ServoOff," "$tmp/sig-$sig-events.csv"
+  check "SIG$sig: socket removed" test ! -e "$ssock"
+done
+# stdout into a pipe whose reader is gone: the writes fail with EPIPE, the run goes on.
+"$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
+  --control-socket "$tmp/pipe.sock" --duration 1 2>"$tmp/pipe.err" | true
+rc=${PIPESTATUS[0]}
+check "stdout to a closed pipe: no SIGPIPE death, exit 0 (got $rc)" test $rc -eq 0
 
 # --- live: CANopen master against 12 in-process fake CiA 402 drives ----------------------
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus canopen --canopen-transport virtual \
