@@ -3,6 +3,7 @@
 // hand-offs with the RT step, the IK step and a control/status thread running at once.
 // Labelled tsan: the tsan preset runs it under ThreadSanitizer.
 #include <atomic>
+#include <memory>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -137,6 +138,65 @@ TEST(ControllerHandoffs, RtIkAndControlThreadsConcurrently) {
   const ControllerStatus st = c.status();
   EXPECT_NE(st.state, State::kFault);
   EXPECT_GT(st.ik_frames, 0U);
+}
+
+// Commands from several non-RT threads while the RT task steps: every queued command and
+// every e-stop gets the RT task's verdict through the lock-free outcome ring (issue 15
+// items 1 and 8; the tsan preset runs this for races).
+TEST(Handoff, CommandOutcomesAndEstopFromManyThreads) {
+  hal::MockBus bus;
+  (void)bus.open();
+  auto owned = std::make_unique<Controller>(default_controller_config(), bus);  // ~15 MB
+  Controller& c = *owned;
+  std::atomic<bool> stop{false};
+  std::atomic<std::int64_t> now{0};
+  std::thread rt([&] {
+    while (!stop.load()) {
+      c.rt_step(now.fetch_add(100'000) + 100'000);
+      std::this_thread::yield();
+    }
+  });
+  std::atomic<int> decided{0};
+  std::atomic<int> estops_confirmed{0};
+  std::atomic<int> lost{0};
+  auto producer = [&](int which) {
+    for (int i = 0; i < 200; ++i) {
+      const CommandKind k = which == 0     ? CommandKind::kEstop
+                            : (i % 2) == 0 ? CommandKind::kServoOn
+                                           : CommandKind::kReset;
+      const CommandTicket t = c.submit(k);
+      if (t.status != CommandStatus::kOk) {
+        continue;  // queue full: not queued, no outcome to wait for
+      }
+      const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+      bool got = false;
+      while (!got && std::chrono::steady_clock::now() < end) {
+        CommandOutcome o;
+        if (k == CommandKind::kEstop) {
+          got = c.estop_taken().id >= t.id;
+        } else if (c.outcome(t.id, o)) {
+          got = o.id == t.id && o.kind == k;
+        }
+        if (!got) {
+          std::this_thread::yield();
+        }
+      }
+      (k == CommandKind::kEstop ? estops_confirmed : decided).fetch_add(got ? 1 : 0);
+      lost.fetch_add(got ? 0 : 1);
+    }
+  };
+  std::thread p0(producer, 0);
+  std::thread p1(producer, 1);
+  std::thread p2(producer, 2);
+  p0.join();
+  p1.join();
+  p2.join();
+  stop = true;
+  rt.join();
+  EXPECT_EQ(lost.load(), 0);
+  EXPECT_EQ(estops_confirmed.load(), 200);
+  EXPECT_GT(decided.load(), 0);
+  EXPECT_GE(c.status().commands_accepted, 1U);
 }
 
 // A FrameSource double: the newest frame in a seqlock; wait_next polls (a test double,

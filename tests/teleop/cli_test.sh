@@ -59,6 +59,14 @@ check "live: control socket is there, mode 0600" test "$(stat -c %a "$sock" 2>/d
 ctl() { "$bin/c3-ctl" --socket "$sock" "$@"; }
 state() { ctl status | /usr/bin/env python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'; }
 check "live: starts in ServoOff" test "$(state)" = ServoOff
+# One controller per socket (issue 15 item 3): a second instance refuses, exit 3, and the
+# first keeps its socket.
+"$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
+  --control-socket "$sock" --duration 5 >"$tmp/second.out" 2>&1
+rc=$?
+check "second instance on the same socket: exit 3 (got $rc)" test $rc -eq 3
+check "second instance: says another controller runs" grep -q "another controller is running" "$tmp/second.out"
+check "first instance keeps its socket and answers" test "$(state)" = ServoOff
 ctl bogus >"$tmp/bogus.json"
 check "live: unknown command refused (exit 1 + error)" grep -q '"ok": false' "$tmp/bogus.json"
 ctl servo-on >/dev/null
@@ -98,14 +106,6 @@ ctl servo-on >"$tmp/on.json"
 rc=$?
 check "live: servo-on in ServoOff accepted, exit 0 (got $rc)" test $rc -eq 0
 check "live: servo-on reply says accepted" grep -q '"accepted": "servo-on"' "$tmp/on.json"
-# One controller per socket (issue 15 item 3): a second instance refuses, exit 3, and the
-# first keeps its socket.
-"$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
-  --control-socket "$sock" --duration 5 >"$tmp/second.out" 2>&1
-rc=$?
-check "second instance on the same socket: exit 3 (got $rc)" test $rc -eq 3
-check "second instance: says another controller runs" grep -q "another controller is running" "$tmp/second.out"
-check "first instance still answers on its socket" test "$(state)" != ""
 sleep 0.5
 kill -TERM $pid
 wait $pid

@@ -379,7 +379,7 @@ void ControlServer::run() {
     Conn* victim = nullptr;
     for (Phase p : {Phase::kRead, Phase::kWrite}) {
       for (Conn& c : conns) {
-        if (c.phase == p && (victim == nullptr || c.last_ms < victim->last_ms)) {
+        if (c.phase == p && !c.line_ready && (victim == nullptr || c.last_ms < victim->last_ms)) {
           victim = &c;
         }
       }
@@ -461,8 +461,9 @@ void ControlServer::run() {
       return;
     }
     now = now_ms();
-    // 1. Read what arrived, 2. accept (and read) new connections, 3. act on complete
-    // lines, e-stops first, 4. deferred replies, 5. writes, 6. deadlines.
+    // 1. Read what arrived and act on e-stop lines, 2. accept (and read) new connections,
+    // again e-stops first, 3. the other complete lines, 4. deferred replies, 5. deadlines.
+    // Writes go out as soon as a reply exists (and on POLLOUT after a short write).
     for (std::size_t i = 0; i < polled.size(); ++i) {
       Conn& c = *polled[i];
       const short re = fds[i + 2].revents;
@@ -475,19 +476,19 @@ void ControlServer::run() {
         try_send(c);
       }
     }
+    const auto dispatch_ready = [&](bool estop_only) {
+      for (Conn& c : conns) {
+        if (c.line_ready && c.phase == Phase::kRead && (!estop_only || is_estop_line(c.line))) {
+          dispatch(c, now);
+        }
+      }
+    };
+    dispatch_ready(true);  // before accepting: nothing new can get ahead of an e-stop
     if ((fds[1].revents & POLLIN) != 0) {
       accept_some(now);
+      dispatch_ready(true);
     }
-    for (Conn& c : conns) {
-      if (c.line_ready && c.phase == Phase::kRead && is_estop_line(c.line)) {
-        dispatch(c, now);
-      }
-    }
-    for (Conn& c : conns) {
-      if (c.line_ready && c.phase == Phase::kRead) {
-        dispatch(c, now);
-      }
-    }
+    dispatch_ready(false);
     now = now_ms();
     for (Conn& c : conns) {
       if (c.phase == Phase::kWait) {
