@@ -9,7 +9,9 @@ cd "$(dirname "$0")/.."
 
 bash scripts/setup.sh
 cmake --preset release >/dev/null
-cmake --build --preset release
+# Only what the main job runs (the controller program; its plot script is copied at
+# configure time), not the tests and benchmarks.
+cmake --build --preset release --target c3-teleop
 
 out=${C3_REPORT_DIR:-build/report}
 rc=0
