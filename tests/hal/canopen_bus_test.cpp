@@ -9,8 +9,10 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -628,6 +630,177 @@ TEST(CanOpenBus, CandumpLogOfTheRun) {
   EXPECT_GT(syncs, 20);
   EXPECT_GT(sdo, 12 * 25) << "the boot's SDO traffic is in the log too";
   EXPECT_TRUE(saw_can1);
+}
+
+// What the candump log says each drive was told and reported around its last enable: the
+// controlword changes after the last 0x000F, and the drive's statuswords in between.
+struct DriveStopTrace {
+  std::vector<std::uint16_t> cw_after_enable;  // distinct successive controlwords
+  bool reported_quick_stop = false;     // a TPDO with quick stop active before the first 0x0000
+  bool stopped_before_disable = false;  // at the first 0x0000: standstill or switch on disabled
+  bool saw_enable = false;
+};
+
+// Per (interface, node): reads RPDO1 (0x200 + id: controlword, target) and TPDO1 (0x180 +
+// id: statusword, position) from a candump -L log. Standstill = the last two positions
+// before the first 0x0000 differ by at most max_step counts.
+std::map<std::string, DriveStopTrace> stop_traces(const std::string& path, std::int32_t max_step) {
+  struct Acc {
+    DriveStopTrace t;
+    bool after_enable = false;
+    bool disabled = false;
+    std::uint16_t last_cw = 0xFFFF;
+    std::uint16_t sw = 0;
+    std::int32_t pos = 0;
+    std::int32_t prev_pos = 0;
+    int samples = 0;
+  };
+  std::map<std::string, Acc> acc;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    CandumpRecord rec;
+    if (parse_candump(line.c_str(), line.size(), rec) != CandumpStatus::kOk) {
+      ADD_FAILURE() << line;
+      continue;
+    }
+    const CanFrame& f = rec.frame;
+    const std::uint32_t id = f.id & 0x7FU;
+    const std::uint32_t fn = f.id & ~0x7FU;
+    if (f.is_error() || id == 0 || (fn != 0x200 && fn != 0x180) || f.len < 6) {
+      continue;
+    }
+    Acc& a = acc[std::string(rec.iface.data()) + "/" + std::to_string(id)];
+    const auto u16 = static_cast<std::uint16_t>(f.data[0] | (f.data[1] << 8));
+    const auto i32 = static_cast<std::int32_t>(static_cast<std::uint32_t>(f.data[2]) |
+                                               (static_cast<std::uint32_t>(f.data[3]) << 8) |
+                                               (static_cast<std::uint32_t>(f.data[4]) << 16) |
+                                               (static_cast<std::uint32_t>(f.data[5]) << 24));
+    if (fn == 0x180) {
+      a.sw = u16;
+      a.prev_pos = a.pos;
+      a.pos = i32;
+      ++a.samples;
+      if (a.after_enable && !a.disabled &&
+          co::decode_statusword(u16) == Cia402State::kQuickStopActive) {
+        a.t.reported_quick_stop = true;
+      }
+      continue;
+    }
+    if (u16 == co::kCwEnableOperation) {
+      a.t = DriveStopTrace{};
+      a.t.saw_enable = true;
+      a.after_enable = true;
+      a.disabled = false;
+    } else if (a.after_enable && u16 != a.last_cw) {
+      a.t.cw_after_enable.push_back(u16);
+      if (u16 == co::kCwDisableVoltage && !a.disabled) {
+        a.disabled = true;
+        const Cia402State st = co::decode_statusword(a.sw);
+        a.t.stopped_before_disable =
+            st == Cia402State::kSwitchOnDisabled ||
+            (st == Cia402State::kQuickStopActive && a.samples >= 2 &&
+             std::abs(static_cast<std::int64_t>(a.pos) - a.prev_pos) <= max_step);
+      }
+    }
+    a.last_cw = u16;
+  }
+  std::map<std::string, DriveStopTrace> out;
+  for (auto& [k, a] : acc) {
+    out[k] = a.t;
+  }
+  return out;
+}
+
+// Issue 15 item 2: what the controller's Fault entry asks of the bus (quick stop, and on
+// the old code a servo off right after it) must put 0x000F -> 0x0002 -> 0x0000 on the wire
+// for every drive, never 0x0007/0x0006 on the way, and 0x0000 only after the drive reported
+// quick stop active and stood still (or disabled itself: 0x605A).
+void check_estop_on_the_wire(std::int16_t option_code) {
+  CanOpenConfig c = make_default_canopen_config();
+  c.log.path = ::testing::TempDir() + "c3_canopen_estop_" + std::to_string(option_code) + ".log";
+  VirtualRigConfig rig;
+  rig.drive.quick_stop_option_code = option_code;
+  rig.drive.quick_stop_decel_counts_s2 = 5.0e7;  // a ramp of ~40 ms from 1 rad/s
+  {
+    Rig r(c, rig);
+    r.open();
+    r.power_on();
+    const std::array<double, cfg::kJoints> q0 = r.sp.q_rad;
+    for (int k = 0; k < 400; ++k) {
+      for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+        r.sp.q_rad[j] = q0[j] + 1.0 * k * 1e-4;  // 1 rad/s on every joint
+      }
+      r.tick();
+    }
+    ASSERT_GT(std::abs(r.fb.qd_rad_s[0]), 0.5) << "the arms move when the e-stop comes";
+    for (const cfg::Arm a : {cfg::Arm::kLeft, cfg::Arm::kRight}) {
+      ASSERT_EQ(r.stack->quick_stop(a), BusStatus::kOk);
+      ASSERT_EQ(r.stack->request_power(a, false), BusStatus::kOk) << "accepted, changes nothing";
+      EXPECT_EQ(r.stack->request_power(a, true), BusStatus::kFault) << "waits for the stop";
+    }
+    r.tick();
+    EXPECT_EQ(r.fb.power[0], PowerState::kDisabling);
+    const int bound = static_cast<int>(c.power.quick_stop_timeout_ns / kTick);
+    const int n = r.until(
+        [&] { return r.fb.power[0] == PowerState::kOff && r.fb.power[1] == PowerState::kOff; },
+        bound);
+    ASSERT_GT(n, 0) << "the quick stop did not complete";
+    EXPECT_EQ(r.fb.faults, 0U) << std::hex << r.fb.faults;
+    r.run(2 * kN);  // the 0x0000 that follows a self-disable reaches the drive
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      EXPECT_EQ(r.drive(j).state(), Cia402State::kSwitchOnDisabled) << j;
+      EXPECT_EQ(r.drive(j).controlword(), co::kCwDisableVoltage) << j;
+    }
+    r.stack->close();
+  }
+  // 0.01 rad/s over one SYNC period, in counts (the master's standstill threshold).
+  const auto max_step = static_cast<std::int32_t>(
+      c.power.standstill_velocity_rad_s * c.joints[0].scaling.counts_per_rad() * 2.5e-3 + 1.0);
+  const auto traces = stop_traces(c.log.path, max_step);
+  ASSERT_EQ(traces.size(), cfg::kJoints);
+  for (const auto& [drive, t] : traces) {
+    SCOPED_TRACE(drive);
+    ASSERT_TRUE(t.saw_enable);
+    ASSERT_GE(t.cw_after_enable.size(), 2U);
+    EXPECT_EQ(t.cw_after_enable[0], co::kCwQuickStop) << "first after 0x000F";
+    EXPECT_EQ(t.cw_after_enable[1], co::kCwDisableVoltage) << "then 0x0000";
+    for (const std::uint16_t cw : t.cw_after_enable) {
+      EXPECT_NE(cw, co::kCwDisableOperation) << "0x0007: a normal disable";
+      EXPECT_NE(cw, co::kCwShutdown) << "0x0006: a normal disable";
+    }
+    EXPECT_TRUE(t.reported_quick_stop) << "quick stop active in a TPDO before 0x0000";
+    EXPECT_TRUE(t.stopped_before_disable) << "0x0000 only at standstill";
+  }
+}
+
+TEST(CanOpenBus, EstopCandumpShowsQuickStopThenDisable) {
+  check_estop_on_the_wire(2);  // the drives disable themselves after the ramp
+}
+
+TEST(CanOpenBus, EstopCandumpWithDrivesThatStayInQuickStop) {
+  check_estop_on_the_wire(6);  // the master must disable them at standstill
+}
+
+// A drive that does not stop within power.quick_stop_timeout_ns: kFaultPowerTimeout, and
+// 0x0000 anyway.
+TEST(CanOpenBus, QuickStopTimesOutThenDisablesAnyway) {
+  CanOpenConfig c = make_default_canopen_config();
+  c.power.quick_stop_timeout_ns = 100'000'000;
+  Rig r(c);
+  r.open();
+  r.power_on();
+  r.drive(3).set_ignore_controlword(true);  // stays operation enabled
+  ASSERT_EQ(r.stack->quick_stop(cfg::Arm::kLeft), BusStatus::kOk);
+  const int n = r.until([&] { return (r.fb.joint_faults[3] & kFaultPowerTimeout) != 0; }, 4000);
+  ASSERT_GT(n, 0);
+  EXPECT_LE(n, static_cast<int>(c.power.quick_stop_timeout_ns / kTick) + 2 * kN);
+  EXPECT_GE(n, static_cast<int>(c.power.quick_stop_timeout_ns / kTick));
+  r.run(2 * kN);
+  EXPECT_EQ(r.drive(3).controlword(), co::kCwDisableVoltage) << "disabled anyway";
+  EXPECT_EQ(r.fb.power[0], PowerState::kFault);
+  EXPECT_EQ(r.fb.joint_faults[4] & kFaultPowerTimeout, 0U) << "only the drive that hung";
+  EXPECT_EQ(r.fb.power[1], PowerState::kOn) << "the other arm is not touched";
 }
 
 TEST(SocketCanTransport, FailsClearlyWithoutTheInterface) {

@@ -290,6 +290,67 @@ TEST(FakeDrive, QuickStopRampsDownThenDisables) {
   EXPECT_EQ(b.drive->state(), Cia402State::kSwitchOnDisabled);
 }
 
+// 0x605A: 0 = disable at once, 2 = ramp then switch on disabled by itself, 6 = ramp and
+// stay in quick stop active until 0x0000. The ramp is 0x6085: the travel from the
+// velocity at the quick stop v is v^2 / (2 a).
+TEST(FakeDrive, QuickStopOptionCodesAndTheRamp) {
+  for (const std::int16_t option : {0, 2, 6}) {
+    SCOPED_TRACE(option);
+    DriveBench b;
+    setup_csp(b);
+    EXPECT_EQ(b.read(0x605A, 0).value, 2U) << "the default option code";
+    EXPECT_EQ(b.abort_of(b.write(0x605A, 0, 3, 2)), co::kSdoAbortValueRange);
+    b.expect_written(0x605A, 0, static_cast<std::uint16_t>(option), 2);
+    b.expect_written(0x6085, 0, 100'000'000, 4);  // 1e8 counts/s^2
+    for (const std::uint16_t cw :
+         {co::kCwShutdown, co::kCwSwitchOn, co::kCwEnableOperation, co::kCwEnableOperation}) {
+      cycle(b, cw, 0);
+    }
+    ASSERT_EQ(b.drive->state(), Cia402State::kOperationEnabled);
+    std::int32_t target = 0;
+    for (int k = 0; k < 200; ++k) {
+      target += 10000;  // 4e6 counts/s
+      cycle(b, co::kCwEnableOperation, target);
+    }
+    // A synchronous RPDO acts at the next SYNC: the quick stop sent in this cycle takes
+    // effect with the SYNC after it, while the drive moves at 4e6 counts/s.
+    cycle(b, co::kCwQuickStop, target);
+    ASSERT_EQ(b.drive->state(), Cia402State::kOperationEnabled);
+    b.send(co::make_sync(false, 0));
+    b.run_ms(0.1);
+    const double p0 = b.drive->position_counts();
+    if (option == 0) {
+      EXPECT_EQ(b.drive->state(), Cia402State::kSwitchOnDisabled);
+      b.run_ms(20);
+      EXPECT_DOUBLE_EQ(b.drive->position_counts(), p0) << "disabled: the brake holds";
+      continue;
+    }
+    ASSERT_EQ(b.drive->state(), Cia402State::kQuickStopActive);
+    EXPECT_EQ(b.drive->statusword() & 0x6F, 0x07) << "quick stop active: bit 5 = 0, bit 6 = 0";
+    EXPECT_EQ(b.drive->statusword() & co::kSwTargetReached, 0) << "still ramping";
+    for (int k = 0; k < 40; ++k) {  // 100 ms: the ramp takes 40 ms
+      cycle(b, co::kCwQuickStop, target);
+    }
+    const double travel = b.drive->position_counts() - p0;
+    const double v = 4e6;
+    EXPECT_NEAR(travel, v * v / (2.0 * 1e8), 0.05 * v * v / (2.0 * 1e8)) << "the 0x6085 ramp";
+    if (option == 2) {
+      EXPECT_EQ(b.drive->state(), Cia402State::kSwitchOnDisabled);
+      continue;
+    }
+    EXPECT_EQ(b.drive->state(), Cia402State::kQuickStopActive) << "option 6 stays";
+    EXPECT_NE(b.drive->statusword() & co::kSwTargetReached, 0) << "standing still";
+    const double held = b.drive->position_counts();
+    cycle(b, co::kCwShutdown, target);  // not a transition out of quick stop active
+    cycle(b, co::kCwShutdown, target);
+    EXPECT_EQ(b.drive->state(), Cia402State::kQuickStopActive);
+    cycle(b, co::kCwDisableVoltage, target);
+    cycle(b, co::kCwDisableVoltage, target);
+    EXPECT_EQ(b.drive->state(), Cia402State::kSwitchOnDisabled);
+    EXPECT_DOUBLE_EQ(b.drive->position_counts(), held);
+  }
+}
+
 TEST(FakeDrive, InjectedFaultSendsEmcyAndNeedsAResetEdge) {
   DriveBench b;
   setup_csp(b);

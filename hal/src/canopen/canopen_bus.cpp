@@ -57,6 +57,10 @@ struct Node {
   std::uint16_t cw = 0;
   std::int32_t target = 0;
   bool follow = false;  // the target follows the setpoints
+  // quick stop (see step_power)
+  std::int32_t still = 0;       // consecutive on-time samples at standstill in quick stop
+  bool qs_disable = false;      // quick stop done (standstill or timeout): send 0x0000
+  double still_counts_s = 0.0;  // standstill_velocity_rad_s in counts/s
   // frozen-feedback monitor
   std::int32_t frozen_ref = 0;
   std::int32_t frozen_n = 0;
@@ -99,6 +103,11 @@ struct ArmState {
   Intent intent = Intent::kOff;
   PowerState power = PowerState::kOff;
   std::int64_t intent_ns = 0;
+  // A quick stop sequence is running (quick_stop() or a stop fault): it ends only when no
+  // drive of the arm is in a moving state and no stop fault remains, whatever
+  // request_power(false) says meanwhile (servo_bus.hpp).
+  bool qs = false;
+  std::int64_t qs_start_ns = 0;
 };
 
 bool is_faulted(Cia402State s) noexcept {
@@ -508,6 +517,7 @@ struct CanOpenBus::Impl {
       n.joint = static_cast<std::uint8_t>(j);
       n.arm = static_cast<std::uint8_t>(j / cfg::kJointsPerArm);
       n.scaling = jb.scaling;
+      n.still_counts_s = cfg.power.standstill_velocity_rad_s * jb.scaling.counts_per_rad();
       n.cob_tpdo = co::kCobTpdo[0] + n.id;
       n.cob_rpdo = co::kCobRpdo[0] + n.id;
       (void)buses[n.bus].joints.push_back(n.joint);
@@ -753,18 +763,28 @@ struct CanOpenBus::Impl {
     if (bus.syncs > 0 && !on_time) {
       ++n.tpdo_late;
     }
+    const Cia402State s = co::decode_statusword(n.sw);
     if (on_time && !n.got_on_time) {
       n.got_on_time = true;
+      bool fresh = false;
       if (n.have_prev && bus.sync_ns > n.prev_sync_ns) {
         n.qd_counts_s = static_cast<double>(n.pos - n.prev_pos) * 1e9 /
                         static_cast<double>(bus.sync_ns - n.prev_sync_ns);
+        fresh = true;
+      }
+      // Standstill in quick stop: the drive's own ramp has ended (velocity from two
+      // consecutive SYNC samples, so a drive that reports no velocity object works too).
+      if (s == Cia402State::kQuickStopActive && fresh &&
+          std::abs(n.qd_counts_s) <= n.still_counts_s) {
+        ++n.still;
+      } else {
+        n.still = 0;
       }
       n.have_prev = true;
       n.prev_pos = n.pos;
       n.prev_sync_ns = bus.sync_ns;
       n.sample_sync_ns = bus.sync_ns;
     }
-    const Cia402State s = co::decode_statusword(n.sw);
     if (s != n.state) {
       n.state = s;
       n.state_since_ns = rx.timestamp_ns;
@@ -899,6 +919,40 @@ struct CanOpenBus::Impl {
     }
   }
 
+  void begin_quick_stop(std::size_t a, std::int64_t now) noexcept {
+    ArmState& arm = arms[a];
+    if (arm.qs) {
+      return;  // one sequence, one timeout: a second request does not extend it
+    }
+    arm.qs = true;
+    arm.qs_start_ns = now;
+    for (Node& n : nodes) {
+      if (n.arm == a) {
+        n.qs_disable = false;
+        n.still = 0;
+      }
+    }
+  }
+
+  // The controlword of one drive during a quick stop: 0x0002 while it moves (operation
+  // enabled, or quick stop active before standstill), 0x0000 once it stands still, went to
+  // switch on disabled by itself (0x605A) or ran out of time (kFaultPowerTimeout).
+  std::uint16_t quick_stop_cw(Node& n, const ArmState& arm, std::int64_t now) noexcept {
+    const Cia402State s = n.state;
+    if (!is_moving_state(s)) {
+      return co::kCwDisableVoltage;
+    }
+    if (!n.qs_disable) {
+      if (s == Cia402State::kQuickStopActive && n.still >= cfg.power.standstill_samples) {
+        n.qs_disable = true;
+      } else if (now - arm.qs_start_ns > cfg.power.quick_stop_timeout_ns) {
+        n.faults |= kFaultPowerTimeout;
+        n.qs_disable = true;
+      }
+    }
+    return n.qs_disable ? co::kCwDisableVoltage : co::kCwQuickStop;
+  }
+
   void step_power(std::int64_t now) noexcept {
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
       ArmState& arm = arms[a];
@@ -906,6 +960,7 @@ struct CanOpenBus::Impl {
       if (stop) {
         arm.intent = Intent::kOff;
         arm.power = PowerState::kFault;
+        begin_quick_stop(a, now);
       }
       bool all_enabled = true;
       bool any_moving = false;
@@ -916,6 +971,24 @@ struct CanOpenBus::Impl {
         all_enabled = all_enabled && n.state == Cia402State::kOperationEnabled;
         any_moving = any_moving || is_moving_state(n.state);
       }
+      if (!stop && arm.qs && !any_moving) {
+        // Every drive stands disabled: the quick stop is complete.
+        arm.qs = false;
+        if (arm.intent == Intent::kQuickStop) {
+          arm.intent = Intent::kOff;
+          arm.intent_ns = now;
+        }
+      }
+      if (!arm.qs && arm.intent == Intent::kOff) {
+        for (const Node& n : nodes) {
+          if (n.arm == a && n.state == Cia402State::kQuickStopActive) {
+            // A drive in quick stop active (on its own, or left there by an earlier
+            // stop): finish it as a quick stop, never with 0x0007 while it ramps.
+            begin_quick_stop(a, now);
+            break;
+          }
+        }
+      }
       for (Node& n : nodes) {
         if (n.arm != a) {
           continue;
@@ -923,8 +996,8 @@ struct CanOpenBus::Impl {
         const Cia402State s = n.state;
         const std::int64_t since = std::max(n.state_since_ns, arm.intent_ns);
         std::uint16_t cw = co::kCwDisableVoltage;
-        if (stop) {
-          cw = is_moving_state(s) ? co::kCwQuickStop : co::kCwDisableVoltage;
+        if (arm.qs) {
+          cw = quick_stop_cw(n, arm, now);
         } else {
           switch (arm.intent) {
             case Intent::kOn:
@@ -936,6 +1009,9 @@ struct CanOpenBus::Impl {
                   cw = co::kCwEnableOperation;
                   break;
                 case Cia402State::kOperationEnabled: cw = co::kCwEnableOperation; break;
+                // A drive that quick-stopped by itself keeps its ramp; the power timeout
+                // below makes it a stop fault, which finishes the quick stop.
+                case Cia402State::kQuickStopActive: cw = co::kCwQuickStop; break;
                 default: cw = co::kCwDisableVoltage; break;
               }
               if (s != Cia402State::kOperationEnabled && now - since > cfg.power.step_timeout_ns) {
@@ -943,20 +1019,14 @@ struct CanOpenBus::Impl {
               }
               break;
             case Intent::kOff:
+            case Intent::kQuickStop:  // (kQuickStop always runs with arm.qs)
               switch (s) {
                 case Cia402State::kOperationEnabled: cw = co::kCwDisableOperation; break;
                 case Cia402State::kSwitchedOn:
                 case Cia402State::kReadyToSwitchOn: cw = co::kCwShutdown; break;
-                case Cia402State::kQuickStopActive: cw = co::kCwQuickStop; break;
                 default: cw = co::kCwDisableVoltage; break;
               }
               if (is_moving_state(s) && now - since > cfg.power.step_timeout_ns) {
-                n.faults |= kFaultPowerTimeout;
-              }
-              break;
-            case Intent::kQuickStop:
-              cw = is_moving_state(s) ? co::kCwQuickStop : co::kCwDisableVoltage;
-              if (is_moving_state(s) && now - arm.intent_ns > cfg.power.quick_stop_timeout_ns) {
                 n.faults |= kFaultPowerTimeout;
               }
               break;
@@ -970,23 +1040,15 @@ struct CanOpenBus::Impl {
           n.target = n.pos;  // a disabled drive's target tracks its position
         }
         n.cw = cw;
-        n.follow = !stop && arm.intent == Intent::kOn && all_enabled;
+        n.follow = !stop && !arm.qs && arm.intent == Intent::kOn && all_enabled;
       }
       if (!stop) {
-        switch (arm.intent) {
-          case Intent::kOn:
-            arm.power = all_enabled ? PowerState::kOn : PowerState::kEnabling;
-            break;
-          case Intent::kOff:
-            arm.power = any_moving ? PowerState::kDisabling : PowerState::kOff;
-            break;
-          case Intent::kQuickStop:
-            arm.power = any_moving ? PowerState::kDisabling : PowerState::kOff;
-            if (!any_moving) {
-              arm.intent = Intent::kOff;
-              arm.intent_ns = now;
-            }
-            break;
+        if (arm.qs) {
+          arm.power = PowerState::kDisabling;
+        } else if (arm.intent == Intent::kOn) {
+          arm.power = all_enabled ? PowerState::kOn : PowerState::kEnabling;
+        } else {
+          arm.power = any_moving ? PowerState::kDisabling : PowerState::kOff;
         }
       }
     }
@@ -1162,6 +1224,11 @@ struct CanOpenBus::Impl {
       return BusStatus::kInvalidArgument;
     }
     ArmState& s = arms[a];
+    if (s.qs || s.intent == Intent::kQuickStop) {
+      // A quick stop is a complete stop-then-power-off request: servo off cannot turn it
+      // into a normal disable (0x0007 while the drive ramps), and servo on waits for it.
+      return on ? BusStatus::kFault : BusStatus::kOk;
+    }
     if (on) {
       if ((arm_faults(a) & kCanOpenStopFaults) != 0 || reset_phase != 0 || reset_requested) {
         return BusStatus::kFault;
@@ -1192,9 +1259,9 @@ struct CanOpenBus::Impl {
       return BusStatus::kInvalidArgument;
     }
     ArmState& s = arms[a];
-    if (s.power == PowerState::kFault) {
-      return BusStatus::kOk;  // already quick-stopping as the fault reaction
-    }
+    // Also in a fault reaction: the intent outlives the fault, so a fault reset during the
+    // ramp does not end the quick stop early.
+    begin_quick_stop(a, last_now);
     s.intent = Intent::kQuickStop;
     s.intent_ns = last_now;
     if (s.power == PowerState::kOn || s.power == PowerState::kEnabling) {
@@ -1206,12 +1273,18 @@ struct CanOpenBus::Impl {
   void do_close() {
     if (open) {
       // Servo off within the power timeouts (best effort), then release the drives.
+      bool quick_stopping = false;
       for (ArmState& a : arms) {
-        a.intent = Intent::kOff;
+        quick_stopping = quick_stopping || a.qs;
+        if (a.intent != Intent::kQuickStop) {
+          a.intent = Intent::kOff;
+        }
       }
       Setpoints hold{};
       Feedback fb{};
-      const std::int64_t deadline = transport.now_ns() + 2 * cfg.power.step_timeout_ns;
+      // A quick stop in progress is finished, not cut short by a normal disable.
+      const std::int64_t deadline = transport.now_ns() + 2 * cfg.power.step_timeout_ns +
+                                    (quick_stopping ? cfg.power.quick_stop_timeout_ns : 0);
       std::int64_t t = transport.now_ns();
       for (;;) {
         (void)read_feedback(t, fb);

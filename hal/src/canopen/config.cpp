@@ -176,6 +176,12 @@ ConfigError CanOpenConfig::validate() const {
   if (power.quick_stop_timeout_ns < timing.sync_period_ns() * 2) {
     return err("power.quick_stop_timeout_ns", "must be at least two SYNC periods");
   }
+  if (!(power.standstill_velocity_rad_s > 0.0 && power.standstill_velocity_rad_s <= 1.0)) {
+    return err("power.standstill_velocity_rad_s", "must be in (0, 1] rad/s");
+  }
+  if (power.standstill_samples < 1 || power.standstill_samples > 100) {
+    return err("power.standstill_samples", "must be 1..100");
+  }
   if (monitor.frozen_cycles < 0 || monitor.frozen_cycles > 10'000) {
     return err("monitor.frozen_cycles", "must be 0..10000 (0: off)");
   }

@@ -41,6 +41,9 @@ const char* FakeDriveConfig::validate() const noexcept {
       quick_stop_decel_counts_s2 > 4.0e9) {
     return "quick_stop_decel_counts_s2: must be 1..4e9 (0x6085 is a U32)";
   }
+  if (quick_stop_option_code != 0 && quick_stop_option_code != 2 && quick_stop_option_code != 6) {
+    return "quick_stop_option_code: this drive offers 0, 2 and 6 (0x605A)";
+  }
   if (!std::isfinite(torque_permille_per_count)) {
     return "torque_permille_per_count: must be finite";
   }
@@ -78,6 +81,7 @@ void FakeDrive::reset_application() noexcept {
   fe_window_ = cfg_.following_error_window_counts;
   fe_timeout_ms_ = cfg_.following_error_timeout_ms;
   qs_decel_ = static_cast<std::uint32_t>(std::min(cfg_.quick_stop_decel_counts_s2, 4.0e9));
+  qs_option_ = cfg_.quick_stop_option_code;
   ip_value_ = 1;
   ip_exponent_ = -3;
   error_code_ = 0;
@@ -137,6 +141,9 @@ std::uint16_t FakeDrive::statusword() const noexcept {
     if (std::abs(demand_ - pos_) < 100.0) {
       sw = static_cast<std::uint16_t>(sw | co::kSwTargetReached);
     }
+  }
+  if (state_ == Cia402State::kQuickStopActive && vel_ == 0.0) {
+    sw = static_cast<std::uint16_t>(sw | co::kSwTargetReached);  // halted on the ramp
   }
   return sw;
 }
@@ -498,12 +505,23 @@ void FakeDrive::apply_controlword(std::uint16_t cw) noexcept {
         state_ = Cia402State::kSwitchOnDisabled;
         hold_here();
       } else if (c == co::Cia402Command::kQuickStop) {
-        state_ = Cia402State::kQuickStopActive;
+        if (qs_option_ == 0) {
+          state_ = Cia402State::kSwitchOnDisabled;  // 0x605A = 0: disable drive function
+          hold_here();
+        } else {
+          state_ = Cia402State::kQuickStopActive;  // ramp down from the current velocity
+          demand_ = pos_;
+        }
       }
       break;
     case Cia402State::kQuickStopActive:
+      // Transition 12 (disable voltage; also what 0x605A = 2 does by itself at standstill)
+      // and, for options 5..8, 16 (enable operation) once standing still.
       if (c == co::Cia402Command::kDisableVoltage) {
         state_ = Cia402State::kSwitchOnDisabled;
+        hold_here();
+      } else if (c == co::Cia402Command::kEnableOperation && qs_option_ >= 5 && vel_ == 0.0) {
+        state_ = Cia402State::kOperationEnabled;
         hold_here();
       }
       break;
@@ -549,14 +567,21 @@ void FakeDrive::advance_motion(std::int64_t now_ns) noexcept {
       following_error_ = false;
     }
   } else if (state_ == Cia402State::kQuickStopActive) {
-    const double dv = static_cast<double>(qs_decel_) * dt;
-    if (std::abs(vel_) <= dv) {
+    // The 0x6085 ramp: constant deceleration from the velocity at the quick stop, the
+    // position integrated exactly over the step (the travel is v^2 / 2a).
+    const double a = static_cast<double>(qs_decel_);
+    const double v0 = vel_;
+    const double t_stop = std::abs(v0) / a;
+    if (t_stop <= dt) {
+      pos_ += 0.5 * v0 * t_stop;
       vel_ = 0.0;
-      state_ = Cia402State::kSwitchOnDisabled;  // quick stop option code 2: then disable
+      if (qs_option_ <= 4) {
+        state_ = Cia402State::kSwitchOnDisabled;  // options 1..4: then disable by itself
+      }
     } else {
-      vel_ -= std::copysign(dv, vel_);
+      vel_ = v0 - std::copysign(a * dt, v0);
+      pos_ += 0.5 * (v0 + vel_) * dt;
     }
-    pos_ += vel_ * dt;
     demand_ = pos_;
   } else {
     vel_ = 0.0;  // not enabled: the brake holds the axis
@@ -741,6 +766,7 @@ std::uint32_t FakeDrive::read_object(std::uint16_t index, std::uint8_t sub, std:
     }
     case co::kObjTargetPosition: return only_sub0(u(target_), 4);
     case co::kObjQuickStopDecel: return only_sub0(qs_decel_, 4);
+    case co::kObjQuickStopOptionCode: return only_sub0(static_cast<std::uint16_t>(qs_option_), 2);
     case co::kObjInterpolationPeriod:
       switch (sub) {
         case 0:
@@ -893,6 +919,17 @@ std::uint32_t FakeDrive::write_object(std::uint16_t index, std::uint8_t sub, std
       }
       qs_decel_ = value;
       return 0;
+    case co::kObjQuickStopOptionCode: {
+      const auto code = static_cast<std::int16_t>(static_cast<std::uint16_t>(value));
+      if (code != 0 && code != 2 && code != 6) {
+        return co::kSdoAbortValueRange;  // this drive offers 0, 2 and 6
+      }
+      if (state_ == Cia402State::kQuickStopActive) {
+        return co::kSdoAbortDeviceState;
+      }
+      qs_option_ = code;
+      return 0;
+    }
     case co::kObjInterpolationPeriod:
       if (sub == 0) {
         return co::kSdoAbortReadOnly;

@@ -100,9 +100,18 @@ class ServoBus {
   virtual BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept = 0;
 
   // RT-safe requests; completion is seen in Feedback::power.
-  // Servo on: the drive takes its actual position as target first (no jump).
+  // Servo on: the drive takes its actual position as target first (no jump). Servo off:
+  // a normal disable (CiA 402 0x0007 -> 0x0006: the drive stops on its profile and holds).
+  // While a quick stop of this arm is in progress (see quick_stop), request_power(false)
+  // changes nothing (kOk) and request_power(true) is refused (kFault).
   virtual BusStatus request_power(cfg::Arm arm, bool on) noexcept = 0;
-  // Stop this arm's drives with their own quick-stop ramp (CiA 402 quick stop).
+  // A complete stop-then-power-off request (stop category 1; the e-stop's and every
+  // Fault's reaction): the arm's drives decelerate on their own quick-stop ramp (CiA 402
+  // quick stop 0x0002, ramp 0x6085) and are switched off (0x0000) once they stand still,
+  // or after a bounded time, which is then a fault (kFaultPowerTimeout where the
+  // implementation supervises it). Feedback::power reads kDisabling during the ramp and
+  // kOff (or kFault) after it. A later request_power(false) must not turn it into a normal
+  // disable; calling quick_stop again does not restart it. Also valid on an arm in fault.
   virtual BusStatus quick_stop(cfg::Arm arm) noexcept = 0;
   // Clear latched faults and reset faulted drives (CiA 402 fault reset).
   virtual BusStatus fault_reset() noexcept = 0;

@@ -26,9 +26,17 @@
 //
 // Faults (docs/canopen.md has the table with bounds): each condition latches a BusFault
 // bit, per joint (joint_faults) and bus-wide (faults). The bits in kCanOpenStopFaults make
-// the HAL itself quick-stop every drive of the affected arm(s) (controlword 0x0002, or
-// 0x0000 for drives that are not enabled) and report PowerState::kFault until
-// fault_reset(); kFaultBusError, kFaultProtocol and kFaultWarning are reported only.
+// the HAL itself quick-stop every drive of the affected arm(s) and report
+// PowerState::kFault until fault_reset(); kFaultBusError, kFaultProtocol and kFaultWarning
+// are reported only.
+//
+// Quick stop (quick_stop() or a stop fault), per drive: controlword 0x0002 while it is in
+// a moving state (operation enabled, or quick stop active before standstill), until it
+// reports quick stop active at standstill (power.standstill_*) or switch on disabled (the
+// 0x605A option of the drive), then 0x0000. A drive still moving power.quick_stop_timeout_ns
+// after the quick stop began latches kFaultPowerTimeout and gets 0x0000 anyway. Until the
+// sequence is complete request_power(false) changes nothing and request_power(true) is
+// refused (kFault); never 0x0007/0x0006 on the way (ServoBus contract).
 //
 // Time: now_ns must be the transport's clock (CLOCK_MONOTONIC for SocketCAN, the world's
 // clock for the virtual bus).

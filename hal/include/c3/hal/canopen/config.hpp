@@ -101,8 +101,16 @@ struct CanOpenPowerConfig {
   // Each CiA 402 transition of servo on/off (0x06, 0x07, 0x0F; 0x07, 0x06) must show in
   // the statusword within this, else kFaultPowerTimeout (and the arm is quick-stopped).
   std::int64_t step_timeout_ns = 200'000'000;
-  // Quick stop must reach switch on disabled within this.
+  // Quick stop (ServoBus::quick_stop and the HAL's own fault reaction): 0x0002 to every
+  // drive of the arm in a moving state, until it reports Quick stop active at standstill
+  // (standstill_samples consecutive on-time TPDOs whose position changed at most
+  // standstill_velocity_rad_s x the SYNC period) or Switch on disabled (0x605A options
+  // 0..4 go there by themselves); then 0x0000 (disable voltage). A drive still moving
+  // quick_stop_timeout_ns after the quick stop began gets kFaultPowerTimeout and 0x0000
+  // anyway.
   std::int64_t quick_stop_timeout_ns = 2'000'000'000;
+  double standstill_velocity_rad_s = 0.01;  // joint speed below which a drive stands still
+  std::int32_t standstill_samples = 2;      // consecutive on-time samples at standstill
 };
 
 struct CanOpenMonitorConfig {

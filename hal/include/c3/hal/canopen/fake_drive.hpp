@@ -14,15 +14,20 @@
 //  - CSP following: each SYNC the newest target becomes the end of a linear segment over
 //    one interpolation period; the actual position follows that demand through a first
 //    order lag (time constant) with a velocity limit; following error (0x6065/0x6066) sets
-//    statusword bit 13 (and faults with EMCY 0x8611 if configured); quick stop ramps down
-//    with 0x6085 and then disables;
+//    statusword bit 13 (and faults with EMCY 0x8611 if configured);
+//  - quick stop (controlword 0x0002 in operation enabled) per 0x605A: 0 = disable at once
+//    (switch on disabled, the brake holds); 2 = decelerate on the 0x6085 ramp, then switch
+//    on disabled by itself; 6 = decelerate on the 0x6085 ramp and stay in quick stop active
+//    (statusword bit 10 "target reached" once at standstill) until 0x0000 (-> switch on
+//    disabled) or 0x000F (-> operation enabled, at standstill only). Other codes are
+//    refused with an SDO abort (value range);
 //  - fault injection: inject_fault() (or an SDO write of the error code to 0x2F00) runs
 //    the fault reaction, sends EMCY and enters Fault; warning, forced following error,
 //    frozen position, muted TPDOs, muted heartbeat and a silent (dead) node.
 //
 // Object dictionary subset: 0x1000, 0x1001, 0x1005, 0x1006, 0x1016, 0x1017, 0x1018,
 // 0x1019, 0x1400-0x1403, 0x1600-0x1603, 0x1800-0x1803, 0x1A00-0x1A03, 0x2F00, 0x603F,
-// 0x6040, 0x6041, 0x6060, 0x6061, 0x6064, 0x6065, 0x6066, 0x606C, 0x6077, 0x607A, 0x6085,
+// 0x6040, 0x6041, 0x605A, 0x6060, 0x6061, 0x6064, 0x6065, 0x6066, 0x606C, 0x6077, 0x607A, 0x6085,
 // 0x60C2 (docs/canopen.md lists types and access).
 //
 // RT safety: step() does not allocate and does not block (it only uses the channel's
@@ -49,6 +54,7 @@ struct FakeDriveConfig {
   double lag_time_constant_s = 0.004;    // actual follows the interpolated demand with this lag
   double max_velocity_counts_s = 2.0e7;  // about 1.5 joint rev/s at the default scaling
   double quick_stop_decel_counts_s2 = 2.0e8;  // 0x6085 default
+  std::int16_t quick_stop_option_code = 2;    // 0x605A default: 0, 2 or 6 (see above)
   double torque_permille_per_count = 0.02;    // torque actual = this * (demand - actual)
   std::uint32_t following_error_window_counts = 200'000;  // 0x6065 default
   std::uint16_t following_error_timeout_ms = 10;          // 0x6066 default
@@ -183,6 +189,7 @@ class FakeDrive final : public SimParticipant {
   std::uint32_t fe_window_ = 0;
   std::uint16_t fe_timeout_ms_ = 0;
   std::uint32_t qs_decel_ = 0;
+  std::int16_t qs_option_ = 2;
   std::uint8_t ip_value_ = 1;
   std::int8_t ip_exponent_ = -3;
   std::uint16_t error_code_ = 0;

@@ -58,6 +58,7 @@ inline constexpr std::uint16_t kObjFollowingErrorTimeout = 0x6066;    // U16, ms
 inline constexpr std::uint16_t kObjVelocityActual = 0x606C;           // I32, counts/s
 inline constexpr std::uint16_t kObjTorqueActual = 0x6077;             // I16, per mille rated
 inline constexpr std::uint16_t kObjTargetPosition = 0x607A;           // I32, counts
+inline constexpr std::uint16_t kObjQuickStopOptionCode = 0x605A;      // I16
 inline constexpr std::uint16_t kObjQuickStopDecel = 0x6085;           // U32, counts/s^2
 inline constexpr std::uint16_t kObjInterpolationPeriod = 0x60C2;      // sub1 U8 value, sub2 I8 exp
 
