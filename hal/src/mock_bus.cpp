@@ -54,6 +54,9 @@ BusStatus MockBus::request_power(cfg::Arm arm, bool on) noexcept {
   if (p == PowerState::kFault) {
     return BusStatus::kFault;
   }
+  if (quick_stopping_[cfg::index(arm)]) {
+    return on ? BusStatus::kFault : BusStatus::kOk;  // the quick stop runs to its end
+  }
   if (auto_power) {
     p = on ? PowerState::kOn : PowerState::kOff;
   } else {
@@ -64,7 +67,20 @@ BusStatus MockBus::request_power(cfg::Arm arm, bool on) noexcept {
 
 BusStatus MockBus::quick_stop(cfg::Arm arm) noexcept {
   ++calls_.quick_stop;
-  (void)arm;
+  const std::size_t a = cfg::index(arm);
+  power_hist_[power_hist_n_ % kPowerHistory] = PowerRequest{arm, false, last_ns_, true};
+  ++power_hist_n_;
+  ++quick_stops_[a];
+  PowerState& p = fb_.power[a];
+  if (p == PowerState::kFault || p == PowerState::kOff) {
+    return BusStatus::kOk;
+  }
+  if (auto_power) {
+    p = PowerState::kOff;
+  } else {
+    p = PowerState::kDisabling;
+    quick_stopping_[a] = true;
+  }
   return BusStatus::kOk;
 }
 

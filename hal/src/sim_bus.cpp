@@ -18,6 +18,7 @@ SimBusConfig::SimBusConfig() noexcept {
     transport_delay_s[k] = 0.0005;
     max_velocity[k] = vmax;
     max_accel[k] = 4.0 * vmax / 0.1;
+    quick_stop_decel[k] = max_accel[k];
   }
 }
 
@@ -33,6 +34,9 @@ const char* SimBusConfig::validate() const noexcept {
     }
     if (!(max_velocity[k] > 0.0) || !(max_accel[k] > 0.0)) {
       return "sim.max_velocity/max_accel: must be > 0";
+    }
+    if (!(quick_stop_decel[k] > 0.0) || !std::isfinite(quick_stop_decel[k])) {
+      return "sim.quick_stop_decel: must be finite and > 0";
     }
     if (!std::isfinite(initial_q[k])) {
       return "sim.initial_q: must be finite";
@@ -67,6 +71,7 @@ BusStatus SimBus::open() {
 
 void SimBus::close() {
   power_.fill(PowerState::kOff);
+  quick_stopping_.fill(false);
   open_ = false;
 }
 
@@ -156,6 +161,14 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   const double w = 2.0 * std::numbers::pi * cfg_.natural_freq_hz;
   for (std::size_t k = 0; k < cfg::kJoints; ++k) {
     const std::size_t a = k / cfg::kJointsPerArm;
+    if (quick_stopping_[a]) {
+      // The drive's own quick stop ramp, whatever the setpoints say.
+      const double dv = cfg_.quick_stop_decel[k] * dt;
+      const double v0 = qd_[k];
+      qd_[k] = std::abs(v0) <= dv ? 0.0 : v0 - std::copysign(dv, v0);
+      q_[k] += 0.5 * (v0 + qd_[k]) * dt;
+      continue;
+    }
     if (power_[a] != PowerState::kOn) {
       qd_[k] = 0.0;  // brakes hold an unpowered (or faulted) axis
       continue;
@@ -169,6 +182,20 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
     qd_[k] = std::clamp(qd_[k] + acc * dt, -cfg_.max_velocity[k], cfg_.max_velocity[k]);
     q_[k] += qd_[k] * dt;
   }
+  // A quick stop is complete when every joint of the arm stands: then power off.
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (!quick_stopping_[a]) {
+      continue;
+    }
+    bool still = true;
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      still = still && qd_[a * cfg::kJointsPerArm + j] == 0.0;
+    }
+    if (still) {
+      quick_stopping_[a] = false;
+      power_[a] = PowerState::kOff;
+    }
+  }
   return BusStatus::kOk;
 }
 
@@ -179,6 +206,10 @@ BusStatus SimBus::request_power(cfg::Arm arm, bool on) noexcept {
   const std::size_t a = cfg::index(arm);
   if (power_[a] == PowerState::kFault) {
     return BusStatus::kFault;
+  }
+  if (quick_stopping_[a]) {
+    // The quick stop runs to its end (servo_bus.hpp): off is already what it does.
+    return on ? BusStatus::kFault : BusStatus::kOk;
   }
   power_change_ns_[a] = now_ns_;
   if (on) {
@@ -214,14 +245,14 @@ BusStatus SimBus::quick_stop(cfg::Arm arm) noexcept {
     return BusStatus::kNotOpen;
   }
   const std::size_t a = cfg::index(arm);
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-    qd_[cfg::joint_index(arm, j)] = 0.0;
+  if (power_[a] == PowerState::kFault || power_[a] == PowerState::kOff) {
+    return BusStatus::kOk;  // brakes hold a faulted or unpowered axis already
   }
-  if (power_[a] != PowerState::kFault) {
-    power_[a] = PowerState::kOff;
-    power_pending_on_[a] = false;
-    power_pending_off_[a] = false;
-  }
+  // Enabling, on or disabling: ramp down from the current velocity, then off.
+  quick_stopping_[a] = true;
+  power_[a] = PowerState::kDisabling;
+  power_pending_on_[a] = false;
+  power_pending_off_[a] = false;
   return BusStatus::kOk;
 }
 
@@ -244,6 +275,7 @@ void SimBus::inject_drive_fault(std::size_t joint) noexcept {
   power_[a] = PowerState::kFault;
   power_pending_on_[a] = false;
   power_pending_off_[a] = false;
+  quick_stopping_[a] = false;  // the faulted drive's brake holds
   faults_ |= kFaultDrive;
   joint_faults_[joint] |= kFaultDrive;
 }

@@ -302,8 +302,12 @@ void Controller::enter(State next, FaultReason why, std::int64_t now_ns) noexcep
       break;
     case State::kFault: {
       for (std::size_t a = 0; a < cfg::kArms; ++a) {
-        (void)bus_.quick_stop(static_cast<cfg::Arm>(a));
-        (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+        // Quick stop is the whole reaction (stop on the drives' ramp, then power off:
+        // servo_bus.hpp); a servo off after it would be a normal disable on a bus that did
+        // not keep the contract. Only if the bus refuses the quick stop, switch off.
+        if (bus_.quick_stop(static_cast<cfg::Arm>(a)) != hal::BusStatus::kOk) {
+          (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+        }
         (void)sup_.reset_arm(a, sup_.cmd(a).q, false);
         mode_[a] = ArmMode::kHold;
       }

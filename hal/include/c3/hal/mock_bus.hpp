@@ -1,7 +1,11 @@
 // MockBus: a ServoBus for unit tests. Records every call (counts, last arguments, a short
 // history of power requests), returns injected statuses, serves injected feedback, and by
 // default behaves like an ideal drive (feedback = last setpoint, power follows requests at
-// once) so a controller can be driven without a plant.
+// once) so a controller can be driven without a plant. quick_stop() follows the ServoBus
+// contract: it is recorded in the power history (quick_stop = true); with auto_power the
+// arm is off at once, else it reads kDisabling until the test sets the power, and
+// meanwhile request_power(false) is recorded but changes nothing and request_power(true)
+// is refused (kFault).
 //
 // RT safety: the ServoBus methods are noexcept and allocation-free. Injection methods are
 // for the test thread (between steps).
@@ -28,7 +32,8 @@ struct MockCalls {
 struct PowerRequest {
   cfg::Arm arm = cfg::Arm::kLeft;
   bool on = false;
-  std::int64_t at_ns = 0;  // the last read/write time seen before the call
+  std::int64_t at_ns = 0;   // the last read/write time seen before the call
+  bool quick_stop = false;  // a quick_stop() call (on = false)
 };
 
 class MockBus final : public ServoBus {
@@ -55,7 +60,11 @@ class MockBus final : public ServoBus {
   void set_status_write(BusStatus s) noexcept { st_write_ = s; }
   void set_status_power(BusStatus s) noexcept { st_power_ = s; }
   void inject_faults(std::uint32_t bus_faults) noexcept { fb_.faults |= bus_faults; }
-  void set_power(cfg::Arm arm, PowerState p) noexcept { fb_.power[cfg::index(arm)] = p; }
+  // Also ends a quick stop in progress (the test decides when the ramp is over).
+  void set_power(cfg::Arm arm, PowerState p) noexcept {
+    fb_.power[cfg::index(arm)] = p;
+    quick_stopping_[cfg::index(arm)] = false;
+  }
   void set_positions(const std::array<double, cfg::kJoints>& q) noexcept { fb_.q_rad = q; }
   void freeze(bool frozen) noexcept { frozen_ = frozen; }  // sample_seq stops advancing
 
@@ -69,6 +78,12 @@ class MockBus final : public ServoBus {
     return power_hist_;
   }
   [[nodiscard]] std::size_t power_history_size() const noexcept { return power_hist_n_; }
+  [[nodiscard]] std::uint64_t quick_stops(cfg::Arm arm) const noexcept {
+    return quick_stops_[cfg::index(arm)];
+  }
+  [[nodiscard]] bool quick_stopping(cfg::Arm arm) const noexcept {
+    return quick_stopping_[cfg::index(arm)];
+  }
 
  private:
   MockCalls calls_{};
@@ -82,6 +97,8 @@ class MockBus final : public ServoBus {
   bool frozen_ = false;
   std::array<PowerRequest, kPowerHistory> power_hist_{};
   std::size_t power_hist_n_ = 0;
+  std::array<std::uint64_t, cfg::kArms> quick_stops_{};
+  std::array<bool, cfg::kArms> quick_stopping_{};
 };
 
 }  // namespace c3::hal

@@ -7,7 +7,10 @@
 // write_setpoints(); feedback is quantised to the encoder resolution. Injectable: a drive
 // fault on one joint, frozen feedback (no new samples), and delay spikes (extra transport
 // delay for a while). Power on takes enable_delay_s; the drive holds its actual position
-// as target when it is enabled (no jump).
+// as target when it is enabled (no jump). quick_stop() follows the ServoBus contract: the
+// arm's joints decelerate at quick_stop_decel (ignoring the setpoints), then the arm goes
+// off; power reads kDisabling meanwhile, request_power(false) changes nothing and
+// request_power(true) is refused (kFault) until the ramp has ended.
 //
 // Units: rad, rad/s, s, ns. RT safety: read_feedback/write_setpoints/request_power/
 // quick_stop/fault_reset are noexcept and allocation-free (storage is inline). The
@@ -33,6 +36,7 @@ struct SimBusConfig {
   double velocity_feedforward = 1.0;                     // 0..1: use of the setpoint velocity
   std::array<double, cfg::kJoints> max_velocity{};       // rad/s, default Table 4.1 speeds
   std::array<double, cfg::kJoints> max_accel{};          // rad/s^2, default 4x qd_max / 0.1 s
+  std::array<double, cfg::kJoints> quick_stop_decel{};   // rad/s^2, default max_accel
   std::uint32_t encoder_counts_per_rev = 1U << 17;       // quantisation of the feedback
   double enable_delay_s = 0.05;
   std::array<double, cfg::kJoints> initial_q{};  // rad, where the arms are at start
@@ -85,6 +89,7 @@ class SimBus final : public ServoBus {
   std::array<std::int64_t, cfg::kArms> power_change_ns_{};
   std::array<bool, cfg::kArms> power_pending_on_{};
   std::array<bool, cfg::kArms> power_pending_off_{};
+  std::array<bool, cfg::kArms> quick_stopping_{};  // on the quick stop ramp
   std::uint32_t faults_ = kFaultNone;
   std::array<std::uint32_t, cfg::kJoints> joint_faults_{};
   bool frozen_ = false;

@@ -1,0 +1,152 @@
+// Issue 15 item 2: the controller's Fault entry (e-stop and every other fault) must make
+// every bus quick-stop its arms, stop-then-power-off (servo_bus.hpp), and no later servo
+// off may turn that into a normal disable. Checked on the three buses: MockBus (what the
+// controller asks), SimBus (the plant ramps down, then goes off) and the CANopen master
+// with 12 fake CiA 402 drives on the virtual bus (what the drives are told).
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "c3/hal/canopen/stack.hpp"
+
+#include "rig.hpp"
+
+namespace c3::rt {
+namespace {
+
+using test_rig::Hands;
+using test_rig::Rig;
+
+constexpr std::array<cfg::Arm, 2> kArmsList{cfg::Arm::kLeft, cfg::Arm::kRight};
+
+TEST(QuickStopOnFault, MockBusGetsQuickStopAndNoServoOffAfterIt) {
+  Rig r;
+  r.to_teleop();
+  Hands h;
+  r.run_ms(50.0, &h);
+  r.mock->auto_power = false;  // the ramp takes time, as on a real bus
+  const std::size_t before = r.mock->power_history_size();
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
+  r.tick();
+  ASSERT_EQ(r.ctl->state(), State::kFault);
+  for (const cfg::Arm a : kArmsList) {
+    EXPECT_EQ(r.mock->quick_stops(a), 1U) << cfg::index(a);
+    EXPECT_TRUE(r.mock->quick_stopping(a)) << "a normal servo off replaced the quick stop";
+    EXPECT_EQ(r.mock->feedback().power[cfg::index(a)], hal::PowerState::kDisabling);
+  }
+  const std::size_t n = r.mock->power_history_size();
+  ASSERT_GE(n, before + 2);
+  for (std::size_t i = before; i < n; ++i) {
+    const hal::PowerRequest& p = r.mock->power_history()[i % hal::MockBus::kPowerHistory];
+    EXPECT_TRUE(p.quick_stop) << "entry " << i << ": the Fault entry asked for a servo off";
+  }
+  // Later ticks in Fault, and a reset to ServoOff, keep the quick stop running.
+  r.run_ms(5.0, nullptr);
+  ASSERT_EQ(r.ctl->reset(), CommandStatus::kOk);
+  r.run_ms(5.0, nullptr);
+  for (const cfg::Arm a : kArmsList) {
+    EXPECT_TRUE(r.mock->quick_stopping(a)) << cfg::index(a);
+  }
+}
+
+TEST(QuickStopOnFault, SimBusRampsTheMovingArmDownThenOff) {
+  Rig r(true);
+  r.to_teleop();
+  Hands h;
+  // Move the hands sideways at 0.2 m/s so that the arms move when the fault comes.
+  for (int k = 0; k < 40; ++k) {
+    h.left_mm[0] += 2.0;
+    h.right_mm[0] += 2.0;
+    r.run_ms(10.0, &h, 10'000'000);
+  }
+  ASSERT_EQ(r.ctl->state(), State::kTeleop);
+  std::size_t jm = 0;
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    if (std::fabs(r.simbus->true_qd()[j]) > std::fabs(r.simbus->true_qd()[jm])) {
+      jm = j;
+    }
+  }
+  const double v0 = r.simbus->true_qd()[jm];
+  const hal::SimBusConfig sc;
+  double ramp_s = 0.0;  // the slowest joint's ramp, v / a
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    ramp_s = std::max(ramp_s, std::fabs(r.simbus->true_qd()[j]) / sc.quick_stop_decel[j]);
+  }
+  ASSERT_GT(std::fabs(v0), 0.05) << "the arm must move for this test";
+  ASSERT_EQ(r.ctl->inject_fault(), CommandStatus::kOk);  // any Fault, not only the e-stop
+  r.tick();
+  ASSERT_EQ(r.ctl->state(), State::kFault);
+  const double a = sc.quick_stop_decel[jm];
+  // On the ramp, not stopped dead: one tick took at most a x dt off the speed.
+  EXPECT_NE(r.simbus->true_qd()[jm], 0.0);
+  EXPECT_NEAR(std::fabs(r.simbus->true_qd()[jm]), std::fabs(v0) - a * 1e-4, 2.0 * a * 1e-4);
+  EXPECT_EQ(r.ctl->status().state, State::kFault);
+  int ticks = 0;
+  hal::Feedback fb;
+  for (; ticks < 1000; ++ticks) {
+    (void)r.bus->read_feedback(r.now, fb);
+    if (fb.power[0] == hal::PowerState::kOff && fb.power[1] == hal::PowerState::kOff) {
+      break;
+    }
+    r.tick();
+  }
+  EXPECT_LT(ticks, 1000) << "the quick stop did not end in power off";
+  // The ramp's time in ticks (+2 for where the stop fell within a tick).
+  EXPECT_LE(ticks, static_cast<int>(ramp_s / 1e-4) + 2);
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    EXPECT_EQ(r.simbus->true_qd()[j], 0.0) << j;
+  }
+}
+
+TEST(QuickStopOnFault, CanOpenDrivesGetQuickStopThenDisableVoltage) {
+  const hal::CanOpenConfig cc = hal::make_default_canopen_config();
+  hal::VirtualRigConfig rig;
+  rig.initial_q_rad = test_rig::home_all();
+  auto stack = hal::CanOpenStack::create(cc, hal::CanTransportKind::kVirtual, rig);
+  ASSERT_NE(stack, nullptr);
+  ASSERT_EQ(stack->open(), hal::BusStatus::kOk) << stack->master().boot_report().message;
+  auto ctlp = std::make_unique<Controller>(default_controller_config(), *stack);  // large
+  Controller& ctl = *ctlp;
+  std::int64_t now = 1'000'000'000;
+  const auto tick = [&] {
+    ctl.rt_step(now, TickTiming{});
+    now += cfg::kRtPeriodNs;
+  };
+  // Every distinct controlword each drive was given, in order.
+  std::array<std::vector<std::uint16_t>, cfg::kJoints> cws;
+  const auto record = [&] {
+    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      const std::uint16_t cw = stack->drive(j)->controlword();
+      if (cws[j].empty() || cws[j].back() != cw) {
+        cws[j].push_back(cw);
+      }
+    }
+  };
+  ASSERT_EQ(ctl.servo_on(), CommandStatus::kOk);
+  for (int i = 0; i < 20000 && ctl.state() != State::kStandby; ++i) {
+    tick();
+    record();
+  }
+  ASSERT_EQ(ctl.state(), State::kStandby) << "servo on over CANopen";
+  ASSERT_EQ(ctl.estop(), CommandStatus::kOk);
+  for (int i = 0; i < 2000; ++i) {  // 200 ms
+    tick();
+    record();
+  }
+  EXPECT_EQ(ctl.state(), State::kFault);
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    SCOPED_TRACE(j);
+    const std::vector<std::uint16_t>& v = cws[j];
+    ASSERT_GE(v.size(), 3U);
+    EXPECT_EQ(v[v.size() - 3], hal::co::kCwEnableOperation);
+    EXPECT_EQ(v[v.size() - 2], hal::co::kCwQuickStop) << "0x0007 here: a normal disable";
+    EXPECT_EQ(v[v.size() - 1], hal::co::kCwDisableVoltage);
+    EXPECT_EQ(stack->drive(j)->state(), hal::co::Cia402State::kSwitchOnDisabled);
+  }
+  stack->close();
+}
+
+}  // namespace
+}  // namespace c3::rt
