@@ -470,6 +470,24 @@ TEST(CanOpenBus, RxQueueOverflowWhenTheRtTaskStalls) {
   EXPECT_GT(r.diag().buses[0].rx_dropped, 0U);
 }
 
+// Issue 15 item 9: a slow start (seconds between open() and the first cyclic call, as in a
+// loaded qemu guest) must not fault the running system: the backlog of heartbeats (more
+// than one tick reads, some dropped) is history, and old heartbeats read late are no
+// evidence of a lost node.
+TEST(CanOpenBus, SlowStartIsNoFault) {
+  VirtualRigConfig rig;
+  rig.bus.port_rx_capacity = 300;  // more than one tick reads (4 x 32 frames)
+  Rig r(make_default_canopen_config(), rig);
+  r.open();
+  r.stack->world()->advance_to(r.t + 2'000'000'000);  // 6 drives x 50 heartbeats/s x 2 s
+  r.t += 2'000'000'000;
+  r.run(40 * kN);
+  EXPECT_EQ(r.fb.faults, 0U) << std::hex << r.fb.faults;
+  EXPECT_GT(r.diag().buses[0].rx_dropped, 0U) << "the backlog overflowed before the start";
+  r.power_on();
+  EXPECT_EQ(r.fb.faults, 0U) << std::hex << r.fb.faults;
+}
+
 TEST(CanOpenBus, BootFailsClearlyWhenANodeIsMissing) {
   Rig r;
   r.drive(10).set_silent(true);

@@ -1,9 +1,11 @@
 # The real-kernel SocketCAN test (label vm): Debian's kernel under qemu with vcan, the
 # master against 12 fake drives inside the guest (run_vm_test.sh says how). It builds its
 # own sanitizer-free static guest binaries in build/<preset>/vm-guest and leaves the
-# console and the candump log of the run in build/<preset>/vm/. The clang test preset
-# excludes this label; dev runs it.
+# console and the candump logs of the run in build/<preset>/vm/. Exit 77 (skipped, with the
+# slip figures) when the host was too slow for the guest twice in a row; a controller that
+# misbehaves fails. The clang test preset excludes this label; dev runs it.
 add_test(NAME vm_socketcan
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_vm_test.sh ${CMAKE_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/vm-guest ${CMAKE_BINARY_DIR}/vm)
-set_tests_properties(vm_socketcan PROPERTIES LABELS "vm" TIMEOUT 900 RESOURCE_LOCK vm_guest)
+set_tests_properties(vm_socketcan PROPERTIES LABELS "vm" TIMEOUT 900 RESOURCE_LOCK vm_guest
+                                            SKIP_RETURN_CODE 77)

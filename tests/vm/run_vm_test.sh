@@ -5,9 +5,21 @@
 # an injected drive fault with its reset, servo off). canplayer then replays the master's
 # candump log in the guest to prove the format. Then the controller itself: c3-teleop
 # --bus canopen on vcan0/vcan1 against 12 fresh fake drives, replaying the bundled
-# two-hand recording through servo on, teleoperation and a controlled stop. The host reads the guest console and
-# passes only if the guest reports success; the candump log is copied out of the guest
-# (gzip + base64 between markers on the console) into the build tree.
+# two-hand recording through servo on, teleoperation and a controlled stop; and once more
+# with `c3-ctl estop` during teleoperation. The host reads the guest console; the candump
+# logs of the check and of the e-stop run are copied out of the guest (gzip + base64
+# between markers on the console) into the build tree and checked for the CiA 402 stop
+# sequences (check_cia402_stop.py: quick stop 0x0002, then 0x0000 only at standstill,
+# never 0x0007/0x0006 after a quick stop; the e-stop run: 0x000F -> 0x0002 -> 0x0000 on
+# every drive).
+#
+# A TCG guest is no real-time system and a busy host slows it further (issue 15 item 9):
+# c3-teleop runs in the guest at a 10 ms RT period with SYNC every tick, and the outcome
+# is classified. "The host was too slow" is a Fault whose cause is timing only: slip_budget,
+# or drive_fault with nothing but heartbeat/TPDO timing bits (and EMCY 0x8130, the drive's
+# own heartbeat-consumer timeout) while the guest slipped. Then the boot is retried once,
+# and if the retry is slow too the test is skipped (exit 77) with the slip figures. Any
+# other Fault, a wrong end state or a wrong CiA 402 sequence fails the test.
 #
 #   run_vm_test.sh <source dir> <guest build dir> <output dir>
 #
@@ -54,11 +66,11 @@ cmake -S "$src" -B "$gbuild" -G Ninja \
   -DCMAKE_C_COMPILER=gcc -DCMAKE_CXX_COMPILER=g++ \
   -DCMAKE_EXE_LINKER_FLAGS=-static >"$out/guest-configure.log" 2>&1 ||
   { tail -n 30 "$out/guest-configure.log"; die "guest configure failed ($out/guest-configure.log)"; }
-step "build c3-fake-drive, c3-canopen-check and c3-teleop (static)"
-cmake --build "$gbuild" --target c3-fake-drive c3-canopen-check c3-teleop -j "$(nproc)" \
+step "build c3-fake-drive, c3-canopen-check, c3-teleop and c3-ctl (static)"
+cmake --build "$gbuild" --target c3-fake-drive c3-canopen-check c3-teleop c3-ctl -j "$(nproc)" \
   >"$out/guest-build.log" 2>&1 ||
   { tail -n 40 "$out/guest-build.log"; die "guest build failed ($out/guest-build.log)"; }
-for b in c3-fake-drive c3-canopen-check c3-teleop; do
+for b in c3-fake-drive c3-canopen-check c3-teleop c3-ctl; do
   if ldd "$gbuild/bin/$b" >/dev/null 2>&1; then
     die "$gbuild/bin/$b is not statically linked"
   fi
@@ -72,29 +84,40 @@ cp "$busybox" "$root/bin/busybox"
 cp "$cache"/modules/*.ko "$root/lib/c3mod/"
 cp "$gbuild/bin/c3-fake-drive" "$gbuild/bin/c3-canopen-check" "$root/usr/bin/"
 strip -o "$root/usr/bin/c3-teleop" "$gbuild/bin/c3-teleop"
+strip -o "$root/usr/bin/c3-ctl" "$gbuild/bin/c3-ctl"
 mkdir -p "$root/data" "$root/etc"
 cp "$src/data/three-claps.v6.jsonl.gz" "$root/data/"
-# c3-teleop in an emulated guest: one vCPU (no pinning), a 2 ms period and wide timing
-# supervision (TCG timing means nothing; the protocol and the program are what is checked).
+# c3-teleop in an emulated guest: one vCPU (no pinning) and a 10 ms RT period (the longest
+# rt.period_us allows: a TCG guest on a busy host held 2 ms with hundreds of slips), SYNC
+# and PDO exchange every tick (10 ms; the drives interpolate over 0x60C2 = 10 ms), TPDOs
+# on time within the whole period and missing after 10 periods (100 ms), heartbeats lost
+# after 500 ms (50 periods; master heartbeat every 20 ms), the drives' own master
+# timeout 1 s, and a slip budget of half the ticks: timing supervision wide enough for an
+# emulator, still bounded. The protocol and the program are what is checked.
 cat >"$root/etc/c3-vm.toml" <<'TOML'
 [rt]
-period_us = 2000
+period_us = 10000
 cpu = -1
 ik_cpu = -1
-slip_max_consecutive = 1000
-slip_max_per_second = 63
+slip_max_consecutive = 50
+slip_max_per_second = 50
 feedback_timeout_ms = 500.0
 stale_max_ms = 500.0
 [canopen]
 interfaces = ["vcan0", "vcan1"]
-sync_period_ticks = 2
+sync_period_ticks = 1
 heartbeat_timeout_ms = 500
 tpdo_miss_limit = 10
 tpdo_deadline_fraction = 1.0
 drive_master_timeout_ms = 1000
 frozen_cycles = 0
 power_step_timeout_ms = 2000
+log = "/tmp/teleop-can.log"
+[sim]
+# Not used with --bus canopen, but validated: the plant model must be valid at 10 ms ticks.
+natural_freq_hz = 20.0
 TOML
+sed 's#/tmp/teleop-can.log#/tmp/estop-can.log#' "$root/etc/c3-vm.toml" >"$root/etc/c3-vm-estop.toml"
 # canplayer (dynamic) with its loader and libc, to replay the log inside the guest.
 cp "$(command -v canplayer)" "$root/usr/bin/"
 for lib in $(ldd "$(command -v canplayer)" | grep -o '/[^ ]*'); do
@@ -124,7 +147,7 @@ if [ $ok = 1 ]; then
   fd0=$!
   c3-fake-drive --iface vcan1 --nodes 1-6 --start-counts-per-node -100000 >/tmp/fd1.txt 2>&1 &
   fd1=$!
-  c3-canopen-check --iface vcan0,vcan1 --tick-us 1000 --sync-ticks 5 --seconds 2 --relaxed \
+  c3-canopen-check --iface vcan0,vcan1 --tick-us 2000 --sync-ticks 5 --seconds 2 --relaxed \
     --inject-fake-fault --socketcan-selftest --log /tmp/c3-canopen.log
   check_rc=$?
   kill $fd0 $fd1
@@ -149,16 +172,60 @@ if [ $ok = 1 ]; then
   c3-fake-drive --iface vcan1 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 >/tmp/tfd1.txt 2>&1 &
   fd1=$!
   c3-teleop --config /etc/c3-vm.toml --bus canopen --input replay:/data/three-claps.v6.jsonl.gz \
-    --servo-on --duration 60 --control-socket /tmp/c3.sock >/tmp/teleop.txt 2>&1
+    --servo-on --duration 60 --control-socket /tmp/c3.sock --telemetry /tmp/tel.csv \
+    >/tmp/teleop.txt 2>&1
   teleop_rc=$?
   kill $fd0 $fd1
   wait $fd0 $fd1
   echo "C3VM: c3-teleop --bus canopen (exit $teleop_rc):"
   sed 's/^/C3VM:   /' /tmp/teleop.txt
+  # What the host needs to tell a slow host from a misbehaving controller: the faults with
+  # their bus bits, the slips, and every EMCY of the run.
+  echo "C3VM-T-SLIPS $(grep -c ',slip,' /tmp/tel-events.csv)"
+  grep ',fault,' /tmp/tel-events.csv | sed 's/^/C3VM-T-FAULT /'
+  grep -E ' (08[1-9A-F]|0[9A-F][0-9A-F])#' /tmp/teleop-can.log | sed 's/^/C3VM-T-EMCY /'
   grep -q "Standby -> Teleop" /tmp/teleop.txt || teleop_rc=98
   grep -q "stopped in ServoOff" /tmp/teleop.txt || teleop_rc=97
 fi
-echo "C3VM-RESULT check=$check_rc canplayer=$play_rc teleop=$teleop_rc"
+estop_rc=99
+if [ $ok = 1 ]; then
+  # The e-stop through the whole path: c3-ctl -> control socket -> RT task -> Fault ->
+  # quick stop on both buses, while the arms teleoperate.
+  c3-fake-drive --iface vcan0 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 >/tmp/efd0.txt 2>&1 &
+  fd0=$!
+  c3-fake-drive --iface vcan1 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 >/tmp/efd1.txt 2>&1 &
+  fd1=$!
+  c3-teleop --config /etc/c3-vm-estop.toml --bus canopen --input replay:/data/three-claps.v6.jsonl.gz \
+    --servo-on --duration 60 --control-socket /tmp/c3e.sock --telemetry /tmp/etel.csv \
+    >/tmp/estop.txt 2>&1 &
+  tp=$!
+  i=0
+  while [ $i -lt 600 ] && ! grep -q -- "-> Teleop" /tmp/estop.txt; do
+    sleep 0.1
+    i=$((i + 1))
+  done
+  sleep 0.3
+  c3-ctl --socket /tmp/c3e.sock estop >/tmp/estop-ctl.txt 2>&1
+  ctl_rc=$?
+  wait $tp
+  estop_rc=$?
+  kill $fd0 $fd1
+  wait $fd0 $fd1
+  echo "C3VM: c3-ctl estop (exit $ctl_rc): $(cat /tmp/estop-ctl.txt)"
+  echo "C3VM: c3-teleop with an e-stop (exit $estop_rc):"
+  sed 's/^/C3VM:   /' /tmp/estop.txt
+  echo "C3VM-E-SLIPS $(grep -c ',slip,' /tmp/etel-events.csv)"
+  grep ',fault,' /tmp/etel-events.csv | sed 's/^/C3VM-E-FAULT /'
+  grep -E ' (08[1-9A-F]|0[9A-F][0-9A-F])#' /tmp/estop-can.log | sed 's/^/C3VM-E-EMCY /'
+  [ $ctl_rc = 0 ] || estop_rc=96
+  grep -q "stopped in Fault" /tmp/estop.txt || estop_rc=95
+  if [ -s /tmp/estop-can.log ]; then
+    echo "C3VM-ELOG-BEGIN"
+    gzip -c /tmp/estop-can.log | base64
+    echo "C3VM-ELOG-END"
+  fi
+fi
+echo "C3VM-RESULT check=$check_rc canplayer=$play_rc teleop=$teleop_rc estop=$estop_rc"
 sync
 poweroff -f
 INIT
@@ -166,40 +233,107 @@ chmod +x "$root/init"
 (cd "$root" && find . | cpio -o -H newc --quiet | gzip -1) >"$out/initramfs.gz"
 step "initramfs $(du -h "$out/initramfs.gz" | cut -f1)"
 
-# --- boot ----------------------------------------------------------------------------------
-console="$out/console.log"
-step "boot qemu (TCG); console in $console"
-set +e
-timeout 300 qemu-system-x86_64 -machine q35 -accel tcg -m 256 -smp 1 -nographic -no-reboot \
-  -nic none -kernel "$cache/vmlinuz" -initrd "$out/initramfs.gz" \
-  -append 'console=ttyS0 quiet panic=-1' </dev/null >"$console" 2>&1
-qrc=$?
-set -e
-tr -d '\r' <"$console" >"$console.txt"
-grep -v '^[A-Za-z0-9+/=]*$' "$console.txt" | grep -E '^(C3VM|check:|node|bus|RESULT|verdict)' || true
-[ $qrc -eq 0 ] || die "qemu exited with $qrc (124 = timeout); see $console"
+# --- boot, and the guest's verdict ---------------------------------------------------------
+# classify PREFIX: prints "ok", "slow: ..." or "bad: ..." for one c3-teleop run of the guest
+# (T = teleoperation to ServoOff, E = the e-stop run), from its fault events and EMCYs.
+classify() {
+  local p=$1 want=$2 txt=$console.txt slips faults first reason bits emcy_other
+  slips=$(grep "^C3VM-$p-SLIPS " "$txt" | awk '{print $2}' || true)
+  slips=${slips:-0}
+  faults=$(grep "^C3VM-$p-FAULT " "$txt" | cut -d' ' -f2- || true)
+  first=$(echo "$faults" | head -n1 || true)
+  # events CSV: t_s,tick,source,kind,arm,joint,value(reason),limit(bus fault bits)
+  reason=$(echo "$first" | cut -d, -f7)
+  bits=$(echo "$first" | cut -d, -f8)
+  bits=$(printf '%d' "${bits:-0}" 2>/dev/null || echo 0)
+  # EMCY codes other than 0x8130 (heartbeat consumer: the drive missed the master's
+  # heartbeat) are a drive or controller problem, not the host's speed.
+  emcy_other=$(grep "^C3VM-$p-EMCY " "$txt" | grep -vE '#3081' | grep -vE '#0000' | head -n3 || true)
+  if [ "$want" = "none" ] && [ -z "$first" ]; then echo "ok"; return; fi
+  if [ "$want" = "estop" ] && [ "$reason" = "estop" ]; then echo "ok"; return; fi
+  # timing-only bus bits: drive(1, via EMCY 0x8130), emergency(2, likewise), heartbeat lost
+  # (4), feedback missing (8), rx overflow (0x80), protocol (0x800: a late heartbeat state),
+  # warning (0x1000).
+  local timing_bits=$((0x1 | 0x2 | 0x4 | 0x8 | 0x80 | 0x800 | 0x1000))
+  if [ "$reason" = "slip_budget" ] ||
+    { [ "$reason" = "drive_fault" ] && [ "$slips" -gt 0 ] && [ -z "$emcy_other" ] &&
+      [ $((bits & ~timing_bits)) -eq 0 ] && [ "$bits" -ne 0 ]; }; then
+    echo "slow: $p run ended in Fault $reason (bus faults 0x$(printf '%X' "$bits")) after $slips slips"
+    return
+  fi
+  echo "bad: $p run: first fault '${first:-none}' (want $want), slips $slips${emcy_other:+, EMCY $emcy_other}"
+}
 
-# --- the guest's verdict and its log -------------------------------------------------------
-result=$(grep '^C3VM-RESULT' "$console.txt" | tail -n1 || true)
-[ -n "$result" ] || die "the guest did not report a result; see $console"
+console="$out/console.log"
+for attempt in 1 2; do
+  step "boot qemu (TCG), attempt $attempt; console in $console"
+  set +e
+  timeout 300 qemu-system-x86_64 -machine q35 -accel tcg -m 256 -smp 1 -nographic -no-reboot \
+    -nic none -kernel "$cache/vmlinuz" -initrd "$out/initramfs.gz" \
+    -append 'console=ttyS0 quiet panic=-1' </dev/null >"$console" 2>&1
+  qrc=$?
+  set -e
+  tr -d '\r' <"$console" >"$console.txt"
+  grep -v '^[A-Za-z0-9+/=]*$' "$console.txt" | grep -E '^(C3VM|check:|node|bus|RESULT|verdict)' || true
+  [ $qrc -eq 0 ] || die "qemu exited with $qrc (124 = timeout); see $console"
+  result=$(grep '^C3VM-RESULT' "$console.txt" | tail -n1 || true)
+  [ -n "$result" ] || die "the guest did not report a result; see $console"
+  t_class=$(classify T none)
+  e_class=$(classify E estop)
+  echo "vm-test: attempt $attempt: teleoperation: $t_class; e-stop run: $e_class"
+  case "$t_class$e_class" in
+    *bad:*) die "the controller misbehaved: $t_class; $e_class (guest: '$result')" ;;
+    *slow:*)
+      slow="$t_class; $e_class"
+      cp "$console" "$out/console-attempt$attempt.log"
+      [ $attempt = 1 ] && { echo "vm-test: the host was too slow for the guest ($slow): retrying once"; continue; }
+      ;;
+    *) slow="" ;;
+  esac
+  break
+done
+
+# --- the logs: format, traffic, CiA 402 stop sequences -------------------------------------
 log="$out/canopen-vm.candump.log"
-rm -f "$log"
-if grep -q '^C3VM-LOG-END' "$console.txt"; then
-  sed -n '/^C3VM-LOG-BEGIN$/,/^C3VM-LOG-END$/p' "$console.txt" | sed '1d;$d' | base64 -d |
-    gunzip >"$log" || die "the candump log from the guest did not decode"
-fi
+elog="$out/estop-vm.candump.log"
+rm -f "$log" "$elog"
+extract() {  # extract BEGIN-MARKER END-MARKER FILE
+  if grep -q "^$2\$" "$console.txt"; then
+    sed -n "/^$1\$/,/^$2\$/p" "$console.txt" | sed '1d;$d' | base64 -d | gunzip >"$3" ||
+      die "the candump log between $1 and $2 did not decode"
+  fi
+}
+extract C3VM-LOG-BEGIN C3VM-LOG-END "$log"
+extract C3VM-ELOG-BEGIN C3VM-ELOG-END "$elog"
 [ -s "$log" ] || die "no candump log came out of the guest"
 lines=$(wc -l <"$log")
 bad=$(grep -cvE '^\([0-9]{10}\.[0-9]{6}\) vcan[01] ([0-9A-F]{3}|[0-9A-F]{8})#([0-9A-F]{2})*$' "$log" || true)
 syncs=$(grep -cE ' 080#$' "$log" || true)
 sdo=$(grep -cE ' 6[0-7][0-9A-F]#' "$log" || true)
 emcy=$(grep -cE ' 083#1023' "$log" || true)
-echo "vm-test: candump log of the run: $log ($lines frames, $syncs SYNC, $sdo SDO requests, $emcy EMCY 0x2310)"
+echo "vm-test: candump log of the check: $log ($lines frames, $syncs SYNC, $sdo SDO requests, $emcy EMCY 0x2310 = the fault the check injects into node 3 on purpose)"
 [ "$bad" -eq 0 ] || die "$bad lines of $log are not candump -L lines"
 [ "$syncs" -gt 100 ] && [ "$sdo" -gt 300 ] && [ "$emcy" -ge 1 ] ||
   die "the log lacks the expected traffic (SYNC, boot SDO, the injected EMCY)"
+# The check: the injected fault quick-stops the other five drives of the left arm (node 3
+# itself is in Fault). 10 ms SYNC: standstill within 0.01 rad/s x 10 ms = 209 counts (x 2).
+python3 "$src/tests/vm/check_cia402_stop.py" "$log" --min-quick-stops 5 --max-step 420 ||
+  die "CiA 402 stop sequence wrong in $log"
 case "$result" in
-  "C3VM-RESULT check=0 canplayer=0 teleop=0") ;;
-  *) die "guest reported '$result' (check = c3-canopen-check exit status, canplayer = replay, teleop = c3-teleop --bus canopen: 98 never reached Teleop, 97 did not end in ServoOff)" ;;
+  "C3VM-RESULT check=0 canplayer=0 "*) ;;
+  *) die "guest reported '$result' (check = c3-canopen-check exit status, canplayer = replay)" ;;
+esac
+if [ -n "$slow" ]; then
+  echo "vm-test: SKIP: the host was too slow for the qemu guest twice ($slow); the CiA 402 check of the c3-canopen-check run passed, the c3-teleop runs are not judged"
+  exit 77
+fi
+[ -s "$elog" ] || die "no candump log of the e-stop run came out of the guest"
+# The e-stop run: every drive's last enable ends 0x000F -> 0x0002 -> 0x0000, 0x0000 at
+# standstill (10 ms SYNC: 0.01 rad/s x 10 ms = 209 counts, x 2).
+python3 "$src/tests/vm/check_cia402_stop.py" "$elog" --estop --min-quick-stops 12 --max-step 420 ||
+  die "CiA 402 e-stop sequence wrong in $elog"
+case "$result" in
+  "C3VM-RESULT check=0 canplayer=0 teleop=0 estop=4") ;;
+  *) die "guest reported '$result' (teleop = c3-teleop --bus canopen: 98 never reached Teleop, 97 did not end in ServoOff; estop = the e-stop run: 4 = ended in Fault as it must, 96 c3-ctl estop failed, 95 not in Fault)" ;;
 esac
 step "PASS"

@@ -19,6 +19,9 @@ using co::NmtState;
 namespace {
 
 constexpr std::size_t kMaxRxBatchesPerRead = 4;  // 4 x kCanRxBatch frames per bus and tick
+// The first cyclic call drains what queued up since open() (heartbeats only: no SYNC was
+// sent), bounded by the kernel's default receive buffer (~555 frames) with a margin.
+constexpr std::size_t kMaxRxBatchesAtStart = 64;
 constexpr std::size_t kMaxTxPerBus = 1 + cfg::kJoints + 1;  // SYNC + RPDOs + heartbeat
 constexpr std::int64_t kBootPollNs = 1'000'000;             // longest wait between polls
 constexpr std::int64_t kMs = 1'000'000;
@@ -836,7 +839,7 @@ struct CanOpenBus::Impl {
         n.faults |= kFaultProtocol;
         return;
       }
-      n.hb_ns = rx.timestamp_ns;
+      n.hb_ns = std::max(n.hb_ns, rx.timestamp_ns);  // a late-read old frame is no news
       n.nmt = h.value();
       if (h.value() != NmtState::kOperational) {
         n.faults |= kFaultProtocol;  // the node rebooted or left operational
@@ -1065,7 +1068,12 @@ struct CanOpenBus::Impl {
     BusStatus st = BusStatus::kOk;
     for (std::size_t b = 0; b < bus_count; ++b) {
       Bus& bus = buses[b];
-      for (std::size_t k = 0; k < kMaxRxBatchesPerRead; ++k) {
+      // Before the first tick the backlog is history, and it must not reach the running
+      // system: SocketCAN reports drops (SO_RXQ_OVFL) only with the frames queued after
+      // them, so a backlog left for later ticks would turn start-up latency into
+      // kFaultRxOverflow there, and its old heartbeats into kFaultHeartbeatLost.
+      const std::size_t batches = started ? kMaxRxBatchesPerRead : kMaxRxBatchesAtStart;
+      for (std::size_t k = 0; k < batches; ++k) {
         const CanIoResult r = bus.cyclic->receive(bus.rx.data(), bus.rx.size());
         if (r.status != CanStatus::kOk) {
           st = BusStatus::kIoError;
