@@ -44,7 +44,7 @@ die() {
 step() { echo "vm-test: [$(($(date +%s) - t_start)) s] $*"; }
 
 # --- prerequisites (never skipped) -------------------------------------------------------
-for tool in qemu-system-x86_64 busybox cpio gzip base64 cmake ninja g++ canplayer; do
+for tool in qemu-system-x86_64 busybox cpio gzip base64 cmake ninja g++ canplayer python3; do
   command -v "$tool" >/dev/null || die "'$tool' not found: run scripts/setup.sh"
 done
 busybox=$(command -v busybox)
@@ -200,7 +200,8 @@ if [ $ok = 1 ]; then
     >/tmp/estop.txt 2>&1 &
   tp=$!
   i=0
-  while [ $i -lt 600 ] && ! grep -q -- "-> Teleop" /tmp/estop.txt; do
+  # (its stdout is buffered: ask the controller itself)
+  while [ $i -lt 600 ] && ! c3-ctl --socket /tmp/c3e.sock status 2>/dev/null | grep -q '"Teleop"'; do
     sleep 0.1
     i=$((i + 1))
   done
@@ -315,14 +316,14 @@ echo "vm-test: candump log of the check: $log ($lines frames, $syncs SYNC, $sdo 
 [ "$bad" -eq 0 ] || die "$bad lines of $log are not candump -L lines"
 [ "$syncs" -gt 100 ] && [ "$sdo" -gt 300 ] && [ "$emcy" -ge 1 ] ||
   die "the log lacks the expected traffic (SYNC, boot SDO, the injected EMCY)"
-# The check: the injected fault quick-stops the other five drives of the left arm (node 3
-# itself is in Fault). 10 ms SYNC: standstill within 0.01 rad/s x 10 ms = 209 counts (x 2).
-python3 "$src/tests/vm/check_cia402_stop.py" "$log" --min-quick-stops 5 --max-step 420 ||
-  die "CiA 402 stop sequence wrong in $log"
 case "$result" in
   "C3VM-RESULT check=0 canplayer=0 "*) ;;
   *) die "guest reported '$result' (check = c3-canopen-check exit status, canplayer = replay)" ;;
 esac
+# The check: the injected fault quick-stops the other five drives of the left arm (node 3
+# itself is in Fault). 10 ms SYNC: standstill within 0.01 rad/s x 10 ms = 209 counts (x 2).
+python3 "$src/tests/vm/check_cia402_stop.py" "$log" --min-quick-stops 5 --max-step 420 ||
+  die "CiA 402 stop sequence wrong in $log"
 if [ -n "$slow" ]; then
   echo "vm-test: SKIP: the host was too slow for the qemu guest twice ($slow); the CiA 402 check of the c3-canopen-check run passed, the c3-teleop runs are not judged"
   exit 77

@@ -92,6 +92,9 @@ struct Bus {
   std::uint8_t sync_counter = 0;
   std::int64_t next_master_hb_ns = 0;
   std::uint64_t rx_dropped_seen = 0;
+  // The drop count that the first frame queued after the start drain reports covers the
+  // drops before the start (SO_RXQ_OVFL travels with frames queued after the drops).
+  bool absorb_drop_report = false;
   bool bus_off = false;
   std::uint32_t faults = 0;
   // counters
@@ -1073,8 +1076,10 @@ struct CanOpenBus::Impl {
       // them, so a backlog left for later ticks would turn start-up latency into
       // kFaultRxOverflow there, and its old heartbeats into kFaultHeartbeatLost.
       const std::size_t batches = started ? kMaxRxBatchesPerRead : kMaxRxBatchesAtStart;
+      std::size_t got = 0;
       for (std::size_t k = 0; k < batches; ++k) {
         const CanIoResult r = bus.cyclic->receive(bus.rx.data(), bus.rx.size());
+        got += r.count;
         if (r.status != CanStatus::kOk) {
           st = BusStatus::kIoError;
           bus.faults |= kFaultBusError;
@@ -1089,6 +1094,12 @@ struct CanOpenBus::Impl {
         }
       }
       const std::uint64_t dropped = bus.cyclic->rx_dropped();
+      if (!started) {
+        bus.absorb_drop_report = true;  // the start drain emptied the queue (or tried to)
+      } else if (bus.absorb_drop_report && got > 0) {
+        bus.absorb_drop_report = false;
+        bus.rx_dropped_seen = dropped;  // pre-start drops, reported by the first new frame
+      }
       if (dropped != bus.rx_dropped_seen) {
         if (started) {
           bus.faults |= kFaultRxOverflow;
