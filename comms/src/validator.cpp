@@ -232,26 +232,36 @@ bool FrameValidator::source_clock_fast(const FrameCandidate& c, std::int64_t hos
       cfg_.source_lead_window_us * 1000 / static_cast<std::int64_t>(kLeadBuckets);
   const std::int64_t since = host_time_ns - lead_host_ns_;
   const std::int64_t id = since > 0 ? since / width_ns : 0;
-  // The lowest u seen within the window (the frame that arrived latest relative to its
-  // source time): how far this frame's source time ran ahead of its arrival since then.
-  bool have_min = false;
-  double min_u = 0.0;
+  // The reference is the lowest of the closed buckets' highest u within the window. A
+  // bucket's highest u is its least-delayed frame, so a stall (frames arriving late, then
+  // in a burst whose last frame is on time) does not lower the reference; a source clock
+  // that runs fast raises u from bucket to bucket, and this frame's lead over the oldest
+  // bucket of the window grows until it is refused. The open bucket is left out: its
+  // running maximum would follow a fast clock frame by frame.
+  bool have_ref = false;
+  double ref_u = 0.0;
   for (const LeadBucket& b : lead_buckets_) {
-    if (b.id >= 0 && b.id > id - static_cast<std::int64_t>(kLeadBuckets) && b.id <= id &&
-        (!have_min || b.min_u_ns < min_u)) {
-      have_min = true;
-      min_u = b.min_u_ns;
+    if (b.id >= 0 && b.id > id - static_cast<std::int64_t>(kLeadBuckets) && b.id < id &&
+        (!have_ref || b.max_u_ns < ref_u)) {
+      have_ref = true;
+      ref_u = b.max_u_ns;
     }
+  }
+  if (!have_ref && id == 0) {
+    // The first bucket after the anchor has no closed bucket yet: the anchor frame (u = 0)
+    // is the reference, so a flood is refused within its first max_source_lead_us.
+    have_ref = true;
+    ref_u = 0.0;
   }
   // Rejected frames are recorded too: a source that keeps running fast stays rejected.
   LeadBucket& slot = lead_buckets_[static_cast<std::size_t>(id) % kLeadBuckets];
   if (slot.id != id) {
     slot.id = id;
-    slot.min_u_ns = u;
-  } else if (u < slot.min_u_ns) {
-    slot.min_u_ns = u;
+    slot.max_u_ns = u;
+  } else if (u > slot.max_u_ns) {
+    slot.max_u_ns = u;
   }
-  return have_min && u - min_u > static_cast<double>(cfg_.max_source_lead_us) * 1e3;
+  return have_ref && u - ref_u > static_cast<double>(cfg_.max_source_lead_us) * 1e3;
 }
 
 RejectReason FrameValidator::check_timing(const FrameCandidate& c, bool& discontinuity,

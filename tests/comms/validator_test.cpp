@@ -448,8 +448,11 @@ TEST(ValidatorClockRate, AFloodAtThirtyTimesRealTimeIsRejected) {
   FrameValidator v;
   const int accepted =
       feed_stream(v, 0, 600, [](int k) { return 10'000'000'000 + k * kDtUs * 1000 / 30; });
-  EXPECT_LE(accepted, 1 + 250'000 / (kDtUs - kDtUs / 30) + 1);  // about 30 frames
-  EXPECT_GE(clock_fast_rejections(v), 560U);
+  // About 30 frames against the anchor, and about as many again at the start of the
+  // second bucket (W/32 = 31 ms), whose reference is the first bucket's newest frame.
+  const int per_lead = 1 + 250'000 / (kDtUs - kDtUs / 30) + 1;
+  EXPECT_LE(accepted, 2 * per_lead);
+  EXPECT_GE(clock_fast_rejections(v), 600U - 2U * static_cast<unsigned>(per_lead));
   EXPECT_EQ(v.counters().frames_rejected, 600U - static_cast<std::uint64_t>(accepted));
 }
 
@@ -493,6 +496,30 @@ TEST(ValidatorClockRate, RecoversOneWindowAfterTheFastPart) {
   feed_stream(v, 0, 700, host_ns, &last_accepted, 250);
   EXPECT_GT(clock_fast_rejections(v), 150U);
   EXPECT_EQ(last_accepted, 250);  // the last 2.25 s (> 1 s after the flood) all accepted
+}
+
+// A receiver or network stall longer than max_source_lead_us (here 600 ms, frames then
+// delivered at once) followed by real-time frames is not a fast source: the stalled frames
+// arrived late, the later ones on time. Referenced to the most delayed frame (the first
+// version of this check), every frame for a window after the stall was refused.
+TEST(ValidatorClockRate, AStallLongerThanTheLeadIsNotAFastSource) {
+  FrameValidator v;
+  constexpr std::int64_t kT0 = 10'000'000'000;
+  auto host_ns = [](int k) {
+    const std::int64_t on_time = kT0 + static_cast<std::int64_t>(k) * kDtUs * 1000;
+    const std::int64_t stall_end = kT0 + 300LL * kDtUs * 1000 + 600'000'000;
+    if (on_time >= kT0 + 300LL * kDtUs * 1000 && on_time < stall_end) {
+      return stall_end + (k - 300) * 20'000;  // held back, then delivered in a burst
+    }
+    return on_time;
+  };
+  std::int64_t last = 0;
+  auto mono = [&](int k) {
+    last = std::max(last + 1000, host_ns(k));
+    return last;
+  };
+  EXPECT_EQ(feed_stream(v, 0, 800, mono), 800);
+  EXPECT_EQ(clock_fast_rejections(v), 0U);
 }
 
 TEST(ValidatorClockRate, ScaleAndOffAreHonoured) {

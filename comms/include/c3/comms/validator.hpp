@@ -98,8 +98,9 @@ struct ValidatorConfig {
   std::int32_t resync_frames = 3;
   // Source clock against arrival (host) clock: a frame is rejected when, over any stretch
   // of the stream no longer than source_lead_window_us of host time, its source time ran
-  // ahead of its arrival time by more than max_source_lead_us. The lead absorbs arrival
-  // jitter and a burst of frames held back and then delivered at once; lead / window bounds
+  // ahead of its arrival time by more than max_source_lead_us, measured from the window's
+  // least-delayed frames (so late frames and stalls never count against a source). The
+  // lead absorbs arrival jitter and bursts; lead / window bounds
   // a sustained rate: a clock more than 25 % fast (defaults) is rejected. 0 disables, us.
   std::int64_t max_source_lead_us = 250'000;
   std::int64_t source_lead_window_us = 1'000'000;  // us of host time
@@ -195,12 +196,12 @@ class FrameValidator {
   bool discontinuity_pending_ = false;
   std::uint64_t sequence_ = 0;
   std::array<Track, cfg::kHands> tracks_{};
-  // Source-clock lead: u = source time - scale x host time since an anchor (ns), its minimum
-  // per host-time bucket of source_lead_window_us / kLeadBuckets.
-  static constexpr std::size_t kLeadBuckets = 8;
+  // Source-clock lead: u = source time - scale x host time since an anchor (ns), its maximum
+  // (the least-delayed frame) per host-time bucket of source_lead_window_us / kLeadBuckets.
+  static constexpr std::size_t kLeadBuckets = 32;
   struct LeadBucket {
     std::int64_t id = -1;  // host-time bucket index since the anchor (-1: empty)
-    double min_u_ns = 0.0;
+    double max_u_ns = 0.0;
   };
   bool lead_anchored_ = false;
   std::int64_t lead_source_us_ = 0;
