@@ -84,8 +84,8 @@ const char* ControllerConfig::validate() const noexcept {
   if (slips.max_consecutive < 1 || slips.max_consecutive > 1000) {
     return "rt.slips.max_consecutive: must be in [1, 1000]";
   }
-  if (slips.max_per_second < 1 || slips.max_per_second > 63) {
-    return "rt.slips.max_per_second: must be in [1, 63]";
+  if (slips.max_per_second < 1 || slips.max_per_second > 100000) {
+    return "rt.slips.max_per_second: must be in [1, 100000] missed releases";
   }
   if (!(power_timeout_s > 0.0 && power_timeout_s <= 60.0)) {
     return "rt.power_timeout_s: must be in (0, 60] s";
@@ -228,23 +228,41 @@ void Controller::account_timing(const TickTiming& t, std::int64_t now_ns) noexce
   exec_sum_ += static_cast<double>(t.prev_exec_ns);
   ts.wake_mean_ns = wake_sum_ / static_cast<double>(timed_ticks_);
   ts.exec_mean_ns = exec_sum_ / static_cast<double>(timed_ticks_);
-  if (!t.slipped) {
-    ts.consecutive_slips = 0;
-    return;
+  // Per-second window: retire the buckets that fell out of it (at most all of them: a
+  // bounded loop however far time jumped), so the count also decays without slips.
+  const std::int64_t b =
+      now_ns >= 0 ? now_ns / kSlipBucketNs : -((-now_ns + kSlipBucketNs - 1) / kSlipBucketNs);
+  if (!slip_bucket_set_) {
+    slip_bucket_ = b;
+    slip_bucket_set_ = true;
   }
-  ++ts.slips;
-  ++ts.consecutive_slips;
-  slip_times_[slip_head_ % slip_times_.size()] = now_ns;
-  ++slip_head_;
-  emit(now_ns, EventKind::kSlip, kBothArms, static_cast<double>(t.late_ns));
-  // Slips within the last second.
-  std::int32_t n = 0;
-  for (std::size_t i = 0; i < std::min(slip_head_, slip_times_.size()); ++i) {
-    if (now_ns - slip_times_[i] < 1'000'000'000) {
-      ++n;
+  const auto n = static_cast<std::int64_t>(kSlipBuckets);
+  auto slot = [n](std::int64_t i) noexcept { return static_cast<std::size_t>(((i % n) + n) % n); };
+  if (b > slip_bucket_) {
+    const std::int64_t steps = std::min(b - slip_bucket_, n);
+    for (std::int64_t i = 1; i <= steps; ++i) {
+      std::int64_t& c = slip_buckets_[slot(slip_bucket_ + i)];
+      slip_window_ -= c;
+      c = 0;
     }
+    slip_bucket_ = b;
   }
-  ts.slips_last_second = n;
+  // A slip counts the releases it missed: a stall of N periods is N, not one late wake-up.
+  const std::int64_t missed =
+      t.slipped ? std::clamp<std::int64_t>(t.missed_releases, 1, INT32_MAX) : 0;
+  if (missed == 0) {
+    ts.consecutive_slips = 0;
+  } else {
+    ++ts.slips;
+    ts.missed_releases += static_cast<std::uint64_t>(missed);
+    ts.consecutive_slips =
+        static_cast<std::int32_t>(std::min<std::int64_t>(ts.consecutive_slips + missed, INT32_MAX));
+    slip_buckets_[slot(slip_bucket_)] += missed;
+    slip_window_ += missed;
+    emit(now_ns, EventKind::kSlip, kBothArms, static_cast<double>(t.late_ns),
+         static_cast<double>(missed));
+  }
+  ts.slips_last_second = static_cast<std::int32_t>(std::min<std::int64_t>(slip_window_, INT32_MAX));
 }
 
 void Controller::arm_stop(std::size_t a) noexcept {

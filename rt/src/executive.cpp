@@ -224,15 +224,20 @@ void PeriodicExecutive::loop() noexcept {
     const std::int64_t t_end = monotonic_ns();
     const std::int64_t exec = t_end - t_wake;
 
-    // Slip: this cycle ended after the next release.
+    // Slip: this cycle ended after the next release. Every release that passed while it
+    // ran (or while the thread was not scheduled, stopped, or asleep too long: t_end
+    // includes the wake-up latency) is missed and skipped, not run in a burst. The count
+    // goes to the next cycle, so that the slip budget weighs a stall by its length.
     next += period;
     timing.slipped = t_end > next;
     timing.late_ns = t_end - next;
     timing.prev_exec_ns = exec;
+    timing.missed_releases = 0;
     if (timing.slipped) {
       ++st.slips;
       const std::int64_t missed = (t_end - next) / period + 1;
       st.missed_releases += static_cast<std::uint64_t>(missed);
+      timing.missed_releases = missed;
       next += missed * period;  // skip, do not burst
     }
 

@@ -7,6 +7,9 @@ c3_add_gtest(test_rt_unit
           buses_test.cpp
   LIBS c3::rt)
 c3_add_gtest(test_rt_controller SOURCES controller_test.cpp LIBS c3::rt)
+# The periodic executive on a real thread (1 ms period, a cycle that blocks for 60 ms):
+# lower bounds on missed releases only, so a slow host cannot fail it.
+c3_add_gtest(test_rt_executive SOURCES executive_test.cpp LIBS c3::rt)
 # The adversarial run links an optimised (-O2) build of the RT, kin, hal and comms sources,
 # still with the preset's sanitizers, so that >= 1e6 ticks stay fast in the Debug presets.
 set(_c3_opt_sources "")
@@ -30,7 +33,7 @@ c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 # The buses and the event sink are polymorphic classes compiled without RTTI (RT flags);
 # UBSan's vptr check in the test code would need their typeinfo.
 if(C3_SANITIZE MATCHES "undefined")
-  foreach(t test_rt_unit test_rt_controller test_rt_adversarial test_rt_handoff bench_rt)
+  foreach(t test_rt_unit test_rt_controller test_rt_executive test_rt_adversarial test_rt_handoff bench_rt)
     if(NOT TARGET ${t})
       continue()
     endif()

@@ -210,6 +210,95 @@ TEST(Reaction, SlipBudgetPerSecond) {
   EXPECT_EQ(r.ctl->last_fault(), FaultReason::kSlipBudget);
 }
 
+// A stall is weighed by its length: the executive reports the releases it missed (issue
+// 15: a 1.2 s SIGSTOP counted as one slip and did not fault under 3 in a row / 20 a second).
+TickTiming stalled(std::int64_t missed, std::int64_t period_ns) {
+  TickTiming t;
+  t.slipped = true;
+  t.missed_releases = missed;
+  t.late_ns = (missed - 1) * period_ns + period_ns / 2;
+  return t;
+}
+
+TEST(Reaction, StallOfManyPeriodsFaultsAtOnce) {
+  Rig r;
+  r.to_teleop();
+  ASSERT_EQ(r.cfg.slips.max_consecutive, 3);
+  r.tick(stalled(2, r.cfg.period_ns));  // 2 missed releases: within 3 in a row
+  EXPECT_EQ(r.ctl->state(), State::kTeleop);
+  r.tick();  // on time: the run ends
+  EXPECT_EQ(r.ctl->status().timing.consecutive_slips, 0);
+  r.tick(stalled(12'000, r.cfg.period_ns));  // 1.2 s at 100 us, reported by one wake-up
+  EXPECT_EQ(r.ctl->state(), State::kFault);
+  EXPECT_EQ(r.ctl->last_fault(), FaultReason::kSlipBudget);
+  for (int i = 0; i < 10; ++i)
+    r.tick();
+  const TimingStats ts = r.ctl->status().timing;
+  EXPECT_EQ(ts.slips, 2U);
+  EXPECT_EQ(ts.missed_releases, 12'002U);
+}
+
+TEST(Reaction, MissedReleasesAreCountedPerSecond) {
+  ControllerConfig c = default_controller_config();
+  c.slips.max_consecutive = 1000;  // only the per-second budget acts here
+  c.slips.max_per_second = 500;    // more than a 64-slot ring of wake-ups could count
+  ASSERT_EQ(c.validate(), nullptr);
+  Rig r(false, c);
+  r.to_teleop();
+  for (int i = 0; i < 5; ++i) {  // 5 x 100 = 500 missed releases: at the budget
+    r.tick(stalled(100, r.cfg.period_ns));
+    r.tick();
+    ASSERT_EQ(r.ctl->state(), State::kTeleop) << i;
+  }
+  for (int i = 0; i < 10; ++i)  // the status snapshot is refreshed every 10 ticks
+    r.tick();
+  EXPECT_EQ(r.ctl->status().timing.slips_last_second, 500);
+  r.tick(stalled(1, r.cfg.period_ns));  // bound: the 501st within the second
+  EXPECT_EQ(r.ctl->state(), State::kFault);
+  EXPECT_EQ(r.ctl->last_fault(), FaultReason::kSlipBudget);
+}
+
+TEST(Reaction, PerSecondSlipCountForgetsAfterOneSecond) {
+  ControllerConfig c = default_controller_config();
+  c.slips.max_consecutive = 1000;
+  Rig r(false, c);
+  ASSERT_EQ(r.cfg.slips.max_per_second, 20);
+  r.tick(stalled(15, r.cfg.period_ns));
+  for (int i = 0; i < 10; ++i)  // the status snapshot is refreshed every 10 ticks
+    r.tick();
+  EXPECT_EQ(r.ctl->status().timing.slips_last_second, 15);
+  // 0.99 s later the 15 still count: 6 more make 21 > 20.
+  Rig r2(false, c);
+  r2.tick(stalled(15, r2.cfg.period_ns));
+  for (int i = 0; i < 9'900; ++i)
+    r2.tick();
+  r2.tick(stalled(6, r2.cfg.period_ns));
+  EXPECT_EQ(r2.ctl->state(), State::kFault);
+  EXPECT_EQ(r2.ctl->last_fault(), FaultReason::kSlipBudget);
+  // 1.02 s later they do not (the window is 1.00-1.01 s), and the status count decays.
+  for (int i = 0; i < 10'200; ++i)
+    r.tick();
+  EXPECT_EQ(r.ctl->status().timing.slips_last_second, 0);
+  r.tick(stalled(15, r.cfg.period_ns));
+  for (int i = 0; i < 10; ++i)
+    r.tick();
+  EXPECT_NE(r.ctl->state(), State::kFault);
+  EXPECT_EQ(r.ctl->status().timing.slips_last_second, 15);
+}
+
+TEST(Reaction, SlipBudgetRangesAreValidated) {
+  ControllerConfig c = default_controller_config();
+  c.slips.max_per_second = 100'000;
+  EXPECT_EQ(c.validate(), nullptr);
+  c.slips.max_per_second = 100'001;
+  EXPECT_NE(c.validate(), nullptr);
+  c.slips.max_per_second = 0;
+  EXPECT_NE(c.validate(), nullptr);
+  c.slips.max_per_second = 20;
+  c.slips.max_consecutive = 1001;
+  EXPECT_NE(c.validate(), nullptr);
+}
+
 TEST(Reaction, FrozenFeedbackFaultsWithinTheTimeout) {
   Rig r;
   r.to_teleop();

@@ -37,9 +37,14 @@
 
 namespace c3::rt {
 
+// Slip budget, in missed releases (periods the RT task did not run on time): a cycle that
+// overran by k periods, or a thread stalled for k periods, counts k, so a long stall is a
+// Fault at once however few wake-ups it took.
 struct SlipBudget {
-  int max_consecutive = 3;  // this many slipped cycles in a row -> Fault
-  int max_per_second = 20;  // more slipped cycles than this within one second -> Fault
+  int max_consecutive = 3;  // [1, 1000]: this many missed releases in a row -> Fault
+  // [1, 100000]: more missed releases than this within the last second -> Fault. Counted
+  // in 10 ms buckets over a window of 1.00-1.01 s (fixed storage, any count).
+  int max_per_second = 20;
 };
 
 struct ControllerConfig {
@@ -86,9 +91,10 @@ struct TimingStats {
   std::int64_t exec_last_ns = 0;
   std::int64_t exec_max_ns = 0;
   double exec_mean_ns = 0.0;
-  std::uint64_t slips = 0;
-  std::int32_t consecutive_slips = 0;
-  std::int32_t slips_last_second = 0;
+  std::uint64_t slips = 0;             // cycles that overran (late wake-ups or long steps)
+  std::uint64_t missed_releases = 0;   // releases missed by them, in total (>= slips)
+  std::int32_t consecutive_slips = 0;  // missed releases in a row, up to this tick
+  std::int32_t slips_last_second = 0;  // missed releases within the last second
 };
 
 struct ControllerStatus {
@@ -130,8 +136,11 @@ struct ControllerStatus {
 struct TickTiming {
   std::int64_t wake_latency_ns = 0;
   std::int64_t prev_exec_ns = 0;  // execution time of the previous cycle
-  bool slipped = false;           // the previous cycle overran its period
-  std::int64_t late_ns = 0;
+  bool slipped = false;           // the previous cycle ended after its next release
+  std::int64_t late_ns = 0;       // by how much (ns)
+  // Releases skipped because of it (the executive: (late_ns / period) + 1). A slipped
+  // cycle counts at least 1 even if this is 0.
+  std::int64_t missed_releases = 0;
 };
 
 class RingEventSink final : public EventSink {
@@ -260,9 +269,14 @@ class Controller {
   FaultReason last_fault_ = FaultReason::kNone;
   SupervisorResult last_sr_{};
   ControllerStatus st_{};  // RT-side working copy, published through status_
-  // Slip accounting: ring of slip tick times within the last second.
-  std::array<std::int64_t, 64> slip_times_{};
-  std::size_t slip_head_ = 0;
+  // Slip accounting: missed releases per 10 ms bucket; the window is the newest bucket and
+  // the kSlipBuckets - 1 before it (>= 1 s), with a running sum.
+  static constexpr std::int64_t kSlipBucketNs = 10'000'000;
+  static constexpr std::size_t kSlipBuckets = 101;
+  std::array<std::int64_t, kSlipBuckets> slip_buckets_{};
+  std::int64_t slip_bucket_ = 0;  // absolute index (now / kSlipBucketNs) of the newest bucket
+  bool slip_bucket_set_ = false;
+  std::int64_t slip_window_ = 0;  // sum over the window
   double wake_sum_ = 0.0;
   double exec_sum_ = 0.0;
   std::uint64_t timed_ticks_ = 0;

@@ -28,7 +28,7 @@ enum class EventKind : std::uint8_t {
   kClutch,       // reference captured (IK task), joint = hand index
   kHandLost,     // arm's hand lost
   kStale,        // input stale
-  kSlip,         // executive cycle slip (value = lateness ns)
+  kSlip,         // executive cycle slip (value = lateness ns, limit = missed releases)
   kCommand,      // control command accepted (value = Command kind)
   kCommandRefused,
   kIkFailed,  // IK found no admissible branch for a frame (joint = arm)

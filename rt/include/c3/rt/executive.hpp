@@ -4,7 +4,9 @@
 // stack prefaulted before the first cycle. Every cycle it measures the wake-up latency
 // (actual wake - planned release) and the execution time of the cycle function, counts
 // slips (a cycle that ends after the next release) and skips missed releases instead of
-// bursting to catch up.
+// bursting to catch up. The next cycle's TickTiming carries how many releases were missed
+// (a stall of N periods misses about N), so the slip budget counts the stall's length, not
+// one late wake-up.
 //
 // Where SCHED_FIFO, affinity or mlockall is not permitted it runs with what it got and
 // says so in SchedulingReport (never silently); require_rt refuses to start instead.
@@ -57,7 +59,7 @@ struct CycleSample {
 struct ExecutiveStats {
   std::uint64_t cycles = 0;
   std::uint64_t slips = 0;            // cycles that ended after the next release
-  std::uint64_t missed_releases = 0;  // releases skipped after an overrun
+  std::uint64_t missed_releases = 0;  // releases skipped after overruns (>= slips)
   std::int64_t wake_min_ns = 0;
   std::int64_t wake_max_ns = 0;
   double wake_sum_ns = 0.0;
