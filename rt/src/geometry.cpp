@@ -5,7 +5,8 @@
 namespace c3::rt {
 
 void link_points(const kin::ArmModel& model, const Pose3& mount, double tool_length,
-                 const std::array<double, cfg::kJointsPerArm>& q, LinkPoints& out) noexcept {
+                 const std::array<double, cfg::kJointsPerArm>& q, LinkPoints& out,
+                 TipJacobian* jac) noexcept {
   const kin::JointArray th = kin::dh_from_epson(model.mapping, q);
   const kin::C3Dimensions& d = model.dim;
   // DH rows (a, alpha, d) of seed Table 4.2; alpha is one of 0, +-pi/2, so cos/sin are
@@ -19,8 +20,10 @@ void link_points(const kin::ArmModel& model, const Pose3& mount, double tool_len
   std::array<double, 9> r{1, 0, 0, 0, 1, 0, 0, 0, 1};
   Vec3 p{};
   std::array<Vec3, 7> o{};
+  std::array<Vec3, 6> z{};  // z[i]: axis of joint i + 1 (z of frame i), base frame
   o[0] = p;
   for (std::size_t i = 0; i < 6; ++i) {
+    z[i] = Vec3{r[2], r[5], r[8]};
     const double ct = std::cos(th[i]);
     const double st = std::sin(th[i]);
     // A_i = Rz(theta) Tz(d) Tx(a) Rx(alpha):
@@ -49,7 +52,16 @@ void link_points(const kin::ArmModel& model, const Pose3& mount, double tool_len
   out[kElbow] = mount.apply(o[2]);
   out[kWrist] = mount.apply(o[4]);
   out[kFlange] = mount.apply(o[6]);
-  out[kToolTip] = mount.apply(o[6] + tool_length * z6);
+  const Vec3 tip = o[6] + tool_length * z6;
+  out[kToolTip] = mount.apply(tip);
+  if (jac != nullptr) {
+    for (std::size_t i = 0; i < 6; ++i) {
+      const Vec3 w = tip - o[i];
+      const Vec3 c{z[i].y * w.z - z[i].z * w.y, z[i].z * w.x - z[i].x * w.z,
+                   z[i].x * w.y - z[i].y * w.x};
+      (*jac)[i] = mount.rotate(model.mapping.sign[i] * c);
+    }
+  }
 }
 
 double segment_distance_sq(Vec3 p1, Vec3 q1, Vec3 p2, Vec3 q2) noexcept {

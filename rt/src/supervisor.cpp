@@ -157,9 +157,59 @@ JointCaps derive_caps(const SafetyConfig& cfg) noexcept {
 }
 
 Supervisor::Supervisor(const SafetyConfig& cfg) noexcept : cfg_(cfg), caps_(derive_caps(cfg)) {
+  // Tool tip to the axis of joint j (turning about z_(j-1)): the DH offsets a_i (i >= j)
+  // and d_i (i > j; d_j lies along the axis itself) plus the tool, whatever the pose.
+  const kin::C3Dimensions& d = cfg_.model.dim;
+  const std::array<double, 6> dh_a{d.a1, d.a2, 0.0, 0.0, 0.0, 0.0};
+  const std::array<double, 6> dh_d{d.d1, 0.0, 0.0, d.d4, 0.0, d.d6};
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    double r = cfg_.tool_length;
+    for (std::size_t i = j; i < cfg::kJointsPerArm; ++i) {
+      r += std::fabs(dh_a[i]) + (i > j ? std::fabs(dh_d[i]) : 0.0);
+    }
+    tip_reach_[j] = r;
+  }
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
     (void)reset_arm(a, JointVec{}, false);
   }
+}
+
+double Supervisor::tcp_brake_bound(const TipJacobian& jac, const JointVec& v) const noexcept {
+  // Hard brake from velocity v: v_j(t) = sign(v_j) max(|v_j| - a_j t, 0), piecewise linear
+  // in t, so |jac v(t)| is convex between the joints' stop times t_b = |v_b| / a_b and its
+  // maximum over t >= 0 is at t = 0 or at one of them. Brake ticks n sample v(n dt).
+  double lin2 = 0.0;
+  for (std::size_t b = 0; b <= cfg::kJointsPerArm; ++b) {
+    const double t = b == 0 ? 0.0 : std::fabs(v[b - 1]) / caps_.a_max[b - 1];
+    Vec3 s{};
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      const double m = std::fabs(v[j]) - caps_.a_max[j] * t;
+      if (m > 0.0) {
+        s = s + std::copysign(m, v[j]) * jac[j];
+      }
+    }
+    lin2 = std::max(lin2, dot(s, s));
+  }
+  // While braking the Jacobian changes: |d jac_j / d q_i| <= tip_reach[max(i, j)] (the
+  // tip's distance from the later joint's axis), so column j moves by at most
+  // sum_i reach * D_i(t) with D_i(t) the travel of joint i so far, and the speed by
+  // sum_ij reach * D_i(t) |v_j(t)|. Per pair: D_i(t) <= |v_i| t and <= v_i^2 / (2 a_i),
+  // |v_j(t)| <= |v_j| - a_j t, so D_i |v_j| <= min(|v_i| v_j^2 / (4 a_j), v_i^2 |v_j| / (2 a_i)).
+  // A brake tick's chord is at most the speed's maximum over its segment.
+  double e = 0.0;
+  for (std::size_t i = 0; i < cfg::kJointsPerArm; ++i) {
+    const double vi = std::fabs(v[i]);
+    if (vi == 0.0) {
+      continue;
+    }
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      const double vj = std::fabs(v[j]);
+      const double pair =
+          std::min(vi * vj * vj / (4.0 * caps_.a_max[j]), vi * vi * vj / (2.0 * caps_.a_max[i]));
+      e += tip_reach_[std::max(i, j)] * pair;
+    }
+  }
+  return std::sqrt(lin2) + e;
 }
 
 void Supervisor::capsules(const LinkPoints& p,
@@ -396,6 +446,7 @@ SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
   std::array<JointVec, cfg::kArms> v{};
   std::array<JointVec, cfg::kArms> qn{};
   std::array<LinkPoints, cfg::kArms> pn = pts_;
+  std::array<TipJacobian, cfg::kArms> jn{};
   std::array<double, cfg::kArms> vpt{};
   std::array<std::uint32_t, cfg::kArms> fl{};
   std::array<std::uint32_t, cfg::kArms> jm{};
@@ -404,7 +455,7 @@ SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
     for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
       qn[a][j] = cmd_[a].q[j] + v[a][j] * dt;
     }
-    link_points(cfg_.model, cfg_.mount[a], cfg_.tool_length, qn[a], pn[a]);
+    link_points(cfg_.model, cfg_.mount[a], cfg_.tool_length, qn[a], pn[a], &jn[a]);
     double s = 0.0;
     for (std::size_t i : kMovingPoints) {
       s = std::max(s, norm(pn[a][i] - pts_[a][i]));
@@ -432,14 +483,38 @@ SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
     }
     filter_joint_space(a, want[a], v[a], fl[a], jm[a]);
     apply(a);
-    if (res.tcp_speed[a] > cfg_.tcp_speed_max) {
-      const double k = 0.999 * cfg_.tcp_speed_max / res.tcp_speed[a];
-      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-        const double ad = caps_.a_max[j] * dt;
-        v[a][j] = std::clamp(k * v[a][j], cmd_[a].qd[j] - ad, cmd_[a].qd[j] + ad);
-      }
+    // TCP speed (hard, ADR 0060): admit the step only if its own tool-tip speed and the
+    // bound along the hard brake from it are within the cap. Else move it toward the brake
+    // step (the same acceleration window, range and velocity caps hold on the segment
+    // between the two) as far as needed; the brake step itself needs no check: it is the
+    // next tick of the brake that an earlier admitted state was checked with.
+    const double vtcp = cfg_.tcp_speed_max * (1.0 - 1e-9);
+    auto tcp_ok = [&]() noexcept {
+      return res.tcp_speed[a] <= vtcp && tcp_brake_bound(jn[a], v[a]) <= vtcp;
+    };
+    if (!tcp_ok()) {
       fl[a] |= kSupTcp;
-      apply(a);
+      const JointVec vc = v[a];
+      JointVec vb{};
+      brake_step(a, vb);
+      auto blend = [&](double k) noexcept {
+        for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+          v[a][j] = vb[j] + k * (vc[j] - vb[j]);
+        }
+        apply(a);
+      };
+      double lo = 0.0;
+      double hi = 1.0;
+      for (int it = 0; it < kTcpBisections; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        blend(mid);
+        if (tcp_ok()) {
+          lo = mid;
+        } else {
+          hi = mid;
+        }
+      }
+      blend(lo);  // lo == 0: exactly the brake step
     }
     if (zone_hit(a, qn[a], v[a], false)) {
       fl[a] |= kSupBrakeZone;

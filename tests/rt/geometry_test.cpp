@@ -158,5 +158,33 @@ TEST(LinkPoints, AgreeWithKinForwardKinematics) {
   EXPECT_NEAR(p[kFlange].z, 0.570, 1e-12);
 }
 
+TEST(LinkPoints, TipJacobianMatchesFiniteDifferences) {
+  // The supervisor's TCP speed bound (ADR 0060) rests on this Jacobian.
+  const kin::ArmModel m = kin::c3_default_model();
+  const Pose3 mount = ceiling_mount({0.0, -0.3, 0.0});
+  std::mt19937_64 rng(9);
+  for (int i = 0; i < 300; ++i) {
+    kin::JointArray q{};
+    for (std::size_t j = 0; j < 6; ++j) {
+      std::uniform_real_distribution<double> u(m.limits.q_min[j], m.limits.q_max[j]);
+      q[j] = u(rng);
+    }
+    LinkPoints p{};
+    TipJacobian jac{};
+    link_points(m, mount, 0.1, q, p, &jac);
+    for (std::size_t j = 0; j < 6; ++j) {
+      const double h = 1e-6;
+      kin::JointArray qa = q, qb = q;
+      qa[j] += h;
+      qb[j] -= h;
+      LinkPoints pa{}, pb{};
+      link_points(m, mount, 0.1, qa, pa);
+      link_points(m, mount, 0.1, qb, pb);
+      const Vec3 fd = (1.0 / (2.0 * h)) * (pa[kToolTip] - pb[kToolTip]);
+      ASSERT_LT(norm(fd - jac[j]), 1e-7) << i << " joint " << j + 1;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace c3::rt

@@ -4,9 +4,11 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include <gtest/gtest.h>
 
+#include "c3/kin/fk.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/test/alloc_guard.hpp"
 
@@ -160,8 +162,115 @@ TEST(Supervisor, TcpSpeedCap) {
   want[0][0] -= 1.2;  // swing J1 outward at full speed
   const DriveResult r = drive(s, want, 3000);
   EXPECT_TRUE(r.flags & kSupTcp);
-  EXPECT_LE(r.max_tcp, cfg.tcp_speed_max * 1.02);
+  EXPECT_LE(r.max_tcp, cfg.tcp_speed_max);  // hard (ADR 0060)
+  EXPECT_GT(r.max_tcp, 0.9 * cfg.tcp_speed_max);
   EXPECT_LE(r.max_a_ratio, 1.0 + 1e-9);
+}
+
+// The tool tip from kin's FK (not the supervisor's link FK), cell frame.
+kin::Vec3 tip_of(const SafetyConfig& c, std::size_t arm, const JointVec& q) {
+  kin::Pose wb;
+  const Pose3& m = c.mount[arm];
+  wb.R << m.r[0], m.r[1], m.r[2], m.r[3], m.r[4], m.r[5], m.r[6], m.r[7], m.r[8];
+  wb.t = kin::Vec3(m.t.x, m.t.y, m.t.z);
+  const kin::ArmKinematics k = kin::fk_all_world(c.model, wb, q);
+  return k.flange().t + c.tool_length * k.flange().R.col(2);
+}
+
+// Crafted wants that ask for far more than the TCP cap while the direction of motion and
+// the Jacobian keep changing: random far targets (full joint speed), reversals, sweeps of
+// the lever arm. The tool tip's speed, measured from consecutive setpoints with kin's FK,
+// must never exceed the cap (issue 15: 2.053 m/s against 2.0 on ordinary frame loss).
+TEST(Supervisor, TcpSpeedIsHardWhileDirectionAndJacobianChange) {
+  for (const double cap : {2.0, 1.0, 0.5}) {
+    SafetyConfig cfg = base_config();
+    cfg.zones = {};  // only the TCP cap (and the joint caps) shape the motion here
+    cfg.tcp_speed_max = cap;
+    Supervisor s(cfg);
+    ASSERT_EQ(s.reset_arm(0, home(), true), FaultReason::kNone);
+    ASSERT_EQ(s.reset_arm(1, home(), false), FaultReason::kNone);
+    std::mt19937_64 rng(static_cast<std::uint64_t>(cap * 100));
+    auto u = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+    std::array<JointVec, 2> want{home(), home()};
+    kin::Vec3 prev = tip_of(cfg, 0, s.cmd(0).q);
+    double max_speed = 0.0;
+    std::uint64_t over = 0, tcp_ticks = 0;
+    int hold = 0;
+    for (int t = 0; t < 20'000; ++t) {
+      if (--hold <= 0) {
+        hold = static_cast<int>(u(20, 400));
+        const double mode = u(0, 1);
+        if (mode < 0.5) {  // a far target anywhere in a wide, reachable box
+          want[0] = {u(-2.5, -0.2), u(-2.0, 0.9), u(-0.6, 3.0), u(-3, 3), u(-2, 2), u(-5, 5)};
+        } else if (mode < 0.8) {  // reverse: back where it came from, past it
+          for (std::size_t j = 0; j < 6; ++j)
+            want[0][j] = s.cmd(0).q[j] - 2.0 * (want[0][j] - s.cmd(0).q[j]);
+        } else {  // swing J1 while J2/J3 stretch or fold the arm (the lever changes)
+          want[0] = s.cmd(0).q;
+          want[0][0] += u(-2, 2);
+          want[0][1] += u(-1.5, 1.5);
+          want[0][2] += u(-2, 2);
+        }
+        for (std::size_t j = 0; j < 6; ++j)
+          want[0][j] = std::clamp(want[0][j], s.caps().q_lo[j], s.caps().q_hi[j]);
+      }
+      const SupervisorResult res = s.step(t, 0, want, nullptr);
+      ASSERT_EQ(res.fault, FaultReason::kNone) << t;
+      if (res.flags & kSupTcp)
+        ++tcp_ticks;
+      const kin::Vec3 tip = tip_of(cfg, 0, s.cmd(0).q);
+      const double speed = (tip - prev).norm() / cfg.period_s;
+      prev = tip;
+      max_speed = std::max(max_speed, speed);
+      if (speed > cap * (1.0 + 1e-9))
+        ++over;
+    }
+    EXPECT_EQ(over, 0U) << "cap " << cap << ": max tool tip speed " << max_speed;
+    EXPECT_LE(max_speed, cap * (1.0 + 1e-9)) << cap;
+    EXPECT_GT(max_speed, 0.9 * cap) << cap;  // the cap was reached: the test could fail
+    EXPECT_GT(tcp_ticks, 500U) << cap;
+  }
+}
+
+TEST(Supervisor, TcpBrakeBoundCoversTheBrake) {
+  // The bound the TCP layer admits states with, against the brake it stands for: from
+  // random fast states, brake at the caps tick by tick and measure each tick's tool-tip
+  // speed with kin's FK. Every one is within the bound computed at the start.
+  SafetyConfig cfg = base_config();
+  cfg.zones = {};
+  Supervisor s(cfg);
+  std::mt19937_64 rng(77);
+  auto u = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); };
+  double worst = 0.0;  // max over states of (max brake speed / bound)
+  for (int i = 0; i < 80; ++i) {
+    JointVec q{u(-2, 2), u(-1.5, 0.8), u(0, 2.5), u(-3, 3), u(-2, 2), u(-3, 3)};
+    JointVec v{};
+    for (std::size_t j = 0; j < 6; ++j)
+      v[j] = u(-1, 1) * s.caps().v_max[j];
+    LinkPoints p{};
+    TipJacobian jac{};
+    link_points(cfg.model, cfg.mount[0], cfg.tool_length, q, p, &jac);
+    const double bound = s.tcp_brake_bound(jac, v);
+    kin::Vec3 prev = tip_of(cfg, 0, q);
+    double mx = 0.0;
+    for (int n = 0; n < 2000; ++n) {
+      bool moving = false;
+      for (std::size_t j = 0; j < 6; ++j) {
+        const double dv = s.caps().a_max[j] * cfg.period_s;
+        v[j] = std::fabs(v[j]) <= dv ? 0.0 : v[j] - std::copysign(dv, v[j]);
+        q[j] += v[j] * cfg.period_s;
+        moving = moving || v[j] != 0.0;
+      }
+      const kin::Vec3 tip = tip_of(cfg, 0, q);
+      mx = std::max(mx, (tip - prev).norm() / cfg.period_s);
+      prev = tip;
+      if (!moving)
+        break;
+    }
+    ASSERT_LE(mx, bound * (1.0 + 1e-9)) << i;
+    worst = std::max(worst, mx / bound);
+  }
+  std::printf("max brake speed / bound over 80 states: %.3f\n", worst);
 }
 
 TEST(Supervisor, ForbiddenZoneIsNeverEntered) {

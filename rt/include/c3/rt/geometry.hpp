@@ -81,10 +81,15 @@ static_assert(kLinkPointCount <= cfg::kLinkPointsPerArm);
 
 using LinkPoints = std::array<Vec3, kLinkPointCount>;
 
+// Tool-tip Jacobian, cell frame: column j = d p_tip / d q_j (m/rad), Epson q.
+using TipJacobian = std::array<Vec3, cfg::kJointsPerArm>;
+
 // Forward kinematics of the link points (DH per seed Table 4.2, Siciliano convention,
-// theta from q via the model's mapping), in the cell frame via `mount`.
+// theta from q via the model's mapping), in the cell frame via `mount`. With `jac`, also
+// the tool tip's Jacobian (joint j turns about z_(j-1) through o_(j-1): sign_j z x (tip - o)).
 void link_points(const kin::ArmModel& model, const Pose3& mount, double tool_length,
-                 const std::array<double, cfg::kJointsPerArm>& q, LinkPoints& out) noexcept;
+                 const std::array<double, cfg::kJointsPerArm>& q, LinkPoints& out,
+                 TipJacobian* jac = nullptr) noexcept;
 
 struct Capsule {
   Vec3 a{};

@@ -8,7 +8,9 @@
 //  3. joint acceleration cap                     -> clamp                 (soft)
 //  4. joint range with margin and braking distance: the velocity is capped so that
 //     braking at the acceleration cap stops inside [q_min + m, q_max - m] -> clamp (soft)
-//  5. TCP (tool tip) speed cap                    -> scale the step        (soft)
+//  5. TCP (tool tip) speed cap: the step's tool-tip speed and an upper bound of the speed
+//     along the hard brake from the new state must both be <= tcp_speed_max; else the
+//     step is moved toward the brake step as far as needed (bisection)      (hard)
 //  6. forbidden zones in (q1,q2) and (q2,q3): the joint box swept while braking at the
 //     cap must not touch a zone; else this arm brakes at the cap        (hard)
 //  7. cell workspace box for the moving link points, shrunk by the braking travel; else
@@ -20,8 +22,11 @@
 //  they fire when motion carries an arm into a margin band, not while it rests there.
 //  A braked state that still violates 6-8, or an unsafe state at servo-on, is an
 //  inconsistency: Fault.
-// By construction every commanded tick satisfies |qd| <= v_cap, |qdd| <= a_cap and the
-// range (qd is the backward difference of q, so an outside checker sees the same).
+// By construction every commanded tick satisfies |qd| <= v_cap, |qdd| <= a_cap, the
+// range and the TCP speed cap (qd is the backward difference of q, so an outside checker
+// sees the same). The TCP cap holds by induction (ADR 0060): a state is admitted only if
+// braking from it at the caps keeps the tool tip within the cap; a brake step from an
+// admitted state (or from one of its brake steps) stays on that checked path.
 //
 // Units: rad, rad/s, rad/s^2, m, m/s, s. RT safety: step() is noexcept, allocation-free,
 // bounded (fixed loops over joints, zones, capsule pairs). Errors: via SupervisorResult.
@@ -69,7 +74,7 @@ struct SafetyConfig {
   // tracker's orientation noise), so the wrist gets more of its catalogue speed.
   JointVec velocity_fraction{0.7, 0.7, 0.7, 1.0, 1.0, 1.0};
   JointVec accel_ramp_s{0.1, 0.1, 0.1, 0.05, 0.05, 0.05};  // a_cap = qd_max / accel_ramp_s
-  double tcp_speed_max = 2.0;                              // m/s, tool tip
+  double tcp_speed_max = 2.0;  // m/s, tool tip: hard, never exceeded (ADR 0060)
 
   // Stopping profile (state Stopping): fraction of the acceleration cap, jerk.
   double stop_decel_fraction = 0.6;
@@ -200,6 +205,15 @@ class Supervisor {
   void capsules(const LinkPoints& p, std::array<Capsule, kCapsuleCount>& out) const noexcept;
   // Minimum surface distance between the two arms' capsules, with a broad phase.
   [[nodiscard]] double arm_distance(const LinkPoints& a, const LinkPoints& b) const noexcept;
+  // Upper bound (m/s) of the tool tip's speed on every tick of the hard brake (each joint
+  // at its a_max, brake_step) from a state with velocity v and tip Jacobian jac: the
+  // linear part max_t |jac v(t)| (exact: v(t) is piecewise linear, so the maximum is at a
+  // joint's stop time) plus how far the Jacobian can turn while braking (second
+  // derivatives of the tip bounded by tip_reach). ADR 0060.
+  [[nodiscard]] double tcp_brake_bound(const TipJacobian& jac, const JointVec& v) const noexcept;
+  // Per joint: an upper bound (m) of the tool tip's distance from that joint's axis over
+  // all poses (link lengths beyond it plus the tool).
+  [[nodiscard]] const JointVec& tip_reach() const noexcept { return tip_reach_; }
 
  private:
   void filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,
@@ -209,6 +223,7 @@ class Supervisor {
                               bool soft) const noexcept;
   [[nodiscard]] bool box_hit(const LinkPoints& p, double travel, double margin) const noexcept;
   [[nodiscard]] double brake_time(std::size_t arm, const JointVec& v, bool soft) const noexcept;
+
   void note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, std::uint32_t flags,
             std::uint32_t jmask_first, EventSink* events) noexcept;
 
@@ -217,6 +232,8 @@ class Supervisor {
   std::array<ArmCmd, cfg::kArms> cmd_{};
   std::array<JointVec, cfg::kArms> acc_{};
   std::array<LinkPoints, cfg::kArms> pts_{};
+  JointVec tip_reach_{};
+  static constexpr int kTcpBisections = 7;  // the step is kept to within 1/128 of the brake
   static constexpr std::int64_t kEventQuietTicks = 1000;
   std::array<std::array<std::int64_t, 11>, cfg::kArms> last_active_{
       {{-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
