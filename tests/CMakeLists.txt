@@ -6,6 +6,7 @@
 #   fuzz         bounded libFuzzer runs (clang preset)
 #   tsan         tests meant to run under ThreadSanitizer (the tsan test preset filters on it)
 #   slow         minutes under a sanitizer: dev runs them, the clang test preset skips them
+#   soak         the adversarial soak shards (tests/rt): dev and clang run their half each
 # No test asserts a wall time (the machine is shared); speed lives in bench/.
 # c3_add_gtest(<name> SOURCES ... [LIBS ...] [LABELS ...] [TIMEOUT s])
 function(c3_add_gtest name)

@@ -27,6 +27,20 @@ target_link_libraries(c3_rt_opt PUBLIC c3::core Eigen3::Eigen Threads::Threads)
 target_compile_options(c3_rt_opt PRIVATE ${C3_WARNINGS} -Werror ${C3_RT_FLAGS} -O2)
 c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3_rt_opt TIMEOUT 1200)
 target_compile_options(test_rt_adversarial PRIVATE -O2)
+# The soak (label soak): Adversarial.Soak in shards of 2.5e6 ticks, each a CTest test of
+# its own so that they run in parallel. 1e7 ticks per CI run, split over the two presets
+# that run everything: g++ (dev) shards 0-1, clang shards 2-3 (other seeds).
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  set(_c3_soak_shards 2 3)
+else()
+  set(_c3_soak_shards 0 1)
+endif()
+foreach(i IN LISTS _c3_soak_shards)
+  add_test(NAME test_rt_adversarial_soak_${i}
+           COMMAND test_rt_adversarial --gtest_filter=Adversarial.Soak --gtest_color=no)
+  set_tests_properties(test_rt_adversarial_soak_${i} PROPERTIES LABELS soak TIMEOUT 1800
+                       ENVIRONMENT C3_SOAK_SHARD=${i})
+endforeach()
 c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")
 c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 

@@ -1,9 +1,13 @@
 // Randomised adversarial run: >= 1e6 RT ticks of jumping, extreme and flickering input,
-// with an INDEPENDENT checker on every setpoint that leaves for the bus. The checker
+// with an INDEPENDENT checker on every setpoint that leaves for the bus; the soak
+// (Adversarial.Soak, label soak) runs the same phases with other seeds in shards of
+// 2.5e6 ticks, 1e7 per CI run (tests/rt/CMakeLists.txt). The checker
 // shares no code with the supervisor: its own DH forward kinematics (4x4 matrices, the
 // q -> theta mapping re-typed from C3.md), its own capsule distance (golden-section
 // search), its own polygon test (winding number), and limits taken from the catalogue
-// data and the config's numbers, not from the supervisor's derived caps.
+// data and the config's numbers, not from the supervisor's derived caps. It checks joint
+// positions, velocities and accelerations, zones, the inter-arm distance and the tool
+// tip's speed (TCP cap, hard since ADR 0060).
 //   phase A: hand frames through the whole IK step (jumps, extreme positions and
 //            velocities, random orientations, NaNs, presence flicker, id changes,
 //            irregular and missing frames)
@@ -91,7 +95,7 @@ double seg_seg(P3 a0, P3 a1, P3 b0, P3 b1) {
   double lo = 0, hi = 1;
   const double g = (std::sqrt(5.0) - 1) / 2;
   double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo), f1 = f(x1), f2 = f(x2);
-  for (int i = 0; i < 80; ++i) {
+  for (int i = 0; i < 55; ++i) {  // interval 0.618^55 < 1e-11 of the segment
     if (f1 < f2) {
       hi = x2, x2 = x1, f2 = f1, x1 = hi - g * (hi - lo), f1 = f(x1);
     } else {
@@ -108,16 +112,17 @@ struct Checker {
   double q_max[6] = {170 * kDeg, 65 * kDeg, 225 * kDeg, 200 * kDeg, 135 * kDeg, 360 * kDeg};
   double speed[6] = {450 * kDeg, 450 * kDeg, 514 * kDeg, 553 * kDeg, 553 * kDeg, 720 * kDeg};
   std::array<double, 6> v_frac{}, accel_ramp_s{};
-  double dt, min_dist, tool;
+  double dt, min_dist, tool, tcp_max;
   std::array<double, 6> radius{};
   const SafetyConfig* safety;
   double base_y[2] = {0.30, -0.30};
 
   std::array<std::array<double, 6>, 2> q_prev{}, v_prev{};
+  std::array<P3, 2> tip_prev{};
   std::array<bool, 2> was_active{};
   std::uint64_t checked = 0, violations = 0, near_pairs = 0;
   double min_seen = 1e9;
-  double max_v_ratio = 0, max_a_ratio = 0;
+  double max_v_ratio = 0, max_a_ratio = 0, max_tcp_ratio = 0;
 
   void points(std::size_t arm, const std::array<double, 6>& q, std::array<P3, 7>& out) const {
     const double th[6] = {q[0], -q[1] - kPi / 2, -q[2], -q[3], -q[4], -q[5]};
@@ -204,6 +209,13 @@ struct Checker {
         }
         q_prev[arm][j] = q[j];
       }
+      if (was_active[arm]) {
+        const double tcp = len(sub(pts[arm][6], tip_prev[arm])) / dt;
+        max_tcp_ratio = std::max(max_tcp_ratio, tcp / tcp_max);
+        if (tcp > tcp_max * (1 + 1e-9))
+          fail("tool tip speed", arm, -1, tcp, tcp_max);
+      }
+      tip_prev[arm] = pts[arm][6];
       was_active[arm] = true;
       for (const Zone& z : safety->zones[arm]) {
         const bool p12 = z.plane == ZonePlane::kQ1Q2;
@@ -318,6 +330,7 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
   chk.dt = static_cast<double>(cfg.period_ns) * 1e-9;
   chk.min_dist = cfg.safety.min_distance;
   chk.tool = cfg.safety.tool_length;
+  chk.tcp_max = cfg.safety.tcp_speed_max;
   for (std::size_t i = 0; i < 6; ++i)
     chk.radius[i] = cfg.safety.capsule_radius[i];
   chk.was_active = {false, false};
@@ -464,14 +477,15 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
   }
 }
 
-TEST(Adversarial, MillionTicksNothingUnsafeLeaves) {
+// Phases A, B, C with ticks ta, tb, tc and seeds s, s + 1, s + 2, then every check.
+void run_and_check(std::uint64_t s, int ta, int tb, int tc) {
   Checker chk;
   std::array<Totals, 3> tot{};
-  run_phase(Phase::kHands, 400'000, 1, chk, tot[0]);
+  run_phase(Phase::kHands, ta, s, chk, tot[0]);
   const std::uint64_t near_a = chk.near_pairs;
-  run_phase(Phase::kTargets, 300'000, 2, chk, tot[1]);
+  run_phase(Phase::kTargets, tb, s + 1, chk, tot[1]);
   const std::uint64_t near_b = chk.near_pairs - near_a;
-  run_phase(Phase::kTargetsNoZones, 300'000, 3, chk, tot[2]);
+  run_phase(Phase::kTargetsNoZones, tc, s + 2, chk, tot[2]);
   const std::uint64_t near_c = chk.near_pairs - near_a - near_b;
   for (std::size_t i = 0; i < 3; ++i) {
     std::printf(
@@ -489,11 +503,13 @@ TEST(Adversarial, MillionTicksNothingUnsafeLeaves) {
   }
   std::printf(
       "checker: %llu setpoints, %llu violations, min distance %.4f m, max |v|/cap %.4f, "
-      "max |a|/cap %.4f, near capsule pairs A/B/C %llu/%llu/%llu\n",
+      "max |a|/cap %.4f, max TCP speed/cap %.4f, near capsule pairs A/B/C %llu/%llu/%llu\n",
       static_cast<unsigned long long>(chk.checked), static_cast<unsigned long long>(chk.violations),
-      chk.min_seen, chk.max_v_ratio, chk.max_a_ratio, static_cast<unsigned long long>(near_a),
-      static_cast<unsigned long long>(near_b), static_cast<unsigned long long>(near_c));
-  EXPECT_GE(chk.checked, 1'000'000U);
+      chk.min_seen, chk.max_v_ratio, chk.max_a_ratio, chk.max_tcp_ratio,
+      static_cast<unsigned long long>(near_a), static_cast<unsigned long long>(near_b),
+      static_cast<unsigned long long>(near_c));
+  EXPECT_GE(chk.checked, static_cast<std::uint64_t>(ta) + static_cast<std::uint64_t>(tb) +
+                             static_cast<std::uint64_t>(tc));
   EXPECT_EQ(chk.violations, 0U);
   for (const Totals& t : tot)
     EXPECT_EQ(t.faults, 0U) << to_string(t.last_fault);
@@ -501,13 +517,31 @@ TEST(Adversarial, MillionTicksNothingUnsafeLeaves) {
   // stops, the caps reached, and the arms close to each other in phase C.
   EXPECT_GT(tot[0].teleop_ticks, tot[0].ticks / 5);
   EXPECT_GT(tot[1].teleop_ticks, tot[1].ticks / 10);
-  EXPECT_GT(tot[2].teleop_ticks, 5000U);  // C keeps the arms in each other's margin band
+  // C keeps the arms in each other's margin band.
+  EXPECT_GT(tot[2].teleop_ticks, static_cast<std::uint64_t>(tc) / 60);
   for (const Totals& t : tot)
     EXPECT_GT(t.stops, 20U);
   EXPECT_GT(near_c, 10000U);
   EXPECT_LT(chk.min_seen, chk.min_dist + 0.05);
   EXPECT_GT(chk.max_v_ratio, 0.99);
   EXPECT_GT(chk.max_a_ratio, 0.99);
+  EXPECT_GT(chk.max_tcp_ratio, 0.9);  // the TCP cap was reached too
+}
+
+TEST(Adversarial, MillionTicksNothingUnsafeLeaves) {
+  run_and_check(1, 400'000, 300'000, 300'000);
+}
+
+// The soak (label soak): C3_SOAK_SHARD=i runs 2.5e6 ticks (1e6 A, 0.75e6 B, 0.75e6 C) with
+// seeds of its own; CTest runs the shards as separate tests, in parallel. Without the
+// variable (a plain run of the binary) it is skipped.
+TEST(Adversarial, Soak) {
+  const char* shard = std::getenv("C3_SOAK_SHARD");
+  if (shard == nullptr)
+    GTEST_SKIP() << "C3_SOAK_SHARD not set (CTest's test_rt_adversarial_soak_* set it)";
+  const auto i = static_cast<std::uint64_t>(std::strtoull(shard, nullptr, 10));
+  std::printf("soak shard %llu\n", static_cast<unsigned long long>(i));
+  run_and_check(1000 + 10 * i, 1'000'000, 750'000, 750'000);
 }
 
 }  // namespace
