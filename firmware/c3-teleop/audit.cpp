@@ -188,7 +188,8 @@ void SafetyAudit::add(const rt::RtTelemetry& row) {
     if (have_tip_) {
       const P3 d = sub(ch[a][6], prev_tip_[a]);
       const double speed = std::sqrt(dot(d, d)) / dt_;
-      if (speed > cfg_.safety.tcp_speed_max * (1.0 + 1e-3) + 1e-6) {
+      // The cap is hard (ADR 0060): only rounding is tolerated.
+      if (speed > cfg_.safety.tcp_speed_max * (1.0 + 1e-6)) {
         flag("tcp_speed", row, a, -1);
       }
     }

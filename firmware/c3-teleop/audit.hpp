@@ -4,7 +4,8 @@
 // and its own segment-segment distance. A violation is a setpoint the supervisor should
 // never have let out: outside Epson's joint ranges, faster or more accelerated than the
 // caps, inside a forbidden zone, closer to the other arm than the minimum distance, a link
-// point outside the cell box, or a tool tip faster than the TCP cap.
+// point outside the cell box, or a tool tip faster than the TCP cap (a hard limit since
+// ADR 0060, checked here from consecutive setpoints with kin's FK).
 //
 // Host code (report generation), not RT.
 #pragma once

@@ -6,12 +6,14 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "c3/hal/sim_bus.hpp"
+#include "c3/kin/cell.hpp"
 #include "c3/kin/fk.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/rt/sim_driver.hpp"
@@ -210,6 +212,183 @@ TEST(Recordings, DefaultLimitsDoNotClipRealHandMotion) {
     EXPECT_LE(best_mean, std::string(name) == "test-paddle-rightwards" ? 10.0 : 3.0) << name;
     EXPECT_LE(best_tau_ms, 15.0) << name;
     (void)clipped;
+  }
+}
+
+// --- Frame loss: the TCP speed cap is hard (issue 15 item 6) ---------------------------
+
+// Tool-tip speed of the commanded setpoints, from kin's FK (not the supervisor's), tick by
+// tick while the arms are commanded. Returns the maximum; counts ticks over the cap.
+double max_tip_speed(const std::vector<RtTelemetry>& rt, const ControllerConfig& cfg,
+                     std::uint64_t& over) {
+  const kin::CellModel cell = kin::make_default_cell();
+  const double dt = static_cast<double>(cfg.period_ns) * 1e-9;
+  const auto commanded = [](State s) {
+    return s == State::kStandby || s == State::kTeleop || s == State::kStopping;
+  };
+  auto tip = [&](std::size_t a, const JointVec& q) {
+    const kin::Pose f = kin::fk_all_world(cell.arm[a], cell.world_from_base[a], q).flange();
+    return kin::Vec3(f.t + cfg.safety.tool_length * f.R.col(2));
+  };
+  double mx = 0.0;
+  over = 0;
+  std::array<kin::Vec3, 2> prev{};
+  for (std::size_t i = 0; i < rt.size(); ++i) {
+    std::array<kin::Vec3, 2> cur{};
+    for (std::size_t a = 0; a < 2; ++a)
+      cur[a] = tip(a, rt[i].q_cmd[a]);
+    if (i > 0 && commanded(rt[i].state) && commanded(rt[i - 1].state) &&
+        rt[i].tick == rt[i - 1].tick + 1) {
+      for (std::size_t a = 0; a < 2; ++a) {
+        const double v = (cur[a] - prev[a]).norm() / dt;
+        mx = std::max(mx, v);
+        if (v > cfg.safety.tcp_speed_max * (1.0 + 1e-9))
+          ++over;
+      }
+    }
+    prev = cur;
+  }
+  return mx;
+}
+
+// Drops frames: every n-th (phase ph), or bursts of k every m.
+std::vector<comms::HandFrame> drop(const std::vector<comms::HandFrame>& in, int n, int ph,
+                                   int burst = 1) {
+  std::vector<comms::HandFrame> out;
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    const int k = static_cast<int>(i % static_cast<std::size_t>(n));
+    const bool lost = i > static_cast<std::size_t>(n) && k >= ph && k < ph + burst;
+    if (!lost)
+      out.push_back(in[i]);
+  }
+  return out;
+}
+
+struct ChainRun {
+  double max_speed = 0.0;
+  std::uint64_t over = 0;
+  std::uint64_t tcp_ticks = 0;
+  std::uint64_t teleop = 0;
+  std::uint32_t faults = 0;
+};
+
+ChainRun run_chain(const std::vector<comms::HandFrame>& frames, const ControllerConfig& cfg) {
+  hal::SimBusConfig sc;
+  sc.initial_q = test_rig::home_all();
+  sc.enable_delay_s = 0.002;
+  hal::SimBus bus(sc);
+  EXPECT_EQ(bus.open(), hal::BusStatus::kOk);
+  auto ctl = std::make_unique<Controller>(cfg, bus);
+  SimDriver sim(*ctl, frames.front().timestamp_ns - 50'000'000);
+  (void)ctl->servo_on();
+  Collect col;
+  col.rt.reserve(200000);
+  std::size_t next = 0;
+  (void)sim.run(frames.data(), frames.size(), next, frames.back().timestamp_ns + 20'000'000, &hook,
+                &col, 2000);
+  ChainRun r;
+  r.max_speed = max_tip_speed(col.rt, cfg, r.over);
+  for (const RtTelemetry& t : col.rt) {
+    r.teleop += t.state == State::kTeleop ? 1U : 0U;
+    r.tcp_ticks += (t.sup_flags & kSupTcp) != 0U ? 1U : 0U;
+  }
+  r.faults = ctl->status().faults_count;
+  return r;
+}
+
+// Synthetic fast hand motion at the tracker's rate: both palms sweep Lissajous figures
+// (the direction of motion, and with it the arms' Jacobians, keeps turning) fast enough
+// that the mapped tool tip asks for more than the cap.
+std::vector<comms::HandFrame> sweeping_hands(double seconds, double amp_mm, double hz) {
+  std::vector<comms::HandFrame> out;
+  const std::int64_t step = 9'000'000;  // ~110 Hz
+  std::uint64_t seq = 0;
+  for (std::int64_t t = 0; t < static_cast<std::int64_t>(seconds * 1e9); t += step) {
+    comms::HandFrame f;
+    f.timestamp_ns = 1'000'000'000 + t;
+    f.sequence = ++seq;
+    const double s = static_cast<double>(t) * 1e-9;
+    // Ramp the amplitude in over 0.5 s, so the clutch engages on a still hand.
+    const double ramp = std::min(1.0, std::max(0.0, (s - 0.3) / 0.5));
+    const double w = 2.0 * std::numbers::pi * hz;
+    for (std::size_t h = 0; h < 2; ++h) {
+      comms::HandSample& hs = f.hands[h];
+      hs.present = true;
+      hs.tracking_id = static_cast<std::int32_t>(h + 1);
+      const double side = h == 0 ? -1.0 : 1.0;
+      const double a = amp_mm * ramp;
+      hs.palm_position_mm = {side * 90.0 + a * std::sin(w * s),
+                             220.0 + 0.6 * a * std::sin(1.7 * w * s),
+                             0.8 * a * std::cos(1.3 * w * s)};
+      hs.palm_velocity_mm_s = {a * w * std::cos(w * s), 0.6 * a * 1.7 * w * std::cos(1.7 * w * s),
+                               -0.8 * a * 1.3 * w * std::sin(1.3 * w * s)};
+      hs.palm_normal = {0.0, -1.0, 0.0};
+      hs.direction = {0.0, 0.0, -1.0};
+      hs.confidence = 1.0F;
+    }
+    out.push_back(f);
+  }
+  return out;
+}
+
+TEST(FrameLoss, TcpSpeedCapHoldsWithDroppedFrames) {
+  // Synthetic sweeps, whole and with frames lost, at the default cap and at lower ones (a
+  // cell may well set 1 m/s).
+  // Sweep frequencies per cap: at 1 m/s the 1 Hz sweep asks for the cap only when frames
+  // are lost (the old soft cap let 1.04 m/s through with every 5th frame dropped).
+  for (const auto& [cap, hz] :
+       std::vector<std::pair<double, double>>{{2.0, 1.6}, {1.0, 1.0}, {0.5, 1.6}}) {
+    ControllerConfig cfg = default_controller_config();
+    cfg.safety.tcp_speed_max = cap;
+    std::uint64_t tcp_total = 0;
+    double max_all = 0.0;
+    {
+      const auto base = sweeping_hands(4.0, 90.0, hz);
+      // Whole, every 5th lost (three phases), every 3rd, bursts of 5 every 20.
+      const std::vector<std::vector<comms::HandFrame>> cases{base,
+                                                             drop(base, 5, 0),
+                                                             drop(base, 5, 2),
+                                                             drop(base, 5, 3),
+                                                             drop(base, 3, 1),
+                                                             drop(base, 20, 3, 5)};
+      for (std::size_t c = 0; c < cases.size(); ++c) {
+        const ChainRun r = run_chain(cases[c], cfg);
+        std::printf(
+            "cap %.1f sweep %.1f Hz case %zu: teleop %.2f s, max tool tip %.4f m/s (%llu over), "
+            "TCP-capped ticks %llu\n",
+            cap, hz, c, static_cast<double>(r.teleop) * 1e-4, r.max_speed,
+            static_cast<unsigned long long>(r.over), static_cast<unsigned long long>(r.tcp_ticks));
+        EXPECT_EQ(r.over, 0U) << cap << " m/s, " << hz << " Hz case " << c << ": max "
+                              << r.max_speed;
+        EXPECT_EQ(r.faults, 0U) << hz << " Hz case " << c;
+        // Bursts of 5 lost frames (45 ms) make the input stale: stop, re-engage.
+        EXPECT_GT(r.teleop, c + 1 == cases.size() ? 2000U : 20000U) << hz << " Hz case " << c;
+        tcp_total += r.tcp_ticks;
+        max_all = std::max(max_all, r.max_speed);
+      }
+    }
+    // The sweeps did ask for more than the cap, so the test can fail. The admitted speed
+    // stays below the cap by what the brake bound reserves for the Jacobian turning while
+    // braking (ADR 0060).
+    EXPECT_GT(tcp_total, 1000U) << cap;
+    EXPECT_GT(max_all, 0.8 * cap) << cap;
+  }
+
+  // The real recordings with the same losses.
+  const auto dir = data_dir();
+  if (dir.empty())
+    GTEST_SKIP() << "no ../shared/data/leap here (the synthetic sweeps ran)";
+  const ControllerConfig cfg = default_controller_config();
+  for (const char* name : {"confidence-demo", "three-claps", "rollAndPitchWithEntry", "grab",
+                           "pinch", "test-paddle-rightwards"}) {
+    const auto frames = load(dir / (std::string(name) + ".v6.jsonl"));
+    for (const auto& [n, ph, k] :
+         std::vector<std::array<int, 3>>{{5, 0, 1}, {5, 2, 1}, {5, 4, 1}, {3, 1, 1}, {20, 3, 5}}) {
+      const ChainRun r = run_chain(drop(frames, n, ph, k), cfg);
+      EXPECT_EQ(r.over, 0U) << name << " drop " << n << "/" << ph << "/" << k << ": max "
+                            << r.max_speed;
+      EXPECT_EQ(r.faults, 0U) << name;
+    }
   }
 }
 
