@@ -10,3 +10,11 @@ add_test(NAME test_teleop_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_teleop_cli PROPERTIES LABELS integration TIMEOUT 600)
+
+# A live c3-teleop stopped with SIGSTOP for 1.2 s must fault on its slip budget (exit 77:
+# the host itself stalled it for too long to tell; CTest reports that as skipped).
+add_test(NAME test_teleop_stall
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/stall_test.sh $<TARGET_FILE_DIR:c3-teleop>
+                 ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_teleop_stall PROPERTIES LABELS integration TIMEOUT 120
+                     SKIP_RETURN_CODE 77)
