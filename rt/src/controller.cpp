@@ -236,8 +236,8 @@ void Controller::account_timing(const TickTiming& t, std::int64_t now_ns) noexce
     slip_bucket_ = b;
     slip_bucket_set_ = true;
   }
-  const auto n = static_cast<std::int64_t>(kSlipBuckets);
-  auto slot = [n](std::int64_t i) noexcept { return static_cast<std::size_t>(((i % n) + n) % n); };
+  constexpr auto n = static_cast<std::int64_t>(kSlipBuckets);
+  auto slot = [](std::int64_t i) noexcept { return static_cast<std::size_t>(((i % n) + n) % n); };
   if (b > slip_bucket_) {
     const std::int64_t steps = std::min(b - slip_bucket_, n);
     for (std::int64_t i = 1; i <= steps; ++i) {
