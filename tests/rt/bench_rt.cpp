@@ -5,6 +5,7 @@
 //   BM_IkStep        Controller::ik_process, both hands moving: clutch, mapping, all-branch
 //                    IK, branch selection, DLS end velocity for both arms
 //   BM_Supervisor    Supervisor::step alone
+//   BM_SupervisorTcpCapped  the same with the TCP cap acting on most ticks (bisection)
 // Each reports, besides Google Benchmark's mean, per-call percentiles measured with
 // CLOCK_MONOTONIC around every call (p50_ns, p99_ns, p999_ns, max_ns).
 #include <algorithm>
@@ -196,10 +197,37 @@ void BM_Supervisor(benchmark::State& state) {
   }
 }
 
+// Worst case of the TCP layer (ADR 0060): both arms swing fast against a low TCP cap, so
+// the bisection toward the brake step runs on nearly every tick.
+void BM_SupervisorTcpCapped(benchmark::State& state) {
+  SafetyConfig sc = default_controller_config().safety;
+  sc.tcp_speed_max = 0.3;
+  Supervisor s(sc);
+  (void)s.reset_arm(0, default_home_q(), true);
+  (void)s.reset_arm(1, default_home_q(), true);
+  std::int64_t k = 0;
+  std::uint64_t capped = 0;
+  for (auto _ : state) {
+    const double t = static_cast<double>(k) * 1e-4;
+    std::array<JointVec, 2> want{default_home_q(), default_home_q()};
+    for (std::size_t j = 0; j < 3; ++j) {
+      want[0][j] += 0.4 * std::sin(6.0 * t + static_cast<double>(j));
+      want[1][j] -= 0.4 * std::sin(6.0 * t + static_cast<double>(j));
+    }
+    const SupervisorResult r = s.step(k, k * 100'000, want, nullptr);
+    capped += (r.flags & kSupTcp) != 0U ? 1U : 0U;
+    benchmark::DoNotOptimize(r);
+    ++k;
+  }
+  state.counters["tcp_capped_share"] =
+      static_cast<double>(capped) / static_cast<double>(std::max<std::int64_t>(k, 1));
+}
+
 BENCHMARK(BM_RtStep)->Iterations(2'000'000);
 BENCHMARK(BM_RtStepSimBus)->Iterations(2'000'000);
 BENCHMARK(BM_IkStep)->Iterations(200'000);
 BENCHMARK(BM_Supervisor);
+BENCHMARK(BM_SupervisorTcpCapped);
 
 }  // namespace
 }  // namespace c3::rt
