@@ -9,6 +9,9 @@ c3_add_gtest(test_rt_unit
 c3_add_gtest(test_rt_controller SOURCES controller_test.cpp LIBS c3::rt)
 # Fault entry -> quick stop on MockBus, SimBus and the CANopen master (issue 15 item 2).
 c3_add_gtest(test_rt_quick_stop SOURCES quick_stop_test.cpp LIBS c3::rt c3::canopen)
+# The periodic executive on a real thread (1 ms period, a cycle that blocks for 60 ms):
+# lower bounds on missed releases only, so a slow host cannot fail it.
+c3_add_gtest(test_rt_executive SOURCES executive_test.cpp LIBS c3::rt)
 # The adversarial run links an optimised (-O2) build of the RT, kin, hal and comms sources,
 # still with the preset's sanitizers, so that >= 1e6 ticks stay fast in the Debug presets.
 set(_c3_opt_sources "")
@@ -26,13 +29,27 @@ target_link_libraries(c3_rt_opt PUBLIC c3::core Eigen3::Eigen Threads::Threads)
 target_compile_options(c3_rt_opt PRIVATE ${C3_WARNINGS} -Werror ${C3_RT_FLAGS} -O2)
 c3_add_gtest(test_rt_adversarial SOURCES adversarial_test.cpp LIBS c3_rt_opt TIMEOUT 1200)
 target_compile_options(test_rt_adversarial PRIVATE -O2)
+# The soak (label soak): Adversarial.Soak in shards of 2.5e6 ticks, each a CTest test of
+# its own so that they run in parallel. 1e7 ticks per CI run, split over the two presets
+# that run everything: g++ (dev) shards 0-1, clang shards 2-3 (other seeds).
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  set(_c3_soak_shards 2 3)
+else()
+  set(_c3_soak_shards 0 1)
+endif()
+foreach(i IN LISTS _c3_soak_shards)
+  add_test(NAME test_rt_adversarial_soak_${i}
+           COMMAND test_rt_adversarial --gtest_filter=Adversarial.Soak --gtest_color=no)
+  set_tests_properties(test_rt_adversarial_soak_${i} PROPERTIES LABELS soak TIMEOUT 1800
+                       ENVIRONMENT C3_SOAK_SHARD=${i})
+endforeach()
 c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")
 c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 
 # The buses and the event sink are polymorphic classes compiled without RTTI (RT flags);
 # UBSan's vptr check in the test code would need their typeinfo.
 if(C3_SANITIZE MATCHES "undefined")
-  foreach(t test_rt_unit test_rt_controller test_rt_quick_stop test_rt_adversarial test_rt_handoff bench_rt)
+  foreach(t test_rt_unit test_rt_controller test_rt_quick_stop test_rt_executive test_rt_adversarial test_rt_handoff bench_rt)
     if(NOT TARGET ${t})
       continue()
     endif()
