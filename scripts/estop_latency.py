@@ -137,7 +137,7 @@ def main():
     # The slip budget is widened (as in tests/teleop/cli_test.sh): on a shared machine the
     # loop slips, and this measures the e-stop path, not the machine.
     with open(cfg, "w") as f:
-        f.write("[rt]\nperiod_us = %d\nslip_max_consecutive = 1000\nslip_max_per_second = 63\n"
+        f.write("[rt]\nperiod_us = %d\nslip_max_consecutive = 1000\nslip_max_per_second = 100000\n"
                 "feedback_timeout_ms = 200.0\n[canopen]\nsync_period_ticks = %d\n"
                 "heartbeat_timeout_ms = 500\ntpdo_miss_limit = 10\nlog = \"%s\"\n"
                 % (a.period_us, a.sync_period_ticks, can_log))

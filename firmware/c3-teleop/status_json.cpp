@@ -96,6 +96,7 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
                  {"exec_max_ns", t.exec_max_ns},
                  {"exec_mean_ns", t.exec_mean_ns},
                  {"slips", t.slips},
+                 {"missed_releases", t.missed_releases},
                  {"slips_last_second", t.slips_last_second}};
   return j;
 }

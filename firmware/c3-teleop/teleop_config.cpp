@@ -187,9 +187,9 @@ app::ConfigSchema build_schema(TeleopConfig& c) {
       .integer("rt.ik_priority", &c.live.ik_priority, "", "IK task SCHED_FIFO priority", 1, 98)
       .integer("rt.ik_cpu", &c.live.ik_cpu, "", "IK task CPU (-1: no pinning)", -1, 1023)
       .integer("rt.slip_max_consecutive", &k.slips.max_consecutive, "cycles",
-               "consecutive slipped cycles that make a Fault", 1, 1000)
+               "missed releases in a row (a stall of this many periods) that make a Fault", 1, 1000)
       .integer("rt.slip_max_per_second", &k.slips.max_per_second, "cycles",
-               "slipped cycles within one second that make a Fault", 1, 100000)
+               "missed releases within one second that make a Fault", 1, 100000)
       .number("rt.stale_intervals", &k.stale_intervals, "frame intervals",
               "input is stale after this many measured frame intervals without a target", 1.0, 1.0,
               100.0)

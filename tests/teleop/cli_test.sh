@@ -49,7 +49,7 @@ check "bus-load: over the limit refused (exit 2)" test $? -eq 2
 # The slip budget is widened: under a sanitizer on a busy machine a 1 ms loop slips too,
 # and this test is about the program, not the machine (the budget has its own tests in
 # tests/rt).
-printf '[rt]\nperiod_us = 1000\nslip_max_consecutive = 1000\nslip_max_per_second = 63\nfeedback_timeout_ms = 200.0\n[canopen]\nsync_period_ticks = 3\nheartbeat_timeout_ms = 500\ntpdo_miss_limit = 10\n' >"$tmp/live.toml"
+printf '[rt]\nperiod_us = 1000\nslip_max_consecutive = 1000\nslip_max_per_second = 100000\nfeedback_timeout_ms = 200.0\n[canopen]\nsync_period_ticks = 3\nheartbeat_timeout_ms = 500\ntpdo_miss_limit = 10\n' >"$tmp/live.toml"
 sock="$tmp/c3.sock"
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
   --control-socket "$sock" --duration 30 --telemetry "$tmp/tel.csv" >"$tmp/live.out" 2>&1 &

@@ -77,6 +77,15 @@ else
   echo "FAIL a 1.2 s stall must be a Fault (slip_budget)"
   fail=1
 fi
+# c3-ctl status reports the stall's length: at least 1.2 s / 1 ms missed releases (a slow
+# host only adds to them).
+missed=$(field missed_releases)
+if [ -n "$missed" ] && [ "$missed" -ge 1000 ]; then
+  echo "ok   status reports $missed missed releases"
+else
+  echo "FAIL status must report >= 1000 missed releases (got '$missed')"
+  fail=1
+fi
 kill -TERM "$pid" 2>/dev/null
 wait "$pid"
 pid=
