@@ -159,6 +159,8 @@ TEST(Handoff, CommandOutcomesAndEstopFromManyThreads) {
   std::atomic<int> decided{0};
   std::atomic<int> estops_confirmed{0};
   std::atomic<int> lost{0};
+  std::atomic<int> overwritten{0};
+  std::atomic<std::uint64_t> newest_id{0};
   auto producer = [&](int which) {
     for (int i = 0; i < 200; ++i) {
       const CommandKind k = which == 0     ? CommandKind::kEstop
@@ -168,9 +170,16 @@ TEST(Handoff, CommandOutcomesAndEstopFromManyThreads) {
       if (t.status != CommandStatus::kOk) {
         continue;  // queue full: not queued, no outcome to wait for
       }
+      for (std::uint64_t n = newest_id.load();
+           n < t.id && !newest_id.compare_exchange_weak(n, t.id);) {
+      }
       const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
       bool got = false;
-      while (!got && std::chrono::steady_clock::now() < end) {
+      // An e-stop's acknowledgement is never reused: wait for it in every case.
+      const auto reusable = [&] {
+        return k != CommandKind::kEstop && newest_id.load() - t.id >= Controller::kOutcomesKept;
+      };
+      while (!got && std::chrono::steady_clock::now() < end && !reusable()) {
         CommandOutcome o;
         if (k == CommandKind::kEstop) {
           got = c.estop_taken().id >= t.id;
@@ -182,7 +191,13 @@ TEST(Handoff, CommandOutcomesAndEstopFromManyThreads) {
         }
       }
       (k == CommandKind::kEstop ? estops_confirmed : decided).fetch_add(got ? 1 : 0);
-      lost.fetch_add(got ? 0 : 1);
+      if (!got && reusable()) {
+        // This thread was descheduled while the others queued kOutcomesKept newer commands:
+        // its slot of the outcome ring was reused, as the API says (outcome() is false).
+        overwritten.fetch_add(1);
+      } else if (!got) {
+        lost.fetch_add(1);
+      }
     }
   };
   std::thread p0(producer, 0);
@@ -194,7 +209,7 @@ TEST(Handoff, CommandOutcomesAndEstopFromManyThreads) {
   stop = true;
   rt.join();
   EXPECT_EQ(lost.load(), 0);
-  EXPECT_EQ(estops_confirmed.load(), 200);
+  EXPECT_EQ(estops_confirmed.load(), 200);  // an e-stop's acknowledgement is never reused
   EXPECT_GT(decided.load(), 0);
   EXPECT_GE(c.status().commands_accepted, 1U);
 }
