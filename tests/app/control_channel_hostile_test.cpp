@@ -17,21 +17,13 @@
 
 #include "c3/app/control_channel.hpp"
 
+#include "unix_socket.hpp"
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
 
-int connect_raw(const std::string& path) {
-  sockaddr_un addr{};
-  addr.sun_family = AF_UNIX;
-  std::strncpy(addr.sun_path, path.c_str(), sizeof(addr.sun_path) - 1);
-  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd >= 0 && ::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
+using c3::test::connect_raw;
 
 TEST(ControlChannelHostile, EstopAnsweredWhileSlowSilentAndManyClientsConnected) {
   const std::string path = "/tmp/c3-test-hostile-" + std::to_string(getpid()) + ".sock";

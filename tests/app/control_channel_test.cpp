@@ -13,6 +13,8 @@
 
 #include <gtest/gtest.h>
 
+#include "unix_socket.hpp"
+
 namespace {
 
 using Clock = std::chrono::steady_clock;
@@ -21,17 +23,7 @@ std::string tmp_path(const char* what) {
   return "/tmp/c3-test-" + std::string(what) + "-" + std::to_string(getpid()) + ".sock";
 }
 
-int connect_raw(const std::string& path) {
-  sockaddr_un addr{};
-  addr.sun_family = AF_UNIX;
-  std::strncpy(addr.sun_path, path.c_str(), sizeof(addr.sun_path) - 1);
-  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
-  if (fd >= 0 && ::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
-    ::close(fd);
-    return -1;
-  }
-  return fd;
-}
+using c3::test::connect_raw;
 
 // Reads one line (or until EOF / timeout); "" when nothing came.
 std::string read_line(int fd, int timeout_ms) {
