@@ -19,7 +19,9 @@ add_library(c3_canopen STATIC
   src/can/socketcan.cpp
   src/can/virtual_can.cpp
   src/canopen/bus_load.cpp
+  src/canopen/canopen_boot.cpp
   src/canopen/canopen_bus.cpp
+  src/canopen/canopen_cyclic.cpp
   src/canopen/config.cpp
   src/canopen/fake_drive.cpp
   src/canopen/protocol.cpp
