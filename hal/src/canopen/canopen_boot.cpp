@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "c3/hal/canopen/bus_load.hpp"
+
 #include "canopen_master.hpp"
 
 namespace c3::hal::canopen_internal {
@@ -17,8 +18,8 @@ using co::NmtState;
 
 namespace {
 
-constexpr std::int64_t kBootPollNs = 1'000'000;  // longest wait between polls
-constexpr std::int64_t kModePollNs = 5 * kMs;    // between reads of 0x6061
+constexpr std::int64_t kBootPollNs = 1'000'000;       // longest wait between polls
+constexpr std::int64_t kModePollNs = 5 * kMs;         // between reads of 0x6061
 constexpr std::int64_t kBootSyncRepeatNs = 10 * kMs;  // SYNC repeat while awaiting TPDO1
 constexpr std::size_t kFormatBuffer = 512;
 // CiA 301 values written at boot.
@@ -206,10 +207,10 @@ BusStatus BootSequence::sdo_fail(const Node& n, const char* what, std::uint16_t 
 }
 
 // SDO write; missing_ok accepts "object / sub-index does not exist".
-bool BootSequence::write(const Node& n, std::uint16_t index, std::uint8_t sub,
-                         std::uint32_t value, std::uint8_t size, BusStatus& st, bool missing_ok) {
-  const SdoOutcome o = sdo(n.bus, n.id, co::make_sdo_download_request(n.id, index, sub, value, size),
-                           index, sub, false);
+bool BootSequence::write(const Node& n, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                         std::uint8_t size, BusStatus& st, bool missing_ok) {
+  const SdoOutcome o = sdo(
+      n.bus, n.id, co::make_sdo_download_request(n.id, index, sub, value, size), index, sub, false);
   if (o.ok ||
       (missing_ok && (o.abort == co::kSdoAbortNoObject || o.abort == co::kSdoAbortNoSubindex))) {
     return true;
@@ -218,8 +219,8 @@ bool BootSequence::write(const Node& n, std::uint16_t index, std::uint8_t sub,
   return false;
 }
 
-bool BootSequence::read(const Node& n, std::uint16_t index, std::uint8_t sub,
-                        std::uint32_t& value, BusStatus& st) {
+bool BootSequence::read(const Node& n, std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
+                        BusStatus& st) {
   const SdoOutcome o =
       sdo(n.bus, n.id, co::make_sdo_upload_request(n.id, index, sub), index, sub, true);
   if (o.ok) {
@@ -238,9 +239,9 @@ bool BootSequence::check_device_type(const Node& n, BusStatus& st) {
     return false;
   }
   if ((v & kDeviceProfileMask) != co::kDeviceProfile402) {
-    st = fail(BusStatus::kFault, "device type", n.bus, n.id,
-              format("node %u on %s: device type 0x%08X is not a CiA 402 drive", n.id,
-                     iface(n.bus), v));
+    st = fail(
+        BusStatus::kFault, "device type", n.bus, n.id,
+        format("node %u on %s: device type 0x%08X is not a CiA 402 drive", n.id, iface(n.bus), v));
     return false;
   }
   return true;
@@ -275,8 +276,7 @@ bool BootSequence::map_rpdo1(const Node& n, BusStatus& st) {
          write(n, co::kObjRpdoComm, 2, 1, 1, st) && write(n, co::kObjRpdoMap, 0, 0, 1, st) &&
          write(n, co::kObjRpdoMap, 1, co::pdo_map_entry(co::kObjControlword, 0, 16), 4, st) &&
          write(n, co::kObjRpdoMap, 2, co::pdo_map_entry(co::kObjTargetPosition, 0, 32), 4, st) &&
-         write(n, co::kObjRpdoMap, 0, 2, 1, st) &&
-         write(n, co::kObjRpdoComm, 1, n.cob_rpdo, 4, st);
+         write(n, co::kObjRpdoMap, 0, 2, 1, st) && write(n, co::kObjRpdoComm, 1, n.cob_rpdo, 4, st);
 }
 
 // TPDO1: statusword + position actual (+ torque actual), on every SYNC.
@@ -484,6 +484,21 @@ void BootSequence::record_heartbeat(std::size_t b, const CanRxFrame& rx, NmtStat
   }
 }
 
+// Waits for a heartbeat in state want from every node; names the silent ones on timeout.
+BusStatus BootSequence::await_heartbeats(NmtState want, std::int64_t timeout_ns, const char* step,
+                                         const char* heard, const char* after,
+                                         std::array<bool, cfg::kJoints>& ok) {
+  if (wait_all(
+          m_.transport.now_ns() + timeout_ns,
+          [&](std::size_t b, const CanRxFrame& rx) { record_heartbeat(b, rx, want, ok); },
+          [&](const Node& n) { return ok[n.joint]; })) {
+    return BusStatus::kOk;
+  }
+  return fail(BusStatus::kTimeout, step, -1, -1,
+              format("no %s within %lld ms after %s from node(s) %s", heard,
+                     static_cast<long long>(timeout_ns / kMs), after, missing_nodes(ok).c_str()));
+}
+
 // NMT reset communication, then every node's boot-up.
 BusStatus BootSequence::reset_and_await_bootup(std::array<bool, cfg::kJoints>& ok) {
   for (std::size_t b = 0; b < m_.bus_count; ++b) {
@@ -492,19 +507,8 @@ BusStatus BootSequence::reset_and_await_bootup(std::array<bool, cfg::kJoints>& o
                   format("bus %zu (%s): cannot send NMT reset communication", b, iface(b)));
     }
   }
-  const std::int64_t timeout_ns = m_.cfg.boot.bootup_timeout_ns;
-  if (!wait_all(
-          m_.transport.now_ns() + timeout_ns,
-          [&](std::size_t b, const CanRxFrame& rx) {
-            record_heartbeat(b, rx, NmtState::kBootUp, ok);
-          },
-          [&](const Node& n) { return ok[n.joint]; })) {
-    return fail(BusStatus::kTimeout, "boot-up", -1, -1,
-                format("no boot-up message within %lld ms after NMT reset communication from "
-                       "node(s) %s",
-                       static_cast<long long>(timeout_ns / kMs), missing_nodes(ok).c_str()));
-  }
-  return BusStatus::kOk;
+  return await_heartbeats(NmtState::kBootUp, m_.cfg.boot.bootup_timeout_ns, "boot-up",
+                          "boot-up message", "NMT reset communication", ok);
 }
 
 // SDO configuration, node by node.
@@ -528,18 +532,8 @@ BusStatus BootSequence::start_and_await_operational(std::array<bool, cfg::kJoint
                   format("node %u on %s: cannot send NMT start", n.id, iface(n.bus)));
     }
   }
-  const std::int64_t timeout_ns = m_.cfg.boot.start_timeout_ns;
-  if (!wait_all(
-          m_.transport.now_ns() + timeout_ns,
-          [&](std::size_t b, const CanRxFrame& rx) {
-            record_heartbeat(b, rx, NmtState::kOperational, ok);
-          },
-          [&](const Node& n) { return ok[n.joint]; })) {
-    return fail(BusStatus::kTimeout, "start", -1, -1,
-                format("no operational heartbeat within %lld ms after NMT start from node(s) %s",
-                       static_cast<long long>(timeout_ns / kMs), missing_nodes(ok).c_str()));
-  }
-  return BusStatus::kOk;
+  return await_heartbeats(NmtState::kOperational, m_.cfg.boot.start_timeout_ns, "start",
+                          "operational heartbeat", "NMT start", ok);
 }
 
 // A TPDO1 heard after the boot SYNC: the node's first feedback; its target starts there.

@@ -62,13 +62,18 @@ void CyclicExchange::start() noexcept {
   reset_phase_ = 0;
 }
 
-BusStatus CyclicExchange::request_power(cfg::Arm arm, bool on) noexcept {
+BusStatus CyclicExchange::command_arm(cfg::Arm arm, std::size_t& a) const noexcept {
   if (!m_.open) {
     return BusStatus::kNotOpen;
   }
-  const std::size_t a = cfg::index(arm);
-  if (a >= cfg::kArms) {
-    return BusStatus::kInvalidArgument;
+  a = cfg::index(arm);
+  return a < cfg::kArms ? BusStatus::kOk : BusStatus::kInvalidArgument;
+}
+
+BusStatus CyclicExchange::request_power(cfg::Arm arm, bool on) noexcept {
+  std::size_t a = 0;
+  if (const BusStatus st = command_arm(arm, a); st != BusStatus::kOk) {
+    return st;
   }
   ArmState& s = arms_[a];
   if (s.qs || s.intent == Intent::kQuickStop) {
@@ -98,12 +103,9 @@ BusStatus CyclicExchange::request_power(cfg::Arm arm, bool on) noexcept {
 }
 
 BusStatus CyclicExchange::quick_stop(cfg::Arm arm) noexcept {
-  if (!m_.open) {
-    return BusStatus::kNotOpen;
-  }
-  const std::size_t a = cfg::index(arm);
-  if (a >= cfg::kArms) {
-    return BusStatus::kInvalidArgument;
+  std::size_t a = 0;
+  if (const BusStatus st = command_arm(arm, a); st != BusStatus::kOk) {
+    return st;
   }
   ArmState& s = arms_[a];
   // Also in a fault reaction: the intent outlives the fault, so a fault reset during the

@@ -100,7 +100,7 @@ struct Node {
 struct Bus {
   std::unique_ptr<CanChannel> cyclic;
   std::unique_ptr<CanChannel> service;
-  c3::FixedVector<std::uint8_t, cfg::kJoints> joints;  // joints on this bus
+  c3::FixedVector<std::uint8_t, cfg::kJoints> joints;     // joints on this bus
   std::array<std::int8_t, kNodeIdSlots> joint_of_node{};  // node id -> joint, -1 none
   std::array<CanFrame, kMaxTxPerBus> tx{};
   std::array<CanRxFrame, cfg::kCanRxBatch> rx{};
@@ -212,6 +212,8 @@ class CyclicExchange {
   std::uint16_t disable_cw(Node& n, std::int64_t since, std::int64_t now) noexcept;
   void begin_quick_stop(std::size_t a, std::int64_t now) noexcept;
   std::uint16_t quick_stop_cw(Node& n, const ArmState& arm, std::int64_t now) noexcept;
+  // kOk and the arm's index, or kNotOpen / kInvalidArgument (request_power, quick_stop).
+  BusStatus command_arm(cfg::Arm arm, std::size_t& a) const noexcept;
   // write_setpoints stages
   BusStatus send_exchange(std::size_t b, std::int64_t now) noexcept;
 
@@ -278,12 +280,15 @@ class BootSequence {
   void boot_wait(std::size_t b, std::int64_t deadline);
   template <class OnFrame, class Done>
   bool wait_all(std::int64_t deadline, OnFrame&& on_frame, Done&& done);
+  BusStatus await_heartbeats(co::NmtState want, std::int64_t timeout_ns, const char* step,
+                             const char* heard, const char* after,
+                             std::array<bool, cfg::kJoints>& ok);
   void record_heartbeat(std::size_t b, const CanRxFrame& rx, co::NmtState want,
                         std::array<bool, cfg::kJoints>& ok);
   void record_first_tpdo(std::size_t b, const CanRxFrame& rx, std::array<bool, cfg::kJoints>& ok);
   [[nodiscard]] std::string missing_nodes(const std::array<bool, cfg::kJoints>& ok) const;
-  bool sdo_response(std::uint8_t node, const CanRxFrame& rx, std::uint16_t index,
-                    std::uint8_t sub, bool upload, std::size_t b, SdoOutcome& out);
+  bool sdo_response(std::uint8_t node, const CanRxFrame& rx, std::uint16_t index, std::uint8_t sub,
+                    bool upload, std::size_t b, SdoOutcome& out);
   SdoOutcome sdo(std::size_t b, std::uint8_t node, const CanFrame& request, std::uint16_t index,
                  std::uint8_t sub, bool upload);
   BusStatus sdo_fail(const Node& n, const char* what, std::uint16_t index, std::uint8_t sub,

@@ -12,6 +12,11 @@ namespace {
 
 constexpr std::uint32_t kVendorId = 0x000000C3;
 constexpr std::uint32_t kProductCode = 0x00000402;
+constexpr std::uint16_t kObjIdentity = 0x1018;
+constexpr std::uint16_t kDriveAreaStart = 0x2000;  // below: the communication profile area
+// 11-bit ids only: bit 29 (extended frame) and bits 11..28 of a COB-ID value must be 0.
+constexpr std::uint32_t kCobExtendedBit = 1U << 29U;
+constexpr std::uint32_t kCobHighIdBits = 0x1FFFF800U;
 
 std::uint8_t type_size(std::uint8_t bits) noexcept {
   return static_cast<std::uint8_t>(bits / 8U);
@@ -63,6 +68,7 @@ FakeDrive::FakeDrive(const FakeDriveConfig& config, CanChannel& channel) noexcep
 
 ChannelOptions FakeDrive::default_rx_filter(std::uint8_t node_id, std::uint8_t master_node_id) {
   ChannelOptions o;
+  // 8 ids in a kMaxChannelFilters (64) list: the pushes cannot fail.
   (void)o.ids.push_back(co::kCobNmt);
   (void)o.ids.push_back(co::kCobSync);
   for (const std::uint32_t base : co::kCobRpdo) {
@@ -411,6 +417,8 @@ void FakeDrive::apply_rpdo(const Pdo& p, const CanFrame& f) noexcept {
       v |= static_cast<std::uint32_t>(f.data[offset + b]) << (8U * b);
     }
     offset += nbytes;
+    // Like a real drive: a mapped object the value does not fit (say, a mode other than
+    // CSP) keeps its old value; the PDO itself was processed (CiA 301 reports nothing).
     (void)write_object(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>(e >> 8U), v,
                        nbytes);
   }
@@ -428,6 +436,7 @@ void FakeDrive::send_tpdo(std::size_t n) noexcept {
     const std::uint32_t e = p.map[i];
     std::uint32_t v = 0;
     std::uint8_t size = 0;
+    // Cannot fail: check_mapping() admitted only readable objects into the mapping.
     (void)read_object(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>(e >> 8U), v,
                       size);
     const std::uint8_t nbytes = type_size(static_cast<std::uint8_t>(e & 0xFFU));
@@ -445,6 +454,89 @@ void FakeDrive::send_tpdo(std::size_t n) noexcept {
   send(f);
 }
 
+void FakeDrive::hold_here() noexcept {
+  demand_ = pos_;
+  seg_start_ = pos_;
+  seg_end_ = pos_;
+  vel_ = 0.0;
+}
+
+void FakeDrive::clear_fault() noexcept {
+  state_ = Cia402State::kSwitchOnDisabled;
+  error_code_ = 0;
+  error_register_ = 0;
+  following_error_ = false;
+  fe_since_ns_ = -1;
+  send_emcy(co::kEmcyNoError);  // error reset
+}
+
+// Transitions out of the states in which the drive holds no power (CiA 402 2, 3, 6, 7,
+// 4 and their reverses); the moving states are in command_moving().
+void FakeDrive::command_powered_off(co::Cia402Command c) noexcept {
+  using Cmd = co::Cia402Command;
+  const bool drop = c == Cmd::kDisableVoltage || c == Cmd::kQuickStop;
+  switch (state_) {
+    case Cia402State::kSwitchOnDisabled:
+      if (c == Cmd::kShutdown) {
+        state_ = Cia402State::kReadyToSwitchOn;
+      }
+      break;
+    case Cia402State::kReadyToSwitchOn:
+      if (c == Cmd::kSwitchOn || c == Cmd::kEnableOperation) {
+        state_ = Cia402State::kSwitchedOn;
+      } else if (drop) {
+        state_ = Cia402State::kSwitchOnDisabled;
+      }
+      break;
+    case Cia402State::kSwitchedOn:
+      if (c == Cmd::kEnableOperation) {
+        state_ = Cia402State::kOperationEnabled;
+        hold_here();
+      } else if (c == Cmd::kShutdown) {
+        state_ = Cia402State::kReadyToSwitchOn;
+      } else if (drop) {
+        state_ = Cia402State::kSwitchOnDisabled;
+      }
+      break;
+    default: break;
+  }
+}
+
+// Transitions out of operation enabled and quick stop active.
+void FakeDrive::command_moving(co::Cia402Command c) noexcept {
+  using Cmd = co::Cia402Command;
+  if (state_ == Cia402State::kOperationEnabled) {
+    if (c == Cmd::kSwitchOn) {  // disable operation: stop and hold (brake)
+      state_ = Cia402State::kSwitchedOn;
+      hold_here();
+    } else if (c == Cmd::kShutdown) {
+      state_ = Cia402State::kReadyToSwitchOn;
+      hold_here();
+    } else if (c == Cmd::kDisableVoltage) {
+      state_ = Cia402State::kSwitchOnDisabled;
+      hold_here();
+    } else if (c == Cmd::kQuickStop) {
+      if (qs_option_ == 0) {
+        state_ = Cia402State::kSwitchOnDisabled;  // 0x605A = 0: disable drive function
+        hold_here();
+      } else {
+        state_ = Cia402State::kQuickStopActive;  // ramp down from the current velocity
+        demand_ = pos_;
+      }
+    }
+    return;
+  }
+  // Quick stop active: transition 12 (disable voltage; also what 0x605A = 2 does by
+  // itself at standstill) and, for options 5..8, 16 (enable operation) once standing still.
+  if (c == Cmd::kDisableVoltage) {
+    state_ = Cia402State::kSwitchOnDisabled;
+    hold_here();
+  } else if (c == Cmd::kEnableOperation && qs_option_ >= 5 && vel_ == 0.0) {
+    state_ = Cia402State::kOperationEnabled;
+    hold_here();
+  }
+}
+
 void FakeDrive::apply_controlword(std::uint16_t cw) noexcept {
   const bool reset_edge = (cw & co::kCwFaultReset) != 0 && (controlword_ & co::kCwFaultReset) == 0;
   controlword_ = cw;
@@ -452,79 +544,20 @@ void FakeDrive::apply_controlword(std::uint16_t cw) noexcept {
     return;
   }
   const co::Cia402Command c = co::decode_controlword(cw);
-  const auto hold_here = [this] {
-    demand_ = pos_;
-    seg_start_ = pos_;
-    seg_end_ = pos_;
-    vel_ = 0.0;
-  };
   switch (state_) {
     case Cia402State::kNotReadyToSwitchOn:
     case Cia402State::kFaultReactionActive:
     case Cia402State::kUnknown: break;
     case Cia402State::kFault:
       if (reset_edge) {
-        state_ = Cia402State::kSwitchOnDisabled;
-        error_code_ = 0;
-        error_register_ = 0;
-        following_error_ = false;
-        fe_since_ns_ = -1;
-        send_emcy(co::kEmcyNoError);  // error reset
+        clear_fault();
       }
       break;
     case Cia402State::kSwitchOnDisabled:
-      if (c == co::Cia402Command::kShutdown) {
-        state_ = Cia402State::kReadyToSwitchOn;
-      }
-      break;
     case Cia402State::kReadyToSwitchOn:
-      if (c == co::Cia402Command::kSwitchOn || c == co::Cia402Command::kEnableOperation) {
-        state_ = Cia402State::kSwitchedOn;
-      } else if (c == co::Cia402Command::kDisableVoltage || c == co::Cia402Command::kQuickStop) {
-        state_ = Cia402State::kSwitchOnDisabled;
-      }
-      break;
-    case Cia402State::kSwitchedOn:
-      if (c == co::Cia402Command::kEnableOperation) {
-        state_ = Cia402State::kOperationEnabled;
-        hold_here();
-      } else if (c == co::Cia402Command::kShutdown) {
-        state_ = Cia402State::kReadyToSwitchOn;
-      } else if (c == co::Cia402Command::kDisableVoltage || c == co::Cia402Command::kQuickStop) {
-        state_ = Cia402State::kSwitchOnDisabled;
-      }
-      break;
+    case Cia402State::kSwitchedOn: command_powered_off(c); break;
     case Cia402State::kOperationEnabled:
-      if (c == co::Cia402Command::kSwitchOn) {  // disable operation: stop and hold (brake)
-        state_ = Cia402State::kSwitchedOn;
-        hold_here();
-      } else if (c == co::Cia402Command::kShutdown) {
-        state_ = Cia402State::kReadyToSwitchOn;
-        hold_here();
-      } else if (c == co::Cia402Command::kDisableVoltage) {
-        state_ = Cia402State::kSwitchOnDisabled;
-        hold_here();
-      } else if (c == co::Cia402Command::kQuickStop) {
-        if (qs_option_ == 0) {
-          state_ = Cia402State::kSwitchOnDisabled;  // 0x605A = 0: disable drive function
-          hold_here();
-        } else {
-          state_ = Cia402State::kQuickStopActive;  // ramp down from the current velocity
-          demand_ = pos_;
-        }
-      }
-      break;
-    case Cia402State::kQuickStopActive:
-      // Transition 12 (disable voltage; also what 0x605A = 2 does by itself at standstill)
-      // and, for options 5..8, 16 (enable operation) once standing still.
-      if (c == co::Cia402Command::kDisableVoltage) {
-        state_ = Cia402State::kSwitchOnDisabled;
-        hold_here();
-      } else if (c == co::Cia402Command::kEnableOperation && qs_option_ >= 5 && vel_ == 0.0) {
-        state_ = Cia402State::kOperationEnabled;
-        hold_here();
-      }
-      break;
+    case Cia402State::kQuickStopActive: command_moving(c); break;
   }
 }
 
@@ -638,71 +671,74 @@ std::uint32_t FakeDrive::check_mapping(const Pdo& p, std::uint8_t count, bool rp
   return 0;
 }
 
-std::uint32_t FakeDrive::read_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
-                                     std::uint8_t& size) const noexcept {
+namespace {
+
+// One object value of `size` bytes into value/size: abort code 0.
+std::uint32_t give(std::uint32_t v, std::uint8_t s, std::uint32_t& value,
+                   std::uint8_t& size) noexcept {
+  value = v;
+  size = s;
+  return 0;
+}
+
+}  // namespace
+
+bool FakeDrive::pdo_object(std::uint16_t index, PdoObject& o) noexcept {
+  const std::uint16_t bases[] = {co::kObjRpdoComm, co::kObjTpdoComm, co::kObjRpdoMap,
+                                 co::kObjTpdoMap};
+  for (std::size_t k = 0; k < 4; ++k) {
+    if (index >= bases[k] && index < bases[k] + kPdos) {
+      o.n = index - bases[k];
+      o.rpdo = k == 0 || k == 2;
+      o.mapping = k >= 2;
+      return true;
+    }
+  }
+  return false;
+}
+
+// 0x1400.. / 0x1800..: sub0 = highest sub-index, 1 = COB-ID, 2 = transmission type.
+std::uint32_t FakeDrive::read_pdo_comm(const Pdo& p, std::uint8_t sub, std::uint32_t& value,
+                                       std::uint8_t& size) noexcept {
+  switch (sub) {
+    case 0: return give(2, 1, value, size);
+    case 1: return give(p.cob_id, 4, value, size);
+    case 2: return give(p.transmission_type, 1, value, size);
+    default: return co::kSdoAbortNoSubindex;
+  }
+}
+
+// 0x1600.. / 0x1A00..: sub0 = number of entries, 1..8 = the entries.
+std::uint32_t FakeDrive::read_pdo_map(const Pdo& p, std::uint8_t sub, std::uint32_t& value,
+                                      std::uint8_t& size) noexcept {
+  if (sub == 0) {
+    return give(p.count, 1, value, size);
+  }
+  if (sub <= kMapEntries) {
+    return give(p.map[sub - 1U], 4, value, size);
+  }
+  return co::kSdoAbortNoSubindex;
+}
+
+// 0x1018 identity: vendor, product, revision, serial (= the node id).
+std::uint32_t FakeDrive::read_identity(std::uint8_t sub, std::uint32_t& value,
+                                       std::uint8_t& size) const noexcept {
+  switch (sub) {
+    case 0: return give(4, 1, value, size);
+    case 1: return give(kVendorId, 4, value, size);
+    case 2: return give(kProductCode, 4, value, size);
+    case 3: return give(1, 4, value, size);
+    case 4: return give(cfg_.node_id, 4, value, size);
+    default: return co::kSdoAbortNoSubindex;
+  }
+}
+
+// The communication profile area (0x1000-0x1FFF) outside the PDO objects.
+std::uint32_t FakeDrive::read_comm_object(std::uint16_t index, std::uint8_t sub,
+                                          std::uint32_t& value, std::uint8_t& size) const noexcept {
   const auto only_sub0 = [&](std::uint32_t v, std::uint8_t s) -> std::uint32_t {
-    if (sub != 0) {
-      return co::kSdoAbortNoSubindex;
-    }
-    value = v;
-    size = s;
-    return 0;
+    return sub != 0 ? co::kSdoAbortNoSubindex : give(v, s, value, size);
   };
-  const auto u = [](std::int32_t v) { return static_cast<std::uint32_t>(v); };
-  if (index >= co::kObjRpdoComm && index < co::kObjRpdoComm + kPdos) {
-    const Pdo& p = rpdo_[index - co::kObjRpdoComm];
-    if (sub == 0) {
-      value = 2;
-      size = 1;
-      return 0;
-    }
-    if (sub == 1) {
-      value = p.cob_id;
-      size = 4;
-      return 0;
-    }
-    if (sub == 2) {
-      value = p.transmission_type;
-      size = 1;
-      return 0;
-    }
-    return co::kSdoAbortNoSubindex;
-  }
-  if (index >= co::kObjTpdoComm && index < co::kObjTpdoComm + kPdos) {
-    const Pdo& p = tpdo_[index - co::kObjTpdoComm];
-    if (sub == 0) {
-      value = 2;
-      size = 1;
-      return 0;
-    }
-    if (sub == 1) {
-      value = p.cob_id;
-      size = 4;
-      return 0;
-    }
-    if (sub == 2) {
-      value = p.transmission_type;
-      size = 1;
-      return 0;
-    }
-    return co::kSdoAbortNoSubindex;
-  }
-  const bool rmap = index >= co::kObjRpdoMap && index < co::kObjRpdoMap + kPdos;
-  const bool tmap = index >= co::kObjTpdoMap && index < co::kObjTpdoMap + kPdos;
-  if (rmap || tmap) {
-    const Pdo& p = rmap ? rpdo_[index - co::kObjRpdoMap] : tpdo_[index - co::kObjTpdoMap];
-    if (sub == 0) {
-      value = p.count;
-      size = 1;
-      return 0;
-    }
-    if (sub <= kMapEntries) {
-      value = p.map[sub - 1U];
-      size = 4;
-      return 0;
-    }
-    return co::kSdoAbortNoSubindex;
-  }
   switch (index) {
     case co::kObjDeviceType: return only_sub0(cfg_.device_type, 4);
     case co::kObjErrorRegister: return only_sub0(error_register_, 1);
@@ -710,42 +746,25 @@ std::uint32_t FakeDrive::read_object(std::uint16_t index, std::uint8_t sub, std:
     case co::kObjCyclePeriod: return only_sub0(cycle_period_us_, 4);
     case co::kObjConsumerHeartbeat:
       if (sub == 0) {
-        value = 1;
-        size = 1;
-        return 0;
+        return give(1, 1, value, size);
       }
-      if (sub == 1) {
-        value = consumer_heartbeat_;
-        size = 4;
-        return 0;
-      }
-      return co::kSdoAbortNoSubindex;
+      return sub == 1 ? give(consumer_heartbeat_, 4, value, size) : co::kSdoAbortNoSubindex;
     case co::kObjProducerHeartbeat: return only_sub0(heartbeat_ms_, 2);
-    case 0x1018:
-      switch (sub) {
-        case 0:
-          value = 4;
-          size = 1;
-          return 0;
-        case 1:
-          value = kVendorId;
-          size = 4;
-          return 0;
-        case 2:
-          value = kProductCode;
-          size = 4;
-          return 0;
-        case 3:
-          value = 1;
-          size = 4;
-          return 0;
-        case 4:
-          value = cfg_.node_id;
-          size = 4;
-          return 0;
-        default: return co::kSdoAbortNoSubindex;
-      }
+    case kObjIdentity: return read_identity(sub, value, size);
     case co::kObjSyncOverflow: return only_sub0(sync_overflow_, 1);
+    default: return co::kSdoAbortNoObject;
+  }
+}
+
+// The drive profile area (0x2000 upwards: manufacturer and CiA 402 objects).
+std::uint32_t FakeDrive::read_drive_object(std::uint16_t index, std::uint8_t sub,
+                                           std::uint32_t& value,
+                                           std::uint8_t& size) const noexcept {
+  const auto only_sub0 = [&](std::uint32_t v, std::uint8_t s) -> std::uint32_t {
+    return sub != 0 ? co::kSdoAbortNoSubindex : give(v, s, value, size);
+  };
+  const auto u = [](std::int32_t v) { return static_cast<std::uint32_t>(v); };
+  switch (index) {
     case co::kObjFaultInject: return sub == 0 ? co::kSdoAbortWriteOnly : co::kSdoAbortNoSubindex;
     case co::kObjErrorCode: return only_sub0(error_code_, 2);
     case co::kObjControlword: return only_sub0(controlword_, 2);
@@ -769,108 +788,94 @@ std::uint32_t FakeDrive::read_object(std::uint16_t index, std::uint8_t sub, std:
     case co::kObjQuickStopOptionCode: return only_sub0(static_cast<std::uint16_t>(qs_option_), 2);
     case co::kObjInterpolationPeriod:
       switch (sub) {
-        case 0:
-          value = 2;
-          size = 1;
-          return 0;
-        case 1:
-          value = ip_value_;
-          size = 1;
-          return 0;
-        case 2:
-          value = static_cast<std::uint8_t>(ip_exponent_);
-          size = 1;
-          return 0;
+        case 0: return give(2, 1, value, size);
+        case 1: return give(ip_value_, 1, value, size);
+        case 2: return give(static_cast<std::uint8_t>(ip_exponent_), 1, value, size);
         default: return co::kSdoAbortNoSubindex;
       }
     default: return co::kSdoAbortNoObject;
   }
 }
 
-std::uint32_t FakeDrive::write_object(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
-                                      std::uint8_t size) noexcept {
-  std::uint32_t current = 0;
-  std::uint8_t expected = 0;
-  if (index == co::kObjFaultInject) {
-    if (sub != 0) {
-      return co::kSdoAbortNoSubindex;
-    }
-    expected = 2;
-  } else {
-    const std::uint32_t a = read_object(index, sub, current, expected);
-    if (a != 0) {
-      return a;
-    }
+std::uint32_t FakeDrive::read_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
+                                     std::uint8_t& size) const noexcept {
+  PdoObject o;
+  if (pdo_object(index, o)) {
+    const Pdo& p = o.rpdo ? rpdo_[o.n] : tpdo_[o.n];
+    return o.mapping ? read_pdo_map(p, sub, value, size) : read_pdo_comm(p, sub, value, size);
   }
-  if (size != 0 && size != expected) {
-    return co::kSdoAbortLength;
-  }
-  const auto i8 = [&] { return static_cast<std::int8_t>(static_cast<std::uint8_t>(value)); };
+  return index < kDriveAreaStart ? read_comm_object(index, sub, value, size)
+                                 : read_drive_object(index, sub, value, size);
+}
 
-  const bool rcomm = index >= co::kObjRpdoComm && index < co::kObjRpdoComm + kPdos;
-  const bool tcomm = index >= co::kObjTpdoComm && index < co::kObjTpdoComm + kPdos;
-  if (rcomm || tcomm) {
-    Pdo& p = rcomm ? rpdo_[index - co::kObjRpdoComm] : tpdo_[index - co::kObjTpdoComm];
-    if (sub == 0) {
-      return co::kSdoAbortReadOnly;
-    }
-    if (sub == 1) {
-      if ((value & (1U << 29U)) != 0 || (value & 0x1FFFF800U) != 0) {
-        return co::kSdoAbortValueRange;  // extended ids are not supported
-      }
-      const bool valid_now = (p.cob_id & co::kCobInvalid) == 0;
-      const bool valid_new = (value & co::kCobInvalid) == 0;
-      if (valid_now && valid_new && (value & kCanSffMask) != (p.cob_id & kCanSffMask)) {
-        return co::kSdoAbortValueRange;  // change the id only while the PDO is invalid
-      }
-      if (valid_new) {
-        const std::uint32_t a = check_mapping(p, p.count, rcomm);
-        if (a != 0) {
-          return a;
-        }
-      }
-      p.cob_id = value & (co::kCobInvalid | kCanSffMask);
-      p.pending = false;
-      p.sync_countdown = 0;
-      return 0;
-    }
+// 0x1400.. / 0x1800..: the COB-ID (valid bit 31; the id changes only while invalid, and
+// a valid PDO needs a valid mapping) and the transmission type.
+std::uint32_t FakeDrive::write_pdo_comm(Pdo& p, bool rpdo, std::uint8_t sub,
+                                        std::uint32_t value) noexcept {
+  if (sub == 0) {
+    return co::kSdoAbortReadOnly;
+  }
+  if (sub != 1) {
     if (!valid_transmission_type(value)) {
       return co::kSdoAbortValueRange;
     }
     p.transmission_type = static_cast<std::uint8_t>(value);
     return 0;
   }
-  const bool rmap = index >= co::kObjRpdoMap && index < co::kObjRpdoMap + kPdos;
-  const bool tmap = index >= co::kObjTpdoMap && index < co::kObjTpdoMap + kPdos;
-  if (rmap || tmap) {
-    Pdo& p = rmap ? rpdo_[index - co::kObjRpdoMap] : tpdo_[index - co::kObjTpdoMap];
-    if ((p.cob_id & co::kCobInvalid) == 0) {
-      return co::kSdoAbortDeviceState;  // remap only while the PDO is invalid
+  if ((value & kCobExtendedBit) != 0 || (value & kCobHighIdBits) != 0) {
+    return co::kSdoAbortValueRange;  // extended ids are not supported
+  }
+  const bool valid_now = (p.cob_id & co::kCobInvalid) == 0;
+  const bool valid_new = (value & co::kCobInvalid) == 0;
+  if (valid_now && valid_new && (value & kCanSffMask) != (p.cob_id & kCanSffMask)) {
+    return co::kSdoAbortValueRange;  // change the id only while the PDO is invalid
+  }
+  if (valid_new) {
+    const std::uint32_t a = check_mapping(p, p.count, rpdo);
+    if (a != 0) {
+      return a;
     }
-    if (sub == 0) {
-      if (value > kMapEntries) {
-        return co::kSdoAbortValueRange;
-      }
-      const auto n = static_cast<std::uint8_t>(value);
-      const std::uint32_t a = check_mapping(p, n, rmap);
-      if (a != 0) {
-        return a;
-      }
-      p.count = n;
-      return 0;
+  }
+  p.cob_id = value & (co::kCobInvalid | kCanSffMask);
+  p.pending = false;
+  p.sync_countdown = 0;
+  return 0;
+}
+
+// 0x1600.. / 0x1A00..: remap only while the PDO is invalid, entries only while sub0 = 0.
+std::uint32_t FakeDrive::write_pdo_map(Pdo& p, bool rpdo, std::uint8_t sub,
+                                       std::uint32_t value) noexcept {
+  if ((p.cob_id & co::kCobInvalid) == 0) {
+    return co::kSdoAbortDeviceState;  // remap only while the PDO is invalid
+  }
+  if (sub == 0) {
+    if (value > kMapEntries) {
+      return co::kSdoAbortValueRange;
     }
-    if (p.count != 0) {
-      return co::kSdoAbortDeviceState;  // entries change only while sub0 = 0
+    const auto n = static_cast<std::uint8_t>(value);
+    const std::uint32_t a = check_mapping(p, n, rpdo);
+    if (a != 0) {
+      return a;
     }
-    if (mappable_type(value, rmap) == ValueType::kNone) {
-      return co::kSdoAbortNotMappable;
-    }
-    p.map[sub - 1U] = value;
+    p.count = n;
     return 0;
   }
+  if (p.count != 0) {
+    return co::kSdoAbortDeviceState;  // entries change only while sub0 = 0
+  }
+  if (mappable_type(value, rpdo) == ValueType::kNone) {
+    return co::kSdoAbortNotMappable;
+  }
+  p.map[sub - 1U] = value;
+  return 0;
+}
+
+// The communication profile area outside the PDO objects (read succeeded: it exists).
+std::uint32_t FakeDrive::write_comm_object(std::uint16_t index, std::uint8_t sub,
+                                           std::uint32_t value) noexcept {
   switch (index) {
     case co::kObjSyncCobId:
-      if ((value & 0x1FFFF800U) != 0) {
+      if ((value & kCobHighIdBits) != 0) {
         return co::kSdoAbortValueRange;
       }
       sync_cob_ = value;
@@ -897,27 +902,23 @@ std::uint32_t FakeDrive::write_object(std::uint16_t index, std::uint8_t sub, std
       }
       sync_overflow_ = static_cast<std::uint8_t>(value);
       return 0;
-    case co::kObjFaultInject: inject_fault(static_cast<std::uint16_t>(value)); return 0;
-    case co::kObjControlword: apply_controlword(static_cast<std::uint16_t>(value)); return 0;
+    default: return co::kSdoAbortReadOnly;  // the object exists (read succeeded) but is RO
+  }
+}
+
+// 0x6060, 0x605A, 0x60C2: the values this drive offers, and not while they are in use.
+std::uint32_t FakeDrive::write_mode_object(std::uint16_t index, std::uint8_t sub,
+                                           std::uint32_t value) noexcept {
+  const auto i8 = static_cast<std::int8_t>(static_cast<std::uint8_t>(value));
+  switch (index) {
     case co::kObjModesOfOperation:
-      if (i8() != co::kModeCsp && i8() != 0) {
+      if (i8 != co::kModeCsp && i8 != 0) {
         return co::kSdoAbortValueRange;  // this drive offers CSP only
       }
-      if (state_ == Cia402State::kOperationEnabled && i8() != mode_) {
+      if (state_ == Cia402State::kOperationEnabled && i8 != mode_) {
         return co::kSdoAbortDeviceState;
       }
-      mode_ = i8();
-      return 0;
-    case co::kObjFollowingErrorWindow: fe_window_ = value; return 0;
-    case co::kObjFollowingErrorTimeout:
-      fe_timeout_ms_ = static_cast<std::uint16_t>(value);
-      return 0;
-    case co::kObjTargetPosition: target_ = static_cast<std::int32_t>(value); return 0;
-    case co::kObjQuickStopDecel:
-      if (value == 0) {
-        return co::kSdoAbortValueRange;
-      }
-      qs_decel_ = value;
+      mode_ = i8;
       return 0;
     case co::kObjQuickStopOptionCode: {
       const auto code = static_cast<std::int16_t>(static_cast<std::uint16_t>(value));
@@ -930,7 +931,7 @@ std::uint32_t FakeDrive::write_object(std::uint16_t index, std::uint8_t sub, std
       qs_option_ = code;
       return 0;
     }
-    case co::kObjInterpolationPeriod:
+    default:  // co::kObjInterpolationPeriod
       if (sub == 0) {
         return co::kSdoAbortReadOnly;
       }
@@ -938,13 +939,63 @@ std::uint32_t FakeDrive::write_object(std::uint16_t index, std::uint8_t sub, std
         ip_value_ = static_cast<std::uint8_t>(value);
         return 0;
       }
-      if (i8() < -9 || i8() > 0) {
+      if (i8 < -9 || i8 > 0) {
         return co::kSdoAbortValueRange;
       }
-      ip_exponent_ = i8();
+      ip_exponent_ = i8;
+      return 0;
+  }
+}
+
+// The drive profile area (read succeeded, or the write-only fault injection).
+std::uint32_t FakeDrive::write_drive_object(std::uint16_t index, std::uint8_t sub,
+                                            std::uint32_t value) noexcept {
+  switch (index) {
+    case co::kObjFaultInject: inject_fault(static_cast<std::uint16_t>(value)); return 0;
+    case co::kObjControlword: apply_controlword(static_cast<std::uint16_t>(value)); return 0;
+    case co::kObjModesOfOperation:
+    case co::kObjQuickStopOptionCode:
+    case co::kObjInterpolationPeriod: return write_mode_object(index, sub, value);
+    case co::kObjFollowingErrorWindow: fe_window_ = value; return 0;
+    case co::kObjFollowingErrorTimeout:
+      fe_timeout_ms_ = static_cast<std::uint16_t>(value);
+      return 0;
+    case co::kObjTargetPosition: target_ = static_cast<std::int32_t>(value); return 0;
+    case co::kObjQuickStopDecel:
+      if (value == 0) {
+        return co::kSdoAbortValueRange;
+      }
+      qs_decel_ = value;
       return 0;
     default: return co::kSdoAbortReadOnly;  // the object exists (read succeeded) but is RO
   }
+}
+
+std::uint32_t FakeDrive::write_object(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
+                                      std::uint8_t size) noexcept {
+  std::uint32_t current = 0;
+  std::uint8_t expected = 0;
+  if (index == co::kObjFaultInject) {
+    if (sub != 0) {
+      return co::kSdoAbortNoSubindex;
+    }
+    expected = 2;
+  } else {
+    const std::uint32_t a = read_object(index, sub, current, expected);
+    if (a != 0) {
+      return a;
+    }
+  }
+  if (size != 0 && size != expected) {
+    return co::kSdoAbortLength;
+  }
+  PdoObject o;
+  if (pdo_object(index, o)) {
+    Pdo& p = o.rpdo ? rpdo_[o.n] : tpdo_[o.n];
+    return o.mapping ? write_pdo_map(p, o.rpdo, sub, value) : write_pdo_comm(p, o.rpdo, sub, value);
+  }
+  return index < kDriveAreaStart ? write_comm_object(index, sub, value)
+                                 : write_drive_object(index, sub, value);
 }
 
 }  // namespace c3::hal

@@ -144,6 +144,10 @@ class FakeDrive final : public SimParticipant {
   void apply_rpdo(const Pdo& p, const CanFrame& f) noexcept;
   void send_tpdo(std::size_t n) noexcept;
   void apply_controlword(std::uint16_t cw) noexcept;
+  void command_powered_off(co::Cia402Command c) noexcept;
+  void command_moving(co::Cia402Command c) noexcept;
+  void hold_here() noexcept;    // stop where the axis stands (brake)
+  void clear_fault() noexcept;  // fault reset: to switch on disabled, error cleared
   void advance_motion(std::int64_t now_ns) noexcept;
   void send(const CanFrame& f) noexcept;
   void send_emcy(std::uint16_t code) noexcept;
@@ -153,6 +157,31 @@ class FakeDrive final : public SimParticipant {
                             std::uint8_t& size) const noexcept;
   std::uint32_t write_object(std::uint16_t index, std::uint8_t sub, std::uint32_t value,
                              std::uint8_t size) noexcept;
+  // Which PDO object an index addresses (0x1400.., 0x1600.., 0x1800.., 0x1A00..).
+  struct PdoObject {
+    std::size_t n = 0;     // PDO number - 1
+    bool rpdo = false;     // RPDO (else TPDO)
+    bool mapping = false;  // mapping object (else communication object)
+  };
+  static bool pdo_object(std::uint16_t index, PdoObject& o) noexcept;
+  static std::uint32_t read_pdo_comm(const Pdo& p, std::uint8_t sub, std::uint32_t& value,
+                                     std::uint8_t& size) noexcept;
+  static std::uint32_t read_pdo_map(const Pdo& p, std::uint8_t sub, std::uint32_t& value,
+                                    std::uint8_t& size) noexcept;
+  std::uint32_t read_identity(std::uint8_t sub, std::uint32_t& value,
+                              std::uint8_t& size) const noexcept;
+  std::uint32_t read_comm_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
+                                 std::uint8_t& size) const noexcept;
+  std::uint32_t read_drive_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
+                                  std::uint8_t& size) const noexcept;
+  std::uint32_t write_pdo_comm(Pdo& p, bool rpdo, std::uint8_t sub, std::uint32_t value) noexcept;
+  std::uint32_t write_pdo_map(Pdo& p, bool rpdo, std::uint8_t sub, std::uint32_t value) noexcept;
+  std::uint32_t write_comm_object(std::uint16_t index, std::uint8_t sub,
+                                  std::uint32_t value) noexcept;
+  std::uint32_t write_mode_object(std::uint16_t index, std::uint8_t sub,
+                                  std::uint32_t value) noexcept;
+  std::uint32_t write_drive_object(std::uint16_t index, std::uint8_t sub,
+                                   std::uint32_t value) noexcept;
   [[nodiscard]] ValueType mappable_type(std::uint32_t entry, bool rpdo) const noexcept;
   std::uint32_t check_mapping(const Pdo& p, std::uint8_t count, bool rpdo) const noexcept;
 
