@@ -199,149 +199,207 @@ const char* to_string(CandumpStatus s) noexcept {
   return "unknown";
 }
 
-CandumpStatus parse_candump(const char* line, std::size_t len, CandumpRecord& out) noexcept {
-  while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r')) {
-    --len;
-  }
+namespace {
+
+// A read position in one candump line (without its line end).
+struct Cursor {
+  const char* line;
+  std::size_t len;
   std::size_t p = 0;
-  const auto at_end = [&] { return p >= len; };
-  // (sec.usec)
-  if (at_end() || line[p] != '(') {
+  [[nodiscard]] bool at_end() const noexcept { return p >= len; }
+  [[nodiscard]] bool at(char c) const noexcept { return !at_end() && line[p] == c; }
+  [[nodiscard]] bool at_digit() const noexcept {
+    return !at_end() && line[p] >= '0' && line[p] <= '9';
+  }
+};
+
+// "(sec.usec) ": seconds up to 12 digits, exactly 6 digits of microseconds.
+CandumpStatus parse_timestamp(Cursor& c, std::int64_t& realtime_ns) noexcept {
+  if (!c.at('(')) {
     return CandumpStatus::kBadTimestamp;
   }
-  ++p;
+  ++c.p;
   std::uint64_t sec = 0;
   std::size_t digits = 0;
-  while (!at_end() && line[p] >= '0' && line[p] <= '9' && digits < 12) {
-    sec = sec * 10U + static_cast<std::uint64_t>(line[p] - '0');
-    ++p;
+  while (c.at_digit() && digits < 12) {
+    sec = sec * 10U + static_cast<std::uint64_t>(c.line[c.p] - '0');
+    ++c.p;
     ++digits;
   }
-  if (digits == 0 || at_end() || line[p] != '.') {
+  if (digits == 0 || !c.at('.')) {
     return CandumpStatus::kBadTimestamp;
   }
-  ++p;
+  ++c.p;
   std::uint64_t usec = 0;
   digits = 0;
-  while (!at_end() && line[p] >= '0' && line[p] <= '9') {
+  while (c.at_digit()) {
     if (digits >= 6) {
       return CandumpStatus::kBadTimestamp;
     }
-    usec = usec * 10U + static_cast<std::uint64_t>(line[p] - '0');
-    ++p;
+    usec = usec * 10U + static_cast<std::uint64_t>(c.line[c.p] - '0');
+    ++c.p;
     ++digits;
   }
-  if (digits != 6 || at_end() || line[p] != ')') {
+  if (digits != 6 || !c.at(')')) {
     return CandumpStatus::kBadTimestamp;
   }
-  ++p;
-  if (at_end() || line[p] != ' ') {
+  ++c.p;
+  if (!c.at(' ')) {
     return CandumpStatus::kBadTimestamp;
   }
-  ++p;
-  CandumpRecord rec;
-  rec.realtime_ns = static_cast<std::int64_t>(sec * 1'000'000'000U + usec * 1000U);
-  // interface
+  ++c.p;
+  realtime_ns = static_cast<std::int64_t>(sec * 1'000'000'000U + usec * 1000U);
+  return CandumpStatus::kOk;
+}
+
+// "<iface> ": up to the record's buffer size less the terminating zero.
+CandumpStatus parse_interface(Cursor& c, CandumpRecord& rec) noexcept {
   std::size_t n = 0;
-  while (!at_end() && line[p] != ' ') {
+  while (!c.at_end() && c.line[c.p] != ' ') {
     if (n + 1 >= rec.iface.size()) {
       return CandumpStatus::kBadInterface;
     }
-    rec.iface[n++] = line[p++];
+    rec.iface[n++] = c.line[c.p++];
   }
-  if (n == 0 || at_end()) {
+  if (n == 0 || c.at_end()) {
     return CandumpStatus::kBadInterface;
   }
-  ++p;
-  // id
+  ++c.p;
+  return CandumpStatus::kOk;
+}
+
+// "<id>#": 3 hex digits (standard) or 8 (extended, or an error frame with CAN_ERR_FLAG).
+CandumpStatus parse_id(Cursor& c, CanFrame& f) noexcept {
   std::uint32_t id = 0;
   std::size_t id_digits = 0;
-  while (!at_end() && line[p] != '#') {
-    const int v = hex_value(line[p]);
+  while (!c.at_end() && c.line[c.p] != '#') {
+    const int v = hex_value(c.line[c.p]);
     if (v < 0 || id_digits >= 8) {
       return CandumpStatus::kBadId;
     }
     id = (id << 4U) | static_cast<std::uint32_t>(v);
-    ++p;
+    ++c.p;
     ++id_digits;
   }
-  if (at_end() || (id_digits != 3 && id_digits != 8)) {
+  if (c.at_end() || (id_digits != 3 && id_digits != 8)) {
     return CandumpStatus::kBadId;
   }
-  ++p;  // '#'
-  CanFrame& f = rec.frame;
-  std::size_t max_data = kCanMaxData;
-  if (id_digits == 8) {
-    if ((id & CAN_ERR_FLAG) != 0) {
-      f.flags |= kCanFlagError;
-      f.id = id & CAN_ERR_MASK;
-    } else {
-      if ((id & ~kCanEffMask) != 0) {
-        return CandumpStatus::kBadId;
-      }
-      f.flags |= kCanFlagExtended;
-      f.id = id;
-    }
-  } else {
+  ++c.p;  // '#'
+  if (id_digits == 3) {
     if (id > kCanSffMask) {
       return CandumpStatus::kBadId;
     }
     f.id = id;
+  } else if ((id & CAN_ERR_FLAG) != 0) {
+    f.flags |= kCanFlagError;
+    f.id = id & CAN_ERR_MASK;
+  } else {
+    if ((id & ~kCanEffMask) != 0) {
+      return CandumpStatus::kBadId;
+    }
+    f.flags |= kCanFlagExtended;
+    f.id = id;
   }
-  if (!at_end() && line[p] == '#') {  // CAN FD: "##<flags>"
-    if (f.is_error()) {
+  return CandumpStatus::kOk;
+}
+
+// "#<flags>" after the id's '#' (CAN FD): one hex digit of CANFD_BRS | CANFD_ESI.
+CandumpStatus parse_fd_flags(Cursor& c, CanFrame& f) noexcept {
+  if (f.is_error()) {
+    return CandumpStatus::kBadData;
+  }
+  ++c.p;
+  const int fl = c.at_end() ? -1 : hex_value(c.line[c.p]);
+  if (fl < 0) {
+    return CandumpStatus::kBadData;
+  }
+  ++c.p;
+  f.flags |= kCanFlagFd;
+  if ((static_cast<unsigned>(fl) & CANFD_BRS) != 0) {
+    f.flags |= kCanFlagBrs;
+  }
+  if ((static_cast<unsigned>(fl) & CANFD_ESI) != 0) {
+    f.flags |= kCanFlagEsi;
+  }
+  return CandumpStatus::kOk;
+}
+
+// "R[len]": a remote frame, optionally with its length code, ending the line.
+CandumpStatus parse_rtr(Cursor& c, CanFrame& f) noexcept {
+  ++c.p;
+  f.flags |= kCanFlagRtr;
+  if (!c.at_end()) {
+    const int l = hex_value(c.line[c.p]);
+    if (l < 0 || l > 8 || c.p + 1 != c.len) {
       return CandumpStatus::kBadData;
     }
-    ++p;
-    const int fl = at_end() ? -1 : hex_value(line[p]);
-    if (fl < 0) {
-      return CandumpStatus::kBadData;
-    }
-    ++p;
-    f.flags |= kCanFlagFd;
-    if ((static_cast<unsigned>(fl) & CANFD_BRS) != 0) {
-      f.flags |= kCanFlagBrs;
-    }
-    if ((static_cast<unsigned>(fl) & CANFD_ESI) != 0) {
-      f.flags |= kCanFlagEsi;
-    }
-    max_data = kCanFdMaxData;
-  } else if (!at_end() && (line[p] == 'R' || line[p] == 'r')) {
-    ++p;
-    f.flags |= kCanFlagRtr;
-    if (!at_end()) {
-      const int l = hex_value(line[p]);
-      if (l < 0 || l > 8 || p + 1 != len) {
-        return CandumpStatus::kBadData;
-      }
-      f.len = static_cast<std::uint8_t>(l);
-    }
-    out = rec;
-    return CandumpStatus::kOk;
+    f.len = static_cast<std::uint8_t>(l);
   }
+  return CandumpStatus::kOk;
+}
+
+// The data bytes, two hex digits each, '.' separators allowed (as can-utils writes them).
+CandumpStatus parse_data(Cursor& c, CanFrame& f, std::size_t max_data) noexcept {
   std::size_t nbytes = 0;
-  while (!at_end()) {
-    if (line[p] == '.') {  // can-utils allows '.' separators between bytes
-      ++p;
+  while (!c.at_end()) {
+    if (c.line[c.p] == '.') {
+      ++c.p;
       continue;
     }
-    if (p + 1 >= len) {
+    if (c.p + 1 >= c.len) {
       return CandumpStatus::kBadData;
     }
-    const int hi = hex_value(line[p]);
-    const int lo = hex_value(line[p + 1]);
+    const int hi = hex_value(c.line[c.p]);
+    const int lo = hex_value(c.line[c.p + 1]);
     if (hi < 0 || lo < 0 || nbytes >= max_data) {
       return CandumpStatus::kBadData;
     }
     f.data[nbytes++] = static_cast<std::uint8_t>((hi << 4) | lo);
-    p += 2;
+    c.p += 2;
   }
   f.len = static_cast<std::uint8_t>(nbytes);
   if (f.is_fd() && can_fd_round_len(nbytes) != nbytes) {
     return CandumpStatus::kBadData;
   }
-  out = rec;
   return CandumpStatus::kOk;
+}
+
+}  // namespace
+
+CandumpStatus parse_candump(const char* line, std::size_t len, CandumpRecord& out) noexcept {
+  while (len > 0 && (line[len - 1] == '\n' || line[len - 1] == '\r')) {
+    --len;
+  }
+  Cursor c{line, len};
+  CandumpRecord rec;
+  CandumpStatus st = parse_timestamp(c, rec.realtime_ns);
+  if (st == CandumpStatus::kOk) {
+    st = parse_interface(c, rec);
+  }
+  if (st == CandumpStatus::kOk) {
+    st = parse_id(c, rec.frame);
+  }
+  if (st != CandumpStatus::kOk) {
+    return st;
+  }
+  std::size_t max_data = kCanMaxData;
+  if (c.at('#')) {
+    st = parse_fd_flags(c, rec.frame);
+    max_data = kCanFdMaxData;
+  } else if (c.at('R') || c.at('r')) {
+    st = parse_rtr(c, rec.frame);
+    if (st == CandumpStatus::kOk) {
+      out = rec;
+    }
+    return st;
+  }
+  if (st == CandumpStatus::kOk) {
+    st = parse_data(c, rec.frame, max_data);
+  }
+  if (st == CandumpStatus::kOk) {
+    out = rec;
+  }
+  return st;
 }
 
 }  // namespace c3::hal

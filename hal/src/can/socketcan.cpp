@@ -119,6 +119,81 @@ void SocketCanChannel::fail(CanStatus s, const char* what, int err) {
   }
 }
 
+// The receive filters: exact 11-bit ids (none: every frame) and the error classes.
+bool SocketCanChannel::set_filters() {
+  if (!options_.ids.empty()) {
+    std::vector<can_filter> filters;
+    for (const std::uint32_t id : options_.ids) {
+      // Exact 11-bit data frames: the mask also covers the EFF and RTR flag bits.
+      filters.push_back(can_filter{id & CAN_SFF_MASK, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG});
+    }
+    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
+                     static_cast<socklen_t>(filters.size() * sizeof(can_filter))) < 0) {
+      fail(status_from_errno(errno), "setsockopt(CAN_RAW_FILTER)", errno);
+      return false;
+    }
+  }
+  const can_err_mask_t err_mask =
+      options_.receive_errors
+          ? (CAN_ERR_TX_TIMEOUT | CAN_ERR_CRTL | CAN_ERR_PROT | CAN_ERR_TRX | CAN_ERR_ACK |
+             CAN_ERR_BUSOFF | CAN_ERR_BUSERROR | CAN_ERR_RESTARTED)
+          : 0U;
+  if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof(err_mask)) < 0) {
+    fail(status_from_errno(errno), "setsockopt(CAN_RAW_ERR_FILTER)", errno);
+    return false;
+  }
+  return true;
+}
+
+// CAN FD frames, receive timestamps, drop counts, and the buffer sizes if configured.
+bool SocketCanChannel::set_socket_options() {
+  if (options_.fd) {
+    const int on = 1;
+    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof(on)) < 0) {
+      fail(status_from_errno(errno), "setsockopt(CAN_RAW_FD_FRAMES)", errno);
+      return false;
+    }
+    fd_frames_ = true;
+  }
+  const int on = 1;
+  if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof(on)) < 0) {
+    fail(status_from_errno(errno), "setsockopt(SO_TIMESTAMPNS)", errno);
+    return false;
+  }
+  if (::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof(on)) < 0) {
+    fail(status_from_errno(errno), "setsockopt(SO_RXQ_OVFL)", errno);
+    return false;
+  }
+  if (options_.rx_buffer_bytes > 0 &&
+      ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &options_.rx_buffer_bytes,
+                   sizeof(options_.rx_buffer_bytes)) < 0) {
+    fail(status_from_errno(errno), "setsockopt(SO_RCVBUF)", errno);
+    return false;
+  }
+  if (options_.tx_buffer_bytes > 0 &&
+      ::setsockopt(fd_, SOL_SOCKET, SO_SNDBUF, &options_.tx_buffer_bytes,
+                   sizeof(options_.tx_buffer_bytes)) < 0) {
+    fail(status_from_errno(errno), "setsockopt(SO_SNDBUF)", errno);
+    return false;
+  }
+  return true;
+}
+
+// recvmmsg/sendmmsg headers point at the fixed frame buffers once, so the RT path only
+// fills frames.
+void SocketCanChannel::link_message_buffers() noexcept {
+  for (std::size_t i = 0; i < rx_msgs_.size(); ++i) {
+    rx_iov_[i].iov_base = &rx_frames_[i];
+    rx_msgs_[i].msg_hdr.msg_iov = &rx_iov_[i];
+    rx_msgs_[i].msg_hdr.msg_iovlen = 1;
+  }
+  for (std::size_t i = 0; i < tx_msgs_.size(); ++i) {
+    tx_iov_[i].iov_base = &tx_frames_[i];
+    tx_msgs_[i].msg_hdr.msg_iov = &tx_iov_[i];
+    tx_msgs_[i].msg_hdr.msg_iovlen = 1;
+  }
+}
+
 SocketCanChannel::SocketCanChannel(const std::string& iface, const ChannelOptions& options)
     : iface_(iface), options_(options) {
   if (iface.empty() || iface.size() >= IFNAMSIZ) {
@@ -139,54 +214,7 @@ SocketCanChannel::SocketCanChannel(const std::string& iface, const ChannelOption
     fail(e == ENODEV ? CanStatus::kNoDevice : status_from_errno(e), "ioctl(SIOCGIFINDEX)", e);
     return;
   }
-  if (!options_.ids.empty()) {
-    std::vector<can_filter> filters;
-    for (const std::uint32_t id : options_.ids) {
-      // Exact 11-bit data frames: the mask also covers the EFF and RTR flag bits.
-      filters.push_back(can_filter{id & CAN_SFF_MASK, CAN_SFF_MASK | CAN_EFF_FLAG | CAN_RTR_FLAG});
-    }
-    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FILTER, filters.data(),
-                     static_cast<socklen_t>(filters.size() * sizeof(can_filter))) < 0) {
-      fail(status_from_errno(errno), "setsockopt(CAN_RAW_FILTER)", errno);
-      return;
-    }
-  }
-  const can_err_mask_t err_mask =
-      options_.receive_errors
-          ? (CAN_ERR_TX_TIMEOUT | CAN_ERR_CRTL | CAN_ERR_PROT | CAN_ERR_TRX | CAN_ERR_ACK |
-             CAN_ERR_BUSOFF | CAN_ERR_BUSERROR | CAN_ERR_RESTARTED)
-          : 0U;
-  if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err_mask, sizeof(err_mask)) < 0) {
-    fail(status_from_errno(errno), "setsockopt(CAN_RAW_ERR_FILTER)", errno);
-    return;
-  }
-  if (options_.fd) {
-    const int on = 1;
-    if (::setsockopt(fd_, SOL_CAN_RAW, CAN_RAW_FD_FRAMES, &on, sizeof(on)) < 0) {
-      fail(status_from_errno(errno), "setsockopt(CAN_RAW_FD_FRAMES)", errno);
-      return;
-    }
-    fd_frames_ = true;
-  }
-  const int on = 1;
-  if (::setsockopt(fd_, SOL_SOCKET, SO_TIMESTAMPNS, &on, sizeof(on)) < 0) {
-    fail(status_from_errno(errno), "setsockopt(SO_TIMESTAMPNS)", errno);
-    return;
-  }
-  if (::setsockopt(fd_, SOL_SOCKET, SO_RXQ_OVFL, &on, sizeof(on)) < 0) {
-    fail(status_from_errno(errno), "setsockopt(SO_RXQ_OVFL)", errno);
-    return;
-  }
-  if (options_.rx_buffer_bytes > 0 &&
-      ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &options_.rx_buffer_bytes,
-                   sizeof(options_.rx_buffer_bytes)) < 0) {
-    fail(status_from_errno(errno), "setsockopt(SO_RCVBUF)", errno);
-    return;
-  }
-  if (options_.tx_buffer_bytes > 0 &&
-      ::setsockopt(fd_, SOL_SOCKET, SO_SNDBUF, &options_.tx_buffer_bytes,
-                   sizeof(options_.tx_buffer_bytes)) < 0) {
-    fail(status_from_errno(errno), "setsockopt(SO_SNDBUF)", errno);
+  if (!set_filters() || !set_socket_options()) {
     return;
   }
   sockaddr_can addr{};
@@ -196,16 +224,7 @@ SocketCanChannel::SocketCanChannel(const std::string& iface, const ChannelOption
     fail(status_from_errno(errno), "bind", errno);
     return;
   }
-  for (std::size_t i = 0; i < rx_msgs_.size(); ++i) {
-    rx_iov_[i].iov_base = &rx_frames_[i];
-    rx_msgs_[i].msg_hdr.msg_iov = &rx_iov_[i];
-    rx_msgs_[i].msg_hdr.msg_iovlen = 1;
-  }
-  for (std::size_t i = 0; i < tx_msgs_.size(); ++i) {
-    tx_iov_[i].iov_base = &tx_frames_[i];
-    tx_msgs_[i].msg_hdr.msg_iov = &tx_iov_[i];
-    tx_msgs_[i].msg_hdr.msg_iovlen = 1;
-  }
+  link_message_buffers();
   status_ = CanStatus::kOk;
 }
 
@@ -314,6 +333,8 @@ void SocketCanChannel::wait_readable(std::int64_t timeout_ns) noexcept {
   pollfd p{fd_, POLLIN, 0};
   const auto ms =
       static_cast<int>(std::clamp<std::int64_t>((timeout_ns + 999'999) / 1'000'000, 0, 60'000));
+  // A wake-up is a hint, not a result: a timeout, EINTR or a poll error all lead the caller
+  // to its next receive(), which reports any real socket error as a status.
   (void)::poll(&p, 1, ms);
 }
 

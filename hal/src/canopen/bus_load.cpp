@@ -83,6 +83,7 @@ BusLoadReport compute_bus_load(const CanOpenConfig& config) noexcept {
     if (l.load_worst > r.limit || l.peak_cycle_load > 1.0) {
       r.within_limit = false;
     }
+    // Cannot fail: one entry per configured bus, at most kMaxCanBuses (the capacity).
     (void)r.buses.push_back(l);
   }
   return r;

@@ -58,6 +58,10 @@ class SocketCanChannel final : public CanChannel {
   static constexpr std::size_t kControlBytes = 64;
 
   void fail(CanStatus s, const char* what, int err);
+  // Constructor stages: false after fail() set the status.
+  bool set_filters();
+  bool set_socket_options();
+  void link_message_buffers() noexcept;
 
   std::string iface_;
   ChannelOptions options_;
