@@ -305,91 +305,254 @@ RejectReason FrameValidator::check_timing(const FrameCandidate& c, bool& discont
   return RejectReason::kNone;
 }
 
-Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time_ns,
-                                 HandFrame& out) noexcept {
-  bump(frames_in_);
-  Verdict v;
-  bool discontinuity = discontinuity_pending_;
-  bool restart = discontinuity_pending_;
-  RejectReason fr = check_timing(c, discontinuity, restart);
-  if (fr == RejectReason::kNone && have_host_ && host_time_ns <= last_host_ns_) {
-    fr = RejectReason::kHostTimeBackwards;
-  }
+namespace validator_stages {
 
-  // A frame rejected for the rate or for a fast source clock still advances the timing
-  // base: it is a real frame, the stream is just too slow or too fast (and a source that
-  // stays fast must not slip in later as a "resync" of a jumped clock).
-  bool advance_only = false;
-  if (fr == RejectReason::kNone && source_clock_fast(c, host_time_ns, restart)) {
-    fr = RejectReason::kSourceClockFast;
-    advance_only = true;
-  }
-  // Frame rate, smoothed over rate_window intervals.
-  if (fr == RejectReason::kNone && have_base_ && !discontinuity) {
-    const auto dt = static_cast<double>(c.source_timestamp_us - last_ts_us_);
-    if (intervals_seen_ == 0) {
-      interval_ema_us_ = dt;
-    } else {
-      interval_ema_us_ += (dt - interval_ema_us_) / static_cast<double>(cfg_.rate_window);
-    }
-    ++intervals_seen_;
-    const double rate = 1e6 / interval_ema_us_;
-    rate_hz_.store(rate, std::memory_order_relaxed);
-    if (intervals_seen_ >= cfg_.rate_window &&
-        (rate < cfg_.min_rate_hz || rate > cfg_.max_rate_hz)) {
-      fr = RejectReason::kRateOutOfRange;
-      advance_only = true;
-    }
-  } else if (discontinuity) {
-    intervals_seen_ = 0;
-  }
-
-  if (fr != RejectReason::kNone) {
-    if (advance_only) {
-      last_ts_us_ = c.source_timestamp_us;
-      last_frame_id_ = c.source_frame_id;
-    }
-    bump(frames_rejected_);
-    count(fr);
-    v.frame_reason = fr;
-    return v;
-  }
-
-  // --- per hand ---------------------------------------------------------------------
-  const std::size_t n = c.hand_count <= c.hands.size() ? c.hand_count : c.hands.size();
-  std::array<RejectReason, cfg::kMaxCandidateHands> reason{};
-  for (std::size_t i = 0; i < n; ++i) {
-    reason[i] = check_hand(c.hands[i], cfg_);
-  }
-  // Two hands of one type or one id: the tracker is confused about which is which, so
-  // none of them is trusted (their field errors, if any, are counted instead).
+void mark_duplicates(const FrameCandidate& c, std::size_t n, HandReasons& reason) noexcept {
   for (std::size_t i = 0; i < n; ++i) {
     for (std::size_t j = i + 1; j < n; ++j) {
       const CandidateHand& a = c.hands[i];
       const CandidateHand& b = c.hands[j];
+      RejectReason r = RejectReason::kNone;
       if (a.type != HandType::kUnknown && a.type == b.type) {
-        for (std::size_t k : {i, j}) {
-          if (reason[k] == RejectReason::kNone) {
-            reason[k] = RejectReason::kDuplicateHandType;
-          }
-        }
+        r = RejectReason::kDuplicateHandType;
       } else if (a.tracking_id >= 0 && a.tracking_id == b.tracking_id) {
-        for (std::size_t k : {i, j}) {
-          if (reason[k] == RejectReason::kNone) {
-            reason[k] = RejectReason::kDuplicateTrackingId;
-          }
+        r = RejectReason::kDuplicateTrackingId;
+      }
+      if (r == RejectReason::kNone) {
+        continue;
+      }
+      for (std::size_t k : {i, j}) {
+        if (reason[k] == RejectReason::kNone) {
+          reason[k] = r;
         }
       }
     }
   }
+}
 
-  // Decide per slot against the previous track state, then update the state.
+std::array<int, cfg::kHands> assign_slots(const FrameCandidate& c, std::size_t n,
+                                          const HandReasons& reason) noexcept {
   std::array<int, cfg::kHands> cand{-1, -1};
   for (std::size_t i = 0; i < n; ++i) {
     if (reason[i] == RejectReason::kNone) {
       cand[slot_of(c.hands[i].type)] = static_cast<int>(i);
     }
   }
+  return cand;
+}
+
+double next_interval_ema_us(double ema_us, std::int32_t intervals_seen, double dt_us,
+                            std::int32_t rate_window) noexcept {
+  if (intervals_seen == 0) {
+    return dt_us;
+  }
+  ema_us += (dt_us - ema_us) / static_cast<double>(rate_window);
+  return ema_us;
+}
+
+bool rate_out_of_range(double rate_hz, std::int32_t intervals_seen,
+                       const ValidatorConfig& cfg) noexcept {
+  return intervals_seen >= cfg.rate_window &&
+         (rate_hz < cfg.min_rate_hz || rate_hz > cfg.max_rate_hz);
+}
+
+bool is_position_jump(const Vec3d& position_mm, const Vec3d& reference_mm, double dt_s,
+                      const ValidatorConfig& cfg) noexcept {
+  const double allowed = cfg.max_speed_mm_s * dt_s + cfg.jump_slack_mm;
+  return distance(position_mm, reference_mm) > allowed;
+}
+
+bool is_hand_swap(std::int32_t id, std::int32_t slot_id_before,
+                  std::int32_t other_id_before) noexcept {
+  return other_id_before >= 0 && other_id_before == id && slot_id_before != id;
+}
+
+HandSample published_sample(const CandidateHand& h, std::uint32_t epoch) noexcept {
+  HandSample o;
+  o.present = true;
+  o.tracking_id = h.tracking_id;
+  o.palm_position_mm = h.palm_position_mm;
+  o.palm_velocity_mm_s = h.palm_velocity_mm_s;
+  o.palm_normal = h.palm_normal;
+  o.direction = h.direction;
+  o.grab_strength = clamp01(h.grab_strength);
+  o.pinch_strength = clamp01(h.pinch_strength);
+  o.confidence = clamp01(h.confidence);
+  o.extended_fingers = static_cast<std::uint8_t>(h.extended_fingers < 0 ? 0 : h.extended_fingers);
+  o.acquisition = epoch;
+  return o;
+}
+
+}  // namespace validator_stages
+
+// Whole-frame checks, in order: timing (and resync), host time, source-clock lead, rate.
+RejectReason FrameValidator::check_stream(const FrameCandidate& c, std::int64_t host_time_ns,
+                                          bool& discontinuity, bool& advance_only) noexcept {
+  discontinuity = discontinuity_pending_;
+  bool restart = discontinuity_pending_;
+  advance_only = false;
+  RejectReason fr = check_timing(c, discontinuity, restart);
+  if (fr == RejectReason::kNone && have_host_ && host_time_ns <= last_host_ns_) {
+    fr = RejectReason::kHostTimeBackwards;
+  }
+  // A frame rejected for the rate or for a fast source clock still advances the timing
+  // base: it is a real frame, the stream is just too slow or too fast (and a source that
+  // stays fast must not slip in later as a "resync" of a jumped clock).
+  if (fr == RejectReason::kNone && source_clock_fast(c, host_time_ns, restart)) {
+    fr = RejectReason::kSourceClockFast;
+    advance_only = true;
+  }
+  if (fr == RejectReason::kNone && have_base_ && !discontinuity) {
+    fr = check_rate(c);
+    advance_only = advance_only || fr != RejectReason::kNone;
+  } else if (discontinuity) {
+    intervals_seen_ = 0;
+  }
+  return fr;
+}
+
+// Frame rate, smoothed over rate_window intervals.
+RejectReason FrameValidator::check_rate(const FrameCandidate& c) noexcept {
+  const auto dt = static_cast<double>(c.source_timestamp_us - last_ts_us_);
+  interval_ema_us_ = validator_stages::next_interval_ema_us(interval_ema_us_, intervals_seen_, dt,
+                                                            cfg_.rate_window);
+  ++intervals_seen_;
+  const double rate = 1e6 / interval_ema_us_;
+  rate_hz_.store(rate, std::memory_order_relaxed);
+  return validator_stages::rate_out_of_range(rate, intervals_seen_, cfg_)
+             ? RejectReason::kRateOutOfRange
+             : RejectReason::kNone;
+}
+
+Verdict FrameValidator::reject_frame(const FrameCandidate& c, RejectReason fr,
+                                     bool advance_only) noexcept {
+  if (advance_only) {
+    last_ts_us_ = c.source_timestamp_us;
+    last_frame_id_ = c.source_frame_id;
+  }
+  bump(frames_rejected_);
+  count(fr);
+  Verdict v;
+  v.frame_reason = fr;
+  return v;
+}
+
+// A left/right swap: slot s takes the id from here on with a new epoch next time; the
+// other track is gone unless its hand swapped too (handled in its own slot).
+void FrameValidator::take_over_swapped(std::size_t s, const FrameCandidate& c,
+                                       const CandidateHand& h,
+                                       const std::array<int, cfg::kHands>& cand,
+                                       const std::array<Track, cfg::kHands>& before) noexcept {
+  const std::size_t other = 1 - s;
+  Track& t = tracks_[s];
+  t.id = h.tracking_id;
+  t.position_mm = h.palm_position_mm;
+  t.ts_us = c.source_timestamp_us;
+  t.has_reference = true;
+  t.force_new = true;
+  t.jumps = 0;
+  if (cand[other] < 0 ||
+      c.hands[static_cast<std::size_t>(cand[other])].tracking_id == before[s].id) {
+    tracks_[other].id = -1;
+    tracks_[other].has_reference = false;
+  }
+}
+
+// Slot s against its track before this frame: swap, jump, or accepted (new epoch when the
+// track starts anew); an accepted hand is published into f.
+void FrameValidator::track_slot(std::size_t s, const FrameCandidate& c,
+                                const std::array<int, cfg::kHands>& cand,
+                                const std::array<Track, cfg::kHands>& before, bool discontinuity,
+                                validator_stages::HandReasons& reason, HandFrame& f) noexcept {
+  if (cand[s] < 0) {
+    return;
+  }
+  const auto i = static_cast<std::size_t>(cand[s]);
+  const CandidateHand& h = c.hands[i];
+  if (!discontinuity &&
+      validator_stages::is_hand_swap(h.tracking_id, before[s].id, before[1 - s].id)) {
+    reason[i] = RejectReason::kHandSwap;
+    take_over_swapped(s, c, h, cand, before);
+    return;
+  }
+  Track& t = tracks_[s];
+  const bool same_track = t.id == h.tracking_id && !t.force_new &&
+                          (h.acquisition_hint == 0 || h.acquisition_hint == t.hint);
+  if (same_track && t.has_reference) {
+    const double dt_s = static_cast<double>(c.source_timestamp_us - t.ts_us) * 1e-6;
+    if (validator_stages::is_position_jump(h.palm_position_mm, t.position_mm, dt_s, cfg_)) {
+      ++t.jumps;
+      if (t.jumps < cfg_.resync_frames) {
+        reason[i] = RejectReason::kPositionJump;
+        return;
+      }
+      t.force_new = true;  // the jump persisted: a new track from here
+    }
+  }
+  if (!same_track || t.force_new) {
+    ++t.epoch;
+    bump(acquisitions_);
+  }
+  t.id = h.tracking_id;
+  t.hint = h.acquisition_hint;
+  t.position_mm = h.palm_position_mm;
+  t.ts_us = c.source_timestamp_us;
+  t.has_reference = true;
+  t.force_new = false;
+  t.jumps = 0;
+  f.hands[s] = validator_stages::published_sample(h, t.epoch);
+}
+
+std::uint8_t FrameValidator::count_hands(std::size_t n, const validator_stages::HandReasons& reason,
+                                         const HandFrame& f) noexcept {
+  std::uint8_t rejected = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (reason[i] != RejectReason::kNone) {
+      count(reason[i]);
+      ++rejected;
+    }
+  }
+  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+    if (f.hands[s].present) {
+      bump(hands_accepted_);
+    }
+  }
+  for (std::uint8_t k = 0; k < rejected; ++k) {
+    bump(hands_rejected_);
+  }
+  return rejected;
+}
+
+// An accepted frame is the new timing base.
+void FrameValidator::commit(const FrameCandidate& c, std::int64_t host_time_ns) noexcept {
+  have_base_ = true;
+  last_ts_us_ = c.source_timestamp_us;
+  last_frame_id_ = c.source_frame_id;
+  have_host_ = true;
+  last_host_ns_ = host_time_ns;
+  pending_count_ = 0;
+  discontinuity_pending_ = false;
+}
+
+Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time_ns,
+                                 HandFrame& out) noexcept {
+  bump(frames_in_);
+  bool discontinuity = false;
+  bool advance_only = false;
+  const RejectReason fr = check_stream(c, host_time_ns, discontinuity, advance_only);
+  if (fr != RejectReason::kNone) {
+    return reject_frame(c, fr, advance_only);
+  }
+  // Per hand: fields, then duplicates (two hands of one type or one id: the tracker is
+  // confused about which is which, so none of them is trusted; their field errors, if
+  // any, are counted instead), then each slot against its previous track.
+  const std::size_t n = c.hand_count <= c.hands.size() ? c.hand_count : c.hands.size();
+  validator_stages::HandReasons reason{};
+  for (std::size_t i = 0; i < n; ++i) {
+    reason[i] = check_hand(c.hands[i], cfg_);
+  }
+  validator_stages::mark_duplicates(c, n, reason);
+  const std::array<int, cfg::kHands> cand = validator_stages::assign_slots(c, n, reason);
   const std::array<Track, cfg::kHands> before = tracks_;
   if (discontinuity) {
     for (Track& t : tracks_) {
@@ -406,96 +569,14 @@ Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time
     f.hands[s].acquisition = tracks_[s].epoch;
   }
   for (std::size_t s = 0; s < cfg::kHands; ++s) {
-    if (cand[s] < 0) {
-      continue;
-    }
-    const auto i = static_cast<std::size_t>(cand[s]);
-    const CandidateHand& h = c.hands[i];
-    const std::size_t other = 1 - s;
-    Track& t = tracks_[s];
-    // Left/right swap: this id was the other hand's in the previous frames.
-    if (!discontinuity && before[other].id >= 0 && before[other].id == h.tracking_id &&
-        before[s].id != h.tracking_id) {
-      reason[i] = RejectReason::kHandSwap;
-      t.id = h.tracking_id;
-      t.position_mm = h.palm_position_mm;
-      t.ts_us = c.source_timestamp_us;
-      t.has_reference = true;
-      t.force_new = true;
-      t.jumps = 0;
-      if (cand[other] < 0 ||
-          c.hands[static_cast<std::size_t>(cand[other])].tracking_id == before[s].id) {
-        tracks_[other].id = -1;  // the other track is gone (or swapped too, handled there)
-        tracks_[other].has_reference = false;
-      }
-      continue;
-    }
-    const bool same_track = t.id == h.tracking_id && !t.force_new &&
-                            (h.acquisition_hint == 0 || h.acquisition_hint == t.hint);
-    if (same_track && t.has_reference) {
-      const double dt_s = static_cast<double>(c.source_timestamp_us - t.ts_us) * 1e-6;
-      const double allowed = cfg_.max_speed_mm_s * dt_s + cfg_.jump_slack_mm;
-      if (distance(h.palm_position_mm, t.position_mm) > allowed) {
-        ++t.jumps;
-        if (t.jumps < cfg_.resync_frames) {
-          reason[i] = RejectReason::kPositionJump;
-          continue;
-        }
-        t.force_new = true;  // the jump persisted: a new track from here
-      }
-    }
-    if (!same_track || t.force_new) {
-      ++t.epoch;
-      bump(acquisitions_);
-    }
-    t.id = h.tracking_id;
-    t.hint = h.acquisition_hint;
-    t.position_mm = h.palm_position_mm;
-    t.ts_us = c.source_timestamp_us;
-    t.has_reference = true;
-    t.force_new = false;
-    t.jumps = 0;
-
-    HandSample& o = f.hands[s];
-    o.present = true;
-    o.tracking_id = h.tracking_id;
-    o.palm_position_mm = h.palm_position_mm;
-    o.palm_velocity_mm_s = h.palm_velocity_mm_s;
-    o.palm_normal = h.palm_normal;
-    o.direction = h.direction;
-    o.grab_strength = clamp01(h.grab_strength);
-    o.pinch_strength = clamp01(h.pinch_strength);
-    o.confidence = clamp01(h.confidence);
-    o.extended_fingers = static_cast<std::uint8_t>(h.extended_fingers < 0 ? 0 : h.extended_fingers);
-    o.acquisition = t.epoch;
+    track_slot(s, c, cand, before, discontinuity, reason, f);
   }
-
-  std::uint8_t rejected = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    if (reason[i] != RejectReason::kNone) {
-      count(reason[i]);
-      ++rejected;
-    }
-  }
-  for (std::size_t s = 0; s < cfg::kHands; ++s) {
-    if (f.hands[s].present) {
-      bump(hands_accepted_);
-    }
-  }
-  for (std::uint8_t k = 0; k < rejected; ++k) {
-    bump(hands_rejected_);
-  }
-
-  have_base_ = true;
-  last_ts_us_ = c.source_timestamp_us;
-  last_frame_id_ = c.source_frame_id;
-  have_host_ = true;
-  last_host_ns_ = host_time_ns;
-  pending_count_ = 0;
-  discontinuity_pending_ = false;
+  const std::uint8_t rejected = count_hands(n, reason, f);
+  commit(c, host_time_ns);
   f.sequence = ++sequence_;
   out = f;
   bump(frames_accepted_);
+  Verdict v;
   v.accepted = true;
   v.hands_rejected = rejected;
   return v;

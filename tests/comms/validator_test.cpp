@@ -582,5 +582,106 @@ TEST(ValidatorCheckFrame, FindsBadFieldsInAPublishedFrame) {
   EXPECT_EQ(FrameValidator::check_frame(f, {}), RejectReason::kNotPerpendicular);
 }
 
+// --- the stages of validate(), one by one ------------------------------------------------
+
+namespace st = validator_stages;
+
+TEST(ValidatorStages, MarkDuplicatesMarksBothOfOneTypeThenOneId) {
+  FrameCandidate c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kLeft, 2),
+                               good_hand(HandType::kRight, 3), good_hand(HandType::kRight, 3)});
+  st::HandReasons reason{};
+  reason[1] = RejectReason::kNonFinite;  // a field error is kept, not overwritten
+  st::mark_duplicates(c, c.hand_count, reason);
+  EXPECT_EQ(reason[0], RejectReason::kDuplicateHandType);
+  EXPECT_EQ(reason[1], RejectReason::kNonFinite);
+  // Same type and same id: the type is named.
+  EXPECT_EQ(reason[2], RejectReason::kDuplicateHandType);
+  EXPECT_EQ(reason[3], RejectReason::kDuplicateHandType);
+
+  c = frame(0, {good_hand(HandType::kLeft, 7), good_hand(HandType::kRight, 7)});
+  reason = {};
+  st::mark_duplicates(c, c.hand_count, reason);
+  EXPECT_EQ(reason[0], RejectReason::kDuplicateTrackingId);
+  EXPECT_EQ(reason[1], RejectReason::kDuplicateTrackingId);
+
+  c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
+  reason = {};
+  st::mark_duplicates(c, c.hand_count, reason);
+  EXPECT_EQ(reason[0], RejectReason::kNone);
+  EXPECT_EQ(reason[1], RejectReason::kNone);
+  // Only the first n hands count.
+  c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kLeft, 2)});
+  reason = {};
+  st::mark_duplicates(c, 1, reason);
+  EXPECT_EQ(reason[0], RejectReason::kNone);
+}
+
+TEST(ValidatorStages, AssignSlotsSortsByTypeAndSkipsRejected) {
+  const FrameCandidate c =
+      frame(0, {good_hand(HandType::kRight, 2), good_hand(HandType::kLeft, 1)});
+  st::HandReasons reason{};
+  EXPECT_EQ(st::assign_slots(c, c.hand_count, reason), (std::array<int, cfg::kHands>{1, 0}));
+  reason[0] = RejectReason::kLowConfidence;
+  EXPECT_EQ(st::assign_slots(c, c.hand_count, reason), (std::array<int, cfg::kHands>{1, -1}));
+  EXPECT_EQ(st::assign_slots(c, 0, reason), (std::array<int, cfg::kHands>{-1, -1}));
+}
+
+TEST(ValidatorStages, IntervalAverageStartsWithTheFirstInterval) {
+  EXPECT_EQ(st::next_interval_ema_us(123.0, 0, 9000.0, 10), 9000.0);
+  EXPECT_DOUBLE_EQ(st::next_interval_ema_us(9000.0, 1, 10000.0, 10), 9100.0);
+  EXPECT_DOUBLE_EQ(st::next_interval_ema_us(9000.0, 5, 10000.0, 1), 10000.0);
+}
+
+TEST(ValidatorStages, RateIsJudgedOnlyAfterAFullWindow) {
+  ValidatorConfig cfg;
+  cfg.rate_window = 4;
+  cfg.min_rate_hz = 50.0;
+  cfg.max_rate_hz = 200.0;
+  EXPECT_FALSE(st::rate_out_of_range(10.0, 3, cfg));
+  EXPECT_TRUE(st::rate_out_of_range(10.0, 4, cfg));
+  EXPECT_TRUE(st::rate_out_of_range(250.0, 4, cfg));
+  EXPECT_FALSE(st::rate_out_of_range(50.0, 4, cfg));
+  EXPECT_FALSE(st::rate_out_of_range(200.0, 9, cfg));
+}
+
+TEST(ValidatorStages, PositionJumpAllowsSpeedTimesTimePlusSlack) {
+  ValidatorConfig cfg;
+  cfg.max_speed_mm_s = 1000.0;
+  cfg.jump_slack_mm = 5.0;
+  const Vec3d ref{0.0, 0.0, 0.0};
+  // 10 ms at 1 m/s = 10 mm, + 5 mm slack.
+  EXPECT_FALSE(st::is_position_jump({0.0, 14.9, 0.0}, ref, 0.010, cfg));
+  EXPECT_TRUE(st::is_position_jump({0.0, 15.1, 0.0}, ref, 0.010, cfg));
+  // No time passed: the slack alone, against the Euclidean distance (5 mm).
+  cfg.jump_slack_mm = 4.9;
+  EXPECT_TRUE(st::is_position_jump({3.0, 4.0, 0.0}, ref, 0.0, cfg));
+  cfg.jump_slack_mm = 5.1;
+  EXPECT_FALSE(st::is_position_jump({3.0, 4.0, 0.0}, ref, 0.0, cfg));
+}
+
+TEST(ValidatorStages, HandSwapNeedsTheOtherSlotsId) {
+  EXPECT_TRUE(st::is_hand_swap(2, 1, 2));
+  EXPECT_FALSE(st::is_hand_swap(2, 2, 2));    // this slot had it too: no swap
+  EXPECT_FALSE(st::is_hand_swap(3, 1, 2));    // a new id: a re-acquisition, not a swap
+  EXPECT_FALSE(st::is_hand_swap(-1, 1, -1));  // no id on the other side
+}
+
+TEST(ValidatorStages, PublishedSampleClampsStrengthsAndFingers) {
+  CandidateHand h = good_hand(HandType::kRight, 4);
+  h.grab_strength = 1.0000004;
+  h.pinch_strength = -0.0000004;
+  h.extended_fingers = -1;
+  const HandSample o = st::published_sample(h, 17);
+  EXPECT_TRUE(o.present);
+  EXPECT_EQ(o.tracking_id, 4);
+  EXPECT_EQ(o.palm_position_mm, h.palm_position_mm);
+  EXPECT_EQ(o.direction, h.direction);
+  EXPECT_EQ(o.grab_strength, 1.0F);
+  EXPECT_EQ(o.pinch_strength, 0.0F);
+  EXPECT_EQ(o.confidence, static_cast<float>(0.9));
+  EXPECT_EQ(o.extended_fingers, 0);
+  EXPECT_EQ(o.acquisition, 17U);
+}
+
 }  // namespace
 }  // namespace c3::comms

@@ -138,6 +138,38 @@ struct Verdict {
   std::uint8_t hands_rejected = 0;                  // hands dropped from an accepted frame
 };
 
+// The stages of FrameValidator::validate that need no stream state, public so that each
+// can be tested on its own. All RT-safe (noexcept, no allocation); none fails.
+namespace validator_stages {
+
+using HandReasons = std::array<RejectReason, cfg::kMaxCandidateHands>;
+
+// Two of the first n hands with one type, or else one tracking id: both get
+// kDuplicateHandType / kDuplicateTrackingId unless they already have a reason.
+void mark_duplicates(const FrameCandidate& c, std::size_t n, HandReasons& reason) noexcept;
+// The candidate index for each slot ([0] left, [1] right) among hands without a reason;
+// -1 where none (the later of two hands of one type would win, but duplicates are marked).
+std::array<int, cfg::kHands> assign_slots(const FrameCandidate& c, std::size_t n,
+                                          const HandReasons& reason) noexcept;
+// The smoothed frame interval (us) after one more interval dt_us: the first interval
+// itself, then an exponential average with weight 1 / rate_window.
+double next_interval_ema_us(double ema_us, std::int32_t intervals_seen, double dt_us,
+                            std::int32_t rate_window) noexcept;
+// The smoothed rate is judged once rate_window intervals were seen.
+bool rate_out_of_range(double rate_hz, std::int32_t intervals_seen,
+                       const ValidatorConfig& cfg) noexcept;
+// A palm further from its reference than max_speed_mm_s x dt_s + jump_slack_mm.
+bool is_position_jump(const Vec3d& position_mm, const Vec3d& reference_mm, double dt_s,
+                      const ValidatorConfig& cfg) noexcept;
+// Left/right swap: id was the other slot's track id and not this slot's (ids < 0: none).
+bool is_hand_swap(std::int32_t id, std::int32_t slot_id_before,
+                  std::int32_t other_id_before) noexcept;
+// The published sample of an accepted hand: strengths clamped to [0, 1], an unknown
+// finger count (-1) as 0, acquisition = epoch.
+HandSample published_sample(const CandidateHand& h, std::uint32_t epoch) noexcept;
+
+}  // namespace validator_stages
+
 class FrameValidator {
  public:
   explicit FrameValidator(const ValidatorConfig& config = {}) noexcept;
@@ -173,7 +205,21 @@ class FrameValidator {
     bool force_new = false;      // next accepted sample starts a new epoch
   };
 
+  // validate() stages (the stateless ones are in validator_stages)
+  RejectReason check_stream(const FrameCandidate& c, std::int64_t host_time_ns, bool& discontinuity,
+                            bool& advance_only) noexcept;
   RejectReason check_timing(const FrameCandidate& c, bool& discontinuity, bool& restart) noexcept;
+  RejectReason check_rate(const FrameCandidate& c) noexcept;
+  Verdict reject_frame(const FrameCandidate& c, RejectReason fr, bool advance_only) noexcept;
+  void track_slot(std::size_t s, const FrameCandidate& c, const std::array<int, cfg::kHands>& cand,
+                  const std::array<Track, cfg::kHands>& before, bool discontinuity,
+                  validator_stages::HandReasons& reason, HandFrame& f) noexcept;
+  void take_over_swapped(std::size_t s, const FrameCandidate& c, const CandidateHand& h,
+                         const std::array<int, cfg::kHands>& cand,
+                         const std::array<Track, cfg::kHands>& before) noexcept;
+  std::uint8_t count_hands(std::size_t n, const validator_stages::HandReasons& reason,
+                           const HandFrame& f) noexcept;
+  void commit(const FrameCandidate& c, std::int64_t host_time_ns) noexcept;
   // The source-clock lead check (max_source_lead_us); also records the frame's lead.
   bool source_clock_fast(const FrameCandidate& c, std::int64_t host_time_ns, bool restart) noexcept;
   void count(RejectReason r) noexcept;
