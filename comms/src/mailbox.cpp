@@ -31,6 +31,9 @@ void futex_wait_until(const std::atomic<std::uint32_t>* word, std::uint32_t expe
 
 void futex_wake_all(const std::atomic<std::uint32_t>* word, bool shared) noexcept {
   const int op = FUTEX_WAKE | (shared ? 0 : FUTEX_PRIVATE_FLAG);
+  // Result ignored on purpose: the number of woken waiters does not matter (none is
+  // fine), and the only errors (EFAULT, EINVAL) would be a bad word address, which the
+  // mailbox's own slot rules out.
   (void)syscall(SYS_futex, static_cast<const void*>(word), op, INT_MAX, nullptr, nullptr, 0);
 }
 

@@ -81,7 +81,8 @@ bool UdpSource::prepare(std::string* error) {
   }
   AllowList allow;
   for (const std::string& a : cfg_.allow) {
-    (void)allow.add(a, nullptr);  // validated above
+    // Cannot fail: cfg_.validate() above parsed every entry with the same AllowList::add.
+    (void)allow.add(a, nullptr);
   }
   receiver_.emplace(*key_, std::move(allow), cfg_.sender_id, cfg_.max_clock_skew_ms * 1000);
 
@@ -95,6 +96,8 @@ bool UdpSource::prepare(std::string* error) {
     len = sizeof(sockaddr_in);
   } else {
     auto* in6 = reinterpret_cast<sockaddr_in6*>(&ss);
+    // Cannot fail: cfg_.validate() above accepted the address as IPv4 or IPv6, and it is
+    // not IPv4.
     (void)inet_pton(AF_INET6, cfg_.bind_address.c_str(), &in6->sin6_addr);
     in6->sin6_family = AF_INET6;
     in6->sin6_port = htons(port_);
@@ -106,17 +109,30 @@ bool UdpSource::prepare(std::string* error) {
     *error = std::string("udp socket: ") + std::strerror(errno);
     return false;
   }
-  if (family == AF_INET6) {
-    const int off = 0;
-    (void)setsockopt(fd_, IPPROTO_IPV6, IPV6_V6ONLY, &off, sizeof(off));
+  const auto option_failed = [&](const char* what) {
+    *error = std::string("udp setsockopt(") + what + "): " + std::strerror(errno);
+    ::close(fd_);
+    fd_ = -1;
+    return false;
+  };
+  // An IPv6 bind address also hears IPv4 senders (mapped addresses), as the allow list
+  // and the docs promise; without it the IPv4 senders would be silently lost.
+  if (const int off = 0;
+      family == AF_INET6 && setsockopt(fd_, IPPROTO_IPV6, IPV6_V6ONLY, &off, sizeof(off)) != 0) {
+    return option_failed("IPV6_V6ONLY");
   }
-  // Room for bursts (best effort: the kernel caps it at net.core.rmem_max).
+  // Room for bursts. Best effort, and the result ignored on purpose: the kernel caps the
+  // size at net.core.rmem_max without an error, and a smaller buffer only costs bursts,
+  // which the validator's counters show.
   const int rcvbuf = 1 << 20;
   (void)setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
-  // A short receive timeout lets the thread notice stop requests and stalls.
+  // A short receive timeout lets the thread notice stop requests and stalls: without it
+  // stop() could wait forever for a datagram.
   timeval tv{};
   tv.tv_usec = 20'000;
-  (void)setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
+  if (setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv)) != 0) {
+    return option_failed("SO_RCVTIMEO");
+  }
   if (::bind(fd_, reinterpret_cast<sockaddr*>(&ss), len) != 0) {
     *error =
         "udp bind " + cfg_.bind_address + ":" + std::to_string(port_) + ": " + std::strerror(errno);

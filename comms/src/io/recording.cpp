@@ -112,7 +112,9 @@ LoadStatus gunzip(const std::string& path, const std::string& raw, std::string& 
                 std::to_string(raw.size() - at) + " bytes of trailing data after the gzip stream");
       break;
     }
-    (void)inflateReset(&z);  // another member (concatenated gzip files are one stream)
+    // Another member (concatenated gzip files are one stream). inflateReset fails only on
+    // a stream zlib never initialised, which inflateInit2 above rules out.
+    (void)inflateReset(&z);
   }
   inflateEnd(&z);
   return st;
@@ -151,6 +153,127 @@ LoadStatus read_lines(const std::string& path, std::vector<std::string>& lines, 
   return LoadStatus::kOk;
 }
 
+namespace {
+
+// Counts a non-empty line by what it is; true for a frame message (then in msg.frame).
+bool frame_line(const std::string& line, ParsedMessage& msg, Recording& rec) {
+  ++rec.stats.lines;
+  const ParseStatus ps = parse_leap_message(line, msg);
+  if (ps != ParseStatus::kOk) {
+    ++rec.parse_errors[static_cast<std::size_t>(ps)];
+    ++rec.stats.parse_errors;
+    return false;
+  }
+  if (msg.kind == MessageKind::kVersion) {
+    ++rec.stats.version_messages;
+    return false;
+  }
+  if (msg.kind != MessageKind::kFrame) {
+    ++rec.stats.other_messages;
+    return false;
+  }
+  ++rec.stats.frame_messages;
+  return true;
+}
+
+// The derived clock follows the recording's clock between consecutive frames, but not
+// through a clock jump: a frame the validator can only accept as a resync (its step from
+// the previous accepted frame is backwards, zero or beyond max_jump_us) comes
+// max_jump_us after it. A simulation then stays as long as the stream really is, and
+// the controller sees the jump as what it is on a live input: frames stop for longer
+// than any gap, then a new stream starts (ADR 0065).
+class DerivedClock {
+ public:
+  DerivedClock(std::int64_t start_ns, std::int64_t max_jump_us)
+      : start_ns_(start_ns), max_jump_us_(max_jump_us), jump_gap_ns_(max_jump_us * 1000) {}
+
+  // The derived time of a frame with this source timestamp.
+  std::int64_t time_of(std::int64_t source_us) {
+    // dt in (0, max_jump_us]: the recorded interval (saturating: timestamps are
+    // arbitrary 64-bit input).
+    dt_us_ = 0;
+    stepped_ = have_prev_ && !__builtin_sub_overflow(source_us, prev_us_, &dt_us_) && dt_us_ > 0 &&
+               dt_us_ <= max_jump_us_;
+    return !have_prev_ ? start_ns_ : prev_ns_ + (stepped_ ? dt_us_ * 1000 : jump_gap_ns_);
+  }
+
+  // The frame last passed to time_of() was accepted at t_ns.
+  void accepted(std::int64_t source_us, std::int64_t t_ns, RecordingStats& stats) {
+    if (have_prev_) {
+      span_ns_ += t_ns - prev_ns_;
+      if (stepped_) {
+        intervals_.push_back(dt_us_);
+      } else {
+        ++stats.resyncs;
+      }
+    }
+    have_prev_ = true;
+    prev_us_ = source_us;
+    prev_ns_ = t_ns;
+  }
+
+  // Span and interval statistics of the accepted frames.
+  void finish(RecordingStats& stats) const {
+    stats.span_ns = span_ns_;
+    if (!intervals_.empty()) {
+      std::vector<std::int64_t> sorted = intervals_;
+      std::sort(sorted.begin(), sorted.end());
+      stats.interval_min_us = sorted.front();
+      stats.interval_max_us = sorted.back();
+      stats.interval_median_us = sorted[sorted.size() / 2];
+    }
+  }
+
+ private:
+  std::int64_t start_ns_;
+  std::int64_t max_jump_us_;
+  std::int64_t jump_gap_ns_;
+  bool have_prev_ = false;
+  std::int64_t prev_us_ = 0;  // source timestamp of the last accepted frame
+  std::int64_t prev_ns_ = 0;  // its derived time
+  std::int64_t span_ns_ = 0;
+  std::int64_t dt_us_ = 0;  // of the frame last passed to time_of()
+  bool stepped_ = false;
+  std::vector<std::int64_t> intervals_;
+};
+
+void count_hands(const HandFrame& f, RecordingStats& stats) {
+  const bool l = f.hand(cfg::Hand::kLeft).present;
+  const bool r = f.hand(cfg::Hand::kRight).present;
+  stats.frames_with_left += l ? 1 : 0;
+  stats.frames_with_right += r ? 1 : 0;
+  stats.frames_with_both += (l && r) ? 1 : 0;
+}
+
+// Parses and validates every line into rec (frames, counters, statistics).
+void replay_lines(const std::vector<std::string>& lines, const LoadOptions& options,
+                  Recording& rec) {
+  FrameValidator validator(options.validation);
+  ParsedMessage msg;
+  DerivedClock clock(options.start_ns, options.validation.max_jump_us);
+  for (const std::string& line : lines) {
+    if (line.find_first_not_of(" \t") == std::string::npos || !frame_line(line, msg, rec)) {
+      continue;
+    }
+    const std::int64_t t_ns = clock.time_of(msg.frame.source_timestamp_us);
+    HandFrame f;
+    if (!validator.validate(msg.frame, t_ns, f).accepted) {
+      continue;
+    }
+    clock.accepted(f.source_timestamp_us, t_ns, rec.stats);
+    count_hands(f, rec.stats);
+    rec.frames.push_back(f);
+    if (options.max_frames != 0 && rec.frames.size() >= options.max_frames) {
+      break;
+    }
+  }
+  rec.validation = validator.counters();
+  rec.stats.frames_accepted = rec.frames.size();
+  clock.finish(rec.stats);
+}
+
+}  // namespace
+
 c3::Result<Recording, LoadStatus> load_recording(const std::string& path,
                                                  const LoadOptions& options, std::string* error) {
   Recording rec;
@@ -166,75 +289,7 @@ c3::Result<Recording, LoadStatus> load_recording(const std::string& path,
   if (ls != LoadStatus::kOk) {
     return ls;
   }
-  FrameValidator validator(options.validation);
-  ParsedMessage msg;
-  // The derived clock follows the recording's clock between consecutive frames, but not
-  // through a clock jump: a frame the validator can only accept as a resync (its step from
-  // the previous accepted frame is backwards, zero or beyond max_jump_us) comes
-  // max_jump_us after it. A simulation then stays as long as the stream really is, and
-  // the controller sees the jump as what it is on a live input: frames stop for longer
-  // than any gap, then a new stream starts (ADR 0065).
-  const std::int64_t jump_gap_ns = options.validation.max_jump_us * 1000;
-  bool have_prev = false;
-  std::int64_t prev_us = 0;  // source timestamp of the last accepted frame
-  std::int64_t prev_ns = 0;  // its derived time
-  std::int64_t span_ns = 0;
-  std::vector<std::int64_t> intervals;
-  for (const std::string& line : lines) {
-    if (line.find_first_not_of(" \t") == std::string::npos) {
-      continue;
-    }
-    ++rec.stats.lines;
-    const ParseStatus ps = parse_leap_message(line, msg);
-    if (ps != ParseStatus::kOk) {
-      ++rec.parse_errors[static_cast<std::size_t>(ps)];
-      ++rec.stats.parse_errors;
-      continue;
-    }
-    if (msg.kind == MessageKind::kVersion) {
-      ++rec.stats.version_messages;
-      continue;
-    }
-    if (msg.kind != MessageKind::kFrame) {
-      ++rec.stats.other_messages;
-      continue;
-    }
-    ++rec.stats.frame_messages;
-    // dt in (0, max_jump_us]: the recorded interval (saturating: timestamps are
-    // arbitrary 64-bit input).
-    std::int64_t dt_us = 0;
-    const bool stepped = have_prev &&
-                         !__builtin_sub_overflow(msg.frame.source_timestamp_us, prev_us, &dt_us) &&
-                         dt_us > 0 && dt_us <= options.validation.max_jump_us;
-    const std::int64_t t_ns =
-        !have_prev ? options.start_ns : prev_ns + (stepped ? dt_us * 1000 : jump_gap_ns);
-    HandFrame f;
-    if (!validator.validate(msg.frame, t_ns, f).accepted) {
-      continue;
-    }
-    if (have_prev) {
-      span_ns += t_ns - prev_ns;
-      if (stepped) {
-        intervals.push_back(dt_us);
-      } else {
-        ++rec.stats.resyncs;
-      }
-    }
-    have_prev = true;
-    prev_us = f.source_timestamp_us;
-    prev_ns = t_ns;
-    const bool l = f.hand(cfg::Hand::kLeft).present;
-    const bool r = f.hand(cfg::Hand::kRight).present;
-    rec.stats.frames_with_left += l ? 1 : 0;
-    rec.stats.frames_with_right += r ? 1 : 0;
-    rec.stats.frames_with_both += (l && r) ? 1 : 0;
-    rec.frames.push_back(f);
-    if (options.max_frames != 0 && rec.frames.size() >= options.max_frames) {
-      break;
-    }
-  }
-  rec.validation = validator.counters();
-  rec.stats.frames_accepted = rec.frames.size();
+  replay_lines(lines, options, rec);
   if (rec.frames.empty()) {
     if (error != nullptr) {
       *error = path + ": no valid frames (" + std::to_string(rec.stats.lines) + " lines, " +
@@ -245,14 +300,6 @@ c3::Result<Recording, LoadStatus> load_recording(const std::string& path,
   }
   rec.stats.first_timestamp_us = rec.frames.front().source_timestamp_us;
   rec.stats.last_timestamp_us = rec.frames.back().source_timestamp_us;
-  rec.stats.span_ns = span_ns;
-  if (!intervals.empty()) {
-    std::vector<std::int64_t> sorted = intervals;
-    std::sort(sorted.begin(), sorted.end());
-    rec.stats.interval_min_us = sorted.front();
-    rec.stats.interval_max_us = sorted.back();
-    rec.stats.interval_median_us = sorted[sorted.size() / 2];
-  }
   return rec;
 }
 
