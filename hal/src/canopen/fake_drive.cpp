@@ -417,8 +417,8 @@ void FakeDrive::apply_rpdo(const Pdo& p, const CanFrame& f) noexcept {
       v |= static_cast<std::uint32_t>(f.data[offset + b]) << (8U * b);
     }
     offset += nbytes;
-    // Like a real drive: a mapped object the value does not fit (say, a mode other than
-    // CSP) keeps its old value; the PDO itself was processed (CiA 301 reports nothing).
+    // A PDO has no answer channel (unlike an SDO): an object that refuses the value (say,
+    // a mode other than CSP) keeps its old one, which shows in the drive's feedback.
     (void)write_object(static_cast<std::uint16_t>(e >> 16U), static_cast<std::uint8_t>(e >> 8U), v,
                        nbytes);
   }
