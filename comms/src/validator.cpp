@@ -437,6 +437,18 @@ Verdict FrameValidator::reject_frame(const FrameCandidate& c, RejectReason fr,
   return v;
 }
 
+// The track's reference becomes this hand's sample; force_new: its next accepted sample
+// starts a new epoch.
+void FrameValidator::follow(Track& t, const CandidateHand& h, std::int64_t ts_us,
+                            bool force_new) noexcept {
+  t.id = h.tracking_id;
+  t.position_mm = h.palm_position_mm;
+  t.ts_us = ts_us;
+  t.has_reference = true;
+  t.force_new = force_new;
+  t.jumps = 0;
+}
+
 // A left/right swap: slot s takes the id from here on with a new epoch next time; the
 // other track is gone unless its hand swapped too (handled in its own slot).
 void FrameValidator::take_over_swapped(std::size_t s, const FrameCandidate& c,
@@ -444,13 +456,7 @@ void FrameValidator::take_over_swapped(std::size_t s, const FrameCandidate& c,
                                        const std::array<int, cfg::kHands>& cand,
                                        const std::array<Track, cfg::kHands>& before) noexcept {
   const std::size_t other = 1 - s;
-  Track& t = tracks_[s];
-  t.id = h.tracking_id;
-  t.position_mm = h.palm_position_mm;
-  t.ts_us = c.source_timestamp_us;
-  t.has_reference = true;
-  t.force_new = true;
-  t.jumps = 0;
+  follow(tracks_[s], h, c.source_timestamp_us, true);
   if (cand[other] < 0 ||
       c.hands[static_cast<std::size_t>(cand[other])].tracking_id == before[s].id) {
     tracks_[other].id = -1;
@@ -493,13 +499,8 @@ void FrameValidator::track_slot(std::size_t s, const FrameCandidate& c,
     ++t.epoch;
     bump(acquisitions_);
   }
-  t.id = h.tracking_id;
+  follow(t, h, c.source_timestamp_us, false);
   t.hint = h.acquisition_hint;
-  t.position_mm = h.palm_position_mm;
-  t.ts_us = c.source_timestamp_us;
-  t.has_reference = true;
-  t.force_new = false;
-  t.jumps = 0;
   f.hands[s] = validator_stages::published_sample(h, t.epoch);
 }
 

@@ -58,34 +58,8 @@ UdpSource::~UdpSource() {
   }
 }
 
-bool UdpSource::prepare(std::string* error) {
-  if (std::string bad = cfg_.validate(); !bad.empty()) {
-    *error = bad;
-    return false;
-  }
-  if (!key_) {
-    if (cfg_.key_file.empty()) {
-      *error = "input.udp.key_file: required (a file with the 32-byte pre-shared key)";
-      return false;
-    }
-    UdpKey k;
-    if (!load_udp_key(cfg_.key_file, k, error)) {
-      *error = "input.udp.key_file: " + *error;
-      return false;
-    }
-    key_ = k;
-  }
-  if (fd_ >= 0) {  // started again after a stop
-    ::close(fd_);
-    fd_ = -1;
-  }
-  AllowList allow;
-  for (const std::string& a : cfg_.allow) {
-    // Cannot fail: cfg_.validate() above parsed every entry with the same AllowList::add.
-    (void)allow.add(a, nullptr);
-  }
-  receiver_.emplace(*key_, std::move(allow), cfg_.sender_id, cfg_.max_clock_skew_ms * 1000);
-
+// The socket, bound to bind_address:port with its options; false with *error set.
+bool UdpSource::open_socket(std::string* error) {
   sockaddr_storage ss{};
   socklen_t len = 0;
   int family = AF_INET;
@@ -122,8 +96,8 @@ bool UdpSource::prepare(std::string* error) {
     return option_failed("IPV6_V6ONLY");
   }
   // Room for bursts. Best effort, and the result ignored on purpose: the kernel caps the
-  // size at net.core.rmem_max without an error, and a smaller buffer only costs bursts,
-  // which the validator's counters show.
+  // size at net.core.rmem_max without an error, and a smaller buffer only costs datagrams
+  // of a burst, never the stream.
   const int rcvbuf = 1 << 20;
   (void)setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
   // A short receive timeout lets the thread notice stop requests and stalls: without it
@@ -146,6 +120,40 @@ bool UdpSource::prepare(std::string* error) {
     const auto p = bound.ss_family == AF_INET ? reinterpret_cast<sockaddr_in*>(&bound)->sin_port
                                               : reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port;
     bound_port_.store(ntohs(p));
+  }
+  return true;
+}
+
+bool UdpSource::prepare(std::string* error) {
+  if (std::string bad = cfg_.validate(); !bad.empty()) {
+    *error = bad;
+    return false;
+  }
+  if (!key_) {
+    if (cfg_.key_file.empty()) {
+      *error = "input.udp.key_file: required (a file with the 32-byte pre-shared key)";
+      return false;
+    }
+    UdpKey k;
+    if (!load_udp_key(cfg_.key_file, k, error)) {
+      *error = "input.udp.key_file: " + *error;
+      return false;
+    }
+    key_ = k;
+  }
+  if (fd_ >= 0) {  // started again after a stop
+    ::close(fd_);
+    fd_ = -1;
+  }
+  AllowList allow;
+  for (const std::string& a : cfg_.allow) {
+    // Cannot fail: cfg_.validate() above parsed every entry with the same AllowList::add.
+    (void)allow.add(a, nullptr);
+  }
+  receiver_.emplace(*key_, std::move(allow), cfg_.sender_id, cfg_.max_clock_skew_ms * 1000);
+
+  if (!open_socket(error)) {
+    return false;
   }
   update([](SourceStatus& s) { ++s.connects; });
   return true;

@@ -51,6 +51,8 @@ class UdpSource final : public InputSource {
   void run(std::stop_token st) override;
 
  private:
+  bool open_socket(std::string* error);
+
   std::uint16_t port_;
   UdpReceiverConfig cfg_;
   std::optional<UdpKey> key_;

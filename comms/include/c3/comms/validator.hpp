@@ -220,6 +220,7 @@ class FrameValidator {
   std::uint8_t count_hands(std::size_t n, const validator_stages::HandReasons& reason,
                            const HandFrame& f) noexcept;
   void commit(const FrameCandidate& c, std::int64_t host_time_ns) noexcept;
+  static void follow(Track& t, const CandidateHand& h, std::int64_t ts_us, bool force_new) noexcept;
   // The source-clock lead check (max_source_lead_us); also records the frame's lead.
   bool source_clock_fast(const FrameCandidate& c, std::int64_t host_time_ns, bool restart) noexcept;
   void count(RejectReason r) noexcept;
