@@ -85,9 +85,23 @@ std::optional<std::string> ControlServer::claim() {
   if (!fill_addr(path_, addr)) {
     return "socket path too long: " + path_;
   }
-  // 1. The lock: one controller per path. The loop re-checks that the locked file is still
-  // the one at the path (another process may unlink it in release() between our open()
-  // and flock()), which makes unlinking the lock file at exit safe.
+  std::optional<std::string> e = take_lock();
+  if (!e) {
+    e = clear_path(addr);
+  }
+  if (!e) {
+    e = bind_and_listen(addr);
+  }
+  if (e) {
+    release();  // after the text was taken: release() may change errno
+  }
+  return e;
+}
+
+// 1. The lock: one controller per path. The loop re-checks that the locked file is still
+// the one at the path (another process may unlink it in release() between our open()
+// and flock()), which makes unlinking the lock file at exit safe.
+std::optional<std::string> ControlServer::take_lock() {
   const std::string lock = lock_path();
   for (int attempt = 0;; ++attempt) {
     lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0600);
@@ -109,7 +123,7 @@ std::optional<std::string> ControlServer::claim() {
     struct stat at_path {};
     if (::fstat(lock_fd_, &held) == 0 && ::stat(lock.c_str(), &at_path) == 0 &&
         held.st_dev == at_path.st_dev && held.st_ino == at_path.st_ino) {
-      break;
+      return std::nullopt;
     }
     ::close(lock_fd_);
     lock_fd_ = -1;
@@ -117,64 +131,61 @@ std::optional<std::string> ControlServer::claim() {
       return "lock file " + lock + " keeps changing under us";
     }
   }
-  // 2. What is at the path: nothing, a stale socket (unlink it), or anything else (refuse).
+}
+
+// 2. What is at the path: nothing, a stale socket (unlink it), or anything else (refuse).
+std::optional<std::string> ControlServer::clear_path(const sockaddr_un& addr) const {
   struct stat st {};
-  if (::lstat(path_.c_str(), &st) == 0) {
-    if (!S_ISSOCK(st.st_mode)) {
-      release();
-      return path_ + " exists and is not a socket: refusing to replace it";
+  if (::lstat(path_.c_str(), &st) != 0) {
+    if (errno != ENOENT) {
+      return errno_text(("lstat " + path_).c_str());
     }
-    // A socket: is anyone listening? (A controller that does not take the lock, e.g. an
-    // older version, still answers.) Non-blocking, so a full backlog reads as alive.
-    const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
-    if (probe < 0) {
-      std::string e = errno_text("socket");
-      release();
-      return e;
-    }
-    const int rc = ::connect(probe, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
-    const int e = errno;
-    ::close(probe);
-    if (rc == 0 || e == EAGAIN || e == EINPROGRESS) {
-      release();
-      return "another process is listening on " + path_ + ": refusing to replace its socket";
-    }
-    if (e == ECONNREFUSED) {
-      ::unlink(path_.c_str());  // stale: a socket file nobody listens on
-    } else if (e != ENOENT) {
-      errno = e;
-      std::string t = errno_text(("probe " + path_).c_str());
-      release();
-      return t;
-    }
-  } else if (errno != ENOENT) {
-    std::string e = errno_text(("lstat " + path_).c_str());
-    release();
-    return e;
+    return std::nullopt;
   }
-  // 3. Bind and listen.
+  if (!S_ISSOCK(st.st_mode)) {
+    return path_ + " exists and is not a socket: refusing to replace it";
+  }
+  // A socket: is anyone listening? (A controller that does not take the lock, e.g. an
+  // older version, still answers.) Non-blocking, so a full backlog reads as alive.
+  const int probe = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+  if (probe < 0) {
+    return errno_text("socket");
+  }
+  const int rc = ::connect(probe, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr));
+  const int e = errno;
+  ::close(probe);
+  if (rc == 0 || e == EAGAIN || e == EINPROGRESS) {
+    return "another process is listening on " + path_ + ": refusing to replace its socket";
+  }
+  if (e == ECONNREFUSED) {
+    // Stale: a socket file nobody listens on. Unchecked: if it stays, bind() says why.
+    ::unlink(path_.c_str());
+  } else if (e != ENOENT) {
+    errno = e;
+    return errno_text(("probe " + path_).c_str());
+  }
+  return std::nullopt;
+}
+
+// 3. Bind (mode 0600) and listen; remembers the socket's inode for release().
+std::optional<std::string> ControlServer::bind_and_listen(const sockaddr_un& addr) {
   listen_fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
   if (listen_fd_ < 0) {
-    std::string e = errno_text("socket");
-    release();
-    return e;
+    return errno_text("socket");
   }
   const mode_t old_mask = ::umask(0177);  // the socket is created 0600
-  const int rc = ::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof(addr));
+  const int rc = ::bind(listen_fd_, reinterpret_cast<const sockaddr*>(&addr), sizeof(addr));
   ::umask(old_mask);
   if (rc != 0) {
-    std::string e = errno_text(("bind " + path_).c_str());
-    release();
-    return e;
+    return errno_text(("bind " + path_).c_str());
   }
+  struct stat st {};
   if (::lstat(path_.c_str(), &st) == 0) {
     sock_dev_ = st.st_dev;
     sock_ino_ = st.st_ino;
   }
   if (::listen(listen_fd_, SOMAXCONN) != 0 || ::pipe2(wake_fd_, O_CLOEXEC) != 0) {
-    std::string e = errno_text("listen");
-    release();
-    return e;
+    return errno_text("listen");
   }
   return std::nullopt;
 }
@@ -232,6 +243,8 @@ std::optional<std::string> ControlServer::start(Handler handler) {
 void ControlServer::stop() {
   if (running_.exchange(false)) {
     const char b = 'x';
+    // Unchecked: one byte into our own empty pipe, opened by claim() before running_ was
+    // set, cannot fail or block.
     [[maybe_unused]] auto n = ::write(wake_fd_[1], &b, 1);
     if (thread_.joinable()) {
       thread_.join();
@@ -240,9 +253,11 @@ void ControlServer::stop() {
   release();
 }
 
+namespace {
+
 // One connection of the event loop. Everything is non-blocking; a connection moves
 // kRead (collecting its line) -> kWait (deferred reply pending) -> kWrite -> closed.
-struct ControlServer::Conn {
+struct Conn {
   enum class Phase : std::uint8_t { kRead, kWait, kWrite, kDone };
   int fd = -1;
   std::uint64_t seq = 0;
@@ -258,267 +273,341 @@ struct ControlServer::Conn {
   std::size_t out_off = 0;
 };
 
-void ControlServer::run() {
-  using Phase = Conn::Phase;
-  std::list<Conn> conns;
-  std::uint64_t seq = 0;
-  const std::int64_t timeout = limits_.client_timeout_ms;
+}  // namespace
 
-  auto close_conn = [](Conn& c) {
-    if (c.fd >= 0) {
-      ::close(c.fd);
-      c.fd = -1;
+// The server thread's poll() loop (ADR 0050). One pass of run() is its stages in this
+// order, which is the e-stop guarantee: 1. read what arrived and act on e-stop lines,
+// 2. accept (and read) new connections, again e-stops first, 3. the other complete lines,
+// 4. deferred replies, 5. deadlines. Writes go out as soon as a reply exists (and on
+// POLLOUT after a short write). Host code: allocates, and catches what the handler throws.
+class ControlServer::EventLoop {
+ public:
+  explicit EventLoop(ControlServer& server)
+      : s_(server), timeout_(server.limits_.client_timeout_ms) {}
+  void run();
+
+ private:
+  using Phase = Conn::Phase;
+  // The pass's stages.
+  [[nodiscard]] bool wait_for_events();  // false: stop() woke the loop, or poll() failed
+  void serve_polled(std::int64_t now);
+  void dispatch_ready(bool estop_only, std::int64_t now);
+  void accept_some(std::int64_t now);
+  void poll_deferred(std::int64_t now);
+  void expire_deadlines(std::int64_t now);
+  // Per connection.
+  static void close_conn(Conn& c);
+  void read_some(Conn& c, std::int64_t now);
+  void dispatch(Conn& c, std::int64_t now);
+  void reply(Conn& c, const nlohmann::json& j, std::int64_t now);
+  void error_reply(Conn& c, const std::string& text, std::int64_t now);
+  void try_send(Conn& c);
+  void drop(Conn& c, const std::string& text, bool busy);
+  // Room for a new connection.
+  [[nodiscard]] bool evict_one();
+  [[nodiscard]] std::size_t live() const;
+  [[nodiscard]] int poll_timeout_ms(std::int64_t now) const;
+
+  ControlServer& s_;
+  const std::int64_t timeout_;
+  std::list<Conn> conns_;  // a list: Conn* in polled_ stay valid while accept appends
+  std::uint64_t seq_ = 0;
+  std::vector<pollfd> fds_;    // [0] wake pipe, [1] listener, then one per polled_ entry
+  std::vector<Conn*> polled_;  // the connection behind fds_[i + 2]
+};
+
+void ControlServer::run() {
+  EventLoop(*this).run();
+}
+
+void ControlServer::EventLoop::run() {
+  while (s_.running_) {
+    if (!wait_for_events()) {
+      return;
     }
-    c.phase = Phase::kDone;
-  };
-  auto try_send = [&](Conn& c) {
-    while (c.out_off < c.out.size()) {
-      const ssize_t n = ::send(c.fd, c.out.data() + c.out_off, c.out.size() - c.out_off,
-                               MSG_NOSIGNAL | MSG_DONTWAIT);
-      if (n > 0) {
-        c.out_off += static_cast<std::size_t>(n);
-        continue;
-      }
-      if (n < 0 && errno == EINTR) {
-        continue;
-      }
-      if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
-        return;  // the loop waits for POLLOUT until the deadline
-      }
-      break;
+    std::int64_t now = now_ms();
+    serve_polled(now);
+    dispatch_ready(true, now);  // before accepting: nothing new can get ahead of an e-stop
+    if ((fds_[1].revents & POLLIN) != 0) {
+      accept_some(now);
+      dispatch_ready(true, now);
     }
+    dispatch_ready(false, now);
+    now = now_ms();
+    poll_deferred(now);
+    expire_deadlines(now);
+    conns_.remove_if([](const Conn& c) { return c.phase == Phase::kDone; });
+  }
+  for (Conn& c : conns_) {
     close_conn(c);
-  };
-  auto reply = [&](Conn& c, const nlohmann::json& j, std::int64_t now) {
-    c.out = j.dump() + "\n";
-    c.out_off = 0;
-    c.phase = Phase::kWrite;
-    c.deadline_ms = now + timeout;
-    c.last_ms = now;
-    try_send(c);
-  };
-  auto error_reply = [&](Conn& c, const std::string& text, std::int64_t now) {
-    reply(c, nlohmann::json{{"ok", false}, {"error", text}}, now);
-  };
-  // Closing a connection that still owes a reply: a best-effort error line, never a wait.
-  auto drop = [&](Conn& c, const std::string& text, bool busy) {
+  }
+}
+
+bool ControlServer::EventLoop::wait_for_events() {
+  const std::int64_t now = now_ms();
+  fds_.clear();
+  polled_.clear();
+  fds_.push_back({s_.wake_fd_[0], POLLIN, 0});
+  fds_.push_back({s_.listen_fd_, POLLIN, 0});
+  for (Conn& c : conns_) {
+    short ev = 0;
     if (c.phase == Phase::kRead) {
-      nlohmann::json j{{"ok", false}, {"error", text}};
-      if (busy) {
-        j["busy"] = true;  // nothing was done: the client may try again
-      }
-      const std::string out = j.dump() + "\n";
-      [[maybe_unused]] auto n = ::send(c.fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+      ev = POLLIN;
+    } else if (c.phase == Phase::kWrite) {
+      ev = POLLOUT;
     }
-    close_conn(c);
-  };
-  auto read_some = [&](Conn& c, std::int64_t now) {
-    char buf[1024];
-    while (c.phase == Phase::kRead && !c.line_ready) {
-      const ssize_t n = ::recv(c.fd, buf, sizeof(buf), MSG_DONTWAIT);
-      if (n > 0) {
-        c.last_ms = now;
-        const std::string_view chunk(buf, static_cast<std::size_t>(n));
-        const auto nl = chunk.find('\n');
-        c.in.append(chunk.substr(0, nl));
-        if (c.in.size() > limits_.max_line) {
-          error_reply(
-              c, "command line too long (max " + std::to_string(limits_.max_line) + " bytes)", now);
-          return;
-        }
-        if (nl != std::string_view::npos) {
-          c.line = std::move(c.in);
-          c.line_ready = true;
-        }
+    if (ev != 0) {
+      fds_.push_back({c.fd, ev, 0});
+      polled_.push_back(&c);
+    }
+  }
+  if (::poll(fds_.data(), fds_.size(), poll_timeout_ms(now)) < 0 && errno != EINTR) {
+    return false;
+  }
+  return (fds_[0].revents & POLLIN) == 0;
+}
+
+// The nearest deadline; about every millisecond while a deferred reply is pending; -1
+// (none) without connections.
+int ControlServer::EventLoop::poll_timeout_ms(std::int64_t now) const {
+  int wait_ms = -1;
+  for (const Conn& c : conns_) {
+    if (c.phase == Phase::kWait) {
+      wait_ms = 1;
+    } else {
+      const auto left = static_cast<int>(std::max<std::int64_t>(0, c.deadline_ms - now));
+      wait_ms = wait_ms < 0 ? left : std::min(wait_ms, left);
+    }
+  }
+  return wait_ms;
+}
+
+void ControlServer::EventLoop::serve_polled(std::int64_t now) {
+  for (std::size_t i = 0; i < polled_.size(); ++i) {
+    Conn& c = *polled_[i];
+    if (fds_[i + 2].revents == 0) {
+      continue;
+    }
+    if (c.phase == Phase::kRead) {
+      read_some(c, now);
+    } else if (c.phase == Phase::kWrite) {
+      try_send(c);
+    }
+  }
+}
+
+void ControlServer::EventLoop::dispatch_ready(bool estop_only, std::int64_t now) {
+  for (Conn& c : conns_) {
+    if (c.line_ready && c.phase == Phase::kRead && (!estop_only || is_estop_line(c.line))) {
+      dispatch(c, now);
+    }
+  }
+}
+
+void ControlServer::EventLoop::accept_some(std::int64_t now) {
+  const std::size_t max_clients = s_.limits_.max_clients;
+  // Bounded per pass, so a connect flood cannot starve the lines already read.
+  for (std::size_t i = 0; i < max_clients; ++i) {
+    if (live() >= max_clients && !evict_one()) {
+      return;  // everyone is waiting for a verdict: the backlog holds the rest
+    }
+    const int fd = ::accept4(s_.listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
+    if (fd < 0) {
+      if (errno == EINTR || errno == ECONNABORTED) {
         continue;
       }
-      if (n == 0) {  // end of stream: what came is the line (a client without a newline)
-        if (c.in.empty()) {
-          close_conn(c);
-        } else {
-          c.line = std::move(c.in);
-          c.line_ready = true;
-        }
+      if ((errno == EMFILE || errno == ENFILE) && evict_one()) {
+        continue;
+      }
+      return;  // EAGAIN: none left
+    }
+    Conn c;
+    c.fd = fd;
+    c.seq = ++seq_;
+    c.deadline_ms = now + timeout_;
+    c.last_ms = now;
+    conns_.push_back(std::move(c));
+    read_some(conns_.back(), now);  // c3-ctl has usually sent its line already
+  }
+}
+
+void ControlServer::EventLoop::poll_deferred(std::int64_t now) {
+  for (Conn& c : conns_) {
+    if (c.phase != Phase::kWait) {
+      continue;
+    }
+    const bool expired = now >= c.wait_until_ms;
+    std::optional<nlohmann::json> j;
+    try {
+      j = c.poll(expired);
+    } catch (const std::exception& e) {
+      j = nlohmann::json{{"ok", false}, {"error", e.what()}};
+    }
+    if (!j && expired) {
+      j = nlohmann::json{{"ok", false}, {"error", "no reply from the handler in time"}};
+    }
+    if (j) {
+      c.poll = nullptr;
+      reply(c, *j, now);
+    }
+  }
+}
+
+void ControlServer::EventLoop::expire_deadlines(std::int64_t now) {
+  for (Conn& c : conns_) {
+    if ((c.phase == Phase::kRead || c.phase == Phase::kWrite) && now >= c.deadline_ms) {
+      s_.timed_out_.fetch_add(1);
+      drop(c, "no complete command line within " + std::to_string(timeout_) + " ms", false);
+    }
+  }
+}
+
+void ControlServer::EventLoop::close_conn(Conn& c) {
+  if (c.fd >= 0) {
+    ::close(c.fd);
+    c.fd = -1;
+  }
+  c.phase = Phase::kDone;
+}
+
+void ControlServer::EventLoop::read_some(Conn& c, std::int64_t now) {
+  const std::size_t max_line = s_.limits_.max_line;
+  char buf[1024];
+  while (c.phase == Phase::kRead && !c.line_ready) {
+    const ssize_t n = ::recv(c.fd, buf, sizeof(buf), MSG_DONTWAIT);
+    if (n > 0) {
+      c.last_ms = now;
+      const std::string_view chunk(buf, static_cast<std::size_t>(n));
+      const auto nl = chunk.find('\n');
+      c.in.append(chunk.substr(0, nl));
+      if (c.in.size() > max_line) {
+        error_reply(c, "command line too long (max " + std::to_string(max_line) + " bytes)", now);
         return;
       }
-      if (errno == EINTR) {
-        continue;
+      if (nl != std::string_view::npos) {
+        c.line = std::move(c.in);
+        c.line_ready = true;
       }
-      if (errno != EAGAIN && errno != EWOULDBLOCK) {
+      continue;
+    }
+    if (n == 0) {  // end of stream: what came is the line (a client without a newline)
+      if (c.in.empty()) {
         close_conn(c);
-      }
-      return;
-    }
-  };
-  auto dispatch = [&](Conn& c, std::int64_t now) {
-    c.line_ready = false;
-    const auto words = split_words(c.line);
-    if (words.empty()) {
-      error_reply(c, "empty command", now);
-      return;
-    }
-    try {
-      ControlResponse r = handler_(words);
-      if (r.poll) {
-        c.poll = std::move(r.poll);
-        c.phase = Phase::kWait;
-        c.wait_until_ms = now + std::max(0, r.wait_ms);
-        if (auto j = c.poll(false)) {
-          reply(c, *j, now);
-        }
       } else {
-        reply(c, r.reply, now);
+        c.line = std::move(c.in);
+        c.line_ready = true;
       }
-    } catch (const std::exception& e) {
-      error_reply(c, e.what(), now);
+      return;
     }
-  };
-  auto evict_one = [&]() -> bool {
-    // The longest-idle connection still reading; else one stuck not taking its reply.
-    // Connections waiting for the RT task's verdict are never dropped.
-    Conn* victim = nullptr;
-    for (Phase p : {Phase::kRead, Phase::kWrite}) {
-      for (Conn& c : conns) {
-        if (c.phase == p && !c.line_ready && (victim == nullptr || c.last_ms < victim->last_ms)) {
-          victim = &c;
-        }
-      }
-      if (victim != nullptr) {
-        break;
-      }
+    if (errno == EINTR) {
+      continue;
     }
-    if (victim == nullptr) {
-      return false;
+    if (errno != EAGAIN && errno != EWOULDBLOCK) {
+      close_conn(c);
     }
-    drop(*victim,
-         "closed: too many connections (" + std::to_string(limits_.max_clients) +
-             "); this one was idle longest",
-         true);
-    evicted_.fetch_add(1);
-    return true;
-  };
-  auto live = [&] {
-    return static_cast<std::size_t>(std::count_if(
-        conns.begin(), conns.end(), [](const Conn& c) { return c.phase != Phase::kDone; }));
-  };
-  auto accept_some = [&](std::int64_t now) {
-    // Bounded per pass, so a connect flood cannot starve the lines already read.
-    for (std::size_t i = 0; i < limits_.max_clients; ++i) {
-      if (live() >= limits_.max_clients && !evict_one()) {
-        return;  // everyone is waiting for a verdict: the backlog holds the rest
-      }
-      const int fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC | SOCK_NONBLOCK);
-      if (fd < 0) {
-        if (errno == EINTR || errno == ECONNABORTED) {
-          continue;
-        }
-        if ((errno == EMFILE || errno == ENFILE) && evict_one()) {
-          continue;
-        }
-        return;  // EAGAIN: none left
-      }
-      Conn c;
-      c.fd = fd;
-      c.seq = ++seq;
-      c.deadline_ms = now + timeout;
-      c.last_ms = now;
-      conns.push_back(std::move(c));
-      read_some(conns.back(), now);  // c3-ctl has usually sent its line already
-    }
-  };
+    return;
+  }
+}
 
-  std::vector<pollfd> fds;
-  std::vector<Conn*> polled;
-  while (running_) {
-    std::int64_t now = now_ms();
-    fds.clear();
-    polled.clear();
-    fds.push_back({wake_fd_[0], POLLIN, 0});
-    fds.push_back({listen_fd_, POLLIN, 0});
-    int wait_ms = -1;
-    for (Conn& c : conns) {
-      short ev = 0;
-      if (c.phase == Phase::kRead) {
-        ev = POLLIN;
-      } else if (c.phase == Phase::kWrite) {
-        ev = POLLOUT;
-      }
-      if (c.phase == Phase::kWait) {
-        wait_ms = 1;  // deferred replies are polled about every millisecond
-      } else {
-        const auto left = static_cast<int>(std::max<std::int64_t>(0, c.deadline_ms - now));
-        wait_ms = wait_ms < 0 ? left : std::min(wait_ms, left);
-      }
-      if (ev != 0) {
-        fds.push_back({c.fd, ev, 0});
-        polled.push_back(&c);
-      }
-    }
-    if (::poll(fds.data(), fds.size(), wait_ms) < 0 && errno != EINTR) {
-      return;
-    }
-    if ((fds[0].revents & POLLIN) != 0) {
-      return;
-    }
-    now = now_ms();
-    // 1. Read what arrived and act on e-stop lines, 2. accept (and read) new connections,
-    // again e-stops first, 3. the other complete lines, 4. deferred replies, 5. deadlines.
-    // Writes go out as soon as a reply exists (and on POLLOUT after a short write).
-    for (std::size_t i = 0; i < polled.size(); ++i) {
-      Conn& c = *polled[i];
-      const short re = fds[i + 2].revents;
-      if (re == 0) {
-        continue;
-      }
-      if (c.phase == Phase::kRead) {
-        read_some(c, now);
-      } else if (c.phase == Phase::kWrite) {
-        try_send(c);
-      }
-    }
-    const auto dispatch_ready = [&](bool estop_only) {
-      for (Conn& c : conns) {
-        if (c.line_ready && c.phase == Phase::kRead && (!estop_only || is_estop_line(c.line))) {
-          dispatch(c, now);
-        }
-      }
-    };
-    dispatch_ready(true);  // before accepting: nothing new can get ahead of an e-stop
-    if ((fds[1].revents & POLLIN) != 0) {
-      accept_some(now);
-      dispatch_ready(true);
-    }
-    dispatch_ready(false);
-    now = now_ms();
-    for (Conn& c : conns) {
-      if (c.phase == Phase::kWait) {
-        const bool expired = now >= c.wait_until_ms;
-        std::optional<nlohmann::json> j;
-        try {
-          j = c.poll(expired);
-        } catch (const std::exception& e) {
-          j = nlohmann::json{{"ok", false}, {"error", e.what()}};
-        }
-        if (!j && expired) {
-          j = nlohmann::json{{"ok", false}, {"error", "no reply from the handler in time"}};
-        }
-        if (j) {
-          c.poll = nullptr;
-          reply(c, *j, now);
-        }
-      }
-    }
-    for (Conn& c : conns) {
-      if ((c.phase == Phase::kRead || c.phase == Phase::kWrite) && now >= c.deadline_ms) {
-        timed_out_.fetch_add(1);
-        drop(c, "no complete command line within " + std::to_string(timeout) + " ms", false);
-      }
-    }
-    conns.remove_if([](const Conn& c) { return c.phase == Phase::kDone; });
+void ControlServer::EventLoop::dispatch(Conn& c, std::int64_t now) {
+  c.line_ready = false;
+  const auto words = split_words(c.line);
+  if (words.empty()) {
+    error_reply(c, "empty command", now);
+    return;
   }
-  for (Conn& c : conns) {
-    close_conn(c);
+  try {
+    ControlResponse r = s_.handler_(words);
+    if (r.poll) {
+      c.poll = std::move(r.poll);
+      c.phase = Phase::kWait;
+      c.wait_until_ms = now + std::max(0, r.wait_ms);
+      if (auto j = c.poll(false)) {
+        reply(c, *j, now);
+      }
+    } else {
+      reply(c, r.reply, now);
+    }
+  } catch (const std::exception& e) {
+    error_reply(c, e.what(), now);
   }
+}
+
+void ControlServer::EventLoop::reply(Conn& c, const nlohmann::json& j, std::int64_t now) {
+  c.out = j.dump() + "\n";
+  c.out_off = 0;
+  c.phase = Phase::kWrite;
+  c.deadline_ms = now + timeout_;
+  c.last_ms = now;
+  try_send(c);
+}
+
+void ControlServer::EventLoop::error_reply(Conn& c, const std::string& text, std::int64_t now) {
+  reply(c, nlohmann::json{{"ok", false}, {"error", text}}, now);
+}
+
+void ControlServer::EventLoop::try_send(Conn& c) {
+  while (c.out_off < c.out.size()) {
+    const ssize_t n = ::send(c.fd, c.out.data() + c.out_off, c.out.size() - c.out_off,
+                             MSG_NOSIGNAL | MSG_DONTWAIT);
+    if (n > 0) {
+      c.out_off += static_cast<std::size_t>(n);
+      continue;
+    }
+    if (n < 0 && errno == EINTR) {
+      continue;
+    }
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+      return;  // the loop waits for POLLOUT until the deadline
+    }
+    break;
+  }
+  close_conn(c);
+}
+
+// Closing a connection that still owes a reply: a best-effort error line, never a wait.
+void ControlServer::EventLoop::drop(Conn& c, const std::string& text, bool busy) {
+  if (c.phase == Phase::kRead) {
+    nlohmann::json j{{"ok", false}, {"error", text}};
+    if (busy) {
+      j["busy"] = true;  // nothing was done: the client may try again
+    }
+    const std::string out = j.dump() + "\n";
+    // Unchecked: the connection closes next whatever send() did; a client that did not
+    // read in time gets nothing, as promised (no retry, no wait).
+    [[maybe_unused]] auto n = ::send(c.fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
+  }
+  close_conn(c);
+}
+
+// The longest-idle connection still reading; else one stuck not taking its reply.
+// Connections waiting for the RT task's verdict are never dropped.
+bool ControlServer::EventLoop::evict_one() {
+  Conn* victim = nullptr;
+  for (Phase p : {Phase::kRead, Phase::kWrite}) {
+    for (Conn& c : conns_) {
+      if (c.phase == p && !c.line_ready && (victim == nullptr || c.last_ms < victim->last_ms)) {
+        victim = &c;
+      }
+    }
+    if (victim != nullptr) {
+      break;
+    }
+  }
+  if (victim == nullptr) {
+    return false;
+  }
+  drop(*victim,
+       "closed: too many connections (" + std::to_string(s_.limits_.max_clients) +
+           "); this one was idle longest",
+       true);
+  s_.evicted_.fetch_add(1);
+  return true;
+}
+
+std::size_t ControlServer::EventLoop::live() const {
+  return static_cast<std::size_t>(std::count_if(
+      conns_.begin(), conns_.end(), [](const Conn& c) { return c.phase != Phase::kDone; }));
 }
 
 ControlReply control_request(const std::string& path, const std::string& line, int timeout_ms) {
@@ -534,6 +623,8 @@ ControlReply control_request(const std::string& path, const std::string& line, i
   timeval tv{};
   tv.tv_sec = timeout_ms / 1000;
   tv.tv_usec = static_cast<suseconds_t>((timeout_ms % 1000) * 1000);
+  // Unchecked: it fails only for a bad descriptor or timeval; callers pass a positive
+  // timeout (c3-ctl refuses others), and without it connect() would only lose its bound.
   (void)::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof(tv));
   if (::connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)) != 0) {
     std::string e = errno_text(("connect " + path).c_str());

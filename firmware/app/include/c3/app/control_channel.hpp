@@ -33,6 +33,8 @@
 #include <thread>
 #include <vector>
 
+struct sockaddr_un;  // <sys/un.h>
+
 namespace c3::app {
 
 // The default socket path: $C3_CONTROL_SOCKET, else /run/c3-teleop.sock for root, else
@@ -88,7 +90,11 @@ class ControlServer {
   [[nodiscard]] std::uint64_t connections_timed_out() const { return timed_out_.load(); }
 
  private:
-  struct Conn;
+  class EventLoop;  // run()'s poll() loop, one member function per stage
+  // claim()'s stages, in order; each returns an error text and leaves the rest to release().
+  [[nodiscard]] std::optional<std::string> take_lock();
+  [[nodiscard]] std::optional<std::string> clear_path(const sockaddr_un& addr) const;
+  [[nodiscard]] std::optional<std::string> bind_and_listen(const sockaddr_un& addr);
   void run();
   void release();
 
