@@ -6,9 +6,11 @@
 #include <sys/un.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstring>
 #include <fstream>
+#include <mutex>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -180,6 +182,61 @@ TEST(ControlChannel, DeferredReplyDoesNotBlockOtherClients) {
   t.join();
   ASSERT_TRUE(slow && slow->reply) << (slow ? slow->error : "");
   EXPECT_EQ((*slow->reply)["verdict"], "accepted");
+}
+
+// ADR 0050's order within one pass of the loop: e-stop lines of connections already open,
+// then new connections (accepted and read), again e-stops first, then every other line.
+// A handler that holds the loop makes all of them arrive for the same pass.
+TEST(ControlChannel, EstopLinesDispatchedFirstWithinOnePass) {
+  const std::string path = tmp_path("order");
+  std::atomic<bool> holding{false};
+  std::atomic<bool> release{false};
+  std::mutex m;
+  std::vector<std::string> order;
+  c3::app::ControlServer server(path, [&](const std::vector<std::string>& w) -> nlohmann::json {
+    std::string line;
+    for (const auto& x : w) {
+      line += (line.empty() ? "" : " ") + x;
+    }
+    {
+      std::lock_guard<std::mutex> lk(m);
+      order.push_back(line);
+    }
+    if (w[0] == "hold") {
+      holding = true;
+      for (int i = 0; i < 1000 && !release.load(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      }
+    }
+    return status_handler_reply();
+  });
+  ASSERT_FALSE(server.start());
+  // Open (and, being older than "hold", accepted) before the loop is held.
+  const int old_status = connect_raw(path);
+  const int old_estop = connect_raw(path);
+  const int hold = connect_raw(path);
+  ASSERT_GE(old_status, 0);
+  ASSERT_GE(old_estop, 0);
+  ASSERT_GE(hold, 0);
+  ASSERT_EQ(::send(hold, "hold\n", 5, MSG_NOSIGNAL), 5);
+  for (int i = 0; i < 1000 && !holding.load(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(holding.load());
+  // While the loop is held: a status line first (list order would serve it first), then
+  // e-stops on an open connection and on a new one.
+  ASSERT_EQ(::send(old_status, "status old\n", 11, MSG_NOSIGNAL), 11);
+  ASSERT_EQ(::send(old_estop, "estop old\n", 10, MSG_NOSIGNAL), 10);
+  const int new_estop = connect_raw(path);
+  ASSERT_GE(new_estop, 0);
+  ASSERT_EQ(::send(new_estop, "estop new\n", 10, MSG_NOSIGNAL), 10);
+  release = true;
+  for (const int fd : {hold, old_status, old_estop, new_estop}) {
+    EXPECT_NE(read_line(fd, 10000).find("\"ok\":true"), std::string::npos);
+    ::close(fd);
+  }
+  std::lock_guard<std::mutex> lk(m);
+  EXPECT_EQ(order, (std::vector<std::string>{"hold", "estop old", "estop new", "status old"}));
 }
 
 // --- One controller per socket path (issue 15 item 3) --------------------------------
