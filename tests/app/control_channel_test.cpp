@@ -239,6 +239,30 @@ TEST(ControlChannel, EstopLinesDispatchedFirstWithinOnePass) {
   EXPECT_EQ(order, (std::vector<std::string>{"hold", "estop old", "estop new", "status old"}));
 }
 
+// stop() closes the connections it was serving: a client waiting for its line's reply
+// sees the end of the stream, not its own timeout.
+TEST(ControlChannel, StopClosesOpenConnections) {
+  const std::string path = tmp_path("stopclose");
+  c3::app::ControlServer server(path, [](const std::vector<std::string>&) -> nlohmann::json {
+    return status_handler_reply();
+  });
+  ASSERT_FALSE(server.start());
+  const int waiting = connect_raw(path);
+  ASSERT_GE(waiting, 0);
+  ASSERT_EQ(::send(waiting, "sta", 3, MSG_NOSIGNAL), 3);  // no newline: still reading
+  // Answered after `waiting` was accepted (accept order), so the loop holds it open now.
+  const auto r = c3::app::control_request(path, "status", 5000);
+  ASSERT_TRUE(r.reply) << r.error;
+  // Let the loop finish that pass and sleep in poll(), where stop() wakes it.
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  server.stop();
+  pollfd p{waiting, POLLIN, 0};
+  ASSERT_EQ(::poll(&p, 1, 10000), 1) << "the connection was left open by stop()";
+  char c = 0;
+  EXPECT_EQ(::recv(waiting, &c, 1, MSG_DONTWAIT), 0);  // end of stream, no reply
+  ::close(waiting);
+}
+
 // --- One controller per socket path (issue 15 item 3) --------------------------------
 
 TEST(ControlSocketClaim, SecondServerRefusedAndFirstKeepsItsSocket) {

@@ -323,7 +323,7 @@ void ControlServer::run() {
 void ControlServer::EventLoop::run() {
   while (s_.running_) {
     if (!wait_for_events()) {
-      return;
+      break;
     }
     std::int64_t now = now_ms();
     serve_polled(now);
@@ -338,6 +338,7 @@ void ControlServer::EventLoop::run() {
     expire_deadlines(now);
     conns_.remove_if([](const Conn& c) { return c.phase == Phase::kDone; });
   }
+  // Clients still waiting see the end of the stream at once, not their own timeout.
   for (Conn& c : conns_) {
     close_conn(c);
   }
