@@ -18,8 +18,9 @@
 //
 // One controller per socket path (ADR 0052): claim() takes an exclusive flock() on
 // "<path>.lock", refuses a path where something answers a connect() or that is not a
-// socket, and unlinks only a stale socket (S_ISSOCK, nobody listening). stop() removes the
-// socket only if it is still the one this server bound.
+// socket, and unlinks only a stale socket (S_ISSOCK, nobody listening). stop() closes the
+// connections still open (their clients see the end of the stream) and removes the socket
+// only if it is still the one this server bound.
 #pragma once
 
 #include <sys/types.h>
