@@ -26,6 +26,7 @@
 #include <cstring>
 #include <functional>
 #include <numbers>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -132,7 +133,7 @@ struct RawSdo {
   RawSdo(const std::string& iface, std::uint8_t n) : ch(iface, options(n)), node(n) {}
   static ChannelOptions options(std::uint8_t n) {
     ChannelOptions o;
-    (void)o.ids.push_back(co::kCobSdoTx + n);
+    (void)o.ids.push_back(co::kCobSdoTx + n);  // fits: the first id of an empty list
     return o;
   }
   bool send(const CanFrame& f) {
@@ -157,51 +158,71 @@ struct RawSdo {
 // the SO_RXQ_OVFL drop count of a socket with a tiny receive buffer. The kernel stamps a
 // received frame with the drops that happened before it was queued, so the drops of a
 // burst show on the first frame after it.
-bool socketcan_selftest(const std::string& iface, std::string& why) {
-  ChannelOptions plain;
-  ChannelOptions filtered;
-  (void)filtered.ids.push_back(0x7E1);
-  (void)filtered.ids.push_back(0x7E3);
-  ChannelOptions tiny;
-  tiny.rx_buffer_bytes = 1;  // the kernel raises it to its minimum: a few frames
-  // Only the test's own ids: the fake drives may be booting on the same bus, and a
-  // boot-up frame in this socket would break the kept + dropped count.
-  for (std::uint32_t id = 0x7E1; id <= 0x7E3; ++id) {
-    (void)tiny.ids.push_back(id);
+constexpr std::uint32_t kSelftestFirstId = 0x7E1;
+constexpr std::uint32_t kSelftestLastId = 0x7E3;
+constexpr std::size_t kSelftestFrames = 120;
+constexpr std::size_t kSelftestFiltered = 80;  // the frames on 0x7E1 and 0x7E3
+// Every push_back into a filter list below (at most these ids) fits: a (void) there
+// discards a result that is always true.
+static_assert(kMaxChannelFilters >= kSelftestLastId - kSelftestFirstId + 1);
+
+// The three sockets of the self-test: a sender, one filtered to 0x7E1 and 0x7E3, and one
+// with a tiny receive buffer on the test's ids only.
+struct SelftestSockets {
+  static ChannelOptions filtered() {
+    ChannelOptions o;
+    (void)o.ids.push_back(kSelftestFirstId);  // fits: see the static_assert
+    (void)o.ids.push_back(kSelftestLastId);
+    return o;
   }
-  SocketCanChannel tx(iface, plain);
-  SocketCanChannel rx(iface, filtered);
-  SocketCanChannel small(iface, tiny);
-  for (const SocketCanChannel* ch : {&tx, &rx, &small}) {
-    if (ch->status() != CanStatus::kOk) {
-      why = ch->error_text();
-      return false;
+  static ChannelOptions tiny() {
+    ChannelOptions o;
+    o.rx_buffer_bytes = 1;  // the kernel raises it to its minimum: a few frames
+    // Only the test's own ids: the fake drives may be booting on the same bus, and a
+    // boot-up frame in this socket would break the kept + dropped count.
+    for (std::uint32_t id = kSelftestFirstId; id <= kSelftestLastId; ++id) {
+      (void)o.ids.push_back(id);  // fits: see the static_assert
     }
+    return o;
   }
-  constexpr std::size_t kFrames = 120;
-  std::vector<CanFrame> frames(kFrames);
-  for (std::size_t i = 0; i < kFrames; ++i) {
-    frames[i].id = 0x7E1 + static_cast<std::uint32_t>(i % 3);
+  explicit SelftestSockets(const std::string& iface)
+      : tx(iface, ChannelOptions{}), rx(iface, filtered()), small(iface, tiny()) {}
+  bool ok(std::string& why) const {
+    for (const SocketCanChannel* ch : {&tx, &rx, &small}) {
+      if (ch->status() != CanStatus::kOk) {
+        why = ch->error_text();
+        return false;
+      }
+    }
+    return true;
+  }
+  SocketCanChannel tx;
+  SocketCanChannel rx;
+  SocketCanChannel small;
+};
+
+std::vector<CanFrame> selftest_frames() {
+  std::vector<CanFrame> frames(kSelftestFrames);
+  for (std::size_t i = 0; i < kSelftestFrames; ++i) {
+    frames[i].id = kSelftestFirstId + static_cast<std::uint32_t>(i % 3);
     frames[i].len = 2;
     frames[i].data[0] = static_cast<std::uint8_t>(i);
   }
-  const std::int64_t t0 = monotonic_now_ns();
-  const CanIoResult sent = tx.send(frames.data(), kFrames);
-  const std::int64_t t1 = monotonic_now_ns();
-  if (sent.count != kFrames) {
-    why = "sent " + std::to_string(sent.count) + " of " + std::to_string(kFrames) + " (" +
-          to_string(sent.status) + ")";
-    return false;
-  }
-  std::vector<CanRxFrame> got(2 * kFrames);
+  return frames;
+}
+
+// The filtered socket got exactly the 0x7E1 and 0x7E3 frames, in order, each stamped
+// inside the send call [t0, t1].
+bool check_filtered(SocketCanChannel& rx, std::int64_t t0, std::int64_t t1, std::string& why) {
+  std::vector<CanRxFrame> got(2 * kSelftestFrames);
   std::size_t n = 0;
-  for (int tries = 0; tries < 100 && n < 80; ++tries) {
+  for (int tries = 0; tries < 100 && n < kSelftestFiltered; ++tries) {
     n += rx.receive(got.data() + n, got.size() - n).count;
-    if (n < 80) {
+    if (n < kSelftestFiltered) {
       rx.wait_readable(10'000'000);
     }
   }
-  if (n != 80) {
+  if (n != kSelftestFiltered) {
     why = "filtered socket received " + std::to_string(n) + " frames, expected 80";
     return false;
   }
@@ -220,37 +241,59 @@ bool socketcan_selftest(const std::string& iface, std::string& why) {
       return false;
     }
   }
+  return true;
+}
+
+// The tiny-buffer socket: what it kept of the burst, plus one probe frame sent after it
+// (which carries the burst's drop count), against SO_RXQ_OVFL. Prints the self-test line.
+bool check_overflow_count(SelftestSockets& s, const std::string& iface, const CanFrame& probe,
+                          std::string& why) {
+  std::vector<CanRxFrame> got(2 * kSelftestFrames);
   std::size_t k = 0;
   for (;;) {
-    const CanIoResult r = small.receive(got.data(), got.size());
+    const CanIoResult r = s.small.receive(got.data(), got.size());
     k += r.count;
     if (r.count == 0) {
       break;
     }
   }
-  const CanFrame probe = frames[0];
-  (void)tx.send(&probe, 1);
-  small.wait_readable(100'000'000);
-  k += small.receive(got.data(), got.size()).count;
-  const std::uint64_t dropped = small.rx_dropped();
+  // Unchecked: a probe that did not go out is missing from the kept + dropped sum below.
+  (void)s.tx.send(&probe, 1);
+  s.small.wait_readable(100'000'000);
+  k += s.small.receive(got.data(), got.size()).count;
+  const std::uint64_t dropped = s.small.rx_dropped();
   std::printf(
       "check: socketcan self-test on %s: %zu frames in %zu-frame batches, filters "
       "passed 80/120, timestamps within the send, tiny-buffer socket kept %zu and "
       "SO_RXQ_OVFL reported %llu dropped\n",
-      iface.c_str(), kFrames, static_cast<std::size_t>(cfg::kCanTxBatch), k,
+      iface.c_str(), kSelftestFrames, static_cast<std::size_t>(cfg::kCanTxBatch), k,
       static_cast<unsigned long long>(dropped));
-  if (dropped == 0 || k + dropped != kFrames + 1) {
+  if (dropped == 0 || k + dropped != kSelftestFrames + 1) {
     why = "SO_RXQ_OVFL: kept " + std::to_string(k) + " + dropped " + std::to_string(dropped) +
-          " != " + std::to_string(kFrames + 1);
+          " != " + std::to_string(kSelftestFrames + 1);
     return false;
   }
   return true;
 }
 
-}  // namespace
+bool socketcan_selftest(const std::string& iface, std::string& why) {
+  SelftestSockets s(iface);
+  if (!s.ok(why)) {
+    return false;
+  }
+  const std::vector<CanFrame> frames = selftest_frames();
+  const std::int64_t t0 = monotonic_now_ns();
+  const CanIoResult sent = s.tx.send(frames.data(), kSelftestFrames);
+  const std::int64_t t1 = monotonic_now_ns();
+  if (sent.count != kSelftestFrames) {
+    why = "sent " + std::to_string(sent.count) + " of " + std::to_string(kSelftestFrames) + " (" +
+          to_string(sent.status) + ")";
+    return false;
+  }
+  return check_filtered(s.rx, t0, t1, why) && check_overflow_count(s, iface, frames[0], why);
+}
 
-int main(int argc, char** argv) {
-  CLI::App app{"CANopen CiA 402 master check on SocketCAN"};
+struct Options {
   std::string ifaces = "can0,can1";
   int nodes_per_bus = 6;
   std::string log_path;
@@ -264,55 +307,59 @@ int main(int argc, char** argv) {
   bool fd = false;
   bool rt = false;
   bool selftest = false;
-  app.add_option("--iface", ifaces, "SocketCAN interfaces, one bus each, comma separated")
+};
+
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("--iface", o.ifaces, "SocketCAN interfaces, one bus each, comma separated")
       ->capture_default_str();
-  app.add_option("--nodes-per-bus", nodes_per_bus, "joints per bus (node ids 1..n)")
+  app.add_option("--nodes-per-bus", o.nodes_per_bus, "joints per bus (node ids 1..n)")
       ->check(CLI::Range(1, 12))
       ->capture_default_str();
-  app.add_option("--log", log_path, "candump -L log of every frame");
-  app.add_option("--tick-us", tick_us, "RT tick")
+  app.add_option("--log", o.log_path, "candump -L log of every frame");
+  app.add_option("--tick-us", o.tick_us, "RT tick")
       ->check(CLI::Range(20, 10000))
       ->capture_default_str();
-  app.add_option("--sync-ticks", sync_ticks, "SYNC period in ticks")
+  app.add_option("--sync-ticks", o.sync_ticks, "SYNC period in ticks")
       ->check(CLI::Range(1, 10000))
       ->capture_default_str();
-  app.add_option("--seconds", seconds, "duration of the motion")->capture_default_str();
-  app.add_option("--amplitude-rad", amplitude, "sine amplitude per joint")->capture_default_str();
-  app.add_flag("--inject-fake-fault", inject, "fault a fake drive (0x2F00) and reset it");
-  app.add_flag("--relaxed", relaxed, "wide timing supervision (emulated machines)");
-  app.add_flag("--bus-load", bus_load_only, "print the bus load of the topology and exit");
-  app.add_flag("--fd", fd, "CAN FD PDOs");
-  app.add_flag("--rt", rt, "SCHED_FIFO 90 and mlockall (needs the privilege)");
-  app.add_flag("--socketcan-selftest", selftest,
+  app.add_option("--seconds", o.seconds, "duration of the motion")->capture_default_str();
+  app.add_option("--amplitude-rad", o.amplitude, "sine amplitude per joint")->capture_default_str();
+  app.add_flag("--inject-fake-fault", o.inject, "fault a fake drive (0x2F00) and reset it");
+  app.add_flag("--relaxed", o.relaxed, "wide timing supervision (emulated machines)");
+  app.add_flag("--bus-load", o.bus_load_only, "print the bus load of the topology and exit");
+  app.add_flag("--fd", o.fd, "CAN FD PDOs");
+  app.add_flag("--rt", o.rt, "SCHED_FIFO 90 and mlockall (needs the privilege)");
+  app.add_flag("--socketcan-selftest", o.selftest,
                "first test the SocketCAN channel itself (filters, batches, timestamps, "
                "overflow count) on ids 0x7E1..0x7E3 of the first interface");
-  CLI11_PARSE(app, argc, argv);
+}
 
-  CanOpenConfig c = make_default_canopen_config();
-  const std::vector<std::string> names = split(ifaces, ',');
-  const std::size_t need = (cfg::kJoints + static_cast<std::size_t>(nodes_per_bus) - 1) /
-                           static_cast<std::size_t>(nodes_per_bus);
+// The topology (buses, node ids), timing and supervision from the options; false (with the
+// reason on stderr) when they do not make a valid configuration.
+bool make_config(const Options& o, const std::vector<std::string>& names, CanOpenConfig& c) {
+  c = make_default_canopen_config();
+  const auto per_bus = static_cast<std::size_t>(o.nodes_per_bus);
+  const std::size_t need = (cfg::kJoints + per_bus - 1) / per_bus;
   if (names.size() < need || names.size() > cfg::kMaxCanBuses) {
     std::fprintf(stderr, "c3-canopen-check: %zu joints at %d per bus need %zu interfaces\n",
-                 cfg::kJoints, nodes_per_bus, need);
-    return 2;
+                 cfg::kJoints, o.nodes_per_bus, need);
+    return false;
   }
   c.buses.clear();
   for (std::size_t b = 0; b < need; ++b) {
     CanBusConfig bc;
     bc.interface = names[b];
-    bc.fd = fd;
+    bc.fd = o.fd;
     c.buses.push_back(bc);
   }
   for (std::size_t j = 0; j < cfg::kJoints; ++j) {
-    c.joints[j].bus = static_cast<std::uint8_t>(j / static_cast<std::size_t>(nodes_per_bus));
-    c.joints[j].node_id =
-        static_cast<std::uint8_t>(j % static_cast<std::size_t>(nodes_per_bus) + 1);
+    c.joints[j].bus = static_cast<std::uint8_t>(j / per_bus);
+    c.joints[j].node_id = static_cast<std::uint8_t>(j % per_bus + 1);
   }
-  c.timing.rt_period_ns = static_cast<std::int64_t>(tick_us) * 1000;
-  c.timing.sync_period_ticks = sync_ticks;
-  c.log.path = log_path;
-  if (relaxed) {
+  c.timing.rt_period_ns = static_cast<std::int64_t>(o.tick_us) * 1000;
+  c.timing.sync_period_ticks = o.sync_ticks;
+  c.log.path = o.log_path;
+  if (o.relaxed) {
     c.timing.tpdo_deadline_fraction = 1.0;
     c.timing.tpdo_miss_limit = 10;
     c.timing.heartbeat_timeout_ms = 500;
@@ -324,156 +371,176 @@ int main(int argc, char** argv) {
   const ConfigError ce = c.validate();
   if (!ce.ok()) {
     std::fprintf(stderr, "c3-canopen-check: %s\n", ce.message().c_str());
-    return 2;
+    return false;
   }
-  const BusLoadReport load = compute_bus_load(c);
-  std::printf("%s", format_bus_load(load, c).c_str());
-  if (bus_load_only) {
-    return load.within_limit ? 0 : 1;
-  }
-  std::printf("check: bus load: %s\n", load.within_limit ? "ok" : "FAIL");
-  if (!load.within_limit) {
-    return fail("bus load above the limit");
-  }
-  if (rt) {
-    sched_param p{};
-    p.sched_priority = cfg::kRtTask.priority;
-    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0 || mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
-      std::printf("check: rt: FAIL (%s); continuing without\n", std::strerror(errno));
-    }
-  }
+  return true;
+}
 
-  if (selftest) {
-    std::string why;
-    if (!socketcan_selftest(names[0], why)) {
-      std::printf("check: socketcan self-test: FAIL %s\n", why.c_str());
-      return fail("socketcan self-test: " + why);
-    }
+void try_realtime() {
+  sched_param p{};
+  p.sched_priority = cfg::kRtTask.priority;
+  if (sched_setscheduler(0, SCHED_FIFO, &p) != 0 || mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    std::printf("check: rt: FAIL (%s); continuing without\n", std::strerror(errno));
   }
+}
 
-  SocketCanTransport transport(names);
-  CanOpenBus bus(c, transport);
-  const BusStatus open = bus.open();
-  std::printf("check: boot: %s (%s) %s\n", open == BusStatus::kOk ? "ok" : "FAIL", to_string(open),
-              bus.boot_report().message.c_str());
-  if (open != BusStatus::kOk) {
-    return fail(std::string("boot: ") + bus.boot_report().message);
-  }
-  std::fflush(stdout);
-  Loop loop{bus, c.timing.rt_period_ns};
-  const long per_s = 1'000'000'000L / c.timing.rt_period_ns;
-  loop.tick();
-  loop.sp.q_rad = loop.fb.q_rad;
-  loop.sp.active = {true, true};
-  const std::array<double, cfg::kJoints> q0 = loop.fb.q_rad;
-  const auto both_on = [&] {
+// What the steps of a run share. The steps below return the reason of a failure, which
+// main() turns into the RESULT line; each prints its own "check:" line.
+struct Run {
+  const Options& opt;
+  const std::vector<std::string>& names;
+  const CanOpenConfig& c;
+  CanOpenBus& bus;
+  Loop& loop;
+  long per_s;                              // RT ticks per second
+  std::array<double, cfg::kJoints> q0{};   // where the joints were at servo on
+  std::array<double, cfg::kJoints> cmd{};  // the last motion command
+
+  [[nodiscard]] bool both_on() const {
     return loop.fb.power[0] == PowerState::kOn && loop.fb.power[1] == PowerState::kOn;
-  };
-  (void)bus.request_power(cfg::Arm::kLeft, true);
-  (void)bus.request_power(cfg::Arm::kRight, true);
-  const long on_ticks = loop.until(both_on, 3 * per_s);
-  std::printf("check: servo on: %s after %ld ticks, faults %s\n", on_ticks > 0 ? "ok" : "FAIL",
-              on_ticks, faults_text(loop.fb.faults).c_str());
-  if (on_ticks < 0) {
-    return fail("servo on did not complete");
   }
+};
+using StepResult = std::optional<std::string>;  // nullopt: ok
 
-  // CSP motion.
+// The request statuses below are unchecked on purpose: the verdict is the power state
+// each step waits for, and a refused request fails that wait with its own reason.
+StepResult servo_on(Run& r) {
+  r.loop.tick();
+  r.loop.sp.q_rad = r.loop.fb.q_rad;
+  r.loop.sp.active = {true, true};
+  r.q0 = r.loop.fb.q_rad;
+  (void)r.bus.request_power(cfg::Arm::kLeft, true);
+  (void)r.bus.request_power(cfg::Arm::kRight, true);
+  const long on_ticks = r.loop.until([&] { return r.both_on(); }, 3 * r.per_s);
+  std::printf("check: servo on: %s after %ld ticks, faults %s\n", on_ticks > 0 ? "ok" : "FAIL",
+              on_ticks, faults_text(r.loop.fb.faults).c_str());
+  if (on_ticks < 0) {
+    return "servo on did not complete";
+  }
+  return std::nullopt;
+}
+
+// A sine about q0 on every joint; the drives must follow within the amplitude (after
+// 0.3 s of settling). Then back to q0, slowly.
+StepResult csp_motion(Run& r) {
+  Loop& loop = r.loop;
+  const double amplitude = r.opt.amplitude;
   double worst = 0.0;
-  const long motion_ticks = static_cast<long>(seconds * static_cast<double>(per_s));
-  const double dt = static_cast<double>(c.timing.rt_period_ns) * 1e-9;
-  std::array<double, cfg::kJoints> cmd{};
+  const long motion_ticks = static_cast<long>(r.opt.seconds * static_cast<double>(r.per_s));
+  const double dt = static_cast<double>(r.c.timing.rt_period_ns) * 1e-9;
   for (long k = 0; k < motion_ticks; ++k) {
     const double t = static_cast<double>(k) * dt;
     for (std::size_t j = 0; j < cfg::kJoints; ++j) {
-      cmd[j] = q0[j] + amplitude * std::sin(2.0 * std::numbers::pi * 0.5 * t);
-      loop.sp.q_rad[j] = cmd[j];
+      r.cmd[j] = r.q0[j] + amplitude * std::sin(2.0 * std::numbers::pi * 0.5 * t);
+      loop.sp.q_rad[j] = r.cmd[j];
     }
     loop.tick();
     if (loop.fb.faults != 0) {
-      return fail("fault during motion: " + faults_text(loop.fb.faults));
+      return "fault during motion: " + faults_text(loop.fb.faults);
     }
     if (t > 0.3) {
       for (std::size_t j = 0; j < cfg::kJoints; ++j) {
-        worst = std::max(worst, std::abs(cmd[j] - loop.fb.q_rad[j]));
+        worst = std::max(worst, std::abs(r.cmd[j] - loop.fb.q_rad[j]));
       }
     }
   }
   std::printf("check: csp motion: %s, %.1f s, max |command - feedback| %.5f rad\n",
-              worst < amplitude ? "ok" : "FAIL", seconds, worst);
+              worst < amplitude ? "ok" : "FAIL", r.opt.seconds, worst);
   if (worst >= amplitude) {
-    return fail("the drives did not follow");
+    return "the drives did not follow";
   }
-  // Back to the start, slowly.
-  for (long k = 0; k < per_s / 2; ++k) {
+  const double half_s = static_cast<double>(r.per_s) / 2.0;
+  for (long k = 0; k < r.per_s / 2; ++k) {
     for (std::size_t j = 0; j < cfg::kJoints; ++j) {
-      loop.sp.q_rad[j] =
-          cmd[j] + (q0[j] - cmd[j]) * static_cast<double>(k) / (static_cast<double>(per_s) / 2.0);
+      loop.sp.q_rad[j] = r.cmd[j] + (r.q0[j] - r.cmd[j]) * static_cast<double>(k) / half_s;
     }
     loop.tick();
   }
-  loop.sp.q_rad = q0;
+  loop.sp.q_rad = r.q0;
+  return std::nullopt;
+}
 
-  if (inject) {
-    const std::size_t j = 2;  // left arm, node 3 on the first bus
-    RawSdo sdo(names[0], c.joints[j].node_id);
-    if (sdo.ch.status() != CanStatus::kOk) {
-      return fail("raw SDO channel: " + sdo.ch.error_text());
-    }
-    (void)sdo.send(co::make_sdo_upload_request(sdo.node, 0x1018, 1));
-    (void)loop.until([&] { return sdo.answered; }, per_s, [&] { sdo.poll(); });
-    if (!sdo.answered || sdo.answer.kind != co::SdoKind::kUploadResponse ||
-        sdo.answer.value != kFakeVendorId) {
-      return fail("refusing to inject a fault: node is not a c3 fake drive (0x1018:01)");
-    }
-    (void)sdo.send(
-        co::make_sdo_download_request(sdo.node, co::kObjFaultInject, 0, co::kEmcyOverCurrent, 2));
-    const long seen = loop.until(
-        [&] {
-          return (loop.fb.joint_faults[j] & (kFaultDrive | kFaultEmergency)) != 0 &&
-                 loop.fb.power[0] == PowerState::kFault;
-        },
-        per_s, [&] { sdo.poll(); });
-    std::printf("check: injected drive fault: %s after %ld ticks, faults %s, left %s right %s\n",
-                seen > 0 ? "detected" : "FAIL", seen, faults_text(loop.fb.faults).c_str(),
-                to_string(loop.fb.power[0]), to_string(loop.fb.power[1]));
-    if (seen < 0) {
-      return fail("the injected fault was not detected");
-    }
-    if (loop.fb.power[1] != PowerState::kOn) {
-      return fail("the right arm stopped for a left-arm fault");
-    }
-    // Let the quick stop of the left arm complete, then reset.
-    (void)loop.until([] { return false; }, per_s / 5);
-    (void)bus.fault_reset();
-    const long reset = loop.until(
-        [&] { return loop.fb.faults == 0 && loop.fb.power[0] == PowerState::kOff; }, 2 * per_s);
-    std::printf("check: fault reset: %s after %ld ticks\n", reset > 0 ? "ok" : "FAIL", reset);
-    if (reset < 0) {
-      return fail("fault reset did not clear: " + faults_text(loop.fb.faults));
-    }
-    loop.sp.q_rad = loop.fb.q_rad;
-    (void)bus.request_power(cfg::Arm::kLeft, true);
-    const long again = loop.until(both_on, 3 * per_s);
-    std::printf("check: servo on after reset: %s after %ld ticks\n", again > 0 ? "ok" : "FAIL",
-                again);
-    if (again < 0) {
-      return fail("servo on after the reset did not complete");
-    }
+// Only a c3 fake drive (0x1018:01) takes the fault: on a real drive 0x2F00 may mean
+// anything. The sends are unchecked: a lost request shows as no answer, or no fault, below.
+StepResult inject_fault(Run& r, RawSdo& sdo, std::size_t j) {
+  Loop& loop = r.loop;
+  if (sdo.ch.status() != CanStatus::kOk) {
+    return "raw SDO channel: " + sdo.ch.error_text();
   }
+  (void)sdo.send(co::make_sdo_upload_request(sdo.node, 0x1018, 1));
+  // The tick count is not needed: sdo.answered is the verdict.
+  (void)loop.until([&] { return sdo.answered; }, r.per_s, [&] { sdo.poll(); });
+  if (!sdo.answered || sdo.answer.kind != co::SdoKind::kUploadResponse ||
+      sdo.answer.value != kFakeVendorId) {
+    return "refusing to inject a fault: node is not a c3 fake drive (0x1018:01)";
+  }
+  (void)sdo.send(
+      co::make_sdo_download_request(sdo.node, co::kObjFaultInject, 0, co::kEmcyOverCurrent, 2));
+  const long seen = loop.until(
+      [&] {
+        return (loop.fb.joint_faults[j] & (kFaultDrive | kFaultEmergency)) != 0 &&
+               loop.fb.power[0] == PowerState::kFault;
+      },
+      r.per_s, [&] { sdo.poll(); });
+  std::printf("check: injected drive fault: %s after %ld ticks, faults %s, left %s right %s\n",
+              seen > 0 ? "detected" : "FAIL", seen, faults_text(loop.fb.faults).c_str(),
+              to_string(loop.fb.power[0]), to_string(loop.fb.power[1]));
+  if (seen < 0) {
+    return "the injected fault was not detected";
+  }
+  if (loop.fb.power[1] != PowerState::kOn) {
+    return "the right arm stopped for a left-arm fault";
+  }
+  return std::nullopt;
+}
 
-  (void)bus.request_power(cfg::Arm::kLeft, false);
-  (void)bus.request_power(cfg::Arm::kRight, false);
+// After the injected fault: let the left arm's quick stop complete, reset, servo on again.
+// The reset's and the request's statuses are unchecked: the waits below are the verdict.
+StepResult reset_after_fault(Run& r) {
+  Loop& loop = r.loop;
+  (void)loop.until([] { return false; }, r.per_s / 5);  // a fixed wait: never true
+  (void)r.bus.fault_reset();
+  const long reset = loop.until(
+      [&] { return loop.fb.faults == 0 && loop.fb.power[0] == PowerState::kOff; }, 2 * r.per_s);
+  std::printf("check: fault reset: %s after %ld ticks\n", reset > 0 ? "ok" : "FAIL", reset);
+  if (reset < 0) {
+    return "fault reset did not clear: " + faults_text(loop.fb.faults);
+  }
+  loop.sp.q_rad = loop.fb.q_rad;
+  (void)r.bus.request_power(cfg::Arm::kLeft, true);
+  const long again = loop.until([&] { return r.both_on(); }, 3 * r.per_s);
+  std::printf("check: servo on after reset: %s after %ld ticks\n", again > 0 ? "ok" : "FAIL",
+              again);
+  if (again < 0) {
+    return "servo on after the reset did not complete";
+  }
+  return std::nullopt;
+}
+
+StepResult fault_injection(Run& r) {
+  const std::size_t j = 2;  // left arm, node 3 on the first bus
+  RawSdo sdo(r.names[0], r.c.joints[j].node_id);
+  if (StepResult e = inject_fault(r, sdo, j)) {
+    return e;
+  }
+  return reset_after_fault(r);
+}
+
+StepResult servo_off(Run& r) {
+  Loop& loop = r.loop;
+  (void)r.bus.request_power(cfg::Arm::kLeft, false);  // unchecked: see servo_on()
+  (void)r.bus.request_power(cfg::Arm::kRight, false);
   const long off = loop.until(
       [&] { return loop.fb.power[0] == PowerState::kOff && loop.fb.power[1] == PowerState::kOff; },
-      3 * per_s);
+      3 * r.per_s);
   std::printf("check: servo off: %s after %ld ticks\n", off > 0 ? "ok" : "FAIL", off);
   if (off < 0) {
-    return fail("servo off did not complete");
+    return "servo off did not complete";
   }
-  CanOpenDiagnostics d;
-  bus.diagnostics(d);
-  bus.close();
+  return std::nullopt;
+}
+
+void print_node_diagnostics(const CanOpenDiagnostics& d) {
   for (std::size_t j = 0; j < cfg::kJoints; ++j) {
     const CanOpenNodeDiag& n = d.nodes[j];
     std::printf(
@@ -486,6 +553,9 @@ int main(int argc, char** argv) {
         static_cast<unsigned long long>(n.emcy_received),
         static_cast<unsigned long long>(n.malformed), faults_text(n.faults).c_str());
   }
+}
+
+void print_bus_diagnostics(const CanOpenDiagnostics& d, const std::vector<std::string>& names) {
   for (std::size_t b = 0; b < d.buses.size(); ++b) {
     const CanOpenBusDiag& x = d.buses[b];
     std::printf(
@@ -499,14 +569,88 @@ int main(int argc, char** argv) {
         static_cast<unsigned long long>(x.error_frames),
         static_cast<unsigned long long>(x.unexpected));
   }
+}
+
+// Closes the bus, then prints what it counted and the RT loop's own figures.
+void close_and_report(Run& r) {
+  CanOpenDiagnostics d;
+  r.bus.diagnostics(d);
+  r.bus.close();
+  print_node_diagnostics(d);
+  print_bus_diagnostics(d, r.names);
   std::printf("check: rt loop: %llu ticks, %llu started more than one period late\n",
-              static_cast<unsigned long long>(loop.ticks),
-              static_cast<unsigned long long>(loop.late));
-  if (!log_path.empty()) {
-    std::printf("check: candump log: %s (%llu frames, %llu dropped)\n", log_path.c_str(),
+              static_cast<unsigned long long>(r.loop.ticks),
+              static_cast<unsigned long long>(r.loop.late));
+  if (!r.opt.log_path.empty()) {
+    std::printf("check: candump log: %s (%llu frames, %llu dropped)\n", r.opt.log_path.c_str(),
                 static_cast<unsigned long long>(d.log_written),
                 static_cast<unsigned long long>(d.log_dropped));
   }
+}
+
+// Boot, then the steps in order; the first failure ends the run.
+int run_check(const Options& o, const std::vector<std::string>& names, const CanOpenConfig& c) {
+  SocketCanTransport transport(names);
+  CanOpenBus bus(c, transport);
+  const BusStatus open = bus.open();
+  std::printf("check: boot: %s (%s) %s\n", open == BusStatus::kOk ? "ok" : "FAIL", to_string(open),
+              bus.boot_report().message.c_str());
+  if (open != BusStatus::kOk) {
+    return fail(std::string("boot: ") + bus.boot_report().message);
+  }
+  std::fflush(stdout);
+  Loop loop{bus, c.timing.rt_period_ns};
+  Run r{o, names, c, bus, loop, 1'000'000'000L / c.timing.rt_period_ns};
+  if (StepResult e = servo_on(r)) {
+    return fail(*e);
+  }
+  if (StepResult e = csp_motion(r)) {
+    return fail(*e);
+  }
+  if (o.inject) {
+    if (StepResult e = fault_injection(r)) {
+      return fail(*e);
+    }
+  }
+  if (StepResult e = servo_off(r)) {
+    return fail(*e);
+  }
+  close_and_report(r);
   std::printf("RESULT PASS\n");
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"CANopen CiA 402 master check on SocketCAN"};
+  Options o;
+  add_options(app, o);
+  CLI11_PARSE(app, argc, argv);
+
+  const std::vector<std::string> names = split(o.ifaces, ',');
+  CanOpenConfig c;
+  if (!make_config(o, names, c)) {
+    return 2;
+  }
+  const BusLoadReport load = compute_bus_load(c);
+  std::printf("%s", format_bus_load(load, c).c_str());
+  if (o.bus_load_only) {
+    return load.within_limit ? 0 : 1;
+  }
+  std::printf("check: bus load: %s\n", load.within_limit ? "ok" : "FAIL");
+  if (!load.within_limit) {
+    return fail("bus load above the limit");
+  }
+  if (o.rt) {
+    try_realtime();
+  }
+  if (o.selftest) {
+    std::string why;
+    if (!socketcan_selftest(names[0], why)) {
+      std::printf("check: socketcan self-test: FAIL %s\n", why.c_str());
+      return fail("socketcan self-test: " + why);
+    }
+  }
+  return run_check(o, names, c);
 }
