@@ -73,6 +73,8 @@ void cycle(void* ctx, std::int64_t now_ns, const c3::rt::TickTiming& timing) noe
     return;
   }
   if (now_ns >= w->next_target_ns) {
+    // Unchecked: a full queue is counted by the controller and only drops this synthetic
+    // target; the next one comes one tracker interval later.
     (void)w->ctl->submit_target(synthetic_target(*w->ctl, now_ns, ++w->seq));
     w->next_target_ns = now_ns + 9'000'000;
   }
@@ -156,11 +158,7 @@ nlohmann::json to_json(const Pct& p) {
           {"p99.9", p.p999}, {"p99.99", p.p9999}, {"max", p.max}};
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"c3-jitter: wake-up latency and execution time of the controller's RT executive"};
-  app.set_help_flag("--help", "Print this help and exit");
+struct Options {
   int interval_us = 100;
   int priority = c3::cfg::kRtTask.priority;
   int cpu = -1;
@@ -174,121 +172,131 @@ int main(int argc, char** argv) {
   std::string work = "full";
   bool quiet = false;
   bool require_rt = false;
-  app.add_option("-i,--interval", interval_us, "period in us (default 100)")
+};
+
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("-i,--interval", o.interval_us, "period in us (default 100)")
       ->check(CLI::Range(20, 10000));
-  app.add_option("-p,--priority", priority, "SCHED_FIFO priority (default 90)")
+  app.add_option("-p,--priority", o.priority, "SCHED_FIFO priority (default 90)")
       ->check(CLI::Range(1, 99));
-  app.add_option("-a,--affinity", cpu, "pin to this CPU (default: no pinning)")
+  app.add_option("-a,--affinity", o.cpu, "pin to this CPU (default: no pinning)")
       ->check(CLI::Range(0, 1023));
-  app.add_option("-D,--duration", duration, "run time: N[s|m|h|d]");
-  app.add_option("-l,--loops", loops, "number of cycles (0: until the duration)")
+  app.add_option("-D,--duration", o.duration, "run time: N[s|m|h|d]");
+  app.add_option("-l,--loops", o.loops, "number of cycles (0: until the duration)")
       ->check(CLI::Range(0L, 1L << 40));
-  app.add_option("-h,--histogram", hist_us,
+  app.add_option("-h,--histogram", o.hist_us,
                  "dump a wake-up latency histogram up to US (1 us buckets)")
       ->check(CLI::Range(1, static_cast<int>(c3::cfg::kJitterHistogramBuckets)));
-  app.add_option("--histfile", histfile, "write the histogram to this file instead of stdout");
-  app.add_option("--exec-histfile", exec_histfile, "execution-time histogram, same format");
-  app.add_option("--json", json_path, "write the results as JSON to this file");
-  app.add_option("--png", png, "plot the histogram(s) to this PNG (/usr/bin/python3 + matplotlib)");
-  app.add_option("--work", work,
+  app.add_option("--histfile", o.histfile, "write the histogram to this file instead of stdout");
+  app.add_option("--exec-histfile", o.exec_histfile, "execution-time histogram, same format");
+  app.add_option("--json", o.json_path, "write the results as JSON to this file");
+  app.add_option("--png", o.png,
+                 "plot the histogram(s) to this PNG (/usr/bin/python3 + matplotlib)");
+  app.add_option("--work", o.work,
                  "per-cycle work: full (RT step, both arms, full supervisor) or empty")
       ->check(CLI::IsMember({"full", "empty"}));
-  app.add_flag("-q,--quiet", quiet, "print only the summary at the end");
-  app.add_flag("--require-rt", require_rt, "refuse to run without SCHED_FIFO and mlockall");
-  CLI11_PARSE(app, argc, argv);
+  app.add_flag("-q,--quiet", o.quiet, "print only the summary at the end");
+  app.add_flag("--require-rt", o.require_rt, "refuse to run without SCHED_FIFO and mlockall");
+}
 
-  std::int64_t duration_ns = 0;
-  if (!duration.empty() && !parse_duration(duration, duration_ns)) {
-    std::fprintf(stderr, "c3-jitter: bad --duration '%s' (N[s|m|h|d])\n", duration.c_str());
-    return 1;
-  }
-  if (duration_ns == 0 && loops == 0) {
-    duration_ns = 10'000'000'000;  // 10 s by default
-  }
-  const std::int64_t period_ns = static_cast<std::int64_t>(interval_us) * 1000;
-
-  // Everything is set up before the first cycle: controller, rings, sample buffer.
+// The controller on a MockBus, for --work full brought to Teleop in simulated time with
+// the same step the executive will run. Null (with the reason on stderr) if it fails.
+std::unique_ptr<Work> make_work(const Options& o, std::int64_t period_ns) {
   auto w = std::make_unique<Work>();
-  w->full = work == "full";
+  w->full = o.work == "full";
   c3::rt::ControllerConfig cc = c3::rt::default_controller_config();
   cc.period_ns = period_ns;
-  {
-    std::array<double, c3::cfg::kJoints> q{};
-    const c3::rt::JointVec h = c3::rt::default_home_q();
-    for (std::size_t k = 0; k < q.size(); ++k)
-      q[k] = h[k % 6];
-    w->bus.set_positions(q);
+  std::array<double, c3::cfg::kJoints> q{};
+  const c3::rt::JointVec h = c3::rt::default_home_q();
+  for (std::size_t k = 0; k < q.size(); ++k) {
+    q[k] = h[k % 6];
   }
-  (void)w->bus.open();
+  w->bus.set_positions(q);
+  if (const c3::hal::BusStatus st = w->bus.open(); st != c3::hal::BusStatus::kOk) {
+    std::fprintf(stderr, "c3-jitter: the mock bus did not open: %s\n", c3::hal::to_string(st));
+    return nullptr;
+  }
   w->ctl = std::make_unique<c3::rt::Controller>(cc, w->bus);
-  if (w->full) {
-    // Bring the controller to Teleop in simulated time with the same step.
-    (void)w->ctl->servo_on();
-    std::int64_t t = c3::rt::monotonic_ns() - 2'000'000'000;
-    for (int i = 0; i < 20000 && w->ctl->state() != c3::rt::State::kTeleop; ++i) {
-      if (t >= w->next_target_ns) {
-        (void)w->ctl->submit_target(synthetic_target(*w->ctl, t, ++w->seq));
-        w->next_target_ns = t + 9'000'000;
-      }
-      w->ctl->rt_step(t);
-      t += period_ns;
-    }
-    if (w->ctl->state() != c3::rt::State::kTeleop) {
-      std::fprintf(stderr, "c3-jitter: the controller did not reach Teleop (state %s)\n",
-                   c3::rt::to_string(w->ctl->state()));
-      return 2;
-    }
-    w->next_target_ns = 0;
+  if (!w->full) {
+    return w;
   }
-  std::size_t cap = 0;
-  if (loops > 0) {
-    cap = static_cast<std::size_t>(loops);
-  } else {
-    cap = static_cast<std::size_t>(duration_ns / period_ns + 16);
+  // Unchecked: a fresh controller's queue has room; a lost command fails the Teleop check.
+  (void)w->ctl->servo_on();
+  std::int64_t t = c3::rt::monotonic_ns() - 2'000'000'000;
+  for (int i = 0; i < 20000 && w->ctl->state() != c3::rt::State::kTeleop; ++i) {
+    if (t >= w->next_target_ns) {
+      // Unchecked: a dropped target is counted, and the next one follows in 9 ms.
+      (void)w->ctl->submit_target(synthetic_target(*w->ctl, t, ++w->seq));
+      w->next_target_ns = t + 9'000'000;
+    }
+    w->ctl->rt_step(t);
+    t += period_ns;
   }
-  cap = std::min<std::size_t>(cap, 50'000'000);
-  std::vector<CycleSample> samples(cap);
+  if (w->ctl->state() != c3::rt::State::kTeleop) {
+    std::fprintf(stderr, "c3-jitter: the controller did not reach Teleop (state %s)\n",
+                 c3::rt::to_string(w->ctl->state()));
+    return nullptr;
+  }
+  w->next_target_ns = 0;
+  return w;
+}
 
+c3::rt::ExecutiveConfig exec_config(const Options& o, std::int64_t period_ns,
+                                    std::int64_t duration_ns) {
   c3::rt::ExecutiveConfig ec;
   ec.period_ns = period_ns;
-  ec.priority = priority;
-  ec.cpu = cpu;
-  ec.loops = loops;
-  ec.duration_ns = loops > 0 ? 0 : duration_ns;
-  ec.require_rt = require_rt;
+  ec.priority = o.priority;
+  ec.cpu = o.cpu;
+  ec.loops = o.loops;
+  ec.duration_ns = o.loops > 0 ? 0 : duration_ns;
+  ec.require_rt = o.require_rt;
   ec.name = "c3-jitter";
-  c3::rt::PeriodicExecutive exec;
-  std::atomic<bool> drain_stop{false};
-  // Non-RT logger stand-in: drains the controller's rings like c3-teleop's logger would.
-  std::thread drainer([&] {
-    while (!drain_stop.load()) {
-      c3::rt::RtTelemetry t;
-      while (w->ctl->rt_telemetry().try_pop(t)) {
-      }
-      c3::rt::Event e;
-      while (w->ctl->rt_events().try_pop(e)) {
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-  });
-  const c3::rt::ExecStatus st = exec.start(ec, &cycle, w.get(), samples.data(), samples.size());
-  std::fprintf(stderr, "%s\n", exec.report().note.data());
-  if (st != c3::rt::ExecStatus::kOk) {
-    drain_stop = true;
-    drainer.join();
-    std::fprintf(stderr, "c3-jitter: executive not started: %s\n", c3::rt::to_string(st));
-    return 2;
-  }
-  if (!quiet) {
-    std::fprintf(
-        stderr, "c3-jitter: period %d us, priority %d, cpu %d, work %s, %s\n", interval_us,
-        priority, cpu, work.c_str(),
-        loops > 0 ? (std::to_string(loops) + " loops").c_str() : (duration + " run").c_str());
-  }
-  exec.join();
-  drain_stop = true;
-  drainer.join();
+  return ec;
+}
 
+// Non-RT logger stand-in: drains the controller's rings like c3-teleop's logger would,
+// from construction until stop().
+class Drainer {
+ public:
+  explicit Drainer(c3::rt::Controller& ctl)
+      : thread_([this, &ctl] {
+          while (!stop_.load()) {
+            c3::rt::RtTelemetry t;
+            while (ctl.rt_telemetry().try_pop(t)) {
+            }
+            c3::rt::Event e;
+            while (ctl.rt_events().try_pop(e)) {
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(5));
+          }
+        }) {}
+  ~Drainer() { stop(); }
+  Drainer(const Drainer&) = delete;
+  Drainer& operator=(const Drainer&) = delete;
+  void stop() {
+    stop_ = true;
+    if (thread_.joinable()) {
+      thread_.join();
+    }
+  }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+// What a run measured, ready to print.
+struct Results {
+  const ExecutiveStats& s;
+  const c3::rt::SchedulingReport& report;
+  Pct wake;
+  Pct exec;
+  double cycles;  // at least 1: the divisor of the averages
+  c3::rt::State state;
+};
+
+Results summarize(const c3::rt::PeriodicExecutive& exec, const std::vector<CycleSample>& samples,
+                  const c3::rt::Controller& ctl) {
   const ExecutiveStats& s = exec.stats();
   const std::size_t n = exec.samples_written();
   std::vector<std::int32_t> wake(n), ex(n);
@@ -297,87 +305,164 @@ int main(int argc, char** argv) {
     ex[i] = samples[i].exec_ns;
   }
   const double cyc = static_cast<double>(std::max<std::uint64_t>(s.cycles, 1));
-  const Pct pw = percentiles(wake, static_cast<double>(s.wake_min_ns),
-                             static_cast<double>(s.wake_max_ns), s.wake_sum_ns / cyc);
-  const Pct pe = percentiles(ex, static_cast<double>(s.exec_min_ns),
-                             static_cast<double>(s.exec_max_ns), s.exec_sum_ns / cyc);
-  const c3::rt::ControllerStatus cs = w->ctl->status();
+  return {s,
+          exec.report(),
+          percentiles(wake, static_cast<double>(s.wake_min_ns), static_cast<double>(s.wake_max_ns),
+                      s.wake_sum_ns / cyc),
+          percentiles(ex, static_cast<double>(s.exec_min_ns), static_cast<double>(s.exec_max_ns),
+                      s.exec_sum_ns / cyc),
+          cyc,
+          ctl.status().state};
+}
 
+void print_summary(const Options& o, const Results& r, bool full) {
+  const ExecutiveStats& s = r.s;
   std::printf("c3-jitter: %llu cycles at %d us, priority %d, cpu %d, work %s, sched %s%s\n",
-              static_cast<unsigned long long>(s.cycles), interval_us, priority, cpu, work.c_str(),
-              exec.report().fifo ? "SCHED_FIFO" : "SCHED_OTHER (not permitted!)",
-              exec.report().mlocked ? ", mlockall" : ", memory NOT locked");
+              static_cast<unsigned long long>(s.cycles), o.interval_us, o.priority, o.cpu,
+              o.work.c_str(), r.report.fifo ? "SCHED_FIFO" : "SCHED_OTHER (not permitted!)",
+              r.report.mlocked ? ", mlockall" : ", memory NOT locked");
   std::printf("%-14s %9s %9s %9s %9s %9s %9s %9s\n", "(us)", "min", "avg", "p50", "p99", "p99.9",
               "p99.99", "max");
   auto row = [](const char* name, const Pct& p) {
     std::printf("%-14s %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f %9.2f\n", name, p.min / 1e3, p.avg / 1e3,
                 p.p50 / 1e3, p.p99 / 1e3, p.p999 / 1e3, p.p9999 / 1e3, p.max / 1e3);
   };
-  row("wake-up", pw);
-  row("execution", pe);
+  row("wake-up", r.wake);
+  row("execution", r.exec);
   std::printf(
       "slips %llu (missed releases %llu)%s\n", static_cast<unsigned long long>(s.slips),
       static_cast<unsigned long long>(s.missed_releases),
-      w->full ? (std::string(", controller state ") + c3::rt::to_string(cs.state)).c_str() : "");
+      full ? (std::string(", controller state ") + c3::rt::to_string(r.state)).c_str() : "");
+}
 
-  if (hist_us > 0) {
-    std::FILE* f = histfile.empty() ? stdout : std::fopen(histfile.c_str(), "w");
-    if (f == nullptr) {
-      std::fprintf(stderr, "c3-jitter: cannot write %s\n", histfile.c_str());
-      return 1;
-    }
-    write_hist(f, s.wake_hist, s.wake_overflow, static_cast<std::size_t>(hist_us), s.cycles,
-               s.wake_min_ns, s.wake_sum_ns / cyc, s.wake_max_ns);
-    if (f != stdout) {
-      std::fclose(f);
-    }
-    if (!exec_histfile.empty()) {
-      std::FILE* g = std::fopen(exec_histfile.c_str(), "w");
-      if (g != nullptr) {
-        write_hist(g, s.exec_hist, s.exec_overflow, static_cast<std::size_t>(hist_us), s.cycles,
-                   s.exec_min_ns, s.exec_sum_ns / cyc, s.exec_max_ns);
-        std::fclose(g);
-      }
+// -h: the wake-up histogram to --histfile (or stdout), the execution-time one to
+// --exec-histfile. False when the wake-up histogram's file cannot be opened.
+bool write_histograms(const Options& o, const Results& r) {
+  const ExecutiveStats& s = r.s;
+  const auto max_us = static_cast<std::size_t>(o.hist_us);
+  std::FILE* f = o.histfile.empty() ? stdout : std::fopen(o.histfile.c_str(), "w");
+  if (f == nullptr) {
+    std::fprintf(stderr, "c3-jitter: cannot write %s\n", o.histfile.c_str());
+    return false;
+  }
+  write_hist(f, s.wake_hist, s.wake_overflow, max_us, s.cycles, s.wake_min_ns,
+             s.wake_sum_ns / r.cycles, s.wake_max_ns);
+  if (f != stdout) {
+    std::fclose(f);
+  }
+  if (!o.exec_histfile.empty()) {
+    std::FILE* g = std::fopen(o.exec_histfile.c_str(), "w");
+    if (g != nullptr) {
+      write_hist(g, s.exec_hist, s.exec_overflow, max_us, s.cycles, s.exec_min_ns,
+                 s.exec_sum_ns / r.cycles, s.exec_max_ns);
+      std::fclose(g);
     }
   }
-  if (!json_path.empty()) {
-    nlohmann::json j = {
-        {"tool", "c3-jitter"},
-        {"interval_us", interval_us},
-        {"priority", priority},
-        {"cpu", cpu},
-        {"work", work},
-        {"cycles", s.cycles},
-        {"slips", s.slips},
-        {"missed_releases", s.missed_releases},
-        {"sched",
-         {{"fifo", exec.report().fifo},
-          {"mlocked", exec.report().mlocked},
-          {"affinity", exec.report().affinity},
-          {"note", exec.report().note.data()}}},
-        {"wakeup_ns", to_json(pw)},
-        {"exec_ns", to_json(pe)},
-        {"controller_state", c3::rt::to_string(cs.state)},
-    };
-    std::ofstream o(json_path);
-    o << j.dump(2) << "\n";
+  return true;
+}
+
+void write_json(const Options& o, const Results& r) {
+  nlohmann::json j = {
+      {"tool", "c3-jitter"},
+      {"interval_us", o.interval_us},
+      {"priority", o.priority},
+      {"cpu", o.cpu},
+      {"work", o.work},
+      {"cycles", r.s.cycles},
+      {"slips", r.s.slips},
+      {"missed_releases", r.s.missed_releases},
+      {"sched",
+       {{"fifo", r.report.fifo},
+        {"mlocked", r.report.mlocked},
+        {"affinity", r.report.affinity},
+        {"note", r.report.note.data()}}},
+      {"wakeup_ns", to_json(r.wake)},
+      {"exec_ns", to_json(r.exec)},
+      {"controller_state", c3::rt::to_string(r.state)},
+  };
+  std::ofstream out(o.json_path);
+  out << j.dump(2) << "\n";
+}
+
+// --png: c3-jitter-plot.py next to this executable. False when -h/--histfile are missing.
+bool plot_png(const Options& o, const char* argv0) {
+  if (o.hist_us == 0 || o.histfile.empty()) {
+    std::fprintf(stderr, "c3-jitter: --png needs -h US and --histfile PATH\n");
+    return false;
   }
-  if (!png.empty()) {
-    if (hist_us == 0 || histfile.empty()) {
-      std::fprintf(stderr, "c3-jitter: --png needs -h US and --histfile PATH\n");
-      return 1;
-    }
-    std::string script = std::string(argv[0]);
-    script = script.substr(0, script.find_last_of('/') + 1) + "c3-jitter-plot.py";
-    std::string cmd = "/usr/bin/python3 '" + script + "' '" + png + "' 'wake-up=" + histfile + "'";
-    if (!exec_histfile.empty()) {
-      cmd += " 'execution=" + exec_histfile + "'";
-    }
-    cmd += " --title 'c3-jitter " + std::to_string(interval_us) + " us, prio " +
-           std::to_string(priority) + ", work " + work + "'";
-    if (std::system(cmd.c_str()) != 0) {
-      std::fprintf(stderr, "c3-jitter: plotting failed: %s\n", cmd.c_str());
-    }
+  std::string script = std::string(argv0);
+  script = script.substr(0, script.find_last_of('/') + 1) + "c3-jitter-plot.py";
+  std::string cmd =
+      "/usr/bin/python3 '" + script + "' '" + o.png + "' 'wake-up=" + o.histfile + "'";
+  if (!o.exec_histfile.empty()) {
+    cmd += " 'execution=" + o.exec_histfile + "'";
   }
-  return s.slips > 0 ? 3 : 0;
+  cmd += " --title 'c3-jitter " + std::to_string(o.interval_us) + " us, prio " +
+         std::to_string(o.priority) + ", work " + o.work + "'";
+  if (std::system(cmd.c_str()) != 0) {
+    std::fprintf(stderr, "c3-jitter: plotting failed: %s\n", cmd.c_str());
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"c3-jitter: wake-up latency and execution time of the controller's RT executive"};
+  app.set_help_flag("--help", "Print this help and exit");
+  Options o;
+  add_options(app, o);
+  CLI11_PARSE(app, argc, argv);
+
+  std::int64_t duration_ns = 0;
+  if (!o.duration.empty() && !parse_duration(o.duration, duration_ns)) {
+    std::fprintf(stderr, "c3-jitter: bad --duration '%s' (N[s|m|h|d])\n", o.duration.c_str());
+    return 1;
+  }
+  if (duration_ns == 0 && o.loops == 0) {
+    duration_ns = 10'000'000'000;  // 10 s by default
+  }
+  const std::int64_t period_ns = static_cast<std::int64_t>(o.interval_us) * 1000;
+
+  // Everything is set up before the first cycle: controller, rings, sample buffer.
+  const std::unique_ptr<Work> w = make_work(o, period_ns);
+  if (!w) {
+    return 2;
+  }
+  const std::size_t cap =
+      std::min<std::size_t>(o.loops > 0 ? static_cast<std::size_t>(o.loops)
+                                        : static_cast<std::size_t>(duration_ns / period_ns + 16),
+                            50'000'000);
+  std::vector<CycleSample> samples(cap);
+  c3::rt::PeriodicExecutive exec;
+  Drainer drainer(*w->ctl);
+  const c3::rt::ExecStatus st = exec.start(exec_config(o, period_ns, duration_ns), &cycle, w.get(),
+                                           samples.data(), samples.size());
+  std::fprintf(stderr, "%s\n", exec.report().note.data());
+  if (st != c3::rt::ExecStatus::kOk) {
+    drainer.stop();
+    std::fprintf(stderr, "c3-jitter: executive not started: %s\n", c3::rt::to_string(st));
+    return 2;
+  }
+  if (!o.quiet) {
+    std::fprintf(
+        stderr, "c3-jitter: period %d us, priority %d, cpu %d, work %s, %s\n", o.interval_us,
+        o.priority, o.cpu, o.work.c_str(),
+        o.loops > 0 ? (std::to_string(o.loops) + " loops").c_str() : (o.duration + " run").c_str());
+  }
+  exec.join();
+  drainer.stop();
+
+  const Results r = summarize(exec, samples, *w->ctl);
+  print_summary(o, r, w->full);
+  if (o.hist_us > 0 && !write_histograms(o, r)) {
+    return 1;
+  }
+  if (!o.json_path.empty()) {
+    write_json(o, r);
+  }
+  if (!o.png.empty() && !plot_png(o, argv[0])) {
+    return 1;
+  }
+  return r.s.slips > 0 ? 3 : 0;
 }
