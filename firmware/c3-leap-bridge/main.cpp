@@ -32,9 +32,7 @@ struct Output {
   bool to_shm = false;
 };
 
-}  // namespace
-
-int main(int argc, char** argv) {
+struct Options {
   std::string input;
   std::string output;
   std::string key_file;
@@ -45,94 +43,142 @@ int main(int argc, char** argv) {
   bool fast = false;
   double status_interval_s = 0.0;
   std::string udp_allow;
+};
 
-  CLI::App app{"c3-leap-bridge: forward validated hand frames to shared memory or UDP"};
-  app.add_option("--input", input, "leap[:URL] | replay:FILE | udp:[ADDR:]PORT");
-  app.add_option("--output", output, "shm:NAME | udp:HOST:PORT");
-  app.add_option("--key-file", key_file, "pre-shared key for udp input or output (mode 0600)");
-  app.add_option("--sender-id", sender_id,
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("--input", o.input, "leap[:URL] | replay:FILE | udp:[ADDR:]PORT");
+  app.add_option("--output", o.output, "shm:NAME | udp:HOST:PORT");
+  app.add_option("--key-file", o.key_file, "pre-shared key for udp input or output (mode 0600)");
+  app.add_option("--sender-id", o.sender_id,
                  "sender id in the datagrams (udp output) or the one "
                  "accepted (udp input)")
       ->capture_default_str();
-  app.add_option("--allow", udp_allow, "udp input: comma-separated allowed sender addresses");
-  app.add_option("--speed", speed, "replay speed factor")->capture_default_str();
-  app.add_flag("--loop", loop, "replay: repeat the recording");
-  app.add_flag("--fast", fast, "replay: as fast as possible");
-  app.add_option("--status-interval", status_interval_s,
+  app.add_option("--allow", o.udp_allow, "udp input: comma-separated allowed sender addresses");
+  app.add_option("--speed", o.speed, "replay speed factor")->capture_default_str();
+  app.add_flag("--loop", o.loop, "replay: repeat the recording");
+  app.add_flag("--fast", o.fast, "replay: as fast as possible");
+  app.add_option("--status-interval", o.status_interval_s,
                  "print the input's status every S s (0: never)");
-  app.add_option("--gen-key", gen_key, "write a new random key to FILE and exit");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 1;
-  }
+  app.add_option("--gen-key", o.gen_key, "write a new random key to FILE and exit");
+}
 
-  if (!gen_key.empty()) {
-    std::string err;
-    if (!generate_udp_key_file(gen_key, &err)) {
-      std::cerr << "c3-leap-bridge: " << err << "\n";
-      return 2;
-    }
-    std::cout << "c3-leap-bridge: wrote a new key to " << gen_key << " (mode 0600)\n";
-    return 0;
-  }
-  if (input.empty() || output.empty()) {
-    std::cerr << "c3-leap-bridge: --input and --output are required (see --help)\n";
-    return 1;
-  }
-
-  std::string err;
-  const auto spec = parse_source_spec(input, &err);
-  if (!spec) {
-    std::cerr << "c3-leap-bridge: " << err << "\n";
-    return 1;
-  }
+InputConfig input_config(const Options& o) {
   InputConfig cfg;
-  cfg.replay.speed = speed;
-  cfg.replay.loop = loop;
-  cfg.replay.fast = fast;
-  cfg.udp.key_file = key_file;
-  cfg.udp.sender_id = sender_id;
-  if (!udp_allow.empty()) {
+  cfg.replay.speed = o.speed;
+  cfg.replay.loop = o.loop;
+  cfg.replay.fast = o.fast;
+  cfg.udp.key_file = o.key_file;
+  cfg.udp.sender_id = o.sender_id;
+  if (!o.udp_allow.empty()) {
     cfg.udp.allow.clear();
     std::size_t pos = 0;
-    while (pos <= udp_allow.size()) {
-      const auto comma = udp_allow.find(',', pos);
-      cfg.udp.allow.push_back(udp_allow.substr(pos, comma - pos));
+    while (pos <= o.udp_allow.size()) {
+      const auto comma = o.udp_allow.find(',', pos);
+      cfg.udp.allow.push_back(o.udp_allow.substr(pos, comma - pos));
       if (comma == std::string::npos) {
         break;
       }
       pos = comma + 1;
     }
   }
+  return cfg;
+}
 
-  // Output first: nothing is read unless it can be delivered.
-  Output out;
-  if (output.rfind("shm:", 0) == 0) {
-    const std::string name = output.substr(4);
+// Opens --output; 0, or the exit code (1 a bad spec, 2 it cannot be opened) after
+// printing why.
+int open_output(const Options& o, Output& out) {
+  if (o.output.rfind("shm:", 0) == 0) {
+    const std::string name = o.output.substr(4);
     const ShmStatus st = out.shm.create(name.c_str());
     if (st != ShmStatus::kOk) {
       std::cerr << "c3-leap-bridge: shm " << name << ": " << to_string(st) << "\n";
       return 2;
     }
     out.to_shm = true;
-  } else if (output.rfind("udp:", 0) == 0) {
-    if (key_file.empty()) {
+    return 0;
+  }
+  if (o.output.rfind("udp:", 0) == 0) {
+    if (o.key_file.empty()) {
       std::cerr << "c3-leap-bridge: udp output needs --key-file\n";
       return 1;
     }
+    std::string err;
     UdpKey key;
-    if (!load_udp_key(key_file, key, &err) ||
-        !out.udp.open(output.substr(4), key, sender_id, &err)) {
+    if (!load_udp_key(o.key_file, key, &err) ||
+        !out.udp.open(o.output.substr(4), key, o.sender_id, &err)) {
       std::cerr << "c3-leap-bridge: " << err << "\n";
       return 2;
     }
-  } else {
-    std::cerr << "c3-leap-bridge: output \"" << output
-              << "\": expected shm:NAME or udp:HOST:PORT\n";
-    return 1;
+    return 0;
+  }
+  std::cerr << "c3-leap-bridge: output \"" << o.output
+            << "\": expected shm:NAME or udp:HOST:PORT\n";
+  return 1;
+}
+
+// Waits (signals blocked in `sigs`) until SIGINT/SIGTERM or the input ends; prints the
+// input's status every --status-interval. The exit code: 0, or 2 when the input failed.
+int forward_until_done(InputSource& src, const sigset_t& sigs, double status_interval_s) {
+  double since_status = 0.0;
+  for (;;) {
+    timespec ts{0, 100'000'000};
+    const int sig = sigtimedwait(&sigs, nullptr, &ts);
+    if (sig == SIGINT || sig == SIGTERM) {
+      return 0;
+    }
+    const SourceStatus st = src.status();
+    since_status += 0.1;
+    if (status_interval_s > 0.0 && since_status >= status_interval_s) {
+      since_status = 0.0;
+      std::cerr << format_status(st) << std::flush;
+    }
+    if (st.state == SourceState::kFinished) {
+      return 0;
+    }
+    if (st.state == SourceState::kFailed) {
+      std::cerr << "c3-leap-bridge: input failed: " << st.last_error << "\n";
+      return 2;
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  CLI::App app{"c3-leap-bridge: forward validated hand frames to shared memory or UDP"};
+  add_options(app, o);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 1;
   }
 
+  std::string err;
+  if (!o.gen_key.empty()) {
+    if (!generate_udp_key_file(o.gen_key, &err)) {
+      std::cerr << "c3-leap-bridge: " << err << "\n";
+      return 2;
+    }
+    std::cout << "c3-leap-bridge: wrote a new key to " << o.gen_key << " (mode 0600)\n";
+    return 0;
+  }
+  if (o.input.empty() || o.output.empty()) {
+    std::cerr << "c3-leap-bridge: --input and --output are required (see --help)\n";
+    return 1;
+  }
+  const auto spec = parse_source_spec(o.input, &err);
+  if (!spec) {
+    std::cerr << "c3-leap-bridge: " << err << "\n";
+    return 1;
+  }
+  const InputConfig cfg = input_config(o);
+
+  // Output first: nothing is read unless it can be delivered.
+  Output out;
+  if (const int code = open_output(o, out); code != 0) {
+    return code;
+  }
   std::unique_ptr<InputSource> src = make_source(*spec, cfg, &err);
   if (!src) {
     std::cerr << "c3-leap-bridge: " << err << "\n";
@@ -157,31 +203,8 @@ int main(int argc, char** argv) {
     std::cerr << "c3-leap-bridge: " << err << "\n";
     return 2;
   }
-  std::cout << "c3-leap-bridge: ready, " << input << " -> " << output << std::endl;
-
-  double since_status = 0.0;
-  int code = 0;
-  for (;;) {
-    timespec ts{0, 100'000'000};
-    const int sig = sigtimedwait(&sigs, nullptr, &ts);
-    if (sig == SIGINT || sig == SIGTERM) {
-      break;
-    }
-    const SourceStatus st = src->status();
-    since_status += 0.1;
-    if (status_interval_s > 0.0 && since_status >= status_interval_s) {
-      since_status = 0.0;
-      std::cerr << format_status(st) << std::flush;
-    }
-    if (st.state == SourceState::kFinished) {
-      break;
-    }
-    if (st.state == SourceState::kFailed) {
-      std::cerr << "c3-leap-bridge: input failed: " << st.last_error << "\n";
-      code = 2;
-      break;
-    }
-  }
+  std::cout << "c3-leap-bridge: ready, " << o.input << " -> " << o.output << std::endl;
+  const int code = forward_until_done(*src, sigs, o.status_interval_s);
   src->stop();
   const SourceStatus st = src->status();
   std::cerr << "c3-leap-bridge: stopped; " << st.published << " frames forwarded, "
