@@ -57,10 +57,7 @@ bool parse_nodes(const std::string& s, std::vector<std::uint8_t>& out, std::stri
   return !out.empty();
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"Fake CiA 402 servo drives on a SocketCAN interface"};
+struct Options {
   std::string iface = "vcan0";
   std::string nodes_arg = "1-6";
   int master_id = 127;
@@ -71,113 +68,157 @@ int main(int argc, char** argv) {
   double start_counts = 0.0;
   std::vector<double> start_deg;
   double max_deg_s = 0.0;
-  app.add_option("--iface", iface, "SocketCAN interface")->capture_default_str();
-  app.add_option("--nodes", nodes_arg, "node ids: 1-6, 1,2,5, ...")->capture_default_str();
-  app.add_option("--master-id", master_id, "node id of the master's heartbeat")
+};
+
+void add_options(CLI::App& app, Options& o) {
+  app.add_option("--iface", o.iface, "SocketCAN interface")->capture_default_str();
+  app.add_option("--nodes", o.nodes_arg, "node ids: 1-6, 1,2,5, ...")->capture_default_str();
+  app.add_option("--master-id", o.master_id, "node id of the master's heartbeat")
       ->check(CLI::Range(1, 127))
       ->capture_default_str();
-  app.add_flag("--fd", fd, "CAN FD frames (the interface must have MTU 72)");
-  app.add_option("--lag-ms", lag_ms, "CSP following lag time constant")->capture_default_str();
-  app.add_option("--boot-ms", boot_ms, "power-on to boot-up time")->capture_default_str();
-  app.add_option("--start-counts-per-node", start_counts,
+  app.add_flag("--fd", o.fd, "CAN FD frames (the interface must have MTU 72)");
+  app.add_option("--lag-ms", o.lag_ms, "CSP following lag time constant")->capture_default_str();
+  app.add_option("--boot-ms", o.boot_ms, "power-on to boot-up time")->capture_default_str();
+  app.add_option("--start-counts-per-node", o.start_counts,
                  "initial position of node n: n x this many counts")
       ->capture_default_str();
-  app.add_option("--start-deg", start_deg,
+  app.add_option("--start-deg", o.start_deg,
                  "initial joint angle of each node, in --nodes order (deg, the master's "
                  "default scaling: 17-bit encoder, gear 100, no offset); overrides "
                  "--start-counts-per-node")
       ->delimiter(',');
-  app.add_option("--max-deg-s", max_deg_s,
+  app.add_option("--max-deg-s", o.max_deg_s,
                  "speed limit of the following model (deg/s at the default scaling; "
                  "0: the drive's default, about 550 deg/s)")
       ->check(CLI::NonNegativeNumber);
-  app.add_option("--seconds", seconds, "stop after this long (0: until SIGINT/SIGTERM)")
+  app.add_option("--seconds", o.seconds, "stop after this long (0: until SIGINT/SIGTERM)")
       ->capture_default_str();
-  CLI11_PARSE(app, argc, argv);
+}
 
-  std::vector<std::uint8_t> ids;
-  std::string err;
-  if (!parse_nodes(nodes_arg, ids, err)) {
-    std::fprintf(stderr, "c3-fake-drive: --nodes: %s\n", err.c_str());
-    return 2;
-  }
-  if (!start_deg.empty() && start_deg.size() != ids.size()) {
-    std::fprintf(stderr, "c3-fake-drive: --start-deg needs one angle per node (%zu)\n", ids.size());
-    return 2;
-  }
+// The drive model of node `id`, the index-th of --nodes; false (with the reason on
+// stderr) when the options do not make a valid drive.
+bool drive_config(const Options& o, std::uint8_t id, std::size_t index,
+                  c3::hal::FakeDriveConfig& dc) {
   const c3::hal::JointScaling scaling{};  // the master's default
+  dc.node_id = id;
+  dc.fd = o.fd;
+  dc.lag_time_constant_s = o.lag_ms * 1e-3;
+  dc.boot_delay_ns = static_cast<std::int64_t>(o.boot_ms * 1e6);
+  dc.initial_position_counts = static_cast<std::int32_t>(o.start_counts * id);
+  if (!o.start_deg.empty()) {
+    std::int32_t counts = 0;
+    const double q = o.start_deg[index] * std::numbers::pi / 180.0;
+    if (!c3::hal::joint_to_counts(scaling, q, counts)) {
+      std::fprintf(stderr, "c3-fake-drive: --start-deg %g is out of the drive's range\n",
+                   o.start_deg[index]);
+      return false;
+    }
+    dc.initial_position_counts = counts;
+  }
+  if (o.max_deg_s > 0.0) {
+    dc.max_velocity_counts_s = o.max_deg_s * std::numbers::pi / 180.0 * scaling.counts_per_rad();
+  }
+  if (const char* why = dc.validate()) {
+    std::fprintf(stderr, "c3-fake-drive: %s\n", why);
+    return false;
+  }
+  return true;
+}
+
+// One raw socket and one drive per node, and the poll set over the sockets.
+struct Drives {
   std::vector<std::unique_ptr<c3::hal::SocketCanChannel>> channels;
   std::vector<std::unique_ptr<c3::hal::FakeDrive>> drives;
   std::vector<pollfd> fds;
+};
+
+// 0, or the exit code (1 a socket did not open, 2 a bad drive option) after printing why.
+int open_drives(const Options& o, const std::vector<std::uint8_t>& ids, Drives& d) {
   for (const std::uint8_t id : ids) {
-    c3::hal::ChannelOptions o =
-        c3::hal::FakeDrive::default_rx_filter(id, static_cast<std::uint8_t>(master_id));
-    o.fd = fd;
-    auto ch = std::make_unique<c3::hal::SocketCanChannel>(iface, o);
+    c3::hal::ChannelOptions co =
+        c3::hal::FakeDrive::default_rx_filter(id, static_cast<std::uint8_t>(o.master_id));
+    co.fd = o.fd;
+    auto ch = std::make_unique<c3::hal::SocketCanChannel>(o.iface, co);
     if (ch->status() != c3::hal::CanStatus::kOk) {
       std::fprintf(stderr, "c3-fake-drive: node %u: %s\n", id, ch->error_text().c_str());
       return 1;
     }
     c3::hal::FakeDriveConfig dc;
-    dc.node_id = id;
-    dc.fd = fd;
-    dc.lag_time_constant_s = lag_ms * 1e-3;
-    dc.boot_delay_ns = static_cast<std::int64_t>(boot_ms * 1e6);
-    dc.initial_position_counts = static_cast<std::int32_t>(start_counts * id);
-    if (!start_deg.empty()) {
-      std::int32_t counts = 0;
-      const double q = start_deg[drives.size()] * std::numbers::pi / 180.0;
-      if (!c3::hal::joint_to_counts(scaling, q, counts)) {
-        std::fprintf(stderr, "c3-fake-drive: --start-deg %g is out of the drive's range\n",
-                     start_deg[drives.size()]);
-        return 2;
-      }
-      dc.initial_position_counts = counts;
-    }
-    if (max_deg_s > 0.0) {
-      dc.max_velocity_counts_s = max_deg_s * std::numbers::pi / 180.0 * scaling.counts_per_rad();
-    }
-    if (const char* why = dc.validate()) {
-      std::fprintf(stderr, "c3-fake-drive: %s\n", why);
+    if (!drive_config(o, id, d.drives.size(), dc)) {
       return 2;
     }
-    fds.push_back(pollfd{ch->fd(), POLLIN, 0});
-    drives.push_back(std::make_unique<c3::hal::FakeDrive>(dc, *ch));
-    channels.push_back(std::move(ch));
+    d.fds.push_back(pollfd{ch->fd(), POLLIN, 0});
+    d.drives.push_back(std::make_unique<c3::hal::FakeDrive>(dc, *ch));
+    d.channels.push_back(std::move(ch));
   }
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  std::printf("c3-fake-drive: %zu node(s) on %s (%s)\n", drives.size(), iface.c_str(),
-              nodes_arg.c_str());
-  std::fflush(stdout);
+  return 0;
+}
 
+// Steps every drive on each frame, or every millisecond for heartbeats and motion, until
+// a signal or --seconds.
+void run_drives(Drives& d, double seconds) {
   const std::int64_t t0 = c3::hal::monotonic_now_ns();
   const std::int64_t end =
       seconds > 0.0 ? t0 + static_cast<std::int64_t>(seconds * 1e9) : INT64_MAX;
   while (!g_stop.load()) {
-    // Wake for frames, or every millisecond for heartbeats and motion.
-    (void)::poll(fds.data(), fds.size(), 1);
+    // Unchecked: poll() only paces the loop. A signal (EINTR) is seen in g_stop next; what
+    // arrived is read by the drives' own non-blocking receives whatever poll() returned.
+    (void)::poll(d.fds.data(), d.fds.size(), 1);
     const std::int64_t now = c3::hal::monotonic_now_ns();
-    for (auto& d : drives) {
-      d->step(now);
+    for (auto& drive : d.drives) {
+      drive->step(now);
     }
     if (now >= end) {
       break;
     }
   }
-  for (const auto& d : drives) {
-    const auto& c = d->counters();
+}
+
+void print_counters(const Drives& d) {
+  for (const auto& drive : d.drives) {
+    const auto& c = drive->counters();
     std::printf(
         "node %3u: %-22s nmt %-15s pos %12.0f syncs %llu rpdos %llu tpdos %llu sdo %llu "
         "(aborts %llu) emcy %llu tx_fail %llu\n",
-        d->node_id(), c3::hal::co::to_string(d->state()), c3::hal::co::to_string(d->nmt_state()),
-        d->position_counts(), static_cast<unsigned long long>(c.syncs),
-        static_cast<unsigned long long>(c.rpdos), static_cast<unsigned long long>(c.tpdos),
-        static_cast<unsigned long long>(c.sdo_requests),
+        drive->node_id(), c3::hal::co::to_string(drive->state()),
+        c3::hal::co::to_string(drive->nmt_state()), drive->position_counts(),
+        static_cast<unsigned long long>(c.syncs), static_cast<unsigned long long>(c.rpdos),
+        static_cast<unsigned long long>(c.tpdos), static_cast<unsigned long long>(c.sdo_requests),
         static_cast<unsigned long long>(c.sdo_aborts), static_cast<unsigned long long>(c.emcy),
         static_cast<unsigned long long>(c.tx_failures));
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Fake CiA 402 servo drives on a SocketCAN interface"};
+  Options o;
+  add_options(app, o);
+  CLI11_PARSE(app, argc, argv);
+
+  std::vector<std::uint8_t> ids;
+  std::string err;
+  if (!parse_nodes(o.nodes_arg, ids, err)) {
+    std::fprintf(stderr, "c3-fake-drive: --nodes: %s\n", err.c_str());
+    return 2;
+  }
+  if (!o.start_deg.empty() && o.start_deg.size() != ids.size()) {
+    std::fprintf(stderr, "c3-fake-drive: --start-deg needs one angle per node (%zu)\n", ids.size());
+    return 2;
+  }
+  Drives d;
+  if (const int code = open_drives(o, ids, d); code != 0) {
+    return code;
+  }
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  std::printf("c3-fake-drive: %zu node(s) on %s (%s)\n", d.drives.size(), o.iface.c_str(),
+              o.nodes_arg.c_str());
+  std::fflush(stdout);
+  run_drives(d, o.seconds);
+  print_counters(d);
   return 0;
 }
