@@ -1,8 +1,11 @@
 #include "c3/rt/controller.hpp"
 
+#include "c3/rt/controller_stages.hpp"
+
 #include <algorithm>
 #include <cmath>
 
+#include "c3/core/assert.hpp"
 #include "c3/kin/cell.hpp"
 #include "c3/kin/mapping.hpp"
 #include "c3/rt/stop_profile.hpp"
@@ -222,63 +225,136 @@ void Controller::take_estop(std::int64_t now_ns) noexcept {
   record_outcome(c, CommandReason::kNone, now_ns);
 }
 
-CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept {
+CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexcept {
   switch (c.kind) {
     case CommandKind::kServoOn:
-      if (state_ == State::kFault) {
+      if (ctx.state == State::kFault) {
         return CommandReason::kInFault;
       }
-      if (state_ != State::kServoOff) {
+      if (ctx.state != State::kServoOff) {
         return CommandReason::kNotServoOff;
       }
-      if (servo_on_req_) {
-        return CommandReason::kAlreadyRequested;
-      }
-      servo_on_req_ = true;
-      power_req_ns_ = now_ns;
-      for (std::size_t a = 0; a < cfg::kArms; ++a) {
-        if (cfg_.arm_enabled[a]) {
-          (void)bus_.request_power(static_cast<cfg::Arm>(a), true);
-        }
-      }
-      return CommandReason::kNone;
+      return ctx.servo_on_pending ? CommandReason::kAlreadyRequested : CommandReason::kNone;
     case CommandKind::kServoOff:
-      if (state_ == State::kStandby || state_ == State::kTeleop || state_ == State::kStopping) {
-        servo_off_req_ = true;
+      if (is_powered_state(ctx.state) || (ctx.state == State::kServoOff && ctx.servo_on_pending)) {
         return CommandReason::kNone;
       }
-      if (state_ == State::kServoOff && servo_on_req_) {
+      return ctx.state == State::kFault ? CommandReason::kInFault : CommandReason::kAlreadyOff;
+    case CommandKind::kEstop: return CommandReason::kNone;
+    case CommandKind::kReset:
+      if (ctx.state != State::kFault) {
+        return CommandReason::kNotInFault;
+      }
+      // The operator pressed e-stop after asking for this reset: the reset must not undo
+      // it (the e-stop was taken first in this tick, ahead of the queue).
+      return c.id < ctx.estop_taken_id ? CommandReason::kEstopNewer : CommandReason::kNone;
+    case CommandKind::kInjectFault: return CommandReason::kNone;
+    case CommandKind::kNone: break;
+  }
+  return CommandReason::kInvalid;
+}
+
+CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept {
+  const CommandReason v = command_verdict(c, {state_, servo_on_req_, estop_taken_id_});
+  if (v != CommandReason::kNone) {
+    return v;
+  }
+  switch (c.kind) {
+    case CommandKind::kServoOn: return start_servo_on(now_ns);
+    case CommandKind::kServoOff:
+      if (state_ == State::kServoOff) {
+        // Still powering up: cancel it.
         servo_on_req_ = false;
         for (std::size_t a = 0; a < cfg::kArms; ++a) {
-          (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+          power_off(a, now_ns);
         }
-        return CommandReason::kNone;
+      } else {
+        servo_off_req_ = true;
       }
-      return state_ == State::kFault ? CommandReason::kInFault : CommandReason::kAlreadyOff;
+      return CommandReason::kNone;
     case CommandKind::kEstop:
       // Not queued any more (submit() raises estop_req_); kept for a Command pushed by hand.
       estop_latched_ = true;
       return CommandReason::kNone;
-    case CommandKind::kReset:
-      if (state_ != State::kFault) {
-        return CommandReason::kNotInFault;
-      }
-      if (c.id < estop_taken_id_) {
-        // The operator pressed e-stop after asking for this reset: the reset must not
-        // undo it (the e-stop was taken first in this tick, ahead of the queue).
-        return CommandReason::kEstopNewer;
-      }
-      reset_req_ = true;
-      reset_req_ns_ = now_ns;
-      estop_latched_ = false;
-      inject_fault_ = false;
-      feedback_error_ = false;
-      (void)bus_.fault_reset();
-      return CommandReason::kNone;
+    case CommandKind::kReset: return start_reset(now_ns);
     case CommandKind::kInjectFault: inject_fault_ = true; return CommandReason::kNone;
     case CommandKind::kNone: break;
   }
   return CommandReason::kInvalid;
+}
+
+CommandReason Controller::start_servo_on(std::int64_t now_ns) noexcept {
+  servo_on_req_ = true;
+  power_req_ns_ = now_ns;
+  bool refused = false;
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (cfg_.arm_enabled[a]) {
+      const hal::BusStatus st = bus_.request_power(static_cast<cfg::Arm>(a), true);
+      if (st != hal::BusStatus::kOk) {
+        refused = true;
+        note_bus_refusal(BusOp::kPowerOn, a, st, now_ns);
+      }
+    }
+  }
+  if (!refused) {
+    return CommandReason::kNone;
+  }
+  // Half a servo-on is no servo-on: switch off what may have started, refuse the command
+  // at once (instead of waiting for the power timeout).
+  servo_on_req_ = false;
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    power_off(a, now_ns);
+  }
+  return CommandReason::kBusRefused;
+}
+
+CommandReason Controller::start_reset(std::int64_t now_ns) noexcept {
+  // The bus first: a bus that cannot clear its faults refuses the reset, and Fault stands
+  // with every latch as it was.
+  const hal::BusStatus st = bus_.fault_reset();
+  if (st != hal::BusStatus::kOk) {
+    note_bus_refusal(BusOp::kFaultReset, kBothArms, st, now_ns);
+    return CommandReason::kBusRefused;
+  }
+  reset_req_ = true;
+  reset_req_ns_ = now_ns;
+  estop_latched_ = false;
+  inject_fault_ = false;
+  feedback_error_ = false;
+  bus_refused_ = false;
+  assert_fault_ = false;
+  return CommandReason::kNone;
+}
+
+void Controller::note_bus_refusal(BusOp op, std::size_t arm, hal::BusStatus st,
+                                  std::int64_t now_ns) noexcept {
+  BusRefusals& r = st_.bus_refusals;
+  switch (op) {
+    case BusOp::kWrite: ++r.write; break;
+    case BusOp::kPowerOn: ++r.power_on; break;
+    case BusOp::kPowerOff: ++r.power_off; break;
+    case BusOp::kQuickStop: ++r.quick_stop; break;
+    case BusOp::kFaultReset: ++r.fault_reset; break;
+  }
+  status_dirty_ = true;
+  emit(now_ns, EventKind::kBusRefused, static_cast<std::uint8_t>(arm), static_cast<double>(op),
+       static_cast<double>(st));
+}
+
+void Controller::power_off(std::size_t a, std::int64_t now_ns) noexcept {
+  const auto arm = static_cast<cfg::Arm>(a);
+  const hal::BusStatus st = bus_.request_power(arm, false);
+  if (st == hal::BusStatus::kOk) {
+    return;
+  }
+  // A bus that refuses the normal disable gets the quick stop (stop, then power off); one
+  // that refuses both leaves the arm's power unknown: that is a bus fault (next tick).
+  note_bus_refusal(BusOp::kPowerOff, a, st, now_ns);
+  const hal::BusStatus qs = bus_.quick_stop(arm);
+  if (qs != hal::BusStatus::kOk) {
+    note_bus_refusal(BusOp::kQuickStop, a, qs, now_ns);
+    bus_refused_ = true;
+  }
 }
 
 void Controller::handle_commands(std::int64_t now_ns) noexcept {
@@ -348,75 +424,94 @@ void Controller::enter(State next, FaultReason why, std::int64_t now_ns) noexcep
   emit(now_ns, EventKind::kStateChange, kBothArms, static_cast<double>(next),
        static_cast<double>(prev));
   switch (next) {
-    case State::kServoOff:
-      for (std::size_t a = 0; a < cfg::kArms; ++a) {
-        (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
-        (void)sup_.reset_arm(a, sup_.cmd(a).q, false);
-        mode_[a] = ArmMode::kHold;
-      }
-      servo_on_req_ = false;
-      servo_off_req_ = false;
-      reset_req_ = false;
-      break;
-    case State::kStandby:
-      if (prev == State::kServoOff) {
-        std::array<JointVec, cfg::kArms> q{};
-        for (std::size_t a = 0; a < cfg::kArms; ++a) {
-          for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-            q[a][j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
-          }
-        }
-        for (std::size_t a = 0; a < cfg::kArms; ++a) {
-          const FaultReason f = sup_.reset_arm(a, q[a], cfg_.arm_enabled[a]);
-          if (f != FaultReason::kNone) {
-            enter(State::kFault, f, now_ns);
-            return;
-          }
-        }
-      }
-      for (std::size_t a = 0; a < cfg::kArms; ++a) {
-        interp_[a].reset(sup_.cmd(a).q);
-        mode_[a] = ArmMode::kHold;
-      }
-      ++epoch_;
-      have_target_ = false;
-      engaged_ = false;
-      servo_on_req_ = false;
-      break;
+    case State::kServoOff: enter_servo_off(now_ns); break;
+    case State::kStandby: enter_standby(prev, now_ns); break;
     case State::kTeleop: segment_pending_ = true; break;
     case State::kStopping:
       for (std::size_t a = 0; a < cfg::kArms; ++a) {
         arm_stop(a);
       }
       break;
-    case State::kFault: {
-      for (std::size_t a = 0; a < cfg::kArms; ++a) {
-        // Quick stop is the whole reaction (stop on the drives' ramp, then power off:
-        // servo_bus.hpp); a servo off after it would be a normal disable on a bus that did
-        // not keep the contract. Only if the bus refuses the quick stop, switch off.
-        if (bus_.quick_stop(static_cast<cfg::Arm>(a)) != hal::BusStatus::kOk) {
-          (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
-        }
-        (void)sup_.reset_arm(a, sup_.cmd(a).q, false);
-        mode_[a] = ArmMode::kHold;
+    case State::kFault: enter_fault(why, now_ns); break;
+  }
+}
+
+void Controller::enter_servo_off(std::int64_t now_ns) noexcept {
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    power_off(a, now_ns);
+    sup_.deactivate_arm(a, sup_.cmd(a).q);
+    mode_[a] = ArmMode::kHold;
+  }
+  servo_on_req_ = false;
+  servo_off_req_ = false;
+  reset_req_ = false;
+}
+
+void Controller::enter_standby(State prev, std::int64_t now_ns) noexcept {
+  if (prev == State::kServoOff) {
+    std::array<JointVec, cfg::kArms> q{};
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      q[a] = measured_q(a);
+    }
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      const FaultReason f = sup_.reset_arm(a, q[a], cfg_.arm_enabled[a]);
+      if (f != FaultReason::kNone) {
+        enter(State::kFault, f, now_ns);
+        return;
       }
-      last_fault_ = why;
-      FaultRecord r;
-      r.tick = tick_;
-      r.t_ns = now_ns;
-      r.reason = why;
-      r.bus_faults = fb_.faults;
-      st_.faults[st_.faults_count % cfg::kStatusFaultsKept] = r;
-      ++st_.faults_count;
-      st_.last_fault = why;
-      servo_on_req_ = false;
-      servo_off_req_ = false;
-      reset_req_ = false;
-      emit(now_ns, EventKind::kFault, kBothArms, static_cast<double>(why),
-           static_cast<double>(fb_.faults));
-      break;
     }
   }
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    interp_[a].reset(sup_.cmd(a).q);
+    mode_[a] = ArmMode::kHold;
+  }
+  ++epoch_;
+  have_target_ = false;
+  engaged_ = false;
+  servo_on_req_ = false;
+}
+
+void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    // Quick stop is the whole reaction (stop on the drives' ramp, then power off:
+    // servo_bus.hpp); a servo off after it would be a normal disable on a bus that did
+    // not keep the contract. Only if the bus refuses the quick stop, switch off; if it
+    // refuses that too, nothing is left to ask it: the refusals are counted, evented and
+    // in the status, and Fault stands (docs/safety.md).
+    const auto arm = static_cast<cfg::Arm>(a);
+    const hal::BusStatus qs = bus_.quick_stop(arm);
+    if (qs != hal::BusStatus::kOk) {
+      note_bus_refusal(BusOp::kQuickStop, a, qs, now_ns);
+      const hal::BusStatus off = bus_.request_power(arm, false);
+      if (off != hal::BusStatus::kOk) {
+        note_bus_refusal(BusOp::kPowerOff, a, off, now_ns);
+      }
+    }
+    sup_.deactivate_arm(a, sup_.cmd(a).q);
+    mode_[a] = ArmMode::kHold;
+  }
+  last_fault_ = why;
+  FaultRecord r;
+  r.tick = tick_;
+  r.t_ns = now_ns;
+  r.reason = why;
+  r.bus_faults = fb_.faults;
+  st_.faults[st_.faults_count % cfg::kStatusFaultsKept] = r;
+  ++st_.faults_count;
+  st_.last_fault = why;
+  servo_on_req_ = false;
+  servo_off_req_ = false;
+  reset_req_ = false;
+  emit(now_ns, EventKind::kFault, kBothArms, static_cast<double>(why),
+       static_cast<double>(fb_.faults));
+}
+
+JointVec Controller::measured_q(std::size_t a) const noexcept {
+  JointVec q{};
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    q[j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+  }
+  return q;
 }
 
 void Controller::take_targets(std::int64_t now_ns) noexcept {
@@ -525,7 +620,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
         t.q_act[a][j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
       }
     }
-    (void)rt_tel_.try_push(t);
+    (void)rt_tel_.try_push(t);  // a full ring counts the drop (rt_telemetry_dropped)
   }
 
   if (tick_ % cfg_.status_every_ticks == 0 || st_.state != state_ || status_dirty_) {
@@ -560,50 +655,92 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
   }
 }
 
-void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept {
-  ++tick_;
-  take_estop(now_ns);  // first: nothing else in this tick can delay or undo it
-  account_timing(timing, now_ns);
-  const bool slip_exceeded = st_.timing.consecutive_slips >= cfg_.slips.max_consecutive ||
-                             st_.timing.slips_last_second > cfg_.slips.max_per_second;
-  handle_commands(now_ns);
+bool slip_budget_exceeded(const TimingStats& t, const SlipBudget& b) noexcept {
+  return t.consecutive_slips >= b.max_consecutive || t.slips_last_second > b.max_per_second;
+}
 
+bool is_powered_state(State s) noexcept {
+  return s == State::kStandby || s == State::kTeleop || s == State::kStopping;
+}
+
+bool FeedbackWatchdog::update(std::uint64_t sample_seq, std::int64_t now_ns, bool powered,
+                              std::int64_t timeout_ns) noexcept {
+  if (sample_seq != last_seq_ || !powered) {
+    last_seq_ = sample_seq;
+    last_change_ns_ = now_ns;
+  }
+  return powered && now_ns - last_change_ns_ > timeout_ns;
+}
+
+bool following_error(const hal::Feedback& fb, const Supervisor& sup, double max_rad) noexcept {
+  bool error = false;
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (!sup.cmd(a).active) {
+      continue;
+    }
+    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+      const double e = fb.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)] - sup.cmd(a).q[j];
+      if (!(std::fabs(e) <= max_rad)) {
+        error = true;
+      }
+    }
+  }
+  return error;
+}
+
+PowerSummary power_summary(const std::array<hal::PowerState, cfg::kArms>& p,
+                           const std::array<bool, cfg::kArms>& enabled) noexcept {
+  PowerSummary s;
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (enabled[a]) {
+      s.powered = s.powered && p[a] == hal::PowerState::kOn;
+    }
+    s.unpowered = s.unpowered && p[a] == hal::PowerState::kOff;
+  }
+  return s;
+}
+
+double stale_limit_s(const ControllerConfig& c, double frame_interval_s) noexcept {
+  return std::clamp(c.stale_intervals * frame_interval_s, c.stale_min_s, c.stale_max_s);
+}
+
+FaultReason fault_reason(const Transition& tr, const StateInputs& in, bool bus_error,
+                         bool bus_fatal) noexcept {
+  if (tr.next == State::kFault && in.bus_fault && bus_error && !bus_fatal) {
+    return FaultReason::kBusError;
+  }
+  return tr.fault;
+}
+
+void Controller::take_assert(std::int64_t now_ns) noexcept {
+  AssertSite site;
+  if (!c3::take_assert(site)) {
+    return;
+  }
+  // A C3_ASSERT failed since the last tick (this task or the IK task took its fallback):
+  // the state machine enters Fault this tick. The site is kept for the status.
+  assert_fault_ = true;
+  st_.assert_site = site;
+  st_.assert_failures = c3::assert_failures();
+  status_dirty_ = true;
+  emit(now_ns, EventKind::kAssert, kBothArms, static_cast<double>(site.line));
+}
+
+bool Controller::read_feedback(std::int64_t now_ns) noexcept {
   const hal::BusStatus rs = bus_.read_feedback(now_ns, fb_);
-  const bool bus_io_error = rs == hal::BusStatus::kIoError || rs == hal::BusStatus::kNotOpen;
-  const bool powered_state =
-      state_ == State::kStandby || state_ == State::kTeleop || state_ == State::kStopping;
-  if (fb_.sample_seq != last_fb_seq_ || !powered_state) {
-    last_fb_seq_ = fb_.sample_seq;
-    last_fb_change_ns_ = now_ns;
+  const bool powered = is_powered_state(state_);
+  const auto timeout_ns = static_cast<std::int64_t>(cfg_.feedback_timeout_s * 1e9);
+  if (fb_watchdog_.update(fb_.sample_seq, now_ns, powered, timeout_ns)) {
+    feedback_error_ = true;
   }
-  if (powered_state) {
-    const auto timeout_ns = static_cast<std::int64_t>(cfg_.feedback_timeout_s * 1e9);
-    if (now_ns - last_fb_change_ns_ > timeout_ns) {
-      feedback_error_ = true;
-    }
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
-      if (!sup_.cmd(a).active) {
-        continue;
-      }
-      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-        const double e =
-            fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)] - sup_.cmd(a).q[j];
-        if (!(std::fabs(e) <= cfg_.following_error_max)) {
-          feedback_error_ = true;
-        }
-      }
-    }
+  if (powered && following_error(fb_, sup_, cfg_.following_error_max)) {
+    feedback_error_ = true;
   }
+  return rs == hal::BusStatus::kIoError || rs == hal::BusStatus::kNotOpen;
+}
 
-  take_targets(now_ns);
-  engaged_ = false;
-  if (have_target_) {
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
-      engaged_ = engaged_ || (cfg_.arm_enabled[a] && last_target_.arm[a].valid);
-    }
-  }
-  const double stale_s =
-      std::clamp(cfg_.stale_intervals * frame_interval_s_, cfg_.stale_min_s, cfg_.stale_max_s);
+bool Controller::check_stale(std::int64_t now_ns) noexcept {
+  const double stale_s = stale_limit_s(cfg_, frame_interval_s_);
   const bool stale =
       state_ == State::kTeleop && static_cast<double>(now_ns - last_target_ns_) * 1e-9 > stale_s;
   if (stale) {
@@ -611,25 +748,24 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
     emit(now_ns, EventKind::kStale, kBothArms, static_cast<double>(now_ns - last_target_ns_) * 1e-9,
          stale_s);
   }
+  return stale;
+}
 
+StateInputs Controller::state_inputs(bool slip_exceeded, bool bus_error,
+                                     bool stale) const noexcept {
   StateInputs in;
   in.servo_on_requested = servo_on_req_;
   in.servo_off_requested = servo_off_req_;
   in.reset_requested = reset_req_;
   in.estop = estop_latched_;
-  bool powered = true;
-  bool unpowered = true;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
-    if (cfg_.arm_enabled[a]) {
-      powered = powered && fb_.power[a] == hal::PowerState::kOn;
-    }
-    unpowered = unpowered && fb_.power[a] == hal::PowerState::kOff;
-  }
-  in.powered = powered;
-  in.unpowered = unpowered;
-  in.bus_fault = bus_fatal() || bus_io_error;
+  const PowerSummary p = power_summary(fb_.power, cfg_.arm_enabled);
+  in.powered = p.powered;
+  in.unpowered = p.unpowered;
+  in.bus_fault = bus_fatal() || bus_error;
   in.slip_budget_exceeded = slip_exceeded;
-  in.supervisor_fault = inject_fault_ ? FaultReason::kCommandedFault : last_sr_.fault;
+  in.supervisor_fault = assert_fault_   ? FaultReason::kAssert
+                        : inject_fault_ ? FaultReason::kCommandedFault
+                                        : last_sr_.fault;
   in.feedback_error = feedback_error_;
   in.stop_request = last_sr_.stop_request;
   in.engaged = engaged_;
@@ -644,47 +780,42 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
     }
   }
   in.at_rest = at_rest;
+  return in;
+}
 
+void Controller::step_state(const StateInputs& in, bool bus_error, std::int64_t now_ns) noexcept {
   const Transition tr = next_state(state_, in);
   if (tr.next != state_) {
     if (state_ == State::kFault) {
       feedback_error_ = false;
     }
-    FaultReason why = tr.fault;
-    if (tr.next == State::kFault && in.bus_fault && bus_io_error && !bus_fatal()) {
-      why = FaultReason::kBusError;
-    }
-    enter(tr.next, why, now_ns);
+    enter(tr.next, fault_reason(tr, in, bus_error, bus_fatal()), now_ns);
   }
-  if (state_ == State::kServoOff && servo_on_req_ &&
-      now_ns - power_req_ns_ > static_cast<std::int64_t>(cfg_.power_timeout_s * 1e9)) {
+}
+
+void Controller::run_timeouts(std::int64_t now_ns) noexcept {
+  const auto timeout_ns = static_cast<std::int64_t>(cfg_.power_timeout_s * 1e9);
+  if (state_ == State::kServoOff && servo_on_req_ && now_ns - power_req_ns_ > timeout_ns) {
     servo_on_req_ = false;
     ++st_.commands_refused;
     emit(now_ns, EventKind::kCommandRefused, kBothArms, static_cast<double>(CommandKind::kServoOn));
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
-      (void)bus_.request_power(static_cast<cfg::Arm>(a), false);
+      power_off(a, now_ns);
     }
   }
-  if (state_ == State::kFault && reset_req_ &&
-      now_ns - reset_req_ns_ > static_cast<std::int64_t>(cfg_.power_timeout_s * 1e9)) {
+  if (state_ == State::kFault && reset_req_ && now_ns - reset_req_ns_ > timeout_ns) {
     reset_req_ = false;
   }
   if (state_ == State::kServoOff || state_ == State::kFault) {
     // Unpowered arms: the commanded state follows the measured one, so the supervisor
     // starts from the truth at the next servo-on.
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
-      JointVec q{};
-      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-        q[j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
-      }
-      (void)sup_.reset_arm(a, q, false);
+      sup_.deactivate_arm(a, measured_q(a));
     }
   }
+}
 
-  std::array<JointVec, cfg::kArms> want{};
-  produce_wants(now_ns, want);
-  const SupervisorResult sr = sup_.step(tick_, now_ns, want, &rt_events_);
-
+void Controller::write_setpoints(std::int64_t now_ns) noexcept {
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
     const ArmCmd& c = sup_.cmd(a);
     sp_.active[a] = c.active;
@@ -694,7 +825,43 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
       sp_.qd_rad_s[k] = c.qd[j];
     }
   }
-  (void)bus_.write_setpoints(now_ns, sp_);
+  const hal::BusStatus st = bus_.write_setpoints(now_ns, sp_);
+  if (st == hal::BusStatus::kOk) {
+    write_refusals_in_row_ = 0;
+    return;
+  }
+  // One refused write is a setpoint the drives did not get (they hold the last one): count
+  // it. kWriteRefusalsToFault in a row mean the bus does not take setpoints: bus fault.
+  note_bus_refusal(BusOp::kWrite, kBothArms, st, now_ns);
+  if (++write_refusals_in_row_ >= kWriteRefusalsToFault) {
+    bus_refused_ = true;
+  }
+}
+
+void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept {
+  ++tick_;
+  take_estop(now_ns);   // first: nothing else in this tick can delay or undo it
+  take_assert(now_ns);  // the fixed point where a failed C3_ASSERT becomes a Fault input
+  account_timing(timing, now_ns);
+  const bool slip_exceeded = slip_budget_exceeded(st_.timing, cfg_.slips);
+  handle_commands(now_ns);
+
+  const bool bus_error = read_feedback(now_ns) || bus_refused_;
+  take_targets(now_ns);
+  engaged_ = false;
+  if (have_target_) {
+    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      engaged_ = engaged_ || (cfg_.arm_enabled[a] && last_target_.arm[a].valid);
+    }
+  }
+  const bool stale = check_stale(now_ns);
+  step_state(state_inputs(slip_exceeded, bus_error, stale), bus_error, now_ns);
+  run_timeouts(now_ns);
+
+  std::array<JointVec, cfg::kArms> want{};
+  produce_wants(now_ns, want);
+  const SupervisorResult sr = sup_.step(tick_, now_ns, want, &rt_events_);
+  write_setpoints(now_ns);
   last_sr_ = sr;
   publish(now_ns, sr, want);
 }
@@ -713,6 +880,8 @@ void Controller::ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
   ik_frames_.store(ik_.frames(), std::memory_order_relaxed);
   ik_failures_.store(ik_.counters(0).ik_failures + ik_.counters(1).ik_failures,
                      std::memory_order_relaxed);
+  // Full queues count their drops (targets_dropped, ik_telemetry_dropped in the status):
+  // the RT task keeps following the newest target it has; nothing to undo here.
   (void)targets_.try_push(t);
   (void)ik_tel_.try_push(tel);
 }

@@ -25,6 +25,8 @@ const char* to_string(EventKind k) noexcept {
     case EventKind::kCommand: return "command";
     case EventKind::kCommandRefused: return "command_refused";
     case EventKind::kIkFailed: return "ik_failed";
+    case EventKind::kAssert: return "assert";
+    case EventKind::kBusRefused: return "bus_refused";
   }
   return "unknown";
 }

@@ -35,6 +35,7 @@ const char* to_string(CommandReason r) noexcept {
     case CommandReason::kNotInFault: return "not_in_fault";
     case CommandReason::kEstopNewer: return "estop_newer";
     case CommandReason::kInvalid: return "invalid";
+    case CommandReason::kBusRefused: return "bus_refused";
   }
   return "unknown";
 }

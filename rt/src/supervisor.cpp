@@ -4,6 +4,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "c3/core/assert.hpp"
+
 namespace c3::rt {
 namespace {
 
@@ -17,7 +19,8 @@ Zone make_zone(ZonePlane plane, std::initializer_list<Point2> deg) noexcept {
   Zone z;
   z.plane = plane;
   for (const Point2& p : deg) {
-    (void)z.vertices.push_back(Point2{p.u * kDeg, p.v * kDeg});
+    // The default zones are literals of at most 6 vertices: a full vector is a coding error.
+    (void)C3_ASSERT(z.vertices.push_back(Point2{p.u * kDeg, p.v * kDeg}));
   }
   return z;
 }
@@ -64,6 +67,7 @@ const char* to_string(FaultReason r) noexcept {
     case FaultReason::kSlipBudget: return "slip_budget";
     case FaultReason::kFeedbackError: return "feedback_error";
     case FaultReason::kCommandedFault: return "commanded_fault";
+    case FaultReason::kAssert: return "assert";
   }
   return "unknown";
 }
@@ -72,17 +76,18 @@ void add_default_zones(SafetyConfig& cfg) noexcept {
   for (auto& z : cfg.zones) {
     z.clear();
   }
-  // Left arm (mount y = +0.35 m): q1 > 0 turns it toward the right arm. A hexagon in
-  // (q1, q2) where the forearm reaches across the middle plane.
-  (void)cfg.zones[0].push_back(make_zone(
-      ZonePlane::kQ1Q2, {{60, 65}, {120, 65}, {130, -40}, {110, -120}, {70, -120}, {50, -40}}));
-  (void)cfg.zones[1].push_back(
+  // Left arm (mount y = +0.30 m, SafetyConfig::mount: bases 0.60 m apart): q1 > 0 turns
+  // it toward the right arm. A hexagon in (q1, q2) where the forearm reaches across the
+  // middle plane. Two zones per arm fit kMaxZonesPerArm (8): a push cannot fail.
+  (void)C3_ASSERT(cfg.zones[0].push_back(make_zone(
+      ZonePlane::kQ1Q2, {{60, 65}, {120, 65}, {130, -40}, {110, -120}, {70, -120}, {50, -40}})));
+  (void)C3_ASSERT(cfg.zones[1].push_back(
       make_zone(ZonePlane::kQ1Q2,
-                {{-60, 65}, {-120, 65}, {-130, -40}, {-110, -120}, {-70, -120}, {-50, -40}}));
+                {{-60, 65}, {-120, 65}, {-130, -40}, {-110, -120}, {-70, -120}, {-50, -40}})));
   // Both arms: upper arm swung far back with the forearm folded onto it (q2, q3).
   for (auto& z : cfg.zones) {
-    (void)z.push_back(
-        make_zone(ZonePlane::kQ2Q3, {{-160, 170}, {-115, 170}, {-115, 225}, {-160, 225}}));
+    (void)C3_ASSERT(z.push_back(
+        make_zone(ZonePlane::kQ2Q3, {{-160, 170}, {-115, 170}, {-115, 225}, {-160, 225}})));
   }
 }
 
@@ -170,7 +175,7 @@ Supervisor::Supervisor(const SafetyConfig& cfg) noexcept : cfg_(cfg), caps_(deri
     tip_reach_[j] = r;
   }
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
-    (void)reset_arm(a, JointVec{}, false);
+    deactivate_arm(a, JointVec{});
   }
 }
 
@@ -255,12 +260,20 @@ double Supervisor::arm_distance(const LinkPoints& a, const LinkPoints& b) const 
   return best;
 }
 
-FaultReason Supervisor::reset_arm(std::size_t arm, const JointVec& q, bool active) noexcept {
+void Supervisor::set_arm(std::size_t arm, const JointVec& q, bool active) noexcept {
   cmd_[arm].q = q;
   cmd_[arm].qd.fill(0.0);
   cmd_[arm].active = active;
   acc_[arm].fill(0.0);
   link_points(cfg_.model, cfg_.mount[arm], cfg_.tool_length, q, pts_[arm]);
+}
+
+void Supervisor::deactivate_arm(std::size_t arm, const JointVec& q) noexcept {
+  set_arm(arm, q, false);
+}
+
+FaultReason Supervisor::reset_arm(std::size_t arm, const JointVec& q, bool active) noexcept {
+  set_arm(arm, q, active);
   if (!active) {
     return FaultReason::kNone;
   }
@@ -438,132 +451,139 @@ void Supervisor::note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, s
   }
 }
 
-SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
-                                  const std::array<JointVec, cfg::kArms>& want,
-                                  EventSink* events) noexcept {
+Supervisor::Tick Supervisor::begin_tick() const noexcept {
+  Tick t;
+  t.pn = pts_;
+  return t;
+}
+
+void Supervisor::apply(std::size_t a, Tick& t) const noexcept {
   const double dt = cfg_.period_s;
-  SupervisorResult res;
-  std::array<JointVec, cfg::kArms> v{};
-  std::array<JointVec, cfg::kArms> qn{};
-  std::array<LinkPoints, cfg::kArms> pn = pts_;
-  std::array<TipJacobian, cfg::kArms> jn{};
-  std::array<double, cfg::kArms> vpt{};
-  std::array<std::uint32_t, cfg::kArms> fl{};
-  std::array<std::uint32_t, cfg::kArms> jm{};
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    t.qn[a][j] = cmd_[a].q[j] + t.v[a][j] * dt;
+  }
+  link_points(cfg_.model, cfg_.mount[a], cfg_.tool_length, t.qn[a], t.pn[a], &t.jn[a]);
+  double s = 0.0;
+  for (std::size_t i : kMovingPoints) {
+    s = std::max(s, norm(t.pn[a][i] - pts_[a][i]));
+  }
+  t.vpt[a] = s / dt;
+  t.res.tcp_speed[a] = norm(t.pn[a][kToolTip] - pts_[a][kToolTip]) / dt;
+}
 
-  auto apply = [&](std::size_t a) noexcept {
+void Supervisor::brake(std::size_t a, Tick& t) const noexcept {
+  brake_step(a, t.v[a]);
+  apply(a, t);
+  t.res.stop_request = true;
+}
+
+bool Supervisor::joint_layer(std::size_t a, const JointVec& want, Tick& t) const noexcept {
+  if (!cmd_[a].active) {
+    t.v[a].fill(0.0);
+    t.qn[a] = cmd_[a].q;
+    return false;
+  }
+  if (!finite(want)) {
+    t.fl[a] |= kSupNonFinite;
+    t.res.fault = FaultReason::kNonFiniteTarget;
+    brake(a, t);
+    return false;
+  }
+  filter_joint_space(a, want, t.v[a], t.fl[a], t.jm[a]);
+  apply(a, t);
+  return true;
+}
+
+void Supervisor::tcp_layer(std::size_t a, Tick& t) const noexcept {
+  // TCP speed (hard, ADR 0060): admit the step only if its own tool-tip speed and the
+  // bound along the hard brake from it are within the cap. Else move it toward the brake
+  // step (the same acceleration window, range and velocity caps hold on the segment
+  // between the two) as far as needed; the brake step itself needs no check: it is the
+  // next tick of the brake that an earlier admitted state was checked with.
+  const double vtcp = cfg_.tcp_speed_max * (1.0 - 1e-9);
+  auto tcp_ok = [&]() noexcept {
+    return t.res.tcp_speed[a] <= vtcp && tcp_brake_bound(t.jn[a], t.v[a]) <= vtcp;
+  };
+  if (tcp_ok()) {
+    return;
+  }
+  t.fl[a] |= kSupTcp;
+  const JointVec vc = t.v[a];
+  JointVec vb{};
+  brake_step(a, vb);
+  auto blend = [&](double k) noexcept {
     for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      qn[a][j] = cmd_[a].q[j] + v[a][j] * dt;
+      t.v[a][j] = vb[j] + k * (vc[j] - vb[j]);
     }
-    link_points(cfg_.model, cfg_.mount[a], cfg_.tool_length, qn[a], pn[a], &jn[a]);
-    double s = 0.0;
-    for (std::size_t i : kMovingPoints) {
-      s = std::max(s, norm(pn[a][i] - pts_[a][i]));
-    }
-    vpt[a] = s / dt;
-    res.tcp_speed[a] = norm(pn[a][kToolTip] - pts_[a][kToolTip]) / dt;
+    apply(a, t);
   };
-  auto brake = [&](std::size_t a) noexcept {
-    brake_step(a, v[a]);
-    apply(a);
-    res.stop_request = true;
-  };
-
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
-    if (!cmd_[a].active) {
-      v[a].fill(0.0);
-      qn[a] = cmd_[a].q;
-      continue;
-    }
-    if (!finite(want[a])) {
-      fl[a] |= kSupNonFinite;
-      res.fault = FaultReason::kNonFiniteTarget;
-      brake(a);
-      continue;
-    }
-    filter_joint_space(a, want[a], v[a], fl[a], jm[a]);
-    apply(a);
-    // TCP speed (hard, ADR 0060): admit the step only if its own tool-tip speed and the
-    // bound along the hard brake from it are within the cap. Else move it toward the brake
-    // step (the same acceleration window, range and velocity caps hold on the segment
-    // between the two) as far as needed; the brake step itself needs no check: it is the
-    // next tick of the brake that an earlier admitted state was checked with.
-    const double vtcp = cfg_.tcp_speed_max * (1.0 - 1e-9);
-    auto tcp_ok = [&]() noexcept {
-      return res.tcp_speed[a] <= vtcp && tcp_brake_bound(jn[a], v[a]) <= vtcp;
-    };
-    if (!tcp_ok()) {
-      fl[a] |= kSupTcp;
-      const JointVec vc = v[a];
-      JointVec vb{};
-      brake_step(a, vb);
-      auto blend = [&](double k) noexcept {
-        for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-          v[a][j] = vb[j] + k * (vc[j] - vb[j]);
-        }
-        apply(a);
-      };
-      double lo = 0.0;
-      double hi = 1.0;
-      for (int it = 0; it < kTcpBisections; ++it) {
-        const double mid = 0.5 * (lo + hi);
-        blend(mid);
-        if (tcp_ok()) {
-          lo = mid;
-        } else {
-          hi = mid;
-        }
-      }
-      blend(lo);  // lo == 0: exactly the brake step
-    }
-    if (zone_hit(a, qn[a], v[a], false)) {
-      fl[a] |= kSupBrakeZone;
-      brake(a);
-      if (zone_hit(a, qn[a], v[a], false)) {
-        res.fault = FaultReason::kBrakeInsufficient;
-      }
-    }
-    if (box_hit(pn[a], vpt[a] * brake_time(a, v[a], false), 0.0)) {
-      fl[a] |= kSupBrakeBox;
-      brake(a);
-      if (box_hit(pn[a], 0.0, 0.0)) {
-        res.fault = FaultReason::kBrakeInsufficient;
-      }
+  double lo = 0.0;
+  double hi = 1.0;
+  for (int it = 0; it < kTcpBisections; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    blend(mid);
+    if (tcp_ok()) {
+      lo = mid;
+    } else {
+      hi = mid;
     }
   }
+  blend(lo);  // lo == 0: exactly the brake step
+}
 
+void Supervisor::zone_box_layer(std::size_t a, Tick& t) const noexcept {
+  if (zone_hit(a, t.qn[a], t.v[a], false)) {
+    t.fl[a] |= kSupBrakeZone;
+    brake(a, t);
+    if (zone_hit(a, t.qn[a], t.v[a], false)) {
+      t.res.fault = FaultReason::kBrakeInsufficient;
+    }
+  }
+  if (box_hit(t.pn[a], t.vpt[a] * brake_time(a, t.v[a], false), 0.0)) {
+    t.fl[a] |= kSupBrakeBox;
+    brake(a, t);
+    if (box_hit(t.pn[a], 0.0, 0.0)) {
+      t.res.fault = FaultReason::kBrakeInsufficient;
+    }
+  }
+}
+
+void Supervisor::distance_layer(Tick& t) const noexcept {
   // Inter-arm distance (hard): surfaces must keep min_distance plus what both arms can
   // still travel while braking at the cap.
-  double d = arm_distance(pn[0], pn[1]);
-  const double t_hard = std::max(brake_time(0, v[0], false), brake_time(1, v[1], false));
-  if (d < cfg_.min_distance + (vpt[0] + vpt[1]) * t_hard) {
+  double d = arm_distance(t.pn[0], t.pn[1]);
+  const double t_hard = std::max(brake_time(0, t.v[0], false), brake_time(1, t.v[1], false));
+  if (d < cfg_.min_distance + (t.vpt[0] + t.vpt[1]) * t_hard) {
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
       if (cmd_[a].active) {
-        fl[a] |= kSupBrakeDistance;
-        brake(a);
+        t.fl[a] |= kSupBrakeDistance;
+        brake(a, t);
       }
     }
-    d = arm_distance(pn[0], pn[1]);
+    d = arm_distance(t.pn[0], t.pn[1]);
     if (d < cfg_.min_distance) {
-      res.fault = FaultReason::kBrakeInsufficient;
+      t.res.fault = FaultReason::kBrakeInsufficient;
     }
   }
-  res.min_distance = d;
+  t.res.min_distance = d;
+}
 
+void Supervisor::predict_layer(Tick& t) noexcept {
   // Soft predictions with the Stopping profile: ask for a controlled stop in time. They
   // fire when motion carries an arm into its margin band (not while it rests in it or
   // moves out of it), so an arm stopped near a limit can be driven away again; inside
-  // the band the hard checks above still hold the line.
-  const double t_soft = std::max(brake_time(0, v[0], true), brake_time(1, v[1], true));
+  // the band the hard checks still hold the line.
+  const double d = t.res.min_distance;
+  const double t_soft = std::max(brake_time(0, t.v[0], true), brake_time(1, t.v[1], true));
   const bool any_active = cmd_[0].active || cmd_[1].active;
   if (any_active && d < last_distance_ &&
-      d < cfg_.min_distance + cfg_.distance_soft_margin + (vpt[0] + vpt[1]) * t_soft) {
+      d < cfg_.min_distance + cfg_.distance_soft_margin + (t.vpt[0] + t.vpt[1]) * t_soft) {
     for (std::size_t a = 0; a < cfg::kArms; ++a) {
       if (cmd_[a].active) {
-        fl[a] |= kSupPredictDistance;
+        t.fl[a] |= kSupPredictDistance;
       }
     }
-    res.stop_request = true;
+    t.res.stop_request = true;
   }
   last_distance_ = d;
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
@@ -571,38 +591,56 @@ SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
       continue;
     }
     const JointVec zero{};
-    if (zone_hit(a, qn[a], v[a], true) && !zone_hit(a, cmd_[a].q, zero, true)) {
-      fl[a] |= kSupPredictZone;
-      res.stop_request = true;
+    if (zone_hit(a, t.qn[a], t.v[a], true) && !zone_hit(a, cmd_[a].q, zero, true)) {
+      t.fl[a] |= kSupPredictZone;
+      t.res.stop_request = true;
     }
-    if (box_hit(pn[a], vpt[a] * brake_time(a, v[a], true), cfg_.box_soft_margin) &&
+    if (box_hit(t.pn[a], t.vpt[a] * brake_time(a, t.v[a], true), cfg_.box_soft_margin) &&
         !box_hit(pts_[a], 0.0, cfg_.box_soft_margin)) {
-      fl[a] |= kSupPredictBox;
-      res.stop_request = true;
+      t.fl[a] |= kSupPredictBox;
+      t.res.stop_request = true;
     }
   }
+}
 
-  // Commit.
+SupervisorResult Supervisor::commit(std::int64_t tick, std::int64_t now_ns, Tick& t,
+                                    EventSink* events) noexcept {
+  const double dt = cfg_.period_s;
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
     if (!cmd_[a].active) {
       continue;
     }
     for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      acc_[a][j] = (v[a][j] - cmd_[a].qd[j]) / dt;
+      acc_[a][j] = (t.v[a][j] - cmd_[a].qd[j]) / dt;
     }
-    cmd_[a].q = qn[a];
-    cmd_[a].qd = v[a];
-    pts_[a] = pn[a];
-    res.flags |= fl[a];
-    note(tick, now_ns, a, fl[a], jm[a], events);
+    cmd_[a].q = t.qn[a];
+    cmd_[a].qd = t.v[a];
+    pts_[a] = t.pn[a];
+    t.res.flags |= t.fl[a];
+    note(tick, now_ns, a, t.fl[a], t.jm[a], events);
   }
-  if (res.stop_request) {
+  if (t.res.stop_request) {
     ++counters_.stop_requests;
   }
-  if (res.fault != FaultReason::kNone) {
+  if (t.res.fault != FaultReason::kNone) {
     ++counters_.faults;
   }
-  return res;
+  return t.res;
+}
+
+SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
+                                  const std::array<JointVec, cfg::kArms>& want,
+                                  EventSink* events) noexcept {
+  Tick t = begin_tick();
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    if (joint_layer(a, want[a], t)) {
+      tcp_layer(a, t);
+      zone_box_layer(a, t);
+    }
+  }
+  distance_layer(t);
+  predict_layer(t);
+  return commit(tick, now_ns, t, events);
 }
 
 }  // namespace c3::rt

@@ -3,9 +3,10 @@
 #include <linux/can/error.h>
 
 #include <algorithm>
-#include <cassert>
 #include <string>
 #include <utility>
+
+#include "c3/core/assert.hpp"
 
 namespace c3::hal {
 
@@ -301,7 +302,9 @@ void VirtualCanBus::advance_to(std::int64_t t_ns) noexcept {
           winner = i;
         }
       }
-      assert(winner < ports_.size());
+      if (!C3_ASSERT(winner < ports_.size())) {
+        break;  // `earliest` came from a queued head frame, so one must win; else stop here
+      }
       VirtualCanPort* w = ports_[winner];
       in_flight_.frame = w->tx_[w->tx_head_].frame;
       in_flight_.port = winner;

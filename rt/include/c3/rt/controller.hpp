@@ -20,6 +20,12 @@
 // (accepted, or refused with a CommandReason) in a lock-free ring of the last
 // kOutcomesKept outcomes, which the caller polls with outcome() (ADR 0051).
 //
+// A Controller arms C3_ASSERT's latch mode for its lifetime (c3/core/assert.hpp): a failed
+// assert anywhere in the process then takes its call site's fallback, and the next
+// rt_step enters Fault (FaultReason::kAssert) with the site in the status (ADR 0075).
+// Bus calls the bus refuses are counted (ControllerStatus::bus_refusals) and each has a
+// reaction (docs/safety.md; ADR 0076).
+//
 // Units: rad, rad/s, m, s, ns. Errors: ControllerConfig::validate(); runtime faults are
 // states (Fault + FaultReason), never exceptions.
 #pragma once
@@ -29,6 +35,7 @@
 #include <cstdint>
 
 #include "c3/comms/hand_frame.hpp"
+#include "c3/core/assert.hpp"
 #include "c3/core/config.hpp"
 #include "c3/hal/servo_bus.hpp"
 #include "c3/rt/events.hpp"
@@ -102,6 +109,17 @@ struct TimingStats {
   std::int32_t slips_last_second = 0;  // missed releases within the last second
 };
 
+// Bus calls the RT task made and the bus refused (a status other than kOk), by operation.
+// The reaction to each is in docs/safety.md ("When the bus refuses a call").
+enum class BusOp : std::uint8_t { kWrite = 1, kPowerOn, kPowerOff, kQuickStop, kFaultReset };
+struct BusRefusals {
+  std::uint64_t write = 0;        // write_setpoints
+  std::uint64_t power_on = 0;     // request_power(true): the servo-on is refused
+  std::uint64_t power_off = 0;    // request_power(false): a quick stop is asked instead
+  std::uint64_t quick_stop = 0;   // quick_stop: a normal disable is asked instead
+  std::uint64_t fault_reset = 0;  // fault_reset: the reset is refused
+};
+
 struct ControllerStatus {
   std::int64_t tick = 0;
   std::int64_t t_ns = 0;
@@ -125,7 +143,7 @@ struct ControllerStatus {
   std::uint64_t hand_lost_events = 0;
   std::uint64_t commands_accepted = 0;
   std::uint64_t commands_refused = 0;
-  std::array<std::array<std::uint64_t, 11>, cfg::kArms> interventions{};  // by SupervisorFlag bit
+  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, cfg::kArms> interventions{};  // by bit
   std::uint64_t rt_events_dropped = 0;
   std::uint64_t rt_telemetry_dropped = 0;
   std::uint64_t ik_frames = 0;
@@ -134,6 +152,9 @@ struct ControllerStatus {
   std::uint64_t ik_events_dropped = 0;
   std::uint64_t ik_telemetry_dropped = 0;
   std::uint64_t targets_dropped = 0;
+  BusRefusals bus_refusals{};
+  AssertSite assert_site{};          // the last failed C3_ASSERT the RT task took (kAssert)
+  std::uint64_t assert_failures = 0;  // failed C3_ASSERTs in this process, when last taken
   TimingStats timing{};
 };
 
@@ -161,6 +182,19 @@ enum class CommandStatus : std::uint8_t { kOk = 0, kQueueFull };
 struct CommandTicket {
   CommandStatus status = CommandStatus::kOk;
   std::uint64_t id = 0;
+};
+
+// Frozen-feedback watchdog (a feedback stage, controller_stages.hpp): true once the
+// powered controller saw no new feedback sample (sample_seq unchanged) for longer than the
+// timeout. Unpowered, it only follows along. RT-safe.
+class FeedbackWatchdog {
+ public:
+  [[nodiscard]] bool update(std::uint64_t sample_seq, std::int64_t now_ns, bool powered,
+                            std::int64_t timeout_ns) noexcept;
+
+ private:
+  std::uint64_t last_seq_ = 0;
+  std::int64_t last_change_ns_ = 0;
 };
 
 class Controller {
@@ -230,12 +264,34 @@ class Controller {
  private:
   enum class ArmMode : std::uint8_t { kHold, kFollow, kStop };
 
+  // rt_step's stages, in its order (the decisions are in controller_stages.hpp).
   void take_estop(std::int64_t now_ns) noexcept;
+  void take_assert(std::int64_t now_ns) noexcept;
   void handle_commands(std::int64_t now_ns) noexcept;
+  // Reads feedback, runs the watchdog and the following-error check; true on a bus I/O error.
+  bool read_feedback(std::int64_t now_ns) noexcept;
+  bool check_stale(std::int64_t now_ns) noexcept;
+  [[nodiscard]] StateInputs state_inputs(bool slip_exceeded, bool bus_error,
+                                         bool stale) const noexcept;
+  void step_state(const StateInputs& in, bool bus_error, std::int64_t now_ns) noexcept;
+  // Servo-on and reset timeouts; unpowered arms' commanded state follows feedback.
+  void run_timeouts(std::int64_t now_ns) noexcept;
+  void write_setpoints(std::int64_t now_ns) noexcept;
+
   [[nodiscard]] CommandReason decide(const Command& c, std::int64_t now_ns) noexcept;
+  [[nodiscard]] CommandReason start_servo_on(std::int64_t now_ns) noexcept;
+  [[nodiscard]] CommandReason start_reset(std::int64_t now_ns) noexcept;
   void record_outcome(const Command& c, CommandReason why, std::int64_t now_ns) noexcept;
   void take_targets(std::int64_t now_ns) noexcept;
   void enter(State next, FaultReason why, std::int64_t now_ns) noexcept;
+  void enter_servo_off(std::int64_t now_ns) noexcept;
+  void enter_standby(State prev, std::int64_t now_ns) noexcept;
+  void enter_fault(FaultReason why, std::int64_t now_ns) noexcept;
+  // Normal disable of one arm, with the quick stop as the fallback (docs/safety.md).
+  void power_off(std::size_t arm, std::int64_t now_ns) noexcept;
+  void note_bus_refusal(BusOp op, std::size_t arm, hal::BusStatus st,
+                        std::int64_t now_ns) noexcept;
+  [[nodiscard]] JointVec measured_q(std::size_t arm) const noexcept;
   void arm_stop(std::size_t a) noexcept;
   void produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kArms>& want) noexcept;
   void account_timing(const TickTiming& t, std::int64_t now_ns) noexcept;
@@ -245,6 +301,7 @@ class Controller {
             double limit = 0.0) noexcept;
   bool bus_fatal() const noexcept;
 
+  ScopedAssertLatch assert_latch_;  // first member: armed before anything can assert
   ControllerConfig cfg_;
   hal::ServoBus& bus_;
   double dt_;
@@ -294,9 +351,14 @@ class Controller {
   bool have_target_ = false;
   std::int64_t last_target_ns_ = 0;
   double frame_interval_s_ = 0.0;  // EMA of segment durations
-  std::uint64_t last_fb_seq_ = 0;
-  std::int64_t last_fb_change_ns_ = 0;
+  FeedbackWatchdog fb_watchdog_{};
   bool feedback_error_ = false;
+  bool bus_refused_ = false;   // the bus refused a power-off and its quick stop, or writes
+  bool assert_fault_ = false;  // a C3_ASSERT failed (latched until a reset)
+  // Refused write_setpoints in a row; this many make a bus fault (a bus that takes no
+  // setpoints; an occasional refusal, e.g. a full transmit queue, is only counted).
+  std::int32_t write_refusals_in_row_ = 0;
+  static constexpr std::int32_t kWriteRefusalsToFault = 3;
   FaultReason last_fault_ = FaultReason::kNone;
   SupervisorResult last_sr_{};
   ControllerStatus st_{};  // RT-side working copy, published through status_

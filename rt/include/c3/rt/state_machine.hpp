@@ -8,7 +8,7 @@
 //   Fault --reset (and the bus reports no fault)--> ServoOff
 //
 // next_state() is a pure function of the state and this tick's inputs, so the table can
-// be tested row by row; RtStep performs the entry actions.
+// be tested row by row; Controller::rt_step (step_state, enter) performs the entry actions.
 // RT safety: noexcept, no allocation.
 #pragma once
 

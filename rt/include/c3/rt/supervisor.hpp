@@ -127,6 +127,7 @@ enum class FaultReason : std::uint8_t {
   kSlipBudget,
   kFeedbackError,   // following error / frozen feedback detected by the RT step
   kCommandedFault,  // control API asked for it (test, operator)
+  kAssert,          // a C3_ASSERT failed (a programming error; the site is in the status)
 };
 const char* to_string(FaultReason r) noexcept;
 
@@ -145,6 +146,10 @@ enum SupervisorFlag : std::uint32_t {
   kSupPredictDistance = 1U << 9,
   kSupNonFinite = 1U << 10,
 };
+// How many SupervisorFlag bits exist: the size of every per-flag table (counters, status,
+// reports). A new flag goes below kSupNonFinite's bit and raises this.
+inline constexpr std::size_t kSupervisorFlagCount = 11;
+static_assert(kSupNonFinite == 1U << (kSupervisorFlagCount - 1), "kSupervisorFlagCount is stale");
 
 struct SupervisorResult {
   std::uint32_t flags = 0;    // SupervisorFlag bits, both arms
@@ -156,7 +161,7 @@ struct SupervisorResult {
 
 // Counters (ticks on which each intervention acted), per arm.
 struct SupervisorCounters {
-  std::array<std::array<std::uint64_t, 11>, cfg::kArms> by_flag{};  // index = bit number
+  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, cfg::kArms> by_flag{};  // index = bit number
   std::uint64_t stop_requests = 0;
   std::uint64_t faults = 0;
 };
@@ -184,12 +189,45 @@ class Supervisor {
   // Commanded state := q at rest for the given arm (servo on / off, reset). Returns a
   // fault reason when that state is unsafe (outside range, in a zone, arms too close).
   FaultReason reset_arm(std::size_t arm, const JointVec& q, bool active) noexcept;
+  // Commanded state := q at rest, arm not commanded (servo off, Fault, tracking feedback
+  // while unpowered): reset_arm(arm, q, false), which checks nothing and cannot fail.
+  void deactivate_arm(std::size_t arm, const JointVec& q) noexcept;
 
   // One tick. want[a] is used only for active arms; braking[a] asks for a controlled
   // stop profile (the caller supplies want from it). Inactive arms keep their commanded
   // state (set by reset_arm from feedback).
   SupervisorResult step(std::int64_t tick, std::int64_t now_ns,
                         const std::array<JointVec, cfg::kArms>& want, EventSink* events) noexcept;
+
+  // --- The stages of step(), in its order (public so that a test can drive one layer) ---
+  // One tick's proposal, filled layer by layer: velocities, next positions, link points,
+  // tip Jacobians, link-point speeds, flags and first-joint masks per arm.
+  struct Tick {
+    SupervisorResult res{};
+    std::array<JointVec, cfg::kArms> v{};
+    std::array<JointVec, cfg::kArms> qn{};
+    std::array<LinkPoints, cfg::kArms> pn{};
+    std::array<TipJacobian, cfg::kArms> jn{};
+    std::array<double, cfg::kArms> vpt{};  // m/s, fastest moving link point
+    std::array<std::uint32_t, cfg::kArms> fl{};
+    std::array<std::uint32_t, cfg::kArms> jm{};
+  };
+  // A proposal that keeps every arm where it is commanded now.
+  [[nodiscard]] Tick begin_tick() const noexcept;
+  // Layers 1-4 for one arm: an inactive arm keeps its state, a non-finite want brakes and
+  // faults; else the joint-space caps. False: the later per-arm layers do not apply.
+  bool joint_layer(std::size_t arm, const JointVec& want, Tick& t) const noexcept;
+  // Layer 5: the TCP speed cap (bisection toward the brake step).
+  void tcp_layer(std::size_t arm, Tick& t) const noexcept;
+  // Layers 6-7 (hard): zones and the cell box; brake, and fault if braking is not enough.
+  void zone_box_layer(std::size_t arm, Tick& t) const noexcept;
+  // Layer 8 (hard): inter-arm distance; both active arms brake. Sets res.min_distance.
+  void distance_layer(Tick& t) const noexcept;
+  // Soft predictions of 6-8 (needs res.min_distance); remembers this tick's distance.
+  void predict_layer(Tick& t) noexcept;
+  // Makes the proposal the commanded state; counters and events. Returns t.res.
+  SupervisorResult commit(std::int64_t tick, std::int64_t now_ns, Tick& t,
+                          EventSink* events) noexcept;
 
   // Check a state without changing anything (used at servo-on and by tests).
   [[nodiscard]] FaultReason check_static(const std::array<JointVec, cfg::kArms>& q) const noexcept;
@@ -218,7 +256,12 @@ class Supervisor {
  private:
   void filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,
                           std::uint32_t& flags, std::uint32_t& jmask) const noexcept;
+  void set_arm(std::size_t arm, const JointVec& q, bool active) noexcept;
   void brake_step(std::size_t arm, JointVec& v_out) const noexcept;
+  // t.v[arm] -> t.qn, t.pn, t.jn, t.vpt, t.res.tcp_speed for that arm.
+  void apply(std::size_t arm, Tick& t) const noexcept;
+  // The hard brake step for the arm (and a stop request).
+  void brake(std::size_t arm, Tick& t) const noexcept;
   [[nodiscard]] bool zone_hit(std::size_t arm, const JointVec& q, const JointVec& v,
                               bool soft) const noexcept;
   [[nodiscard]] bool box_hit(const LinkPoints& p, double travel, double margin) const noexcept;
@@ -235,11 +278,17 @@ class Supervisor {
   JointVec tip_reach_{};
   static constexpr int kTcpBisections = 7;  // the step is kept to within 1/128 of the brake
   static constexpr std::int64_t kEventQuietTicks = 1000;
-  std::array<std::array<std::int64_t, 11>, cfg::kArms> last_active_{
-      {{-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
-        -1'000'000, -1'000'000, -1'000'000, -1'000'000},
-       {-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
-        -1'000'000, -1'000'000, -1'000'000, -1'000'000}}};
+  // Tick each flag last acted on, per arm; "long ago" at start, so every first one is logged.
+  using FlagTicks = std::array<std::array<std::int64_t, kSupervisorFlagCount>, cfg::kArms>;
+  static constexpr std::int64_t kNeverActiveTick = -1'000'000;
+  static constexpr FlagTicks never_active() noexcept {
+    FlagTicks t{};
+    for (auto& arm : t) {
+      arm.fill(kNeverActiveTick);
+    }
+    return t;
+  }
+  FlagTicks last_active_ = never_active();
   double last_distance_ = 1e9;
   SupervisorCounters counters_{};
 };

@@ -69,6 +69,7 @@ enum class CommandReason : std::uint8_t {
   kNotInFault,        // reset outside Fault: nothing to reset
   kEstopNewer,        // reset older than an e-stop the RT task already took: the e-stop wins
   kInvalid,           // kNone or an unknown kind
+  kBusRefused,        // the bus refused the servo-on's power request or the fault reset
 };
 const char* to_string(CommandReason r) noexcept;
 

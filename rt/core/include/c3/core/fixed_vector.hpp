@@ -2,13 +2,17 @@
 // container for results whose size varies but is bounded (IK candidates, zone vertices).
 //
 // RT safety: never allocates, never throws. push_back() on a full vector returns false and
-// changes nothing; indexing out of range is a programming error (assert).
+// changes nothing. Indexing out of range, back() or pop_back() on an empty vector are
+// programming errors (C3_ASSERT, on in every build): in the RT core's latch mode the call
+// returns element 0 (a valid, unspecified element) or does nothing, and the RT task
+// faults at its next tick (c3/core/assert.hpp).
 #pragma once
 
 #include <array>
-#include <cassert>
 #include <cstddef>
 #include <type_traits>
+
+#include "c3/core/assert.hpp"
 
 namespace c3 {
 
@@ -16,6 +20,7 @@ template <class T, std::size_t N>
 class FixedVector {
   static_assert(std::is_trivially_destructible_v<T>, "FixedVector holds plain data only");
   static_assert(std::is_default_constructible_v<T>);
+  static_assert(N > 0, "the assert fallback returns element 0");
 
  public:
   using value_type = T;
@@ -38,8 +43,9 @@ class FixedVector {
   }
 
   constexpr void pop_back() noexcept {
-    assert(size_ > 0);
-    --size_;
+    if (C3_ASSERT(size_ > 0)) {
+      --size_;
+    }
   }
 
   // Shrinks or grows (value-initialising new elements) up to capacity; returns false and
@@ -55,21 +61,13 @@ class FixedVector {
     return true;
   }
 
-  constexpr T& operator[](std::size_t i) noexcept {
-    assert(i < size_);
-    return data_[i];
-  }
+  constexpr T& operator[](std::size_t i) noexcept { return data_[C3_ASSERT(i < size_) ? i : 0]; }
   constexpr const T& operator[](std::size_t i) const noexcept {
-    assert(i < size_);
-    return data_[i];
+    return data_[C3_ASSERT(i < size_) ? i : 0];
   }
-  constexpr T& back() noexcept {
-    assert(size_ > 0);
-    return data_[size_ - 1];
-  }
+  constexpr T& back() noexcept { return data_[C3_ASSERT(size_ > 0) ? size_ - 1 : 0]; }
   constexpr const T& back() const noexcept {
-    assert(size_ > 0);
-    return data_[size_ - 1];
+    return data_[C3_ASSERT(size_ > 0) ? size_ - 1 : 0];
   }
 
   constexpr T* begin() noexcept { return data_.data(); }

@@ -3,12 +3,15 @@
 // returns `Result<T, XStatus>`. No exceptions anywhere in the RT modules (ADR 0002).
 //
 // RT safety: Result is a trivially-copyable aggregate when T is; no allocation, no throw.
-// Programming errors (calling value() on an error) are caught by assert in debug builds.
+// Programming errors (calling value() on an error, an error constructed from kOk) are
+// caught by C3_ASSERT in every build; in the RT core's latch mode value() then returns the
+// default-constructed T and the RT task faults at its next tick (c3/core/assert.hpp).
 #pragma once
 
-#include <cassert>
 #include <type_traits>
 #include <utility>
+
+#include "c3/core/assert.hpp"
 
 namespace c3 {
 
@@ -23,19 +26,21 @@ class [[nodiscard]] Result {
   constexpr Result(const T& value) noexcept : value_(value), error_(kOk) {}        // NOLINT
   constexpr Result(T&& value) noexcept : value_(std::move(value)), error_(kOk) {}  // NOLINT
   constexpr Result(E error) noexcept : value_(), error_(error) {                   // NOLINT
-    assert(error != kOk && "use the value constructor for success");
+    // Use the value constructor for success; an error built from kOk would read as ok().
+    (void)C3_ASSERT(error != kOk);  // the fallback is to keep it: nothing else to do here
   }
 
   [[nodiscard]] constexpr bool ok() const noexcept { return error_ == kOk; }
   constexpr explicit operator bool() const noexcept { return ok(); }
   [[nodiscard]] constexpr E error() const noexcept { return error_; }
 
+  // On an error: the default-constructed T (fallback after a failed C3_ASSERT).
   [[nodiscard]] constexpr const T& value() const& noexcept {
-    assert(ok());
+    (void)C3_ASSERT(ok());  // value_ holds T{} on an error: that is the fallback
     return value_;
   }
   [[nodiscard]] constexpr T& value() & noexcept {
-    assert(ok());
+    (void)C3_ASSERT(ok());  // as above
     return value_;
   }
   [[nodiscard]] constexpr T value_or(const T& fallback) const noexcept {
