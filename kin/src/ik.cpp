@@ -81,6 +81,75 @@ void emit_branch(const JointLimits& lim, const JointArray& q_raw, std::uint8_t b
   }
 }
 
+using Rows3 = std::array<std::array<double, 3>, 3>;
+
+// R36 = R03^T R: the wrist's rotation once J1-J3 are known (scalar: see dh.hpp on
+// debug-build speed).
+Rows3 wrist_rotation(const std::array<DhRow, kDof>& table, double c1, double s1, double th2,
+                     double th3, const Mat3& rot) noexcept {
+  Pose t03;
+  detail::dh_step(t03, c1, s1, table[0], detail::twist_trig(table[0].alpha));
+  detail::dh_step(t03, std::cos(th2), std::sin(th2), table[1], detail::twist_trig(table[1].alpha));
+  detail::dh_step(t03, std::cos(th3), std::sin(th3), table[2], detail::twist_trig(table[2].alpha));
+  Rows3 r36{};
+  const double* a03 = t03.R.data();  // column-major
+  const double* rt = rot.data();
+  for (std::size_t i = 0; i < 3; ++i) {
+    for (std::size_t j = 0; j < 3; ++j) {
+      r36[i][j] =
+          a03[3 * i] * rt[3 * j] + a03[3 * i + 1] * rt[3 * j + 1] + a03[3 * i + 2] * rt[3 * j + 2];
+    }
+  }
+  return r36;
+}
+
+struct WristAngles {
+  double th4 = 0.0;
+  double th5 = 0.0;
+  double th6 = 0.0;
+};
+
+// R36 = Rz(theta4) Ry(-theta5) Rz(theta6) for one wrist branch (flip: sin theta5 > 0, i.e.
+// sin q5 < 0 by default). At the wrist singularity J4 and J6 are aligned: J4 stays at
+// th4_ref (the flip branch turns it by pi) and J6 takes the rest.
+WristAngles solve_wrist(const Rows3& r36, bool flip, bool wrist_singular, double s5_abs,
+                        double th4_ref) noexcept {
+  const double c5 = r36[2][2];
+  WristAngles w;
+  double c4 = 0.0;
+  double s4 = 0.0;
+  double s5 = 0.0;
+  if (wrist_singular) {
+    w.th4 = flip ? th4_ref + kPi : th4_ref;
+    c4 = std::cos(w.th4);
+    s4 = std::sin(w.th4);
+    w.th5 = std::atan2(0.0, c5);  // theta5 is 0 or pi
+    if (flip) {
+      w.th5 = -w.th5;
+    }
+  } else {
+    // r13 = -c4 s5, r23 = -s4 s5
+    s5 = flip ? s5_abs : -s5_abs;
+    w.th5 = std::atan2(s5, c5);
+    c4 = -r36[0][2] / s5;
+    s4 = -r36[1][2] / s5;
+    w.th4 = std::atan2(s4, c4);
+  }
+  // theta6 from what remains, Rz(theta6) = Ry(theta5) Rz(-theta4) R36, so that the pose is
+  // exact whatever theta4 is.
+  const double n00 = c4 * r36[0][0] + s4 * r36[1][0];
+  const double n10 = -s4 * r36[0][0] + c4 * r36[1][0];
+  w.th6 = std::atan2(n10, c5 * n00 + s5 * r36[2][0]);
+  return w;
+}
+
+IkStatus status_of(const IkResult& out) noexcept {
+  if (out.candidates.empty()) {
+    return IkStatus::kUnreachable;
+  }
+  return out.n_valid == 0 ? IkStatus::kNoValidCandidate : IkStatus::kOk;
+}
+
 }  // namespace
 
 const char* to_string(IkStatus s) noexcept {
@@ -161,60 +230,16 @@ IkStatus solve_ik(const ArmModel& m, const Pose& tcp_in_base, const JointArray& 
       const double sphi = eb == 0 ? sphi_abs : -sphi_abs;  // elbow A: cos theta3 >= 0
       const double th3 = std::atan2(sphi, cphi) - kPi / 2.0;
       const double th2 = std::atan2(y1, x1) - std::atan2(d.d4 * sphi, d.a2 + d.d4 * cphi);
-      // --- Wrist: R36 = R03^T R = Rz(theta4) Ry(-theta5) Rz(theta6).
-      Pose t03;
-      detail::dh_step(t03, c1, s1, table[0], detail::twist_trig(table[0].alpha));
-      detail::dh_step(t03, std::cos(th2), std::sin(th2), table[1],
-                      detail::twist_trig(table[1].alpha));
-      detail::dh_step(t03, std::cos(th3), std::sin(th3), table[2],
-                      detail::twist_trig(table[2].alpha));
-      // r36 = R03^T R (scalar: see dh.hpp on debug-build speed).
-      std::array<std::array<double, 3>, 3> r36{};
-      const double* a03 = t03.R.data();  // column-major
-      const double* rt = rot.data();
-      for (std::size_t i = 0; i < 3; ++i) {
-        for (std::size_t j = 0; j < 3; ++j) {
-          r36[i][j] = a03[3 * i] * rt[3 * j] + a03[3 * i + 1] * rt[3 * j + 1] +
-                      a03[3 * i + 2] * rt[3 * j + 2];
-        }
-      }
+      const Rows3 r36 = wrist_rotation(table, c1, s1, th2, th3, rot);
       const double s5_abs = std::hypot(r36[0][2], r36[1][2]);
-      const double c5 = r36[2][2];
       const bool wrist_singular = s5_abs < kWristSingularEps;
       if (wrist_singular) {
         singular |= kSingularWrist;
       }
       for (unsigned wb = 0; wb < 2; ++wb) {
-        const bool flip = wb == 1;  // flip: sin theta5 > 0 (sin q5 < 0 by default)
-        double th4 = 0.0;
-        double th5 = 0.0;
-        double c4 = 0.0;
-        double s4 = 0.0;
-        double s5 = 0.0;
-        if (wrist_singular) {
-          // J4 and J6 are aligned: keep J4 (the flip branch turns it by pi), J6 takes the
-          // rest. theta5 is 0 or pi.
-          th4 = flip ? th_ref[3] + kPi : th_ref[3];
-          c4 = std::cos(th4);
-          s4 = std::sin(th4);
-          th5 = std::atan2(0.0, c5);
-          if (flip) {
-            th5 = -th5;
-          }
-        } else {
-          // r13 = -c4 s5, r23 = -s4 s5
-          s5 = flip ? s5_abs : -s5_abs;
-          th5 = std::atan2(s5, c5);
-          c4 = -r36[0][2] / s5;
-          s4 = -r36[1][2] / s5;
-          th4 = std::atan2(s4, c4);
-        }
-        // theta6 from what remains, Rz(theta6) = Ry(theta5) Rz(-theta4) R36, so that the
-        // pose is exact whatever theta4 is.
-        const double n00 = c4 * r36[0][0] + s4 * r36[1][0];
-        const double n10 = -s4 * r36[0][0] + c4 * r36[1][0];
-        const double th6 = std::atan2(n10, c5 * n00 + s5 * r36[2][0]);
-        const JointArray th{th1, th2, th3, th4, th5, th6};
+        const bool flip = wb == 1;
+        const WristAngles w = solve_wrist(r36, flip, wrist_singular, s5_abs, th_ref[3]);
+        const JointArray th{th1, th2, th3, w.th4, w.th5, w.th6};
         const std::uint8_t branch = static_cast<std::uint8_t>(
             (back ? kBranchBack : 0U) | (eb == 1 ? kBranchElbowB : 0U) | (flip ? kBranchFlip : 0U));
         emit_branch(m.limits, epson_from_dh(m.mapping, th), branch, out);
@@ -222,13 +247,7 @@ IkStatus solve_ik(const ArmModel& m, const Pose& tcp_in_base, const JointArray& 
     }
   }
   out.singular = static_cast<std::uint8_t>(singular);
-  if (out.candidates.empty()) {
-    out.status = IkStatus::kUnreachable;
-  } else if (out.n_valid == 0) {
-    out.status = IkStatus::kNoValidCandidate;
-  } else {
-    out.status = IkStatus::kOk;
-  }
+  out.status = status_of(out);
   return out.status;
 }
 

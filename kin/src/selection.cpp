@@ -7,6 +7,68 @@
 
 namespace c3::kin {
 
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// The cheapest reachable candidate of every branch, and what the diagnostics report.
+struct BranchScores {
+  std::array<double, kIkBranches> best_cost{};
+  std::array<double, kIkBranches> best_time{};
+  std::array<std::size_t, kIkBranches> best_idx{};
+  double fastest = kInf;  // s, the least time any valid candidate needs
+  unsigned n_valid = 0;
+  unsigned n_reach = 0;
+};
+
+// Scoring stage: per valid candidate the time T_k its slowest joint needs at qd_max and
+// the cost T_k + sum_weight * sum_i t_i; reachable when T_k <= t_allowed.
+BranchScores score_candidates(const IkResult& ik, const JointArray& q_now,
+                              const JointArray& inv_qd_max, double sum_weight,
+                              double t_allowed) noexcept {
+  BranchScores sc;
+  sc.best_cost.fill(kInf);
+  for (std::size_t k = 0; k < ik.candidates.size(); ++k) {
+    const IkCandidate& c = ik.candidates[k];
+    if (!c.valid) {
+      continue;
+    }
+    ++sc.n_valid;
+    double t_max = 0.0;
+    double t_sum = 0.0;
+    for (std::size_t i = 0; i < kDof; ++i) {
+      const double t = std::abs(c.q[i] - q_now[i]) * inv_qd_max[i];
+      t_max = std::max(t_max, t);
+      t_sum += t;
+    }
+    sc.fastest = std::min(sc.fastest, t_max);
+    if (!(t_max <= t_allowed)) {
+      continue;
+    }
+    ++sc.n_reach;
+    const double cost = t_max + sum_weight * t_sum;
+    const std::size_t b = c.branch & (kIkBranches - 1);
+    if (cost < sc.best_cost[b]) {
+      sc.best_cost[b] = cost;
+      sc.best_time[b] = t_max;
+      sc.best_idx[b] = k;
+    }
+  }
+  return sc;
+}
+
+std::size_t cheapest_branch(const BranchScores& sc) noexcept {
+  std::size_t best = 0;
+  for (std::size_t b = 1; b < kIkBranches; ++b) {
+    if (sc.best_cost[b] < sc.best_cost[best]) {
+      best = b;
+    }
+  }
+  return best;
+}
+
+}  // namespace
+
 const char* to_string(SelectStatus s) noexcept {
   switch (s) {
     case SelectStatus::kOk: return "ok";
@@ -61,65 +123,26 @@ Result<Selection, SelectStatus> BranchSelector::select(const IkResult& ik, const
     return diag_.status;
   }
 
-  constexpr double kInf = std::numeric_limits<double>::infinity();
-  std::array<double, kIkBranches> best_cost{};
-  std::array<double, kIkBranches> best_time{};
-  std::array<std::size_t, kIkBranches> best_idx{};
-  best_cost.fill(kInf);
   const double t_allowed = cfg_.speed_fraction * segment_duration;
-  double fastest = kInf;
-  unsigned n_valid = 0;
-  unsigned n_reach = 0;
-
-  for (std::size_t k = 0; k < ik.candidates.size(); ++k) {
-    const IkCandidate& c = ik.candidates[k];
-    if (!c.valid) {
-      continue;
-    }
-    ++n_valid;
-    double t_max = 0.0;
-    double t_sum = 0.0;
-    for (std::size_t i = 0; i < kDof; ++i) {
-      const double t = std::abs(c.q[i] - q_now[i]) * inv_qd_max_[i];
-      t_max = std::max(t_max, t);
-      t_sum += t;
-    }
-    fastest = std::min(fastest, t_max);
-    if (!(t_max <= t_allowed)) {
-      continue;
-    }
-    ++n_reach;
-    const double cost = t_max + cfg_.sum_weight * t_sum;
-    const std::size_t b = c.branch & (kIkBranches - 1);
-    if (cost < best_cost[b]) {
-      best_cost[b] = cost;
-      best_time[b] = t_max;
-      best_idx[b] = k;
-    }
-  }
-
-  diag_.n_valid = static_cast<std::uint8_t>(n_valid);
-  diag_.n_reachable = static_cast<std::uint8_t>(n_reach);
-  diag_.fastest_time = n_valid > 0 ? fastest : 0.0;
-  if (n_valid == 0) {
+  const BranchScores sc = score_candidates(ik, q_now, inv_qd_max_, cfg_.sum_weight, t_allowed);
+  diag_.n_valid = static_cast<std::uint8_t>(sc.n_valid);
+  diag_.n_reachable = static_cast<std::uint8_t>(sc.n_reach);
+  diag_.fastest_time = sc.n_valid > 0 ? sc.fastest : 0.0;
+  if (sc.n_valid == 0) {
     diag_.status = SelectStatus::kNoValidCandidate;
     return diag_.status;
   }
-  if (n_reach == 0) {
+  if (sc.n_reach == 0) {
     diag_.status = SelectStatus::kUnreachable;
     return diag_.status;
   }
 
-  std::size_t best = 0;
-  for (std::size_t b = 1; b < kIkBranches; ++b) {
-    if (best_cost[b] < best_cost[best]) {
-      best = b;
-    }
-  }
+  // Hysteresis: the kept branch stays unless the cheapest is clearly better.
+  const std::size_t best = cheapest_branch(sc);
   std::size_t chosen = best;
-  if (has_branch_ && best != branch_ && best_cost[branch_] < kInf) {
-    const double kept = best_cost[branch_];
-    const double challenger = best_cost[best];
+  if (has_branch_ && best != branch_ && sc.best_cost[branch_] < kInf) {
+    const double kept = sc.best_cost[branch_];
+    const double challenger = sc.best_cost[best];
     const bool clearly_better =
         challenger < kept - cfg_.hysteresis_s && challenger < (1.0 - cfg_.hysteresis_ratio) * kept;
     if (!clearly_better) {
@@ -129,11 +152,11 @@ Result<Selection, SelectStatus> BranchSelector::select(const IkResult& ik, const
   }
 
   Selection s;
-  s.index = best_idx[chosen];
+  s.index = sc.best_idx[chosen];
   s.q = ik.candidates[s.index].q;
   s.branch = static_cast<std::uint8_t>(chosen);
-  s.required_time = best_time[chosen];
-  s.cost = best_cost[chosen];
+  s.required_time = sc.best_time[chosen];
+  s.cost = sc.best_cost[chosen];
   s.branch_changed = has_branch_ && chosen != branch_;
   branch_ = static_cast<std::uint8_t>(chosen);
   has_branch_ = true;

@@ -1,13 +1,12 @@
 #include "c3/rt/controller.hpp"
 
-#include "c3/rt/controller_stages.hpp"
-
 #include <algorithm>
 #include <cmath>
 
 #include "c3/core/assert.hpp"
 #include "c3/kin/cell.hpp"
 #include "c3/kin/mapping.hpp"
+#include "c3/rt/controller_stages.hpp"
 #include "c3/rt/stop_profile.hpp"
 
 namespace c3::rt {

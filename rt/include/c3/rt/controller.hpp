@@ -143,7 +143,8 @@ struct ControllerStatus {
   std::uint64_t hand_lost_events = 0;
   std::uint64_t commands_accepted = 0;
   std::uint64_t commands_refused = 0;
-  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, cfg::kArms> interventions{};  // by bit
+  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, cfg::kArms>
+      interventions{};  // by bit
   std::uint64_t rt_events_dropped = 0;
   std::uint64_t rt_telemetry_dropped = 0;
   std::uint64_t ik_frames = 0;
@@ -153,7 +154,7 @@ struct ControllerStatus {
   std::uint64_t ik_telemetry_dropped = 0;
   std::uint64_t targets_dropped = 0;
   BusRefusals bus_refusals{};
-  AssertSite assert_site{};          // the last failed C3_ASSERT the RT task took (kAssert)
+  AssertSite assert_site{};           // the last failed C3_ASSERT the RT task took (kAssert)
   std::uint64_t assert_failures = 0;  // failed C3_ASSERTs in this process, when last taken
   TimingStats timing{};
 };
@@ -289,8 +290,7 @@ class Controller {
   void enter_fault(FaultReason why, std::int64_t now_ns) noexcept;
   // Normal disable of one arm, with the quick stop as the fallback (docs/safety.md).
   void power_off(std::size_t arm, std::int64_t now_ns) noexcept;
-  void note_bus_refusal(BusOp op, std::size_t arm, hal::BusStatus st,
-                        std::int64_t now_ns) noexcept;
+  void note_bus_refusal(BusOp op, std::size_t arm, hal::BusStatus st, std::int64_t now_ns) noexcept;
   [[nodiscard]] JointVec measured_q(std::size_t arm) const noexcept;
   void arm_stop(std::size_t a) noexcept;
   void produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kArms>& want) noexcept;

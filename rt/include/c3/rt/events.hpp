@@ -31,8 +31,8 @@ enum class EventKind : std::uint8_t {
   kSlip,         // executive cycle slip (value = lateness ns, limit = missed releases)
   kCommand,      // control command accepted (value = Command kind)
   kCommandRefused,
-  kIkFailed,  // IK found no admissible branch for a frame (joint = arm)
-  kAssert,    // a C3_ASSERT failed (value = line; file and expression in the status)
+  kIkFailed,    // IK found no admissible branch for a frame (joint = arm)
+  kAssert,      // a C3_ASSERT failed (value = line; file and expression in the status)
   kBusRefused,  // the bus refused a call (value = BusOp, limit = hal::BusStatus)
 };
 

@@ -76,6 +76,9 @@ struct IkArmCounters {
   std::uint64_t branch_changes = 0;
 };
 
+// A hand sample the IK step may use: present, confident enough, every vector finite.
+[[nodiscard]] bool usable_sample(const comms::HandSample& hs, float min_confidence) noexcept;
+
 class IkStep {
  public:
   IkStep(const IkStepConfig& cfg, const kin::ArmModel& model, double min_segment_s,
@@ -93,6 +96,19 @@ class IkStep {
   [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
   [[nodiscard]] const kin::CellModel& cell() const noexcept { return cell_; }
 
+  // --- The stages of process(), in its order (public so that a test can drive one) -----
+  struct FrameTiming {
+    double interval_s = 0.0;  // measured since the previous frame, clamped: end velocity
+    double segment_s = 0.0;   // the planned segment (median of recent intervals, ADR 0046)
+  };
+  // Frame timing stage: records the frame's time and returns its interval and segment.
+  FrameTiming measure_interval(std::int64_t timestamp_ns) noexcept;
+  // Clutch stage for a disengaged arm with a usable sample of the same hand: counts the
+  // stable-hand confirmation, then captures the hand's reference against the commanded
+  // pose q_cmd. True: engaged now (status still kConfirming until the arm's first target);
+  // false: still confirming (kConfirming) or refused (kMapFailed, confirmation restarts).
+  bool clutch(std::size_t arm, const kin::HandInput& in, const JointVec& q_cmd) noexcept;
+
  private:
   struct ArmState {
     IkArmStatus status = IkArmStatus::kIdle;
@@ -106,7 +122,28 @@ class IkStep {
     IkArmCounters counters{};
   };
 
+  // What the solve stage found for one arm.
+  struct ArmSolution {
+    JointVec q{};
+    JointVec qd{};
+    kin::SelectStatus select_error = kin::SelectStatus::kOk;  // why no branch (IK failure)
+  };
+
   void disengage(std::size_t a) noexcept;
+  void process_arm(std::size_t a, const comms::HandFrame& frame, const RtPublished& rt,
+                   std::int64_t now_ns, const FrameTiming& ft, JointTarget& out, IkTelemetry& tel,
+                   EventSink* events) noexcept;
+  // Mapping, IK, branch selection, end velocity. False: no target (map or IK failure).
+  bool solve_arm(std::size_t a, const kin::HandInput& in, const FrameTiming& ft, ArmSolution& sol,
+                 IkTelemetry& tel) noexcept;
+  [[nodiscard]] JointVec end_velocity(std::size_t a, const JointVec& q_t, const kin::Vec6& twist,
+                                      double interval_s) const noexcept;
+  // Hold-or-disengage bookkeeping and the arm's part of the output.
+  void commit_arm(std::size_t a, bool ok, const ArmSolution& sol, JointTarget& out,
+                  IkTelemetry& tel) noexcept;
+  [[nodiscard]] double median_interval() const noexcept;
+  static void emit(EventSink* events, EventKind kind, std::size_t arm, std::int64_t tick,
+                   std::int64_t now_ns, double value = 0.0, std::uint8_t joint = kNoJoint) noexcept;
 
   IkStepConfig cfg_;
   kin::ArmModel model_;

@@ -161,7 +161,8 @@ struct SupervisorResult {
 
 // Counters (ticks on which each intervention acted), per arm.
 struct SupervisorCounters {
-  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, cfg::kArms> by_flag{};  // index = bit number
+  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, cfg::kArms>
+      by_flag{};  // index = bit number
   std::uint64_t stop_requests = 0;
   std::uint64_t faults = 0;
 };

@@ -66,9 +66,7 @@ class FixedVector {
     return data_[C3_ASSERT(i < size_) ? i : 0];
   }
   constexpr T& back() noexcept { return data_[C3_ASSERT(size_ > 0) ? size_ - 1 : 0]; }
-  constexpr const T& back() const noexcept {
-    return data_[C3_ASSERT(size_ > 0) ? size_ - 1 : 0];
-  }
+  constexpr const T& back() const noexcept { return data_[C3_ASSERT(size_ > 0) ? size_ - 1 : 0]; }
 
   constexpr T* begin() noexcept { return data_.data(); }
   constexpr T* end() noexcept { return data_.data() + size_; }
