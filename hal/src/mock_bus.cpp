@@ -71,6 +71,9 @@ BusStatus MockBus::quick_stop(cfg::Arm arm) noexcept {
   power_hist_[power_hist_n_ % kPowerHistory] = PowerRequest{arm, false, last_ns_, true};
   ++power_hist_n_;
   ++quick_stops_[a];
+  if (st_quick_stop_ != BusStatus::kOk) {
+    return st_quick_stop_;
+  }
   PowerState& p = fb_.power[a];
   if (p == PowerState::kFault || p == PowerState::kOff) {
     return BusStatus::kOk;
@@ -86,6 +89,9 @@ BusStatus MockBus::quick_stop(cfg::Arm arm) noexcept {
 
 BusStatus MockBus::fault_reset() noexcept {
   ++calls_.fault_reset;
+  if (st_fault_reset_ != BusStatus::kOk) {
+    return st_fault_reset_;
+  }
   fb_.faults = kFaultNone;
   fb_.joint_faults.fill(kFaultNone);
   for (auto& p : fb_.power) {

@@ -4,9 +4,13 @@
 # preset). bench_rt: the RT and IK step benchmarks.
 c3_add_gtest(test_rt_unit
   SOURCES interpolator_test.cpp geometry_test.cpp supervisor_test.cpp state_machine_test.cpp
-          buses_test.cpp
+          buses_test.cpp controller_stages_test.cpp supervisor_stages_test.cpp
+          ik_step_stages_test.cpp
   LIBS c3::rt)
-c3_add_gtest(test_rt_controller SOURCES controller_test.cpp LIBS c3::rt)
+c3_add_gtest(test_rt_controller SOURCES controller_test.cpp bus_refusal_test.cpp LIBS c3::rt)
+# C3_ASSERT in a TU compiled with NDEBUG (as a release build): default-mode death tests and
+# the Controller's Fault on a failed assert. Its own binary: NDEBUG stays out of the others.
+c3_add_gtest(test_rt_assert SOURCES assert_test.cpp LIBS c3::rt)
 # Fault entry -> quick stop on MockBus, SimBus and the CANopen master (issue 15 item 2).
 c3_add_gtest(test_rt_quick_stop SOURCES quick_stop_test.cpp LIBS c3::rt c3::canopen)
 # The periodic executive on a real thread (1 ms period, a cycle that blocks for 60 ms):
@@ -49,7 +53,7 @@ c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 # The buses and the event sink are polymorphic classes compiled without RTTI (RT flags);
 # UBSan's vptr check in the test code would need their typeinfo.
 if(C3_SANITIZE MATCHES "undefined")
-  foreach(t test_rt_unit test_rt_controller test_rt_quick_stop test_rt_executive test_rt_adversarial test_rt_handoff bench_rt)
+  foreach(t test_rt_unit test_rt_controller test_rt_assert test_rt_quick_stop test_rt_executive test_rt_adversarial test_rt_handoff bench_rt)
     if(NOT TARGET ${t})
       continue()
     endif()

@@ -1,7 +1,9 @@
 // MockBus: a ServoBus for unit tests. Records every call (counts, last arguments, a short
 // history of power requests), returns injected statuses, serves injected feedback, and by
 // default behaves like an ideal drive (feedback = last setpoint, power follows requests at
-// once) so a controller can be driven without a plant. quick_stop() follows the ServoBus
+// once) so a controller can be driven without a plant. Every call can be made to fail
+// with an injected status (read, write, power request, quick stop, fault reset); a failed
+// call changes nothing but the call records (a failed write still records its setpoints). quick_stop() follows the ServoBus
 // contract: it is recorded in the power history (quick_stop = true); with auto_power the
 // arm is off at once, else it reads kDisabling until the test sets the power, and
 // meanwhile request_power(false) is recorded but changes nothing and request_power(true)
@@ -58,7 +60,12 @@ class MockBus final : public ServoBus {
   // --- Injection -----------------------------------------------------------------------
   void set_status_read(BusStatus s) noexcept { st_read_ = s; }
   void set_status_write(BusStatus s) noexcept { st_write_ = s; }
+  // request_power returns s and changes nothing (the call is still recorded).
   void set_status_power(BusStatus s) noexcept { st_power_ = s; }
+  // quick_stop returns s and changes nothing (the call is still recorded and counted).
+  void set_status_quick_stop(BusStatus s) noexcept { st_quick_stop_ = s; }
+  // fault_reset returns s and clears nothing.
+  void set_status_fault_reset(BusStatus s) noexcept { st_fault_reset_ = s; }
   void inject_faults(std::uint32_t bus_faults) noexcept { fb_.faults |= bus_faults; }
   // Also ends a quick stop in progress (the test decides when the ramp is over).
   void set_power(cfg::Arm arm, PowerState p) noexcept {
@@ -94,6 +101,8 @@ class MockBus final : public ServoBus {
   BusStatus st_read_ = BusStatus::kOk;
   BusStatus st_write_ = BusStatus::kOk;
   BusStatus st_power_ = BusStatus::kOk;
+  BusStatus st_quick_stop_ = BusStatus::kOk;
+  BusStatus st_fault_reset_ = BusStatus::kOk;
   bool frozen_ = false;
   std::array<PowerRequest, kPowerHistory> power_hist_{};
   std::size_t power_hist_n_ = 0;
