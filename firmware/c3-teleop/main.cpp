@@ -92,7 +92,8 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
     case CommandReason::kEstopNewer:
       return "an e-stop arrived after this reset and stands; reset again to leave Fault";
     case CommandReason::kInvalid: return "invalid command";
-    case CommandReason::kBusRefused: return "the servo bus refused the request (see the status: bus_refusals)";
+    case CommandReason::kBusRefused:
+      return "the servo bus refused the request (see the status: bus_refusals)";
   }
   return "refused";
 }

@@ -222,14 +222,15 @@ struct Sweep {
 };
 
 std::string flag_names(std::uint32_t f) {
-  static const char* names[] = {"joint velocity cap", "joint acceleration cap",
-                                "joint range",        "TCP speed cap",
-                                "zone brake",         "box brake",
-                                "distance brake",     "zone prediction",
-                                "box prediction",     "distance prediction",
-                                "non-finite target"};
+  static const char* names[rt::kSupervisorFlagCount] = {
+      "joint velocity cap", "joint acceleration cap",
+      "joint range",        "TCP speed cap",
+      "zone brake",         "box brake",
+      "distance brake",     "zone prediction",
+      "box prediction",     "distance prediction",
+      "non-finite target"};
   std::string s;
-  for (int b = 0; b < 11; ++b) {
+  for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
     if ((f & (1U << b)) != 0) {
       s += (s.empty() ? "" : ", ") + std::string(names[b]);
     }
@@ -589,15 +590,16 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
   }
 
   // Interventions (supervisor, per arm and kind) and input rejections (per reason).
-  static const char* flag_keys[] = {"joint_velocity_cap", "joint_acceleration_cap",
-                                    "joint_range",        "tcp_speed_cap",
-                                    "zone_brake",         "box_brake",
-                                    "distance_brake",     "zone_prediction",
-                                    "box_prediction",     "distance_prediction",
-                                    "non_finite_target"};
+  static const char* flag_keys[rt::kSupervisorFlagCount] = {
+      "joint_velocity_cap", "joint_acceleration_cap",
+      "joint_range",        "tcp_speed_cap",
+      "zone_brake",         "box_brake",
+      "distance_brake",     "zone_prediction",
+      "box_prediction",     "distance_prediction",
+      "non_finite_target"};
   json inter;
   for (std::size_t a = 0; a < 2; ++a) {
-    for (std::size_t b = 0; b < 11; ++b) {
+    for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
       inter[kArmName[a]][flag_keys[b]] = run.status.interventions[a][b];
     }
   }
@@ -813,7 +815,7 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
      << "; closest approach between the arms " << fmt(audit.min_distance_m() * 1e3, 1)
      << " mm.\n\nSupervisor interventions (ticks on which each acted):\n\n"
      << "| kind | left | right |\n|---|---|---|\n";
-  for (std::size_t b = 0; b < 11; ++b) {
+  for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
     md << "| " << flag_keys[b] << " | " << run.status.interventions[0][b] << " | "
        << run.status.interventions[1][b] << " |\n";
   }

@@ -10,12 +10,13 @@ namespace c3::teleop {
 namespace {
 
 constexpr const char* kArm[2] = {"left", "right"};
-constexpr const char* kFlag[11] = {"joint_velocity_cap", "joint_acceleration_cap",
-                                   "joint_range",        "tcp_speed_cap",
-                                   "zone_brake",         "box_brake",
-                                   "distance_brake",     "zone_prediction",
-                                   "box_prediction",     "distance_prediction",
-                                   "non_finite_target"};
+constexpr const char* kFlag[rt::kSupervisorFlagCount] = {
+    "joint_velocity_cap", "joint_acceleration_cap",
+    "joint_range",        "tcp_speed_cap",
+    "zone_brake",         "box_brake",
+    "distance_brake",     "zone_prediction",
+    "box_prediction",     "distance_prediction",
+    "non_finite_target"};
 
 nlohmann::json deg(const rt::JointVec& q) {
   nlohmann::json a = nlohmann::json::array();
@@ -60,13 +61,25 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
                       {"bus_faults", bus_faults(f.bus_faults)}});
   }
   j["faults"] = faults;
+  const rt::BusRefusals& br = s.bus_refusals;
+  j["bus_refusals"] = {{"write", br.write},
+                       {"power_on", br.power_on},
+                       {"power_off", br.power_off},
+                       {"quick_stop", br.quick_stop},
+                       {"fault_reset", br.fault_reset}};
+  if (!s.assert_site.empty()) {
+    j["assert"] = {{"file", s.assert_site.file},
+                   {"line", s.assert_site.line},
+                   {"expression", s.assert_site.expr},
+                   {"failures", s.assert_failures}};
+  }
   for (std::size_t a = 0; a < cfg::kArms; ++a) {
     nlohmann::json arm;
     arm["power"] = hal::to_string(s.power[a]);
     arm["following"] = s.arm_following[a];
     arm["q_cmd_deg"] = deg(s.q_cmd[a]);
     arm["q_act_deg"] = deg(s.q_act[a]);
-    for (std::size_t b = 0; b < 11; ++b) {
+    for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
       arm["interventions"][kFlag[b]] = s.interventions[a][b];
     }
     j["arms"][kArm[a]] = arm;

@@ -10,12 +10,13 @@
 #define NDEBUG 1
 #endif
 
+#include "c3/core/assert.hpp"
+
 #include <cassert>
 #include <cstring>
 
 #include <gtest/gtest.h>
 
-#include "c3/core/assert.hpp"
 #include "c3/core/fixed_vector.hpp"
 #include "c3/core/result.hpp"
 
@@ -56,7 +57,8 @@ TEST(C3Assert, PlainAssertIsGoneButC3AssertIsNot) {
 
 TEST(C3AssertDeathTest, DefaultModeWritesTheSiteAndAborts) {
   ASSERT_FALSE(assert_latch_armed());
-  EXPECT_DEATH((void)C3_ASSERT(1 + 1 == 3), "C3_ASSERT failed: .*assert_test\\.cpp:[0-9]+: 1 \\+ 1 == 3");
+  EXPECT_DEATH((void)C3_ASSERT(1 + 1 == 3),
+               "C3_ASSERT failed: .*assert_test\\.cpp:[0-9]+: 1 \\+ 1 == 3");
 }
 
 TEST(C3AssertDeathTest, FixedVectorOutOfRangeAbortsWithoutALatch) {

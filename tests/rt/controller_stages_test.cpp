@@ -1,12 +1,12 @@
 // The pure stages of Controller::rt_step (controller_stages.hpp), one by one: the command
 // verdicts per state, the slip budget, the feedback watchdog and following error, the
 // power summary, the staleness limit and the fault reason of a transition.
+#include "c3/rt/controller_stages.hpp"
+
 #include <cmath>
 #include <limits>
 
 #include <gtest/gtest.h>
-
-#include "c3/rt/controller_stages.hpp"
 
 namespace c3::rt {
 namespace {

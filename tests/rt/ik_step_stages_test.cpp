@@ -45,7 +45,8 @@ TEST(IkClutchStage, CaptureToleranceAroundTheSafeBox) {
   for (const double lo_x : {0.37, 0.50}) {
     ControllerConfig c = default_controller_config();
     c.ik.confirm_frames = 1;
-    c.ik.mapping.safe_box[0] = kin::Box{kin::Vec3{lo_x, -0.12, 0.57}, kin::Vec3{lo_x + 0.1, 0.12, 0.69}};
+    c.ik.mapping.safe_box[0] =
+        kin::Box{kin::Vec3{lo_x, -0.12, 0.57}, kin::Vec3{lo_x + 0.1, 0.12, 0.69}};
     IkStep ik = make_step(c);
     const bool engaged = ik.clutch(0, hand(), default_home_q());
     EXPECT_EQ(engaged, lo_x < 0.4) << lo_x;

@@ -12,7 +12,9 @@
 namespace c3::rt {
 namespace {
 
-SafetyConfig safety() { return default_controller_config().safety; }
+SafetyConfig safety() {
+  return default_controller_config().safety;
+}
 
 TEST(SupervisorLayers, JointLayerClampsAStepToTheAccelerationCap) {
   Supervisor sup(safety());

@@ -3,10 +3,10 @@
 // default behaves like an ideal drive (feedback = last setpoint, power follows requests at
 // once) so a controller can be driven without a plant. Every call can be made to fail
 // with an injected status (read, write, power request, quick stop, fault reset); a failed
-// call changes nothing but the call records (a failed write still records its setpoints). quick_stop() follows the ServoBus
-// contract: it is recorded in the power history (quick_stop = true); with auto_power the
-// arm is off at once, else it reads kDisabling until the test sets the power, and
-// meanwhile request_power(false) is recorded but changes nothing and request_power(true)
+// call changes nothing but the call records (a failed write still records its setpoints).
+// quick_stop() follows the ServoBus contract: it is recorded in the power history (quick_stop =
+// true); with auto_power the arm is off at once, else it reads kDisabling until the test sets the
+// power, and meanwhile request_power(false) is recorded but changes nothing and request_power(true)
 // is refused (kFault).
 //
 // RT safety: the ServoBus methods are noexcept and allocation-free. Injection methods are
