@@ -150,6 +150,8 @@ MapStatus HandMapper::capture(const HandInput& hand, const Pose& tcp_ref) noexce
     return MapStatus::kReferenceOutsideBox;
   }
   Vec3 h = vec(hand.palm_position_mm);
+  // Whether it was outside does not matter here: the clamped point is the reference, as
+  // map() clamps every later sample the same way.
   (void)box_mm_.clamp(h);
   hand_ref_mm_ = h;
   hand_rot_ref_ = r.value();

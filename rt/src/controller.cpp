@@ -526,7 +526,7 @@ void Controller::take_targets(std::int64_t now_ns) noexcept {
   last_target_ = t;
   have_target_ = true;
   last_target_ns_ = now_ns;
-  frame_interval_s_ = 0.9 * frame_interval_s_ + 0.1 * t.segment_s;
+  frame_interval_s_ = kIntervalKeep * frame_interval_s_ + kIntervalTake * t.segment_s;
   if (state_ == State::kTeleop) {
     segment_pending_ = true;
   }

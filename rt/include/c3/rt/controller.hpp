@@ -172,6 +172,8 @@ struct TickTiming {
 
 class RingEventSink final : public EventSink {
  public:
+  // A full ring drops the event and counts it (status: rt/ik_events_dropped); the RT task
+  // must not wait for the logger.
   void emit(const Event& e) noexcept override { (void)ring.try_push(e); }
   SpscRing<Event, cfg::kEventRingCapacity> ring;
 };
@@ -350,7 +352,10 @@ class Controller {
   JointTarget last_target_{};
   bool have_target_ = false;
   std::int64_t last_target_ns_ = 0;
-  double frame_interval_s_ = 0.0;  // EMA of segment durations
+  double frame_interval_s_ = 0.0;  // EMA of segment durations (for the staleness limit)
+  // EMA weights: each new target's segment counts a tenth (about 10 frames of memory).
+  static constexpr double kIntervalKeep = 0.9;
+  static constexpr double kIntervalTake = 0.1;
   FeedbackWatchdog fb_watchdog_{};
   bool feedback_error_ = false;
   bool bus_refused_ = false;   // the bus refused a power-off and its quick stop, or writes
