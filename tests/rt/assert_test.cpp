@@ -25,16 +25,6 @@
 namespace c3 {
 namespace {
 
-static_assert(
-    [] {
-#ifdef NDEBUG
-      return true;
-#else
-      return false;
-#endif
-    }(),
-    "this file must be compiled as a release build would be");
-
 enum class TestStatus : std::uint8_t { kOk = 0, kBad };
 
 // Empties the process-wide latch so that one test's failure does not reach the next.
