@@ -22,42 +22,36 @@ SimBusConfig::SimBusConfig() noexcept {
   }
 }
 
-const char* SimBusConfig::validate() const noexcept {
+ConfigError SimBusConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kSimBusParams, *this); !e.ok()) {
+    return e;
+  }
   if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
-    return "sim.period_ns: outside the RT period range";
+    return ConfigError::bad("rt.period_ms", "outside the RT period range");
   }
   const double max_delay =
       static_cast<double>(kSimDelayTicksMax - 1) * static_cast<double>(period_ns) * 1e-9;
   for (std::size_t k = 0; k < cfg::kJoints; ++k) {
     if (!(transport_delay_s[k] >= 0.0 && transport_delay_s[k] <= max_delay)) {
-      return "sim.transport_delay_s: must be in [0, 1023 periods]";
+      return ConfigError::bad("sim.transport_delay_ms", "must be in [0, 1023 periods]");
     }
-    if (!(max_velocity[k] > 0.0) || !(max_accel[k] > 0.0)) {
-      return "sim.max_velocity/max_accel: must be > 0";
-    }
-    if (!(quick_stop_decel[k] > 0.0) || !std::isfinite(quick_stop_decel[k])) {
-      return "sim.quick_stop_decel: must be finite and > 0";
+    if (!(max_velocity[k] > 0.0) || !(max_accel[k] > 0.0) || !(quick_stop_decel[k] > 0.0) ||
+        !std::isfinite(quick_stop_decel[k])) {
+      return ConfigError::bad("SimBusConfig::max_velocity/max_accel/quick_stop_decel",
+                              "must be finite and > 0");
     }
     if (!std::isfinite(initial_q[k])) {
-      return "sim.initial_q: must be finite";
+      return ConfigError::bad("SimBusConfig::initial_q", "must be finite");
     }
   }
-  if (!(natural_freq_hz > 0.0 && natural_freq_hz < 0.25e9 / static_cast<double>(period_ns))) {
-    return "sim.natural_freq_hz: must be > 0 and well below the tick rate";
-  }
-  if (!(damping > 0.0) || !(velocity_feedforward >= 0.0 && velocity_feedforward <= 1.0)) {
-    return "sim.damping/velocity_feedforward: damping > 0, feed-forward in [0, 1]";
-  }
-  if (encoder_counts_per_rev < 16U) {
-    return "sim.encoder_counts_per_rev: must be >= 16";
-  }
-  if (!(enable_delay_s >= 0.0 && enable_delay_s <= 10.0)) {
-    return "sim.enable_delay_s: must be in [0, 10] s";
+  if (!(natural_freq_hz < 0.25e9 / static_cast<double>(period_ns))) {
+    return ConfigError::bad(params::key(kSimBusParams, "sim.natural_freq_hz"),
+                            "must be well below the tick rate (< 1 / (4 rt.period_ms))");
   }
   if (exchange_period_ticks < 1) {
-    return "sim.exchange_period_ticks: must be >= 1";
+    return ConfigError::bad("bus.exchange_period_ticks", "must be >= 1");
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 SimBus::SimBus(const SimBusConfig& cfg) noexcept : cfg_(cfg) {

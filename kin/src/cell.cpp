@@ -5,13 +5,7 @@
 namespace c3::kin {
 
 ConfigError CellConfig::validate() const noexcept {
-  if (!std::isfinite(separation) || separation <= 0.2 || separation > 3.0) {
-    return ConfigError::bad("cell.separation", "must be in (0.2, 3] m");
-  }
-  if (!std::isfinite(mount_z) || std::abs(mount_z) > 10.0) {
-    return ConfigError::bad("cell.mount_z", "must be finite, |mount_z| <= 10 m");
-  }
-  return ConfigError::none();
+  return params::check_ranges(kCellParams, *this);
 }
 
 Mat3 ceiling_mount_rotation() noexcept {

@@ -12,10 +12,6 @@ constexpr std::size_t kJ1 = 0;
 constexpr std::size_t kJ3 = 2;
 constexpr std::size_t kJ4 = 3;
 
-bool pos_finite(double v) {
-  return std::isfinite(v) && v > 0.0;
-}
-
 // (1 - (m / m0)^2)_+ : 0 outside the threshold, 1 on the singularity.
 double ramp(double m, double m0) noexcept {
   if (!(m < m0)) {
@@ -36,16 +32,7 @@ const char* to_string(DlsStatus s) noexcept {
 }
 
 ConfigError DlsConfig::validate() const noexcept {
-  if (!pos_finite(linear_speed_design) || linear_speed_design > 10.0) {
-    return ConfigError::bad("dls.linear_speed_design", "must be in (0, 10] m/s");
-  }
-  if (!pos_finite(angular_speed_design) || angular_speed_design > 50.0) {
-    return ConfigError::bad("dls.angular_speed_design", "must be in (0, 50] rad/s");
-  }
-  if (!pos_finite(char_length) || char_length > 10.0) {
-    return ConfigError::bad("dls.char_length", "must be in (0, 10] m");
-  }
-  return ConfigError::none();
+  return params::check_ranges(kDlsParams, *this);
 }
 
 DlsTuning dls_tuning(const ArmModel& m, const DlsConfig& c) noexcept {

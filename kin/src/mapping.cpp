@@ -90,29 +90,26 @@ Mat3 base_from_device(MapMode mode, const Pose& world_from_base) noexcept {
 }
 
 ConfigError MapperConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kMapperParams, *this); !e.ok()) {
+    return e;
+  }
   if (mode != MapMode::kMirror && mode != MapMode::kDirect) {
     return ConfigError::bad("mapping.mode", "must be mirror or direct");
   }
-  if (!valid_box(interaction_box_mm[cfg::index(cfg::Hand::kLeft)])) {
-    return ConfigError::bad("mapping.interaction_box.left", "need finite lo < hi on every axis");
-  }
-  if (!valid_box(interaction_box_mm[cfg::index(cfg::Hand::kRight)])) {
-    return ConfigError::bad("mapping.interaction_box.right", "need finite lo < hi on every axis");
-  }
-  if (!valid_box(safe_box[cfg::index(cfg::Arm::kLeft)])) {
-    return ConfigError::bad("mapping.safe_box.left", "need finite lo < hi on every axis");
-  }
-  if (!valid_box(safe_box[cfg::index(cfg::Arm::kRight)])) {
-    return ConfigError::bad("mapping.safe_box.right", "need finite lo < hi on every axis");
-  }
-  if (!std::isfinite(orientation_scale) || orientation_scale < 0.0 || orientation_scale > 2.0) {
-    return ConfigError::bad("mapping.orientation_scale", "must be in [0, 2]");
-  }
-  if (!std::isfinite(max_sample_gap_s) || max_sample_gap_s <= 0.0 || max_sample_gap_s > 1.0) {
-    return ConfigError::bad("mapping.max_sample_gap_s", "must be in (0, 1] s");
-  }
-  if (!std::isfinite(max_angular_rate) || max_angular_rate <= 0.0 || max_angular_rate > 100.0) {
-    return ConfigError::bad("mapping.max_angular_rate", "must be in (0, 100] rad/s");
+  // The lower corner's key names the box (its upper corner's key is the next entry).
+  constexpr std::array<std::string_view, 4> kBoxKeys{
+      params::key(kMapperParams, "mapping.interaction_box.left.lo_mm"),
+      params::key(kMapperParams, "mapping.safe_box.left.lo_m"),
+      params::key(kMapperParams, "mapping.interaction_box.right.lo_mm"),
+      params::key(kMapperParams, "mapping.safe_box.right.lo_m")};
+  const std::array<const Box*, 4> boxes{&interaction_box_mm[cfg::index(cfg::Hand::kLeft)],
+                                        &safe_box[cfg::index(cfg::Arm::kLeft)],
+                                        &interaction_box_mm[cfg::index(cfg::Hand::kRight)],
+                                        &safe_box[cfg::index(cfg::Arm::kRight)]};
+  for (std::size_t b = 0; b < boxes.size(); ++b) {
+    if (!valid_box(*boxes[b])) {
+      return ConfigError::bad(kBoxKeys[b], "the lower corner must be below the upper corner (its hi key) on every axis");
+    }
   }
   return ConfigError::none();
 }

@@ -18,19 +18,7 @@ const char* to_string(SelectStatus s) noexcept {
 }
 
 ConfigError SelectorConfig::validate() const noexcept {
-  if (!std::isfinite(speed_fraction) || speed_fraction <= 0.0 || speed_fraction > 1.0) {
-    return ConfigError::bad("selector.speed_fraction", "must be in (0, 1]");
-  }
-  if (!std::isfinite(sum_weight) || sum_weight < 0.0 || sum_weight > 10.0) {
-    return ConfigError::bad("selector.sum_weight", "must be in [0, 10]");
-  }
-  if (!std::isfinite(hysteresis_s) || hysteresis_s < 0.0 || hysteresis_s > 1.0) {
-    return ConfigError::bad("selector.hysteresis_s", "must be in [0, 1] s");
-  }
-  if (!std::isfinite(hysteresis_ratio) || hysteresis_ratio < 0.0 || hysteresis_ratio >= 1.0) {
-    return ConfigError::bad("selector.hysteresis_ratio", "must be in [0, 1)");
-  }
-  return ConfigError::none();
+  return params::check_ranges(kSelectorParams, *this);
 }
 
 BranchSelector::BranchSelector(const ArmModel& model, const SelectorConfig& config) noexcept

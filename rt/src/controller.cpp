@@ -59,47 +59,27 @@ JointVec default_home_q() noexcept {
   return kin::default_teleop_home();  // one start pose for kin's safe box and the RT core
 }
 
-const char* ControllerConfig::validate() const noexcept {
-  if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
-    return "rt.period_us: outside [20, 10000] us";
+ConfigError ControllerConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kControllerParams, *this); !e.ok()) {
+    return e;
   }
   if (!arm_enabled[0] && !arm_enabled[1]) {
-    return "rt.arms: at least one arm must be enabled";
+    return ConfigError::bad("rt.arms", "at least one arm must be enabled");
   }
-  if (const char* e = interp.validate()) {
+  if (!(stale_max_s >= stale_min_s)) {
+    return ConfigError::bad(params::key(kControllerParams, "rt.stale_max_ms"),
+                            "must be >= rt.stale_min_ms");
+  }
+  if (telemetry_every_ticks < 1) {
+    return ConfigError::bad("ControllerConfig::telemetry_every_ticks", "must be >= 1");
+  }
+  if (ConfigError e = interp.validate(); !e.ok()) {
     return e;
   }
-  if (const char* e = safety.validate()) {
+  if (ConfigError e = safety.validate(); !e.ok()) {
     return e;
   }
-  if (const char* e = ik.validate()) {
-    return e;
-  }
-  if (!(stale_intervals >= 1.0 && stale_intervals <= 50.0)) {
-    return "rt.stale_intervals: must be in [1, 50]";
-  }
-  if (!(stale_min_s > 0.0 && stale_max_s >= stale_min_s && stale_max_s <= 1.0)) {
-    return "rt.stale_min_s/stale_max_s: need 0 < min <= max <= 1 s";
-  }
-  if (slips.max_consecutive < 1 || slips.max_consecutive > 1000) {
-    return "rt.slips.max_consecutive: must be in [1, 1000]";
-  }
-  if (slips.max_per_second < 1 || slips.max_per_second > 100000) {
-    return "rt.slips.max_per_second: must be in [1, 100000] missed releases";
-  }
-  if (!(power_timeout_s > 0.0 && power_timeout_s <= 60.0)) {
-    return "rt.power_timeout_s: must be in (0, 60] s";
-  }
-  if (!(feedback_timeout_s > 0.0 && feedback_timeout_s <= 1.0)) {
-    return "rt.feedback_timeout_s: must be in (0, 1] s";
-  }
-  if (!(following_error_max > 0.0 && following_error_max <= 3.0)) {
-    return "rt.following_error_max: must be in (0, 3] rad";
-  }
-  if (status_every_ticks < 1 || telemetry_every_ticks < 1) {
-    return "rt.status_every_ticks/telemetry_every_ticks: must be >= 1";
-  }
-  return nullptr;
+  return ik.validate();
 }
 
 Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept

@@ -27,23 +27,17 @@ const char* to_string(ExecStatus s) noexcept {
   return "unknown";
 }
 
-const char* ExecutiveConfig::validate() const noexcept {
+ConfigError ExecutiveConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kExecutiveParams, *this); !e.ok()) {
+    return e;
+  }
   if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
-    return "executive.period: outside [20 us, 10 ms]";
-  }
-  if (priority < 1 || priority > 99) {
-    return "executive.priority: must be in [1, 99]";
-  }
-  if (cpu < -1 || cpu >= CPU_SETSIZE) {
-    return "executive.cpu: must be -1 or a CPU number";
-  }
-  if (stack_bytes < 64U * 1024U || stack_bytes > 64U * 1024U * 1024U) {
-    return "executive.stack_bytes: must be in [64 KiB, 64 MiB]";
+    return ConfigError::bad("rt.period_ms", "the RT task period must be in [0.02, 10] ms");
   }
   if (loops < 0 || duration_ns < 0) {
-    return "executive.loops/duration: must be >= 0";
+    return ConfigError::bad("ExecutiveConfig::loops/duration_ns", "must be >= 0");
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 void prefault_stack(std::size_t bytes) noexcept {
@@ -149,7 +143,7 @@ ExecStatus PeriodicExecutive::start(const ExecutiveConfig& cfg, CycleFn fn, void
   if (joinable_) {
     return ExecStatus::kAlreadyRunning;
   }
-  if (cfg.validate() != nullptr || fn == nullptr) {
+  if (!cfg.validate().ok() || fn == nullptr) {
     return ExecStatus::kInvalidConfig;
   }
   cfg_ = cfg;

@@ -43,47 +43,21 @@ const char* to_string(IkArmStatus s) noexcept {
   return "unknown";
 }
 
-const char* IkStepConfig::validate() const noexcept {
-  if (!cell.validate().ok()) {
-    return cell.validate().key;
-  }
-  if (!mapping.validate().ok()) {
-    return mapping.validate().key;
-  }
-  if (!selector.validate().ok()) {
-    return selector.validate().key;
-  }
-  if (!dls.validate().ok()) {
-    return dls.validate().key;
-  }
-  if (confirm_frames < 1 || confirm_frames > 1000) {
-    return "ik.confirm_frames: must be in [1, 1000]";
-  }
-  if (!(confirm_max_speed_mm_s > 0.0)) {
-    return "ik.confirm_max_speed_mm_s: must be > 0";
+ConfigError IkStepConfig::validate() const noexcept {
+  for (ConfigError e : {cell.validate(), mapping.validate(), selector.validate(), dls.validate(),
+                        params::check_ranges(kIkStepParams, *this)}) {
+    if (!e.ok()) {
+      return e;
+    }
   }
   if (!(min_confidence >= 0.0F && min_confidence <= 1.0F)) {
-    return "ik.min_confidence: must be in [0, 1]";
+    return ConfigError::bad("input.validation.min_confidence", "must be in [0, 1]");
   }
-  if (!(dls_weight >= 0.0 && dls_weight <= 1.0)) {
-    return "ik.dls_weight: must be in [0, 1]";
+  if (!(catch_up_segment_s >= nominal_segment_s)) {
+    return ConfigError::bad(params::key(kIkStepParams, "ik.catch_up_segment_ms"),
+                            "must be >= ik.nominal_segment_ms");
   }
-  if (!(end_velocity_gain >= 0.0 && end_velocity_gain <= 1.5)) {
-    return "ik.end_velocity_gain: must be in [0, 1.5]";
-  }
-  if (!(nominal_segment_s > 0.0 && nominal_segment_s < 1.0)) {
-    return "ik.nominal_segment_s: must be in (0, 1) s";
-  }
-  if (!(capture_tolerance_m >= 0.0 && capture_tolerance_m <= 0.1)) {
-    return "ik.capture_tolerance_m: must be in [0, 0.1] m";
-  }
-  if (!(catch_up_segment_s >= nominal_segment_s && catch_up_segment_s <= 10.0)) {
-    return "ik.catch_up_segment_s: must be in [nominal_segment_s, 10] s";
-  }
-  if (max_hold_failures < 0 || max_hold_failures > 10000) {
-    return "ik.max_hold_failures: must be in [0, 10000]";
-  }
-  return nullptr;
+  return ConfigError::none();
 }
 
 IkStep::IkStep(const IkStepConfig& cfg, const kin::ArmModel& model, double min_segment_s,

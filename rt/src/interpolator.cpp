@@ -66,38 +66,23 @@ CubicPeaks peaks(const Cubic& c) noexcept {
   return p;
 }
 
-const char* InterpolatorConfig::validate() const noexcept {
-  if (!(min_segment_s > 0.0) || !std::isfinite(min_segment_s)) {
-    return "interpolator.min_segment_s: must be > 0";
+ConfigError InterpolatorConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kInterpolatorParams, *this); !e.ok()) {
+    return e;
   }
-  if (!(max_segment_s >= min_segment_s) || !std::isfinite(max_segment_s)) {
-    return "interpolator.max_segment_s: must be >= min_segment_s";
+  if (!(max_segment_s >= min_segment_s)) {
+    return ConfigError::bad(params::key(kInterpolatorParams, "interp.max_segment_ms"),
+                            "must be >= interp.min_segment_ms");
   }
-  for (double a : hold_decel) {
-    if (!(a >= 0.0) || !std::isfinite(a)) {
-      return "interpolator.hold_decel: every joint must be >= 0 (0 = accel_limit)";
+  // Not keys: the Controller derives them from the supervisor's caps (0 = derive).
+  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    if (!(accel_limit[j] >= 0.0) || !std::isfinite(accel_limit[j]) || !(vel_limit[j] >= 0.0) ||
+        !std::isfinite(vel_limit[j])) {
+      return ConfigError::bad("InterpolatorConfig::accel_limit/vel_limit",
+                              "every joint must be finite and >= 0 (0 = from the supervisor)");
     }
   }
-  for (double a : accel_limit) {
-    if (!(a >= 0.0) || !std::isfinite(a)) {
-      return "interpolator.accel_limit: every joint must be >= 0 (0 = from the supervisor)";
-    }
-  }
-  if (!(accel_limit_fraction > 0.0 && accel_limit_fraction <= 1.0)) {
-    return "interpolator.accel_limit_fraction: must be in (0, 1]";
-  }
-  for (double v : vel_limit) {
-    if (!(v >= 0.0) || !std::isfinite(v)) {
-      return "interpolator.vel_limit: every joint must be >= 0 (0 = from the supervisor)";
-    }
-  }
-  if (!(vel_limit_fraction > 0.0 && vel_limit_fraction <= 1.0)) {
-    return "interpolator.vel_limit_fraction: must be in (0, 1]";
-  }
-  if (!(max_stretch >= 1.0 && max_stretch <= 1000.0)) {
-    return "interpolator.max_stretch: must be in [1, 1000]";
-  }
-  return nullptr;
+  return ConfigError::none();
 }
 
 ArmInterpolator::ArmInterpolator(const InterpolatorConfig& cfg) noexcept : cfg_(cfg) {

@@ -6,15 +6,16 @@
 
 namespace c3::rt {
 
-const char* LiveConfig::validate() const noexcept {
-  if (ik_priority < 1 || ik_priority > 99) {
-    return "live.ik_priority: must be in [1, 99]";
+ConfigError LiveConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kLiveParams, *this); !e.ok()) {
+    return e;
   }
   if (ik_priority >= rt.priority) {
-    return "live.ik_priority: must be below the RT task's priority";
+    return ConfigError::bad(params::key(kLiveParams, "rt.ik_priority"),
+                            "must be below rt.priority");
   }
   if (ik_wait_timeout_ns < 1'000'000 || ik_wait_timeout_ns > 1'000'000'000) {
-    return "live.ik_wait_timeout: must be in [1 ms, 1 s]";
+    return ConfigError::bad("LiveConfig::ik_wait_timeout_ns", "must be in [1 ms, 1 s]");
   }
   return rt.validate();
 }
@@ -59,7 +60,7 @@ void* LiveRuntime::ik_main(void* self) noexcept {
 }
 
 ExecStatus LiveRuntime::start() noexcept {
-  if (cfg_.validate() != nullptr) {
+  if (!cfg_.validate().ok()) {
     return ExecStatus::kInvalidConfig;
   }
   stop_.store(false);

@@ -86,58 +86,34 @@ void add_default_zones(SafetyConfig& cfg) noexcept {
   }
 }
 
-const char* SafetyConfig::validate() const noexcept {
+ConfigError SafetyConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kSafetyParams, *this); !e.ok()) {
+    return e;
+  }
   if (!(period_s >= 1e-6 && period_s <= 0.01)) {
-    return "safety.period_s: must be in [1e-6, 0.01] s";
-  }
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-    if (!(velocity_fraction[j] > 0.0 && velocity_fraction[j] <= 1.0)) {
-      return "safety.velocity_fraction: every joint in (0, 1] (fraction of Table 4.1 speeds)";
-    }
-    if (!(accel_ramp_s[j] >= 0.01 && accel_ramp_s[j] <= 10.0)) {
-      return "safety.accel_ramp_s: every joint in [0.01, 10] s";
-    }
-  }
-  if (!(tcp_speed_max > 0.0 && tcp_speed_max <= 5.0)) {
-    return "safety.tcp_speed_max: must be in (0, 5] m/s";
-  }
-  if (!(stop_decel_fraction > 0.05 && stop_decel_fraction <= 1.0)) {
-    return "safety.stop_decel_fraction: must be in (0.05, 1]";
-  }
-  if (!(stop_jerk_time_s > 0.0 && stop_jerk_time_s <= 0.5)) {
-    return "safety.stop_jerk_time_s: must be in (0, 0.5] s";
+    return ConfigError::bad("rt.period_ms", "the supervisor's tick must be in [0.001, 10] ms");
   }
   for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
     const double span = model.limits.q_max[j] - model.limits.q_min[j];
-    if (!(range_margin[j] >= 0.0 && 2.0 * range_margin[j] < span)) {
-      return "safety.range_margin: must be >= 0 and leave a non-empty range";
-    }
-  }
-  if (!(min_distance >= 0.0 && min_distance < 0.5)) {
-    return "safety.min_distance: must be in [0, 0.5) m";
-  }
-  if (!(distance_soft_margin >= 0.0) || !(zone_margin >= 0.0) || !(box_soft_margin >= 0.0)) {
-    return "safety.*_margin: margins must be >= 0";
-  }
-  for (double r : capsule_radius) {
-    if (!(r > 0.0 && r < 0.5)) {
-      return "safety.capsule_radius: every radius must be in (0, 0.5) m";
+    if (!(2.0 * range_margin[j] < span)) {
+      return ConfigError::bad(params::key(kSafetyParams, "safety.range_margin_deg"),
+                              "must leave a non-empty range on joint " + std::to_string(j + 1));
     }
   }
   if (!(box_min.x < box_max.x && box_min.y < box_max.y && box_min.z < box_max.z)) {
-    return "safety.box: box_min must be below box_max on every axis";
+    return ConfigError::bad(params::key(kSafetyParams, "safety.box_min_m"),
+                            "must be below safety.box_max_m on every axis");
   }
-  if (!(tool_length >= 0.0 && tool_length < 0.5)) {
-    return "safety.tool_length: must be in [0, 0.5) m";
-  }
-  for (const auto& arm_zones : zones) {
-    for (const Zone& z : arm_zones) {
+  constexpr std::array<std::string_view, cfg::kArms> kZoneKeys{"safety.zones.left",
+                                                               "safety.zones.right"};
+  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (const Zone& z : zones[a]) {
       if (z.vertices.size() < 3) {
-        return "safety.zones: a zone needs at least 3 vertices";
+        return ConfigError::bad(kZoneKeys[a], "a zone needs at least 3 vertices");
       }
     }
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 JointCaps derive_caps(const SafetyConfig& cfg) noexcept {

@@ -9,23 +9,23 @@
 
 namespace c3::hal {
 
-const char* VirtualBusConfig::validate() const noexcept {
+ConfigError VirtualBusConfig::validate() const noexcept {
   if (bitrate < 10'000 || bitrate > 1'000'000) {
-    return "bitrate: must be 10000..1000000 bit/s";
+    return ConfigError::bad("bitrate", "must be 10000..1000000 bit/s");
   }
   if (data_bitrate < bitrate || data_bitrate > 12'000'000) {
-    return "data_bitrate: must be bitrate..12000000 bit/s";
+    return ConfigError::bad("data_bitrate", "must be bitrate..12000000 bit/s");
   }
   if (port_rx_capacity < 1 || port_rx_capacity > 65536) {
-    return "port_rx_capacity: must be 1..65536 frames";
+    return ConfigError::bad("port_rx_capacity", "must be 1..65536 frames");
   }
   if (port_tx_capacity < 1 || port_tx_capacity > 65536) {
-    return "port_tx_capacity: must be 1..65536 frames";
+    return ConfigError::bad("port_tx_capacity", "must be 1..65536 frames");
   }
   if (delayed_capacity > 65536) {
-    return "delayed_capacity: must be <= 65536 frames";
+    return ConfigError::bad("delayed_capacity", "must be <= 65536 frames");
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 // --- port --------------------------------------------------------------------------------

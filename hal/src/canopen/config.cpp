@@ -5,6 +5,7 @@
 #include <limits>
 #include <numbers>
 #include <string>
+#include <utility>
 
 #include "c3/hal/canopen/protocol.hpp"
 
@@ -12,31 +13,19 @@ namespace c3::hal {
 
 namespace {
 
-ConfigError err(const char* key, const char* reason) noexcept {
-  return ConfigError{key, -1, nullptr, reason};
+// Fields that are not TOML keys (the topology, set in code) are named by their path in
+// CanOpenConfig; TOML keys by the key (kCanOpenParams).
+ConfigError err(std::string_view key, const char* reason) {
+  return ConfigError::bad(key, reason);
 }
 
-ConfigError err_at(const char* key, int index, const char* field, const char* reason) noexcept {
-  return ConfigError{key, index, field, reason};
+ConfigError err_at(const char* key, int index, std::string_view field, std::string reason) {
+  return ConfigError::bad(std::string(key) + "[" + std::to_string(index) + "]." +
+                              std::string(field),
+                          std::move(reason));
 }
 
 }  // namespace
-
-std::string ConfigError::message() const {
-  if (ok()) {
-    return "ok";
-  }
-  // snprintf rather than string concatenation: g++ 12 -O3 reports a false -Wrestrict in
-  // std::operator+ (GCC bug 105329).
-  char buf[256];
-  char idx[16] = "";
-  if (index >= 0) {
-    std::snprintf(idx, sizeof idx, "[%d]", index);
-  }
-  std::snprintf(buf, sizeof buf, "%s%s%s%s: %s", key, idx, field != nullptr ? "." : "",
-                field != nullptr ? field : "", reason != nullptr ? reason : "invalid");
-  return buf;
-}
 
 double JointScaling::counts_per_rad() const noexcept {
   return counts_per_rev * gear_ratio / (2.0 * std::numbers::pi);
@@ -123,36 +112,30 @@ ConfigError CanOpenConfig::validate() const {
         return err_at("joints", i, "node_id", "used twice on the same bus");
       }
     }
-    const ConfigError se = jb.scaling.validate();
+    ConfigError se = jb.scaling.validate();
     if (!se.ok()) {
-      return err_at("joints", i, se.key, se.reason);
+      return err_at("joints", i, se.key, std::move(se.reason));
     }
   }
   if (timing.rt_period_ns < cfg::kMinRtPeriodNs || timing.rt_period_ns > cfg::kMaxRtPeriodNs) {
-    return err("timing.rt_period_ns", "must be within cfg::kMinRtPeriodNs..kMaxRtPeriodNs");
+    return err("rt.period_ms", "must be within cfg::kMinRtPeriodNs..kMaxRtPeriodNs");
   }
-  if (timing.sync_period_ticks < 1 || timing.sync_period_ticks > 10'000) {
-    return err("timing.sync_period_ticks", "must be 1..10000");
+  if (ConfigError e = params::check_ranges(kCanOpenParams, *this); !e.ok()) {
+    return e;
   }
   if (!co::encode_interpolation_period(timing.sync_period_ns()).ok()) {
-    return err("timing.sync_period_ticks",
+    return err(params::key(kCanOpenParams, "bus.exchange_period_ticks"),
                "the SYNC period cannot be written to 0x60C2 (value <= 255, exponent -6..-1)");
   }
   if (timing.sync_period_ns() < 250'000 || timing.sync_period_ns() > 100'000'000) {
-    return err("timing.sync_period_ticks", "SYNC period must be 0.25..100 ms");
-  }
-  if (!std::isfinite(timing.tpdo_deadline_fraction) || timing.tpdo_deadline_fraction <= 0.0 ||
-      timing.tpdo_deadline_fraction > 1.0) {
-    return err("timing.tpdo_deadline_fraction", "must be in (0, 1]");
-  }
-  if (timing.tpdo_miss_limit < 1 || timing.tpdo_miss_limit > 100) {
-    return err("timing.tpdo_miss_limit", "must be 1..100 cycles");
+    return err(params::key(kCanOpenParams, "bus.exchange_period_ticks"), "SYNC period must be 0.25..100 ms");
   }
   if (timing.drive_heartbeat_ms < 1) {
     return err("timing.drive_heartbeat_ms", "must be >= 1 ms");
   }
   if (timing.heartbeat_timeout_ms <= timing.drive_heartbeat_ms) {
-    return err("timing.heartbeat_timeout_ms", "must exceed timing.drive_heartbeat_ms");
+    return err(params::key(kCanOpenParams, "canopen.heartbeat_timeout_ms"),
+               "must exceed timing.drive_heartbeat_ms");
   }
   if (!co::valid_node_id(timing.master_node_id)) {
     return err("timing.master_node_id", "must be 1..127");
@@ -160,7 +143,7 @@ ConfigError CanOpenConfig::validate() const {
   if (timing.drive_master_timeout_ms != 0 &&
       (timing.master_heartbeat_ms == 0 ||
        timing.drive_master_timeout_ms <= timing.master_heartbeat_ms)) {
-    return err("timing.drive_master_timeout_ms",
+    return err(params::key(kCanOpenParams, "canopen.drive_master_timeout_ms"),
                "needs timing.master_heartbeat_ms > 0 and must exceed it (or 0: off)");
   }
   if (boot.bootup_timeout_ns <= 0 || boot.sdo_timeout_ns <= 0 || boot.mode_check_timeout_ns <= 0 ||
@@ -171,7 +154,8 @@ ConfigError CanOpenConfig::validate() const {
     return err("boot.sdo_retries", "must be 0..10");
   }
   if (power.step_timeout_ns < timing.sync_period_ns() * 2) {
-    return err("power.step_timeout_ns", "must be at least two SYNC periods");
+    return err(params::key(kCanOpenParams, "canopen.power_step_timeout_ms"),
+               "must be at least two SYNC periods (bus.exchange_period_ticks x rt.period_ms)");
   }
   if (power.quick_stop_timeout_ns < timing.sync_period_ns() * 2) {
     return err("power.quick_stop_timeout_ns", "must be at least two SYNC periods");
@@ -182,17 +166,11 @@ ConfigError CanOpenConfig::validate() const {
   if (power.standstill_samples < 1 || power.standstill_samples > 100) {
     return err("power.standstill_samples", "must be 1..100");
   }
-  if (monitor.frozen_cycles < 0 || monitor.frozen_cycles > 10'000) {
-    return err("monitor.frozen_cycles", "must be 0..10000 (0: off)");
-  }
   if (!std::isfinite(monitor.frozen_min_motion_rad) || monitor.frozen_min_motion_rad <= 0.0) {
     return err("monitor.frozen_min_motion_rad", "must be finite and > 0");
   }
   if (!log.path.empty() && (log.ring_capacity < 64 || log.ring_capacity > (1U << 22))) {
     return err("log.ring_capacity", "must be 64..4194304 frames");
-  }
-  if (!std::isfinite(bus_load_limit) || bus_load_limit <= 0.0 || bus_load_limit > 1.0) {
-    return err("bus_load_limit", "must be in (0, 1]");
   }
   return {};
 }

@@ -23,31 +23,31 @@ bool valid_transmission_type(std::uint32_t t) noexcept {
 
 }  // namespace
 
-const char* FakeDriveConfig::validate() const noexcept {
+ConfigError FakeDriveConfig::validate() const noexcept {
   if (!co::valid_node_id(node_id)) {
-    return "node_id: must be 1..127";
+    return ConfigError::bad("node_id", "must be 1..127");
   }
   if (boot_delay_ns < 0 || reset_comm_delay_ns < 0) {
-    return "boot_delay_ns, reset_comm_delay_ns: must be >= 0";
+    return ConfigError::bad("boot_delay_ns, reset_comm_delay_ns", "must be >= 0");
   }
   if (!std::isfinite(lag_time_constant_s) || lag_time_constant_s <= 0.0 ||
       lag_time_constant_s > 10.0) {
-    return "lag_time_constant_s: must be in (0, 10] s";
+    return ConfigError::bad("lag_time_constant_s", "must be in (0, 10] s");
   }
   if (!std::isfinite(max_velocity_counts_s) || max_velocity_counts_s <= 0.0) {
-    return "max_velocity_counts_s: must be finite and > 0";
+    return ConfigError::bad("max_velocity_counts_s", "must be finite and > 0");
   }
   if (!std::isfinite(quick_stop_decel_counts_s2) || quick_stop_decel_counts_s2 < 1.0 ||
       quick_stop_decel_counts_s2 > 4.0e9) {
-    return "quick_stop_decel_counts_s2: must be 1..4e9 (0x6085 is a U32)";
+    return ConfigError::bad("quick_stop_decel_counts_s2", "must be 1..4e9 (0x6085 is a U32)");
   }
   if (quick_stop_option_code != 0 && quick_stop_option_code != 2 && quick_stop_option_code != 6) {
-    return "quick_stop_option_code: this drive offers 0, 2 and 6 (0x605A)";
+    return ConfigError::bad("quick_stop_option_code", "this drive offers 0, 2 and 6 (0x605A)");
   }
   if (!std::isfinite(torque_permille_per_count)) {
-    return "torque_permille_per_count: must be finite";
+    return ConfigError::bad("torque_permille_per_count", "must be finite");
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 FakeDrive::FakeDrive(const FakeDriveConfig& config, CanChannel& channel) noexcept

@@ -31,15 +31,15 @@ std::unique_ptr<CanOpenStack> CanOpenStack::create(const CanOpenConfig& config,
                                                    const VirtualRigConfig& rig,
                                                    std::string* error) {
   if (kind == CanTransportKind::kVirtual) {
-    const char* why = rig.bus.validate();
+    ConfigError why = rig.bus.validate();
     const char* prefix = "rig.bus.";
-    if (why == nullptr) {
+    if (why.ok()) {
       why = rig.drive.validate();
       prefix = "rig.drive.";
     }
-    if (why != nullptr) {
+    if (!why.ok()) {
       if (error != nullptr) {
-        *error = std::string(prefix) + why;
+        *error = std::string(prefix) + why.message();
       }
       return nullptr;
     }

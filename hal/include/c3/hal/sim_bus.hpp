@@ -22,6 +22,8 @@
 #include <cstdint>
 
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/hal/servo_bus.hpp"
 
 namespace c3::hal {
@@ -40,9 +42,37 @@ struct SimBusConfig {
   std::uint32_t encoder_counts_per_rev = 1U << 17;       // quantisation of the feedback
   double enable_delay_s = 0.05;
   std::array<double, cfg::kJoints> initial_q{};  // rad, where the arms are at start
+  // Reported by exchange_period_ticks() (the app sets it from bus.exchange_period_ticks);
+  // the plant still takes a setpoint every tick until issue 11 models the exchange.
   std::int32_t exchange_period_ticks = 1;
   SimBusConfig() noexcept;
-  [[nodiscard]] const char* validate() const noexcept;
+  // The ranges of kSimBusParams, then the derived fields (period, per-joint delays and
+  // limits, start pose) and the loop bandwidth against the tick rate.
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+// The SimBus plant's parameters: offline (the simulation report only, ADR 0072).
+inline constexpr std::array kSimBusParams{
+    params::number<&SimBusConfig::natural_freq_hz>(
+        "sim.natural_freq_hz", "Hz", params::closed(0.1, 1000.0),
+        "servo position loop bandwidth (second-order model)")
+        .offline(),
+    params::number<&SimBusConfig::damping>("sim.damping", "", params::closed(0.05, 5.0),
+                                           "servo damping ratio")
+        .offline(),
+    params::number<&SimBusConfig::velocity_feedforward>(
+        "sim.velocity_feedforward", "", params::closed(0.0, 1.0),
+        "use of the setpoint velocity as feed-forward")
+        .offline(),
+    params::integer<&SimBusConfig::encoder_counts_per_rev>(
+        "sim.encoder_counts_per_rev", "counts", params::closed(16, 1 << 30),
+        "feedback quantisation")
+        .offline(),
+    params::number<&SimBusConfig::enable_delay_s>("sim.enable_delay_ms", "ms",
+                                                  params::closed(0.0, 10000.0),
+                                                  "servo-on takes this long")
+        .scaled(params::kMs)
+        .offline(),
 };
 
 class SimBus final : public ServoBus {

@@ -22,6 +22,8 @@
 #include <array>
 
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/kin/c3_model.hpp"
 #include "c3/kin/types.hpp"
 
@@ -34,8 +36,16 @@ struct CellConfig {
   // World z of the mounting plates (m); 0 puts the world origin on the ceiling plane.
   double mount_z = 0.0;
 
-  // Keys: "cell.separation", "cell.mount_z".
+  // The ranges of kCellParams.
   [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+inline constexpr std::array kCellParams{
+    params::number<&CellConfig::separation>(
+        "cell.separation_m", "m", params::above(0.2, 3.0),
+        "distance between the two J1 axes (assumption: 0.60 m)"),
+    params::number<&CellConfig::mount_z>("cell.mount_z_m", "m", params::closed(-5.0, 5.0),
+                                         "world z of the mounting plates"),
 };
 
 struct CellModel {

@@ -27,6 +27,8 @@
 
 #include <cstdint>
 
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/core/result.hpp"
 #include "c3/kin/c3_model.hpp"
 #include "c3/kin/jacobian.hpp"
@@ -39,8 +41,24 @@ struct DlsConfig {
   double angular_speed_design = 1.0;  // rad/s, > 0: the fastest TCP rotation rate
   double char_length = 0.5;           // m, > 0: L above (default a2 + d4)
   bool scale_to_limits = true;        // scale qd into the speed limits, keeping direction
-  // Keys: "dls.linear_speed_design", "dls.angular_speed_design", "dls.char_length".
+  // The ranges of kDlsParams.
   [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+// DlsConfig's parameters (params.hpp): its TOML keys, units, ranges and docs.
+inline constexpr std::array kDlsParams{
+    params::number<&DlsConfig::linear_speed_design>(
+        "dls.linear_speed_design_m_s", "m/s", params::closed(0.01, 10.0),
+        "fastest TCP speed teleoperation asks for (sets the damping thresholds)"),
+    params::number<&DlsConfig::angular_speed_design>(
+        "dls.angular_speed_design_rad_s", "rad/s", params::closed(0.01, 50.0),
+        "fastest TCP rotation rate teleoperation asks for"),
+    params::number<&DlsConfig::char_length>(
+        "dls.char_length_m", "m", params::closed(0.01, 5.0),
+        "characteristic length weighting rotation against translation"),
+    params::flag<&DlsConfig::scale_to_limits>(
+        "dls.scale_to_limits", "scale joint velocities into the speed limits, keeping their "
+                               "direction"),
 };
 
 // The numbers a DlsSolver derives from (model, config); documented above.

@@ -81,10 +81,67 @@ struct MapperConfig {
   double max_sample_gap_s = 0.1;    // (0, 1]: longer gaps give zero angular velocity
   double max_angular_rate = 6.0;    // rad/s, > 0: estimated hand rates are clamped to this
 
-  // Keys: "mapping.mode", "mapping.interaction_box.{left,right}", "mapping.safe_box.
-  // {left,right}", "mapping.orientation_scale", "mapping.max_sample_gap_s",
-  // "mapping.max_angular_rate". Boxes need lo < hi and finite values.
+  // The ranges of kMapperParams; then every box needs lo < hi on each axis, and the mode
+  // (the app's mapping.mode key) must be one of MapMode.
   [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+namespace detail {
+// Corner `Hi` (false: lo) of box `B` of the member `Boxes` (interaction_box_mm or safe_box).
+template <auto Boxes, std::size_t B, bool Hi>
+constexpr params::Param<MapperConfig> box_corner(std::string_view key, std::string_view unit,
+                                                 std::string_view doc) {
+  return params::numbers_at<MapperConfig>(
+      key, unit, params::any(), doc, 3,
+      [](const MapperConfig& c, std::size_t i) {
+        const Box& b = (c.*Boxes)[B];
+        return (Hi ? b.hi : b.lo)[static_cast<Eigen::Index>(i)];
+      },
+      [](MapperConfig& c, std::size_t i, double v) {
+        Box& b = (c.*Boxes)[B];
+        (Hi ? b.hi : b.lo)[static_cast<Eigen::Index>(i)] = v;
+      });
+}
+}  // namespace detail
+
+// MapperConfig's parameters but mapping.mode (an enumeration the app binds by name).
+inline constexpr std::array kMapperParams{
+    detail::box_corner<&MapperConfig::interaction_box_mm, 0, false>(
+        "mapping.interaction_box.left.lo_mm", "mm",
+        "left hand's interaction box, lower corner (device frame)"),
+    detail::box_corner<&MapperConfig::interaction_box_mm, 0, true>(
+        "mapping.interaction_box.left.hi_mm", "mm",
+        "left hand's interaction box, upper corner (device frame)"),
+    detail::box_corner<&MapperConfig::safe_box, 0, false>(
+        "mapping.safe_box.left.lo_m", "m",
+        "left arm's safe box, lower corner (arm base frame)"),
+    detail::box_corner<&MapperConfig::safe_box, 0, true>(
+        "mapping.safe_box.left.hi_m", "m", "left arm's safe box, upper corner (arm base frame)"),
+    detail::box_corner<&MapperConfig::interaction_box_mm, 1, false>(
+        "mapping.interaction_box.right.lo_mm", "mm",
+        "right hand's interaction box, lower corner (device frame)"),
+    detail::box_corner<&MapperConfig::interaction_box_mm, 1, true>(
+        "mapping.interaction_box.right.hi_mm", "mm",
+        "right hand's interaction box, upper corner (device frame)"),
+    detail::box_corner<&MapperConfig::safe_box, 1, false>(
+        "mapping.safe_box.right.lo_m", "m",
+        "right arm's safe box, lower corner (arm base frame)"),
+    detail::box_corner<&MapperConfig::safe_box, 1, true>(
+        "mapping.safe_box.right.hi_m", "m",
+        "right arm's safe box, upper corner (arm base frame)"),
+    params::flag<&MapperConfig::orientation_enabled>(
+        "mapping.orientation_enabled",
+        "follow the palm's orientation (false: keep the reference orientation)"),
+    params::number<&MapperConfig::orientation_scale>(
+        "mapping.orientation_scale", "", params::closed(0.0, 2.0),
+        "gain on the palm's relative rotation angle"),
+    params::number<&MapperConfig::max_sample_gap_s>("mapping.max_sample_gap_ms", "ms",
+                                                    params::closed(1.0, 1000.0),
+                                                    "longer gaps give zero angular velocity")
+        .scaled(params::kMs),
+    params::number<&MapperConfig::max_angular_rate>(
+        "mapping.max_angular_rate_rad_s", "rad/s", params::closed(0.01, 100.0),
+        "estimated hand rotation rates are clamped to this"),
 };
 
 enum class [[nodiscard]] MapStatus : std::uint8_t{

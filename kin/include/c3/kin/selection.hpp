@@ -26,6 +26,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/core/result.hpp"
 #include "c3/kin/c3_model.hpp"
 #include "c3/kin/ik.hpp"
@@ -37,9 +39,24 @@ struct SelectorConfig {
   double sum_weight = 0.1;            // [0, 10]: weight of sum_i t_i against max_i t_i
   double hysteresis_s = 0.002;        // s, >= 0: absolute margin to leave the kept branch
   double hysteresis_ratio = 0.5;      // [0, 1): the new cost must be below (1 - r) * kept
-  // Keys: "selector.speed_fraction", "selector.sum_weight", "selector.hysteresis_s",
-  // "selector.hysteresis_ratio".
+  // The ranges of kSelectorParams.
   [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+inline constexpr std::array kSelectorParams{
+    params::number<&SelectorConfig::speed_fraction>(
+        "selector.speed_fraction", "", params::closed(0.01, 1.0),
+        "share of the joint speed limits a segment may plan with"),
+    params::number<&SelectorConfig::sum_weight>(
+        "selector.sum_weight", "", params::closed(0.0, 10.0),
+        "weight of the summed joint times against the slowest joint"),
+    params::number<&SelectorConfig::hysteresis_s>("selector.hysteresis_ms", "ms",
+                                                  params::closed(0.0, 1000.0),
+                                                  "absolute margin a new branch must win by")
+        .scaled(params::kMs),
+    params::number<&SelectorConfig::hysteresis_ratio>(
+        "selector.hysteresis_ratio", "", params::below(0.0, 1.0),
+        "relative margin a new branch must win by"),
 };
 
 enum class [[nodiscard]] SelectStatus : std::uint8_t{

@@ -7,6 +7,8 @@
 // Errors: none (pure math); callers validate inputs where they enter kin.
 #pragma once
 
+#include "c3/core/config_error.hpp"  // every validate() returns a c3::ConfigError
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
@@ -54,17 +56,6 @@ struct Box {
   std::uint8_t clamp(Vec3& p) const noexcept;
 };
 
-// Result of every config validate(): ok() or the offending key (the TOML key a loader maps
-// onto the field, dotted: "mapping.safe_box.left.lo") and a reason. Both point at static
-// strings, so the result is RT-safe to copy and print.
-struct ConfigError {
-  const char* key = nullptr;
-  const char* reason = nullptr;
-
-  [[nodiscard]] bool ok() const noexcept { return key == nullptr; }
-  static ConfigError none() noexcept { return ConfigError{}; }
-  static ConfigError bad(const char* k, const char* why) noexcept { return ConfigError{k, why}; }
-};
 
 // True when R is a proper rotation to within tol (||R^T R - I||_max <= tol, det > 0) and
 // every entry is finite.

@@ -30,6 +30,8 @@
 
 #include "c3/comms/hand_frame.hpp"
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/hal/servo_bus.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/ik_step.hpp"
@@ -69,7 +71,49 @@ struct ControllerConfig {
   double following_error_max = 0.25;        // rad, |q_act - q_cmd| while powered
   std::int32_t status_every_ticks = 10;     // status snapshot refresh (1 ms at 10 kHz)
   std::uint32_t telemetry_every_ticks = 1;  // RT telemetry row decimation in the ring
-  [[nodiscard]] const char* validate() const noexcept;
+  // The ranges of kControllerParams, the arms (rt.arms), the staleness clamp (min <= max),
+  // then the interpolator's, the supervisor's and the IK step's validate().
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+// ControllerConfig's own parameters (rt.arms is bound by the app: a list of names).
+inline constexpr std::array kControllerParams{
+    params::number<&ControllerConfig::period_ns>(
+        "rt.period_ms", "ms", params::closed(0.02, 10.0),
+        "RT task period (interpolation, supervision, HAL I/O)")
+        .scaled(params::kMsToNs),
+    params::integer<&ControllerConfig::slips, &SlipBudget::max_consecutive>(
+        "rt.slip_max_consecutive", "cycles", params::closed(1, 1000),
+        "missed releases in a row (a stall of this many periods) that make a Fault"),
+    params::integer<&ControllerConfig::slips, &SlipBudget::max_per_second>(
+        "rt.slip_max_per_second", "cycles", params::closed(1, 100000),
+        "missed releases within one second that make a Fault"),
+    params::number<&ControllerConfig::stale_intervals>(
+        "rt.stale_intervals", "frame intervals", params::closed(1.0, 50.0),
+        "input is stale after this many measured frame intervals without a target"),
+    params::number<&ControllerConfig::stale_min_s>("rt.stale_min_ms", "ms",
+                                                   params::above(0.0, 1000.0),
+                                                   "lower clamp of the staleness timeout")
+        .scaled(params::kMs),
+    params::number<&ControllerConfig::stale_max_s>("rt.stale_max_ms", "ms",
+                                                   params::above(0.0, 1000.0),
+                                                   "upper clamp of the staleness timeout")
+        .scaled(params::kMs),
+    params::number<&ControllerConfig::power_timeout_s>("rt.power_timeout_ms", "ms",
+                                                       params::closed(10.0, 60000.0),
+                                                       "servo on/off must complete within this")
+        .scaled(params::kMs),
+    params::number<&ControllerConfig::feedback_timeout_s>(
+        "rt.feedback_timeout_ms", "ms", params::closed(0.5, 1000.0),
+        "powered and no new feedback for this long: Fault")
+        .scaled(params::kMs),
+    params::number<&ControllerConfig::following_error_max>(
+        "rt.following_error_max_deg", "deg", params::closed(0.1, 170.0),
+        "|q_act - q_cmd| beyond this while powered: Fault")
+        .scaled(params::kDeg),
+    params::integer<&ControllerConfig::status_every_ticks>("rt.status_every_ticks", "ticks",
+                                                           params::closed(1, 100000),
+                                                           "status snapshot refresh period"),
 };
 
 // Default config with the default zones (add_default_zones) already filled in and the

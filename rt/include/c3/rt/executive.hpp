@@ -24,6 +24,8 @@
 #include <cstdint>
 
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 
 namespace c3::rt {
 
@@ -39,7 +41,24 @@ struct ExecutiveConfig {
   std::int64_t loops = 0;        // stop after this many cycles (0: no limit)
   std::int64_t duration_ns = 0;  // stop after this long (0: no limit)
   const char* name = "c3-rt";
-  [[nodiscard]] const char* validate() const noexcept;
+  // The ranges of kExecutiveParams, the period (rt.period_ms sets it), loops and duration.
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+// The RT task's parameters (the period is the controller's rt.period_ms).
+inline constexpr std::array kExecutiveParams{
+    params::integer<&ExecutiveConfig::priority>("rt.priority", "", params::closed(1, 99),
+                                                "RT task SCHED_FIFO priority"),
+    params::integer<&ExecutiveConfig::cpu>("rt.cpu", "", params::below(-1, CPU_SETSIZE),
+                                           "RT task CPU (-1: no pinning)"),
+    params::integer<&ExecutiveConfig::stack_bytes>(
+        "rt.stack_bytes", "bytes", params::closed(64.0 * 1024, 64.0 * 1024 * 1024),
+        "RT task stack (prefaulted)"),
+    params::flag<&ExecutiveConfig::lock_memory>("rt.lock_memory",
+                                                "mlockall before the first tick"),
+    params::flag<&ExecutiveConfig::require_rt>(
+        "rt.require_rt", "refuse to start without SCHED_FIFO (else: run with normal "
+                         "scheduling, reported at start and in status)"),
 };
 
 struct SchedulingReport {

@@ -31,6 +31,8 @@
 #include <cstdint>
 
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 
 namespace c3::rt {
 
@@ -87,8 +89,34 @@ struct InterpolatorConfig {
   JointVec vel_limit{};
   double vel_limit_fraction = 0.95;
   double max_stretch = 3.0;
-  // Returns nullptr when valid, else the name of the offending key with its reason.
-  [[nodiscard]] const char* validate() const noexcept;
+  // The ranges of kInterpolatorParams, max >= min segment, and the per-joint limits the
+  // Controller fills in (accel_limit, vel_limit: >= 0).
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+inline constexpr std::array kInterpolatorParams{
+    params::number<&InterpolatorConfig::min_segment_s>(
+        "interp.min_segment_ms", "ms", params::closed(0.1, 1000.0),
+        "a shorter frame interval is treated as this")
+        .scaled(params::kMs),
+    params::number<&InterpolatorConfig::max_segment_s>(
+        "interp.max_segment_ms", "ms", params::closed(0.1, 5000.0),
+        "a longer frame interval (dropped frames) is spread over at most this")
+        .scaled(params::kMs),
+    params::numbers<&InterpolatorConfig::hold_decel>(
+        "interp.hold_decel_rad_s2", "rad/s^2", params::closed(0.0, 1e5),
+        "per joint: deceleration of the after-segment ramp (0: the acceleration limit)"),
+    params::number<&InterpolatorConfig::accel_limit_fraction>(
+        "interp.accel_limit_fraction", "", params::above(0.0, 1.0),
+        "end-velocity shaping keeps the cubic's acceleration within this fraction of the "
+        "supervisor's caps"),
+    params::number<&InterpolatorConfig::vel_limit_fraction>(
+        "interp.vel_limit_fraction", "", params::above(0.0, 1.0),
+        "a segment's planned joint speed stays within this fraction of the supervisor's caps"),
+    params::number<&InterpolatorConfig::max_stretch>(
+        "interp.max_stretch", "", params::closed(1.0, 1000.0),
+        "an infeasible segment is slowed down, all joints together, by up to this factor "
+        "before catch-up tracking takes over (ADR 0046)"),
 };
 
 enum class SegmentPhase : std::uint8_t {

@@ -25,7 +25,16 @@ struct LiveConfig {
   int ik_cpu = cfg::kIkTask.cpu;
   std::size_t ik_stack_bytes = cfg::kIkTask.stack_bytes;
   std::int64_t ik_wait_timeout_ns = 50'000'000;  // wake up at least this often to check stop
-  [[nodiscard]] const char* validate() const noexcept;
+  // The ranges of kLiveParams, the IK priority below the RT task's, then rt.validate().
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+// The IK task's parameters (the RT task's are kExecutiveParams, bound to LiveConfig::rt).
+inline constexpr std::array kLiveParams{
+    params::integer<&LiveConfig::ik_priority>("rt.ik_priority", "", params::closed(1, 98),
+                                              "IK task SCHED_FIFO priority"),
+    params::integer<&LiveConfig::ik_cpu>("rt.ik_cpu", "", params::below(-1, CPU_SETSIZE),
+                                         "IK task CPU (-1: no pinning)"),
 };
 
 struct LiveReport {

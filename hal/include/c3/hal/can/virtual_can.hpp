@@ -29,6 +29,8 @@
 // Units: ns of simulated time, bit/s.
 #pragma once
 
+#include "c3/core/config_error.hpp"
+
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -50,7 +52,8 @@ struct VirtualBusConfig {
   std::size_t delayed_capacity = 1024;       // frames held by delay rules at once
 
   // nullptr when valid, else "key: reason".
-  [[nodiscard]] const char* validate() const noexcept;
+  // Not from a config file (a test rig): the key is the field's name.
+  [[nodiscard]] ConfigError validate() const noexcept;
 };
 
 enum class FaultAction : std::uint8_t {

@@ -35,6 +35,8 @@
 // Units: positions in counts, velocities in counts/s, time in ns.
 #pragma once
 
+#include "c3/core/config_error.hpp"
+
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -63,7 +65,8 @@ struct FakeDriveConfig {
   bool fd = false;                         // send TPDOs as CAN FD frames with BRS
 
   // nullptr when valid, else "key: reason".
-  [[nodiscard]] const char* validate() const noexcept;
+  // Not from a config file (a test rig): the key is the field's name.
+  [[nodiscard]] ConfigError validate() const noexcept;
 };
 
 struct FakeDriveCounters {
