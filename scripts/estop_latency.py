@@ -137,10 +137,10 @@ def main():
     # The slip budget is widened (as in tests/teleop/cli_test.sh): on a shared machine the
     # loop slips, and this measures the e-stop path, not the machine.
     with open(cfg, "w") as f:
-        f.write("[rt]\nperiod_us = %d\nslip_max_consecutive = 1000\nslip_max_per_second = 100000\n"
-                "feedback_timeout_ms = 200.0\n[canopen]\nsync_period_ticks = %d\n"
+        f.write("[rt]\nperiod_ms = %g\nslip_max_consecutive = 1000\nslip_max_per_second = 100000\n"
+                "feedback_timeout_ms = 200.0\n[bus]\nexchange_period_ticks = %d\n[canopen]\n"
                 "heartbeat_timeout_ms = 500\ntpdo_miss_limit = 10\nlog = \"%s\"\n"
-                % (a.period_us, a.sync_period_ticks, can_log))
+                % (a.period_us / 1000.0, a.sync_period_ticks, can_log))
     port = free_port()
     replay = subprocess.Popen([os.path.join(a.bin, "c3-leap-replay"), "--loop", "--port",
                                str(port), os.path.join(SRC, "data", "three-claps.v6.jsonl.gz")],
@@ -272,9 +272,9 @@ def main():
                          grid_ok=((w_q - w_boot) % period_ns == 0) and mapping_ok))
 
     ok = [x for x in rows if x.get("found")]
-    print("c3-teleop --bus canopen --canopen-transport virtual, rt.period_us %d, "
-          "canopen.sync_period_ticks %d, %d slow + %d silent hostile clients, e-stop by %s; "
-          "logs: %s" % (a.period_us, a.sync_period_ticks, a.slow, a.silent, a.client, tmp))
+    print("c3-teleop --bus canopen --canopen-transport virtual, rt.period_ms %g, "
+          "bus.exchange_period_ticks %d, %d slow + %d silent hostile clients, e-stop by %s; "
+          "logs: %s" % (a.period_us / 1000.0, a.sync_period_ticks, a.slow, a.silent, a.client, tmp))
     print("trial state    frame            node  T0->frame      T0->RT tick      tick->frame  reply")
     for x in rows:
         if not x.get("found"):

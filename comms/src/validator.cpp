@@ -82,59 +82,33 @@ bool is_whole_frame(RejectReason r) noexcept {
   return r >= RejectReason::kTimestampBackwards && r <= RejectReason::kSourceClockFast;
 }
 
-const char* ValidatorConfig::validate() const noexcept {
+ConfigError ValidatorConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kValidatorParams, *this); !e.ok()) {
+    return e;
+  }
   for (std::size_t i = 0; i < 3; ++i) {
-    if (!std::isfinite(position_min_mm[i]) || !std::isfinite(position_max_mm[i]) ||
-        !(position_min_mm[i] < position_max_mm[i])) {
-      return "input.validation.position_min_mm/position_max_mm: each axis needs finite min < max";
+    if (!(position_min_mm[i] < position_max_mm[i])) {
+      return ConfigError::bad(params::key(kValidatorParams, "input.validation.position_min_mm"),
+                              "must be below input.validation.position_max_mm on every axis");
     }
   }
-  if (!(max_speed_mm_s > 0.0) || !std::isfinite(max_speed_mm_s)) {
-    return "input.validation.max_speed_mm_s: must be > 0";
-  }
-  if (!(jump_slack_mm >= 0.0) || !std::isfinite(jump_slack_mm)) {
-    return "input.validation.jump_slack_mm: must be >= 0";
-  }
-  if (!(unit_tolerance > 0.0 && unit_tolerance < 0.5)) {
-    return "input.validation.unit_tolerance: must be in (0, 0.5)";
-  }
-  if (!(perpendicular_tolerance > 0.0 && perpendicular_tolerance < 1.0)) {
-    return "input.validation.perpendicular_tolerance: must be in (0, 1)";
-  }
-  if (!(min_confidence >= 0.0 && min_confidence <= 1.0)) {
-    return "input.validation.min_confidence: must be in [0, 1]";
-  }
-  if (min_interval_us < 1) {
-    return "input.validation.min_interval_us: must be >= 1";
-  }
   if (gap_interval_us <= min_interval_us) {
-    return "input.validation.gap_interval_us: must be > min_interval_us";
+    return ConfigError::bad(params::key(kValidatorParams, "input.validation.gap_interval_ms"),
+                            "must be > input.validation.min_interval_ms");
   }
   if (max_jump_us < gap_interval_us) {
-    return "input.validation.max_jump_us: must be >= gap_interval_us";
+    return ConfigError::bad(params::key(kValidatorParams, "input.validation.max_jump_ms"),
+                            "must be >= input.validation.gap_interval_ms");
   }
-  if (!(min_rate_hz >= 0.0) || !std::isfinite(min_rate_hz)) {
-    return "input.validation.min_rate_hz: must be >= 0";
-  }
-  if (!(max_rate_hz > min_rate_hz) || !std::isfinite(max_rate_hz)) {
-    return "input.validation.max_rate_hz: must be finite and > min_rate_hz";
-  }
-  if (rate_window < 1 || rate_window > 10'000) {
-    return "input.validation.rate_window: must be in [1, 10000]";
-  }
-  if (resync_frames < 1 || resync_frames > 1'000) {
-    return "input.validation.resync_frames: must be in [1, 1000]";
-  }
-  if (max_source_lead_us < 0 || max_source_lead_us > 60'000'000) {
-    return "input.validation.max_source_lead_us: must be in [0, 60000000] (0 disables)";
-  }
-  if (source_lead_window_us < 10'000 || source_lead_window_us > 600'000'000) {
-    return "input.validation.source_lead_window_us: must be in [10000, 600000000]";
+  if (!(max_rate_hz > min_rate_hz)) {
+    return ConfigError::bad(params::key(kValidatorParams, "input.validation.max_rate_hz"),
+                            "must be > input.validation.min_rate_hz");
   }
   if (!(source_time_scale >= 0.0 && source_time_scale <= 1000.0)) {
-    return "input.validation.source_time_scale: must be in [0, 1000] (0 disables)";
+    // Not a key: the replay sets it from input.replay.speed.
+    return ConfigError::bad("input.replay.speed", "source time scale must be in [0, 1000]");
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 FrameValidator::FrameValidator(const ValidatorConfig& config) noexcept : cfg_(config) {}

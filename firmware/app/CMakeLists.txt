@@ -7,6 +7,6 @@ add_library(c3_app STATIC
 )
 add_library(c3::app ALIAS c3_app)
 target_include_directories(c3_app PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(c3_app PUBLIC nlohmann_json::nlohmann_json Threads::Threads Eigen3::Eigen
+target_link_libraries(c3_app PUBLIC c3::core nlohmann_json::nlohmann_json Threads::Threads Eigen3::Eigen
                       PRIVATE c3::toml)
 c3_host_target(c3_app)

@@ -321,7 +321,7 @@ int main(int argc, char** argv) {
     c.monitor.frozen_cycles = 0;
     c.boot.sdo_timeout_ns = 500'000'000;
   }
-  const ConfigError ce = c.validate();
+  const c3::ConfigError ce = c.validate();
   if (!ce.ok()) {
     std::fprintf(stderr, "c3-canopen-check: %s\n", ce.message().c_str());
     return 2;

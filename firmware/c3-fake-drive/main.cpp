@@ -137,8 +137,8 @@ int main(int argc, char** argv) {
     if (max_deg_s > 0.0) {
       dc.max_velocity_counts_s = max_deg_s * std::numbers::pi / 180.0 * scaling.counts_per_rad();
     }
-    if (const char* why = dc.validate()) {
-      std::fprintf(stderr, "c3-fake-drive: %s\n", why);
+    if (const c3::ConfigError why = dc.validate(); !why.ok()) {
+      std::fprintf(stderr, "c3-fake-drive: %s\n", why.message().c_str());
       return 2;
     }
     fds.push_back(pollfd{ch->fd(), POLLIN, 0});

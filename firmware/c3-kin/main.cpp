@@ -108,7 +108,7 @@ struct Frame {
 std::string make_frame(const Options& o, kin::CellModel& cell, Frame& f) {
   kin::CellConfig cc;
   cc.separation = o.separation;
-  if (const kin::ConfigError e = cc.validate(); !e.ok()) {
+  if (const c3::ConfigError e = cc.validate(); !e.ok()) {
     return std::string("--separation: ") + e.reason;
   }
   cell = kin::make_cell(cc, kin::c3_default_model());

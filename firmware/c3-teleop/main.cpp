@@ -416,11 +416,16 @@ int main(int argc, char** argv) {
   }
 
   auto cfg = std::make_unique<c3::teleop::TeleopConfig>();
-  c3::app::ConfigSchema schema = c3::teleop::build_schema(*cfg);
+  // Offline keys (sim.*, report.*) only where they are read: with the SimBus (ADR 0072).
+  // A run on real or mock drives ignores them, so they can never stop it from starting.
+  c3::app::ConfigSchema schema = c3::teleop::build_schema(*cfg, opt.bus == "sim");
   if (!opt.config_file.empty()) {
     if (auto e = schema.load_file(opt.config_file)) {
       std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->to_string().c_str());
       return kExitConfig;
+    }
+    for (const std::string& w : schema.warnings()) {
+      std::fprintf(stderr, "c3-teleop: warning: %s\n", w.c_str());
     }
   } else if (auto e = schema.validate()) {
     std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->to_string().c_str());
@@ -430,8 +435,8 @@ int main(int argc, char** argv) {
     cfg->controller.ik.mapping.mode =
         opt.mode == "mirror" ? c3::kin::MapMode::kMirror : c3::kin::MapMode::kDirect;
   }
-  if (auto e = c3::teleop::finalize(*cfg)) {
-    std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->c_str());
+  if (const c3::ConfigError e = c3::teleop::finalize(*cfg); !e.ok()) {
+    std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e.message().c_str());
     return kExitConfig;
   }
   if (auto e = c3::teleop::check_bus_timing(*cfg, opt.bus, schema)) {

@@ -520,9 +520,9 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
     char b[256];
     std::snprintf(b, sizeof(b),
                   "%s needs %.1f s of simulated time (%zu frames over %.1f s), more than "
-                  "report.max_simulated_s = %.1f s: raise it or shorten the recording",
+                  "report.max_simulated_ms = %.0f ms: raise it or shorten the recording",
                   req.recording.c_str(), needed_s, frames.size(), recording.stats.duration_s(),
-                  cfg.report.max_simulated_s);
+                  cfg.report.max_simulated_s * 1e3);
     res.message = b;
     return res;
   }

@@ -1,5 +1,6 @@
-// c3-teleop's configuration: every module's config struct in one place, with the TOML
-// keys that set them (build_schema) and the cross-module fix-ups (finalize).
+// c3-teleop's configuration: every module's config struct in one place, the composition of
+// their parameter tables into one schema (build_schema) and the cross-module fix-ups
+// (finalize).
 //
 // Host code, start-up only. Defaults are the modules' own initialisers; the TOML file
 // (--config) overrides any subset; `c3-teleop --print-config` prints all of it.
@@ -10,6 +11,8 @@
 #include <string_view>
 
 #include "c3/app/config_schema.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/comms/source_spec.hpp"
 #include "c3/hal/canopen/config.hpp"
 #include "c3/hal/sim_bus.hpp"
@@ -38,7 +41,73 @@ struct ReportConfig {
   double sweep_frame_interval_s = 0.009;  // the recordings' median tracker interval
   double sweep_settle_s = 0.3;            // per frequency, before measuring
   double sweep_measure_s = 0.6;           // per frequency, at least 3 periods are used
-  [[nodiscard]] std::string validate() const;
+  // The ranges of kReportParams, then the sweep's frequencies (min < max < Nyquist).
+  [[nodiscard]] ConfigError validate() const;
+};
+
+// The report's parameters: offline, like all of report.* (ADR 0072).
+inline constexpr std::array kReportParams{
+    params::number<&ReportConfig::start_delay_s>(
+        "report.start_delay_ms", "ms", params::closed(100.0, 10000.0),
+        "simulated time from servo on to the first frame")
+        .scaled(params::kMs)
+        .offline(),
+    params::number<&ReportConfig::tail_s>("report.tail_ms", "ms", params::closed(0.0, 60000.0),
+                                          "simulated time after the last frame")
+        .scaled(params::kMs)
+        .offline(),
+    params::number<&ReportConfig::max_simulated_s>(
+        "report.max_simulated_ms", "ms", params::closed(1000.0, 3600000.0),
+        "refuse a recording that needs more simulated time (each RT tick keeps a telemetry "
+        "row in memory, about 6.5 MB per simulated second at 0.1 ms)")
+        .scaled(params::kMs)
+        .offline(),
+    params::number<&ReportConfig::latency_tolerance_mm>(
+        "report.latency_tolerance_mm", "mm", params::closed(0.001, 100.0),
+        "latency: the commanded TCP has reached a frame's pose within this")
+        .offline(),
+    params::number<&ReportConfig::latency_window_s>(
+        "report.latency_window_ms", "ms", params::closed(10.0, 10000.0),
+        "latency: search horizon after each frame")
+        .scaled(params::kMs)
+        .offline(),
+    params::integer<&ReportConfig::tick_csv_decimation>(
+        "report.tick_csv_decimation", "ticks", params::closed(1, 100000),
+        "ticks_<arm>.csv keeps every N-th tick")
+        .offline(),
+    params::flag<&ReportConfig::sweep>("report.sweep", "run the x-axis sine sweep (bandwidth)")
+        .offline(),
+    params::number<&ReportConfig::sweep_amplitude_mm>(
+        "report.sweep_amplitude_mm", "mm", params::closed(0.1, 100.0),
+        "sine sweep: hand amplitude along the tracker's x")
+        .offline(),
+    params::number<&ReportConfig::sweep_omega_min_rad_s>(
+        "report.sweep_omega_min_rad_s", "rad/s", params::closed(0.01, 1e4),
+        "sine sweep: lowest frequency")
+        .offline(),
+    params::number<&ReportConfig::sweep_omega_max_rad_s>(
+        "report.sweep_omega_max_rad_s", "rad/s", params::closed(0.01, 1e4),
+        "sine sweep: highest frequency")
+        .offline(),
+    params::integer<&ReportConfig::sweep_points>("report.sweep_points", "",
+                                                 params::closed(2, 200),
+                                                 "sine sweep: frequencies")
+        .offline(),
+    params::number<&ReportConfig::sweep_frame_interval_s>(
+        "report.sweep_frame_interval_ms", "ms", params::closed(1.0, 100.0),
+        "sine sweep: synthetic tracker frame interval")
+        .scaled(params::kMs)
+        .offline(),
+    params::number<&ReportConfig::sweep_settle_s>("report.sweep_settle_ms", "ms",
+                                                  params::closed(0.0, 10000.0),
+                                                  "sine sweep: settling time per frequency")
+        .scaled(params::kMs)
+        .offline(),
+    params::number<&ReportConfig::sweep_measure_s>(
+        "report.sweep_measure_ms", "ms", params::closed(50.0, 60000.0),
+        "sine sweep: measuring time per frequency (at least 3 periods)")
+        .scaled(params::kMs)
+        .offline(),
 };
 
 struct TeleopConfig {
@@ -55,21 +124,45 @@ struct TeleopConfig {
   double shutdown_timeout_s = 3.0;  // live: controlled stop + servo off must finish in this
 };
 
+// The program's own parameters (and those of module fields it sets in finalize()).
+inline constexpr std::array kTeleopParams{
+    params::number<&TeleopConfig::sim_transport_delay_s>(
+        "sim.transport_delay_ms", "ms", params::closed(0.0, 100.0),
+        "per joint: setpoint to drive transport delay")
+        .scaled(params::kMs)
+        .offline(),
+    params::texts<&TeleopConfig::canopen_interfaces>(
+        "canopen.interfaces",
+        "SocketCAN interface per bus (default: can0 = left arm, can1 = right arm)"),
+    params::text<&TeleopConfig::canopen_log>(
+        "canopen.log", "candump -L log of every frame (empty: none); canplayer replays it"),
+    params::flag<&TeleopConfig::servo_on_at_start>(
+        "teleop.servo_on_at_start",
+        "live: servo on as soon as the bus is up (else wait for c3-ctl servo-on)"),
+    params::number<&TeleopConfig::shutdown_timeout_s>(
+        "teleop.shutdown_timeout_ms", "ms", params::closed(100.0, 60000.0),
+        "SIGINT/SIGTERM: controlled stop and servo off must finish within this")
+        .scaled(params::kMs),
+};
+
 // Binds every key to `c`. The schema holds pointers into `c`: keep `c` alive and in place.
-app::ConfigSchema build_schema(TeleopConfig& c);
+// `offline`: whether the offline keys (sim.*, report.*) are applied and validated: true for
+// --bus sim (the SimBus and the report read them), false for a run on real or mock drives.
+app::ConfigSchema build_schema(TeleopConfig& c, bool offline = true);
 
 // After loading: derive what depends on several keys (one cell for kin and the
-// supervisor, the RT period everywhere it is needed, the SimBus start pose). Returns a
-// reason on failure. Idempotent; the schema runs it as its last validator, so a loaded
-// file has passed it already.
-std::optional<std::string> finalize(TeleopConfig& c);
+// supervisor, the RT period everywhere it is needed, the one exchange period and the one
+// confidence threshold for every reader, the SimBus start pose), then validate the
+// controller and the CANopen master. Idempotent; the schema runs it as a validator, so a
+// loaded file has passed it already.
+[[nodiscard]] ConfigError finalize(TeleopConfig& c);
 
 // The timing the chosen bus (--bus sim|mock|canopen) needs to agree with the rest: the
 // feedback timeout must exceed the longest interval between two feedback samples (canopen:
-// the SYNC period rt.period_us x canopen.sync_period_ticks, plus a late TPDO; sim: the
+// the SYNC period rt.period_ms x bus.exchange_period_ticks, plus a late TPDO; sim: the
 // exchange period). Otherwise every servo-on faults. The error names the key and the line
 // of the file loaded into `schema`. Call after finalize().
-std::optional<app::ConfigError> check_bus_timing(const TeleopConfig& c, std::string_view bus,
-                                                 const app::ConfigSchema& schema);
+std::optional<ConfigError> check_bus_timing(const TeleopConfig& c, std::string_view bus,
+                                            const app::ConfigSchema& schema);
 
 }  // namespace c3::teleop

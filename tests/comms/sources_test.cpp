@@ -131,7 +131,7 @@ TEST(SourceSpec, MakeSourceRefusesABadConfigNamingTheKey) {
   cfg.replay.speed = -2.0;
   EXPECT_EQ(make_source(*parse_source_spec("replay:x", nullptr), cfg, &err), nullptr);
   EXPECT_NE(err.find("input.replay.speed"), std::string::npos) << err;
-  EXPECT_EQ(InputConfig{}.validate(), "");
+  EXPECT_TRUE(InputConfig{}.validate().ok());
 }
 
 // --- replay -----------------------------------------------------------------------------

@@ -538,32 +538,32 @@ TEST(ValidatorClockRate, ScaleAndOffAreHonoured) {
   EXPECT_EQ(feed_stream(c, 0, 400, [](int k) { return 10'000'000'000 + k * 1000; }), 400);
   ValidatorConfig bad;
   bad.source_lead_window_us = 0;
-  ASSERT_NE(bad.validate(), nullptr);
-  EXPECT_NE(std::string(bad.validate()).find("input.validation.source_lead_window_us"),
+  ASSERT_FALSE(bad.validate().ok());
+  EXPECT_NE(bad.validate().message().find("input.validation.source_lead_window_ms"),
             std::string::npos);
 }
 
 TEST(ValidatorConfig, DefaultsAreValidAndBadValuesNamed) {
-  EXPECT_EQ(ValidatorConfig{}.validate(), nullptr);
+  EXPECT_TRUE(ValidatorConfig{}.validate().ok());
   ValidatorConfig c;
   c.max_speed_mm_s = -1.0;
-  ASSERT_NE(c.validate(), nullptr);
-  EXPECT_NE(std::string(c.validate()).find("input.validation.max_speed_mm_s"), std::string::npos);
+  ASSERT_FALSE(c.validate().ok());
+  EXPECT_NE(c.validate().message().find("input.validation.max_speed_mm_s"), std::string::npos);
   c = ValidatorConfig{};
   c.position_min_mm[2] = 900.0;
-  EXPECT_NE(std::string(c.validate()).find("position_min_mm"), std::string::npos);
+  EXPECT_NE(c.validate().message().find("position_min_mm"), std::string::npos);
   c = ValidatorConfig{};
   c.max_rate_hz = 10.0;  // below min_rate_hz
-  EXPECT_NE(std::string(c.validate()).find("max_rate_hz"), std::string::npos);
+  EXPECT_NE(c.validate().message().find("max_rate_hz"), std::string::npos);
   c = ValidatorConfig{};
   c.gap_interval_us = 1000;
-  EXPECT_NE(std::string(c.validate()).find("gap_interval_us"), std::string::npos);
+  EXPECT_NE(c.validate().message().find("gap_interval_ms"), std::string::npos);
   c = ValidatorConfig{};
   c.resync_frames = 0;
-  EXPECT_NE(std::string(c.validate()).find("resync_frames"), std::string::npos);
+  EXPECT_NE(c.validate().message().find("resync_frames"), std::string::npos);
   c = ValidatorConfig{};
   c.unit_tolerance = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
 }
 
 TEST(ValidatorNames, EveryReasonHasAName) {

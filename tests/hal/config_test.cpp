@@ -52,7 +52,7 @@ TEST(CanOpenConfig, RefusalsNameTheKey) {
             "buses: must list 1..4 buses (cfg::kMaxCanBuses)");
   EXPECT_NE(refused([](CanOpenConfig& c) {
               c.timing.sync_period_ticks = 0;
-            }).find("timing.sync_period_ticks"),
+            }).find("bus.exchange_period_ticks"),
             std::string::npos);
   // 100 us x 33 = 3.3 ms has no exact 0x60C2 representation with value <= 255? It has:
   // 33 x 10^-4. A 1/3 ms period (rt 111111 ns) does not.
@@ -62,18 +62,18 @@ TEST(CanOpenConfig, RefusalsNameTheKey) {
             }).find("0x60C2"),
             std::string::npos);
   EXPECT_EQ(refused([](CanOpenConfig& c) { c.timing.heartbeat_timeout_ms = 20; }),
-            "timing.heartbeat_timeout_ms: must exceed timing.drive_heartbeat_ms");
+            "canopen.heartbeat_timeout_ms: must exceed timing.drive_heartbeat_ms");
   EXPECT_EQ(refused([](CanOpenConfig& c) { c.timing.tpdo_deadline_fraction = 1.5; }),
-            "timing.tpdo_deadline_fraction: must be in (0, 1]");
+            "canopen.tpdo_deadline_fraction: value 1.5 outside [0.05, 1]");
   EXPECT_EQ(refused([](CanOpenConfig& c) { c.joints[0].node_id = 127; }),
             "joints[0].node_id: equals timing.master_node_id");
   EXPECT_EQ(refused([](CanOpenConfig& c) { c.bus_load_limit = 0.0; }),
-            "bus_load_limit: must be in (0, 1]");
+            "canopen.bus_load_limit: value 0 outside [0.05, 1]");
   EXPECT_EQ(refused([](CanOpenConfig& c) {
               c.timing.master_heartbeat_ms = 0;
               c.timing.drive_master_timeout_ms = 100;
             }),
-            "timing.drive_master_timeout_ms: needs timing.master_heartbeat_ms > 0 and must exceed "
+            "canopen.drive_master_timeout_ms: needs timing.master_heartbeat_ms > 0 and must exceed "
             "it (or 0: off)");
 }
 

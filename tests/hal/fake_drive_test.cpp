@@ -99,16 +99,16 @@ struct DriveBench {
 
 TEST(FakeDrive, ConfigValidation) {
   FakeDriveConfig c;
-  EXPECT_EQ(c.validate(), nullptr);
+  EXPECT_TRUE(c.validate().ok());
   c.node_id = 0;
-  EXPECT_STREQ(c.validate(), "node_id: must be 1..127");
+  EXPECT_EQ(c.validate().message(), "node_id: must be 1..127");
   c = FakeDriveConfig{};
   c.lag_time_constant_s = 0.0;
-  EXPECT_STREQ(c.validate(), "lag_time_constant_s: must be in (0, 10] s");
+  EXPECT_EQ(c.validate().message(), "lag_time_constant_s: must be in (0, 10] s");
   VirtualBusConfig v;
-  EXPECT_EQ(v.validate(), nullptr);
+  EXPECT_TRUE(v.validate().ok());
   v.port_tx_capacity = 0;
-  EXPECT_STREQ(v.validate(), "port_tx_capacity: must be 1..65536 frames");
+  EXPECT_EQ(v.validate().message(), "port_tx_capacity: must be 1..65536 frames");
 }
 
 TEST(FakeDrive, BootsWithABootUpMessage) {

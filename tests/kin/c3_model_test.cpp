@@ -49,26 +49,26 @@ TEST(C3Model, ValidateNamesTheBadKey) {
   ArmModel m = c3_default_model();
   EXPECT_TRUE(m.validate().ok());
   m.dim.a2 = 0.0;
-  EXPECT_STREQ(m.validate().key, "arm.dim.a2");
+  EXPECT_EQ(m.validate().key, "arm.dim.a2");
   m = c3_default_model();
   m.mapping.sign[3] = 0.5;
-  EXPECT_STREQ(m.validate().key, "arm.mapping.sign");
+  EXPECT_EQ(m.validate().key, "arm.mapping.sign");
   m = c3_default_model();
   m.limits.q_min[2] = m.limits.q_max[2];
-  EXPECT_STREQ(m.validate().key, "arm.limits.q_min");
+  EXPECT_EQ(m.validate().key, "arm.limits.q_min");
   m = c3_default_model();
   m.limits.q_max[0] = deg2rad(200.0);  // J1 over 360 deg
-  EXPECT_STREQ(m.validate().key, "arm.limits.q_max");
+  EXPECT_EQ(m.validate().key, "arm.limits.q_max");
   m = c3_default_model();
   m.limits.q_max[3] = deg2rad(520.0);  // J4 over 720 deg
-  EXPECT_STREQ(m.validate().key, "arm.limits.q_max");
+  EXPECT_EQ(m.validate().key, "arm.limits.q_max");
   m = c3_default_model();
   m.limits.qd_max[5] = -1.0;
-  EXPECT_STREQ(m.validate().key, "arm.limits.qd_max");
+  EXPECT_EQ(m.validate().key, "arm.limits.qd_max");
   m = c3_default_model();
   m.tool.R(0, 0) = 2.0;
-  EXPECT_STREQ(m.validate().key, "arm.tool");
-  EXPECT_NE(m.validate().reason, nullptr);
+  EXPECT_EQ(m.validate().key, "arm.tool");
+  EXPECT_FALSE(m.validate().reason.empty());
 }
 
 TEST(C3Model, DhTableIsTheSeedsTable42) {

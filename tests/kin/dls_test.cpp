@@ -31,13 +31,13 @@ TEST(Dls, ConfigValidation) {
   DlsConfig c;
   EXPECT_TRUE(c.validate().ok());
   c.linear_speed_design = 0.0;
-  EXPECT_STREQ(c.validate().key, "dls.linear_speed_design");
+  EXPECT_EQ(c.validate().key, "dls.linear_speed_design_m_s");
   c = DlsConfig{};
   c.angular_speed_design = INFINITY;
-  EXPECT_STREQ(c.validate().key, "dls.angular_speed_design");
+  EXPECT_EQ(c.validate().key, "dls.angular_speed_design_rad_s");
   c = DlsConfig{};
   c.char_length = -0.5;
-  EXPECT_STREQ(c.validate().key, "dls.char_length");
+  EXPECT_EQ(c.validate().key, "dls.char_length_m");
 }
 
 TEST(Dls, ExactInverseAwayFromSingularities) {

@@ -120,12 +120,12 @@ TEST(Cell, CeilingMountAndSeparation) {
   EXPECT_NEAR((f.t - Vec3(0.415, 0.4, 2.0 - 0.57)).norm(), 0.0, 1e-15);
 
   c.separation = 0.1;
-  EXPECT_STREQ(c.validate().key, "cell.separation");
+  EXPECT_EQ(c.validate().key, "cell.separation_m");
   c.separation = std::nan("");
-  EXPECT_STREQ(c.validate().key, "cell.separation");
+  EXPECT_EQ(c.validate().key, "cell.separation_m");
   c = CellConfig{};
   c.mount_z = INFINITY;
-  EXPECT_STREQ(c.validate().key, "cell.mount_z");
+  EXPECT_EQ(c.validate().key, "cell.mount_z_m");
 }
 
 TEST(Jacobian, MatchesCentralFiniteDifferences) {

@@ -246,23 +246,23 @@ TEST(Mapping, ConfigValidation) {
   MapperConfig c;
   EXPECT_TRUE(c.validate().ok());
   c.safe_box[1].lo.x() = 0.5;  // lo > hi
-  EXPECT_STREQ(c.validate().key, "mapping.safe_box.right");
+  EXPECT_EQ(c.validate().key, "mapping.safe_box.right.lo_m");
   c = MapperConfig{};
   c.interaction_box_mm[0].hi.z() = NAN;
-  EXPECT_STREQ(c.validate().key, "mapping.interaction_box.left");
+  EXPECT_EQ(c.validate().key, "mapping.interaction_box.left.lo_mm");
   c = MapperConfig{};
   c.orientation_scale = 3.0;
-  EXPECT_STREQ(c.validate().key, "mapping.orientation_scale");
+  EXPECT_EQ(c.validate().key, "mapping.orientation_scale");
   c = MapperConfig{};
   c.max_sample_gap_s = 0.0;
-  EXPECT_STREQ(c.validate().key, "mapping.max_sample_gap_s");
+  EXPECT_EQ(c.validate().key, "mapping.max_sample_gap_ms");
   c = MapperConfig{};
   c.max_angular_rate = -1.0;
-  EXPECT_STREQ(c.validate().key, "mapping.max_angular_rate");
+  EXPECT_EQ(c.validate().key, "mapping.max_angular_rate_rad_s");
   c = MapperConfig{};
   c.mode = static_cast<MapMode>(7);
-  EXPECT_STREQ(c.validate().key, "mapping.mode");
-  EXPECT_NE(c.validate().reason, nullptr);
+  EXPECT_EQ(c.validate().key, "mapping.mode");
+  EXPECT_FALSE(c.validate().reason.empty());
 }
 
 TEST(Mapping, DefaultSafeBoxIsReachableAwayFromSingularitiesAndArmsApart) {

@@ -32,19 +32,19 @@ TEST(Selector, ConfigValidation) {
   SelectorConfig c;
   EXPECT_TRUE(c.validate().ok());
   c.speed_fraction = 0.0;
-  EXPECT_STREQ(c.validate().key, "selector.speed_fraction");
+  EXPECT_EQ(c.validate().key, "selector.speed_fraction");
   c = SelectorConfig{};
   c.speed_fraction = 1.5;
-  EXPECT_STREQ(c.validate().key, "selector.speed_fraction");
+  EXPECT_EQ(c.validate().key, "selector.speed_fraction");
   c = SelectorConfig{};
   c.sum_weight = -1.0;
-  EXPECT_STREQ(c.validate().key, "selector.sum_weight");
+  EXPECT_EQ(c.validate().key, "selector.sum_weight");
   c = SelectorConfig{};
   c.hysteresis_s = std::nan("");
-  EXPECT_STREQ(c.validate().key, "selector.hysteresis_s");
+  EXPECT_EQ(c.validate().key, "selector.hysteresis_ms");
   c = SelectorConfig{};
   c.hysteresis_ratio = 1.0;
-  EXPECT_STREQ(c.validate().key, "selector.hysteresis_ratio");
+  EXPECT_EQ(c.validate().key, "selector.hysteresis_ratio");
 }
 
 TEST(Selector, WeighsJointSpeedNotPlainAngle) {

@@ -39,10 +39,10 @@ struct SimFixture : ::testing::Test {
 };
 
 TEST_F(SimFixture, ConfigValidates) {
-  EXPECT_EQ(SimBusConfig{}.validate(), nullptr);
+  EXPECT_TRUE(SimBusConfig{}.validate().ok());
   SimBusConfig c;
   c.transport_delay_s[3] = 1.0;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
 }
 
 TEST_F(SimFixture, TransportDelayThenSecondOrderResponse) {

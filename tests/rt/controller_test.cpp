@@ -15,10 +15,10 @@ using test_rig::Hands;
 using test_rig::Rig;
 
 TEST(Controller, DefaultConfigValidates) {
-  EXPECT_EQ(default_controller_config().validate(), nullptr);
+  EXPECT_TRUE(default_controller_config().validate().ok());
   ControllerConfig c = default_controller_config();
   c.stale_intervals = 0.0;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
 }
 
 TEST(Controller, ServoOnStandbyServoOff) {
@@ -323,7 +323,7 @@ TEST(Reaction, MissedReleasesAreCountedPerSecond) {
   ControllerConfig c = default_controller_config();
   c.slips.max_consecutive = 1000;  // only the per-second budget acts here
   c.slips.max_per_second = 500;    // more than a 64-slot ring of wake-ups could count
-  ASSERT_EQ(c.validate(), nullptr);
+  ASSERT_TRUE(c.validate().ok());
   Rig r(false, c);
   r.to_teleop();
   for (int i = 0; i < 5; ++i) {  // 5 x 100 = 500 missed releases: at the budget
@@ -370,14 +370,14 @@ TEST(Reaction, PerSecondSlipCountForgetsAfterOneSecond) {
 TEST(Reaction, SlipBudgetRangesAreValidated) {
   ControllerConfig c = default_controller_config();
   c.slips.max_per_second = 100'000;
-  EXPECT_EQ(c.validate(), nullptr);
+  EXPECT_TRUE(c.validate().ok());
   c.slips.max_per_second = 100'001;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
   c.slips.max_per_second = 0;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
   c.slips.max_per_second = 20;
   c.slips.max_consecutive = 1001;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
 }
 
 TEST(Reaction, FrozenFeedbackFaultsWithinTheTimeout) {

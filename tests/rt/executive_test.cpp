@@ -113,7 +113,7 @@ TEST(Executive, ControllerFaultsOnAStallOfManyPeriods) {
   cfg.slips.max_consecutive = 50;
   cfg.slips.max_per_second = 100'000;
   cfg.feedback_timeout_s = 1.0;
-  ASSERT_EQ(cfg.validate(), nullptr);
+  ASSERT_TRUE(cfg.validate().ok());
   hal::MockBus bus;
   bus.set_positions(test_rig::home_all());
   ASSERT_EQ(bus.open(), hal::BusStatus::kOk);

@@ -134,10 +134,10 @@ TEST(ArmInterpolator, DurationIsClamped) {
   JointVec q{}, qd{};
   ip.sample(static_cast<std::int64_t>(cfg.max_segment_s * 1e9), q, qd);
   EXPECT_NEAR(q[0], 1.0, 1e-9);
-  EXPECT_EQ(InterpolatorConfig{}.validate(), nullptr);
+  EXPECT_TRUE(InterpolatorConfig{}.validate().ok());
   InterpolatorConfig bad;
   bad.max_segment_s = 0.001;
-  EXPECT_NE(bad.validate(), nullptr);
+  EXPECT_FALSE(bad.validate().ok());
 }
 
 }  // namespace

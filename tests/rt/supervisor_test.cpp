@@ -96,13 +96,13 @@ DriveResult drive(Supervisor& s, const std::array<JointVec, 2>& want, int ticks,
 }
 
 TEST(Supervisor, ConfigValidates) {
-  EXPECT_EQ(base_config().validate(), nullptr);
+  EXPECT_TRUE(base_config().validate().ok());
   SafetyConfig c = base_config();
   c.velocity_fraction[2] = 1.5;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
   c = base_config();
   c.box_min.x = 2.0;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
 }
 
 TEST(Supervisor, AccelerationCapFromRest) {

@@ -1,6 +1,7 @@
 # c3-teleop: its configuration, the simulation report on the bundled recordings, and the
 # program itself (exit codes, bus load, live runs driven through c3-ctl).
 c3_add_gtest(test_teleop_config SOURCES teleop_config_test.cpp LIBS c3_teleop_lib)
+target_compile_definitions(test_teleop_config PRIVATE C3_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 c3_add_gtest(test_teleop_sim SOURCES sim_report_test.cpp LIBS c3_teleop_lib nlohmann_json::nlohmann_json
              LABELS "integration;slow" TIMEOUT 1200)

@@ -41,7 +41,7 @@ check "docs/config.md is the current --print-config-markdown" \
 check "bus-load: exit 0 with the default topology" test $? -eq 0
 check "bus-load: two buses, within 70 %" grep -q "verdict: OK" "$tmp/load.txt"
 check "bus-load: per-bus worst case printed" test "$(grep -c 'worst case' "$tmp/load.txt")" -eq 2
-printf '[canopen]\nsync_period_ticks = 5\n' >"$tmp/fast.toml"
+printf '[bus]\nexchange_period_ticks = 5\n' >"$tmp/fast.toml"
 "$bin/c3-teleop" --config "$tmp/fast.toml" --bus canopen --bus-load >"$tmp/load2.txt"
 check "bus-load: over the limit refused (exit 2)" test $? -eq 2
 
@@ -49,7 +49,7 @@ check "bus-load: over the limit refused (exit 2)" test $? -eq 2
 # The slip budget is widened: under a sanitizer on a busy machine a 1 ms loop slips too,
 # and this test is about the program, not the machine (the budget has its own tests in
 # tests/rt).
-printf '[rt]\nperiod_us = 1000\nslip_max_consecutive = 1000\nslip_max_per_second = 100000\nfeedback_timeout_ms = 200.0\n[canopen]\nsync_period_ticks = 3\nheartbeat_timeout_ms = 500\ntpdo_miss_limit = 10\n' >"$tmp/live.toml"
+printf '[rt]\nperiod_ms = 1.0\nslip_max_consecutive = 1000\nslip_max_per_second = 100000\nfeedback_timeout_ms = 200.0\n[bus]\nexchange_period_ticks = 3\n[canopen]\nheartbeat_timeout_ms = 500\ntpdo_miss_limit = 10\n' >"$tmp/live.toml"
 sock="$tmp/c3.sock"
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
   --control-socket "$sock" --duration 30 --telemetry "$tmp/tel.csv" >"$tmp/live.out" 2>&1 &

@@ -25,28 +25,31 @@ check "missing config file: exit 2 (got $rc)" test $rc -eq 2
 check "missing config file: named on stderr" grep -q "nope.toml: cannot open the file: No such file" "$tmp/nope.err"
 check "missing config file: nothing on stdout" test ! -s "$tmp/nope.out"
 
-# rt.period_us = 1000 alone: the CANopen SYNC period becomes 25 ms, longer than the 20 ms
-# feedback timeout; every servo-on faulted. Refused at load for --bus canopen only.
-printf '# a slower RT task\n[rt]\nperiod_us = 1000\n' >"$tmp/p1000.toml"
+# rt.period_ms = 1 alone: the exchange period becomes 25 ms, longer than the 20 ms feedback
+# timeout; every servo-on faulted. Refused at load for --bus canopen and sim (one exchange
+# period for every bus, ADR 0071), not for mock (no exchange).
+printf '# a slower RT task\n[rt]\nperiod_ms = 1.0\n' >"$tmp/p1000.toml"
 "$bin/c3-teleop" --config "$tmp/p1000.toml" --bus canopen --canopen-transport virtual \
   --input "replay:$rec" --duration 1 >"$tmp/p.out" 2>"$tmp/p.err"
 rc=$?
 check "canopen with a 25 ms SYNC: exit 2 (got $rc)" test $rc -eq 2
-check "canopen timing: names file, line and key" grep -q "p1000.toml:3: key 'rt.period_us'" "$tmp/p.err"
-check "canopen timing: says what to change" grep -q "canopen.sync_period_ticks" "$tmp/p.err"
+check "canopen timing: names file, line and key" grep -q "p1000.toml:3: key 'rt.period_ms'" "$tmp/p.err"
+check "canopen timing: says what to change" grep -q "bus.exchange_period_ticks" "$tmp/p.err"
 check "canopen timing: nothing started" test ! -s "$tmp/p.out"
 "$bin/c3-teleop" --config "$tmp/p1000.toml" --bus sim --print-config >/dev/null 2>&1
-check "the same file with --bus sim: accepted" test $? -eq 0
-printf '[rt]\nperiod_us = 1000\n[canopen]\nsync_period_ticks = 2\n' >"$tmp/p1000ok.toml"
+check "the same file with --bus sim: refused too" test $? -eq 2
+"$bin/c3-teleop" --config "$tmp/p1000.toml" --bus mock --print-config >/dev/null 2>&1
+check "the same file with --bus mock: accepted" test $? -eq 0
+printf '[rt]\nperiod_ms = 1.0\n[bus]\nexchange_period_ticks = 2\n' >"$tmp/p1000ok.toml"
 "$bin/c3-teleop" --config "$tmp/p1000ok.toml" --bus canopen --print-config >/dev/null 2>&1
 check "1 ms period with a 2 ms SYNC: accepted" test $? -eq 0
 
 # A cross-field error names the real key and the line.
-printf '[input.validation]\ngap_interval_us = 2000000\n' >"$tmp/cross.toml"
+printf '[input.validation]\ngap_interval_ms = 2000.0\n' >"$tmp/cross.toml"
 "$bin/c3-teleop" --config "$tmp/cross.toml" --print-config >/dev/null 2>"$tmp/cross.err"
 rc=$?
 check "cross-field error: exit 2 (got $rc)" test $rc -eq 2
-check "cross-field error: real key and line" grep -q "cross.toml:2: key 'input.validation.max_jump_us'" "$tmp/cross.err"
+check "cross-field error: real key and line" grep -q "cross.toml:2: key 'input.validation.max_jump_ms'" "$tmp/cross.err"
 
 # Load errors of the report go to stderr, exit 3.
 "$bin/c3-teleop" --bus sim --input "replay:$tmp/none.v6.jsonl" --report "$tmp/r1" --no-plots \

@@ -29,7 +29,7 @@ json run(const std::string& recording, const std::string& mode, bool sweep, int*
                      "\"\n[report]\nsweep = " + (sweep ? "true\nsweep_points = 8\n" : "false\n");
   const auto e = schema.load_string(text);
   EXPECT_FALSE(e.has_value()) << e->to_string();
-  EXPECT_FALSE(finalize(*cfg).has_value());
+  EXPECT_TRUE(finalize(*cfg).ok());
   const fs::path dir = fs::temp_directory_path() /
                        ("c3-sim-report-" + recording + "-" + mode + "-" + std::to_string(getpid()));
   fs::remove_all(dir);
@@ -142,7 +142,7 @@ Generated run_generated(const std::string& name, const std::string& content,
   app::ConfigSchema schema = build_schema(*cfg);
   const auto e = schema.load_string("[report]\nsweep = false\n" + extra_toml);
   EXPECT_FALSE(e.has_value()) << e->to_string();
-  EXPECT_FALSE(finalize(*cfg).has_value());
+  EXPECT_TRUE(finalize(*cfg).ok());
   const fs::path dir =
       fs::temp_directory_path() / ("c3-sim-gen-" + name + "-" + std::to_string(getpid()));
   fs::remove_all(dir);
@@ -186,13 +186,13 @@ TEST(SimReport, ClockJumpIsAGapNotADayOfSimulation) {
   }
 }
 
-// Simulated time is bounded by report.max_simulated_s: a recording that needs more is
+// Simulated time is bounded by report.max_simulated_ms: a recording that needs more is
 // refused with a clear error and a non-zero exit (never an abort), before anything is
 // simulated.
 TEST(SimReport, SimulatedTimeBeyondTheDeclaredMaximumIsRefused) {
-  const Generated g = run_generated("long", jumped_recording(10'000), "max_simulated_s = 2.0\n");
+  const Generated g = run_generated("long", jumped_recording(10'000), "max_simulated_ms = 2000.0\n");
   EXPECT_EQ(g.res.exit_code, 3);
-  EXPECT_NE(g.res.message.find("report.max_simulated_s"), std::string::npos) << g.res.message;
+  EXPECT_NE(g.res.message.find("report.max_simulated_ms"), std::string::npos) << g.res.message;
   EXPECT_FALSE(g.report.is_object());
 }
 

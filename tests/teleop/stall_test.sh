@@ -22,7 +22,7 @@ cleanup() {
 }
 trap cleanup EXIT
 rec="$src/data/rollAndPitchWithEntry.v6.jsonl.gz"  # 7 s: still running at the stop
-printf '[rt]\nperiod_us = 1000\nslip_max_consecutive = 200\nslip_max_per_second = %s\nfeedback_timeout_ms = 200.0\n' \
+printf '[rt]\nperiod_ms = 1.0\nslip_max_consecutive = 200\nslip_max_per_second = %s\nfeedback_timeout_ms = 200.0\n' \
   "$per_second" >"$tmp/live.toml"
 sock="$tmp/c3.sock"
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" --servo-on \

@@ -88,7 +88,7 @@ strip -o "$root/usr/bin/c3-ctl" "$gbuild/bin/c3-ctl"
 mkdir -p "$root/data" "$root/etc"
 cp "$src/data/three-claps.v6.jsonl.gz" "$root/data/"
 # c3-teleop in an emulated guest: one vCPU (no pinning) and a 10 ms RT period (the longest
-# rt.period_us allows: a TCG guest on a busy host held 2 ms with hundreds of slips), SYNC
+# rt.period_ms allows: a TCG guest on a busy host held 2 ms with hundreds of slips), SYNC
 # and PDO exchange every tick (10 ms; the drives interpolate over 0x60C2 = 10 ms), TPDOs
 # on time within the whole period and missing after 10 periods (100 ms), heartbeats lost
 # after 500 ms (50 periods; master heartbeat every 20 ms), the drives' own master
@@ -96,16 +96,17 @@ cp "$src/data/three-claps.v6.jsonl.gz" "$root/data/"
 # emulator, still bounded. The protocol and the program are what is checked.
 cat >"$root/etc/c3-vm.toml" <<'TOML'
 [rt]
-period_us = 10000
+period_ms = 10.0
 cpu = -1
 ik_cpu = -1
 slip_max_consecutive = 50
 slip_max_per_second = 50
 feedback_timeout_ms = 500.0
 stale_max_ms = 500.0
+[bus]
+exchange_period_ticks = 1
 [canopen]
 interfaces = ["vcan0", "vcan1"]
-sync_period_ticks = 1
 heartbeat_timeout_ms = 500
 tpdo_miss_limit = 10
 tpdo_deadline_fraction = 1.0
@@ -113,9 +114,6 @@ drive_master_timeout_ms = 1000
 frozen_cycles = 0
 power_step_timeout_ms = 2000
 log = "/tmp/teleop-can.log"
-[sim]
-# Not used with --bus canopen, but validated: the plant model must be valid at 10 ms ticks.
-natural_freq_hz = 20.0
 TOML
 sed 's#/tmp/teleop-can.log#/tmp/estop-can.log#' "$root/etc/c3-vm.toml" >"$root/etc/c3-vm-estop.toml"
 # canplayer (dynamic) with its loader and libc, to replay the log inside the guest.

@@ -91,11 +91,11 @@ bool InputSource::start(std::string* error) {
   if (running_.load()) {
     return true;
   }
-  if (const char* bad = validator_.config().validate(); bad != nullptr) {
+  if (const ConfigError bad = validator_.config().validate(); !bad.ok()) {
     if (error != nullptr) {
-      *error = bad;
+      *error = bad.message();
     }
-    set_error(bad);
+    set_error(bad.message());
     set_state(SourceState::kFailed);
     return false;
   }

@@ -18,30 +18,30 @@ namespace websocket = beast::websocket;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
 
-std::string LeapClientConfig::validate() const {
+ConfigError LeapClientConfig::validate() const {
   std::string err;
   if (!parse_ws_url(url, &err)) {
-    return "input.leap.url: " + err;
+    return ConfigError::bad(params::key(kLeapParams, "input.leap.url"), err);
+  }
+  if (ConfigError e = params::check_ranges(kLeapParams, *this); !e.ok()) {
+    return e;
   }
   if (!background && !focused) {
-    return "input.leap.background/focused: at least one must be true, or no frames are sent";
-  }
-  if (connect_timeout_ms < 10 || connect_timeout_ms > 600'000) {
-    return "input.leap.connect_timeout_ms: must be in [10, 600000]";
-  }
-  if (stall_timeout_ms < 10 || stall_timeout_ms > 600'000) {
-    return "input.leap.stall_timeout_ms: must be in [10, 600000]";
+    return ConfigError::bad(params::key(kLeapParams, "input.leap.background"),
+                            "or input.leap.focused must be true, or no frames are sent");
   }
   if (stall_reconnect_ms != 0 && stall_reconnect_ms < stall_timeout_ms) {
-    return "input.leap.stall_reconnect_ms: must be 0 (never) or >= stall_timeout_ms";
+    return ConfigError::bad(params::key(kLeapParams, "input.leap.stall_reconnect_ms"),
+                            "must be 0 (never) or >= input.leap.stall_timeout_ms");
   }
-  if (backoff_initial_ms < 1 || backoff_max_ms < backoff_initial_ms || backoff_max_ms > 600'000) {
-    return "input.leap.backoff_initial_ms/backoff_max_ms: need 1 <= initial <= max <= 600000";
+  if (backoff_max_ms < backoff_initial_ms) {
+    return ConfigError::bad(params::key(kLeapParams, "input.leap.backoff_max_ms"),
+                            "must be >= input.leap.backoff_initial_ms");
   }
   if (max_message_bytes < 1024 || max_message_bytes > (64U << 20)) {
-    return "input.leap.max_message_bytes: must be in [1024, 64 MiB]";
+    return ConfigError::bad("LeapClientConfig::max_message_bytes", "must be in [1024, 64 MiB]");
   }
-  return {};
+  return ConfigError::none();
 }
 
 std::optional<WsUrl> parse_ws_url(std::string_view url, std::string* error) {
@@ -109,8 +109,8 @@ LeapClientSource::~LeapClientSource() {
 }
 
 bool LeapClientSource::prepare(std::string* error) {
-  if (std::string bad = cfg_.validate(); !bad.empty()) {
-    *error = bad;
+  if (const ConfigError bad = cfg_.validate(); !bad.ok()) {
+    *error = bad.message();
     return false;
   }
   url_ = *parse_ws_url(cfg_.url, nullptr);

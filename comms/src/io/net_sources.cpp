@@ -14,30 +14,26 @@ namespace c3::comms {
 
 // --- UDP --------------------------------------------------------------------------------
 
-std::string UdpReceiverConfig::validate() const {
+ConfigError UdpReceiverConfig::validate() const {
   in6_addr a6{};
   in_addr a4{};
   if (inet_pton(AF_INET, bind_address.c_str(), &a4) != 1 &&
       inet_pton(AF_INET6, bind_address.c_str(), &a6) != 1) {
-    return "input.udp.bind_address: \"" + bind_address + "\" is not a numeric IPv4/IPv6 address";
+    return ConfigError::bad(params::key(kUdpParams, "input.udp.bind_address"),
+                            "\"" + bind_address + "\" is not a numeric IPv4/IPv6 address");
   }
+  constexpr std::string_view kAllow = params::key(kUdpParams, "input.udp.allow");
   if (allow.empty()) {
-    return "input.udp.allow: must list at least one address (nobody could send)";
+    return ConfigError::bad(kAllow, "must list at least one address (nobody could send)");
   }
   AllowList probe;
   std::string err;
   for (const std::string& a : allow) {
     if (!probe.add(a, &err)) {
-      return err;
+      return ConfigError::bad(kAllow, err);
     }
   }
-  if (max_clock_skew_ms < 0 || max_clock_skew_ms > 3'600'000) {
-    return "input.udp.max_clock_skew_ms: must be in [0, 3600000] (0 disables)";
-  }
-  if (stall_timeout_ms < 10 || stall_timeout_ms > 600'000) {
-    return "input.udp.stall_timeout_ms: must be in [10, 600000]";
-  }
-  return {};
+  return params::check_ranges(kUdpParams, *this);
 }
 
 UdpSource::UdpSource(std::uint16_t port, const UdpReceiverConfig& config,
@@ -59,8 +55,8 @@ UdpSource::~UdpSource() {
 }
 
 bool UdpSource::prepare(std::string* error) {
-  if (std::string bad = cfg_.validate(); !bad.empty()) {
-    *error = bad;
+  if (const ConfigError bad = cfg_.validate(); !bad.ok()) {
+    *error = bad.message();
     return false;
   }
   if (!key_) {
@@ -189,14 +185,8 @@ void UdpSource::run(std::stop_token st) {
 
 // --- shared memory ----------------------------------------------------------------------
 
-std::string ShmInputConfig::validate() const {
-  if (open_retry_ms < 1 || open_retry_ms > 60'000) {
-    return "input.shm.open_retry_ms: must be in [1, 60000]";
-  }
-  if (stall_timeout_ms < 10 || stall_timeout_ms > 600'000) {
-    return "input.shm.stall_timeout_ms: must be in [10, 600000]";
-  }
-  return {};
+ConfigError ShmInputConfig::validate() const {
+  return params::check_ranges(kShmParams, *this);
 }
 
 ShmSource::ShmSource(std::string name, const ShmInputConfig& config,
@@ -211,8 +201,8 @@ ShmSource::~ShmSource() {
 }
 
 bool ShmSource::prepare(std::string* error) {
-  if (std::string bad = cfg_.validate(); !bad.empty()) {
-    *error = bad;
+  if (const ConfigError bad = cfg_.validate(); !bad.ok()) {
+    *error = bad.message();
     return false;
   }
   char obj[208];

@@ -155,9 +155,9 @@ c3::Result<Recording, LoadStatus> load_recording(const std::string& path,
                                                  const LoadOptions& options, std::string* error) {
   Recording rec;
   rec.path = path;
-  if (const char* bad = options.validation.validate(); bad != nullptr) {
+  if (const ConfigError bad = options.validation.validate(); !bad.ok()) {
     if (error != nullptr) {
-      *error = bad;
+      *error = bad.message();
     }
     return LoadStatus::kBadConfig;
   }

@@ -27,11 +27,8 @@ ValidatorConfig paced(ValidatorConfig v, const ReplayConfig& r) {
 
 }  // namespace
 
-std::string ReplayConfig::validate() const {
-  if (!fast && !(speed > 0.0 && speed <= 1000.0 && std::isfinite(speed))) {
-    return "input.replay.speed: must be in (0, 1000]";
-  }
-  return {};
+ConfigError ReplayConfig::validate() const {
+  return params::check_ranges(kReplayParams, *this);
 }
 
 ReplaySource::ReplaySource(std::string path, const ReplayConfig& config,
@@ -45,8 +42,8 @@ ReplaySource::~ReplaySource() {
 }
 
 bool ReplaySource::prepare(std::string* error) {
-  if (std::string bad = cfg_.validate(); !bad.empty()) {
-    *error = bad;
+  if (const ConfigError bad = cfg_.validate(); !bad.ok()) {
+    *error = bad.message();
     return false;
   }
   set_state(SourceState::kConnecting);

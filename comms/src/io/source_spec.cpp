@@ -31,17 +31,14 @@ const char* to_string(SourceKind k) noexcept {
   return "unknown";
 }
 
-std::string InputConfig::validate() const {
-  if (const char* v = validation.validate(); v != nullptr) {
-    return v;
-  }
-  for (const std::string& s :
-       {leap.validate(), replay.validate(), udp.validate(), shm.validate()}) {
-    if (!s.empty()) {
-      return s;
+ConfigError InputConfig::validate() const {
+  for (ConfigError e :
+       {validation.validate(), leap.validate(), replay.validate(), udp.validate(), shm.validate()}) {
+    if (!e.ok()) {
+      return e;
     }
   }
-  return {};
+  return ConfigError::none();
 }
 
 std::optional<SourceSpec> parse_source_spec(std::string_view spec, std::string* error) {
@@ -119,9 +116,9 @@ std::unique_ptr<InputSource> make_source(const SourceSpec& spec, const InputConf
   if (spec.kind == SourceKind::kUdp && !spec.bind_address.empty()) {
     c.udp.bind_address = spec.bind_address;
   }
-  if (std::string bad = c.validate(); !bad.empty()) {
+  if (const ConfigError bad = c.validate(); !bad.ok()) {
     if (error != nullptr) {
-      *error = bad;
+      *error = bad.message();
     }
     return nullptr;
   }

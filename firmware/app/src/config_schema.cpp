@@ -45,25 +45,11 @@ std::string quote(const std::string& s) {
   return out + "\"";
 }
 
-int line_of(const toml::node& n) {
+int node_line(const toml::node& n) {
   return static_cast<int>(n.source().begin.line);
 }
 
 }  // namespace
-
-std::string ConfigError::to_string() const {
-  std::ostringstream os;
-  os << source;
-  if (line > 0) {
-    os << ":" << line;
-  }
-  os << ": ";
-  if (!key.empty()) {
-    os << "key '" << key << "': ";
-  }
-  os << reason;
-  return os.str();
-}
 
 ConfigSchema& ConfigSchema::add(Entry e) {
   entries_.push_back(std::move(e));
@@ -79,62 +65,97 @@ const ConfigSchema::Entry* ConfigSchema::find(std::string_view key) const {
   return nullptr;
 }
 
-ConfigSchema& ConfigSchema::number(std::string key, double* field, std::string unit,
-                                   std::string doc, double scale, double min, double max) {
-  auto apply = [field, scale, min, max](const toml::node& n) -> std::optional<std::string> {
-    auto v = as_number(n);
-    if (!v) {
-      return "expected a number";
+ConfigSchema::Entry ConfigSchema::number_entry(NumberBinding b) {
+  // One element: a TOML number (an integer where the key takes integers), finite, in range.
+  auto element = [b](const toml::node& n, double& field_value) -> std::optional<std::string> {
+    std::optional<double> v;
+    if (b.integer_key) {
+      if (auto i = n.value_exact<std::int64_t>()) {
+        v = static_cast<double>(*i);
+      } else {
+        return "expected an integer";
+      }
+    } else {
+      v = as_number(n);
+      if (!v) {
+        return "expected a number";
+      }
     }
     if (!std::isfinite(*v)) {
       return "must be finite";
     }
-    if (*v < min || *v > max) {
-      return "value " + fmt_double(*v) + " outside [" + fmt_double(min) + ", " + fmt_double(max) +
-             "]";
+    field_value = b.to_field(*v);
+    if (!b.in_range(field_value)) {
+      return "";  // the caller words it with its element index
     }
-    *field = *v * scale;
     return std::nullopt;
   };
-  auto current = [field, scale] { return fmt_double(*field / scale); };
-  return add({std::move(key), "float", std::move(unit), std::move(doc), apply, current});
-}
-
-ConfigSchema& ConfigSchema::integer_with(std::string key, std::string unit, std::string doc,
-                                         std::int64_t min, std::int64_t max,
-                                         std::function<void(std::int64_t)> set,
-                                         std::function<std::int64_t()> get) {
-  auto apply = [set, min, max](const toml::node& n) -> std::optional<std::string> {
-    auto v = n.value_exact<std::int64_t>();
-    if (!v) {
-      return "expected an integer";
+  auto apply = [b, element](const toml::node& node) -> std::optional<std::string> {
+    if (!b.array) {
+      double f = 0.0;
+      if (auto why = element(node, f)) {
+        return why->empty() ? b.range_reason(*node.value<double>(), 0) : *why;
+      }
+      b.set(0, f);
+      return std::nullopt;
     }
-    if (*v < min || *v > max) {
-      return "value " + std::to_string(*v) + " outside [" + std::to_string(min) + ", " +
-             std::to_string(max) + "]";
+    const toml::array* arr = node.as_array();
+    if (arr == nullptr || arr->size() != b.count) {
+      return "expected an array of " + std::to_string(b.count) + " numbers";
     }
-    set(*v);
+    std::vector<double> tmp(b.count);
+    for (std::size_t i = 0; i < b.count; ++i) {
+      if (auto why = element(*arr->get(i), tmp[i])) {
+        return why->empty() ? b.range_reason(*arr->get(i)->value<double>(), i)
+                            : "element " + std::to_string(i) + ": " + *why;
+      }
+    }
+    for (std::size_t i = 0; i < b.count; ++i) {
+      b.set(i, tmp[i]);  // all or nothing
+    }
     return std::nullopt;
   };
-  auto current = [get] { return std::to_string(get()); };
-  return add({std::move(key), "integer", std::move(unit), std::move(doc), apply, current});
+  auto current = [b]() -> std::string {
+    auto one = [&b](std::size_t i) {
+      const double v = b.get(i) / b.scale;
+      return b.integer_key ? std::to_string(std::llround(v)) : fmt_double(v);
+    };
+    if (!b.array) {
+      return one(0);
+    }
+    std::string s = "[";
+    for (std::size_t i = 0; i < b.count; ++i) {
+      s += (i ? ", " : "") + one(i);
+    }
+    return s + "]";
+  };
+  Entry e;
+  e.type = b.integer_key ? "integer" : "float";
+  e.apply = apply;
+  e.current = current;
+  return e;
 }
 
-ConfigSchema& ConfigSchema::boolean(std::string key, bool* field, std::string doc) {
-  auto apply = [field](const toml::node& n) -> std::optional<std::string> {
+ConfigSchema::Entry ConfigSchema::bool_entry(std::function<bool()> get,
+                                             std::function<void(bool)> set) {
+  Entry e;
+  e.type = "bool";
+  e.apply = [set](const toml::node& n) -> std::optional<std::string> {
     auto v = n.value_exact<bool>();
     if (!v) {
       return "expected true or false";
     }
-    *field = *v;
+    set(*v);
     return std::nullopt;
   };
-  auto current = [field] { return std::string(*field ? "true" : "false"); };
-  return add({std::move(key), "bool", "", std::move(doc), apply, current});
+  e.current = [get] { return std::string(get() ? "true" : "false"); };
+  return e;
 }
 
-ConfigSchema& ConfigSchema::text(std::string key, std::string* field, std::string doc) {
-  auto apply = [field](const toml::node& n) -> std::optional<std::string> {
+ConfigSchema::Entry ConfigSchema::text_entry(std::string* field) {
+  Entry e;
+  e.type = "string";
+  e.apply = [field](const toml::node& n) -> std::optional<std::string> {
     auto v = n.value_exact<std::string>();
     if (!v) {
       return "expected a string";
@@ -142,13 +163,14 @@ ConfigSchema& ConfigSchema::text(std::string key, std::string* field, std::strin
     *field = *v;
     return std::nullopt;
   };
-  auto current = [field] { return quote(*field); };
-  return add({std::move(key), "string", "", std::move(doc), apply, current});
+  e.current = [field] { return quote(*field); };
+  return e;
 }
 
-ConfigSchema& ConfigSchema::texts(std::string key, std::vector<std::string>* field,
-                                  std::string doc) {
-  auto apply = [field](const toml::node& node) -> std::optional<std::string> {
+ConfigSchema::Entry ConfigSchema::texts_entry(std::vector<std::string>* field) {
+  Entry e;
+  e.type = "string[]";
+  e.apply = [field](const toml::node& node) -> std::optional<std::string> {
     const toml::array* arr = node.as_array();
     if (arr == nullptr) {
       return "expected an array of strings";
@@ -164,53 +186,20 @@ ConfigSchema& ConfigSchema::texts(std::string key, std::vector<std::string>* fie
     *field = std::move(tmp);
     return std::nullopt;
   };
-  auto current = [field] {
+  e.current = [field] {
     std::string s = "[";
     for (std::size_t i = 0; i < field->size(); ++i) {
       s += (i ? ", " : "") + quote((*field)[i]);
     }
     return s + "]";
   };
-  return add({std::move(key), "string[]", "", std::move(doc), apply, current});
-}
-
-ConfigSchema& ConfigSchema::numbers(std::string key, double* field, std::size_t n, std::string unit,
-                                    std::string doc, double scale, double min, double max) {
-  auto apply = [field, n, scale, min, max](const toml::node& node) -> std::optional<std::string> {
-    const toml::array* arr = node.as_array();
-    if (arr == nullptr || arr->size() != n) {
-      return "expected an array of " + std::to_string(n) + " numbers";
-    }
-    std::vector<double> tmp(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      auto v = as_number(*arr->get(i));
-      if (!v || !std::isfinite(*v)) {
-        return "element " + std::to_string(i) + " is not a finite number";
-      }
-      if (*v < min || *v > max) {
-        return "element " + std::to_string(i) + " = " + fmt_double(*v) + " outside [" +
-               fmt_double(min) + ", " + fmt_double(max) + "]";
-      }
-      tmp[i] = *v * scale;
-    }
-    std::copy(tmp.begin(), tmp.end(), field);  // all or nothing
-    return std::nullopt;
-  };
-  auto current = [field, n, scale] {
-    std::string s = "[";
-    for (std::size_t i = 0; i < n; ++i) {
-      s += (i ? ", " : "") + fmt_double(field[i] / scale);
-    }
-    return s + "]";
-  };
-  return add({std::move(key), "float[" + std::to_string(n) + "]", std::move(unit), std::move(doc),
-              apply, current});
+  return e;
 }
 
 ConfigSchema& ConfigSchema::custom_choice(
     std::string key, const std::string& names, std::string doc,
     std::function<std::optional<std::string>(const std::string&)> apply,
-    std::function<std::string()> current) {
+    std::function<std::string()> current, Scope scope) {
   auto apply_node = [apply](const toml::node& n) -> std::optional<std::string> {
     auto v = n.value_exact<std::string>();
     if (!v) {
@@ -218,92 +207,55 @@ ConfigSchema& ConfigSchema::custom_choice(
     }
     return apply(*v);
   };
-  return add({std::move(key), names, "", std::move(doc), apply_node, std::move(current)});
+  return add({std::move(key), names, "", "", std::move(doc), scope, apply_node,
+              std::move(current)});
 }
 
 ConfigSchema& ConfigSchema::custom(
     std::string key, std::string type, std::string doc,
     std::function<std::optional<std::string>(const toml::node&)> apply,
-    std::function<std::string()> current) {
-  return add(
-      {std::move(key), std::move(type), "", std::move(doc), std::move(apply), std::move(current)});
+    std::function<std::string()> current, Scope scope) {
+  return add({std::move(key), std::move(type), "", "", std::move(doc), scope, std::move(apply),
+              std::move(current)});
 }
 
-ConfigSchema& ConfigSchema::validator(std::string key,
-                                      std::function<std::optional<std::string>()> check) {
-  validators_.push_back({std::move(key), std::move(check)});
+ConfigSchema& ConfigSchema::validator(std::function<ConfigError()> check, Scope scope) {
+  validators_.push_back({std::move(check), scope});
   return *this;
 }
 
-ConfigSchema& ConfigSchema::alias(std::string struct_name, std::string key) {
-  aliases_.emplace_back(std::move(struct_name), std::move(key));
-  return *this;
+std::vector<std::string> ConfigSchema::keys() const {
+  std::vector<std::string> out;
+  for (const auto& e : entries_) {
+    out.push_back(e.key);
+  }
+  return out;
 }
 
-ConfigError ConfigSchema::error_for(const std::string& reason, std::string section) const {
-  ConfigError e{source_, std::move(section), 0, reason};
-  // "a.b.c: why" or "a.b.c/d/e: why": the keys named, in order.
-  const auto colon = reason.find(": ");
-  if (colon == std::string::npos || colon == 0) {
+int ConfigSchema::line_of(std::string_view k) const {
+  for (const auto& [key, line] : lines_) {
+    if (key == k) {
+      return line;
+    }
+  }
+  return 0;
+}
+
+ConfigError ConfigSchema::resolve(ConfigError e) const {
+  e.source = source_;
+  e.line = 0;
+  if (const int line = line_of(e.key); line > 0) {
+    e.line = line;
     return e;
   }
-  const std::string head = reason.substr(0, colon);
-  if (head.find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_./[]") != std::string::npos ||
-      head.find('.') == std::string::npos) {
-    return e;
-  }
-  std::vector<std::string> named;
-  std::string first = head.substr(0, head.find('/'));
-  const std::string prefix = first.substr(0, first.rfind('.') + 1);
-  named.push_back(first);
-  for (std::size_t at = head.find('/'); at != std::string::npos;) {
-    const std::size_t next = head.find('/', at + 1);
-    const std::string leaf = head.substr(at + 1, next == std::string::npos ? next : next - at - 1);
-    named.push_back(leaf.find('.') == std::string::npos ? prefix + leaf : leaf);
-    at = next;
-  }
-  auto real = [this](const std::string& k) {
-    for (const auto& [from, to] : aliases_) {
-      if (from == k) {
-        return to;
-      }
-    }
-    return k;
-  };
-  auto line_in_file = [this](const std::string& k) {
-    for (const auto& [key, line] : lines_) {
-      if (key == k) {
-        return line;
-      }
-    }
-    return 0;
-  };
-  for (std::string& k : named) {
-    k = real(k);
-  }
-  if (find(named.front()) == nullptr) {
-    return e;  // not a key of this schema: keep the message as it is
-  }
-  e.key = named.front();
-  e.reason = reason.substr(colon + 2);
-  if (named.size() > 1) {
-    std::string also;
-    for (std::size_t i = 1; i < named.size(); ++i) {
-      also += (i > 1 ? ", " : "") + named[i];
-    }
-    e.reason += " (with " + also + ")";
-  }
-  for (const std::string& k : named) {
-    if (const int line = line_in_file(k); line > 0) {
-      e.line = line;
-      return e;
-    }
-  }
-  // The key itself kept its default: point at a key of the file the reason speaks of.
+  // The key kept its default: point at a key of the file that the reason speaks of (the
+  // other key of a cross-field check), or at one of the same section that it names.
+  const std::string prefix = e.key.substr(0, e.key.rfind('.') + 1);
   for (const auto& [key, line] : lines_) {
     const std::string leaf = key.substr(key.rfind('.') + 1);
-    if (reason.find(key) != std::string::npos ||
-        (key.rfind(prefix, 0) == 0 && reason.find(leaf, colon) != std::string::npos)) {
+    if (e.reason.find(key) != std::string::npos ||
+        (!prefix.empty() && key.rfind(prefix, 0) == 0 &&
+         e.reason.find(leaf) != std::string::npos)) {
       e.line = line;
       e.reason += " (" + key + " is set here)";
       return e;
@@ -316,9 +268,11 @@ std::optional<ConfigError> ConfigSchema::load_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) {
     const int err = errno;
-    return ConfigError{path, "", 0,
-                       std::string("cannot open the file") +
-                           (err != 0 ? std::string(": ") + std::strerror(err) : std::string())};
+    ConfigError e;
+    e.source = path;
+    e.reason = std::string("cannot open the file") +
+               (err != 0 ? std::string(": ") + std::strerror(err) : std::string());
+    return e;
   }
   std::stringstream ss;
   ss << in.rdbuf();
@@ -328,13 +282,23 @@ std::optional<ConfigError> ConfigSchema::load_file(const std::string& path) {
 std::optional<ConfigError> ConfigSchema::load_string(std::string_view text, std::string source) {
   source_ = source;
   lines_.clear();
+  warnings_.clear();
   toml::table root;
   try {
     root = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    return ConfigError{source, "", static_cast<int>(e.source().begin.line),
-                       std::string(e.description())};
+    ConfigError err;
+    err.source = source;
+    err.line = static_cast<int>(e.source().begin.line);
+    err.reason = std::string(e.description());
+    return err;
   }
+  auto fail = [&source](const std::string& key, int line, std::string reason) {
+    ConfigError err = ConfigError::bad(key, std::move(reason));
+    err.source = source;
+    err.line = line;
+    return err;
+  };
   // Walk every leaf; a table is descended into unless a binding takes the whole node.
   std::optional<ConfigError> err;
   std::function<void(const toml::table&, const std::string&)> walk =
@@ -346,9 +310,14 @@ std::optional<ConfigError> ConfigSchema::load_string(std::string_view text, std:
           const std::string key =
               prefix.empty() ? std::string(k.str()) : prefix + "." + std::string(k.str());
           if (const Entry* e = find(key)) {
-            lines_.emplace_back(key, line_of(node));
+            lines_.emplace_back(key, node_line(node));
+            if (e->scope == Scope::kOffline && !offline_) {
+              warnings_.push_back(source + ":" + std::to_string(node_line(node)) + ": key '" + key +
+                                  "' is offline (simulation only): ignored by this run");
+              continue;
+            }
             if (auto reason = e->apply(node)) {
-              err = ConfigError{source, key, line_of(node), *reason};
+              err = fail(key, node_line(node), *reason);
             }
             continue;
           }
@@ -356,7 +325,7 @@ std::optional<ConfigError> ConfigSchema::load_string(std::string_view text, std:
             walk(*sub, key);
             continue;
           }
-          err = ConfigError{source, key, line_of(node), "unknown key"};
+          err = fail(key, node_line(node), "unknown key");
         }
       };
   walk(root, "");
@@ -368,18 +337,23 @@ std::optional<ConfigError> ConfigSchema::load_string(std::string_view text, std:
 
 std::optional<ConfigError> ConfigSchema::validate() const {
   for (const auto& v : validators_) {
-    if (auto reason = v.check()) {
-      return error_for(*reason, v.key);
+    if (v.scope == Scope::kOffline && !offline_) {
+      continue;
+    }
+    if (ConfigError e = v.check(); !e.ok()) {
+      return resolve(std::move(e));
     }
   }
   return std::nullopt;
 }
 
-std::string ConfigSchema::to_toml() const {
+std::string ConfigSchema::to_toml(Scope scope) const {
   // Group keys by section (stable), so a section header never appears twice.
   std::vector<const Entry*> sorted;
   for (const auto& e : entries_) {
-    sorted.push_back(&e);
+    if (e.scope == scope) {
+      sorted.push_back(&e);
+    }
   }
   auto section_of = [](const Entry* e) {
     const auto dot = e->key.rfind('.');
@@ -402,6 +376,9 @@ std::string ConfigSchema::to_toml() const {
     if (!e.unit.empty()) {
       os << " [" << e.unit << "]";
     }
+    if (!e.range.empty()) {
+      os << ", range " << e.range;
+    }
     os << "\n" << leaf << " = " << e.current() << "\n";
   }
   return os.str();
@@ -409,20 +386,31 @@ std::string ConfigSchema::to_toml() const {
 
 std::string ConfigSchema::to_markdown() const {
   std::ostringstream os;
-  os << "| key | type | unit | default | meaning |\n|---|---|---|---|---|\n";
-  for (const auto& e : entries_) {
-    std::string cur(1, '`');  // (not "`" + s: GCC 12 -O3 warns -Wrestrict on it, a false positive)
-    cur += e.current();
-    cur += '`';
-    if (cur.size() > 62) {
-      cur = "long: see `--print-config`";
+  for (const Scope scope : {Scope::kDeployed, Scope::kOffline}) {
+    if (scope == Scope::kOffline) {
+      os << "\n## Offline keys (simulation report only)\n\n"
+         << "Read by `--bus sim` (the SimBus plant, `sim.*`) and `--report` (`report.*`). A run "
+            "on real or mock drives ignores them with a warning, so a simulation-only value "
+            "can never stop a deployed controller from starting.\n\n";
     }
-    std::string doc;  // a '|' in the text would end the Markdown cell
-    for (char ch : e.doc) {
-      doc += ch == '|' ? std::string("\\|") : std::string(1, ch);
+    os << "| key | type | unit | range | default | meaning |\n|---|---|---|---|---|---|\n";
+    for (const auto& e : entries_) {
+      if (e.scope != scope) {
+        continue;
+      }
+      std::string cur(1, '`');  // (not "`" + s: GCC 12 -O3 warns -Wrestrict on it, a false positive)
+      cur += e.current();
+      cur += '`';
+      if (cur.size() > 62) {
+        cur = "long: see `--print-config`";
+      }
+      std::string doc;  // a '|' in the text would end the Markdown cell
+      for (char ch : e.doc) {
+        doc += ch == '|' ? std::string("\\|") : std::string(1, ch);
+      }
+      os << "| `" << e.key << "` | " << e.type << " | " << e.unit << " | " << e.range << " | "
+         << cur << " | " << doc << " |\n";
     }
-    os << "| `" << e.key << "` | " << e.type << " | " << e.unit << " | " << cur << " | " << doc
-       << " |\n";
   }
   return os.str();
 }

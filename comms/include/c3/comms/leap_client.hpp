@@ -19,6 +19,8 @@
 #include <string>
 #include <string_view>
 
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/comms/input_source.hpp"
 
 namespace c3::comms {
@@ -37,8 +39,32 @@ struct LeapClientConfig {
   std::int64_t backoff_initial_ms = 100;
   std::int64_t backoff_max_ms = 5000;
   std::size_t max_message_bytes = 1U << 20;
-  // Returns an empty string when valid, else "input.leap.<key>: <reason>".
-  [[nodiscard]] std::string validate() const;
+  // The URL, the ranges of kLeapParams, then what spans fields.
+  [[nodiscard]] ConfigError validate() const;
+};
+
+inline constexpr std::array kLeapParams{
+    params::text<&LeapClientConfig::url>("input.leap.url",
+                                         "Leap service WebSocket URL (leap:URL overrides it)"),
+    params::flag<&LeapClientConfig::background>("input.leap.background",
+                                                "ask for frames while not focused"),
+    params::flag<&LeapClientConfig::focused>("input.leap.focused",
+                                             "tell the service this client is focused"),
+    params::integer<&LeapClientConfig::connect_timeout_ms>(
+        "input.leap.connect_timeout_ms", "ms", params::closed(10, 600000),
+        "TCP connect + WebSocket handshake"),
+    params::integer<&LeapClientConfig::stall_timeout_ms>("input.leap.stall_timeout_ms", "ms",
+                                                         params::closed(10, 600000),
+                                                         "no frame for this long: stalled"),
+    params::integer<&LeapClientConfig::stall_reconnect_ms>(
+        "input.leap.stall_reconnect_ms", "ms", params::closed(0, 600000),
+        "stalled this long: reconnect (0: never)"),
+    params::integer<&LeapClientConfig::backoff_initial_ms>("input.leap.backoff_initial_ms",
+                                                           "ms", params::closed(1, 600000),
+                                                           "first reconnect delay"),
+    params::integer<&LeapClientConfig::backoff_max_ms>("input.leap.backoff_max_ms", "ms",
+                                                       params::closed(1, 600000),
+                                                       "longest reconnect delay"),
 };
 
 struct WsUrl {

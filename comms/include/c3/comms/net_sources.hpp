@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/comms/input_source.hpp"
 #include "c3/comms/shm_mailbox.hpp"
 #include "c3/comms/udp.hpp"
@@ -30,9 +32,26 @@ struct UdpReceiverConfig {
   std::uint32_t sender_id = 1;                         // the one sender id accepted
   std::int64_t max_clock_skew_ms = 1000;               // |sender wall clock - ours| bound; 0: off
   std::int64_t stall_timeout_ms = 250;  // no accepted datagram for this long: stalled
-  // Returns an empty string when valid, else "input.udp.<key>: <reason>". key_file is
-  // checked when the source starts (it must exist, mode 0600).
-  [[nodiscard]] std::string validate() const;
+  // The address, the allow-list and the ranges of kUdpParams. key_file is checked when
+  // the source starts (it must exist, mode 0600).
+  [[nodiscard]] ConfigError validate() const;
+};
+
+inline constexpr std::array kUdpParams{
+    params::text<&UdpReceiverConfig::bind_address>("input.udp.bind_address", "address to bind"),
+    params::text<&UdpReceiverConfig::key_file>("input.udp.key_file",
+                                               "pre-shared key file (mode 0600)"),
+    params::texts<&UdpReceiverConfig::allow>("input.udp.allow",
+                                             "source addresses/prefixes allowed to send"),
+    params::integer<&UdpReceiverConfig::sender_id>("input.udp.sender_id", "",
+                                                   params::closed(0, 4294967295.0),
+                                                   "the one sender id accepted"),
+    params::integer<&UdpReceiverConfig::max_clock_skew_ms>(
+        "input.udp.max_clock_skew_ms", "ms", params::closed(0, 3600000),
+        "|sender clock - ours| bound (0: off)"),
+    params::integer<&UdpReceiverConfig::stall_timeout_ms>(
+        "input.udp.stall_timeout_ms", "ms", params::closed(10, 600000),
+        "no accepted datagram for this long: stalled"),
 };
 
 class UdpSource final : public InputSource {
@@ -62,8 +81,17 @@ class UdpSource final : public InputSource {
 struct ShmInputConfig {
   std::int64_t open_retry_ms = 200;     // wait between attempts to open the region
   std::int64_t stall_timeout_ms = 250;  // no frame for this long: stalled
-  // Returns an empty string when valid, else "input.shm.<key>: <reason>".
-  [[nodiscard]] std::string validate() const;
+  // The ranges of kShmParams.
+  [[nodiscard]] ConfigError validate() const;
+};
+
+inline constexpr std::array kShmParams{
+    params::integer<&ShmInputConfig::open_retry_ms>("input.shm.open_retry_ms", "ms",
+                                                    params::closed(1, 60000),
+                                                    "wait between attempts to open the region"),
+    params::integer<&ShmInputConfig::stall_timeout_ms>("input.shm.stall_timeout_ms", "ms",
+                                                       params::closed(10, 600000),
+                                                       "no frame for this long: stalled"),
 };
 
 class ShmSource final : public InputSource {

@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/comms/input_source.hpp"
 
 namespace c3::comms {
@@ -26,8 +28,15 @@ struct ReplayConfig {
   // source-clock check is off for it (it is faster than real time by request): for tests
   // and bridges, never for driving arms.
   bool fast = false;
-  // Returns an empty string when valid, else "input.replay.<key>: <reason>".
-  [[nodiscard]] std::string validate() const;
+  // The ranges of kReplayParams.
+  [[nodiscard]] ConfigError validate() const;
+};
+
+inline constexpr std::array kReplayParams{
+    params::flag<&ReplayConfig::loop>("input.replay.loop", "replay: start again at the end"),
+    params::number<&ReplayConfig::speed>("input.replay.speed", "", params::closed(0.01, 100.0),
+                                         "replay: recorded timing divided by this"),
+    params::flag<&ReplayConfig::fast>("input.replay.fast", "replay: as fast as possible"),
 };
 
 // The validator runs with source_time_scale = speed (0 when fast): a replay at speed 2 is

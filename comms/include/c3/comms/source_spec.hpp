@@ -45,8 +45,8 @@ struct InputConfig {
   ReplayConfig replay{};
   UdpReceiverConfig udp{};
   ShmInputConfig shm{};
-  // Returns an empty string when valid, else "input.<section>.<key>: <reason>".
-  [[nodiscard]] std::string validate() const;
+  // Every part's validate(), in this order.
+  [[nodiscard]] ConfigError validate() const;
 };
 
 std::optional<SourceSpec> parse_source_spec(std::string_view spec, std::string* error);
