@@ -7,8 +7,10 @@
 namespace c3::rt {
 
 ConfigError LiveConfig::validate() const noexcept {
-  if (ConfigError e = params::check_ranges(kLiveParams, *this); !e.ok()) {
-    return e;
+  for (ConfigError e : {params::check_ranges(kLiveParams, *this), rt.validate()}) {
+    if (!e.ok()) {
+      return e;
+    }
   }
   if (ik_priority >= rt.priority) {
     return ConfigError::bad(params::key(kLiveParams, "rt.ik_priority"),
@@ -17,7 +19,7 @@ ConfigError LiveConfig::validate() const noexcept {
   if (ik_wait_timeout_ns < 1'000'000 || ik_wait_timeout_ns > 1'000'000'000) {
     return ConfigError::bad("LiveConfig::ik_wait_timeout_ns", "must be in [1 ms, 1 s]");
   }
-  return rt.validate();
+  return ConfigError::none();
 }
 
 LiveRuntime::LiveRuntime(Controller& c, comms::FrameSource& frames, const LiveConfig& cfg) noexcept

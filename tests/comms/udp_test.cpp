@@ -487,10 +487,10 @@ TEST(UdpSource, RefusesToStartWithoutAGoodKeyFileOrAllowList) {
   EXPECT_EQ(missing.status().state, SourceState::kFailed);
   UdpReceiverConfig c2;
   c2.allow.clear();
-  EXPECT_NE(c2.validate().find("input.udp.allow"), std::string::npos);
+  EXPECT_NE(c2.validate().message().find("input.udp.allow"), std::string::npos);
   c2 = UdpReceiverConfig{};
   c2.bind_address = "any";
-  EXPECT_NE(c2.validate().find("input.udp.bind_address"), std::string::npos);
+  EXPECT_NE(c2.validate().message().find("input.udp.bind_address"), std::string::npos);
 }
 
 }  // namespace

@@ -249,7 +249,7 @@ TEST(Mapping, ConfigValidation) {
   EXPECT_EQ(c.validate().key, "mapping.safe_box.right.lo_m");
   c = MapperConfig{};
   c.interaction_box_mm[0].hi.z() = NAN;
-  EXPECT_EQ(c.validate().key, "mapping.interaction_box.left.lo_mm");
+  EXPECT_EQ(c.validate().key, "mapping.interaction_box.left.hi_mm");
   c = MapperConfig{};
   c.orientation_scale = 3.0;
   EXPECT_EQ(c.validate().key, "mapping.orientation_scale");

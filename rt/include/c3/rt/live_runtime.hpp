@@ -25,7 +25,7 @@ struct LiveConfig {
   int ik_cpu = cfg::kIkTask.cpu;
   std::size_t ik_stack_bytes = cfg::kIkTask.stack_bytes;
   std::int64_t ik_wait_timeout_ns = 50'000'000;  // wake up at least this often to check stop
-  // The ranges of kLiveParams, the IK priority below the RT task's, then rt.validate().
+  // The ranges of kLiveParams, rt.validate(), then the IK priority below the RT task's.
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
