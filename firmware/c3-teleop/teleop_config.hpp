@@ -11,9 +11,9 @@
 #include <string_view>
 
 #include "c3/app/config_schema.hpp"
+#include "c3/comms/source_spec.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
-#include "c3/comms/source_spec.hpp"
 #include "c3/hal/canopen/config.hpp"
 #include "c3/hal/sim_bus.hpp"
 #include "c3/rt/controller.hpp"
@@ -47,9 +47,9 @@ struct ReportConfig {
 
 // The report's parameters: offline, like all of report.* (ADR 0072).
 inline constexpr std::array kReportParams{
-    params::number<&ReportConfig::start_delay_s>(
-        "report.start_delay_ms", "ms", params::closed(100.0, 10000.0),
-        "simulated time from servo on to the first frame")
+    params::number<&ReportConfig::start_delay_s>("report.start_delay_ms", "ms",
+                                                 params::closed(100.0, 10000.0),
+                                                 "simulated time from servo on to the first frame")
         .scaled(params::kMs)
         .offline(),
     params::number<&ReportConfig::tail_s>("report.tail_ms", "ms", params::closed(0.0, 60000.0),
@@ -66,14 +66,14 @@ inline constexpr std::array kReportParams{
         "report.latency_tolerance_mm", "mm", params::closed(0.001, 100.0),
         "latency: the commanded TCP has reached a frame's pose within this")
         .offline(),
-    params::number<&ReportConfig::latency_window_s>(
-        "report.latency_window_ms", "ms", params::closed(10.0, 10000.0),
-        "latency: search horizon after each frame")
+    params::number<&ReportConfig::latency_window_s>("report.latency_window_ms", "ms",
+                                                    params::closed(10.0, 10000.0),
+                                                    "latency: search horizon after each frame")
         .scaled(params::kMs)
         .offline(),
-    params::integer<&ReportConfig::tick_csv_decimation>(
-        "report.tick_csv_decimation", "ticks", params::closed(1, 100000),
-        "ticks_<arm>.csv keeps every N-th tick")
+    params::integer<&ReportConfig::tick_csv_decimation>("report.tick_csv_decimation", "ticks",
+                                                        params::closed(1, 100000),
+                                                        "ticks_<arm>.csv keeps every N-th tick")
         .offline(),
     params::flag<&ReportConfig::sweep>("report.sweep", "run the x-axis sine sweep (bandwidth)")
         .offline(),
@@ -81,16 +81,15 @@ inline constexpr std::array kReportParams{
         "report.sweep_amplitude_mm", "mm", params::closed(0.1, 100.0),
         "sine sweep: hand amplitude along the tracker's x")
         .offline(),
-    params::number<&ReportConfig::sweep_omega_min_rad_s>(
-        "report.sweep_omega_min_rad_s", "rad/s", params::closed(0.01, 1e4),
-        "sine sweep: lowest frequency")
+    params::number<&ReportConfig::sweep_omega_min_rad_s>("report.sweep_omega_min_rad_s", "rad/s",
+                                                         params::closed(0.01, 1e4),
+                                                         "sine sweep: lowest frequency")
         .offline(),
-    params::number<&ReportConfig::sweep_omega_max_rad_s>(
-        "report.sweep_omega_max_rad_s", "rad/s", params::closed(0.01, 1e4),
-        "sine sweep: highest frequency")
+    params::number<&ReportConfig::sweep_omega_max_rad_s>("report.sweep_omega_max_rad_s", "rad/s",
+                                                         params::closed(0.01, 1e4),
+                                                         "sine sweep: highest frequency")
         .offline(),
-    params::integer<&ReportConfig::sweep_points>("report.sweep_points", "",
-                                                 params::closed(2, 200),
+    params::integer<&ReportConfig::sweep_points>("report.sweep_points", "", params::closed(2, 200),
                                                  "sine sweep: frequencies")
         .offline(),
     params::number<&ReportConfig::sweep_frame_interval_s>(

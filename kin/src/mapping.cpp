@@ -102,13 +102,14 @@ ConfigError MapperConfig::validate() const noexcept {
       params::key(kMapperParams, "mapping.safe_box.left.lo_m"),
       params::key(kMapperParams, "mapping.interaction_box.right.lo_mm"),
       params::key(kMapperParams, "mapping.safe_box.right.lo_m")};
-  const std::array<const Box*, 4> boxes{&interaction_box_mm[cfg::index(cfg::Hand::kLeft)],
-                                        &safe_box[cfg::index(cfg::Arm::kLeft)],
-                                        &interaction_box_mm[cfg::index(cfg::Hand::kRight)],
-                                        &safe_box[cfg::index(cfg::Arm::kRight)]};
+  const std::array<const Box*, 4> boxes{
+      &interaction_box_mm[cfg::index(cfg::Hand::kLeft)], &safe_box[cfg::index(cfg::Arm::kLeft)],
+      &interaction_box_mm[cfg::index(cfg::Hand::kRight)], &safe_box[cfg::index(cfg::Arm::kRight)]};
   for (std::size_t b = 0; b < boxes.size(); ++b) {
     if (!valid_box(*boxes[b])) {
-      return ConfigError::bad(kBoxKeys[b], "the lower corner must be below the upper corner (its hi key) on every axis");
+      return ConfigError::bad(
+          kBoxKeys[b],
+          "the lower corner must be below the upper corner (its hi key) on every axis");
     }
   }
   return ConfigError::none();

@@ -157,25 +157,44 @@ TEST(TeleopConfig, InconsistentBusTimingIsRefusedAtLoad) {
 // Every table the schema is composed of, with where its struct sits in a TeleopConfig.
 template <class F>
 void for_each_table(F&& f) {
-  f(rt::kControllerParams, [](TeleopConfig& c) -> auto& { return c.controller; });
-  f(rt::kExecutiveParams, [](TeleopConfig& c) -> auto& { return c.live.rt; });
-  f(rt::kLiveParams, [](TeleopConfig& c) -> auto& { return c.live; });
-  f(rt::kInterpolatorParams, [](TeleopConfig& c) -> auto& { return c.controller.interp; });
-  f(rt::kSafetyParams, [](TeleopConfig& c) -> auto& { return c.controller.safety; });
-  f(rt::kIkStepParams, [](TeleopConfig& c) -> auto& { return c.controller.ik; });
-  f(kin::kMapperParams, [](TeleopConfig& c) -> auto& { return c.controller.ik.mapping; });
-  f(kin::kSelectorParams, [](TeleopConfig& c) -> auto& { return c.controller.ik.selector; });
-  f(kin::kDlsParams, [](TeleopConfig& c) -> auto& { return c.controller.ik.dls; });
-  f(kin::kCellParams, [](TeleopConfig& c) -> auto& { return c.controller.ik.cell; });
-  f(hal::kSimBusParams, [](TeleopConfig& c) -> auto& { return c.sim; });
-  f(hal::kCanOpenParams, [](TeleopConfig& c) -> auto& { return c.canopen; });
-  f(comms::kValidatorParams, [](TeleopConfig& c) -> auto& { return c.input.validation; });
-  f(comms::kLeapParams, [](TeleopConfig& c) -> auto& { return c.input.leap; });
-  f(comms::kReplayParams, [](TeleopConfig& c) -> auto& { return c.input.replay; });
-  f(comms::kUdpParams, [](TeleopConfig& c) -> auto& { return c.input.udp; });
-  f(comms::kShmParams, [](TeleopConfig& c) -> auto& { return c.input.shm; });
-  f(kTeleopParams, [](TeleopConfig& c) -> auto& { return c; });
-  f(kReportParams, [](TeleopConfig& c) -> auto& { return c.report; });
+  f(
+      rt::kControllerParams, [](TeleopConfig & c) -> auto& { return c.controller; });
+  f(
+      rt::kExecutiveParams, [](TeleopConfig & c) -> auto& { return c.live.rt; });
+  f(
+      rt::kLiveParams, [](TeleopConfig & c) -> auto& { return c.live; });
+  f(
+      rt::kInterpolatorParams, [](TeleopConfig & c) -> auto& { return c.controller.interp; });
+  f(
+      rt::kSafetyParams, [](TeleopConfig & c) -> auto& { return c.controller.safety; });
+  f(
+      rt::kIkStepParams, [](TeleopConfig & c) -> auto& { return c.controller.ik; });
+  f(
+      kin::kMapperParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.mapping; });
+  f(
+      kin::kSelectorParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.selector; });
+  f(
+      kin::kDlsParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.dls; });
+  f(
+      kin::kCellParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.cell; });
+  f(
+      hal::kSimBusParams, [](TeleopConfig & c) -> auto& { return c.sim; });
+  f(
+      hal::kCanOpenParams, [](TeleopConfig & c) -> auto& { return c.canopen; });
+  f(
+      comms::kValidatorParams, [](TeleopConfig & c) -> auto& { return c.input.validation; });
+  f(
+      comms::kLeapParams, [](TeleopConfig & c) -> auto& { return c.input.leap; });
+  f(
+      comms::kReplayParams, [](TeleopConfig & c) -> auto& { return c.input.replay; });
+  f(
+      comms::kUdpParams, [](TeleopConfig & c) -> auto& { return c.input.udp; });
+  f(
+      comms::kShmParams, [](TeleopConfig & c) -> auto& { return c.input.shm; });
+  f(
+      kTeleopParams, [](TeleopConfig & c) -> auto& { return c; });
+  f(
+      kReportParams, [](TeleopConfig & c) -> auto& { return c.report; });
 }
 
 // The keys bound by hand (a list of names or polygons, an enumeration), not from a table.
@@ -220,8 +239,8 @@ template <class P>
 std::string toml_line(const P& p, double v) {
   const std::string key(p.key);
   const std::string leaf = key.substr(key.rfind('.') + 1);
-  std::string val = p.kind == params::Kind::kInt ? std::to_string(std::llround(v))
-                                                 : params::format_number(v);
+  std::string val =
+      p.kind == params::Kind::kInt ? std::to_string(std::llround(v)) : params::format_number(v);
   if (p.kind != params::Kind::kInt && val.find_first_of(".en") == std::string::npos) {
     val += ".0";
   }
@@ -306,8 +325,8 @@ TEST(TeleopConfig, OfflineKeysStayOutOfALiveRun) {
   const std::string deployed = live.to_toml();
   EXPECT_EQ(deployed.find("[sim]"), std::string::npos) << deployed;
   EXPECT_EQ(deployed.find("[report]"), std::string::npos) << deployed;
-  const auto e = live.load_string("[sim]\nnatural_freq_hz = 1e9\n[report]\nsweep_points = 1\n",
-                                  "live.toml");
+  const auto e =
+      live.load_string("[sim]\nnatural_freq_hz = 1e9\n[report]\nsweep_points = 1\n", "live.toml");
   EXPECT_FALSE(e.has_value()) << e->to_string();
   EXPECT_EQ(live.warnings().size(), 2U);
   EXPECT_DOUBLE_EQ(cfg->sim.natural_freq_hz, 40.0);

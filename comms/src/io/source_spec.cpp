@@ -32,8 +32,8 @@ const char* to_string(SourceKind k) noexcept {
 }
 
 ConfigError InputConfig::validate() const {
-  for (ConfigError e :
-       {validation.validate(), leap.validate(), replay.validate(), udp.validate(), shm.validate()}) {
+  for (ConfigError e : {validation.validate(), leap.validate(), replay.validate(), udp.validate(),
+                        shm.validate()}) {
     if (!e.ok()) {
       return e;
     }

@@ -207,8 +207,8 @@ ConfigSchema& ConfigSchema::custom_choice(
     }
     return apply(*v);
   };
-  return add({std::move(key), names, "", "", std::move(doc), scope, apply_node,
-              std::move(current)});
+  return add(
+      {std::move(key), names, "", "", std::move(doc), scope, apply_node, std::move(current)});
 }
 
 ConfigSchema& ConfigSchema::custom(
@@ -253,9 +253,8 @@ ConfigError ConfigSchema::resolve(ConfigError e) const {
   const std::string prefix = e.key.substr(0, e.key.rfind('.') + 1);
   for (const auto& [key, line] : lines_) {
     const std::string leaf = key.substr(key.rfind('.') + 1);
-    if (e.reason.find(key) != std::string::npos ||
-        (!prefix.empty() && key.rfind(prefix, 0) == 0 &&
-         e.reason.find(leaf) != std::string::npos)) {
+    if (e.reason.find(key) != std::string::npos || (!prefix.empty() && key.rfind(prefix, 0) == 0 &&
+                                                    e.reason.find(leaf) != std::string::npos)) {
       e.line = line;
       e.reason += " (" + key + " is set here)";
       return e;
@@ -398,7 +397,8 @@ std::string ConfigSchema::to_markdown() const {
       if (e.scope != scope) {
         continue;
       }
-      std::string cur(1, '`');  // (not "`" + s: GCC 12 -O3 warns -Wrestrict on it, a false positive)
+      std::string cur(1,
+                      '`');  // (not "`" + s: GCC 12 -O3 warns -Wrestrict on it, a false positive)
       cur += e.current();
       cur += '`';
       if (cur.size() > 62) {

@@ -20,9 +20,9 @@ ConfigError err(std::string_view key, const char* reason) {
 }
 
 ConfigError err_at(const char* key, int index, std::string_view field, std::string reason) {
-  return ConfigError::bad(std::string(key) + "[" + std::to_string(index) + "]." +
-                              std::string(field),
-                          std::move(reason));
+  return ConfigError::bad(
+      std::string(key) + "[" + std::to_string(index) + "]." + std::string(field),
+      std::move(reason));
 }
 
 }  // namespace
@@ -128,7 +128,8 @@ ConfigError CanOpenConfig::validate() const {
                "the SYNC period cannot be written to 0x60C2 (value <= 255, exponent -6..-1)");
   }
   if (timing.sync_period_ns() < 250'000 || timing.sync_period_ns() > 100'000'000) {
-    return err(params::key(kCanOpenParams, "bus.exchange_period_ticks"), "SYNC period must be 0.25..100 ms");
+    return err(params::key(kCanOpenParams, "bus.exchange_period_ticks"),
+               "SYNC period must be 0.25..100 ms");
   }
   if (timing.drive_heartbeat_ms < 1) {
     return err("timing.drive_heartbeat_ms", "must be >= 1 ms");

@@ -19,9 +19,9 @@
 #include <string>
 #include <string_view>
 
+#include "c3/comms/input_source.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
-#include "c3/comms/input_source.hpp"
 
 namespace c3::comms {
 
@@ -50,21 +50,19 @@ inline constexpr std::array kLeapParams{
                                                 "ask for frames while not focused"),
     params::flag<&LeapClientConfig::focused>("input.leap.focused",
                                              "tell the service this client is focused"),
-    params::integer<&LeapClientConfig::connect_timeout_ms>(
-        "input.leap.connect_timeout_ms", "ms", params::closed(10, 600000),
-        "TCP connect + WebSocket handshake"),
+    params::integer<&LeapClientConfig::connect_timeout_ms>("input.leap.connect_timeout_ms", "ms",
+                                                           params::closed(10, 600000),
+                                                           "TCP connect + WebSocket handshake"),
     params::integer<&LeapClientConfig::stall_timeout_ms>("input.leap.stall_timeout_ms", "ms",
                                                          params::closed(10, 600000),
                                                          "no frame for this long: stalled"),
     params::integer<&LeapClientConfig::stall_reconnect_ms>(
         "input.leap.stall_reconnect_ms", "ms", params::closed(0, 600000),
         "stalled this long: reconnect (0: never)"),
-    params::integer<&LeapClientConfig::backoff_initial_ms>("input.leap.backoff_initial_ms",
-                                                           "ms", params::closed(1, 600000),
-                                                           "first reconnect delay"),
-    params::integer<&LeapClientConfig::backoff_max_ms>("input.leap.backoff_max_ms", "ms",
-                                                       params::closed(1, 600000),
-                                                       "longest reconnect delay"),
+    params::integer<&LeapClientConfig::backoff_initial_ms>(
+        "input.leap.backoff_initial_ms", "ms", params::closed(1, 600000), "first reconnect delay"),
+    params::integer<&LeapClientConfig::backoff_max_ms>(
+        "input.leap.backoff_max_ms", "ms", params::closed(1, 600000), "longest reconnect delay"),
 };
 
 struct WsUrl {

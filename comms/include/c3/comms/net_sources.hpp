@@ -15,11 +15,11 @@
 #include <string>
 #include <vector>
 
-#include "c3/core/config_error.hpp"
-#include "c3/core/params.hpp"
 #include "c3/comms/input_source.hpp"
 #include "c3/comms/shm_mailbox.hpp"
 #include "c3/comms/udp.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 
 namespace c3::comms {
 
@@ -43,12 +43,11 @@ inline constexpr std::array kUdpParams{
                                                "pre-shared key file (mode 0600)"),
     params::texts<&UdpReceiverConfig::allow>("input.udp.allow",
                                              "source addresses/prefixes allowed to send"),
-    params::integer<&UdpReceiverConfig::sender_id>("input.udp.sender_id", "",
-                                                   params::closed(0, 4294967295.0),
-                                                   "the one sender id accepted"),
-    params::integer<&UdpReceiverConfig::max_clock_skew_ms>(
-        "input.udp.max_clock_skew_ms", "ms", params::closed(0, 3600000),
-        "|sender clock - ours| bound (0: off)"),
+    params::integer<&UdpReceiverConfig::sender_id>(
+        "input.udp.sender_id", "", params::closed(0, 4294967295.0), "the one sender id accepted"),
+    params::integer<&UdpReceiverConfig::max_clock_skew_ms>("input.udp.max_clock_skew_ms", "ms",
+                                                           params::closed(0, 3600000),
+                                                           "|sender clock - ours| bound (0: off)"),
     params::integer<&UdpReceiverConfig::stall_timeout_ms>(
         "input.udp.stall_timeout_ms", "ms", params::closed(10, 600000),
         "no accepted datagram for this long: stalled"),

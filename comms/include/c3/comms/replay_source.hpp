@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
+#include "c3/comms/input_source.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
-#include "c3/comms/input_source.hpp"
 
 namespace c3::comms {
 

@@ -30,10 +30,10 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "c3/core/config_error.hpp"
-#include "c3/core/params.hpp"
 #include "c3/comms/candidate.hpp"
 #include "c3/comms/hand_frame.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 
 namespace c3::comms {
 
@@ -124,9 +124,9 @@ inline constexpr std::array kValidatorParams{
     params::numbers<&ValidatorConfig::position_max_mm>(
         "input.validation.position_max_mm", "mm", params::any(),
         "palm position box, upper corner (device frame)"),
-    params::number<&ValidatorConfig::max_speed_mm_s>(
-        "input.validation.max_speed_mm_s", "mm/s", params::closed(1.0, 1e6),
-        "bound on palm speed, reported and implied"),
+    params::number<&ValidatorConfig::max_speed_mm_s>("input.validation.max_speed_mm_s", "mm/s",
+                                                     params::closed(1.0, 1e6),
+                                                     "bound on palm speed, reported and implied"),
     params::number<&ValidatorConfig::jump_slack_mm>(
         "input.validation.jump_slack_mm", "mm", params::closed(0.0, 1e4),
         "added to max speed x dt before a position change is a jump"),

@@ -64,13 +64,12 @@ inline constexpr std::array kSimBusParams{
         "sim.velocity_feedforward", "", params::closed(0.0, 1.0),
         "use of the setpoint velocity as feed-forward")
         .offline(),
-    params::integer<&SimBusConfig::encoder_counts_per_rev>(
-        "sim.encoder_counts_per_rev", "counts", params::closed(16, 1 << 30),
-        "feedback quantisation")
+    params::integer<&SimBusConfig::encoder_counts_per_rev>("sim.encoder_counts_per_rev", "counts",
+                                                           params::closed(16, 1 << 30),
+                                                           "feedback quantisation")
         .offline(),
-    params::number<&SimBusConfig::enable_delay_s>("sim.enable_delay_ms", "ms",
-                                                  params::closed(0.0, 10000.0),
-                                                  "servo-on takes this long")
+    params::number<&SimBusConfig::enable_delay_s>(
+        "sim.enable_delay_ms", "ms", params::closed(0.0, 10000.0), "servo-on takes this long")
         .scaled(params::kMs)
         .offline(),
 };

@@ -57,8 +57,9 @@ inline constexpr std::array kDlsParams{
         "dls.char_length_m", "m", params::closed(0.01, 5.0),
         "characteristic length weighting rotation against translation"),
     params::flag<&DlsConfig::scale_to_limits>(
-        "dls.scale_to_limits", "scale joint velocities into the speed limits, keeping their "
-                               "direction"),
+        "dls.scale_to_limits",
+        "scale joint velocities into the speed limits, keeping their "
+        "direction"),
 };
 
 // The numbers a DlsSolver derives from (model, config); documented above.

@@ -54,9 +54,9 @@ inline constexpr std::array kSelectorParams{
                                                   params::closed(0.0, 1000.0),
                                                   "absolute margin a new branch must win by")
         .scaled(params::kMs),
-    params::number<&SelectorConfig::hysteresis_ratio>(
-        "selector.hysteresis_ratio", "", params::below(0.0, 1.0),
-        "relative margin a new branch must win by"),
+    params::number<&SelectorConfig::hysteresis_ratio>("selector.hysteresis_ratio", "",
+                                                      params::below(0.0, 1.0),
+                                                      "relative margin a new branch must win by"),
 };
 
 enum class [[nodiscard]] SelectStatus : std::uint8_t{

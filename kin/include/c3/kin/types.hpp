@@ -1,19 +1,19 @@
 // Small geometric types shared by the kinematics: fixed-size Eigen vectors and matrices, a
-// rigid transform (Pose), an axis-aligned box, and the config-check result every
-// validate() returns.
+// rigid transform (Pose) and an axis-aligned box. Every validate() of kin returns the one
+// config error type, c3::ConfigError (c3/core/config_error.hpp, start-up only).
 //
 // Units: m, rad, m/s, rad/s unless a name says otherwise.
 // RT safety: plain fixed-size data; every function here is noexcept and never allocates.
 // Errors: none (pure math); callers validate inputs where they enter kin.
 #pragma once
 
-#include "c3/core/config_error.hpp"  // every validate() returns a c3::ConfigError
-
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <array>
 #include <cstddef>
 #include <cstdint>
+
+#include "c3/core/config_error.hpp"  // every validate() returns a c3::ConfigError
 
 namespace c3::kin {
 
@@ -55,7 +55,6 @@ struct Box {
   // Clamps p into the box; bit i of the returned mask is set when axis i was clamped.
   std::uint8_t clamp(Vec3& p) const noexcept;
 };
-
 
 // True when R is a proper rotation to within tol (||R^T R - I||_max <= tol, det > 0) and
 // every entry is finite.

@@ -91,13 +91,11 @@ inline constexpr std::array kControllerParams{
     params::number<&ControllerConfig::stale_intervals>(
         "rt.stale_intervals", "frame intervals", params::closed(1.0, 50.0),
         "input is stale after this many measured frame intervals without a target"),
-    params::number<&ControllerConfig::stale_min_s>("rt.stale_min_ms", "ms",
-                                                   params::above(0.0, 1000.0),
-                                                   "lower clamp of the staleness timeout")
+    params::number<&ControllerConfig::stale_min_s>(
+        "rt.stale_min_ms", "ms", params::above(0.0, 1000.0), "lower clamp of the staleness timeout")
         .scaled(params::kMs),
-    params::number<&ControllerConfig::stale_max_s>("rt.stale_max_ms", "ms",
-                                                   params::above(0.0, 1000.0),
-                                                   "upper clamp of the staleness timeout")
+    params::number<&ControllerConfig::stale_max_s>(
+        "rt.stale_max_ms", "ms", params::above(0.0, 1000.0), "upper clamp of the staleness timeout")
         .scaled(params::kMs),
     params::number<&ControllerConfig::power_timeout_s>("rt.power_timeout_ms", "ms",
                                                        params::closed(10.0, 60000.0),

@@ -51,14 +51,14 @@ inline constexpr std::array kExecutiveParams{
                                                 "RT task SCHED_FIFO priority"),
     params::integer<&ExecutiveConfig::cpu>("rt.cpu", "", params::below(-1, CPU_SETSIZE),
                                            "RT task CPU (-1: no pinning)"),
-    params::integer<&ExecutiveConfig::stack_bytes>(
-        "rt.stack_bytes", "bytes", params::closed(64.0 * 1024, 64.0 * 1024 * 1024),
-        "RT task stack (prefaulted)"),
-    params::flag<&ExecutiveConfig::lock_memory>("rt.lock_memory",
-                                                "mlockall before the first tick"),
+    params::integer<&ExecutiveConfig::stack_bytes>("rt.stack_bytes", "bytes",
+                                                   params::closed(64.0 * 1024, 64.0 * 1024 * 1024),
+                                                   "RT task stack (prefaulted)"),
+    params::flag<&ExecutiveConfig::lock_memory>("rt.lock_memory", "mlockall before the first tick"),
     params::flag<&ExecutiveConfig::require_rt>(
-        "rt.require_rt", "refuse to start without SCHED_FIFO (else: run with normal "
-                         "scheduling, reported at start and in status)"),
+        "rt.require_rt",
+        "refuse to start without SCHED_FIFO (else: run with normal "
+        "scheduling, reported at start and in status)"),
 };
 
 struct SchedulingReport {

@@ -77,9 +77,9 @@ inline constexpr std::array kIkStepParams{
         "ik.dls_weight", "", params::closed(0.0, 1.0),
         "end velocity: 0 = from consecutive targets, 1 = DLS from the palm velocity (seed "
         "3.7), between: a blend (ADR 0045)"),
-    params::number<&IkStepConfig::nominal_segment_s>(
-        "ik.nominal_segment_ms", "ms", params::below(1.0, 1000.0),
-        "first segment's duration (no previous frame)")
+    params::number<&IkStepConfig::nominal_segment_s>("ik.nominal_segment_ms", "ms",
+                                                     params::below(1.0, 1000.0),
+                                                     "first segment's duration (no previous frame)")
         .scaled(params::kMs),
     params::integer<&IkStepConfig::max_hold_failures>(
         "ik.max_hold_failures", "frames", params::closed(0, 10000),

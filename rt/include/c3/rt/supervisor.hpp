@@ -37,8 +37,8 @@
 
 #include "c3/core/config.hpp"
 #include "c3/core/config_error.hpp"
-#include "c3/core/params.hpp"
 #include "c3/core/fixed_vector.hpp"
+#include "c3/core/params.hpp"
 #include "c3/kin/c3_model.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/geometry.hpp"
@@ -127,15 +127,14 @@ inline constexpr std::array kSafetyParams{
     params::numbers<&SafetyConfig::velocity_fraction>(
         "safety.velocity_fraction", "", params::closed(0.01, 1.0),
         "per joint: velocity cap as a fraction of Table 4.1's maximum speed"),
-    params::numbers<&SafetyConfig::accel_ramp_s>(
-        "safety.accel_ramp_ms", "ms", params::closed(10.0, 10000.0),
-        "per joint: acceleration cap = max speed / this")
+    params::numbers<&SafetyConfig::accel_ramp_s>("safety.accel_ramp_ms", "ms",
+                                                 params::closed(10.0, 10000.0),
+                                                 "per joint: acceleration cap = max speed / this")
         .scaled(params::kMs),
     params::number<&SafetyConfig::tcp_speed_max>("safety.tcp_speed_max_m_s", "m/s",
                                                  params::closed(0.01, 5.0),
                                                  "tool tip speed cap (hard, ADR 0060)"),
-    params::number<&SafetyConfig::tool_length>("safety.tool_length_m", "m",
-                                               params::below(0.0, 0.5),
+    params::number<&SafetyConfig::tool_length>("safety.tool_length_m", "m", params::below(0.0, 0.5),
                                                "flange to tool tip (capsules)"),
     params::number<&SafetyConfig::stop_decel_fraction>(
         "safety.stop_decel_fraction", "", params::above(0.05, 1.0),
@@ -144,9 +143,9 @@ inline constexpr std::array kSafetyParams{
         "safety.stop_jerk_time_ms", "ms", params::closed(1.0, 500.0),
         "controlled stop: time to reach full deceleration (jerk limit)")
         .scaled(params::kMs),
-    params::number<&SafetyConfig::zone_margin>(
-        "safety.zone_margin_deg", "deg", params::closed(0.0, 30.0),
-        "soft prediction margin around the forbidden zones")
+    params::number<&SafetyConfig::zone_margin>("safety.zone_margin_deg", "deg",
+                                               params::closed(0.0, 30.0),
+                                               "soft prediction margin around the forbidden zones")
         .scaled(params::kDeg),
     params::numbers<&SafetyConfig::capsule_radius>(
         "safety.capsule_radius_m", "m", params::Range{0.0, 0.5, true, true},
@@ -161,9 +160,9 @@ inline constexpr std::array kSafetyParams{
                                                "cell box, lower corner (world)"),
     detail::box_corner<&SafetyConfig::box_max>("safety.box_max_m",
                                                "cell box, upper corner (world)"),
-    params::number<&SafetyConfig::box_soft_margin>(
-        "safety.box_soft_margin_m", "m", params::closed(0.0, 1.0),
-        "soft prediction margin inside the cell box"),
+    params::number<&SafetyConfig::box_soft_margin>("safety.box_soft_margin_m", "m",
+                                                   params::closed(0.0, 1.0),
+                                                   "soft prediction margin inside the cell box"),
 };
 
 // The default zones, per arm (assumption, docs/safety.md): with the arms facing the same

@@ -107,8 +107,8 @@ class ConfigSchema {
   struct NumberBinding {
     std::function<double(std::size_t)> get;
     std::function<void(std::size_t, double)> set;
-    std::function<bool(double)> in_range;   // field units
-    std::function<double(double)> to_field; // TOML -> field units
+    std::function<bool(double)> in_range;    // field units
+    std::function<double(double)> to_field;  // TOML -> field units
     double scale;
     std::size_t count;
     bool integer_key;  // a TOML integer is required
@@ -176,8 +176,8 @@ ConfigSchema& ConfigSchema::bind(const std::array<params::Param<S>, N>& table, S
 
 template <class E>
 ConfigSchema& ConfigSchema::choice(std::string key, E* field,
-                                   std::vector<std::pair<std::string, E>> options,
-                                   std::string doc, Scope scope) {
+                                   std::vector<std::pair<std::string, E>> options, std::string doc,
+                                   Scope scope) {
   std::string names;
   for (const auto& [n, v] : options) {
     names += (names.empty() ? "" : "|") + n;

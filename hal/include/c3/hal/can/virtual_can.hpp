@@ -29,14 +29,13 @@
 // Units: ns of simulated time, bit/s.
 #pragma once
 
-#include "c3/core/config_error.hpp"
-
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "c3/core/config_error.hpp"
 #include "c3/hal/can/can_channel.hpp"
 #include "c3/hal/can/can_timing.hpp"
 

@@ -35,12 +35,11 @@
 // Units: positions in counts, velocities in counts/s, time in ns.
 #pragma once
 
-#include "c3/core/config_error.hpp"
-
 #include <array>
 #include <cstddef>
 #include <cstdint>
 
+#include "c3/core/config_error.hpp"
 #include "c3/core/fixed_vector.hpp"
 #include "c3/hal/can/can_channel.hpp"
 #include "c3/hal/can/virtual_can.hpp"

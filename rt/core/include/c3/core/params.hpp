@@ -76,7 +76,7 @@ constexpr Range below(double lo, double hi) {  // [lo, hi)
 
 template <class S>
 struct Param {
-  std::string_view key;   // dotted TOML key
+  std::string_view key;  // dotted TOML key
   Kind kind = Kind::kFloat;
   std::string_view unit;  // of the TOML value ("ms", "deg", ""); the field is SI
   double scale = 1.0;     // field value = TOML value x scale (> 0)
@@ -85,10 +85,10 @@ struct Param {
   Scope scope = Scope::kDeployed;
   std::size_t count = 1;  // elements of a kFloats array
   bool integral = false;  // the field holds integers: TOML x scale is rounded to nearest
-  double (*get)(const S&, std::size_t) = nullptr;      // numeric and bool kinds
-  void (*set)(S&, std::size_t, double) = nullptr;      // the value in the field's unit
-  std::string* (*text)(S&) = nullptr;                  // kText
-  std::vector<std::string>* (*texts)(S&) = nullptr;    // kTexts
+  double (*get)(const S&, std::size_t) = nullptr;    // numeric and bool kinds
+  void (*set)(S&, std::size_t, double) = nullptr;    // the value in the field's unit
+  std::string* (*text)(S&) = nullptr;                // kText
+  std::vector<std::string>* (*texts)(S&) = nullptr;  // kTexts
 
   [[nodiscard]] constexpr bool numeric() const {
     return kind == Kind::kFloat || kind == Kind::kInt || kind == Kind::kFloats;
@@ -320,8 +320,8 @@ inline std::string format_number(double v) {
 }
 // "[0.1, 10]", "(0, 1]", "[1, inf)".
 inline std::string format_range(const Range& r) {
-  return std::string(r.lo_open ? "(" : "[") + format_number(r.lo) + ", " +
-         format_number(r.hi) + (r.hi_open ? ")" : "]");
+  return std::string(r.lo_open ? "(" : "[") + format_number(r.lo) + ", " + format_number(r.hi) +
+         (r.hi_open ? ")" : "]");
 }
 // The reason for an out-of-range value `toml_value` (TOML unit) of element `i`.
 template <class S>
