@@ -192,18 +192,6 @@ constexpr bool integral_elem() {
   }
 }
 
-// The range a field's type can hold, in its unit (so that an integer field is never
-// assigned a value it cannot represent).
-template <class F>
-constexpr Range type_range() {
-  if constexpr (std::is_arithmetic_v<F> && std::is_integral_v<F> && !std::is_same_v<F, bool>) {
-    return closed(static_cast<double>(std::numeric_limits<F>::lowest()),
-                  static_cast<double>(std::numeric_limits<F>::max()));
-  } else {
-    return any();
-  }
-}
-
 template <auto... Path>
 constexpr Param<Root<Path...>> make(std::string_view key, Kind kind, std::string_view unit,
                                     Range range, std::string_view doc) {
