@@ -31,6 +31,8 @@ conf=$root$sysconf/c3/teleop.toml
 "$root$bindir/c3-teleop" --config "$conf" --print-config >"$work/again.toml" ||
   fail "the installed config does not load"
 diff -u "$conf" "$work/again.toml" || fail "the installed config is not the defaults"
+# Offline keys (the simulation's, ADR 0072) are not part of the deployed config.
+! grep -qE '^\[(sim|report)\]' "$conf" || fail "the installed config has offline sections"
 echo "installed config: $(grep -v '^#' "$conf" | grep -c ' = ') keys, loads and round-trips"
 
 unit=$root$prefix/lib/systemd/system/c3-teleop.service
