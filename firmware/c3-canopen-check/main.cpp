@@ -368,7 +368,7 @@ bool make_config(const Options& o, const std::vector<std::string>& names, CanOpe
     c.monitor.frozen_cycles = 0;
     c.boot.sdo_timeout_ns = 500'000'000;
   }
-  const ConfigError ce = c.validate();
+  const c3::ConfigError ce = c.validate();
   if (!ce.ok()) {
     std::fprintf(stderr, "c3-canopen-check: %s\n", ce.message().c_str());
     return false;

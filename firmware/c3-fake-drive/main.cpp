@@ -118,8 +118,8 @@ bool drive_config(const Options& o, std::uint8_t id, std::size_t index,
   if (o.max_deg_s > 0.0) {
     dc.max_velocity_counts_s = o.max_deg_s * std::numbers::pi / 180.0 * scaling.counts_per_rad();
   }
-  if (const char* why = dc.validate()) {
-    std::fprintf(stderr, "c3-fake-drive: %s\n", why);
+  if (const c3::ConfigError why = dc.validate(); !why.ok()) {
+    std::fprintf(stderr, "c3-fake-drive: %s\n", why.message().c_str());
     return false;
   }
   return true;

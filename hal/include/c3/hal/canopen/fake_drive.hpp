@@ -39,6 +39,7 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "c3/core/config_error.hpp"
 #include "c3/core/fixed_vector.hpp"
 #include "c3/hal/can/can_channel.hpp"
 #include "c3/hal/can/virtual_can.hpp"
@@ -63,7 +64,8 @@ struct FakeDriveConfig {
   bool fd = false;                         // send TPDOs as CAN FD frames with BRS
 
   // nullptr when valid, else "key: reason".
-  [[nodiscard]] const char* validate() const noexcept;
+  // Not from a config file (a test rig): the key is the field's name.
+  [[nodiscard]] ConfigError validate() const noexcept;
 };
 
 struct FakeDriveCounters {
