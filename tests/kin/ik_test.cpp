@@ -71,6 +71,8 @@ TEST(Ik, EveryBranchOnceAndEquivalentsDifferBy2Pi) {
   const ArmModel m = c3_default_model();
   JointSampler s(m, 7);
   IkResult r;
+  std::array<int, kIkBranches> ever{};  // samples that returned each branch
+  int all_eight = 0;                    // samples with both shoulder sides in reach
   for (int n = 0; n < 2000; ++n) {
     const JointArray q = s();
     ASSERT_EQ(solve_ik(m, fk_tcp(m, q), q, r), IkStatus::kOk);
@@ -96,12 +98,35 @@ TEST(Ik, EveryBranchOnceAndEquivalentsDifferBy2Pi) {
         }
       }
     }
-    // Reachable targets inside the workspace give both shoulder branches here unless one
-    // is out of reach; each present branch appears once per equivalent.
+    // Every branch: the sampled joints' own branch is there, and a shoulder side that is
+    // within reach gives all four of its elbow x wrist branches (an invalid one once,
+    // marked invalid). Each appears at most once per equivalent (2 for J4 x 3 for J6).
+    EXPECT_GE(seen[branch_of(m, q)], 1) << "n=" << n;
+    bool both_sides = true;
+    for (const std::uint8_t side : {std::uint8_t{0}, kBranchBack}) {
+      const bool reached = seen[side] + seen[side | kBranchElbowB] + seen[side | kBranchFlip] +
+                               seen[side | kBranchElbowB | kBranchFlip] >
+                           0;
+      both_sides = both_sides && reached;
+      for (const std::uint8_t b : {std::uint8_t{0}, kBranchElbowB, kBranchFlip,
+                                   static_cast<std::uint8_t>(kBranchElbowB | kBranchFlip)}) {
+        if (reached) {
+          EXPECT_GE(seen[side | b], 1) << "n=" << n << " branch " << (side | b);
+        }
+      }
+    }
     for (std::size_t b = 0; b < kIkBranches; ++b) {
       EXPECT_LE(seen[b], 6);
+      ever[b] += seen[b] > 0 ? 1 : 0;
     }
+    all_eight += both_sides ? 1 : 0;
   }
+  // Over the samples every branch appears, and most targets reach both shoulder sides.
+  for (std::size_t b = 0; b < kIkBranches; ++b) {
+    EXPECT_GT(ever[b], 0) << "branch " << b << " never returned";
+  }
+  std::printf("targets with both shoulder sides in reach: %d of 2000\n", all_eight);
+  EXPECT_GT(all_eight, 500);  // 1062 with this seed
 }
 
 TEST(Ik, WristSingularityKeepsJ4AndSolvesJ6) {

@@ -16,6 +16,9 @@ using c3::kin::test::JointSampler;
 
 constexpr double kPi = std::numbers::pi;
 
+Vec3 vec(const std::array<double, 3>& a) {
+  return {a[0], a[1], a[2]};
+}
 Mat3 rx(double a) {
   return Eigen::AngleAxisd(a, Vec3::UnitX()).toRotationMatrix();
 }
@@ -99,16 +102,47 @@ TEST(Euler, RoundTripsNearAndAtGimbalLock) {
 }
 
 TEST(Euler, SeedEq310IsTheDeviceToArmFrameChange) {
-  // Seed 3.10: the manipulator frame is the Leap frame turned 90 deg about X, which adds
-  // pi/2 to theta_x. Our mapping applies that change as a matrix; the angles agree.
+  // Seed 3.10: the manipulator frame M is the Leap frame turned 90 deg about X, which adds
+  // pi/2 to theta_x. Our mapping applies that change as a matrix (HandMapper's axis map A);
+  // the angles agree. In direct mode A = B * rx(pi/2), with B = base_from_M taken from the
+  // frames of mapping.hpp, not from the mapper: x_M = -y_W, y_M = +x_W, z_M = +z_W and the
+  // ceiling-mounted base is RotX(pi) from the world, so base (x, y, z) = (y_M, x_M, -z_M).
+  Mat3 base_from_m;
+  base_from_m << 0, 1, 0, 1, 0, 0, 0, 0, -1;
+  const CellModel cell = make_default_cell();
+  MapperConfig cfg;
+  cfg.mode = MapMode::kDirect;
+  HandMapper hm(cfg, cell, c3::cfg::Arm::kLeft);
+  // Engage on a flat hand, with the TCP oriented as that hand seen in M (eq. 3.10 applied
+  // to the reference): then the mapper's target is the hand's current orientation in M.
+  HandInput ref;
+  ref.palm_position_mm = {0.0, 200.0, 0.0};
+  const Mat3 R0 = hand_rotation(vec(ref.palm_normal), vec(ref.direction)).value();
+  Pose tcp_ref = fk_tcp(cell.model(c3::cfg::Arm::kLeft), default_teleop_home());
+  tcp_ref.R = base_from_m * rx(kPi / 2) * R0;
+  ASSERT_EQ(hm.capture(ref, tcp_ref), MapStatus::kOk);
   JointSampler s(c3_default_model(), 33);
   for (int n = 0; n < 500; ++n) {
     const Vec3 e(s.uniform(-kPi, kPi), s.uniform(-1.4, 1.4), s.uniform(-kPi, kPi));
     const Mat3 R_leap = rotation_from_euler_xyz(e);
+    // The equation itself, on the angles.
     const Vec3 m = euler_xyz_from_rotation(rx(kPi / 2) * R_leap);
     EXPECT_NEAR(wrap_pi(m.x() - (e.x() + kPi / 2)), 0.0, 1e-12);
     EXPECT_NEAR(m.y(), e.y(), 1e-12);
     EXPECT_NEAR(m.z(), e.z(), 1e-12);
+    // The mapper: a hand whose basis is R_leap (its tracker vectors turned by R_leap R0^T).
+    HandInput h = ref;
+    h.timestamp_ns = (n + 1) * 10'000'000LL;
+    const Vec3 normal = R_leap * R0.transpose() * vec(ref.palm_normal);
+    const Vec3 direction = R_leap * R0.transpose() * vec(ref.direction);
+    h.palm_normal = {normal.x(), normal.y(), normal.z()};
+    h.direction = {direction.x(), direction.y(), direction.z()};
+    const Result<MappedTarget, MapStatus> t = hm.map(h);
+    ASSERT_TRUE(t.ok()) << n;
+    const Vec3 mapped = euler_xyz_from_rotation(base_from_m.transpose() * t.value().pose.R);
+    EXPECT_NEAR(wrap_pi(mapped.x() - (e.x() + kPi / 2)), 0.0, 1e-9) << n;
+    EXPECT_NEAR(mapped.y(), e.y(), 1e-9) << n;
+    EXPECT_NEAR(wrap_pi(mapped.z() - e.z()), 0.0, 1e-9) << n;
   }
 }
 
