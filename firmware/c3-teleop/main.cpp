@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
@@ -147,6 +148,242 @@ struct Options {
   bool no_plots = false;
 };
 
+// The servo bus and, for --bus canopen, its CANopen stack (for the boot report).
+struct LiveBus {
+  std::unique_ptr<c3::hal::ServoBus> bus;
+  c3::hal::CanOpenStack* canopen = nullptr;  // no dynamic_cast: the HAL is built without RTTI
+};
+
+// The virtual rig (fake drives in-process) stands at the teleop home pose, as the SimBus
+// does, and its drives are faster than Table 4.1 so that only the controller's own caps
+// shape the motion.
+c3::hal::VirtualRigConfig virtual_rig(const c3::teleop::TeleopConfig& cfg) {
+  using namespace c3;
+  hal::VirtualRigConfig rig;
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    rig.initial_q_rad[j] = cfg.sim.initial_q[j];
+  }
+  double fastest_counts_s = 0.0;
+  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    const double per_rad = cfg.canopen.joints[j].scaling.counts_per_rad();
+    fastest_counts_s =
+        std::max(fastest_counts_s,
+                 per_rad * cfg.controller.safety.model.limits.qd_max[j % cfg::kJointsPerArm]);
+  }
+  rig.drive.max_velocity_counts_s =
+      std::max(rig.drive.max_velocity_counts_s, 1.5 * fastest_counts_s);
+  return rig;
+}
+
+// Builds the --bus the options name and opens it. Returns kExitOk or the exit code.
+int open_bus(const c3::teleop::TeleopConfig& cfg, const Options& opt, LiveBus& out) {
+  using namespace c3;
+  if (opt.bus == "sim") {
+    out.bus = std::make_unique<hal::SimBus>(cfg.sim);
+  } else if (opt.bus == "mock") {
+    out.bus = std::make_unique<hal::MockBus>();
+  } else {
+    hal::CanTransportKind kind{};
+    if (!hal::parse_transport_kind(opt.canopen_transport, kind)) {
+      std::fprintf(stderr, "c3-teleop: --canopen-transport must be socketcan or virtual\n");
+      return kExitUsage;
+    }
+    std::string err;
+    auto b = hal::CanOpenStack::create(cfg.canopen, kind, virtual_rig(cfg), &err);
+    if (!b) {
+      std::fprintf(stderr, "c3-teleop: canopen: %s\n", err.c_str());
+      return kExitStartup;
+    }
+    out.canopen = b.get();
+    out.bus = std::move(b);
+  }
+  std::printf("c3-teleop: opening the %s bus\n", out.bus->name());
+  if (const hal::BusStatus s = out.bus->open(); s != hal::BusStatus::kOk) {
+    std::string detail;
+    if (out.canopen != nullptr) {
+      detail = ": " + out.canopen->master().boot_report().message;
+    }
+    std::fprintf(stderr, "c3-teleop: the %s bus did not open (%s)%s\n", out.bus->name(),
+                 hal::to_string(s), detail.c_str());
+    return kExitStartup;
+  }
+  return kExitOk;
+}
+
+// Parses --input and starts that source. Returns kExitOk or the exit code (the bus stays
+// open: the caller closes it).
+int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
+                std::unique_ptr<c3::comms::InputSource>& source) {
+  using namespace c3;
+  std::string err;
+  const auto spec = comms::parse_source_spec(opt.input, &err);
+  if (!spec) {
+    std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
+    return kExitUsage;
+  }
+  source = comms::make_source(*spec, cfg.input, &err);
+  if (!source || !source->start(&err)) {
+    std::fprintf(stderr, "c3-teleop: input %s: %s\n", opt.input.c_str(), err.c_str());
+    return kExitStartup;
+  }
+  return kExitOk;
+}
+
+// The telemetry logger: CSV files beside --telemetry FILE, else only the tap (status).
+bool open_telemetry(c3::rt::TelemetryLogger& logger, const Options& opt) {
+  c3::rt::LoggerOptions lo;
+  lo.t0_ns = c3::rt::monotonic_ns();
+  if (opt.telemetry.empty()) {
+    logger.open_tap_only(lo);
+    return true;
+  }
+  const std::filesystem::path p(opt.telemetry);
+  const std::string stem = (p.parent_path() / p.stem()).string();
+  if (!logger.open_files(opt.telemetry.c_str(), (stem + "-ik.csv").c_str(),
+                         (stem + "-events.csv").c_str(), lo)) {
+    std::fprintf(stderr, "c3-teleop: telemetry: %s\n", logger.error());
+    return false;
+  }
+  return true;
+}
+
+// Queues a command for the RT task and answers with its verdict: a deferred reply that the
+// server's loop polls (it never blocks other clients).
+c3::app::ControlResponse queue_command(c3::rt::Controller& ctl, const std::string& name,
+                                       c3::rt::CommandKind k) {
+  using namespace c3;
+  const rt::CommandTicket t = ctl.submit(k);
+  if (t.status != rt::CommandStatus::kOk) {
+    return nlohmann::json{{"ok", false},
+                          {"reason", "queue_full"},
+                          {"error", name + " not queued: the command queue is full"}};
+  }
+  const std::uint64_t id = t.id;
+  const bool estop = k == rt::CommandKind::kEstop;
+  rt::Controller* c = &ctl;
+  return app::ControlResponse::deferred(
+      [c, name, id, estop](bool expired) -> std::optional<nlohmann::json> {
+        rt::CommandOutcome o;
+        const bool decided = estop ? (o = c->estop_taken()).id >= id : c->outcome(id, o);
+        if (decided) {
+          return verdict_json(name, id, o);
+        }
+        if (!expired) {
+          return std::nullopt;
+        }
+        // Not "failed": the request is still there and the RT task acts on it when it
+        // runs. Saying it failed would be false.
+        const std::string what =
+            estop ? "e-stop requested; the RT task has not confirmed it within " +
+                        std::to_string(kVerdictWaitMs) +
+                        " ms. The request stays raised and acts at the RT task's next tick"
+                  : name + " is queued; the RT task has not decided on it within " +
+                        std::to_string(kVerdictWaitMs) + " ms and may still act on it";
+        return nlohmann::json{{"ok", false}, {"pending", true}, {"id", id}, {"error", what}};
+      },
+      kVerdictWaitMs);
+}
+
+// What the live controller is made of once it runs; the control handler reads it.
+struct Live {
+  c3::rt::Controller& ctl;
+  c3::hal::ServoBus& bus;
+  c3::comms::InputSource& source;
+  c3::rt::LiveRuntime& runtime;
+};
+
+// The control channel's commands: servo-on, servo-off, estop, reset, status.
+c3::app::ControlServer::Handler control_handler(const Live& live) {
+  using namespace c3;
+  return [live](const std::vector<std::string>& w) -> app::ControlResponse {
+    if (w.size() > 2 || (w.size() == 2 && w[1] != "both")) {
+      return nlohmann::json{{"ok", false},
+                            {"error",
+                             "servo commands act on the configured arms (rt.arms); the only "
+                             "argument accepted is 'both'"}};
+    }
+    if (w[0] == "estop")
+      return queue_command(live.ctl, w[0], rt::CommandKind::kEstop);
+    if (w[0] == "servo-on")
+      return queue_command(live.ctl, w[0], rt::CommandKind::kServoOn);
+    if (w[0] == "servo-off")
+      return queue_command(live.ctl, w[0], rt::CommandKind::kServoOff);
+    if (w[0] == "reset")
+      return queue_command(live.ctl, w[0], rt::CommandKind::kReset);
+    if (w[0] == "status") {
+      nlohmann::json j = teleop::status_json(live.ctl.status());
+      j["ok"] = true;
+      j["bus"] = live.bus.name();
+      j["input"] = teleop::input_status_json(live.source.status());
+      j["scheduling"] = {{"rt", live.runtime.report().rt_scheduling}};
+      return j;
+    }
+    return nlohmann::json{
+        {"ok", false},
+        {"error", "unknown command '" + w[0] + "' (servo-on, servo-off, estop, reset, status)"}};
+  };
+}
+
+// Runs until a stop signal, --duration or the end of a replay (once the controller is back
+// at rest), printing state changes. Says which of those ended it.
+const char* run_until_stop(const Live& live, c3::rt::TelemetryLogger& logger, const Options& opt) {
+  using namespace c3;
+  const std::int64_t t_start = rt::monotonic_ns();
+  rt::State last = rt::State::kServoOff;
+  bool source_done = false;
+  while (g_signal == 0) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    logger.drain(live.ctl);
+    const rt::ControllerStatus st = live.ctl.status();
+    if (st.state != last) {
+      std::printf("c3-teleop: state %s -> %s\n", rt::to_string(last), rt::to_string(st.state));
+      last = st.state;
+    }
+    if (opt.duration_s > 0.0 &&
+        static_cast<double>(rt::monotonic_ns() - t_start) * 1e-9 >= opt.duration_s) {
+      break;
+    }
+    // A replay that ended: stop once the controller is back at rest.
+    if (live.runtime.ik_source_closed()) {
+      source_done = true;
+      if (st.state != rt::State::kTeleop && st.state != rt::State::kStopping) {
+        break;
+      }
+    }
+  }
+  const int sig = g_signal;
+  return sig != 0 ? signal_name(sig) : source_done ? "input finished" : "duration reached";
+}
+
+// Servo off, then waits (at most shutdown_timeout_s) for every drive to be off. Returns the
+// last status seen.
+c3::rt::ControllerStatus servo_off_and_wait(const c3::teleop::TeleopConfig& cfg,
+                                            c3::rt::Controller& ctl,
+                                            c3::rt::TelemetryLogger& logger) {
+  using namespace c3;
+  (void)ctl.servo_off();
+  const std::int64_t deadline =
+      rt::monotonic_ns() + static_cast<std::int64_t>(cfg.shutdown_timeout_s * 1e9);
+  rt::ControllerStatus st = ctl.status();
+  while (rt::monotonic_ns() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    logger.drain(ctl);
+    st = ctl.status();
+    if (st.state == rt::State::kServoOff || st.state == rt::State::kFault) {
+      bool off = true;
+      for (auto p : st.power) {
+        off = off && (p == hal::PowerState::kOff || p == hal::PowerState::kFault);
+      }
+      if (off) {
+        break;
+      }
+    }
+  }
+  return st;
+}
+
+// The live controller: control socket, bus, input, RT threads, control channel; runs until
+// asked to stop, then a controlled stop. Returns the exit code.
 int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   using namespace c3;
   install_stop_signals();
@@ -159,230 +396,65 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     return kExitStartup;
   }
-  // Bus.
-  std::unique_ptr<hal::ServoBus> bus;
-  hal::CanOpenStack* canopen = nullptr;  // no dynamic_cast: the HAL is built without RTTI
-  if (opt.bus == "sim") {
-    bus = std::make_unique<hal::SimBus>(cfg.sim);
-  } else if (opt.bus == "mock") {
-    bus = std::make_unique<hal::MockBus>();
-  } else {
-    hal::CanTransportKind kind{};
-    if (!hal::parse_transport_kind(opt.canopen_transport, kind)) {
-      std::fprintf(stderr, "c3-teleop: --canopen-transport must be socketcan or virtual\n");
-      return kExitUsage;
-    }
-    // The virtual rig (fake drives in-process) stands at the teleop home pose, as the
-    // SimBus does, and its drives are faster than Table 4.1 so that only the controller's
-    // own caps shape the motion.
-    hal::VirtualRigConfig rig;
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
-      rig.initial_q_rad[j] = cfg.sim.initial_q[j];
-    }
-    double fastest_counts_s = 0.0;
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
-      const double per_rad = cfg.canopen.joints[j].scaling.counts_per_rad();
-      fastest_counts_s =
-          std::max(fastest_counts_s,
-                   per_rad * cfg.controller.safety.model.limits.qd_max[j % cfg::kJointsPerArm]);
-    }
-    rig.drive.max_velocity_counts_s =
-        std::max(rig.drive.max_velocity_counts_s, 1.5 * fastest_counts_s);
-    std::string err;
-    auto b = hal::CanOpenStack::create(cfg.canopen, kind, rig, &err);
-    if (!b) {
-      std::fprintf(stderr, "c3-teleop: canopen: %s\n", err.c_str());
-      return kExitStartup;
-    }
-    canopen = b.get();
-    bus = std::move(b);
+  LiveBus lb;
+  if (const int rc = open_bus(cfg, opt, lb); rc != kExitOk) {
+    return rc;
   }
-  std::printf("c3-teleop: opening the %s bus\n", bus->name());
-  if (const hal::BusStatus s = bus->open(); s != hal::BusStatus::kOk) {
-    std::string detail;
-    if (canopen != nullptr) {
-      detail = ": " + canopen->master().boot_report().message;
-    }
-    std::fprintf(stderr, "c3-teleop: the %s bus did not open (%s)%s\n", bus->name(),
-                 hal::to_string(s), detail.c_str());
-    return kExitStartup;
+  hal::ServoBus& bus = *lb.bus;
+  std::unique_ptr<comms::InputSource> source;
+  if (const int rc = start_input(cfg, opt, source); rc != kExitOk) {
+    bus.close();
+    return rc;
   }
-  // Input.
-  std::string err;
-  const auto spec = comms::parse_source_spec(opt.input, &err);
-  if (!spec) {
-    std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
-    bus->close();
-    return kExitUsage;
-  }
-  auto source = comms::make_source(*spec, cfg.input, &err);
-  if (!source || !source->start(&err)) {
-    std::fprintf(stderr, "c3-teleop: input %s: %s\n", opt.input.c_str(), err.c_str());
-    bus->close();
-    return kExitStartup;
-  }
-  // Controller and its threads.
-  auto ctl = std::make_unique<rt::Controller>(cfg.controller, *bus);
+  auto ctl = std::make_unique<rt::Controller>(cfg.controller, bus);
   rt::TelemetryLogger logger;
-  rt::LoggerOptions lo;
-  lo.t0_ns = rt::monotonic_ns();
-  if (!opt.telemetry.empty()) {
-    const std::filesystem::path p(opt.telemetry);
-    const std::string stem = (p.parent_path() / p.stem()).string();
-    if (!logger.open_files(opt.telemetry.c_str(), (stem + "-ik.csv").c_str(),
-                           (stem + "-events.csv").c_str(), lo)) {
-      std::fprintf(stderr, "c3-teleop: telemetry: %s\n", logger.error());
-      source->stop();
-      bus->close();
-      return kExitStartup;
-    }
-  } else {
-    logger.open_tap_only(lo);
+  if (!open_telemetry(logger, opt)) {
+    source->stop();
+    bus.close();
+    return kExitStartup;
   }
   rt::LiveRuntime runtime(*ctl, source->frames(), cfg.live);
   if (const rt::ExecStatus s = runtime.start(); s != rt::ExecStatus::kOk) {
     std::fprintf(stderr, "c3-teleop: the RT threads did not start: %s\n", rt::to_string(s));
     source->stop();
-    bus->close();
+    bus.close();
     return kExitStartup;
   }
-  // Control channel. Commands are answered with the RT task's verdict: the handler
-  // returns a deferred reply that the server's loop polls (it never blocks other clients).
-  const auto queued = [&](const std::string& name, rt::CommandKind k) -> app::ControlResponse {
-    const rt::CommandTicket t = ctl->submit(k);
-    if (t.status != rt::CommandStatus::kOk) {
-      return nlohmann::json{{"ok", false},
-                            {"reason", "queue_full"},
-                            {"error", name + " not queued: the command queue is full"}};
-    }
-    const std::uint64_t id = t.id;
-    const bool estop = k == rt::CommandKind::kEstop;
-    return app::ControlResponse::deferred(
-        [&ctl, name, id, estop](bool expired) -> std::optional<nlohmann::json> {
-          rt::CommandOutcome o;
-          const bool decided = estop ? (o = ctl->estop_taken()).id >= id : ctl->outcome(id, o);
-          if (decided) {
-            return verdict_json(name, id, o);
-          }
-          if (!expired) {
-            return std::nullopt;
-          }
-          // Not "failed": the request is still there and the RT task acts on it when it
-          // runs. Saying it failed would be false (issue 15).
-          const std::string what =
-              estop ? "e-stop requested; the RT task has not confirmed it within " +
-                          std::to_string(kVerdictWaitMs) +
-                          " ms. The request stays raised and acts at the RT task's next tick"
-                    : name + " is queued; the RT task has not decided on it within " +
-                          std::to_string(kVerdictWaitMs) + " ms and may still act on it";
-          return nlohmann::json{{"ok", false}, {"pending", true}, {"id", id}, {"error", what}};
-        },
-        kVerdictWaitMs);
-  };
-  auto handler = [&](const std::vector<std::string>& w) -> app::ControlResponse {
-    if (w.size() > 2 || (w.size() == 2 && w[1] != "both")) {
-      return nlohmann::json{{"ok", false},
-                            {"error",
-                             "servo commands act on the configured arms (rt.arms); the only "
-                             "argument accepted is 'both'"}};
-    }
-    if (w[0] == "estop")
-      return queued(w[0], rt::CommandKind::kEstop);
-    if (w[0] == "servo-on")
-      return queued(w[0], rt::CommandKind::kServoOn);
-    if (w[0] == "servo-off")
-      return queued(w[0], rt::CommandKind::kServoOff);
-    if (w[0] == "reset")
-      return queued(w[0], rt::CommandKind::kReset);
-    if (w[0] == "status") {
-      nlohmann::json j = teleop::status_json(ctl->status());
-      j["ok"] = true;
-      j["bus"] = bus->name();
-      j["input"] = teleop::input_status_json(source->status());
-      j["scheduling"] = {{"rt", runtime.report().rt_scheduling}};
-      return j;
-    }
-    return nlohmann::json{
-        {"ok", false},
-        {"error", "unknown command '" + w[0] + "' (servo-on, servo-off, estop, reset, status)"}};
-  };
-  if (auto e = server.start(handler)) {
+  const Live live{*ctl, bus, *source, runtime};
+  if (auto e = server.start(control_handler(live))) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();
     source->stop();
-    bus->close();
+    bus.close();
     return kExitStartup;
   }
   std::printf("c3-teleop: running (bus %s, input %s, mode %s); control: c3-ctl --socket %s\n",
-              bus->name(), opt.input.c_str(), kin::to_string(cfg.controller.ik.mapping.mode),
+              bus.name(), opt.input.c_str(), kin::to_string(cfg.controller.ik.mapping.mode),
               sock.c_str());
   if (opt.servo_on || cfg.servo_on_at_start) {
     (void)ctl->servo_on();
   }
-  const std::int64_t t_start = rt::monotonic_ns();
-  rt::State last = rt::State::kServoOff;
-  bool source_done = false;
-  while (g_signal == 0) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    logger.drain(*ctl);
-    const rt::ControllerStatus st = ctl->status();
-    if (st.state != last) {
-      std::printf("c3-teleop: state %s -> %s\n", rt::to_string(last), rt::to_string(st.state));
-      last = st.state;
-    }
-    if (opt.duration_s > 0.0 &&
-        static_cast<double>(rt::monotonic_ns() - t_start) * 1e-9 >= opt.duration_s) {
-      break;
-    }
-    // A replay that ended: stop once the controller is back at rest.
-    if (runtime.ik_source_closed()) {
-      source_done = true;
-      if (st.state != rt::State::kTeleop && st.state != rt::State::kStopping) {
-        break;
-      }
-    }
-  }
-  const int sig = g_signal;
-  std::printf("c3-teleop: %s: controlled stop and servo off\n", sig != 0      ? signal_name(sig)
-                                                                : source_done ? "input finished"
-                                                                              : "duration reached");
-  (void)ctl->servo_off();
-  const std::int64_t deadline =
-      rt::monotonic_ns() + static_cast<std::int64_t>(cfg.shutdown_timeout_s * 1e9);
-  rt::ControllerStatus st = ctl->status();
-  while (rt::monotonic_ns() < deadline) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    logger.drain(*ctl);
-    st = ctl->status();
-    if (st.state == rt::State::kServoOff || st.state == rt::State::kFault) {
-      bool off = true;
-      for (auto p : st.power) {
-        off = off && (p == hal::PowerState::kOff || p == hal::PowerState::kFault);
-      }
-      if (off) {
-        break;
-      }
-    }
-  }
+  const char* why = run_until_stop(live, logger, opt);
+  std::printf("c3-teleop: %s: controlled stop and servo off\n", why);
+  const rt::ControllerStatus st = servo_off_and_wait(cfg, *ctl, logger);
   server.stop();
   runtime.stop();
   logger.drain(*ctl);
   logger.close();
   source->stop();
-  bus->close();
+  bus.close();
   std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),
               teleop::status_summary(st).c_str());
   // A Fault that an operator reset during the run is not the run's outcome.
   return st.state == rt::State::kFault ? kExitFault : kExitOk;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  Options opt;
+// The command line into `opt`. Returns an exit code when the program should end here
+// (--help, a usage error), nothing when it should go on.
+std::optional<int> parse_command_line(int argc, char** argv, Options& opt) {
   CLI::App app{"c3-teleop: hard real-time dual-arm teleoperation controller for the Epson C3"};
   // No CLI11 ExistingFile check: a missing or unreadable file is a bad configuration
-  // (exit 2, from load_file below), like every other config error.
+  // (exit 2, from load_file in main), like every other config error.
   app.add_option("-c,--config", opt.config_file, "TOML configuration file");
   app.add_flag("--print-config", opt.print_config,
                "print every parameter with its current value as TOML, then exit");
@@ -413,6 +485,64 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     const int rc = app.exit(e);
     return rc == 0 ? kExitOk : kExitUsage;
+  }
+  return std::nullopt;
+}
+
+// --bus-load: the bus load of the CANopen topology. Exit 2 when it is over the limit.
+int print_bus_load(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
+  if (opt.bus != "canopen") {
+    std::fprintf(stderr, "c3-teleop: --bus-load needs --bus canopen\n");
+    return kExitUsage;
+  }
+  const c3::hal::BusLoadReport r = c3::hal::compute_bus_load(cfg.canopen);
+  std::printf("%s", c3::hal::format_bus_load(r, cfg.canopen).c_str());
+  return r.within_limit ? kExitOk : kExitConfig;
+}
+
+// --report DIR: the simulation report of a replayed recording.
+int write_sim_report(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
+  if (opt.bus != "sim" || opt.input.rfind("replay:", 0) != 0) {
+    std::fprintf(stderr, "c3-teleop: --report needs --bus sim and --input replay:FILE\n");
+    return kExitUsage;
+  }
+  c3::teleop::SimReportRequest req;
+  req.recording = opt.input.substr(7);
+  req.report_dir = opt.report_dir;
+  req.telemetry_csv = opt.telemetry;
+  req.plot_script = opt.no_plots ? std::string() : default_plot_script();
+  std::printf("c3-teleop: simulating %s (mode %s) in simulated time\n", req.recording.c_str(),
+              c3::kin::to_string(cfg.controller.ik.mapping.mode));
+  const auto res = c3::teleop::run_sim_report(cfg, req);
+  // A report that could not be made (exit 3: recording, directory, memory) is an error:
+  // stderr. A finished one (0, 4, 5) says where it is on stdout.
+  std::fprintf(res.exit_code == kExitStartup ? stderr : stdout, "c3-teleop: %s\n",
+               res.message.c_str());
+  return res.exit_code;
+}
+
+// What the options ask for once the configuration stands: the bus load, the report or the
+// live controller.
+int run_command(c3::teleop::TeleopConfig& cfg, const Options& opt) {
+  if (opt.bus_load) {
+    return print_bus_load(cfg, opt);
+  }
+  if (opt.input.empty()) {
+    std::fprintf(stderr, "c3-teleop: --input is required (see --help)\n");
+    return kExitUsage;
+  }
+  if (!opt.report_dir.empty()) {
+    return write_sim_report(cfg, opt);
+  }
+  return run_live(cfg, opt);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options opt;
+  if (const std::optional<int> rc = parse_command_line(argc, argv, opt)) {
+    return *rc;
   }
 
   auto cfg = std::make_unique<c3::teleop::TeleopConfig>();
@@ -448,37 +578,5 @@ int main(int argc, char** argv) {
     std::printf("%s", schema.to_markdown().c_str());
     return kExitOk;
   }
-  if (opt.bus_load) {
-    if (opt.bus != "canopen") {
-      std::fprintf(stderr, "c3-teleop: --bus-load needs --bus canopen\n");
-      return kExitUsage;
-    }
-    const c3::hal::BusLoadReport r = c3::hal::compute_bus_load(cfg->canopen);
-    std::printf("%s", c3::hal::format_bus_load(r, cfg->canopen).c_str());
-    return r.within_limit ? kExitOk : kExitConfig;
-  }
-  if (opt.input.empty()) {
-    std::fprintf(stderr, "c3-teleop: --input is required (see --help)\n");
-    return kExitUsage;
-  }
-  if (!opt.report_dir.empty()) {
-    if (opt.bus != "sim" || opt.input.rfind("replay:", 0) != 0) {
-      std::fprintf(stderr, "c3-teleop: --report needs --bus sim and --input replay:FILE\n");
-      return kExitUsage;
-    }
-    c3::teleop::SimReportRequest req;
-    req.recording = opt.input.substr(7);
-    req.report_dir = opt.report_dir;
-    req.telemetry_csv = opt.telemetry;
-    req.plot_script = opt.no_plots ? std::string() : default_plot_script();
-    std::printf("c3-teleop: simulating %s (mode %s) in simulated time\n", req.recording.c_str(),
-                c3::kin::to_string(cfg->controller.ik.mapping.mode));
-    const auto res = c3::teleop::run_sim_report(*cfg, req);
-    // A report that could not be made (exit 3: recording, directory, memory) is an error:
-    // stderr. A finished one (0, 4, 5) says where it is on stdout.
-    std::fprintf(res.exit_code == kExitStartup ? stderr : stdout, "c3-teleop: %s\n",
-                 res.message.c_str());
-    return res.exit_code;
-  }
-  return run_live(*cfg, opt);
+  return run_command(*cfg, opt);
 }
