@@ -1,10 +1,12 @@
 #include "sim_report.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <new>
 #include <nlohmann/json.hpp>
@@ -33,6 +35,26 @@ using P3 = m::Vec3;
 
 constexpr const char* kArmName[2] = {"left", "right"};
 constexpr double kRad2Deg = 180.0 / std::numbers::pi;
+
+// The supervisor's intervention kinds by SupervisorFlag bit, as report keys (report.json
+// and report.md) and as words (the sweep's "limited by").
+constexpr const char* kFlagKeys[] = {"joint_velocity_cap", "joint_acceleration_cap",
+                                     "joint_range",        "tcp_speed_cap",
+                                     "zone_brake",         "box_brake",
+                                     "distance_brake",     "zone_prediction",
+                                     "box_prediction",     "distance_prediction",
+                                     "non_finite_target"};
+constexpr const char* kFlagWords[] = {"joint velocity cap", "joint acceleration cap",
+                                      "joint range",        "TCP speed cap",
+                                      "zone brake",         "box brake",
+                                      "distance brake",     "zone prediction",
+                                      "box prediction",     "distance prediction",
+                                      "non-finite target"};
+constexpr std::size_t kFlagKinds = std::size(kFlagKeys);
+static_assert(std::size(kFlagWords) == kFlagKinds);
+static_assert(std::tuple_size_v<decltype(rt::ControllerStatus::interventions)::value_type> ==
+                  kFlagKinds,
+              "one report key per supervisor intervention kind");
 
 // Everything one simulated run leaves behind.
 struct Recorder {
@@ -222,44 +244,39 @@ struct Sweep {
 };
 
 std::string flag_names(std::uint32_t f) {
-  static const char* names[] = {"joint velocity cap", "joint acceleration cap",
-                                "joint range",        "TCP speed cap",
-                                "zone brake",         "box brake",
-                                "distance brake",     "zone prediction",
-                                "box prediction",     "distance prediction",
-                                "non-finite target"};
   std::string s;
-  for (int b = 0; b < 11; ++b) {
+  for (std::size_t b = 0; b < kFlagKinds; ++b) {
     if ((f & (1U << b)) != 0) {
-      s += (s.empty() ? "" : ", ") + std::string(names[b]);
+      s += (s.empty() ? "" : ", ") + std::string(kFlagWords[b]);
     }
   }
   return s;
 }
 
-Sweep run_sweep(const TeleopConfig& cfg) {
-  Sweep sw;
+// The sweep's hand frames: the right hand held still long enough for the clutch to engage,
+// then for each frequency whole periods of a sine along the tracker's x, then held again.
+struct SweepInput {
+  std::vector<comms::HandFrame> frames;
+  std::vector<double> omegas;
+  std::vector<std::pair<double, double>> blocks;  // measuring window per frequency
+  double t_end_s = 0.0;
+};
+
+SweepInput sweep_input(const TeleopConfig& cfg, cfg::Hand hand) {
+  SweepInput in;
   const ReportConfig& rc = cfg.report;
-  // The right hand, centred in its interaction box, palm down, fingers away from the user;
-  // it drives the left arm in mirror mode, the right arm in direct mode.
-  const cfg::Hand hand = cfg::Hand::kRight;
-  const kin::MapMode mode = cfg.controller.ik.mapping.mode;
-  sw.arm = cfg::index(kin::hand_for_arm(mode, cfg::Arm::kLeft) == hand ? cfg::Arm::kLeft
-                                                                       : cfg::Arm::kRight);
   const kin::Box& ib = cfg.controller.ik.mapping.interaction_box_mm[cfg::index(hand)];
   const kin::Vec3 centre = ib.centre();
   const double dt_frame = rc.sweep_frame_interval_s;
-  std::vector<comms::HandFrame> frames;
-  std::vector<std::pair<double, double>> blocks;  // measuring window per frequency
-  std::vector<double> omegas;
   for (int i = 0; i < rc.sweep_points; ++i) {
-    omegas.push_back(rc.sweep_omega_min_rad_s *
-                     std::pow(rc.sweep_omega_max_rad_s / rc.sweep_omega_min_rad_s,
-                              static_cast<double>(i) / (rc.sweep_points - 1)));
+    in.omegas.push_back(rc.sweep_omega_min_rad_s *
+                        std::pow(rc.sweep_omega_max_rad_s / rc.sweep_omega_min_rad_s,
+                                 static_cast<double>(i) / (rc.sweep_points - 1)));
   }
   const double t_start = rc.start_delay_s;
   double t = t_start;
   std::uint64_t seq = 0;
+  // Centred in its interaction box, palm down, fingers away from the user.
   auto emit = [&](double tf, double x_mm, double vx_mm_s) {
     comms::HandFrame f;
     f.timestamp_ns = static_cast<std::int64_t>(std::llround(tf * 1e9));
@@ -275,14 +292,14 @@ Sweep run_sweep(const TeleopConfig& cfg) {
     h.direction = {0.0, 0.0, -1.0};
     h.confidence = 1.0F;
     h.extended_fingers = 5;
-    frames.push_back(f);
+    in.frames.push_back(f);
   };
   // Hold still long enough for the clutch to engage.
   for (; t < t_start + 0.3; t += dt_frame) {
     emit(t, 0.0, 0.0);
   }
   const double a = rc.sweep_amplitude_mm;
-  for (double w : omegas) {
+  for (double w : in.omegas) {
     const double period = 2.0 * std::numbers::pi / w;
     // Whole periods, so each block ends where the next starts (x = 0).
     const double settle = std::ceil(rc.sweep_settle_s / period) * period;
@@ -292,13 +309,128 @@ Sweep run_sweep(const TeleopConfig& cfg) {
       const double ph = w * (t - t0);
       emit(t, a * std::sin(ph), a * w * std::cos(ph));
     }
-    blocks.emplace_back(t0 + settle, t0 + settle + measure);
+    in.blocks.emplace_back(t0 + settle, t0 + settle + measure);
   }
   for (double te = t + 0.2; t < te; t += dt_frame) {
     emit(t, 0.0, 0.0);
   }
+  in.t_end_s = t;
+  return in;
+}
+
+// The desired TCP position of one arm per frame (its valid targets), and their times.
+struct DesiredSeries {
+  std::vector<double> t;
+  std::array<std::vector<double>, 3> pos;
+};
+
+DesiredSeries desired_series(const Recorder& rec, std::size_t arm) {
+  DesiredSeries des;
+  for (const auto& f : rec.ik) {
+    if (!f.valid[arm]) {
+      continue;
+    }
+    des.t.push_back(static_cast<double>(f.frame_time_ns) * 1e-9);
+    for (std::size_t d = 0; d < 3; ++d) {
+      des.pos[d].push_back(f.pos_des[arm][d]);
+    }
+  }
+  return des;
+}
+
+// The axis the hand's x maps to: the one the desired position moves along the most.
+std::size_t moving_axis(const DesiredSeries& des) {
+  std::size_t axis = 0;
+  double best = -1.0;
+  for (std::size_t d = 0; d < 3; ++d) {
+    const auto [mn, mx] = std::minmax_element(des.pos[d].begin(), des.pos[d].end());
+    if (*mx - *mn > best) {
+      best = *mx - *mn;
+      axis = d;
+    }
+  }
+  return axis;
+}
+
+// Gain and phase of the commanded and plant TCP against the desired one at frequency w,
+// from sine fits over the measuring window [ta, tb).
+BodePoint bode_point(const Recorder& rec, const DesiredSeries& des, const PoseSeries& cmd,
+                     const PoseSeries& plant, std::size_t axis, double w,
+                     std::pair<double, double> window) {
+  const auto [ta, tb] = window;
+  std::vector<double> td;
+  std::vector<double> yd;
+  for (std::size_t k = 0; k < des.t.size(); ++k) {
+    if (des.t[k] >= ta && des.t[k] < tb) {
+      td.push_back(des.t[k]);
+      yd.push_back(des.pos[axis][k]);
+    }
+  }
+  std::vector<double> tt;
+  std::vector<double> yc;
+  std::vector<double> yp;
+  std::uint32_t flags = 0;
+  for (std::size_t i = 0; i < rec.rt.size(); ++i) {
+    const double ti = static_cast<double>(rec.rt[i].t_ns) * 1e-9;
+    if (ti >= ta && ti < tb) {
+      tt.push_back(ti);
+      yc.push_back(cmd.pos.v[i][axis]);
+      yp.push_back(plant.pos.v[i][axis]);
+      flags |= rec.rt[i].sup_flags;
+    }
+  }
+  BodePoint p;
+  p.omega = w;
+  p.sup_flags = flags;
+  if (td.size() >= 4 && tt.size() >= 4) {
+    const m::SineFit fd = m::fit_sine(td, yd, w);
+    const m::SineFit fc = m::fit_sine(tt, yc, w);
+    const m::SineFit fp = m::fit_sine(tt, yp, w);
+    if (fd.amplitude > 0.0) {
+      p.gain_cmd = fc.amplitude / fd.amplitude;
+      p.gain_plant = fp.amplitude / fd.amplitude;
+      p.phase_cmd_deg = m::wrap_pi(fc.phase_rad - fd.phase_rad) * kRad2Deg;
+      p.phase_plant_deg = m::wrap_pi(fp.phase_rad - fd.phase_rad) * kRad2Deg;
+    }
+  }
+  return p;
+}
+
+// The sweep's points, their -3 dB bandwidths and the supervisor limits that acted at
+// frequencies up to the commanded bandwidth.
+void measure_sweep(const SweepInput& in, const Recorder& rec, const DesiredSeries& des,
+                   const PoseSeries& cmd, const PoseSeries& plant, Sweep& sw) {
+  std::vector<double> gains_cmd;
+  std::vector<double> gains_plant;
+  for (std::size_t b = 0; b < in.omegas.size(); ++b) {
+    const BodePoint p = bode_point(rec, des, cmd, plant, sw.axis, in.omegas[b], in.blocks[b]);
+    sw.points.push_back(p);
+    gains_cmd.push_back(p.gain_cmd);
+    gains_plant.push_back(p.gain_plant);
+  }
+  sw.bw_cmd = m::bandwidth_3db(in.omegas, gains_cmd);
+  sw.bw_plant = m::bandwidth_3db(in.omegas, gains_plant);
+  std::uint32_t binding = 0;
+  for (const auto& p : sw.points) {
+    if (p.omega <= sw.bw_cmd.omega_rad_s * 1.3) {
+      binding |= p.sup_flags;
+    }
+  }
+  sw.limited_by = flag_names(binding);
+}
+
+// The x-axis sine sweep: the right hand drives the left arm in mirror mode, the right arm
+// in direct mode.
+Sweep run_sweep(const TeleopConfig& cfg) {
+  Sweep sw;
+  const cfg::Hand hand = cfg::Hand::kRight;
+  const kin::MapMode mode = cfg.controller.ik.mapping.mode;
+  sw.arm = cfg::index(kin::hand_for_arm(mode, cfg::Arm::kLeft) == hand ? cfg::Arm::kLeft
+                                                                       : cfg::Arm::kRight);
+  const SweepInput in = sweep_input(cfg, hand);
   Recorder rec;
-  const RunOutcome run = simulate(cfg, frames, static_cast<std::int64_t>(t * 1e9), rec, "");
+  const RunOutcome run =
+      simulate(cfg, in.frames, static_cast<std::int64_t>(in.t_end_s * 1e9), rec, "");
   if (!run.error.empty()) {
     sw.error = run.error;
     return sw;
@@ -307,85 +439,13 @@ Sweep run_sweep(const TeleopConfig& cfg) {
   const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
   const PoseSeries cmd = tcp_series(model, rec.rt, sw.arm, false, dt);
   const PoseSeries plant = tcp_series(model, rec.rt, sw.arm, true, dt);
-  // The desired TCP series (per frame) and the axis the hand's x maps to: the one that
-  // moves the most.
-  std::vector<double> ft;
-  std::array<std::vector<double>, 3> des;
-  for (const auto& f : rec.ik) {
-    if (!f.valid[sw.arm]) {
-      continue;
-    }
-    ft.push_back(static_cast<double>(f.frame_time_ns) * 1e-9);
-    for (std::size_t d = 0; d < 3; ++d) {
-      des[d].push_back(f.pos_des[sw.arm][d]);
-    }
-  }
-  if (ft.size() < 10) {
+  const DesiredSeries des = desired_series(rec, sw.arm);
+  if (des.t.size() < 10) {
     sw.error = "the sweep's hand never engaged";
     return sw;
   }
-  double best = -1.0;
-  for (std::size_t d = 0; d < 3; ++d) {
-    const auto [mn, mx] = std::minmax_element(des[d].begin(), des[d].end());
-    if (*mx - *mn > best) {
-      best = *mx - *mn;
-      sw.axis = d;
-    }
-  }
-  std::vector<double> gains_cmd;
-  std::vector<double> gains_plant;
-  std::uint32_t binding = 0;
-  for (std::size_t b = 0; b < omegas.size(); ++b) {
-    const double w = omegas[b];
-    const auto [ta, tb] = blocks[b];
-    std::vector<double> td;
-    std::vector<double> yd;
-    for (std::size_t k = 0; k < ft.size(); ++k) {
-      if (ft[k] >= ta && ft[k] < tb) {
-        td.push_back(ft[k]);
-        yd.push_back(des[sw.axis][k]);
-      }
-    }
-    std::vector<double> tt;
-    std::vector<double> yc;
-    std::vector<double> yp;
-    std::uint32_t flags = 0;
-    for (std::size_t i = 0; i < rec.rt.size(); ++i) {
-      const double ti = static_cast<double>(rec.rt[i].t_ns) * 1e-9;
-      if (ti >= ta && ti < tb) {
-        tt.push_back(ti);
-        yc.push_back(cmd.pos.v[i][sw.axis]);
-        yp.push_back(plant.pos.v[i][sw.axis]);
-        flags |= rec.rt[i].sup_flags;
-      }
-    }
-    BodePoint p;
-    p.omega = w;
-    p.sup_flags = flags;
-    if (td.size() >= 4 && tt.size() >= 4) {
-      const m::SineFit fd = m::fit_sine(td, yd, w);
-      const m::SineFit fc = m::fit_sine(tt, yc, w);
-      const m::SineFit fp = m::fit_sine(tt, yp, w);
-      if (fd.amplitude > 0.0) {
-        p.gain_cmd = fc.amplitude / fd.amplitude;
-        p.gain_plant = fp.amplitude / fd.amplitude;
-        p.phase_cmd_deg = m::wrap_pi(fc.phase_rad - fd.phase_rad) * kRad2Deg;
-        p.phase_plant_deg = m::wrap_pi(fp.phase_rad - fd.phase_rad) * kRad2Deg;
-      }
-    }
-    sw.points.push_back(p);
-    gains_cmd.push_back(p.gain_cmd);
-    gains_plant.push_back(p.gain_plant);
-  }
-  sw.bw_cmd = m::bandwidth_3db(omegas, gains_cmd);
-  sw.bw_plant = m::bandwidth_3db(omegas, gains_plant);
-  // Which supervisor limits acted at frequencies up to the commanded bandwidth.
-  for (const auto& p : sw.points) {
-    if (p.omega <= sw.bw_cmd.omega_rad_s * 1.3) {
-      binding |= p.sup_flags;
-    }
-  }
-  sw.limited_by = flag_names(binding);
+  sw.axis = moving_axis(des);
+  measure_sweep(in, rec, des, cmd, plant, sw);
   return sw;
 }
 
@@ -489,14 +549,19 @@ std::string fmt(double v, int prec = 2) {
   return b;
 }
 
-SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req) {
-  SimReportResult res;
+// --- the report, stage by stage ------------------------------------------------------
+
+// The report directory and the recording, bounded by report.max_simulated_s before
+// anything is allocated for the run (the telemetry keeps a row per tick). False: `res`
+// says why (exit 3).
+bool load_input(const TeleopConfig& cfg, const SimReportRequest& req, comms::Recording& out,
+                std::int64_t& t_end_ns, SimReportResult& res) {
   std::error_code ec;
   fs::create_directories(req.report_dir, ec);
   if (ec) {
     res.exit_code = 3;
     res.message = "cannot create " + req.report_dir + ": " + ec.message();
-    return res;
+    return false;
   }
   comms::LoadOptions lo;
   lo.validation = cfg.input.validation;
@@ -506,51 +571,33 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
   if (!loaded) {
     res.exit_code = 3;
     res.message = "cannot load " + req.recording + ": " + err;
-    return res;
+    return false;
   }
-  const comms::Recording& recording = loaded.value();
-  const std::vector<comms::HandFrame>& frames = recording.frames;
-  const std::int64_t t_end =
-      frames.back().timestamp_ns + static_cast<std::int64_t>(cfg.report.tail_s * 1e9);
-  // Bounded before anything is allocated for it: the telemetry keeps a row per tick. The
-  // loader already turned clock jumps into gaps, so this is the stream's real length.
-  const double needed_s = static_cast<double>(t_end) * 1e-9;
+  out = std::move(loaded.value());
+  t_end_ns = out.frames.back().timestamp_ns + static_cast<std::int64_t>(cfg.report.tail_s * 1e9);
+  // The loader already turned clock jumps into gaps, so this is the stream's real length.
+  const double needed_s = static_cast<double>(t_end_ns) * 1e-9;
   if (!(needed_s <= cfg.report.max_simulated_s)) {
     res.exit_code = 3;
     char b[256];
     std::snprintf(b, sizeof(b),
                   "%s needs %.1f s of simulated time (%zu frames over %.1f s), more than "
                   "report.max_simulated_s = %.1f s: raise it or shorten the recording",
-                  req.recording.c_str(), needed_s, frames.size(), recording.stats.duration_s(),
+                  req.recording.c_str(), needed_s, out.frames.size(), out.stats.duration_s(),
                   cfg.report.max_simulated_s);
     res.message = b;
-    return res;
+    return false;
   }
+  return true;
+}
 
-  Recorder rec;
-  SafetyAudit audit(cfg.controller);
-  rec.audit = &audit;
-  rec.rt.reserve(static_cast<std::size_t>(t_end / cfg.controller.period_ns) + 10000);
-  const RunOutcome run = simulate(cfg, frames, t_end, rec, req.telemetry_csv);
-  if (!run.error.empty()) {
-    res.exit_code = 3;
-    res.message = run.error;
-    return res;
-  }
-  res.ended_in_fault = run.status.state == rt::State::kFault ||
-                       std::any_of(rec.rt.begin(), rec.rt.end(), [](const rt::RtTelemetry& r) {
-                         return r.state == rt::State::kFault;
-                       });
-  const kin::ArmModel& model = cfg.controller.safety.model;
-  const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
-  m::LatencyOptions lopt;
-  lopt.tolerance_m = cfg.report.latency_tolerance_mm * 1e-3;
-  lopt.window_s = cfg.report.latency_window_s;
-
+// The run as a whole: recording, mode, frame timing, ticks, losses, final state.
+json run_json(const TeleopConfig& cfg, const SimReportRequest& req,
+              const comms::Recording& recording, const RunOutcome& run, bool ended_in_fault) {
   json report;
   report["recording"] = fs::path(req.recording).filename().string();
   report["mode"] = kin::to_string(cfg.controller.ik.mapping.mode);
-  report["frames"] = frames.size();
+  report["frames"] = recording.frames.size();
   report["duration_s"] = recording.stats.duration_s();
   report["frame_interval_ms"] = {
       {"min", static_cast<double>(recording.stats.interval_min_us) * 1e-3},
@@ -563,51 +610,63 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
   report["input_losses"] = run.status.stale_events + run.status.hand_lost_events;
   report["rt_period_us"] = cfg.controller.period_ns / 1000;
   report["final_state"] = rt::to_string(run.status.state);
-  report["ended_in_fault"] = res.ended_in_fault;
+  report["ended_in_fault"] = ended_in_fault;
+  return report;
+}
 
+// Per arm: the frames that count, the commanded and plant TCP series, the latencies.
+struct ArmFigures {
   std::array<ArmMetrics, 2> am;
-  std::array<std::vector<std::size_t>, 2> arm_frames;
-  std::array<PoseSeries, 2> cmd_series;
-  std::array<PoseSeries, 2> plant_series;
+  std::array<std::vector<std::size_t>, 2> frames;
+  std::array<PoseSeries, 2> cmd;
+  std::array<PoseSeries, 2> plant;
+};
+
+// Each arm's error and latency blocks into report[arm].
+void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, json& report) {
+  const kin::ArmModel& model = cfg.controller.safety.model;
+  const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
+  m::LatencyOptions lopt;
+  lopt.tolerance_m = cfg.report.latency_tolerance_mm * 1e-3;
+  lopt.window_s = cfg.report.latency_window_s;
   const double t0 = rec.rt.empty() ? 0.0 : static_cast<double>(rec.rt.front().t_ns) * 1e-9;
   for (std::size_t a = 0; a < 2; ++a) {
-    arm_frames[a] = active_frames(rec, a, t0, dt);
-    am[a].frames = arm_frames[a].size();
-    am[a].active = !arm_frames[a].empty();
+    af.frames[a] = active_frames(rec, a, t0, dt);
+    ArmMetrics& am = af.am[a];
+    am.frames = af.frames[a].size();
+    am.active = !af.frames[a].empty();
     json ja;
     ja["driven_by"] = std::string(comms::to_string(kin::hand_for_arm(cfg.controller.ik.mapping.mode,
                                                                      static_cast<cfg::Arm>(a)))) +
                       " hand";
-    ja["frames_evaluated"] = am[a].frames;
-    if (am[a].active) {
-      cmd_series[a] = tcp_series(model, rec.rt, a, false, dt);
-      plant_series[a] = tcp_series(model, rec.rt, a, true, dt);
-      ja["commanded"] = error_block(rec, arm_frames[a], a, cmd_series[a], lopt, &am[a].latency_s);
-      ja["plant"] = error_block(rec, arm_frames[a], a, plant_series[a], lopt, nullptr);
+    ja["frames_evaluated"] = am.frames;
+    if (am.active) {
+      af.cmd[a] = tcp_series(model, rec.rt, a, false, dt);
+      af.plant[a] = tcp_series(model, rec.rt, a, true, dt);
+      ja["commanded"] = error_block(rec, af.frames[a], a, af.cmd[a], lopt, &am.latency_s);
+      ja["plant"] = error_block(rec, af.frames[a], a, af.plant[a], lopt, nullptr);
     }
     report[kArmName[a]] = ja;
   }
+}
 
-  // Interventions (supervisor, per arm and kind) and input rejections (per reason).
-  static const char* flag_keys[] = {"joint_velocity_cap", "joint_acceleration_cap",
-                                    "joint_range",        "tcp_speed_cap",
-                                    "zone_brake",         "box_brake",
-                                    "distance_brake",     "zone_prediction",
-                                    "box_prediction",     "distance_prediction",
-                                    "non_finite_target"};
+json interventions_json(const RunOutcome& run) {
   json inter;
   for (std::size_t a = 0; a < 2; ++a) {
-    for (std::size_t b = 0; b < 11; ++b) {
-      inter[kArmName[a]][flag_keys[b]] = run.status.interventions[a][b];
+    for (std::size_t b = 0; b < kFlagKinds; ++b) {
+      inter[kArmName[a]][kFlagKeys[b]] = run.status.interventions[a][b];
     }
   }
   inter["stop_requests"] = run.status.stop_requests;
-  report["interventions"] = inter;
-  // What held the figures back: frames whose unstretched cubic exceeded a cap (the
-  // interpolator then slowed the segment down or tracked in catch-up mode), by joint and
-  // cap. The supervisor never sees these: the plan already respects the caps.
+  return inter;
+}
+
+// What held the figures back: frames whose unstretched cubic exceeded a cap (the
+// interpolator then slowed the segment down or tracked in catch-up mode), by joint and
+// cap. The supervisor never sees these: the plan already respects the caps. held_back
+// receives, per arm, the three caps that acted most.
+json plan_limits_json(const RunOutcome& run, std::array<std::string, 2>& held_back) {
   json plan_limits;
-  std::array<std::string, 2> held_back;
   for (std::size_t a = 0; a < 2; ++a) {
     const rt::PlanLimitCounts& pl = run.plan[a];
     json jl = {{"segments", pl.segments}, {"stretched", pl.stretched}, {"catch_ups", pl.catch_ups}};
@@ -629,7 +688,11 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
     jl["held_back_by"] = held_back[a];
     plan_limits[kArmName[a]] = jl;
   }
-  report["plan_limits"] = plan_limits;
+  return plan_limits;
+}
+
+// Input rejections per validator reason, and parse errors per status (those that occurred).
+json rejections_json(const comms::Recording& recording) {
   json rej;
   for (std::size_t r = 1; r < comms::kRejectReasonCount; ++r) {
     rej[comms::to_string(static_cast<comms::RejectReason>(r))] = recording.validation.by_reason[r];
@@ -640,79 +703,85 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
       rej[std::string("parse_") + comms::to_string(static_cast<comms::ParseStatus>(p))] = n;
     }
   }
-  report["rejections"] = rej;
-  report["violations"] = audit.violations();
-  report["audit"] = {{"ticks_checked", audit.ticks_checked()},
-                     {"min_arm_distance_m", audit.min_distance_m()},
-                     {"first_violation", audit.first()}};
-  res.violations = audit.total();
+  return rej;
+}
 
-  // Sweep.
-  Sweep sw;
-  if (cfg.report.sweep) {
-    sw = run_sweep(cfg);
-    if (!sw.error.empty()) {
-      report["bandwidth_error"] = sw.error;
-    } else {
-      report["bandwidth_rad_s"] = sw.bw_cmd.omega_rad_s;
-      report["bandwidth"] = {
-          {"commanded_rad_s", sw.bw_cmd.omega_rad_s},
-          {"commanded_found", sw.bw_cmd.found},
-          {"plant_rad_s", sw.bw_plant.omega_rad_s},
-          {"plant_found", sw.bw_plant.found},
-          {"arm", kArmName[sw.arm]},
-          {"axis", std::string(1, "xyz"[sw.axis]) + " (arm base frame; the hand's x)"},
-          {"amplitude_mm", cfg.report.sweep_amplitude_mm},
-          {"limited_by", sw.limited_by}};
-      std::ofstream bo(fs::path(req.report_dir) / "bode.csv");
-      bo << "omega_rad_s,gain_cmd,phase_cmd_deg,gain_plant,phase_plant_deg,sup_flags\n";
-      for (const auto& p : sw.points) {
-        bo << p.omega << "," << p.gain_cmd << "," << p.phase_cmd_deg << "," << p.gain_plant << ","
-           << p.phase_plant_deg << "," << p.sup_flags << "\n";
-      }
-    }
+// The sweep's figures into the report (and bode.csv), or the reason it has none.
+void sweep_json(const TeleopConfig& cfg, const SimReportRequest& req, const Sweep& sw,
+                json& report) {
+  if (!sw.error.empty()) {
+    report["bandwidth_error"] = sw.error;
+    return;
   }
+  report["bandwidth_rad_s"] = sw.bw_cmd.omega_rad_s;
+  report["bandwidth"] = {
+      {"commanded_rad_s", sw.bw_cmd.omega_rad_s},
+      {"commanded_found", sw.bw_cmd.found},
+      {"plant_rad_s", sw.bw_plant.omega_rad_s},
+      {"plant_found", sw.bw_plant.found},
+      {"arm", kArmName[sw.arm]},
+      {"axis", std::string(1, "xyz"[sw.axis]) + " (arm base frame; the hand's x)"},
+      {"amplitude_mm", cfg.report.sweep_amplitude_mm},
+      {"limited_by", sw.limited_by}};
+  std::ofstream bo(fs::path(req.report_dir) / "bode.csv");
+  bo << "omega_rad_s,gain_cmd,phase_cmd_deg,gain_plant,phase_plant_deg,sup_flags\n";
+  for (const auto& p : sw.points) {
+    bo << p.omega << "," << p.gain_cmd << "," << p.phase_cmd_deg << "," << p.gain_plant << ","
+       << p.phase_plant_deg << "," << p.sup_flags << "\n";
+  }
+}
 
-  // CSVs for the plots.
+// frames_<arm>.csv and ticks_<arm>.csv of each driven arm, for the plots.
+void write_arm_csvs(const TeleopConfig& cfg, const SimReportRequest& req, const Recorder& rec,
+                    const ArmFigures& af) {
   for (std::size_t a = 0; a < 2; ++a) {
-    if (!am[a].active) {
+    if (!af.am[a].active) {
       continue;
     }
     const fs::path dir(req.report_dir);
-    write_frames_csv(dir / ("frames_" + std::string(kArmName[a]) + ".csv"), rec, arm_frames[a], a,
-                     cmd_series[a], plant_series[a], am[a].latency_s);
-    const double tf = static_cast<double>(rec.ik[arm_frames[a].front()].frame_time_ns) * 1e-9;
-    const double tl = static_cast<double>(rec.ik[arm_frames[a].back()].frame_time_ns) * 1e-9;
-    write_ticks_csv(dir / ("ticks_" + std::string(kArmName[a]) + ".csv"), rec, a, cmd_series[a],
-                    plant_series[a], cfg.report.tick_csv_decimation, tf - 0.05, tl + 0.2);
+    write_frames_csv(dir / ("frames_" + std::string(kArmName[a]) + ".csv"), rec, af.frames[a], a,
+                     af.cmd[a], af.plant[a], af.am[a].latency_s);
+    const double tf = static_cast<double>(rec.ik[af.frames[a].front()].frame_time_ns) * 1e-9;
+    const double tl = static_cast<double>(rec.ik[af.frames[a].back()].frame_time_ns) * 1e-9;
+    write_ticks_csv(dir / ("ticks_" + std::string(kArmName[a]) + ".csv"), rec, a, af.cmd[a],
+                    af.plant[a], cfg.report.tick_csv_decimation, tf - 0.05, tl + 0.2);
   }
+}
+
+// Runs the plot script over the report directory; returns the PNGs it wrote. Its other
+// output goes to stderr; a failure sets report["plot_error"].
+std::vector<std::string> run_plots(const SimReportRequest& req, json& report) {
   std::vector<std::string> plots;
-  if (!req.plot_script.empty()) {
-    const std::string cmdline =
-        "/usr/bin/python3 '" + req.plot_script + "' '" + req.report_dir + "' 2>&1";
-    if (FILE* p = popen(cmdline.c_str(), "r")) {
-      char line[1024];
-      while (std::fgets(line, sizeof(line), p) != nullptr) {
-        std::string s(line);
-        while (!s.empty() && (s.back() == '\n' || s.back() == '\r'))
-          s.pop_back();
-        if (s.size() > 4 && s.substr(s.size() - 4) == ".png") {
-          plots.push_back(fs::path(s).filename().string());
-        } else if (!s.empty()) {
-          std::fprintf(stderr, "plot_report: %s\n", s.c_str());
-        }
-      }
-      if (pclose(p) != 0) {
-        report["plot_error"] = "plot_report.py failed (see stderr)";
+  if (req.plot_script.empty()) {
+    return plots;
+  }
+  const std::string cmdline =
+      "/usr/bin/python3 '" + req.plot_script + "' '" + req.report_dir + "' 2>&1";
+  if (FILE* p = popen(cmdline.c_str(), "r")) {
+    char line[1024];
+    while (std::fgets(line, sizeof(line), p) != nullptr) {
+      std::string s(line);
+      while (!s.empty() && (s.back() == '\n' || s.back() == '\r'))
+        s.pop_back();
+      if (s.size() > 4 && s.substr(s.size() - 4) == ".png") {
+        plots.push_back(fs::path(s).filename().string());
+      } else if (!s.empty()) {
+        std::fprintf(stderr, "plot_report: %s\n", s.c_str());
       }
     }
+    if (pclose(p) != 0) {
+      report["plot_error"] = "plot_report.py failed (see stderr)";
+    }
   }
-  report["plots"] = plots;
+  return plots;
+}
 
-  // Goals of issue 5 on the commanded setpoints, stated against the figures.
+// The goals on the commanded setpoints (kReportGoals), stated against the figures.
+json goals_json(const json& report, const ArmFigures& af, std::uint64_t violations) {
+  const ReportGoals& g = kReportGoals;
   json goals;
   for (std::size_t a = 0; a < 2; ++a) {
-    if (!am[a].active) {
+    if (!af.am[a].active) {
       continue;
     }
     const json& c = report[kArmName[a]]["commanded"];
@@ -726,28 +795,30 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
     for (const char* an : {"roll", "pitch", "yaw"}) {
       omean = std::max(omean, c["orientation_error_deg"][an]["mean"].get<double>());
     }
-    goals[kArmName[a]] = {{"position_mean_le_2mm", pmean <= 2.0},
-                          {"position_max_le_10mm", pmax <= 10.0},
-                          {"orientation_mean_le_2deg", omean <= 2.0},
-                          {"latency_mean_le_10ms", c["latency_ms"]["mean"].get<double>() <= 10.0},
-                          {"latency_max_le_25ms", c["latency_ms"]["max"].get<double>() <= 25.0}};
+    const double lmean = c["latency_ms"]["mean"].get<double>();
+    const double lmax = c["latency_ms"]["max"].get<double>();
+    goals[kArmName[a]] = {{"position_mean_le_2mm", pmean <= g.position_mean_max_mm},
+                          {"position_max_le_10mm", pmax <= g.position_max_max_mm},
+                          {"orientation_mean_le_2deg", omean <= g.orientation_mean_max_deg},
+                          {"latency_mean_le_10ms", lmean <= g.latency_mean_max_ms},
+                          {"latency_max_le_25ms", lmax <= g.latency_max_max_ms}};
   }
   if (report.contains("bandwidth_rad_s")) {
-    goals["bandwidth_ge_30rad_s"] = report["bandwidth_rad_s"].get<double>() >= 30.0;
+    goals["bandwidth_ge_30rad_s"] =
+        report["bandwidth_rad_s"].get<double>() >= g.bandwidth_min_rad_s;
   }
-  goals["no_violations"] = res.violations == 0;
-  report["goals"] = goals;
+  goals["no_violations"] = violations == 0;
+  return goals;
+}
 
-  {
-    std::ofstream jo(fs::path(req.report_dir) / "report.json");
-    jo << report.dump(2) << "\n";
-  }
+// --- report.md: the same figures for people -----------------------------------------
 
-  // report.md: the same figures for people.
-  std::ostringstream md;
+// What the report is about (recording, mode, run) and how its figures are measured.
+void md_intro(const TeleopConfig& cfg, const comms::Recording& recording, const RunOutcome& run,
+              const json& report, std::ostringstream& md) {
   md << "# Simulation report: " << report["recording"].get<std::string>() << "\n\n"
-     << "Mode " << report["mode"].get<std::string>() << ", " << frames.size() << " frames over "
-     << fmt(recording.stats.duration_s()) << " s (frame interval median "
+     << "Mode " << report["mode"].get<std::string>() << ", " << recording.frames.size()
+     << " frames over " << fmt(recording.stats.duration_s()) << " s (frame interval median "
      << fmt(static_cast<double>(recording.stats.interval_median_us) * 1e-3) << " ms, max "
      << fmt(static_cast<double>(recording.stats.interval_max_us) * 1e-3) << " ms), " << run.ticks
      << " RT ticks of " << cfg.controller.period_ns / 1000
@@ -760,14 +831,18 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
      << fmt(cfg.report.latency_tolerance_mm, 1)
      << " mm of the frame's desired position, or its closest approach within "
      << fmt(cfg.report.latency_window_s * 1e3, 0) << " ms.\n\n";
+}
+
+// One table per arm: position, orientation and latency, commanded and plant.
+void md_arms(const ArmFigures& af, const json& report, std::ostringstream& md) {
   for (std::size_t a = 0; a < 2; ++a) {
     md << "## " << kArmName[a] << " arm (" << report[kArmName[a]]["driven_by"].get<std::string>()
        << ")\n\n";
-    if (!am[a].active) {
+    if (!af.am[a].active) {
       md << "No hand drove this arm in this recording.\n\n";
       continue;
     }
-    md << am[a].frames << " frames evaluated.\n\n"
+    md << af.am[a].frames << " frames evaluated.\n\n"
        << "| measure | commanded mean | commanded max | plant mean | plant max |\n"
        << "|---|---|---|---|---|\n";
     const json& c = report[kArmName[a]]["commanded"];
@@ -789,32 +864,38 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
        << fmt(c["latency_ms"]["max"]) << " | " << fmt(p["latency_ms"]["mean"]) << " | "
        << fmt(p["latency_ms"]["max"]) << " |\n\n";
   }
-  if (report.contains("bandwidth_rad_s")) {
-    md << "## x-axis frequency response (seed Fig. 5.15)\n\n"
-       << "Sine sweep of the right hand along the tracker's x, amplitude "
-       << fmt(cfg.report.sweep_amplitude_mm, 1) << " mm, " << cfg.report.sweep_points
-       << " frequencies from " << fmt(cfg.report.sweep_omega_min_rad_s, 1) << " to "
-       << fmt(cfg.report.sweep_omega_max_rad_s, 0) << " rad/s, frames every "
-       << fmt(cfg.report.sweep_frame_interval_s * 1e3, 1) << " ms, measured on the "
-       << kArmName[sw.arm] << " arm.\n\n"
-       << "- commanded: -3 dB at " << fmt(sw.bw_cmd.omega_rad_s, 1) << " rad/s"
-       << (sw.bw_cmd.found ? "" : " (not reached: gain stays above -3 dB up to here)") << "\n"
-       << "- plant: -3 dB at " << fmt(sw.bw_plant.omega_rad_s, 1) << " rad/s"
-       << (sw.bw_plant.found ? "" : " (not reached)") << "\n"
-       << "- supervisor limits acting up to the commanded bandwidth: "
-       << (sw.limited_by.empty() ? "none" : sw.limited_by) << "\n\n";
-  }
+}
+
+void md_sweep(const TeleopConfig& cfg, const Sweep& sw, std::ostringstream& md) {
+  md << "## x-axis frequency response (seed Fig. 5.15)\n\n"
+     << "Sine sweep of the right hand along the tracker's x, amplitude "
+     << fmt(cfg.report.sweep_amplitude_mm, 1) << " mm, " << cfg.report.sweep_points
+     << " frequencies from " << fmt(cfg.report.sweep_omega_min_rad_s, 1) << " to "
+     << fmt(cfg.report.sweep_omega_max_rad_s, 0) << " rad/s, frames every "
+     << fmt(cfg.report.sweep_frame_interval_s * 1e3, 1) << " ms, measured on the "
+     << kArmName[sw.arm] << " arm.\n\n"
+     << "- commanded: -3 dB at " << fmt(sw.bw_cmd.omega_rad_s, 1) << " rad/s"
+     << (sw.bw_cmd.found ? "" : " (not reached: gain stays above -3 dB up to here)") << "\n"
+     << "- plant: -3 dB at " << fmt(sw.bw_plant.omega_rad_s, 1) << " rad/s"
+     << (sw.bw_plant.found ? "" : " (not reached)") << "\n"
+     << "- supervisor limits acting up to the commanded bandwidth: "
+     << (sw.limited_by.empty() ? "none" : sw.limited_by) << "\n\n";
+}
+
+// The audit, the supervisor's interventions and the input rejections.
+void md_safety(const SafetyAudit& audit, std::uint64_t violations, const RunOutcome& run,
+               const json& rej, std::ostringstream& md) {
   md << "## Safety\n\n"
      << "Independent audit of " << audit.ticks_checked()
      << " commanded ticks (joint ranges, velocity and acceleration caps, zones, inter-arm "
         "distance, cell box, TCP speed): "
-     << res.violations << " violations"
+     << violations << " violations"
      << (audit.first().empty() ? "" : " (first: " + audit.first() + ")")
      << "; closest approach between the arms " << fmt(audit.min_distance_m() * 1e3, 1)
      << " mm.\n\nSupervisor interventions (ticks on which each acted):\n\n"
      << "| kind | left | right |\n|---|---|---|\n";
-  for (std::size_t b = 0; b < 11; ++b) {
-    md << "| " << flag_keys[b] << " | " << run.status.interventions[0][b] << " | "
+  for (std::size_t b = 0; b < kFlagKinds; ++b) {
+    md << "| " << kFlagKeys[b] << " | " << run.status.interventions[0][b] << " | "
        << run.status.interventions[1][b] << " |\n";
   }
   md << "\nInput rejections: ";
@@ -825,7 +906,12 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
             std::to_string(it.value().get<std::uint64_t>());
     }
   }
-  md << (rj.empty() ? "none" : rj) << ".\n\n## Limits that shaped the motion\n\n"
+  md << (rj.empty() ? "none" : rj) << ".\n\n";
+}
+
+void md_plan_limits(const RunOutcome& run, const std::array<std::string, 2>& held_back,
+                    std::ostringstream& md) {
+  md << "## Limits that shaped the motion\n\n"
      << "Frames whose cubic segment, planned over the frame interval, would have exceeded a "
         "joint's velocity or acceleration cap (the interpolator slowed the segment down, all "
         "joints together, or tracked the target in catch-up mode; ADR 0046). These caps are "
@@ -837,7 +923,11 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
     md << "| " << kArmName[a] << " | " << pl.segments << " | " << pl.stretched << " | "
        << pl.catch_ups << " | " << (held_back[a].empty() ? "none" : held_back[a]) << " |\n";
   }
-  md << "\n## Goals (issue 5, commanded setpoints)\n\n";
+}
+
+void md_goals(const json& goals, const std::array<std::string, 2>& held_back,
+              std::ostringstream& md) {
+  md << "\n## Goals (commanded setpoints)\n\n";
   for (auto it = goals.begin(); it != goals.end(); ++it) {
     if (it.value().is_boolean()) {
       md << "- " << it.key() << ": " << (it.value().get<bool>() ? "met" : "NOT met") << "\n";
@@ -853,18 +943,90 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
       }
     }
   }
+}
+
+void md_plots(const std::vector<std::string>& plots, std::ostringstream& md) {
   if (!plots.empty()) {
     md << "\n## Plots\n\n";
     for (const auto& p : plots) {
       md << "![" << p << "](" << p << ")\n";
     }
   }
-  {
-    std::ofstream mo(fs::path(req.report_dir) / "report.md");
-    mo << md.str();
+}
+
+// Everything the report measured, gathered for report.json and report.md.
+struct Figures {
+  ArmFigures arms;
+  std::array<std::string, 2> held_back;
+  Sweep sweep;
+  std::vector<std::string> plots;
+};
+
+void write_report_md(const TeleopConfig& cfg, const SimReportRequest& req,
+                     const comms::Recording& recording, const RunOutcome& run,
+                     const SafetyAudit& audit, std::uint64_t violations, const Figures& fig,
+                     const json& report) {
+  std::ostringstream md;
+  md_intro(cfg, recording, run, report, md);
+  md_arms(fig.arms, report, md);
+  if (report.contains("bandwidth_rad_s")) {
+    md_sweep(cfg, fig.sweep, md);
   }
+  md_safety(audit, violations, run, report["rejections"], md);
+  md_plan_limits(run, fig.held_back, md);
+  md_goals(report["goals"], fig.held_back, md);
+  md_plots(fig.plots, md);
+  std::ofstream mo(fs::path(req.report_dir) / "report.md");
+  mo << md.str();
+}
+
+SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req) {
+  SimReportResult res;
+  comms::Recording recording;
+  std::int64_t t_end = 0;
+  if (!load_input(cfg, req, recording, t_end, res)) {
+    return res;
+  }
+  Recorder rec;
+  SafetyAudit audit(cfg.controller);
+  rec.audit = &audit;
+  rec.rt.reserve(static_cast<std::size_t>(t_end / cfg.controller.period_ns) + 10000);
+  const RunOutcome run = simulate(cfg, recording.frames, t_end, rec, req.telemetry_csv);
+  if (!run.error.empty()) {
+    res.exit_code = 3;
+    res.message = run.error;
+    return res;
+  }
+  res.ended_in_fault = run.status.state == rt::State::kFault ||
+                       std::any_of(rec.rt.begin(), rec.rt.end(), [](const rt::RtTelemetry& r) {
+                         return r.state == rt::State::kFault;
+                       });
+  json report = run_json(cfg, req, recording, run, res.ended_in_fault);
+  Figures fig;
+  arm_figures(cfg, rec, fig.arms, report);
+  report["interventions"] = interventions_json(run);
+  report["plan_limits"] = plan_limits_json(run, fig.held_back);
+  report["rejections"] = rejections_json(recording);
+  report["violations"] = audit.violations();
+  report["audit"] = {{"ticks_checked", audit.ticks_checked()},
+                     {"min_arm_distance_m", audit.min_distance_m()},
+                     {"first_violation", audit.first()}};
+  res.violations = audit.total();
+  if (cfg.report.sweep) {
+    fig.sweep = run_sweep(cfg);
+    sweep_json(cfg, req, fig.sweep, report);
+  }
+  write_arm_csvs(cfg, req, rec, fig.arms);
+  fig.plots = run_plots(req, report);
+  report["plots"] = fig.plots;
+  report["goals"] = goals_json(report, fig.arms, res.violations);
+  {
+    std::ofstream jo(fs::path(req.report_dir) / "report.json");
+    jo << report.dump(2) << "\n";
+  }
+  write_report_md(cfg, req, recording, run, audit, res.violations, fig, report);
   std::ostringstream msg;
-  msg << "report written to " << req.report_dir << " (report.json, report.md, " << plots.size()
+  msg << "report written to " << req.report_dir << " (report.json, report.md, " << fig.plots.size()
       << " plots); violations " << res.violations;
   res.message = msg.str();
   if (res.violations != 0) {

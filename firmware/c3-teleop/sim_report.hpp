@@ -11,6 +11,7 @@
 // Host code, not RT.
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "teleop_config.hpp"
@@ -30,6 +31,19 @@ struct SimReportResult {
   std::uint64_t violations = 0;
   bool ended_in_fault = false;
 };
+
+// The report's goals, on the commanded setpoints of each driven arm (the worst axis or
+// angle for position and orientation) and on the x-axis bandwidth. report.json states each
+// as met or not under "goals"; the keys name these limits.
+struct ReportGoals {
+  double position_mean_max_mm = 2.0;      // position_mean_le_2mm
+  double position_max_max_mm = 10.0;      // position_max_le_10mm
+  double orientation_mean_max_deg = 2.0;  // orientation_mean_le_2deg
+  double latency_mean_max_ms = 10.0;      // latency_mean_le_10ms
+  double latency_max_max_ms = 25.0;       // latency_max_le_25ms
+  double bandwidth_min_rad_s = 30.0;      // bandwidth_ge_30rad_s
+};
+inline constexpr ReportGoals kReportGoals{};
 
 SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& req);
 
