@@ -1,10 +1,12 @@
 # Format and static-analysis targets:
 #   cmake --build --preset dev --target format        rewrite sources with clang-format
 #   cmake --build --preset dev --target format-check  fail if any source is not formatted
-#   cmake --build --preset dev --target tidy          run clang-tidy on the RT modules
+#   cmake --build --preset dev --target tidy          clang-tidy on the product code
+#                                                     (scripts/tidy.sh; CI runs it)
 find_program(C3_CLANG_FORMAT NAMES clang-format-14 clang-format)
 find_program(C3_CLANG_TIDY NAMES clang-tidy-14 clang-tidy)
 find_program(C3_RUN_CLANG_TIDY NAMES run-clang-tidy-14 run-clang-tidy)
+find_program(C3_BASH NAMES bash)
 
 set(_c3_fmt_dirs kin rt hal comms firmware tests)
 set(_c3_fmt_globs "")
@@ -23,11 +25,9 @@ if(C3_CLANG_FORMAT)
     COMMENT "clang-format: checking sources" VERBATIM)
 endif()
 
-if(C3_RUN_CLANG_TIDY AND C3_CLANG_TIDY)
-  # Only the RT modules: they are the code whose rules matter most.
+if(C3_RUN_CLANG_TIDY AND C3_CLANG_TIDY AND C3_BASH)
+  # kin, rt, hal, comms and firmware with every product header (.clang-tidy); not tests.
   add_custom_target(tidy
-    COMMAND ${C3_RUN_CLANG_TIDY} -quiet -clang-tidy-binary ${C3_CLANG_TIDY}
-            -p ${CMAKE_BINARY_DIR}
-            "${CMAKE_SOURCE_DIR}/(kin|rt|hal|comms)/.*\\.cpp$"
-    COMMENT "clang-tidy on kin, rt, hal, comms" VERBATIM)
+    COMMAND ${C3_BASH} ${CMAKE_SOURCE_DIR}/scripts/tidy.sh ${CMAKE_BINARY_DIR}
+    COMMENT "clang-tidy on kin, rt, hal, comms, firmware" VERBATIM USES_TERMINAL)
 endif()
