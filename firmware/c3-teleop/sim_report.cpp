@@ -30,7 +30,7 @@ namespace {
 
 namespace fs = std::filesystem;
 namespace m = app::metrics;
-using json = nlohmann::json;
+using nlohmann::json;
 using P3 = m::Vec3;
 
 constexpr const char* kArmName[2] = {"left", "right"};
@@ -294,7 +294,10 @@ SweepInput sweep_input(const TeleopConfig& cfg, cfg::Hand hand) {
     h.extended_fingers = 5;
     in.frames.push_back(f);
   };
+  // The frame clock accumulates dt_frame on purpose: these frame times are the report's
+  // input, and its figures are compared to the last digit.
   // Hold still long enough for the clutch to engage.
+  // NOLINTNEXTLINE(clang-analyzer-security.FloatLoopCounter)
   for (; t < t_start + 0.3; t += dt_frame) {
     emit(t, 0.0, 0.0);
   }
@@ -305,12 +308,14 @@ SweepInput sweep_input(const TeleopConfig& cfg, cfg::Hand hand) {
     const double settle = std::ceil(rc.sweep_settle_s / period) * period;
     const double measure = std::ceil(std::max(rc.sweep_measure_s, 3.0 * period) / period) * period;
     const double t0 = t;
+    // NOLINTNEXTLINE(clang-analyzer-security.FloatLoopCounter)
     for (; t < t0 + settle + measure - 1e-12; t += dt_frame) {
       const double ph = w * (t - t0);
       emit(t, a * std::sin(ph), a * w * std::cos(ph));
     }
     in.blocks.emplace_back(t0 + settle, t0 + settle + measure);
   }
+  // NOLINTNEXTLINE(clang-analyzer-security.FloatLoopCounter)
   for (double te = t + 0.2; t < te; t += dt_frame) {
     emit(t, 0.0, 0.0);
   }
