@@ -57,12 +57,13 @@ if(C3_SANITIZE MATCHES "undefined")
   endforeach()
 endif()
 
-# The real Leap recordings through the whole chain (needs ../shared/data/leap; skips without).
+# The real Leap recordings through the whole chain: the bundled ones (data/) always, the
+# others from ../shared/data/leap (fails without it when CI=true, skips elsewhere).
 find_package(nlohmann_json CONFIG REQUIRED)
 c3_add_gtest(test_rt_recordings SOURCES recordings_test.cpp LIBS c3_rt_opt nlohmann_json::nlohmann_json
-             LABELS "integration")
+             ZLIB::ZLIB LABELS "integration")
 target_compile_options(test_rt_recordings PRIVATE -O2)
-target_compile_definitions(test_rt_recordings PRIVATE
+target_compile_definitions(test_rt_recordings PRIVATE C3_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   C3_LEAP_DATA_DIR_1="${PROJECT_SOURCE_DIR}/../shared/data/leap" C3_LEAP_DATA_DIR_2="/work/shared/data/leap")
 if(C3_SANITIZE MATCHES "undefined")
   target_compile_options(test_rt_recordings PRIVATE -fno-sanitize=vptr)

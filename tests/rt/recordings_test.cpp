@@ -1,10 +1,15 @@
-// The real Leap Motion recordings (../shared/data/leap) through the whole chain in
-// simulated time (IK step, interpolator, supervisor, SimBus): the default limits must not
-// clip ordinary hand motion, and the commanded setpoints must track the desired TCP with
-// a small lag. Skips when the data directory is not there.
+// The real Leap Motion recordings through the whole chain in simulated time (IK step,
+// interpolator, supervisor, SimBus): the default limits must not clip ordinary hand motion,
+// and the commanded setpoints must track the desired TCP with a small lag. The two
+// recordings bundled in data/ always run; the other four come from ../shared/data/leap.
+// Without that directory the tests fail when CI=true (so CI never passes on the bundled
+// half alone) and skip loudly elsewhere.
+#include <zlib.h>
+
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <string>
@@ -31,13 +36,55 @@ std::filesystem::path data_dir() {
   return {};
 }
 
+// The bundled recordings (gzip) and the shared ones (plain).
+constexpr const char* kBundled[] = {"three-claps", "rollAndPitchWithEntry"};
+constexpr const char* kSharedOnly[] = {"confidence-demo", "grab", "pinch",
+                                       "test-paddle-rightwards"};
+
+bool in_ci() {
+  const char* ci = std::getenv("CI");
+  return ci != nullptr && std::string(ci) == "true";
+}
+
+std::filesystem::path bundled(const char* name) {
+  return std::filesystem::path(C3_DATA_DIR) / (std::string(name) + ".v6.jsonl.gz");
+}
+
+// The lines of a .jsonl or .jsonl.gz file (zlib reads both).
+std::vector<std::string> read_lines(const std::filesystem::path& file) {
+  std::vector<std::string> lines;
+  gzFile f = gzopen(file.c_str(), "rb");
+  if (f == nullptr) {
+    ADD_FAILURE() << "cannot open " << file;
+    return lines;
+  }
+  std::string cur;
+  char buf[65536];
+  int n = 0;
+  while ((n = gzread(f, buf, sizeof(buf))) > 0) {
+    for (int i = 0; i < n; ++i) {
+      if (buf[i] == '\n') {
+        lines.push_back(std::move(cur));
+        cur.clear();
+      } else {
+        cur += buf[i];
+      }
+    }
+  }
+  if (!cur.empty()) {
+    lines.push_back(std::move(cur));
+  }
+  gzclose(f);
+  return lines;
+}
+
 std::vector<comms::HandFrame> load(const std::filesystem::path& file) {
   std::vector<comms::HandFrame> out;
-  std::ifstream in(file);
-  std::string line;
   std::int64_t t0_us = -1;
   std::uint64_t seq = 0;
-  while (std::getline(in, line)) {
+  for (const std::string& line : read_lines(file)) {
+    if (line.empty())
+      continue;
     const auto j = nlohmann::json::parse(line);
     if (!j.contains("timestamp"))
       continue;
@@ -87,15 +134,12 @@ void hook(void* ctx, Controller& c, std::int64_t) noexcept {
     k->events.push_back(e);
 }
 
-TEST(Recordings, DefaultLimitsDoNotClipRealHandMotion) {
-  const auto dir = data_dir();
-  if (dir.empty())
-    GTEST_SKIP() << "no ../shared/data/leap here";
+// One recording through the chain with the default limits: no fault, no brake, tracking
+// within a few millimetres at a small lag.
+void expect_followed(const char* name, const std::vector<comms::HandFrame>& frames) {
   const ControllerConfig cfg = default_controller_config();
   const kin::ArmModel model = cfg.safety.model;
-  for (const char* name : {"confidence-demo", "three-claps", "rollAndPitchWithEntry", "grab",
-                           "pinch", "test-paddle-rightwards"}) {
-    const auto frames = load(dir / (std::string(name) + ".v6.jsonl"));
+  {
     ASSERT_GT(frames.size(), 100U) << name;
     hal::SimBusConfig sc;
     sc.initial_q = test_rig::home_all();
@@ -212,6 +256,54 @@ TEST(Recordings, DefaultLimitsDoNotClipRealHandMotion) {
     EXPECT_LE(best_mean, std::string(name) == "test-paddle-rightwards" ? 10.0 : 3.0) << name;
     EXPECT_LE(best_tau_ms, 15.0) << name;
     (void)clipped;
+  }
+}
+
+// Without the shared recordings: a failure in CI, a loud skip elsewhere. Returns the
+// directory, or nothing when the caller must return.
+#define C3_SHARED_DATA_OR_RETURN(dir)                                                     \
+  const auto dir = data_dir();                                                            \
+  if (dir.empty()) {                                                                      \
+    if (in_ci()) {                                                                        \
+      FAIL() << "CI=true but ../shared/data/leap is missing: 4 of the 6 recordings were " \
+                "not checked";                                                            \
+    }                                                                                     \
+    std::fprintf(stderr,                                                                  \
+                 "SKIPPED: no ../shared/data/leap here; only the bundled "                \
+                 "recordings were checked\n");                                            \
+    GTEST_SKIP() << "no ../shared/data/leap here (the bundled recordings ran)";           \
+  }
+
+TEST(Recordings, DefaultLimitsDoNotClipBundledHandMotion) {
+  for (const char* name : kBundled) {
+    expect_followed(name, load(bundled(name)));
+  }
+}
+
+TEST(Recordings, DefaultLimitsDoNotClipRealHandMotion) {
+  C3_SHARED_DATA_OR_RETURN(dir);
+  for (const char* name : kSharedOnly) {
+    expect_followed(name, load(dir / (std::string(name) + ".v6.jsonl")));
+  }
+}
+
+TEST(Recordings, BundledAreTheSharedRecordings) {
+  // The bundled copies stand for the shared ones: the same frames.
+  C3_SHARED_DATA_OR_RETURN(dir);
+  for (const char* name : kBundled) {
+    const auto a = load(bundled(name));
+    const auto b = load(dir / (std::string(name) + ".v6.jsonl"));
+    ASSERT_EQ(a.size(), b.size()) << name;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      ASSERT_EQ(a[i].source_timestamp_us, b[i].source_timestamp_us) << name << " " << i;
+      for (std::size_t h = 0; h < 2; ++h) {
+        ASSERT_EQ(a[i].hands[h].present, b[i].hands[h].present) << name << " " << i;
+        for (std::size_t d = 0; d < 3; ++d) {
+          ASSERT_EQ(a[i].hands[h].palm_position_mm[d], b[i].hands[h].palm_position_mm[d])
+              << name << " " << i;
+        }
+      }
+    }
   }
 }
 
@@ -373,15 +465,13 @@ TEST(FrameLoss, TcpSpeedCapHoldsWithDroppedFrames) {
     EXPECT_GT(tcp_total, 1000U) << cap;
     EXPECT_GT(max_all, 0.8 * cap) << cap;
   }
+}
 
-  // The real recordings with the same losses.
-  const auto dir = data_dir();
-  if (dir.empty())
-    GTEST_SKIP() << "no ../shared/data/leap here (the synthetic sweeps ran)";
+// The real recordings with the same losses.
+void expect_capped_with_losses(const char* name, const std::vector<comms::HandFrame>& frames) {
   const ControllerConfig cfg = default_controller_config();
-  for (const char* name : {"confidence-demo", "three-claps", "rollAndPitchWithEntry", "grab",
-                           "pinch", "test-paddle-rightwards"}) {
-    const auto frames = load(dir / (std::string(name) + ".v6.jsonl"));
+  {
+    ASSERT_GT(frames.size(), 100U) << name;
     for (const auto& [n, ph, k] :
          std::vector<std::array<int, 3>>{{5, 0, 1}, {5, 2, 1}, {5, 4, 1}, {3, 1, 1}, {20, 3, 5}}) {
       const ChainRun r = run_chain(drop(frames, n, ph, k), cfg);
@@ -389,6 +479,19 @@ TEST(FrameLoss, TcpSpeedCapHoldsWithDroppedFrames) {
                             << r.max_speed;
       EXPECT_EQ(r.faults, 0U) << name;
     }
+  }
+}
+
+TEST(FrameLoss, TcpSpeedCapHoldsOnBundledRecordingsWithDroppedFrames) {
+  for (const char* name : kBundled) {
+    expect_capped_with_losses(name, load(bundled(name)));
+  }
+}
+
+TEST(FrameLoss, TcpSpeedCapHoldsOnRealRecordingsWithDroppedFrames) {
+  C3_SHARED_DATA_OR_RETURN(dir);
+  for (const char* name : kSharedOnly) {
+    expect_capped_with_losses(name, load(dir / (std::string(name) + ".v6.jsonl")));
   }
 }
 
