@@ -1,12 +1,14 @@
 // The README's main job end to end: the bundled recordings through the whole controller in
-// simulated time. Asserts what the issue asks of every run (zero limit, zone and distance
-// violations found by the independent audit, no Fault, every input frame evaluated) and
-// the report's schema; the figures themselves are measured, not asserted, apart from
-// bounds the controller must always keep (the seed's own figures, with a wide margin).
+// simulated time. Asserts what every run must give (zero limit, zone and distance
+// violations found by the independent audit, no Fault, every input frame evaluated), the
+// report's schema, and its figures against the report's own goals (kReportGoals): a goal
+// the report meets today must stay met; one it does not meet yet is held at today's level
+// with a small margin (issue 11 tracks those), so that it cannot get worse unnoticed.
 #include "sim_report.hpp"
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -55,6 +57,7 @@ void expect_error_block(const json& b, const std::string& what) {
     const double max = b["position_error_mm"][ax]["max"];
     EXPECT_GE(mean, 0.0) << what << " " << ax;
     EXPECT_GE(max, mean) << what << " " << ax;
+    // The seed's own figures, with a margin: a floor for the plant, which has no goals.
     EXPECT_LT(mean, 20.0) << what << " " << ax << ": worse than the seed's mean";
   }
   for (const char* an : {"roll", "pitch", "yaw"}) {
@@ -67,6 +70,58 @@ void expect_error_block(const json& b, const std::string& what) {
   EXPECT_LE(l["mean"].get<double>(), l["p95"].get<double>() + 1e-9) << what;
   EXPECT_LE(l["p95"].get<double>(), l["max"].get<double>() + 1e-9) << what;
   EXPECT_LT(l["mean"].get<double>(), 100.0) << what << ": worse than the seed";
+}
+
+// The figures the goals are stated on: the worst axis or angle of the commanded setpoints.
+struct GoalFigures {
+  double position_mean_mm = 0.0;
+  double position_max_mm = 0.0;
+  double orientation_mean_deg = 0.0;
+  double latency_mean_ms = 0.0;
+  double latency_max_ms = 0.0;
+};
+
+GoalFigures goal_figures(const json& commanded) {
+  GoalFigures f;
+  for (const char* ax : {"x", "y", "z"}) {
+    f.position_mean_mm =
+        std::max(f.position_mean_mm, commanded["position_error_mm"][ax]["mean"].get<double>());
+    f.position_max_mm =
+        std::max(f.position_max_mm, commanded["position_error_mm"][ax]["max"].get<double>());
+  }
+  for (const char* an : {"roll", "pitch", "yaw"}) {
+    f.orientation_mean_deg = std::max(f.orientation_mean_deg,
+                                      commanded["orientation_error_deg"][an]["mean"].get<double>());
+  }
+  f.latency_mean_ms = commanded["latency_ms"]["mean"].get<double>();
+  f.latency_max_ms = commanded["latency_ms"]["max"].get<double>();
+  return f;
+}
+
+// The report's goals as limits on GoalFigures.
+GoalFigures goals() {
+  const ReportGoals& g = kReportGoals;
+  return {g.position_mean_max_mm, g.position_max_max_mm, g.orientation_mean_max_deg,
+          g.latency_mean_max_ms, g.latency_max_max_ms};
+}
+
+// Each figure of one arm within `allowed` (the goals, or for a goal not met yet today's
+// level), and the report's own goal verdicts consistent with the figures.
+void expect_goals(const json& j, const char* arm, const GoalFigures& allowed) {
+  const GoalFigures f = goal_figures(j[arm]["commanded"]);
+  const ReportGoals& g = kReportGoals;
+  const json& v = j["goals"][arm];
+  EXPECT_LE(f.position_mean_mm, allowed.position_mean_mm) << arm;
+  EXPECT_LE(f.position_max_mm, allowed.position_max_mm) << arm;
+  EXPECT_LE(f.orientation_mean_deg, allowed.orientation_mean_deg) << arm;
+  EXPECT_LE(f.latency_mean_ms, allowed.latency_mean_ms) << arm;
+  EXPECT_LE(f.latency_max_ms, allowed.latency_max_ms) << arm;
+  EXPECT_EQ(v["position_mean_le_2mm"], f.position_mean_mm <= g.position_mean_max_mm) << arm;
+  EXPECT_EQ(v["position_max_le_10mm"], f.position_max_mm <= g.position_max_max_mm) << arm;
+  EXPECT_EQ(v["orientation_mean_le_2deg"], f.orientation_mean_deg <= g.orientation_mean_max_deg)
+      << arm;
+  EXPECT_EQ(v["latency_mean_le_10ms"], f.latency_mean_ms <= g.latency_mean_max_ms) << arm;
+  EXPECT_EQ(v["latency_max_le_25ms"], f.latency_max_ms <= g.latency_max_max_ms) << arm;
 }
 
 void expect_safe(const json& j, int exit_code) {
@@ -91,9 +146,23 @@ TEST(SimReport, ThreeClapsMirrorBothArmsSafeWithBandwidth) {
     expect_error_block(j[arm]["plant"], std::string(arm) + " plant");
     EXPECT_TRUE(j["plan_limits"][arm].contains("held_back_by"));
   }
+  // The goals the report meets on this recording, and today's level (about 5 % above what
+  // it measures) of the ones it does not meet yet: the latency maximum of both arms (the
+  // claps are faster than the joint caps let the arms follow, plan_limits says which) and
+  // the right arm's position maximum and orientation mean. Issue 11 tracks those.
+  GoalFigures left = goals();
+  left.latency_max_ms = 70.0;  // measured 65.3 ms
+  expect_goals(j, "left", left);
+  GoalFigures right = goals();
+  right.position_max_mm = 14.0;       // measured 13.3 mm
+  right.orientation_mean_deg = 2.25;  // measured 2.11 deg
+  right.latency_max_ms = 300.0;       // measured 288 ms
+  expect_goals(j, "right", right);
   ASSERT_TRUE(j.contains("bandwidth_rad_s")) << j.value("bandwidth_error", "");
-  // The seed measured 9.8 rad/s; the issue's goal is 30.
-  EXPECT_GE(j["bandwidth_rad_s"].get<double>(), 30.0);
+  // The seed measured 9.8 rad/s.
+  EXPECT_GE(j["bandwidth_rad_s"].get<double>(), kReportGoals.bandwidth_min_rad_s);
+  EXPECT_EQ(j["goals"]["bandwidth_ge_30rad_s"], true);
+  EXPECT_EQ(j["goals"]["no_violations"], true);
 }
 
 TEST(SimReport, RollAndPitchBothModesSafe) {
@@ -106,6 +175,8 @@ TEST(SimReport, RollAndPitchBothModesSafe) {
     const char* driven = std::string(mode) == "mirror" ? "left" : "right";
     EXPECT_GT(j[driven]["frames_evaluated"].get<int>(), 500) << mode;
     expect_error_block(j[driven]["commanded"], std::string(mode) + " commanded");
+    // Slow, single-hand motion: every goal is met, in both modes.
+    expect_goals(j, driven, goals());
     EXPECT_FALSE(j.contains("bandwidth_rad_s"));
   }
 }
