@@ -8,7 +8,7 @@ add_library(c3_comms STATIC
 )
 add_library(c3::comms ALIAS c3_comms)
 target_include_directories(c3_comms PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(c3_comms PUBLIC c3::core)
+target_link_libraries(c3_comms PUBLIC c3::core c3::kin)
 c3_rt_target(c3_comms)
 
 # c3_comms_io: the host-side inputs (Leap WebSocket client, recordings, UDP, the threaded

@@ -6,7 +6,7 @@ add_library(c3_hal STATIC
 )
 add_library(c3::hal ALIAS c3_hal)
 target_include_directories(c3_hal PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(c3_hal PUBLIC c3::core)
+target_link_libraries(c3_hal PUBLIC c3::core c3::kin)
 c3_rt_target(c3_hal)
 
 # c3_canopen: the CANopen CiA 402 master (CanOpenBus), the CAN transport seam with its

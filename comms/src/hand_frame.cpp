@@ -1,11 +1,12 @@
 #include "c3/comms/hand_frame.hpp"
 
 #include "c3/comms/frame_source.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 
-const char* to_string(cfg::Hand h) noexcept {
-  return h == cfg::Hand::kLeft ? "left" : "right";
+const char* to_string(kin::Hand h) noexcept {
+  return h == kin::Hand::kLeft ? "left" : "right";
 }
 
 const char* to_string(WaitStatus s) noexcept {

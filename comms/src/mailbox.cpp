@@ -1,4 +1,5 @@
 #include "c3/comms/mailbox.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <linux/futex.h>
 #include <sys/syscall.h>
@@ -64,7 +65,7 @@ Load load_once(const SeqlockSlot& slot, HandFrame& out, std::uint32_t& seq_seen)
   // The bytes may come from another process: make every bool a valid bool before the
   // object representation becomes a HandFrame (any other byte pattern is a valid value).
   auto* bytes = reinterpret_cast<unsigned char*>(buf.data());
-  for (std::size_t h = 0; h < cfg::kHands; ++h) {
+  for (std::size_t h = 0; h < kin::kHands; ++h) {
     unsigned char& p =
         bytes[offsetof(HandFrame, hands) + h * sizeof(HandSample) + offsetof(HandSample, present)];
     p = p != 0 ? 1 : 0;

@@ -1,27 +1,11 @@
 #include "c3/comms/validator.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <cmath>
 
 namespace c3::comms {
 
 namespace {
-
-bool finite3(const Vec3d& v) noexcept {
-  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
-}
-
-double norm(const Vec3d& v) noexcept {
-  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-}
-
-double dot(const Vec3d& a, const Vec3d& b) noexcept {
-  return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
-}
-
-double distance(const Vec3d& a, const Vec3d& b) noexcept {
-  const Vec3d d{a[0] - b[0], a[1] - b[1], a[2] - b[2]};
-  return norm(d);
-}
 
 bool in_unit_range(double v) noexcept {
   constexpr double kTol = 1e-6;  // trackers print 0..1 with rounding
@@ -33,7 +17,7 @@ float clamp01(double v) noexcept {
 }
 
 std::size_t slot_of(HandType t) noexcept {
-  return t == HandType::kLeft ? cfg::index(cfg::Hand::kLeft) : cfg::index(cfg::Hand::kRight);
+  return t == HandType::kLeft ? kin::index(kin::Hand::kLeft) : kin::index(kin::Hand::kRight);
 }
 
 }  // namespace
@@ -160,7 +144,7 @@ RejectReason FrameValidator::check_hand(const CandidateHand& h,
 }
 
 RejectReason FrameValidator::check_frame(const HandFrame& f, const ValidatorConfig& cfg) noexcept {
-  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+  for (std::size_t s = 0; s < kin::kHands; ++s) {
     const HandSample& hs = f.hands[s];
     if (!hs.present) {
       continue;
@@ -304,9 +288,9 @@ void mark_duplicates(const FrameCandidate& c, std::size_t n, HandReasons& reason
   }
 }
 
-std::array<int, cfg::kHands> assign_slots(const FrameCandidate& c, std::size_t n,
+std::array<int, kin::kHands> assign_slots(const FrameCandidate& c, std::size_t n,
                                           const HandReasons& reason) noexcept {
-  std::array<int, cfg::kHands> cand{-1, -1};
+  std::array<int, kin::kHands> cand{-1, -1};
   for (std::size_t i = 0; i < n; ++i) {
     if (reason[i] == RejectReason::kNone) {
       cand[slot_of(c.hands[i].type)] = static_cast<int>(i);
@@ -330,7 +314,7 @@ bool rate_out_of_range(double rate_hz, std::int32_t intervals_seen,
          (rate_hz < cfg.min_rate_hz || rate_hz > cfg.max_rate_hz);
 }
 
-bool is_position_jump(const Vec3d& position_mm, const Vec3d& reference_mm, double dt_s,
+bool is_position_jump(const Vec3& position_mm, const Vec3& reference_mm, double dt_s,
                       const ValidatorConfig& cfg) noexcept {
   const double allowed = cfg.max_speed_mm_s * dt_s + cfg.jump_slack_mm;
   return distance(position_mm, reference_mm) > allowed;
@@ -427,8 +411,8 @@ void FrameValidator::follow(Track& t, const CandidateHand& h, std::int64_t ts_us
 // other track is gone unless its hand swapped too (handled in its own slot).
 void FrameValidator::take_over_swapped(std::size_t s, const FrameCandidate& c,
                                        const CandidateHand& h,
-                                       const std::array<int, cfg::kHands>& cand,
-                                       const std::array<Track, cfg::kHands>& before) noexcept {
+                                       const std::array<int, kin::kHands>& cand,
+                                       const std::array<Track, kin::kHands>& before) noexcept {
   const std::size_t other = 1 - s;
   follow(tracks_[s], h, c.source_timestamp_us, true);
   if (cand[other] < 0 ||
@@ -441,8 +425,8 @@ void FrameValidator::take_over_swapped(std::size_t s, const FrameCandidate& c,
 // Slot s against its track before this frame: swap, jump, or accepted (new epoch when the
 // track starts anew); an accepted hand is published into f.
 void FrameValidator::track_slot(std::size_t s, const FrameCandidate& c,
-                                const std::array<int, cfg::kHands>& cand,
-                                const std::array<Track, cfg::kHands>& before, bool discontinuity,
+                                const std::array<int, kin::kHands>& cand,
+                                const std::array<Track, kin::kHands>& before, bool discontinuity,
                                 validator_stages::HandReasons& reason, HandFrame& f) noexcept {
   if (cand[s] < 0) {
     return;
@@ -487,7 +471,7 @@ std::uint8_t FrameValidator::count_hands(std::size_t n, const validator_stages::
       ++rejected;
     }
   }
-  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+  for (std::size_t s = 0; s < kin::kHands; ++s) {
     if (f.hands[s].present) {
       bump(hands_accepted_);
     }
@@ -527,8 +511,8 @@ Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time
     reason[i] = check_hand(c.hands[i], cfg_);
   }
   validator_stages::mark_duplicates(c, n, reason);
-  const std::array<int, cfg::kHands> cand = validator_stages::assign_slots(c, n, reason);
-  const std::array<Track, cfg::kHands> before = tracks_;
+  const std::array<int, kin::kHands> cand = validator_stages::assign_slots(c, n, reason);
+  const std::array<Track, kin::kHands> before = tracks_;
   if (discontinuity) {
     for (Track& t : tracks_) {
       t.force_new = true;
@@ -540,10 +524,10 @@ Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time
   f.source_timestamp_us = c.source_timestamp_us;
   f.source_frame_id = c.source_frame_id;
   f.timestamp_ns = host_time_ns;
-  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+  for (std::size_t s = 0; s < kin::kHands; ++s) {
     f.hands[s].acquisition = tracks_[s].epoch;
   }
-  for (std::size_t s = 0; s < cfg::kHands; ++s) {
+  for (std::size_t s = 0; s < kin::kHands; ++s) {
     track_slot(s, c, cand, before, discontinuity, reason, f);
   }
   const std::uint8_t rejected = count_hands(n, reason, f);

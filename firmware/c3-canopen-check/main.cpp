@@ -35,11 +35,15 @@
 #include "c3/hal/canopen/bus_load.hpp"
 #include "c3/hal/canopen/canopen_bus.hpp"
 #include "c3/hal/canopen/protocol.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
 using namespace c3::hal;
 namespace cfg = c3::cfg;
+namespace kin = c3::kin;
+namespace hal = c3::hal;
 
 constexpr std::uint32_t kFakeVendorId = 0x000000C3;  // FakeDrive's 0x1018:01
 
@@ -266,7 +270,7 @@ bool check_overflow_count(SelftestSockets& s, const std::string& iface, const Ca
       "check: socketcan self-test on %s: %zu frames in %zu-frame batches, filters "
       "passed 80/120, timestamps within the send, tiny-buffer socket kept %zu and "
       "SO_RXQ_OVFL reported %llu dropped\n",
-      iface.c_str(), kSelftestFrames, static_cast<std::size_t>(cfg::kCanTxBatch), k,
+      iface.c_str(), kSelftestFrames, static_cast<std::size_t>(hal::kCanTxBatch), k,
       static_cast<unsigned long long>(dropped));
   if (dropped == 0 || k + dropped != kSelftestFrames + 1) {
     why = "SO_RXQ_OVFL: kept " + std::to_string(k) + " + dropped " + std::to_string(dropped) +
@@ -298,7 +302,7 @@ struct Options {
   int nodes_per_bus = 6;
   std::string log_path;
   int tick_us = 100;
-  int sync_ticks = cfg::kBusExchangeTicks;
+  int sync_ticks = hal::kBusExchangeTicks;
   double seconds = 2.0;
   double amplitude = 0.05;
   bool inject = false;
@@ -339,10 +343,10 @@ void add_options(CLI::App& app, Options& o) {
 bool make_config(const Options& o, const std::vector<std::string>& names, CanOpenConfig& c) {
   c = make_default_canopen_config();
   const auto per_bus = static_cast<std::size_t>(o.nodes_per_bus);
-  const std::size_t need = (cfg::kJoints + per_bus - 1) / per_bus;
-  if (names.size() < need || names.size() > cfg::kMaxCanBuses) {
+  const std::size_t need = (kin::kJoints + per_bus - 1) / per_bus;
+  if (names.size() < need || names.size() > hal::kMaxCanBuses) {
     std::fprintf(stderr, "c3-canopen-check: %zu joints at %d per bus need %zu interfaces\n",
-                 cfg::kJoints, o.nodes_per_bus, need);
+                 kin::kJoints, o.nodes_per_bus, need);
     return false;
   }
   c.buses.clear();
@@ -352,7 +356,7 @@ bool make_config(const Options& o, const std::vector<std::string>& names, CanOpe
     bc.fd = o.fd;
     c.buses.push_back(bc);
   }
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     c.joints[j].bus = static_cast<std::uint8_t>(j / per_bus);
     c.joints[j].node_id = static_cast<std::uint8_t>(j % per_bus + 1);
   }
@@ -393,8 +397,8 @@ struct Run {
   CanOpenBus& bus;
   Loop& loop;
   long per_s;                              // RT ticks per second
-  std::array<double, cfg::kJoints> q0{};   // where the joints were at servo on
-  std::array<double, cfg::kJoints> cmd{};  // the last motion command
+  std::array<double, kin::kJoints> q0{};   // where the joints were at servo on
+  std::array<double, kin::kJoints> cmd{};  // the last motion command
 
   [[nodiscard]] bool both_on() const {
     return loop.fb.power[0] == PowerState::kOn && loop.fb.power[1] == PowerState::kOn;
@@ -409,8 +413,8 @@ StepResult servo_on(Run& r) {
   r.loop.sp.q_rad = r.loop.fb.q_rad;
   r.loop.sp.active = {true, true};
   r.q0 = r.loop.fb.q_rad;
-  (void)r.bus.request_power(cfg::Arm::kLeft, true);
-  (void)r.bus.request_power(cfg::Arm::kRight, true);
+  (void)r.bus.request_power(kin::Arm::kLeft, true);
+  (void)r.bus.request_power(kin::Arm::kRight, true);
   const long on_ticks = r.loop.until([&] { return r.both_on(); }, 3 * r.per_s);
   std::printf("check: servo on: %s after %ld ticks, faults %s\n", on_ticks > 0 ? "ok" : "FAIL",
               on_ticks, faults_text(r.loop.fb.faults).c_str());
@@ -430,7 +434,7 @@ StepResult csp_motion(Run& r) {
   const double dt = static_cast<double>(r.c.timing.rt_period_ns) * 1e-9;
   for (long k = 0; k < motion_ticks; ++k) {
     const double t = static_cast<double>(k) * dt;
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
       r.cmd[j] = r.q0[j] + amplitude * std::sin(2.0 * std::numbers::pi * 0.5 * t);
       loop.sp.q_rad[j] = r.cmd[j];
     }
@@ -439,7 +443,7 @@ StepResult csp_motion(Run& r) {
       return "fault during motion: " + faults_text(loop.fb.faults);
     }
     if (t > 0.3) {
-      for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      for (std::size_t j = 0; j < kin::kJoints; ++j) {
         worst = std::max(worst, std::abs(r.cmd[j] - loop.fb.q_rad[j]));
       }
     }
@@ -451,7 +455,7 @@ StepResult csp_motion(Run& r) {
   }
   const double half_s = static_cast<double>(r.per_s) / 2.0;
   for (long k = 0; k < r.per_s / 2; ++k) {
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
       loop.sp.q_rad[j] = r.cmd[j] + (r.q0[j] - r.cmd[j]) * static_cast<double>(k) / half_s;
     }
     loop.tick();
@@ -507,7 +511,7 @@ StepResult reset_after_fault(Run& r) {
     return "fault reset did not clear: " + faults_text(loop.fb.faults);
   }
   loop.sp.q_rad = loop.fb.q_rad;
-  (void)r.bus.request_power(cfg::Arm::kLeft, true);
+  (void)r.bus.request_power(kin::Arm::kLeft, true);
   const long again = loop.until([&] { return r.both_on(); }, 3 * r.per_s);
   std::printf("check: servo on after reset: %s after %ld ticks\n", again > 0 ? "ok" : "FAIL",
               again);
@@ -528,8 +532,8 @@ StepResult fault_injection(Run& r) {
 
 StepResult servo_off(Run& r) {
   Loop& loop = r.loop;
-  (void)r.bus.request_power(cfg::Arm::kLeft, false);  // unchecked: see servo_on()
-  (void)r.bus.request_power(cfg::Arm::kRight, false);
+  (void)r.bus.request_power(kin::Arm::kLeft, false);  // unchecked: see servo_on()
+  (void)r.bus.request_power(kin::Arm::kRight, false);
   const long off = loop.until(
       [&] { return loop.fb.power[0] == PowerState::kOff && loop.fb.power[1] == PowerState::kOff; },
       3 * r.per_s);
@@ -541,7 +545,7 @@ StepResult servo_off(Run& r) {
 }
 
 void print_node_diagnostics(const CanOpenDiagnostics& d) {
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     const CanOpenNodeDiag& n = d.nodes[j];
     std::printf(
         "node: joint %2zu bus %u id %3u %-20s tpdo %llu late %llu missed %llu emcy %llu "

@@ -33,6 +33,8 @@
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/rt/executive.hpp"
+#include "c3/kin/robot.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace {
 
@@ -56,9 +58,9 @@ c3::rt::JointTarget synthetic_target(const c3::rt::Controller& c, std::int64_t n
   t.segment_s = 0.009;
   const double s = static_cast<double>(now_ns) * 1e-9;
   const c3::rt::JointVec h = c3::rt::default_home_q();
-  for (std::size_t a = 0; a < c3::cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < c3::kin::kArms; ++a) {
     t.arm[a].valid = true;
-    for (std::size_t j = 0; j < c3::cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < c3::kin::kJointsPerArm; ++j) {
       const double w = 2.0 + 0.3 * static_cast<double>(j);
       t.arm[a].q[j] = h[j] + 0.15 * std::sin(w * s + static_cast<double>(a));
       t.arm[a].qd[j] = 0.15 * w * std::cos(w * s + static_cast<double>(a));
@@ -132,7 +134,7 @@ Pct percentiles(std::vector<std::int32_t>& v, double min_all, double max_all, do
   return p;
 }
 
-void write_hist(std::FILE* f, const std::array<std::uint64_t, c3::cfg::kJitterHistogramBuckets>& h,
+void write_hist(std::FILE* f, const std::array<std::uint64_t, c3::rt::kJitterHistogramBuckets>& h,
                 std::uint64_t overflow, std::size_t max_us, std::uint64_t total,
                 std::int64_t min_ns, double avg_ns, std::int64_t max_ns) {
   // cyclictest --histogram layout (one thread column).
@@ -186,7 +188,7 @@ void add_options(CLI::App& app, Options& o) {
       ->check(CLI::Range(0L, 1L << 40));
   app.add_option("-h,--histogram", o.hist_us,
                  "dump a wake-up latency histogram up to US (1 us buckets)")
-      ->check(CLI::Range(1, static_cast<int>(c3::cfg::kJitterHistogramBuckets)));
+      ->check(CLI::Range(1, static_cast<int>(c3::rt::kJitterHistogramBuckets)));
   app.add_option("--histfile", o.histfile, "write the histogram to this file instead of stdout");
   app.add_option("--exec-histfile", o.exec_histfile, "execution-time histogram, same format");
   app.add_option("--json", o.json_path, "write the results as JSON to this file");
@@ -206,7 +208,7 @@ std::unique_ptr<Work> make_work(const Options& o, std::int64_t period_ns) {
   w->full = o.work == "full";
   c3::rt::ControllerConfig cc = c3::rt::default_controller_config();
   cc.period_ns = period_ns;
-  std::array<double, c3::cfg::kJoints> q{};
+  std::array<double, c3::kin::kJoints> q{};
   const c3::rt::JointVec h = c3::rt::default_home_q();
   for (std::size_t k = 0; k < q.size(); ++k) {
     q[k] = h[k % 6];

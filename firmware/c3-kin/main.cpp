@@ -17,12 +17,13 @@
 #include <vector>
 
 #include "c3/kin/kin.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
 using c3::kin::deg2rad;
 using c3::kin::rad2deg;
-using json = nlohmann::ordered_json;  // keys in the order written
+using json = nlohmann::ordered_json;  // NOLINT(readability-identifier-naming): keys in order
 namespace kin = c3::kin;
 
 constexpr int kExitBadArgs = 1;
@@ -123,7 +124,7 @@ std::string make_frame(const Options& o, kin::CellModel& cell, Frame& f) {
   if (o.arm != "left" && o.arm != "right") {
     return "--world needs --arm left|right";
   }
-  const c3::cfg::Arm a = o.arm == "left" ? c3::cfg::Arm::kLeft : c3::cfg::Arm::kRight;
+  const c3::kin::Arm a = o.arm == "left" ? c3::kin::Arm::kLeft : c3::kin::Arm::kRight;
   f.world_from_base = cell.base(a);
   f.describe = json{{"frame", "world"}, {"arm", o.arm}, {"separation_m", o.separation}};
   return {};

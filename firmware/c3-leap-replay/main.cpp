@@ -35,7 +35,7 @@ namespace {
 namespace beast = boost::beast;
 namespace websocket = beast::websocket;
 namespace net = boost::asio;
-using tcp = net::ip::tcp;
+using tcp = net::ip::tcp;  // NOLINT(readability-identifier-naming): Asio's own name
 using Clock = std::chrono::steady_clock;
 
 struct Options {

@@ -6,6 +6,8 @@
 
 #include "c3/core/config.hpp"
 #include "c3/rt/host_check.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
@@ -24,6 +26,8 @@ int main(int argc, char** argv) {
   const c3::rt::HostCapabilities caps = c3::rt::probe_host();
   const bool rt_ok = caps.fifo_permitted && caps.mlock_permitted;
   namespace cfg = c3::cfg;
+  namespace kin = c3::kin;
+  namespace hal = c3::hal;
 
   if (json) {
     std::printf(
@@ -34,7 +38,7 @@ int main(int argc, char** argv) {
         caps.kernel_release.data(), caps.preempt_rt_kernel ? "true" : "false",
         caps.fifo_permitted ? "true" : "false", caps.fifo_max_priority,
         caps.mlock_permitted ? "true" : "false", caps.online_cpus, caps.isolated_cpus.data(),
-        rt_ok ? "true" : "false", static_cast<long long>(cfg::kRtPeriodNs), cfg::kBusExchangeTicks);
+        rt_ok ? "true" : "false", static_cast<long long>(cfg::kRtPeriodNs), hal::kBusExchangeTicks);
     for (std::size_t i = 0; i < cfg::kTaskTable.size(); ++i) {
       const auto& t = cfg::kTaskTable[i];
       std::printf(
@@ -56,9 +60,9 @@ int main(int argc, char** argv) {
   std::printf("  online CPUs       %d, isolated: '%s'\n", caps.online_cpus,
               caps.isolated_cpus.data());
   std::printf("configuration (rt/core/include/c3/core/config.hpp)\n");
-  std::printf("  arms x joints     %zu x %zu\n", cfg::kArms, cfg::kJointsPerArm);
+  std::printf("  arms x joints     %zu x %zu\n", kin::kArms, kin::kJointsPerArm);
   std::printf("  RT period         %lld ns; bus exchange every %d ticks\n",
-              static_cast<long long>(cfg::kRtPeriodNs), cfg::kBusExchangeTicks);
+              static_cast<long long>(cfg::kRtPeriodNs), hal::kBusExchangeTicks);
   std::printf("  %-10s %-6s %4s %4s %10s\n", "task", "sched", "prio", "cpu", "stack");
   for (const auto& t : cfg::kTaskTable) {
     std::printf("  %-10.*s %-6s %4d %4d %10zu\n", static_cast<int>(t.name.size()), t.name.data(),

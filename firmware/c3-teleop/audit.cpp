@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "c3/kin/fk.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::teleop {
 namespace {
@@ -146,7 +147,7 @@ void SafetyAudit::add(const rt::RtTelemetry& row) {
   // A small tolerance for floating-point rounding of limits that are met exactly.
   constexpr double kRel = 1e-6;
   std::array<std::array<P3, 7>, 2> ch{};
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     const rt::JointVec& q = row.q_cmd[a];
     for (std::size_t j = 0; j < 6; ++j) {
       if (!(q[j] >= lim.q_min[j] - 1e-9 && q[j] <= lim.q_max[j] + 1e-9)) {

@@ -31,6 +31,7 @@
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
@@ -162,15 +163,15 @@ struct LiveBus {
 c3::hal::VirtualRigConfig virtual_rig(const c3::teleop::TeleopConfig& cfg) {
   using namespace c3;
   hal::VirtualRigConfig rig;
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     rig.initial_q_rad[j] = cfg.sim.initial_q[j];
   }
   double fastest_counts_s = 0.0;
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     const double per_rad = cfg.canopen.joints[j].scaling.counts_per_rad();
     fastest_counts_s =
         std::max(fastest_counts_s,
-                 per_rad * cfg.controller.safety.model.limits.qd_max[j % cfg::kJointsPerArm]);
+                 per_rad * cfg.controller.safety.model.limits.qd_max[j % kin::kJointsPerArm]);
   }
   rig.drive.max_velocity_counts_s =
       std::max(rig.drive.max_velocity_counts_s, 1.5 * fastest_counts_s);

@@ -24,6 +24,7 @@
 #include "c3/rt/telemetry.hpp"
 
 #include "audit.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::teleop {
 namespace {
@@ -31,7 +32,7 @@ namespace {
 namespace fs = std::filesystem;
 namespace m = app::metrics;
 using nlohmann::json;
-using P3 = m::Vec3;
+using P3 = c3::Vec3;
 
 constexpr const char* kArmName[2] = {"left", "right"};
 constexpr double kRad2Deg = 180.0 / std::numbers::pi;
@@ -262,10 +263,10 @@ struct SweepInput {
   double t_end_s = 0.0;
 };
 
-SweepInput sweep_input(const TeleopConfig& cfg, cfg::Hand hand) {
+SweepInput sweep_input(const TeleopConfig& cfg, kin::Hand hand) {
   SweepInput in;
   const ReportConfig& rc = cfg.report;
-  const kin::Box& ib = cfg.controller.ik.mapping.interaction_box_mm[cfg::index(hand)];
+  const kin::Box& ib = cfg.controller.ik.mapping.interaction_box_mm[kin::index(hand)];
   const kin::Vec3 centre = ib.centre();
   const double dt_frame = rc.sweep_frame_interval_s;
   for (int i = 0; i < rc.sweep_points; ++i) {
@@ -428,10 +429,10 @@ void measure_sweep(const SweepInput& in, const Recorder& rec, const DesiredSerie
 // in direct mode.
 Sweep run_sweep(const TeleopConfig& cfg) {
   Sweep sw;
-  const cfg::Hand hand = cfg::Hand::kRight;
+  const kin::Hand hand = kin::Hand::kRight;
   const kin::MapMode mode = cfg.controller.ik.mapping.mode;
-  sw.arm = cfg::index(kin::hand_for_arm(mode, cfg::Arm::kLeft) == hand ? cfg::Arm::kLeft
-                                                                       : cfg::Arm::kRight);
+  sw.arm = kin::index(kin::hand_for_arm(mode, kin::Arm::kLeft) == hand ? kin::Arm::kLeft
+                                                                       : kin::Arm::kRight);
   const SweepInput in = sweep_input(cfg, hand);
   Recorder rec;
   const RunOutcome run =
@@ -642,7 +643,7 @@ void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, j
     am.active = !af.frames[a].empty();
     json ja;
     ja["driven_by"] = std::string(comms::to_string(kin::hand_for_arm(cfg.controller.ik.mapping.mode,
-                                                                     static_cast<cfg::Arm>(a)))) +
+                                                                     static_cast<kin::Arm>(a)))) +
                       " hand";
     ja["frames_evaluated"] = am.frames;
     if (am.active) {

@@ -5,6 +5,7 @@
 
 #include "c3/hal/servo_bus.hpp"
 #include "c3/rt/supervisor.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::teleop {
 namespace {
@@ -73,7 +74,7 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
                    {"expression", s.assert_site.expr},
                    {"failures", s.assert_failures}};
   }
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     nlohmann::json arm;
     arm["power"] = hal::to_string(s.power[a]);
     arm["following"] = s.arm_following[a];

@@ -9,6 +9,9 @@
 #include <utility>
 
 #include "c3/kin/cell.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::teleop {
 namespace {
@@ -21,7 +24,7 @@ const char* plane_name(rt::ZonePlane p) {
 
 // safety.zones.<arm>: an array of tables { plane = "q1q2"|"q2q3", vertices_deg = [[u, v], ...] }.
 void bind_zones(app::ConfigSchema& s, const std::string& key,
-                FixedVector<rt::Zone, cfg::kMaxZonesPerArm>* zones) {
+                FixedVector<rt::Zone, rt::kMaxZonesPerArm>* zones) {
   auto apply = [zones](const toml::node& n) -> std::optional<std::string> {
     const toml::array* arr = n.as_array();
     if (arr == nullptr) {
@@ -33,7 +36,7 @@ void bind_zones(app::ConfigSchema& s, const std::string& key,
       return "an empty list would remove every forbidden zone of this arm: list at least one "
              "zone";
     }
-    FixedVector<rt::Zone, cfg::kMaxZonesPerArm> out;
+    FixedVector<rt::Zone, rt::kMaxZonesPerArm> out;
     for (std::size_t i = 0; i < arr->size(); ++i) {
       const toml::table* t = arr->get(i)->as_table();
       const std::string where = "zone " + std::to_string(i) + ": ";
@@ -61,7 +64,7 @@ void bind_zones(app::ConfigSchema& s, const std::string& key,
           return where + "vertex " + std::to_string(k) + " is not two finite numbers";
         }
         if (!z.vertices.push_back(rt::Point2{*u * kDeg, *v * kDeg})) {
-          return where + "more than " + std::to_string(cfg::kMaxZoneVertices) + " vertices";
+          return where + "more than " + std::to_string(rt::kMaxZoneVertices) + " vertices";
         }
       }
       for (const auto& [name, unused] : *t) {
@@ -70,7 +73,7 @@ void bind_zones(app::ConfigSchema& s, const std::string& key,
         }
       }
       if (!out.push_back(z)) {
-        return "more than " + std::to_string(cfg::kMaxZonesPerArm) + " zones";
+        return "more than " + std::to_string(rt::kMaxZonesPerArm) + " zones";
       }
     }
     *zones = out;
@@ -110,7 +113,7 @@ void bind_arms(app::ConfigSchema& s, rt::ControllerConfig& k) {
         if (arr->empty()) {
           return "must list at least one arm";
         }
-        std::array<bool, cfg::kArms> on{false, false};
+        std::array<bool, kin::kArms> on{false, false};
         for (std::size_t i = 0; i < arr->size(); ++i) {
           const auto v = arr->get(i)->value_exact<std::string>();
           if (!v || (*v != "left" && *v != "right")) {
@@ -188,9 +191,9 @@ void add_validators(app::ConfigSchema& s, TeleopConfig& c) {
       .validator([&c] { return params::check_ranges(kTeleopParams, c); })
       .validator([&c]() -> ConfigError {
         constexpr std::string_view kKey = params::key(kTeleopParams, "canopen.interfaces");
-        if (c.canopen_interfaces.empty() || c.canopen_interfaces.size() > cfg::kMaxCanBuses) {
+        if (c.canopen_interfaces.empty() || c.canopen_interfaces.size() > hal::kMaxCanBuses) {
           return ConfigError::bad(kKey,
-                                  "1 to " + std::to_string(cfg::kMaxCanBuses) + " interfaces");
+                                  "1 to " + std::to_string(hal::kMaxCanBuses) + " interfaces");
         }
         if (c.canopen_interfaces.size() != c.canopen.buses.size()) {
           return ConfigError::bad(kKey, "the default topology has " +
@@ -294,7 +297,7 @@ ConfigError finalize(TeleopConfig& c) {
     return e;
   }
   const kin::CellModel cell = kin::make_cell(k.ik.cell, k.safety.model);
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     const kin::Pose& p = cell.world_from_base[a];
     rt::Pose3 m;
     for (int i = 0; i < 3; ++i) {
@@ -302,7 +305,7 @@ ConfigError finalize(TeleopConfig& c) {
         m.r[static_cast<std::size_t>(3 * i + j)] = p.R(i, j);
       }
     }
-    m.t = rt::Vec3{p.t.x(), p.t.y(), p.t.z()};
+    m.t = c3::Vec3{p.t.x(), p.t.y(), p.t.z()};
     k.safety.mount[a] = m;
   }
   k.safety.period_s = static_cast<double>(k.period_ns) * 1e-9;
@@ -316,9 +319,9 @@ ConfigError finalize(TeleopConfig& c) {
   c.sim.transport_delay_s.fill(c.sim_transport_delay_s);
   c.sim.exchange_period_ticks = c.canopen.timing.sync_period_ticks;
   const rt::JointVec home = rt::default_home_q();
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      c.sim.initial_q[cfg::joint_index(static_cast<cfg::Arm>(a), j)] = home[j];
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      c.sim.initial_q[kin::joint_index(static_cast<kin::Arm>(a), j)] = home[j];
     }
   }
   // CANopen: interfaces, log path and the RT period.

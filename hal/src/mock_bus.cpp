@@ -1,4 +1,5 @@
 #include "c3/hal/mock_bus.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -32,8 +33,8 @@ BusStatus MockBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noe
   last_sp_ = sp;
   last_write_ns_ = now_ns;
   if (follow_setpoints && !frozen_) {
-    for (std::size_t k = 0; k < cfg::kJoints; ++k) {
-      const std::size_t a = k / cfg::kJointsPerArm;
+    for (std::size_t k = 0; k < kin::kJoints; ++k) {
+      const std::size_t a = k / kin::kJointsPerArm;
       if (sp.active[a] && fb_.power[a] == PowerState::kOn) {
         fb_.q_rad[k] = sp.q_rad[k];
         fb_.qd_rad_s[k] = sp.qd_rad_s[k];
@@ -43,18 +44,18 @@ BusStatus MockBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noe
   return st_write_;
 }
 
-BusStatus MockBus::request_power(cfg::Arm arm, bool on) noexcept {
+BusStatus MockBus::request_power(kin::Arm arm, bool on) noexcept {
   ++calls_.request_power;
   power_hist_[power_hist_n_ % kPowerHistory] = PowerRequest{arm, on, last_ns_};
   ++power_hist_n_;
   if (st_power_ != BusStatus::kOk) {
     return st_power_;
   }
-  PowerState& p = fb_.power[cfg::index(arm)];
+  PowerState& p = fb_.power[kin::index(arm)];
   if (p == PowerState::kFault) {
     return BusStatus::kFault;
   }
-  if (quick_stopping_[cfg::index(arm)]) {
+  if (quick_stopping_[kin::index(arm)]) {
     return on ? BusStatus::kFault : BusStatus::kOk;  // the quick stop runs to its end
   }
   if (auto_power) {
@@ -65,9 +66,9 @@ BusStatus MockBus::request_power(cfg::Arm arm, bool on) noexcept {
   return BusStatus::kOk;
 }
 
-BusStatus MockBus::quick_stop(cfg::Arm arm) noexcept {
+BusStatus MockBus::quick_stop(kin::Arm arm) noexcept {
   ++calls_.quick_stop;
-  const std::size_t a = cfg::index(arm);
+  const std::size_t a = kin::index(arm);
   power_hist_[power_hist_n_ % kPowerHistory] = PowerRequest{arm, false, last_ns_, true};
   ++power_hist_n_;
   ++quick_stops_[a];

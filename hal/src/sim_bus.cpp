@@ -1,4 +1,5 @@
 #include "c3/hal/sim_bus.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -7,14 +8,14 @@
 namespace c3::hal {
 namespace {
 
-constexpr std::array<double, cfg::kJointsPerArm> kTable41DegS{450.0, 450.0, 514.0,
+constexpr std::array<double, kin::kJointsPerArm> kTable41DegS{450.0, 450.0, 514.0,
                                                               553.0, 553.0, 720.0};
 
 }  // namespace
 
 SimBusConfig::SimBusConfig() noexcept {
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
-    const double vmax = kTable41DegS[k % cfg::kJointsPerArm] * std::numbers::pi / 180.0;
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    const double vmax = kTable41DegS[k % kin::kJointsPerArm] * std::numbers::pi / 180.0;
     transport_delay_s[k] = 0.0005;
     max_velocity[k] = vmax;
     max_accel[k] = 4.0 * vmax / 0.1;
@@ -31,7 +32,7 @@ ConfigError SimBusConfig::validate() const noexcept {
   }
   const double max_delay =
       static_cast<double>(kSimDelayTicksMax - 1) * static_cast<double>(period_ns) * 1e-9;
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
     if (!(transport_delay_s[k] >= 0.0 && transport_delay_s[k] <= max_delay)) {
       return ConfigError::bad("sim.transport_delay_ms", "must be in [0, 1023 periods]");
     }
@@ -69,7 +70,7 @@ void SimBus::close() {
   open_ = false;
 }
 
-void SimBus::set_state(const std::array<double, cfg::kJoints>& q) noexcept {
+void SimBus::set_state(const std::array<double, kin::kJoints>& q) noexcept {
   q_ = q;
   qd_.fill(0.0);
   for (auto& h : hist_q_) {
@@ -97,7 +98,7 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
   }
   now_ns_ = now_ns;
   // Power transitions complete after the enable delay.
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     const auto delay = static_cast<std::int64_t>(cfg_.enable_delay_s * 1e9);
     if (power_pending_on_[a] && now_ns - power_change_ns_[a] >= delay) {
       power_pending_on_[a] = false;
@@ -112,7 +113,7 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
     const double res = 2.0 * std::numbers::pi / static_cast<double>(cfg_.encoder_counts_per_rev);
     last_.timestamp_ns = now_ns;
     last_.sample_seq = ++seq_;
-    for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+    for (std::size_t k = 0; k < kin::kJoints; ++k) {
       last_.q_rad[k] = std::round(q_[k] / res) * res;
       last_.qd_rad_s[k] = qd_[k];
     }
@@ -128,7 +129,7 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   if (!open_) {
     return BusStatus::kNotOpen;
   }
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
     if (!std::isfinite(sp.q_rad[k]) || !std::isfinite(sp.qd_rad_s[k])) {
       return BusStatus::kInvalidArgument;
     }
@@ -144,8 +145,8 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   // Record this tick's setpoint into the delay line (inactive arms: hold actual).
   auto& slot_q = hist_q_[hist_head_ % kSimDelayTicksMax];
   auto& slot_qd = hist_qd_[hist_head_ % kSimDelayTicksMax];
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
-    const std::size_t a = k / cfg::kJointsPerArm;
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    const std::size_t a = k / kin::kJointsPerArm;
     const bool on = sp.active[a] && power_[a] == PowerState::kOn;
     slot_q[k] = on ? sp.q_rad[k] : q_[k];
     slot_qd[k] = on ? sp.qd_rad_s[k] : 0.0;
@@ -153,8 +154,8 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   ++hist_head_;
 
   const double w = 2.0 * std::numbers::pi * cfg_.natural_freq_hz;
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
-    const std::size_t a = k / cfg::kJointsPerArm;
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    const std::size_t a = k / kin::kJointsPerArm;
     if (quick_stopping_[a]) {
       // The drive's own quick stop ramp, whatever the setpoints say.
       const double dv = cfg_.quick_stop_decel[k] * dt;
@@ -177,13 +178,13 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
     q_[k] += qd_[k] * dt;
   }
   // A quick stop is complete when every joint of the arm stands: then power off.
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (!quick_stopping_[a]) {
       continue;
     }
     bool still = true;
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      still = still && qd_[a * cfg::kJointsPerArm + j] == 0.0;
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      still = still && qd_[a * kin::kJointsPerArm + j] == 0.0;
     }
     if (still) {
       quick_stopping_[a] = false;
@@ -193,11 +194,11 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   return BusStatus::kOk;
 }
 
-BusStatus SimBus::request_power(cfg::Arm arm, bool on) noexcept {
+BusStatus SimBus::request_power(kin::Arm arm, bool on) noexcept {
   if (!open_) {
     return BusStatus::kNotOpen;
   }
-  const std::size_t a = cfg::index(arm);
+  const std::size_t a = kin::index(arm);
   if (power_[a] == PowerState::kFault) {
     return BusStatus::kFault;
   }
@@ -211,8 +212,8 @@ BusStatus SimBus::request_power(cfg::Arm arm, bool on) noexcept {
       return BusStatus::kOk;
     }
     // The drive takes its actual position as target (no jump on enable).
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      const std::size_t k = cfg::joint_index(arm, j);
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      const std::size_t k = kin::joint_index(arm, j);
       for (auto& h : hist_q_) {
         h[k] = q_[k];
       }
@@ -234,11 +235,11 @@ BusStatus SimBus::request_power(cfg::Arm arm, bool on) noexcept {
   return BusStatus::kOk;
 }
 
-BusStatus SimBus::quick_stop(cfg::Arm arm) noexcept {
+BusStatus SimBus::quick_stop(kin::Arm arm) noexcept {
   if (!open_) {
     return BusStatus::kNotOpen;
   }
-  const std::size_t a = cfg::index(arm);
+  const std::size_t a = kin::index(arm);
   if (power_[a] == PowerState::kFault || power_[a] == PowerState::kOff) {
     return BusStatus::kOk;  // brakes hold a faulted or unpowered axis already
   }
@@ -265,7 +266,7 @@ BusStatus SimBus::fault_reset() noexcept {
 }
 
 void SimBus::inject_drive_fault(std::size_t joint) noexcept {
-  const std::size_t a = joint / cfg::kJointsPerArm;
+  const std::size_t a = joint / kin::kJointsPerArm;
   power_[a] = PowerState::kFault;
   power_pending_on_[a] = false;
   power_pending_off_[a] = false;

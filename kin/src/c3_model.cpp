@@ -1,4 +1,5 @@
 #include "c3/kin/c3_model.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <cmath>
 
@@ -81,7 +82,7 @@ ConfigError ArmModel::validate() const noexcept {
       return ConfigError::bad("arm.limits.qd_max", "every speed limit must be finite and > 0");
     }
     // The IK enumerates one value of J1, J2, J3, J5, at most 2 of J4 and 3 of J6: that is
-    // what sizes cfg::kMaxIkCandidates (8 x 2 x 3).
+    // what sizes kin::kMaxIkCandidates (8 x 2 x 3).
     constexpr double kTwoPi = 2.0 * std::numbers::pi;
     const double span = limits.q_max[i] - limits.q_min[i];
     const double max_span = i == 3 ? 2.0 * kTwoPi - 1e-9 : (i == 5 ? 2.0 * kTwoPi : kTwoPi);

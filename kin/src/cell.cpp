@@ -1,4 +1,5 @@
 #include "c3/kin/cell.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <cmath>
 
@@ -16,12 +17,12 @@ Mat3 ceiling_mount_rotation() noexcept {
 
 CellModel make_cell(const CellConfig& config, const ArmModel& arm_model) noexcept {
   CellModel cell;
-  cell.arm[cfg::index(cfg::Arm::kLeft)] = arm_model;
-  cell.arm[cfg::index(cfg::Arm::kRight)] = arm_model;
+  cell.arm[kin::index(kin::Arm::kLeft)] = arm_model;
+  cell.arm[kin::index(kin::Arm::kRight)] = arm_model;
   const Mat3 r = ceiling_mount_rotation();
-  cell.world_from_base[cfg::index(cfg::Arm::kLeft)] =
+  cell.world_from_base[kin::index(kin::Arm::kLeft)] =
       Pose{r, Vec3{0.0, +0.5 * config.separation, config.mount_z}};
-  cell.world_from_base[cfg::index(cfg::Arm::kRight)] =
+  cell.world_from_base[kin::index(kin::Arm::kRight)] =
       Pose{r, Vec3{0.0, -0.5 * config.separation, config.mount_z}};
   return cell;
 }

@@ -3,12 +3,13 @@
 #include <cmath>
 
 #include "c3/kin/orientation.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::kin {
 
 namespace {
 
-Vec3 vec(const std::array<double, 3>& a) noexcept {
+Vec3 vec(const c3::Vec3& a) noexcept {
   return Vec3{a[0], a[1], a[2]};
 }
 
@@ -73,12 +74,12 @@ JointArray default_teleop_home() noexcept {
   return JointArray{0.0, 0.0, 0.0, 0.0, deg2rad(90.0), 0.0};
 }
 
-cfg::Hand hand_for_arm(MapMode mode, cfg::Arm arm) noexcept {
-  const bool left_arm = arm == cfg::Arm::kLeft;
+kin::Hand hand_for_arm(MapMode mode, kin::Arm arm) noexcept {
+  const bool left_arm = arm == kin::Arm::kLeft;
   if (mode == MapMode::kMirror) {
-    return left_arm ? cfg::Hand::kRight : cfg::Hand::kLeft;
+    return left_arm ? kin::Hand::kRight : kin::Hand::kLeft;
   }
-  return left_arm ? cfg::Hand::kLeft : cfg::Hand::kRight;
+  return left_arm ? kin::Hand::kLeft : kin::Hand::kRight;
 }
 
 Mat3 base_from_device(MapMode mode, const Pose& world_from_base) noexcept {
@@ -103,8 +104,8 @@ ConfigError MapperConfig::validate() const noexcept {
       params::key(kMapperParams, "mapping.interaction_box.right.lo_mm"),
       params::key(kMapperParams, "mapping.safe_box.right.lo_m")};
   const std::array<const Box*, 4> boxes{
-      &interaction_box_mm[cfg::index(cfg::Hand::kLeft)], &safe_box[cfg::index(cfg::Arm::kLeft)],
-      &interaction_box_mm[cfg::index(cfg::Hand::kRight)], &safe_box[cfg::index(cfg::Arm::kRight)]};
+      &interaction_box_mm[kin::index(kin::Hand::kLeft)], &safe_box[kin::index(kin::Arm::kLeft)],
+      &interaction_box_mm[kin::index(kin::Hand::kRight)], &safe_box[kin::index(kin::Arm::kRight)]};
   for (std::size_t b = 0; b < boxes.size(); ++b) {
     if (!valid_box(*boxes[b])) {
       return ConfigError::bad(
@@ -115,10 +116,10 @@ ConfigError MapperConfig::validate() const noexcept {
   return ConfigError::none();
 }
 
-HandMapper::HandMapper(const MapperConfig& config, const CellModel& cell, cfg::Arm arm) noexcept
+HandMapper::HandMapper(const MapperConfig& config, const CellModel& cell, kin::Arm arm) noexcept
     : cfg_(config), arm_(arm), hand_(hand_for_arm(config.mode, arm)) {
-  box_mm_ = cfg_.interaction_box_mm[cfg::index(hand_)];
-  safe_ = cfg_.safe_box[cfg::index(arm_)];
+  box_mm_ = cfg_.interaction_box_mm[kin::index(hand_)];
+  safe_ = cfg_.safe_box[kin::index(arm_)];
   axis_map_ = base_from_device(cfg_.mode, cell.base(arm_));
   // Eq. 3.11-3.13: device axis j spans the safe box along the base axis it maps onto.
   const Vec3 box_m = box_mm_.size() * 1e-3;

@@ -8,6 +8,8 @@
 #include "c3/kin/mapping.hpp"
 #include "c3/rt/controller_stages.hpp"
 #include "c3/rt/stop_profile.hpp"
+#include "c3/kin/robot.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
 namespace {
@@ -30,7 +32,7 @@ Pose3 to_pose3(const kin::Pose& p) noexcept {
 InterpolatorConfig interp_config(const ControllerConfig& c) noexcept {
   InterpolatorConfig i = c.interp;
   const JointCaps caps = derive_caps(c.safety);
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     if (i.accel_limit[j] == 0.0) {
       i.accel_limit[j] = i.accel_limit_fraction * caps.a_max[j];
     }
@@ -51,7 +53,7 @@ ControllerConfig default_controller_config() noexcept {
   add_default_zones(c.safety);
   // One cell model: the supervisor's mounts come from kin's cell.
   const kin::CellModel cell = kin::make_cell(c.ik.cell, c.safety.model);
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     c.safety.mount[a] = to_pose3(cell.world_from_base[a]);
   }
   return c;
@@ -158,7 +160,7 @@ bool Controller::bus_fatal() const noexcept {
   if ((fb_.faults & kFatalBusFaults) != 0U) {
     return true;
   }
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (cfg_.arm_enabled[a] && fb_.power[a] == hal::PowerState::kFault) {
       return true;
     }
@@ -244,7 +246,7 @@ CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept
       if (state_ == State::kServoOff) {
         // Still powering up: cancel it.
         servo_on_req_ = false;
-        for (std::size_t a = 0; a < cfg::kArms; ++a) {
+        for (std::size_t a = 0; a < kin::kArms; ++a) {
           power_off(a, now_ns);
         }
       } else {
@@ -266,9 +268,9 @@ CommandReason Controller::start_servo_on(std::int64_t now_ns) noexcept {
   servo_on_req_ = true;
   power_req_ns_ = now_ns;
   bool refused = false;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (cfg_.arm_enabled[a]) {
-      const hal::BusStatus st = bus_.request_power(static_cast<cfg::Arm>(a), true);
+      const hal::BusStatus st = bus_.request_power(static_cast<kin::Arm>(a), true);
       if (st != hal::BusStatus::kOk) {
         refused = true;
         note_bus_refusal(BusOp::kPowerOn, a, st, now_ns);
@@ -281,7 +283,7 @@ CommandReason Controller::start_servo_on(std::int64_t now_ns) noexcept {
   // Half a servo-on is no servo-on: switch off what may have started, refuse the command
   // at once (instead of waiting for the power timeout).
   servo_on_req_ = false;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     power_off(a, now_ns);
   }
   return CommandReason::kBusRefused;
@@ -321,7 +323,7 @@ void Controller::note_bus_refusal(BusOp op, std::size_t arm, hal::BusStatus st,
 }
 
 void Controller::power_off(std::size_t a, std::int64_t now_ns) noexcept {
-  const auto arm = static_cast<cfg::Arm>(a);
+  const auto arm = static_cast<kin::Arm>(a);
   const hal::BusStatus st = bus_.request_power(arm, false);
   if (st == hal::BusStatus::kOk) {
     return;
@@ -407,7 +409,7 @@ void Controller::enter(State next, FaultReason why, std::int64_t now_ns) noexcep
     case State::kStandby: enter_standby(prev, now_ns); break;
     case State::kTeleop: segment_pending_ = true; break;
     case State::kStopping:
-      for (std::size_t a = 0; a < cfg::kArms; ++a) {
+      for (std::size_t a = 0; a < kin::kArms; ++a) {
         arm_stop(a);
       }
       break;
@@ -416,7 +418,7 @@ void Controller::enter(State next, FaultReason why, std::int64_t now_ns) noexcep
 }
 
 void Controller::enter_servo_off(std::int64_t now_ns) noexcept {
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     power_off(a, now_ns);
     sup_.deactivate_arm(a, sup_.cmd(a).q);
     mode_[a] = ArmMode::kHold;
@@ -428,11 +430,11 @@ void Controller::enter_servo_off(std::int64_t now_ns) noexcept {
 
 void Controller::enter_standby(State prev, std::int64_t now_ns) noexcept {
   if (prev == State::kServoOff) {
-    std::array<JointVec, cfg::kArms> q{};
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    std::array<JointVec, kin::kArms> q{};
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       q[a] = measured_q(a);
     }
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       const FaultReason f = sup_.reset_arm(a, q[a], cfg_.arm_enabled[a]);
       if (f != FaultReason::kNone) {
         enter(State::kFault, f, now_ns);
@@ -440,7 +442,7 @@ void Controller::enter_standby(State prev, std::int64_t now_ns) noexcept {
       }
     }
   }
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     interp_[a].reset(sup_.cmd(a).q);
     mode_[a] = ArmMode::kHold;
   }
@@ -451,13 +453,13 @@ void Controller::enter_standby(State prev, std::int64_t now_ns) noexcept {
 }
 
 void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     // Quick stop is the whole reaction (stop on the drives' ramp, then power off:
     // servo_bus.hpp); a servo off after it would be a normal disable on a bus that did
     // not keep the contract. Only if the bus refuses the quick stop, switch off; if it
     // refuses that too, nothing is left to ask it: the refusals are counted, evented and
     // in the status, and Fault stands (docs/safety.md).
-    const auto arm = static_cast<cfg::Arm>(a);
+    const auto arm = static_cast<kin::Arm>(a);
     const hal::BusStatus qs = bus_.quick_stop(arm);
     if (qs != hal::BusStatus::kOk) {
       note_bus_refusal(BusOp::kQuickStop, a, qs, now_ns);
@@ -475,7 +477,7 @@ void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
   r.t_ns = now_ns;
   r.reason = why;
   r.bus_faults = fb_.faults;
-  st_.faults[st_.faults_count % cfg::kStatusFaultsKept] = r;
+  st_.faults[st_.faults_count % rt::kStatusFaultsKept] = r;
   ++st_.faults_count;
   st_.last_fault = why;
   servo_on_req_ = false;
@@ -487,8 +489,8 @@ void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
 
 JointVec Controller::measured_q(std::size_t a) const noexcept {
   JointVec q{};
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-    q[j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    q[j] = fb_.q_rad[kin::joint_index(static_cast<kin::Arm>(a), j)];
   }
   return q;
 }
@@ -513,10 +515,10 @@ void Controller::take_targets(std::int64_t now_ns) noexcept {
 }
 
 void Controller::produce_wants(std::int64_t now_ns,
-                               std::array<JointVec, cfg::kArms>& want) noexcept {
+                               std::array<JointVec, kin::kArms>& want) noexcept {
   if (state_ == State::kTeleop && segment_pending_) {
     segment_pending_ = false;
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       if (!sup_.cmd(a).active) {
         continue;
       }
@@ -537,7 +539,7 @@ void Controller::produce_wants(std::int64_t now_ns,
     }
   }
   const JointCaps& caps = sup_.caps();
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     const ArmCmd& c = sup_.cmd(a);
     if (!c.active) {
       want[a] = c.q;
@@ -552,7 +554,7 @@ void Controller::produce_wants(std::int64_t now_ns,
       }
       case ArmMode::kStop: {
         bool rest = true;
-        for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+        for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
           const StopJoint s = stop_step(StopJoint{c.q[j], c.qd[j], sup_.accel(a)[j]},
                                         caps.a_stop[j], caps.jerk_stop[j], dt_);
           want[a][j] = s.q;
@@ -569,13 +571,13 @@ void Controller::produce_wants(std::int64_t now_ns,
 }
 
 void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
-                         const std::array<JointVec, cfg::kArms>& want) noexcept {
+                         const std::array<JointVec, kin::kArms>& want) noexcept {
   RtPublished p;
   p.tick = tick_;
   p.t_ns = now_ns;
   p.state = state_;
   p.epoch = epoch_;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     p.q_cmd[a] = sup_.cmd(a).q;
     p.arm_following[a] = mode_[a] == ArmMode::kFollow;
   }
@@ -591,12 +593,12 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     t.target_seq = last_target_.seq;
     t.exec_ns = static_cast<std::int32_t>(st_.timing.exec_last_ns);
     t.wake_latency_ns = static_cast<std::int32_t>(st_.timing.wake_last_ns);
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       t.q_want[a] = want[a];
       t.q_cmd[a] = sup_.cmd(a).q;
       t.qd_cmd[a] = sup_.cmd(a).qd;
-      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-        t.q_act[a][j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+      for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+        t.q_act[a][j] = fb_.q_rad[kin::joint_index(static_cast<kin::Arm>(a), j)];
       }
     }
     (void)rt_tel_.try_push(t);  // a full ring counts the drop (rt_telemetry_dropped)
@@ -615,11 +617,11 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     st_.min_distance = sr.min_distance;
     st_.stop_requests = sup_.counters().stop_requests;
     st_.interventions = sup_.counters().by_flag;
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       st_.arm_following[a] = mode_[a] == ArmMode::kFollow;
       st_.q_cmd[a] = sup_.cmd(a).q;
-      for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-        st_.q_act[a][j] = fb_.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+      for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+        st_.q_act[a][j] = fb_.q_rad[kin::joint_index(static_cast<kin::Arm>(a), j)];
       }
     }
     st_.rt_events_dropped = rt_events_.ring.dropped();
@@ -653,12 +655,12 @@ bool FeedbackWatchdog::update(std::uint64_t sample_seq, std::int64_t now_ns, boo
 
 bool following_error(const hal::Feedback& fb, const Supervisor& sup, double max_rad) noexcept {
   bool error = false;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (!sup.cmd(a).active) {
       continue;
     }
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      const double e = fb.q_rad[cfg::joint_index(static_cast<cfg::Arm>(a), j)] - sup.cmd(a).q[j];
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      const double e = fb.q_rad[kin::joint_index(static_cast<kin::Arm>(a), j)] - sup.cmd(a).q[j];
       if (!(std::fabs(e) <= max_rad)) {
         error = true;
       }
@@ -667,10 +669,10 @@ bool following_error(const hal::Feedback& fb, const Supervisor& sup, double max_
   return error;
 }
 
-PowerSummary power_summary(const std::array<hal::PowerState, cfg::kArms>& p,
-                           const std::array<bool, cfg::kArms>& enabled) noexcept {
+PowerSummary power_summary(const std::array<hal::PowerState, kin::kArms>& p,
+                           const std::array<bool, kin::kArms>& enabled) noexcept {
   PowerSummary s;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (enabled[a]) {
       s.powered = s.powered && p[a] == hal::PowerState::kOn;
     }
@@ -750,7 +752,7 @@ StateInputs Controller::state_inputs(bool slip_exceeded, bool bus_error,
   in.engaged = engaged_;
   in.stale = stale;
   bool at_rest = true;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (sup_.cmd(a).active) {
       for (double v : sup_.cmd(a).qd) {
         at_rest = at_rest && v == 0.0;
@@ -778,7 +780,7 @@ void Controller::run_timeouts(std::int64_t now_ns) noexcept {
     servo_on_req_ = false;
     ++st_.commands_refused;
     emit(now_ns, EventKind::kCommandRefused, kBothArms, static_cast<double>(CommandKind::kServoOn));
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       power_off(a, now_ns);
     }
   }
@@ -788,18 +790,18 @@ void Controller::run_timeouts(std::int64_t now_ns) noexcept {
   if (state_ == State::kServoOff || state_ == State::kFault) {
     // Unpowered arms: the commanded state follows the measured one, so the supervisor
     // starts from the truth at the next servo-on.
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       sup_.deactivate_arm(a, measured_q(a));
     }
   }
 }
 
 void Controller::write_setpoints(std::int64_t now_ns) noexcept {
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     const ArmCmd& c = sup_.cmd(a);
     sp_.active[a] = c.active;
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      const std::size_t k = cfg::joint_index(static_cast<cfg::Arm>(a), j);
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      const std::size_t k = kin::joint_index(static_cast<kin::Arm>(a), j);
       sp_.q_rad[k] = c.q[j];
       sp_.qd_rad_s[k] = c.qd[j];
     }
@@ -829,7 +831,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
   take_targets(now_ns);
   engaged_ = false;
   if (have_target_) {
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       engaged_ = engaged_ || (cfg_.arm_enabled[a] && last_target_.arm[a].valid);
     }
   }
@@ -837,7 +839,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
   step_state(state_inputs(slip_exceeded, bus_error, stale), bus_error, now_ns);
   run_timeouts(now_ns);
 
-  std::array<JointVec, cfg::kArms> want{};
+  std::array<JointVec, kin::kArms> want{};
   produce_wants(now_ns, want);
   const SupervisorResult sr = sup_.step(tick_, now_ns, want, &rt_events_);
   write_setpoints(now_ns);

@@ -13,6 +13,7 @@
 
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
 
@@ -244,12 +245,12 @@ void PeriodicExecutive::loop() noexcept {
     st.exec_sum_ns += static_cast<double>(exec);
     const std::int64_t wb = std::max<std::int64_t>(wake, 0) / 1000;
     const std::int64_t eb = exec / 1000;
-    if (wb < static_cast<std::int64_t>(cfg::kJitterHistogramBuckets)) {
+    if (wb < static_cast<std::int64_t>(rt::kJitterHistogramBuckets)) {
       ++st.wake_hist[static_cast<std::size_t>(wb)];
     } else {
       ++st.wake_overflow;
     }
-    if (eb < static_cast<std::int64_t>(cfg::kJitterHistogramBuckets)) {
+    if (eb < static_cast<std::int64_t>(rt::kJitterHistogramBuckets)) {
       ++st.exec_hist[static_cast<std::size_t>(eb)];
     } else {
       ++st.exec_overflow;

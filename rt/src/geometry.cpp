@@ -1,11 +1,12 @@
 #include "c3/rt/geometry.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <algorithm>
 
 namespace c3::rt {
 
 void link_points(const kin::ArmModel& model, const Pose3& mount, double tool_length,
-                 const std::array<double, cfg::kJointsPerArm>& q, LinkPoints& out,
+                 const std::array<double, kin::kJointsPerArm>& q, LinkPoints& out,
                  TipJacobian* jac) noexcept {
   const kin::JointArray th = kin::dh_from_epson(model.mapping, q);
   const kin::C3Dimensions& d = model.dim;

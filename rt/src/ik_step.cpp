@@ -7,6 +7,7 @@
 #include "c3/kin/ik.hpp"
 #include "c3/kin/orientation.hpp"
 #include "c3/rt/supervisor.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
@@ -19,14 +20,6 @@ kin::HandInput to_input(const comms::HandSample& h, std::int64_t t_ns) noexcept 
   in.direction = h.direction;
   in.timestamp_ns = t_ns;
   return in;
-}
-
-double speed(const comms::Vec3d& v) noexcept {
-  return std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
-}
-
-bool finite3(const comms::Vec3d& v) noexcept {
-  return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
 }
 
 }  // namespace
@@ -67,8 +60,8 @@ IkStep::IkStep(const IkStepConfig& cfg, const kin::ArmModel& model, double min_s
       cell_(kin::make_cell(cfg.cell, model)),
       min_segment_s_(min_segment_s),
       max_segment_s_(max_segment_s),
-      mapper_{kin::HandMapper(cfg.mapping, cell_, cfg::Arm::kLeft),
-              kin::HandMapper(cfg.mapping, cell_, cfg::Arm::kRight)},
+      mapper_{kin::HandMapper(cfg.mapping, cell_, kin::Arm::kLeft),
+              kin::HandMapper(cfg.mapping, cell_, kin::Arm::kRight)},
       selector_{kin::BranchSelector(model, cfg.selector), kin::BranchSelector(model, cfg.selector)},
       dls_(model, cfg.dls) {}
 
@@ -149,7 +142,7 @@ void IkStep::emit(EventSink* events, EventKind kind, std::size_t arm, std::int64
 bool IkStep::clutch(std::size_t a, const kin::HandInput& in, const JointVec& q_cmd) noexcept {
   ArmState& s = arm_[a];
   s.status = IkArmStatus::kConfirming;
-  s.confirm = speed(in.palm_velocity_mm_s) <= cfg_.confirm_max_speed_mm_s ? s.confirm + 1 : 0;
+  s.confirm = norm(in.palm_velocity_mm_s) <= cfg_.confirm_max_speed_mm_s ? s.confirm + 1 : 0;
   if (s.confirm < cfg_.confirm_frames) {
     return false;
   }
@@ -235,7 +228,7 @@ JointVec IkStep::end_velocity(std::size_t a, const JointVec& q_t, const kin::Vec
   }
   const double w = have_dls ? cfg_.dls_weight : 0.0;
   JointVec qd_t{};
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double fd = s.have_prev ? (q_t[j] - s.q_last[j]) / interval_s : 0.0;
     qd_t[j] = cfg_.end_velocity_gain * (w * dls_qd[j] + (1.0 - w) * fd);
   }
@@ -272,8 +265,8 @@ void IkStep::process_arm(std::size_t a, const comms::HandFrame& frame, const RtP
                          std::int64_t now_ns, const FrameTiming& ft, JointTarget& out,
                          IkTelemetry& tel, EventSink* events) noexcept {
   ArmState& s = arm_[a];
-  const cfg::Hand h = kin::hand_for_arm(cfg_.mapping.mode, static_cast<cfg::Arm>(a));
-  const comms::HandSample& hs = frame.hands[cfg::index(h)];
+  const kin::Hand h = kin::hand_for_arm(cfg_.mapping.mode, static_cast<kin::Arm>(a));
+  const comms::HandSample& hs = frame.hands[kin::index(h)];
   const bool usable = usable_sample(hs, cfg_.min_confidence);
   const bool allowed = rt.state == State::kStandby || rt.state == State::kTeleop;
   if (!usable || !allowed) {
@@ -301,7 +294,7 @@ void IkStep::process_arm(std::size_t a, const comms::HandFrame& frame, const RtP
       return;
     }
     emit(events, EventKind::kClutch, a, rt.tick, now_ns, 0.0,
-         static_cast<std::uint8_t>(cfg::index(h)));
+         static_cast<std::uint8_t>(kin::index(h)));
   }
   ArmSolution sol;
   sol.q = s.q_last;
@@ -322,7 +315,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
   const FrameTiming ft = measure_interval(frame.timestamp_ns);
   if (rt.epoch != epoch_) {
     // A new engagement session (the RT task re-entered Standby): every clutch re-captures.
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       disengage(a);
     }
     epoch_ = rt.epoch;
@@ -337,7 +330,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
   tel.frame_time_ns = frame.timestamp_ns;
   tel.frame_seq = frame.sequence;
   tel.target_seq = out.seq;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     process_arm(a, frame, rt, now_ns, ft, out, tel, events);
     tel.status[a] = static_cast<std::uint8_t>(arm_[a].status);
   }

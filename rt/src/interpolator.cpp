@@ -1,4 +1,5 @@
 #include "c3/rt/interpolator.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -75,7 +76,7 @@ ConfigError InterpolatorConfig::validate() const noexcept {
                             "must be >= interp.min_segment_ms");
   }
   // Not keys: the Controller derives them from the supervisor's caps (0 = derive).
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     if (!(accel_limit[j] >= 0.0) || !std::isfinite(accel_limit[j]) || !(vel_limit[j] >= 0.0) ||
         !std::isfinite(vel_limit[j])) {
       return ConfigError::bad("InterpolatorConfig::accel_limit/vel_limit",
@@ -87,7 +88,7 @@ ConfigError InterpolatorConfig::validate() const noexcept {
 
 ArmInterpolator::ArmInterpolator(const InterpolatorConfig& cfg) noexcept : cfg_(cfg) {
   // hold_decel 0 means "as accel_limit"; with no limit either, a gentle 25 rad/s^2.
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     if (!(cfg_.hold_decel[j] > 0.0)) {
       cfg_.hold_decel[j] = cfg_.accel_limit[j] > 0.0 ? cfg_.accel_limit[j] : 25.0;
     }
@@ -107,16 +108,16 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
   // within its limits; if none up to max_stretch does, the least infeasible one (the
   // supervisor then clips what remains). A limit of 0 is not checked.
   constexpr double kStep = 1.1;
-  std::array<Cubic, cfg::kJointsPerArm> best{};
+  std::array<Cubic, kin::kJointsPerArm> best{};
   double best_excess = std::numeric_limits<double>::infinity();
   double best_stretch = 1.0;
   for (double k = 1.0; k <= cfg_.max_stretch * (1.0 + 1e-9); k *= kStep) {
     const double tf = tf0 * k;
-    std::array<Cubic, cfg::kJointsPerArm> cand{};
+    std::array<Cubic, kin::kJointsPerArm> cand{};
     double excess = 0.0;  // worst ratio peak / limit above 1
     std::size_t worst_joint = 0;
     bool worst_is_accel = true;
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       // Time scaling by k scales the target's velocity by 1/k as well: arriving k times
       // later at the same point at the full end velocity would overshoot it.
       const double vf =
@@ -160,7 +161,7 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
     ++limits_.stretched;
   }
   bool limits = false;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     limits = limits || (cfg_.accel_limit[j] > 0.0 && cfg_.vel_limit[j] > 0.0);
   }
   if (best_excess <= 1.0 + 1e-9 || !limits) {
@@ -171,7 +172,7 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
   // Catch-up: track the target line from the current state.
   ++limits_.catch_ups;
   cu_qf_ = qf;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     cu_vf_[j] = std::clamp(qdf[j], -cfg_.vel_limit[j], cfg_.vel_limit[j]);
   }
   cu_q_ = q0;
@@ -194,7 +195,7 @@ void ArmInterpolator::step_catch_up(std::int64_t now_ns, JointVec& q, JointVec& 
   const double t = static_cast<double>(now_ns - t0_ns_) * 1e-9;
   const double t_line = std::min(t, 2.0 * cu_tf_);
   bool settled = true;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double a_max = cfg_.accel_limit[j];
     const double v_max = cfg_.vel_limit[j];
     const double moving = t < 2.0 * cu_tf_ ? cu_vf_[j] : 0.0;
@@ -224,7 +225,7 @@ void ArmInterpolator::start_ramp(std::int64_t now_ns, const JointVec& q0,
                                  const JointVec& qd0) noexcept {
   // Per joint a quadratic (cubic with a3 = 0): velocity from qd0 to 0 in T at constant
   // deceleration; T >= min_segment_s so a tiny velocity does not make an abrupt step.
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double t_stop = std::max(std::fabs(qd0[j]) / cfg_.hold_decel[j], cfg_.min_segment_s);
     Cubic c;
     c.tf = t_stop;
@@ -250,7 +251,7 @@ void ArmInterpolator::sample(std::int64_t now_ns, JointVec& q, JointVec& qd) noe
   }
   const double t = static_cast<double>(now_ns - t0_ns_) * 1e-9;
   bool all_done = true;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const CubicSample s = eval(seg_[j], t);
     q[j] = s.q;
     qd[j] = s.qd;
@@ -260,7 +261,7 @@ void ArmInterpolator::sample(std::int64_t now_ns, JointVec& q, JointVec& qd) noe
     // The segment ended and no new target came: ramp down from its end state (bounded).
     JointVec q_end{};
     JointVec qd_end{};
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       const CubicSample s = eval(seg_[j], seg_[j].tf);
       q_end[j] = s.q;
       qd_end[j] = s.qd;

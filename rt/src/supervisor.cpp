@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "c3/core/assert.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
@@ -98,7 +99,7 @@ ConfigError SafetyConfig::validate() const noexcept {
   if (!(period_s >= 1e-6 && period_s <= 0.01)) {
     return ConfigError::bad("rt.period_ms", "the supervisor's tick must be in [0.001, 10] ms");
   }
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double span = model.limits.q_max[j] - model.limits.q_min[j];
     if (!(2.0 * range_margin[j] < span)) {
       return ConfigError::bad(params::key(kSafetyParams, "safety.range_margin_deg"),
@@ -109,9 +110,9 @@ ConfigError SafetyConfig::validate() const noexcept {
     return ConfigError::bad(params::key(kSafetyParams, "safety.box_min_m"),
                             "must be below safety.box_max_m on every axis");
   }
-  constexpr std::array<std::string_view, cfg::kArms> kZoneKeys{"safety.zones.left",
+  constexpr std::array<std::string_view, kin::kArms> kZoneKeys{"safety.zones.left",
                                                                "safety.zones.right"};
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     for (const Zone& z : zones[a]) {
       if (z.vertices.size() < 3) {
         return ConfigError::bad(kZoneKeys[a], "a zone needs at least 3 vertices");
@@ -123,7 +124,7 @@ ConfigError SafetyConfig::validate() const noexcept {
 
 JointCaps derive_caps(const SafetyConfig& cfg) noexcept {
   JointCaps c;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double qd_max = cfg.model.limits.qd_max[j];
     c.v_max[j] = cfg.velocity_fraction[j] * qd_max;
     c.a_max[j] = qd_max / cfg.accel_ramp_s[j];
@@ -143,14 +144,14 @@ Supervisor::Supervisor(const SafetyConfig& cfg) noexcept : cfg_(cfg), caps_(deri
   const kin::C3Dimensions& d = cfg_.model.dim;
   const std::array<double, 6> dh_a{d.a1, d.a2, 0.0, 0.0, 0.0, 0.0};
   const std::array<double, 6> dh_d{d.d1, 0.0, 0.0, d.d4, 0.0, d.d6};
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     double r = cfg_.tool_length;
-    for (std::size_t i = j; i < cfg::kJointsPerArm; ++i) {
+    for (std::size_t i = j; i < kin::kJointsPerArm; ++i) {
       r += std::fabs(dh_a[i]) + (i > j ? std::fabs(dh_d[i]) : 0.0);
     }
     tip_reach_[j] = r;
   }
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     deactivate_arm(a, JointVec{});
   }
 }
@@ -160,10 +161,10 @@ double Supervisor::tcp_brake_bound(const TipJacobian& jac, const JointVec& v) co
   // in t, so |jac v(t)| is convex between the joints' stop times t_b = |v_b| / a_b and its
   // maximum over t >= 0 is at t = 0 or at one of them. Brake ticks n sample v(n dt).
   double lin2 = 0.0;
-  for (std::size_t b = 0; b <= cfg::kJointsPerArm; ++b) {
+  for (std::size_t b = 0; b <= kin::kJointsPerArm; ++b) {
     const double t = b == 0 ? 0.0 : std::fabs(v[b - 1]) / caps_.a_max[b - 1];
     Vec3 s{};
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       const double m = std::fabs(v[j]) - caps_.a_max[j] * t;
       if (m > 0.0) {
         s = s + std::copysign(m, v[j]) * jac[j];
@@ -178,12 +179,12 @@ double Supervisor::tcp_brake_bound(const TipJacobian& jac, const JointVec& v) co
   // |v_j(t)| <= |v_j| - a_j t, so D_i |v_j| <= min(|v_i| v_j^2 / (4 a_j), v_i^2 |v_j| / (2 a_i)).
   // A brake tick's chord is at most the speed's maximum over its segment.
   double e = 0.0;
-  for (std::size_t i = 0; i < cfg::kJointsPerArm; ++i) {
+  for (std::size_t i = 0; i < kin::kJointsPerArm; ++i) {
     const double vi = std::fabs(v[i]);
     if (vi == 0.0) {
       continue;
     }
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       const double vj = std::fabs(v[j]);
       const double pair =
           std::min(vi * vj * vj / (4.0 * caps_.a_max[j]), vi * vi * vj / (2.0 * caps_.a_max[i]));
@@ -253,17 +254,17 @@ FaultReason Supervisor::reset_arm(std::size_t arm, const JointVec& q, bool activ
   if (!active) {
     return FaultReason::kNone;
   }
-  std::array<JointVec, cfg::kArms> all{cmd_[0].q, cmd_[1].q};
+  std::array<JointVec, kin::kArms> all{cmd_[0].q, cmd_[1].q};
   return check_static(all);
 }
 
-FaultReason Supervisor::check_static(const std::array<JointVec, cfg::kArms>& q) const noexcept {
-  std::array<LinkPoints, cfg::kArms> p{};
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+FaultReason Supervisor::check_static(const std::array<JointVec, kin::kArms>& q) const noexcept {
+  std::array<LinkPoints, kin::kArms> p{};
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (!finite(q[a])) {
       return FaultReason::kNonFiniteTarget;
     }
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       if (q[a][j] < caps_.q_min[j] || q[a][j] > caps_.q_max[j]) {
         return FaultReason::kUnsafeStartState;
       }
@@ -287,7 +288,7 @@ void Supervisor::filter_joint_space(std::size_t arm, const JointVec& want, Joint
                                     std::uint32_t& flags, std::uint32_t& jmask) const noexcept {
   const double dt = cfg_.period_s;
   const ArmCmd& c = cmd_[arm];
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double a = caps_.a_max[j];
     const double vp = c.qd[j];
     double v = (want[j] - c.q[j]) / dt;
@@ -333,7 +334,7 @@ void Supervisor::filter_joint_space(std::size_t arm, const JointVec& want, Joint
 void Supervisor::brake_step(std::size_t arm, JointVec& v_out) const noexcept {
   const double dt = cfg_.period_s;
   const ArmCmd& c = cmd_[arm];
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double dv = caps_.a_max[j] * dt;
     const double vp = c.qd[j];
     v_out[j] = std::fabs(vp) <= dv ? 0.0 : vp - std::copysign(dv, vp);
@@ -342,7 +343,7 @@ void Supervisor::brake_step(std::size_t arm, JointVec& v_out) const noexcept {
 
 double Supervisor::brake_time(std::size_t, const JointVec& v, bool soft) const noexcept {
   double t = 0.0;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double a = soft ? caps_.a_stop[j] : caps_.a_max[j];
     double tj = std::fabs(v[j]) / a;
     if (soft) {
@@ -435,7 +436,7 @@ Supervisor::Tick Supervisor::begin_tick() const noexcept {
 
 void Supervisor::apply(std::size_t a, Tick& t) const noexcept {
   const double dt = cfg_.period_s;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     t.qn[a][j] = cmd_[a].q[j] + t.v[a][j] * dt;
   }
   link_points(cfg_.model, cfg_.mount[a], cfg_.tool_length, t.qn[a], t.pn[a], &t.jn[a]);
@@ -488,7 +489,7 @@ void Supervisor::tcp_layer(std::size_t a, Tick& t) const noexcept {
   JointVec vb{};
   brake_step(a, vb);
   auto blend = [&](double k) noexcept {
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       t.v[a][j] = vb[j] + k * (vc[j] - vb[j]);
     }
     apply(a, t);
@@ -530,7 +531,7 @@ void Supervisor::distance_layer(Tick& t) const noexcept {
   double d = arm_distance(t.pn[0], t.pn[1]);
   const double t_hard = std::max(brake_time(0, t.v[0], false), brake_time(1, t.v[1], false));
   if (d < cfg_.min_distance + (t.vpt[0] + t.vpt[1]) * t_hard) {
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       if (cmd_[a].active) {
         t.fl[a] |= kSupBrakeDistance;
         brake(a, t);
@@ -554,7 +555,7 @@ void Supervisor::predict_layer(Tick& t) noexcept {
   const bool any_active = cmd_[0].active || cmd_[1].active;
   if (any_active && d < last_distance_ &&
       d < cfg_.min_distance + cfg_.distance_soft_margin + (t.vpt[0] + t.vpt[1]) * t_soft) {
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       if (cmd_[a].active) {
         t.fl[a] |= kSupPredictDistance;
       }
@@ -562,7 +563,7 @@ void Supervisor::predict_layer(Tick& t) noexcept {
     t.res.stop_request = true;
   }
   last_distance_ = d;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (!cmd_[a].active) {
       continue;
     }
@@ -582,11 +583,11 @@ void Supervisor::predict_layer(Tick& t) noexcept {
 SupervisorResult Supervisor::commit(std::int64_t tick, std::int64_t now_ns, Tick& t,
                                     EventSink* events) noexcept {
   const double dt = cfg_.period_s;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (!cmd_[a].active) {
       continue;
     }
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       acc_[a][j] = (t.v[a][j] - cmd_[a].qd[j]) / dt;
     }
     cmd_[a].q = t.qn[a];
@@ -605,10 +606,10 @@ SupervisorResult Supervisor::commit(std::int64_t tick, std::int64_t now_ns, Tick
 }
 
 SupervisorResult Supervisor::step(std::int64_t tick, std::int64_t now_ns,
-                                  const std::array<JointVec, cfg::kArms>& want,
+                                  const std::array<JointVec, kin::kArms>& want,
                                   EventSink* events) noexcept {
   Tick t = begin_tick();
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (joint_layer(a, want[a], t)) {
       tcp_layer(a, t);
       zone_box_layer(a, t);

@@ -4,11 +4,12 @@
 #include <cstring>
 
 #include "c3/rt/ik_step.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
 
-constexpr std::array<const char*, cfg::kArms> kArmName{"left", "right"};
+constexpr std::array<const char*, kin::kArms> kArmName{"left", "right"};
 
 template <std::size_t N>
 std::FILE* open_path(const char* path, std::array<char, N>& err) noexcept {
@@ -148,7 +149,7 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
                  static_cast<double>(t.t_ns - opt_.t0_ns) * 1e-9, static_cast<long long>(t.tick),
                  to_string(t.state), t.sup_flags, t.min_distance,
                  static_cast<unsigned long long>(t.target_seq), t.exec_ns, t.wake_latency_ns);
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       write_joints(rt_, t.q_want[a]);
       write_joints(rt_, t.q_cmd[a]);
       write_joints(rt_, t.qd_cmd[a]);
@@ -171,7 +172,7 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
                  static_cast<double>(k.frame_time_ns - opt_.t0_ns) * 1e-9,
                  static_cast<unsigned long long>(k.frame_seq),
                  static_cast<unsigned long long>(k.target_seq), static_cast<long long>(k.exec_ns));
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       std::fprintf(ik_, ",%d,%s,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f", k.valid[a] ? 1 : 0,
                    to_string(static_cast<IkArmStatus>(k.status[a])), k.pos_des[a][0],
                    k.pos_des[a][1], k.pos_des[a][2], k.rpy_des[a][0], k.rpy_des[a][1],

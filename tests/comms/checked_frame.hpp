@@ -5,6 +5,7 @@
 #include <cstdint>
 
 #include "c3/comms/hand_frame.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms::test {
 
@@ -15,7 +16,7 @@ inline HandFrame make_checked_frame(std::uint64_t seq) {
   f.timestamp_ns = s * 1000 + 17;
   f.source_timestamp_us = s * 3 + 1;
   f.source_frame_id = s ^ 0x5555;
-  for (std::size_t h = 0; h < cfg::kHands; ++h) {
+  for (std::size_t h = 0; h < kin::kHands; ++h) {
     HandSample& x = f.hands[h];
     const double base = static_cast<double>(seq % 500) + static_cast<double>(h) * 0.5;  // in range
     x.present = (seq + h) % 3 != 0;
@@ -42,7 +43,7 @@ inline bool is_consistent(const HandFrame& f) {
       f.source_frame_id != e.source_frame_id) {
     return false;
   }
-  for (std::size_t h = 0; h < cfg::kHands; ++h) {
+  for (std::size_t h = 0; h < kin::kHands; ++h) {
     const HandSample& a = f.hands[h];
     const HandSample& b = e.hands[h];
     if (a.present != b.present || a.tracking_id != b.tracking_id ||

@@ -18,6 +18,7 @@
 
 #include "c3/comms/leap_json.hpp"
 #include "c3/comms/recording.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 namespace {
@@ -31,9 +32,9 @@ struct Expect {
   std::int64_t first_id, first_ts, last_id, last_ts;
   HandType first_type;
   std::int32_t first_hand_id;
-  Vec3d first_pos, first_normal;
+  Vec3 first_pos, first_normal;
   double first_conf;
-  Vec3d mid_pos, mid_dir;  // last hand of frame frames/2
+  Vec3 mid_pos, mid_dir;  // last hand of frame frames/2
   double mid_grab, mid_pinch;
   std::map<int, std::size_t> extended;  // extended-finger count -> hands
   std::int64_t dt_min, dt_median, dt_max;
@@ -207,7 +208,7 @@ std::vector<std::string> files_for(const Expect& e) {
   return files;
 }
 
-void expect_vec(const Vec3d& a, const Vec3d& b, const char* what) {
+void expect_vec(const Vec3& a, const Vec3& b, const char* what) {
   for (std::size_t i = 0; i < 3; ++i) {
     EXPECT_DOUBLE_EQ(a[i], b[i]) << what << "[" << i << "]";
   }
@@ -304,7 +305,7 @@ TEST_P(RecordingTest, LoaderAcceptsEveryFrameWithDerivedTimes) {
     }
     const HandFrame& f0 = rec.frames.front();
     const HandSample& h0 =
-        f0.hand(e.first_type == HandType::kLeft ? cfg::Hand::kLeft : cfg::Hand::kRight);
+        f0.hand(e.first_type == HandType::kLeft ? kin::Hand::kLeft : kin::Hand::kRight);
     EXPECT_TRUE(h0.present);
     EXPECT_EQ(h0.tracking_id, e.first_hand_id);
     expect_vec(h0.palm_position_mm, e.first_pos, "loaded first palmPosition");
@@ -594,8 +595,8 @@ TEST_F(LoaderFiles, ClockJumpIsOneGapInDerivedTime) {
     EXPECT_EQ(rec.stats.interval_max_us, 10'000);
     EXPECT_NEAR(rec.stats.duration_s(), 196 * 0.010 + 1.0, 1e-9);  // 197 intervals, one the gap
     // The hand is re-acquired after the jump: the frames after it are a new track.
-    EXPECT_EQ(rec.frames[99].hand(cfg::Hand::kRight).acquisition, 1U);
-    EXPECT_EQ(rec.frames[100].hand(cfg::Hand::kRight).acquisition, 2U);
+    EXPECT_EQ(rec.frames[99].hand(kin::Hand::kRight).acquisition, 1U);
+    EXPECT_EQ(rec.frames[100].hand(kin::Hand::kRight).acquisition, 2U);
   }
 }
 

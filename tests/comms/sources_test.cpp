@@ -17,6 +17,7 @@
 #include "c3/test/alloc_guard.hpp"
 
 #include "process.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 namespace {
@@ -195,10 +196,10 @@ TEST(ReplaySource, LoopsContinueTheClockAndStartNewTracks) {
   EXPECT_GE(st.validation.acquisitions, 6U);  // 2 hands x 3 loops
   const auto frames = tap.copy();
   ASSERT_GE(frames.size(), 3U * 403U);
-  EXPECT_EQ(frames[806].hand(cfg::Hand::kLeft).tracking_id, 23 + 2000);
-  EXPECT_EQ(frames[806].hand(cfg::Hand::kLeft).acquisition, 3U);
-  EXPECT_EQ(frames[403].hand(cfg::Hand::kLeft).tracking_id, 23 + 1000);
-  EXPECT_EQ(frames[403].hand(cfg::Hand::kLeft).acquisition, 2U);
+  EXPECT_EQ(frames[806].hand(kin::Hand::kLeft).tracking_id, 23 + 2000);
+  EXPECT_EQ(frames[806].hand(kin::Hand::kLeft).acquisition, 3U);
+  EXPECT_EQ(frames[403].hand(kin::Hand::kLeft).tracking_id, 23 + 1000);
+  EXPECT_EQ(frames[403].hand(kin::Hand::kLeft).acquisition, 2U);
   EXPECT_GT(frames[403].source_timestamp_us, frames[402].source_timestamp_us);
   EXPECT_EQ(st.state, SourceState::kStopped);
 }
@@ -259,9 +260,9 @@ TEST(LeapClient, ReceivesEveryFrameInOrderAndReconnectsAfterServerRestart) {
     ASSERT_EQ(frames[i].source_frame_id, ids[i]) << i;
     ASSERT_EQ(frames[i].sequence, i + 1);
   }
-  EXPECT_TRUE(frames[0].hand(cfg::Hand::kLeft).present);
-  EXPECT_EQ(frames[0].hand(cfg::Hand::kLeft).tracking_id, 23);
-  EXPECT_DOUBLE_EQ(frames[0].hand(cfg::Hand::kLeft).palm_position_mm[0], -70.9099);
+  EXPECT_TRUE(frames[0].hand(kin::Hand::kLeft).present);
+  EXPECT_EQ(frames[0].hand(kin::Hand::kLeft).tracking_id, 23);
+  EXPECT_DOUBLE_EQ(frames[0].hand(kin::Hand::kLeft).palm_position_mm[0], -70.9099);
   SourceStatus st = src->status();
   EXPECT_EQ(st.protocol_version, 6);
   EXPECT_EQ(st.service_version, "2.0.0");
@@ -291,8 +292,8 @@ TEST(LeapClient, ReceivesEveryFrameInOrderAndReconnectsAfterServerRestart) {
   EXPECT_EQ(st.validation.frames_rejected, 0U) << format_status(st);
   const auto after = tap.copy();
   EXPECT_EQ(after[before].source_frame_id, ids[0]);
-  EXPECT_GT(after[before].hand(cfg::Hand::kLeft).acquisition,
-            after[before - 1].hand(cfg::Hand::kLeft).acquisition);
+  EXPECT_GT(after[before].hand(kin::Hand::kLeft).acquisition,
+            after[before - 1].hand(kin::Hand::kLeft).acquisition);
   src->stop();
   again.kill(SIGTERM);
   EXPECT_EQ(again.wait(), 0);
@@ -398,7 +399,7 @@ TEST(ShmSource, ReadsABridgeProcessAndReopensWhenItRestarts) {
   for (std::size_t i = 1; i < first_run; ++i) {
     EXPECT_GT(frames[i].source_frame_id, frames[i - 1].source_frame_id);
   }
-  EXPECT_EQ(frames[0].hand(cfg::Hand::kRight).tracking_id, 10);
+  EXPECT_EQ(frames[0].hand(kin::Hand::kRight).tracking_id, 10);
   src->stop();
 }
 
@@ -431,8 +432,8 @@ TEST(UdpSource, ReceivesFromABridgeProcess) {
   EXPECT_EQ(st.datagrams[static_cast<std::size_t>(DatagramStatus::kBadMac)], 0U);
   EXPECT_EQ(st.validation.frames_rejected, 0U) << format_status(st);
   const auto frames = tap.copy();
-  EXPECT_EQ(frames[0].hand(cfg::Hand::kLeft).tracking_id, 23);
-  EXPECT_NEAR(frames[0].hand(cfg::Hand::kLeft).palm_position_mm[0], -70.9099, 1e-4);  // float32
+  EXPECT_EQ(frames[0].hand(kin::Hand::kLeft).tracking_id, 23);
+  EXPECT_NEAR(frames[0].hand(kin::Hand::kLeft).palm_position_mm[0], -70.9099, 1e-4);  // float32
   src.stop();
   unlink(key.c_str());
   rmdir(tmpl);

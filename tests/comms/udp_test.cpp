@@ -20,6 +20,7 @@
 
 #include "c3/comms/net_sources.hpp"
 #include "c3/test/alloc_guard.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 namespace {
@@ -338,7 +339,7 @@ HandFrame sample_frame(std::int64_t k) {
   HandFrame f;
   f.source_timestamp_us = 5'000'000 + k * 9000;
   f.source_frame_id = 100 + k;
-  HandSample& r = f.hand(cfg::Hand::kRight);
+  HandSample& r = f.hand(kin::Hand::kRight);
   r.present = true;
   r.tracking_id = 8;
   r.palm_position_mm = {10.0 + static_cast<double>(k), 150.0, 0.0};
@@ -382,8 +383,8 @@ TEST(UdpSource, LocalhostEndToEndWithAttacks) {
   HandFrame f;
   ASSERT_EQ(src.frames().wait_next(0, 1'000'000'000, f), WaitStatus::kOk);
   EXPECT_EQ(f.source_frame_id, 104);
-  EXPECT_DOUBLE_EQ(f.hand(cfg::Hand::kRight).palm_position_mm[0], 14.0);
-  EXPECT_FALSE(f.hand(cfg::Hand::kLeft).present);
+  EXPECT_DOUBLE_EQ(f.hand(kin::Hand::kRight).palm_position_mm[0], 14.0);
+  EXPECT_FALSE(f.hand(kin::Hand::kLeft).present);
 
   // Attacks: wrong key, a captured datagram replayed, truncated and oversize copies.
   std::array<std::uint8_t, kUdpMaxDatagramBytes> captured{};

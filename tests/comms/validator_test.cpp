@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "c3/test/alloc_guard.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 namespace {
@@ -77,16 +78,16 @@ TEST_F(ValidatorTest, AcceptsAGoodStreamAndSortsHandsByType) {
   // Right hand listed first: the output still has [0] left, [1] right.
   ASSERT_TRUE(
       accept(frame(20, {good_hand(HandType::kRight, 2), good_hand(HandType::kLeft, 1)}), 20));
-  EXPECT_TRUE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).tracking_id, 1);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).tracking_id, 2);
+  EXPECT_TRUE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).tracking_id, 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).tracking_id, 2);
   EXPECT_EQ(out_.sequence, 21U);
   EXPECT_EQ(out_.timestamp_ns, host(20));
   EXPECT_EQ(out_.source_frame_id, 520);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 1U);  // one track since the start
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).extended_fingers, 5);
-  EXPECT_FLOAT_EQ(out_.hand(cfg::Hand::kRight).confidence, 0.9F);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, 1U);  // one track since the start
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).extended_fingers, 5);
+  EXPECT_FLOAT_EQ(out_.hand(kin::Hand::kRight).confidence, 0.9F);
   const ValidatorCounters c = val_.counters();
   EXPECT_EQ(c.frames_accepted, 21U);
   EXPECT_EQ(c.frames_rejected, 0U);
@@ -183,7 +184,7 @@ TEST_F(ValidatorTest, SmoothedRateOutOfRange) {
 
 TEST_F(ValidatorTest, ClockRestartIsFollowedAfterResyncFrames) {
   warm_up(10);
-  const std::uint32_t epoch_before = out_.hand(cfg::Hand::kLeft).acquisition;
+  const std::uint32_t epoch_before = out_.hand(kin::Hand::kLeft).acquisition;
   // The tracker restarted: its clock and frame ids start again from small values.
   int accepted_at = -1;
   for (int i = 0; i < 5 && accepted_at < 0; ++i) {
@@ -198,28 +199,28 @@ TEST_F(ValidatorTest, ClockRestartIsFollowedAfterResyncFrames) {
   }
   EXPECT_EQ(accepted_at, val_.config().resync_frames - 1);
   EXPECT_EQ(val_.counters().resyncs, 1U);
-  EXPECT_GT(out_.hand(cfg::Hand::kLeft).acquisition, epoch_before);  // clutch re-captures
+  EXPECT_GT(out_.hand(kin::Hand::kLeft).acquisition, epoch_before);  // clutch re-captures
 }
 
 TEST_F(ValidatorTest, GapIsAcceptedButStartsNewEpochs) {
   warm_up(10);
-  const std::uint32_t e = out_.hand(cfg::Hand::kRight).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kRight).acquisition;
   auto c = frame(10, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
   c.source_timestamp_us += 200'000;  // 200 ms without frames
   ASSERT_TRUE(accept(c, 40));
   EXPECT_EQ(val_.counters().gaps, 1U);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).acquisition, e + 1);
 }
 
 TEST_F(ValidatorTest, MarkDiscontinuityRestartsTimingAndEpochs) {
   warm_up(10);
-  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kLeft).acquisition;
   val_.mark_discontinuity();
   auto c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
   c.source_timestamp_us = 42;  // a new service clock: no resync needed after a reconnect
   c.source_frame_id = 1;
   ASSERT_TRUE(accept(c, 11));
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, e + 1);
   EXPECT_EQ(val_.counters().discontinuities, 1U);
 }
 
@@ -239,8 +240,8 @@ TEST_P(HandReasonTest, DropsOnlyThatHand) {
   GetParam().spoil(bad);
   ASSERT_TRUE(accept(frame(5, {bad, good_hand(HandType::kRight, 2)}), 5));
   EXPECT_EQ(last_.hands_rejected, 1);
-  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(GetParam().reason), 1U) << to_string(GetParam().reason);
   EXPECT_FALSE(is_whole_frame(GetParam().reason));
   EXPECT_EQ(val_.counters().hands_rejected, 1U);
@@ -307,7 +308,7 @@ TEST_F(ValidatorTest, LowConfidenceWhenConfigured) {
   CandidateHand h = good_hand(HandType::kRight, 2);
   h.confidence = 0.3;
   ASSERT_TRUE(v.validate(frame(0, {h}), host(0), out).accepted);
-  EXPECT_FALSE(out.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out.hand(kin::Hand::kRight).present);
   EXPECT_EQ(v.counters().rejected(RejectReason::kLowConfidence), 1U);
 }
 
@@ -316,8 +317,8 @@ TEST_F(ValidatorTest, TwoHandsOfOneTypeAreBothDropped) {
   ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 1), good_hand(HandType::kLeft, 7, 30.0),
                                good_hand(HandType::kRight, 2)}),
                      5));
-  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(RejectReason::kDuplicateHandType), 2U);
   EXPECT_EQ(last_.hands_rejected, 2);
 }
@@ -325,21 +326,21 @@ TEST_F(ValidatorTest, TwoHandsOfOneTypeAreBothDropped) {
 TEST_F(ValidatorTest, TwoHandsWithOneIdAreBothDropped) {
   warm_up(5);
   ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 9), good_hand(HandType::kRight, 9)}), 5));
-  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(RejectReason::kDuplicateTrackingId), 2U);
 }
 
 TEST_F(ValidatorTest, ChangedTrackingIdIsAReacquisition) {
   warm_up(5);
-  const std::uint32_t e = out_.hand(cfg::Hand::kRight).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kRight).acquisition;
   // A new id may appear anywhere: no jump check across tracks.
   ASSERT_TRUE(
       accept(frame(5, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 33, 150.0)}), 5));
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).tracking_id, 33);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, e + 1);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 1U);  // untouched
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).tracking_id, 33);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, 1U);  // untouched
   EXPECT_EQ(last_.hands_rejected, 0);
 }
 
@@ -347,7 +348,7 @@ TEST_F(ValidatorTest, LostAndFoundWithTheSameIdKeepsTheEpoch) {
   warm_up(5);
   ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 1)}), 5));  // right hand not seen
   ASSERT_TRUE(accept(frame(6, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)}), 6));
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, 1U);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).acquisition, 1U);
 }
 
 TEST_F(ValidatorTest, LeftRightSwapIsRejectedThenReacquired) {
@@ -356,16 +357,16 @@ TEST_F(ValidatorTest, LeftRightSwapIsRejectedThenReacquired) {
   CandidateHand l = good_hand(HandType::kLeft, 2);
   CandidateHand r = good_hand(HandType::kRight, 1);
   ASSERT_TRUE(accept(frame(5, {l, r}), 5));
-  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(RejectReason::kHandSwap), 2U);
   // The labels stay: both hands are new tracks now (new epochs, clutch re-captures).
   ASSERT_TRUE(accept(frame(6, {l, r}), 6));
-  EXPECT_TRUE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).tracking_id, 2);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 2U);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, 2U);
+  EXPECT_TRUE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).tracking_id, 2);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, 2U);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).acquisition, 2U);
 }
 
 TEST_F(ValidatorTest, OneHandSwapWhileTheOtherIsAbsent) {
@@ -373,26 +374,26 @@ TEST_F(ValidatorTest, OneHandSwapWhileTheOtherIsAbsent) {
     ASSERT_TRUE(accept(frame(k, {good_hand(HandType::kLeft, 4)}), k));
   }
   ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kRight, 4)}), 5));
-  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(RejectReason::kHandSwap), 1U);
   ASSERT_TRUE(accept(frame(6, {good_hand(HandType::kRight, 4)}), 6));
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
 }
 
 TEST_F(ValidatorTest, PersistentJumpBecomesANewTrack) {
   warm_up(5);
-  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kLeft).acquisition;
   int accepted_at = -1;
   for (int i = 0; i < 5 && accepted_at < 0; ++i) {
     ASSERT_TRUE(accept(frame(5 + i, {good_hand(HandType::kLeft, 1, 300.0)}), 5 + i));
-    if (out_.hand(cfg::Hand::kLeft).present) {
+    if (out_.hand(kin::Hand::kLeft).present) {
       accepted_at = i;
     }
   }
   EXPECT_EQ(accepted_at, val_.config().resync_frames - 1);
   EXPECT_EQ(rejected(RejectReason::kPositionJump),
             static_cast<std::uint64_t>(val_.config().resync_frames - 1));
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, e + 1);
 }
 
 TEST_F(ValidatorTest, AcquisitionHintChangeIsAReacquisition) {
@@ -400,12 +401,12 @@ TEST_F(ValidatorTest, AcquisitionHintChangeIsAReacquisition) {
   CandidateHand h = good_hand(HandType::kLeft, 1);
   h.acquisition_hint = 7;
   ASSERT_TRUE(accept(frame(2, {h}), 2));
-  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kLeft).acquisition;
   ASSERT_TRUE(accept(frame(3, {h}), 3));
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, e);
   h.acquisition_hint = 8;  // the upstream validator started a new track
   ASSERT_TRUE(accept(frame(4, {h}), 4));
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, e + 1);
 }
 
 // --- a source clock that runs faster than real time (issue 15) ------------------------
@@ -620,10 +621,10 @@ TEST(ValidatorStages, AssignSlotsSortsByTypeAndSkipsRejected) {
   const FrameCandidate c =
       frame(0, {good_hand(HandType::kRight, 2), good_hand(HandType::kLeft, 1)});
   st::HandReasons reason{};
-  EXPECT_EQ(st::assign_slots(c, c.hand_count, reason), (std::array<int, cfg::kHands>{1, 0}));
+  EXPECT_EQ(st::assign_slots(c, c.hand_count, reason), (std::array<int, kin::kHands>{1, 0}));
   reason[0] = RejectReason::kLowConfidence;
-  EXPECT_EQ(st::assign_slots(c, c.hand_count, reason), (std::array<int, cfg::kHands>{1, -1}));
-  EXPECT_EQ(st::assign_slots(c, 0, reason), (std::array<int, cfg::kHands>{-1, -1}));
+  EXPECT_EQ(st::assign_slots(c, c.hand_count, reason), (std::array<int, kin::kHands>{1, -1}));
+  EXPECT_EQ(st::assign_slots(c, 0, reason), (std::array<int, kin::kHands>{-1, -1}));
 }
 
 TEST(ValidatorStages, IntervalAverageStartsWithTheFirstInterval) {
@@ -648,7 +649,7 @@ TEST(ValidatorStages, PositionJumpAllowsSpeedTimesTimePlusSlack) {
   ValidatorConfig cfg;
   cfg.max_speed_mm_s = 1000.0;
   cfg.jump_slack_mm = 5.0;
-  const Vec3d ref{0.0, 0.0, 0.0};
+  const Vec3 ref{0.0, 0.0, 0.0};
   // 10 ms at 1 m/s = 10 mm, + 5 mm slack.
   EXPECT_FALSE(st::is_position_jump({0.0, 14.9, 0.0}, ref, 0.010, cfg));
   EXPECT_TRUE(st::is_position_jump({0.0, 15.1, 0.0}, ref, 0.010, cfg));

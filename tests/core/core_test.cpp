@@ -5,6 +5,7 @@
 #include "c3/core/result.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/test/alloc_guard.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
@@ -49,7 +50,8 @@ TEST(FixedVector, RefusesBeyondCapacityAndChangesNothing) {
 
 TEST(Config, TaskTableIsConsistent) {
   namespace cfg = c3::cfg;
-  EXPECT_EQ(cfg::kJoints, 12U);
+  namespace kin = c3::kin;
+  EXPECT_EQ(kin::kJoints, 12U);
   EXPECT_GT(cfg::kRtTask.priority, cfg::kIkTask.priority);
   for (const auto& t : cfg::kTaskTable) {
     EXPECT_LE(t.name.size(), 15U) << t.name;  // pthread_setname_np limit
@@ -58,7 +60,7 @@ TEST(Config, TaskTableIsConsistent) {
       EXPECT_LE(t.priority, 99);
     }
   }
-  EXPECT_EQ(cfg::joint_index(cfg::Arm::kRight, 0), 6U);
+  EXPECT_EQ(kin::joint_index(kin::Arm::kRight, 0), 6U);
 }
 
 TEST(Clock, TimespecArithmeticNormalises) {

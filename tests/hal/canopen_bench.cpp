@@ -15,6 +15,8 @@
 #include "c3/hal/can/virtual_can.hpp"
 #include "c3/hal/canopen/canopen_bus.hpp"
 #include "c3/hal/canopen/fake_drive.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
@@ -31,7 +33,7 @@ struct World {
   std::int64_t t = 0;
 
   World() {
-    for (std::size_t j = 0; j < c3::cfg::kJoints; ++j) {
+    for (std::size_t j = 0; j < c3::kin::kJoints; ++j) {
       const JointBinding& jb = cfg.joints[j];
       ports.push_back(world.bus(jb.bus).attach(FakeDrive::default_rx_filter(jb.node_id, 127)));
       FakeDriveConfig dc;
@@ -46,8 +48,8 @@ struct World {
     }
     t = world.now();
     tick();
-    (void)bus->request_power(c3::cfg::Arm::kLeft, true);
-    (void)bus->request_power(c3::cfg::Arm::kRight, true);
+    (void)bus->request_power(c3::kin::Arm::kLeft, true);
+    (void)bus->request_power(c3::kin::Arm::kRight, true);
     for (int i = 0; i < 400; ++i) {
       tick();
     }
@@ -84,10 +86,10 @@ void cyclic(benchmark::State& state, bool only_exchange) {
     do {
       w.t += c3::cfg::kRtPeriodNs;
       w.world.advance_to(w.t);
-      for (std::size_t j = 0; j < c3::cfg::kJoints; ++j) {
+      for (std::size_t j = 0; j < c3::kin::kJoints; ++j) {
         w.sp.q_rad[j] = w.fb.q_rad[j] + 1e-4 * std::sin(static_cast<double>(k) * 1e-3);
       }
-      const bool exchange = k % c3::cfg::kBusExchangeTicks == 0;
+      const bool exchange = k % c3::hal::kBusExchangeTicks == 0;
       ++k;
       const std::int64_t t0 = now_ns();
       benchmark::DoNotOptimize(w.bus->read_feedback(w.t, w.fb));
@@ -118,7 +120,7 @@ void BM_CanOpenSyncCycle(benchmark::State& state) {
   std::int64_t k = 0;
   for (auto _ : state) {
     // 25 ticks = one SYNC cycle; the world's stepping is included here (see the name).
-    for (int i = 0; i < c3::cfg::kBusExchangeTicks; ++i) {
+    for (int i = 0; i < c3::hal::kBusExchangeTicks; ++i) {
       w.t += c3::cfg::kRtPeriodNs;
       w.world.advance_to(w.t);
       w.sp.q_rad[0] = 1e-4 * std::sin(static_cast<double>(k++) * 1e-3);
@@ -126,7 +128,7 @@ void BM_CanOpenSyncCycle(benchmark::State& state) {
       benchmark::DoNotOptimize(w.bus->write_setpoints(w.t, w.sp));
     }
   }
-  state.SetItemsProcessed(state.iterations() * c3::cfg::kBusExchangeTicks);
+  state.SetItemsProcessed(state.iterations() * c3::hal::kBusExchangeTicks);
 }
 BENCHMARK(BM_CanOpenSyncCycle);
 

@@ -19,6 +19,8 @@
 #include "c3/hal/can/can_frame.hpp"
 #include "c3/hal/canopen/stack.hpp"
 #include "c3/test/alloc_guard.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 namespace {
@@ -26,7 +28,7 @@ namespace {
 using co::Cia402State;
 
 constexpr std::int64_t kTick = cfg::kRtPeriodNs;
-constexpr int kN = cfg::kBusExchangeTicks;  // ticks per SYNC cycle
+constexpr int kN = hal::kBusExchangeTicks;  // ticks per SYNC cycle
 
 struct Rig {
   CanOpenConfig cfg;
@@ -38,7 +40,7 @@ struct Rig {
 
   explicit Rig(CanOpenConfig c = make_default_canopen_config(), VirtualRigConfig rig = {})
       : cfg(std::move(c)) {
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
       rig.initial_q_rad[j] = rig.initial_q_rad[j] != 0.0 ? rig.initial_q_rad[j] : 0.1 * double(j);
     }
     stack = CanOpenStack::create(cfg, CanTransportKind::kVirtual, rig);
@@ -88,8 +90,8 @@ struct Rig {
   void power_on() {
     run(1);
     hold_here();
-    ASSERT_EQ(stack->request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
-    ASSERT_EQ(stack->request_power(cfg::Arm::kRight, true), BusStatus::kOk);
+    ASSERT_EQ(stack->request_power(kin::Arm::kLeft, true), BusStatus::kOk);
+    ASSERT_EQ(stack->request_power(kin::Arm::kRight, true), BusStatus::kOk);
     const int n = until(
         [&] { return fb.power[0] == PowerState::kOn && fb.power[1] == PowerState::kOn; }, 40 * kN);
     ASSERT_GT(n, 0) << "servo on did not complete";
@@ -104,7 +106,7 @@ TEST(CanOpenBus, BootsTwelveDrivesIntoCsp) {
   EXPECT_EQ(rep.status, BusStatus::kOk);
   EXPECT_GT(rep.sdo_transfers, 12U * 25U);
   EXPECT_EQ(r.stack->exchange_period_ticks(), kN);
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     FakeDrive& d = r.drive(j);
     EXPECT_EQ(d.nmt_state(), co::NmtState::kOperational) << j;
     EXPECT_EQ(d.mode_display(), co::kModeCsp) << j;
@@ -113,7 +115,7 @@ TEST(CanOpenBus, BootsTwelveDrivesIntoCsp) {
     EXPECT_EQ(d.state(), Cia402State::kSwitchOnDisabled) << j;
   }
   r.run(2 * kN);
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     EXPECT_NEAR(r.fb.q_rad[j], 0.1 * double(j), 1e-5) << j;
   }
   EXPECT_EQ(r.fb.faults, 0U);
@@ -126,8 +128,8 @@ TEST(CanOpenBus, ServoOnTracksCspAndServoOff) {
   r.open();
   r.run(1);
   r.hold_here();
-  ASSERT_EQ(r.stack->request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
-  ASSERT_EQ(r.stack->request_power(cfg::Arm::kRight, true), BusStatus::kOk);
+  ASSERT_EQ(r.stack->request_power(kin::Arm::kLeft, true), BusStatus::kOk);
+  ASSERT_EQ(r.stack->request_power(kin::Arm::kRight, true), BusStatus::kOk);
   EXPECT_EQ(r.fb.power[0], PowerState::kOff);
   r.tick();
   EXPECT_EQ(r.fb.power[0], PowerState::kEnabling);
@@ -135,8 +137,8 @@ TEST(CanOpenBus, ServoOnTracksCspAndServoOff) {
   const int on = r.until(
       [&] { return r.fb.power[0] == PowerState::kOn && r.fb.power[1] == PowerState::kOn; }, 8 * kN);
   ASSERT_GT(on, 0);
-  const std::array<double, cfg::kJoints> q0 = r.fb.q_rad;
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  const std::array<double, kin::kJoints> q0 = r.fb.q_rad;
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     EXPECT_NEAR(q0[j], 0.1 * double(j), 1e-5) << "servo on must not move joint " << j;
     EXPECT_EQ(r.drive(j).state(), Cia402State::kOperationEnabled);
   }
@@ -145,13 +147,13 @@ TEST(CanOpenBus, ServoOnTracksCspAndServoOff) {
   const double f = 1.0;
   for (int k = 0; k < 20000; ++k) {
     const double tt = k * 1e-4;
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
       r.sp.q_rad[j] = q0[j] + 0.2 * std::sin(2 * std::numbers::pi * f * tt);
     }
     r.tick();
     ASSERT_EQ(r.last_write, BusStatus::kOk);
     if (k > 2000) {  // after the start-up transient
-      for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      for (std::size_t j = 0; j < kin::kJoints; ++j) {
         const double cmd = q0[j] + 0.2 * std::sin(2 * std::numbers::pi * f * tt);
         worst = std::max(worst, std::abs(cmd - r.fb.q_rad[j]));
       }
@@ -163,16 +165,16 @@ TEST(CanOpenBus, ServoOnTracksCspAndServoOff) {
   EXPECT_LT(worst, 1.26 * 0.0141) << "tracking error " << worst << " rad";
   EXPECT_GT(worst, 0.001) << "a real lag must show";
   EXPECT_EQ(r.fb.faults, 0U);
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     EXPECT_NE(r.fb.qd_rad_s[j], 0.0) << "velocity estimate";
   }
   const CanOpenDiagnostics d = r.diag();
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     EXPECT_EQ(d.nodes[j].tpdo_missed, 0U) << j;
     EXPECT_EQ(d.nodes[j].tpdo_late, 0U) << j;
   }
   // Servo off: disable operation, then shutdown; each step within its timeout.
-  ASSERT_EQ(r.stack->request_power(cfg::Arm::kLeft, false), BusStatus::kOk);
+  ASSERT_EQ(r.stack->request_power(kin::Arm::kLeft, false), BusStatus::kOk);
   r.tick();
   EXPECT_EQ(r.fb.power[0], PowerState::kDisabling);
   const int off = r.until([&] { return r.fb.power[0] == PowerState::kOff; }, 4 * kN);
@@ -276,11 +278,11 @@ TEST_P(FaultPaths, DetectedWithinBoundAndTheArmStops) {
   r.open();
   r.power_on();
   // Move both arms so that frozen feedback and following are meaningful.
-  const std::array<double, cfg::kJoints> q0 = r.sp.q_rad;
+  const std::array<double, kin::kJoints> q0 = r.sp.q_rad;
   int k = 0;
   const auto moving_tick = [&] {
     ++k;
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
       r.sp.q_rad[j] = q0[j] + 0.1 * std::sin(2 * std::numbers::pi * 0.5 * k * 1e-4);
     }
     r.tick();
@@ -322,7 +324,7 @@ TEST_P(FaultPaths, DetectedWithinBoundAndTheArmStops) {
       EXPECT_NE(r.drive(j).state(), Cia402State::kOperationEnabled) << "joint " << j;
     }
   }
-  EXPECT_EQ(r.stack->request_power(cfg::Arm::kLeft, true), BusStatus::kFault)
+  EXPECT_EQ(r.stack->request_power(kin::Arm::kLeft, true), BusStatus::kFault)
       << "no servo on while a stop fault is latched";
 }
 
@@ -351,7 +353,7 @@ TEST(CanOpenBus, FaultResetRecoversADriveFault) {
   EXPECT_LE(n, 5 * kN);
   EXPECT_EQ(r.drive(4).state(), Cia402State::kSwitchOnDisabled);
   r.hold_here();
-  ASSERT_EQ(r.stack->request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
+  ASSERT_EQ(r.stack->request_power(kin::Arm::kLeft, true), BusStatus::kOk);
   ASSERT_GT(r.until([&] { return r.fb.power[0] == PowerState::kOn; }, 10 * kN), 0);
 }
 
@@ -395,14 +397,14 @@ TEST(CanOpenBus, QuickStopRampsTheArmDown) {
   Rig r;
   r.open();
   r.power_on();
-  const std::array<double, cfg::kJoints> q0 = r.sp.q_rad;
+  const std::array<double, kin::kJoints> q0 = r.sp.q_rad;
   for (int k = 0; k < 200; ++k) {
     for (std::size_t j = 0; j < 6; ++j) {
       r.sp.q_rad[j] = q0[j] + 1.0 * k * 1e-4;  // 1 rad/s
     }
     r.tick();
   }
-  ASSERT_EQ(r.stack->quick_stop(cfg::Arm::kLeft), BusStatus::kOk);
+  ASSERT_EQ(r.stack->quick_stop(kin::Arm::kLeft), BusStatus::kOk);
   r.tick();
   EXPECT_EQ(r.fb.power[0], PowerState::kDisabling);
   const int n = r.until([&] { return r.fb.power[0] == PowerState::kOff; }, 2000);
@@ -419,7 +421,7 @@ TEST(CanOpenBus, PowerTimeoutWhenADriveDoesNotFollow) {
   r.run(1);
   r.hold_here();
   r.drive(8).set_ignore_controlword(true);
-  ASSERT_EQ(r.stack->request_power(cfg::Arm::kRight, true), BusStatus::kOk);
+  ASSERT_EQ(r.stack->request_power(kin::Arm::kRight, true), BusStatus::kOk);
   const int n = r.until([&] { return (r.fb.faults & kFaultPowerTimeout) != 0; }, 400 * kN);
   ASSERT_GT(n, 0);
   const int bound = static_cast<int>(r.cfg.power.step_timeout_ns / kTick) + 2 * kN;
@@ -560,11 +562,11 @@ TEST(CanOpenBus, CloseTurnsServosOffAndResetsCommunication) {
   r.power_on();
   r.stack->close();
   EXPECT_FALSE(r.stack->master().is_open());
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     EXPECT_NE(r.drive(j).state(), Cia402State::kOperationEnabled) << j;
   }
   r.stack->world()->advance_to(r.stack->world()->now() + 50'000'000);
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     EXPECT_EQ(r.drive(j).nmt_state(), co::NmtState::kPreOperational) << j;
     EXPECT_EQ(r.drive(j).heartbeat_period_ms(), 0) << j;
   }
@@ -578,11 +580,11 @@ TEST(CanOpenBus, CyclicPathDoesNotAllocate) {
   Rig r(c);
   r.open();
   r.power_on();
-  const std::array<double, cfg::kJoints> q0 = r.sp.q_rad;
+  const std::array<double, kin::kJoints> q0 = r.sp.q_rad;
   {
     c3::test::NoAllocGuard guard;
     for (int k = 0; k < 20000; ++k) {  // 2 s, 800 SYNC cycles, logging every frame
-      for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      for (std::size_t j = 0; j < kin::kJoints; ++j) {
         r.sp.q_rad[j] = q0[j] + 0.1 * std::sin(k * 1e-3);
       }
       r.t += kTick;
@@ -744,15 +746,15 @@ void check_estop_on_the_wire(std::int16_t option_code) {
     Rig r(c, rig);
     r.open();
     r.power_on();
-    const std::array<double, cfg::kJoints> q0 = r.sp.q_rad;
+    const std::array<double, kin::kJoints> q0 = r.sp.q_rad;
     for (int k = 0; k < 400; ++k) {
-      for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+      for (std::size_t j = 0; j < kin::kJoints; ++j) {
         r.sp.q_rad[j] = q0[j] + 1.0 * k * 1e-4;  // 1 rad/s on every joint
       }
       r.tick();
     }
     ASSERT_GT(std::abs(r.fb.qd_rad_s[0]), 0.5) << "the arms move when the e-stop comes";
-    for (const cfg::Arm a : {cfg::Arm::kLeft, cfg::Arm::kRight}) {
+    for (const kin::Arm a : {kin::Arm::kLeft, kin::Arm::kRight}) {
       ASSERT_EQ(r.stack->quick_stop(a), BusStatus::kOk);
       ASSERT_EQ(r.stack->request_power(a, false), BusStatus::kOk) << "accepted, changes nothing";
       EXPECT_EQ(r.stack->request_power(a, true), BusStatus::kFault) << "waits for the stop";
@@ -766,7 +768,7 @@ void check_estop_on_the_wire(std::int16_t option_code) {
     ASSERT_GT(n, 0) << "the quick stop did not complete";
     EXPECT_EQ(r.fb.faults, 0U) << std::hex << r.fb.faults;
     r.run(2 * kN);  // the 0x0000 that follows a self-disable reaches the drive
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
       EXPECT_EQ(r.drive(j).state(), Cia402State::kSwitchOnDisabled) << j;
       EXPECT_EQ(r.drive(j).controlword(), co::kCwDisableVoltage) << j;
     }
@@ -776,7 +778,7 @@ void check_estop_on_the_wire(std::int16_t option_code) {
   const auto max_step = static_cast<std::int32_t>(
       c.power.standstill_velocity_rad_s * c.joints[0].scaling.counts_per_rad() * 2.5e-3 + 1.0);
   const auto traces = stop_traces(c.log.path, max_step);
-  ASSERT_EQ(traces.size(), cfg::kJoints);
+  ASSERT_EQ(traces.size(), kin::kJoints);
   for (const auto& [drive, t] : traces) {
     SCOPED_TRACE(drive);
     ASSERT_TRUE(t.saw_enable);
@@ -809,7 +811,7 @@ TEST(CanOpenBus, QuickStopTimesOutThenDisablesAnyway) {
   r.open();
   r.power_on();
   r.drive(3).set_ignore_controlword(true);  // stays operation enabled
-  ASSERT_EQ(r.stack->quick_stop(cfg::Arm::kLeft), BusStatus::kOk);
+  ASSERT_EQ(r.stack->quick_stop(kin::Arm::kLeft), BusStatus::kOk);
   const int n = r.until([&] { return (r.fb.joint_faults[3] & kFaultPowerTimeout) != 0; }, 4000);
   ASSERT_GT(n, 0);
   EXPECT_LE(n, static_cast<int>(c.power.quick_stop_timeout_ns / kTick) + 2 * kN);

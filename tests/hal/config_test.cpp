@@ -10,6 +10,8 @@
 #include "c3/hal/can/virtual_can.hpp"
 #include "c3/hal/canopen/bus_load.hpp"
 #include "c3/hal/canopen/protocol.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 namespace {
@@ -20,11 +22,11 @@ TEST(CanOpenConfig, DefaultTopologyIsOneBusPerArm) {
   ASSERT_EQ(c.buses.size(), 2U);
   EXPECT_EQ(c.buses[0].interface, "can0");
   EXPECT_EQ(c.buses[1].interface, "can1");
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     EXPECT_EQ(c.joints[j].bus, j / 6);
     EXPECT_EQ(c.joints[j].node_id, j % 6 + 1);
   }
-  EXPECT_EQ(c.timing.sync_period_ticks, cfg::kBusExchangeTicks);
+  EXPECT_EQ(c.timing.sync_period_ticks, hal::kBusExchangeTicks);
   EXPECT_EQ(c.timing.sync_period_ns(), 2'500'000);
 }
 
@@ -49,7 +51,7 @@ TEST(CanOpenConfig, RefusalsNameTheKey) {
   EXPECT_EQ(refused([](CanOpenConfig& c) { c.buses[0].bitrate = 2'000'000; }),
             "buses[0].bitrate: must be 10000..1000000 bit/s");
   EXPECT_EQ(refused([](CanOpenConfig& c) { c.buses.clear(); }),
-            "buses: must list 1..4 buses (cfg::kMaxCanBuses)");
+            "buses: must list 1..4 buses (hal::kMaxCanBuses)");
   EXPECT_NE(refused([](CanOpenConfig& c) {
               c.timing.sync_period_ticks = 0;
             }).find("bus.exchange_period_ticks"),
@@ -137,7 +139,7 @@ TEST(BusLoad, RefusesTheTopologiesTheDesignRulesOut) {
   // 12 axes on one bus at 1 kHz: 306 % worst case.
   CanOpenConfig one = make_default_canopen_config();
   one.buses.resize(1);
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     one.joints[j].bus = 0;
     one.joints[j].node_id = static_cast<std::uint8_t>(j + 1);
   }
@@ -153,7 +155,7 @@ TEST(BusLoad, RefusesTheTopologiesTheDesignRulesOut) {
   for (std::size_t b = 0; b < 4; ++b) {
     four.buses[b].interface = "can" + std::to_string(b);
   }
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     four.joints[j].bus = static_cast<std::uint8_t>(j / 3);
     four.joints[j].node_id = static_cast<std::uint8_t>(j % 3 + 1);
   }

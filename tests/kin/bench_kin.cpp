@@ -22,6 +22,7 @@
 #include <benchmark/benchmark.h>
 
 #include "c3/kin/kin.hpp"
+#include "c3/kin/robot.hpp"
 
 #if C3_HAVE_KDL
 #include <kdl/chain.hpp>
@@ -165,10 +166,10 @@ BENCHMARK(BM_DlsJointVelocity);
 
 void BM_HandMap(benchmark::State& st) {
   const CellModel cell = make_default_cell();
-  HandMapper hm(MapperConfig{}, cell, c3::cfg::Arm::kLeft);
+  HandMapper hm(MapperConfig{}, cell, c3::kin::Arm::kLeft);
   HandInput h;
   h.palm_position_mm = {0, 200, 0};
-  (void)hm.capture(h, fk_tcp(cell.model(c3::cfg::Arm::kLeft), default_teleop_home()));
+  (void)hm.capture(h, fk_tcp(cell.model(c3::kin::Arm::kLeft), default_teleop_home()));
   std::int64_t t_ns = 0;
   double a = 0.0;
   for (auto _ : st) {

@@ -8,6 +8,7 @@
 #include "c3/test/alloc_guard.hpp"
 
 #include "kin_test_util.hpp"
+#include "c3/kin/robot.hpp"
 
 #if C3_HAVE_KDL
 #include <kdl/chainfksolverpos_recursive.hpp>
@@ -88,7 +89,7 @@ TEST(Fk, ToolOffsetAndWorldTransforms) {
     EXPECT_LT((t.t - (f.R * m.tool.t + f.t)).norm(), 1e-15);
     const ArmKinematics kb = fk_all(m, q);
     EXPECT_LT((kb.at(KeyPoint::kTcp) - t.t).norm(), 1e-15);
-    for (c3::cfg::Arm a : {c3::cfg::Arm::kLeft, c3::cfg::Arm::kRight}) {
+    for (c3::kin::Arm a : {c3::kin::Arm::kLeft, c3::kin::Arm::kRight}) {
       ArmKinematics kw;
       {
         c3::test::NoAllocGuard g;
@@ -108,15 +109,15 @@ TEST(Cell, CeilingMountAndSeparation) {
   c.mount_z = 2.0;
   ASSERT_TRUE(c.validate().ok());
   const CellModel cell = make_cell(c, c3_default_model());
-  const Pose& l = cell.base(c3::cfg::Arm::kLeft);
-  const Pose& r = cell.base(c3::cfg::Arm::kRight);
+  const Pose& l = cell.base(c3::kin::Arm::kLeft);
+  const Pose& r = cell.base(c3::kin::Arm::kRight);
   EXPECT_NEAR((l.t - Vec3(0, 0.4, 2.0)).norm(), 0.0, 1e-15);
   EXPECT_NEAR((r.t - Vec3(0, -0.4, 2.0)).norm(), 0.0, 1e-15);
   // z_B points down, x_B forward, for both arms.
   EXPECT_NEAR((l.R.col(2) - Vec3(0, 0, -1)).norm(), 0.0, 1e-15);
   EXPECT_NEAR((r.R.col(0) - Vec3(1, 0, 0)).norm(), 0.0, 1e-15);
   // Epson zero: the flange hangs 0.57 m below the plate, 0.415 m forward.
-  const Pose f = cell.base(c3::cfg::Arm::kLeft) * fk_flange(cell.model(c3::cfg::Arm::kLeft), {});
+  const Pose f = cell.base(c3::kin::Arm::kLeft) * fk_flange(cell.model(c3::kin::Arm::kLeft), {});
   EXPECT_NEAR((f.t - Vec3(0.415, 0.4, 2.0 - 0.57)).norm(), 0.0, 1e-15);
 
   c.separation = 0.1;

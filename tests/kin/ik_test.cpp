@@ -7,6 +7,7 @@
 #include "c3/test/alloc_guard.hpp"
 
 #include "kin_test_util.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
@@ -59,7 +60,7 @@ TEST(Ik, RoundTripsOverRandomJointsWithinRanges) {
   }
   EXPECT_LE(worst_p, 1e-9);
   EXPECT_LE(worst_r, 1e-9);
-  EXPECT_LE(max_candidates, c3::cfg::kMaxIkCandidates);
+  EXPECT_LE(max_candidates, c3::kin::kMaxIkCandidates);
   EXPECT_GT(found_checked, kRoundTrips * 99 / 100);
   // For the record (C3.md measured 9.8 valid candidates on average on this model).
   std::printf("candidates/target %.2f, valid %.2f, max %zu, worst %.2e m %.2e rad\n",

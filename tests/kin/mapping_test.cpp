@@ -7,13 +7,14 @@
 #include "c3/test/alloc_guard.hpp"
 
 #include "kin_test_util.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
 using namespace c3::kin;
 using c3::Result;
-using c3::cfg::Arm;
-using c3::cfg::Hand;
+using c3::kin::Arm;
+using c3::kin::Hand;
 
 HandInput hand_at(double x, double y, double z, std::int64_t t_ns = 0) {
   HandInput h;

@@ -7,6 +7,7 @@
 #include "c3/test/alloc_guard.hpp"
 
 #include "kin_test_util.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
@@ -16,7 +17,7 @@ using c3::kin::test::JointSampler;
 
 constexpr double kPi = std::numbers::pi;
 
-Vec3 vec(const std::array<double, 3>& a) {
+Vec3 vec(const c3::Vec3& a) {
   return {a[0], a[1], a[2]};
 }
 Mat3 rx(double a) {
@@ -112,13 +113,13 @@ TEST(Euler, SeedEq310IsTheDeviceToArmFrameChange) {
   const CellModel cell = make_default_cell();
   MapperConfig cfg;
   cfg.mode = MapMode::kDirect;
-  HandMapper hm(cfg, cell, c3::cfg::Arm::kLeft);
+  HandMapper hm(cfg, cell, c3::kin::Arm::kLeft);
   // Engage on a flat hand, with the TCP oriented as that hand seen in M (eq. 3.10 applied
   // to the reference): then the mapper's target is the hand's current orientation in M.
   HandInput ref;
   ref.palm_position_mm = {0.0, 200.0, 0.0};
   const Mat3 R0 = hand_rotation(vec(ref.palm_normal), vec(ref.direction)).value();
-  Pose tcp_ref = fk_tcp(cell.model(c3::cfg::Arm::kLeft), default_teleop_home());
+  Pose tcp_ref = fk_tcp(cell.model(c3::kin::Arm::kLeft), default_teleop_home());
   tcp_ref.R = base_from_m * rx(kPi / 2) * R0;
   ASSERT_EQ(hm.capture(ref, tcp_ref), MapStatus::kOk);
   JointSampler s(c3_default_model(), 33);

@@ -29,6 +29,7 @@
 #include "c3/rt/controller.hpp"
 
 #include "rig.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
@@ -262,10 +263,10 @@ class CheckedBus final : public hal::ServoBus {
     c_.check(sp);
     return inner_.write_setpoints(now, sp);
   }
-  hal::BusStatus request_power(cfg::Arm a, bool on) noexcept override {
+  hal::BusStatus request_power(kin::Arm a, bool on) noexcept override {
     return inner_.request_power(a, on);
   }
-  hal::BusStatus quick_stop(cfg::Arm a) noexcept override { return inner_.quick_stop(a); }
+  hal::BusStatus quick_stop(kin::Arm a) noexcept override { return inner_.quick_stop(a); }
   hal::BusStatus fault_reset() noexcept override { return inner_.fault_reset(); }
   std::int32_t exchange_period_ticks() const noexcept override { return 1; }
   const char* name() const noexcept override { return "checked"; }
@@ -304,8 +305,8 @@ struct Adversary {
   std::mt19937_64 rng{20260613};
   double u(double a, double b) { return std::uniform_real_distribution<double>(a, b)(rng); }
   bool chance(double p) { return u(0, 1) < p; }
-  comms::Vec3d unit() {
-    comms::Vec3d v{u(-1, 1), u(-1, 1), u(-1, 1)};
+  c3::Vec3 unit() {
+    c3::Vec3 v{u(-1, 1), u(-1, 1), u(-1, 1)};
     const double n = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) + 1e-12;
     return {v[0] / n, v[1] / n, v[2] / n};
   }
@@ -350,9 +351,9 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
   std::uint64_t seq = 0;
   State prev = State::kServoOff;
   std::array<std::int32_t, 2> ids{1, 2};
-  std::array<comms::Vec3d, 2> pos{comms::Vec3d{-80, 220, 0}, comms::Vec3d{80, 220, 0}};
-  std::array<comms::Vec3d, 2> nrm{comms::Vec3d{0, -1, 0}, comms::Vec3d{0, -1, 0}};
-  std::array<comms::Vec3d, 2> dir{comms::Vec3d{0, 0, -1}, comms::Vec3d{0, 0, -1}};
+  std::array<c3::Vec3, 2> pos{c3::Vec3{-80, 220, 0}, c3::Vec3{80, 220, 0}};
+  std::array<c3::Vec3, 2> nrm{c3::Vec3{0, -1, 0}, c3::Vec3{0, -1, 0}};
+  std::array<c3::Vec3, 2> dir{c3::Vec3{0, 0, -1}, c3::Vec3{0, 0, -1}};
   std::uint64_t target_seq = 0;
   int standby_run = 0;
 
@@ -410,8 +411,8 @@ void run_phase(Phase phase, int ticks, std::uint64_t seed, Checker& chk, Totals&
           hs.tracking_id = ids[h];
           hs.palm_position_mm = pos[h];
           hs.palm_velocity_mm_s =
-              adv.chance(0.05) ? comms::Vec3d{adv.u(-1e4, 1e4), adv.u(-1e4, 1e4), adv.u(-1e4, 1e4)}
-                               : comms::Vec3d{adv.u(-150, 150), adv.u(-150, 150), adv.u(-150, 150)};
+              adv.chance(0.05) ? c3::Vec3{adv.u(-1e4, 1e4), adv.u(-1e4, 1e4), adv.u(-1e4, 1e4)}
+                               : c3::Vec3{adv.u(-150, 150), adv.u(-150, 150), adv.u(-150, 150)};
           hs.palm_normal = nrm[h];
           hs.direction = adv.chance(0.01) ? nrm[h] : dir[h];  // degenerate basis
           hs.confidence = static_cast<float>(adv.u(0, 1));

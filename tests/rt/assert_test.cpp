@@ -21,6 +21,7 @@
 #include "c3/core/result.hpp"
 
 #include "rig.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3 {
 namespace {
@@ -98,8 +99,8 @@ TEST(C3AssertController, FailedAssertFaultsTheRtCoreWithTheSiteAndAQuickStop) {
   ASSERT_TRUE(assert_latch_armed());  // the Controller armed it
   ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
   ASSERT_GE(r.ticks_until(State::kStandby, 10), 0);
-  const std::uint64_t qs_left = r.mock->quick_stops(cfg::Arm::kLeft);
-  const std::uint64_t qs_right = r.mock->quick_stops(cfg::Arm::kRight);
+  const std::uint64_t qs_left = r.mock->quick_stops(kin::Arm::kLeft);
+  const std::uint64_t qs_right = r.mock->quick_stops(kin::Arm::kRight);
   // A programming error on a path of the running core (an out-of-range index): the call
   // returns its fallback instead of aborting the process.
   FixedVector<int, 4> v;
@@ -108,8 +109,8 @@ TEST(C3AssertController, FailedAssertFaultsTheRtCoreWithTheSiteAndAQuickStop) {
   r.tick();  // the next tick takes the latch
   EXPECT_EQ(r.ctl->state(), State::kFault);
   EXPECT_EQ(r.ctl->last_fault(), FaultReason::kAssert);
-  EXPECT_EQ(r.mock->quick_stops(cfg::Arm::kLeft), qs_left + 1);
-  EXPECT_EQ(r.mock->quick_stops(cfg::Arm::kRight), qs_right + 1);
+  EXPECT_EQ(r.mock->quick_stops(kin::Arm::kLeft), qs_left + 1);
+  EXPECT_EQ(r.mock->quick_stops(kin::Arm::kRight), qs_right + 1);
   EXPECT_FALSE(r.ctl->last_setpoints().active[0]);
   for (int i = 0; i < 20; ++i) {
     r.tick();

@@ -19,14 +19,15 @@
 #include "c3/hal/sim_bus.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
 
-std::array<double, cfg::kJoints> home_all() {
-  std::array<double, cfg::kJoints> q{};
+std::array<double, kin::kJoints> home_all() {
+  std::array<double, kin::kJoints> q{};
   const JointVec h = default_home_q();
-  for (std::size_t k = 0; k < cfg::kJoints; ++k)
+  for (std::size_t k = 0; k < kin::kJoints; ++k)
     q[k] = h[k % 6];
   return q;
 }

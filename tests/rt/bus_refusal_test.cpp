@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "rig.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
@@ -61,8 +62,8 @@ TEST(BusRefusal, ThreeRefusedWritesInARowAreABusFault) {
   r.tick();
   EXPECT_EQ(r.ctl->state(), State::kFault);
   EXPECT_EQ(r.ctl->last_fault(), FaultReason::kBusError);
-  EXPECT_EQ(r.mock->quick_stops(cfg::Arm::kLeft), 1U);
-  EXPECT_EQ(r.mock->quick_stops(cfg::Arm::kRight), 1U);
+  EXPECT_EQ(r.mock->quick_stops(kin::Arm::kLeft), 1U);
+  EXPECT_EQ(r.mock->quick_stops(kin::Arm::kRight), 1U);
   // Reset leaves Fault once the bus takes setpoints again.
   r.mock->set_status_write(hal::BusStatus::kOk);
   EXPECT_TRUE(decided(r, CommandKind::kReset).accepted());
@@ -80,8 +81,8 @@ TEST(BusRefusal, RefusedPowerOnRefusesTheServoOnAtOnce) {
   EXPECT_EQ(st.bus_refusals.power_on, 2U);
   // Switching off again was refused too, so each arm got the quick stop instead.
   EXPECT_EQ(st.bus_refusals.power_off, 2U);
-  EXPECT_EQ(r.mock->quick_stops(cfg::Arm::kLeft), 1U);
-  EXPECT_EQ(r.mock->quick_stops(cfg::Arm::kRight), 1U);
+  EXPECT_EQ(r.mock->quick_stops(kin::Arm::kLeft), 1U);
+  EXPECT_EQ(r.mock->quick_stops(kin::Arm::kRight), 1U);
   for (int i = 0; i < 10; ++i) {
     r.tick();
   }
@@ -100,7 +101,7 @@ TEST(BusRefusal, RefusedServoOffFallsBackToQuickStop) {
   EXPECT_EQ(r.ctl->state(), State::kServoOff);
   EXPECT_EQ(r.ctl->status().bus_refusals.power_off, 2U);
   EXPECT_EQ(r.mock->feedback().power[0], hal::PowerState::kOff);  // by the quick stop
-  EXPECT_EQ(r.mock->quick_stops(cfg::Arm::kLeft), 1U);
+  EXPECT_EQ(r.mock->quick_stops(kin::Arm::kLeft), 1U);
   for (int i = 0; i < 10; ++i) {
     r.tick();
   }

@@ -6,6 +6,7 @@
 #include "c3/hal/mock_bus.hpp"
 #include "c3/hal/sim_bus.hpp"
 #include "c3/test/alloc_guard.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 namespace {
@@ -19,8 +20,8 @@ struct SimFixture : ::testing::Test {
     ASSERT_EQ(bus->open(), BusStatus::kOk);
   }
   void power_on() {
-    ASSERT_EQ(bus->request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
-    ASSERT_EQ(bus->request_power(cfg::Arm::kRight, true), BusStatus::kOk);
+    ASSERT_EQ(bus->request_power(kin::Arm::kLeft, true), BusStatus::kOk);
+    ASSERT_EQ(bus->request_power(kin::Arm::kRight, true), BusStatus::kOk);
     for (int i = 0; i < 20; ++i)
       step();
     ASSERT_EQ(fb.power[0], PowerState::kOn);
@@ -77,7 +78,7 @@ TEST_F(SimFixture, SaturatesVelocity) {
 }
 
 TEST_F(SimFixture, QuantisesFeedback) {
-  std::array<double, cfg::kJoints> q{};
+  std::array<double, kin::kJoints> q{};
   q[0] = 0.123456789;
   bus->set_state(q);
   step();
@@ -93,7 +94,7 @@ TEST_F(SimFixture, InjectedFaultsAndFrozenFeedback) {
   EXPECT_EQ(fb.power[1], PowerState::kFault);
   EXPECT_TRUE(fb.faults & kFaultDrive);
   EXPECT_TRUE(fb.joint_faults[7] & kFaultDrive);
-  EXPECT_EQ(bus->request_power(cfg::Arm::kRight, true), BusStatus::kFault);
+  EXPECT_EQ(bus->request_power(kin::Arm::kRight, true), BusStatus::kFault);
   EXPECT_EQ(bus->fault_reset(), BusStatus::kOk);
   step();
   EXPECT_EQ(fb.faults, kFaultNone);
@@ -138,7 +139,7 @@ TEST(MockBus, RecordsAndInjects) {
   Setpoints sp;
   sp.active = {true, false};
   sp.q_rad[0] = 0.3;
-  EXPECT_EQ(m.request_power(cfg::Arm::kLeft, true), BusStatus::kOk);
+  EXPECT_EQ(m.request_power(kin::Arm::kLeft, true), BusStatus::kOk);
   EXPECT_EQ(m.read_feedback(10, fb), BusStatus::kOk);
   EXPECT_EQ(fb.power[0], PowerState::kOn);
   EXPECT_EQ(m.write_setpoints(20, sp), BusStatus::kOk);

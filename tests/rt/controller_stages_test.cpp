@@ -2,6 +2,7 @@
 // verdicts per state, the slip budget, the feedback watchdog and following error, the
 // power summary, the staleness limit and the fault reason of a transition.
 #include "c3/rt/controller_stages.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <cmath>
 #include <limits>
@@ -95,9 +96,9 @@ TEST(FeedbackStage, FollowingErrorOnActiveArmsAndNaN) {
   ASSERT_EQ(sup.reset_arm(0, home, true), FaultReason::kNone);
   sup.deactivate_arm(1, home);
   hal::Feedback fb;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     fb.q_rad[j] = home[j];
-    fb.q_rad[cfg::kJointsPerArm + j] = home[j] + 1.0;  // inactive arm: ignored
+    fb.q_rad[kin::kJointsPerArm + j] = home[j] + 1.0;  // inactive arm: ignored
   }
   EXPECT_FALSE(following_error(fb, sup, 0.25));
   fb.q_rad[2] = home[2] + 0.25;

@@ -7,6 +7,7 @@
 #include "c3/rt/sim_driver.hpp"
 
 #include "rig.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
@@ -48,7 +49,7 @@ TEST(Controller, ClutchAfterStableHandConfirmationWithoutJump) {
   const int t = r.ticks_until(State::kTeleop, 1000, &h);
   ASSERT_GE(t, 0);
   // No jump: the first Teleop setpoints equal the held pose.
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
     EXPECT_NEAR(r.ctl->last_setpoints().q_rad[k], test_rig::home_all()[k], 1e-6);
   }
   // Moving the hand moves the arm (mirror: right hand -> left arm): 40 mm up in 200 ms.
@@ -228,7 +229,7 @@ TEST(Reaction, HandLossStopsWithinOneTickOfTheFrameAndComesToRest) {
   const int t = r.ticks_until(State::kStandby, 2000);
   EXPECT_GE(t, 0);
   EXPECT_LE(t, 2000);
-  for (std::size_t k = 0; k < cfg::kJoints; ++k)
+  for (std::size_t k = 0; k < kin::kJoints; ++k)
     EXPECT_EQ(r.ctl->last_setpoints().qd_rad_s[k], 0.0);
 }
 

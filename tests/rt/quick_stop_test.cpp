@@ -12,6 +12,7 @@
 #include "c3/hal/canopen/stack.hpp"
 
 #include "rig.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
@@ -19,7 +20,7 @@ namespace {
 using test_rig::Hands;
 using test_rig::Rig;
 
-constexpr std::array<cfg::Arm, 2> kArmsList{cfg::Arm::kLeft, cfg::Arm::kRight};
+constexpr std::array<kin::Arm, 2> kArmsList{kin::Arm::kLeft, kin::Arm::kRight};
 
 TEST(QuickStopOnFault, MockBusGetsQuickStopAndNoServoOffAfterIt) {
   Rig r;
@@ -31,10 +32,10 @@ TEST(QuickStopOnFault, MockBusGetsQuickStopAndNoServoOffAfterIt) {
   ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
   r.tick();
   ASSERT_EQ(r.ctl->state(), State::kFault);
-  for (const cfg::Arm a : kArmsList) {
-    EXPECT_EQ(r.mock->quick_stops(a), 1U) << cfg::index(a);
+  for (const kin::Arm a : kArmsList) {
+    EXPECT_EQ(r.mock->quick_stops(a), 1U) << kin::index(a);
     EXPECT_TRUE(r.mock->quick_stopping(a)) << "a normal servo off replaced the quick stop";
-    EXPECT_EQ(r.mock->feedback().power[cfg::index(a)], hal::PowerState::kDisabling);
+    EXPECT_EQ(r.mock->feedback().power[kin::index(a)], hal::PowerState::kDisabling);
   }
   const std::size_t n = r.mock->power_history_size();
   ASSERT_GE(n, before + 2);
@@ -46,8 +47,8 @@ TEST(QuickStopOnFault, MockBusGetsQuickStopAndNoServoOffAfterIt) {
   r.run_ms(5.0, nullptr);
   ASSERT_EQ(r.ctl->reset(), CommandStatus::kOk);
   r.run_ms(5.0, nullptr);
-  for (const cfg::Arm a : kArmsList) {
-    EXPECT_TRUE(r.mock->quick_stopping(a)) << cfg::index(a);
+  for (const kin::Arm a : kArmsList) {
+    EXPECT_TRUE(r.mock->quick_stopping(a)) << kin::index(a);
   }
 }
 
@@ -63,7 +64,7 @@ TEST(QuickStopOnFault, SimBusRampsTheMovingArmDownThenOff) {
   }
   ASSERT_EQ(r.ctl->state(), State::kTeleop);
   std::size_t jm = 0;
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     if (std::fabs(r.simbus->true_qd()[j]) > std::fabs(r.simbus->true_qd()[jm])) {
       jm = j;
     }
@@ -71,7 +72,7 @@ TEST(QuickStopOnFault, SimBusRampsTheMovingArmDownThenOff) {
   const double v0 = r.simbus->true_qd()[jm];
   const hal::SimBusConfig sc;
   double ramp_s = 0.0;  // the slowest joint's ramp, v / a
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     ramp_s = std::max(ramp_s, std::fabs(r.simbus->true_qd()[j]) / sc.quick_stop_decel[j]);
   }
   ASSERT_GT(std::fabs(v0), 0.05) << "the arm must move for this test";
@@ -95,7 +96,7 @@ TEST(QuickStopOnFault, SimBusRampsTheMovingArmDownThenOff) {
   EXPECT_LT(ticks, 1000) << "the quick stop did not end in power off";
   // The ramp's time in ticks (+2 for where the stop fell within a tick).
   EXPECT_LE(ticks, static_cast<int>(ramp_s / 1e-4) + 2);
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     EXPECT_EQ(r.simbus->true_qd()[j], 0.0) << j;
   }
 }
@@ -115,9 +116,9 @@ TEST(QuickStopOnFault, CanOpenDrivesGetQuickStopThenDisableVoltage) {
     now += cfg::kRtPeriodNs;
   };
   // Every distinct controlword each drive was given, in order.
-  std::array<std::vector<std::uint16_t>, cfg::kJoints> cws;
+  std::array<std::vector<std::uint16_t>, kin::kJoints> cws;
   const auto record = [&] {
-    for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
       const std::uint16_t cw = stack->drive(j)->controlword();
       if (cws[j].empty() || cws[j].back() != cw) {
         cws[j].push_back(cw);
@@ -136,7 +137,7 @@ TEST(QuickStopOnFault, CanOpenDrivesGetQuickStopThenDisableVoltage) {
     record();
   }
   EXPECT_EQ(ctl.state(), State::kFault);
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     SCOPED_TRACE(j);
     const std::vector<std::uint16_t>& v = cws[j];
     ASSERT_GE(v.size(), 3U);

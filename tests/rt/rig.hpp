@@ -10,13 +10,14 @@
 #include "c3/hal/sim_bus.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/test/alloc_guard.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt::test_rig {
 
-inline std::array<double, cfg::kJoints> home_all() {
-  std::array<double, cfg::kJoints> q{};
+inline std::array<double, kin::kJoints> home_all() {
+  std::array<double, kin::kJoints> q{};
   const JointVec h = default_home_q();
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     for (std::size_t j = 0; j < 6; ++j)
       q[a * 6 + j] = h[j];
   }
@@ -26,9 +27,9 @@ inline std::array<double, cfg::kJoints> home_all() {
 struct Hands {
   bool left = true;
   bool right = true;
-  comms::Vec3d left_mm{-80.0, 220.0, 0.0};
-  comms::Vec3d right_mm{80.0, 220.0, 0.0};
-  comms::Vec3d vel_mm_s{};
+  c3::Vec3 left_mm{-80.0, 220.0, 0.0};
+  c3::Vec3 right_mm{80.0, 220.0, 0.0};
+  c3::Vec3 vel_mm_s{};
   std::int32_t left_id = 1;
   std::int32_t right_id = 2;
 };

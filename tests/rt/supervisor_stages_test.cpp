@@ -8,6 +8,7 @@
 
 #include "c3/rt/controller.hpp"
 #include "c3/rt/supervisor.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {
@@ -109,7 +110,7 @@ TEST(SupervisorLayers, DistancePredictionFiresOnApproachNotAtRest) {
   ASSERT_EQ(sup.reset_arm(1, home, true), FaultReason::kNone);
   for (int tick = 0; tick < 2; ++tick) {
     Supervisor::Tick t = sup.begin_tick();
-    for (std::size_t a = 0; a < cfg::kArms; ++a) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
       ASSERT_TRUE(sup.joint_layer(a, home, t));
     }
     sup.distance_layer(t);

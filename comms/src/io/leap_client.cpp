@@ -16,7 +16,7 @@ namespace c3::comms {
 namespace beast = boost::beast;
 namespace websocket = beast::websocket;
 namespace net = boost::asio;
-using tcp = net::ip::tcp;
+using tcp = net::ip::tcp;  // NOLINT(readability-identifier-naming): Asio's own name
 
 ConfigError LeapClientConfig::validate() const {
   std::string err;

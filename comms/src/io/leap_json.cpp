@@ -7,10 +7,10 @@ namespace c3::comms {
 
 namespace {
 
-using json = nlohmann::json;
+using nlohmann::json;
 
 // Reads a 3-vector of numbers.
-ParseStatus get_vec3(const json& obj, const char* key, Vec3d& out) {
+ParseStatus get_vec3(const json& obj, const char* key, Vec3& out) {
   const auto it = obj.find(key);
   if (it == obj.end()) {
     return ParseStatus::kMissingField;

@@ -1,4 +1,5 @@
 #include "c3/comms/net_sources.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -276,7 +277,7 @@ void ShmSource::run(std::stop_token st) {
       FrameCandidate c;
       c.source_timestamp_us = f.source_timestamp_us;
       c.source_frame_id = f.source_frame_id;
-      for (std::size_t s = 0; s < cfg::kHands; ++s) {
+      for (std::size_t s = 0; s < kin::kHands; ++s) {
         const HandSample& h = f.hands[s];
         if (!h.present) {
           continue;

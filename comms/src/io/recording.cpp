@@ -1,4 +1,5 @@
 #include "c3/comms/recording.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <zlib.h>
 
@@ -238,8 +239,8 @@ class DerivedClock {
 };
 
 void count_hands(const HandFrame& f, RecordingStats& stats) {
-  const bool l = f.hand(cfg::Hand::kLeft).present;
-  const bool r = f.hand(cfg::Hand::kRight).present;
+  const bool l = f.hand(kin::Hand::kLeft).present;
+  const bool r = f.hand(kin::Hand::kRight).present;
   stats.frames_with_left += l ? 1 : 0;
   stats.frames_with_right += r ? 1 : 0;
   stats.frames_with_both += (l && r) ? 1 : 0;

@@ -1,4 +1,5 @@
 #include "c3/comms/udp.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -562,7 +563,7 @@ std::size_t UdpSender::encode(const HandFrame& f, std::span<std::uint8_t> out) n
   DatagramHeader h;
   std::array<CandidateHand, kUdpMaxHands> hands{};
   std::size_t n = 0;
-  for (std::size_t s = 0; s < cfg::kHands && n < kUdpMaxHands; ++s) {
+  for (std::size_t s = 0; s < kin::kHands && n < kUdpMaxHands; ++s) {
     const HandSample& hs = f.hands[s];
     if (!hs.present) {
       continue;

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "c3/hal/can/can_timing.hpp"
+#include "c3/hal/sizes.hpp"
 
 namespace c3::hal {
 
@@ -39,7 +40,7 @@ BusLoadReport compute_bus_load(const CanOpenConfig& config) noexcept {
   r.limit = config.bus_load_limit;
   r.within_limit = true;
   const double cycle_us = static_cast<double>(config.timing.sync_period_ns()) / 1000.0;
-  for (std::size_t b = 0; b < config.buses.size() && b < cfg::kMaxCanBuses; ++b) {
+  for (std::size_t b = 0; b < config.buses.size() && b < hal::kMaxCanBuses; ++b) {
     const CanBusConfig& bc = config.buses[b];
     BusLoad l;
     l.bus = static_cast<std::uint8_t>(b);

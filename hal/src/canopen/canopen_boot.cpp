@@ -10,6 +10,8 @@
 #include "c3/hal/canopen/bus_load.hpp"
 
 #include "canopen_master.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal::canopen_internal {
 
@@ -26,7 +28,7 @@ constexpr std::size_t kFormatBuffer = 512;
 constexpr std::uint8_t kOtherPdos = 3;  // PDOs 2..4, switched off
 constexpr std::uint32_t kDeviceProfileMask = 0xFFFFU;
 // The service channel hears 4 ids per node (TPDO1, EMCY, heartbeat, SDO response).
-static_assert(4 * cfg::kJoints <= kMaxChannelFilters, "channel filter lists too short");
+static_assert(4 * kin::kJoints <= kMaxChannelFilters, "channel filter lists too short");
 
 std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 std::string format(const char* fmt, ...) {
@@ -112,7 +114,7 @@ bool BootSequence::wait_all(std::int64_t deadline, OnFrame&& on_frame, Done&& do
   }
 }
 
-std::string BootSequence::missing_nodes(const std::array<bool, cfg::kJoints>& ok) const {
+std::string BootSequence::missing_nodes(const std::array<bool, kin::kJoints>& ok) const {
   std::string s;
   for (const Node& n : m_.nodes) {
     if (!ok[n.joint]) {
@@ -379,7 +381,7 @@ void BootSequence::derive_timing() {
 void BootSequence::build_topology() {
   const CanOpenConfig& cfg = m_.cfg;
   m_.bus_count = cfg.buses.size();
-  for (std::size_t b = 0; b < cfg::kMaxCanBuses; ++b) {
+  for (std::size_t b = 0; b < hal::kMaxCanBuses; ++b) {
     Bus& bus = m_.buses[b];
     bus.cyclic.reset();
     bus.service.reset();
@@ -395,14 +397,14 @@ void BootSequence::build_topology() {
     bus.frames_sent = bus.frames_received = bus.tx_overruns = 0;
     bus.error_frames = bus.unexpected = 0;
   }
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     const JointBinding& jb = cfg.joints[j];
     Node& n = m_.nodes[j];
     n = Node{};
     n.bus = jb.bus;
     n.id = jb.node_id;
     n.joint = static_cast<std::uint8_t>(j);
-    n.arm = static_cast<std::uint8_t>(j / cfg::kJointsPerArm);
+    n.arm = static_cast<std::uint8_t>(j / kin::kJointsPerArm);
     n.scaling = jb.scaling;
     n.still_counts_s = cfg.power.standstill_velocity_rad_s * jb.scaling.counts_per_rad();
     n.cob_tpdo = co::kCobTpdo[0] + n.id;
@@ -467,7 +469,7 @@ BusStatus BootSequence::open_log() {
 
 // A heartbeat heard during boot: records the node's NMT state; ok[joint] once it is want.
 void BootSequence::record_heartbeat(std::size_t b, const CanRxFrame& rx, NmtState want,
-                                    std::array<bool, cfg::kJoints>& ok) {
+                                    std::array<bool, kin::kJoints>& ok) {
   const CanFrame& f = rx.frame;
   if (f.id <= co::kCobHeartbeat || f.id > co::kCobHeartbeat + co::kMaxNodeId) {
     return;
@@ -487,7 +489,7 @@ void BootSequence::record_heartbeat(std::size_t b, const CanRxFrame& rx, NmtStat
 // Waits for a heartbeat in state want from every node; names the silent ones on timeout.
 BusStatus BootSequence::await_heartbeats(NmtState want, std::int64_t timeout_ns, const char* step,
                                          const char* heard, const char* after,
-                                         std::array<bool, cfg::kJoints>& ok) {
+                                         std::array<bool, kin::kJoints>& ok) {
   if (wait_all(
           m_.transport.now_ns() + timeout_ns,
           [&](std::size_t b, const CanRxFrame& rx) { record_heartbeat(b, rx, want, ok); },
@@ -500,7 +502,7 @@ BusStatus BootSequence::await_heartbeats(NmtState want, std::int64_t timeout_ns,
 }
 
 // NMT reset communication, then every node's boot-up.
-BusStatus BootSequence::reset_and_await_bootup(std::array<bool, cfg::kJoints>& ok) {
+BusStatus BootSequence::reset_and_await_bootup(std::array<bool, kin::kJoints>& ok) {
   for (std::size_t b = 0; b < m_.bus_count; ++b) {
     if (!service_send(b, co::make_nmt(co::NmtCommand::kResetCommunication, 0))) {
       return fail(BusStatus::kIoError, "nmt", static_cast<int>(b), -1,
@@ -524,7 +526,7 @@ BusStatus BootSequence::configure_nodes() {
 }
 
 // NMT start; every node must report operational.
-BusStatus BootSequence::start_and_await_operational(std::array<bool, cfg::kJoints>& ok) {
+BusStatus BootSequence::start_and_await_operational(std::array<bool, kin::kJoints>& ok) {
   ok.fill(false);
   for (const Node& n : m_.nodes) {
     if (!service_send(n.bus, co::make_nmt(co::NmtCommand::kStart, n.id))) {
@@ -538,7 +540,7 @@ BusStatus BootSequence::start_and_await_operational(std::array<bool, cfg::kJoint
 
 // A TPDO1 heard after the boot SYNC: the node's first feedback; its target starts there.
 void BootSequence::record_first_tpdo(std::size_t b, const CanRxFrame& rx,
-                                     std::array<bool, cfg::kJoints>& ok) {
+                                     std::array<bool, kin::kJoints>& ok) {
   const CanFrame& f = rx.frame;
   const std::uint32_t nid = f.id & kNodeIdMask;
   if ((f.id & ~kNodeIdMask) != co::kCobTpdo[0] || m_.buses[b].joint_of_node[nid] < 0) {
@@ -562,7 +564,7 @@ void BootSequence::record_first_tpdo(std::size_t b, const CanRxFrame& rx,
 
 // One SYNC (repeated until answered): every node's TPDO1 proves the PDO path and gives
 // the first feedback.
-BusStatus BootSequence::await_first_feedback(std::array<bool, cfg::kJoints>& ok) {
+BusStatus BootSequence::await_first_feedback(std::array<bool, kin::kJoints>& ok) {
   ok.fill(false);
   const std::int64_t timeout_ns = m_.cfg.boot.start_timeout_ns;
   const std::int64_t start_deadline = m_.transport.now_ns() + timeout_ns;
@@ -639,7 +641,7 @@ BusStatus BootSequence::open() {
   }
   derive_timing();
   build_topology();
-  std::array<bool, cfg::kJoints> ok{};
+  std::array<bool, kin::kJoints> ok{};
   if ((st = open_channels()) != BusStatus::kOk || (st = open_log()) != BusStatus::kOk ||
       (st = reset_and_await_bootup(ok)) != BusStatus::kOk ||
       (st = configure_nodes()) != BusStatus::kOk ||
@@ -701,7 +703,7 @@ void BootSequence::close() {
     release_drives();
     m_.open = false;
   }
-  for (std::size_t b = 0; b < cfg::kMaxCanBuses; ++b) {
+  for (std::size_t b = 0; b < hal::kMaxCanBuses; ++b) {
     m_.buses[b].cyclic.reset();
     m_.buses[b].service.reset();
   }

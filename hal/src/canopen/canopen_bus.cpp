@@ -3,6 +3,7 @@
 #include "c3/hal/canopen/canopen_bus.hpp"
 
 #include "canopen_master.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -82,11 +83,11 @@ BusStatus CanOpenBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) 
   return impl_->cyclic.write_setpoints(now_ns, sp);
 }
 
-BusStatus CanOpenBus::request_power(cfg::Arm arm, bool on) noexcept {
+BusStatus CanOpenBus::request_power(kin::Arm arm, bool on) noexcept {
   return impl_->cyclic.request_power(arm, on);
 }
 
-BusStatus CanOpenBus::quick_stop(cfg::Arm arm) noexcept {
+BusStatus CanOpenBus::quick_stop(kin::Arm arm) noexcept {
   return impl_->cyclic.quick_stop(arm);
 }
 

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "canopen_master.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal::canopen_internal {
 
@@ -47,7 +48,7 @@ std::uint32_t MasterState::arm_faults(std::size_t a) const noexcept {
 // --- start, commands -------------------------------------------------------------------
 
 void CyclicExchange::start() noexcept {
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     arms_[a] = ArmState{};
   }
   sp_active_.fill(false);
@@ -62,15 +63,15 @@ void CyclicExchange::start() noexcept {
   reset_phase_ = 0;
 }
 
-BusStatus CyclicExchange::command_arm(cfg::Arm arm, std::size_t& a) const noexcept {
+BusStatus CyclicExchange::command_arm(kin::Arm arm, std::size_t& a) const noexcept {
   if (!m_.open) {
     return BusStatus::kNotOpen;
   }
-  a = cfg::index(arm);
-  return a < cfg::kArms ? BusStatus::kOk : BusStatus::kInvalidArgument;
+  a = kin::index(arm);
+  return a < kin::kArms ? BusStatus::kOk : BusStatus::kInvalidArgument;
 }
 
-BusStatus CyclicExchange::request_power(cfg::Arm arm, bool on) noexcept {
+BusStatus CyclicExchange::request_power(kin::Arm arm, bool on) noexcept {
   std::size_t a = 0;
   if (const BusStatus st = command_arm(arm, a); st != BusStatus::kOk) {
     return st;
@@ -102,7 +103,7 @@ BusStatus CyclicExchange::request_power(cfg::Arm arm, bool on) noexcept {
   return BusStatus::kOk;
 }
 
-BusStatus CyclicExchange::quick_stop(cfg::Arm arm) noexcept {
+BusStatus CyclicExchange::quick_stop(kin::Arm arm) noexcept {
   std::size_t a = 0;
   if (const BusStatus st = command_arm(arm, a); st != BusStatus::kOk) {
     return st;
@@ -445,7 +446,7 @@ void CyclicExchange::fill(Feedback& out) const noexcept {
     all |= f;
     ts = std::max(ts, n.sample_sync_ns != 0 ? n.sample_sync_ns : n.last_tpdo_ns);
   }
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     // A stop fault shows at once, not only at the next exchange.
     out.power[a] =
         (m_.arm_faults(a) & kCanOpenStopFaults) != 0 ? PowerState::kFault : arms_[a].power;
@@ -610,7 +611,7 @@ void CyclicExchange::step_arm_power(std::size_t a, std::int64_t now) noexcept {
 }
 
 void CyclicExchange::step_power(std::int64_t now) noexcept {
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     step_arm_power(a, now);
   }
   if (reset_phase_ == 1 || reset_phase_ == 2) {
@@ -624,7 +625,7 @@ BusStatus CyclicExchange::write_setpoints(std::int64_t now, const Setpoints& sp)
   if (!m_.open) {
     return BusStatus::kNotOpen;
   }
-  std::array<std::int32_t, cfg::kJoints> counts = sp_counts_;
+  std::array<std::int32_t, kin::kJoints> counts = sp_counts_;
   for (const Node& n : m_.nodes) {
     if (!sp.active[n.arm]) {
       continue;
@@ -639,7 +640,7 @@ BusStatus CyclicExchange::write_setpoints(std::int64_t now, const Setpoints& sp)
   const bool exchange = m_.is_exchange_tick(ticks_);
   ++ticks_;
   BusStatus st = BusStatus::kOk;
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (sp.active[a] && arms_[a].power == PowerState::kFault) {
       st = BusStatus::kFault;
     }

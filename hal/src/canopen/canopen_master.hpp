@@ -29,6 +29,8 @@
 #include "c3/hal/canopen/config.hpp"
 #include "c3/hal/canopen/protocol.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal::canopen_internal {
 
@@ -36,7 +38,7 @@ constexpr std::size_t kMaxRxBatchesPerRead = 4;  // 4 x kCanRxBatch frames per b
 // The first cyclic call drains what queued up since open() (heartbeats only: no SYNC was
 // sent), bounded by the kernel's default receive buffer (~555 frames) with a margin.
 constexpr std::size_t kMaxRxBatchesAtStart = 64;
-constexpr std::size_t kMaxTxPerBus = 1 + cfg::kJoints + 1;  // SYNC + RPDOs + heartbeat
+constexpr std::size_t kMaxTxPerBus = 1 + kin::kJoints + 1;  // SYNC + RPDOs + heartbeat
 constexpr std::int64_t kMs = 1'000'000;
 // Node ids occupy the low 7 bits of a predefined-connection-set COB-ID (CiA 301).
 constexpr std::uint32_t kNodeIdMask = 0x7FU;
@@ -100,10 +102,10 @@ struct Node {
 struct Bus {
   std::unique_ptr<CanChannel> cyclic;
   std::unique_ptr<CanChannel> service;
-  c3::FixedVector<std::uint8_t, cfg::kJoints> joints;     // joints on this bus
+  c3::FixedVector<std::uint8_t, kin::kJoints> joints;     // joints on this bus
   std::array<std::int8_t, kNodeIdSlots> joint_of_node{};  // node id -> joint, -1 none
   std::array<CanFrame, kMaxTxPerBus> tx{};
-  std::array<CanRxFrame, cfg::kCanRxBatch> rx{};
+  std::array<CanRxFrame, hal::kCanRxBatch> rx{};
   bool fd = false;
   std::int64_t sync_ns = 0;
   std::uint64_t syncs = 0;
@@ -148,8 +150,8 @@ struct MasterState {
   CanOpenConfig cfg;
   CanTransport& transport;
   bool open = false;
-  std::array<Node, cfg::kJoints> nodes{};
-  std::array<Bus, cfg::kMaxCanBuses> buses{};
+  std::array<Node, kin::kJoints> nodes{};
+  std::array<Bus, hal::kMaxCanBuses> buses{};
   std::size_t bus_count = 0;
   // derived timing (set by boot from cfg.timing)
   std::int64_t sync_period_ns = 0;
@@ -180,8 +182,8 @@ class CyclicExchange {
 
   BusStatus read_feedback(std::int64_t now, Feedback& out) noexcept;
   BusStatus write_setpoints(std::int64_t now, const Setpoints& sp) noexcept;
-  BusStatus request_power(cfg::Arm arm, bool on) noexcept;
-  BusStatus quick_stop(cfg::Arm arm) noexcept;
+  BusStatus request_power(kin::Arm arm, bool on) noexcept;
+  BusStatus quick_stop(kin::Arm arm) noexcept;
   BusStatus request_fault_reset() noexcept;
 
   // For close(): every arm's intent becomes off, except a quick stop, which is finished.
@@ -213,15 +215,15 @@ class CyclicExchange {
   void begin_quick_stop(std::size_t a, std::int64_t now) noexcept;
   std::uint16_t quick_stop_cw(Node& n, const ArmState& arm, std::int64_t now) noexcept;
   // kOk and the arm's index, or kNotOpen / kInvalidArgument (request_power, quick_stop).
-  BusStatus command_arm(cfg::Arm arm, std::size_t& a) const noexcept;
+  BusStatus command_arm(kin::Arm arm, std::size_t& a) const noexcept;
   // write_setpoints stages
   BusStatus send_exchange(std::size_t b, std::int64_t now) noexcept;
 
   MasterState& m_;
-  std::array<ArmState, cfg::kArms> arms_{};
+  std::array<ArmState, kin::kArms> arms_{};
   bool started_ = false;  // first cyclic call seen
-  std::array<std::int32_t, cfg::kJoints> sp_counts_{};
-  std::array<bool, cfg::kArms> sp_active_{};
+  std::array<std::int32_t, kin::kJoints> sp_counts_{};
+  std::array<bool, kin::kArms> sp_active_{};
   std::uint64_t ticks_ = 0;
   std::uint64_t exchanges_ = 0;
   std::uint64_t sample_seq_ = 0;
@@ -256,10 +258,10 @@ class BootSequence {
   void build_topology();
   BusStatus open_channels();
   BusStatus open_log();
-  BusStatus reset_and_await_bootup(std::array<bool, cfg::kJoints>& ok);
+  BusStatus reset_and_await_bootup(std::array<bool, kin::kJoints>& ok);
   BusStatus configure_nodes();
-  BusStatus start_and_await_operational(std::array<bool, cfg::kJoints>& ok);
-  BusStatus await_first_feedback(std::array<bool, cfg::kJoints>& ok);
+  BusStatus start_and_await_operational(std::array<bool, kin::kJoints>& ok);
+  BusStatus await_first_feedback(std::array<bool, kin::kJoints>& ok);
   void finish(std::int64_t t0);
 
   // configure_nodes stages, per node
@@ -282,11 +284,11 @@ class BootSequence {
   bool wait_all(std::int64_t deadline, OnFrame&& on_frame, Done&& done);
   BusStatus await_heartbeats(co::NmtState want, std::int64_t timeout_ns, const char* step,
                              const char* heard, const char* after,
-                             std::array<bool, cfg::kJoints>& ok);
+                             std::array<bool, kin::kJoints>& ok);
   void record_heartbeat(std::size_t b, const CanRxFrame& rx, co::NmtState want,
-                        std::array<bool, cfg::kJoints>& ok);
-  void record_first_tpdo(std::size_t b, const CanRxFrame& rx, std::array<bool, cfg::kJoints>& ok);
-  [[nodiscard]] std::string missing_nodes(const std::array<bool, cfg::kJoints>& ok) const;
+                        std::array<bool, kin::kJoints>& ok);
+  void record_first_tpdo(std::size_t b, const CanRxFrame& rx, std::array<bool, kin::kJoints>& ok);
+  [[nodiscard]] std::string missing_nodes(const std::array<bool, kin::kJoints>& ok) const;
   bool sdo_response(std::uint8_t node, const CanRxFrame& rx, std::uint16_t index, std::uint8_t sub,
                     bool upload, std::size_t b, SdoOutcome& out);
   SdoOutcome sdo(std::size_t b, std::uint8_t node, const CanFrame& request, std::uint16_t index,

@@ -8,6 +8,8 @@
 #include <utility>
 
 #include "c3/hal/canopen/protocol.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -74,8 +76,8 @@ double counts_to_joint(const JointScaling& s, std::int64_t counts) noexcept {
 }
 
 ConfigError CanOpenConfig::validate() const {
-  if (buses.empty() || buses.size() > cfg::kMaxCanBuses) {
-    return err("buses", "must list 1..4 buses (cfg::kMaxCanBuses)");
+  if (buses.empty() || buses.size() > hal::kMaxCanBuses) {
+    return err("buses", "must list 1..4 buses (hal::kMaxCanBuses)");
   }
   for (std::size_t b = 0; b < buses.size(); ++b) {
     const CanBusConfig& bc = buses[b];
@@ -178,13 +180,13 @@ ConfigError CanOpenConfig::validate() const {
 
 CanOpenConfig make_default_canopen_config() {
   CanOpenConfig c;
-  c.buses.resize(cfg::kArms);
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  c.buses.resize(kin::kArms);
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     c.buses[a].interface = "can" + std::to_string(a);
   }
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      JointBinding& b = c.joints[cfg::joint_index(static_cast<cfg::Arm>(a), j)];
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      JointBinding& b = c.joints[kin::joint_index(static_cast<kin::Arm>(a), j)];
       b.bus = static_cast<std::uint8_t>(a);
       b.node_id = static_cast<std::uint8_t>(j + 1);
     }

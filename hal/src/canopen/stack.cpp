@@ -1,4 +1,5 @@
 #include "c3/hal/canopen/stack.hpp"
+#include "c3/kin/robot.hpp"
 
 #include <cmath>
 #include <string>
@@ -57,7 +58,7 @@ std::unique_ptr<CanOpenStack> CanOpenStack::create(const CanOpenConfig& config,
   }
   const std::size_t nbus = config.buses.empty() ? 1 : config.buses.size();
   s->world_ = std::make_unique<VirtualCanWorld>(nbus, rig.bus, config.timing.rt_period_ns);
-  for (std::size_t j = 0; j < cfg::kJoints; ++j) {
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
     const JointBinding& jb = config.joints[j];
     if (jb.bus >= nbus) {
       continue;  // invalid topology: open() refuses it with the config error
@@ -124,11 +125,11 @@ BusStatus CanOpenStack::write_setpoints(std::int64_t now_ns, const Setpoints& sp
   return master_->write_setpoints(t, sp);
 }
 
-BusStatus CanOpenStack::request_power(cfg::Arm arm, bool on) noexcept {
+BusStatus CanOpenStack::request_power(kin::Arm arm, bool on) noexcept {
   return master_->request_power(arm, on);
 }
 
-BusStatus CanOpenStack::quick_stop(cfg::Arm arm) noexcept {
+BusStatus CanOpenStack::quick_stop(kin::Arm arm) noexcept {
   return master_->quick_stop(arm);
 }
 

@@ -13,6 +13,8 @@
 
 #include "c3/comms/hand_frame.hpp"
 #include "c3/core/config.hpp"
+#include "c3/comms/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 
@@ -23,10 +25,10 @@ const char* to_string(HandType t) noexcept;  // "left" / "right" / "unknown"
 struct CandidateHand {
   HandType type = HandType::kUnknown;
   std::int32_t tracking_id = -1;
-  Vec3d palm_position_mm{};
-  Vec3d palm_velocity_mm_s{};
-  Vec3d palm_normal{};
-  Vec3d direction{};
+  Vec3 palm_position_mm{};
+  Vec3 palm_velocity_mm_s{};
+  Vec3 palm_normal{};
+  Vec3 direction{};
   double grab_strength = 0.0;
   double pinch_strength = 0.0;
   double confidence = 1.0;
@@ -36,12 +38,12 @@ struct CandidateHand {
   std::uint32_t acquisition_hint = 0;
 };
 
-// A validated HandFrame's hand in slot `slot` (cfg::Hand index) as a candidate again:
+// A validated HandFrame's hand in slot `slot` (kin::Hand index) as a candidate again:
 // for re-validation (FrameValidator::check_frame), re-encoding (UDP sender) and
 // re-publishing (shared memory). acquisition_hint carries the hand's acquisition epoch.
 inline CandidateHand candidate_from_sample(const HandSample& s, std::size_t slot) noexcept {
   CandidateHand c;
-  c.type = slot == cfg::index(cfg::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
+  c.type = slot == kin::index(kin::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
   c.tracking_id = s.tracking_id;
   c.palm_position_mm = s.palm_position_mm;
   c.palm_velocity_mm_s = s.palm_velocity_mm_s;
@@ -59,7 +61,7 @@ struct FrameCandidate {
   std::int64_t source_timestamp_us = 0;  // tracker clock
   std::int64_t source_frame_id = 0;      // tracker frame id
   std::uint8_t hand_count = 0;           // valid entries in hands
-  std::array<CandidateHand, cfg::kMaxCandidateHands> hands{};
+  std::array<CandidateHand, comms::kMaxCandidateHands> hands{};
 };
 
 }  // namespace c3::comms

@@ -14,18 +14,19 @@
 #include <type_traits>
 
 #include "c3/core/config.hpp"
+#include "c3/core/vec3.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 
-using Vec3d = std::array<double, 3>;
 
 struct HandSample {
   bool present = false;
   std::int32_t tracking_id = -1;      // tracker's id; changes when a hand is re-acquired
-  Vec3d palm_position_mm{};           // device frame
-  Vec3d palm_velocity_mm_s{};         // device frame, tracker-filtered
-  Vec3d palm_normal{0.0, -1.0, 0.0};  // unit, out of the palm (down when the palm faces down)
-  Vec3d direction{0.0, 0.0, -1.0};    // unit, palm centre toward the fingers
+  Vec3 palm_position_mm{};           // device frame
+  Vec3 palm_velocity_mm_s{};         // device frame, tracker-filtered
+  Vec3 palm_normal{0.0, -1.0, 0.0};  // unit, out of the palm (down when the palm faces down)
+  Vec3 direction{0.0, 0.0, -1.0};    // unit, palm centre toward the fingers
   float grab_strength = 0.0F;         // 0 open .. 1 fist
   float pinch_strength = 0.0F;        // 0 .. 1
   float confidence = 0.0F;            // 0 .. 1
@@ -41,14 +42,14 @@ struct HandFrame {
   std::int64_t source_timestamp_us = 0;  // tracker's own clock (Leap: us, arbitrary epoch)
   std::uint64_t sequence = 0;            // strictly increasing per source
   std::int64_t source_frame_id = 0;      // tracker's frame id (may skip)
-  std::array<HandSample, cfg::kHands> hands{};  // [0] left hand, [1] right hand
+  std::array<HandSample, kin::kHands> hands{};  // [0] left hand, [1] right hand
 
-  const HandSample& hand(cfg::Hand h) const { return hands[cfg::index(h)]; }
-  HandSample& hand(cfg::Hand h) { return hands[cfg::index(h)]; }
+  const HandSample& hand(kin::Hand h) const { return hands[kin::index(h)]; }
+  HandSample& hand(kin::Hand h) { return hands[kin::index(h)]; }
 };
 
 static_assert(std::is_trivially_copyable_v<HandFrame>, "HandFrame crosses process boundaries");
 
-const char* to_string(cfg::Hand h) noexcept;  // "left" / "right"
+const char* to_string(kin::Hand h) noexcept;  // "left" / "right"
 
 }  // namespace c3::comms

@@ -19,6 +19,7 @@
 #include <string_view>
 
 #include "c3/comms/candidate.hpp"
+#include "c3/comms/sizes.hpp"
 
 namespace c3::comms {
 
@@ -30,7 +31,7 @@ enum class [[nodiscard]] ParseStatus : std::uint8_t{
     kMissingField,  // a required field is absent
     kWrongType,     // a field has the wrong JSON type or array length
     kOutOfRange,    // an integer does not fit (ids, timestamps)
-    kTooManyHands,  // more hands than cfg::kMaxCandidateHands
+    kTooManyHands,  // more hands than comms::kMaxCandidateHands
     kCount};
 inline constexpr std::size_t kParseStatusCount = static_cast<std::size_t>(ParseStatus::kCount);
 

@@ -34,6 +34,8 @@
 #include "c3/comms/hand_frame.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
+#include "c3/comms/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 
@@ -74,8 +76,8 @@ bool is_whole_frame(RejectReason r) noexcept;    // true for the frame-level rea
 
 struct ValidatorConfig {
   // Palm position box in the device frame, mm (Leap's useful range is ~600 mm).
-  Vec3d position_min_mm{-800.0, -100.0, -800.0};
-  Vec3d position_max_mm{800.0, 1000.0, 800.0};
+  Vec3 position_min_mm{-800.0, -100.0, -800.0};
+  Vec3 position_max_mm{800.0, 1000.0, 800.0};
   // Hand speed, mm/s: bound on |palmVelocity| and on the speed implied by two positions.
   double max_speed_mm_s = 5000.0;
   // Added to max_speed_mm_s * dt before a position change counts as a jump, mm.
@@ -204,14 +206,14 @@ struct Verdict {
 // can be tested on its own. All RT-safe (noexcept, no allocation); none fails.
 namespace validator_stages {
 
-using HandReasons = std::array<RejectReason, cfg::kMaxCandidateHands>;
+using HandReasons = std::array<RejectReason, comms::kMaxCandidateHands>;
 
 // Two of the first n hands with one type, or else one tracking id: both get
 // kDuplicateHandType / kDuplicateTrackingId unless they already have a reason.
 void mark_duplicates(const FrameCandidate& c, std::size_t n, HandReasons& reason) noexcept;
 // The candidate index for each slot ([0] left, [1] right) among hands without a reason;
 // -1 where none (the later of two hands of one type would win, but duplicates are marked).
-std::array<int, cfg::kHands> assign_slots(const FrameCandidate& c, std::size_t n,
+std::array<int, kin::kHands> assign_slots(const FrameCandidate& c, std::size_t n,
                                           const HandReasons& reason) noexcept;
 // The smoothed frame interval (us) after one more interval dt_us: the first interval
 // itself, then an exponential average with weight 1 / rate_window.
@@ -221,7 +223,7 @@ double next_interval_ema_us(double ema_us, std::int32_t intervals_seen, double d
 bool rate_out_of_range(double rate_hz, std::int32_t intervals_seen,
                        const ValidatorConfig& cfg) noexcept;
 // A palm further from its reference than max_speed_mm_s x dt_s + jump_slack_mm.
-bool is_position_jump(const Vec3d& position_mm, const Vec3d& reference_mm, double dt_s,
+bool is_position_jump(const Vec3& position_mm, const Vec3& reference_mm, double dt_s,
                       const ValidatorConfig& cfg) noexcept;
 // Left/right swap: id was the other slot's track id and not this slot's (ids < 0: none).
 bool is_hand_swap(std::int32_t id, std::int32_t slot_id_before,
@@ -258,7 +260,7 @@ class FrameValidator {
  private:
   struct Track {
     std::int32_t id = -1;  // last accepted tracking id (-1: none)
-    Vec3d position_mm{};
+    Vec3 position_mm{};
     std::int64_t ts_us = 0;
     std::uint32_t epoch = 0;
     std::uint32_t hint = 0;
@@ -273,12 +275,12 @@ class FrameValidator {
   RejectReason check_timing(const FrameCandidate& c, bool& discontinuity, bool& restart) noexcept;
   RejectReason check_rate(const FrameCandidate& c) noexcept;
   Verdict reject_frame(const FrameCandidate& c, RejectReason fr, bool advance_only) noexcept;
-  void track_slot(std::size_t s, const FrameCandidate& c, const std::array<int, cfg::kHands>& cand,
-                  const std::array<Track, cfg::kHands>& before, bool discontinuity,
+  void track_slot(std::size_t s, const FrameCandidate& c, const std::array<int, kin::kHands>& cand,
+                  const std::array<Track, kin::kHands>& before, bool discontinuity,
                   validator_stages::HandReasons& reason, HandFrame& f) noexcept;
   void take_over_swapped(std::size_t s, const FrameCandidate& c, const CandidateHand& h,
-                         const std::array<int, cfg::kHands>& cand,
-                         const std::array<Track, cfg::kHands>& before) noexcept;
+                         const std::array<int, kin::kHands>& cand,
+                         const std::array<Track, kin::kHands>& before) noexcept;
   std::uint8_t count_hands(std::size_t n, const validator_stages::HandReasons& reason,
                            const HandFrame& f) noexcept;
   void commit(const FrameCandidate& c, std::int64_t host_time_ns) noexcept;
@@ -304,7 +306,7 @@ class FrameValidator {
   std::int64_t pending_frame_id_ = 0;
   bool discontinuity_pending_ = false;
   std::uint64_t sequence_ = 0;
-  std::array<Track, cfg::kHands> tracks_{};
+  std::array<Track, kin::kHands> tracks_{};
   // Source-clock lead: u = source time - scale x host time since an anchor (ns), its maximum
   // (the least-delayed frame) per host-time bucket of source_lead_window_us / kLeadBuckets.
   static constexpr std::size_t kLeadBuckets = 32;

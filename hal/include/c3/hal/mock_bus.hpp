@@ -18,6 +18,7 @@
 
 #include "c3/core/config.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -32,7 +33,7 @@ struct MockCalls {
 };
 
 struct PowerRequest {
-  cfg::Arm arm = cfg::Arm::kLeft;
+  kin::Arm arm = kin::Arm::kLeft;
   bool on = false;
   std::int64_t at_ns = 0;   // the last read/write time seen before the call
   bool quick_stop = false;  // a quick_stop() call (on = false)
@@ -46,16 +47,18 @@ class MockBus final : public ServoBus {
   void close() override;
   BusStatus read_feedback(std::int64_t now_ns, Feedback& out) noexcept override;
   BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
-  BusStatus request_power(cfg::Arm arm, bool on) noexcept override;
-  BusStatus quick_stop(cfg::Arm arm) noexcept override;
+  BusStatus request_power(kin::Arm arm, bool on) noexcept override;
+  BusStatus quick_stop(kin::Arm arm) noexcept override;
   BusStatus fault_reset() noexcept override;
-  [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override { return exchange_; }
+  [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override {
+    return exchange_ticks;
+  }
   [[nodiscard]] const char* name() const noexcept override { return "mock"; }
 
   // --- Behaviour -----------------------------------------------------------------------
-  bool follow_setpoints = true;  // feedback q := last active setpoint (ideal drive)
-  bool auto_power = true;        // request_power completes at once
-  std::int32_t exchange_ = 1;
+  bool follow_setpoints = true;     // feedback q := last active setpoint (ideal drive)
+  bool auto_power = true;           // request_power completes at once
+  std::int32_t exchange_ticks = 1;  // what exchange_period_ticks() reports
 
   // --- Injection -----------------------------------------------------------------------
   void set_status_read(BusStatus s) noexcept { st_read_ = s; }
@@ -68,11 +71,11 @@ class MockBus final : public ServoBus {
   void set_status_fault_reset(BusStatus s) noexcept { st_fault_reset_ = s; }
   void inject_faults(std::uint32_t bus_faults) noexcept { fb_.faults |= bus_faults; }
   // Also ends a quick stop in progress (the test decides when the ramp is over).
-  void set_power(cfg::Arm arm, PowerState p) noexcept {
-    fb_.power[cfg::index(arm)] = p;
-    quick_stopping_[cfg::index(arm)] = false;
+  void set_power(kin::Arm arm, PowerState p) noexcept {
+    fb_.power[kin::index(arm)] = p;
+    quick_stopping_[kin::index(arm)] = false;
   }
-  void set_positions(const std::array<double, cfg::kJoints>& q) noexcept { fb_.q_rad = q; }
+  void set_positions(const std::array<double, kin::kJoints>& q) noexcept { fb_.q_rad = q; }
   void freeze(bool frozen) noexcept { frozen_ = frozen; }  // sample_seq stops advancing
 
   // --- Inspection ----------------------------------------------------------------------
@@ -85,11 +88,11 @@ class MockBus final : public ServoBus {
     return power_hist_;
   }
   [[nodiscard]] std::size_t power_history_size() const noexcept { return power_hist_n_; }
-  [[nodiscard]] std::uint64_t quick_stops(cfg::Arm arm) const noexcept {
-    return quick_stops_[cfg::index(arm)];
+  [[nodiscard]] std::uint64_t quick_stops(kin::Arm arm) const noexcept {
+    return quick_stops_[kin::index(arm)];
   }
-  [[nodiscard]] bool quick_stopping(cfg::Arm arm) const noexcept {
-    return quick_stopping_[cfg::index(arm)];
+  [[nodiscard]] bool quick_stopping(kin::Arm arm) const noexcept {
+    return quick_stopping_[kin::index(arm)];
   }
 
  private:
@@ -106,8 +109,8 @@ class MockBus final : public ServoBus {
   bool frozen_ = false;
   std::array<PowerRequest, kPowerHistory> power_hist_{};
   std::size_t power_hist_n_ = 0;
-  std::array<std::uint64_t, cfg::kArms> quick_stops_{};
-  std::array<bool, cfg::kArms> quick_stopping_{};
+  std::array<std::uint64_t, kin::kArms> quick_stops_{};
+  std::array<bool, kin::kArms> quick_stopping_{};
 };
 
 }  // namespace c3::hal

@@ -23,6 +23,7 @@
 #include <cstdint>
 
 #include "c3/core/config.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -70,17 +71,17 @@ const char* to_string(PowerState s) noexcept;
 struct Feedback {
   std::int64_t timestamp_ns = 0;                // time of the newest sample
   std::uint64_t sample_seq = 0;                 // increments when new feedback arrived
-  std::array<double, cfg::kJoints> q_rad{};     // actual joint positions (Epson q)
-  std::array<double, cfg::kJoints> qd_rad_s{};  // actual velocities (0 if unknown)
-  std::array<PowerState, cfg::kArms> power{};
+  std::array<double, kin::kJoints> q_rad{};     // actual joint positions (Epson q)
+  std::array<double, kin::kJoints> qd_rad_s{};  // actual velocities (0 if unknown)
+  std::array<PowerState, kin::kArms> power{};
   std::uint32_t faults = kFaultNone;                       // BusFault bits, bus-wide, latched
-  std::array<std::uint32_t, cfg::kJoints> joint_faults{};  // per-joint BusFault bits
+  std::array<std::uint32_t, kin::kJoints> joint_faults{};  // per-joint BusFault bits
 };
 
 struct Setpoints {
-  std::array<double, cfg::kJoints> q_rad{};     // position setpoints (Epson q)
-  std::array<double, cfg::kJoints> qd_rad_s{};  // velocity feed-forward
-  std::array<bool, cfg::kArms> active{};        // false: hold, do not send for this arm
+  std::array<double, kin::kJoints> q_rad{};     // position setpoints (Epson q)
+  std::array<double, kin::kJoints> qd_rad_s{};  // velocity feed-forward
+  std::array<bool, kin::kArms> active{};        // false: hold, do not send for this arm
 };
 
 class ServoBus {
@@ -104,7 +105,7 @@ class ServoBus {
   // a normal disable (CiA 402 0x0007 -> 0x0006: the drive stops on its profile and holds).
   // While a quick stop of this arm is in progress (see quick_stop), request_power(false)
   // changes nothing (kOk) and request_power(true) is refused (kFault).
-  virtual BusStatus request_power(cfg::Arm arm, bool on) noexcept = 0;
+  virtual BusStatus request_power(kin::Arm arm, bool on) noexcept = 0;
   // A complete stop-then-power-off request (stop category 1; the e-stop's and every
   // Fault's reaction): the arm's drives decelerate on their own quick-stop ramp (CiA 402
   // quick stop 0x0002, ramp 0x6085) and are switched off (0x0000) once they stand still,
@@ -112,7 +113,7 @@ class ServoBus {
   // implementation supervises it). Feedback::power reads kDisabling during the ramp and
   // kOff (or kFault) after it. A later request_power(false) must not turn it into a normal
   // disable; calling quick_stop again does not restart it. Also valid on an arm in fault.
-  virtual BusStatus quick_stop(cfg::Arm arm) noexcept = 0;
+  virtual BusStatus quick_stop(kin::Arm arm) noexcept = 0;
   // Clear latched faults and reset faulted drives (CiA 402 fault reset).
   virtual BusStatus fault_reset() noexcept = 0;
 

@@ -25,6 +25,7 @@
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -32,16 +33,16 @@ inline constexpr std::size_t kSimDelayTicksMax = 1024;  // 102 ms at 10 kHz
 
 struct SimBusConfig {
   std::int64_t period_ns = cfg::kRtPeriodNs;             // the caller's tick (sizes the delay line)
-  std::array<double, cfg::kJoints> transport_delay_s{};  // per joint, default 0.0005 s
+  std::array<double, kin::kJoints> transport_delay_s{};  // per joint, default 0.0005 s
   double natural_freq_hz = 40.0;                         // position loop bandwidth
   double damping = 1.0;                                  // critically damped by default
   double velocity_feedforward = 1.0;                     // 0..1: use of the setpoint velocity
-  std::array<double, cfg::kJoints> max_velocity{};       // rad/s, default Table 4.1 speeds
-  std::array<double, cfg::kJoints> max_accel{};          // rad/s^2, default 4x qd_max / 0.1 s
-  std::array<double, cfg::kJoints> quick_stop_decel{};   // rad/s^2, default max_accel
+  std::array<double, kin::kJoints> max_velocity{};       // rad/s, default Table 4.1 speeds
+  std::array<double, kin::kJoints> max_accel{};          // rad/s^2, default 4x qd_max / 0.1 s
+  std::array<double, kin::kJoints> quick_stop_decel{};   // rad/s^2, default max_accel
   std::uint32_t encoder_counts_per_rev = 1U << 17;       // quantisation of the feedback
   double enable_delay_s = 0.05;
-  std::array<double, cfg::kJoints> initial_q{};  // rad, where the arms are at start
+  std::array<double, kin::kJoints> initial_q{};  // rad, where the arms are at start
   // Reported by exchange_period_ticks() (the app sets it from bus.exchange_period_ticks);
   // the plant still takes a setpoint every tick until issue 11 models the exchange.
   std::int32_t exchange_period_ticks = 1;
@@ -82,8 +83,8 @@ class SimBus final : public ServoBus {
   void close() override;
   BusStatus read_feedback(std::int64_t now_ns, Feedback& out) noexcept override;
   BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
-  BusStatus request_power(cfg::Arm arm, bool on) noexcept override;
-  BusStatus quick_stop(cfg::Arm arm) noexcept override;
+  BusStatus request_power(kin::Arm arm, bool on) noexcept override;
+  BusStatus quick_stop(kin::Arm arm) noexcept override;
   BusStatus fault_reset() noexcept override;
   [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override {
     return cfg_.exchange_period_ticks;
@@ -96,11 +97,11 @@ class SimBus final : public ServoBus {
   // Extra transport delay for every joint from now_ns for duration_s.
   void inject_delay_spike(std::int64_t now_ns, double extra_s, double duration_s) noexcept;
   // Teleports the plant (test set-up): position and velocity of every joint.
-  void set_state(const std::array<double, cfg::kJoints>& q) noexcept;
+  void set_state(const std::array<double, kin::kJoints>& q) noexcept;
 
   // --- Inspection (the plant's true, unquantised state) -------------------------------
-  [[nodiscard]] const std::array<double, cfg::kJoints>& true_q() const noexcept { return q_; }
-  [[nodiscard]] const std::array<double, cfg::kJoints>& true_qd() const noexcept { return qd_; }
+  [[nodiscard]] const std::array<double, kin::kJoints>& true_q() const noexcept { return q_; }
+  [[nodiscard]] const std::array<double, kin::kJoints>& true_qd() const noexcept { return qd_; }
   [[nodiscard]] std::uint64_t writes() const noexcept { return writes_; }
 
  private:
@@ -108,19 +109,19 @@ class SimBus final : public ServoBus {
 
   SimBusConfig cfg_;
   bool open_ = false;
-  std::array<double, cfg::kJoints> q_{};
-  std::array<double, cfg::kJoints> qd_{};
-  std::array<std::array<double, cfg::kJoints>, kSimDelayTicksMax> hist_q_{};
-  std::array<std::array<double, cfg::kJoints>, kSimDelayTicksMax> hist_qd_{};
+  std::array<double, kin::kJoints> q_{};
+  std::array<double, kin::kJoints> qd_{};
+  std::array<std::array<double, kin::kJoints>, kSimDelayTicksMax> hist_q_{};
+  std::array<std::array<double, kin::kJoints>, kSimDelayTicksMax> hist_qd_{};
   std::array<bool, kSimDelayTicksMax> hist_active_{};
   std::uint64_t hist_head_ = 0;  // number of setpoints written
-  std::array<PowerState, cfg::kArms> power_{};
-  std::array<std::int64_t, cfg::kArms> power_change_ns_{};
-  std::array<bool, cfg::kArms> power_pending_on_{};
-  std::array<bool, cfg::kArms> power_pending_off_{};
-  std::array<bool, cfg::kArms> quick_stopping_{};  // on the quick stop ramp
+  std::array<PowerState, kin::kArms> power_{};
+  std::array<std::int64_t, kin::kArms> power_change_ns_{};
+  std::array<bool, kin::kArms> power_pending_on_{};
+  std::array<bool, kin::kArms> power_pending_off_{};
+  std::array<bool, kin::kArms> quick_stopping_{};  // on the quick stop ramp
   std::uint32_t faults_ = kFaultNone;
-  std::array<std::uint32_t, cfg::kJoints> joint_faults_{};
+  std::array<std::uint32_t, kin::kJoints> joint_faults_{};
   bool frozen_ = false;
   Feedback last_{};
   std::uint64_t seq_ = 0;

@@ -19,10 +19,11 @@
 
 #include "c3/core/config.hpp"
 #include "c3/kin/types.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::kin {
 
-inline constexpr std::size_t kDof = cfg::kJointsPerArm;
+inline constexpr std::size_t kDof = kin::kJointsPerArm;
 static_assert(kDof == 6, "the closed-form IK is for a 6R arm");
 
 using JointArray = std::array<double, kDof>;

@@ -6,7 +6,7 @@
 //   +x      forward: the direction both arms face at q1 = 0 (toward the operator's station)
 //   +y      to the robot's left (seen from behind the robot, looking along +x)
 //   +z      up (so the working volume has z < 0)
-// "Left" and "right" are the robot's own: the left arm (cfg::Arm::kLeft) is at +y.
+// "Left" and "right" are the robot's own: the left arm (kin::Arm::kLeft) is at +y.
 // An operator facing the robot sees the left arm on their right-hand side.
 //
 // Arm base frame B (one per arm; the seed's M_L / M_R): Epson's floor-mount base frame,
@@ -26,6 +26,7 @@
 #include "c3/core/params.hpp"
 #include "c3/kin/c3_model.hpp"
 #include "c3/kin/types.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::kin {
 
@@ -49,11 +50,11 @@ inline constexpr std::array kCellParams{
 };
 
 struct CellModel {
-  std::array<ArmModel, cfg::kArms> arm{};          // [0] left, [1] right
-  std::array<Pose, cfg::kArms> world_from_base{};  // per arm
+  std::array<ArmModel, kin::kArms> arm{};          // [0] left, [1] right
+  std::array<Pose, kin::kArms> world_from_base{};  // per arm
 
-  const ArmModel& model(cfg::Arm a) const noexcept { return arm[cfg::index(a)]; }
-  const Pose& base(cfg::Arm a) const noexcept { return world_from_base[cfg::index(a)]; }
+  const ArmModel& model(kin::Arm a) const noexcept { return arm[kin::index(a)]; }
+  const Pose& base(kin::Arm a) const noexcept { return world_from_base[kin::index(a)]; }
 };
 
 // Builds the cell from a validated config; both arms get `arm_model` (give each its own

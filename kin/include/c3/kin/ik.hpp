@@ -38,6 +38,7 @@
 #include "c3/core/fixed_vector.hpp"
 #include "c3/kin/c3_model.hpp"
 #include "c3/kin/types.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::kin {
 
@@ -71,7 +72,7 @@ struct IkCandidate {
   bool valid = false;           // every q_i within JointLimits
 };
 
-using IkCandidates = FixedVector<IkCandidate, cfg::kMaxIkCandidates>;
+using IkCandidates = FixedVector<IkCandidate, kin::kMaxIkCandidates>;
 
 struct IkResult {
   IkCandidates candidates{};

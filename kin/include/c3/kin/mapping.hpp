@@ -37,8 +37,10 @@
 
 #include "c3/core/config.hpp"
 #include "c3/core/result.hpp"
+#include "c3/core/vec3.hpp"
 #include "c3/kin/cell.hpp"
 #include "c3/kin/types.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::kin {
 
@@ -49,14 +51,14 @@ enum class MapMode : std::uint8_t {
 const char* to_string(MapMode m) noexcept;
 
 // Which hand drives `arm` in `mode`.
-cfg::Hand hand_for_arm(MapMode mode, cfg::Arm arm) noexcept;
+kin::Hand hand_for_arm(MapMode mode, kin::Arm arm) noexcept;
 
 // One hand sample in plain values (the rt IK task fills it from comms::HandSample).
 struct HandInput {
-  std::array<double, 3> palm_position_mm{};           // device frame
-  std::array<double, 3> palm_velocity_mm_s{};         // device frame
-  std::array<double, 3> palm_normal{0.0, -1.0, 0.0};  // unit, out of the palm
-  std::array<double, 3> direction{0.0, 0.0, -1.0};    // unit, palm centre -> fingers
+  c3::Vec3 palm_position_mm{};           // device frame
+  c3::Vec3 palm_velocity_mm_s{};         // device frame
+  c3::Vec3 palm_normal{0.0, -1.0, 0.0};  // unit, out of the palm
+  c3::Vec3 direction{0.0, 0.0, -1.0};    // unit, palm centre -> fingers
   std::int64_t timestamp_ns = 0;  // monotonic; used to estimate the angular velocity
 };
 
@@ -64,7 +66,7 @@ struct MapperConfig {
   MapMode mode = MapMode::kMirror;
   // Per hand ([0] left, [1] right), device frame, mm. Default: the Leap's standard
   // interaction box, 240 x 240 x 160 mm centred 220 mm above the device.
-  std::array<Box, cfg::kHands> interaction_box_mm{
+  std::array<Box, kin::kHands> interaction_box_mm{
       Box{Vec3{-120.0, 100.0, -80.0}, Vec3{120.0, 340.0, 80.0}},
       Box{Vec3{-120.0, 100.0, -80.0}, Vec3{120.0, 340.0, 80.0}}};
   // Per arm ([0] left, [1] right), TCP position in that arm's base frame, m. Default (an
@@ -74,7 +76,7 @@ struct MapperConfig {
   // point has a valid front / elbow-A / no-flip solution with every singularity measure
   // above its DLS threshold (tests/kin checks a grid), and the two arms' boxes stay 0.36 m
   // apart at the default separation.
-  std::array<Box, cfg::kArms> safe_box{Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}},
+  std::array<Box, kin::kArms> safe_box{Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}},
                                        Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}}};
   bool orientation_enabled = true;  // false: keep the reference orientation
   double orientation_scale = 1.0;   // [0, 2]: gain on the relative rotation angle
@@ -159,7 +161,7 @@ struct MappedTarget {
 class HandMapper {
  public:
   // `config` must be valid. The mapper keeps copies; it references neither argument.
-  HandMapper(const MapperConfig& config, const CellModel& cell, cfg::Arm arm) noexcept;
+  HandMapper(const MapperConfig& config, const CellModel& cell, kin::Arm arm) noexcept;
 
   // Engage: reference hand sample and the arm's TCP pose (base frame) at this instant.
   [[nodiscard]] MapStatus capture(const HandInput& hand, const Pose& tcp_ref) noexcept;
@@ -169,8 +171,8 @@ class HandMapper {
   void reset() noexcept;
 
   [[nodiscard]] bool has_reference() const noexcept { return has_ref_; }
-  [[nodiscard]] cfg::Arm arm() const noexcept { return arm_; }
-  [[nodiscard]] cfg::Hand hand() const noexcept { return hand_; }
+  [[nodiscard]] kin::Arm arm() const noexcept { return arm_; }
+  [[nodiscard]] kin::Hand hand() const noexcept { return hand_; }
   // base_from_device axis map A (unitless signed permutation, det -1 in mirror mode).
   [[nodiscard]] const Mat3& axis_map() const noexcept { return axis_map_; }
   // Per device axis: safe extent / interaction extent (m per m).
@@ -185,8 +187,8 @@ class HandMapper {
   Mat3 gain_ = Mat3::Identity();
   Vec3 k_ = Vec3::Ones();
   MapperConfig cfg_{};
-  cfg::Arm arm_ = cfg::Arm::kLeft;
-  cfg::Hand hand_ = cfg::Hand::kLeft;
+  kin::Arm arm_ = kin::Arm::kLeft;
+  kin::Hand hand_ = kin::Hand::kLeft;
 
   bool has_ref_ = false;
   Vec3 hand_ref_mm_ = Vec3::Zero();

@@ -48,6 +48,8 @@
 #include "c3/rt/state_machine.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/types.hpp"
+#include "c3/kin/robot.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
 
@@ -63,7 +65,7 @@ struct SlipBudget {
 
 struct ControllerConfig {
   std::int64_t period_ns = cfg::kRtPeriodNs;
-  std::array<bool, cfg::kArms> arm_enabled{true, true};
+  std::array<bool, kin::kArms> arm_enabled{true, true};
   InterpolatorConfig interp{};
   SafetyConfig safety{};  // period_s is overwritten from period_ns
   IkStepConfig ik{};
@@ -169,14 +171,14 @@ struct ControllerStatus {
   std::uint64_t epoch = 0;
   bool rt_scheduling = false;  // live runtime: SCHED_FIFO + mlockall active
   bool simulated = false;
-  std::array<hal::PowerState, cfg::kArms> power{};
+  std::array<hal::PowerState, kin::kArms> power{};
   std::uint32_t bus_faults = 0;
   FaultReason last_fault = FaultReason::kNone;
-  std::array<FaultRecord, cfg::kStatusFaultsKept> faults{};  // newest at faults_count-1 % N
+  std::array<FaultRecord, rt::kStatusFaultsKept> faults{};  // newest at faults_count-1 % N
   std::uint32_t faults_count = 0;
-  std::array<bool, cfg::kArms> arm_following{};
-  std::array<JointVec, cfg::kArms> q_cmd{};
-  std::array<JointVec, cfg::kArms> q_act{};
+  std::array<bool, kin::kArms> arm_following{};
+  std::array<JointVec, kin::kArms> q_cmd{};
+  std::array<JointVec, kin::kArms> q_act{};
   double min_distance = 0.0;
   std::uint64_t targets_taken = 0;
   std::uint64_t targets_wrong_epoch = 0;
@@ -185,7 +187,7 @@ struct ControllerStatus {
   std::uint64_t hand_lost_events = 0;
   std::uint64_t commands_accepted = 0;
   std::uint64_t commands_refused = 0;
-  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, cfg::kArms>
+  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, kin::kArms>
       interventions{};  // by bit
   std::uint64_t rt_events_dropped = 0;
   std::uint64_t rt_telemetry_dropped = 0;
@@ -337,10 +339,10 @@ class Controller {
   void note_bus_refusal(BusOp op, std::size_t arm, hal::BusStatus st, std::int64_t now_ns) noexcept;
   [[nodiscard]] JointVec measured_q(std::size_t arm) const noexcept;
   void arm_stop(std::size_t a) noexcept;
-  void produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kArms>& want) noexcept;
+  void produce_wants(std::int64_t now_ns, std::array<JointVec, kin::kArms>& want) noexcept;
   void account_timing(const TickTiming& t, std::int64_t now_ns) noexcept;
   void publish(std::int64_t now_ns, const SupervisorResult& sr,
-               const std::array<JointVec, cfg::kArms>& want) noexcept;
+               const std::array<JointVec, kin::kArms>& want) noexcept;
   void emit(std::int64_t now_ns, EventKind k, std::uint8_t arm, double value,
             double limit = 0.0) noexcept;
   bool bus_fatal() const noexcept;
@@ -350,13 +352,13 @@ class Controller {
   hal::ServoBus& bus_;
   double dt_;
   Supervisor sup_;
-  std::array<ArmInterpolator, cfg::kArms> interp_;
-  std::array<ArmMode, cfg::kArms> mode_{};
+  std::array<ArmInterpolator, kin::kArms> interp_;
+  std::array<ArmMode, kin::kArms> mode_{};
   IkStep ik_;
 
   // Hand-offs.
   SpscRing<JointTarget, cfg::kTargetQueueCapacity> targets_;
-  SpscRing<Command, cfg::kCommandQueueCapacity> commands_;
+  SpscRing<Command, rt::kCommandQueueCapacity> commands_;
   std::atomic_flag command_lock_ = ATOMIC_FLAG_INIT;
   std::atomic<std::uint64_t> command_id_{0};
   std::atomic<std::uint64_t> estop_req_{0};  // id of the newest e-stop request (0: none)

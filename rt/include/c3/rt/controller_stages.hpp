@@ -20,6 +20,7 @@
 #include "c3/rt/state_machine.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/types.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 
@@ -49,8 +50,8 @@ struct PowerSummary {
   bool powered = true;    // every enabled arm reports kOn
   bool unpowered = true;  // every arm reports kOff
 };
-[[nodiscard]] PowerSummary power_summary(const std::array<hal::PowerState, cfg::kArms>& p,
-                                         const std::array<bool, cfg::kArms>& enabled) noexcept;
+[[nodiscard]] PowerSummary power_summary(const std::array<hal::PowerState, kin::kArms>& p,
+                                         const std::array<bool, kin::kArms>& enabled) noexcept;
 
 // How long without a target makes the input stale: stale_intervals x the measured frame
 // interval, clamped to [stale_min_s, stale_max_s].

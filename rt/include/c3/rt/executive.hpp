@@ -26,6 +26,7 @@
 #include "c3/core/config.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
 
@@ -86,8 +87,8 @@ struct ExecutiveStats {
   std::int64_t exec_max_ns = 0;
   double exec_sum_ns = 0.0;
   // 1 us buckets (cyclictest --histogram style); overflow counts beyond the last bucket.
-  std::array<std::uint64_t, cfg::kJitterHistogramBuckets> wake_hist{};
-  std::array<std::uint64_t, cfg::kJitterHistogramBuckets> exec_hist{};
+  std::array<std::uint64_t, rt::kJitterHistogramBuckets> wake_hist{};
+  std::array<std::uint64_t, rt::kJitterHistogramBuckets> exec_hist{};
   std::uint64_t wake_overflow = 0;
   std::uint64_t exec_overflow = 0;
 };

@@ -17,31 +17,12 @@
 
 #include "c3/core/config.hpp"
 #include "c3/core/fixed_vector.hpp"
+#include "c3/core/vec3.hpp"
 #include "c3/kin/c3_model.hpp"
+#include "c3/kin/robot.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
-
-struct Vec3 {
-  double x = 0.0;
-  double y = 0.0;
-  double z = 0.0;
-};
-
-constexpr Vec3 operator+(Vec3 a, Vec3 b) noexcept {
-  return {a.x + b.x, a.y + b.y, a.z + b.z};
-}
-constexpr Vec3 operator-(Vec3 a, Vec3 b) noexcept {
-  return {a.x - b.x, a.y - b.y, a.z - b.z};
-}
-constexpr Vec3 operator*(double s, Vec3 a) noexcept {
-  return {s * a.x, s * a.y, s * a.z};
-}
-constexpr double dot(Vec3 a, Vec3 b) noexcept {
-  return a.x * b.x + a.y * b.y + a.z * b.z;
-}
-inline double norm(Vec3 a) noexcept {
-  return std::sqrt(dot(a, a));
-}
 
 // Rigid transform: p_world = R * p_local + t (R row-major).
 struct Pose3 {
@@ -77,18 +58,18 @@ enum LinkPoint : std::size_t {
   kToolTip,   // flange + tool_length along the flange z axis
   kLinkPointCount
 };
-static_assert(kLinkPointCount <= cfg::kLinkPointsPerArm);
+static_assert(kLinkPointCount <= rt::kLinkPointsPerArm);
 
 using LinkPoints = std::array<Vec3, kLinkPointCount>;
 
 // Tool-tip Jacobian, cell frame: column j = d p_tip / d q_j (m/rad), Epson q.
-using TipJacobian = std::array<Vec3, cfg::kJointsPerArm>;
+using TipJacobian = std::array<Vec3, kin::kJointsPerArm>;
 
 // Forward kinematics of the link points (DH per seed Table 4.2, Siciliano convention,
 // theta from q via the model's mapping), in the cell frame via `mount`. With `jac`, also
 // the tool tip's Jacobian (joint j turns about z_(j-1) through o_(j-1): sign_j z x (tip - o)).
 void link_points(const kin::ArmModel& model, const Pose3& mount, double tool_length,
-                 const std::array<double, cfg::kJointsPerArm>& q, LinkPoints& out,
+                 const std::array<double, kin::kJointsPerArm>& q, LinkPoints& out,
                  TipJacobian* jac = nullptr) noexcept;
 
 struct Capsule {
@@ -118,7 +99,7 @@ enum class ZonePlane : std::uint8_t { kQ1Q2 = 0, kQ2Q3 = 1 };
 
 struct Zone {
   ZonePlane plane = ZonePlane::kQ1Q2;
-  FixedVector<Point2, cfg::kMaxZoneVertices> vertices;  // simple polygon, rad, any winding
+  FixedVector<Point2, rt::kMaxZoneVertices> vertices;  // simple polygon, rad, any winding
 };
 
 // Even-odd rule; points on the boundary count as inside.

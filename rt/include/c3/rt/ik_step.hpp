@@ -30,6 +30,7 @@
 #include "c3/kin/selection.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/types.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 
@@ -184,10 +185,10 @@ class IkStep {
   kin::CellModel cell_;
   double min_segment_s_;
   double max_segment_s_;
-  std::array<kin::HandMapper, cfg::kArms> mapper_;
-  std::array<kin::BranchSelector, cfg::kArms> selector_;
+  std::array<kin::HandMapper, kin::kArms> mapper_;
+  std::array<kin::BranchSelector, kin::kArms> selector_;
   kin::DlsSolver dls_;
-  std::array<ArmState, cfg::kArms> arm_{};
+  std::array<ArmState, kin::kArms> arm_{};
   std::uint64_t seq_ = 0;
   std::uint64_t frames_ = 0;
   std::uint64_t epoch_ = 0;

@@ -33,10 +33,11 @@
 #include "c3/core/config.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 
-using JointVec = std::array<double, cfg::kJointsPerArm>;
+using JointVec = std::array<double, kin::kJointsPerArm>;
 
 struct Cubic {
   double a0 = 0.0;
@@ -140,8 +141,8 @@ struct PlanLimitCounts {
   std::uint64_t catch_ups = 0;  // beyond max_stretch: catch-up tracking
   // Per joint: the joint and cap (acceleration or velocity) that made the unstretched
   // cubic infeasible, counted for the worst joint of each such segment.
-  std::array<std::uint64_t, cfg::kJointsPerArm> accel_limited{};
-  std::array<std::uint64_t, cfg::kJointsPerArm> vel_limited{};
+  std::array<std::uint64_t, kin::kJointsPerArm> accel_limited{};
+  std::array<std::uint64_t, kin::kJointsPerArm> vel_limited{};
 };
 
 // One arm's interpolator: 6 joints.
@@ -179,7 +180,7 @@ class ArmInterpolator {
   InterpolatorConfig cfg_;
   SegmentPhase phase_ = SegmentPhase::kHold;
   std::int64_t t0_ns_ = 0;
-  std::array<Cubic, cfg::kJointsPerArm> seg_{};
+  std::array<Cubic, kin::kJointsPerArm> seg_{};
   JointVec hold_q_{};
   double stretch_ = 1.0;
   // Catch-up state: the target line and the tracker's own position and velocity.

@@ -43,6 +43,8 @@
 #include "c3/rt/events.hpp"
 #include "c3/rt/geometry.hpp"
 #include "c3/rt/interpolator.hpp"
+#include "c3/kin/robot.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
 
@@ -56,7 +58,7 @@ enum CapsuleIndex : std::size_t {
   kCapTool,            // flange -> tool tip
   kCapsuleCount
 };
-static_assert(kCapsuleCount <= cfg::kCapsulesPerArm);
+static_assert(kCapsuleCount <= rt::kCapsulesPerArm);
 
 struct SafetyConfig {
   kin::ArmModel model = kin::c3_default_model();
@@ -65,7 +67,7 @@ struct SafetyConfig {
   // Cell layout, the same world frame as kin/cell.hpp (assumption, docs/safety.md): origin
   // on the ceiling plane midway between the J1 axes, x forward, y to the robot's left, z up;
   // bases 0.60 m apart, mounted upside down (RotX(pi)).
-  std::array<Pose3, cfg::kArms> mount{ceiling_mount({0.0, 0.30, 0.0}),
+  std::array<Pose3, kin::kArms> mount{ceiling_mount({0.0, 0.30, 0.0}),
                                       ceiling_mount({0.0, -0.30, 0.0})};
   double tool_length = 0.10;  // m, flange to tool tip
 
@@ -83,7 +85,7 @@ struct SafetyConfig {
   double stop_jerk_time_s = 0.02;  // jerk = a_stop / stop_jerk_time_s
 
   // Forbidden zones per arm (defaults: default_zones()).
-  std::array<FixedVector<Zone, cfg::kMaxZonesPerArm>, cfg::kArms> zones{};
+  std::array<FixedVector<Zone, rt::kMaxZonesPerArm>, kin::kArms> zones{};
   double zone_margin = 0.035;  // rad, soft prediction margin around zones
 
   // Capsule radii (m) per CapsuleIndex: Epson C3 envelope (assumption, docs/safety.md).
@@ -224,12 +226,12 @@ struct SupervisorResult {
   bool stop_request = false;  // controlled stop wanted (soft prediction or hard brake)
   FaultReason fault = FaultReason::kNone;
   double min_distance = 0.0;       // m, between the two arms' capsules this tick
-  double tcp_speed[cfg::kArms]{};  // m/s
+  double tcp_speed[kin::kArms]{};  // m/s
 };
 
 // Counters (ticks on which each intervention acted), per arm.
 struct SupervisorCounters {
-  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, cfg::kArms>
+  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, kin::kArms>
       by_flag{};  // index = bit number
   std::uint64_t stop_requests = 0;
   std::uint64_t faults = 0;
@@ -266,20 +268,20 @@ class Supervisor {
   // stop profile (the caller supplies want from it). Inactive arms keep their commanded
   // state (set by reset_arm from feedback).
   SupervisorResult step(std::int64_t tick, std::int64_t now_ns,
-                        const std::array<JointVec, cfg::kArms>& want, EventSink* events) noexcept;
+                        const std::array<JointVec, kin::kArms>& want, EventSink* events) noexcept;
 
   // --- The stages of step(), in its order (public so that a test can drive one layer) ---
   // One tick's proposal, filled layer by layer: velocities, next positions, link points,
   // tip Jacobians, link-point speeds, flags and first-joint masks per arm.
   struct Tick {
     SupervisorResult res{};
-    std::array<JointVec, cfg::kArms> v{};
-    std::array<JointVec, cfg::kArms> qn{};
-    std::array<LinkPoints, cfg::kArms> pn{};
-    std::array<TipJacobian, cfg::kArms> jn{};
-    std::array<double, cfg::kArms> vpt{};  // m/s, fastest moving link point
-    std::array<std::uint32_t, cfg::kArms> fl{};
-    std::array<std::uint32_t, cfg::kArms> jm{};
+    std::array<JointVec, kin::kArms> v{};
+    std::array<JointVec, kin::kArms> qn{};
+    std::array<LinkPoints, kin::kArms> pn{};
+    std::array<TipJacobian, kin::kArms> jn{};
+    std::array<double, kin::kArms> vpt{};  // m/s, fastest moving link point
+    std::array<std::uint32_t, kin::kArms> fl{};
+    std::array<std::uint32_t, kin::kArms> jm{};
   };
   // A proposal that keeps every arm where it is commanded now.
   [[nodiscard]] Tick begin_tick() const noexcept;
@@ -299,7 +301,7 @@ class Supervisor {
                           EventSink* events) noexcept;
 
   // Check a state without changing anything (used at servo-on and by tests).
-  [[nodiscard]] FaultReason check_static(const std::array<JointVec, cfg::kArms>& q) const noexcept;
+  [[nodiscard]] FaultReason check_static(const std::array<JointVec, kin::kArms>& q) const noexcept;
 
   [[nodiscard]] const ArmCmd& cmd(std::size_t arm) const noexcept { return cmd_[arm]; }
   [[nodiscard]] const JointVec& accel(std::size_t arm) const noexcept { return acc_[arm]; }
@@ -341,14 +343,14 @@ class Supervisor {
 
   SafetyConfig cfg_;
   JointCaps caps_;
-  std::array<ArmCmd, cfg::kArms> cmd_{};
-  std::array<JointVec, cfg::kArms> acc_{};
-  std::array<LinkPoints, cfg::kArms> pts_{};
+  std::array<ArmCmd, kin::kArms> cmd_{};
+  std::array<JointVec, kin::kArms> acc_{};
+  std::array<LinkPoints, kin::kArms> pts_{};
   JointVec tip_reach_{};
   static constexpr int kTcpBisections = 7;  // the step is kept to within 1/128 of the brake
   static constexpr std::int64_t kEventQuietTicks = 1000;
   // Tick each flag last acted on, per arm; "long ago" at start, so every first one is logged.
-  using FlagTicks = std::array<std::array<std::int64_t, kSupervisorFlagCount>, cfg::kArms>;
+  using FlagTicks = std::array<std::array<std::int64_t, kSupervisorFlagCount>, kin::kArms>;
   static constexpr std::int64_t kNeverActiveTick = -1'000'000;
   static constexpr FlagTicks never_active() noexcept {
     FlagTicks t{};

@@ -9,6 +9,7 @@
 
 #include "c3/core/config.hpp"
 #include "c3/rt/interpolator.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 
@@ -29,7 +30,7 @@ struct JointTarget {
   std::int64_t produced_ns = 0;    // when the IK step finished
   double segment_s = 0.0;          // measured frame interval: the cubic's duration
   std::uint64_t epoch = 0;         // RT engagement epoch the clutch was captured in
-  std::array<ArmTarget, cfg::kArms> arm{};
+  std::array<ArmTarget, kin::kArms> arm{};
 };
 
 // Published by the RT task every tick for the IK task (clutch capture, epoch).
@@ -38,8 +39,8 @@ struct RtPublished {
   std::int64_t t_ns = 0;
   State state = State::kServoOff;
   std::uint64_t epoch = 0;                       // increments on each entry to Standby
-  std::array<JointVec, cfg::kArms> q_cmd{};      // commanded (supervised) positions
-  std::array<bool, cfg::kArms> arm_following{};  // arm is following targets in Teleop
+  std::array<JointVec, kin::kArms> q_cmd{};      // commanded (supervised) positions
+  std::array<bool, kin::kArms> arm_following{};  // arm is following targets in Teleop
 };
 
 enum class CommandKind : std::uint8_t {
@@ -90,10 +91,10 @@ struct RtTelemetry {
   std::int64_t t_ns = 0;
   State state = State::kServoOff;
   std::uint32_t sup_flags = 0;
-  std::array<JointVec, cfg::kArms> q_want{};  // interpolator output
-  std::array<JointVec, cfg::kArms> q_cmd{};   // supervised setpoint
-  std::array<JointVec, cfg::kArms> qd_cmd{};  // supervised velocity
-  std::array<JointVec, cfg::kArms> q_act{};   // feedback
+  std::array<JointVec, kin::kArms> q_want{};  // interpolator output
+  std::array<JointVec, kin::kArms> q_cmd{};   // supervised setpoint
+  std::array<JointVec, kin::kArms> qd_cmd{};  // supervised velocity
+  std::array<JointVec, kin::kArms> q_act{};   // feedback
   double min_distance = 0.0;                  // m
   std::uint64_t target_seq = 0;               // newest JointTarget taken
   std::int32_t exec_ns = 0;                   // step execution time (live runtime)
@@ -106,12 +107,12 @@ struct IkTelemetry {
   std::uint64_t frame_seq = 0;
   std::uint64_t target_seq = 0;
   std::int64_t exec_ns = 0;  // IK step execution (0 in simulation)
-  std::array<bool, cfg::kArms> valid{};
-  std::array<std::array<double, 3>, cfg::kArms> pos_des{};  // m, desired TCP, arm base frame
-  std::array<std::array<double, 3>, cfg::kArms> rpy_des{};  // rad, desired TCP orientation
-  std::array<JointVec, cfg::kArms> q_target{};              // selected IK target
-  std::array<JointVec, cfg::kArms> qd_target{};
-  std::array<std::uint8_t, cfg::kArms> status{};  // IkArmStatus
+  std::array<bool, kin::kArms> valid{};
+  std::array<std::array<double, 3>, kin::kArms> pos_des{};  // m, desired TCP, arm base frame
+  std::array<std::array<double, 3>, kin::kArms> rpy_des{};  // rad, desired TCP orientation
+  std::array<JointVec, kin::kArms> q_target{};              // selected IK target
+  std::array<JointVec, kin::kArms> qd_target{};
+  std::array<std::uint8_t, kin::kArms> status{};  // IkArmStatus
 };
 
 }  // namespace c3::rt

@@ -10,9 +10,11 @@
 #include <cstddef>
 #include <vector>
 
+#include "c3/core/vec3.hpp"
+
 namespace c3::app::metrics {
 
-using Vec3 = std::array<double, 3>;
+using c3::Vec3;  // the project's 3-vector (c3/core/vec3.hpp)
 
 struct Stats {
   double mean = 0.0;

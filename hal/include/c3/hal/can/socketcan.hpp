@@ -33,6 +33,7 @@
 
 #include "c3/core/config.hpp"
 #include "c3/hal/can/can_channel.hpp"
+#include "c3/hal/sizes.hpp"
 
 namespace c3::hal {
 
@@ -73,13 +74,13 @@ class SocketCanChannel final : public CanChannel {
   std::uint64_t rx_dropped_ = 0;
 
   // Preallocated batch buffers (the RT path never allocates).
-  std::array<canfd_frame, cfg::kCanRxBatch> rx_frames_{};
-  std::array<iovec, cfg::kCanRxBatch> rx_iov_{};
-  std::array<mmsghdr, cfg::kCanRxBatch> rx_msgs_{};
-  std::array<std::array<unsigned char, kControlBytes>, cfg::kCanRxBatch> rx_control_{};
-  std::array<canfd_frame, cfg::kCanTxBatch> tx_frames_{};
-  std::array<iovec, cfg::kCanTxBatch> tx_iov_{};
-  std::array<mmsghdr, cfg::kCanTxBatch> tx_msgs_{};
+  std::array<canfd_frame, hal::kCanRxBatch> rx_frames_{};
+  std::array<iovec, hal::kCanRxBatch> rx_iov_{};
+  std::array<mmsghdr, hal::kCanRxBatch> rx_msgs_{};
+  std::array<std::array<unsigned char, kControlBytes>, hal::kCanRxBatch> rx_control_{};
+  std::array<canfd_frame, hal::kCanTxBatch> tx_frames_{};
+  std::array<iovec, hal::kCanTxBatch> tx_iov_{};
+  std::array<mmsghdr, hal::kCanTxBatch> tx_msgs_{};
 };
 
 class SocketCanTransport final : public CanTransport {

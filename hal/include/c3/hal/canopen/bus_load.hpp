@@ -19,6 +19,7 @@
 #include "c3/core/config.hpp"
 #include "c3/core/fixed_vector.hpp"
 #include "c3/hal/canopen/config.hpp"
+#include "c3/hal/sizes.hpp"
 
 namespace c3::hal {
 
@@ -50,7 +51,7 @@ struct BusLoad {
 };
 
 struct BusLoadReport {
-  c3::FixedVector<BusLoad, cfg::kMaxCanBuses> buses;
+  c3::FixedVector<BusLoad, hal::kMaxCanBuses> buses;
   double max_load_worst = 0.0;
   double limit = 0.0;
   bool within_limit = false;  // every bus within the limit and every peak cycle <= 100 %

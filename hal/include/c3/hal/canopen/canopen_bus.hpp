@@ -56,6 +56,8 @@
 #include "c3/hal/canopen/config.hpp"
 #include "c3/hal/canopen/protocol.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -113,8 +115,8 @@ struct CanOpenBusDiag {
 };
 
 struct CanOpenDiagnostics {
-  std::array<CanOpenNodeDiag, cfg::kJoints> nodes{};  // index = joint
-  c3::FixedVector<CanOpenBusDiag, cfg::kMaxCanBuses> buses;
+  std::array<CanOpenNodeDiag, kin::kJoints> nodes{};  // index = joint
+  c3::FixedVector<CanOpenBusDiag, hal::kMaxCanBuses> buses;
   std::uint64_t ticks = 0;      // write_setpoints calls
   std::uint64_t exchanges = 0;  // SYNC cycles
   std::uint64_t log_dropped = 0;
@@ -132,8 +134,8 @@ class CanOpenBus final : public ServoBus {
 
   BusStatus read_feedback(std::int64_t now_ns, Feedback& out) noexcept override;
   BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
-  BusStatus request_power(cfg::Arm arm, bool on) noexcept override;
-  BusStatus quick_stop(cfg::Arm arm) noexcept override;
+  BusStatus request_power(kin::Arm arm, bool on) noexcept override;
+  BusStatus quick_stop(kin::Arm arm) noexcept override;
   BusStatus fault_reset() noexcept override;
   [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override;
   [[nodiscard]] const char* name() const noexcept override { return "canopen"; }

@@ -20,6 +20,8 @@
 #include "c3/core/config.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
+#include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -56,7 +58,7 @@ struct JointBinding {
 
 struct CanOpenTiming {
   std::int64_t rt_period_ns = cfg::kRtPeriodNs;             // the RT tick the bus is called at
-  std::int32_t sync_period_ticks = cfg::kBusExchangeTicks;  // SYNC + PDO exchange every N ticks
+  std::int32_t sync_period_ticks = hal::kBusExchangeTicks;  // SYNC + PDO exchange every N ticks
   bool sync_counter = false;  // SYNC carries a 1-byte counter (0x1019 = 240 on the drives)
   // A TPDO is on time when it arrives within this fraction of the SYNC period after its
   // SYNC (SocketCAN receive timestamps; the virtual bus stamps delivery times).
@@ -117,8 +119,8 @@ struct CandumpLogConfig {
 };
 
 struct CanOpenConfig {
-  std::vector<CanBusConfig> buses;                // 1..cfg::kMaxCanBuses
-  std::array<JointBinding, cfg::kJoints> joints;  // joint j (Epson order, arm-major)
+  std::vector<CanBusConfig> buses;                // 1..hal::kMaxCanBuses
+  std::array<JointBinding, kin::kJoints> joints;  // joint j (Epson order, arm-major)
   bool torque_feedback = true;  // TPDO1 = statusword + position + torque (8 bytes) vs 6 bytes
   CanOpenTiming timing;
   CanOpenBootConfig boot;

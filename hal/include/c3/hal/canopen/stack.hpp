@@ -30,6 +30,7 @@
 #include "c3/hal/canopen/config.hpp"
 #include "c3/hal/canopen/fake_drive.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -44,7 +45,7 @@ bool parse_transport_kind(std::string_view s, CanTransportKind& out) noexcept;
 struct VirtualRigConfig {
   VirtualBusConfig bus;   // the wire model of every virtual bus
   FakeDriveConfig drive;  // template for every drive (node id and start position are set)
-  std::array<double, cfg::kJoints> initial_q_rad{};  // where each joint stands at start
+  std::array<double, kin::kJoints> initial_q_rad{};  // where each joint stands at start
 };
 
 class CanOpenStack final : public ServoBus {
@@ -60,8 +61,8 @@ class CanOpenStack final : public ServoBus {
   void close() override;
   BusStatus read_feedback(std::int64_t now_ns, Feedback& out) noexcept override;
   BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
-  BusStatus request_power(cfg::Arm arm, bool on) noexcept override;
-  BusStatus quick_stop(cfg::Arm arm) noexcept override;
+  BusStatus request_power(kin::Arm arm, bool on) noexcept override;
+  BusStatus quick_stop(kin::Arm arm) noexcept override;
   BusStatus fault_reset() noexcept override;
   [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override;
   [[nodiscard]] const char* name() const noexcept override;

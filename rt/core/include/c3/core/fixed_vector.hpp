@@ -23,9 +23,10 @@ class FixedVector {
   static_assert(N > 0, "the assert fallback returns element 0");
 
  public:
-  using value_type = T;
-  using iterator = T*;
-  using const_iterator = const T*;
+  // The standard container names, so that std algorithms and range-for see a container.
+  using value_type = T;             // NOLINT(readability-identifier-naming)
+  using iterator = T*;              // NOLINT(readability-identifier-naming)
+  using const_iterator = const T*;  // NOLINT(readability-identifier-naming)
 
   static constexpr std::size_t capacity() noexcept { return N; }
   [[nodiscard]] constexpr std::size_t size() const noexcept { return size_; }

@@ -127,8 +127,10 @@ constexpr std::size_t extent() {
     return 1;
   } else if constexpr (requires { std::tuple_size<F>::value; }) {
     return std::tuple_size<F>::value;
-  } else {
+  } else if constexpr (requires { F::SizeAtCompileTime; }) {
     return static_cast<std::size_t>(F::SizeAtCompileTime);  // Eigen fixed vectors
+  } else {
+    return F::size();  // c3::Vec3
   }
 }
 
@@ -174,7 +176,7 @@ void write(F& f, std::size_t i, double v) {
 
 template <auto M, auto... Rest>
 struct RootOf {
-  using type = decltype(class_of(M));
+  using type = decltype(class_of(M));  // NOLINT(readability-identifier-naming): type-trait name
 };
 template <auto... Path>
 using Root = typename RootOf<Path...>::type;
