@@ -1,5 +1,4 @@
 #include "c3/comms/mailbox.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <linux/futex.h>
 #include <sys/syscall.h>
@@ -10,6 +9,8 @@
 #include <cstddef>
 #include <cstring>
 #include <ctime>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 

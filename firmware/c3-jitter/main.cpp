@@ -30,10 +30,10 @@
 #include <vector>
 
 #include "c3/hal/mock_bus.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/rt/executive.hpp"
-#include "c3/kin/robot.hpp"
 #include "c3/rt/sizes.hpp"
 
 namespace {

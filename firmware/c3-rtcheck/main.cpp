@@ -5,9 +5,9 @@
 #include <cstring>
 
 #include "c3/core/config.hpp"
-#include "c3/rt/host_check.hpp"
 #include "c3/hal/sizes.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/host_check.hpp"
 
 namespace {
 

@@ -24,6 +24,7 @@
 #include "c3/hal/canopen/stack.hpp"
 #include "c3/hal/mock_bus.hpp"
 #include "c3/hal/sim_bus.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/live_runtime.hpp"
 #include "c3/rt/telemetry.hpp"
@@ -31,7 +32,6 @@
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace {
 

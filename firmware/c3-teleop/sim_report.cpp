@@ -19,12 +19,12 @@
 #include "c3/hal/sim_bus.hpp"
 #include "c3/kin/fk.hpp"
 #include "c3/kin/orientation.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/sim_driver.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/telemetry.hpp"
 
 #include "audit.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::teleop {
 namespace {

@@ -4,8 +4,8 @@
 #include <numbers>
 
 #include "c3/hal/servo_bus.hpp"
-#include "c3/rt/supervisor.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/supervisor.hpp"
 
 namespace c3::teleop {
 namespace {

@@ -8,8 +8,8 @@
 #include <numbers>
 #include <utility>
 
-#include "c3/kin/cell.hpp"
 #include "c3/hal/sizes.hpp"
+#include "c3/kin/cell.hpp"
 #include "c3/kin/robot.hpp"
 #include "c3/rt/sizes.hpp"
 

@@ -1,4 +1,5 @@
 #include "c3/hal/mock_bus.hpp"
+
 #include "c3/kin/robot.hpp"
 
 namespace c3::hal {

@@ -1,9 +1,10 @@
 #include "c3/hal/sim_bus.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 namespace {

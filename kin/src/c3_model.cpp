@@ -1,7 +1,8 @@
 #include "c3/kin/c3_model.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <cmath>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::kin {
 

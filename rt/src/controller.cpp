@@ -6,10 +6,10 @@
 #include "c3/core/assert.hpp"
 #include "c3/kin/cell.hpp"
 #include "c3/kin/mapping.hpp"
-#include "c3/rt/controller_stages.hpp"
-#include "c3/rt/stop_profile.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/controller_stages.hpp"
 #include "c3/rt/sizes.hpp"
+#include "c3/rt/stop_profile.hpp"
 
 namespace c3::rt {
 namespace {

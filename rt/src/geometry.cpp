@@ -1,7 +1,8 @@
 #include "c3/rt/geometry.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <algorithm>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 

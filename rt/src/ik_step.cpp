@@ -6,8 +6,8 @@
 #include "c3/kin/fk.hpp"
 #include "c3/kin/ik.hpp"
 #include "c3/kin/orientation.hpp"
-#include "c3/rt/supervisor.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/supervisor.hpp"
 
 namespace c3::rt {
 namespace {

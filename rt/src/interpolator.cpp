@@ -1,9 +1,10 @@
 #include "c3/rt/interpolator.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 

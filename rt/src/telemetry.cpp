@@ -3,8 +3,8 @@
 #include <cerrno>
 #include <cstring>
 
-#include "c3/rt/ik_step.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/ik_step.hpp"
 
 namespace c3::rt {
 namespace {

@@ -14,10 +14,10 @@
 
 #include "c3/comms/recording.hpp"
 #include "c3/comms/source_spec.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/test/alloc_guard.hpp"
 
 #include "process.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 namespace {

@@ -19,8 +19,8 @@
 #include <gtest/gtest.h>
 
 #include "c3/comms/net_sources.hpp"
-#include "c3/test/alloc_guard.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/test/alloc_guard.hpp"
 
 namespace c3::comms {
 namespace {

@@ -3,9 +3,9 @@
 #include "c3/core/config.hpp"
 #include "c3/core/fixed_vector.hpp"
 #include "c3/core/result.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/test/alloc_guard.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace {
 

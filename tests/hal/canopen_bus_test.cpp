@@ -18,9 +18,9 @@
 
 #include "c3/hal/can/can_frame.hpp"
 #include "c3/hal/canopen/stack.hpp"
-#include "c3/test/alloc_guard.hpp"
 #include "c3/hal/sizes.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/test/alloc_guard.hpp"
 
 namespace c3::hal {
 namespace {

@@ -4,10 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include "c3/kin/robot.hpp"
 #include "c3/test/alloc_guard.hpp"
 
 #include "kin_test_util.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace {
 

@@ -26,10 +26,10 @@
 
 #include "c3/hal/sim_bus.hpp"
 #include "c3/kin/fk.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/controller.hpp"
 
 #include "rig.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {

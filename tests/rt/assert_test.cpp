@@ -19,9 +19,9 @@
 
 #include "c3/core/fixed_vector.hpp"
 #include "c3/core/result.hpp"
+#include "c3/kin/robot.hpp"
 
 #include "rig.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3 {
 namespace {

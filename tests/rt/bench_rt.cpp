@@ -17,9 +17,9 @@
 
 #include "c3/hal/mock_bus.hpp"
 #include "c3/hal/sim_bus.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {

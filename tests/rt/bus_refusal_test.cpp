@@ -3,8 +3,9 @@
 // MockBus with an injected status.
 #include <gtest/gtest.h>
 
-#include "rig.hpp"
 #include "c3/kin/robot.hpp"
+
+#include "rig.hpp"
 
 namespace c3::rt {
 namespace {

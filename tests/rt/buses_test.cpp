@@ -5,8 +5,8 @@
 
 #include "c3/hal/mock_bus.hpp"
 #include "c3/hal/sim_bus.hpp"
-#include "c3/test/alloc_guard.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/test/alloc_guard.hpp"
 
 namespace c3::hal {
 namespace {

@@ -2,12 +2,13 @@
 // verdicts per state, the slip budget, the feedback watchdog and following error, the
 // power summary, the staleness limit and the fault reason of a transition.
 #include "c3/rt/controller_stages.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <cmath>
 #include <limits>
 
 #include <gtest/gtest.h>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {

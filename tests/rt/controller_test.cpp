@@ -4,10 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include "c3/kin/robot.hpp"
 #include "c3/rt/sim_driver.hpp"
 
 #include "rig.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {

@@ -10,9 +10,9 @@
 #include <gtest/gtest.h>
 
 #include "c3/hal/canopen/stack.hpp"
+#include "c3/kin/robot.hpp"
 
 #include "rig.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {

@@ -8,9 +8,9 @@
 
 #include "c3/hal/mock_bus.hpp"
 #include "c3/hal/sim_bus.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/test/alloc_guard.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::rt::test_rig {
 

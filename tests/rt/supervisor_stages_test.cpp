@@ -6,9 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include "c3/kin/robot.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/rt/supervisor.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 namespace {

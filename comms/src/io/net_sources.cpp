@@ -1,5 +1,4 @@
 #include "c3/comms/net_sources.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <arpa/inet.h>
 #include <netinet/in.h>
@@ -10,6 +9,8 @@
 #include <chrono>
 #include <cstring>
 #include <thread>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 

@@ -1,5 +1,4 @@
 #include "c3/comms/recording.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <zlib.h>
 
@@ -7,6 +6,8 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 

@@ -1,5 +1,4 @@
 #include "c3/comms/udp.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -17,6 +16,8 @@
 #include <ctime>
 #include <limits>
 #include <utility>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 

@@ -8,10 +8,10 @@
 #include <vector>
 
 #include "c3/hal/canopen/bus_load.hpp"
-
-#include "canopen_master.hpp"
 #include "c3/hal/sizes.hpp"
 #include "c3/kin/robot.hpp"
+
+#include "canopen_master.hpp"
 
 namespace c3::hal::canopen_internal {
 

@@ -2,8 +2,9 @@
 // shutdown in canopen_boot.cpp, the cyclic exchange in canopen_cyclic.cpp.
 #include "c3/hal/canopen/canopen_bus.hpp"
 
-#include "canopen_master.hpp"
 #include "c3/kin/robot.hpp"
+
+#include "canopen_master.hpp"
 
 namespace c3::hal {
 

@@ -4,8 +4,9 @@
 #include <array>
 #include <cmath>
 
-#include "canopen_master.hpp"
 #include "c3/kin/robot.hpp"
+
+#include "canopen_master.hpp"
 
 namespace c3::hal::canopen_internal {
 

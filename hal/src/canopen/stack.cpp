@@ -1,9 +1,10 @@
 #include "c3/hal/canopen/stack.hpp"
-#include "c3/kin/robot.hpp"
 
 #include <cmath>
 #include <string>
 #include <utility>
+
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 

@@ -12,8 +12,8 @@
 #include <cstdint>
 
 #include "c3/comms/hand_frame.hpp"
-#include "c3/core/config.hpp"
 #include "c3/comms/sizes.hpp"
+#include "c3/core/config.hpp"
 #include "c3/kin/robot.hpp"
 
 namespace c3::comms {

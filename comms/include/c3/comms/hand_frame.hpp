@@ -19,14 +19,13 @@
 
 namespace c3::comms {
 
-
 struct HandSample {
   bool present = false;
   std::int32_t tracking_id = -1;      // tracker's id; changes when a hand is re-acquired
-  Vec3 palm_position_mm{};           // device frame
-  Vec3 palm_velocity_mm_s{};         // device frame, tracker-filtered
-  Vec3 palm_normal{0.0, -1.0, 0.0};  // unit, out of the palm (down when the palm faces down)
-  Vec3 direction{0.0, 0.0, -1.0};    // unit, palm centre toward the fingers
+  Vec3 palm_position_mm{};            // device frame
+  Vec3 palm_velocity_mm_s{};          // device frame, tracker-filtered
+  Vec3 palm_normal{0.0, -1.0, 0.0};   // unit, out of the palm (down when the palm faces down)
+  Vec3 direction{0.0, 0.0, -1.0};     // unit, palm centre toward the fingers
   float grab_strength = 0.0F;         // 0 open .. 1 fist
   float pinch_strength = 0.0F;        // 0 .. 1
   float confidence = 0.0F;            // 0 .. 1

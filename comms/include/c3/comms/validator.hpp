@@ -32,9 +32,9 @@
 
 #include "c3/comms/candidate.hpp"
 #include "c3/comms/hand_frame.hpp"
+#include "c3/comms/sizes.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
-#include "c3/comms/sizes.hpp"
 #include "c3/kin/robot.hpp"
 
 namespace c3::comms {

@@ -18,8 +18,8 @@
 #include <numbers>
 
 #include "c3/core/config.hpp"
-#include "c3/kin/types.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/kin/types.hpp"
 
 namespace c3::kin {
 

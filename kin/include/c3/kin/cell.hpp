@@ -25,8 +25,8 @@
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
 #include "c3/kin/c3_model.hpp"
-#include "c3/kin/types.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/kin/types.hpp"
 
 namespace c3::kin {
 

@@ -37,8 +37,8 @@
 #include "c3/core/config.hpp"
 #include "c3/core/fixed_vector.hpp"
 #include "c3/kin/c3_model.hpp"
-#include "c3/kin/types.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/kin/types.hpp"
 
 namespace c3::kin {
 

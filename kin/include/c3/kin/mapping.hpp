@@ -39,8 +39,8 @@
 #include "c3/core/result.hpp"
 #include "c3/core/vec3.hpp"
 #include "c3/kin/cell.hpp"
-#include "c3/kin/types.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/kin/types.hpp"
 
 namespace c3::kin {
 
@@ -59,7 +59,7 @@ struct HandInput {
   c3::Vec3 palm_velocity_mm_s{};         // device frame
   c3::Vec3 palm_normal{0.0, -1.0, 0.0};  // unit, out of the palm
   c3::Vec3 direction{0.0, 0.0, -1.0};    // unit, palm centre -> fingers
-  std::int64_t timestamp_ns = 0;  // monotonic; used to estimate the angular velocity
+  std::int64_t timestamp_ns = 0;         // monotonic; used to estimate the angular velocity
 };
 
 struct MapperConfig {

@@ -40,16 +40,16 @@
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/ik_step.hpp"
 #include "c3/rt/interpolator.hpp"
 #include "c3/rt/seqlock.hpp"
+#include "c3/rt/sizes.hpp"
 #include "c3/rt/spsc_ring.hpp"
 #include "c3/rt/state_machine.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/types.hpp"
-#include "c3/kin/robot.hpp"
-#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
 

@@ -16,11 +16,11 @@
 
 #include "c3/core/config.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/rt/state_machine.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/types.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 

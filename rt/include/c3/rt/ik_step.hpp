@@ -27,10 +27,10 @@
 #include "c3/kin/cell.hpp"
 #include "c3/kin/dls.hpp"
 #include "c3/kin/mapping.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/kin/selection.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/types.hpp"
-#include "c3/kin/robot.hpp"
 
 namespace c3::rt {
 

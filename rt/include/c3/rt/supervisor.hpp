@@ -40,10 +40,10 @@
 #include "c3/core/fixed_vector.hpp"
 #include "c3/core/params.hpp"
 #include "c3/kin/c3_model.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/geometry.hpp"
 #include "c3/rt/interpolator.hpp"
-#include "c3/kin/robot.hpp"
 #include "c3/rt/sizes.hpp"
 
 namespace c3::rt {

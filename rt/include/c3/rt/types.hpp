@@ -8,8 +8,8 @@
 #include <cstdint>
 
 #include "c3/core/config.hpp"
-#include "c3/rt/interpolator.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/interpolator.hpp"
 
 namespace c3::rt {
 
