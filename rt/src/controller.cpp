@@ -20,7 +20,7 @@ Pose3 to_pose3(const kin::Pose& p) noexcept {
   Pose3 o;
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) {
-      o.r[static_cast<std::size_t>(r * 3 + c)] = p.R(r, c);
+      o.r[static_cast<std::size_t>(r) * 3 + static_cast<std::size_t>(c)] = p.R(r, c);
     }
   }
   o.t = Vec3{p.t.x(), p.t.y(), p.t.z()};
@@ -364,10 +364,12 @@ void Controller::account_timing(const TickTiming& t, std::int64_t now_ns) noexce
     slip_bucket_ = b;
     slip_bucket_set_ = true;
   }
-  constexpr auto n = static_cast<std::int64_t>(kSlipBuckets);
-  auto slot = [](std::int64_t i) noexcept { return static_cast<std::size_t>(((i % n) + n) % n); };
+  constexpr auto kBuckets = static_cast<std::int64_t>(kSlipBuckets);
+  auto slot = [](std::int64_t i) noexcept {
+    return static_cast<std::size_t>(((i % kBuckets) + kBuckets) % kBuckets);
+  };
   if (b > slip_bucket_) {
-    const std::int64_t steps = std::min(b - slip_bucket_, n);
+    const std::int64_t steps = std::min(b - slip_bucket_, kBuckets);
     for (std::int64_t i = 1; i <= steps; ++i) {
       std::int64_t& c = slip_buckets_[slot(slip_bucket_ + i)];
       slip_window_ -= c;

@@ -3,6 +3,7 @@
 #include <pthread.h>
 
 #include <sstream>
+#include <utility>
 
 #include "c3/core/config.hpp"
 
@@ -113,7 +114,7 @@ bool InputSource::start(std::string* error) {
   thread_ = std::jthread([this](std::stop_token st) {
     // Name from the task table; scheduling stays SCHED_OTHER (cfg::kInputTask).
     pthread_setname_np(pthread_self(), std::string(cfg::kInputTask.name).c_str());
-    run(st);
+    run(std::move(st));
     mailbox_.close();
   });
   return true;
