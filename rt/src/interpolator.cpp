@@ -34,20 +34,20 @@ double shape_end_velocity(double theta0, double thetadot0, double thetaf, double
   if (!(accel_limit > 0.0)) {
     return thetadotf;
   }
-  // qdd(0) = c0 - 2 vf / tf,  qdd(tf) = cT + 4 vf / tf.
+  // qdd(0) = c0 - 2 vf / tf,  qdd(tf) = c_t + 4 vf / tf.
   const double d = thetaf - theta0;
   const double c0 = 6.0 * d / (tf * tf) - 4.0 * thetadot0 / tf;
-  const double cT = -6.0 * d / (tf * tf) + 2.0 * thetadot0 / tf;
-  const double lo = std::max((c0 - accel_limit) * tf / 2.0, (-accel_limit - cT) * tf / 4.0);
-  const double hi = std::min((c0 + accel_limit) * tf / 2.0, (accel_limit - cT) * tf / 4.0);
+  const double c_t = -6.0 * d / (tf * tf) + 2.0 * thetadot0 / tf;
+  const double lo = std::max((c0 - accel_limit) * tf / 2.0, (-accel_limit - c_t) * tf / 4.0);
+  const double hi = std::min((c0 + accel_limit) * tf / 2.0, (accel_limit - c_t) * tf / 4.0);
   if (lo <= hi) {
     return std::clamp(thetadotf, lo, hi);
   }
   // Infeasible: the end velocity with the smallest peak acceleration.
-  const double v1 = -(c0 + cT) * tf / 2.0;
-  const double v2 = (c0 - cT) * tf / 6.0;
+  const double v1 = -(c0 + c_t) * tf / 2.0;
+  const double v2 = (c0 - c_t) * tf / 6.0;
   auto peak = [&](double vf) {
-    return std::max(std::fabs(c0 - 2.0 * vf / tf), std::fabs(cT + 4.0 * vf / tf));
+    return std::max(std::fabs(c0 - 2.0 * vf / tf), std::fabs(c_t + 4.0 * vf / tf));
   };
   return peak(v1) <= peak(v2) ? v1 : v2;
 }
@@ -112,6 +112,8 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
   std::array<Cubic, kin::kJointsPerArm> best{};
   double best_excess = std::numeric_limits<double>::infinity();
   double best_stretch = 1.0;
+  // A geometric sweep of stretch factors, bounded with a tolerance: not a counted loop.
+  // NOLINTNEXTLINE(clang-analyzer-security.FloatLoopCounter)
   for (double k = 1.0; k <= cfg_.max_stretch * (1.0 + 1e-9); k *= kStep) {
     const double tf = tf0 * k;
     std::array<Cubic, kin::kJointsPerArm> cand{};
