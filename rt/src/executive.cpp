@@ -52,7 +52,7 @@ void prefault_stack(std::size_t bytes) noexcept {
       volatile char here = 0;
       const auto top = reinterpret_cast<std::uintptr_t>(&here);
       const auto low = reinterpret_cast<std::uintptr_t>(addr);
-      constexpr std::size_t kReserve = 32U * 1024U;
+      constexpr std::size_t kReserve = std::size_t{32} * 1024U;
       const std::size_t avail = top > low ? static_cast<std::size_t>(top - low) : 0U;
       bytes = avail > kReserve ? std::min(bytes, avail - kReserve) : 0U;
     }
@@ -194,7 +194,7 @@ void PeriodicExecutive::join() noexcept {
 
 void* PeriodicExecutive::thread_main(void* self) noexcept {
   auto* e = static_cast<PeriodicExecutive*>(self);
-  prefault_stack(std::min<std::size_t>(e->cfg_.stack_bytes / 2, 128U * 1024U));
+  prefault_stack(std::min<std::size_t>(e->cfg_.stack_bytes / 2, std::size_t{128} * 1024U));
   e->loop();
   e->running_.store(false, std::memory_order_release);
   return nullptr;

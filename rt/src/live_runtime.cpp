@@ -37,7 +37,7 @@ void LiveRuntime::rt_cycle(void* self, std::int64_t now_ns, const TickTiming& t)
 
 void* LiveRuntime::ik_main(void* self) noexcept {
   auto* r = static_cast<LiveRuntime*>(self);
-  prefault_stack(64U * 1024U);
+  prefault_stack(std::size_t{64} * 1024U);
   std::uint64_t last_seq = 0;
   std::int64_t prev_exec = 0;
   comms::HandFrame f;
