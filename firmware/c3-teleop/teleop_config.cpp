@@ -302,7 +302,7 @@ ConfigError finalize(TeleopConfig& c) {
     rt::Pose3 m;
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
-        m.r[static_cast<std::size_t>(3 * i + j)] = p.R(i, j);
+        m.r[3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(j)] = p.R(i, j);
       }
     }
     m.t = c3::Vec3{p.t.x(), p.t.y(), p.t.z()};

@@ -174,10 +174,13 @@ ConfigSchema& ConfigSchema::bind(const std::array<params::Param<S>, N>& table, S
   return *this;
 }
 
+// key and doc are moved into custom_choice(); clang-tidy 14 does not see the move
+// through the template. NOLINTBEGIN(performance-unnecessary-value-param)
 template <class E>
 ConfigSchema& ConfigSchema::choice(std::string key, E* field,
                                    std::vector<std::pair<std::string, E>> options, std::string doc,
                                    Scope scope) {
+  // NOLINTEND(performance-unnecessary-value-param)
   std::string names;
   for (const auto& [n, v] : options) {
     names += (names.empty() ? "" : "|") + n;
