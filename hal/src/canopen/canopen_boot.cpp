@@ -15,7 +15,6 @@
 
 namespace c3::hal::canopen_internal {
 
-using co::Cia402State;
 using co::NmtState;
 
 namespace {
@@ -474,7 +473,9 @@ void BootSequence::record_heartbeat(std::size_t b, const CanRxFrame& rx, NmtStat
   if (f.id <= co::kCobHeartbeat || f.id > co::kCobHeartbeat + co::kMaxNodeId) {
     return;
   }
-  const int j = m_.buses[b].joint_of_node[f.id - co::kCobHeartbeat];
+  // joint_of_node is a signed index: -1 marks a node id with no joint.
+  const int j =
+      m_.buses[b].joint_of_node[f.id - co::kCobHeartbeat];  // NOLINT(bugprone-signed-char-misuse)
   const auto hb = co::decode_heartbeat(f);
   if (j >= 0 && hb.ok()) {
     Node& n = m_.nodes[static_cast<std::size_t>(j)];
@@ -546,7 +547,9 @@ void BootSequence::record_first_tpdo(std::size_t b, const CanRxFrame& rx,
   if ((f.id & ~kNodeIdMask) != co::kCobTpdo[0] || m_.buses[b].joint_of_node[nid] < 0) {
     return;
   }
-  Node& n = m_.nodes[static_cast<std::size_t>(m_.buses[b].joint_of_node[nid])];
+  // A signed index (-1: no joint); the caller has checked it is a joint.
+  Node& n = m_.nodes[static_cast<std::size_t>(
+      m_.buses[b].joint_of_node[nid])];  // NOLINT(bugprone-signed-char-misuse)
   const auto fb = co::decode_tpdo_csp(f, m_.cfg.torque_feedback);
   if (!fb.ok()) {
     return;

@@ -75,18 +75,21 @@ double counts_to_joint(const JointScaling& s, std::int64_t counts) noexcept {
          s.counts_per_rad();
 }
 
-ConfigError CanOpenConfig::validate() const {
-  if (buses.empty() || buses.size() > hal::kMaxCanBuses) {
+namespace {
+
+// The buses: count, interface names, bit rates.
+ConfigError validate_buses(const CanOpenConfig& c) {
+  if (c.buses.empty() || c.buses.size() > hal::kMaxCanBuses) {
     return err("buses", "must list 1..4 buses (hal::kMaxCanBuses)");
   }
-  for (std::size_t b = 0; b < buses.size(); ++b) {
-    const CanBusConfig& bc = buses[b];
+  for (std::size_t b = 0; b < c.buses.size(); ++b) {
+    const CanBusConfig& bc = c.buses[b];
     const int i = static_cast<int>(b);
     if (bc.interface.empty() || bc.interface.size() > 15) {
       return err_at("buses", i, "interface", "must be 1..15 characters (IFNAMSIZ)");
     }
     for (std::size_t o = 0; o < b; ++o) {
-      if (buses[o].interface == bc.interface) {
+      if (c.buses[o].interface == bc.interface) {
         return err_at("buses", i, "interface", "used by two buses");
       }
     }
@@ -97,20 +100,25 @@ ConfigError CanOpenConfig::validate() const {
       return err_at("buses", i, "data_bitrate", "must be bitrate..12000000 bit/s");
     }
   }
-  for (std::size_t j = 0; j < joints.size(); ++j) {
-    const JointBinding& jb = joints[j];
+  return {};
+}
+
+// Each joint: its bus, a unique node id, its scaling.
+ConfigError validate_joints(const CanOpenConfig& c) {
+  for (std::size_t j = 0; j < c.joints.size(); ++j) {
+    const JointBinding& jb = c.joints[j];
     const int i = static_cast<int>(j);
-    if (jb.bus >= buses.size()) {
+    if (jb.bus >= c.buses.size()) {
       return err_at("joints", i, "bus", "names a bus that is not configured");
     }
     if (!co::valid_node_id(jb.node_id)) {
       return err_at("joints", i, "node_id", "must be 1..127");
     }
-    if (jb.node_id == timing.master_node_id) {
+    if (jb.node_id == c.timing.master_node_id) {
       return err_at("joints", i, "node_id", "equals timing.master_node_id");
     }
     for (std::size_t o = 0; o < j; ++o) {
-      if (joints[o].bus == jb.bus && joints[o].node_id == jb.node_id) {
+      if (c.joints[o].bus == jb.bus && c.joints[o].node_id == jb.node_id) {
         return err_at("joints", i, "node_id", "used twice on the same bus");
       }
     }
@@ -119,61 +127,82 @@ ConfigError CanOpenConfig::validate() const {
       return err_at("joints", i, se.key, std::move(se.reason));
     }
   }
-  if (timing.rt_period_ns < cfg::kMinRtPeriodNs || timing.rt_period_ns > cfg::kMaxRtPeriodNs) {
+  return {};
+}
+
+// The RT period, the declared ranges, the SYNC period and the heartbeats.
+ConfigError validate_timing(const CanOpenConfig& c) {
+  if (c.timing.rt_period_ns < cfg::kMinRtPeriodNs || c.timing.rt_period_ns > cfg::kMaxRtPeriodNs) {
     return err("rt.period_ms", "must be within cfg::kMinRtPeriodNs..kMaxRtPeriodNs");
   }
-  if (ConfigError e = params::check_ranges(kCanOpenParams, *this); !e.ok()) {
+  if (ConfigError e = params::check_ranges(kCanOpenParams, c); !e.ok()) {
     return e;
   }
-  if (!co::encode_interpolation_period(timing.sync_period_ns()).ok()) {
+  if (!co::encode_interpolation_period(c.timing.sync_period_ns()).ok()) {
     return err(params::key(kCanOpenParams, "bus.exchange_period_ticks"),
                "the SYNC period cannot be written to 0x60C2 (value <= 255, exponent -6..-1)");
   }
-  if (timing.sync_period_ns() < 250'000 || timing.sync_period_ns() > 100'000'000) {
+  if (c.timing.sync_period_ns() < 250'000 || c.timing.sync_period_ns() > 100'000'000) {
     return err(params::key(kCanOpenParams, "bus.exchange_period_ticks"),
                "SYNC period must be 0.25..100 ms");
   }
-  if (timing.drive_heartbeat_ms < 1) {
+  if (c.timing.drive_heartbeat_ms < 1) {
     return err("timing.drive_heartbeat_ms", "must be >= 1 ms");
   }
-  if (timing.heartbeat_timeout_ms <= timing.drive_heartbeat_ms) {
+  if (c.timing.heartbeat_timeout_ms <= c.timing.drive_heartbeat_ms) {
     return err(params::key(kCanOpenParams, "canopen.heartbeat_timeout_ms"),
                "must exceed timing.drive_heartbeat_ms");
   }
-  if (!co::valid_node_id(timing.master_node_id)) {
+  if (!co::valid_node_id(c.timing.master_node_id)) {
     return err("timing.master_node_id", "must be 1..127");
   }
-  if (timing.drive_master_timeout_ms != 0 &&
-      (timing.master_heartbeat_ms == 0 ||
-       timing.drive_master_timeout_ms <= timing.master_heartbeat_ms)) {
+  if (c.timing.drive_master_timeout_ms != 0 &&
+      (c.timing.master_heartbeat_ms == 0 ||
+       c.timing.drive_master_timeout_ms <= c.timing.master_heartbeat_ms)) {
     return err(params::key(kCanOpenParams, "canopen.drive_master_timeout_ms"),
                "needs timing.master_heartbeat_ms > 0 and must exceed it (or 0: off)");
   }
-  if (boot.bootup_timeout_ns <= 0 || boot.sdo_timeout_ns <= 0 || boot.mode_check_timeout_ns <= 0 ||
-      boot.start_timeout_ns <= 0) {
+  return {};
+}
+
+// Boot timeouts, power-state timing, the feedback monitor and the frame log.
+ConfigError validate_boot_power(const CanOpenConfig& c) {
+  if (c.boot.bootup_timeout_ns <= 0 || c.boot.sdo_timeout_ns <= 0 ||
+      c.boot.mode_check_timeout_ns <= 0 || c.boot.start_timeout_ns <= 0) {
     return err("boot", "every timeout must be > 0");
   }
-  if (boot.sdo_retries < 0 || boot.sdo_retries > 10) {
+  if (c.boot.sdo_retries < 0 || c.boot.sdo_retries > 10) {
     return err("boot.sdo_retries", "must be 0..10");
   }
-  if (power.step_timeout_ns < timing.sync_period_ns() * 2) {
+  if (c.power.step_timeout_ns < c.timing.sync_period_ns() * 2) {
     return err(params::key(kCanOpenParams, "canopen.power_step_timeout_ms"),
                "must be at least two SYNC periods (bus.exchange_period_ticks x rt.period_ms)");
   }
-  if (power.quick_stop_timeout_ns < timing.sync_period_ns() * 2) {
+  if (c.power.quick_stop_timeout_ns < c.timing.sync_period_ns() * 2) {
     return err("power.quick_stop_timeout_ns", "must be at least two SYNC periods");
   }
-  if (!(power.standstill_velocity_rad_s > 0.0 && power.standstill_velocity_rad_s <= 1.0)) {
+  if (!(c.power.standstill_velocity_rad_s > 0.0 && c.power.standstill_velocity_rad_s <= 1.0)) {
     return err("power.standstill_velocity_rad_s", "must be in (0, 1] rad/s");
   }
-  if (power.standstill_samples < 1 || power.standstill_samples > 100) {
+  if (c.power.standstill_samples < 1 || c.power.standstill_samples > 100) {
     return err("power.standstill_samples", "must be 1..100");
   }
-  if (!std::isfinite(monitor.frozen_min_motion_rad) || monitor.frozen_min_motion_rad <= 0.0) {
+  if (!std::isfinite(c.monitor.frozen_min_motion_rad) || c.monitor.frozen_min_motion_rad <= 0.0) {
     return err("monitor.frozen_min_motion_rad", "must be finite and > 0");
   }
-  if (!log.path.empty() && (log.ring_capacity < 64 || log.ring_capacity > (1U << 22))) {
+  if (!c.log.path.empty() && (c.log.ring_capacity < 64 || c.log.ring_capacity > (1U << 22))) {
     return err("log.ring_capacity", "must be 64..4194304 frames");
+  }
+  return {};
+}
+
+}  // namespace
+
+ConfigError CanOpenConfig::validate() const {
+  for (auto* stage : {&validate_buses, &validate_joints, &validate_timing, &validate_boot_power}) {
+    if (ConfigError e = stage(*this); !e.ok()) {
+      return e;
+    }
   }
   return {};
 }
