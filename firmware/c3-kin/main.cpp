@@ -42,10 +42,10 @@ json vec3_json(const kin::Vec3& v, double scale) {
   return json::array({v.x() * scale, v.y() * scale, v.z() * scale});
 }
 
-json rotation_json(const kin::Mat3& R) {
+json rotation_json(const kin::Mat3& rot) {
   json rows = json::array();
   for (int r = 0; r < 3; ++r) {
-    rows.push_back(json::array({R(r, 0), R(r, 1), R(r, 2)}));
+    rows.push_back(json::array({rot(r, 0), rot(r, 1), rot(r, 2)}));
   }
   return rows;
 }

@@ -89,7 +89,8 @@ std::array<P3, 7> chain(const kin::ArmModel& m, const rt::Pose3& mount, double t
   kin::Pose world_from_base;
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
-      world_from_base.R(i, j) = mount.r[static_cast<std::size_t>(3 * i + j)];
+      world_from_base.R(i, j) =
+          mount.r[3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(j)];
     }
   }
   world_from_base.t = kin::Vec3(mount.t.x, mount.t.y, mount.t.z);
