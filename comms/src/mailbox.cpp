@@ -10,6 +10,8 @@
 #include <cstring>
 #include <ctime>
 
+#include "c3/kin/robot.hpp"
+
 namespace c3::comms {
 
 namespace {
@@ -31,6 +33,9 @@ void futex_wait_until(const std::atomic<std::uint32_t>* word, std::uint32_t expe
 
 void futex_wake_all(const std::atomic<std::uint32_t>* word, bool shared) noexcept {
   const int op = FUTEX_WAKE | (shared ? 0 : FUTEX_PRIVATE_FLAG);
+  // Result ignored on purpose: the number of woken waiters does not matter (none is
+  // fine), and the only errors (EFAULT, EINVAL) would be a bad word address, which the
+  // mailbox's own slot rules out.
   (void)syscall(SYS_futex, static_cast<const void*>(word), op, INT_MAX, nullptr, nullptr, 0);
 }
 
@@ -61,7 +66,7 @@ Load load_once(const SeqlockSlot& slot, HandFrame& out, std::uint32_t& seq_seen)
   // The bytes may come from another process: make every bool a valid bool before the
   // object representation becomes a HandFrame (any other byte pattern is a valid value).
   auto* bytes = reinterpret_cast<unsigned char*>(buf.data());
-  for (std::size_t h = 0; h < cfg::kHands; ++h) {
+  for (std::size_t h = 0; h < kin::kHands; ++h) {
     unsigned char& p =
         bytes[offsetof(HandFrame, hands) + h * sizeof(HandSample) + offsetof(HandSample, present)];
     p = p != 0 ? 1 : 0;

@@ -17,12 +17,13 @@
 #include <vector>
 
 #include "c3/kin/kin.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace {
 
 using c3::kin::deg2rad;
 using c3::kin::rad2deg;
-using json = nlohmann::ordered_json;  // keys in the order written
+using json = nlohmann::ordered_json;  // NOLINT(readability-identifier-naming): keys in order
 namespace kin = c3::kin;
 
 constexpr int kExitBadArgs = 1;
@@ -41,10 +42,10 @@ json vec3_json(const kin::Vec3& v, double scale) {
   return json::array({v.x() * scale, v.y() * scale, v.z() * scale});
 }
 
-json rotation_json(const kin::Mat3& R) {
+json rotation_json(const kin::Mat3& rot) {
   json rows = json::array();
   for (int r = 0; r < 3; ++r) {
-    rows.push_back(json::array({R(r, 0), R(r, 1), R(r, 2)}));
+    rows.push_back(json::array({rot(r, 0), rot(r, 1), rot(r, 2)}));
   }
   return rows;
 }
@@ -108,7 +109,7 @@ struct Frame {
 std::string make_frame(const Options& o, kin::CellModel& cell, Frame& f) {
   kin::CellConfig cc;
   cc.separation = o.separation;
-  if (const kin::ConfigError e = cc.validate(); !e.ok()) {
+  if (const c3::ConfigError e = cc.validate(); !e.ok()) {
     return std::string("--separation: ") + e.reason;
   }
   cell = kin::make_cell(cc, kin::c3_default_model());
@@ -123,7 +124,7 @@ std::string make_frame(const Options& o, kin::CellModel& cell, Frame& f) {
   if (o.arm != "left" && o.arm != "right") {
     return "--world needs --arm left|right";
   }
-  const c3::cfg::Arm a = o.arm == "left" ? c3::cfg::Arm::kLeft : c3::cfg::Arm::kRight;
+  const c3::kin::Arm a = o.arm == "left" ? c3::kin::Arm::kLeft : c3::kin::Arm::kRight;
   f.world_from_base = cell.base(a);
   f.describe = json{{"frame", "world"}, {"arm", o.arm}, {"separation_m", o.separation}};
   return {};

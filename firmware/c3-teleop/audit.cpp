@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "c3/kin/fk.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::teleop {
 namespace {
@@ -88,7 +89,8 @@ std::array<P3, 7> chain(const kin::ArmModel& m, const rt::Pose3& mount, double t
   kin::Pose world_from_base;
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) {
-      world_from_base.R(i, j) = mount.r[static_cast<std::size_t>(3 * i + j)];
+      world_from_base.R(i, j) =
+          mount.r[3 * static_cast<std::size_t>(i) + static_cast<std::size_t>(j)];
     }
   }
   world_from_base.t = kin::Vec3(mount.t.x, mount.t.y, mount.t.z);
@@ -146,7 +148,7 @@ void SafetyAudit::add(const rt::RtTelemetry& row) {
   // A small tolerance for floating-point rounding of limits that are met exactly.
   constexpr double kRel = 1e-6;
   std::array<std::array<P3, 7>, 2> ch{};
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     const rt::JointVec& q = row.q_cmd[a];
     for (std::size_t j = 0; j < 6; ++j) {
       if (!(q[j] >= lim.q_min[j] - 1e-9 && q[j] <= lim.q_max[j] + 1e-9)) {

@@ -4,17 +4,19 @@
 #include <cmath>
 #include <numbers>
 
+#include "c3/kin/robot.hpp"
+
 namespace c3::hal {
 namespace {
 
-constexpr std::array<double, cfg::kJointsPerArm> kTable41DegS{450.0, 450.0, 514.0,
+constexpr std::array<double, kin::kJointsPerArm> kTable41DegS{450.0, 450.0, 514.0,
                                                               553.0, 553.0, 720.0};
 
 }  // namespace
 
 SimBusConfig::SimBusConfig() noexcept {
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
-    const double vmax = kTable41DegS[k % cfg::kJointsPerArm] * std::numbers::pi / 180.0;
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    const double vmax = kTable41DegS[k % kin::kJointsPerArm] * std::numbers::pi / 180.0;
     transport_delay_s[k] = 0.0005;
     max_velocity[k] = vmax;
     max_accel[k] = 4.0 * vmax / 0.1;
@@ -22,42 +24,36 @@ SimBusConfig::SimBusConfig() noexcept {
   }
 }
 
-const char* SimBusConfig::validate() const noexcept {
+ConfigError SimBusConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kSimBusParams, *this); !e.ok()) {
+    return e;
+  }
   if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
-    return "sim.period_ns: outside the RT period range";
+    return ConfigError::bad("rt.period_ms", "outside the RT period range");
   }
   const double max_delay =
       static_cast<double>(kSimDelayTicksMax - 1) * static_cast<double>(period_ns) * 1e-9;
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
     if (!(transport_delay_s[k] >= 0.0 && transport_delay_s[k] <= max_delay)) {
-      return "sim.transport_delay_s: must be in [0, 1023 periods]";
+      return ConfigError::bad("sim.transport_delay_ms", "must be in [0, 1023 periods]");
     }
-    if (!(max_velocity[k] > 0.0) || !(max_accel[k] > 0.0)) {
-      return "sim.max_velocity/max_accel: must be > 0";
-    }
-    if (!(quick_stop_decel[k] > 0.0) || !std::isfinite(quick_stop_decel[k])) {
-      return "sim.quick_stop_decel: must be finite and > 0";
+    if (!(max_velocity[k] > 0.0) || !(max_accel[k] > 0.0) || !(quick_stop_decel[k] > 0.0) ||
+        !std::isfinite(quick_stop_decel[k])) {
+      return ConfigError::bad("SimBusConfig::max_velocity/max_accel/quick_stop_decel",
+                              "must be finite and > 0");
     }
     if (!std::isfinite(initial_q[k])) {
-      return "sim.initial_q: must be finite";
+      return ConfigError::bad("SimBusConfig::initial_q", "must be finite");
     }
   }
-  if (!(natural_freq_hz > 0.0 && natural_freq_hz < 0.25e9 / static_cast<double>(period_ns))) {
-    return "sim.natural_freq_hz: must be > 0 and well below the tick rate";
-  }
-  if (!(damping > 0.0) || !(velocity_feedforward >= 0.0 && velocity_feedforward <= 1.0)) {
-    return "sim.damping/velocity_feedforward: damping > 0, feed-forward in [0, 1]";
-  }
-  if (encoder_counts_per_rev < 16U) {
-    return "sim.encoder_counts_per_rev: must be >= 16";
-  }
-  if (!(enable_delay_s >= 0.0 && enable_delay_s <= 10.0)) {
-    return "sim.enable_delay_s: must be in [0, 10] s";
+  if (!(natural_freq_hz < 0.25e9 / static_cast<double>(period_ns))) {
+    return ConfigError::bad(params::key(kSimBusParams, "sim.natural_freq_hz"),
+                            "must be well below the tick rate (< 1 / (4 rt.period_ms))");
   }
   if (exchange_period_ticks < 1) {
-    return "sim.exchange_period_ticks: must be >= 1";
+    return ConfigError::bad("bus.exchange_period_ticks", "must be >= 1");
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 SimBus::SimBus(const SimBusConfig& cfg) noexcept : cfg_(cfg) {
@@ -75,7 +71,7 @@ void SimBus::close() {
   open_ = false;
 }
 
-void SimBus::set_state(const std::array<double, cfg::kJoints>& q) noexcept {
+void SimBus::set_state(const std::array<double, kin::kJoints>& q) noexcept {
   q_ = q;
   qd_.fill(0.0);
   for (auto& h : hist_q_) {
@@ -103,7 +99,7 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
   }
   now_ns_ = now_ns;
   // Power transitions complete after the enable delay.
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     const auto delay = static_cast<std::int64_t>(cfg_.enable_delay_s * 1e9);
     if (power_pending_on_[a] && now_ns - power_change_ns_[a] >= delay) {
       power_pending_on_[a] = false;
@@ -118,7 +114,7 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
     const double res = 2.0 * std::numbers::pi / static_cast<double>(cfg_.encoder_counts_per_rev);
     last_.timestamp_ns = now_ns;
     last_.sample_seq = ++seq_;
-    for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+    for (std::size_t k = 0; k < kin::kJoints; ++k) {
       last_.q_rad[k] = std::round(q_[k] / res) * res;
       last_.qd_rad_s[k] = qd_[k];
     }
@@ -134,7 +130,7 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   if (!open_) {
     return BusStatus::kNotOpen;
   }
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
     if (!std::isfinite(sp.q_rad[k]) || !std::isfinite(sp.qd_rad_s[k])) {
       return BusStatus::kInvalidArgument;
     }
@@ -150,8 +146,8 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   // Record this tick's setpoint into the delay line (inactive arms: hold actual).
   auto& slot_q = hist_q_[hist_head_ % kSimDelayTicksMax];
   auto& slot_qd = hist_qd_[hist_head_ % kSimDelayTicksMax];
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
-    const std::size_t a = k / cfg::kJointsPerArm;
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    const std::size_t a = k / kin::kJointsPerArm;
     const bool on = sp.active[a] && power_[a] == PowerState::kOn;
     slot_q[k] = on ? sp.q_rad[k] : q_[k];
     slot_qd[k] = on ? sp.qd_rad_s[k] : 0.0;
@@ -159,8 +155,8 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   ++hist_head_;
 
   const double w = 2.0 * std::numbers::pi * cfg_.natural_freq_hz;
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
-    const std::size_t a = k / cfg::kJointsPerArm;
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    const std::size_t a = k / kin::kJointsPerArm;
     if (quick_stopping_[a]) {
       // The drive's own quick stop ramp, whatever the setpoints say.
       const double dv = cfg_.quick_stop_decel[k] * dt;
@@ -183,13 +179,13 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
     q_[k] += qd_[k] * dt;
   }
   // A quick stop is complete when every joint of the arm stands: then power off.
-  for (std::size_t a = 0; a < cfg::kArms; ++a) {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (!quick_stopping_[a]) {
       continue;
     }
     bool still = true;
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      still = still && qd_[a * cfg::kJointsPerArm + j] == 0.0;
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      still = still && qd_[a * kin::kJointsPerArm + j] == 0.0;
     }
     if (still) {
       quick_stopping_[a] = false;
@@ -199,11 +195,11 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
   return BusStatus::kOk;
 }
 
-BusStatus SimBus::request_power(cfg::Arm arm, bool on) noexcept {
+BusStatus SimBus::request_power(kin::Arm arm, bool on) noexcept {
   if (!open_) {
     return BusStatus::kNotOpen;
   }
-  const std::size_t a = cfg::index(arm);
+  const std::size_t a = kin::index(arm);
   if (power_[a] == PowerState::kFault) {
     return BusStatus::kFault;
   }
@@ -217,8 +213,8 @@ BusStatus SimBus::request_power(cfg::Arm arm, bool on) noexcept {
       return BusStatus::kOk;
     }
     // The drive takes its actual position as target (no jump on enable).
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
-      const std::size_t k = cfg::joint_index(arm, j);
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      const std::size_t k = kin::joint_index(arm, j);
       for (auto& h : hist_q_) {
         h[k] = q_[k];
       }
@@ -240,11 +236,11 @@ BusStatus SimBus::request_power(cfg::Arm arm, bool on) noexcept {
   return BusStatus::kOk;
 }
 
-BusStatus SimBus::quick_stop(cfg::Arm arm) noexcept {
+BusStatus SimBus::quick_stop(kin::Arm arm) noexcept {
   if (!open_) {
     return BusStatus::kNotOpen;
   }
-  const std::size_t a = cfg::index(arm);
+  const std::size_t a = kin::index(arm);
   if (power_[a] == PowerState::kFault || power_[a] == PowerState::kOff) {
     return BusStatus::kOk;  // brakes hold a faulted or unpowered axis already
   }
@@ -271,7 +267,7 @@ BusStatus SimBus::fault_reset() noexcept {
 }
 
 void SimBus::inject_drive_fault(std::size_t joint) noexcept {
-  const std::size_t a = joint / cfg::kJointsPerArm;
+  const std::size_t a = joint / kin::kJointsPerArm;
   power_[a] = PowerState::kFault;
   power_pending_on_[a] = false;
   power_pending_off_[a] = false;

@@ -2,16 +2,12 @@
 
 #include <cmath>
 
+#include "c3/kin/robot.hpp"
+
 namespace c3::kin {
 
 ConfigError CellConfig::validate() const noexcept {
-  if (!std::isfinite(separation) || separation <= 0.2 || separation > 3.0) {
-    return ConfigError::bad("cell.separation", "must be in (0.2, 3] m");
-  }
-  if (!std::isfinite(mount_z) || std::abs(mount_z) > 10.0) {
-    return ConfigError::bad("cell.mount_z", "must be finite, |mount_z| <= 10 m");
-  }
-  return ConfigError::none();
+  return params::check_ranges(kCellParams, *this);
 }
 
 Mat3 ceiling_mount_rotation() noexcept {
@@ -22,12 +18,12 @@ Mat3 ceiling_mount_rotation() noexcept {
 
 CellModel make_cell(const CellConfig& config, const ArmModel& arm_model) noexcept {
   CellModel cell;
-  cell.arm[cfg::index(cfg::Arm::kLeft)] = arm_model;
-  cell.arm[cfg::index(cfg::Arm::kRight)] = arm_model;
+  cell.arm[kin::index(kin::Arm::kLeft)] = arm_model;
+  cell.arm[kin::index(kin::Arm::kRight)] = arm_model;
   const Mat3 r = ceiling_mount_rotation();
-  cell.world_from_base[cfg::index(cfg::Arm::kLeft)] =
+  cell.world_from_base[kin::index(kin::Arm::kLeft)] =
       Pose{r, Vec3{0.0, +0.5 * config.separation, config.mount_z}};
-  cell.world_from_base[cfg::index(cfg::Arm::kRight)] =
+  cell.world_from_base[kin::index(kin::Arm::kRight)] =
       Pose{r, Vec3{0.0, -0.5 * config.separation, config.mount_z}};
   return cell;
 }

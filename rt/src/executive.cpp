@@ -13,6 +13,7 @@
 
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
 
@@ -27,23 +28,17 @@ const char* to_string(ExecStatus s) noexcept {
   return "unknown";
 }
 
-const char* ExecutiveConfig::validate() const noexcept {
+ConfigError ExecutiveConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kExecutiveParams, *this); !e.ok()) {
+    return e;
+  }
   if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
-    return "executive.period: outside [20 us, 10 ms]";
-  }
-  if (priority < 1 || priority > 99) {
-    return "executive.priority: must be in [1, 99]";
-  }
-  if (cpu < -1 || cpu >= CPU_SETSIZE) {
-    return "executive.cpu: must be -1 or a CPU number";
-  }
-  if (stack_bytes < 64U * 1024U || stack_bytes > 64U * 1024U * 1024U) {
-    return "executive.stack_bytes: must be in [64 KiB, 64 MiB]";
+    return ConfigError::bad("rt.period_ms", "the RT task period must be in [0.02, 10] ms");
   }
   if (loops < 0 || duration_ns < 0) {
-    return "executive.loops/duration: must be >= 0";
+    return ConfigError::bad("ExecutiveConfig::loops/duration_ns", "must be >= 0");
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 void prefault_stack(std::size_t bytes) noexcept {
@@ -57,7 +52,7 @@ void prefault_stack(std::size_t bytes) noexcept {
       volatile char here = 0;
       const auto top = reinterpret_cast<std::uintptr_t>(&here);
       const auto low = reinterpret_cast<std::uintptr_t>(addr);
-      constexpr std::size_t kReserve = 32U * 1024U;
+      constexpr std::size_t kReserve = std::size_t{32} * 1024U;
       const std::size_t avail = top > low ? static_cast<std::size_t>(top - low) : 0U;
       bytes = avail > kReserve ? std::min(bytes, avail - kReserve) : 0U;
     }
@@ -149,7 +144,7 @@ ExecStatus PeriodicExecutive::start(const ExecutiveConfig& cfg, CycleFn fn, void
   if (joinable_) {
     return ExecStatus::kAlreadyRunning;
   }
-  if (cfg.validate() != nullptr || fn == nullptr) {
+  if (!cfg.validate().ok() || fn == nullptr) {
     return ExecStatus::kInvalidConfig;
   }
   cfg_ = cfg;
@@ -199,7 +194,7 @@ void PeriodicExecutive::join() noexcept {
 
 void* PeriodicExecutive::thread_main(void* self) noexcept {
   auto* e = static_cast<PeriodicExecutive*>(self);
-  prefault_stack(std::min<std::size_t>(e->cfg_.stack_bytes / 2, 128U * 1024U));
+  prefault_stack(std::min<std::size_t>(e->cfg_.stack_bytes / 2, std::size_t{128} * 1024U));
   e->loop();
   e->running_.store(false, std::memory_order_release);
   return nullptr;
@@ -250,12 +245,12 @@ void PeriodicExecutive::loop() noexcept {
     st.exec_sum_ns += static_cast<double>(exec);
     const std::int64_t wb = std::max<std::int64_t>(wake, 0) / 1000;
     const std::int64_t eb = exec / 1000;
-    if (wb < static_cast<std::int64_t>(cfg::kJitterHistogramBuckets)) {
+    if (wb < static_cast<std::int64_t>(rt::kJitterHistogramBuckets)) {
       ++st.wake_hist[static_cast<std::size_t>(wb)];
     } else {
       ++st.wake_overflow;
     }
-    if (eb < static_cast<std::int64_t>(cfg::kJitterHistogramBuckets)) {
+    if (eb < static_cast<std::int64_t>(rt::kJitterHistogramBuckets)) {
       ++st.exec_hist[static_cast<std::size_t>(eb)];
     } else {
       ++st.exec_overflow;

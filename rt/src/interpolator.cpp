@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include "c3/kin/robot.hpp"
+
 namespace c3::rt {
 
 Cubic make_cubic(double theta0, double thetadot0, double thetaf, double thetadotf,
@@ -32,20 +34,20 @@ double shape_end_velocity(double theta0, double thetadot0, double thetaf, double
   if (!(accel_limit > 0.0)) {
     return thetadotf;
   }
-  // qdd(0) = c0 - 2 vf / tf,  qdd(tf) = cT + 4 vf / tf.
+  // qdd(0) = c0 - 2 vf / tf,  qdd(tf) = c_t + 4 vf / tf.
   const double d = thetaf - theta0;
   const double c0 = 6.0 * d / (tf * tf) - 4.0 * thetadot0 / tf;
-  const double cT = -6.0 * d / (tf * tf) + 2.0 * thetadot0 / tf;
-  const double lo = std::max((c0 - accel_limit) * tf / 2.0, (-accel_limit - cT) * tf / 4.0);
-  const double hi = std::min((c0 + accel_limit) * tf / 2.0, (accel_limit - cT) * tf / 4.0);
+  const double c_t = -6.0 * d / (tf * tf) + 2.0 * thetadot0 / tf;
+  const double lo = std::max((c0 - accel_limit) * tf / 2.0, (-accel_limit - c_t) * tf / 4.0);
+  const double hi = std::min((c0 + accel_limit) * tf / 2.0, (accel_limit - c_t) * tf / 4.0);
   if (lo <= hi) {
     return std::clamp(thetadotf, lo, hi);
   }
   // Infeasible: the end velocity with the smallest peak acceleration.
-  const double v1 = -(c0 + cT) * tf / 2.0;
-  const double v2 = (c0 - cT) * tf / 6.0;
+  const double v1 = -(c0 + c_t) * tf / 2.0;
+  const double v2 = (c0 - c_t) * tf / 6.0;
   auto peak = [&](double vf) {
-    return std::max(std::fabs(c0 - 2.0 * vf / tf), std::fabs(cT + 4.0 * vf / tf));
+    return std::max(std::fabs(c0 - 2.0 * vf / tf), std::fabs(c_t + 4.0 * vf / tf));
   };
   return peak(v1) <= peak(v2) ? v1 : v2;
 }
@@ -66,43 +68,28 @@ CubicPeaks peaks(const Cubic& c) noexcept {
   return p;
 }
 
-const char* InterpolatorConfig::validate() const noexcept {
-  if (!(min_segment_s > 0.0) || !std::isfinite(min_segment_s)) {
-    return "interpolator.min_segment_s: must be > 0";
+ConfigError InterpolatorConfig::validate() const noexcept {
+  if (ConfigError e = params::check_ranges(kInterpolatorParams, *this); !e.ok()) {
+    return e;
   }
-  if (!(max_segment_s >= min_segment_s) || !std::isfinite(max_segment_s)) {
-    return "interpolator.max_segment_s: must be >= min_segment_s";
+  if (!(max_segment_s >= min_segment_s)) {
+    return ConfigError::bad(params::key(kInterpolatorParams, "interp.max_segment_ms"),
+                            "must be >= interp.min_segment_ms");
   }
-  for (double a : hold_decel) {
-    if (!(a >= 0.0) || !std::isfinite(a)) {
-      return "interpolator.hold_decel: every joint must be >= 0 (0 = accel_limit)";
+  // Not keys: the Controller derives them from the supervisor's caps (0 = derive).
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    if (!(accel_limit[j] >= 0.0) || !std::isfinite(accel_limit[j]) || !(vel_limit[j] >= 0.0) ||
+        !std::isfinite(vel_limit[j])) {
+      return ConfigError::bad("InterpolatorConfig::accel_limit/vel_limit",
+                              "every joint must be finite and >= 0 (0 = from the supervisor)");
     }
   }
-  for (double a : accel_limit) {
-    if (!(a >= 0.0) || !std::isfinite(a)) {
-      return "interpolator.accel_limit: every joint must be >= 0 (0 = from the supervisor)";
-    }
-  }
-  if (!(accel_limit_fraction > 0.0 && accel_limit_fraction <= 1.0)) {
-    return "interpolator.accel_limit_fraction: must be in (0, 1]";
-  }
-  for (double v : vel_limit) {
-    if (!(v >= 0.0) || !std::isfinite(v)) {
-      return "interpolator.vel_limit: every joint must be >= 0 (0 = from the supervisor)";
-    }
-  }
-  if (!(vel_limit_fraction > 0.0 && vel_limit_fraction <= 1.0)) {
-    return "interpolator.vel_limit_fraction: must be in (0, 1]";
-  }
-  if (!(max_stretch >= 1.0 && max_stretch <= 1000.0)) {
-    return "interpolator.max_stretch: must be in [1, 1000]";
-  }
-  return nullptr;
+  return ConfigError::none();
 }
 
 ArmInterpolator::ArmInterpolator(const InterpolatorConfig& cfg) noexcept : cfg_(cfg) {
   // hold_decel 0 means "as accel_limit"; with no limit either, a gentle 25 rad/s^2.
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     if (!(cfg_.hold_decel[j] > 0.0)) {
       cfg_.hold_decel[j] = cfg_.accel_limit[j] > 0.0 ? cfg_.accel_limit[j] : 25.0;
     }
@@ -122,16 +109,18 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
   // within its limits; if none up to max_stretch does, the least infeasible one (the
   // supervisor then clips what remains). A limit of 0 is not checked.
   constexpr double kStep = 1.1;
-  std::array<Cubic, cfg::kJointsPerArm> best{};
+  std::array<Cubic, kin::kJointsPerArm> best{};
   double best_excess = std::numeric_limits<double>::infinity();
   double best_stretch = 1.0;
+  // A geometric sweep of stretch factors, bounded with a tolerance: not a counted loop.
+  // NOLINTNEXTLINE(clang-analyzer-security.FloatLoopCounter)
   for (double k = 1.0; k <= cfg_.max_stretch * (1.0 + 1e-9); k *= kStep) {
     const double tf = tf0 * k;
-    std::array<Cubic, cfg::kJointsPerArm> cand{};
+    std::array<Cubic, kin::kJointsPerArm> cand{};
     double excess = 0.0;  // worst ratio peak / limit above 1
     std::size_t worst_joint = 0;
     bool worst_is_accel = true;
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       // Time scaling by k scales the target's velocity by 1/k as well: arriving k times
       // later at the same point at the full end velocity would overshoot it.
       const double vf =
@@ -175,7 +164,7 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
     ++limits_.stretched;
   }
   bool limits = false;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     limits = limits || (cfg_.accel_limit[j] > 0.0 && cfg_.vel_limit[j] > 0.0);
   }
   if (best_excess <= 1.0 + 1e-9 || !limits) {
@@ -186,7 +175,7 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
   // Catch-up: track the target line from the current state.
   ++limits_.catch_ups;
   cu_qf_ = qf;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     cu_vf_[j] = std::clamp(qdf[j], -cfg_.vel_limit[j], cfg_.vel_limit[j]);
   }
   cu_q_ = q0;
@@ -209,7 +198,7 @@ void ArmInterpolator::step_catch_up(std::int64_t now_ns, JointVec& q, JointVec& 
   const double t = static_cast<double>(now_ns - t0_ns_) * 1e-9;
   const double t_line = std::min(t, 2.0 * cu_tf_);
   bool settled = true;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double a_max = cfg_.accel_limit[j];
     const double v_max = cfg_.vel_limit[j];
     const double moving = t < 2.0 * cu_tf_ ? cu_vf_[j] : 0.0;
@@ -239,7 +228,7 @@ void ArmInterpolator::start_ramp(std::int64_t now_ns, const JointVec& q0,
                                  const JointVec& qd0) noexcept {
   // Per joint a quadratic (cubic with a3 = 0): velocity from qd0 to 0 in T at constant
   // deceleration; T >= min_segment_s so a tiny velocity does not make an abrupt step.
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const double t_stop = std::max(std::fabs(qd0[j]) / cfg_.hold_decel[j], cfg_.min_segment_s);
     Cubic c;
     c.tf = t_stop;
@@ -265,7 +254,7 @@ void ArmInterpolator::sample(std::int64_t now_ns, JointVec& q, JointVec& qd) noe
   }
   const double t = static_cast<double>(now_ns - t0_ns_) * 1e-9;
   bool all_done = true;
-  for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     const CubicSample s = eval(seg_[j], t);
     q[j] = s.q;
     qd[j] = s.qd;
@@ -275,7 +264,7 @@ void ArmInterpolator::sample(std::int64_t now_ns, JointVec& q, JointVec& qd) noe
     // The segment ended and no new target came: ramp down from its end state (bounded).
     JointVec q_end{};
     JointVec qd_end{};
-    for (std::size_t j = 0; j < cfg::kJointsPerArm; ++j) {
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
       const CubicSample s = eval(seg_[j], seg_[j].tf);
       q_end[j] = s.q;
       qd_end[j] = s.qd;

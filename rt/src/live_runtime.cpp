@@ -6,17 +6,20 @@
 
 namespace c3::rt {
 
-const char* LiveConfig::validate() const noexcept {
-  if (ik_priority < 1 || ik_priority > 99) {
-    return "live.ik_priority: must be in [1, 99]";
+ConfigError LiveConfig::validate() const noexcept {
+  for (ConfigError e : {params::check_ranges(kLiveParams, *this), rt.validate()}) {
+    if (!e.ok()) {
+      return e;
+    }
   }
   if (ik_priority >= rt.priority) {
-    return "live.ik_priority: must be below the RT task's priority";
+    return ConfigError::bad(params::key(kLiveParams, "rt.ik_priority"),
+                            "must be below rt.priority");
   }
   if (ik_wait_timeout_ns < 1'000'000 || ik_wait_timeout_ns > 1'000'000'000) {
-    return "live.ik_wait_timeout: must be in [1 ms, 1 s]";
+    return ConfigError::bad("LiveConfig::ik_wait_timeout_ns", "must be in [1 ms, 1 s]");
   }
-  return rt.validate();
+  return ConfigError::none();
 }
 
 LiveRuntime::LiveRuntime(Controller& c, comms::FrameSource& frames, const LiveConfig& cfg) noexcept
@@ -34,7 +37,7 @@ void LiveRuntime::rt_cycle(void* self, std::int64_t now_ns, const TickTiming& t)
 
 void* LiveRuntime::ik_main(void* self) noexcept {
   auto* r = static_cast<LiveRuntime*>(self);
-  prefault_stack(64U * 1024U);
+  prefault_stack(std::size_t{64} * 1024U);
   std::uint64_t last_seq = 0;
   std::int64_t prev_exec = 0;
   comms::HandFrame f;
@@ -59,7 +62,7 @@ void* LiveRuntime::ik_main(void* self) noexcept {
 }
 
 ExecStatus LiveRuntime::start() noexcept {
-  if (cfg_.validate() != nullptr) {
+  if (!cfg_.validate().ok()) {
     return ExecStatus::kInvalidConfig;
   }
   stop_.store(false);

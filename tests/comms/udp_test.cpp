@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include "c3/comms/net_sources.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/test/alloc_guard.hpp"
 
 namespace c3::comms {
@@ -338,7 +339,7 @@ HandFrame sample_frame(std::int64_t k) {
   HandFrame f;
   f.source_timestamp_us = 5'000'000 + k * 9000;
   f.source_frame_id = 100 + k;
-  HandSample& r = f.hand(cfg::Hand::kRight);
+  HandSample& r = f.hand(kin::Hand::kRight);
   r.present = true;
   r.tracking_id = 8;
   r.palm_position_mm = {10.0 + static_cast<double>(k), 150.0, 0.0};
@@ -382,8 +383,8 @@ TEST(UdpSource, LocalhostEndToEndWithAttacks) {
   HandFrame f;
   ASSERT_EQ(src.frames().wait_next(0, 1'000'000'000, f), WaitStatus::kOk);
   EXPECT_EQ(f.source_frame_id, 104);
-  EXPECT_DOUBLE_EQ(f.hand(cfg::Hand::kRight).palm_position_mm[0], 14.0);
-  EXPECT_FALSE(f.hand(cfg::Hand::kLeft).present);
+  EXPECT_DOUBLE_EQ(f.hand(kin::Hand::kRight).palm_position_mm[0], 14.0);
+  EXPECT_FALSE(f.hand(kin::Hand::kLeft).present);
 
   // Attacks: wrong key, a captured datagram replayed, truncated and oversize copies.
   std::array<std::uint8_t, kUdpMaxDatagramBytes> captured{};
@@ -487,10 +488,10 @@ TEST(UdpSource, RefusesToStartWithoutAGoodKeyFileOrAllowList) {
   EXPECT_EQ(missing.status().state, SourceState::kFailed);
   UdpReceiverConfig c2;
   c2.allow.clear();
-  EXPECT_NE(c2.validate().find("input.udp.allow"), std::string::npos);
+  EXPECT_NE(c2.validate().message().find("input.udp.allow"), std::string::npos);
   c2 = UdpReceiverConfig{};
   c2.bind_address = "any";
-  EXPECT_NE(c2.validate().find("input.udp.bind_address"), std::string::npos);
+  EXPECT_NE(c2.validate().message().find("input.udp.bind_address"), std::string::npos);
 }
 
 }  // namespace

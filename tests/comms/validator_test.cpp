@@ -9,6 +9,7 @@
 
 #include <gtest/gtest.h>
 
+#include "c3/kin/robot.hpp"
 #include "c3/test/alloc_guard.hpp"
 
 namespace c3::comms {
@@ -77,16 +78,16 @@ TEST_F(ValidatorTest, AcceptsAGoodStreamAndSortsHandsByType) {
   // Right hand listed first: the output still has [0] left, [1] right.
   ASSERT_TRUE(
       accept(frame(20, {good_hand(HandType::kRight, 2), good_hand(HandType::kLeft, 1)}), 20));
-  EXPECT_TRUE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).tracking_id, 1);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).tracking_id, 2);
+  EXPECT_TRUE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).tracking_id, 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).tracking_id, 2);
   EXPECT_EQ(out_.sequence, 21U);
   EXPECT_EQ(out_.timestamp_ns, host(20));
   EXPECT_EQ(out_.source_frame_id, 520);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 1U);  // one track since the start
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).extended_fingers, 5);
-  EXPECT_FLOAT_EQ(out_.hand(cfg::Hand::kRight).confidence, 0.9F);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, 1U);  // one track since the start
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).extended_fingers, 5);
+  EXPECT_FLOAT_EQ(out_.hand(kin::Hand::kRight).confidence, 0.9F);
   const ValidatorCounters c = val_.counters();
   EXPECT_EQ(c.frames_accepted, 21U);
   EXPECT_EQ(c.frames_rejected, 0U);
@@ -183,7 +184,7 @@ TEST_F(ValidatorTest, SmoothedRateOutOfRange) {
 
 TEST_F(ValidatorTest, ClockRestartIsFollowedAfterResyncFrames) {
   warm_up(10);
-  const std::uint32_t epoch_before = out_.hand(cfg::Hand::kLeft).acquisition;
+  const std::uint32_t epoch_before = out_.hand(kin::Hand::kLeft).acquisition;
   // The tracker restarted: its clock and frame ids start again from small values.
   int accepted_at = -1;
   for (int i = 0; i < 5 && accepted_at < 0; ++i) {
@@ -198,28 +199,28 @@ TEST_F(ValidatorTest, ClockRestartIsFollowedAfterResyncFrames) {
   }
   EXPECT_EQ(accepted_at, val_.config().resync_frames - 1);
   EXPECT_EQ(val_.counters().resyncs, 1U);
-  EXPECT_GT(out_.hand(cfg::Hand::kLeft).acquisition, epoch_before);  // clutch re-captures
+  EXPECT_GT(out_.hand(kin::Hand::kLeft).acquisition, epoch_before);  // clutch re-captures
 }
 
 TEST_F(ValidatorTest, GapIsAcceptedButStartsNewEpochs) {
   warm_up(10);
-  const std::uint32_t e = out_.hand(cfg::Hand::kRight).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kRight).acquisition;
   auto c = frame(10, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
   c.source_timestamp_us += 200'000;  // 200 ms without frames
   ASSERT_TRUE(accept(c, 40));
   EXPECT_EQ(val_.counters().gaps, 1U);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).acquisition, e + 1);
 }
 
 TEST_F(ValidatorTest, MarkDiscontinuityRestartsTimingAndEpochs) {
   warm_up(10);
-  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kLeft).acquisition;
   val_.mark_discontinuity();
   auto c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
   c.source_timestamp_us = 42;  // a new service clock: no resync needed after a reconnect
   c.source_frame_id = 1;
   ASSERT_TRUE(accept(c, 11));
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, e + 1);
   EXPECT_EQ(val_.counters().discontinuities, 1U);
 }
 
@@ -239,8 +240,8 @@ TEST_P(HandReasonTest, DropsOnlyThatHand) {
   GetParam().spoil(bad);
   ASSERT_TRUE(accept(frame(5, {bad, good_hand(HandType::kRight, 2)}), 5));
   EXPECT_EQ(last_.hands_rejected, 1);
-  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(GetParam().reason), 1U) << to_string(GetParam().reason);
   EXPECT_FALSE(is_whole_frame(GetParam().reason));
   EXPECT_EQ(val_.counters().hands_rejected, 1U);
@@ -307,7 +308,7 @@ TEST_F(ValidatorTest, LowConfidenceWhenConfigured) {
   CandidateHand h = good_hand(HandType::kRight, 2);
   h.confidence = 0.3;
   ASSERT_TRUE(v.validate(frame(0, {h}), host(0), out).accepted);
-  EXPECT_FALSE(out.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out.hand(kin::Hand::kRight).present);
   EXPECT_EQ(v.counters().rejected(RejectReason::kLowConfidence), 1U);
 }
 
@@ -316,8 +317,8 @@ TEST_F(ValidatorTest, TwoHandsOfOneTypeAreBothDropped) {
   ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 1), good_hand(HandType::kLeft, 7, 30.0),
                                good_hand(HandType::kRight, 2)}),
                      5));
-  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(RejectReason::kDuplicateHandType), 2U);
   EXPECT_EQ(last_.hands_rejected, 2);
 }
@@ -325,21 +326,21 @@ TEST_F(ValidatorTest, TwoHandsOfOneTypeAreBothDropped) {
 TEST_F(ValidatorTest, TwoHandsWithOneIdAreBothDropped) {
   warm_up(5);
   ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 9), good_hand(HandType::kRight, 9)}), 5));
-  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(RejectReason::kDuplicateTrackingId), 2U);
 }
 
 TEST_F(ValidatorTest, ChangedTrackingIdIsAReacquisition) {
   warm_up(5);
-  const std::uint32_t e = out_.hand(cfg::Hand::kRight).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kRight).acquisition;
   // A new id may appear anywhere: no jump check across tracks.
   ASSERT_TRUE(
       accept(frame(5, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 33, 150.0)}), 5));
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).tracking_id, 33);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, e + 1);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 1U);  // untouched
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).tracking_id, 33);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, 1U);  // untouched
   EXPECT_EQ(last_.hands_rejected, 0);
 }
 
@@ -347,7 +348,7 @@ TEST_F(ValidatorTest, LostAndFoundWithTheSameIdKeepsTheEpoch) {
   warm_up(5);
   ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kLeft, 1)}), 5));  // right hand not seen
   ASSERT_TRUE(accept(frame(6, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)}), 6));
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, 1U);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).acquisition, 1U);
 }
 
 TEST_F(ValidatorTest, LeftRightSwapIsRejectedThenReacquired) {
@@ -356,16 +357,16 @@ TEST_F(ValidatorTest, LeftRightSwapIsRejectedThenReacquired) {
   CandidateHand l = good_hand(HandType::kLeft, 2);
   CandidateHand r = good_hand(HandType::kRight, 1);
   ASSERT_TRUE(accept(frame(5, {l, r}), 5));
-  EXPECT_FALSE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(RejectReason::kHandSwap), 2U);
   // The labels stay: both hands are new tracks now (new epochs, clutch re-captures).
   ASSERT_TRUE(accept(frame(6, {l, r}), 6));
-  EXPECT_TRUE(out_.hand(cfg::Hand::kLeft).present);
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).tracking_id, 2);
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, 2U);
-  EXPECT_EQ(out_.hand(cfg::Hand::kRight).acquisition, 2U);
+  EXPECT_TRUE(out_.hand(kin::Hand::kLeft).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).tracking_id, 2);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, 2U);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).acquisition, 2U);
 }
 
 TEST_F(ValidatorTest, OneHandSwapWhileTheOtherIsAbsent) {
@@ -373,26 +374,26 @@ TEST_F(ValidatorTest, OneHandSwapWhileTheOtherIsAbsent) {
     ASSERT_TRUE(accept(frame(k, {good_hand(HandType::kLeft, 4)}), k));
   }
   ASSERT_TRUE(accept(frame(5, {good_hand(HandType::kRight, 4)}), 5));
-  EXPECT_FALSE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kRight).present);
   EXPECT_EQ(rejected(RejectReason::kHandSwap), 1U);
   ASSERT_TRUE(accept(frame(6, {good_hand(HandType::kRight, 4)}), 6));
-  EXPECT_TRUE(out_.hand(cfg::Hand::kRight).present);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
 }
 
 TEST_F(ValidatorTest, PersistentJumpBecomesANewTrack) {
   warm_up(5);
-  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kLeft).acquisition;
   int accepted_at = -1;
   for (int i = 0; i < 5 && accepted_at < 0; ++i) {
     ASSERT_TRUE(accept(frame(5 + i, {good_hand(HandType::kLeft, 1, 300.0)}), 5 + i));
-    if (out_.hand(cfg::Hand::kLeft).present) {
+    if (out_.hand(kin::Hand::kLeft).present) {
       accepted_at = i;
     }
   }
   EXPECT_EQ(accepted_at, val_.config().resync_frames - 1);
   EXPECT_EQ(rejected(RejectReason::kPositionJump),
             static_cast<std::uint64_t>(val_.config().resync_frames - 1));
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, e + 1);
 }
 
 TEST_F(ValidatorTest, AcquisitionHintChangeIsAReacquisition) {
@@ -400,12 +401,12 @@ TEST_F(ValidatorTest, AcquisitionHintChangeIsAReacquisition) {
   CandidateHand h = good_hand(HandType::kLeft, 1);
   h.acquisition_hint = 7;
   ASSERT_TRUE(accept(frame(2, {h}), 2));
-  const std::uint32_t e = out_.hand(cfg::Hand::kLeft).acquisition;
+  const std::uint32_t e = out_.hand(kin::Hand::kLeft).acquisition;
   ASSERT_TRUE(accept(frame(3, {h}), 3));
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, e);
   h.acquisition_hint = 8;  // the upstream validator started a new track
   ASSERT_TRUE(accept(frame(4, {h}), 4));
-  EXPECT_EQ(out_.hand(cfg::Hand::kLeft).acquisition, e + 1);
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).acquisition, e + 1);
 }
 
 // --- a source clock that runs faster than real time (issue 15) ------------------------
@@ -538,32 +539,32 @@ TEST(ValidatorClockRate, ScaleAndOffAreHonoured) {
   EXPECT_EQ(feed_stream(c, 0, 400, [](int k) { return 10'000'000'000 + k * 1000; }), 400);
   ValidatorConfig bad;
   bad.source_lead_window_us = 0;
-  ASSERT_NE(bad.validate(), nullptr);
-  EXPECT_NE(std::string(bad.validate()).find("input.validation.source_lead_window_us"),
+  ASSERT_FALSE(bad.validate().ok());
+  EXPECT_NE(bad.validate().message().find("input.validation.source_lead_window_ms"),
             std::string::npos);
 }
 
 TEST(ValidatorConfig, DefaultsAreValidAndBadValuesNamed) {
-  EXPECT_EQ(ValidatorConfig{}.validate(), nullptr);
+  EXPECT_TRUE(ValidatorConfig{}.validate().ok());
   ValidatorConfig c;
   c.max_speed_mm_s = -1.0;
-  ASSERT_NE(c.validate(), nullptr);
-  EXPECT_NE(std::string(c.validate()).find("input.validation.max_speed_mm_s"), std::string::npos);
+  ASSERT_FALSE(c.validate().ok());
+  EXPECT_NE(c.validate().message().find("input.validation.max_speed_mm_s"), std::string::npos);
   c = ValidatorConfig{};
   c.position_min_mm[2] = 900.0;
-  EXPECT_NE(std::string(c.validate()).find("position_min_mm"), std::string::npos);
+  EXPECT_NE(c.validate().message().find("position_min_mm"), std::string::npos);
   c = ValidatorConfig{};
   c.max_rate_hz = 10.0;  // below min_rate_hz
-  EXPECT_NE(std::string(c.validate()).find("max_rate_hz"), std::string::npos);
+  EXPECT_NE(c.validate().message().find("max_rate_hz"), std::string::npos);
   c = ValidatorConfig{};
   c.gap_interval_us = 1000;
-  EXPECT_NE(std::string(c.validate()).find("gap_interval_us"), std::string::npos);
+  EXPECT_NE(c.validate().message().find("gap_interval_ms"), std::string::npos);
   c = ValidatorConfig{};
   c.resync_frames = 0;
-  EXPECT_NE(std::string(c.validate()).find("resync_frames"), std::string::npos);
+  EXPECT_NE(c.validate().message().find("resync_frames"), std::string::npos);
   c = ValidatorConfig{};
   c.unit_tolerance = std::numeric_limits<double>::quiet_NaN();
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
 }
 
 TEST(ValidatorNames, EveryReasonHasAName) {
@@ -580,6 +581,107 @@ TEST(ValidatorCheckFrame, FindsBadFieldsInAPublishedFrame) {
   EXPECT_EQ(FrameValidator::check_frame(f, {}), RejectReason::kNone);
   f.hands[1].palm_normal = {0.0, 0.0, -1.0};  // parallel to direction
   EXPECT_EQ(FrameValidator::check_frame(f, {}), RejectReason::kNotPerpendicular);
+}
+
+// --- the stages of validate(), one by one ------------------------------------------------
+
+namespace st = validator_stages;
+
+TEST(ValidatorStages, MarkDuplicatesMarksBothOfOneTypeThenOneId) {
+  FrameCandidate c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kLeft, 2),
+                               good_hand(HandType::kRight, 3), good_hand(HandType::kRight, 3)});
+  st::HandReasons reason{};
+  reason[1] = RejectReason::kNonFinite;  // a field error is kept, not overwritten
+  st::mark_duplicates(c, c.hand_count, reason);
+  EXPECT_EQ(reason[0], RejectReason::kDuplicateHandType);
+  EXPECT_EQ(reason[1], RejectReason::kNonFinite);
+  // Same type and same id: the type is named.
+  EXPECT_EQ(reason[2], RejectReason::kDuplicateHandType);
+  EXPECT_EQ(reason[3], RejectReason::kDuplicateHandType);
+
+  c = frame(0, {good_hand(HandType::kLeft, 7), good_hand(HandType::kRight, 7)});
+  reason = {};
+  st::mark_duplicates(c, c.hand_count, reason);
+  EXPECT_EQ(reason[0], RejectReason::kDuplicateTrackingId);
+  EXPECT_EQ(reason[1], RejectReason::kDuplicateTrackingId);
+
+  c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2)});
+  reason = {};
+  st::mark_duplicates(c, c.hand_count, reason);
+  EXPECT_EQ(reason[0], RejectReason::kNone);
+  EXPECT_EQ(reason[1], RejectReason::kNone);
+  // Only the first n hands count.
+  c = frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kLeft, 2)});
+  reason = {};
+  st::mark_duplicates(c, 1, reason);
+  EXPECT_EQ(reason[0], RejectReason::kNone);
+}
+
+TEST(ValidatorStages, AssignSlotsSortsByTypeAndSkipsRejected) {
+  const FrameCandidate c =
+      frame(0, {good_hand(HandType::kRight, 2), good_hand(HandType::kLeft, 1)});
+  st::HandReasons reason{};
+  EXPECT_EQ(st::assign_slots(c, c.hand_count, reason), (std::array<int, kin::kHands>{1, 0}));
+  reason[0] = RejectReason::kLowConfidence;
+  EXPECT_EQ(st::assign_slots(c, c.hand_count, reason), (std::array<int, kin::kHands>{1, -1}));
+  EXPECT_EQ(st::assign_slots(c, 0, reason), (std::array<int, kin::kHands>{-1, -1}));
+}
+
+TEST(ValidatorStages, IntervalAverageStartsWithTheFirstInterval) {
+  EXPECT_EQ(st::next_interval_ema_us(123.0, 0, 9000.0, 10), 9000.0);
+  EXPECT_DOUBLE_EQ(st::next_interval_ema_us(9000.0, 1, 10000.0, 10), 9100.0);
+  EXPECT_DOUBLE_EQ(st::next_interval_ema_us(9000.0, 5, 10000.0, 1), 10000.0);
+}
+
+TEST(ValidatorStages, RateIsJudgedOnlyAfterAFullWindow) {
+  ValidatorConfig cfg;
+  cfg.rate_window = 4;
+  cfg.min_rate_hz = 50.0;
+  cfg.max_rate_hz = 200.0;
+  EXPECT_FALSE(st::rate_out_of_range(10.0, 3, cfg));
+  EXPECT_TRUE(st::rate_out_of_range(10.0, 4, cfg));
+  EXPECT_TRUE(st::rate_out_of_range(250.0, 4, cfg));
+  EXPECT_FALSE(st::rate_out_of_range(50.0, 4, cfg));
+  EXPECT_FALSE(st::rate_out_of_range(200.0, 9, cfg));
+}
+
+TEST(ValidatorStages, PositionJumpAllowsSpeedTimesTimePlusSlack) {
+  ValidatorConfig cfg;
+  cfg.max_speed_mm_s = 1000.0;
+  cfg.jump_slack_mm = 5.0;
+  const Vec3 ref{0.0, 0.0, 0.0};
+  // 10 ms at 1 m/s = 10 mm, + 5 mm slack.
+  EXPECT_FALSE(st::is_position_jump({0.0, 14.9, 0.0}, ref, 0.010, cfg));
+  EXPECT_TRUE(st::is_position_jump({0.0, 15.1, 0.0}, ref, 0.010, cfg));
+  // No time passed: the slack alone, against the Euclidean distance (5 mm).
+  cfg.jump_slack_mm = 4.9;
+  EXPECT_TRUE(st::is_position_jump({3.0, 4.0, 0.0}, ref, 0.0, cfg));
+  cfg.jump_slack_mm = 5.1;
+  EXPECT_FALSE(st::is_position_jump({3.0, 4.0, 0.0}, ref, 0.0, cfg));
+}
+
+TEST(ValidatorStages, HandSwapNeedsTheOtherSlotsId) {
+  EXPECT_TRUE(st::is_hand_swap(2, 1, 2));
+  EXPECT_FALSE(st::is_hand_swap(2, 2, 2));    // this slot had it too: no swap
+  EXPECT_FALSE(st::is_hand_swap(3, 1, 2));    // a new id: a re-acquisition, not a swap
+  EXPECT_FALSE(st::is_hand_swap(-1, 1, -1));  // no id on the other side
+}
+
+TEST(ValidatorStages, PublishedSampleClampsStrengthsAndFingers) {
+  CandidateHand h = good_hand(HandType::kRight, 4);
+  h.grab_strength = 1.0000004;
+  h.pinch_strength = -0.0000004;
+  h.extended_fingers = -1;
+  const HandSample o = st::published_sample(h, 17);
+  EXPECT_TRUE(o.present);
+  EXPECT_EQ(o.tracking_id, 4);
+  EXPECT_EQ(o.palm_position_mm, h.palm_position_mm);
+  EXPECT_EQ(o.direction, h.direction);
+  EXPECT_EQ(o.grab_strength, 1.0F);
+  EXPECT_EQ(o.pinch_strength, 0.0F);
+  EXPECT_EQ(o.confidence, static_cast<float>(0.9));
+  EXPECT_EQ(o.extended_fingers, 0);
+  EXPECT_EQ(o.acquisition, 17U);
 }
 
 }  // namespace

@@ -4,9 +4,13 @@
 # preset). bench_rt: the RT and IK step benchmarks.
 c3_add_gtest(test_rt_unit
   SOURCES interpolator_test.cpp geometry_test.cpp supervisor_test.cpp state_machine_test.cpp
-          buses_test.cpp
+          buses_test.cpp controller_stages_test.cpp supervisor_stages_test.cpp
+          ik_step_stages_test.cpp
   LIBS c3::rt)
-c3_add_gtest(test_rt_controller SOURCES controller_test.cpp LIBS c3::rt)
+c3_add_gtest(test_rt_controller SOURCES controller_test.cpp bus_refusal_test.cpp LIBS c3::rt)
+# C3_ASSERT in a TU compiled with NDEBUG (as a release build): default-mode death tests and
+# the Controller's Fault on a failed assert. Its own binary: NDEBUG stays out of the others.
+c3_add_gtest(test_rt_assert SOURCES assert_test.cpp LIBS c3::rt)
 # Fault entry -> quick stop on MockBus, SimBus and the CANopen master (issue 15 item 2).
 c3_add_gtest(test_rt_quick_stop SOURCES quick_stop_test.cpp LIBS c3::rt c3::canopen)
 # The periodic executive on a real thread (1 ms period, a cycle that blocks for 60 ms):
@@ -49,7 +53,7 @@ c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 # The buses and the event sink are polymorphic classes compiled without RTTI (RT flags);
 # UBSan's vptr check in the test code would need their typeinfo.
 if(C3_SANITIZE MATCHES "undefined")
-  foreach(t test_rt_unit test_rt_controller test_rt_quick_stop test_rt_executive test_rt_adversarial test_rt_handoff bench_rt)
+  foreach(t test_rt_unit test_rt_controller test_rt_assert test_rt_quick_stop test_rt_executive test_rt_adversarial test_rt_handoff bench_rt)
     if(NOT TARGET ${t})
       continue()
     endif()
@@ -57,12 +61,13 @@ if(C3_SANITIZE MATCHES "undefined")
   endforeach()
 endif()
 
-# The real Leap recordings through the whole chain (needs ../shared/data/leap; skips without).
+# The real Leap recordings through the whole chain: the bundled ones (data/) always, the
+# others from ../shared/data/leap (fails without it when CI=true, skips elsewhere).
 find_package(nlohmann_json CONFIG REQUIRED)
 c3_add_gtest(test_rt_recordings SOURCES recordings_test.cpp LIBS c3_rt_opt nlohmann_json::nlohmann_json
-             LABELS "integration")
+             ZLIB::ZLIB LABELS "integration")
 target_compile_options(test_rt_recordings PRIVATE -O2)
-target_compile_definitions(test_rt_recordings PRIVATE
+target_compile_definitions(test_rt_recordings PRIVATE C3_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   C3_LEAP_DATA_DIR_1="${PROJECT_SOURCE_DIR}/../shared/data/leap" C3_LEAP_DATA_DIR_2="/work/shared/data/leap")
 if(C3_SANITIZE MATCHES "undefined")
   target_compile_options(test_rt_recordings PRIVATE -fno-sanitize=vptr)

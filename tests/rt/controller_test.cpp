@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include "c3/kin/robot.hpp"
 #include "c3/rt/sim_driver.hpp"
 
 #include "rig.hpp"
@@ -15,10 +16,10 @@ using test_rig::Hands;
 using test_rig::Rig;
 
 TEST(Controller, DefaultConfigValidates) {
-  EXPECT_EQ(default_controller_config().validate(), nullptr);
+  EXPECT_TRUE(default_controller_config().validate().ok());
   ControllerConfig c = default_controller_config();
   c.stale_intervals = 0.0;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
 }
 
 TEST(Controller, ServoOnStandbyServoOff) {
@@ -48,7 +49,7 @@ TEST(Controller, ClutchAfterStableHandConfirmationWithoutJump) {
   const int t = r.ticks_until(State::kTeleop, 1000, &h);
   ASSERT_GE(t, 0);
   // No jump: the first Teleop setpoints equal the held pose.
-  for (std::size_t k = 0; k < cfg::kJoints; ++k) {
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
     EXPECT_NEAR(r.ctl->last_setpoints().q_rad[k], test_rig::home_all()[k], 1e-6);
   }
   // Moving the hand moves the arm (mirror: right hand -> left arm): 40 mm up in 200 ms.
@@ -228,7 +229,7 @@ TEST(Reaction, HandLossStopsWithinOneTickOfTheFrameAndComesToRest) {
   const int t = r.ticks_until(State::kStandby, 2000);
   EXPECT_GE(t, 0);
   EXPECT_LE(t, 2000);
-  for (std::size_t k = 0; k < cfg::kJoints; ++k)
+  for (std::size_t k = 0; k < kin::kJoints; ++k)
     EXPECT_EQ(r.ctl->last_setpoints().qd_rad_s[k], 0.0);
 }
 
@@ -323,7 +324,7 @@ TEST(Reaction, MissedReleasesAreCountedPerSecond) {
   ControllerConfig c = default_controller_config();
   c.slips.max_consecutive = 1000;  // only the per-second budget acts here
   c.slips.max_per_second = 500;    // more than a 64-slot ring of wake-ups could count
-  ASSERT_EQ(c.validate(), nullptr);
+  ASSERT_TRUE(c.validate().ok());
   Rig r(false, c);
   r.to_teleop();
   for (int i = 0; i < 5; ++i) {  // 5 x 100 = 500 missed releases: at the budget
@@ -370,14 +371,14 @@ TEST(Reaction, PerSecondSlipCountForgetsAfterOneSecond) {
 TEST(Reaction, SlipBudgetRangesAreValidated) {
   ControllerConfig c = default_controller_config();
   c.slips.max_per_second = 100'000;
-  EXPECT_EQ(c.validate(), nullptr);
+  EXPECT_TRUE(c.validate().ok());
   c.slips.max_per_second = 100'001;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
   c.slips.max_per_second = 0;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
   c.slips.max_per_second = 20;
   c.slips.max_consecutive = 1001;
-  EXPECT_NE(c.validate(), nullptr);
+  EXPECT_FALSE(c.validate().ok());
 }
 
 TEST(Reaction, FrozenFeedbackFaultsWithinTheTimeout) {

@@ -3,6 +3,7 @@
 #include <pthread.h>
 
 #include <sstream>
+#include <utility>
 
 #include "c3/core/config.hpp"
 
@@ -91,11 +92,11 @@ bool InputSource::start(std::string* error) {
   if (running_.load()) {
     return true;
   }
-  if (const char* bad = validator_.config().validate(); bad != nullptr) {
+  if (const ConfigError bad = validator_.config().validate(); !bad.ok()) {
     if (error != nullptr) {
-      *error = bad;
+      *error = bad.message();
     }
-    set_error(bad);
+    set_error(bad.message());
     set_state(SourceState::kFailed);
     return false;
   }
@@ -113,7 +114,7 @@ bool InputSource::start(std::string* error) {
   thread_ = std::jthread([this](std::stop_token st) {
     // Name from the task table; scheduling stays SCHED_OTHER (cfg::kInputTask).
     pthread_setname_np(pthread_self(), std::string(cfg::kInputTask.name).c_str());
-    run(st);
+    run(std::move(st));
     mailbox_.close();
   });
   return true;

@@ -10,34 +10,32 @@
 #include <cstring>
 #include <thread>
 
+#include "c3/kin/robot.hpp"
+
 namespace c3::comms {
 
 // --- UDP --------------------------------------------------------------------------------
 
-std::string UdpReceiverConfig::validate() const {
+ConfigError UdpReceiverConfig::validate() const {
   in6_addr a6{};
   in_addr a4{};
   if (inet_pton(AF_INET, bind_address.c_str(), &a4) != 1 &&
       inet_pton(AF_INET6, bind_address.c_str(), &a6) != 1) {
-    return "input.udp.bind_address: \"" + bind_address + "\" is not a numeric IPv4/IPv6 address";
+    return ConfigError::bad(params::key(kUdpParams, "input.udp.bind_address"),
+                            "\"" + bind_address + "\" is not a numeric IPv4/IPv6 address");
   }
+  constexpr std::string_view kAllow = params::key(kUdpParams, "input.udp.allow");
   if (allow.empty()) {
-    return "input.udp.allow: must list at least one address (nobody could send)";
+    return ConfigError::bad(kAllow, "must list at least one address (nobody could send)");
   }
   AllowList probe;
   std::string err;
   for (const std::string& a : allow) {
     if (!probe.add(a, &err)) {
-      return err;
+      return ConfigError::bad(kAllow, err);
     }
   }
-  if (max_clock_skew_ms < 0 || max_clock_skew_ms > 3'600'000) {
-    return "input.udp.max_clock_skew_ms: must be in [0, 3600000] (0 disables)";
-  }
-  if (stall_timeout_ms < 10 || stall_timeout_ms > 600'000) {
-    return "input.udp.stall_timeout_ms: must be in [10, 600000]";
-  }
-  return {};
+  return params::check_ranges(kUdpParams, *this);
 }
 
 UdpSource::UdpSource(std::uint16_t port, const UdpReceiverConfig& config,
@@ -58,9 +56,75 @@ UdpSource::~UdpSource() {
   }
 }
 
+// The socket, bound to bind_address:port with its options; false with *error set.
+bool UdpSource::open_socket(std::string* error) {
+  sockaddr_storage ss{};
+  socklen_t len = 0;
+  int family = AF_INET;
+  if (auto* in4 = reinterpret_cast<sockaddr_in*>(&ss);
+      inet_pton(AF_INET, cfg_.bind_address.c_str(), &in4->sin_addr) == 1) {
+    in4->sin_family = AF_INET;
+    in4->sin_port = htons(port_);
+    len = sizeof(sockaddr_in);
+  } else {
+    auto* in6 = reinterpret_cast<sockaddr_in6*>(&ss);
+    // Cannot fail: cfg_.validate() above accepted the address as IPv4 or IPv6, and it is
+    // not IPv4.
+    (void)inet_pton(AF_INET6, cfg_.bind_address.c_str(), &in6->sin6_addr);
+    in6->sin6_family = AF_INET6;
+    in6->sin6_port = htons(port_);
+    len = sizeof(sockaddr_in6);
+    family = AF_INET6;
+  }
+  fd_ = ::socket(family, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  if (fd_ < 0) {
+    *error = std::string("udp socket: ") + std::strerror(errno);
+    return false;
+  }
+  const auto option_failed = [&](const char* what) {
+    *error = std::string("udp setsockopt(") + what + "): " + std::strerror(errno);
+    ::close(fd_);
+    fd_ = -1;
+    return false;
+  };
+  // An IPv6 bind address also hears IPv4 senders (mapped addresses), as the allow list
+  // and the docs promise; without it the IPv4 senders would be silently lost.
+  if (const int off = 0;
+      family == AF_INET6 && setsockopt(fd_, IPPROTO_IPV6, IPV6_V6ONLY, &off, sizeof(off)) != 0) {
+    return option_failed("IPV6_V6ONLY");
+  }
+  // Room for bursts. Best effort, and the result ignored on purpose: the kernel caps the
+  // size at net.core.rmem_max without an error, and a smaller buffer only costs datagrams
+  // of a burst, never the stream.
+  const int rcvbuf = 1 << 20;
+  (void)setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
+  // A short receive timeout lets the thread notice stop requests and stalls: without it
+  // stop() could wait forever for a datagram.
+  timeval tv{};
+  tv.tv_usec = 20'000;
+  if (setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv)) != 0) {
+    return option_failed("SO_RCVTIMEO");
+  }
+  if (::bind(fd_, reinterpret_cast<sockaddr*>(&ss), len) != 0) {
+    *error =
+        "udp bind " + cfg_.bind_address + ":" + std::to_string(port_) + ": " + std::strerror(errno);
+    ::close(fd_);
+    fd_ = -1;
+    return false;
+  }
+  sockaddr_storage bound{};
+  socklen_t blen = sizeof(bound);
+  if (getsockname(fd_, reinterpret_cast<sockaddr*>(&bound), &blen) == 0) {
+    const auto p = bound.ss_family == AF_INET ? reinterpret_cast<sockaddr_in*>(&bound)->sin_port
+                                              : reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port;
+    bound_port_.store(ntohs(p));
+  }
+  return true;
+}
+
 bool UdpSource::prepare(std::string* error) {
-  if (std::string bad = cfg_.validate(); !bad.empty()) {
-    *error = bad;
+  if (const ConfigError bad = cfg_.validate(); !bad.ok()) {
+    *error = bad.message();
     return false;
   }
   if (!key_) {
@@ -81,55 +145,13 @@ bool UdpSource::prepare(std::string* error) {
   }
   AllowList allow;
   for (const std::string& a : cfg_.allow) {
-    (void)allow.add(a, nullptr);  // validated above
+    // Cannot fail: cfg_.validate() above parsed every entry with the same AllowList::add.
+    (void)allow.add(a, nullptr);
   }
   receiver_.emplace(*key_, std::move(allow), cfg_.sender_id, cfg_.max_clock_skew_ms * 1000);
 
-  sockaddr_storage ss{};
-  socklen_t len = 0;
-  int family = AF_INET;
-  if (auto* in4 = reinterpret_cast<sockaddr_in*>(&ss);
-      inet_pton(AF_INET, cfg_.bind_address.c_str(), &in4->sin_addr) == 1) {
-    in4->sin_family = AF_INET;
-    in4->sin_port = htons(port_);
-    len = sizeof(sockaddr_in);
-  } else {
-    auto* in6 = reinterpret_cast<sockaddr_in6*>(&ss);
-    (void)inet_pton(AF_INET6, cfg_.bind_address.c_str(), &in6->sin6_addr);
-    in6->sin6_family = AF_INET6;
-    in6->sin6_port = htons(port_);
-    len = sizeof(sockaddr_in6);
-    family = AF_INET6;
-  }
-  fd_ = ::socket(family, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd_ < 0) {
-    *error = std::string("udp socket: ") + std::strerror(errno);
+  if (!open_socket(error)) {
     return false;
-  }
-  if (family == AF_INET6) {
-    const int off = 0;
-    (void)setsockopt(fd_, IPPROTO_IPV6, IPV6_V6ONLY, &off, sizeof(off));
-  }
-  // Room for bursts (best effort: the kernel caps it at net.core.rmem_max).
-  const int rcvbuf = 1 << 20;
-  (void)setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof(rcvbuf));
-  // A short receive timeout lets the thread notice stop requests and stalls.
-  timeval tv{};
-  tv.tv_usec = 20'000;
-  (void)setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof(tv));
-  if (::bind(fd_, reinterpret_cast<sockaddr*>(&ss), len) != 0) {
-    *error =
-        "udp bind " + cfg_.bind_address + ":" + std::to_string(port_) + ": " + std::strerror(errno);
-    ::close(fd_);
-    fd_ = -1;
-    return false;
-  }
-  sockaddr_storage bound{};
-  socklen_t blen = sizeof(bound);
-  if (getsockname(fd_, reinterpret_cast<sockaddr*>(&bound), &blen) == 0) {
-    const auto p = bound.ss_family == AF_INET ? reinterpret_cast<sockaddr_in*>(&bound)->sin_port
-                                              : reinterpret_cast<sockaddr_in6*>(&bound)->sin6_port;
-    bound_port_.store(ntohs(p));
   }
   update([](SourceStatus& s) { ++s.connects; });
   return true;
@@ -189,14 +211,8 @@ void UdpSource::run(std::stop_token st) {
 
 // --- shared memory ----------------------------------------------------------------------
 
-std::string ShmInputConfig::validate() const {
-  if (open_retry_ms < 1 || open_retry_ms > 60'000) {
-    return "input.shm.open_retry_ms: must be in [1, 60000]";
-  }
-  if (stall_timeout_ms < 10 || stall_timeout_ms > 600'000) {
-    return "input.shm.stall_timeout_ms: must be in [10, 600000]";
-  }
-  return {};
+ConfigError ShmInputConfig::validate() const {
+  return params::check_ranges(kShmParams, *this);
 }
 
 ShmSource::ShmSource(std::string name, const ShmInputConfig& config,
@@ -211,8 +227,8 @@ ShmSource::~ShmSource() {
 }
 
 bool ShmSource::prepare(std::string* error) {
-  if (std::string bad = cfg_.validate(); !bad.empty()) {
-    *error = bad;
+  if (const ConfigError bad = cfg_.validate(); !bad.ok()) {
+    *error = bad.message();
     return false;
   }
   char obj[208];
@@ -262,7 +278,7 @@ void ShmSource::run(std::stop_token st) {
       FrameCandidate c;
       c.source_timestamp_us = f.source_timestamp_us;
       c.source_frame_id = f.source_frame_id;
-      for (std::size_t s = 0; s < cfg::kHands; ++s) {
+      for (std::size_t s = 0; s < kin::kHands; ++s) {
         const HandSample& h = f.hands[s];
         if (!h.present) {
           continue;

@@ -17,6 +17,8 @@
 #include <limits>
 #include <utility>
 
+#include "c3/kin/robot.hpp"
+
 namespace c3::comms {
 
 static_assert(kUdpMacBytes == crypto_auth_BYTES, "MAC size is crypto_auth's");
@@ -562,7 +564,7 @@ std::size_t UdpSender::encode(const HandFrame& f, std::span<std::uint8_t> out) n
   DatagramHeader h;
   std::array<CandidateHand, kUdpMaxHands> hands{};
   std::size_t n = 0;
-  for (std::size_t s = 0; s < cfg::kHands && n < kUdpMaxHands; ++s) {
+  for (std::size_t s = 0; s < kin::kHands && n < kUdpMaxHands; ++s) {
     const HandSample& hs = f.hands[s];
     if (!hs.present) {
       continue;

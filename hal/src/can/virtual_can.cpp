@@ -3,29 +3,30 @@
 #include <linux/can/error.h>
 
 #include <algorithm>
-#include <cassert>
 #include <string>
 #include <utility>
 
+#include "c3/core/assert.hpp"
+
 namespace c3::hal {
 
-const char* VirtualBusConfig::validate() const noexcept {
+ConfigError VirtualBusConfig::validate() const noexcept {
   if (bitrate < 10'000 || bitrate > 1'000'000) {
-    return "bitrate: must be 10000..1000000 bit/s";
+    return ConfigError::bad("bitrate", "must be 10000..1000000 bit/s");
   }
   if (data_bitrate < bitrate || data_bitrate > 12'000'000) {
-    return "data_bitrate: must be bitrate..12000000 bit/s";
+    return ConfigError::bad("data_bitrate", "must be bitrate..12000000 bit/s");
   }
   if (port_rx_capacity < 1 || port_rx_capacity > 65536) {
-    return "port_rx_capacity: must be 1..65536 frames";
+    return ConfigError::bad("port_rx_capacity", "must be 1..65536 frames");
   }
   if (port_tx_capacity < 1 || port_tx_capacity > 65536) {
-    return "port_tx_capacity: must be 1..65536 frames";
+    return ConfigError::bad("port_tx_capacity", "must be 1..65536 frames");
   }
   if (delayed_capacity > 65536) {
-    return "delayed_capacity: must be <= 65536 frames";
+    return ConfigError::bad("delayed_capacity", "must be <= 65536 frames");
   }
-  return nullptr;
+  return ConfigError::none();
 }
 
 // --- port --------------------------------------------------------------------------------
@@ -301,7 +302,9 @@ void VirtualCanBus::advance_to(std::int64_t t_ns) noexcept {
           winner = i;
         }
       }
-      assert(winner < ports_.size());
+      if (!C3_ASSERT(winner < ports_.size())) {
+        break;  // `earliest` came from a queued head frame, so one must win; else stop here
+      }
       VirtualCanPort* w = ports_[winner];
       in_flight_.frame = w->tx_[w->tx_head_].frame;
       in_flight_.port = winner;

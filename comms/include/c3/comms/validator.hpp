@@ -32,6 +32,10 @@
 
 #include "c3/comms/candidate.hpp"
 #include "c3/comms/hand_frame.hpp"
+#include "c3/comms/sizes.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::comms {
 
@@ -72,8 +76,8 @@ bool is_whole_frame(RejectReason r) noexcept;    // true for the frame-level rea
 
 struct ValidatorConfig {
   // Palm position box in the device frame, mm (Leap's useful range is ~600 mm).
-  Vec3d position_min_mm{-800.0, -100.0, -800.0};
-  Vec3d position_max_mm{800.0, 1000.0, 800.0};
+  Vec3 position_min_mm{-800.0, -100.0, -800.0};
+  Vec3 position_max_mm{800.0, 1000.0, 800.0};
   // Hand speed, mm/s: bound on |palmVelocity| and on the speed implied by two positions.
   double max_speed_mm_s = 5000.0;
   // Added to max_speed_mm_s * dt before a position change counts as a jump, mm.
@@ -109,8 +113,68 @@ struct ValidatorConfig {
   // possible). Not a config key.
   double source_time_scale = 1.0;
 
-  // Returns nullptr when valid, else "input.validation.<key>: <reason>".
-  [[nodiscard]] const char* validate() const noexcept;
+  // The ranges of kValidatorParams, then min < max of the box and the rates, and the
+  // ordering of the intervals (min < gap <= jump).
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+// The frame validator's parameters. Interval keys are in ms (fractional), fields in us.
+inline constexpr std::array kValidatorParams{
+    params::numbers<&ValidatorConfig::position_min_mm>(
+        "input.validation.position_min_mm", "mm", params::any(),
+        "palm position box, lower corner (device frame)"),
+    params::numbers<&ValidatorConfig::position_max_mm>(
+        "input.validation.position_max_mm", "mm", params::any(),
+        "palm position box, upper corner (device frame)"),
+    params::number<&ValidatorConfig::max_speed_mm_s>("input.validation.max_speed_mm_s", "mm/s",
+                                                     params::closed(1.0, 1e6),
+                                                     "bound on palm speed, reported and implied"),
+    params::number<&ValidatorConfig::jump_slack_mm>(
+        "input.validation.jump_slack_mm", "mm", params::closed(0.0, 1e4),
+        "added to max speed x dt before a position change is a jump"),
+    params::number<&ValidatorConfig::unit_tolerance>(
+        "input.validation.unit_tolerance", "", params::Range{0.0, 0.5, true, true},
+        "| |v| - 1 | allowed for normal and direction"),
+    params::number<&ValidatorConfig::perpendicular_tolerance>(
+        "input.validation.perpendicular_tolerance", "", params::Range{0.0, 1.0, true, true},
+        "|normal . direction| allowed"),
+    params::number<&ValidatorConfig::min_confidence>(
+        "input.validation.min_confidence", "", params::closed(0.0, 1.0),
+        "hands below this tracker confidence are dropped here and count as absent for the "
+        "IK (0: off)"),
+    params::number<&ValidatorConfig::min_interval_us>("input.validation.min_interval_ms", "ms",
+                                                      params::closed(0.001, 1000.0),
+                                                      "shortest accepted frame interval")
+        .scaled(1e3),
+    params::number<&ValidatorConfig::gap_interval_us>(
+        "input.validation.gap_interval_ms", "ms", params::closed(0.001, 60000.0),
+        "a longer interval is a gap: hands are re-acquired")
+        .scaled(1e3),
+    params::number<&ValidatorConfig::max_jump_us>(
+        "input.validation.max_jump_ms", "ms", params::closed(0.001, 600000.0),
+        "a longer interval (or a step back) is a clock jump")
+        .scaled(1e3),
+    params::number<&ValidatorConfig::min_rate_hz>("input.validation.min_rate_hz", "Hz",
+                                                  params::closed(0.0, 10000.0),
+                                                  "smoothed frame rate floor"),
+    params::number<&ValidatorConfig::max_rate_hz>("input.validation.max_rate_hz", "Hz",
+                                                  params::closed(1.0, 100000.0),
+                                                  "smoothed frame rate ceiling"),
+    params::integer<&ValidatorConfig::rate_window>("input.validation.rate_window", "frames",
+                                                   params::closed(1, 10000),
+                                                   "smoothing of the rate estimate"),
+    params::integer<&ValidatorConfig::resync_frames>(
+        "input.validation.resync_frames", "frames", params::closed(1, 1000),
+        "consistent frames after which a jump is followed"),
+    params::number<&ValidatorConfig::max_source_lead_us>(
+        "input.validation.max_source_lead_ms", "ms", params::closed(0.0, 60000.0),
+        "reject frames whose source clock ran ahead of their arrival by more than this "
+        "within source_lead_window_ms (faster than real time; 0: off)")
+        .scaled(1e3),
+    params::number<&ValidatorConfig::source_lead_window_us>(
+        "input.validation.source_lead_window_ms", "ms", params::closed(10.0, 600000.0),
+        "host-time window of the source-clock lead check")
+        .scaled(1e3),
 };
 
 // Snapshot of the validator's counters (plain data).
@@ -138,6 +202,38 @@ struct Verdict {
   std::uint8_t hands_rejected = 0;                  // hands dropped from an accepted frame
 };
 
+// The stages of FrameValidator::validate that need no stream state, public so that each
+// can be tested on its own. All RT-safe (noexcept, no allocation); none fails.
+namespace validator_stages {
+
+using HandReasons = std::array<RejectReason, comms::kMaxCandidateHands>;
+
+// Two of the first n hands with one type, or else one tracking id: both get
+// kDuplicateHandType / kDuplicateTrackingId unless they already have a reason.
+void mark_duplicates(const FrameCandidate& c, std::size_t n, HandReasons& reason) noexcept;
+// The candidate index for each slot ([0] left, [1] right) among hands without a reason;
+// -1 where none (the later of two hands of one type would win, but duplicates are marked).
+std::array<int, kin::kHands> assign_slots(const FrameCandidate& c, std::size_t n,
+                                          const HandReasons& reason) noexcept;
+// The smoothed frame interval (us) after one more interval dt_us: the first interval
+// itself, then an exponential average with weight 1 / rate_window.
+double next_interval_ema_us(double ema_us, std::int32_t intervals_seen, double dt_us,
+                            std::int32_t rate_window) noexcept;
+// The smoothed rate is judged once rate_window intervals were seen.
+bool rate_out_of_range(double rate_hz, std::int32_t intervals_seen,
+                       const ValidatorConfig& cfg) noexcept;
+// A palm further from its reference than max_speed_mm_s x dt_s + jump_slack_mm.
+bool is_position_jump(const Vec3& position_mm, const Vec3& reference_mm, double dt_s,
+                      const ValidatorConfig& cfg) noexcept;
+// Left/right swap: id was the other slot's track id and not this slot's (ids < 0: none).
+bool is_hand_swap(std::int32_t id, std::int32_t slot_id_before,
+                  std::int32_t other_id_before) noexcept;
+// The published sample of an accepted hand: strengths clamped to [0, 1], an unknown
+// finger count (-1) as 0, acquisition = epoch.
+HandSample published_sample(const CandidateHand& h, std::uint32_t epoch) noexcept;
+
+}  // namespace validator_stages
+
 class FrameValidator {
  public:
   explicit FrameValidator(const ValidatorConfig& config = {}) noexcept;
@@ -164,7 +260,7 @@ class FrameValidator {
  private:
   struct Track {
     std::int32_t id = -1;  // last accepted tracking id (-1: none)
-    Vec3d position_mm{};
+    Vec3 position_mm{};
     std::int64_t ts_us = 0;
     std::uint32_t epoch = 0;
     std::uint32_t hint = 0;
@@ -173,7 +269,22 @@ class FrameValidator {
     bool force_new = false;      // next accepted sample starts a new epoch
   };
 
+  // validate() stages (the stateless ones are in validator_stages)
+  RejectReason check_stream(const FrameCandidate& c, std::int64_t host_time_ns, bool& discontinuity,
+                            bool& advance_only) noexcept;
   RejectReason check_timing(const FrameCandidate& c, bool& discontinuity, bool& restart) noexcept;
+  RejectReason check_rate(const FrameCandidate& c) noexcept;
+  Verdict reject_frame(const FrameCandidate& c, RejectReason fr, bool advance_only) noexcept;
+  void track_slot(std::size_t s, const FrameCandidate& c, const std::array<int, kin::kHands>& cand,
+                  const std::array<Track, kin::kHands>& before, bool discontinuity,
+                  validator_stages::HandReasons& reason, HandFrame& f) noexcept;
+  void take_over_swapped(std::size_t s, const FrameCandidate& c, const CandidateHand& h,
+                         const std::array<int, kin::kHands>& cand,
+                         const std::array<Track, kin::kHands>& before) noexcept;
+  std::uint8_t count_hands(std::size_t n, const validator_stages::HandReasons& reason,
+                           const HandFrame& f) noexcept;
+  void commit(const FrameCandidate& c, std::int64_t host_time_ns) noexcept;
+  static void follow(Track& t, const CandidateHand& h, std::int64_t ts_us, bool force_new) noexcept;
   // The source-clock lead check (max_source_lead_us); also records the frame's lead.
   bool source_clock_fast(const FrameCandidate& c, std::int64_t host_time_ns, bool restart) noexcept;
   void count(RejectReason r) noexcept;
@@ -195,7 +306,7 @@ class FrameValidator {
   std::int64_t pending_frame_id_ = 0;
   bool discontinuity_pending_ = false;
   std::uint64_t sequence_ = 0;
-  std::array<Track, cfg::kHands> tracks_{};
+  std::array<Track, kin::kHands> tracks_{};
   // Source-clock lead: u = source time - scale x host time since an anchor (ns), its maximum
   // (the least-delayed frame) per host-time bucket of source_lead_window_us / kLeadBuckets.
   static constexpr std::size_t kLeadBuckets = 32;

@@ -6,7 +6,7 @@
 //   +x      forward: the direction both arms face at q1 = 0 (toward the operator's station)
 //   +y      to the robot's left (seen from behind the robot, looking along +x)
 //   +z      up (so the working volume has z < 0)
-// "Left" and "right" are the robot's own: the left arm (cfg::Arm::kLeft) is at +y.
+// "Left" and "right" are the robot's own: the left arm (kin::Arm::kLeft) is at +y.
 // An operator facing the robot sees the left arm on their right-hand side.
 //
 // Arm base frame B (one per arm; the seed's M_L / M_R): Epson's floor-mount base frame,
@@ -22,7 +22,10 @@
 #include <array>
 
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/kin/c3_model.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/kin/types.hpp"
 
 namespace c3::kin {
@@ -34,16 +37,24 @@ struct CellConfig {
   // World z of the mounting plates (m); 0 puts the world origin on the ceiling plane.
   double mount_z = 0.0;
 
-  // Keys: "cell.separation", "cell.mount_z".
+  // The ranges of kCellParams.
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
-struct CellModel {
-  std::array<ArmModel, cfg::kArms> arm{};          // [0] left, [1] right
-  std::array<Pose, cfg::kArms> world_from_base{};  // per arm
+inline constexpr std::array kCellParams{
+    params::number<&CellConfig::separation>(
+        "cell.separation_m", "m", params::above(0.2, 3.0),
+        "distance between the two J1 axes (assumption: 0.60 m)"),
+    params::number<&CellConfig::mount_z>("cell.mount_z_m", "m", params::closed(-5.0, 5.0),
+                                         "world z of the mounting plates"),
+};
 
-  const ArmModel& model(cfg::Arm a) const noexcept { return arm[cfg::index(a)]; }
-  const Pose& base(cfg::Arm a) const noexcept { return world_from_base[cfg::index(a)]; }
+struct CellModel {
+  std::array<ArmModel, kin::kArms> arm{};          // [0] left, [1] right
+  std::array<Pose, kin::kArms> world_from_base{};  // per arm
+
+  const ArmModel& model(kin::Arm a) const noexcept { return arm[kin::index(a)]; }
+  const Pose& base(kin::Arm a) const noexcept { return world_from_base[kin::index(a)]; }
 };
 
 // Builds the cell from a validated config; both arms get `arm_model` (give each its own

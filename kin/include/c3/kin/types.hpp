@@ -1,6 +1,6 @@
 // Small geometric types shared by the kinematics: fixed-size Eigen vectors and matrices, a
-// rigid transform (Pose), an axis-aligned box, and the config-check result every
-// validate() returns.
+// rigid transform (Pose) and an axis-aligned box. Every validate() of kin returns the one
+// config error type, c3::ConfigError (c3/core/config_error.hpp, start-up only).
 //
 // Units: m, rad, m/s, rad/s unless a name says otherwise.
 // RT safety: plain fixed-size data; every function here is noexcept and never allocates.
@@ -12,6 +12,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+
+#include "c3/core/config_error.hpp"  // every validate() returns a c3::ConfigError
 
 namespace c3::kin {
 
@@ -52,18 +54,6 @@ struct Box {
   }
   // Clamps p into the box; bit i of the returned mask is set when axis i was clamped.
   std::uint8_t clamp(Vec3& p) const noexcept;
-};
-
-// Result of every config validate(): ok() or the offending key (the TOML key a loader maps
-// onto the field, dotted: "mapping.safe_box.left.lo") and a reason. Both point at static
-// strings, so the result is RT-safe to copy and print.
-struct ConfigError {
-  const char* key = nullptr;
-  const char* reason = nullptr;
-
-  [[nodiscard]] bool ok() const noexcept { return key == nullptr; }
-  static ConfigError none() noexcept { return ConfigError{}; }
-  static ConfigError bad(const char* k, const char* why) noexcept { return ConfigError{k, why}; }
 };
 
 // True when R is a proper rotation to within tol (||R^T R - I||_max <= tol, det > 0) and

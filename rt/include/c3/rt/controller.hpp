@@ -20,6 +20,12 @@
 // (accepted, or refused with a CommandReason) in a lock-free ring of the last
 // kOutcomesKept outcomes, which the caller polls with outcome() (ADR 0051).
 //
+// A Controller arms C3_ASSERT's latch mode for its lifetime (c3/core/assert.hpp): a failed
+// assert anywhere in the process then takes its call site's fallback, and the next
+// rt_step enters Fault (FaultReason::kAssert) with the site in the status (ADR 0075).
+// Bus calls the bus refuses are counted (ControllerStatus::bus_refusals) and each has a
+// reaction (docs/safety.md; ADR 0076).
+//
 // Units: rad, rad/s, m, s, ns. Errors: ControllerConfig::validate(); runtime faults are
 // states (Fault + FaultReason), never exceptions.
 #pragma once
@@ -29,12 +35,17 @@
 #include <cstdint>
 
 #include "c3/comms/hand_frame.hpp"
+#include "c3/core/assert.hpp"
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/ik_step.hpp"
 #include "c3/rt/interpolator.hpp"
 #include "c3/rt/seqlock.hpp"
+#include "c3/rt/sizes.hpp"
 #include "c3/rt/spsc_ring.hpp"
 #include "c3/rt/state_machine.hpp"
 #include "c3/rt/supervisor.hpp"
@@ -54,7 +65,7 @@ struct SlipBudget {
 
 struct ControllerConfig {
   std::int64_t period_ns = cfg::kRtPeriodNs;
-  std::array<bool, cfg::kArms> arm_enabled{true, true};
+  std::array<bool, kin::kArms> arm_enabled{true, true};
   InterpolatorConfig interp{};
   SafetyConfig safety{};  // period_s is overwritten from period_ns
   IkStepConfig ik{};
@@ -69,7 +80,47 @@ struct ControllerConfig {
   double following_error_max = 0.25;        // rad, |q_act - q_cmd| while powered
   std::int32_t status_every_ticks = 10;     // status snapshot refresh (1 ms at 10 kHz)
   std::uint32_t telemetry_every_ticks = 1;  // RT telemetry row decimation in the ring
-  [[nodiscard]] const char* validate() const noexcept;
+  // The ranges of kControllerParams, the arms (rt.arms), the staleness clamp (min <= max),
+  // then the interpolator's, the supervisor's and the IK step's validate().
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+// ControllerConfig's own parameters (rt.arms is bound by the app: a list of names).
+inline constexpr std::array kControllerParams{
+    params::number<&ControllerConfig::period_ns>(
+        "rt.period_ms", "ms", params::closed(0.02, 10.0),
+        "RT task period (interpolation, supervision, HAL I/O)")
+        .scaled(params::kMsToNs),
+    params::integer<&ControllerConfig::slips, &SlipBudget::max_consecutive>(
+        "rt.slip_max_consecutive", "cycles", params::closed(1, 1000),
+        "missed releases in a row (a stall of this many periods) that make a Fault"),
+    params::integer<&ControllerConfig::slips, &SlipBudget::max_per_second>(
+        "rt.slip_max_per_second", "cycles", params::closed(1, 100000),
+        "missed releases within one second that make a Fault"),
+    params::number<&ControllerConfig::stale_intervals>(
+        "rt.stale_intervals", "frame intervals", params::closed(1.0, 50.0),
+        "input is stale after this many measured frame intervals without a target"),
+    params::number<&ControllerConfig::stale_min_s>(
+        "rt.stale_min_ms", "ms", params::above(0.0, 1000.0), "lower clamp of the staleness timeout")
+        .scaled(params::kMs),
+    params::number<&ControllerConfig::stale_max_s>(
+        "rt.stale_max_ms", "ms", params::above(0.0, 1000.0), "upper clamp of the staleness timeout")
+        .scaled(params::kMs),
+    params::number<&ControllerConfig::power_timeout_s>("rt.power_timeout_ms", "ms",
+                                                       params::closed(10.0, 60000.0),
+                                                       "servo on/off must complete within this")
+        .scaled(params::kMs),
+    params::number<&ControllerConfig::feedback_timeout_s>(
+        "rt.feedback_timeout_ms", "ms", params::closed(0.5, 1000.0),
+        "powered and no new feedback for this long: Fault")
+        .scaled(params::kMs),
+    params::number<&ControllerConfig::following_error_max>(
+        "rt.following_error_max_deg", "deg", params::closed(0.1, 170.0),
+        "|q_act - q_cmd| beyond this while powered: Fault")
+        .scaled(params::kDeg),
+    params::integer<&ControllerConfig::status_every_ticks>("rt.status_every_ticks", "ticks",
+                                                           params::closed(1, 100000),
+                                                           "status snapshot refresh period"),
 };
 
 // Default config with the default zones (add_default_zones) already filled in and the
@@ -102,6 +153,17 @@ struct TimingStats {
   std::int32_t slips_last_second = 0;  // missed releases within the last second
 };
 
+// Bus calls the RT task made and the bus refused (a status other than kOk), by operation.
+// The reaction to each is in docs/safety.md ("When the bus refuses a call").
+enum class BusOp : std::uint8_t { kWrite = 1, kPowerOn, kPowerOff, kQuickStop, kFaultReset };
+struct BusRefusals {
+  std::uint64_t write = 0;        // write_setpoints
+  std::uint64_t power_on = 0;     // request_power(true): the servo-on is refused
+  std::uint64_t power_off = 0;    // request_power(false): a quick stop is asked instead
+  std::uint64_t quick_stop = 0;   // quick_stop: a normal disable is asked instead
+  std::uint64_t fault_reset = 0;  // fault_reset: the reset is refused
+};
+
 struct ControllerStatus {
   std::int64_t tick = 0;
   std::int64_t t_ns = 0;
@@ -109,14 +171,14 @@ struct ControllerStatus {
   std::uint64_t epoch = 0;
   bool rt_scheduling = false;  // live runtime: SCHED_FIFO + mlockall active
   bool simulated = false;
-  std::array<hal::PowerState, cfg::kArms> power{};
+  std::array<hal::PowerState, kin::kArms> power{};
   std::uint32_t bus_faults = 0;
   FaultReason last_fault = FaultReason::kNone;
-  std::array<FaultRecord, cfg::kStatusFaultsKept> faults{};  // newest at faults_count-1 % N
+  std::array<FaultRecord, rt::kStatusFaultsKept> faults{};  // newest at faults_count-1 % N
   std::uint32_t faults_count = 0;
-  std::array<bool, cfg::kArms> arm_following{};
-  std::array<JointVec, cfg::kArms> q_cmd{};
-  std::array<JointVec, cfg::kArms> q_act{};
+  std::array<bool, kin::kArms> arm_following{};
+  std::array<JointVec, kin::kArms> q_cmd{};
+  std::array<JointVec, kin::kArms> q_act{};
   double min_distance = 0.0;
   std::uint64_t targets_taken = 0;
   std::uint64_t targets_wrong_epoch = 0;
@@ -125,7 +187,8 @@ struct ControllerStatus {
   std::uint64_t hand_lost_events = 0;
   std::uint64_t commands_accepted = 0;
   std::uint64_t commands_refused = 0;
-  std::array<std::array<std::uint64_t, 11>, cfg::kArms> interventions{};  // by SupervisorFlag bit
+  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, kin::kArms>
+      interventions{};  // by bit
   std::uint64_t rt_events_dropped = 0;
   std::uint64_t rt_telemetry_dropped = 0;
   std::uint64_t ik_frames = 0;
@@ -134,6 +197,9 @@ struct ControllerStatus {
   std::uint64_t ik_events_dropped = 0;
   std::uint64_t ik_telemetry_dropped = 0;
   std::uint64_t targets_dropped = 0;
+  BusRefusals bus_refusals{};
+  AssertSite assert_site{};           // the last failed C3_ASSERT the RT task took (kAssert)
+  std::uint64_t assert_failures = 0;  // failed C3_ASSERTs in this process, when last taken
   TimingStats timing{};
 };
 
@@ -150,6 +216,8 @@ struct TickTiming {
 
 class RingEventSink final : public EventSink {
  public:
+  // A full ring drops the event and counts it (status: rt/ik_events_dropped); the RT task
+  // must not wait for the logger.
   void emit(const Event& e) noexcept override { (void)ring.try_push(e); }
   SpscRing<Event, cfg::kEventRingCapacity> ring;
 };
@@ -161,6 +229,19 @@ enum class CommandStatus : std::uint8_t { kOk = 0, kQueueFull };
 struct CommandTicket {
   CommandStatus status = CommandStatus::kOk;
   std::uint64_t id = 0;
+};
+
+// Frozen-feedback watchdog (a feedback stage, controller_stages.hpp): true once the
+// powered controller saw no new feedback sample (sample_seq unchanged) for longer than the
+// timeout. Unpowered, it only follows along. RT-safe.
+class FeedbackWatchdog {
+ public:
+  [[nodiscard]] bool update(std::uint64_t sample_seq, std::int64_t now_ns, bool powered,
+                            std::int64_t timeout_ns) noexcept;
+
+ private:
+  std::uint64_t last_seq_ = 0;
+  std::int64_t last_change_ns_ = 0;
 };
 
 class Controller {
@@ -230,32 +311,54 @@ class Controller {
  private:
   enum class ArmMode : std::uint8_t { kHold, kFollow, kStop };
 
+  // rt_step's stages, in its order (the decisions are in controller_stages.hpp).
   void take_estop(std::int64_t now_ns) noexcept;
+  void take_assert(std::int64_t now_ns) noexcept;
   void handle_commands(std::int64_t now_ns) noexcept;
+  // Reads feedback, runs the watchdog and the following-error check; true on a bus I/O error.
+  bool read_feedback(std::int64_t now_ns) noexcept;
+  bool check_stale(std::int64_t now_ns) noexcept;
+  [[nodiscard]] StateInputs state_inputs(bool slip_exceeded, bool bus_error,
+                                         bool stale) const noexcept;
+  void step_state(const StateInputs& in, bool bus_error, std::int64_t now_ns) noexcept;
+  // Servo-on and reset timeouts; unpowered arms' commanded state follows feedback.
+  void run_timeouts(std::int64_t now_ns) noexcept;
+  void write_setpoints(std::int64_t now_ns) noexcept;
+
   [[nodiscard]] CommandReason decide(const Command& c, std::int64_t now_ns) noexcept;
+  [[nodiscard]] CommandReason start_servo_on(std::int64_t now_ns) noexcept;
+  [[nodiscard]] CommandReason start_reset(std::int64_t now_ns) noexcept;
   void record_outcome(const Command& c, CommandReason why, std::int64_t now_ns) noexcept;
   void take_targets(std::int64_t now_ns) noexcept;
   void enter(State next, FaultReason why, std::int64_t now_ns) noexcept;
+  void enter_servo_off(std::int64_t now_ns) noexcept;
+  void enter_standby(State prev, std::int64_t now_ns) noexcept;
+  void enter_fault(FaultReason why, std::int64_t now_ns) noexcept;
+  // Normal disable of one arm, with the quick stop as the fallback (docs/safety.md).
+  void power_off(std::size_t arm, std::int64_t now_ns) noexcept;
+  void note_bus_refusal(BusOp op, std::size_t arm, hal::BusStatus st, std::int64_t now_ns) noexcept;
+  [[nodiscard]] JointVec measured_q(std::size_t arm) const noexcept;
   void arm_stop(std::size_t a) noexcept;
-  void produce_wants(std::int64_t now_ns, std::array<JointVec, cfg::kArms>& want) noexcept;
+  void produce_wants(std::int64_t now_ns, std::array<JointVec, kin::kArms>& want) noexcept;
   void account_timing(const TickTiming& t, std::int64_t now_ns) noexcept;
   void publish(std::int64_t now_ns, const SupervisorResult& sr,
-               const std::array<JointVec, cfg::kArms>& want) noexcept;
+               const std::array<JointVec, kin::kArms>& want) noexcept;
   void emit(std::int64_t now_ns, EventKind k, std::uint8_t arm, double value,
             double limit = 0.0) noexcept;
   bool bus_fatal() const noexcept;
 
+  ScopedAssertLatch assert_latch_;  // first member: armed before anything can assert
   ControllerConfig cfg_;
   hal::ServoBus& bus_;
   double dt_;
   Supervisor sup_;
-  std::array<ArmInterpolator, cfg::kArms> interp_;
-  std::array<ArmMode, cfg::kArms> mode_{};
+  std::array<ArmInterpolator, kin::kArms> interp_;
+  std::array<ArmMode, kin::kArms> mode_{};
   IkStep ik_;
 
   // Hand-offs.
   SpscRing<JointTarget, cfg::kTargetQueueCapacity> targets_;
-  SpscRing<Command, cfg::kCommandQueueCapacity> commands_;
+  SpscRing<Command, rt::kCommandQueueCapacity> commands_;
   std::atomic_flag command_lock_ = ATOMIC_FLAG_INIT;
   std::atomic<std::uint64_t> command_id_{0};
   std::atomic<std::uint64_t> estop_req_{0};  // id of the newest e-stop request (0: none)
@@ -293,10 +396,18 @@ class Controller {
   JointTarget last_target_{};
   bool have_target_ = false;
   std::int64_t last_target_ns_ = 0;
-  double frame_interval_s_ = 0.0;  // EMA of segment durations
-  std::uint64_t last_fb_seq_ = 0;
-  std::int64_t last_fb_change_ns_ = 0;
+  double frame_interval_s_ = 0.0;  // EMA of segment durations (for the staleness limit)
+  // EMA weights: each new target's segment counts a tenth (about 10 frames of memory).
+  static constexpr double kIntervalKeep = 0.9;
+  static constexpr double kIntervalTake = 0.1;
+  FeedbackWatchdog fb_watchdog_{};
   bool feedback_error_ = false;
+  bool bus_refused_ = false;   // the bus refused a power-off and its quick stop, or writes
+  bool assert_fault_ = false;  // a C3_ASSERT failed (latched until a reset)
+  // Refused write_setpoints in a row; this many make a bus fault (a bus that takes no
+  // setpoints; an occasional refusal, e.g. a full transmit queue, is only counted).
+  std::int32_t write_refusals_in_row_ = 0;
+  static constexpr std::int32_t kWriteRefusalsToFault = 3;
   FaultReason last_fault_ = FaultReason::kNone;
   SupervisorResult last_sr_{};
   ControllerStatus st_{};  // RT-side working copy, published through status_

@@ -22,9 +22,12 @@
 
 #include "c3/comms/hand_frame.hpp"
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
+#include "c3/core/params.hpp"
 #include "c3/kin/cell.hpp"
 #include "c3/kin/dls.hpp"
 #include "c3/kin/mapping.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/kin/selection.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/types.hpp"
@@ -56,7 +59,39 @@ struct IkStepConfig {
   // Segment duration: the median of the last measured frame intervals (true) or the last
   // interval alone, as the seed did (false). ADR 0046.
   bool median_segment = true;
-  [[nodiscard]] const char* validate() const noexcept;
+  // The kin parts' validate(), the ranges of kIkStepParams, min_confidence (set from
+  // input.validation.min_confidence) and catch-up >= nominal segment.
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+inline constexpr std::array kIkStepParams{
+    params::integer<&IkStepConfig::confirm_frames>(
+        "ik.confirm_frames", "frames", params::closed(1, 1000),
+        "stable-hand confirmation before the clutch engages"),
+    params::number<&IkStepConfig::confirm_max_speed_mm_s>(
+        "ik.confirm_max_speed_mm_s", "mm/s", params::closed(1.0, 10000.0),
+        "the palm must be slower than this to engage"),
+    params::number<&IkStepConfig::end_velocity_gain>("ik.end_velocity_gain", "",
+                                                     params::closed(0.0, 1.5),
+                                                     "gain on each segment's end velocity"),
+    params::number<&IkStepConfig::dls_weight>(
+        "ik.dls_weight", "", params::closed(0.0, 1.0),
+        "end velocity: 0 = from consecutive targets, 1 = DLS from the palm velocity (seed "
+        "3.7), between: a blend (ADR 0045)"),
+    params::number<&IkStepConfig::nominal_segment_s>("ik.nominal_segment_ms", "ms",
+                                                     params::below(1.0, 1000.0),
+                                                     "first segment's duration (no previous frame)")
+        .scaled(params::kMs),
+    params::integer<&IkStepConfig::max_hold_failures>(
+        "ik.max_hold_failures", "frames", params::closed(0, 10000),
+        "consecutive IK failures held before the arm's target turns invalid"),
+    params::number<&IkStepConfig::catch_up_segment_s>(
+        "ik.catch_up_segment_ms", "ms", params::closed(10.0, 10000.0),
+        "horizon for a target no branch reaches within one frame")
+        .scaled(params::kMs),
+    params::number<&IkStepConfig::capture_tolerance_m>(
+        "ik.capture_tolerance_m", "m", params::closed(0.0, 0.1),
+        "the clutch accepts a TCP this far outside its safe box"),
 };
 
 enum class IkArmStatus : std::uint8_t {
@@ -76,6 +111,9 @@ struct IkArmCounters {
   std::uint64_t branch_changes = 0;
 };
 
+// A hand sample the IK step may use: present, confident enough, every vector finite.
+[[nodiscard]] bool usable_sample(const comms::HandSample& hs, float min_confidence) noexcept;
+
 class IkStep {
  public:
   IkStep(const IkStepConfig& cfg, const kin::ArmModel& model, double min_segment_s,
@@ -93,6 +131,19 @@ class IkStep {
   [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
   [[nodiscard]] const kin::CellModel& cell() const noexcept { return cell_; }
 
+  // --- The stages of process(), in its order (public so that a test can drive one) -----
+  struct FrameTiming {
+    double interval_s = 0.0;  // measured since the previous frame, clamped: end velocity
+    double segment_s = 0.0;   // the planned segment (median of recent intervals, ADR 0046)
+  };
+  // Frame timing stage: records the frame's time and returns its interval and segment.
+  FrameTiming measure_interval(std::int64_t timestamp_ns) noexcept;
+  // Clutch stage for a disengaged arm with a usable sample of the same hand: counts the
+  // stable-hand confirmation, then captures the hand's reference against the commanded
+  // pose q_cmd. True: engaged now (status still kConfirming until the arm's first target);
+  // false: still confirming (kConfirming) or refused (kMapFailed, confirmation restarts).
+  bool clutch(std::size_t arm, const kin::HandInput& in, const JointVec& q_cmd) noexcept;
+
  private:
   struct ArmState {
     IkArmStatus status = IkArmStatus::kIdle;
@@ -106,17 +157,38 @@ class IkStep {
     IkArmCounters counters{};
   };
 
+  // What the solve stage found for one arm.
+  struct ArmSolution {
+    JointVec q{};
+    JointVec qd{};
+    kin::SelectStatus select_error = kin::SelectStatus::kOk;  // why no branch (IK failure)
+  };
+
   void disengage(std::size_t a) noexcept;
+  void process_arm(std::size_t a, const comms::HandFrame& frame, const RtPublished& rt,
+                   std::int64_t now_ns, const FrameTiming& ft, JointTarget& out, IkTelemetry& tel,
+                   EventSink* events) noexcept;
+  // Mapping, IK, branch selection, end velocity. False: no target (map or IK failure).
+  bool solve_arm(std::size_t a, const kin::HandInput& in, const FrameTiming& ft, ArmSolution& sol,
+                 IkTelemetry& tel) noexcept;
+  [[nodiscard]] JointVec end_velocity(std::size_t a, const JointVec& q_t, const kin::Vec6& twist,
+                                      double interval_s) const noexcept;
+  // Hold-or-disengage bookkeeping and the arm's part of the output.
+  void commit_arm(std::size_t a, bool ok, const ArmSolution& sol, JointTarget& out,
+                  IkTelemetry& tel) noexcept;
+  [[nodiscard]] double median_interval() const noexcept;
+  static void emit(EventSink* events, EventKind kind, std::size_t arm, std::int64_t tick,
+                   std::int64_t now_ns, double value = 0.0, std::uint8_t joint = kNoJoint) noexcept;
 
   IkStepConfig cfg_;
   kin::ArmModel model_;
   kin::CellModel cell_;
   double min_segment_s_;
   double max_segment_s_;
-  std::array<kin::HandMapper, cfg::kArms> mapper_;
-  std::array<kin::BranchSelector, cfg::kArms> selector_;
+  std::array<kin::HandMapper, kin::kArms> mapper_;
+  std::array<kin::BranchSelector, kin::kArms> selector_;
   kin::DlsSolver dls_;
-  std::array<ArmState, cfg::kArms> arm_{};
+  std::array<ArmState, kin::kArms> arm_{};
   std::uint64_t seq_ = 0;
   std::uint64_t frames_ = 0;
   std::uint64_t epoch_ = 0;

@@ -36,11 +36,15 @@
 #include <cstdint>
 
 #include "c3/core/config.hpp"
+#include "c3/core/config_error.hpp"
 #include "c3/core/fixed_vector.hpp"
+#include "c3/core/params.hpp"
 #include "c3/kin/c3_model.hpp"
+#include "c3/kin/robot.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/geometry.hpp"
 #include "c3/rt/interpolator.hpp"
+#include "c3/rt/sizes.hpp"
 
 namespace c3::rt {
 
@@ -54,7 +58,7 @@ enum CapsuleIndex : std::size_t {
   kCapTool,            // flange -> tool tip
   kCapsuleCount
 };
-static_assert(kCapsuleCount <= cfg::kCapsulesPerArm);
+static_assert(kCapsuleCount <= rt::kCapsulesPerArm);
 
 struct SafetyConfig {
   kin::ArmModel model = kin::c3_default_model();
@@ -63,7 +67,7 @@ struct SafetyConfig {
   // Cell layout, the same world frame as kin/cell.hpp (assumption, docs/safety.md): origin
   // on the ceiling plane midway between the J1 axes, x forward, y to the robot's left, z up;
   // bases 0.60 m apart, mounted upside down (RotX(pi)).
-  std::array<Pose3, cfg::kArms> mount{ceiling_mount({0.0, 0.30, 0.0}),
+  std::array<Pose3, kin::kArms> mount{ceiling_mount({0.0, 0.30, 0.0}),
                                       ceiling_mount({0.0, -0.30, 0.0})};
   double tool_length = 0.10;  // m, flange to tool tip
 
@@ -81,7 +85,7 @@ struct SafetyConfig {
   double stop_jerk_time_s = 0.02;  // jerk = a_stop / stop_jerk_time_s
 
   // Forbidden zones per arm (defaults: default_zones()).
-  std::array<FixedVector<Zone, cfg::kMaxZonesPerArm>, cfg::kArms> zones{};
+  std::array<FixedVector<Zone, rt::kMaxZonesPerArm>, kin::kArms> zones{};
   double zone_margin = 0.035;  // rad, soft prediction margin around zones
 
   // Capsule radii (m) per CapsuleIndex: Epson C3 envelope (assumption, docs/safety.md).
@@ -94,7 +98,73 @@ struct SafetyConfig {
   Vec3 box_max{0.85, 0.95, -0.02};
   double box_soft_margin = 0.03;  // m
 
-  [[nodiscard]] const char* validate() const noexcept;
+  // The ranges of kSafetyParams, then what spans fields: the period (rt.period_ms), range
+  // margins against the model's joint ranges, the cell box's corners, zones of >= 3 vertices.
+  [[nodiscard]] ConfigError validate() const noexcept;
+};
+
+namespace detail {
+// Coordinate i of the cell box's corner `Corner` (box_min or box_max).
+template <Vec3 SafetyConfig::*Corner>
+constexpr params::Param<SafetyConfig> box_corner(std::string_view key, std::string_view doc) {
+  return params::numbers_at<SafetyConfig>(
+      key, "m", params::any(), doc, 3,
+      [](const SafetyConfig& c, std::size_t i) {
+        const Vec3& v = c.*Corner;
+        return i == 0 ? v.x : (i == 1 ? v.y : v.z);
+      },
+      [](SafetyConfig& c, std::size_t i, double x) {
+        Vec3& v = c.*Corner;
+        (i == 0 ? v.x : (i == 1 ? v.y : v.z)) = x;
+      });
+}
+}  // namespace detail
+
+// SafetyConfig's parameters but the zones (safety.zones.<arm>, bound by the app).
+inline constexpr std::array kSafetyParams{
+    params::numbers<&SafetyConfig::range_margin>("safety.range_margin_deg", "deg",
+                                                 params::closed(0.0, 30.0),
+                                                 "per joint: margin inside Epson's range")
+        .scaled(params::kDeg),
+    params::numbers<&SafetyConfig::velocity_fraction>(
+        "safety.velocity_fraction", "", params::closed(0.01, 1.0),
+        "per joint: velocity cap as a fraction of Table 4.1's maximum speed"),
+    params::numbers<&SafetyConfig::accel_ramp_s>("safety.accel_ramp_ms", "ms",
+                                                 params::closed(10.0, 10000.0),
+                                                 "per joint: acceleration cap = max speed / this")
+        .scaled(params::kMs),
+    params::number<&SafetyConfig::tcp_speed_max>("safety.tcp_speed_max_m_s", "m/s",
+                                                 params::closed(0.01, 5.0),
+                                                 "tool tip speed cap (hard, ADR 0060)"),
+    params::number<&SafetyConfig::tool_length>("safety.tool_length_m", "m", params::below(0.0, 0.5),
+                                               "flange to tool tip (capsules)"),
+    params::number<&SafetyConfig::stop_decel_fraction>(
+        "safety.stop_decel_fraction", "", params::above(0.05, 1.0),
+        "controlled stop: deceleration as a fraction of the acceleration cap"),
+    params::number<&SafetyConfig::stop_jerk_time_s>(
+        "safety.stop_jerk_time_ms", "ms", params::closed(1.0, 500.0),
+        "controlled stop: time to reach full deceleration (jerk limit)")
+        .scaled(params::kMs),
+    params::number<&SafetyConfig::zone_margin>("safety.zone_margin_deg", "deg",
+                                               params::closed(0.0, 30.0),
+                                               "soft prediction margin around the forbidden zones")
+        .scaled(params::kDeg),
+    params::numbers<&SafetyConfig::capsule_radius>(
+        "safety.capsule_radius_m", "m", params::Range{0.0, 0.5, true, true},
+        "capsule radii: column, shoulder, upper arm, forearm, wrist, tool"),
+    params::number<&SafetyConfig::min_distance>(
+        "safety.min_distance_m", "m", params::below(0.0, 0.5),
+        "hard minimum distance between the two arms' surfaces"),
+    params::number<&SafetyConfig::distance_soft_margin>(
+        "safety.distance_soft_margin_m", "m", params::closed(0.0, 1.0),
+        "extra distance for the soft (speed-dependent) prediction"),
+    detail::box_corner<&SafetyConfig::box_min>("safety.box_min_m",
+                                               "cell box, lower corner (world)"),
+    detail::box_corner<&SafetyConfig::box_max>("safety.box_max_m",
+                                               "cell box, upper corner (world)"),
+    params::number<&SafetyConfig::box_soft_margin>("safety.box_soft_margin_m", "m",
+                                                   params::closed(0.0, 1.0),
+                                                   "soft prediction margin inside the cell box"),
 };
 
 // The default zones, per arm (assumption, docs/safety.md): with the arms facing the same
@@ -127,6 +197,7 @@ enum class FaultReason : std::uint8_t {
   kSlipBudget,
   kFeedbackError,   // following error / frozen feedback detected by the RT step
   kCommandedFault,  // control API asked for it (test, operator)
+  kAssert,          // a C3_ASSERT failed (a programming error; the site is in the status)
 };
 const char* to_string(FaultReason r) noexcept;
 
@@ -145,18 +216,23 @@ enum SupervisorFlag : std::uint32_t {
   kSupPredictDistance = 1U << 9,
   kSupNonFinite = 1U << 10,
 };
+// How many SupervisorFlag bits exist: the size of every per-flag table (counters, status,
+// reports). A new flag goes below kSupNonFinite's bit and raises this.
+inline constexpr std::size_t kSupervisorFlagCount = 11;
+static_assert(kSupNonFinite == 1U << (kSupervisorFlagCount - 1), "kSupervisorFlagCount is stale");
 
 struct SupervisorResult {
   std::uint32_t flags = 0;    // SupervisorFlag bits, both arms
   bool stop_request = false;  // controlled stop wanted (soft prediction or hard brake)
   FaultReason fault = FaultReason::kNone;
   double min_distance = 0.0;       // m, between the two arms' capsules this tick
-  double tcp_speed[cfg::kArms]{};  // m/s
+  double tcp_speed[kin::kArms]{};  // m/s
 };
 
 // Counters (ticks on which each intervention acted), per arm.
 struct SupervisorCounters {
-  std::array<std::array<std::uint64_t, 11>, cfg::kArms> by_flag{};  // index = bit number
+  std::array<std::array<std::uint64_t, kSupervisorFlagCount>, kin::kArms>
+      by_flag{};  // index = bit number
   std::uint64_t stop_requests = 0;
   std::uint64_t faults = 0;
 };
@@ -184,15 +260,48 @@ class Supervisor {
   // Commanded state := q at rest for the given arm (servo on / off, reset). Returns a
   // fault reason when that state is unsafe (outside range, in a zone, arms too close).
   FaultReason reset_arm(std::size_t arm, const JointVec& q, bool active) noexcept;
+  // Commanded state := q at rest, arm not commanded (servo off, Fault, tracking feedback
+  // while unpowered): reset_arm(arm, q, false), which checks nothing and cannot fail.
+  void deactivate_arm(std::size_t arm, const JointVec& q) noexcept;
 
   // One tick. want[a] is used only for active arms; braking[a] asks for a controlled
   // stop profile (the caller supplies want from it). Inactive arms keep their commanded
   // state (set by reset_arm from feedback).
   SupervisorResult step(std::int64_t tick, std::int64_t now_ns,
-                        const std::array<JointVec, cfg::kArms>& want, EventSink* events) noexcept;
+                        const std::array<JointVec, kin::kArms>& want, EventSink* events) noexcept;
+
+  // --- The stages of step(), in its order (public so that a test can drive one layer) ---
+  // One tick's proposal, filled layer by layer: velocities, next positions, link points,
+  // tip Jacobians, link-point speeds, flags and first-joint masks per arm.
+  struct Tick {
+    SupervisorResult res{};
+    std::array<JointVec, kin::kArms> v{};
+    std::array<JointVec, kin::kArms> qn{};
+    std::array<LinkPoints, kin::kArms> pn{};
+    std::array<TipJacobian, kin::kArms> jn{};
+    std::array<double, kin::kArms> vpt{};  // m/s, fastest moving link point
+    std::array<std::uint32_t, kin::kArms> fl{};
+    std::array<std::uint32_t, kin::kArms> jm{};
+  };
+  // A proposal that keeps every arm where it is commanded now.
+  [[nodiscard]] Tick begin_tick() const noexcept;
+  // Layers 1-4 for one arm: an inactive arm keeps its state, a non-finite want brakes and
+  // faults; else the joint-space caps. False: the later per-arm layers do not apply.
+  bool joint_layer(std::size_t arm, const JointVec& want, Tick& t) const noexcept;
+  // Layer 5: the TCP speed cap (bisection toward the brake step).
+  void tcp_layer(std::size_t arm, Tick& t) const noexcept;
+  // Layers 6-7 (hard): zones and the cell box; brake, and fault if braking is not enough.
+  void zone_box_layer(std::size_t arm, Tick& t) const noexcept;
+  // Layer 8 (hard): inter-arm distance; both active arms brake. Sets res.min_distance.
+  void distance_layer(Tick& t) const noexcept;
+  // Soft predictions of 6-8 (needs res.min_distance); remembers this tick's distance.
+  void predict_layer(Tick& t) noexcept;
+  // Makes the proposal the commanded state; counters and events. Returns t.res.
+  SupervisorResult commit(std::int64_t tick, std::int64_t now_ns, Tick& t,
+                          EventSink* events) noexcept;
 
   // Check a state without changing anything (used at servo-on and by tests).
-  [[nodiscard]] FaultReason check_static(const std::array<JointVec, cfg::kArms>& q) const noexcept;
+  [[nodiscard]] FaultReason check_static(const std::array<JointVec, kin::kArms>& q) const noexcept;
 
   [[nodiscard]] const ArmCmd& cmd(std::size_t arm) const noexcept { return cmd_[arm]; }
   [[nodiscard]] const JointVec& accel(std::size_t arm) const noexcept { return acc_[arm]; }
@@ -218,7 +327,12 @@ class Supervisor {
  private:
   void filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,
                           std::uint32_t& flags, std::uint32_t& jmask) const noexcept;
+  void set_arm(std::size_t arm, const JointVec& q, bool active) noexcept;
   void brake_step(std::size_t arm, JointVec& v_out) const noexcept;
+  // t.v[arm] -> t.qn, t.pn, t.jn, t.vpt, t.res.tcp_speed for that arm.
+  void apply(std::size_t arm, Tick& t) const noexcept;
+  // The hard brake step for the arm (and a stop request).
+  void brake(std::size_t arm, Tick& t) const noexcept;
   [[nodiscard]] bool zone_hit(std::size_t arm, const JointVec& q, const JointVec& v,
                               bool soft) const noexcept;
   [[nodiscard]] bool box_hit(const LinkPoints& p, double travel, double margin) const noexcept;
@@ -229,17 +343,23 @@ class Supervisor {
 
   SafetyConfig cfg_;
   JointCaps caps_;
-  std::array<ArmCmd, cfg::kArms> cmd_{};
-  std::array<JointVec, cfg::kArms> acc_{};
-  std::array<LinkPoints, cfg::kArms> pts_{};
+  std::array<ArmCmd, kin::kArms> cmd_{};
+  std::array<JointVec, kin::kArms> acc_{};
+  std::array<LinkPoints, kin::kArms> pts_{};
   JointVec tip_reach_{};
   static constexpr int kTcpBisections = 7;  // the step is kept to within 1/128 of the brake
   static constexpr std::int64_t kEventQuietTicks = 1000;
-  std::array<std::array<std::int64_t, 11>, cfg::kArms> last_active_{
-      {{-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
-        -1'000'000, -1'000'000, -1'000'000, -1'000'000},
-       {-1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000, -1'000'000,
-        -1'000'000, -1'000'000, -1'000'000, -1'000'000}}};
+  // Tick each flag last acted on, per arm; "long ago" at start, so every first one is logged.
+  using FlagTicks = std::array<std::array<std::int64_t, kSupervisorFlagCount>, kin::kArms>;
+  static constexpr std::int64_t kNeverActiveTick = -1'000'000;
+  static constexpr FlagTicks never_active() noexcept {
+    FlagTicks t{};
+    for (auto& arm : t) {
+      arm.fill(kNeverActiveTick);
+    }
+    return t;
+  }
+  FlagTicks last_active_ = never_active();
   double last_distance_ = 1e9;
   SupervisorCounters counters_{};
 };

@@ -18,8 +18,9 @@
 //
 // One controller per socket path (ADR 0052): claim() takes an exclusive flock() on
 // "<path>.lock", refuses a path where something answers a connect() or that is not a
-// socket, and unlinks only a stale socket (S_ISSOCK, nobody listening). stop() removes the
-// socket only if it is still the one this server bound.
+// socket, and unlinks only a stale socket (S_ISSOCK, nobody listening). stop() closes the
+// connections still open (their clients see the end of the stream) and removes the socket
+// only if it is still the one this server bound.
 #pragma once
 
 #include <sys/types.h>
@@ -32,6 +33,8 @@
 #include <string>
 #include <thread>
 #include <vector>
+
+struct sockaddr_un;  // <sys/un.h>
 
 namespace c3::app {
 
@@ -88,7 +91,11 @@ class ControlServer {
   [[nodiscard]] std::uint64_t connections_timed_out() const { return timed_out_.load(); }
 
  private:
-  struct Conn;
+  class EventLoop;  // run()'s poll() loop, one member function per stage
+  // claim()'s stages, in order; each returns an error text and leaves the rest to release().
+  [[nodiscard]] std::optional<std::string> take_lock();
+  [[nodiscard]] std::optional<std::string> clear_path(const sockaddr_un& addr) const;
+  [[nodiscard]] std::optional<std::string> bind_and_listen(const sockaddr_un& addr);
   void run();
   void release();
 

@@ -35,6 +35,7 @@
 #include <string>
 #include <vector>
 
+#include "c3/core/config_error.hpp"
 #include "c3/hal/can/can_channel.hpp"
 #include "c3/hal/can/can_timing.hpp"
 
@@ -50,7 +51,8 @@ struct VirtualBusConfig {
   std::size_t delayed_capacity = 1024;       // frames held by delay rules at once
 
   // nullptr when valid, else "key: reason".
-  [[nodiscard]] const char* validate() const noexcept;
+  // Not from a config file (a test rig): the key is the field's name.
+  [[nodiscard]] ConfigError validate() const noexcept;
 };
 
 enum class FaultAction : std::uint8_t {
