@@ -112,8 +112,7 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
   std::array<Cubic, kin::kJointsPerArm> best{};
   double best_excess = std::numeric_limits<double>::infinity();
   double best_stretch = 1.0;
-  // A geometric sweep of stretch factors, bounded with a tolerance: not a counted loop.
-  // NOLINTNEXTLINE(clang-analyzer-security.FloatLoopCounter)
+  // NOLINTNEXTLINE(clang-analyzer-security.FloatLoopCounter): a geometric sweep, not a count
   for (double k = 1.0; k <= cfg_.max_stretch * (1.0 + 1e-9); k *= kStep) {
     const double tf = tf0 * k;
     std::array<Cubic, kin::kJointsPerArm> cand{};
