@@ -155,10 +155,22 @@ constexpr double read(const F& f, std::size_t i) {
 }
 
 // Integers: the loader has rounded v and checked it with in_range(), whose range fits T.
+// A value T cannot hold (a caller setting a field in code) saturates instead of being the
+// undefined float-to-integer conversion; reading the field back shows it.
 template <class T>
 void store(T& f, double v) {
   if constexpr (std::is_same_v<T, bool>) {
     f = v != 0.0;
+  } else if constexpr (std::is_integral_v<T>) {
+    constexpr auto kLo = static_cast<double>(std::numeric_limits<T>::lowest());
+    constexpr auto kHi = static_cast<double>(std::numeric_limits<T>::max());
+    if (!(v >= kLo)) {
+      f = std::isnan(v) ? T{} : std::numeric_limits<T>::lowest();
+    } else if (v >= kHi) {
+      f = std::numeric_limits<T>::max();
+    } else {
+      f = static_cast<T>(v);
+    }
   } else {
     f = static_cast<T>(v);
   }
