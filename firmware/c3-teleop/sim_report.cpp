@@ -678,7 +678,8 @@ json plan_limits_json(const RunOutcome& run, std::array<std::string, 2>& held_ba
     json jl = {{"segments", pl.segments}, {"stretched", pl.stretched}, {"catch_ups", pl.catch_ups}};
     std::vector<std::pair<std::uint64_t, std::string>> by;
     for (std::size_t j = 0; j < 6; ++j) {
-      const std::string jn = "J" + std::to_string(j + 1);
+      std::string jn(1, 'J');  // appended: GCC 12 -O3 reports a false -Wrestrict on "J" + string&&
+      jn += std::to_string(j + 1);
       jl["acceleration_cap"][jn] = pl.accel_limited[j];
       jl["velocity_cap"][jn] = pl.vel_limited[j];
       if (pl.accel_limited[j] != 0)

@@ -41,7 +41,7 @@ struct [[nodiscard]] ConfigError {
     if (!source.empty()) {
       out += source;
       if (line > 0) {
-        out += ":" + std::to_string(line);
+        out.append(":").append(std::to_string(line));  // no `"lit" + string&&` (GCC 12 -Wrestrict)
       }
       out += ": ";
     }

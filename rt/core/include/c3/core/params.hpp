@@ -206,17 +206,25 @@ constexpr bool integral_elem() {
   }
 }
 
-template <auto... Path>
-constexpr Param<Root<Path...>> make(std::string_view key, Kind kind, std::string_view unit,
-                                    Range range, std::string_view doc) {
-  using S = Root<Path...>;
-  using F = FieldOf<Path...>;
+// What every entry states; the caller says how the value is reached.
+template <class S>
+constexpr Param<S> head(std::string_view key, Kind kind, std::string_view unit, Range range,
+                        std::string_view doc) {
   Param<S> p;
   p.key = key;
   p.kind = kind;
   p.unit = unit;
   p.range = range;
   p.doc = doc;
+  return p;
+}
+
+template <auto... Path>
+constexpr Param<Root<Path...>> make(std::string_view key, Kind kind, std::string_view unit,
+                                    Range range, std::string_view doc) {
+  using S = Root<Path...>;
+  using F = FieldOf<Path...>;
+  Param<S> p = head<S>(key, kind, unit, range, doc);
   p.count = extent<F>();
   p.integral = integral_elem<F>();
   p.get = [](const S& s, std::size_t i) { return read(follow<Path...>(s), i); };
@@ -252,20 +260,14 @@ constexpr auto numbers(std::string_view key, std::string_view unit, Range range,
 template <auto... Path>
 constexpr auto text(std::string_view key, std::string_view doc) {
   using S = detail::Root<Path...>;
-  Param<S> p;
-  p.key = key;
-  p.kind = Kind::kText;
-  p.doc = doc;
+  Param<S> p = detail::head<S>(key, Kind::kText, "", any(), doc);
   p.text = [](S& s) { return &detail::follow<Path...>(s); };
   return p;
 }
 template <auto... Path>
 constexpr auto texts(std::string_view key, std::string_view doc) {
   using S = detail::Root<Path...>;
-  Param<S> p;
-  p.key = key;
-  p.kind = Kind::kTexts;
-  p.doc = doc;
+  Param<S> p = detail::head<S>(key, Kind::kTexts, "", any(), doc);
   p.texts = [](S& s) { return &detail::follow<Path...>(s); };
   return p;
 }
@@ -276,12 +278,7 @@ constexpr Param<S> numbers_at(std::string_view key, std::string_view unit, Range
                               std::string_view doc, std::size_t count,
                               double (*get)(const S&, std::size_t),
                               void (*set)(S&, std::size_t, double)) {
-  Param<S> p;
-  p.key = key;
-  p.kind = Kind::kFloats;
-  p.unit = unit;
-  p.range = range;
-  p.doc = doc;
+  Param<S> p = detail::head<S>(key, Kind::kFloats, unit, range, doc);
   p.count = count;
   p.get = get;
   p.set = set;
@@ -322,16 +319,23 @@ inline std::string format_number(double v) {
 }
 // "[0.1, 10]", "(0, 1]", "[1, inf)".
 inline std::string format_range(const Range& r) {
-  return std::string(r.lo_open ? "(" : "[") + format_number(r.lo) + ", " + format_number(r.hi) +
-         (r.hi_open ? ")" : "]");
+  std::string s(r.lo_open ? "(" : "[");
+  s.append(format_number(r.lo)).append(", ").append(format_number(r.hi));
+  return s.append(r.hi_open ? ")" : "]");
 }
 // The reason for an out-of-range value `toml_value` (TOML unit) of element `i`.
 template <class S>
 std::string range_reason(const Param<S>& p, double toml_value, std::size_t i) {
-  std::string s = p.kind == Kind::kFloats ? "element " + std::to_string(i) + " = " : "value ";
-  s += format_number(toml_value) + " outside " + format_range(p.range);
+  // Appends only: GCC 12 at -O3 reports a false -Wrestrict for `"literal" + std::string&&`.
+  std::string s;
+  if (p.kind == Kind::kFloats) {
+    s.append("element ").append(std::to_string(i)).append(" = ");
+  } else {
+    s.append("value ");
+  }
+  s.append(format_number(toml_value)).append(" outside ").append(format_range(p.range));
   if (!p.unit.empty()) {
-    s += " " + std::string(p.unit);
+    s.append(" ").append(p.unit);
   }
   return s;
 }
