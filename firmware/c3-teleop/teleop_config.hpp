@@ -46,68 +46,25 @@ struct ReportConfig {
 };
 
 // The report's parameters: offline, like all of report.* (ADR 0072).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kReportParams{
-    params::number<&ReportConfig::start_delay_s>("report.start_delay_ms", "ms",
-                                                 params::closed(100.0, 10000.0),
-                                                 "simulated time from servo on to the first frame")
-        .scaled(params::kMs)
-        .offline(),
-    params::number<&ReportConfig::tail_s>("report.tail_ms", "ms", params::closed(0.0, 60000.0),
-                                          "simulated time after the last frame")
-        .scaled(params::kMs)
-        .offline(),
-    params::number<&ReportConfig::max_simulated_s>(
-        "report.max_simulated_ms", "ms", params::closed(1000.0, 3600000.0),
-        "refuse a recording that needs more simulated time (each RT tick keeps a telemetry "
-        "row in memory, about 6.5 MB per simulated second at 0.1 ms)")
-        .scaled(params::kMs)
-        .offline(),
-    params::number<&ReportConfig::latency_tolerance_mm>(
-        "report.latency_tolerance_mm", "mm", params::closed(0.001, 100.0),
-        "latency: the commanded TCP has reached a frame's pose within this")
-        .offline(),
-    params::number<&ReportConfig::latency_window_s>("report.latency_window_ms", "ms",
-                                                    params::closed(10.0, 10000.0),
-                                                    "latency: search horizon after each frame")
-        .scaled(params::kMs)
-        .offline(),
-    params::integer<&ReportConfig::tick_csv_decimation>("report.tick_csv_decimation", "ticks",
-                                                        params::closed(1, 100000),
-                                                        "ticks_<arm>.csv keeps every N-th tick")
-        .offline(),
-    params::flag<&ReportConfig::sweep>("report.sweep", "run the x-axis sine sweep (bandwidth)")
-        .offline(),
-    params::number<&ReportConfig::sweep_amplitude_mm>(
-        "report.sweep_amplitude_mm", "mm", params::closed(0.1, 100.0),
-        "sine sweep: hand amplitude along the tracker's x")
-        .offline(),
-    params::number<&ReportConfig::sweep_omega_min_rad_s>("report.sweep_omega_min_rad_s", "rad/s",
-                                                         params::closed(0.01, 1e4),
-                                                         "sine sweep: lowest frequency")
-        .offline(),
-    params::number<&ReportConfig::sweep_omega_max_rad_s>("report.sweep_omega_max_rad_s", "rad/s",
-                                                         params::closed(0.01, 1e4),
-                                                         "sine sweep: highest frequency")
-        .offline(),
-    params::integer<&ReportConfig::sweep_points>("report.sweep_points", "", params::closed(2, 200),
-                                                 "sine sweep: frequencies")
-        .offline(),
-    params::number<&ReportConfig::sweep_frame_interval_s>(
-        "report.sweep_frame_interval_ms", "ms", params::closed(1.0, 100.0),
-        "sine sweep: synthetic tracker frame interval")
-        .scaled(params::kMs)
-        .offline(),
-    params::number<&ReportConfig::sweep_settle_s>("report.sweep_settle_ms", "ms",
-                                                  params::closed(0.0, 10000.0),
-                                                  "sine sweep: settling time per frequency")
-        .scaled(params::kMs)
-        .offline(),
-    params::number<&ReportConfig::sweep_measure_s>(
-        "report.sweep_measure_ms", "ms", params::closed(50.0, 60000.0),
-        "sine sweep: measuring time per frequency (at least 3 periods)")
-        .scaled(params::kMs)
-        .offline(),
+    params::number<&ReportConfig::start_delay_s>("report.start_delay_ms", "ms", params::closed(100.0, 10000.0), "simulated time from servo on to the first frame").scaled(params::kMs).offline(),
+    params::number<&ReportConfig::tail_s>("report.tail_ms", "ms", params::closed(0.0, 60000.0), "simulated time after the last frame").scaled(params::kMs).offline(),
+    params::number<&ReportConfig::max_simulated_s>("report.max_simulated_ms", "ms", params::closed(1000.0, 3600000.0), "refuse a recording that needs more simulated time (each RT tick keeps a telemetry row in memory, about 6.5 MB per simulated second at 0.1 ms)").scaled(params::kMs).offline(),
+    params::number<&ReportConfig::latency_tolerance_mm>("report.latency_tolerance_mm", "mm", params::closed(0.001, 100.0), "latency: the commanded TCP has reached a frame's pose within this").offline(),
+    params::number<&ReportConfig::latency_window_s>("report.latency_window_ms", "ms", params::closed(10.0, 10000.0), "latency: search horizon after each frame").scaled(params::kMs).offline(),
+    params::integer<&ReportConfig::tick_csv_decimation>("report.tick_csv_decimation", "ticks", params::closed(1, 100000), "ticks_<arm>.csv keeps every N-th tick").offline(),
+    params::flag<&ReportConfig::sweep>("report.sweep", "run the x-axis sine sweep (bandwidth)").offline(),
+    params::number<&ReportConfig::sweep_amplitude_mm>("report.sweep_amplitude_mm", "mm", params::closed(0.1, 100.0), "sine sweep: hand amplitude along the tracker's x").offline(),
+    params::number<&ReportConfig::sweep_omega_min_rad_s>("report.sweep_omega_min_rad_s", "rad/s", params::closed(0.01, 1e4), "sine sweep: lowest frequency").offline(),
+    params::number<&ReportConfig::sweep_omega_max_rad_s>("report.sweep_omega_max_rad_s", "rad/s", params::closed(0.01, 1e4), "sine sweep: highest frequency").offline(),
+    params::integer<&ReportConfig::sweep_points>("report.sweep_points", "", params::closed(2, 200), "sine sweep: frequencies").offline(),
+    params::number<&ReportConfig::sweep_frame_interval_s>("report.sweep_frame_interval_ms", "ms", params::closed(1.0, 100.0), "sine sweep: synthetic tracker frame interval").scaled(params::kMs).offline(),
+    params::number<&ReportConfig::sweep_settle_s>("report.sweep_settle_ms", "ms", params::closed(0.0, 10000.0), "sine sweep: settling time per frequency").scaled(params::kMs).offline(),
+    params::number<&ReportConfig::sweep_measure_s>("report.sweep_measure_ms", "ms", params::closed(50.0, 60000.0), "sine sweep: measuring time per frequency (at least 3 periods)").scaled(params::kMs).offline(),
 };
+// clang-format on
 
 struct TeleopConfig {
   rt::ControllerConfig controller = rt::default_controller_config();
@@ -124,25 +81,16 @@ struct TeleopConfig {
 };
 
 // The program's own parameters (and those of module fields it sets in finalize()).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kTeleopParams{
-    params::number<&TeleopConfig::sim_transport_delay_s>(
-        "sim.transport_delay_ms", "ms", params::closed(0.0, 100.0),
-        "per joint: setpoint to drive transport delay")
-        .scaled(params::kMs)
-        .offline(),
-    params::texts<&TeleopConfig::canopen_interfaces>(
-        "canopen.interfaces",
-        "SocketCAN interface per bus (default: can0 = left arm, can1 = right arm)"),
-    params::text<&TeleopConfig::canopen_log>(
-        "canopen.log", "candump -L log of every frame (empty: none); canplayer replays it"),
-    params::flag<&TeleopConfig::servo_on_at_start>(
-        "teleop.servo_on_at_start",
-        "live: servo on as soon as the bus is up (else wait for c3-ctl servo-on)"),
-    params::number<&TeleopConfig::shutdown_timeout_s>(
-        "teleop.shutdown_timeout_ms", "ms", params::closed(100.0, 60000.0),
-        "SIGINT/SIGTERM: controlled stop and servo off must finish within this")
-        .scaled(params::kMs),
+    params::number<&TeleopConfig::sim_transport_delay_s>("sim.transport_delay_ms", "ms", params::closed(0.0, 100.0), "per joint: setpoint to drive transport delay").scaled(params::kMs).offline(),
+    params::texts<&TeleopConfig::canopen_interfaces>("canopen.interfaces", "SocketCAN interface per bus (default: can0 = left arm, can1 = right arm)"),
+    params::text<&TeleopConfig::canopen_log>("canopen.log", "candump -L log of every frame (empty: none); canplayer replays it"),
+    params::flag<&TeleopConfig::servo_on_at_start>("teleop.servo_on_at_start", "live: servo on as soon as the bus is up (else wait for c3-ctl servo-on)"),
+    params::number<&TeleopConfig::shutdown_timeout_s>("teleop.shutdown_timeout_ms", "ms", params::closed(100.0, 60000.0), "SIGINT/SIGTERM: controlled stop and servo off must finish within this").scaled(params::kMs),
 };
+// clang-format on
 
 // Binds every key to `c`. The schema holds pointers into `c`: keep `c` alive and in place.
 // `offline`: whether the offline keys (sim.*, report.*) are applied and validated: true for

@@ -43,27 +43,19 @@ struct LeapClientConfig {
   [[nodiscard]] ConfigError validate() const;
 };
 
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kLeapParams{
-    params::text<&LeapClientConfig::url>("input.leap.url",
-                                         "Leap service WebSocket URL (leap:URL overrides it)"),
-    params::flag<&LeapClientConfig::background>("input.leap.background",
-                                                "ask for frames while not focused"),
-    params::flag<&LeapClientConfig::focused>("input.leap.focused",
-                                             "tell the service this client is focused"),
-    params::integer<&LeapClientConfig::connect_timeout_ms>("input.leap.connect_timeout_ms", "ms",
-                                                           params::closed(10, 600000),
-                                                           "TCP connect + WebSocket handshake"),
-    params::integer<&LeapClientConfig::stall_timeout_ms>("input.leap.stall_timeout_ms", "ms",
-                                                         params::closed(10, 600000),
-                                                         "no frame for this long: stalled"),
-    params::integer<&LeapClientConfig::stall_reconnect_ms>(
-        "input.leap.stall_reconnect_ms", "ms", params::closed(0, 600000),
-        "stalled this long: reconnect (0: never)"),
-    params::integer<&LeapClientConfig::backoff_initial_ms>(
-        "input.leap.backoff_initial_ms", "ms", params::closed(1, 600000), "first reconnect delay"),
-    params::integer<&LeapClientConfig::backoff_max_ms>(
-        "input.leap.backoff_max_ms", "ms", params::closed(1, 600000), "longest reconnect delay"),
+    params::text<&LeapClientConfig::url>("input.leap.url", "Leap service WebSocket URL (leap:URL overrides it)"),
+    params::flag<&LeapClientConfig::background>("input.leap.background", "ask for frames while not focused"),
+    params::flag<&LeapClientConfig::focused>("input.leap.focused", "tell the service this client is focused"),
+    params::integer<&LeapClientConfig::connect_timeout_ms>("input.leap.connect_timeout_ms", "ms", params::closed(10, 600000), "TCP connect + WebSocket handshake"),
+    params::integer<&LeapClientConfig::stall_timeout_ms>("input.leap.stall_timeout_ms", "ms", params::closed(10, 600000), "no frame for this long: stalled"),
+    params::integer<&LeapClientConfig::stall_reconnect_ms>("input.leap.stall_reconnect_ms", "ms", params::closed(0, 600000), "stalled this long: reconnect (0: never)"),
+    params::integer<&LeapClientConfig::backoff_initial_ms>("input.leap.backoff_initial_ms", "ms", params::closed(1, 600000), "first reconnect delay"),
+    params::integer<&LeapClientConfig::backoff_max_ms>("input.leap.backoff_max_ms", "ms", params::closed(1, 600000), "longest reconnect delay"),
 };
+// clang-format on
 
 struct WsUrl {
   std::string host;

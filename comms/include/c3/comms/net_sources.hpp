@@ -37,21 +37,17 @@ struct UdpReceiverConfig {
   [[nodiscard]] ConfigError validate() const;
 };
 
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kUdpParams{
     params::text<&UdpReceiverConfig::bind_address>("input.udp.bind_address", "address to bind"),
-    params::text<&UdpReceiverConfig::key_file>("input.udp.key_file",
-                                               "pre-shared key file (mode 0600)"),
-    params::texts<&UdpReceiverConfig::allow>("input.udp.allow",
-                                             "source addresses/prefixes allowed to send"),
-    params::integer<&UdpReceiverConfig::sender_id>(
-        "input.udp.sender_id", "", params::closed(0, 4294967295.0), "the one sender id accepted"),
-    params::integer<&UdpReceiverConfig::max_clock_skew_ms>("input.udp.max_clock_skew_ms", "ms",
-                                                           params::closed(0, 3600000),
-                                                           "|sender clock - ours| bound (0: off)"),
-    params::integer<&UdpReceiverConfig::stall_timeout_ms>(
-        "input.udp.stall_timeout_ms", "ms", params::closed(10, 600000),
-        "no accepted datagram for this long: stalled"),
+    params::text<&UdpReceiverConfig::key_file>("input.udp.key_file", "pre-shared key file (mode 0600)"),
+    params::texts<&UdpReceiverConfig::allow>("input.udp.allow", "source addresses/prefixes allowed to send"),
+    params::integer<&UdpReceiverConfig::sender_id>("input.udp.sender_id", "", params::closed(0, 4294967295.0), "the one sender id accepted"),
+    params::integer<&UdpReceiverConfig::max_clock_skew_ms>("input.udp.max_clock_skew_ms", "ms", params::closed(0, 3600000), "|sender clock - ours| bound (0: off)"),
+    params::integer<&UdpReceiverConfig::stall_timeout_ms>("input.udp.stall_timeout_ms", "ms", params::closed(10, 600000), "no accepted datagram for this long: stalled"),
 };
+// clang-format on
 
 class UdpSource final : public InputSource {
  public:
@@ -86,14 +82,13 @@ struct ShmInputConfig {
   [[nodiscard]] ConfigError validate() const;
 };
 
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kShmParams{
-    params::integer<&ShmInputConfig::open_retry_ms>("input.shm.open_retry_ms", "ms",
-                                                    params::closed(1, 60000),
-                                                    "wait between attempts to open the region"),
-    params::integer<&ShmInputConfig::stall_timeout_ms>("input.shm.stall_timeout_ms", "ms",
-                                                       params::closed(10, 600000),
-                                                       "no frame for this long: stalled"),
+    params::integer<&ShmInputConfig::open_retry_ms>("input.shm.open_retry_ms", "ms", params::closed(1, 60000), "wait between attempts to open the region"),
+    params::integer<&ShmInputConfig::stall_timeout_ms>("input.shm.stall_timeout_ms", "ms", params::closed(10, 600000), "no frame for this long: stalled"),
 };
+// clang-format on
 
 class ShmSource final : public InputSource {
  public:

@@ -32,12 +32,14 @@ struct ReplayConfig {
   [[nodiscard]] ConfigError validate() const;
 };
 
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kReplayParams{
     params::flag<&ReplayConfig::loop>("input.replay.loop", "replay: start again at the end"),
-    params::number<&ReplayConfig::speed>("input.replay.speed", "", params::closed(0.01, 100.0),
-                                         "replay: recorded timing divided by this"),
+    params::number<&ReplayConfig::speed>("input.replay.speed", "", params::closed(0.01, 100.0), "replay: recorded timing divided by this"),
     params::flag<&ReplayConfig::fast>("input.replay.fast", "replay: as fast as possible"),
 };
+// clang-format on
 
 // The validator runs with source_time_scale = speed (0 when fast): a replay at speed 2 is
 // meant to run its source clock twice as fast as real time.

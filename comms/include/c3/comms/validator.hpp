@@ -119,63 +119,27 @@ struct ValidatorConfig {
 };
 
 // The frame validator's parameters. Interval keys are in ms (fractional), fields in us.
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kValidatorParams{
-    params::numbers<&ValidatorConfig::position_min_mm>(
-        "input.validation.position_min_mm", "mm", params::any(),
-        "palm position box, lower corner (device frame)"),
-    params::numbers<&ValidatorConfig::position_max_mm>(
-        "input.validation.position_max_mm", "mm", params::any(),
-        "palm position box, upper corner (device frame)"),
-    params::number<&ValidatorConfig::max_speed_mm_s>("input.validation.max_speed_mm_s", "mm/s",
-                                                     params::closed(1.0, 1e6),
-                                                     "bound on palm speed, reported and implied"),
-    params::number<&ValidatorConfig::jump_slack_mm>(
-        "input.validation.jump_slack_mm", "mm", params::closed(0.0, 1e4),
-        "added to max speed x dt before a position change is a jump"),
-    params::number<&ValidatorConfig::unit_tolerance>(
-        "input.validation.unit_tolerance", "", params::Range{0.0, 0.5, true, true},
-        "| |v| - 1 | allowed for normal and direction"),
-    params::number<&ValidatorConfig::perpendicular_tolerance>(
-        "input.validation.perpendicular_tolerance", "", params::Range{0.0, 1.0, true, true},
-        "|normal . direction| allowed"),
-    params::number<&ValidatorConfig::min_confidence>(
-        "input.validation.min_confidence", "", params::closed(0.0, 1.0),
-        "hands below this tracker confidence are dropped here and count as absent for the "
-        "IK (0: off)"),
-    params::number<&ValidatorConfig::min_interval_us>("input.validation.min_interval_ms", "ms",
-                                                      params::closed(0.001, 1000.0),
-                                                      "shortest accepted frame interval")
-        .scaled(1e3),
-    params::number<&ValidatorConfig::gap_interval_us>(
-        "input.validation.gap_interval_ms", "ms", params::closed(0.001, 60000.0),
-        "a longer interval is a gap: hands are re-acquired")
-        .scaled(1e3),
-    params::number<&ValidatorConfig::max_jump_us>(
-        "input.validation.max_jump_ms", "ms", params::closed(0.001, 600000.0),
-        "a longer interval (or a step back) is a clock jump")
-        .scaled(1e3),
-    params::number<&ValidatorConfig::min_rate_hz>("input.validation.min_rate_hz", "Hz",
-                                                  params::closed(0.0, 10000.0),
-                                                  "smoothed frame rate floor"),
-    params::number<&ValidatorConfig::max_rate_hz>("input.validation.max_rate_hz", "Hz",
-                                                  params::closed(1.0, 100000.0),
-                                                  "smoothed frame rate ceiling"),
-    params::integer<&ValidatorConfig::rate_window>("input.validation.rate_window", "frames",
-                                                   params::closed(1, 10000),
-                                                   "smoothing of the rate estimate"),
-    params::integer<&ValidatorConfig::resync_frames>(
-        "input.validation.resync_frames", "frames", params::closed(1, 1000),
-        "consistent frames after which a jump is followed"),
-    params::number<&ValidatorConfig::max_source_lead_us>(
-        "input.validation.max_source_lead_ms", "ms", params::closed(0.0, 60000.0),
-        "reject frames whose source clock ran ahead of their arrival by more than this "
-        "within source_lead_window_ms (faster than real time; 0: off)")
-        .scaled(1e3),
-    params::number<&ValidatorConfig::source_lead_window_us>(
-        "input.validation.source_lead_window_ms", "ms", params::closed(10.0, 600000.0),
-        "host-time window of the source-clock lead check")
-        .scaled(1e3),
+    params::numbers<&ValidatorConfig::position_min_mm>("input.validation.position_min_mm", "mm", params::any(), "palm position box, lower corner (device frame)"),
+    params::numbers<&ValidatorConfig::position_max_mm>("input.validation.position_max_mm", "mm", params::any(), "palm position box, upper corner (device frame)"),
+    params::number<&ValidatorConfig::max_speed_mm_s>("input.validation.max_speed_mm_s", "mm/s", params::closed(1.0, 1e6), "bound on palm speed, reported and implied"),
+    params::number<&ValidatorConfig::jump_slack_mm>("input.validation.jump_slack_mm", "mm", params::closed(0.0, 1e4), "added to max speed x dt before a position change is a jump"),
+    params::number<&ValidatorConfig::unit_tolerance>("input.validation.unit_tolerance", "", params::Range{0.0, 0.5, true, true}, "| |v| - 1 | allowed for normal and direction"),
+    params::number<&ValidatorConfig::perpendicular_tolerance>("input.validation.perpendicular_tolerance", "", params::Range{0.0, 1.0, true, true}, "|normal. direction| allowed"),
+    params::number<&ValidatorConfig::min_confidence>("input.validation.min_confidence", "", params::closed(0.0, 1.0), "hands below this tracker confidence are dropped here and count as absent for the IK (0: off)"),
+    params::number<&ValidatorConfig::min_interval_us>("input.validation.min_interval_ms", "ms", params::closed(0.001, 1000.0), "shortest accepted frame interval").scaled(1e3),
+    params::number<&ValidatorConfig::gap_interval_us>("input.validation.gap_interval_ms", "ms", params::closed(0.001, 60000.0), "a longer interval is a gap: hands are re-acquired").scaled(1e3),
+    params::number<&ValidatorConfig::max_jump_us>("input.validation.max_jump_ms", "ms", params::closed(0.001, 600000.0), "a longer interval (or a step back) is a clock jump").scaled(1e3),
+    params::number<&ValidatorConfig::min_rate_hz>("input.validation.min_rate_hz", "Hz", params::closed(0.0, 10000.0), "smoothed frame rate floor"),
+    params::number<&ValidatorConfig::max_rate_hz>("input.validation.max_rate_hz", "Hz", params::closed(1.0, 100000.0), "smoothed frame rate ceiling"),
+    params::integer<&ValidatorConfig::rate_window>("input.validation.rate_window", "frames", params::closed(1, 10000), "smoothing of the rate estimate"),
+    params::integer<&ValidatorConfig::resync_frames>("input.validation.resync_frames", "frames", params::closed(1, 1000), "consistent frames after which a jump is followed"),
+    params::number<&ValidatorConfig::max_source_lead_us>("input.validation.max_source_lead_ms", "ms", params::closed(0.0, 60000.0), "reject frames whose source clock ran ahead of their arrival by more than this within source_lead_window_ms (faster than real time; 0: off)").scaled(1e3),
+    params::number<&ValidatorConfig::source_lead_window_us>("input.validation.source_lead_window_ms", "ms", params::closed(10.0, 600000.0), "host-time window of the source-clock lead check").scaled(1e3),
 };
+// clang-format on
 
 // Snapshot of the validator's counters (plain data).
 struct ValidatorCounters {

@@ -53,27 +53,16 @@ struct SimBusConfig {
 };
 
 // The SimBus plant's parameters: offline (the simulation report only, ADR 0072).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kSimBusParams{
-    params::number<&SimBusConfig::natural_freq_hz>(
-        "sim.natural_freq_hz", "Hz", params::closed(0.1, 1000.0),
-        "servo position loop bandwidth (second-order model)")
-        .offline(),
-    params::number<&SimBusConfig::damping>("sim.damping", "", params::closed(0.05, 5.0),
-                                           "servo damping ratio")
-        .offline(),
-    params::number<&SimBusConfig::velocity_feedforward>(
-        "sim.velocity_feedforward", "", params::closed(0.0, 1.0),
-        "use of the setpoint velocity as feed-forward")
-        .offline(),
-    params::integer<&SimBusConfig::encoder_counts_per_rev>("sim.encoder_counts_per_rev", "counts",
-                                                           params::closed(16, 1 << 30),
-                                                           "feedback quantisation")
-        .offline(),
-    params::number<&SimBusConfig::enable_delay_s>(
-        "sim.enable_delay_ms", "ms", params::closed(0.0, 10000.0), "servo-on takes this long")
-        .scaled(params::kMs)
-        .offline(),
+    params::number<&SimBusConfig::natural_freq_hz>("sim.natural_freq_hz", "Hz", params::closed(0.1, 1000.0), "servo position loop bandwidth (second-order model)").offline(),
+    params::number<&SimBusConfig::damping>("sim.damping", "", params::closed(0.05, 5.0), "servo damping ratio").offline(),
+    params::number<&SimBusConfig::velocity_feedforward>("sim.velocity_feedforward", "", params::closed(0.0, 1.0), "use of the setpoint velocity as feed-forward").offline(),
+    params::integer<&SimBusConfig::encoder_counts_per_rev>("sim.encoder_counts_per_rev", "counts", params::closed(16, 1 << 30), "feedback quantisation").offline(),
+    params::number<&SimBusConfig::enable_delay_s>("sim.enable_delay_ms", "ms", params::closed(0.0, 10000.0), "servo-on takes this long").scaled(params::kMs).offline(),
 };
+// clang-format on
 
 class SimBus final : public ServoBus {
  public:

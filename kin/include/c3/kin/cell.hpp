@@ -41,13 +41,13 @@ struct CellConfig {
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kCellParams{
-    params::number<&CellConfig::separation>(
-        "cell.separation_m", "m", params::above(0.2, 3.0),
-        "distance between the two J1 axes (assumption: 0.60 m)"),
-    params::number<&CellConfig::mount_z>("cell.mount_z_m", "m", params::closed(-5.0, 5.0),
-                                         "world z of the mounting plates"),
+    params::number<&CellConfig::separation>("cell.separation_m", "m", params::above(0.2, 3.0), "distance between the two J1 axes (assumption: 0.60 m)"),
+    params::number<&CellConfig::mount_z>("cell.mount_z_m", "m", params::closed(-5.0, 5.0), "world z of the mounting plates"),
 };
+// clang-format on
 
 struct CellModel {
   std::array<ArmModel, kin::kArms> arm{};          // [0] left, [1] right

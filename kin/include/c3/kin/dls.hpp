@@ -46,21 +46,15 @@ struct DlsConfig {
 };
 
 // DlsConfig's parameters (params.hpp): its TOML keys, units, ranges and docs.
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kDlsParams{
-    params::number<&DlsConfig::linear_speed_design>(
-        "dls.linear_speed_design_m_s", "m/s", params::closed(0.01, 10.0),
-        "fastest TCP speed teleoperation asks for (sets the damping thresholds)"),
-    params::number<&DlsConfig::angular_speed_design>(
-        "dls.angular_speed_design_rad_s", "rad/s", params::closed(0.01, 50.0),
-        "fastest TCP rotation rate teleoperation asks for"),
-    params::number<&DlsConfig::char_length>(
-        "dls.char_length_m", "m", params::closed(0.01, 5.0),
-        "characteristic length weighting rotation against translation"),
-    params::flag<&DlsConfig::scale_to_limits>(
-        "dls.scale_to_limits",
-        "scale joint velocities into the speed limits, keeping their "
-        "direction"),
+    params::number<&DlsConfig::linear_speed_design>("dls.linear_speed_design_m_s", "m/s", params::closed(0.01, 10.0), "fastest TCP speed teleoperation asks for (sets the damping thresholds)"),
+    params::number<&DlsConfig::angular_speed_design>("dls.angular_speed_design_rad_s", "rad/s", params::closed(0.01, 50.0), "fastest TCP rotation rate teleoperation asks for"),
+    params::number<&DlsConfig::char_length>("dls.char_length_m", "m", params::closed(0.01, 5.0), "characteristic length weighting rotation against translation"),
+    params::flag<&DlsConfig::scale_to_limits>("dls.scale_to_limits", "scale joint velocities into the speed limits, keeping their direction"),
 };
+// clang-format on
 
 // The numbers a DlsSolver derives from (model, config); documented above.
 struct DlsTuning {

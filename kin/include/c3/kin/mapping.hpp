@@ -107,41 +107,23 @@ constexpr params::Param<MapperConfig> box_corner(std::string_view key, std::stri
 }  // namespace detail
 
 // MapperConfig's parameters but mapping.mode (an enumeration the app binds by name).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kMapperParams{
-    detail::box_corner<&MapperConfig::interaction_box_mm, 0, false>(
-        "mapping.interaction_box.left.lo_mm", "mm",
-        "left hand's interaction box, lower corner (device frame)"),
-    detail::box_corner<&MapperConfig::interaction_box_mm, 0, true>(
-        "mapping.interaction_box.left.hi_mm", "mm",
-        "left hand's interaction box, upper corner (device frame)"),
-    detail::box_corner<&MapperConfig::safe_box, 0, false>(
-        "mapping.safe_box.left.lo_m", "m", "left arm's safe box, lower corner (arm base frame)"),
-    detail::box_corner<&MapperConfig::safe_box, 0, true>(
-        "mapping.safe_box.left.hi_m", "m", "left arm's safe box, upper corner (arm base frame)"),
-    detail::box_corner<&MapperConfig::interaction_box_mm, 1, false>(
-        "mapping.interaction_box.right.lo_mm", "mm",
-        "right hand's interaction box, lower corner (device frame)"),
-    detail::box_corner<&MapperConfig::interaction_box_mm, 1, true>(
-        "mapping.interaction_box.right.hi_mm", "mm",
-        "right hand's interaction box, upper corner (device frame)"),
-    detail::box_corner<&MapperConfig::safe_box, 1, false>(
-        "mapping.safe_box.right.lo_m", "m", "right arm's safe box, lower corner (arm base frame)"),
-    detail::box_corner<&MapperConfig::safe_box, 1, true>(
-        "mapping.safe_box.right.hi_m", "m", "right arm's safe box, upper corner (arm base frame)"),
-    params::flag<&MapperConfig::orientation_enabled>(
-        "mapping.orientation_enabled",
-        "follow the palm's orientation (false: keep the reference orientation)"),
-    params::number<&MapperConfig::orientation_scale>("mapping.orientation_scale", "",
-                                                     params::closed(0.0, 2.0),
-                                                     "gain on the palm's relative rotation angle"),
-    params::number<&MapperConfig::max_sample_gap_s>("mapping.max_sample_gap_ms", "ms",
-                                                    params::closed(1.0, 1000.0),
-                                                    "longer gaps give zero angular velocity")
-        .scaled(params::kMs),
-    params::number<&MapperConfig::max_angular_rate>(
-        "mapping.max_angular_rate_rad_s", "rad/s", params::closed(0.01, 100.0),
-        "estimated hand rotation rates are clamped to this"),
+    detail::box_corner<&MapperConfig::interaction_box_mm, 0, false>("mapping.interaction_box.left.lo_mm", "mm", "left hand's interaction box, lower corner (device frame)"),
+    detail::box_corner<&MapperConfig::interaction_box_mm, 0, true>("mapping.interaction_box.left.hi_mm", "mm", "left hand's interaction box, upper corner (device frame)"),
+    detail::box_corner<&MapperConfig::safe_box, 0, false>("mapping.safe_box.left.lo_m", "m", "left arm's safe box, lower corner (arm base frame)"),
+    detail::box_corner<&MapperConfig::safe_box, 0, true>("mapping.safe_box.left.hi_m", "m", "left arm's safe box, upper corner (arm base frame)"),
+    detail::box_corner<&MapperConfig::interaction_box_mm, 1, false>("mapping.interaction_box.right.lo_mm", "mm", "right hand's interaction box, lower corner (device frame)"),
+    detail::box_corner<&MapperConfig::interaction_box_mm, 1, true>("mapping.interaction_box.right.hi_mm", "mm", "right hand's interaction box, upper corner (device frame)"),
+    detail::box_corner<&MapperConfig::safe_box, 1, false>("mapping.safe_box.right.lo_m", "m", "right arm's safe box, lower corner (arm base frame)"),
+    detail::box_corner<&MapperConfig::safe_box, 1, true>("mapping.safe_box.right.hi_m", "m", "right arm's safe box, upper corner (arm base frame)"),
+    params::flag<&MapperConfig::orientation_enabled>("mapping.orientation_enabled", "follow the palm's orientation (false: keep the reference orientation)"),
+    params::number<&MapperConfig::orientation_scale>("mapping.orientation_scale", "", params::closed(0.0, 2.0), "gain on the palm's relative rotation angle"),
+    params::number<&MapperConfig::max_sample_gap_s>("mapping.max_sample_gap_ms", "ms", params::closed(1.0, 1000.0), "longer gaps give zero angular velocity").scaled(params::kMs),
+    params::number<&MapperConfig::max_angular_rate>("mapping.max_angular_rate_rad_s", "rad/s", params::closed(0.01, 100.0), "estimated hand rotation rates are clamped to this"),
 };
+// clang-format on
 
 enum class [[nodiscard]] MapStatus : std::uint8_t{
     kOk = 0,

@@ -43,21 +43,15 @@ struct SelectorConfig {
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kSelectorParams{
-    params::number<&SelectorConfig::speed_fraction>(
-        "selector.speed_fraction", "", params::closed(0.01, 1.0),
-        "share of the joint speed limits a segment may plan with"),
-    params::number<&SelectorConfig::sum_weight>(
-        "selector.sum_weight", "", params::closed(0.0, 10.0),
-        "weight of the summed joint times against the slowest joint"),
-    params::number<&SelectorConfig::hysteresis_s>("selector.hysteresis_ms", "ms",
-                                                  params::closed(0.0, 1000.0),
-                                                  "absolute margin a new branch must win by")
-        .scaled(params::kMs),
-    params::number<&SelectorConfig::hysteresis_ratio>("selector.hysteresis_ratio", "",
-                                                      params::below(0.0, 1.0),
-                                                      "relative margin a new branch must win by"),
+    params::number<&SelectorConfig::speed_fraction>("selector.speed_fraction", "", params::closed(0.01, 1.0), "share of the joint speed limits a segment may plan with"),
+    params::number<&SelectorConfig::sum_weight>("selector.sum_weight", "", params::closed(0.0, 10.0), "weight of the summed joint times against the slowest joint"),
+    params::number<&SelectorConfig::hysteresis_s>("selector.hysteresis_ms", "ms", params::closed(0.0, 1000.0), "absolute margin a new branch must win by").scaled(params::kMs),
+    params::number<&SelectorConfig::hysteresis_ratio>("selector.hysteresis_ratio", "", params::below(0.0, 1.0), "relative margin a new branch must win by"),
 };
+// clang-format on
 
 enum class [[nodiscard]] SelectStatus : std::uint8_t{
     kOk = 0,

@@ -86,42 +86,21 @@ struct ControllerConfig {
 };
 
 // ControllerConfig's own parameters (rt.arms is bound by the app: a list of names).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kControllerParams{
-    params::number<&ControllerConfig::period_ns>(
-        "rt.period_ms", "ms", params::closed(0.02, 10.0),
-        "RT task period (interpolation, supervision, HAL I/O)")
-        .scaled(params::kMsToNs),
-    params::integer<&ControllerConfig::slips, &SlipBudget::max_consecutive>(
-        "rt.slip_max_consecutive", "cycles", params::closed(1, 1000),
-        "missed releases in a row (a stall of this many periods) that make a Fault"),
-    params::integer<&ControllerConfig::slips, &SlipBudget::max_per_second>(
-        "rt.slip_max_per_second", "cycles", params::closed(1, 100000),
-        "missed releases within one second that make a Fault"),
-    params::number<&ControllerConfig::stale_intervals>(
-        "rt.stale_intervals", "frame intervals", params::closed(1.0, 50.0),
-        "input is stale after this many measured frame intervals without a target"),
-    params::number<&ControllerConfig::stale_min_s>(
-        "rt.stale_min_ms", "ms", params::above(0.0, 1000.0), "lower clamp of the staleness timeout")
-        .scaled(params::kMs),
-    params::number<&ControllerConfig::stale_max_s>(
-        "rt.stale_max_ms", "ms", params::above(0.0, 1000.0), "upper clamp of the staleness timeout")
-        .scaled(params::kMs),
-    params::number<&ControllerConfig::power_timeout_s>("rt.power_timeout_ms", "ms",
-                                                       params::closed(10.0, 60000.0),
-                                                       "servo on/off must complete within this")
-        .scaled(params::kMs),
-    params::number<&ControllerConfig::feedback_timeout_s>(
-        "rt.feedback_timeout_ms", "ms", params::closed(0.5, 1000.0),
-        "powered and no new feedback for this long: Fault")
-        .scaled(params::kMs),
-    params::number<&ControllerConfig::following_error_max>(
-        "rt.following_error_max_deg", "deg", params::closed(0.1, 170.0),
-        "|q_act - q_cmd| beyond this while powered: Fault")
-        .scaled(params::kDeg),
-    params::integer<&ControllerConfig::status_every_ticks>("rt.status_every_ticks", "ticks",
-                                                           params::closed(1, 100000),
-                                                           "status snapshot refresh period"),
+    params::number<&ControllerConfig::period_ns>("rt.period_ms", "ms", params::closed(0.02, 10.0), "RT task period (interpolation, supervision, HAL I/O)").scaled(params::kMsToNs),
+    params::integer<&ControllerConfig::slips, &SlipBudget::max_consecutive>("rt.slip_max_consecutive", "cycles", params::closed(1, 1000), "missed releases in a row (a stall of this many periods) that make a Fault"),
+    params::integer<&ControllerConfig::slips, &SlipBudget::max_per_second>("rt.slip_max_per_second", "cycles", params::closed(1, 100000), "missed releases within one second that make a Fault"),
+    params::number<&ControllerConfig::stale_intervals>("rt.stale_intervals", "frame intervals", params::closed(1.0, 50.0), "input is stale after this many measured frame intervals without a target"),
+    params::number<&ControllerConfig::stale_min_s>("rt.stale_min_ms", "ms", params::above(0.0, 1000.0), "lower clamp of the staleness timeout").scaled(params::kMs),
+    params::number<&ControllerConfig::stale_max_s>("rt.stale_max_ms", "ms", params::above(0.0, 1000.0), "upper clamp of the staleness timeout").scaled(params::kMs),
+    params::number<&ControllerConfig::power_timeout_s>("rt.power_timeout_ms", "ms", params::closed(10.0, 60000.0), "servo on/off must complete within this").scaled(params::kMs),
+    params::number<&ControllerConfig::feedback_timeout_s>("rt.feedback_timeout_ms", "ms", params::closed(0.5, 1000.0), "powered and no new feedback for this long: Fault").scaled(params::kMs),
+    params::number<&ControllerConfig::following_error_max>("rt.following_error_max_deg", "deg", params::closed(0.1, 170.0), "|q_act - q_cmd| beyond this while powered: Fault").scaled(params::kDeg),
+    params::integer<&ControllerConfig::status_every_ticks>("rt.status_every_ticks", "ticks", params::closed(1, 100000), "status snapshot refresh period"),
 };
+// clang-format on
 
 // Default config with the default zones (add_default_zones) already filled in and the
 // supervisor's mounts taken from kin's cell model.

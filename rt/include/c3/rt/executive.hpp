@@ -47,20 +47,16 @@ struct ExecutiveConfig {
 };
 
 // The RT task's parameters (the period is the controller's rt.period_ms).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kExecutiveParams{
-    params::integer<&ExecutiveConfig::priority>("rt.priority", "", params::closed(1, 99),
-                                                "RT task SCHED_FIFO priority"),
-    params::integer<&ExecutiveConfig::cpu>("rt.cpu", "", params::below(-1, CPU_SETSIZE),
-                                           "RT task CPU (-1: no pinning)"),
-    params::integer<&ExecutiveConfig::stack_bytes>("rt.stack_bytes", "bytes",
-                                                   params::closed(64.0 * 1024, 64.0 * 1024 * 1024),
-                                                   "RT task stack (prefaulted)"),
+    params::integer<&ExecutiveConfig::priority>("rt.priority", "", params::closed(1, 99), "RT task SCHED_FIFO priority"),
+    params::integer<&ExecutiveConfig::cpu>("rt.cpu", "", params::below(-1, CPU_SETSIZE), "RT task CPU (-1: no pinning)"),
+    params::integer<&ExecutiveConfig::stack_bytes>("rt.stack_bytes", "bytes", params::closed(64.0 * 1024, 64.0 * 1024 * 1024), "RT task stack (prefaulted)"),
     params::flag<&ExecutiveConfig::lock_memory>("rt.lock_memory", "mlockall before the first tick"),
-    params::flag<&ExecutiveConfig::require_rt>(
-        "rt.require_rt",
-        "refuse to start without SCHED_FIFO (else: run with normal "
-        "scheduling, reported at start and in status)"),
+    params::flag<&ExecutiveConfig::require_rt>("rt.require_rt", "refuse to start without SCHED_FIFO (else: run with normal scheduling, reported at start and in status)"),
 };
+// clang-format on
 
 struct SchedulingReport {
   bool fifo = false;      // SCHED_FIFO in effect

@@ -64,35 +64,19 @@ struct IkStepConfig {
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kIkStepParams{
-    params::integer<&IkStepConfig::confirm_frames>(
-        "ik.confirm_frames", "frames", params::closed(1, 1000),
-        "stable-hand confirmation before the clutch engages"),
-    params::number<&IkStepConfig::confirm_max_speed_mm_s>(
-        "ik.confirm_max_speed_mm_s", "mm/s", params::closed(1.0, 10000.0),
-        "the palm must be slower than this to engage"),
-    params::number<&IkStepConfig::end_velocity_gain>("ik.end_velocity_gain", "",
-                                                     params::closed(0.0, 1.5),
-                                                     "gain on each segment's end velocity"),
-    params::number<&IkStepConfig::dls_weight>(
-        "ik.dls_weight", "", params::closed(0.0, 1.0),
-        "end velocity: 0 = from consecutive targets, 1 = DLS from the palm velocity (seed "
-        "3.7), between: a blend (ADR 0045)"),
-    params::number<&IkStepConfig::nominal_segment_s>("ik.nominal_segment_ms", "ms",
-                                                     params::below(1.0, 1000.0),
-                                                     "first segment's duration (no previous frame)")
-        .scaled(params::kMs),
-    params::integer<&IkStepConfig::max_hold_failures>(
-        "ik.max_hold_failures", "frames", params::closed(0, 10000),
-        "consecutive IK failures held before the arm's target turns invalid"),
-    params::number<&IkStepConfig::catch_up_segment_s>(
-        "ik.catch_up_segment_ms", "ms", params::closed(10.0, 10000.0),
-        "horizon for a target no branch reaches within one frame")
-        .scaled(params::kMs),
-    params::number<&IkStepConfig::capture_tolerance_m>(
-        "ik.capture_tolerance_m", "m", params::closed(0.0, 0.1),
-        "the clutch accepts a TCP this far outside its safe box"),
+    params::integer<&IkStepConfig::confirm_frames>("ik.confirm_frames", "frames", params::closed(1, 1000), "stable-hand confirmation before the clutch engages"),
+    params::number<&IkStepConfig::confirm_max_speed_mm_s>("ik.confirm_max_speed_mm_s", "mm/s", params::closed(1.0, 10000.0), "the palm must be slower than this to engage"),
+    params::number<&IkStepConfig::end_velocity_gain>("ik.end_velocity_gain", "", params::closed(0.0, 1.5), "gain on each segment's end velocity"),
+    params::number<&IkStepConfig::dls_weight>("ik.dls_weight", "", params::closed(0.0, 1.0), "end velocity: 0 = from consecutive targets, 1 = DLS from the palm velocity (seed 3.7), between: a blend (ADR 0045)"),
+    params::number<&IkStepConfig::nominal_segment_s>("ik.nominal_segment_ms", "ms", params::below(1.0, 1000.0), "first segment's duration (no previous frame)").scaled(params::kMs),
+    params::integer<&IkStepConfig::max_hold_failures>("ik.max_hold_failures", "frames", params::closed(0, 10000), "consecutive IK failures held before the arm's target turns invalid"),
+    params::number<&IkStepConfig::catch_up_segment_s>("ik.catch_up_segment_ms", "ms", params::closed(10.0, 10000.0), "horizon for a target no branch reaches within one frame").scaled(params::kMs),
+    params::number<&IkStepConfig::capture_tolerance_m>("ik.capture_tolerance_m", "m", params::closed(0.0, 0.1), "the clutch accepts a TCP this far outside its safe box"),
 };
+// clang-format on
 
 enum class IkArmStatus : std::uint8_t {
   kIdle = 0,      // no hand / not allowed to engage

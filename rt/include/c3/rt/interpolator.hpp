@@ -95,30 +95,17 @@ struct InterpolatorConfig {
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kInterpolatorParams{
-    params::number<&InterpolatorConfig::min_segment_s>(
-        "interp.min_segment_ms", "ms", params::closed(0.1, 1000.0),
-        "a shorter frame interval is treated as this")
-        .scaled(params::kMs),
-    params::number<&InterpolatorConfig::max_segment_s>(
-        "interp.max_segment_ms", "ms", params::closed(0.1, 5000.0),
-        "a longer frame interval (dropped frames) is spread over at most this")
-        .scaled(params::kMs),
-    params::numbers<&InterpolatorConfig::hold_decel>(
-        "interp.hold_decel_rad_s2", "rad/s^2", params::closed(0.0, 1e5),
-        "per joint: deceleration of the after-segment ramp (0: the acceleration limit)"),
-    params::number<&InterpolatorConfig::accel_limit_fraction>(
-        "interp.accel_limit_fraction", "", params::above(0.0, 1.0),
-        "end-velocity shaping keeps the cubic's acceleration within this fraction of the "
-        "supervisor's caps"),
-    params::number<&InterpolatorConfig::vel_limit_fraction>(
-        "interp.vel_limit_fraction", "", params::above(0.0, 1.0),
-        "a segment's planned joint speed stays within this fraction of the supervisor's caps"),
-    params::number<&InterpolatorConfig::max_stretch>(
-        "interp.max_stretch", "", params::closed(1.0, 1000.0),
-        "an infeasible segment is slowed down, all joints together, by up to this factor "
-        "before catch-up tracking takes over (ADR 0046)"),
+    params::number<&InterpolatorConfig::min_segment_s>("interp.min_segment_ms", "ms", params::closed(0.1, 1000.0), "a shorter frame interval is treated as this").scaled(params::kMs),
+    params::number<&InterpolatorConfig::max_segment_s>("interp.max_segment_ms", "ms", params::closed(0.1, 5000.0), "a longer frame interval (dropped frames) is spread over at most this").scaled(params::kMs),
+    params::numbers<&InterpolatorConfig::hold_decel>("interp.hold_decel_rad_s2", "rad/s^2", params::closed(0.0, 1e5), "per joint: deceleration of the after-segment ramp (0: the acceleration limit)"),
+    params::number<&InterpolatorConfig::accel_limit_fraction>("interp.accel_limit_fraction", "", params::above(0.0, 1.0), "end-velocity shaping keeps the cubic's acceleration within this fraction of the supervisor's caps"),
+    params::number<&InterpolatorConfig::vel_limit_fraction>("interp.vel_limit_fraction", "", params::above(0.0, 1.0), "a segment's planned joint speed stays within this fraction of the supervisor's caps"),
+    params::number<&InterpolatorConfig::max_stretch>("interp.max_stretch", "", params::closed(1.0, 1000.0), "an infeasible segment is slowed down, all joints together, by up to this factor before catch-up tracking takes over (ADR 0046)"),
 };
+// clang-format on
 
 enum class SegmentPhase : std::uint8_t {
   kHold = 0,  // at rest at hold position

@@ -30,12 +30,13 @@ struct LiveConfig {
 };
 
 // The IK task's parameters (the RT task's are kExecutiveParams, bound to LiveConfig::rt).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kLiveParams{
-    params::integer<&LiveConfig::ik_priority>("rt.ik_priority", "", params::closed(1, 98),
-                                              "IK task SCHED_FIFO priority"),
-    params::integer<&LiveConfig::ik_cpu>("rt.ik_cpu", "", params::below(-1, CPU_SETSIZE),
-                                         "IK task CPU (-1: no pinning)"),
+    params::integer<&LiveConfig::ik_priority>("rt.ik_priority", "", params::closed(1, 98), "IK task SCHED_FIFO priority"),
+    params::integer<&LiveConfig::ik_cpu>("rt.ik_cpu", "", params::below(-1, CPU_SETSIZE), "IK task CPU (-1: no pinning)"),
 };
+// clang-format on
 
 struct LiveReport {
   SchedulingReport rt{};

@@ -121,51 +121,25 @@ constexpr params::Param<SafetyConfig> box_corner(std::string_view key, std::stri
 }  // namespace detail
 
 // SafetyConfig's parameters but the zones (safety.zones.<arm>, bound by the app).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kSafetyParams{
-    params::numbers<&SafetyConfig::range_margin>("safety.range_margin_deg", "deg",
-                                                 params::closed(0.0, 30.0),
-                                                 "per joint: margin inside Epson's range")
-        .scaled(params::kDeg),
-    params::numbers<&SafetyConfig::velocity_fraction>(
-        "safety.velocity_fraction", "", params::closed(0.01, 1.0),
-        "per joint: velocity cap as a fraction of Table 4.1's maximum speed"),
-    params::numbers<&SafetyConfig::accel_ramp_s>("safety.accel_ramp_ms", "ms",
-                                                 params::closed(10.0, 10000.0),
-                                                 "per joint: acceleration cap = max speed / this")
-        .scaled(params::kMs),
-    params::number<&SafetyConfig::tcp_speed_max>("safety.tcp_speed_max_m_s", "m/s",
-                                                 params::closed(0.01, 5.0),
-                                                 "tool tip speed cap (hard, ADR 0060)"),
-    params::number<&SafetyConfig::tool_length>("safety.tool_length_m", "m", params::below(0.0, 0.5),
-                                               "flange to tool tip (capsules)"),
-    params::number<&SafetyConfig::stop_decel_fraction>(
-        "safety.stop_decel_fraction", "", params::above(0.05, 1.0),
-        "controlled stop: deceleration as a fraction of the acceleration cap"),
-    params::number<&SafetyConfig::stop_jerk_time_s>(
-        "safety.stop_jerk_time_ms", "ms", params::closed(1.0, 500.0),
-        "controlled stop: time to reach full deceleration (jerk limit)")
-        .scaled(params::kMs),
-    params::number<&SafetyConfig::zone_margin>("safety.zone_margin_deg", "deg",
-                                               params::closed(0.0, 30.0),
-                                               "soft prediction margin around the forbidden zones")
-        .scaled(params::kDeg),
-    params::numbers<&SafetyConfig::capsule_radius>(
-        "safety.capsule_radius_m", "m", params::Range{0.0, 0.5, true, true},
-        "capsule radii: column, shoulder, upper arm, forearm, wrist, tool"),
-    params::number<&SafetyConfig::min_distance>(
-        "safety.min_distance_m", "m", params::below(0.0, 0.5),
-        "hard minimum distance between the two arms' surfaces"),
-    params::number<&SafetyConfig::distance_soft_margin>(
-        "safety.distance_soft_margin_m", "m", params::closed(0.0, 1.0),
-        "extra distance for the soft (speed-dependent) prediction"),
-    detail::box_corner<&SafetyConfig::box_min>("safety.box_min_m",
-                                               "cell box, lower corner (world)"),
-    detail::box_corner<&SafetyConfig::box_max>("safety.box_max_m",
-                                               "cell box, upper corner (world)"),
-    params::number<&SafetyConfig::box_soft_margin>("safety.box_soft_margin_m", "m",
-                                                   params::closed(0.0, 1.0),
-                                                   "soft prediction margin inside the cell box"),
+    params::numbers<&SafetyConfig::range_margin>("safety.range_margin_deg", "deg", params::closed(0.0, 30.0), "per joint: margin inside Epson's range").scaled(params::kDeg),
+    params::numbers<&SafetyConfig::velocity_fraction>("safety.velocity_fraction", "", params::closed(0.01, 1.0), "per joint: velocity cap as a fraction of Table 4.1's maximum speed"),
+    params::numbers<&SafetyConfig::accel_ramp_s>("safety.accel_ramp_ms", "ms", params::closed(10.0, 10000.0), "per joint: acceleration cap = max speed / this").scaled(params::kMs),
+    params::number<&SafetyConfig::tcp_speed_max>("safety.tcp_speed_max_m_s", "m/s", params::closed(0.01, 5.0), "tool tip speed cap (hard, ADR 0060)"),
+    params::number<&SafetyConfig::tool_length>("safety.tool_length_m", "m", params::below(0.0, 0.5), "flange to tool tip (capsules)"),
+    params::number<&SafetyConfig::stop_decel_fraction>("safety.stop_decel_fraction", "", params::above(0.05, 1.0), "controlled stop: deceleration as a fraction of the acceleration cap"),
+    params::number<&SafetyConfig::stop_jerk_time_s>("safety.stop_jerk_time_ms", "ms", params::closed(1.0, 500.0), "controlled stop: time to reach full deceleration (jerk limit)").scaled(params::kMs),
+    params::number<&SafetyConfig::zone_margin>("safety.zone_margin_deg", "deg", params::closed(0.0, 30.0), "soft prediction margin around the forbidden zones").scaled(params::kDeg),
+    params::numbers<&SafetyConfig::capsule_radius>("safety.capsule_radius_m", "m", params::Range{0.0, 0.5, true, true}, "capsule radii: column, shoulder, upper arm, forearm, wrist, tool"),
+    params::number<&SafetyConfig::min_distance>("safety.min_distance_m", "m", params::below(0.0, 0.5), "hard minimum distance between the two arms' surfaces"),
+    params::number<&SafetyConfig::distance_soft_margin>("safety.distance_soft_margin_m", "m", params::closed(0.0, 1.0), "extra distance for the soft (speed-dependent) prediction"),
+    detail::box_corner<&SafetyConfig::box_min>("safety.box_min_m", "cell box, lower corner (world)"),
+    detail::box_corner<&SafetyConfig::box_max>("safety.box_max_m", "cell box, upper corner (world)"),
+    params::number<&SafetyConfig::box_soft_margin>("safety.box_soft_margin_m", "m", params::closed(0.0, 1.0), "soft prediction margin inside the cell box"),
 };
+// clang-format on
 
 // The default zones, per arm (assumption, docs/safety.md): with the arms facing the same
 // way, J1 turned toward the other arm with the upper arm low enough for the forearm to

@@ -136,34 +136,19 @@ struct CanOpenConfig {
 
 // The CANopen master's parameters. bus.exchange_period_ticks is the one exchange period of
 // every bus: the app copies it into the SimBus too (ADR 0071).
+// One parameter per line: a table (ADR 0085).
+// clang-format off
 inline constexpr std::array kCanOpenParams{
-    params::number<&CanOpenConfig::bus_load_limit>(
-        "canopen.bus_load_limit", "", params::closed(0.05, 1.0),
-        "refuse to start above this worst-case bus load"),
-    params::integer<&CanOpenConfig::timing, &CanOpenTiming::sync_period_ticks>(
-        "bus.exchange_period_ticks", "ticks", params::closed(1, 1000),
-        "setpoints are exchanged with the drives every N RT ticks (CANopen: SYNC + PDOs; "
-        "the SimBus still takes one every tick, see ADR 0071)"),
-    params::integer<&CanOpenConfig::timing, &CanOpenTiming::heartbeat_timeout_ms>(
-        "canopen.heartbeat_timeout_ms", "ms", params::closed(1, 60000),
-        "a drive heartbeat older than this is lost"),
-    params::integer<&CanOpenConfig::timing, &CanOpenTiming::tpdo_miss_limit>(
-        "canopen.tpdo_miss_limit", "cycles", params::closed(1, 100),
-        "SYNC cycles without an on-time TPDO before a fault"),
-    params::number<&CanOpenConfig::timing, &CanOpenTiming::tpdo_deadline_fraction>(
-        "canopen.tpdo_deadline_fraction", "", params::closed(0.05, 1.0),
-        "a TPDO is on time within this fraction of the SYNC period after its SYNC"),
-    params::integer<&CanOpenConfig::timing, &CanOpenTiming::drive_master_timeout_ms>(
-        "canopen.drive_master_timeout_ms", "ms", params::closed(0, 60000),
-        "0x1016: a drive faults when the master's heartbeat is missing this long (0: off)"),
-    params::integer<&CanOpenConfig::monitor, &CanOpenMonitorConfig::frozen_cycles>(
-        "canopen.frozen_cycles", "cycles", params::closed(0, 10000),
-        "feedback bit-identical this many SYNC cycles while the target moves: fault (0: off)"),
-    params::number<&CanOpenConfig::power, &CanOpenPowerConfig::step_timeout_ns>(
-        "canopen.power_step_timeout_ms", "ms", params::closed(1.0, 60000.0),
-        "each CiA 402 power transition must show in the statusword within this")
-        .scaled(params::kMsToNs),
+    params::number<&CanOpenConfig::bus_load_limit>("canopen.bus_load_limit", "", params::closed(0.05, 1.0), "refuse to start above this worst-case bus load"),
+    params::integer<&CanOpenConfig::timing, &CanOpenTiming::sync_period_ticks>("bus.exchange_period_ticks", "ticks", params::closed(1, 1000), "setpoints are exchanged with the drives every N RT ticks (CANopen: SYNC + PDOs; the SimBus still takes one every tick, see ADR 0071)"),
+    params::integer<&CanOpenConfig::timing, &CanOpenTiming::heartbeat_timeout_ms>("canopen.heartbeat_timeout_ms", "ms", params::closed(1, 60000), "a drive heartbeat older than this is lost"),
+    params::integer<&CanOpenConfig::timing, &CanOpenTiming::tpdo_miss_limit>("canopen.tpdo_miss_limit", "cycles", params::closed(1, 100), "SYNC cycles without an on-time TPDO before a fault"),
+    params::number<&CanOpenConfig::timing, &CanOpenTiming::tpdo_deadline_fraction>("canopen.tpdo_deadline_fraction", "", params::closed(0.05, 1.0), "a TPDO is on time within this fraction of the SYNC period after its SYNC"),
+    params::integer<&CanOpenConfig::timing, &CanOpenTiming::drive_master_timeout_ms>("canopen.drive_master_timeout_ms", "ms", params::closed(0, 60000), "0x1016: a drive faults when the master's heartbeat is missing this long (0: off)"),
+    params::integer<&CanOpenConfig::monitor, &CanOpenMonitorConfig::frozen_cycles>("canopen.frozen_cycles", "cycles", params::closed(0, 10000), "feedback bit-identical this many SYNC cycles while the target moves: fault (0: off)"),
+    params::number<&CanOpenConfig::power, &CanOpenPowerConfig::step_timeout_ns>("canopen.power_step_timeout_ms", "ms", params::closed(1.0, 60000.0), "each CiA 402 power transition must show in the statusword within this").scaled(params::kMsToNs),
 };
+// clang-format on
 
 // The default topology: buses can0 (left arm, joints 0..5 = nodes 1..6) and can1 (right
 // arm, joints 6..11 = nodes 1..6), 1 Mbit/s classic CAN, SYNC every kBusExchangeTicks.
