@@ -135,7 +135,6 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
       return BusStatus::kInvalidArgument;
     }
   }
-  ++writes_;
   double dt = static_cast<double>(cfg_.period_ns) * 1e-9;
   if (have_now_) {
     dt = std::clamp(static_cast<double>(now_ns - last_now_ns_) * 1e-9, 0.0, 0.01);

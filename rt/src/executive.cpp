@@ -260,7 +260,6 @@ void PeriodicExecutive::loop() noexcept {
           CycleSample{static_cast<std::int32_t>(std::min<std::int64_t>(wake, INT32_MAX)),
                       static_cast<std::int32_t>(std::min<std::int64_t>(exec, INT32_MAX))};
     }
-    cycles_live_.store(st.cycles, std::memory_order_relaxed);
     if (cfg_.loops > 0 && static_cast<std::int64_t>(st.cycles) >= cfg_.loops) {
       break;
     }

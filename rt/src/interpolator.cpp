@@ -158,7 +158,6 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
     }
   }
   t0_ns_ = now_ns;
-  stretch_ = best_stretch;
   if (best_stretch > 1.0) {
     ++limits_.stretched;
   }

@@ -586,11 +586,7 @@ bool UdpSender::send_bytes(std::span<const std::uint8_t> bytes) noexcept {
   }
   const ssize_t n = ::sendto(fd_, bytes.data(), bytes.size(), 0,
                              reinterpret_cast<const sockaddr*>(&dest_), dest_len_);
-  if (n == static_cast<ssize_t>(bytes.size())) {
-    ++sent_;
-    return true;
-  }
-  return false;
+  return n == static_cast<ssize_t>(bytes.size());
 }
 
 bool UdpSender::send(const HandFrame& f) noexcept {

@@ -197,7 +197,6 @@ class UdpSender {
 
   [[nodiscard]] std::uint64_t next_sequence() const noexcept { return next_seq_; }
   void set_next_sequence(std::uint64_t s) noexcept { next_seq_ = s; }
-  [[nodiscard]] std::uint64_t sent() const noexcept { return sent_; }
 
  private:
   int fd_ = -1;
@@ -206,7 +205,6 @@ class UdpSender {
   UdpKey key_{};
   std::uint32_t sender_id_ = 0;
   std::uint64_t next_seq_ = 1;
-  std::uint64_t sent_ = 0;
 };
 
 }  // namespace c3::comms

@@ -91,7 +91,6 @@ class SimBus final : public ServoBus {
   // --- Inspection (the plant's true, unquantised state) -------------------------------
   [[nodiscard]] const std::array<double, kin::kJoints>& true_q() const noexcept { return q_; }
   [[nodiscard]] const std::array<double, kin::kJoints>& true_qd() const noexcept { return qd_; }
-  [[nodiscard]] std::uint64_t writes() const noexcept { return writes_; }
 
  private:
   std::int32_t delay_ticks(std::size_t j, std::int64_t now_ns) const noexcept;
@@ -119,7 +118,6 @@ class SimBus final : public ServoBus {
   std::int64_t spike_until_ns_ = 0;
   double spike_extra_s_ = 0.0;
   std::int64_t now_ns_ = 0;
-  std::uint64_t writes_ = 0;
 };
 
 }  // namespace c3::hal

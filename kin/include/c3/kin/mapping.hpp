@@ -160,7 +160,6 @@ class HandMapper {
   // Per device axis: safe extent / interaction extent (m per m).
   [[nodiscard]] const Vec3& scale() const noexcept { return k_; }
   // A * diag(scale) * 1e-3: base displacement (m) per device displacement (mm).
-  [[nodiscard]] const Mat3& gain_m_per_mm() const noexcept { return gain_; }
 
  private:
   Box box_mm_{};

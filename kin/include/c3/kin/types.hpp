@@ -34,12 +34,6 @@ struct Pose {
   Pose operator*(const Pose& o) const noexcept { return Pose{R * o.R, R * o.t + t}; }
   Vec3 operator*(const Vec3& p) const noexcept { return R * p + t; }
   Pose inverse() const noexcept { return Pose{R.transpose(), -(R.transpose() * t)}; }
-  Eigen::Isometry3d isometry() const noexcept {
-    Eigen::Isometry3d iso = Eigen::Isometry3d::Identity();
-    iso.linear() = R;
-    iso.translation() = t;
-    return iso;
-  }
 };
 
 // Axis-aligned box [lo, hi] per axis, in the units of the frame it lives in.

@@ -275,10 +275,8 @@ class Controller {
 
   // --- Inspection (tests, same thread as rt_step) -------------------------------------
   [[nodiscard]] State state() const noexcept { return state_; }
-  [[nodiscard]] const Supervisor& supervisor() const noexcept { return sup_; }
   [[nodiscard]] const ControllerConfig& config() const noexcept { return cfg_; }
   [[nodiscard]] const hal::Setpoints& last_setpoints() const noexcept { return sp_; }
-  [[nodiscard]] const hal::Feedback& last_feedback() const noexcept { return fb_; }
   [[nodiscard]] std::int64_t tick() const noexcept { return tick_; }
   // The IK step (IK-thread state: read it from the IK thread, or when no IK thread runs).
   [[nodiscard]] const IkStep& ik() const noexcept { return ik_; }

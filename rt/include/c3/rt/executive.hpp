@@ -115,14 +115,10 @@ class PeriodicExecutive {
                    CycleSample* samples = nullptr, std::size_t capacity = 0) noexcept;
   void request_stop() noexcept { stop_.store(true, std::memory_order_relaxed); }
   void join() noexcept;
-  [[nodiscard]] bool running() const noexcept { return running_.load(std::memory_order_acquire); }
   [[nodiscard]] const SchedulingReport& report() const noexcept { return report_; }
   // Valid after join().
   [[nodiscard]] const ExecutiveStats& stats() const noexcept { return stats_; }
   [[nodiscard]] std::size_t samples_written() const noexcept { return samples_n_; }
-  [[nodiscard]] std::uint64_t cycles_live() const noexcept {
-    return cycles_live_.load(std::memory_order_relaxed);
-  }
 
  private:
   static void* thread_main(void* self) noexcept;
@@ -138,7 +134,6 @@ class PeriodicExecutive {
   bool joinable_ = false;
   std::atomic<bool> stop_{false};
   std::atomic<bool> running_{false};
-  std::atomic<std::uint64_t> cycles_live_{0};
   SchedulingReport report_{};
   ExecutiveStats stats_{};
 };

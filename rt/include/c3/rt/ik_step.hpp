@@ -113,7 +113,6 @@ class IkStep {
     return arm_[a].counters;
   }
   [[nodiscard]] std::uint64_t frames() const noexcept { return frames_; }
-  [[nodiscard]] const kin::CellModel& cell() const noexcept { return cell_; }
 
   // --- The stages of process(), in its order (public so that a test can drive one) -----
   struct FrameTiming {

@@ -152,11 +152,6 @@ class ArmInterpolator {
   void sample(std::int64_t now_ns, JointVec& q, JointVec& qd) noexcept;
 
   [[nodiscard]] SegmentPhase phase() const noexcept { return phase_; }
-  // Duration of the current segment and the stretch factor time scaling applied to it.
-  [[nodiscard]] double segment_duration() const noexcept { return seg_[0].tf; }
-  [[nodiscard]] double last_stretch() const noexcept { return stretch_; }
-  // Segments that went to catch-up mode since construction.
-  [[nodiscard]] std::uint64_t catch_ups() const noexcept { return limits_.catch_ups; }
   // Which caps shaped the plans since construction.
   [[nodiscard]] const PlanLimitCounts& plan_limits() const noexcept { return limits_; }
   [[nodiscard]] const InterpolatorConfig& config() const noexcept { return cfg_; }
@@ -169,7 +164,6 @@ class ArmInterpolator {
   std::int64_t t0_ns_ = 0;
   std::array<Cubic, kin::kJointsPerArm> seg_{};
   JointVec hold_q_{};
-  double stretch_ = 1.0;
   // Catch-up state: the target line and the tracker's own position and velocity.
   JointVec cu_qf_{};
   JointVec cu_vf_{};

@@ -67,10 +67,6 @@ class Seqlock {
     return out;
   }
 
-  [[nodiscard]] std::uint64_t version() const noexcept {
-    return seq_.load(std::memory_order_acquire) / 2;
-  }
-
  private:
   alignas(64) std::atomic<std::uint64_t> seq_{0};
   std::array<std::atomic<std::uint64_t>, kWords> words_{};

@@ -29,7 +29,6 @@ class SimDriver {
   SimDriver(Controller& c, std::int64_t start_ns) noexcept;
 
   [[nodiscard]] std::int64_t now_ns() const noexcept { return now_ns_; }
-  [[nodiscard]] std::int64_t period_ns() const noexcept { return period_ns_; }
 
   // One RT tick at now, then advances now by one period.
   void tick() noexcept;

@@ -294,9 +294,6 @@ class Supervisor {
   // joint's stop time) plus how far the Jacobian can turn while braking (second
   // derivatives of the tip bounded by tip_reach). ADR 0060.
   [[nodiscard]] double tcp_brake_bound(const TipJacobian& jac, const JointVec& v) const noexcept;
-  // Per joint: an upper bound (m) of the tool tip's distance from that joint's axis over
-  // all poses (link lengths beyond it plus the tool).
-  [[nodiscard]] const JointVec& tip_reach() const noexcept { return tip_reach_; }
 
  private:
   void filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,

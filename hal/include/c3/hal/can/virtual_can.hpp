@@ -101,7 +101,6 @@ class VirtualCanPort final : public CanChannel {
   // Fault injection: while set, send() fails with kTxFull (ENOBUFS) and queues nothing.
   void set_tx_full(bool full) noexcept { tx_full_ = full; }
   [[nodiscard]] std::size_t rx_pending() const noexcept { return rx_count_; }
-  [[nodiscard]] std::size_t tx_pending() const noexcept { return tx_count_; }
 
  private:
   friend class VirtualCanBus;
@@ -145,7 +144,6 @@ class VirtualCanBus {
   void clear_rules() noexcept { rule_count_ = 0; }
   [[nodiscard]] const FaultRule& rule(std::size_t i) const noexcept { return rules_[i]; }
   void set_bus_off(bool off) noexcept;
-  [[nodiscard]] bool bus_off() const noexcept { return bus_off_; }
   // Delivers a controller error frame to the ports that receive errors (e.g. error passive).
   void inject_error_frame(std::uint32_t class_bits, std::uint8_t controller_bits) noexcept;
 
@@ -213,7 +211,6 @@ class VirtualCanWorld final : public CanTransport {
                   std::int64_t step_ns = 100'000);
 
   VirtualCanBus& bus(std::size_t i) noexcept { return *buses_[i]; }
-  [[nodiscard]] std::size_t bus_count() const noexcept { return buses_.size(); }
 
   // Non-RT. Participants are stepped in the order added; they must outlive the world's use.
   void add_participant(SimParticipant* p) { participants_.push_back(p); }

@@ -106,12 +106,10 @@ class FakeDrive final : public SimParticipant {
   [[nodiscard]] co::NmtState nmt_state() const noexcept { return nmt_; }
   [[nodiscard]] bool booted() const noexcept { return booted_; }
   [[nodiscard]] double position_counts() const noexcept { return pos_; }
-  [[nodiscard]] double demand_counts() const noexcept { return demand_; }
   [[nodiscard]] std::int32_t target_counts() const noexcept { return target_; }
   [[nodiscard]] std::uint16_t controlword() const noexcept { return controlword_; }
   [[nodiscard]] std::uint16_t statusword() const noexcept;
   [[nodiscard]] std::int8_t mode_display() const noexcept { return mode_display_; }
-  [[nodiscard]] std::uint16_t error_code() const noexcept { return error_code_; }
   [[nodiscard]] std::uint16_t heartbeat_period_ms() const noexcept { return heartbeat_ms_; }
   [[nodiscard]] std::int64_t interpolation_period_ns() const noexcept;
   [[nodiscard]] const FakeDriveCounters& counters() const noexcept { return counters_; }

@@ -67,7 +67,6 @@ class CanOpenStack final : public ServoBus {
   [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override;
   [[nodiscard]] const char* name() const noexcept override;
 
-  [[nodiscard]] CanTransportKind kind() const noexcept { return kind_; }
   CanOpenBus& master() noexcept { return *master_; }
   [[nodiscard]] const CanOpenBus& master() const noexcept { return *master_; }
   // Virtual transport only (nullptr otherwise).

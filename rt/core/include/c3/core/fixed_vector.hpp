@@ -31,7 +31,6 @@ class FixedVector {
   static constexpr std::size_t capacity() noexcept { return N; }
   [[nodiscard]] constexpr std::size_t size() const noexcept { return size_; }
   [[nodiscard]] constexpr bool empty() const noexcept { return size_ == 0; }
-  [[nodiscard]] constexpr bool full() const noexcept { return size_ == N; }
   constexpr void clear() noexcept { size_ = 0; }
 
   // Returns false (and stores nothing) when full.
