@@ -1,15 +1,12 @@
 # c3_comms: the hand-frame types, the validator and the mailboxes the RT side uses. RT flags:
 # no exceptions, no RTTI, no allocation on the read paths.
-add_library(c3_comms STATIC
-  src/hand_frame.cpp
-  src/validator.cpp
-  src/mailbox.cpp
-  src/shm_mailbox.cpp
-)
-add_library(c3::comms ALIAS c3_comms)
-target_include_directories(c3_comms PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(c3_comms PUBLIC c3::core c3::kin)
-c3_rt_target(c3_comms)
+c3_module(comms RT
+  SOURCES
+    src/hand_frame.cpp
+    src/validator.cpp
+    src/mailbox.cpp
+    src/shm_mailbox.cpp
+  PUBLIC c3::core c3::kin)
 
 # c3_comms_io: the host-side inputs (Leap WebSocket client, recordings, UDP, the threaded
 # sources and their spec strings). Exceptions allowed inside (nlohmann-json, Boost.Beast);
@@ -21,22 +18,18 @@ find_package(ZLIB REQUIRED GLOBAL)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET GLOBAL libsodium)
 
-add_library(c3_comms_io STATIC
-  src/io/leap_json.cpp
-  src/io/recording.cpp
-  src/io/udp.cpp
-  src/io/input_source.cpp
-  src/io/replay_source.cpp
-  src/io/leap_client.cpp
-  src/io/net_sources.cpp
-  src/io/source_spec.cpp
-)
-add_library(c3::comms_io ALIAS c3_comms_io)
-target_include_directories(c3_comms_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(c3_comms_io
+c3_module(comms_io HOST
+  SOURCES
+    src/io/leap_json.cpp
+    src/io/recording.cpp
+    src/io/udp.cpp
+    src/io/input_source.cpp
+    src/io/replay_source.cpp
+    src/io/leap_client.cpp
+    src/io/net_sources.cpp
+    src/io/source_spec.cpp
   PUBLIC c3::comms PkgConfig::SODIUM Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB)
-c3_host_target(c3_comms_io)
 
 # g++ 12 refuses std::atomic_thread_fence under -fsanitize=thread (-Wtsan); Boost.Asio uses
 # fences in its handler invocation. Our io_contexts run on one thread each, so nothing

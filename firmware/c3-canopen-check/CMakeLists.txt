@@ -5,6 +5,3 @@ find_package(CLI11 REQUIRED)
 add_executable(c3-canopen-check main.cpp)
 target_link_libraries(c3-canopen-check PRIVATE c3::canopen CLI11::CLI11)
 c3_host_target(c3-canopen-check)
-if("undefined" IN_LIST C3_SANITIZE)
-  target_compile_options(c3-canopen-check PRIVATE -fno-sanitize=vptr)  # see tests/hal
-endif()

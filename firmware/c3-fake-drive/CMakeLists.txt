@@ -4,6 +4,3 @@ find_package(CLI11 REQUIRED)
 add_executable(c3-fake-drive main.cpp)
 target_link_libraries(c3-fake-drive PRIVATE c3::canopen CLI11::CLI11)
 c3_host_target(c3-fake-drive)
-if("undefined" IN_LIST C3_SANITIZE)
-  target_compile_options(c3-fake-drive PRIVATE -fno-sanitize=vptr)  # see tests/hal
-endif()

@@ -10,7 +10,3 @@ c3_host_target(c3-jitter)
 configure_file(plot_jitter.py ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/c3-jitter-plot.py COPYONLY)
 install(PROGRAMS ${CMAKE_RUNTIME_OUTPUT_DIRECTORY}/c3-jitter-plot.py
         DESTINATION ${CMAKE_INSTALL_BINDIR})
-# MockBus is compiled without RTTI (RT flags): UBSan's vptr check would need its typeinfo.
-if(C3_SANITIZE MATCHES "undefined")
-  target_compile_options(c3-jitter PRIVATE -fno-sanitize=vptr)
-endif()

@@ -9,14 +9,3 @@ c3_add_gtest(test_hal_canopen SOURCES canopen_bus_test.cpp LIBS c3::canopen
              LABELS "integration;tsan")
 c3_add_gtest(test_hal_candump SOURCES candump_log_test.cpp LIBS c3::canopen LABELS "unit;tsan")
 c3_add_benchmark(bench_hal_canopen SOURCES canopen_bench.cpp LIBS c3::canopen)
-
-# UBSan's vptr check needs the typeinfo of polymorphic classes, which the RT libraries
-# (-fno-rtti) do not emit; code built with RTTI that uses them (these tests) cannot link
-# with it. Every other UBSan check stays on.
-if("undefined" IN_LIST C3_SANITIZE)
-  foreach(t test_hal_can test_hal_fake_drive test_hal_canopen test_hal_candump bench_hal_canopen)
-    if(TARGET ${t})
-      target_compile_options(${t} PRIVATE -fno-sanitize=vptr)
-    endif()
-  endforeach()
-endif()

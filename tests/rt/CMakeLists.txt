@@ -50,17 +50,6 @@ endforeach()
 c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")
 c3_add_benchmark(bench_rt SOURCES bench_rt.cpp LIBS c3::rt)
 
-# The buses and the event sink are polymorphic classes compiled without RTTI (RT flags);
-# UBSan's vptr check in the test code would need their typeinfo.
-if(C3_SANITIZE MATCHES "undefined")
-  foreach(t test_rt_unit test_rt_controller test_rt_assert test_rt_quick_stop test_rt_executive test_rt_adversarial test_rt_handoff bench_rt)
-    if(NOT TARGET ${t})
-      continue()
-    endif()
-    target_compile_options(${t} PRIVATE -fno-sanitize=vptr)
-  endforeach()
-endif()
-
 # The real Leap recordings through the whole chain: the bundled ones (data/) always, the
 # others from ../shared/data/leap (fails without it when CI=true, skips elsewhere).
 find_package(nlohmann_json CONFIG REQUIRED)
@@ -69,6 +58,3 @@ c3_add_gtest(test_rt_recordings SOURCES recordings_test.cpp LIBS c3_rt_opt nlohm
 target_compile_options(test_rt_recordings PRIVATE -O2)
 target_compile_definitions(test_rt_recordings PRIVATE C3_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   C3_LEAP_DATA_DIR_1="${PROJECT_SOURCE_DIR}/../shared/data/leap" C3_LEAP_DATA_DIR_2="/work/shared/data/leap")
-if(C3_SANITIZE MATCHES "undefined")
-  target_compile_options(test_rt_recordings PRIVATE -fno-sanitize=vptr)
-endif()
