@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -415,64 +416,64 @@ TEST(UdpSource, LocalhostEndToEndWithAttacks) {
   EXPECT_EQ(src.frames().wait_next(f.sequence, 0, f), WaitStatus::kClosed);
 }
 
+// A UdpSource started on a loopback port with key 3, and a sender with that key aimed at it.
+class UdpLoopback : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    UdpReceiverConfig cfg;
+    cfg.bind_address = "127.0.0.1";
+    src = std::make_unique<UdpSource>(0, key, cfg, ValidatorConfig{});
+    std::string err;
+    ASSERT_TRUE(src->start(&err)) << err;
+    ASSERT_TRUE(tx.open("127.0.0.1:" + std::to_string(src->bound_port()), key, 1, &err)) << err;
+  }
+  void TearDown() override { src->stop(); }
+
+  const UdpKey key = key_of(3);
+  std::unique_ptr<UdpSource> src;
+  UdpSender tx;
+};
+
 // Issue 15, end to end: the sender (holding the key) sends one datagram with sequence
 // 2^64-1 whose frame the validator refuses (its timestamp repeats the previous frame's). The
 // sender's next datagrams must still be accepted.
-TEST(UdpSource, ARefusedFrameDoesNotLockItsSenderOut) {
-  const UdpKey key = key_of(3);
-  UdpReceiverConfig cfg;
-  cfg.bind_address = "127.0.0.1";
-  UdpSource src(0, key, cfg, ValidatorConfig{});
-  std::string err;
-  ASSERT_TRUE(src.start(&err)) << err;
-  UdpSender tx;
-  ASSERT_TRUE(tx.open("127.0.0.1:" + std::to_string(src.bound_port()), key, 1, &err)) << err;
+TEST_F(UdpLoopback, ARefusedFrameDoesNotLockItsSenderOut) {
   for (int k = 0; k < 3; ++k) {
     ASSERT_TRUE(tx.send(sample_frame(k)));
   }
-  ASSERT_TRUE(eventually([&] { return src.status().published == 3; }));
+  ASSERT_TRUE(eventually([&] { return src->status().published == 3; }));
   const std::uint64_t next = tx.next_sequence();
   tx.set_next_sequence(UINT64_MAX);
   ASSERT_TRUE(tx.send(sample_frame(2)));  // authenticated, but timestamp_repeated
-  ASSERT_TRUE(eventually([&] { return src.status().validation.frames_rejected == 1; }));
+  ASSERT_TRUE(eventually([&] { return src->status().validation.frames_rejected == 1; }));
   tx.set_next_sequence(next);
   for (int k = 3; k < 6; ++k) {
     ASSERT_TRUE(tx.send(sample_frame(k)));
   }
-  ASSERT_TRUE(eventually([&] { return src.status().messages >= 7; }));
-  EXPECT_TRUE(eventually([&] { return src.status().published == 6; }, 5'000))
-      << format_status(src.status());
-  const SourceStatus s = src.status();
+  ASSERT_TRUE(eventually([&] { return src->status().messages >= 7; }));
+  EXPECT_TRUE(eventually([&] { return src->status().published == 6; }, 5'000))
+      << format_status(src->status());
+  const SourceStatus s = src->status();
   EXPECT_EQ(s.datagrams[static_cast<std::size_t>(DatagramStatus::kReplayed)], 0U);
-  src.stop();
 }
 
 // Issue 15: frames with recorded 9 ms timestamps sent as fast as the socket takes them (a
 // flood replaying a recording) are refused once their source clock has run more than
 // max_source_lead_us (250 ms) ahead of their arrival: the arms must not fast-forward.
-TEST(UdpSource, AFloodFasterThanRealTimeIsRejected) {
-  const UdpKey key = key_of(3);
-  UdpReceiverConfig cfg;
-  cfg.bind_address = "127.0.0.1";
-  UdpSource src(0, key, cfg, ValidatorConfig{});
-  std::string err;
-  ASSERT_TRUE(src.start(&err)) << err;
-  UdpSender tx;
-  ASSERT_TRUE(tx.open("127.0.0.1:" + std::to_string(src.bound_port()), key, 1, &err)) << err;
+TEST_F(UdpLoopback, AFloodFasterThanRealTimeIsRejected) {
   for (int k = 0; k < 200; ++k) {  // 1.8 s of source time, sent in a few ms
     ASSERT_TRUE(tx.send(sample_frame(k)));
   }
   // Localhost may drop a few datagrams on a loaded machine.
-  ASSERT_TRUE(eventually([&] { return src.status().frames_in >= 150; }, 5'000))
-      << format_status(src.status());
+  ASSERT_TRUE(eventually([&] { return src->status().frames_in >= 150; }, 5'000))
+      << format_status(src->status());
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  const SourceStatus s = src.status();
+  const SourceStatus s = src->status();
   // However slow the host, 200 datagrams take far less than the 1.55 s it would need for
   // more than ~60 of them to pass.
   EXPECT_LT(s.published, 100U) << format_status(s);
   EXPECT_NE(format_status(s).find("input.validation.rejected.source_clock_fast"), std::string::npos)
       << format_status(s);
-  src.stop();
 }
 
 TEST(UdpSource, RefusesToStartWithoutAGoodKeyFileOrAllowList) {

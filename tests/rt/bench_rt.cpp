@@ -20,17 +20,10 @@
 #include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
+#include "plant.hpp"
 
 namespace c3::rt {
 namespace {
-
-std::array<double, kin::kJoints> home_all() {
-  std::array<double, kin::kJoints> q{};
-  const JointVec h = default_home_q();
-  for (std::size_t k = 0; k < kin::kJoints; ++k)
-    q[k] = h[k % 6];
-  return q;
-}
 
 void percentiles(benchmark::State& state, std::vector<std::int64_t>& ns) {
   if (ns.empty())
@@ -66,22 +59,11 @@ comms::HandFrame hands_at(std::int64_t t_ns, std::uint64_t seq) {
 }
 
 // A controller in Teleop with both arms following frames every 9 ms.
-struct Bench {
-  explicit Bench(bool sim) {
-    cfg = default_controller_config();
-    if (sim) {
-      hal::SimBusConfig sc;
-      sc.initial_q = home_all();
-      sc.enable_delay_s = 0.001;
-      simbus = std::make_unique<hal::SimBus>(sc);
-      bus = simbus.get();
-    } else {
-      mock = std::make_unique<hal::MockBus>();
-      mock->set_positions(home_all());
-      bus = mock.get();
-    }
-    (void)bus->open();
-    ctl = std::make_unique<Controller>(cfg, *bus);
+struct Bench : test_rig::Plant {
+  explicit Bench(bool sim)
+      : Plant(sim, 0.001),
+        cfg(default_controller_config()),
+        ctl(std::make_unique<Controller>(cfg, *bus)) {
     (void)ctl->servo_on();
     for (int i = 0; i < 20000 && ctl->state() != State::kTeleop; ++i)
       tick();
@@ -110,9 +92,6 @@ struct Bench {
     }
   }
   ControllerConfig cfg;
-  std::unique_ptr<hal::MockBus> mock;
-  std::unique_ptr<hal::SimBus> simbus;
-  hal::ServoBus* bus = nullptr;
   std::unique_ptr<Controller> ctl;
   std::int64_t now = 1'000'000'000;
   std::int64_t next_frame = 0;

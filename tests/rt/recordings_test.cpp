@@ -134,6 +134,23 @@ void hook(void* ctx, Controller& c, std::int64_t) noexcept {
     k->events.push_back(e);
 }
 
+// A controller on a SimBus at home playing recorded frames in simulated time: servo on 50
+// ms before the first frame, 20 ms of ticks after the last; the hook collects everything.
+struct Replay : test_rig::Plant {
+  Replay(const std::vector<comms::HandFrame>& frames, const ControllerConfig& cfg)
+      : Plant(true), ctl(std::make_unique<Controller>(cfg, *bus)) {
+    EXPECT_EQ(opened, hal::BusStatus::kOk);
+    SimDriver sim(*ctl, frames.front().timestamp_ns - 50'000'000);
+    (void)ctl->servo_on();
+    col.rt.reserve(200000);
+    std::size_t next = 0;
+    (void)sim.run(frames.data(), frames.size(), next, frames.back().timestamp_ns + 20'000'000,
+                  &hook, &col, 2000);
+  }
+  std::unique_ptr<Controller> ctl;
+  Collect col;
+};
+
 // One recording through the chain with the default limits: no fault, no brake, tracking
 // within a few millimetres at a small lag.
 void expect_followed(const char* name, const std::vector<comms::HandFrame>& frames) {
@@ -141,19 +158,9 @@ void expect_followed(const char* name, const std::vector<comms::HandFrame>& fram
   const kin::ArmModel model = cfg.safety.model;
   {
     ASSERT_GT(frames.size(), 100U) << name;
-    hal::SimBusConfig sc;
-    sc.initial_q = test_rig::home_all();
-    sc.enable_delay_s = 0.002;
-    hal::SimBus bus(sc);
-    ASSERT_EQ(bus.open(), hal::BusStatus::kOk);
-    auto ctl = std::make_unique<Controller>(cfg, bus);
-    SimDriver sim(*ctl, frames.front().timestamp_ns - 50'000'000);
-    (void)ctl->servo_on();
-    Collect col;
-    col.rt.reserve(200000);
-    std::size_t next = 0;
-    (void)sim.run(frames.data(), frames.size(), next, frames.back().timestamp_ns + 20'000'000,
-                  &hook, &col, 2000);
+    const Replay play(frames, cfg);
+    const Collect& col = play.col;
+    const auto& ctl = play.ctl;
 
     // Interventions while following (any flag but the soft "predict" ones at rest).
     std::uint64_t teleop = 0, clipped = 0;
@@ -365,19 +372,9 @@ struct ChainRun {
 };
 
 ChainRun run_chain(const std::vector<comms::HandFrame>& frames, const ControllerConfig& cfg) {
-  hal::SimBusConfig sc;
-  sc.initial_q = test_rig::home_all();
-  sc.enable_delay_s = 0.002;
-  hal::SimBus bus(sc);
-  EXPECT_EQ(bus.open(), hal::BusStatus::kOk);
-  auto ctl = std::make_unique<Controller>(cfg, bus);
-  SimDriver sim(*ctl, frames.front().timestamp_ns - 50'000'000);
-  (void)ctl->servo_on();
-  Collect col;
-  col.rt.reserve(200000);
-  std::size_t next = 0;
-  (void)sim.run(frames.data(), frames.size(), next, frames.back().timestamp_ns + 20'000'000, &hook,
-                &col, 2000);
+  const Replay play(frames, cfg);
+  const Collect& col = play.col;
+  const auto& ctl = play.ctl;
   ChainRun r;
   r.max_speed = max_tip_speed(col.rt, cfg, r.over);
   for (const RtTelemetry& t : col.rt) {

@@ -11,18 +11,9 @@
 #include "c3/kin/robot.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/test/alloc_guard.hpp"
+#include "plant.hpp"
 
 namespace c3::rt::test_rig {
-
-inline std::array<double, kin::kJoints> home_all() {
-  std::array<double, kin::kJoints> q{};
-  const JointVec h = default_home_q();
-  for (std::size_t a = 0; a < kin::kArms; ++a) {
-    for (std::size_t j = 0; j < 6; ++j)
-      q[a * 6 + j] = h[j];
-  }
-  return q;
-}
 
 struct Hands {
   bool left = true;
@@ -34,22 +25,9 @@ struct Hands {
   std::int32_t right_id = 2;
 };
 
-struct Rig {
-  explicit Rig(bool sim = false, ControllerConfig c = default_controller_config()) : cfg(c) {
-    if (sim) {
-      hal::SimBusConfig sc;
-      sc.initial_q = home_all();
-      sc.enable_delay_s = 0.002;
-      simbus = std::make_unique<hal::SimBus>(sc);
-      bus = simbus.get();
-    } else {
-      mock = std::make_unique<hal::MockBus>();
-      mock->set_positions(home_all());
-      bus = mock.get();
-    }
-    (void)bus->open();
-    ctl = std::make_unique<Controller>(cfg, *bus);
-  }
+struct Rig : Plant {
+  explicit Rig(bool sim = false, ControllerConfig c = default_controller_config())
+      : Plant(sim), cfg(c), ctl(std::make_unique<Controller>(cfg, *bus)) {}
 
   void tick(const TickTiming& t = {}) {
     {
@@ -117,9 +95,6 @@ struct Rig {
   }
 
   ControllerConfig cfg;
-  std::unique_ptr<hal::MockBus> mock;
-  std::unique_ptr<hal::SimBus> simbus;
-  hal::ServoBus* bus = nullptr;
   std::unique_ptr<Controller> ctl;
   std::int64_t now = 1'000'000'000;
   std::int64_t next_frame_ns = 0;
