@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <list>
@@ -289,7 +290,7 @@ class ControlServer::EventLoop {
  private:
   using Phase = Conn::Phase;
   // The pass's stages.
-  [[nodiscard]] bool wait_for_events();  // false: stop() woke the loop, or poll() failed
+  [[nodiscard]] bool wait_for_events();  // false: stop() woke the loop
   void serve_polled(std::int64_t now);
   void dispatch_ready(bool estop_only, std::int64_t now);
   void accept_some(std::int64_t now);
@@ -310,6 +311,7 @@ class ControlServer::EventLoop {
 
   ControlServer& s_;
   const std::int64_t timeout_;
+  bool poll_failing_ = false;  // the last poll() failed (said once on stderr)
   std::list<Conn> conns_;  // a list: Conn* in polled_ stay valid while accept appends
   std::uint64_t seq_ = 0;
   std::vector<pollfd> fds_;    // [0] wake pipe, [1] listener, then one per polled_ entry
@@ -362,8 +364,23 @@ bool ControlServer::EventLoop::wait_for_events() {
       polled_.push_back(&c);
     }
   }
-  if (::poll(fds_.data(), fds_.size(), poll_timeout_ms(now)) < 0 && errno != EINTR) {
-    return false;
+  if (::poll(fds_.data(), fds_.size(), poll_timeout_ms(now)) < 0) {
+    // The control socket carries the e-stop: never give it up. A failure (ENOMEM, or
+    // EINVAL past RLIMIT_NOFILE) is said once per streak and retried every 10 ms; the
+    // revents stay 0, so this pass serves only the deferred replies and the deadlines.
+    if (errno != EINTR && !poll_failing_) {
+      std::fprintf(stderr, "c3 control channel: poll() failed: %s; retrying every 10 ms\n",
+                   std::strerror(errno));
+      poll_failing_ = true;
+    }
+    if (errno != EINTR) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return true;
+  }
+  if (poll_failing_) {
+    std::fprintf(stderr, "c3 control channel: poll() works again\n");
+    poll_failing_ = false;
   }
   return (fds_[0].revents & POLLIN) == 0;
 }
