@@ -127,7 +127,7 @@ inline constexpr std::array kValidatorParams{
     params::number<&ValidatorConfig::max_speed_mm_s>("input.validation.max_speed_mm_s", "mm/s", params::closed(1.0, 1e6), "bound on palm speed, reported and implied"),
     params::number<&ValidatorConfig::jump_slack_mm>("input.validation.jump_slack_mm", "mm", params::closed(0.0, 1e4), "added to max speed x dt before a position change is a jump"),
     params::number<&ValidatorConfig::unit_tolerance>("input.validation.unit_tolerance", "", params::Range{0.0, 0.5, true, true}, "| |v| - 1 | allowed for normal and direction"),
-    params::number<&ValidatorConfig::perpendicular_tolerance>("input.validation.perpendicular_tolerance", "", params::Range{0.0, 1.0, true, true}, "|normal. direction| allowed"),
+    params::number<&ValidatorConfig::perpendicular_tolerance>("input.validation.perpendicular_tolerance", "", params::Range{0.0, 1.0, true, true}, "|normal . direction| allowed"),
     params::number<&ValidatorConfig::min_confidence>("input.validation.min_confidence", "", params::closed(0.0, 1.0), "hands below this tracker confidence are dropped here and count as absent for the IK (0: off)"),
     params::number<&ValidatorConfig::min_interval_us>("input.validation.min_interval_ms", "ms", params::closed(0.001, 1000.0), "shortest accepted frame interval").scaled(1e3),
     params::number<&ValidatorConfig::gap_interval_us>("input.validation.gap_interval_ms", "ms", params::closed(0.001, 60000.0), "a longer interval is a gap: hands are re-acquired").scaled(1e3),
