@@ -69,6 +69,28 @@ void prefault_stack(std::size_t bytes) noexcept {
   }
 }
 
+void begin_rt_thread(std::size_t prefault_bytes, const char* name) noexcept {
+  int policy = SCHED_OTHER;
+  sched_param param{};
+  const bool known = pthread_getschedparam(pthread_self(), &policy, &param) == 0;
+  end_rt_thread();
+  prefault_stack(prefault_bytes);
+  if (known && policy != SCHED_OTHER) {
+    const int rc = pthread_setschedparam(pthread_self(), policy, &param);
+    if (rc != 0) {
+      std::fprintf(stderr, "%s: WARNING: could not return to SCHED_FIFO after start-up (%s)\n",
+                   name, std::strerror(rc));
+    }
+  }
+}
+
+void end_rt_thread() noexcept {
+  sched_param normal{};
+  normal.sched_priority = 0;
+  // Cannot fail for the calling thread: lowering one's own priority needs no privilege.
+  (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+}
+
 ExecStatus spawn_thread(pthread_t& t, void* (*fn)(void*), void* arg, int priority, int cpu,
                         std::size_t stack_bytes, bool require_rt, const char* name,
                         SchedulingReport& report) noexcept {
@@ -170,11 +192,9 @@ ExecStatus PeriodicExecutive::start(const ExecutiveConfig& cfg, CycleFn fn, void
   for (std::size_t i = 0; i < capacity_; i += 512) {
     samples_[i] = CycleSample{};
   }
-  running_.store(true, std::memory_order_release);
   const ExecStatus s = spawn_thread(thread_, &PeriodicExecutive::thread_main, this, cfg.priority,
                                     cfg.cpu, cfg.stack_bytes, cfg.require_rt, cfg.name, report_);
   if (s != ExecStatus::kOk) {
-    running_.store(false);
     return s;
   }
   if (!report_.mlocked) {
@@ -194,9 +214,10 @@ void PeriodicExecutive::join() noexcept {
 
 void* PeriodicExecutive::thread_main(void* self) noexcept {
   auto* e = static_cast<PeriodicExecutive*>(self);
-  prefault_stack(std::min<std::size_t>(e->cfg_.stack_bytes / 2, std::size_t{128} * 1024U));
+  begin_rt_thread(std::min<std::size_t>(e->cfg_.stack_bytes / 2, std::size_t{128} * 1024U),
+                  e->cfg_.name);
   e->loop();
-  e->running_.store(false, std::memory_order_release);
+  end_rt_thread();
   return nullptr;
 }
 

@@ -37,7 +37,7 @@ void LiveRuntime::rt_cycle(void* self, std::int64_t now_ns, const TickTiming& t)
 
 void* LiveRuntime::ik_main(void* self) noexcept {
   auto* r = static_cast<LiveRuntime*>(self);
-  prefault_stack(std::size_t{64} * 1024U);
+  begin_rt_thread(std::size_t{64} * 1024U, "c3-ik");
   std::uint64_t last_seq = 0;
   std::int64_t prev_exec = 0;
   comms::HandFrame f;
@@ -58,6 +58,7 @@ void* LiveRuntime::ik_main(void* self) noexcept {
     r->ctl_.ik_process(f, t0, prev_exec);
     prev_exec = monotonic_ns() - t0;
   }
+  end_rt_thread();
   return nullptr;
 }
 
