@@ -20,6 +20,7 @@
 #include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
+
 #include "plant.hpp"
 
 namespace c3::rt {

@@ -11,6 +11,7 @@
 #include "c3/kin/robot.hpp"
 #include "c3/rt/controller.hpp"
 #include "c3/test/alloc_guard.hpp"
+
 #include "plant.hpp"
 
 namespace c3::rt::test_rig {

@@ -312,7 +312,7 @@ class ControlServer::EventLoop {
   ControlServer& s_;
   const std::int64_t timeout_;
   bool poll_failing_ = false;  // the last poll() failed (said once on stderr)
-  std::list<Conn> conns_;  // a list: Conn* in polled_ stay valid while accept appends
+  std::list<Conn> conns_;      // a list: Conn* in polled_ stay valid while accept appends
   std::uint64_t seq_ = 0;
   std::vector<pollfd> fds_;    // [0] wake pipe, [1] listener, then one per polled_ entry
   std::vector<Conn*> polled_;  // the connection behind fds_[i + 2]
