@@ -41,6 +41,8 @@ ConfigError ExecutiveConfig::validate() const noexcept {
   return ConfigError::none();
 }
 
+namespace {
+
 void prefault_stack(std::size_t bytes) noexcept {
   // Never beyond what this thread's stack has left (glibc carves TLS out of the stack,
   // and sanitizers use a lot of TLS): keep 32 KiB below the current frame free.
@@ -69,11 +71,20 @@ void prefault_stack(std::size_t bytes) noexcept {
   }
 }
 
+// Lowering one's own priority needs no privilege: this cannot fail for the calling thread.
+void drop_to_normal_priority() noexcept {
+  sched_param normal{};
+  normal.sched_priority = 0;
+  (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+}
+
+}  // namespace
+
 void begin_rt_thread(std::size_t prefault_bytes, const char* name) noexcept {
   int policy = SCHED_OTHER;
   sched_param param{};
   const bool known = pthread_getschedparam(pthread_self(), &policy, &param) == 0;
-  end_rt_thread();
+  drop_to_normal_priority();
   prefault_stack(prefault_bytes);
   if (known && policy != SCHED_OTHER) {
     const int rc = pthread_setschedparam(pthread_self(), policy, &param);
@@ -85,10 +96,7 @@ void begin_rt_thread(std::size_t prefault_bytes, const char* name) noexcept {
 }
 
 void end_rt_thread() noexcept {
-  sched_param normal{};
-  normal.sched_priority = 0;
-  // Cannot fail for the calling thread: lowering one's own priority needs no privilege.
-  (void)pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+  drop_to_normal_priority();
 }
 
 ExecStatus spawn_thread(pthread_t& t, void* (*fn)(void*), void* arg, int priority, int cpu,

@@ -368,14 +368,16 @@ bool ControlServer::EventLoop::wait_for_events() {
     // The control socket carries the e-stop: never give it up. A failure (ENOMEM, or
     // EINVAL past RLIMIT_NOFILE) is said once per streak and retried every 10 ms; the
     // revents stay 0, so this pass serves only the deferred replies and the deadlines.
-    if (errno != EINTR && !poll_failing_) {
+    const int err = errno;  // before fprintf, which may change it
+    if (err == EINTR) {
+      return true;
+    }
+    if (!poll_failing_) {
       std::fprintf(stderr, "c3 control channel: poll() failed: %s; retrying every 10 ms\n",
-                   std::strerror(errno));
+                   std::strerror(err));
       poll_failing_ = true;
     }
-    if (errno != EINTR) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
     return true;
   }
   if (poll_failing_) {

@@ -143,15 +143,12 @@ ExecStatus spawn_thread(pthread_t& t, void* (*fn)(void*), void* arg, int priorit
                         std::size_t stack_bytes, bool require_rt, const char* name,
                         SchedulingReport& report) noexcept;
 
-// Touches `bytes` of the calling thread's stack so that no page fault happens later.
-// Allocates (pthread_getattr_np): call it through begin_rt_thread. NOT RT-safe.
-void prefault_stack(std::size_t bytes) noexcept;
-
 // The start and the end of an RT thread's body run at normal priority. Both take locks
 // (the allocator's, a sanitizer's), some of which spin: a SCHED_FIFO thread spinning on one
 // that a lower-priority thread pinned to the same CPU holds never lets it run again, and
 // the process hangs (c3-rt and c3-ik under ASan on a busy host, ADR 0087).
-// begin_rt_thread: drops to SCHED_OTHER, prefaults `prefault_bytes` of stack, returns to
+// begin_rt_thread: drops to SCHED_OTHER, touches `prefault_bytes` of the stack (so that no
+// page fault happens later; pthread_getattr_np allocates), returns to
 // the policy the thread was created with (a failure to return is said on stderr; the
 // thread then runs at normal priority). end_rt_thread: drops to SCHED_OTHER for the exit.
 // Init and exit time only: NOT RT-safe.
