@@ -17,6 +17,7 @@
 #include "c3/app/metrics.hpp"
 #include "c3/comms/recording.hpp"
 #include "c3/hal/sim_bus.hpp"
+#include "c3/hal/sizes.hpp"
 #include "c3/kin/fk.hpp"
 #include "c3/kin/orientation.hpp"
 #include "c3/kin/robot.hpp"
@@ -615,6 +616,14 @@ json run_json(const TeleopConfig& cfg, const SimReportRequest& req,
   // recording are gaps, so each shows here).
   report["input_losses"] = run.status.stale_events + run.status.hand_lost_events;
   report["rt_period_us"] = cfg.controller.period_ns / 1000;
+  // The simulated plant: the deployed topology unless the config says otherwise.
+  const hal::SimBusConfig& sim = cfg.sim;
+  report["plant"] = {{"exchange_period_ticks", sim.exchange_period_ticks},
+                     {"exchange_period_ms", static_cast<double>(sim.exchange_period_ticks) *
+                                                static_cast<double>(sim.period_ns) * 1e-6},
+                     {"drive_interpolation", hal::to_string(sim.interpolation)},
+                     {"transport_delay_ms", cfg.sim_transport_delay_s * 1e3},
+                     {"natural_freq_hz", sim.natural_freq_hz}};
   report["final_state"] = rt::to_string(run.status.state);
   report["ended_in_fault"] = ended_in_fault;
   return report;
@@ -820,6 +829,29 @@ json goals_json(const json& report, const ArmFigures& af, std::uint64_t violatio
 
 // --- report.md: the same figures for people -----------------------------------------
 
+// The simulated plant in one sentence: which bus topology the figures belong to.
+std::string plant_sentence(const TeleopConfig& cfg) {
+  const hal::SimBusConfig& sim = cfg.sim;
+  const double exchange_ms =
+      static_cast<double>(sim.exchange_period_ticks) * static_cast<double>(sim.period_ns) * 1e-6;
+  std::ostringstream s;
+  s << "Plant: SimBus, ";
+  if (sim.exchange_period_ticks > 1) {
+    s << "setpoints exchanged every " << sim.exchange_period_ticks << " ticks (" << fmt(exchange_ms)
+      << " ms, bus.exchange_period_ticks";
+    s << (sim.exchange_period_ticks == hal::kBusExchangeTicks ? ": the deployed CANopen SYNC)"
+                                                              : ")");
+    s << ", drives interpolating " << hal::to_string(sim.interpolation)
+      << " between the targets of two SYNCs, feedback sampled at each SYNC";
+  } else {
+    s << "an ideal bus: a setpoint and a feedback sample every tick (bus.exchange_period_ticks = "
+         "1, not the deployed topology)";
+  }
+  s << "; " << fmt(cfg.sim_transport_delay_s * 1e3) << " ms transport delay, "
+    << fmt(sim.natural_freq_hz, 0) << " Hz servo loop.";
+  return s.str();
+}
+
 // What the report is about (recording, mode, run) and how its figures are measured.
 void md_intro(const TeleopConfig& cfg, const comms::Recording& recording, const RunOutcome& run,
               const json& report, std::ostringstream& md) {
@@ -829,8 +861,8 @@ void md_intro(const TeleopConfig& cfg, const comms::Recording& recording, const 
      << fmt(static_cast<double>(recording.stats.interval_median_us) * 1e-3) << " ms, max "
      << fmt(static_cast<double>(recording.stats.interval_max_us) * 1e-3) << " ms), " << run.ticks
      << " RT ticks of " << cfg.controller.period_ns / 1000
-     << " us in simulated time (SimBus). Final state: " << rt::to_string(run.status.state)
-     << ".\n\n"
+     << " us in simulated time. Final state: " << rt::to_string(run.status.state) << ".\n\n"
+     << plant_sentence(cfg) << "\n\n"
      << "Errors are measured at each frame's time between the frame's desired TCP pose (the "
         "mapping's output) and the commanded (supervised setpoint) or plant (simulated servo) "
         "TCP pose, in the arm's base frame. Latency per frame is the seed's measure (Fig. 5.1): "

@@ -259,8 +259,8 @@ std::optional<ConfigError> check_bus_timing(const TeleopConfig& c, std::string_v
   }
   char b[512];
   // Feedback arrives once per exchange; on CANopen a TPDO up to tpdo_deadline_fraction of
-  // a SYNC period late, so two samples can be SYNC x (1 + fraction) apart. The SimBus uses
-  // the same exchange period here, although its plant still takes every tick (ADR 0071).
+  // a SYNC period late, so two samples can be SYNC x (1 + fraction) apart. The SimBus
+  // samples feedback at each SYNC of the same exchange period (ADR 0086).
   const hal::CanOpenTiming& t = c.canopen.timing;
   const double exchange_ms = period_ms * t.sync_period_ticks;
   if (bus == "canopen") {
@@ -314,10 +314,15 @@ ConfigError finalize(TeleopConfig& c) {
   // counts them as absent (input.validation.min_confidence).
   k.ik.min_confidence = static_cast<float>(c.input.validation.min_confidence);
   // The SimBus: the controller's tick, one delay for every joint, arms at the home pose,
-  // and the one exchange period (reported only: its plant takes every tick, ADR 0071).
+  // and the one exchange period, so that the simulated plant is the deployed topology
+  // (ADR 0086).
   c.sim.period_ns = k.period_ns;
   c.sim.transport_delay_s.fill(c.sim_transport_delay_s);
   c.sim.exchange_period_ticks = c.canopen.timing.sync_period_ticks;
+  if (!hal::parse_drive_interpolation(c.sim_drive_interpolation, c.sim.interpolation)) {
+    return ConfigError::bad(params::key(kTeleopParams, "sim.drive_interpolation"),
+                            "'" + c.sim_drive_interpolation + "' is not linear or cubic");
+  }
   const rt::JointVec home = rt::default_home_q();
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {

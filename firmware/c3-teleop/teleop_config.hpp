@@ -70,7 +70,8 @@ struct TeleopConfig {
   rt::ControllerConfig controller = rt::default_controller_config();
   rt::LiveConfig live{};
   hal::SimBusConfig sim{};
-  double sim_transport_delay_s = 0.0005;  // applied to every joint of the SimBus
+  double sim_transport_delay_s = 0.0005;           // applied to every joint of the SimBus
+  std::string sim_drive_interpolation = "linear";  // parsed into sim.interpolation
   hal::CanOpenConfig canopen = hal::make_default_canopen_config();
   std::vector<std::string> canopen_interfaces{"can0", "can1"};
   std::string canopen_log;  // candump log path; empty: none
@@ -85,6 +86,7 @@ struct TeleopConfig {
 // clang-format off
 inline constexpr std::array kTeleopParams{
     params::number<&TeleopConfig::sim_transport_delay_s>("sim.transport_delay_ms", "ms", params::closed(0.0, 100.0), "per joint: setpoint to drive transport delay").scaled(params::kMs).offline(),
+    params::text<&TeleopConfig::sim_drive_interpolation>("sim.drive_interpolation", "how the simulated drives interpolate between the targets of two SYNCs: linear (CiA 402 CSP) or cubic (Hermite with the setpoint velocities)").offline(),
     params::texts<&TeleopConfig::canopen_interfaces>("canopen.interfaces", "SocketCAN interface per bus (default: can0 = left arm, can1 = right arm)"),
     params::text<&TeleopConfig::canopen_log>("canopen.log", "candump -L log of every frame (empty: none); canplayer replays it"),
     params::flag<&TeleopConfig::servo_on_at_start>("teleop.servo_on_at_start", "live: servo on as soon as the bus is up (else wait for c3-ctl servo-on)"),

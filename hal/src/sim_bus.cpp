@@ -14,6 +14,26 @@ constexpr std::array<double, kin::kJointsPerArm> kTable41DegS{450.0, 450.0, 514.
 
 }  // namespace
 
+const char* to_string(DriveInterpolation i) noexcept {
+  switch (i) {
+    case DriveInterpolation::kLinear: return "linear";
+    case DriveInterpolation::kCubic: return "cubic";
+  }
+  return "linear";
+}
+
+bool parse_drive_interpolation(std::string_view s, DriveInterpolation& out) noexcept {
+  if (s == "linear") {
+    out = DriveInterpolation::kLinear;
+    return true;
+  }
+  if (s == "cubic") {
+    out = DriveInterpolation::kCubic;
+    return true;
+  }
+  return false;
+}
+
 SimBusConfig::SimBusConfig() noexcept {
   for (std::size_t k = 0; k < kin::kJoints; ++k) {
     const double vmax = kTable41DegS[k % kin::kJointsPerArm] * std::numbers::pi / 180.0;
@@ -56,7 +76,9 @@ ConfigError SimBusConfig::validate() const noexcept {
   return ConfigError::none();
 }
 
-SimBus::SimBus(const SimBusConfig& cfg) noexcept : cfg_(cfg) {
+SimBus::SimBus(const SimBusConfig& cfg) noexcept
+    : cfg_(cfg),
+      exchange_ns_(std::max<std::int64_t>(1, cfg.exchange_period_ticks) * cfg.period_ns) {
   set_state(cfg.initial_q);
 }
 
@@ -81,6 +103,81 @@ void SimBus::set_state(const std::array<double, kin::kJoints>& q) noexcept {
     h.fill(0.0);
   }
   hist_active_.fill(false);
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    hold_actual(a);
+  }
+}
+
+void SimBus::hold_actual(std::size_t arm) noexcept {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    const std::size_t k = arm * kin::kJointsPerArm + j;
+    sent_q_[k] = q_[k];
+    seg_q0_[k] = q_[k];
+    seg_q1_[k] = q_[k];
+    sent_qd_[k] = 0.0;
+    seg_qd0_[k] = 0.0;
+    seg_qd1_[k] = 0.0;
+  }
+}
+
+bool SimBus::sync_due(std::int64_t now_ns, std::int64_t& last_index) noexcept {
+  if (cfg_.exchange_period_ticks <= 1) {
+    return true;
+  }
+  if (!have_origin_) {
+    sync_origin_ns_ = now_ns;
+    have_origin_ = true;
+  }
+  const std::int64_t rel = now_ns - sync_origin_ns_;
+  // floor(rel / exchange_ns_), also for a clock that steps back before the origin.
+  const std::int64_t index = rel >= 0 ? rel / exchange_ns_ : -1 - (-rel - 1) / exchange_ns_;
+  if (index == last_index) {
+    return false;
+  }
+  last_index = index;
+  return true;
+}
+
+void SimBus::demand(std::size_t k, std::int64_t now_ns, double& q, double& qd) const noexcept {
+  const double period = static_cast<double>(exchange_ns_) * 1e-9;
+  const double s = std::clamp(
+      static_cast<double>(now_ns - seg_t0_ns_) / static_cast<double>(exchange_ns_), 0.0, 1.0);
+  const double q0 = seg_q0_[k];
+  const double q1 = seg_q1_[k];
+  if (cfg_.interpolation == DriveInterpolation::kLinear) {
+    q = q0 + (q1 - q0) * s;
+    qd = s < 1.0 ? (q1 - q0) / period : 0.0;
+    return;
+  }
+  // Cubic Hermite on s in [0, 1]: positions q0, q1, velocities (per s) v0 T, v1 T.
+  const double v0 = seg_qd0_[k] * period;
+  const double v1 = seg_qd1_[k] * period;
+  const double s2 = s * s;
+  const double s3 = s2 * s;
+  q = (2.0 * s3 - 3.0 * s2 + 1.0) * q0 + (s3 - 2.0 * s2 + s) * v0 + (-2.0 * s3 + 3.0 * s2) * q1 +
+      (s3 - s2) * v1;
+  qd = ((6.0 * s2 - 6.0 * s) * q0 + (3.0 * s2 - 4.0 * s + 1.0) * v0 + (-6.0 * s2 + 6.0 * s) * q1 +
+        (3.0 * s2 - 2.0 * s) * v1) /
+       period;
+}
+
+void SimBus::exchange(std::int64_t now_ns, const Setpoints& sp) noexcept {
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    double q = 0.0;
+    double qd = 0.0;
+    demand(k, now_ns, q, qd);
+    seg_q0_[k] = q;
+    seg_qd0_[k] = qd;
+    seg_q1_[k] = sent_q_[k];
+    seg_qd1_[k] = sent_qd_[k];
+  }
+  seg_t0_ns_ = now_ns;
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    const std::size_t a = k / kin::kJointsPerArm;
+    const bool on = sp.active[a] && power_[a] == PowerState::kOn;
+    sent_q_[k] = on ? sp.q_rad[k] : q_[k];
+    sent_qd_[k] = on ? sp.qd_rad_s[k] : 0.0;
+  }
 }
 
 std::int32_t SimBus::delay_ticks(std::size_t j, std::int64_t now_ns) const noexcept {
@@ -110,7 +207,7 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
       power_[a] = PowerState::kOff;
     }
   }
-  if (!frozen_) {
+  if (!frozen_ && sync_due(now_ns, feedback_sync_)) {  // the TPDOs of this SYNC
     const double res = 2.0 * std::numbers::pi / static_cast<double>(cfg_.encoder_counts_per_rev);
     last_.timestamp_ns = now_ns;
     last_.sample_seq = ++seq_;
@@ -126,33 +223,33 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
   return faults_ != kFaultNone ? BusStatus::kFault : BusStatus::kOk;
 }
 
-BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept {
-  if (!open_) {
-    return BusStatus::kNotOpen;
-  }
-  for (std::size_t k = 0; k < kin::kJoints; ++k) {
-    if (!std::isfinite(sp.q_rad[k]) || !std::isfinite(sp.qd_rad_s[k])) {
-      return BusStatus::kInvalidArgument;
-    }
-  }
-  double dt = static_cast<double>(cfg_.period_ns) * 1e-9;
-  if (have_now_) {
-    dt = std::clamp(static_cast<double>(now_ns - last_now_ns_) * 1e-9, 0.0, 0.01);
-  }
-  last_now_ns_ = now_ns;
-  have_now_ = true;
-
-  // Record this tick's setpoint into the delay line (inactive arms: hold actual).
+void SimBus::record_demand(std::int64_t now_ns, const Setpoints& sp) noexcept {
   auto& slot_q = hist_q_[hist_head_ % kSimDelayTicksMax];
   auto& slot_qd = hist_qd_[hist_head_ % kSimDelayTicksMax];
-  for (std::size_t k = 0; k < kin::kJoints; ++k) {
-    const std::size_t a = k / kin::kJointsPerArm;
-    const bool on = sp.active[a] && power_[a] == PowerState::kOn;
-    slot_q[k] = on ? sp.q_rad[k] : q_[k];
-    slot_qd[k] = on ? sp.qd_rad_s[k] : 0.0;
-  }
   ++hist_head_;
+  if (cfg_.exchange_period_ticks <= 1) {  // the ideal bus: this tick's setpoint at once
+    for (std::size_t k = 0; k < kin::kJoints; ++k) {
+      const std::size_t a = k / kin::kJointsPerArm;
+      const bool on = sp.active[a] && power_[a] == PowerState::kOn;
+      slot_q[k] = on ? sp.q_rad[k] : q_[k];
+      slot_qd[k] = on ? sp.qd_rad_s[k] : 0.0;
+    }
+    return;
+  }
+  if (sync_due(now_ns, write_sync_)) {
+    exchange(now_ns, sp);
+  }
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (!(sp.active[a] && power_[a] == PowerState::kOn)) {
+      hold_actual(a);
+    }
+  }
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    demand(k, now_ns, slot_q[k], slot_qd[k]);
+  }
+}
 
+void SimBus::integrate(std::int64_t now_ns, double dt) noexcept {
   const double w = 2.0 * std::numbers::pi * cfg_.natural_freq_hz;
   for (std::size_t k = 0; k < kin::kJoints; ++k) {
     const std::size_t a = k / kin::kJointsPerArm;
@@ -177,6 +274,26 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
     qd_[k] = std::clamp(qd_[k] + acc * dt, -cfg_.max_velocity[k], cfg_.max_velocity[k]);
     q_[k] += qd_[k] * dt;
   }
+}
+
+BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept {
+  if (!open_) {
+    return BusStatus::kNotOpen;
+  }
+  for (std::size_t k = 0; k < kin::kJoints; ++k) {
+    if (!std::isfinite(sp.q_rad[k]) || !std::isfinite(sp.qd_rad_s[k])) {
+      return BusStatus::kInvalidArgument;
+    }
+  }
+  double dt = static_cast<double>(cfg_.period_ns) * 1e-9;
+  if (have_now_) {
+    dt = std::clamp(static_cast<double>(now_ns - last_now_ns_) * 1e-9, 0.0, 0.01);
+  }
+  last_now_ns_ = now_ns;
+  have_now_ = true;
+
+  record_demand(now_ns, sp);
+  integrate(now_ns, dt);
   // A quick stop is complete when every joint of the arm stands: then power off.
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (!quick_stopping_[a]) {
@@ -221,6 +338,7 @@ BusStatus SimBus::request_power(kin::Arm arm, bool on) noexcept {
         h[k] = 0.0;
       }
     }
+    hold_actual(a);  // and so does its interpolator (the exchange, N > 1)
     power_[a] = PowerState::kEnabling;
     power_pending_on_[a] = true;
     power_pending_off_[a] = false;

@@ -133,6 +133,116 @@ TEST_F(SimFixture, UnpoweredArmDoesNotMove) {
   EXPECT_EQ(bus->true_q()[0], 0.0);
 }
 
+// The deployed exchange (ADR 0086): 25 ticks per SYNC, no transport delay, so that what is
+// seen is the exchange alone.
+struct SimExchange : SimFixture {
+  void SetUp() override {
+    cfg.exchange_period_ticks = 25;
+    cfg.transport_delay_s.fill(0.0);
+    SimFixture::SetUp();
+  }
+  static constexpr std::int64_t kSync = 25 * kTick;
+};
+
+TEST_F(SimExchange, ASetpointIsSampledAtASyncAndReachesTheDriveOneSyncLater) {
+  power_on();
+  while (now % kSync != kTick)  // one tick after a SYNC: the next SYNC samples it
+    step();
+  const std::int64_t next_sync = now - kTick + kSync;
+  sp.active = {true, true};
+  sp.q_rad[0] = 0.1;
+  std::int64_t moved_at = -1;
+  for (int i = 0; i < 200 && moved_at < 0; ++i) {
+    const std::int64_t t = now;
+    step();
+    if (bus->true_q()[0] > 1e-12)
+      moved_at = t;
+  }
+  // Sampled at next_sync, it is the target of the segment that starts one SYNC later: the
+  // plant stands until that tick, where the segment's velocity (feed-forward) moves it.
+  EXPECT_EQ(moved_at, next_sync + kSync);
+  for (int i = 0; i < 3000; ++i)
+    step();
+  EXPECT_NEAR(bus->true_q()[0], 0.1, 1e-6);  // and it gets there
+}
+
+TEST_F(SimExchange, FeedbackIsSampledAtEachSync) {
+  power_on();
+  std::uint64_t samples = 0;
+  std::uint64_t seq = fb.sample_seq;
+  for (int i = 0; i < 250; ++i) {
+    step();
+    if (fb.sample_seq != seq) {
+      ++samples;
+      seq = fb.sample_seq;
+      EXPECT_EQ(fb.timestamp_ns % kSync, 0) << fb.timestamp_ns;
+    }
+  }
+  EXPECT_EQ(samples, 10U);
+}
+
+// A sine through the exchange, with a servo fast enough that the plant shows the demand:
+// the linear drive follows the chords between SYNC samples (error about A w^2 T^2 / 8),
+// the cubic one the curve (Hermite with the setpoint velocities, error of order T^4).
+double sine_error(DriveInterpolation interp) {
+  SimBusConfig c;
+  c.exchange_period_ticks = 25;
+  c.transport_delay_s.fill(0.0);
+  c.natural_freq_hz = 1000.0;
+  c.max_velocity.fill(100.0);
+  c.max_accel.fill(1e6);
+  c.enable_delay_s = 0.001;
+  c.interpolation = interp;
+  SimBus bus(c);
+  EXPECT_EQ(bus.open(), BusStatus::kOk);
+  EXPECT_EQ(bus.request_power(kin::Arm::kLeft, true), BusStatus::kOk);
+  Feedback fb;
+  Setpoints sp;
+  std::int64_t now = 0;
+  for (int i = 0; i < 20; ++i, now += kTick) {
+    (void)bus.read_feedback(now, fb);
+    (void)bus.write_setpoints(now, sp);
+  }
+  sp.active = {true, false};
+  const double a = 0.5;
+  const double w = 20.0;
+  // Sampled at a SYNC, the end of the segment after it: two SYNCs; true_q() after a step is
+  // the state one tick later.
+  const double lag_s = 2 * 25 * 1e-4 - 1e-4;
+  const std::int64_t t_on = now;
+  double worst = 0.0;
+  for (int i = 0; i < 20000; ++i, now += kTick) {
+    const double t = static_cast<double>(now - t_on) * 1e-9;
+    sp.q_rad[0] = a * std::sin(w * t);
+    sp.qd_rad_s[0] = a * w * std::cos(w * t);
+    (void)bus.read_feedback(now, fb);
+    (void)bus.write_setpoints(now, sp);
+    if (t > 0.5)  // settled
+      worst = std::max(worst, std::abs(bus.true_q()[0] - a * std::sin(w * (t - lag_s))));
+  }
+  return worst;
+}
+
+TEST(SimExchangeInterpolation, CubicFollowsTheCurveLinearTheChords) {
+  const double linear = sine_error(DriveInterpolation::kLinear);
+  const double cubic = sine_error(DriveInterpolation::kCubic);
+  const double chord = 0.5 * 20.0 * 20.0 * 0.0025 * 0.0025 / 8.0;  // 1.6e-4 rad
+  EXPECT_GT(linear, 0.8 * chord) << linear;
+  EXPECT_LT(linear, 1.5 * chord) << linear;
+  EXPECT_LT(cubic, 0.25 * chord) << cubic;
+}
+
+TEST(SimExchangeInterpolation, NamesParse) {
+  DriveInterpolation d = DriveInterpolation::kLinear;
+  EXPECT_TRUE(parse_drive_interpolation("cubic", d));
+  EXPECT_EQ(d, DriveInterpolation::kCubic);
+  EXPECT_STREQ(to_string(d), "cubic");
+  EXPECT_TRUE(parse_drive_interpolation("linear", d));
+  EXPECT_EQ(d, DriveInterpolation::kLinear);
+  EXPECT_FALSE(parse_drive_interpolation("spline", d));
+  EXPECT_EQ(d, DriveInterpolation::kLinear);  // unchanged
+}
+
 TEST(MockBus, RecordsAndInjects) {
   MockBus m;
   Feedback fb;

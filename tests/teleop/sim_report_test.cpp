@@ -163,6 +163,10 @@ TEST(SimReport, ThreeClapsMirrorBothArmsSafeWithBandwidth) {
   EXPECT_GE(j["bandwidth_rad_s"].get<double>(), kReportGoals.bandwidth_min_rad_s);
   EXPECT_EQ(j["goals"]["bandwidth_ge_30rad_s"], true);
   EXPECT_EQ(j["goals"]["no_violations"], true);
+  // The plant is the deployed topology, and the report says so (ADR 0086).
+  EXPECT_EQ(j["plant"]["exchange_period_ticks"], 25);
+  EXPECT_DOUBLE_EQ(j["plant"]["exchange_period_ms"].get<double>(), 2.5);
+  EXPECT_EQ(j["plant"]["drive_interpolation"], "linear");
 }
 
 TEST(SimReport, RollAndPitchBothModesSafe) {

@@ -12,6 +12,8 @@
 
 #include <gtest/gtest.h>
 
+#include "c3/hal/sizes.hpp"
+
 #include "status_json.hpp"
 
 namespace c3::teleop {
@@ -132,6 +134,22 @@ TEST(TeleopConfig, InconsistentBusTimingIsRefusedAtLoad) {
     ASSERT_TRUE(finalize(*l.cfg).ok());
     EXPECT_FALSE(check_bus_timing(*l.cfg, "canopen", l.schema).has_value());
     EXPECT_EQ(l.cfg->sim.exchange_period_ticks, 2);  // one key, both buses
+  }
+  {
+    Loaded l;  // the SimBus runs the deployed topology by default (ADR 0086)
+    ASSERT_TRUE(finalize(*l.cfg).ok());
+    EXPECT_EQ(l.cfg->sim.exchange_period_ticks, hal::kBusExchangeTicks);
+    EXPECT_EQ(l.cfg->sim.interpolation, hal::DriveInterpolation::kLinear);
+  }
+  {
+    Loaded l;
+    ASSERT_FALSE(l.schema.load_string("[sim]\ndrive_interpolation = \"cubic\"\n").has_value());
+    EXPECT_EQ(l.cfg->sim.interpolation, hal::DriveInterpolation::kCubic);
+    Loaded bad;
+    const auto e = bad.schema.load_string("[sim]\ndrive_interpolation = \"spline\"\n", "s.toml");
+    ASSERT_TRUE(e.has_value());
+    EXPECT_EQ(e->key, "sim.drive_interpolation");
+    EXPECT_NE(e->reason.find("spline"), std::string::npos) << e->reason;
   }
   {
     Loaded l;  // the defaults agree with every bus

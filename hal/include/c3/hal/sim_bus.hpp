@@ -1,6 +1,14 @@
 // SimBus: a plant model behind the ServoBus interface, for host simulation and tests.
 //
-// Per joint: the setpoint reaches the servo after a transport delay (ticks of the caller's
+// The bus (issue 11, ADR 0086): with exchange_period_ticks = N > 1 the plant is the deployed
+// topology. The bus samples the caller's setpoint at each SYNC (every N ticks of the
+// caller's clock, on a grid fixed by the first write); the drive takes it at the next SYNC
+// as the end of its next interpolation segment, one exchange period long (0x60C2), from
+// where its demand stands, linear (CiA 402 CSP) or cubic (Hermite, with the setpoint
+// velocities); feedback is sampled at each SYNC too (the TPDOs). N = 1 is the ideal bus:
+// every tick's setpoint is the demand at once and feedback is fresh every tick.
+//
+// Per joint: the demand reaches the servo after a transport delay (ticks of the caller's
 // clock), then a second-order position loop
 //     qdd = w^2 (q_sp - q) - 2 zeta w qd   (+ velocity feed-forward term kv * w * qd_sp)
 // with velocity and acceleration saturation, integrated semi-implicitly on every
@@ -20,6 +28,7 @@
 
 #include <array>
 #include <cstdint>
+#include <string_view>
 
 #include "c3/core/config.hpp"
 #include "c3/core/config_error.hpp"
@@ -30,6 +39,15 @@
 namespace c3::hal {
 
 inline constexpr std::size_t kSimDelayTicksMax = 1024;  // 102 ms at 10 kHz
+
+// How the simulated drive interpolates between the CSP targets it receives at each SYNC.
+enum class DriveInterpolation : std::uint8_t {
+  kLinear = 0,  // CiA 402 linear interpolation (0x60C0 = 0): constant velocity per segment
+  kCubic,       // cubic Hermite through the targets and their setpoint velocities
+};
+const char* to_string(DriveInterpolation i) noexcept;
+// "linear" / "cubic"; false when unknown.
+bool parse_drive_interpolation(std::string_view s, DriveInterpolation& out) noexcept;
 
 struct SimBusConfig {
   std::int64_t period_ns = cfg::kRtPeriodNs;             // the caller's tick (sizes the delay line)
@@ -43,9 +61,10 @@ struct SimBusConfig {
   std::uint32_t encoder_counts_per_rev = 1U << 17;       // quantisation of the feedback
   double enable_delay_s = 0.05;
   std::array<double, kin::kJoints> initial_q{};  // rad, where the arms are at start
-  // Reported by exchange_period_ticks() (the app sets it from bus.exchange_period_ticks);
-  // the plant still takes a setpoint every tick until issue 11 models the exchange.
+  // Ticks of period_ns per setpoint exchange (SYNC); 1: the ideal bus. The app sets it from
+  // bus.exchange_period_ticks, so the simulated plant runs the deployed topology.
   std::int32_t exchange_period_ticks = 1;
+  DriveInterpolation interpolation = DriveInterpolation::kLinear;
   SimBusConfig() noexcept;
   // The ranges of kSimBusParams, then the derived fields (period, per-joint delays and
   // limits, start pose) and the loop bandwidth against the tick rate.
@@ -94,6 +113,19 @@ class SimBus final : public ServoBus {
 
  private:
   std::int32_t delay_ticks(std::size_t j, std::int64_t now_ns) const noexcept;
+  // The exchange: whether now_ns starts a new SYNC period (fixes the grid on first use).
+  [[nodiscard]] bool sync_due(std::int64_t now_ns, std::int64_t& last_index) noexcept;
+  // At a SYNC: the target received one SYNC ago starts the next segment; this tick's
+  // setpoint (or the actual position of an arm that is not on) travels to the drive.
+  void exchange(std::int64_t now_ns, const Setpoints& sp) noexcept;
+  // The drive's interpolated demand (position, velocity) of joint k at now_ns.
+  void demand(std::size_t k, std::int64_t now_ns, double& q, double& qd) const noexcept;
+  // An arm that is not driven holds its actual position: segment and target included.
+  void hold_actual(std::size_t arm) noexcept;
+  // This tick's demand into the transport delay line.
+  void record_demand(std::int64_t now_ns, const Setpoints& sp) noexcept;
+  // One step of the servo loops (and of quick stop ramps) over dt.
+  void integrate(std::int64_t now_ns, double dt) noexcept;
 
   SimBusConfig cfg_;
   bool open_ = false;
@@ -118,6 +150,19 @@ class SimBus final : public ServoBus {
   std::int64_t spike_until_ns_ = 0;
   double spike_extra_s_ = 0.0;
   std::int64_t now_ns_ = 0;
+  // The exchange (N > 1): the SYNC grid, the target in flight, the drive's segment.
+  std::int64_t exchange_ns_ = 0;  // N x period_ns
+  std::int64_t sync_origin_ns_ = 0;
+  bool have_origin_ = false;
+  std::int64_t write_sync_ = -1;               // SYNC index of the last exchange (write side)
+  std::int64_t feedback_sync_ = -1;            // SYNC index of the last feedback sample
+  std::array<double, kin::kJoints> sent_q_{};  // sampled at the last SYNC, in flight
+  std::array<double, kin::kJoints> sent_qd_{};
+  std::array<double, kin::kJoints> seg_q0_{};  // the segment: from (q0, qd0) ...
+  std::array<double, kin::kJoints> seg_qd0_{};
+  std::array<double, kin::kJoints> seg_q1_{};  // ... to (q1, qd1) over exchange_ns_
+  std::array<double, kin::kJoints> seg_qd1_{};
+  std::int64_t seg_t0_ns_ = 0;
 };
 
 }  // namespace c3::hal

@@ -140,7 +140,7 @@ struct CanOpenConfig {
 // clang-format off
 inline constexpr std::array kCanOpenParams{
     params::number<&CanOpenConfig::bus_load_limit>("canopen.bus_load_limit", "", params::closed(0.05, 1.0), "refuse to start above this worst-case bus load"),
-    params::integer<&CanOpenConfig::timing, &CanOpenTiming::sync_period_ticks>("bus.exchange_period_ticks", "ticks", params::closed(1, 1000), "setpoints are exchanged with the drives every N RT ticks (CANopen: SYNC + PDOs; the SimBus still takes one every tick, see ADR 0071)"),
+    params::integer<&CanOpenConfig::timing, &CanOpenTiming::sync_period_ticks>("bus.exchange_period_ticks", "ticks", params::closed(1, 1000), "setpoints are exchanged with the drives every N RT ticks (CANopen: SYNC + PDOs; the SimBus models the same exchange, ADR 0086)"),
     params::integer<&CanOpenConfig::timing, &CanOpenTiming::heartbeat_timeout_ms>("canopen.heartbeat_timeout_ms", "ms", params::closed(1, 60000), "a drive heartbeat older than this is lost"),
     params::integer<&CanOpenConfig::timing, &CanOpenTiming::tpdo_miss_limit>("canopen.tpdo_miss_limit", "cycles", params::closed(1, 100), "SYNC cycles without an on-time TPDO before a fault"),
     params::number<&CanOpenConfig::timing, &CanOpenTiming::tpdo_deadline_fraction>("canopen.tpdo_deadline_fraction", "", params::closed(0.05, 1.0), "a TPDO is on time within this fraction of the SYNC period after its SYNC"),
