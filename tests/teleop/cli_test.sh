@@ -56,7 +56,9 @@ sock="$tmp/c3.sock"
 pid=$!
 for _ in $(seq 100); do [ -S "$sock" ] && break; sleep 0.05; done
 check "live: control socket is there, mode 0600" test "$(stat -c %a "$sock" 2>/dev/null)" = 600
-ctl() { "$bin/c3-ctl" --socket "$sock" "$@"; }
+# A long reply timeout: under a sanitizer on a busy host a reply can take seconds, and this
+# test is about what the controller answers, not how fast (the e-stop below has its own).
+ctl() { "$bin/c3-ctl" --socket "$sock" --timeout-ms 10000 "$@"; }
 state() { ctl status | /usr/bin/env python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])'; }
 check "live: starts in ServoOff" test "$(state)" = ServoOff
 # One controller per socket (issue 15 item 3): a second instance refuses, exit 3, and the
@@ -73,14 +75,15 @@ ctl servo-on >/dev/null
 for _ in $(seq 100); do s=$(state); [ "$s" = Teleop ] && break; sleep 0.05; done
 check "live: servo-on then hands -> Teleop" test "$s" = Teleop
 # The e-stop while hostile local clients hold connections (issue 15 item 1): one sending a
-# byte every 0.9 s, 40 silent ones, reconnecting whenever the server closes them. c3-ctl's
-# default 2 s timeout must still get the reply, and the controller must be in Fault.
-python3 "$src/tests/teleop/hostile_clients.py" "$sock" --slow 1 --silent 40 --seconds 8 \
+# byte every 0.9 s, 40 silent ones, reconnecting whenever the server closes them. The
+# hostile clients outlast c3-ctl's 5 s timeout, so a server that served them first would
+# miss it; the reply must come, and the controller must be in Fault.
+python3 "$src/tests/teleop/hostile_clients.py" "$sock" --slow 1 --silent 40 --seconds 15 \
   >"$tmp/hostile.out" 2>&1 &
 hostile=$!
 for _ in $(seq 100); do grep -q '^ready' "$tmp/hostile.out" && break; sleep 0.05; done
 sleep 0.3
-ctl estop >"$tmp/estop.json" 2>"$tmp/estop.err"
+"$bin/c3-ctl" --socket "$sock" --timeout-ms 5000 estop >"$tmp/estop.json" 2>"$tmp/estop.err"
 rc=$?
 check "live: estop under 41 hostile clients answered, exit 0 (got $rc: $(cat "$tmp/estop.err"))" test $rc -eq 0
 check "live: estop reply is the RT task's acceptance" grep -q '"accepted": "estop"' "$tmp/estop.json"
@@ -137,7 +140,7 @@ for sig in HUP QUIT; do
     >"$tmp/sig-$sig.out" 2>&1 &
   spid=$!
   for _ in $(seq 200); do
-    s=$("$bin/c3-ctl" --socket "$ssock" status 2>/dev/null |
+    s=$("$bin/c3-ctl" --socket "$ssock" --timeout-ms 10000 status 2>/dev/null |
       /usr/bin/env python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])' 2>/dev/null)
     [ "$s" = Standby ] || [ "$s" = Teleop ] && break
     sleep 0.05

@@ -29,7 +29,7 @@ sock="$tmp/c3.sock"
   --control-socket "$sock" --duration 60 >"$tmp/out" 2>&1 &
 pid=$!
 for _ in $(seq 200); do [ -S "$sock" ] && break; sleep 0.05; done
-status() { "$bin/c3-ctl" --socket "$sock" status 2>/dev/null; }
+status() { "$bin/c3-ctl" --socket "$sock" --timeout-ms 10000 status 2>/dev/null; }
 field() {  # field KEY: top-level key, or timing.KEY ("" when there is no answer)
   status | /usr/bin/env python3 -c '
 import json, sys

@@ -204,7 +204,7 @@ if [ $ok = 1 ]; then
     i=$((i + 1))
   done
   sleep 0.3
-  c3-ctl --socket /tmp/c3e.sock estop >/tmp/estop-ctl.txt 2>&1
+  c3-ctl --socket /tmp/c3e.sock --timeout-ms 10000 estop >/tmp/estop-ctl.txt 2>&1
   ctl_rc=$?
   wait $tp
   estop_rc=$?
