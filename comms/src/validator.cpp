@@ -1,5 +1,6 @@
 #include "c3/comms/validator.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "c3/kin/robot.hpp"
@@ -28,6 +29,7 @@ const char* to_string(HandType t) noexcept {
     case HandType::kLeft: return "left";
     case HandType::kRight: return "right";
     case HandType::kUnknown: return "unknown";
+    case HandType::kUntyped: return "untyped";
   }
   return "unknown";
 }
@@ -100,7 +102,7 @@ FrameValidator::FrameValidator(const ValidatorConfig& config) noexcept : cfg_(co
 
 RejectReason FrameValidator::check_hand(const CandidateHand& h,
                                         const ValidatorConfig& cfg) noexcept {
-  if (h.type == HandType::kUnknown) {
+  if (h.type == HandType::kUnknown || h.type == HandType::kUntyped) {
     return RejectReason::kUnknownHandType;
   }
   if (h.tracking_id < 0) {
@@ -266,13 +268,80 @@ RejectReason FrameValidator::check_timing(const FrameCandidate& c, bool& discont
 
 namespace validator_stages {
 
+namespace {
+
+HandType type_of_slot(std::size_t s) noexcept {
+  return s == kin::index(kin::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
+}
+
+bool is_typed(HandType t) noexcept { return t == HandType::kLeft || t == HandType::kRight; }
+
+}  // namespace
+
+void infer_types(FrameCandidate& c, std::size_t n,
+                 const std::array<std::int32_t, kin::kHands>& track_ids) noexcept {
+  constexpr std::size_t kL = kin::index(kin::Hand::kLeft);
+  constexpr std::size_t kR = kin::index(kin::Hand::kRight);
+  std::array<bool, kin::kHands> taken{};
+  std::array<std::size_t, kMaxCandidateHands> untyped{};
+  std::size_t m = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (is_typed(c.hands[i].type)) {
+      taken[slot_of(c.hands[i].type)] = true;
+    } else if (c.hands[i].type == HandType::kUntyped) {
+      untyped[m++] = i;
+    }
+  }
+  if (m == 0) {
+    return;
+  }
+  // Leftmost first (device x), so that the ends of the list are the left and right hands.
+  std::sort(untyped.begin(), untyped.begin() + static_cast<std::ptrdiff_t>(m),
+            [&c](std::size_t a, std::size_t b) {
+              return c.hands[a].palm_position_mm[0] < c.hands[b].palm_position_mm[0];
+            });
+  const auto remembered = [&](std::size_t i) -> int {
+    for (std::size_t s = 0; s < kin::kHands; ++s) {
+      if (track_ids[s] >= 0 && c.hands[i].tracking_id == track_ids[s] && !taken[s]) {
+        return static_cast<int>(s);
+      }
+    }
+    return -1;
+  };
+  const auto give = [&](std::size_t i, std::size_t s) {
+    c.hands[i].type = type_of_slot(s);
+    taken[s] = true;
+  };
+  if (!taken[kL] && !taken[kR] && m >= 2) {
+    // Two hands: each keeps the side it is tracked on when both are known and on
+    // different sides (the tracker follows ids through a crossing); otherwise by position.
+    const std::size_t a = untyped[0];
+    const std::size_t b = untyped[m - 1];
+    const int ra = remembered(a);
+    const int rb = remembered(b);
+    const bool keep = ra >= 0 && rb >= 0 && ra != rb;
+    give(a, keep ? static_cast<std::size_t>(ra) : kL);
+    give(b, keep ? static_cast<std::size_t>(rb) : kR);
+  } else if (!taken[kL] && !taken[kR]) {
+    // One hand: the side it is tracked on, else the side of the device it is on.
+    const std::size_t a = untyped[0];
+    const int ra = remembered(a);
+    give(a, ra >= 0 ? static_cast<std::size_t>(ra)
+                    : (c.hands[a].palm_position_mm[0] < 0.0 ? kL : kR));
+  } else if (!taken[kL] || !taken[kR]) {
+    // One side left (a typed hand holds the other): the hand furthest towards it.
+    give(!taken[kL] ? untyped[0] : untyped[m - 1], !taken[kL] ? kL : kR);
+  }
+  // Any other untyped hand stays untyped: check_hand drops it as unknown_hand_type.
+}
+
 void mark_duplicates(const FrameCandidate& c, std::size_t n, HandReasons& reason) noexcept {
   for (std::size_t i = 0; i < n; ++i) {
     for (std::size_t j = i + 1; j < n; ++j) {
       const CandidateHand& a = c.hands[i];
       const CandidateHand& b = c.hands[j];
       RejectReason r = RejectReason::kNone;
-      if (a.type != HandType::kUnknown && a.type == b.type) {
+      if (is_typed(a.type) && a.type == b.type) {
         r = RejectReason::kDuplicateHandType;
       } else if (a.tracking_id >= 0 && a.tracking_id == b.tracking_id) {
         r = RejectReason::kDuplicateTrackingId;
@@ -503,16 +572,19 @@ Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time
   if (fr != RejectReason::kNone) {
     return reject_frame(c, fr, advance_only);
   }
-  // Per hand: fields, then duplicates (two hands of one type or one id: the tracker is
-  // confused about which is which, so none of them is trusted; their field errors, if
-  // any, are counted instead), then each slot against its previous track.
+  // Per hand: the type where the source has none, fields, then duplicates (two hands of one
+  // type or one id: the tracker is confused about which is which, so none of them is
+  // trusted; their field errors, if any, are counted instead), then each slot against its
+  // previous track.
   const std::size_t n = c.hand_count <= c.hands.size() ? c.hand_count : c.hands.size();
+  FrameCandidate typed = c;
+  validator_stages::infer_types(typed, n, {tracks_[0].id, tracks_[1].id});
   validator_stages::HandReasons reason{};
   for (std::size_t i = 0; i < n; ++i) {
-    reason[i] = check_hand(c.hands[i], cfg_);
+    reason[i] = check_hand(typed.hands[i], cfg_);
   }
-  validator_stages::mark_duplicates(c, n, reason);
-  const std::array<int, kin::kHands> cand = validator_stages::assign_slots(c, n, reason);
+  validator_stages::mark_duplicates(typed, n, reason);
+  const std::array<int, kin::kHands> cand = validator_stages::assign_slots(typed, n, reason);
   const std::array<Track, kin::kHands> before = tracks_;
   if (discontinuity) {
     for (Track& t : tracks_) {
@@ -529,7 +601,7 @@ Verdict FrameValidator::validate(const FrameCandidate& c, std::int64_t host_time
     f.hands[s].acquisition = tracks_[s].epoch;
   }
   for (std::size_t s = 0; s < kin::kHands; ++s) {
-    track_slot(s, c, cand, before, discontinuity, reason, f);
+    track_slot(s, typed, cand, before, discontinuity, reason, f);
   }
   const std::uint8_t rejected = count_hands(n, reason, f);
   commit(c, host_time_ns);

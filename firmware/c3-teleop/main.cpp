@@ -6,7 +6,8 @@
 //   c3-teleop --print-config | --print-config-markdown         every parameter and default
 //
 // Exit codes: 0 ok; 1 usage; 2 bad configuration; 3 start-up failed (bus, input, socket,
-// files); 4 the run ended in Fault (not reset); 5 the simulation found safety violations.
+// files); 4 the run ended in Fault (not reset); 5 the simulation found safety violations;
+// 6 the report had nothing to evaluate (no usable hand, or no arm engaged).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <csignal>
@@ -40,6 +41,7 @@ constexpr int kExitUsage = 1;
 constexpr int kExitConfig = 2;
 constexpr int kExitStartup = 3;
 constexpr int kExitFault = 4;
+constexpr int kExitNothingEvaluated = 6;  // run_sim_report's own code (5 is its violations)
 
 volatile std::sig_atomic_t g_signal = 0;
 extern "C" void on_signal(int s) {
@@ -517,10 +519,11 @@ int write_sim_report(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
   std::printf("c3-teleop: simulating %s (mode %s) in simulated time\n", req.recording.c_str(),
               c3::kin::to_string(cfg.controller.ik.mapping.mode));
   const auto res = c3::teleop::run_sim_report(cfg, req);
-  // A report that could not be made (exit 3: recording, directory, memory) is an error:
-  // stderr. A finished one (0, 4, 5) says where it is on stdout.
-  std::fprintf(res.exit_code == kExitStartup ? stderr : stdout, "c3-teleop: %s\n",
-               res.message.c_str());
+  // A report that could not be made (exit 3: recording, directory, memory) or that has
+  // nothing in it (6) is an error: stderr. A finished one (0, 4, 5) says where it is on
+  // stdout.
+  const bool failed = res.exit_code == kExitStartup || res.exit_code == kExitNothingEvaluated;
+  std::fprintf(failed ? stderr : stdout, "c3-teleop: %s\n", res.message.c_str());
   return res.exit_code;
 }
 

@@ -598,6 +598,29 @@ bool load_input(const TeleopConfig& cfg, const SimReportRequest& req, comms::Rec
   return true;
 }
 
+// A recording with no accepted hand (wrong format, every hand rejected) has nothing to
+// report: false, and `res` says why (exit 6), before anything is simulated.
+bool has_hands(const comms::Recording& recording, SimReportResult& res) {
+  if (recording.stats.frames_with_left + recording.stats.frames_with_right > 0) {
+    return true;
+  }
+  std::ostringstream why;
+  why << recording.path << ": no usable frame, nothing to report: " << recording.frames.size()
+      << " frames accepted, none with a hand; " << recording.validation.hands_rejected
+      << " hands rejected";
+  const char* sep = " (";
+  for (std::size_t r = 1; r < comms::kRejectReasonCount; ++r) {
+    if (const std::uint64_t n = recording.validation.by_reason[r]; n != 0) {
+      why << sep << comms::to_string(static_cast<comms::RejectReason>(r)) << " " << n;
+      sep = ", ";
+    }
+  }
+  why << (sep[0] == ',' ? ")" : "") << ", " << recording.stats.parse_errors << " parse errors";
+  res.exit_code = 6;
+  res.message = why.str();
+  return false;
+}
+
 // The run as a whole: recording, mode, frame timing, ticks, losses, final state.
 json run_json(const TeleopConfig& cfg, const SimReportRequest& req,
               const comms::Recording& recording, const RunOutcome& run, bool ended_in_fault) {
@@ -1023,7 +1046,7 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
   SimReportResult res;
   comms::Recording recording;
   std::int64_t t_end = 0;
-  if (!load_input(cfg, req, recording, t_end, res)) {
+  if (!load_input(cfg, req, recording, t_end, res) || !has_hands(recording, res)) {
     return res;
   }
   Recorder rec;
@@ -1068,10 +1091,16 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
   msg << "report written to " << req.report_dir << " (report.json, report.md, " << fig.plots.size()
       << " plots); violations " << res.violations;
   res.message = msg.str();
+  const bool evaluated = fig.arms.am[0].active || fig.arms.am[1].active;
+  if (!evaluated) {
+    res.message += "; but no frame was evaluated: no hand engaged either arm's clutch";
+  }
   if (res.violations != 0) {
     res.exit_code = 5;
   } else if (res.ended_in_fault) {
     res.exit_code = 4;
+  } else if (!evaluated) {
+    res.exit_code = 6;
   }
   return res;
 }

@@ -1,7 +1,8 @@
 // The Leap v6 parser and the recording loader on real recordings: frame counts, hand types,
 // ids, spot values, finger counts and interval statistics for every recording; the
 // bundled ones (data/) always, the shared set (../shared/data/leap or
-// $C3_LEAP_RECORDINGS) when it is present. Then the parser's handling of optional,
+// $C3_LEAP_RECORDINGS) when it is present, also stripped to what protocols v1 to v5 carry.
+// Then the parser's handling of optional,
 // missing, mistyped and hostile input, and the loader's errors.
 #include <sys/stat.h>
 #include <unistd.h>
@@ -313,6 +314,69 @@ TEST_P(RecordingTest, LoaderAcceptsEveryFrameWithDerivedTimes) {
   }
 }
 
+// The recording as a protocol v1-v5 service sends it (issue 11 item 6): no hand type and none
+// of the 2.0 fields (confidence, grab, pinch, extended). The validator infers the types
+// (validator_stages::infer_types): every hand is kept, each track stays on one side, and
+// where both hands are seen they land on their true sides.
+TEST_P(RecordingTest, WithoutHandTypesEveryHandIsKept) {
+  const Expect& e = GetParam();
+  const auto files = files_for(e);
+  if (files.empty()) {
+    GTEST_SKIP() << e.name << ": shared recordings absent";
+  }
+  std::vector<std::string> lines;
+  ASSERT_EQ(read_lines(files.front(), lines), LoadStatus::kOk);
+  const std::string path = ::testing::TempDir() + "/untyped-" + e.name + ".jsonl";
+  {
+    std::ofstream o(path);
+    o << "{\"version\":3}\n";
+    for (const std::string& l : lines) {
+      if (l.empty()) {
+        continue;
+      }
+      nlohmann::json j = nlohmann::json::parse(l);
+      for (auto& h : j["hands"]) {
+        for (const char* k : {"type", "confidence", "grabStrength", "pinchStrength"}) {
+          h.erase(k);
+        }
+      }
+      for (auto& pt : j["pointables"]) {
+        pt.erase("extended");
+      }
+      o << j.dump() << "\n";
+    }
+  }
+  auto typed = load_recording(files.front());
+  std::string err;
+  auto untyped = load_recording(path, {}, &err);
+  unlink(path.c_str());
+  ASSERT_TRUE(typed.ok());
+  ASSERT_TRUE(untyped.ok()) << err;
+  const Recording& rt = typed.value();
+  const Recording& ru = untyped.value();
+  ASSERT_EQ(ru.frames.size(), e.frames);
+  EXPECT_EQ(ru.stats.parse_errors, 0U);
+  EXPECT_EQ(ru.validation.hands_rejected, 0U);
+  EXPECT_EQ(ru.validation.hands_accepted, e.left_frames + e.right_frames);
+  EXPECT_EQ(ru.validation.acquisitions, rt.validation.acquisitions);
+  const bool both = e.left_frames > 0 && e.right_frames > 0;
+  for (std::size_t i = 0; i < ru.frames.size(); ++i) {
+    for (const kin::Hand side : {kin::Hand::kLeft, kin::Hand::kRight}) {
+      const HandSample& a = ru.frames[i].hand(side);
+      const HandSample& b = rt.frames[i].hand(side);
+      if (both) {
+        ASSERT_EQ(a.present, b.present) << "frame " << i;
+        ASSERT_EQ(a.tracking_id, b.tracking_id) << "frame " << i;
+      }
+      if (a.present) {
+        EXPECT_DOUBLE_EQ(a.confidence, 1.0F);
+        EXPECT_EQ(a.grab_strength, 0.0F);
+        EXPECT_EQ(a.extended_fingers, 0);
+      }
+    }
+  }
+}
+
 INSTANTIATE_TEST_SUITE_P(Recordings, RecordingTest, ::testing::ValuesIn(kRecordings),
                          [](const ::testing::TestParamInfo<Expect>& i) {
                            std::string n = i.param.name;
@@ -419,9 +483,15 @@ TEST(LeapParser, RequiredFieldsAndTypes) {
   EXPECT_EQ(with([](json& j) { j.erase("id"); }), ParseStatus::kMissingField);
   EXPECT_EQ(with([](json& j) { j.erase("hands"); }), ParseStatus::kMissingField);
   EXPECT_EQ(with([](json& j) { j["hands"] = "none"; }), ParseStatus::kWrongType);
-  for (const char* k : {"id", "type", "palmPosition", "palmVelocity", "palmNormal", "direction"}) {
+  for (const char* k : {"id", "palmPosition", "palmVelocity", "palmNormal", "direction"}) {
     EXPECT_EQ(with([&](json& j) { j["hands"][1].erase(k); }), ParseStatus::kMissingField) << k;
   }
+  // No type (protocols v1 to v5), or a null one: untyped, for the validator to infer.
+  EXPECT_EQ(with([](json& j) { j["hands"][1].erase("type"); }), ParseStatus::kOk);
+  EXPECT_EQ(m.frame.hands[1].type, HandType::kUntyped);
+  EXPECT_EQ(m.frame.hands[0].type, HandType::kLeft);
+  EXPECT_EQ(with([](json& j) { j["hands"][0]["type"] = nullptr; }), ParseStatus::kOk);
+  EXPECT_EQ(m.frame.hands[0].type, HandType::kUntyped);
   EXPECT_EQ(with([](json& j) {
               j["hands"][0]["palmPosition"] = {1.0, 2.0};
             }),

@@ -380,6 +380,91 @@ TEST_F(ValidatorTest, OneHandSwapWhileTheOtherIsAbsent) {
   EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
 }
 
+// Hands without a type (Leap protocols v1 to v5): validator_stages::infer_types.
+CandidateHand untyped(std::int32_t id, double x_mm) {
+  CandidateHand h = good_hand(HandType::kLeft, id);
+  h.type = HandType::kUntyped;
+  h.palm_position_mm[0] = x_mm;
+  return h;
+}
+
+HandType inferred(FrameCandidate c, std::array<std::int32_t, kin::kHands> ids, std::size_t i) {
+  validator_stages::infer_types(c, c.hand_count, ids);
+  return c.hands[i].type;
+}
+
+TEST(InferTypes, TwoNewHandsBySideOfEachOther) {
+  const FrameCandidate c = frame(0, {untyped(5, 40.0), untyped(6, -10.0)});
+  EXPECT_EQ(inferred(c, {-1, -1}, 0), HandType::kRight);
+  EXPECT_EQ(inferred(c, {-1, -1}, 1), HandType::kLeft);
+  // Both on the same side of the device: still one left, one right.
+  const FrameCandidate d = frame(0, {untyped(5, 140.0), untyped(6, 60.0)});
+  EXPECT_EQ(inferred(d, {-1, -1}, 0), HandType::kRight);
+  EXPECT_EQ(inferred(d, {-1, -1}, 1), HandType::kLeft);
+}
+
+TEST(InferTypes, TrackedHandsKeepTheirSidesThroughACrossing) {
+  // ids 5 left, 6 right; now 5 is right of 6.
+  const FrameCandidate c = frame(0, {untyped(5, 40.0), untyped(6, -10.0)});
+  EXPECT_EQ(inferred(c, {5, 6}, 0), HandType::kLeft);
+  EXPECT_EQ(inferred(c, {5, 6}, 1), HandType::kRight);
+  // Only one of them tracked: by position (the tracked one may have been a lone guess).
+  EXPECT_EQ(inferred(c, {5, -1}, 0), HandType::kRight);
+  EXPECT_EQ(inferred(c, {5, -1}, 1), HandType::kLeft);
+}
+
+TEST(InferTypes, OneHandByTrackElseBySideOfTheDevice) {
+  EXPECT_EQ(inferred(frame(0, {untyped(5, -30.0)}), {-1, -1}, 0), HandType::kLeft);
+  EXPECT_EQ(inferred(frame(0, {untyped(5, 30.0)}), {-1, -1}, 0), HandType::kRight);
+  EXPECT_EQ(inferred(frame(0, {untyped(5, 0.0)}), {-1, -1}, 0), HandType::kRight);
+  // Tracked on the left: stays left wherever it goes.
+  EXPECT_EQ(inferred(frame(0, {untyped(5, 200.0)}), {5, 6}, 0), HandType::kLeft);
+  EXPECT_EQ(inferred(frame(0, {untyped(6, -200.0)}), {5, 6}, 0), HandType::kRight);
+}
+
+TEST(InferTypes, TypedHandsHoldTheirSide) {
+  const FrameCandidate c = frame(0, {good_hand(HandType::kLeft, 1), untyped(5, -300.0)});
+  EXPECT_EQ(inferred(c, {-1, -1}, 0), HandType::kLeft);
+  EXPECT_EQ(inferred(c, {-1, -1}, 1), HandType::kRight);
+  // Both sides typed: an untyped third hand stays untyped.
+  const FrameCandidate d =
+      frame(0, {good_hand(HandType::kLeft, 1), good_hand(HandType::kRight, 2), untyped(5, 0.0)});
+  EXPECT_EQ(inferred(d, {-1, -1}, 2), HandType::kUntyped);
+  // A typed "unknown" is not inferred.
+  CandidateHand u = untyped(5, 0.0);
+  u.type = HandType::kUnknown;
+  EXPECT_EQ(inferred(frame(0, {u}), {-1, -1}, 0), HandType::kUnknown);
+}
+
+TEST(InferTypes, ThreeUntypedHandsTheMiddleOneIsDropped) {
+  const FrameCandidate c = frame(0, {untyped(5, 0.0), untyped(6, -100.0), untyped(7, 100.0)});
+  EXPECT_EQ(inferred(c, {-1, -1}, 0), HandType::kUntyped);
+  EXPECT_EQ(inferred(c, {-1, -1}, 1), HandType::kLeft);
+  EXPECT_EQ(inferred(c, {-1, -1}, 2), HandType::kRight);
+}
+
+TEST_F(ValidatorTest, UntypedStreamIsTrackedAndAGuessedSideIsCorrected) {
+  // A lone hand at x > 0 is taken for the right one...
+  for (int k = 0; k < 3; ++k) {
+    ASSERT_TRUE(accept(frame(k, {untyped(5, 20.0)}), k));
+    EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  }
+  // ...and keeps that side while it moves over to x < 0.
+  ASSERT_TRUE(accept(frame(3, {untyped(5, -5.0)}), 3));
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  EXPECT_FALSE(out_.hand(kin::Hand::kLeft).present);
+  // A second hand appears right of it: it was the left hand after all. Its side changes,
+  // which is a swap (dropped once, then a new track: the clutch re-captures).
+  ASSERT_TRUE(accept(frame(4, {untyped(5, -5.0), untyped(9, 120.0)}), 4));
+  EXPECT_EQ(rejected(RejectReason::kHandSwap), 1U);
+  EXPECT_TRUE(out_.hand(kin::Hand::kRight).present);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).tracking_id, 9);
+  ASSERT_TRUE(accept(frame(5, {untyped(5, -5.0), untyped(9, 120.0)}), 5));
+  EXPECT_EQ(out_.hand(kin::Hand::kLeft).tracking_id, 5);
+  EXPECT_EQ(out_.hand(kin::Hand::kRight).tracking_id, 9);
+  EXPECT_EQ(rejected(RejectReason::kUnknownHandType), 0U);
+}
+
 TEST_F(ValidatorTest, PersistentJumpBecomesANewTrack) {
   warm_up(5);
   const std::uint32_t e = out_.hand(kin::Hand::kLeft).acquisition;

@@ -189,7 +189,11 @@ TEST(SimReport, RollAndPitchBothModesSafe) {
 
 // One right hand held still at the interaction box's centre (y 200 mm), 10 ms frames; the
 // clock steps by jump_us after frame 100.
-std::string jumped_recording(std::int64_t jump_us, int frames = 200) {
+// `frames` frames 10 ms apart of one still hand (id 7) at the device's centre, the clock
+// jumping by jump_us after 100 of them; `hand_fields` replaces its type (and may add
+// fields).
+std::string jumped_recording(std::int64_t jump_us, int frames = 200,
+                             const std::string& hand_fields = "\"type\":\"right\",") {
   std::string content;
   std::int64_t ts = 5'000'000'000;
   for (int i = 0; i < frames; ++i) {
@@ -199,8 +203,8 @@ std::string jumped_recording(std::int64_t jump_us, int frames = 200) {
       ts += 10'000;
     }
     content += "{\"id\":" + std::to_string(1000 + i) + ",\"timestamp\":" + std::to_string(ts) +
-               ",\"hands\":[{\"id\":7,\"type\":\"right\",\"palmPosition\":[0,200,0],"
-               "\"palmVelocity\":[0,0,0],\"palmNormal\":[0,-1,0],\"direction\":[0,0,-1],"
+               ",\"hands\":[{\"id\":7," + hand_fields +
+               "\"palmPosition\":[0,200,0],\"palmNormal\":[0,-1,0],\"direction\":[0,0,-1],"
                "\"confidence\":1}]}\n";
   }
   return content;
@@ -239,12 +243,15 @@ Generated run_generated(const std::string& name, const std::string& content,
 // the simulated clock through the day (on main it reserved a telemetry row per tick for
 // it and died of bad_alloc) nor lose the frames after the jump. The jump is a gap: the
 // controller sees input loss, then the hand as a new track.
+const std::string kRight = "\"type\":\"right\",";
+const std::string kStill = "\"palmVelocity\":[0,0,0],";
+
 TEST(SimReport, ClockJumpIsAGapNotADayOfSimulation) {
   constexpr std::int64_t kDayUs = 86'400'000'000;
   for (const std::int64_t jump : {kDayUs, -kDayUs}) {
     SCOPED_TRACE(jump);
-    const Generated g =
-        run_generated(jump > 0 ? "day-forward" : "day-back", jumped_recording(jump));
+    const Generated g = run_generated(jump > 0 ? "day-forward" : "day-back",
+                                      jumped_recording(jump, 200, kStill + kRight));
     EXPECT_EQ(g.res.exit_code, 0) << g.res.message;
     ASSERT_TRUE(g.report.is_object()) << g.res.message;
     EXPECT_EQ(g.report["frames"].get<int>(), 198);  // resync_frames - 1 = 2 frames cost
@@ -266,10 +273,47 @@ TEST(SimReport, ClockJumpIsAGapNotADayOfSimulation) {
 // simulated.
 TEST(SimReport, SimulatedTimeBeyondTheDeclaredMaximumIsRefused) {
   const Generated g =
-      run_generated("long", jumped_recording(10'000), "max_simulated_ms = 2000.0\n");
+      run_generated("long", jumped_recording(10'000, 200, kStill + kRight), "max_simulated_ms = 2000.0\n");
   EXPECT_EQ(g.res.exit_code, 3);
   EXPECT_NE(g.res.message.find("report.max_simulated_ms"), std::string::npos) << g.res.message;
   EXPECT_FALSE(g.report.is_object());
+}
+
+// A recording in the form of Leap protocols v1 to v5 (no hand type): the validator infers
+// it (a lone hand at x = 0 is the right one), and the report is the one of the same
+// recording with the type, to the last frame.
+TEST(SimReport, HandsWithoutATypeAreInferred) {
+  const Generated typed = run_generated("typed", jumped_recording(10'000, 200, kStill + kRight));
+  const Generated untyped = run_generated("untyped", jumped_recording(10'000, 200, kStill));
+  EXPECT_EQ(untyped.res.exit_code, 0) << untyped.res.message;
+  ASSERT_TRUE(untyped.report.is_object()) << untyped.res.message;
+  ASSERT_TRUE(typed.report.is_object()) << typed.res.message;
+  EXPECT_GT(untyped.report["left"]["frames_evaluated"].get<int>(), 100);
+  EXPECT_EQ(untyped.report["left"], typed.report["left"]);
+  EXPECT_EQ(untyped.report["right"], typed.report["right"]);
+}
+
+// No usable hand in any frame (every hand has a type that is neither left nor right): no
+// report of nothing; exit 6, and the message says why.
+TEST(SimReport, NoUsableFrameIsRefusedWithTheReason) {
+  const Generated g =
+      run_generated("thumbs", jumped_recording(10'000, 200, kStill + "\"type\":\"thumb\","));
+  EXPECT_EQ(g.res.exit_code, 6) << g.res.message;
+  EXPECT_NE(g.res.message.find("no usable frame"), std::string::npos) << g.res.message;
+  EXPECT_NE(g.res.message.find("unknown_hand_type 200"), std::string::npos) << g.res.message;
+  EXPECT_FALSE(g.report.is_object());
+}
+
+// Hands that never engage the clutch (the palm reports 1 m/s throughout, above
+// ik.confirm_max_speed_mm_s): the report is written, but exit 6 says it measured nothing.
+TEST(SimReport, NoEngagedArmIsNotASuccess) {
+  const Generated g = run_generated(
+      "restless", jumped_recording(10'000, 200, kRight + "\"palmVelocity\":[1000,0,0],"));
+  EXPECT_EQ(g.res.exit_code, 6) << g.res.message;
+  EXPECT_NE(g.res.message.find("no frame was evaluated"), std::string::npos) << g.res.message;
+  ASSERT_TRUE(g.report.is_object());
+  EXPECT_EQ(g.report["left"]["frames_evaluated"].get<int>(), 0);
+  EXPECT_EQ(g.report["violations"].get<int>(), 0);
 }
 
 }  // namespace

@@ -90,16 +90,17 @@ ParseStatus parse_hand(const json& h, CandidateHand& out) {
     return ParseStatus::kOutOfRange;
   }
   out.tracking_id = static_cast<std::int32_t>(id);
+  // Protocols before v6 have no hand type: the validator infers it.
   const auto t = h.find("type");
-  if (t == h.end()) {
-    return ParseStatus::kMissingField;
-  }
-  if (!t->is_string()) {
+  if (t == h.end() || t->is_null()) {
+    out.type = HandType::kUntyped;
+  } else if (!t->is_string()) {
     return ParseStatus::kWrongType;
+  } else {
+    const auto& ts = t->get_ref<const std::string&>();
+    out.type =
+        ts == "left" ? HandType::kLeft : (ts == "right" ? HandType::kRight : HandType::kUnknown);
   }
-  const auto& ts = t->get_ref<const std::string&>();
-  out.type =
-      ts == "left" ? HandType::kLeft : (ts == "right" ? HandType::kRight : HandType::kUnknown);
   if ((s = get_vec3(h, "palmPosition", out.palm_position_mm)) != ParseStatus::kOk ||
       (s = get_vec3(h, "palmVelocity", out.palm_velocity_mm_s)) != ParseStatus::kOk ||
       (s = get_vec3(h, "palmNormal", out.palm_normal)) != ParseStatus::kOk ||

@@ -18,9 +18,12 @@
 
 namespace c3::comms {
 
-enum class HandType : std::uint8_t { kLeft = 0, kRight = 1, kUnknown = 2 };
+// kUnknown: the source named a type that is neither left nor right (rejected).
+// kUntyped: the source names no type at all (Leap protocols v1 to v5): the validator infers
+// it (validator_stages::infer_types).
+enum class HandType : std::uint8_t { kLeft = 0, kRight = 1, kUnknown = 2, kUntyped = 3 };
 
-const char* to_string(HandType t) noexcept;  // "left" / "right" / "unknown"
+const char* to_string(HandType t) noexcept;  // "left" / "right" / "unknown" / "untyped"
 
 struct CandidateHand {
   HandType type = HandType::kUnknown;

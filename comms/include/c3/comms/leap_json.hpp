@@ -2,9 +2,10 @@
 // docs/inputs.md lists), shared by the live client, the replay of .v6.jsonl recordings and
 // c3-leap-replay. Built on nlohmann-json.
 //
-// A frame becomes a FrameCandidate: per hand id, type, palmPosition, palmVelocity,
-// palmNormal, direction (required), grabStrength, pinchStrength, confidence (optional:
-// 0, 0, 1 when absent), and the count of extended fingers from the optional pointables.
+// A frame becomes a FrameCandidate: per hand id, palmPosition, palmVelocity, palmNormal,
+// direction (required), type (optional: protocols v1 to v5 have none, HandType::kUntyped),
+// grabStrength, pinchStrength, confidence (optional: 0, 0, 1 when absent), and the count of
+// extended fingers from the optional pointables.
 // Every other field (interactionBox, stabilizedPalmPosition, r/s/t, sphere*, gestures...)
 // is optional and ignored. Values are not range-checked here: the FrameValidator does that.
 //

@@ -172,6 +172,20 @@ namespace validator_stages {
 
 using HandReasons = std::array<RejectReason, comms::kMaxCandidateHands>;
 
+// Gives the first n hands of c that have no type (HandType::kUntyped: Leap protocols v1 to
+// v5) a side, given the tracking id each slot ([0] left, [1] right) followed last (-1:
+// none). Sides that typed hands of the frame hold are not given. The rule (docs/inputs.md):
+//  - two or more untyped hands, both sides free: the leftmost (device x) and the rightmost
+//    keep the sides they are tracked on when both are tracked on different sides, else
+//    they are left and right by position;
+//  - one untyped hand, both sides free: the side its id is tracked on, else left for
+//    palm x < 0 and right otherwise;
+//  - one side free: the untyped hand furthest towards it.
+// Every other untyped hand stays kUntyped (dropped as unknown_hand_type). A hand whose side
+// changes from one frame to the next is a left/right swap, as for typed sources.
+void infer_types(FrameCandidate& c, std::size_t n,
+                 const std::array<std::int32_t, kin::kHands>& track_ids) noexcept;
+
 // Two of the first n hands with one type, or else one tracking id: both get
 // kDuplicateHandType / kDuplicateTrackingId unless they already have a reason.
 void mark_duplicates(const FrameCandidate& c, std::size_t n, HandReasons& reason) noexcept;
