@@ -11,4 +11,5 @@ c3_module(kin RT
     src/orientation.cpp
     src/selection.cpp
     src/types.cpp
+    src/warnings.cpp
   PUBLIC c3::core Eigen3::Eigen)

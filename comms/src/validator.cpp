@@ -1,6 +1,5 @@
 #include "c3/comms/validator.hpp"
 
-#include <algorithm>
 #include <cmath>
 
 #include "c3/kin/robot.hpp"
@@ -296,10 +295,17 @@ void infer_types(FrameCandidate& c, std::size_t n,
     return;
   }
   // Leftmost first (device x), so that the ends of the list are the left and right hands.
-  std::sort(untyped.begin(), untyped.begin() + static_cast<std::ptrdiff_t>(m),
-            [&c](std::size_t a, std::size_t b) {
-              return c.hands[a].palm_position_mm[0] < c.hands[b].palm_position_mm[0];
-            });
+  // An insertion sort of at most kMaxCandidateHands entries (std::sort's inlined introsort
+  // trips GCC 12's -Warray-bounds under ASan on so small an array).
+  for (std::size_t i = 1; i < m; ++i) {
+    const std::size_t v = untyped[i];
+    std::size_t k = i;
+    for (; k > 0 && c.hands[untyped[k - 1]].palm_position_mm[0] > c.hands[v].palm_position_mm[0];
+         --k) {
+      untyped[k] = untyped[k - 1];
+    }
+    untyped[k] = v;
+  }
   const auto remembered = [&](std::size_t i) -> int {
     for (std::size_t s = 0; s < kin::kHands; ++s) {
       if (track_ids[s] >= 0 && c.hands[i].tracking_id == track_ids[s] && !taken[s]) {

@@ -21,6 +21,7 @@
 #include "c3/kin/fk.hpp"
 #include "c3/kin/orientation.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/kin/warnings.hpp"
 #include "c3/rt/sim_driver.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/telemetry.hpp"
@@ -661,6 +662,24 @@ struct ArmFigures {
 };
 
 // Each arm's error and latency blocks into report[arm].
+// How many of the arm's IK targets carried each operator warning (kin/warnings.hpp).
+json warned_targets_json(const Recorder& rec, std::size_t arm) {
+  std::array<std::uint64_t, 4> singular{};
+  std::uint64_t near_limit = 0;
+  for (const rt::IkTelemetry& k : rec.ik) {
+    const kin::ArmWarnings w = kin::ArmWarnings::unpack(k.warnings[arm]);
+    for (std::size_t b = 0; b < singular.size(); ++b) {
+      singular[b] += (w.singular >> b) & 1U;
+    }
+    near_limit += w.near_limit != 0 ? 1 : 0;
+  }
+  return {{"wrist", singular[0]},
+          {"elbow", singular[1]},
+          {"shoulder", singular[2]},
+          {"cone", singular[3]},
+          {"near_limit", near_limit}};
+}
+
 void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, json& report) {
   const kin::ArmModel& model = cfg.controller.safety.model;
   const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
@@ -684,6 +703,7 @@ void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, j
       ja["commanded"] = error_block(rec, af.frames[a], a, af.cmd[a], lopt, &am.latency_s);
       ja["plant"] = error_block(rec, af.frames[a], a, af.plant[a], lopt, nullptr);
     }
+    ja["warned_targets"] = warned_targets_json(rec, a);
     report[kArmName[a]] = ja;
   }
 }
@@ -904,7 +924,13 @@ void md_arms(const ArmFigures& af, const json& report, std::ostringstream& md) {
       md << "No hand drove this arm in this recording.\n\n";
       continue;
     }
-    md << af.am[a].frames << " frames evaluated.\n\n"
+    const json& w = report[kArmName[a]]["warned_targets"];
+    md << af.am[a].frames << " frames evaluated. Targets with warnings (docs/kinematics.md): "
+       << w["cone"].get<std::uint64_t>() << " bounded by the orientation cone, "
+       << w["near_limit"].get<std::uint64_t>() << " near a joint's range end, "
+       << w["wrist"].get<std::uint64_t>() + w["elbow"].get<std::uint64_t>() +
+              w["shoulder"].get<std::uint64_t>()
+       << " near a singularity.\n\n"
        << "| measure | commanded mean | commanded max | plant mean | plant max |\n"
        << "|---|---|---|---|---|\n";
     const json& c = report[kArmName[a]]["commanded"];

@@ -1,10 +1,14 @@
 #include "status_json.hpp"
 
+#include <array>
 #include <cmath>
 #include <numbers>
+#include <string>
+#include <string_view>
 
 #include "c3/hal/servo_bus.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/kin/warnings.hpp"
 #include "c3/rt/supervisor.hpp"
 
 namespace c3::teleop {
@@ -80,6 +84,17 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
     arm["following"] = s.arm_following[a];
     arm["q_cmd_deg"] = deg(s.q_cmd[a]);
     arm["q_act_deg"] = deg(s.q_act[a]);
+    std::array<char, 64> warn{};
+    (void)kin::format_warnings(kin::ArmWarnings::unpack(s.warnings[a]), warn.data(), warn.size());
+    // The same names as ik.csv's <arm>_warn, as a list.
+    nlohmann::json names = nlohmann::json::array();
+    std::string_view rest(warn.data());
+    while (!rest.empty()) {
+      const std::size_t plus = rest.find('+');
+      names.push_back(std::string(rest.substr(0, plus)));
+      rest = plus == std::string_view::npos ? std::string_view() : rest.substr(plus + 1);
+    }
+    arm["warnings"] = names;
     for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
       arm["interventions"][kFlag[b]] = s.interventions[a][b];
     }

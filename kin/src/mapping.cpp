@@ -155,7 +155,9 @@ MapStatus HandMapper::capture(const HandInput& hand, const Pose& tcp_ref) noexce
   hand_ref_mm_ = h;
   hand_rot_ref_ = r.value();
   tcp_ref_ = tcp_ref;
-  prev_rot_ = r.value();
+  // The tool axis at the reference, in device coordinates: the cone bounds its tilt.
+  tool_axis_dev_ = axis_map_.transpose() * tcp_ref.R.col(2);
+  prev_rel_ = Mat3::Identity();
   prev_t_ns_ = hand.timestamp_ns;
   has_ref_ = true;
   return MapStatus::kOk;
@@ -181,33 +183,38 @@ Result<MappedTarget, MapStatus> HandMapper::map(const HandInput& hand) noexcept 
   out.target_clamped = safe_.clamp(p);
   out.pose.t = p;
 
+  // The palm's rotation since the reference, scaled, with the tool axis's tilt bounded by
+  // the cone (mapping.tilt_max_deg): the wrist gives up orientation, never position.
   const double s = cfg_.orientation_enabled ? cfg_.orientation_scale : 0.0;
+  Mat3 rel = Mat3::Identity();
   if (s != 0.0) {
-    const Mat3 rel = scale_rotation(relative_rotation(rot_now, hand_rot_ref_), s);
-    out.pose.R = rotation_in(axis_map_, rel) * tcp_ref_.R;
-  } else {
-    out.pose.R = tcp_ref_.R;
+    const TiltLimit lim = limit_tilt(scale_rotation(relative_rotation(rot_now, hand_rot_ref_), s),
+                                     tool_axis_dev_, cfg_.tilt_max);
+    rel = lim.rot;
+    out.tilt_limited = lim.limited;
   }
+  out.pose.R = rotation_in(axis_map_, rel) * tcp_ref_.R;
 
   // Linear: the derivative of the position map; nothing moves along a clamped axis.
   Vec3 v_dev = vec(hand.palm_velocity_mm_s);
   zero_masked(v_dev, out.hand_clamped);
   Vec3 v = gain_ * v_dev;
   zero_masked(v, out.target_clamped);
-  // Angular: the tracker gives none; difference consecutive orientations.
+  // Angular: the tracker gives none; difference consecutive target orientations (after
+  // the scale and the cone, so the twist is the derivative of the pose map).
   Vec3 w = Vec3::Zero();
   const double dt = static_cast<double>(hand.timestamp_ns - prev_t_ns_) * 1e-9;
   if (s != 0.0 && dt > 0.0 && dt <= cfg_.max_sample_gap_s) {
-    Vec3 w_dev = rotation_log(rot_now * prev_rot_.transpose()) / dt;
+    Vec3 w_dev = rotation_log(rel * prev_rel_.transpose()) / dt;
     const double n = w_dev.norm();
     if (n > cfg_.max_angular_rate) {
       w_dev *= cfg_.max_angular_rate / n;
     }
-    w = s * angular_velocity_in(axis_map_, w_dev);
+    w = angular_velocity_in(axis_map_, w_dev);
   }
   out.twist.head<3>() = v;
   out.twist.tail<3>() = w;
-  prev_rot_ = rot_now;
+  prev_rel_ = rel;
   prev_t_ns_ = hand.timestamp_ns;
   return out;
 }

@@ -1,6 +1,8 @@
 #include "c3/kin/orientation.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 namespace c3::kin {
 
@@ -88,6 +90,33 @@ Vec3 angular_velocity_in(const Mat3& axes, const Vec3& w_device) noexcept {
 Mat3 compose_relative(const Mat3& axes, const Mat3& rot_hand_now, const Mat3& rot_hand_ref,
                       const Mat3& rot_tcp_ref) noexcept {
   return rotation_in(axes, relative_rotation(rot_hand_now, rot_hand_ref)) * rot_tcp_ref;
+}
+
+TiltLimit limit_tilt(const Mat3& rot, const Vec3& u, double max_tilt) noexcept {
+  TiltLimit out;
+  out.rot = rot;
+  const Vec3 ru = rot * u;
+  out.tilt = std::acos(std::clamp(u.dot(ru), -1.0, 1.0));
+  const double knee = kTiltKnee * max_tilt;
+  if (!(out.tilt > knee) || max_tilt >= std::numbers::pi) {
+    return out;
+  }
+  // Above the knee the tilt is compressed smoothly toward max_tilt (slope 1 at the knee, so
+  // entering the cone's band is no kink in the angular velocity the joints must follow).
+  const double band = max_tilt - knee;
+  const double tilt_out = band > 0.0 ? knee + band * std::tanh((out.tilt - knee) / band) : knee;
+  Vec3 axis = u.cross(ru);
+  const double sn = axis.norm();
+  if (sn > 1e-12) {
+    axis /= sn;
+  } else {
+    // u reversed: swing about any axis perpendicular to u (the one nearest a unit axis).
+    axis = u.cross(std::fabs(u.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).normalized();
+  }
+  const Mat3 twist = rotation_exp(-out.tilt * axis) * rot;
+  out.rot = rotation_exp(tilt_out * axis) * twist;
+  out.limited = true;
+  return out;
 }
 
 Mat3 scale_rotation(const Mat3& rot, double s) noexcept {

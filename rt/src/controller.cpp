@@ -631,6 +631,9 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     st_.ik_frames = ik_frames_.load(std::memory_order_relaxed);
     st_.ik_frames_skipped = ik_skipped_.load(std::memory_order_relaxed);
     st_.ik_failures = ik_failures_.load(std::memory_order_relaxed);
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
+      st_.warnings[a] = ik_warnings_[a].load(std::memory_order_relaxed);
+    }
     st_.ik_events_dropped = ik_events_.ring.dropped();
     st_.ik_telemetry_dropped = ik_tel_.dropped();
     st_.targets_dropped = targets_.dropped();
@@ -863,6 +866,9 @@ void Controller::ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
   ik_frames_.store(ik_.frames(), std::memory_order_relaxed);
   ik_failures_.store(ik_.counters(0).ik_failures + ik_.counters(1).ik_failures,
                      std::memory_order_relaxed);
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    ik_warnings_[a].store(tel.warnings[a], std::memory_order_relaxed);
+  }
   // Full queues count their drops (targets_dropped, ik_telemetry_dropped in the status):
   // the RT task keeps following the newest target it has; nothing to undo here.
   (void)targets_.try_push(t);

@@ -27,6 +27,8 @@ const char* to_string(EventKind k) noexcept {
     case EventKind::kIkFailed: return "ik_failed";
     case EventKind::kAssert: return "assert";
     case EventKind::kBusRefused: return "bus_refused";
+    case EventKind::kNearSingularity: return "near_singularity";
+    case EventKind::kNearLimit: return "near_limit";
   }
   return "unknown";
 }

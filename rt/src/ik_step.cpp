@@ -63,7 +63,8 @@ IkStep::IkStep(const IkStepConfig& cfg, const kin::ArmModel& model, double min_s
       mapper_{kin::HandMapper(cfg.mapping, cell_, kin::Arm::kLeft),
               kin::HandMapper(cfg.mapping, cell_, kin::Arm::kRight)},
       selector_{kin::BranchSelector(model, cfg.selector), kin::BranchSelector(model, cfg.selector)},
-      dls_(model, cfg.dls) {}
+      dls_(model, cfg.dls),
+      warn_thr_(kin::warning_thresholds(model, cfg.dls, cfg.warn_limit_margin)) {}
 
 void IkStep::disengage(std::size_t a) noexcept {
   ArmState& s = arm_[a];
@@ -71,6 +72,7 @@ void IkStep::disengage(std::size_t a) noexcept {
   s.confirm = 0;
   s.failures = 0;
   s.status = IkArmStatus::kIdle;
+  s.warnings = kin::ArmWarnings{};
   mapper_[a].reset();
   selector_[a].reset();
 }
@@ -125,7 +127,7 @@ bool usable_sample(const comms::HandSample& hs, float min_confidence) noexcept {
 }
 
 void IkStep::emit(EventSink* events, EventKind kind, std::size_t arm, std::int64_t tick,
-                  std::int64_t now_ns, double value, std::uint8_t joint) noexcept {
+                  std::int64_t now_ns, double value, std::uint8_t joint, double limit) noexcept {
   if (events == nullptr) {
     return;
   }
@@ -136,6 +138,7 @@ void IkStep::emit(EventSink* events, EventKind kind, std::size_t arm, std::int64
   e.arm = static_cast<std::uint8_t>(arm);
   e.value = value;
   e.joint = joint;
+  e.limit = limit;
   events->emit(e);
 }
 
@@ -180,6 +183,10 @@ bool IkStep::solve_arm(std::size_t a, const kin::HandInput& in, const FrameTimin
     return false;
   }
   const kin::MappedTarget& mt = mapped.value();
+  s.tilt_limited = mt.tilt_limited;
+  if (mt.tilt_limited) {
+    ++s.counters.tilt_limited;
+  }
   for (std::size_t i = 0; i < 3; ++i) {
     tel.pos_des[a][i] = mt.pose.t[static_cast<Eigen::Index>(i)];
   }
@@ -307,6 +314,37 @@ void IkStep::process_arm(std::size_t a, const comms::HandFrame& frame, const RtP
     sol.qd = JointVec{};
   }
   commit_arm(a, ok, sol, out, tel);
+  warn_arm(a, out, rt, now_ns, tel, events);
+}
+
+void IkStep::warn_arm(std::size_t a, const JointTarget& out, const RtPublished& rt,
+                      std::int64_t now_ns, IkTelemetry& tel, EventSink* events) noexcept {
+  ArmState& s = arm_[a];
+  if (!out.arm[a].valid) {
+    s.warnings = kin::ArmWarnings{};
+    return;
+  }
+  kin::ArmWarnings w = kin::arm_warnings(model_, out.arm[a].q, warn_thr_);
+  if (s.tilt_limited) {
+    w.singular = static_cast<std::uint8_t>(w.singular | kin::kWarnCone);
+  }
+  tel.warnings[a] = w.packed();
+  const auto started_singular =
+      static_cast<std::uint8_t>(w.singular & ~s.warnings.singular & ~kin::kWarnCone);
+  if (started_singular != 0) {
+    emit(events, EventKind::kNearSingularity, a, rt.tick, now_ns, started_singular);
+  }
+  const auto started_limit = static_cast<std::uint8_t>(w.near_limit & ~s.warnings.near_limit);
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    if ((started_limit & (1U << j)) != 0) {
+      const double q = out.arm[a].q[j];
+      const double lo = model_.limits.q_min[j];
+      const double hi = model_.limits.q_max[j];
+      emit(events, EventKind::kNearLimit, a, rt.tick, now_ns, q, static_cast<std::uint8_t>(j),
+           q - lo < hi - q ? lo : hi);
+    }
+  }
+  s.warnings = w;
 }
 
 void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::int64_t now_ns,

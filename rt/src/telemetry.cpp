@@ -90,7 +90,8 @@ bool TelemetryLogger::write_headers() noexcept {
     header_joints(ik_, a, "q_tgt");
     header_joints(ik_, a, "qd_tgt");
   }
-  std::fprintf(ik_, "\n");
+  // Appended, so that the columns before keep their places.
+  std::fprintf(ik_, ",left_warn,right_warn\n");
   std::fprintf(ev_, "t_s,tick,source,kind,arm,joint,value,limit\n");
   return true;
 }
@@ -179,6 +180,11 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
                    k.rpy_des[a][2]);
       write_joints(ik_, k.q_target[a]);
       write_joints(ik_, k.qd_target[a]);
+    }
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
+      std::array<char, 64> w{};
+      (void)kin::format_warnings(kin::ArmWarnings::unpack(k.warnings[a]), w.data(), w.size());
+      std::fprintf(ik_, ",%s", w.data());
     }
     std::fprintf(ik_, "\n");
   }

@@ -1,5 +1,6 @@
 // Damped least squares: exact away from singularities, thresholds derived from the arm,
 // bounded joint rates on every singularity, speed-limit scaling, statuses, no allocation.
+#include <array>
 #include <cmath>
 
 #include <gtest/gtest.h>
@@ -173,6 +174,37 @@ TEST(Dls, InvalidInput) {
   tw[2] = INFINITY;
   EXPECT_EQ(dls.solve(JointArray{}, tw).error(), DlsStatus::kInvalidInput);
   EXPECT_STREQ(to_string(DlsStatus::kSolveFailed), "solve failed");
+}
+
+// Operator warnings at the same thresholds as the damping, and near the range ends.
+TEST(Warnings, SingularitiesAndRangeEnds) {
+  const ArmModel m = c3_default_model();
+  const WarningThresholds t = warning_thresholds(m, DlsConfig{}, deg2rad(10.0));
+  const DlsTuning tune = dls_tuning(m, DlsConfig{});
+  EXPECT_EQ(t.wrist, tune.m0_wrist);
+  EXPECT_EQ(t.elbow, tune.m0_elbow);
+  EXPECT_EQ(t.shoulder, tune.m0_shoulder);
+  JointArray q = default_teleop_home();
+  EXPECT_FALSE(arm_warnings(m, q, t).any());
+  q[4] = deg2rad(3.0);  // J5 near 0: the wrist singularity
+  EXPECT_EQ(arm_warnings(m, q, t).singular, kWarnWrist);
+  q[4] = m.limits.q_max[4] - deg2rad(5.0);
+  ArmWarnings w = arm_warnings(m, q, t);
+  EXPECT_EQ(w.singular, 0);
+  EXPECT_EQ(w.near_limit, 1U << 4);
+  q[0] = m.limits.q_min[0] + deg2rad(9.9);
+  w = arm_warnings(m, q, t);
+  EXPECT_EQ(w.near_limit, (1U << 4) | 1U);
+  EXPECT_EQ(ArmWarnings::unpack(w.packed()).near_limit, w.near_limit);
+  std::array<char, 64> buf{};
+  w.singular = kWarnWrist | kWarnCone;
+  EXPECT_EQ(format_warnings(w, buf.data(), buf.size()), 16U);
+  EXPECT_STREQ(buf.data(), "wrist+cone+j1+j5");
+  std::array<char, 8> small{};
+  EXPECT_EQ(format_warnings(w, small.data(), small.size()), 7U);
+  EXPECT_STREQ(small.data(), "wrist+c");
+  EXPECT_EQ(format_warnings(ArmWarnings{}, buf.data(), buf.size()), 0U);
+  EXPECT_STREQ(buf.data(), "");
 }
 
 }  // namespace

@@ -1,6 +1,8 @@
 // Hand-to-robot mapping against hand-computed cases in both modes, clamps, statuses,
 // the velocity and orientation paths, and the allocation guard.
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include <gtest/gtest.h>
 
@@ -243,6 +245,63 @@ TEST(Mapping, OrientationAndAngularVelocity) {
   EXPECT_EQ(r.value().twist.tail<3>().norm(), 0.0);
 }
 
+// The cone (mapping.tilt_max_deg): the palm pitches forward; the tool axis tilts as much up
+// to the knee, then less (never beyond tilt_max), in the palm's direction of tilt, and a
+// turn about the tool axis is kept whole. Position is never given up for it.
+TEST(Mapping, ConeBoundsTheToolAxisTiltAndKeepsTheTwist) {
+  const CellModel cell = make_default_cell();
+  for (MapMode mode : {MapMode::kMirror, MapMode::kDirect}) {
+    MapperConfig cfg;
+    cfg.mode = mode;
+    HandMapper hm(cfg, cell, Arm::kRight);
+    const Pose ref = home_tcp(cell.model(Arm::kRight));
+    ASSERT_EQ(hm.capture(hand_at(0, 200, 0, 0), ref), MapStatus::kOk);
+    const Vec3 z_ref = ref.R.col(2);
+    auto sample = [](const Mat3& R, double x, std::int64_t t) {
+      HandInput h = hand_at(x, 200, 0, t);
+      const Vec3 n = R * Vec3(0, -1, 0);
+      const Vec3 d = R * Vec3(0, 0, -1);
+      h.palm_normal = {n.x(), n.y(), n.z()};
+      h.direction = {d.x(), d.y(), d.z()};
+      return h;
+    };
+    for (const double pitch_deg : {10.0, 22.0, 29.0, 31.0, 80.0, 179.0}) {
+      SCOPED_TRACE(pitch_deg);
+      const Mat3 pitch = Eigen::AngleAxisd(deg2rad(pitch_deg), Vec3::UnitX()).toRotationMatrix();
+      const auto r = hm.map(sample(pitch, 50.0, 10'000'000));
+      ASSERT_TRUE(r.ok());
+      const double tilt = std::acos(std::clamp(r.value().pose.R.col(2).dot(z_ref), -1.0, 1.0));
+      const double t = deg2rad(pitch_deg);
+      const double k = kTiltKnee * cfg.tilt_max;
+      const double band = cfg.tilt_max - k;
+      EXPECT_NEAR(tilt, t <= k ? t : k + band * std::tanh((t - k) / band), 1e-9);
+      EXPECT_LT(tilt, cfg.tilt_max);
+      EXPECT_EQ(r.value().tilt_limited, t > k);
+      // The position is the hand's, whatever the cone did.
+      const auto plain = hm.map(sample(Mat3::Identity(), 50.0, 20'000'000));
+      ASSERT_TRUE(plain.ok());
+      EXPECT_LT((r.value().pose.t - plain.value().pose.t).norm(), 1e-15);
+    }
+    // A turn about the vertical (the tool axis at home) is not a tilt: kept whole.
+    const Mat3 yaw = Eigen::AngleAxisd(1.2, Vec3::UnitY()).toRotationMatrix();
+    const auto r = hm.map(sample(yaw, 0.0, 30'000'000));
+    ASSERT_TRUE(r.ok());
+    EXPECT_FALSE(r.value().tilt_limited);
+    EXPECT_NEAR(rotation_log(r.value().pose.R * ref.R.transpose()).norm(), 1.2, 1e-9);
+  }
+  // 180 deg: no cone at all (not even the knee).
+  MapperConfig wide;
+  wide.tilt_max = std::numbers::pi;
+  HandMapper hm(wide, cell, Arm::kLeft);
+  ASSERT_EQ(hm.capture(hand_at(0, 200, 0, 0), home_tcp(cell.model(Arm::kLeft))), MapStatus::kOk);
+  HandInput h = hand_at(0, 200, 0, 10'000'000);
+  h.palm_normal = {0.0, 0.0, 1.0};  // pitched by 90 deg
+  h.direction = {0.0, -1.0, 0.0};
+  const auto r = hm.map(h);
+  ASSERT_TRUE(r.ok());
+  EXPECT_FALSE(r.value().tilt_limited);
+}
+
 TEST(Mapping, ConfigValidation) {
   MapperConfig c;
   EXPECT_TRUE(c.validate().ok());
@@ -261,6 +320,9 @@ TEST(Mapping, ConfigValidation) {
   c.max_angular_rate = -1.0;
   EXPECT_EQ(c.validate().key, "mapping.max_angular_rate_rad_s");
   c = MapperConfig{};
+  c.tilt_max = deg2rad(181.0);
+  EXPECT_EQ(c.validate().key, "mapping.tilt_max_deg");
+  c = MapperConfig{};
   c.mode = static_cast<MapMode>(7);
   EXPECT_EQ(c.validate().key, "mapping.mode");
   EXPECT_FALSE(c.validate().reason.empty());
@@ -268,7 +330,8 @@ TEST(Mapping, ConfigValidation) {
 
 TEST(Mapping, DefaultSafeBoxIsReachableAwayFromSingularitiesAndArmsApart) {
   // The assumption documented in mapping.hpp and docs/kinematics.md, checked on a grid:
-  // positions over the box, the flange within 30 deg of pointing down, any turn about it.
+  // positions over the box, the flange within the cone (mapping.tilt_max_deg, 30 deg) of
+  // pointing down, any turn about it.
   const CellModel cell = make_default_cell();
   const MapperConfig cfg;
   const ArmModel& m = cell.model(Arm::kLeft);
@@ -284,7 +347,7 @@ TEST(Mapping, DefaultSafeBoxIsReachableAwayFromSingularitiesAndArmsApart) {
       for (int k = 0; k <= 4; ++k) {
         const Vec3 p = box.lo + (box.hi - box.lo).cwiseProduct(Vec3(i, j, k) / 4.0);
         for (int a = 0; a < 8; ++a) {
-          for (double tilt : {0.0, deg2rad(15.0), deg2rad(30.0)}) {
+          for (double tilt : {0.0, cfg.tilt_max / 2, cfg.tilt_max}) {
             for (double yaw : {-1.5, 0.0, 1.5}) {
               const double az = a * std::numbers::pi / 4;
               const Mat3 R = rotation_exp(Vec3(std::cos(az), std::sin(az), 0) * tilt) * down *

@@ -1,6 +1,9 @@
 // Hand basis, Euler XYZ both ways (incl. gimbal lock), the seed's eq. 3.7-3.10, mirrored
 // rotations and angular velocities.
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
+#include <numbers>
 
 #include <gtest/gtest.h>
 
@@ -113,6 +116,7 @@ TEST(Euler, SeedEq310IsTheDeviceToArmFrameChange) {
   const CellModel cell = make_default_cell();
   MapperConfig cfg;
   cfg.mode = MapMode::kDirect;
+  cfg.tilt_max = kPi;  // the seed's mapping has no cone
   HandMapper hm(cfg, cell, c3::kin::Arm::kLeft);
   // Engage on a flat hand, with the TCP oriented as that hand seen in M (eq. 3.10 applied
   // to the reference): then the mapper's target is the hand's current orientation in M.
@@ -194,6 +198,50 @@ TEST(Orientation, ComposeRelativeAndScale) {
   EXPECT_LT((scale_rotation(R, 0.0) - Mat3::Identity()).norm(), 1e-15);
   EXPECT_LT((rotation_exp(rotation_log(rz(kPi))) - rz(kPi)).norm(), 1e-12);  // at pi
   EXPECT_NEAR(rotation_log(rz(kPi)).norm(), kPi, 1e-12);
+}
+
+// limit_tilt: the swing about an axis perpendicular to u is bounded (the compressed curve
+// above the knee, never beyond max_tilt), the twist about u kept, for random rotations and
+// axes; below the knee the rotation is returned unchanged.
+// The tilt limit_tilt gives for a tilt t under max_tilt m (its documented curve).
+double bounded_tilt(double t, double m) {
+  const double k = kTiltKnee * m;
+  return t <= k ? t : k + (m - k) * std::tanh((t - k) / (m - k));
+}
+
+TEST(Orientation, LimitTiltClampsTheSwingAndKeepsTheTwist) {
+  std::srand(7);
+  auto rnd = [] { return 2.0 * std::rand() / RAND_MAX - 1.0; };
+  for (int i = 0; i < 500; ++i) {
+    const Vec3 u = Vec3(rnd(), rnd(), rnd()).normalized();
+    const Mat3 rot = rotation_exp(Vec3(rnd(), rnd(), rnd()) * 3.0);
+    const double max_tilt = 0.6 * (1.0 + rnd());
+    const TiltLimit lim = limit_tilt(rot, u, max_tilt);
+    const double tilt = std::acos(std::clamp((rot * u).dot(u), -1.0, 1.0));
+    EXPECT_NEAR(lim.tilt, tilt, 1e-9);
+    EXPECT_EQ(lim.limited, tilt > kTiltKnee * max_tilt);
+    EXPECT_TRUE(is_rotation(lim.rot));
+    const double out = std::acos(std::clamp((lim.rot * u).dot(u), -1.0, 1.0));
+    EXPECT_NEAR(out, bounded_tilt(tilt, max_tilt), 1e-7);
+    EXPECT_LE(out, max_tilt + 1e-12);
+    if (!lim.limited) {
+      EXPECT_EQ((lim.rot - rot).norm(), 0.0);
+      continue;
+    }
+    // Same swing direction (u moves in the same plane), same twist: rot = d * lim.rot with d
+    // a pure swing (about an axis perpendicular to u).
+    const Vec3 a = u.cross(rot * u).normalized();
+    const Vec3 b = u.cross(lim.rot * u).normalized();
+    EXPECT_LT((a - b).norm(), 1e-6);
+    const Vec3 d = rotation_log(rot * lim.rot.transpose());
+    EXPECT_NEAR(d.normalized().dot(a), 1.0, 1e-6);
+    EXPECT_NEAR(d.norm(), tilt - bounded_tilt(tilt, max_tilt), 1e-7);
+  }
+  // u reversed (a tilt of pi): still bounded.
+  const Mat3 flip = rotation_exp(Vec3(std::numbers::pi, 0.0, 0.0));
+  const TiltLimit lim = limit_tilt(flip, Vec3::UnitZ(), 0.5);
+  EXPECT_TRUE(lim.limited);
+  EXPECT_NEAR(std::acos((lim.rot * Vec3::UnitZ()).z()), bounded_tilt(std::numbers::pi, 0.5), 1e-9);
 }
 
 }  // namespace

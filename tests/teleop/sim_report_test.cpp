@@ -145,17 +145,20 @@ TEST(SimReport, ThreeClapsMirrorBothArmsSafeWithBandwidth) {
     expect_error_block(j[arm]["commanded"], std::string(arm) + " commanded");
     expect_error_block(j[arm]["plant"], std::string(arm) + " plant");
     EXPECT_TRUE(j["plan_limits"][arm].contains("held_back_by"));
+    for (const char* w : {"wrist", "elbow", "shoulder", "cone", "near_limit"}) {
+      EXPECT_TRUE(j[arm]["warned_targets"].contains(w)) << arm << " " << w;
+    }
   }
   // The goals the report meets on this recording, and today's level (about 5 % above what
   // it measures) of the ones it does not meet yet: the latency maximum of both arms (the
   // claps are faster than the joint caps let the arms follow, plan_limits says which) and
   // the right arm's position maximum and orientation mean. Issue 11 tracks those.
   GoalFigures left = goals();
-  left.latency_max_ms = 70.0;  // measured 65.3 ms
+  left.latency_max_ms = 76.0;  // measured 72.6 ms (65.3 before the cone, ADR 0088)
   expect_goals(j, "left", left);
   GoalFigures right = goals();
-  right.position_max_mm = 14.0;       // measured 13.3 mm
-  right.orientation_mean_deg = 2.25;  // measured 2.11 deg
+  right.position_max_mm = 17.3;       // measured 16.4 mm (13.3 before the cone, ADR 0088)
+  right.orientation_mean_deg = 2.05;  // measured 1.95 deg (2.11 before the cone)
   right.latency_max_ms = 300.0;       // measured 288 ms
   expect_goals(j, "right", right);
   ASSERT_TRUE(j.contains("bandwidth_rad_s")) << j.value("bandwidth_error", "");

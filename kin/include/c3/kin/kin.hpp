@@ -11,3 +11,4 @@
 #include "c3/kin/orientation.hpp"
 #include "c3/kin/selection.hpp"
 #include "c3/kin/types.hpp"
+#include "c3/kin/warnings.hpp"

@@ -9,7 +9,8 @@
 //                               and sign the axes, mirror the lateral axis in mirror mode,
 //                               add it to the reference and clamp into the safe box; the
 //                               palm's rotation relative to its reference, mapped the same
-//                               way, is applied to the reference orientation.
+//                               way, with the tool axis's tilt bounded by a cone
+//                               (tilt_max), is applied to the reference orientation.
 //
 // Frames. Input: the tracker's device frame (Leap: +x right, +y up, +z toward the user,
 // positions mm, velocities mm/s). The seed's manipulator frame M (eq. 3.11-3.13) is the
@@ -80,6 +81,11 @@ struct MapperConfig {
                                        Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}}};
   bool orientation_enabled = true;  // false: keep the reference orientation
   double orientation_scale = 1.0;   // [0, 2]: gain on the relative rotation angle
+  // The cone (rad, [0, pi]): the tool axis tilts at most this far from its direction at the
+  // clutch's capture, whatever the palm does; rotation about the tool axis is kept. It keeps
+  // J5 off its range ends and off the wrist singularity (J5 = 0) from the teleop home
+  // (docs/kinematics.md).
+  double tilt_max = 30.0 * params::kDeg;
   double max_sample_gap_s = 0.1;    // (0, 1]: longer gaps give zero angular velocity
   double max_angular_rate = 6.0;    // rad/s, > 0: estimated hand rates are clamped to this
 
@@ -120,6 +126,7 @@ inline constexpr std::array kMapperParams{
     detail::box_corner<&MapperConfig::safe_box, 1, true>("mapping.safe_box.right.hi_m", "m", "right arm's safe box, upper corner (arm base frame)"),
     params::flag<&MapperConfig::orientation_enabled>("mapping.orientation_enabled", "follow the palm's orientation (false: keep the reference orientation)"),
     params::number<&MapperConfig::orientation_scale>("mapping.orientation_scale", "", params::closed(0.0, 2.0), "gain on the palm's relative rotation angle"),
+    params::number<&MapperConfig::tilt_max>("mapping.tilt_max_deg", "deg", params::closed(0.0, 180.0), "cone: the tool axis tilts at most this far from its direction at the clutch's capture (rotation about it is kept)").scaled(params::kDeg),
     params::number<&MapperConfig::max_sample_gap_s>("mapping.max_sample_gap_ms", "ms", params::closed(1.0, 1000.0), "longer gaps give zero angular velocity").scaled(params::kMs),
     params::number<&MapperConfig::max_angular_rate>("mapping.max_angular_rate_rad_s", "rad/s", params::closed(0.01, 100.0), "estimated hand rotation rates are clamped to this"),
 };
@@ -138,6 +145,7 @@ struct MappedTarget {
   Vec6 twist = Vec6::Zero();        // desired TCP twist (v; w) in the base frame, m/s and rad/s
   std::uint8_t hand_clamped = 0;    // bit i: device axis i was clamped to the interaction box
   std::uint8_t target_clamped = 0;  // bit i: base axis i was clamped to the safe box
+  bool tilt_limited = false;        // the cone bounded the orientation (tilt_max)
 };
 
 class HandMapper {
@@ -175,7 +183,8 @@ class HandMapper {
   Vec3 hand_ref_mm_ = Vec3::Zero();
   Mat3 hand_rot_ref_ = Mat3::Identity();
   Pose tcp_ref_{};
-  Mat3 prev_rot_ = Mat3::Identity();
+  Vec3 tool_axis_dev_ = Vec3::UnitZ();  // the reference tool axis in device coordinates
+  Mat3 prev_rel_ = Mat3::Identity();    // the previous target's rotation since the reference
   std::int64_t prev_t_ns_ = 0;
 };
 

@@ -66,4 +66,20 @@ Mat3 compose_relative(const Mat3& axes, const Mat3& rot_hand_now, const Mat3& ro
 // Scales a rotation's angle about its own axis (exp(s * log(R))); s = 1 returns R.
 Mat3 scale_rotation(const Mat3& rot, double s) noexcept;
 
+// A rotation with the tilt of an axis bounded: the swing-twist decomposition about the unit
+// axis u, rot = swing * twist (twist about u; swing about an axis perpendicular to u, taking
+// u to rot * u), with the swing's angle, the tilt t of u, bounded by max_tilt (rad, >= 0)
+// and the twist kept. Up to the knee k = kTiltKnee * max_tilt the tilt is kept; beyond it,
+// compressed smoothly, k + (max_tilt - k) tanh((t - k) / (max_tilt - k)): slope 1 at the
+// knee and max_tilt as the asymptote, so the bound adds no kink to the motion. max_tilt >=
+// pi: no bound (rot is returned). A tilt of pi (u reversed) swings about an arbitrary
+// perpendicular axis.
+inline constexpr double kTiltKnee = 0.5;
+struct TiltLimit {
+  Mat3 rot = Mat3::Identity();
+  double tilt = 0.0;     // rad, the tilt of u under the input rotation
+  bool limited = false;  // tilt > the knee: rot's tilt is the compressed one
+};
+TiltLimit limit_tilt(const Mat3& rot, const Vec3& u, double max_tilt) noexcept;
+
 }  // namespace c3::kin

@@ -173,6 +173,8 @@ struct ControllerStatus {
   std::uint64_t ik_frames = 0;
   std::uint64_t ik_frames_skipped = 0;
   std::uint64_t ik_failures = 0;
+  // Per arm, the IK task's latest operator warnings (kin::ArmWarnings::packed()).
+  std::array<std::uint16_t, kin::kArms> warnings{};
   std::uint64_t ik_events_dropped = 0;
   std::uint64_t ik_telemetry_dropped = 0;
   std::uint64_t targets_dropped = 0;
@@ -350,6 +352,7 @@ class Controller {
   std::atomic<std::uint64_t> ik_skipped_{0};
   std::atomic<std::uint64_t> ik_frames_{0};
   std::atomic<std::uint64_t> ik_failures_{0};
+  std::array<std::atomic<std::uint16_t>, kin::kArms> ik_warnings_{};  // IkTelemetry::warnings
   std::atomic<bool> rt_scheduling_{false};
   std::atomic<bool> simulated_{false};
 

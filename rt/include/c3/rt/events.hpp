@@ -34,6 +34,9 @@ enum class EventKind : std::uint8_t {
   kIkFailed,    // IK found no admissible branch for a frame (joint = arm)
   kAssert,      // a C3_ASSERT failed (value = line; file and expression in the status)
   kBusRefused,  // the bus refused a call (value = BusOp, limit = hal::BusStatus)
+  // Operator warnings (IK task, on the target; kin/warnings.hpp), when they start.
+  kNearSingularity,  // value = kin::WarningBit set (wrist 1, elbow 2, shoulder 4)
+  kNearLimit,        // joint within ik.warn_limit_margin_deg of its range: value = q, limit = end
 };
 
 const char* to_string(EventKind k) noexcept;

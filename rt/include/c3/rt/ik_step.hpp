@@ -29,6 +29,7 @@
 #include "c3/kin/mapping.hpp"
 #include "c3/kin/robot.hpp"
 #include "c3/kin/selection.hpp"
+#include "c3/kin/warnings.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/types.hpp"
 
@@ -59,6 +60,8 @@ struct IkStepConfig {
   // Segment duration: the median of the last measured frame intervals (true) or the last
   // interval alone, as the seed did (false). ADR 0046.
   bool median_segment = true;
+  // A joint closer than this to an end of its range is a warning (status, ik.csv, events).
+  double warn_limit_margin = 10.0 * params::kDeg;
   // The kin parts' validate(), the ranges of kIkStepParams, min_confidence (set from
   // input.validation.min_confidence) and catch-up >= nominal segment.
   [[nodiscard]] ConfigError validate() const noexcept;
@@ -75,6 +78,7 @@ inline constexpr std::array kIkStepParams{
     params::integer<&IkStepConfig::max_hold_failures>("ik.max_hold_failures", "frames", params::closed(0, 10000), "consecutive IK failures held before the arm's target turns invalid"),
     params::number<&IkStepConfig::catch_up_segment_s>("ik.catch_up_segment_ms", "ms", params::closed(10.0, 10000.0), "horizon for a target no branch reaches within one frame").scaled(params::kMs),
     params::number<&IkStepConfig::capture_tolerance_m>("ik.capture_tolerance_m", "m", params::closed(0.0, 0.1), "the clutch accepts a TCP this far outside its safe box"),
+    params::number<&IkStepConfig::warn_limit_margin>("ik.warn_limit_margin_deg", "deg", params::closed(0.0, 90.0), "a target joint this close to an end of its range is a near_limit warning (status, ik.csv, events)").scaled(params::kDeg),
 };
 // clang-format on
 
@@ -93,6 +97,7 @@ struct IkArmCounters {
   std::uint64_t ik_failures = 0;  // frames with no admissible branch
   std::uint64_t map_failures = 0;
   std::uint64_t branch_changes = 0;
+  std::uint64_t tilt_limited = 0;  // targets whose orientation the cone bounded
 };
 
 // A hand sample the IK step may use: present, confident enough, every vector finite.
@@ -137,6 +142,8 @@ class IkStep {
     std::int32_t failures = 0;
     bool have_prev = false;  // q_last is a previous target (not the clutch reference)
     JointVec q_last{};       // previous target (start of the next segment for the selector)
+    kin::ArmWarnings warnings{};  // of the last target (events fire when a bit sets)
+    bool tilt_limited = false;    // the cone bounded the last target's orientation
     IkArmCounters counters{};
   };
 
@@ -159,9 +166,13 @@ class IkStep {
   // Hold-or-disengage bookkeeping and the arm's part of the output.
   void commit_arm(std::size_t a, bool ok, const ArmSolution& sol, JointTarget& out,
                   IkTelemetry& tel) noexcept;
+  // The operator warnings of the arm's target into tel, with an event for each that starts.
+  void warn_arm(std::size_t a, const JointTarget& out, const RtPublished& rt, std::int64_t now_ns,
+                IkTelemetry& tel, EventSink* events) noexcept;
   [[nodiscard]] double median_interval() const noexcept;
   static void emit(EventSink* events, EventKind kind, std::size_t arm, std::int64_t tick,
-                   std::int64_t now_ns, double value = 0.0, std::uint8_t joint = kNoJoint) noexcept;
+                   std::int64_t now_ns, double value = 0.0, std::uint8_t joint = kNoJoint,
+                   double limit = 0.0) noexcept;
 
   IkStepConfig cfg_;
   kin::ArmModel model_;
@@ -171,6 +182,7 @@ class IkStep {
   std::array<kin::HandMapper, kin::kArms> mapper_;
   std::array<kin::BranchSelector, kin::kArms> selector_;
   kin::DlsSolver dls_;
+  kin::WarningThresholds warn_thr_;
   std::array<ArmState, kin::kArms> arm_{};
   std::uint64_t seq_ = 0;
   std::uint64_t frames_ = 0;

@@ -12,7 +12,9 @@
 //     t_s (frame time), frame_seq, target_seq, exec_ns, then for arm in (left, right):
 //       <arm>_valid, <arm>_status (IkArmStatus name), <arm>_x_des, _y_des, _z_des (m, TCP
 //       in the arm base frame), <arm>_roll_des, _pitch_des, _yaw_des (rad, Euler XYZ),
-//       <arm>_q_tgt1..6 (rad, selected IK target), <arm>_qd_tgt1..6 (rad/s, end velocity)
+//       <arm>_q_tgt1..6 (rad, selected IK target), <arm>_qd_tgt1..6 (rad/s, end velocity),
+//     then left_warn, right_warn: the target's operator warnings (kin/warnings.hpp) as
+//       names joined by '+' (wrist, elbow, shoulder, cone, j1..j6 near a range end), or empty
 //   events.csv     t_s, tick, source (rt|ik), kind, arm (left|right|both), joint (1..6 or
 //                  empty), value, limit
 // t_s = (t_ns - t0_ns) / 1e9 with t0_ns given to open() (e.g. the first frame's time).

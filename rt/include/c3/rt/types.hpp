@@ -113,6 +113,9 @@ struct IkTelemetry {
   std::array<JointVec, kin::kArms> q_target{};              // selected IK target
   std::array<JointVec, kin::kArms> qd_target{};
   std::array<std::uint8_t, kin::kArms> status{};  // IkArmStatus
+  // kin::ArmWarnings::packed() of the target (singularity and cone bits | near-limit
+  // joints << 8); 0 without a target.
+  std::array<std::uint16_t, kin::kArms> warnings{};
 };
 
 }  // namespace c3::rt

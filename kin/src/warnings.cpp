@@ -1,0 +1,71 @@
+#include "c3/kin/warnings.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include "c3/kin/jacobian.hpp"
+
+namespace c3::kin {
+
+WarningThresholds warning_thresholds(const ArmModel& m, const DlsConfig& dls,
+                                     double limit_margin) noexcept {
+  const DlsTuning t = dls_tuning(m, dls);
+  return WarningThresholds{t.m0_wrist, t.m0_elbow, t.m0_shoulder, limit_margin};
+}
+
+ArmWarnings arm_warnings(const ArmModel& m, const JointArray& q,
+                         const WarningThresholds& t) noexcept {
+  ArmWarnings w;
+  const SingularityMeasures s = singularity_measures(m, q);
+  const auto bit = [](bool on, WarningBit b) { return on ? static_cast<unsigned>(b) : 0U; };
+  w.singular = static_cast<std::uint8_t>(bit(s.wrist < t.wrist, kWarnWrist) |
+                                         bit(s.elbow < t.elbow, kWarnElbow) |
+                                         bit(s.shoulder < t.shoulder, kWarnShoulder));
+  for (std::size_t j = 0; j < kJointsPerArm; ++j) {
+    const bool near = !(q[j] - m.limits.q_min[j] > t.limit_margin) ||
+                      !(m.limits.q_max[j] - q[j] > t.limit_margin);
+    w.near_limit = static_cast<std::uint8_t>(w.near_limit | (near ? 1U << j : 0U));
+  }
+  return w;
+}
+
+std::size_t format_warnings(const ArmWarnings& w, char* buf, std::size_t n) noexcept {
+  if (n == 0) {
+    return 0;
+  }
+  buf[0] = '\0';
+  std::size_t len = 0;
+  // name: a singularity or the cone; joint > 0: near the range end of that joint.
+  const auto put = [&](const char* name, int joint) {
+    const char* sep = len == 0 ? "" : "+";
+    const int k = joint > 0 ? std::snprintf(buf + len, n - len, "%sj%d", sep, joint)
+                            : std::snprintf(buf + len, n - len, "%s%s", sep, name);
+    if (k > 0) {
+      len = std::min(n - 1, len + static_cast<std::size_t>(k));
+    }
+  };
+  for (const WarningBit b : {kWarnWrist, kWarnElbow, kWarnShoulder, kWarnCone}) {
+    if ((w.singular & b) != 0) {
+      put(to_string(b), 0);
+    }
+  }
+  for (int j = 0; j < static_cast<int>(kJointsPerArm); ++j) {
+    if ((w.near_limit & (1U << static_cast<unsigned>(j))) != 0) {
+      put("", j + 1);
+    }
+  }
+  return len;
+}
+
+const char* to_string(WarningBit b) noexcept {
+  switch (b) {
+    case kWarnWrist: return "wrist";
+    case kWarnElbow: return "elbow";
+    case kWarnShoulder: return "shoulder";
+    case kWarnCone: return "cone";
+  }
+  return "";
+}
+
+}  // namespace c3::kin
