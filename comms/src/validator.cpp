@@ -273,7 +273,9 @@ HandType type_of_slot(std::size_t s) noexcept {
   return s == kin::index(kin::Hand::kLeft) ? HandType::kLeft : HandType::kRight;
 }
 
-bool is_typed(HandType t) noexcept { return t == HandType::kLeft || t == HandType::kRight; }
+bool is_typed(HandType t) noexcept {
+  return t == HandType::kLeft || t == HandType::kRight;
+}
 
 }  // namespace
 
@@ -332,8 +334,8 @@ void infer_types(FrameCandidate& c, std::size_t n,
     // One hand: the side it is tracked on, else the side of the device it is on.
     const std::size_t a = untyped[0];
     const int ra = remembered(a);
-    give(a, ra >= 0 ? static_cast<std::size_t>(ra)
-                    : (c.hands[a].palm_position_mm[0] < 0.0 ? kL : kR));
+    give(a,
+         ra >= 0 ? static_cast<std::size_t>(ra) : (c.hands[a].palm_position_mm[0] < 0.0 ? kL : kR));
   } else if (!taken[kL] || !taken[kR]) {
     // One side left (a typed hand holds the other): the hand furthest towards it.
     give(!taken[kL] ? untyped[0] : untyped[m - 1], !taken[kL] ? kL : kR);

@@ -45,6 +45,30 @@ nlohmann::json bus_faults(std::uint32_t f) {
   return a;
 }
 
+// One arm's part of the status: power, joints, interventions, warnings.
+nlohmann::json arm_json(const rt::ControllerStatus& s, std::size_t a) {
+  nlohmann::json arm;
+  arm["power"] = hal::to_string(s.power[a]);
+  arm["following"] = s.arm_following[a];
+  arm["q_cmd_deg"] = deg(s.q_cmd[a]);
+  arm["q_act_deg"] = deg(s.q_act[a]);
+  std::array<char, 64> warn{};
+  (void)kin::format_warnings(kin::ArmWarnings::unpack(s.warnings[a]), warn.data(), warn.size());
+  // The same names as ik.csv's <arm>_warn, as a list.
+  nlohmann::json names = nlohmann::json::array();
+  std::string_view rest(warn.data());
+  while (!rest.empty()) {
+    const std::size_t plus = rest.find('+');
+    names.push_back(std::string(rest.substr(0, plus)));
+    rest = plus == std::string_view::npos ? std::string_view() : rest.substr(plus + 1);
+  }
+  arm["warnings"] = names;
+  for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
+    arm["interventions"][kFlag[b]] = s.interventions[a][b];
+  }
+  return arm;
+}
+
 }  // namespace
 
 nlohmann::json status_json(const rt::ControllerStatus& s) {
@@ -79,26 +103,7 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
                    {"failures", s.assert_failures}};
   }
   for (std::size_t a = 0; a < kin::kArms; ++a) {
-    nlohmann::json arm;
-    arm["power"] = hal::to_string(s.power[a]);
-    arm["following"] = s.arm_following[a];
-    arm["q_cmd_deg"] = deg(s.q_cmd[a]);
-    arm["q_act_deg"] = deg(s.q_act[a]);
-    std::array<char, 64> warn{};
-    (void)kin::format_warnings(kin::ArmWarnings::unpack(s.warnings[a]), warn.data(), warn.size());
-    // The same names as ik.csv's <arm>_warn, as a list.
-    nlohmann::json names = nlohmann::json::array();
-    std::string_view rest(warn.data());
-    while (!rest.empty()) {
-      const std::size_t plus = rest.find('+');
-      names.push_back(std::string(rest.substr(0, plus)));
-      rest = plus == std::string_view::npos ? std::string_view() : rest.substr(plus + 1);
-    }
-    arm["warnings"] = names;
-    for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
-      arm["interventions"][kFlag[b]] = s.interventions[a][b];
-    }
-    j["arms"][kArm[a]] = arm;
+    j["arms"][kArm[a]] = arm_json(s, a);
   }
   j["min_arm_distance_m"] = s.min_distance;
   j["counters"] = {{"targets_taken", s.targets_taken},

@@ -275,8 +275,8 @@ TEST(SimReport, ClockJumpIsAGapNotADayOfSimulation) {
 // refused with a clear error and a non-zero exit (never an abort), before anything is
 // simulated.
 TEST(SimReport, SimulatedTimeBeyondTheDeclaredMaximumIsRefused) {
-  const Generated g =
-      run_generated("long", jumped_recording(10'000, 200, kStill + kRight), "max_simulated_ms = 2000.0\n");
+  const Generated g = run_generated("long", jumped_recording(10'000, 200, kStill + kRight),
+                                    "max_simulated_ms = 2000.0\n");
   EXPECT_EQ(g.res.exit_code, 3);
   EXPECT_NE(g.res.message.find("report.max_simulated_ms"), std::string::npos) << g.res.message;
   EXPECT_FALSE(g.report.is_object());
@@ -316,7 +316,7 @@ TEST(SimReport, NoEngagedArmIsNotASuccess) {
   EXPECT_NE(g.res.message.find("no frame was evaluated"), std::string::npos) << g.res.message;
   ASSERT_TRUE(g.report.is_object());
   EXPECT_EQ(g.report["left"]["frames_evaluated"].get<int>(), 0);
-  EXPECT_EQ(g.report["violations"].get<int>(), 0);
+  EXPECT_EQ(g.res.violations, 0U);
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "c3/hal/sizes.hpp"
+#include "c3/kin/warnings.hpp"
 
 #include "status_json.hpp"
 
@@ -394,6 +395,18 @@ TEST(StatusJson, InputStatusCarriesUdpParserAndValidatorCounters) {
   ASSERT_TRUE(j.contains("validation")) << j.dump();
   EXPECT_EQ(j["validation"]["frames_accepted"], 38);
   EXPECT_EQ(j["validation"]["resyncs"], 1);
+}
+
+// Each arm's warnings in c3-ctl status: the IK task's packed bits as a list of names.
+TEST(StatusJson, ArmWarningsAsNames) {
+  rt::ControllerStatus s;
+  kin::ArmWarnings w;
+  w.singular = kin::kWarnWrist | kin::kWarnCone;
+  w.near_limit = 1U << 4;
+  s.warnings[1] = w.packed();
+  const nlohmann::json j = status_json(s);
+  EXPECT_EQ(j["arms"]["left"]["warnings"], nlohmann::json::array());
+  EXPECT_EQ(j["arms"]["right"]["warnings"], nlohmann::json({"wrist", "cone", "j5"}));
 }
 
 }  // namespace

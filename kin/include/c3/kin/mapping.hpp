@@ -86,8 +86,8 @@ struct MapperConfig {
   // J5 off its range ends and off the wrist singularity (J5 = 0) from the teleop home
   // (docs/kinematics.md).
   double tilt_max = 30.0 * params::kDeg;
-  double max_sample_gap_s = 0.1;    // (0, 1]: longer gaps give zero angular velocity
-  double max_angular_rate = 6.0;    // rad/s, > 0: estimated hand rates are clamped to this
+  double max_sample_gap_s = 0.1;  // (0, 1]: longer gaps give zero angular velocity
+  double max_angular_rate = 6.0;  // rad/s, > 0: estimated hand rates are clamped to this
 
   // The ranges of kMapperParams; then every box needs lo < hi on each axis, and the mode
   // (the app's mapping.mode key) must be one of MapMode.

@@ -29,9 +29,9 @@ enum WarningBit : std::uint8_t {
 };
 
 struct WarningThresholds {
-  double wrist = 0.0;     // |sin q5| below this: near the wrist singularity
-  double elbow = 0.0;     // |cos q3|
-  double shoulder = 0.0;  // r_wc / (a1 + a2 + d4)
+  double wrist = 0.0;         // |sin q5| below this: near the wrist singularity
+  double elbow = 0.0;         // |cos q3|
+  double shoulder = 0.0;      // r_wc / (a1 + a2 + d4)
   double limit_margin = 0.0;  // rad: closer than this to a range end
 };
 
@@ -40,8 +40,8 @@ WarningThresholds warning_thresholds(const ArmModel& m, const DlsConfig& dls,
                                      double limit_margin) noexcept;
 
 struct ArmWarnings {
-  std::uint8_t singular = 0;     // WarningBit set
-  std::uint8_t near_limit = 0;   // bit j: joint j+1 within the margin of its range end
+  std::uint8_t singular = 0;    // WarningBit set
+  std::uint8_t near_limit = 0;  // bit j: joint j+1 within the margin of its range end
   [[nodiscard]] bool any() const noexcept { return singular != 0 || near_limit != 0; }
   // Packed for telemetry and atomics: singular | near_limit << 8.
   [[nodiscard]] std::uint16_t packed() const noexcept {

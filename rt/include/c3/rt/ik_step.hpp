@@ -140,8 +140,8 @@ class IkStep {
     std::uint32_t acquisition = 0;  // comms::HandSample::acquisition when last seen
     std::int32_t confirm = 0;
     std::int32_t failures = 0;
-    bool have_prev = false;  // q_last is a previous target (not the clutch reference)
-    JointVec q_last{};       // previous target (start of the next segment for the selector)
+    bool have_prev = false;       // q_last is a previous target (not the clutch reference)
+    JointVec q_last{};            // previous target (start of the next segment for the selector)
     kin::ArmWarnings warnings{};  // of the last target (events fire when a bit sets)
     bool tilt_limited = false;    // the cone bounded the last target's orientation
     IkArmCounters counters{};
