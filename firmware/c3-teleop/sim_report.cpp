@@ -21,6 +21,7 @@
 #include "c3/kin/fk.hpp"
 #include "c3/kin/orientation.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/kin/warnings.hpp"
 #include "c3/rt/sim_driver.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/telemetry.hpp"
@@ -598,6 +599,29 @@ bool load_input(const TeleopConfig& cfg, const SimReportRequest& req, comms::Rec
   return true;
 }
 
+// A recording with no accepted hand (wrong format, every hand rejected) has nothing to
+// report: false, and `res` says why (exit 6), before anything is simulated.
+bool has_hands(const comms::Recording& recording, SimReportResult& res) {
+  if (recording.stats.frames_with_left + recording.stats.frames_with_right > 0) {
+    return true;
+  }
+  std::ostringstream why;
+  why << recording.path << ": no usable frame, nothing to report: " << recording.frames.size()
+      << " frames accepted, none with a hand; " << recording.validation.hands_rejected
+      << " hands rejected";
+  const char* sep = " (";
+  for (std::size_t r = 1; r < comms::kRejectReasonCount; ++r) {
+    if (const std::uint64_t n = recording.validation.by_reason[r]; n != 0) {
+      why << sep << comms::to_string(static_cast<comms::RejectReason>(r)) << " " << n;
+      sep = ", ";
+    }
+  }
+  why << (sep[0] == ',' ? ")" : "") << ", " << recording.stats.parse_errors << " parse errors";
+  res.exit_code = 6;
+  res.message = why.str();
+  return false;
+}
+
 // The run as a whole: recording, mode, frame timing, ticks, losses, final state.
 json run_json(const TeleopConfig& cfg, const SimReportRequest& req,
               const comms::Recording& recording, const RunOutcome& run, bool ended_in_fault) {
@@ -638,6 +662,24 @@ struct ArmFigures {
 };
 
 // Each arm's error and latency blocks into report[arm].
+// How many of the arm's IK targets carried each operator warning (kin/warnings.hpp).
+json warned_targets_json(const Recorder& rec, std::size_t arm) {
+  std::array<std::uint64_t, 4> singular{};
+  std::uint64_t near_limit = 0;
+  for (const rt::IkTelemetry& k : rec.ik) {
+    const kin::ArmWarnings w = kin::ArmWarnings::unpack(k.warnings[arm]);
+    for (std::size_t b = 0; b < singular.size(); ++b) {
+      singular[b] += (w.singular >> b) & 1U;
+    }
+    near_limit += w.near_limit != 0 ? 1 : 0;
+  }
+  return {{"wrist", singular[0]},
+          {"elbow", singular[1]},
+          {"shoulder", singular[2]},
+          {"cone", singular[3]},
+          {"near_limit", near_limit}};
+}
+
 void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, json& report) {
   const kin::ArmModel& model = cfg.controller.safety.model;
   const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
@@ -661,6 +703,7 @@ void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, j
       ja["commanded"] = error_block(rec, af.frames[a], a, af.cmd[a], lopt, &am.latency_s);
       ja["plant"] = error_block(rec, af.frames[a], a, af.plant[a], lopt, nullptr);
     }
+    ja["warned_targets"] = warned_targets_json(rec, a);
     report[kArmName[a]] = ja;
   }
 }
@@ -881,7 +924,13 @@ void md_arms(const ArmFigures& af, const json& report, std::ostringstream& md) {
       md << "No hand drove this arm in this recording.\n\n";
       continue;
     }
-    md << af.am[a].frames << " frames evaluated.\n\n"
+    const json& w = report[kArmName[a]]["warned_targets"];
+    md << af.am[a].frames << " frames evaluated. Targets with warnings (docs/kinematics.md): "
+       << w["cone"].get<std::uint64_t>() << " bounded by the orientation cone, "
+       << w["near_limit"].get<std::uint64_t>() << " near a joint's range end, "
+       << w["wrist"].get<std::uint64_t>() + w["elbow"].get<std::uint64_t>() +
+              w["shoulder"].get<std::uint64_t>()
+       << " near a singularity.\n\n"
        << "| measure | commanded mean | commanded max | plant mean | plant max |\n"
        << "|---|---|---|---|---|\n";
     const json& c = report[kArmName[a]]["commanded"];
@@ -1023,7 +1072,7 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
   SimReportResult res;
   comms::Recording recording;
   std::int64_t t_end = 0;
-  if (!load_input(cfg, req, recording, t_end, res)) {
+  if (!load_input(cfg, req, recording, t_end, res) || !has_hands(recording, res)) {
     return res;
   }
   Recorder rec;
@@ -1068,10 +1117,16 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
   msg << "report written to " << req.report_dir << " (report.json, report.md, " << fig.plots.size()
       << " plots); violations " << res.violations;
   res.message = msg.str();
+  const bool evaluated = fig.arms.am[0].active || fig.arms.am[1].active;
+  if (!evaluated) {
+    res.message += "; but no frame was evaluated: no hand engaged either arm's clutch";
+  }
   if (res.violations != 0) {
     res.exit_code = 5;
   } else if (res.ended_in_fault) {
     res.exit_code = 4;
+  } else if (!evaluated) {
+    res.exit_code = 6;
   }
   return res;
 }
