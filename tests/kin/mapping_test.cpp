@@ -25,6 +25,16 @@ HandInput hand_at(double x, double y, double z, std::int64_t t_ns = 0) {
   return h;
 }
 
+// A flat hand (palm down, fingers away) at (x, 200, 0) mm turned by R in the device frame.
+HandInput turned_hand(const Mat3& R, double x, std::int64_t t_ns) {
+  HandInput h = hand_at(x, 200, 0, t_ns);
+  const Vec3 n = R * Vec3(0, -1, 0);
+  const Vec3 d = R * Vec3(0, 0, -1);
+  h.palm_normal = {n.x(), n.y(), n.z()};
+  h.direction = {d.x(), d.y(), d.z()};
+  return h;
+}
+
 Pose home_tcp(const ArmModel& m) {
   return fk_tcp(m, default_teleop_home());
 }
@@ -202,13 +212,7 @@ TEST(Mapping, OrientationAndAngularVelocity) {
     ASSERT_EQ(hm.capture(hand_at(0, 200, 0, 0), ref), MapStatus::kOk);
     // The hand turns about the device's vertical (y) at 1 rad/s, 10 ms per sample.
     auto sample = [](double angle, std::int64_t t) {
-      const Mat3 R = Eigen::AngleAxisd(angle, Vec3::UnitY()).toRotationMatrix();
-      HandInput h = hand_at(0, 200, 0, t);
-      const Vec3 n = R * Vec3(0, -1, 0);
-      const Vec3 d = R * Vec3(0, 0, -1);
-      h.palm_normal = {n.x(), n.y(), n.z()};
-      h.direction = {d.x(), d.y(), d.z()};
-      return h;
+      return turned_hand(Eigen::AngleAxisd(angle, Vec3::UnitY()).toRotationMatrix(), 0.0, t);
     };
     MappedTarget prev;
     for (int k = 1; k <= 20; ++k) {
@@ -257,18 +261,10 @@ TEST(Mapping, ConeBoundsTheToolAxisTiltAndKeepsTheTwist) {
     const Pose ref = home_tcp(cell.model(Arm::kRight));
     ASSERT_EQ(hm.capture(hand_at(0, 200, 0, 0), ref), MapStatus::kOk);
     const Vec3 z_ref = ref.R.col(2);
-    auto sample = [](const Mat3& R, double x, std::int64_t t) {
-      HandInput h = hand_at(x, 200, 0, t);
-      const Vec3 n = R * Vec3(0, -1, 0);
-      const Vec3 d = R * Vec3(0, 0, -1);
-      h.palm_normal = {n.x(), n.y(), n.z()};
-      h.direction = {d.x(), d.y(), d.z()};
-      return h;
-    };
     for (const double pitch_deg : {10.0, 22.0, 29.0, 31.0, 80.0, 179.0}) {
       SCOPED_TRACE(pitch_deg);
       const Mat3 pitch = Eigen::AngleAxisd(deg2rad(pitch_deg), Vec3::UnitX()).toRotationMatrix();
-      const auto r = hm.map(sample(pitch, 50.0, 10'000'000));
+      const auto r = hm.map(turned_hand(pitch, 50.0, 10'000'000));
       ASSERT_TRUE(r.ok());
       const double tilt = std::acos(std::clamp(r.value().pose.R.col(2).dot(z_ref), -1.0, 1.0));
       const double t = deg2rad(pitch_deg);
@@ -278,13 +274,13 @@ TEST(Mapping, ConeBoundsTheToolAxisTiltAndKeepsTheTwist) {
       EXPECT_LT(tilt, cfg.tilt_max);
       EXPECT_EQ(r.value().tilt_limited, t > k);
       // The position is the hand's, whatever the cone did.
-      const auto plain = hm.map(sample(Mat3::Identity(), 50.0, 20'000'000));
+      const auto plain = hm.map(turned_hand(Mat3::Identity(), 50.0, 20'000'000));
       ASSERT_TRUE(plain.ok());
       EXPECT_LT((r.value().pose.t - plain.value().pose.t).norm(), 1e-15);
     }
     // A turn about the vertical (the tool axis at home) is not a tilt: kept whole.
     const Mat3 yaw = Eigen::AngleAxisd(1.2, Vec3::UnitY()).toRotationMatrix();
-    const auto r = hm.map(sample(yaw, 0.0, 30'000'000));
+    const auto r = hm.map(turned_hand(yaw, 0.0, 30'000'000));
     ASSERT_TRUE(r.ok());
     EXPECT_FALSE(r.value().tilt_limited);
     EXPECT_NEAR(rotation_log(r.value().pose.R * ref.R.transpose()).norm(), 1.2, 1e-9);
