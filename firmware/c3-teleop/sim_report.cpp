@@ -664,20 +664,21 @@ struct ArmFigures {
 // Each arm's error and latency blocks into report[arm].
 // How many of the arm's IK targets carried each operator warning (kin/warnings.hpp).
 json warned_targets_json(const Recorder& rec, std::size_t arm) {
-  std::array<std::uint64_t, 4> singular{};
+  std::array<std::uint64_t, kin::kWarningBits.size()> singular{};
   std::uint64_t near_limit = 0;
   for (const rt::IkTelemetry& k : rec.ik) {
     const kin::ArmWarnings w = kin::ArmWarnings::unpack(k.warnings[arm]);
-    for (std::size_t b = 0; b < singular.size(); ++b) {
-      singular[b] += (w.singular >> b) & 1U;
+    for (std::size_t i = 0; i < singular.size(); ++i) {
+      singular[i] += (w.singular & kin::kWarningBits[i]) != 0 ? 1 : 0;
     }
     near_limit += w.near_limit != 0 ? 1 : 0;
   }
-  return {{"wrist", singular[0]},
-          {"elbow", singular[1]},
-          {"shoulder", singular[2]},
-          {"cone", singular[3]},
-          {"near_limit", near_limit}};
+  json counts;
+  for (std::size_t i = 0; i < singular.size(); ++i) {
+    counts[kin::to_string(kin::kWarningBits[i])] = singular[i];
+  }
+  counts["near_limit"] = near_limit;
+  return counts;
 }
 
 void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, json& report) {

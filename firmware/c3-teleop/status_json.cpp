@@ -1,10 +1,7 @@
 #include "status_json.hpp"
 
-#include <array>
 #include <cmath>
 #include <numbers>
-#include <string>
-#include <string_view>
 
 #include "c3/hal/servo_bus.hpp"
 #include "c3/kin/robot.hpp"
@@ -52,16 +49,10 @@ nlohmann::json arm_json(const rt::ControllerStatus& s, std::size_t a) {
   arm["following"] = s.arm_following[a];
   arm["q_cmd_deg"] = deg(s.q_cmd[a]);
   arm["q_act_deg"] = deg(s.q_act[a]);
-  std::array<char, 64> warn{};
-  (void)kin::format_warnings(kin::ArmWarnings::unpack(s.warnings[a]), warn.data(), warn.size());
   // The same names as ik.csv's <arm>_warn, as a list.
   nlohmann::json names = nlohmann::json::array();
-  std::string_view rest(warn.data());
-  while (!rest.empty()) {
-    const std::size_t plus = rest.find('+');
-    names.push_back(std::string(rest.substr(0, plus)));
-    rest = plus == std::string_view::npos ? std::string_view() : rest.substr(plus + 1);
-  }
+  kin::for_each_warning(kin::ArmWarnings::unpack(s.warnings[a]),
+                        [&names](const char* name) { names.push_back(name); });
   arm["warnings"] = names;
   for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
     arm["interventions"][kFlag[b]] = s.interventions[a][b];

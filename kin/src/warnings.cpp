@@ -36,25 +36,12 @@ std::size_t format_warnings(const ArmWarnings& w, char* buf, std::size_t n) noex
   }
   buf[0] = '\0';
   std::size_t len = 0;
-  // name: a singularity or the cone; joint > 0: near the range end of that joint.
-  const auto put = [&](const char* name, int joint) {
-    const char* sep = len == 0 ? "" : "+";
-    const int k = joint > 0 ? std::snprintf(buf + len, n - len, "%sj%d", sep, joint)
-                            : std::snprintf(buf + len, n - len, "%s%s", sep, name);
+  for_each_warning(w, [&](const char* name) {
+    const int k = std::snprintf(buf + len, n - len, "%s%s", len == 0 ? "" : "+", name);
     if (k > 0) {
       len = std::min(n - 1, len + static_cast<std::size_t>(k));
     }
-  };
-  for (const WarningBit b : {kWarnWrist, kWarnElbow, kWarnShoulder, kWarnCone}) {
-    if ((w.singular & b) != 0) {
-      put(to_string(b), 0);
-    }
-  }
-  for (int j = 0; j < static_cast<int>(kJointsPerArm); ++j) {
-    if ((w.near_limit & (1U << static_cast<unsigned>(j))) != 0) {
-      put("", j + 1);
-    }
-  }
+  });
   return len;
 }
 

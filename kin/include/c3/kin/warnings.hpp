@@ -13,6 +13,7 @@
 // Units: rad. RT safety: arm_warnings() is noexcept, allocation-free, no I/O (pure).
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 
@@ -57,6 +58,29 @@ ArmWarnings arm_warnings(const ArmModel& m, const JointArray& q,
 
 // "wrist", "elbow", "shoulder", "cone" for a single WarningBit; "" otherwise.
 const char* to_string(WarningBit b) noexcept;
+
+// Every WarningBit, in the order names are listed.
+inline constexpr std::array<WarningBit, 4> kWarningBits{kWarnWrist, kWarnElbow, kWarnShoulder,
+                                                        kWarnCone};
+// The name of joint j's near-limit warning (j1..j6).
+inline constexpr std::array<const char*, kJointsPerArm> kNearLimitNames{"j1", "j2", "j3",
+                                                                        "j4", "j5", "j6"};
+
+// Calls f(const char* name) for each warning set in w: the WarningBits in kWarningBits'
+// order, then the joints near a range end. The one list of names every output uses.
+template <typename F>
+void for_each_warning(const ArmWarnings& w, F&& f) {
+  for (const WarningBit b : kWarningBits) {
+    if ((w.singular & b) != 0) {
+      f(to_string(b));
+    }
+  }
+  for (std::size_t j = 0; j < kJointsPerArm; ++j) {
+    if ((w.near_limit & (1U << j)) != 0) {
+      f(kNearLimitNames[j]);
+    }
+  }
+}
 
 // The warnings as names joined by '+' ("wrist+cone+j5"; "" for none) into buf (always
 // terminated, truncated to n - 1 characters). Returns the length written.
