@@ -7,6 +7,16 @@ if(C3_BUILD_TESTS)
   find_package(GTest REQUIRED)
   # Orocos KDL is a test- and benchmark-only reference for FK, Jacobian and IK.
   find_package(orocos_kdl QUIET)
+  # The URDF test (tests/kin/urdf_test.cpp) reads c3-kin's URDF with urdfdom and kdl_parser
+  # (Debian liburdfdom-dev, libkdl-parser-dev) and checks it with check_urdf
+  # (liburdfdom-tools). Debian's CMake config of kdl_parser pulls ament and catkin, and its
+  # pkg-config file needs pluginlib: the library and its header are found directly.
+  find_package(urdfdom CONFIG QUIET)
+  find_path(C3_KDL_PARSER_INCLUDE_DIR kdl_parser/kdl_parser.hpp)
+  find_library(C3_KDL_PARSER_LIBRARY kdl_parser)
+  find_library(C3_TINYXML_LIBRARY tinyxml)
+  find_library(C3_TINYXML2_LIBRARY tinyxml2)
+  find_program(C3_CHECK_URDF check_urdf)
 endif()
 if(C3_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)

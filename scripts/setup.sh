@@ -18,8 +18,8 @@ PACKAGES=(
   libeigen3-dev
   # host-side libraries (config, CLI, JSON, WebSocket, crypto)
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libboost-dev libsodium-dev zlib1g-dev
-  # reference kinematics for tests and benchmarks
-  liborocos-kdl-dev
+  # reference kinematics for tests and benchmarks; the URDF test's parsers and check_urdf
+  liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev liburdfdom-tools
   # real-time and CAN tools, and the qemu guest for the real-kernel SocketCAN test
   rt-tests can-utils iproute2 qemu-system-x86 busybox-static cpio kmod xz-utils zstd
   # the deployment test: the Debian package (CPack: dpkg-shlibdeps, file), the unit check

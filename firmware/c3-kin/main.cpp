@@ -2,22 +2,29 @@
 //
 //   c3-kin fk Q1 Q2 Q3 Q4 Q5 Q6                  Epson joint angles, degrees
 //   c3-kin ik X Y Z RX RY RZ [--seed Q1..Q6]     mm and degrees (Euler XYZ, seed eq. 3.5)
+//   c3-kin urdf [--config FILE] [-o FILE] [--params FILE]   the dual-arm cell as URDF
 //
 // Poses are in the arm base frame unless --world --arm left|right (docs/kinematics.md
-// draws both). Output: one JSON object on stdout. Exit status: 0 on success, 1 for bad
-// arguments (message on stderr), 3 when ik finds no valid solution or none the selector
+// draws both). Output: one JSON object on stdout (urdf: the URDF, docs/urdf.md). Exit
+// status: 0 on success, 1 for bad arguments, a bad configuration file or an unwritable
+// output (message on stderr), 3 when ik finds no valid solution or none the selector
 // accepts (the JSON still says why).
 #include <CLI/CLI.hpp>
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "c3/kin/kin.hpp"
 #include "c3/kin/robot.hpp"
+
+#include "teleop_config.hpp"
+#include "urdf.hpp"
 
 namespace {
 
@@ -36,6 +43,10 @@ struct Options {
   std::string arm;
   double separation = kin::CellConfig{}.separation;
   double duration = 1.0;
+  // urdf
+  std::string config;         // c3-teleop's TOML file; empty: the defaults
+  std::string output = "-";   // the URDF; "-": stdout
+  std::string params_output;  // the YAML parameters; empty: none
 };
 
 json vec3_json(const kin::Vec3& v, double scale) {
@@ -228,6 +239,47 @@ int run_ik(const Options& o) {
   return s.ok() ? 0 : kExitNoSolution;
 }
 
+// Writes `text` to `path` ("-": stdout); empty message on success.
+std::string write_text(const std::string& path, const std::string& text) {
+  if (path == "-") {
+    std::cout << text;
+    std::cout.flush();
+    return std::cout ? std::string() : "cannot write to stdout";
+  }
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << text;
+  f.close();
+  return f ? std::string() : "cannot write '" + path + "'";
+}
+
+// The URDF (and the YAML parameters) of the cell c3-teleop would run with `--config`.
+int run_urdf(const Options& o) {
+  // As c3-teleop on real drives: the offline keys (sim.*, report.*) do not describe the
+  // robot, so they are neither applied nor checked, and not warned about either.
+  auto cfg = std::make_unique<c3::teleop::TeleopConfig>();
+  c3::app::ConfigSchema schema = c3::teleop::build_schema(*cfg, false);
+  std::optional<c3::ConfigError> e =
+      o.config.empty() ? schema.validate() : schema.load_file(o.config);
+  if (e) {
+    return fail("bad configuration: " + e->to_string());
+  }
+  if (const c3::ConfigError f = c3::teleop::finalize(*cfg); !f.ok()) {
+    return fail("bad configuration: " + f.to_string());
+  }
+  if (!o.params_output.empty()) {
+    if (const std::string w =
+            write_text(o.params_output, c3::urdf::make_params_yaml(cfg->controller));
+        !w.empty()) {
+      return fail(w);
+    }
+  }
+  if (const std::string w = write_text(o.output, c3::urdf::make_urdf(cfg->controller));
+      !w.empty()) {
+    return fail(w);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -253,6 +305,13 @@ int main(int argc, char** argv) {
   ik->add_option("--duration", o.duration,
                  "Segment the selection must reach the solution in (s); default 1");
   add_frame(ik);
+  CLI::App* urdf = app.add_subcommand(
+      "urdf", "The dual-arm cell as URDF (joint names <arm>_joint_1..6, Epson q; docs/urdf.md)");
+  urdf->add_option("-c,--config", o.config,
+                   "c3-teleop's TOML configuration (cell.*, safety.*); default: the defaults");
+  urdf->add_option("-o,--output", o.output, "URDF file; default '-' (stdout)");
+  urdf->add_option("--params", o.params_output,
+                   "Also write the numbers as YAML (for xacro) to this file");
 
   try {
     app.parse(argc, argv);
@@ -262,6 +321,9 @@ int main(int argc, char** argv) {
   }
   if (fk->parsed()) {
     return run_fk(o);
+  }
+  if (urdf->parsed()) {
+    return run_urdf(o);
   }
   return run_ik(o);
 }

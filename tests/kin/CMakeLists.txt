@@ -27,6 +27,29 @@ if(TARGET c3-kin)
   set_tests_properties(test_c3_kin_cli PROPERTIES LABELS "integration" TIMEOUT 120)
 endif()
 
+# c3-kin's URDF: read back by urdfdom and kdl_parser (FK against kin, collision shapes
+# against the supervisor's capsules), and checked by check_urdf (docs/urdf.md).
+if(TARGET c3_urdf AND orocos_kdl_FOUND AND urdfdom_FOUND AND C3_KDL_PARSER_LIBRARY
+   AND C3_KDL_PARSER_INCLUDE_DIR AND C3_TINYXML_LIBRARY AND C3_TINYXML2_LIBRARY)
+  c3_add_gtest(test_urdf SOURCES urdf_test.cpp
+               LIBS c3::urdf ${orocos_kdl_LIBRARIES} ${C3_KDL_PARSER_LIBRARY}
+                    ${urdfdom_LIBRARIES} ${C3_TINYXML_LIBRARY} ${C3_TINYXML2_LIBRARY})
+  target_include_directories(test_urdf SYSTEM PRIVATE ${C3_KDL_PARSER_INCLUDE_DIR}
+                             ${urdfdom_INCLUDE_DIRS})
+else()
+  message(WARNING "kdl_parser, urdfdom or KDL not found (scripts/setup.sh): test_urdf skipped")
+endif()
+if(TARGET c3-kin)
+  if(C3_CHECK_URDF)
+    add_test(NAME test_c3_kin_check_urdf
+             COMMAND sh -c "'$<TARGET_FILE:c3-kin>' urdf -o c3_cell.urdf && '${C3_CHECK_URDF}' c3_cell.urdf"
+             WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(test_c3_kin_check_urdf PROPERTIES LABELS "integration" TIMEOUT 120)
+  else()
+    message(WARNING "check_urdf not found (liburdfdom-tools, scripts/setup.sh): test_c3_kin_check_urdf skipped")
+  endif()
+endif()
+
 # One benchmark binary so that every ratio comes from one run (docs/kinematics.md).
 c3_add_benchmark(bench_kin SOURCES bench_kin.cpp LIBS c3::kin)
 if(TARGET bench_kin)
