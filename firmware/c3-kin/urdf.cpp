@@ -145,26 +145,27 @@ kin::Pose flange_origin(const kin::ArmModel& m) {
   return tool0_origin(m) * kin::Pose{rot_y(-kHalfPi), kin::Vec3::Zero()};
 }
 
-std::array<LinkCapsule, rt::kCapsuleCount> arm_capsules(const rt::ControllerConfig& c, kin::Arm a) {
+std::array<LinkCapsule, rt::kCapsuleCount> arm_capsules(const rt::ControllerConfig& c) {
   const kin::ArmModel& m = c.safety.model;
-  const kin::CellModel cell = kin::make_cell(c.ik.cell, m);
   // Any pose will do: every end point is rigid in its link (the tests check random ones).
-  const kin::JointArray q{};
+  // All theta = 0 and the base frame keep the numbers free of rounding (0.25, not
+  // 0.25000000000000006).
+  const kin::JointArray q = kin::epson_from_dh(m.mapping, kin::JointArray{});
   rt::LinkPoints pts{};
-  rt::link_points(m, c.safety.mount[kin::index(a)], c.safety.tool_length, q, pts);
+  rt::link_points(m, rt::Pose3{}, c.safety.tool_length, q, pts);
   const kin::ArmKinematics k = kin::fk_all(m, q);
   const kin::JointArray theta = kin::dh_from_epson(m.mapping, q);
   std::array<LinkCapsule, rt::kCapsuleCount> out{};
   for (std::size_t i = 0; i < rt::kCapsuleCount; ++i) {
     const std::size_t link = kCapsuleLink[i];
     // <arm>_link_k is DH frame k-1 turned by theta_k about its z (the base for k = 0).
-    const kin::Pose base_from_link =
-        link == 0 ? kin::Pose{}
-                  : k.frame[link - 1] * kin::Pose{rot_z(theta[link - 1]), kin::Vec3::Zero()};
-    const kin::Pose link_from_world = (cell.base(a) * base_from_link).inverse();
-    out[i] = LinkCapsule{link, link_from_world * to_eigen(pts[i]),
-                         link_from_world * to_eigen(pts[i + 1]), c.safety.capsule_radius[i],
-                         kCapsuleName[i]};
+    const kin::Pose link_from_base =
+        (link == 0 ? kin::Pose{}
+                   : k.frame[link - 1] * kin::Pose{rot_z(theta[link - 1]), kin::Vec3::Zero()})
+            .inverse();
+    out[i] =
+        LinkCapsule{link, link_from_base * to_eigen(pts[i]), link_from_base * to_eigen(pts[i + 1]),
+                    c.safety.capsule_radius[i], kCapsuleName[i]};
   }
   return out;
 }
@@ -177,7 +178,8 @@ namespace {
 std::string capsule_xml(const LinkCapsule& cap, const std::string& arm) {
   struct Shape {
     std::string name;
-    kin::Pose pose;
+    kin::Vec3 xyz;
+    kin::Vec3 rpy;
     std::string geometry;
   };
   if (!(cap.radius > 0.0)) {
@@ -189,25 +191,26 @@ std::string capsule_xml(const LinkCapsule& cap, const std::string& arm) {
   const double length = axis.norm();
   std::vector<Shape> shapes;
   if (length > 1e-12) {
-    // The cylinder's axis is its frame's z, its origin the centre.
-    const kin::Mat3 rot =
-        Eigen::Quaterniond::FromTwoVectors(kin::Vec3::UnitZ(), axis).toRotationMatrix();
-    shapes.push_back({name + "_cylinder", kin::Pose{rot, 0.5 * (cap.a + cap.b)},
+    // The cylinder's axis is its frame's z, its origin the centre: z = Rz(yaw) Ry(pitch) e_z.
+    const kin::Vec3 rpy{0.0, std::atan2(std::hypot(axis.x(), axis.y()), axis.z()),
+                        std::atan2(axis.y(), axis.x())};
+    shapes.push_back({name + "_cylinder", 0.5 * (cap.a + cap.b), rpy,
                       "<cylinder radius=\"" + r + "\" length=\"" + num(length) + "\"/>"});
   }
-  shapes.push_back({name + "_sphere_a", kin::Pose{kin::Mat3::Identity(), cap.a},
-                    "<sphere radius=\"" + r + "\"/>"});
+  shapes.push_back(
+      {name + "_sphere_a", cap.a, kin::Vec3::Zero(), "<sphere radius=\"" + r + "\"/>"});
   if (length > 1e-12) {
-    shapes.push_back({name + "_sphere_b", kin::Pose{kin::Mat3::Identity(), cap.b},
-                      "<sphere radius=\"" + r + "\"/>"});
+    shapes.push_back(
+        {name + "_sphere_b", cap.b, kin::Vec3::Zero(), "<sphere radius=\"" + r + "\"/>"});
   }
   std::string out;
   for (const std::string element : {"collision", "visual"}) {
     const std::string material =
         element == "visual" ? "<material name=\"c3_" + arm + "\"/>" : std::string();
     for (const Shape& s : shapes) {
-      out += "    <" + element + " name=\"" + s.name + "\">" + origin_xml(s.pose) + "<geometry>" +
-             s.geometry + "</geometry>" + material + "</" + element + ">\n";
+      out += "    <" + element + " name=\"" + s.name + "\"><origin xyz=\"" + triple(s.xyz) +
+             "\" rpy=\"" + triple(s.rpy) + "\"/>" + "<geometry>" + s.geometry + "</geometry>" +
+             material + "</" + element + ">\n";
     }
   }
   return out;
@@ -240,7 +243,7 @@ std::string arm_xml(const rt::ControllerConfig& c, kin::Arm a) {
   const kin::ArmModel& m = c.safety.model;
   const kin::CellModel cell = kin::make_cell(c.ik.cell, m);
   const std::string arm = arm_prefix(a);
-  const std::array<LinkCapsule, rt::kCapsuleCount> caps = arm_capsules(c, a);
+  const std::array<LinkCapsule, rt::kCapsuleCount> caps = arm_capsules(c);
   std::string out = "  <!-- " + arm + " arm -->\n";
   for (std::size_t k = 0; k <= kin::kDof; ++k) {
     std::string body;
@@ -353,7 +356,7 @@ std::string make_params_yaml(const rt::ControllerConfig& c) {
   out += joints_yaml(c);
   out += "safety:\n  tool_length: " + num(c.safety.tool_length) +
          "  # flange to tool tip (tool capsule)\n  capsules:\n";
-  for (const LinkCapsule& cap : arm_capsules(c, kin::Arm::kLeft)) {
+  for (const LinkCapsule& cap : arm_capsules(c)) {
     out += "    - {name: " + std::string(cap.name) + ", link: " +
            (cap.link == 0 ? std::string("base_link") : "link_" + std::to_string(cap.link)) +
            ", radius: " + num(cap.radius) + "}\n";

@@ -66,8 +66,9 @@ struct LinkCapsule {
   double radius = 0.0;  // m
   const char* name = "";
 };
-// The supervisor's capsules (rt::CapsuleIndex order) of arm `a`, each in its link's frame.
-std::array<LinkCapsule, rt::kCapsuleCount> arm_capsules(const rt::ControllerConfig& c, kin::Arm a);
+// The supervisor's capsules (rt::CapsuleIndex order), each in its link's frame: the same
+// for both arms (the points are the arm's; the mount is the cell's).
+std::array<LinkCapsule, rt::kCapsuleCount> arm_capsules(const rt::ControllerConfig& c);
 
 // The URDF (robot name "c3_cell").
 std::string make_urdf(const rt::ControllerConfig& c);

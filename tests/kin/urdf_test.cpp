@@ -201,7 +201,7 @@ TEST(Urdf, CollisionShapesAreTheSupervisorsCapsules) {
     KDL::Tree tree;
     ASSERT_TRUE(kdl_parser::treeFromString(xml, tree));
     for (kin::Arm a : kArms) {
-      const std::array caps = c3::urdf::arm_capsules(c, a);
+      const std::array caps = c3::urdf::arm_capsules(c);
       for (int n = 0; n < kPoses / 10; ++n) {
         const kin::JointArray q = random_q(c.safety.model.limits, rng);
         rt::LinkPoints pts{};
