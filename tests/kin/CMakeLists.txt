@@ -39,10 +39,11 @@ if(TARGET c3_urdf AND orocos_kdl_FOUND AND urdfdom_FOUND AND C3_KDL_PARSER_LIBRA
 else()
   message(WARNING "kdl_parser, urdfdom or KDL not found (scripts/setup.sh): test_urdf skipped")
 endif()
-if(TARGET c3-kin)
+if(TARGET c3-kin AND TARGET c3-teleop)
   if(C3_CHECK_URDF)
+    # From the whole default config c3-teleop prints (what the Debian package installs).
     add_test(NAME test_c3_kin_check_urdf
-             COMMAND sh -c "'$<TARGET_FILE:c3-kin>' urdf -o c3_cell.urdf && '${C3_CHECK_URDF}' c3_cell.urdf"
+             COMMAND sh -c "'$<TARGET_FILE:c3-teleop>' --print-config > urdf_teleop.toml && '$<TARGET_FILE:c3-kin>' urdf --config urdf_teleop.toml -o c3_cell.urdf && '${C3_CHECK_URDF}' c3_cell.urdf"
              WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(test_c3_kin_check_urdf PROPERTIES LABELS "integration" TIMEOUT 120)
   else()
