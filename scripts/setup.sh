@@ -26,6 +26,8 @@ PACKAGES=(
   dpkg-dev file systemd
   # plots for the reports
   python3 python3-matplotlib python3-numpy
+  # c3_kin_cli_test.py reads the URDF's YAML parameters
+  python3-yaml
 )
 
 export DEBIAN_FRONTEND=noninteractive

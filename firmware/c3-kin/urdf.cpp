@@ -130,7 +130,7 @@ kin::Mat3 rotation_from_rpy(const kin::Vec3& rpy) {
 }
 
 kin::Pose joint_origin(const kin::ArmModel& m, std::size_t j) {
-  const kin::Pose turn{rot_z(m.mapping.offset[j]), kin::Vec3::Zero()};
+  kin::Pose turn{rot_z(m.mapping.offset[j]), kin::Vec3::Zero()};
   if (j == 0) {
     return turn;
   }
