@@ -24,3 +24,10 @@ add_test(NAME test_teleop_stall
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_teleop_stall PROPERTIES LABELS integration TIMEOUT 120
                      SKIP_RETURN_CODE 77)
+# scripts/synth_inputs.py: the synthetic recordings are written (deterministically) into
+# the build dir, and the short steps recording runs through the controller's report with
+# every frame accepted, both arms evaluated and no violation.
+add_test(NAME test_teleop_synth
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/synth_test.sh $<TARGET_FILE_DIR:c3-teleop>
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/synth)
+set_tests_properties(test_teleop_synth PROPERTIES LABELS integration TIMEOUT 600)
