@@ -9,6 +9,7 @@ c3_module(rt RT
     src/geometry.cpp
     src/ik_step.cpp
     src/interpolator.cpp
+    src/jerk_profile.cpp
     src/live_runtime.cpp
     src/sim_driver.cpp
     src/state_machine.cpp

@@ -530,8 +530,8 @@ void Controller::produce_wants(std::int64_t now_ns,
         // tick: anchoring it there makes this tick's sample advance by qd * dt instead of
         // repeating the last position (a one-tick velocity dip, i.e. an acceleration spike
         // the supervisor would clip at every new frame).
-        interp_[a].start_segment(now_ns - cfg_.period_ns, sup_.cmd(a).q, sup_.cmd(a).qd, at.q,
-                                 at.qd, last_target_.segment_s);
+        interp_[a].start_segment(now_ns - cfg_.period_ns, sup_.cmd(a).q, sup_.cmd(a).qd,
+                                 sup_.accel(a), at.q, at.qd, last_target_.segment_s);
         mode_[a] = ArmMode::kFollow;
       } else if (mode_[a] == ArmMode::kFollow) {
         ++st_.hand_lost_events;

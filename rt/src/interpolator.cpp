@@ -102,7 +102,7 @@ void ArmInterpolator::reset(const JointVec& q) noexcept {
 }
 
 void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, const JointVec& qd0,
-                                    const JointVec& qf, const JointVec& qdf,
+                                    const JointVec& qdd0, const JointVec& qf, const JointVec& qdf,
                                     double duration_s) noexcept {
   const double tf0 = std::clamp(duration_s, cfg_.min_segment_s, cfg_.max_segment_s);
   // The smallest stretch (geometric steps of 10 %) for which every joint's cubic keeps
@@ -126,10 +126,18 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
           shape_end_velocity(q0[j], qd0[j], qf[j], qdf[j] / k, tf, cfg_.accel_limit[j]);
       cand[j] = make_cubic(q0[j], qd0[j], qf[j], vf, tf);
       const CubicPeaks p = peaks(cand[j]);
-      if (cfg_.accel_limit[j] > 0.0 && p.a / cfg_.accel_limit[j] > excess) {
-        excess = p.a / cfg_.accel_limit[j];
-        worst_joint = j;
-        worst_is_accel = true;
+      if (cfg_.accel_limit[j] > 0.0) {
+        // Shaping may not buy feasibility by arriving much faster than the target moves:
+        // the arm would pass it by (dv)^2 / (2 a) after the segment (the overshoot after
+        // every fast stop). Braking the difference must take at most end_overshoot.
+        const double dv = vf - qdf[j] / k;
+        const double pass = dv * dv / (2.0 * cfg_.accel_limit[j]);
+        const double ratio = std::max(p.a / cfg_.accel_limit[j], pass / cfg_.end_overshoot_rad);
+        if (ratio > excess) {
+          excess = ratio;
+          worst_joint = j;
+          worst_is_accel = true;
+        }
       }
       if (cfg_.vel_limit[j] > 0.0) {
         // The start velocity is where the arm is now; only what the plan adds counts.
@@ -170,55 +178,108 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
     phase_ = SegmentPhase::kCubic;
     return;
   }
-  // Catch-up: track the target line from the current state.
+  start_catch_up(now_ns, q0, qd0, qdd0, qf, qdf, tf0);
+}
+
+namespace {
+// The target line moves at most at this share of the velocity limit, so that a joint
+// behind it always has speed left to catch up.
+constexpr double kLineSpeedShare = 0.9;
+constexpr double kNoEnd = 1e30;  // s: a line that does not stop
+}  // namespace
+
+void ArmInterpolator::start_catch_up(std::int64_t now_ns, const JointVec& q0, const JointVec& qd0,
+                                     const JointVec& qdd0, const JointVec& qf, const JointVec& qdf,
+                                     double tf) noexcept {
   ++limits_.catch_ups;
-  cu_qf_ = qf;
   for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
-    cu_vf_[j] = std::clamp(qdf[j], -cfg_.vel_limit[j], cfg_.vel_limit[j]);
+    const double v_cap = kLineSpeedShare * cfg_.vel_limit[j];
+    cu_line_v_[j] = std::clamp(qdf[j], -v_cap, v_cap);
+    cu_line_q_[j] = qf[j] - cu_line_v_[j] * tf;  // the line passes q_f at t_f
   }
-  cu_q_ = q0;
-  cu_v_ = qd0;
-  cu_last_ns_ = now_ns;
-  cu_tf_ = tf0;
+  // The line moves on for one more segment past t_f, then stops: nothing is extrapolated
+  // without bound.
+  cu_line_end_s_ = 2.0 * tf;
+  t0_ns_ = now_ns;
+  plan_onto_line(q0, qd0, qdd0);
   phase_ = SegmentPhase::kCatchUp;
 }
 
-void ArmInterpolator::step_catch_up(std::int64_t now_ns, JointVec& q, JointVec& qd) noexcept {
-  const double dt = static_cast<double>(now_ns - cu_last_ns_) * 1e-9;
-  if (dt <= 0.0) {
-    q = cu_q_;
-    qd = cu_v_;
-    return;
-  }
-  cu_last_ns_ = now_ns;
-  // The target line passes q_f at t_f (the planned segment end) and moves on at qd_f for
-  // one more segment, then stops: nothing is extrapolated without bound.
-  const double t = static_cast<double>(now_ns - t0_ns_) * 1e-9;
-  const double t_line = std::min(t, 2.0 * cu_tf_);
-  bool settled = true;
+void ArmInterpolator::plan_onto_line(const JointVec& q0, const JointVec& qd0,
+                                     const JointVec& qdd0) noexcept {
+  std::array<jerk::Scan, kin::kJointsPerArm> scans{};
+  std::array<double, kin::kJointsPerArm> t_min{};
+  double t_all = 0.0;
   for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
-    const double a_max = cfg_.accel_limit[j];
-    const double v_max = cfg_.vel_limit[j];
-    const double moving = t < 2.0 * cu_tf_ ? cu_vf_[j] : 0.0;
-    const double ref = cu_qf_[j] + cu_vf_[j] * (t_line - cu_tf_);
-    const double e = ref - cu_q_[j];
-    // Braking-aware approach speed: the speed from which a_brake stops within |e| (a
-    // margin below a_max leaves room for the reference's own velocity and the tick).
-    const double a_brake = 0.8 * a_max;
-    const double approach = std::sqrt(2.0 * a_brake * std::fabs(e));
-    double v_want = moving + std::copysign(std::min(approach, v_max), e);
-    v_want = std::clamp(v_want, -v_max, v_max);
-    const double dv = std::clamp(v_want - cu_v_[j], -a_max * dt, a_max * dt);
-    cu_v_[j] += dv;
-    cu_q_[j] += cu_v_[j] * dt;
-    settled = settled && std::fabs(e) < 1e-6 && std::fabs(cu_v_[j] - moving) < 1e-6;
+    const double v = cfg_.vel_limit[j];
+    const double a = cfg_.accel_limit[j];
+    const jerk::Limits lim{-v - cu_line_v_[j], v - cu_line_v_[j], a, a / cfg_.catch_up_jerk_time_s};
+    scans[j] = jerk::Scan(jerk::State{q0[j] - cu_line_q_[j], qd0[j] - cu_line_v_[j], qdd0[j]}, lim);
+    cu_plan_[j] = scans[j].min_time();
+    t_min[j] = cu_plan_[j].duration;
+    t_all = std::max(t_all, t_min[j]);
   }
-  q = cu_q_;
-  qd = cu_v_;
-  if (settled && t >= 2.0 * cu_tf_) {
-    hold_q_ = cu_q_;
-    phase_ = SegmentPhase::kHold;
-    qd.fill(0.0);
+  // Every joint arrives with the slowest one; a joint the family cannot slow down that
+  // much arrives early and follows its line.
+  constexpr double kSame = 1e-9;  // s
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    if (t_min[j] > kSame && t_all - t_min[j] > kSame && !scans[j].in_time(t_all, cu_plan_[j])) {
+      ++limits_.unsynchronised;
+    }
+  }
+  cu_arrive_s_ = t_all;
+}
+
+// The absolute state of the catch-up plan at t (s since t0_ns_).
+void ArmInterpolator::catch_up_state(double t, JointVec& q, JointVec& qd,
+                                     JointVec* qdd) const noexcept {
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    const jerk::State r = jerk::eval(cu_plan_[j], t);
+    q[j] = cu_line_q_[j] + cu_line_v_[j] * t + r.p;
+    qd[j] = cu_line_v_[j] + r.v;
+    if (qdd != nullptr) {
+      (*qdd)[j] = r.a;
+    }
+  }
+}
+
+void ArmInterpolator::step_catch_up(std::int64_t now_ns, JointVec& q, JointVec& qd) noexcept {
+  double t = static_cast<double>(now_ns - t0_ns_) * 1e-9;
+  if (t >= cu_line_end_s_) {
+    if (phase_ == SegmentPhase::kOnLine) {
+      // On the line when it stops: the same bounded ramp as after a cubic.
+      JointVec q_line{};
+      for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+        q_line[j] = cu_line_q_[j] + cu_line_v_[j] * cu_line_end_s_;
+      }
+      start_ramp(t0_ns_ + static_cast<std::int64_t>(std::llround(cu_line_end_s_ * 1e9)), q_line,
+                 cu_line_v_);
+      sample(now_ns, q, qd);
+      return;
+    }
+    // Still on the way when the line stops: re-plan onto the point where it stopped.
+    JointVec q0{};
+    JointVec qd0{};
+    JointVec qdd0{};
+    catch_up_state(t, q0, qd0, &qdd0);
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      cu_line_q_[j] += cu_line_v_[j] * cu_line_end_s_;
+    }
+    cu_line_v_.fill(0.0);
+    cu_line_end_s_ = kNoEnd;
+    t0_ns_ = now_ns;
+    t = 0.0;
+    plan_onto_line(q0, qd0, qdd0);
+  }
+  catch_up_state(t, q, qd, nullptr);
+  if (t >= cu_arrive_s_) {
+    if (cu_line_end_s_ >= kNoEnd) {
+      hold_q_ = q;
+      phase_ = SegmentPhase::kHold;
+      qd.fill(0.0);
+    } else {
+      phase_ = SegmentPhase::kOnLine;
+    }
   }
 }
 
@@ -246,7 +307,7 @@ void ArmInterpolator::sample(std::int64_t now_ns, JointVec& q, JointVec& qd) noe
     qd.fill(0.0);
     return;
   }
-  if (phase_ == SegmentPhase::kCatchUp) {
+  if (phase_ == SegmentPhase::kCatchUp || phase_ == SegmentPhase::kOnLine) {
     step_catch_up(now_ns, q, qd);
     return;
   }

@@ -3,7 +3,7 @@
 # checker; test_rt_handoff: the lock-free hand-offs under threads (also run by the tsan
 # preset). bench_rt: the RT and IK step benchmarks.
 c3_add_gtest(test_rt_unit
-  SOURCES interpolator_test.cpp geometry_test.cpp supervisor_test.cpp state_machine_test.cpp
+  SOURCES interpolator_test.cpp jerk_profile_test.cpp geometry_test.cpp supervisor_test.cpp state_machine_test.cpp
           buses_test.cpp controller_stages_test.cpp supervisor_stages_test.cpp
           ik_step_stages_test.cpp
   LIBS c3::rt)

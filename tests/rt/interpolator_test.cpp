@@ -2,8 +2,10 @@
 // erratum), continuity across segments, and the bounded behaviour without new targets.
 #include "c3/rt/interpolator.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -78,7 +80,7 @@ TEST(ArmInterpolator, ContinuousAcrossSegments) {
     }
     // Start each new segment from the current state, mid-way through the previous one
     // (targets arrive at irregular times).
-    ip.start_segment(now, prev_q, prev_qd, qf, vf, 0.009);
+    ip.start_segment(now, prev_q, prev_qd, JointVec{}, qf, vf, 0.009);
     const int ticks = 60 + seg % 50;
     for (int k = 0; k < ticks; ++k) {
       JointVec qn{}, qdn{};
@@ -108,7 +110,7 @@ TEST(ArmInterpolator, NoTargetMeansBoundedRampThenHold) {
     qf[j] = 0.01;
     vf[j] = 2.0;  // ends fast: without a new target it must not run away
   }
-  ip.start_segment(0, q0, v0, qf, vf, 0.01);
+  ip.start_segment(0, q0, v0, JointVec{}, qf, vf, 0.01);
   JointVec q{}, qd{};
   std::int64_t now = 0;
   double max_q = 0.0;
@@ -130,7 +132,7 @@ TEST(ArmInterpolator, DurationIsClamped) {
   ArmInterpolator ip(cfg);
   JointVec z{}, one{};
   one.fill(1.0);
-  ip.start_segment(0, z, z, one, z, 10.0);  // a 10 s gap is spread over max_segment_s
+  ip.start_segment(0, z, z, z, one, z, 10.0);  // a 10 s gap is spread over max_segment_s
   JointVec q{}, qd{};
   ip.sample(static_cast<std::int64_t>(cfg.max_segment_s * 1e9), q, qd);
   EXPECT_NEAR(q[0], 1.0, 1e-9);
@@ -138,6 +140,147 @@ TEST(ArmInterpolator, DurationIsClamped) {
   InterpolatorConfig bad;
   bad.max_segment_s = 0.001;
   EXPECT_FALSE(bad.validate().ok());
+}
+
+// Catch-up (ADR 0089): caps as the Controller derives them for J1 and J4.
+InterpolatorConfig catch_up_config() {
+  InterpolatorConfig cfg;
+  for (std::size_t j = 0; j < 6; ++j) {
+    cfg.vel_limit[j] = j < 3 ? 5.0 : 7.0;
+    cfg.accel_limit[j] = j < 3 ? 45.0 : 120.0;
+  }
+  return cfg;
+}
+
+struct Trace {
+  std::vector<JointVec> q;
+  std::vector<JointVec> qd;
+  std::vector<SegmentPhase> phase;
+};
+
+Trace run_ticks(ArmInterpolator& ip, std::int64_t from_ns, int ticks) {
+  Trace tr;
+  for (int k = 0; k < ticks; ++k) {
+    JointVec q{}, qd{};
+    ip.sample(from_ns + k * kTick, q, qd);
+    tr.q.push_back(q);
+    tr.qd.push_back(qd);
+    tr.phase.push_back(ip.phase());
+  }
+  return tr;
+}
+
+// Speed, acceleration and jerk of the samples within the caps (finite differences; the
+// acceleration and jerk bounds allow the discretisation of one tick).
+void expect_within_caps(const Trace& tr, const InterpolatorConfig& cfg) {
+  const double dt = 1e-4;
+  for (std::size_t k = 2; k < tr.qd.size(); ++k) {
+    for (std::size_t j = 0; j < 6; ++j) {
+      const double a = cfg.accel_limit[j];
+      const double jerk = a / cfg.catch_up_jerk_time_s;
+      // 0.1 %: a plan starts from the finite-difference acceleration of the last tick.
+      ASSERT_LE(std::fabs(tr.qd[k][j]), cfg.vel_limit[j] * 1.001) << k << " " << j;
+      const double acc = (tr.qd[k][j] - tr.qd[k - 1][j]) / dt;
+      ASSERT_LE(std::fabs(acc), a + jerk * dt) << k << " " << j;
+      // Jerk is capped in catch-up plans only (a cubic's jerk steps at its ends).
+      const bool planned = [&] {
+        for (std::size_t i = k - 2; i <= k; ++i) {
+          if (tr.phase[i] != SegmentPhase::kCatchUp && tr.phase[i] != SegmentPhase::kOnLine) {
+            return false;
+          }
+        }
+        return true;
+      }();
+      const double acc_prev = (tr.qd[k - 1][j] - tr.qd[k - 2][j]) / dt;
+      if (planned) {
+        ASSERT_LE(std::fabs(acc - acc_prev) / dt, jerk * 1.001 + 1e-6) << k << " " << j;
+      }
+    }
+  }
+}
+
+TEST(ArmInterpolator, CatchUpArrivesTogetherInMinimumTimeWithoutOvershoot) {
+  const InterpolatorConfig cfg = catch_up_config();
+  ArmInterpolator ip(cfg);
+  JointVec z{}, qf{};
+  ip.reset(z);
+  qf = {0.8, -0.3, 0.05, 1.2, -0.6, 0.02};  // far beyond one 10 ms segment
+  ip.start_segment(0, z, z, z, qf, z, 0.01);
+  ASSERT_EQ(ip.phase(), SegmentPhase::kCatchUp);
+  EXPECT_EQ(ip.plan_limits().catch_ups, 1U);
+  const Trace tr = run_ticks(ip, 0, 10000);
+  expect_within_caps(tr, cfg);
+  // The slowest joint alone decides the time, as a one-joint minimum-time plan says.
+  double t_min = 0.0;
+  for (std::size_t j = 0; j < 6; ++j) {
+    const double a = cfg.accel_limit[j];
+    const jerk::Scan scan(
+        jerk::State{-qf[j], 0.0, 0.0},
+        jerk::Limits{-cfg.vel_limit[j], cfg.vel_limit[j], a, a / cfg.catch_up_jerk_time_s});
+    t_min = std::max(t_min, scan.min_time().duration);
+  }
+  // Every joint arrives at that time, none earlier, and none passes its target.
+  const auto k_arrive = static_cast<std::size_t>(std::ceil(t_min / 1e-4));
+  for (std::size_t j = 0; j < 6; ++j) {
+    for (std::size_t k = 0; k < tr.q.size(); ++k) {
+      ASSERT_LE(tr.q[k][j] * std::copysign(1.0, qf[j]), std::fabs(qf[j]) + 1e-9) << j;
+    }
+    EXPECT_NEAR(tr.q[k_arrive][j], qf[j], 1e-9) << j;
+    EXPECT_GT(std::fabs(tr.q[k_arrive - 20][j] - qf[j]), 1e-7) << j << ": arrived early";
+  }
+  EXPECT_EQ(tr.phase.back(), SegmentPhase::kHold);
+  EXPECT_EQ(ip.plan_limits().unsynchronised, 0U);
+}
+
+TEST(ArmInterpolator, CatchUpReplannedEveryFrameStaysSmoothOntoAMovingTarget) {
+  // A hand faster than the arm: every 10 ms frame moves the target on along a fast line;
+  // each frame re-plans from the commanded state. The samples keep speed, acceleration and
+  // jerk caps across every re-plan, and the arm ends on the line once it slows.
+  const InterpolatorConfig cfg = catch_up_config();
+  ArmInterpolator ip(cfg);
+  JointVec q{}, qd{}, qdd{};
+  ip.reset(q);
+  Trace all;
+  std::int64_t now = 0;
+  for (int f = 0; f < 60; ++f) {
+    const double t = f * 0.01;
+    JointVec qf{}, vf{};
+    for (std::size_t j = 0; j < 6; ++j) {
+      // Above the caps for 0.3 s, then still.
+      const double speed = (j % 2 == 0 ? 1.0 : -1.0) * (j < 3 ? 8.0 : 12.0);
+      qf[j] = speed * std::min(t, 0.29);
+      vf[j] = f < 30 ? speed : 0.0;
+    }
+    // Anchored at the tick of the state it starts from, as the Controller does.
+    ip.start_segment(f == 0 ? now : now - kTick, q, qd, qdd, qf, vf, 0.01);
+    const Trace tr = run_ticks(ip, now, 100);
+    for (std::size_t k = 0; k < tr.q.size(); ++k) {
+      all.q.push_back(tr.q[k]);
+      all.qd.push_back(tr.qd[k]);
+      all.phase.push_back(tr.phase[k]);
+    }
+    q = tr.q.back();
+    qd = tr.qd.back();
+    const JointVec& qd_prev = tr.qd[tr.qd.size() - 2];
+    for (std::size_t j = 0; j < 6; ++j) {
+      qdd[j] = (qd[j] - qd_prev[j]) / 1e-4;
+    }
+    now += 100 * kTick;
+  }
+  expect_within_caps(all, cfg);
+  EXPECT_GT(ip.plan_limits().catch_ups, 20U);
+  // The arm was far behind and at full speed when the target stopped: it brakes onto the
+  // target and passes it by no more than about the end-velocity allowance (the last cubic
+  // segments add their own curvature: 0.61 mrad here; without the allowance, 160 mrad).
+  for (std::size_t j = 0; j < 6; ++j) {
+    const double target = (j % 2 == 0 ? 1.0 : -1.0) * (j < 3 ? 8.0 : 12.0) * 0.29;
+    double passed = 0.0;
+    for (const JointVec& qk : all.q) {
+      passed = std::max(passed, (qk[j] - target) * std::copysign(1.0, target));
+    }
+    EXPECT_LE(passed, 2.0 * cfg.end_overshoot_rad) << j;
+    EXPECT_NEAR(q[j], target, cfg.end_overshoot_rad) << j;
+  }
 }
 
 }  // namespace

@@ -34,6 +34,7 @@
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/jerk_profile.hpp"
 
 namespace c3::rt {
 
@@ -78,18 +79,24 @@ struct InterpolatorConfig {
   // accel_limit_fraction x the supervisor's acceleration caps when left at 0.
   JointVec accel_limit{};
   double accel_limit_fraction = 0.9;
+  // A shaped end velocity may differ from the target's by at most what the acceleration
+  // limit brakes within this distance (rad); a segment that needs more is stretched or
+  // caught up, so a fast arm never meets a stopping target at speed (ADR 0089).
+  double end_overshoot_rad = 0.5e-3;
   // Feasibility (ADR 0046). A segment whose cubic would exceed vel_limit or accel_limit on
   // any joint is first stretched, all joints together (the path keeps its shape), by the
   // smallest factor up to max_stretch that makes it feasible. A target further away than
-  // that (the hand outran the arm) is approached in catch-up mode instead: per joint, a
-  // braking-aware tracker of the target line (q_f + qd_f (t - t_f)) with |qdd| <=
-  // accel_limit and |qd| <= vel_limit, which reaches it without overshoot. Without this the
-  // supervisor's caps would clip an infeasible cubic mid-segment, and the arm, no longer on
-  // its plan, overshoots and rings. vel_limit 0 = vel_limit_fraction x the supervisor's
-  // velocity caps.
+  // that (the hand outran the arm) is approached in catch-up mode instead (ADR 0089): the
+  // target line q_f + qd_f (t - t_f) is reached in minimum time by a jerk-limited plan of
+  // all six joints that arrive on it together (jerk_profile.hpp), with |qdd| <=
+  // accel_limit, |qd| <= vel_limit and |jerk| <= accel_limit / catch_up_jerk_time_s, and
+  // re-planned from the commanded state at every frame. Without this the supervisor's caps
+  // would clip an infeasible cubic mid-segment, and the arm, no longer on its plan,
+  // overshoots and rings. vel_limit 0 = vel_limit_fraction x the supervisor's velocity caps.
   JointVec vel_limit{};
   double vel_limit_fraction = 0.95;
   double max_stretch = 3.0;
+  double catch_up_jerk_time_s = 0.010;
   // The ranges of kInterpolatorParams, max >= min segment, and the per-joint limits the
   // Controller fills in (accel_limit, vel_limit: >= 0).
   [[nodiscard]] ConfigError validate() const noexcept;
@@ -102,7 +109,9 @@ inline constexpr std::array kInterpolatorParams{
     params::number<&InterpolatorConfig::max_segment_s>("interp.max_segment_ms", "ms", params::closed(0.1, 5000.0), "a longer frame interval (dropped frames) is spread over at most this").scaled(params::kMs),
     params::numbers<&InterpolatorConfig::hold_decel>("interp.hold_decel_rad_s2", "rad/s^2", params::closed(0.0, 1e5), "per joint: deceleration of the after-segment ramp (0: the acceleration limit)"),
     params::number<&InterpolatorConfig::accel_limit_fraction>("interp.accel_limit_fraction", "", params::above(0.0, 1.0), "end-velocity shaping keeps the cubic's acceleration within this fraction of the supervisor's caps"),
+    params::number<&InterpolatorConfig::end_overshoot_rad>("interp.end_overshoot_mrad", "mrad", params::closed(0.01, 100.0), "a segment may end faster than its target by at most what brakes within this (else it is slowed down or caught up)").scaled(params::kMilli),
     params::number<&InterpolatorConfig::vel_limit_fraction>("interp.vel_limit_fraction", "", params::above(0.0, 1.0), "a segment's planned joint speed stays within this fraction of the supervisor's caps"),
+    params::number<&InterpolatorConfig::catch_up_jerk_time_s>("interp.catch_up_jerk_time_ms", "ms", params::closed(0.5, 500.0), "catch-up plans ramp the acceleration from 0 to the limit in at least this (jerk cap = acceleration limit / this; ADR 0089)").scaled(params::kMs),
     params::number<&InterpolatorConfig::max_stretch>("interp.max_stretch", "", params::closed(1.0, 1000.0), "an infeasible segment is slowed down, all joints together, by up to this factor before catch-up tracking takes over (ADR 0046)"),
 };
 // clang-format on
@@ -111,7 +120,8 @@ enum class SegmentPhase : std::uint8_t {
   kHold = 0,  // at rest at hold position
   kCubic,     // following a cubic toward a target
   kRamp,      // segment ended without a new target: velocity ramping to zero
-  kCatchUp,   // target out of the cubic's reach: braking-aware tracking (see config)
+  kCatchUp,   // target out of the cubic's reach: a jerk-limited plan onto its line
+  kOnLine,    // the catch-up plan arrived: on the target line until it stops
 };
 
 // Peak |velocity| and |acceleration| of a cubic over [0, tf].
@@ -125,7 +135,10 @@ CubicPeaks peaks(const Cubic& c) noexcept;
 struct PlanLimitCounts {
   std::uint64_t segments = 0;   // segments planned
   std::uint64_t stretched = 0;  // slowed down by time scaling (stretch > 1)
-  std::uint64_t catch_ups = 0;  // beyond max_stretch: catch-up tracking
+  std::uint64_t catch_ups = 0;  // beyond max_stretch: catch-up plans
+  // Joints of a catch-up plan that could not be timed to arrive with the slowest one (they
+  // arrive early and then follow their line).
+  std::uint64_t unsynchronised = 0;
   // Per joint: the joint and cap (acceleration or velocity) that made the unstretched
   // cubic infeasible, counted for the worst joint of each such segment.
   std::array<std::uint64_t, kin::kJointsPerArm> accel_limited{};
@@ -140,10 +153,11 @@ class ArmInterpolator {
   // Rest at q (servo on, reset, after a stop).
   void reset(const JointVec& q) noexcept;
 
-  // New target: segment from the current commanded state (q0, qd0) at now_ns to (qf, qdf)
-  // over duration_s (clamped).
+  // New target: segment from the current commanded state (q0, qd0, qdd0) at now_ns to
+  // (qf, qdf) over duration_s (clamped). The acceleration is where a catch-up plan starts.
   void start_segment(std::int64_t now_ns, const JointVec& q0, const JointVec& qd0,
-                     const JointVec& qf, const JointVec& qdf, double duration_s) noexcept;
+                     const JointVec& qdd0, const JointVec& qf, const JointVec& qdf,
+                     double duration_s) noexcept;
 
   // Stop following: ramp the given current state to rest (used when a target is invalid).
   void start_ramp(std::int64_t now_ns, const JointVec& q0, const JointVec& qd0) noexcept;
@@ -157,6 +171,11 @@ class ArmInterpolator {
   [[nodiscard]] const InterpolatorConfig& config() const noexcept { return cfg_; }
 
  private:
+  void start_catch_up(std::int64_t now_ns, const JointVec& q0, const JointVec& qd0,
+                      const JointVec& qdd0, const JointVec& qf, const JointVec& qdf,
+                      double tf) noexcept;
+  void plan_onto_line(const JointVec& q0, const JointVec& qd0, const JointVec& qdd0) noexcept;
+  void catch_up_state(double t, JointVec& q, JointVec& qd, JointVec* qdd) const noexcept;
   void step_catch_up(std::int64_t now_ns, JointVec& q, JointVec& qd) noexcept;
 
   InterpolatorConfig cfg_;
@@ -164,13 +183,14 @@ class ArmInterpolator {
   std::int64_t t0_ns_ = 0;
   std::array<Cubic, kin::kJointsPerArm> seg_{};
   JointVec hold_q_{};
-  // Catch-up state: the target line and the tracker's own position and velocity.
-  JointVec cu_qf_{};
-  JointVec cu_vf_{};
-  JointVec cu_q_{};
-  JointVec cu_v_{};
-  std::int64_t cu_last_ns_ = 0;
-  double cu_tf_ = 0.0;
+  // Catch-up state: per joint the plan relative to the target line, which is at cu_line_q_
+  // at t0_ns_ and moves at cu_line_v_ until cu_line_end_s_ after it; all joints arrive on
+  // it cu_arrive_s_ after t0_ns_.
+  std::array<jerk::Profile, kin::kJointsPerArm> cu_plan_{};
+  JointVec cu_line_q_{};
+  JointVec cu_line_v_{};
+  double cu_line_end_s_ = 0.0;
+  double cu_arrive_s_ = 0.0;
   PlanLimitCounts limits_{};
 };
 

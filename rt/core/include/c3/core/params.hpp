@@ -53,6 +53,7 @@ inline constexpr double kInf = std::numeric_limits<double>::infinity();
 inline constexpr double kDeg = std::numbers::pi / 180.0;  // deg -> rad
 inline constexpr double kMs = 1e-3;                       // ms -> s
 inline constexpr double kMsToNs = 1e6;                    // ms -> ns
+inline constexpr double kMilli = 1e-3;                    // mrad -> rad, mm -> m
 
 // An interval in the declaration's TOML unit; either end open or closed.
 struct Range {
