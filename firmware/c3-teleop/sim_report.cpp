@@ -27,6 +27,7 @@
 #include "c3/rt/telemetry.hpp"
 
 #include "audit.hpp"
+#include "tracking_report.hpp"
 
 namespace c3::teleop {
 namespace {
@@ -83,7 +84,8 @@ struct Recorder {
 
 struct RunOutcome {
   rt::ControllerStatus status{};
-  std::array<rt::PlanLimitCounts, 2> plan{};  // which caps shaped the interpolator's plans
+  std::array<rt::PlanLimitCounts, 2> plan{};       // which caps shaped the interpolator's plans
+  std::array<rt::InterpolatorConfig, 2> interp{};  // the caps the plans kept
   std::uint64_t ticks = 0;
   std::string error;
 };
@@ -128,6 +130,7 @@ RunOutcome simulate(const TeleopConfig& cfg, const std::vector<comms::HandFrame>
   out.status = ctl->status();
   for (std::size_t a = 0; a < 2; ++a) {
     out.plan[a] = ctl->interpolator(a).plan_limits();
+    out.interp[a] = ctl->interpolator(a).config();
   }
   logger.close();
   return out;
@@ -194,6 +197,7 @@ json error_block(const Recorder& rec, const std::vector<std::size_t>& ks, std::s
   std::array<std::vector<double>, 3> oe;
   std::vector<double> ft;
   std::vector<P3> des;
+  std::vector<P3> at;  // the series at the frames' ticks
   for (std::size_t k : ks) {
     const auto& f = rec.ik[k];
     const double t = static_cast<double>(f.frame_time_ns) * 1e-9;
@@ -209,6 +213,7 @@ json error_block(const Recorder& rec, const std::vector<std::size_t>& ks, std::s
     }
     ft.push_back(t);
     des.push_back({f.pos_des[arm][0], f.pos_des[arm][1], f.pos_des[arm][2]});
+    at.push_back(ps.pos.v[i]);
   }
   const std::vector<double> lat = m::latency_s(ft, des, ps.pos, lopt);
   if (latency_out != nullptr) {
@@ -222,6 +227,8 @@ json error_block(const Recorder& rec, const std::vector<std::size_t>& ks, std::s
     j["orientation_error_deg"][angles[d]] = stats_json(m::summarize(oe[d]), kRad2Deg);
   }
   j["latency_ms"] = stats_json(m::summarize(lat), 1e3);
+  // Outside the span of the desired positions over the latency window (tracking_report.hpp).
+  j["overshoot_mm"] = stats_json(m::summarize(overshoot_m(ft, des, at, lopt.window_s)), 1e3);
   return j;
 }
 
@@ -681,7 +688,47 @@ json warned_targets_json(const Recorder& rec, std::size_t arm) {
   return counts;
 }
 
-void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, json& report) {
+// The arm's frames split by whether their motion fitted the caps (tracking_report.hpp).
+json split_json(const Recorder& rec, const ArmFigures& af, std::size_t a,
+                const m::LatencyOptions& lopt) {
+  const std::vector<bool> fits = frames_within_caps(rec.rt, rec.ik, a);
+  std::array<std::vector<std::size_t>, 2> part;  // within, beyond
+  for (std::size_t k : af.frames[a]) {
+    part[fits[k] ? 0 : 1].push_back(k);
+  }
+  json j;
+  const char* names[2] = {"within_caps", "beyond_caps"};
+  for (std::size_t p = 0; p < 2; ++p) {
+    j[names[p]] = {{"frames", part[p].size()},
+                   {"commanded", error_block(rec, part[p], a, af.cmd[a], lopt, nullptr)},
+                   {"plant", error_block(rec, part[p], a, af.plant[a], lopt, nullptr)}};
+  }
+  return j;
+}
+
+// The catch-up episodes against their non-causal bound.
+json catch_up_json(const std::vector<CatchUpEpisode>& eps) {
+  std::vector<double> time;
+  std::vector<double> ratio;
+  double sum_time = 0.0;
+  double sum_bound = 0.0;
+  for (const CatchUpEpisode& e : eps) {
+    time.push_back(e.duration);
+    if (e.bound > 0.0) {
+      ratio.push_back(e.duration / e.bound);
+      sum_time += e.duration;
+      sum_bound += e.bound;
+    }
+  }
+  return {{"episodes", eps.size()},
+          {"bounded", ratio.size()},
+          {"time_ms", stats_json(m::summarize(time), 1e3)},
+          {"ratio_to_bound", stats_json(m::summarize(ratio), 1.0)},
+          {"total_ratio_to_bound", sum_bound > 0.0 ? sum_time / sum_bound : 1.0}};
+}
+
+void arm_figures(const TeleopConfig& cfg, const Recorder& rec, const RunOutcome& run,
+                 ArmFigures& af, json& report) {
   const kin::ArmModel& model = cfg.controller.safety.model;
   const double dt = static_cast<double>(cfg.controller.period_ns) * 1e-9;
   m::LatencyOptions lopt;
@@ -703,6 +750,8 @@ void arm_figures(const TeleopConfig& cfg, const Recorder& rec, ArmFigures& af, j
       af.plant[a] = tcp_series(model, rec.rt, a, true, dt);
       ja["commanded"] = error_block(rec, af.frames[a], a, af.cmd[a], lopt, &am.latency_s);
       ja["plant"] = error_block(rec, af.frames[a], a, af.plant[a], lopt, nullptr);
+      ja.update(split_json(rec, af, a, lopt));
+      ja["catch_up"] = catch_up_json(catch_up_episodes(rec.rt, rec.ik, a, run.interp[a], dt));
     }
     ja["warned_targets"] = warned_targets_json(rec, a);
     report[kArmName[a]] = ja;
@@ -836,7 +885,9 @@ std::vector<std::string> run_plots(const SimReportRequest& req, json& report) {
   return plots;
 }
 
-// The goals on the commanded setpoints (kReportGoals), stated against the figures.
+// The goals on the commanded setpoints (kReportGoals), stated against the figures: the
+// tracking goals on the frames whose motion fitted the caps, the catch-up and overshoot
+// goals on the rest and on every frame.
 json goals_json(const json& report, const ArmFigures& af, std::uint64_t violations) {
   const ReportGoals& g = kReportGoals;
   json goals;
@@ -844,7 +895,8 @@ json goals_json(const json& report, const ArmFigures& af, std::uint64_t violatio
     if (!af.am[a].active) {
       continue;
     }
-    const json& c = report[kArmName[a]]["commanded"];
+    const json& arm = report[kArmName[a]];
+    const json& c = arm["within_caps"]["commanded"];
     double pmean = 0.0;
     double pmax = 0.0;
     for (const char* ax : {"x", "y", "z"}) {
@@ -857,11 +909,15 @@ json goals_json(const json& report, const ArmFigures& af, std::uint64_t violatio
     }
     const double lmean = c["latency_ms"]["mean"].get<double>();
     const double lmax = c["latency_ms"]["max"].get<double>();
+    const double ratio = arm["catch_up"]["total_ratio_to_bound"].get<double>();
+    const double over = arm["commanded"]["overshoot_mm"]["max"].get<double>();
     goals[kArmName[a]] = {{"position_mean_le_2mm", pmean <= g.position_mean_max_mm},
                           {"position_max_le_10mm", pmax <= g.position_max_max_mm},
                           {"orientation_mean_le_2deg", omean <= g.orientation_mean_max_deg},
                           {"latency_mean_le_10ms", lmean <= g.latency_mean_max_ms},
-                          {"latency_max_le_25ms", lmax <= g.latency_max_max_ms}};
+                          {"latency_max_le_25ms", lmax <= g.latency_max_max_ms},
+                          {"catch_up_le_1.2x_bound", ratio <= g.catch_up_ratio_max},
+                          {"overshoot_le_2mm", over <= g.overshoot_max_mm}};
   }
   if (report.contains("bandwidth_rad_s")) {
     goals["bandwidth_ge_30rad_s"] =
@@ -916,6 +972,37 @@ void md_intro(const TeleopConfig& cfg, const comms::Recording& recording, const 
      << fmt(cfg.report.latency_window_s * 1e3, 0) << " ms.\n\n";
 }
 
+// What the arm could follow and what it could not (issue 11 item 5), and its overshoot.
+void md_split(const json& arm, std::ostringstream& md) {
+  const auto worst = [](const json& b, const char* key, const char* stat) {
+    double w = 0.0;
+    for (auto it = b[key].begin(); it != b[key].end(); ++it) {
+      w = std::max(w, (*it)[stat].get<double>());
+    }
+    return w;
+  };
+  md << "| commanded, by frame | frames | latency mean / max [ms] | position mean / max [mm] "
+        "| orientation mean [deg] |\n|---|---|---|---|---|\n";
+  for (const char* part : {"within_caps", "beyond_caps"}) {
+    const json& c = arm[part]["commanded"];
+    md << "| " << (part[0] == 'w' ? "motion within the caps" : "beyond the caps (catch-up)")
+       << " | " << arm[part]["frames"].get<std::size_t>() << " | " << fmt(c["latency_ms"]["mean"])
+       << " / " << fmt(c["latency_ms"]["max"]) << " | "
+       << fmt(worst(c, "position_error_mm", "mean")) << " / "
+       << fmt(worst(c, "position_error_mm", "max")) << " | "
+       << fmt(worst(c, "orientation_error_deg", "mean")) << " |\n";
+  }
+  const json& cu = arm["catch_up"];
+  md << "\nCatch-up: " << cu["episodes"].get<std::size_t>() << " episodes, "
+     << fmt(cu["time_ms"]["mean"]) << " ms mean, " << fmt(cu["time_ms"]["max"])
+     << " ms max; against the non-causal bound (same caps, whole future known; "
+     << cu["bounded"].get<std::size_t>() << " bounded) " << fmt(cu["total_ratio_to_bound"])
+     << "x in total, per episode " << fmt(cu["ratio_to_bound"]["mean"]) << "x mean / "
+     << fmt(cu["ratio_to_bound"]["p95"])
+     << "x p95. Overshoot past the desired path: " << fmt(arm["commanded"]["overshoot_mm"]["max"])
+     << " mm commanded, " << fmt(arm["plant"]["overshoot_mm"]["max"]) << " mm plant (max).\n\n";
+}
+
 // One table per arm: position, orientation and latency, commanded and plant.
 void md_arms(const ArmFigures& af, const json& report, std::ostringstream& md) {
   for (std::size_t a = 0; a < 2; ++a) {
@@ -952,6 +1039,7 @@ void md_arms(const ArmFigures& af, const json& report, std::ostringstream& md) {
        << fmt(p["latency_ms"]["p95"]) << ") | " << fmt(c["latency_ms"]["mean"]) << " | "
        << fmt(c["latency_ms"]["max"]) << " | " << fmt(p["latency_ms"]["mean"]) << " | "
        << fmt(p["latency_ms"]["max"]) << " |\n\n";
+    md_split(report[kArmName[a]], md);
   }
 }
 
@@ -1092,7 +1180,7 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
                        });
   json report = run_json(cfg, req, recording, run, res.ended_in_fault);
   Figures fig;
-  arm_figures(cfg, rec, fig.arms, report);
+  arm_figures(cfg, rec, run, fig.arms, report);
   report["interventions"] = interventions_json(run);
   report["plan_limits"] = plan_limits_json(run, fig.held_back);
   report["rejections"] = rejections_json(recording);

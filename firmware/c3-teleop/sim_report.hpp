@@ -42,6 +42,8 @@ struct ReportGoals {
   double latency_mean_max_ms = 10.0;      // latency_mean_le_10ms
   double latency_max_max_ms = 25.0;       // latency_max_le_25ms
   double bandwidth_min_rad_s = 30.0;      // bandwidth_ge_30rad_s
+  double catch_up_ratio_max = 1.2;        // catch_up_le_1.2x_bound (total time / total bound)
+  double overshoot_max_mm = 2.0;          // overshoot_le_2mm (commanded, every frame)
 };
 inline constexpr ReportGoals kReportGoals{};
 

@@ -596,6 +596,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     t.exec_ns = static_cast<std::int32_t>(st_.timing.exec_last_ns);
     t.wake_latency_ns = static_cast<std::int32_t>(st_.timing.wake_last_ns);
     for (std::size_t a = 0; a < kin::kArms; ++a) {
+      t.interp_phase[a] = static_cast<std::uint8_t>(interp_[a].phase());
       t.q_want[a] = want[a];
       t.q_cmd[a] = sup_.cmd(a).q;
       t.qd_cmd[a] = sup_.cmd(a).qd;

@@ -368,6 +368,7 @@ void IkStep::process(const comms::HandFrame& frame, const RtPublished& rt, std::
   tel.frame_time_ns = frame.timestamp_ns;
   tel.frame_seq = frame.sequence;
   tel.target_seq = out.seq;
+  tel.segment_s = out.segment_s;
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     process_arm(a, frame, rt, now_ns, ft, out, tel, events);
     tel.status[a] = static_cast<std::uint8_t>(arm_[a].status);

@@ -6,6 +6,9 @@
 //                    IK, branch selection, DLS end velocity for both arms
 //   BM_Supervisor    Supervisor::step alone
 //   BM_SupervisorTcpCapped  the same with the TCP cap acting on most ticks (bisection)
+//   BM_CatchUpPlan   ArmInterpolator::start_segment for a target beyond the caps: the
+//                    six-joint jerk-limited plan (ADR 0091) the RT task makes on a frame's
+//                    tick when the hand outran the arm, from a moving state
 // Each reports, besides Google Benchmark's mean, per-call percentiles measured with
 // CLOCK_MONOTONIC around every call (p50_ns, p99_ns, p999_ns, max_ns).
 #include <algorithm>
@@ -20,6 +23,8 @@
 #include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/controller.hpp"
+#include "c3/rt/interpolator.hpp"
+#include "c3/rt/supervisor.hpp"
 
 #include "plant.hpp"
 
@@ -204,11 +209,50 @@ void BM_SupervisorTcpCapped(benchmark::State& state) {
       static_cast<double>(capped) / static_cast<double>(std::max<std::int64_t>(k, 1));
 }
 
+void BM_CatchUpPlan(benchmark::State& state) {
+  const ControllerConfig cfg = default_controller_config();
+  const JointCaps caps = derive_caps(cfg.safety);
+  InterpolatorConfig ic = cfg.interp;
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    ic.accel_limit[j] = ic.accel_limit_fraction * caps.a_max[j];
+    ic.vel_limit[j] = ic.vel_limit_fraction * caps.v_max[j];
+  }
+  ArmInterpolator ip(ic);
+  std::vector<std::int64_t> ns;
+  ns.reserve(1'000'000);
+  std::uint64_t k = 0;
+  std::uint64_t catch_ups = 0;
+  for (auto _ : state) {
+    // A moving start and a target 0.2-0.4 rad away per joint, varied per call.
+    JointVec q0{}, qd0{}, qdd0{}, qf{}, vf{};
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      const double u = std::sin(0.37 * static_cast<double>(k) + static_cast<double>(j));
+      q0[j] = 0.1 * u;
+      qd0[j] = 0.5 * ic.vel_limit[j] * u;
+      qdd0[j] = 0.3 * ic.accel_limit[j] * std::cos(0.71 * static_cast<double>(k));
+      qf[j] = q0[j] + (0.3 + 0.1 * u) * (j % 2 == 0 ? 1.0 : -1.0);
+      vf[j] = 0.3 * ic.vel_limit[j] * u;
+    }
+    const std::uint64_t before = ip.plan_limits().catch_ups;
+    const std::int64_t t0 = monotonic_ns();
+    ip.start_segment(0, q0, qd0, qdd0, qf, vf, 0.009);
+    const std::int64_t t1 = monotonic_ns();
+    catch_ups += ip.plan_limits().catch_ups - before;
+    ++k;
+    if (ns.size() < ns.capacity())
+      ns.push_back(t1 - t0);
+  }
+  state.counters["catch_up_share"] =
+      static_cast<double>(catch_ups) / static_cast<double>(std::max<std::uint64_t>(k, 1));
+  percentiles(state, ns);
+}
+
 BENCHMARK(BM_RtStep)->Iterations(2'000'000);
 BENCHMARK(BM_RtStepSimBus)->Iterations(2'000'000);
 BENCHMARK(BM_IkStep)->Iterations(200'000);
 BENCHMARK(BM_Supervisor);
 BENCHMARK(BM_SupervisorTcpCapped);
+BENCHMARK(BM_CatchUpPlan)->Iterations(200'000);
 
 }  // namespace
 }  // namespace c3::rt

@@ -142,7 +142,7 @@ TEST(ArmInterpolator, DurationIsClamped) {
   EXPECT_FALSE(bad.validate().ok());
 }
 
-// Catch-up (ADR 0089): caps as the Controller derives them for J1 and J4.
+// Catch-up (ADR 0091): caps as the Controller derives them for J1 and J4.
 InterpolatorConfig catch_up_config() {
   InterpolatorConfig cfg;
   for (std::size_t j = 0; j < 6; ++j) {

@@ -108,7 +108,8 @@ GoalFigures goals() {
 // Each figure of one arm within `allowed` (the goals, or for a goal not met yet today's
 // level), and the report's own goal verdicts consistent with the figures.
 void expect_goals(const json& j, const char* arm, const GoalFigures& allowed) {
-  const GoalFigures f = goal_figures(j[arm]["commanded"]);
+  // The tracking goals are stated on the frames whose motion fitted the caps.
+  const GoalFigures f = goal_figures(j[arm]["within_caps"]["commanded"]);
   const ReportGoals& g = kReportGoals;
   const json& v = j["goals"][arm];
   EXPECT_LE(f.position_mean_mm, allowed.position_mean_mm) << arm;
@@ -122,6 +123,18 @@ void expect_goals(const json& j, const char* arm, const GoalFigures& allowed) {
       << arm;
   EXPECT_EQ(v["latency_mean_le_10ms"], f.latency_mean_ms <= g.latency_mean_max_ms) << arm;
   EXPECT_EQ(v["latency_max_le_25ms"], f.latency_max_ms <= g.latency_max_max_ms) << arm;
+  // The rest: catch-up against its bound, and the overshoot over every frame.
+  const json& cu = j[arm]["catch_up"];
+  EXPECT_EQ(v["catch_up_le_1.2x_bound"],
+            cu["total_ratio_to_bound"].get<double>() <= g.catch_up_ratio_max)
+      << arm;
+  EXPECT_EQ(v["overshoot_le_2mm"],
+            j[arm]["commanded"]["overshoot_mm"]["max"].get<double>() <= g.overshoot_max_mm)
+      << arm;
+  const std::size_t within = j[arm]["within_caps"]["frames"].get<std::size_t>();
+  const std::size_t beyond = j[arm]["beyond_caps"]["frames"].get<std::size_t>();
+  EXPECT_EQ(within + beyond, j[arm]["frames_evaluated"].get<std::size_t>()) << arm;
+  EXPECT_LE(cu["bounded"].get<std::size_t>(), cu["episodes"].get<std::size_t>()) << arm;
 }
 
 void expect_safe(const json& j, int exit_code) {

@@ -81,12 +81,12 @@ struct InterpolatorConfig {
   double accel_limit_fraction = 0.9;
   // A shaped end velocity may differ from the target's by at most what the acceleration
   // limit brakes within this distance (rad); a segment that needs more is stretched or
-  // caught up, so a fast arm never meets a stopping target at speed (ADR 0089).
+  // caught up, so a fast arm never meets a stopping target at speed (ADR 0091).
   double end_overshoot_rad = 0.5e-3;
   // Feasibility (ADR 0046). A segment whose cubic would exceed vel_limit or accel_limit on
   // any joint is first stretched, all joints together (the path keeps its shape), by the
   // smallest factor up to max_stretch that makes it feasible. A target further away than
-  // that (the hand outran the arm) is approached in catch-up mode instead (ADR 0089): the
+  // that (the hand outran the arm) is approached in catch-up mode instead (ADR 0091): the
   // target line q_f + qd_f (t - t_f) is reached in minimum time by a jerk-limited plan of
   // all six joints that arrive on it together (jerk_profile.hpp), with |qdd| <=
   // accel_limit, |qd| <= vel_limit and |jerk| <= accel_limit / catch_up_jerk_time_s, and
@@ -111,7 +111,7 @@ inline constexpr std::array kInterpolatorParams{
     params::number<&InterpolatorConfig::accel_limit_fraction>("interp.accel_limit_fraction", "", params::above(0.0, 1.0), "end-velocity shaping keeps the cubic's acceleration within this fraction of the supervisor's caps"),
     params::number<&InterpolatorConfig::end_overshoot_rad>("interp.end_overshoot_mrad", "mrad", params::closed(0.01, 100.0), "a segment may end faster than its target by at most what brakes within this (else it is slowed down or caught up)").scaled(params::kMilli),
     params::number<&InterpolatorConfig::vel_limit_fraction>("interp.vel_limit_fraction", "", params::above(0.0, 1.0), "a segment's planned joint speed stays within this fraction of the supervisor's caps"),
-    params::number<&InterpolatorConfig::catch_up_jerk_time_s>("interp.catch_up_jerk_time_ms", "ms", params::closed(0.5, 500.0), "catch-up plans ramp the acceleration from 0 to the limit in at least this (jerk cap = acceleration limit / this; ADR 0089)").scaled(params::kMs),
+    params::number<&InterpolatorConfig::catch_up_jerk_time_s>("interp.catch_up_jerk_time_ms", "ms", params::closed(0.5, 500.0), "catch-up plans ramp the acceleration from 0 to the limit in at least this (jerk cap = acceleration limit / this; ADR 0091)").scaled(params::kMs),
     params::number<&InterpolatorConfig::max_stretch>("interp.max_stretch", "", params::closed(1.0, 1000.0), "an infeasible segment is slowed down, all joints together, by up to this factor before catch-up tracking takes over (ADR 0046)"),
 };
 // clang-format on

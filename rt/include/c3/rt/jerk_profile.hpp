@@ -1,5 +1,5 @@
 // Jerk-limited motion of one joint onto a target that moves at constant velocity: the
-// planner of the interpolator's catch-up mode (issue 11 item 2, ADR 0089).
+// planner of the interpolator's catch-up mode (issue 11 item 2, ADR 0091).
 //
 // Everything is relative to the target line: p = q - q_line(t), v = qd - qd_line, a = qdd
 // (the line has no acceleration). A plan brings (p, v, a) to rest at the origin, i.e. onto

@@ -99,6 +99,7 @@ struct RtTelemetry {
   std::uint64_t target_seq = 0;               // newest JointTarget taken
   std::int32_t exec_ns = 0;                   // step execution time (live runtime)
   std::int32_t wake_latency_ns = 0;
+  std::array<std::uint8_t, kin::kArms> interp_phase{};  // SegmentPhase after this tick
 };
 
 // One IK telemetry row per processed hand frame.
@@ -112,6 +113,7 @@ struct IkTelemetry {
   std::array<std::array<double, 3>, kin::kArms> rpy_des{};  // rad, desired TCP orientation
   std::array<JointVec, kin::kArms> q_target{};              // selected IK target
   std::array<JointVec, kin::kArms> qd_target{};
+  double segment_s = 0.0;                         // the targets' segment duration
   std::array<std::uint8_t, kin::kArms> status{};  // IkArmStatus
   // kin::ArmWarnings::packed() of the target (singularity and cone bits | near-limit
   // joints << 8); 0 without a target.
