@@ -3,6 +3,7 @@ c3_module(kin RT
   SOURCES
     src/c3_model.cpp
     src/cell.cpp
+    src/reach.cpp
     src/dls.cpp
     src/fk.cpp
     src/ik.cpp

@@ -1,6 +1,7 @@
 # c3_rt: the real-time core. RT flags (no exceptions/RTTI, warnings as errors).
 c3_module(rt RT
   SOURCES
+    src/clearance.cpp
     src/clock.cpp
     src/host_check.cpp
     src/controller.cpp

@@ -9,6 +9,7 @@
 #include "c3/kin/jacobian.hpp"
 #include "c3/kin/mapping.hpp"
 #include "c3/kin/orientation.hpp"
+#include "c3/kin/reach.hpp"
 #include "c3/kin/selection.hpp"
 #include "c3/kin/types.hpp"
 #include "c3/kin/warnings.hpp"
