@@ -2,5 +2,5 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 add_executable(c3-kin main.cpp)
-target_link_libraries(c3-kin PRIVATE c3::kin CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(c3-kin PRIVATE c3::kin c3::rt CLI11::CLI11 nlohmann_json::nlohmann_json)
 c3_host_target(c3-kin)

@@ -2,12 +2,15 @@
 //
 //   c3-kin fk Q1 Q2 Q3 Q4 Q5 Q6                  Epson joint angles, degrees
 //   c3-kin ik X Y Z RX RY RZ [--seed Q1..Q6]     mm and degrees (Euler XYZ, seed eq. 3.5)
+//   c3-kin reach [--step M] [--half-extent M]    each arm's usable workspace and derived
+//                                                box (kin/reach.hpp), default config
 //
 // Poses are in the arm base frame unless --world --arm left|right (docs/kinematics.md
 // draws both). Output: one JSON object on stdout. Exit status: 0 on success, 1 for bad
 // arguments (message on stderr), 3 when ik finds no valid solution or none the selector
 // accepts (the JSON still says why).
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +21,8 @@
 
 #include "c3/kin/kin.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/clearance.hpp"
+#include "c3/rt/controller.hpp"
 
 namespace {
 
@@ -36,6 +41,15 @@ struct Options {
   std::string arm;
   double separation = kin::CellConfig{}.separation;
   double duration = 1.0;
+};
+
+// `c3-kin reach`: the grid and how the default boxes are made from the derived ones.
+struct ReachOptions {
+  double step = 0.02;         // m
+  double half_extent = 0.40;  // m, per axis around the home TCP
+  double inset = 0.010;       // m, safety margin per face (ADR 0090)
+  double round = 0.005;       // m
+  bool cone = true;
 };
 
 json vec3_json(const kin::Vec3& v, double scale) {
@@ -228,6 +242,123 @@ int run_ik(const Options& o) {
   return s.ok() ? 0 : kExitNoSolution;
 }
 
+// --- reach ---------------------------------------------------------------------------
+
+json box_json(const kin::Box& b) {
+  return json{{"lo_m", vec3_json(b.lo, 1.0)},
+              {"hi_m", vec3_json(b.hi, 1.0)},
+              {"size_m", vec3_json(b.size(), 1.0)}};
+}
+
+json reach_config_json(const kin::ReachConfig& c, const ReachOptions& ro, double margin) {
+  json bits = json::object();
+  for (const kin::ReachBit b : kin::kReachBits) {
+    bits[kin::to_string(b)] = static_cast<int>(b);
+  }
+  return json{{"step_m", c.step},
+              {"half_extent_m", vec3_json(c.half_extent, 1.0)},
+              {"tilt_max_deg", rad2deg(c.tilt_max)},
+              {"cone_tilts", c.cone_tilts},
+              {"cone_azimuths", c.cone_azimuths},
+              {"aspect", vec3_json(c.aspect, 1.0)},
+              {"thresholds",
+               {{"wrist", c.thresholds.wrist},
+                {"elbow", c.thresholds.elbow},
+                {"shoulder", c.thresholds.shoulder},
+                {"limit_margin_deg", rad2deg(c.thresholds.limit_margin)},
+                {"cone_limit_margin_deg", rad2deg(c.cone_limit_margin)}}},
+              {"inter_arm_margin_m", margin},
+              {"inset_m", ro.inset},
+              {"round_m", ro.round},
+              {"bits", bits}};
+}
+
+kin::ReachProblem reach_problem(const c3::rt::ControllerConfig& k, kin::Arm arm,
+                                const c3::rt::ArmClearance& clear, const ReachOptions& ro) {
+  kin::ReachProblem pb;
+  pb.model = k.safety.model;
+  pb.arm = arm;
+  pb.home = c3::rt::default_home_q();
+  pb.config.step = ro.step;
+  pb.config.half_extent = kin::Vec3::Constant(ro.half_extent);
+  pb.config.tilt_max = ro.cone ? k.ik.mapping.tilt_max : 0.0;
+  pb.config.thresholds = kin::warning_thresholds(pb.model, k.ik.dls, k.ik.warn_limit_margin);
+  pb.config.cone_limit_margin =
+      *std::max_element(k.safety.range_margin.begin(), k.safety.range_margin.end());
+  // The proportions the interaction box maps onto (base axis i <- device axis j).
+  const kin::CellModel cell = kin::make_cell(k.ik.cell, k.safety.model);
+  const kin::Mat3 axes = kin::base_from_device(k.ik.mapping.mode, cell.base(arm));
+  const kin::Vec3 hand =
+      k.ik.mapping.interaction_box_mm[kin::index(kin::hand_for_arm(k.ik.mapping.mode, arm))].size();
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Index j = 0;
+    axes.row(i).cwiseAbs().maxCoeff(&j);
+    pb.config.aspect[i] = hand[j];
+  }
+  pb.clearance = [&clear](kin::Arm a, const kin::JointArray& q) { return clear.check(a, q); };
+  return pb;
+}
+
+json reach_arm_json(const kin::ReachProblem& pb, const kin::ArmReach& r, const ReachOptions& ro,
+                    const kin::Box& configured) {
+  const kin::BoxCheck chk = kin::check_box(pb, configured, 0.5 * ro.step);
+  json reasons = json::array();
+  for (const std::uint8_t b : r.reason) {
+    reasons.push_back(static_cast<int>(b));
+  }
+  json box = box_json(r.box);
+  box["ok"] = r.box_ok;
+  box["checks"] = r.box_checks;
+  json conf = box_json(configured);
+  conf["points"] = chk.points;
+  conf["failed"] = chk.failed;
+  conf["reasons"] = static_cast<int>(chk.reasons);
+  return json{{"arm", r.arm == kin::Arm::kLeft ? "left" : "right"},
+              {"home_q_deg", joints_deg_json(pb.home)},
+              {"home_tcp_m", vec3_json(r.home_tcp.t, 1.0)},
+              {"home_branch", static_cast<int>(r.home_branch)},
+              {"grid",
+               {{"origin_m", vec3_json(r.grid.origin, 1.0)},
+                {"step_m", r.grid.step},
+                {"n", r.grid.n},
+                {"index", "(i * n[1] + j) * n[2] + k"}}},
+              {"usable_count", r.usable_count},
+              {"reason", reasons},
+              {"derived_box", box},
+              {"default_from_derived", box_json(kin::inset_box(r.box, ro.inset, ro.round))},
+              {"configured_box", conf}};
+}
+
+int run_reach(const ReachOptions& ro) {
+  if (!(ro.step >= 0.001) || !(ro.half_extent >= ro.step) || !(ro.half_extent <= 2.0) ||
+      !(ro.inset >= 0.0) || !(ro.round > 0.0)) {
+    return fail(
+        "reach needs --step >= 0.001, step <= --half-extent <= 2, --inset >= 0, "
+        "--round > 0 (m)");
+  }
+  const c3::rt::ControllerConfig k = c3::rt::default_controller_config();
+  const c3::rt::JointVec home = c3::rt::default_home_q();
+  const c3::rt::ArmClearance clear(k.safety, {home, home});
+  const kin::CellModel cell = kin::make_cell(k.ik.cell, k.safety.model);
+  json arms = json::array();
+  json scale = json::array();
+  kin::ReachConfig shown;
+  for (const kin::Arm a : {kin::Arm::kLeft, kin::Arm::kRight}) {
+    const kin::ReachProblem pb = reach_problem(k, a, clear, ro);
+    shown = pb.config;
+    const kin::ArmReach r = kin::analyse_reach(pb);
+    arms.push_back(reach_arm_json(pb, r, ro, k.ik.mapping.safe_box[kin::index(a)]));
+    const kin::HandMapper hm(k.ik.mapping, cell, a);
+    scale.push_back(vec3_json(hm.scale(), 1.0));
+  }
+  json out;
+  out["config"] = reach_config_json(shown, ro, clear.inter_arm_margin());
+  out["arms"] = arms;
+  out["configured_scale"] = scale;  // k per device axis (x, y, z) of the configured boxes
+  std::cout << out.dump() << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -253,6 +384,16 @@ int main(int argc, char** argv) {
   ik->add_option("--duration", o.duration,
                  "Segment the selection must reach the solution in (s); default 1");
   add_frame(ik);
+  ReachOptions ro;
+  CLI::App* reach = app.add_subcommand(
+      "reach", "Each arm's usable workspace at the home orientation and its derived box");
+  reach->add_option("--step", ro.step, "Grid step (m); default 0.02");
+  reach->add_option("--half-extent", ro.half_extent,
+                    "Grid half-size around the home TCP per axis (m); default 0.40");
+  reach->add_option("--inset", ro.inset,
+                    "Margin per face from a derived box to its default (m); default 0.010");
+  reach->add_option("--round", ro.round, "Default boxes on multiples of this (m); default 0.005");
+  reach->add_flag("!--no-cone", ro.cone, "Check the home orientation only, not the tilt cone");
 
   try {
     app.parse(argc, argv);
@@ -262,6 +403,9 @@ int main(int argc, char** argv) {
   }
   if (fk->parsed()) {
     return run_fk(o);
+  }
+  if (reach->parsed()) {
+    return run_reach(ro);
   }
   return run_ik(o);
 }
