@@ -12,6 +12,8 @@ set(_kin_tests
 )
 c3_add_gtest(test_kin SOURCES ${_kin_tests} LIBS c3::kin)
 target_include_directories(test_kin PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# The reach analysis needs the supervisor's clearance (rt): its own binary.
+c3_add_gtest(test_kin_reach SOURCES reach_test.cpp LIBS c3::kin c3::rt)
 if(orocos_kdl_FOUND)
   target_link_libraries(test_kin PRIVATE ${orocos_kdl_LIBRARIES})
   target_compile_definitions(test_kin PRIVATE C3_HAVE_KDL=1)
