@@ -39,6 +39,16 @@ Pose home_tcp(const ArmModel& m) {
   return fk_tcp(m, default_teleop_home());
 }
 
+// The hand-computed cases use the safe box before ADR 0090 (0.30..0.42 x +-0.12 x
+// 0.57..0.69 m), whose scales are round numbers: k = 1.0 across, 0.5 up, 0.75 forward.
+MapperConfig round_scale_config() {
+  MapperConfig c;
+  for (Box& b : c.safe_box) {
+    b = Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}};
+  }
+  return c;
+}
+
 TEST(Mapping, HandToArmAssignment) {
   EXPECT_EQ(hand_for_arm(MapMode::kMirror, Arm::kLeft), Hand::kRight);
   EXPECT_EQ(hand_for_arm(MapMode::kMirror, Arm::kRight), Hand::kLeft);
@@ -59,10 +69,11 @@ TEST(Mapping, AxisMapsAndScalesOfTheDefaults) {
     const HandMapper hm(cfg, cell, a);
     EXPECT_EQ((hm.axis_map() - mirror).norm(), 0.0);
     EXPECT_NEAR(hm.axis_map().determinant(), -1.0, 1e-15);
-    // eq. 3.11-3.13: lateral 240 mm -> 0.24 m, vertical 240 mm -> 0.12 m, depth 160 -> 0.12.
-    EXPECT_NEAR(hm.scale().x(), 1.0, 1e-12);
+    // eq. 3.11-3.13: lateral 240 mm -> 0.26 m, vertical 240 mm -> 0.12 m, depth 160 -> 0.18
+    // (the derived boxes, ADR 0090: k >= 1 scales the hand up).
+    EXPECT_NEAR(hm.scale().x(), 0.26 / 0.24, 1e-12);
     EXPECT_NEAR(hm.scale().y(), 0.5, 1e-12);
-    EXPECT_NEAR(hm.scale().z(), 0.75, 1e-12);
+    EXPECT_NEAR(hm.scale().z(), 1.125, 1e-12);
     cfg.mode = MapMode::kDirect;
     const HandMapper hd(cfg, cell, a);
     EXPECT_EQ((hd.axis_map() - direct).norm(), 0.0);
@@ -71,7 +82,7 @@ TEST(Mapping, AxisMapsAndScalesOfTheDefaults) {
 
 TEST(Mapping, MirrorModeHandComputed) {
   const CellModel cell = make_default_cell();
-  MapperConfig cfg;
+  MapperConfig cfg = round_scale_config();
   cfg.mode = MapMode::kMirror;
   HandMapper hm(cfg, cell, Arm::kLeft);  // driven by the right hand
   ASSERT_EQ(hm.hand(), Hand::kRight);
@@ -101,7 +112,7 @@ TEST(Mapping, MirrorModeHandComputed) {
 
 TEST(Mapping, DirectModeHandComputed) {
   const CellModel cell = make_default_cell();
-  MapperConfig cfg;
+  MapperConfig cfg = round_scale_config();
   cfg.mode = MapMode::kDirect;
   HandMapper hm(cfg, cell, Arm::kRight);  // driven by the right hand
   ASSERT_EQ(hm.hand(), Hand::kRight);
@@ -147,7 +158,7 @@ TEST(Mapping, HandsApartMoveArmsApartInBothModes) {
 
 TEST(Mapping, ClampsToInteractionBoxAndSafeBox) {
   const CellModel cell = make_default_cell();
-  MapperConfig cfg;
+  MapperConfig cfg = round_scale_config();
   HandMapper hm(cfg, cell, Arm::kLeft);
   const Pose ref = home_tcp(cell.model(Arm::kLeft));
   // Reference hand outside the box is clamped too (x = 300 -> 120).
@@ -366,14 +377,14 @@ TEST(Mapping, DefaultSafeBoxIsReachableAwayFromSingularitiesAndArmsApart) {
     }
   }
   EXPECT_EQ(checked, 125 * 8 * 3 * 3);
-  // The two boxes in the world: 0.36 m apart across y.
+  // The two boxes in the world: 0.34 m apart across y.
   const Vec3 l_lo = cell.base(Arm::kLeft) * cfg.safe_box[0].lo;
   const Vec3 l_hi = cell.base(Arm::kLeft) * cfg.safe_box[0].hi;
   const Vec3 r_lo = cell.base(Arm::kRight) * cfg.safe_box[1].lo;
   const Vec3 r_hi = cell.base(Arm::kRight) * cfg.safe_box[1].hi;
   const double left_min_y = std::min(l_lo.y(), l_hi.y());
   const double right_max_y = std::max(r_lo.y(), r_hi.y());
-  EXPECT_NEAR(left_min_y - right_max_y, 0.36, 1e-12);
+  EXPECT_NEAR(left_min_y - right_max_y, 0.34, 1e-12);
 }
 
 }  // namespace

@@ -32,7 +32,7 @@ namespace c3::kin {
 
 struct CellConfig {
   // Distance between the two J1 axes (m). Assumption (no drawing of the real cage): 0.60 m
-  // leaves 0.36 m between the default safe boxes of docs/kinematics.md. Range (0.2, 3].
+  // leaves 0.34 m between the default safe boxes of docs/kinematics.md. Range (0.2, 3].
   double separation = 0.60;
   // World z of the mounting plates (m); 0 puts the world origin on the ceiling plane.
   double mount_z = 0.0;

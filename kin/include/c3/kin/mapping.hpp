@@ -70,15 +70,17 @@ struct MapperConfig {
   std::array<Box, kin::kHands> interaction_box_mm{
       Box{Vec3{-120.0, 100.0, -80.0}, Vec3{120.0, 340.0, 80.0}},
       Box{Vec3{-120.0, 100.0, -80.0}, Vec3{120.0, 340.0, 80.0}}};
-  // Per arm ([0] left, [1] right), TCP position in that arm's base frame, m. Default (an
-  // assumption, see docs/kinematics.md): the same box for both arms, mirror-symmetric in
-  // the world: 0.30..0.42 m in front of J1, +-0.12 m across, 0.57..0.69 m below the plate,
-  // around default_teleop_home(). With the flange within 30 deg of pointing down, every
-  // point has a valid front / elbow-A / no-flip solution with every singularity measure
-  // above its DLS threshold (tests/kin checks a grid), and the two arms' boxes stay 0.36 m
-  // apart at the default separation.
-  std::array<Box, kin::kArms> safe_box{Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}},
-                                       Box{Vec3{0.30, -0.12, 0.57}, Vec3{0.42, 0.12, 0.69}}};
+  // Per arm ([0] left, [1] right), TCP position in that arm's base frame, m. Default
+  // (derived, ADR 0090, docs/kinematics.md "Reach"): the box `c3-kin reach` grows around
+  // default_teleop_home() in each arm's usable workspace (home orientation and the tilt
+  // cone, off the singularities and range ends, clear of the zones, the cell box and the
+  // other arm), 0.19..0.39 x -0.14..0.14 x 0.575..0.715 m, less 10 mm per face, on 5 mm:
+  // 0.20..0.38 m in front of J1, +-0.13 m across, 0.585..0.705 m below the plate. The same
+  // for both arms (mirror-symmetric in the world), 0.34 m apart at the default separation;
+  // tests/kin/reach_test checks every point of it. With the default interaction box the
+  // scale k is 1.08 across, 1.125 forward and 0.5 up (k = safe extent / interaction extent).
+  std::array<Box, kin::kArms> safe_box{Box{Vec3{0.20, -0.13, 0.585}, Vec3{0.38, 0.13, 0.705}},
+                                       Box{Vec3{0.20, -0.13, 0.585}, Vec3{0.38, 0.13, 0.705}}};
   bool orientation_enabled = true;  // false: keep the reference orientation
   double orientation_scale = 1.0;   // [0, 2]: gain on the relative rotation angle
   // The cone (rad, [0, pi]): the tool axis tilts at most this far from its direction at the
