@@ -712,7 +712,9 @@ json catch_up_json(const std::vector<CatchUpEpisode>& eps) {
   std::vector<double> ratio;
   double sum_time = 0.0;
   double sum_bound = 0.0;
+  json list = json::array();  // [start s, time ms, bound ms]
   for (const CatchUpEpisode& e : eps) {
+    list.push_back({e.t_start, e.duration * 1e3, e.bound * 1e3});
     time.push_back(e.duration);
     if (e.bound > 0.0) {
       ratio.push_back(e.duration / e.bound);
@@ -724,7 +726,8 @@ json catch_up_json(const std::vector<CatchUpEpisode>& eps) {
           {"bounded", ratio.size()},
           {"time_ms", stats_json(m::summarize(time), 1e3)},
           {"ratio_to_bound", stats_json(m::summarize(ratio), 1.0)},
-          {"total_ratio_to_bound", sum_bound > 0.0 ? sum_time / sum_bound : 1.0}};
+          {"total_ratio_to_bound", sum_bound > 0.0 ? sum_time / sum_bound : 1.0},
+          {"list_start_s_time_ms_bound_ms", list}};
 }
 
 void arm_figures(const TeleopConfig& cfg, const Recorder& rec, const RunOutcome& run,

@@ -112,45 +112,21 @@ std::vector<bool> frames_within_caps(const std::vector<rt::RtTelemetry>& rt,
   return fits;
 }
 
-// Within this of its current target line on every joint, the arm is back on the desired
-// trajectory (a catch-up plan arrives exactly; a cubic that took over ends on its target).
-constexpr double kOnLineRad = 0.5e-3;
-
-bool on_line(const rt::RtTelemetry& r, std::size_t arm, const Line& l) {
-  const double t = static_cast<double>(r.t_ns) * 1e-9;
-  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
-    if (std::fabs(r.q_cmd[arm][j] - (l.q[j] + l.v[j] * (t - l.t_pass))) > kOnLineRad) {
-      return false;
-    }
-  }
-  return true;
-}
-
 std::vector<CatchUpEpisode> catch_up_episodes(const std::vector<rt::RtTelemetry>& rt,
                                               const std::vector<rt::IkTelemetry>& ik,
                                               std::size_t arm, const rt::InterpolatorConfig& cfg,
                                               double dt) {
   const std::vector<Line> lines = target_lines(rt, ik, arm, cfg, dt);
   std::vector<CatchUpEpisode> out;
-  std::size_t k = 0;  // the current line
   for (std::size_t i = 2; i < rt.size(); ++i) {
     if (!catching_up(rt[i], arm)) {
       continue;
     }
-    // The episode lasts until the arm is on the current line again (new catch-up plans at
-    // later frames stay in it), or leaves Teleop.
+    // The interpolator stays in catch-up, re-planning at every frame, until a plan puts the
+    // arm on its target line: the episode ends on the first tick in another phase.
     std::size_t e = i;
-    for (; e < rt.size() && rt[e].state == rt::State::kTeleop; ++e) {
-      const double t = static_cast<double>(rt[e].t_ns) * 1e-9;
-      while (k + 1 < lines.size() && lines[k + 1].t_take <= t) {
-        ++k;
-      }
-      const bool arrived =
-          rt[e].interp_phase[arm] == static_cast<std::uint8_t>(rt::SegmentPhase::kOnLine);
-      if (e > i && !catching_up(rt[e], arm) &&
-          (arrived || (k < lines.size() && on_line(rt[e], arm, lines[k])))) {
-        break;
-      }
+    while (e < rt.size() && catching_up(rt[e], arm)) {
+      ++e;
     }
     if (e >= rt.size() || rt[e].state != rt::State::kTeleop) {
       break;  // the run or the session ended mid-episode: no duration to give

@@ -20,9 +20,8 @@ namespace c3::teleop {
 std::vector<bool> frames_within_caps(const std::vector<rt::RtTelemetry>& rt,
                                      const std::vector<rt::IkTelemetry>& ik, std::size_t arm);
 
-// One catch-up episode: from the tick whose frame did not fit until the arm was on its
-// current target line again (a catch-up plan arrived, or it came within 0.5 mrad on every
-// joint), re-plans at later frames included.
+// One catch-up episode: from the tick whose frame did not fit until a catch-up plan put
+// the arm on its target line (the interpolator re-plans at every frame meanwhile).
 struct CatchUpEpisode {
   double t_start = 0.0;   // s, the state the first plan started from
   double duration = 0.0;  // s, the causal controller's catch-up time

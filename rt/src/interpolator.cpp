@@ -105,6 +105,13 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
                                     const JointVec& qdd0, const JointVec& qf, const JointVec& qdf,
                                     double duration_s) noexcept {
   const double tf0 = std::clamp(duration_s, cfg_.min_segment_s, cfg_.max_segment_s);
+  if (phase_ == SegmentPhase::kCatchUp) {
+    // Once behind, the arm catches up until it is on a target line again: every frame
+    // re-plans onto its own line, and only then may a cubic take over (ADR 0091).
+    ++limits_.segments;
+    start_catch_up(now_ns, q0, qd0, qdd0, qf, qdf, tf0);
+    return;
+  }
   // The smallest stretch (geometric steps of 10 %) for which every joint's cubic keeps
   // within its limits; if none up to max_stretch does, the least infeasible one (the
   // supervisor then clips what remains). A limit of 0 is not checked.
