@@ -30,4 +30,4 @@ set_tests_properties(test_teleop_stall PROPERTIES LABELS integration TIMEOUT 120
 add_test(NAME test_teleop_synth
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/synth_test.sh $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/synth)
-set_tests_properties(test_teleop_synth PROPERTIES LABELS integration TIMEOUT 600)
+set_tests_properties(test_teleop_synth PROPERTIES LABELS "integration;slow" TIMEOUT 600)
