@@ -101,6 +101,54 @@ void ArmInterpolator::reset(const JointVec& q) noexcept {
   hold_q_ = q;
 }
 
+namespace {
+
+// The cubics of one stretch k of a segment, and how far its worst joint exceeds a limit.
+struct Candidate {
+  std::array<Cubic, kin::kJointsPerArm> cubic{};
+  double excess = 0.0;  // worst ratio peak / limit (> 1: infeasible)
+  std::size_t worst_joint = 0;
+  bool worst_is_accel = true;
+};
+
+Candidate stretched_cubics(const InterpolatorConfig& cfg, const JointVec& q0, const JointVec& qd0,
+                           const JointVec& qf, const JointVec& qdf, double tf0, double k) noexcept {
+  const double tf = tf0 * k;
+  Candidate c;
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    // Time scaling by k scales the target's velocity by 1/k as well: arriving k times
+    // later at the same point at the full end velocity would overshoot it.
+    const double vf = shape_end_velocity(q0[j], qd0[j], qf[j], qdf[j] / k, tf, cfg.accel_limit[j]);
+    c.cubic[j] = make_cubic(q0[j], qd0[j], qf[j], vf, tf);
+    const CubicPeaks p = peaks(c.cubic[j]);
+    if (cfg.accel_limit[j] > 0.0) {
+      // Shaping may not buy feasibility by arriving much faster than the target moves:
+      // the arm would pass it by (dv)^2 / (2 a) after the segment (the overshoot after
+      // every fast stop). Braking the difference must take at most end_overshoot.
+      const double dv = vf - qdf[j] / k;
+      const double pass = dv * dv / (2.0 * cfg.accel_limit[j]);
+      const double ratio = std::max(p.a / cfg.accel_limit[j], pass / cfg.end_overshoot_rad);
+      if (ratio > c.excess) {
+        c.excess = ratio;
+        c.worst_joint = j;
+        c.worst_is_accel = true;
+      }
+    }
+    if (cfg.vel_limit[j] > 0.0) {
+      // The start velocity is where the arm is now; only what the plan adds counts.
+      const double v_lim = std::max(cfg.vel_limit[j], std::fabs(qd0[j]));
+      if (p.v / v_lim > c.excess) {
+        c.excess = p.v / v_lim;
+        c.worst_joint = j;
+        c.worst_is_accel = false;
+      }
+    }
+  }
+  return c;
+}
+
+}  // namespace
+
 void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, const JointVec& qd0,
                                     const JointVec& qdd0, const JointVec& qf, const JointVec& qdf,
                                     double duration_s) noexcept {
@@ -121,54 +169,20 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
   double best_stretch = 1.0;
   // NOLINTNEXTLINE(clang-analyzer-security.FloatLoopCounter): a geometric sweep, not a count
   for (double k = 1.0; k <= cfg_.max_stretch * (1.0 + 1e-9); k *= kStep) {
-    const double tf = tf0 * k;
-    std::array<Cubic, kin::kJointsPerArm> cand{};
-    double excess = 0.0;  // worst ratio peak / limit above 1
-    std::size_t worst_joint = 0;
-    bool worst_is_accel = true;
-    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
-      // Time scaling by k scales the target's velocity by 1/k as well: arriving k times
-      // later at the same point at the full end velocity would overshoot it.
-      const double vf =
-          shape_end_velocity(q0[j], qd0[j], qf[j], qdf[j] / k, tf, cfg_.accel_limit[j]);
-      cand[j] = make_cubic(q0[j], qd0[j], qf[j], vf, tf);
-      const CubicPeaks p = peaks(cand[j]);
-      if (cfg_.accel_limit[j] > 0.0) {
-        // Shaping may not buy feasibility by arriving much faster than the target moves:
-        // the arm would pass it by (dv)^2 / (2 a) after the segment (the overshoot after
-        // every fast stop). Braking the difference must take at most end_overshoot.
-        const double dv = vf - qdf[j] / k;
-        const double pass = dv * dv / (2.0 * cfg_.accel_limit[j]);
-        const double ratio = std::max(p.a / cfg_.accel_limit[j], pass / cfg_.end_overshoot_rad);
-        if (ratio > excess) {
-          excess = ratio;
-          worst_joint = j;
-          worst_is_accel = true;
-        }
-      }
-      if (cfg_.vel_limit[j] > 0.0) {
-        // The start velocity is where the arm is now; only what the plan adds counts.
-        const double v_lim = std::max(cfg_.vel_limit[j], std::fabs(qd0[j]));
-        if (p.v / v_lim > excess) {
-          excess = p.v / v_lim;
-          worst_joint = j;
-          worst_is_accel = false;
-        }
-      }
-    }
+    const Candidate c = stretched_cubics(cfg_, q0, qd0, qf, qdf, tf0, k);
     if (k == 1.0) {
       ++limits_.segments;
-      if (excess > 1.0 + 1e-9) {
+      if (c.excess > 1.0 + 1e-9) {
         // The frame asked for more than the caps give: which joint and which cap.
-        ++(worst_is_accel ? limits_.accel_limited : limits_.vel_limited)[worst_joint];
+        ++(c.worst_is_accel ? limits_.accel_limited : limits_.vel_limited)[c.worst_joint];
       }
     }
-    if (excess < best_excess) {
-      best_excess = excess;
-      best = cand;
+    if (c.excess < best_excess) {
+      best_excess = c.excess;
+      best = c.cubic;
       best_stretch = k;
     }
-    if (excess <= 1.0 + 1e-9 || cfg_.max_stretch <= 1.0) {
+    if (c.excess <= 1.0 + 1e-9 || cfg_.max_stretch <= 1.0) {
       break;
     }
   }

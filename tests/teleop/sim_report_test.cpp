@@ -162,18 +162,11 @@ TEST(SimReport, ThreeClapsMirrorBothArmsSafeWithBandwidth) {
       EXPECT_TRUE(j[arm]["warned_targets"].contains(w)) << arm << " " << w;
     }
   }
-  // The goals the report meets on this recording, and today's level (about 5 % above what
-  // it measures) of the ones it does not meet yet: the latency maximum of both arms (the
-  // claps are faster than the joint caps let the arms follow, plan_limits says which) and
-  // the right arm's position maximum and orientation mean. Issue 11 tracks those.
-  GoalFigures left = goals();
-  left.latency_max_ms = 76.0;  // measured 72.6 ms (65.3 before the cone, ADR 0088)
-  expect_goals(j, "left", left);
-  GoalFigures right = goals();
-  right.position_max_mm = 17.3;       // measured 16.4 mm (13.3 before the cone, ADR 0088)
-  right.orientation_mean_deg = 2.05;  // measured 1.95 deg (2.11 before the cone)
-  right.latency_max_ms = 300.0;       // measured 288 ms
-  expect_goals(j, "right", right);
+  // Every tracking goal is met on the frames whose motion fitted the caps (the latency
+  // maximum of the left arm measured 24.1 ms, ADR 0091); the catch-up and overshoot goals
+  // are checked for consistency with the figures only (issue 11 tracks them).
+  expect_goals(j, "left", goals());
+  expect_goals(j, "right", goals());
   ASSERT_TRUE(j.contains("bandwidth_rad_s")) << j.value("bandwidth_error", "");
   // The seed measured 9.8 rad/s.
   EXPECT_GE(j["bandwidth_rad_s"].get<double>(), kReportGoals.bandwidth_min_rad_s);

@@ -96,7 +96,7 @@ struct InterpolatorConfig {
   JointVec vel_limit{};
   double vel_limit_fraction = 0.95;
   double max_stretch = 3.0;
-  double catch_up_jerk_time_s = 0.010;
+  double catch_up_jerk_time_s = 0.002;
   // The ranges of kInterpolatorParams, max >= min segment, and the per-joint limits the
   // Controller fills in (accel_limit, vel_limit: >= 0).
   [[nodiscard]] ConfigError validate() const noexcept;
