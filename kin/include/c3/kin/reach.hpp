@@ -21,10 +21,10 @@
 // box grows from the home TCP one grid step at a time: next is the face (x-, x+, y-, y+,
 // z-, z+: the first among equals) nearest the home TCP relative to `aspect` (the
 // interaction box's extent along its axis, so that one scale k fits every axis as far as
-// the workspace allows, and the home TCP stays well inside); a face is blocked for good once its new slab has a point that is not
-// usable on the lattice of half the grid step (so points in between grid points are
-// checked too). Everything is deterministic: the same inputs give the same grid, reasons
-// and box.
+// the workspace allows, and the home TCP stays well inside); a face is blocked for good once its
+// new slab has a point that is not usable on the lattice of half the grid step (so points in
+// between grid points are checked too). Everything is deterministic: the same inputs give the same
+// grid, reasons and box.
 //
 // Units: m, rad. RT safety: none needed (offline: allocates, calls a std::function); not for
 // the RT path. Errors: none; a home TCP that is not usable gives an empty box (lo = hi =
