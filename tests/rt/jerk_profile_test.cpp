@@ -29,6 +29,16 @@ Peaks sampled_peaks(const Profile& p) {
   return k;
 }
 
+// The sampled speed and acceleration within the caps (1e-9 for round-off).
+::testing::AssertionResult within_caps(const Peaks& k, const Limits& lim) {
+  if (k.a > lim.a_max * (1.0 + 1e-9) || k.v_hi > lim.v_hi + 1e-9 || k.v_lo < lim.v_lo - 1e-9) {
+    return ::testing::AssertionFailure()
+           << "peaks a " << k.a << " v " << k.v_lo << ".." << k.v_hi << " beyond a_max "
+           << lim.a_max << " v " << lim.v_lo << ".." << lim.v_hi;
+  }
+  return ::testing::AssertionSuccess();
+}
+
 State end_of(const Profile& p) {
   State s = p.start;
   for (std::size_t i = 0; i < p.n; ++i) {
@@ -83,10 +93,7 @@ TEST(JerkProfile, EveryPlanEndsOnTheLineWithinItsCaps) {
     ASSERT_NEAR(e.p, 0.0, 1e-9) << i;
     ASSERT_NEAR(e.v, 0.0, 1e-9) << i;
     ASSERT_NEAR(e.a, 0.0, 1e-9) << i;
-    const Peaks k = sampled_peaks(p);
-    ASSERT_LE(k.a, c.lim.a_max * (1.0 + 1e-9)) << i;
-    ASSERT_LE(k.v_hi, c.lim.v_hi + 1e-9) << i;
-    ASSERT_GE(k.v_lo, c.lim.v_lo - 1e-9) << i;
+    ASSERT_TRUE(within_caps(sampled_peaks(p), c.lim)) << i;
     for (std::size_t j = 0; j < p.n; ++j) {
       ASSERT_LE(std::fabs(p.pieces[j].j), c.lim.j_max * (1.0 + 1e-12));
     }
@@ -131,10 +138,7 @@ TEST(JerkProfile, InTimeTakesExactlyTheGivenDuration) {
     const State e = end_of(p);
     ASSERT_NEAR(e.p, 0.0, 1e-8) << i;
     ASSERT_NEAR(e.v, 0.0, 1e-9) << i;
-    const Peaks k = sampled_peaks(p);
-    ASSERT_LE(k.a, c.lim.a_max * (1.0 + 1e-9)) << i;
-    ASSERT_LE(k.v_hi, c.lim.v_hi + 1e-9) << i;
-    ASSERT_GE(k.v_lo, c.lim.v_lo - 1e-9) << i;
+    ASSERT_TRUE(within_caps(sampled_peaks(p), c.lim)) << i;
   }
   // Most states admit a slower plan of the family; the others wait on the line.
   EXPECT_GT(solved, n * 9 / 10);
