@@ -12,6 +12,12 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
+// x lies in the box [lo, hi] shrunk by m on every face.
+bool inside(const Vec3& x, const Vec3& lo, const Vec3& hi, double m) noexcept {
+  return x.x >= lo.x + m && x.x <= hi.x - m && x.y >= lo.y + m && x.y <= hi.y - m &&
+         x.z >= lo.z + m && x.z <= hi.z - m;
+}
+
 bool finite(const JointVec& v) noexcept {
   return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
 }
@@ -389,11 +395,23 @@ bool Supervisor::zone_hit(std::size_t arm, const JointVec& q, const JointVec& v,
 }
 
 bool Supervisor::box_hit(const LinkPoints& p, double travel, double margin) const noexcept {
-  const double m = travel + margin;
   for (std::size_t i : kMovingPoints) {
-    const Vec3& x = p[i];
-    if (x.x < cfg_.box_min.x + m || x.x > cfg_.box_max.x - m || x.y < cfg_.box_min.y + m ||
-        x.y > cfg_.box_max.y - m || x.z < cfg_.box_min.z + m || x.z > cfg_.box_max.z - m) {
+    if (!inside(p[i], cfg_.box_min, cfg_.box_max, travel + margin)) {
+      return true;
+    }
+  }
+  return false;
+}
+
+bool Supervisor::box_ahead(std::size_t arm, const Tick& t, double horizon,
+                           double margin) const noexcept {
+  // Per axis, not the fastest point's speed in every direction: a point moving along a
+  // face keeps its distance to it. The hard layer (isotropic braking travel) bounds the
+  // case of a point that turns toward a face while stopping.
+  const double k = horizon / cfg_.period_s;
+  for (std::size_t i : kMovingPoints) {
+    if (!inside(t.pn[arm][i] + k * (t.pn[arm][i] - pts_[arm][i]), cfg_.box_min, cfg_.box_max,
+                margin)) {
       return true;
     }
   }
@@ -550,11 +568,21 @@ void Supervisor::predict_layer(Tick& t) noexcept {
   // fire when motion carries an arm into its margin band (not while it rests in it or
   // moves out of it), so an arm stopped near a limit can be driven away again; inside
   // the band the hard checks still hold the line.
+  // Distance (ADR 0092): the hard band of this speed, plus the margin, plus what the arms
+  // close at their present closing rate over a Stopping-profile stop. Arms moving fast
+  // side by side keep their distance and are not stopped; arms that turn toward each other
+  // meet the closing rate at the next tick, and the hard layer bounds the worst case.
   const double d = t.res.min_distance;
   const double t_soft = std::max(brake_time(0, t.v[0], true), brake_time(1, t.v[1], true));
+  const double t_hard = std::max(brake_time(0, t.v[0], false), brake_time(1, t.v[1], false));
+  // m/s, > 0 converging. The surfaces' closest points move no faster than the link points
+  // (convex combinations of them), so the sum of both arms' speeds bounds it; the bound
+  // also covers the first tick, before a previous distance exists.
+  const double closing = std::min((last_distance_ - d) / cfg_.period_s, t.vpt[0] + t.vpt[1]);
   const bool any_active = cmd_[0].active || cmd_[1].active;
-  if (any_active && d < last_distance_ &&
-      d < cfg_.min_distance + cfg_.distance_soft_margin + (t.vpt[0] + t.vpt[1]) * t_soft) {
+  if (any_active && closing > 0.0 &&
+      d < cfg_.min_distance + cfg_.distance_soft_margin + (t.vpt[0] + t.vpt[1]) * t_hard +
+              closing * t_soft) {
     for (std::size_t a = 0; a < kin::kArms; ++a) {
       if (cmd_[a].active) {
         t.fl[a] |= kSupPredictDistance;
@@ -572,7 +600,7 @@ void Supervisor::predict_layer(Tick& t) noexcept {
       t.fl[a] |= kSupPredictZone;
       t.res.stop_request = true;
     }
-    if (box_hit(t.pn[a], t.vpt[a] * brake_time(a, t.v[a], true), cfg_.box_soft_margin) &&
+    if (box_ahead(a, t, brake_time(a, t.v[a], true), cfg_.box_soft_margin) &&
         !box_hit(pts_[a], 0.0, cfg_.box_soft_margin)) {
       t.fl[a] |= kSupPredictBox;
       t.res.stop_request = true;

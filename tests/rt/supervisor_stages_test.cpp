@@ -1,6 +1,6 @@
 // The supervisor's layers (Supervisor::Tick stages), each driven on its own: joint-space
 // caps, non-finite input, inactive arms, the TCP cap's bisection, the hard distance layer
-// and the soft distance prediction (fires on approach, not at rest).
+// and the soft distance prediction (fires on approach, not at rest, ADR 0092).
 #include <cmath>
 #include <limits>
 
@@ -97,30 +97,55 @@ TEST(SupervisorLayers, DistanceLayerBrakesEveryActiveArm) {
 }
 
 TEST(SupervisorLayers, DistancePredictionFiresOnApproachNotAtRest) {
+  // At home the closest pair is the two base columns, which do not move. Turn the left
+  // arm's J1 toward the right arm: the J1 offset of the smallest distance, and a start
+  // half-way there, where the moving links are the closest pair and J1 still closes in.
   const JointVec home = default_home_q();
   Supervisor probe(safety());
-  probe.deactivate_arm(0, home);
   probe.deactivate_arm(1, home);
-  const double d0 = probe.arm_distance(probe.points(0), probe.points(1));
+  auto distance_at = [&](double offset) {
+    JointVec q = home;
+    q[0] += offset;
+    probe.deactivate_arm(0, q);
+    return probe.arm_distance(probe.points(0), probe.points(1));
+  };
+  const double d_home = distance_at(0.0);
+  double best = 0.0;
+  for (double o = -1.0; o <= 1.0; o += 0.02) {
+    if (distance_at(o) < distance_at(best))
+      best = o;
+  }
+  JointVec start = home;
+  start[0] += 0.5 * best;
+  const double d0 = distance_at(0.5 * best);
+  ASSERT_LT(d0, d_home - 0.02) << "no J1 turn brings the moving links closest";
+  const double sign = best > 0.0 ? 1.0 : -1.0;
   SafetyConfig sc = safety();
   sc.min_distance = d0 - 0.01;  // outside the hard limit, inside the soft band
   sc.distance_soft_margin = 0.05;
   Supervisor sup(sc);
-  ASSERT_EQ(sup.reset_arm(0, home, true), FaultReason::kNone);
+  ASSERT_EQ(sup.reset_arm(0, start, true), FaultReason::kNone);
   ASSERT_EQ(sup.reset_arm(1, home, true), FaultReason::kNone);
-  for (int tick = 0; tick < 2; ++tick) {
+  // Ticks 0-2 at rest in the band: no approach, no stop (ADR 0092: not even on the first
+  // tick, before a previous distance exists). Then the left arm turns toward the right.
+  JointVec want = start;
+  bool fired = false;
+  for (int tick = 0; tick < 40 && !fired; ++tick) {
+    if (tick >= 3)
+      want[0] += sign * 1e-5;
     Supervisor::Tick t = sup.begin_tick();
     for (std::size_t a = 0; a < kin::kArms; ++a) {
-      ASSERT_TRUE(sup.joint_layer(a, home, t));
+      ASSERT_TRUE(sup.joint_layer(a, a == 0 ? want : home, t));
     }
     sup.distance_layer(t);
-    EXPECT_EQ(t.fl[0] & kSupBrakeDistance, 0U);
+    ASSERT_EQ(t.fl[0] & kSupBrakeDistance, 0U) << "tick " << tick;
     sup.predict_layer(t);
-    // First tick: the distance "fell" from the initial unknown; second: at rest, no approach.
-    EXPECT_EQ(t.res.stop_request, tick == 0) << "tick " << tick;
-    EXPECT_EQ((t.fl[0] & kSupPredictDistance) != 0U, tick == 0) << "tick " << tick;
+    fired = t.res.stop_request;
+    EXPECT_EQ((t.fl[0] & kSupPredictDistance) != 0U, fired) << "tick " << tick;
+    EXPECT_TRUE(!fired || tick >= 3) << "stop at rest, tick " << tick;
     (void)sup.commit(tick, 0, t, nullptr);
   }
+  EXPECT_TRUE(fired) << "the approach was not seen";
 }
 
 }  // namespace

@@ -93,10 +93,15 @@ cp "$src/data/three-claps.v6.jsonl.gz" "$root/data/"
 # on time within the whole period and missing after 10 periods (100 ms), heartbeats lost
 # after 500 ms (50 periods; master heartbeat every 20 ms), the drives' own master
 # timeout 1 s, and a slip budget of half the ticks: timing supervision wide enough for an
-# emulator, still bounded. The protocol and the program are what is checked.
+# emulator, still bounded. The following-error limit grows with the period: the feedback
+# lags the setpoint by up to 3 periods (exchange, the drive's interpolation, the TPDO), 30
+# ms, and J6 at its cap (720 deg/s) moves 21.6 deg in that time; 45 deg leaves room for a
+# slip. (The default, 14.3 deg, is for the deployed 2.5 ms exchange.) The protocol and
+# the program are what is checked.
 cat >"$root/etc/c3-vm.toml" <<'TOML'
 [rt]
 period_ms = 10.0
+following_error_max_deg = 45.0
 cpu = -1
 ik_cpu = -1
 slip_max_consecutive = 50

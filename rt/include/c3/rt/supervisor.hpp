@@ -20,6 +20,8 @@
 //  Soft predictions (6-8 with the Stopping profile's deceleration, jerk ramp and
 //  margins) ask the state machine for a controlled stop before a hard brake is needed;
 //  they fire when motion carries an arm into a margin band, not while it rests there.
+//  For 7 and 8 they follow the present motion (the link points' velocities, the arms'
+//  closing rate), not its worst case, which the hard layer keeps (ADR 0092).
 //  A braked state that still violates 6-8, or an unsafe state at servo-on, is an
 //  inconsistency: Fault.
 // By construction every commanded tick satisfies |qd| <= v_cap, |qdd| <= a_cap, the
@@ -307,6 +309,10 @@ class Supervisor {
   [[nodiscard]] bool zone_hit(std::size_t arm, const JointVec& q, const JointVec& v,
                               bool soft) const noexcept;
   [[nodiscard]] bool box_hit(const LinkPoints& p, double travel, double margin) const noexcept;
+  // Soft box prediction (ADR 0092): a moving link point of `arm`, carried along its
+  // present velocity for `horizon` s, ends within `margin` of the cell box's faces.
+  [[nodiscard]] bool box_ahead(std::size_t arm, const Tick& t, double horizon,
+                               double margin) const noexcept;
   [[nodiscard]] double brake_time(std::size_t arm, const JointVec& v, bool soft) const noexcept;
 
   void note(std::int64_t tick, std::int64_t now_ns, std::size_t arm, std::uint32_t flags,
