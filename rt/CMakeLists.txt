@@ -1,6 +1,7 @@
 # c3_rt: the real-time core. RT flags (no exceptions/RTTI, warnings as errors).
 c3_module(rt RT
   SOURCES
+    src/clearance.cpp
     src/clock.cpp
     src/host_check.cpp
     src/controller.cpp
@@ -9,6 +10,7 @@ c3_module(rt RT
     src/geometry.cpp
     src/ik_step.cpp
     src/interpolator.cpp
+    src/jerk_profile.cpp
     src/live_runtime.cpp
     src/sim_driver.cpp
     src/state_machine.cpp
