@@ -8,7 +8,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+# Each phase says how long it took, so a slow CI run shows where its time went.
+phase_start=$(date +%s)
+took() { echo "-- $1 took $(( $(date +%s) - phase_start )) s"; phase_start=$(date +%s); }
+
 bash scripts/setup.sh
+took "set-up"
 
 jobs=$(nproc)
 for preset in dev tsan clang; do
@@ -20,7 +25,9 @@ for preset in dev tsan clang; do
   else
     cmake --build --preset "${preset}" -j "${jobs}"
   fi
+  took "${preset} build"
   echo "== ${preset}: test =="
   ctest --preset "${preset}" -j "${jobs}"
+  took "${preset} tests"
 done
 echo "test-all: every test passed"

@@ -44,7 +44,7 @@ endif()
 foreach(i IN LISTS _c3_soak_shards)
   add_test(NAME test_rt_adversarial_soak_${i}
            COMMAND test_rt_adversarial --gtest_filter=Adversarial.Soak --gtest_color=no)
-  set_tests_properties(test_rt_adversarial_soak_${i} PROPERTIES LABELS soak TIMEOUT 1800
+  set_tests_properties(test_rt_adversarial_soak_${i} PROPERTIES LABELS soak TIMEOUT 1800 COST 90
                        ENVIRONMENT C3_SOAK_SHARD=${i})
 endforeach()
 c3_add_gtest(test_rt_handoff SOURCES handoff_test.cpp LIBS c3::rt LABELS "unit;tsan")
@@ -56,5 +56,6 @@ find_package(nlohmann_json CONFIG REQUIRED)
 c3_add_gtest(test_rt_recordings SOURCES recordings_test.cpp LIBS c3_rt_opt nlohmann_json::nlohmann_json
              ZLIB::ZLIB LABELS "integration")
 target_compile_options(test_rt_recordings PRIVATE -O2)
+set_tests_properties(test_rt_recordings PROPERTIES COST 130)  # started early (tests/teleop)
 target_compile_definitions(test_rt_recordings PRIVATE C3_DATA_DIR="${PROJECT_SOURCE_DIR}/data"
   C3_LEAP_DATA_DIR_1="${PROJECT_SOURCE_DIR}/../shared/data/leap" C3_LEAP_DATA_DIR_2="/work/shared/data/leap")

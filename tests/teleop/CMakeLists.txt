@@ -8,6 +8,9 @@ c3_add_gtest(test_teleop_tracking SOURCES tracking_report_test.cpp LIBS c3_teleo
 c3_add_gtest(test_teleop_sim SOURCES sim_report_test.cpp LIBS c3_teleop_lib nlohmann_json::nlohmann_json
              LABELS "integration;slow" TIMEOUT 1200)
 target_compile_definitions(test_teleop_sim PRIVATE C3_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
+# COST (about its seconds under ASan): CTest starts the longest tests first, so that on a
+# fresh clone (no timing history) they do not start last and stretch the run.
+set_tests_properties(test_teleop_sim PROPERTIES COST 500)
 
 add_test(NAME test_teleop_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh $<TARGET_FILE_DIR:c3-teleop>
@@ -32,4 +35,4 @@ set_tests_properties(test_teleop_stall PROPERTIES LABELS integration TIMEOUT 120
 add_test(NAME test_teleop_synth
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/synth_test.sh $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/synth)
-set_tests_properties(test_teleop_synth PROPERTIES LABELS "integration;slow" TIMEOUT 600)
+set_tests_properties(test_teleop_synth PROPERTIES LABELS "integration;slow" TIMEOUT 600 COST 90)

@@ -8,4 +8,4 @@ add_test(NAME vm_socketcan
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_vm_test.sh ${CMAKE_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/vm-guest ${CMAKE_BINARY_DIR}/vm)
 set_tests_properties(vm_socketcan PROPERTIES LABELS "vm" TIMEOUT 900 RESOURCE_LOCK vm_guest
-                                            SKIP_RETURN_CODE 77)
+                                            COST 350 SKIP_RETURN_CODE 77)
