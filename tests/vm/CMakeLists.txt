@@ -7,5 +7,8 @@
 add_test(NAME vm_socketcan
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_vm_test.sh ${CMAKE_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/vm-guest ${CMAKE_BINARY_DIR}/vm)
-set_tests_properties(vm_socketcan PROPERTIES LABELS "vm" TIMEOUT 900 RESOURCE_LOCK vm_guest
-                                            COST 350 SKIP_RETURN_CODE 77)
+# No COST: it builds its static guest binaries itself, and started first (beside the
+# heaviest tests) that build alone took 720 s in CI. Last in the order it builds on a quiet
+# host; the timeout leaves room for a busy one.
+set_tests_properties(vm_socketcan PROPERTIES LABELS "vm" TIMEOUT 1800 RESOURCE_LOCK vm_guest
+                                            SKIP_RETURN_CODE 77)
