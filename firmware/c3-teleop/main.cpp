@@ -98,6 +98,16 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
     case CommandReason::kInvalid: return "invalid command";
     case CommandReason::kBusRefused:
       return "the servo bus refused the request (see the status: bus_refusals)";
+    case CommandReason::kNotStandby:
+      return "the controller is in " + state +
+             "; move-home needs Standby (`c3-ctl servo-on`, not teleoperating)";
+    case CommandReason::kBusy: return "an arm it names is already moving home";
+    case CommandReason::kNoArm: return "the arm is not enabled (rt.arms) or not powered";
+    case CommandReason::kPathBlocked:
+      return "the path to the home pose leaves the safety limits or enters a margin (see "
+             "\"blocked\"); move the arm clear first";
+    case CommandReason::kMoved:
+      return "the arm moved between planning and the RT task's verdict; ask again";
   }
   return "refused";
 }
@@ -159,7 +169,7 @@ struct LiveBus {
   c3::hal::CanOpenStack* canopen = nullptr;  // no dynamic_cast: the HAL is built without RTTI
 };
 
-// The virtual rig (fake drives in-process) stands at the teleop home pose, as the SimBus
+// The virtual rig (fake drives in-process) stands at sim.start_*_deg, as the SimBus
 // does, and its drives are faster than Table 4.1 so that only the controller's own caps
 // shape the motion.
 c3::hal::VirtualRigConfig virtual_rig(const c3::teleop::TeleopConfig& cfg) {
@@ -254,24 +264,25 @@ bool open_telemetry(c3::rt::TelemetryLogger& logger, const Options& opt) {
 
 // Queues a command for the RT task and answers with its verdict: a deferred reply that the
 // server's loop polls (it never blocks other clients).
-c3::app::ControlResponse queue_command(c3::rt::Controller& ctl, const std::string& name,
-                                       c3::rt::CommandKind k) {
+c3::app::ControlResponse await_verdict(c3::rt::Controller& ctl, const std::string& name,
+                                       const c3::rt::CommandTicket& t, bool estop,
+                                       const nlohmann::json& extra = nlohmann::json::object()) {
   using namespace c3;
-  const rt::CommandTicket t = ctl.submit(k);
   if (t.status != rt::CommandStatus::kOk) {
     return nlohmann::json{{"ok", false},
                           {"reason", "queue_full"},
                           {"error", name + " not queued: the command queue is full"}};
   }
   const std::uint64_t id = t.id;
-  const bool estop = k == rt::CommandKind::kEstop;
   rt::Controller* c = &ctl;
   return app::ControlResponse::deferred(
-      [c, name, id, estop](bool expired) -> std::optional<nlohmann::json> {
+      [c, name, id, estop, extra](bool expired) -> std::optional<nlohmann::json> {
         rt::CommandOutcome o;
         const bool decided = estop ? (o = c->estop_taken()).id >= id : c->outcome(id, o);
         if (decided) {
-          return verdict_json(name, id, o);
+          nlohmann::json j = verdict_json(name, id, o);
+          j.update(extra);
+          return j;
         }
         if (!expired) {
           return std::nullopt;
@@ -289,6 +300,54 @@ c3::app::ControlResponse queue_command(c3::rt::Controller& ctl, const std::strin
       kVerdictWaitMs);
 }
 
+c3::app::ControlResponse queue_command(c3::rt::Controller& ctl, const std::string& name,
+                                       c3::rt::CommandKind k) {
+  return await_verdict(ctl, name, ctl.submit(k), k == c3::rt::CommandKind::kEstop);
+}
+
+// The arms a command names: "left", "right", "both" or nothing (both). Empty: not an arm.
+std::optional<std::uint8_t> arms_named(const std::vector<std::string>& w) {
+  if (w.size() < 2 || w[1] == "both") {
+    return c3::rt::kArmsBoth;
+  }
+  if (w[1] == "left") {
+    return c3::rt::kArmLeftBit;
+  }
+  if (w[1] == "right") {
+    return c3::rt::kArmRightBit;
+  }
+  return std::nullopt;
+}
+
+// move-home [left|right|both]: planned and checked here (Controller::move_home), then the
+// RT task's verdict. A blocked path is refused with where and why.
+c3::app::ControlResponse move_home_command(c3::rt::Controller& ctl,
+                                           const std::vector<std::string>& w) {
+  using namespace c3;
+  const std::optional<std::uint8_t> arms = arms_named(w);
+  if (w.size() > 2 || !arms) {
+    return nlohmann::json{{"ok", false}, {"error", "usage: move-home [left|right|both]"}};
+  }
+  const rt::MoveRequest r = ctl.move_home(*arms);
+  if (r.reason != rt::CommandReason::kNone) {
+    const rt::RtPublished p = ctl.published();
+    nlohmann::json j = {{"ok", false},
+                        {"refused", "move-home"},
+                        {"state", rt::to_string(p.state)},
+                        {"reason", rt::to_string(r.reason)},
+                        {"error", "move-home refused: " + refusal_text(r.reason, p.state)}};
+    if (r.reason == rt::CommandReason::kPathBlocked) {
+      j["blocked"] = {{"issue", rt::to_string(r.blocked.issue)},
+                      {"arm", r.blocked.issue == rt::PoseIssue::kDistance
+                                  ? "both"
+                                  : (r.blocked.arm == 0 ? "left" : "right")},
+                      {"at_fraction", r.blocked_at}};
+    }
+    return j;
+  }
+  return await_verdict(ctl, "move-home", r.ticket, false, {{"duration_s", r.duration_s}});
+}
+
 // What the live controller is made of once it runs; the control handler reads it.
 struct Live {
   c3::rt::Controller& ctl;
@@ -297,10 +356,13 @@ struct Live {
   c3::rt::LiveRuntime& runtime;
 };
 
-// The control channel's commands: servo-on, servo-off, estop, reset, status.
+// The control channel's commands: servo-on, servo-off, move-home, estop, reset, status.
 c3::app::ControlServer::Handler control_handler(const Live& live) {
   using namespace c3;
   return [live](const std::vector<std::string>& w) -> app::ControlResponse {
+    if (w[0] == "move-home") {
+      return move_home_command(live.ctl, w);
+    }
     if (w.size() > 2 || (w.size() == 2 && w[1] != "both")) {
       return nlohmann::json{{"ok", false},
                             {"error",
@@ -325,7 +387,8 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     }
     return nlohmann::json{
         {"ok", false},
-        {"error", "unknown command '" + w[0] + "' (servo-on, servo-off, estop, reset, status)"}};
+        {"error",
+         "unknown command '" + w[0] + "' (servo-on, servo-off, move-home, estop, reset, status)"}};
   };
 }
 
@@ -552,9 +615,12 @@ int main(int argc, char** argv) {
   }
 
   auto cfg = std::make_unique<c3::teleop::TeleopConfig>();
-  // Offline keys (sim.*, report.*) only where they are read: with the SimBus (ADR 0072).
-  // A run on real or mock drives ignores them, so they can never stop it from starting.
-  c3::app::ConfigSchema schema = c3::teleop::build_schema(*cfg, opt.bus == "sim");
+  // Offline keys (sim.*, report.*) only where they are read: with simulated drives, the
+  // SimBus or the virtual CANopen rig (ADR 0072, 0096). A run on real or mock drives
+  // ignores them, so they can never stop it from starting.
+  const bool simulated_drives =
+      opt.bus == "sim" || (opt.bus == "canopen" && opt.canopen_transport == "virtual");
+  c3::app::ConfigSchema schema = c3::teleop::build_schema(*cfg, simulated_drives);
   if (!opt.config_file.empty()) {
     if (auto e = schema.load_file(opt.config_file)) {
       std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->to_string().c_str());

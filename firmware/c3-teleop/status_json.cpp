@@ -47,6 +47,7 @@ nlohmann::json arm_json(const rt::ControllerStatus& s, std::size_t a) {
   nlohmann::json arm;
   arm["power"] = hal::to_string(s.power[a]);
   arm["following"] = s.arm_following[a];
+  arm["homing"] = s.arm_homing[a];
   arm["q_cmd_deg"] = deg(s.q_cmd[a]);
   arm["q_act_deg"] = deg(s.q_act[a]);
   // The same names as ik.csv's <arm>_warn, as a list.
@@ -70,6 +71,7 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
   j["simulated"] = s.simulated;
   j["bus_faults"] = bus_faults(s.bus_faults);
   j["last_fault"] = rt::to_string(s.last_fault);
+  j["homes"] = {{"done", s.homes_done}, {"aborted", s.homes_aborted}};
   nlohmann::json faults = nlohmann::json::array();
   const std::uint32_t n =
       std::min<std::uint32_t>(s.faults_count, static_cast<std::uint32_t>(s.faults.size()));

@@ -313,7 +313,7 @@ ConfigError finalize(TeleopConfig& c) {
   // One confidence threshold: the validator drops the hands below it, and the IK step
   // counts them as absent (input.validation.min_confidence).
   k.ik.min_confidence = static_cast<float>(c.input.validation.min_confidence);
-  // The SimBus: the controller's tick, one delay for every joint, arms at the home pose,
+  // The SimBus: the controller's tick, one delay for every joint, arms at sim.start_*_deg,
   // and the one exchange period, so that the simulated plant is the deployed topology
   // (ADR 0086).
   c.sim.period_ns = k.period_ns;
@@ -323,10 +323,9 @@ ConfigError finalize(TeleopConfig& c) {
     return ConfigError::bad(params::key(kTeleopParams, "sim.drive_interpolation"),
                             "'" + c.sim_drive_interpolation + "' is not linear or cubic");
   }
-  const rt::JointVec home = rt::default_home_q();
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
-      c.sim.initial_q[kin::joint_index(static_cast<kin::Arm>(a), j)] = home[j];
+      c.sim.initial_q[kin::joint_index(static_cast<kin::Arm>(a), j)] = c.sim_start_q[a][j];
     }
   }
   // CANopen: interfaces, log path and the RT period.

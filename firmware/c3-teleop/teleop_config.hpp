@@ -77,9 +77,24 @@ struct TeleopConfig {
   std::string canopen_log;  // candump log path; empty: none
   comms::InputConfig input{};
   ReportConfig report{};
+  // Where the simulated arms stand at start (SimBus, the virtual CANopen rig): rad.
+  std::array<rt::JointVec, kin::kArms> sim_start_q{kin::default_teleop_home(),
+                                                   kin::default_teleop_home()};
   bool servo_on_at_start = false;   // live: servo on as soon as the bus is up
   double shutdown_timeout_s = 3.0;  // live: controlled stop + servo off must finish in this
 };
+
+namespace detail {
+// Arm `Arm`'s simulated start pose (sim.start_left_deg / sim.start_right_deg).
+template <std::size_t Arm>
+constexpr params::Param<TeleopConfig> sim_start(std::string_view key, std::string_view doc) {
+  return params::numbers_at<TeleopConfig>(
+             key, "deg", params::closed(-360.0, 360.0), doc, kin::kJointsPerArm,
+             [](const TeleopConfig& c, std::size_t i) { return c.sim_start_q[Arm][i]; },
+             [](TeleopConfig& c, std::size_t i, double x) { c.sim_start_q[Arm][i] = x; })
+      .scaled(params::kDeg);
+}
+}  // namespace detail
 
 // The program's own parameters (and those of module fields it sets in finalize()).
 // One parameter per line: a table (ADR 0085).
@@ -87,6 +102,8 @@ struct TeleopConfig {
 inline constexpr std::array kTeleopParams{
     params::number<&TeleopConfig::sim_transport_delay_s>("sim.transport_delay_ms", "ms", params::closed(0.0, 100.0), "per joint: setpoint to drive transport delay").scaled(params::kMs).offline(),
     params::text<&TeleopConfig::sim_drive_interpolation>("sim.drive_interpolation", "how the simulated drives interpolate between the targets of two SYNCs: linear (CiA 402 CSP) or cubic (Hermite with the setpoint velocities)").offline(),
+    detail::sim_start<0>("sim.start_left_deg", "where the simulated left arm stands at start, J1..J6 (SimBus and the virtual CANopen rig; default: the home pose)").offline(),
+    detail::sim_start<1>("sim.start_right_deg", "where the simulated right arm stands at start, J1..J6").offline(),
     params::texts<&TeleopConfig::canopen_interfaces>("canopen.interfaces", "SocketCAN interface per bus (default: can0 = left arm, can1 = right arm)"),
     params::text<&TeleopConfig::canopen_log>("canopen.log", "candump -L log of every frame (empty: none); canplayer replays it"),
     params::flag<&TeleopConfig::servo_on_at_start>("teleop.servo_on_at_start", "live: servo on as soon as the bus is up (else wait for c3-ctl servo-on)"),
@@ -96,7 +113,8 @@ inline constexpr std::array kTeleopParams{
 
 // Binds every key to `c`. The schema holds pointers into `c`: keep `c` alive and in place.
 // `offline`: whether the offline keys (sim.*, report.*) are applied and validated: true for
-// --bus sim (the SimBus and the report read them), false for a run on real or mock drives.
+// simulated drives (--bus sim: the SimBus and the report read them; the virtual CANopen
+// rig reads sim.start_*), false for a run on real or mock drives.
 app::ConfigSchema build_schema(TeleopConfig& c, bool offline = true);
 
 // After loading: derive what depends on several keys (one cell for kin and the

@@ -46,6 +46,40 @@ InterpolatorConfig interp_config(const ControllerConfig& c) noexcept {
   return i;
 }
 
+// The home poses: safe for the supervisor (soft margins, both arms at home) and each
+// enabled arm's TCP within capture tolerance of its safe box, so that an arm brought home
+// can engage.
+ConfigError validate_home(const ControllerConfig& c) noexcept {
+  constexpr std::array<std::string_view, kin::kArms> kKeys{
+      params::key(kControllerParams, "home.left_deg"),
+      params::key(kControllerParams, "home.right_deg")};
+  const Supervisor sup(c.safety);
+  const std::array<JointVec, kin::kArms> rest{};
+  const PoseCheck pc = sup.pose_check(c.home.q, rest, true);
+  if (!pc.ok()) {
+    return ConfigError::bad(kKeys[pc.arm],
+                            pc.issue == PoseIssue::kDistance
+                                ? "the two home poses are nearer than safety.min_distance_m + "
+                                  "safety.distance_soft_margin_m"
+                                : "the home pose is not clear of the safety limits and margins "
+                                  "(joint range, zones, cell box)");
+  }
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (!c.arm_enabled[a]) {
+      continue;
+    }
+    kin::Vec3 tcp = kin::fk_tcp(c.safety.model, c.home.q[a]).t;
+    const kin::Vec3 before = tcp;
+    (void)c.ik.mapping.safe_box[a].clamp(tcp);
+    if ((tcp - before).norm() > c.ik.capture_tolerance_m) {
+      return ConfigError::bad(kKeys[a],
+                              "the home pose's TCP is farther than ik.capture_tolerance_m from "
+                              "the arm's safe box: an arm brought home could not engage");
+    }
+  }
+  return ConfigError::none();
+}
+
 }  // namespace
 
 ControllerConfig default_controller_config() noexcept {
@@ -83,7 +117,10 @@ ConfigError ControllerConfig::validate() const noexcept {
   if (ConfigError e = safety.validate(); !e.ok()) {
     return e;
   }
-  return ik.validate();
+  if (ConfigError e = ik.validate(); !e.ok()) {
+    return e;
+  }
+  return validate_home(*this);
 }
 
 Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept
@@ -130,6 +167,128 @@ CommandTicket Controller::submit(CommandKind k) noexcept {
     return {CommandStatus::kQueueFull, 0};
   }
   return {CommandStatus::kOk, c.id};
+}
+
+MoveRequest Controller::move_home(std::uint8_t arms) noexcept {
+  RtPublished p;
+  if (!published_.try_load(p)) {
+    p = published_.load();
+  }
+  HomePlan plan;
+  MoveRequest r = plan_home(arms, p, plan);
+  if (r.reason != CommandReason::kNone) {
+    return r;
+  }
+  const MoveRequest path = check_home_path(p, plan);
+  if (path.reason != CommandReason::kNone) {
+    return path;
+  }
+  // The plan and its command under one lock: the RT task finds the plan of the command it
+  // takes (or a newer one, and refuses: the ids differ).
+  while (command_lock_.test_and_set(std::memory_order_acquire)) {
+  }
+  Command c;
+  c.kind = CommandKind::kMoveHome;
+  c.id = command_id_.fetch_add(1, std::memory_order_relaxed) + 1;
+  c.arms = arms;
+  plan.id = c.id;
+  home_plan_.store(plan);
+  const bool ok = commands_.try_push(c);
+  command_lock_.clear(std::memory_order_release);
+  r.ticket =
+      ok ? CommandTicket{CommandStatus::kOk, c.id} : CommandTicket{CommandStatus::kQueueFull, 0};
+  return r;
+}
+
+MoveRequest Controller::plan_home(std::uint8_t arms, const RtPublished& p,
+                                  HomePlan& plan) const noexcept {
+  MoveRequest r;
+  if (arms == 0 || (arms & ~kArmsBoth) != 0) {
+    r.reason = CommandReason::kNoArm;
+    return r;
+  }
+  if (p.state != State::kStandby) {
+    r.reason = p.state == State::kFault ? CommandReason::kInFault : CommandReason::kNotStandby;
+    return r;
+  }
+  const JointCaps& caps = sup_.caps();
+  const HomeConfig& h = cfg_.home;
+  JointMoveLimits lim;
+  for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+    lim.v_max[j] = std::min(h.speed_fraction * cfg_.safety.model.limits.qd_max[j], caps.v_max[j]);
+    lim.a_max[j] = h.accel_fraction * caps.a_max[j];
+    lim.j_max[j] = lim.a_max[j] / h.jerk_time_s;
+  }
+  plan.arms = arms;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (!has_arm(arms, a)) {
+      continue;
+    }
+    if (!cfg_.arm_enabled[a]) {
+      r.reason = CommandReason::kNoArm;
+      return r;
+    }
+    if (p.arm_homing[a]) {
+      r.reason = CommandReason::kBusy;
+      return r;
+    }
+    if (plan.move[a].plan(p.q_cmd[a], h.q[a], lim) != MovePlanError::kNone) {
+      r.reason = CommandReason::kInvalid;
+      return r;
+    }
+    r.duration_s = std::max(r.duration_s, plan.move[a].duration());
+  }
+  return r;
+}
+
+MoveRequest Controller::check_home_path(const RtPublished& p, const HomePlan& plan) const noexcept {
+  MoveRequest r;
+  double travel = 0.0;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (has_arm(plan.arms, a)) {
+      for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+        travel = std::max(travel, std::fabs(plan.move[a].goal()[j] - plan.move[a].from()[j]));
+      }
+    }
+  }
+  // The path in time: the arms' moves are sampled at the same instants, so their
+  // distance is checked as it will be.
+  const int n =
+      std::clamp(static_cast<int>(std::ceil(travel / kHomeCheckStep)), 1, kHomeCheckMaxPoses);
+  double duration = 0.0;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (has_arm(plan.arms, a)) {
+      duration = std::max(duration, plan.move[a].duration());
+    }
+  }
+  bool clear = false;  // soft margins apply from the first pose clear of them on
+  for (int i = 0; i <= n; ++i) {
+    const double f = static_cast<double>(i) / n;
+    std::array<JointVec, kin::kArms> q = p.q_cmd;
+    std::array<JointVec, kin::kArms> qd{};
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
+      if (has_arm(plan.arms, a)) {
+        plan.move[a].sample(f * duration, q[a], qd[a]);
+      }
+    }
+    PoseCheck pc = sup_.pose_check(q, qd, false);
+    if (pc.ok()) {
+      const PoseCheck soft = sup_.pose_check(q, qd, true);
+      if (soft.ok()) {
+        clear = true;
+      } else if (clear || i == n) {
+        pc = soft;
+      }
+    }
+    if (!pc.ok()) {
+      r.reason = CommandReason::kPathBlocked;
+      r.blocked = pc;
+      r.blocked_at = f;
+      return r;
+    }
+  }
+  r.duration_s = duration;
+  return r;
 }
 
 bool Controller::outcome(std::uint64_t id, CommandOutcome& out) const noexcept {
@@ -230,6 +389,11 @@ CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexc
       // it (the e-stop was taken first in this tick, ahead of the queue).
       return c.id < ctx.estop_taken_id ? CommandReason::kEstopNewer : CommandReason::kNone;
     case CommandKind::kInjectFault: return CommandReason::kNone;
+    case CommandKind::kMoveHome:
+      if (ctx.state == State::kFault) {
+        return CommandReason::kInFault;
+      }
+      return ctx.state == State::kStandby ? CommandReason::kNone : CommandReason::kNotStandby;
     case CommandKind::kNone: break;
   }
   return CommandReason::kInvalid;
@@ -259,9 +423,80 @@ CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept
       return CommandReason::kNone;
     case CommandKind::kReset: return start_reset(now_ns);
     case CommandKind::kInjectFault: inject_fault_ = true; return CommandReason::kNone;
+    case CommandKind::kMoveHome: return start_home(c, now_ns);
     case CommandKind::kNone: break;
   }
   return CommandReason::kInvalid;
+}
+
+CommandReason Controller::start_home(const Command& c, std::int64_t now_ns) noexcept {
+  const HomePlan plan = home_plan_.load();
+  if (plan.id != c.id || plan.arms != c.arms) {
+    return CommandReason::kInvalid;  // not planned by move_home(), or superseded
+  }
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (!has_arm(c.arms, a)) {
+      continue;
+    }
+    if (!cfg_.arm_enabled[a] || !sup_.cmd(a).active) {
+      return CommandReason::kNoArm;
+    }
+    if (homing_[a] || mode_[a] != ArmMode::kHold) {
+      return CommandReason::kBusy;
+    }
+    // Planned from the pose the RT task published; Standby holds it exactly.
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      if (sup_.cmd(a).q[j] != plan.move[a].from()[j] || sup_.cmd(a).qd[j] != 0.0) {
+        return CommandReason::kMoved;
+      }
+    }
+  }
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (has_arm(c.arms, a)) {
+      home_move_[a] = plan.move[a];
+      // Anchored one period back, like a segment: this tick's sample is the first step.
+      home_t0_ns_[a] = now_ns - cfg_.period_ns;
+      mode_[a] = ArmMode::kMove;
+      homing_[a] = true;
+    }
+  }
+  status_dirty_ = true;
+  return CommandReason::kNone;
+}
+
+void Controller::check_home(std::int64_t now_ns) noexcept {
+  HomeAbort why{};
+  if (state_ != State::kStandby) {
+    why = HomeAbort::kStateLeft;
+  } else if (servo_off_req_) {
+    why = HomeAbort::kServoOff;
+  } else if (last_sr_.stop_request) {
+    why = HomeAbort::kStopRequest;
+  } else {
+    return;
+  }
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (mode_[a] == ArmMode::kMove) {
+      mode_[a] = ArmMode::kStop;
+      ++st_.homes_aborted;
+      status_dirty_ = true;
+      emit(now_ns, EventKind::kHomeAborted, static_cast<std::uint8_t>(a), static_cast<double>(why));
+    }
+  }
+}
+
+void Controller::sample_home(std::size_t a, std::int64_t now_ns, JointVec& want) noexcept {
+  const double t = static_cast<double>(now_ns - home_t0_ns_[a]) * 1e-9;
+  JointVec qd{};
+  home_move_[a].sample(t, want, qd);
+  if (t >= home_move_[a].duration()) {
+    mode_[a] = ArmMode::kHold;
+    homing_[a] = false;
+    interp_[a].reset(want);
+    ++st_.homes_done;
+    status_dirty_ = true;
+    emit(now_ns, EventKind::kHomeDone, static_cast<std::uint8_t>(a), home_move_[a].duration());
+  }
 }
 
 CommandReason Controller::start_servo_on(std::int64_t now_ns) noexcept {
@@ -424,6 +659,7 @@ void Controller::enter_servo_off(std::int64_t now_ns) noexcept {
     power_off(a, now_ns);
     sup_.deactivate_arm(a, sup_.cmd(a).q);
     mode_[a] = ArmMode::kHold;
+    homing_[a] = false;
   }
   servo_on_req_ = false;
   servo_off_req_ = false;
@@ -447,6 +683,7 @@ void Controller::enter_standby(State prev, std::int64_t now_ns) noexcept {
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     interp_[a].reset(sup_.cmd(a).q);
     mode_[a] = ArmMode::kHold;
+    homing_[a] = false;
   }
   ++epoch_;
   have_target_ = false;
@@ -472,6 +709,7 @@ void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
     }
     sup_.deactivate_arm(a, sup_.cmd(a).q);
     mode_[a] = ArmMode::kHold;
+    homing_[a] = false;
   }
   last_fault_ = why;
   FaultRecord r;
@@ -549,6 +787,7 @@ void Controller::produce_wants(std::int64_t now_ns,
     }
     switch (mode_[a]) {
       case ArmMode::kHold: want[a] = c.q; break;
+      case ArmMode::kMove: sample_home(a, now_ns, want[a]); break;
       case ArmMode::kFollow: {
         JointVec qd{};
         interp_[a].sample(now_ns, want[a], qd);
@@ -564,6 +803,7 @@ void Controller::produce_wants(std::int64_t now_ns,
         }
         if (rest) {
           mode_[a] = ArmMode::kHold;
+          homing_[a] = false;
           interp_[a].reset(want[a]);
         }
         break;
@@ -582,6 +822,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     p.q_cmd[a] = sup_.cmd(a).q;
     p.arm_following[a] = mode_[a] == ArmMode::kFollow;
+    p.arm_homing[a] = homing_[a];
   }
   published_.store(p);
 
@@ -622,6 +863,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     st_.interventions = sup_.counters().by_flag;
     for (std::size_t a = 0; a < kin::kArms; ++a) {
       st_.arm_following[a] = mode_[a] == ArmMode::kFollow;
+      st_.arm_homing[a] = homing_[a];
       st_.q_cmd[a] = sup_.cmd(a).q;
       for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
         st_.q_act[a][j] = fb_.q_rad[kin::joint_index(static_cast<kin::Arm>(a), j)];
@@ -763,7 +1005,7 @@ StateInputs Controller::state_inputs(bool slip_exceeded, bool bus_error,
       for (double v : sup_.cmd(a).qd) {
         at_rest = at_rest && v == 0.0;
       }
-      at_rest = at_rest && mode_[a] != ArmMode::kStop;
+      at_rest = at_rest && mode_[a] != ArmMode::kStop && mode_[a] != ArmMode::kMove;
     }
   }
   in.at_rest = at_rest;
@@ -841,10 +1083,14 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
       engaged_ = engaged_ || (cfg_.arm_enabled[a] && last_target_.arm[a].valid);
     }
   }
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    engaged_ = engaged_ && !homing_[a];  // teleoperation waits for every move-home to end
+  }
   const bool stale = check_stale(now_ns);
   step_state(state_inputs(slip_exceeded, bus_error, stale), bus_error, now_ns);
   run_timeouts(now_ns);
 
+  check_home(now_ns);
   std::array<JointVec, kin::kArms> want{};
   produce_wants(now_ns, want);
   const SupervisorResult sr = sup_.step(tick_, now_ns, want, &rt_events_);

@@ -29,6 +29,8 @@ const char* to_string(EventKind k) noexcept {
     case EventKind::kBusRefused: return "bus_refused";
     case EventKind::kNearSingularity: return "near_singularity";
     case EventKind::kNearLimit: return "near_limit";
+    case EventKind::kHomeDone: return "home_done";
+    case EventKind::kHomeAborted: return "home_aborted";
   }
   return "unknown";
 }

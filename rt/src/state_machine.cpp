@@ -21,6 +21,7 @@ const char* to_string(CommandKind k) noexcept {
     case CommandKind::kEstop: return "estop";
     case CommandKind::kReset: return "reset";
     case CommandKind::kInjectFault: return "inject_fault";
+    case CommandKind::kMoveHome: return "move_home";
   }
   return "unknown";
 }
@@ -36,6 +37,11 @@ const char* to_string(CommandReason r) noexcept {
     case CommandReason::kEstopNewer: return "estop_newer";
     case CommandReason::kInvalid: return "invalid";
     case CommandReason::kBusRefused: return "bus_refused";
+    case CommandReason::kNotStandby: return "not_standby";
+    case CommandReason::kBusy: return "busy";
+    case CommandReason::kNoArm: return "no_arm";
+    case CommandReason::kPathBlocked: return "path_blocked";
+    case CommandReason::kMoved: return "moved";
   }
   return "unknown";
 }
@@ -66,8 +72,9 @@ Transition next_state(State s, const StateInputs& in) noexcept {
       }
       return {State::kServoOff, FaultReason::kNone};
     case State::kStandby:
+      // A move-home in progress is stopped first (the shell asks the stop), never engaged.
       if (in.servo_off_requested) {
-        return {State::kServoOff, FaultReason::kNone};
+        return {in.at_rest ? State::kServoOff : State::kStandby, FaultReason::kNone};
       }
       if (in.engaged && !in.stop_request) {
         return {State::kTeleop, FaultReason::kNone};

@@ -290,6 +290,49 @@ FaultReason Supervisor::check_static(const std::array<JointVec, kin::kArms>& q) 
   return FaultReason::kNone;
 }
 
+const char* to_string(PoseIssue p) noexcept {
+  switch (p) {
+    case PoseIssue::kNone: return "none";
+    case PoseIssue::kNonFinite: return "non_finite";
+    case PoseIssue::kRange: return "joint_range";
+    case PoseIssue::kZone: return "forbidden_zone";
+    case PoseIssue::kCellBox: return "cell_box";
+    case PoseIssue::kDistance: return "arm_distance";
+  }
+  return "unknown";
+}
+
+PoseCheck Supervisor::pose_check(const std::array<JointVec, kin::kArms>& q,
+                                 const std::array<JointVec, kin::kArms>& qd,
+                                 bool soft) const noexcept {
+  std::array<LinkPoints, kin::kArms> p{};
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    const auto arm = static_cast<std::uint8_t>(a);
+    if (!finite(q[a]) || !finite(qd[a])) {
+      return {PoseIssue::kNonFinite, arm};
+    }
+    const JointVec& lo = soft ? caps_.q_lo : caps_.q_min;
+    const JointVec& hi = soft ? caps_.q_hi : caps_.q_max;
+    for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
+      if (q[a][j] < lo[j] || q[a][j] > hi[j]) {
+        return {PoseIssue::kRange, arm};
+      }
+    }
+    if (zone_hit(a, q[a], soft ? qd[a] : JointVec{}, soft)) {
+      return {PoseIssue::kZone, arm};
+    }
+    link_points(cfg_.model, cfg_.mount[a], cfg_.tool_length, q[a], p[a]);
+    if (box_hit(p[a], 0.0, soft ? cfg_.box_soft_margin : 0.0)) {
+      return {PoseIssue::kCellBox, arm};
+    }
+  }
+  const double min_d = cfg_.min_distance + (soft ? cfg_.distance_soft_margin : 0.0);
+  if (arm_distance(p[0], p[1]) < min_d) {
+    return {PoseIssue::kDistance, 0};
+  }
+  return {};
+}
+
 void Supervisor::filter_joint_space(std::size_t arm, const JointVec& want, JointVec& v_out,
                                     std::uint32_t& flags, std::uint32_t& jmask) const noexcept {
   const double dt = cfg_.period_s;

@@ -62,7 +62,15 @@ rt::ControllerConfig configured() {
     }
     c.safety.mount[a].t = c3::Vec3{p.t.x(), p.t.y(), p.t.z()};
   }
-  EXPECT_TRUE(c.validate().ok());
+  // The other tool moves the home TCP: the safe boxes move with it, or an arm brought home
+  // could not engage (validate() refuses that).
+  const kin::Vec3 shift = kin::fk_tcp(c.safety.model, c.home.q[0]).t -
+                          kin::fk_tcp(kin::c3_default_model(), c.home.q[0]).t;
+  for (auto& b : c.ik.mapping.safe_box) {
+    b.lo += shift;
+    b.hi += shift;
+  }
+  EXPECT_TRUE(c.validate().ok()) << c.validate().message();
   return c;
 }
 

@@ -68,8 +68,11 @@ const Row kTable[] = {
     {S::kStandby, 0, S::kStandby, F::kNone},
     {S::kStandby, kEngaged, S::kTeleop, F::kNone},
     {S::kStandby, kEngaged | kStopReq, S::kStandby, F::kNone},  // no teleop into a limit
-    {S::kStandby, kOffReq, S::kServoOff, F::kNone},
-    {S::kStandby, kOffReq | kEngaged, S::kServoOff, F::kNone},
+    {S::kStandby, kOffReq | kAtRest, S::kServoOff, F::kNone},
+    {S::kStandby, kOffReq | kEngaged | kAtRest, S::kServoOff, F::kNone},
+    // A move-home still moving: it stops first, and does not engage meanwhile.
+    {S::kStandby, kOffReq, S::kStandby, F::kNone},
+    {S::kStandby, kOffReq | kEngaged, S::kStandby, F::kNone},
     {S::kStandby, kEstop | kEngaged, S::kFault, F::kEstop},
     {S::kStandby, kSlips, S::kFault, F::kSlipBudget},
     {S::kStandby, kFbErr, S::kFault, F::kFeedbackError},

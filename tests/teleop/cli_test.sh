@@ -74,6 +74,14 @@ check "live: unknown command refused (exit 1 + error)" grep -q '"ok": false' "$t
 ctl servo-on >/dev/null
 for _ in $(seq 100); do s=$(state); [ "$s" = Teleop ] && break; sleep 0.05; done
 check "live: servo-on then hands -> Teleop" test "$s" = Teleop
+ctl move-home >"$tmp/home-teleop.json"
+rc=$?
+check "live: move-home in Teleop refused, exit 2 (got $rc)" test $rc -eq 2
+check "live: move-home in Teleop: reason not_standby" grep -q '"reason": "not_standby"' "$tmp/home-teleop.json"
+ctl move-home sideways >"$tmp/home-bad.json"
+rc=$?
+check "live: move-home with a bad arm refused, exit 2 (got $rc)" test $rc -eq 2
+check "live: move-home with a bad arm: says the usage" grep -q 'usage: move-home' "$tmp/home-bad.json"
 # The e-stop while hostile local clients hold connections (issue 15 item 1): one sending a
 # byte every 0.9 s, 40 silent ones, reconnecting whenever the server closes them. The
 # hostile clients outlast c3-ctl's 5 s timeout, so a server that served them first would
@@ -161,6 +169,52 @@ done
   --control-socket "$tmp/pipe.sock" --duration 1 2>"$tmp/pipe.err" | true
 rc=${PIPESTATUS[0]}
 check "stdout to a closed pipe: no SIGPIPE death, exit 0 (got $rc)" test $rc -eq 0
+
+# --- move-home on every bus (issue 10 item 1): both arms start far from home, no hands ----
+# udp input on a port nobody sends to: the arms stay in Standby until they are home.
+head -c 32 /dev/urandom >"$tmp/udp.key"
+chmod 600 "$tmp/udp.key"
+printf '[sim]\nstart_left_deg = [30.0, 15.0, -20.0, 40.0, 50.0, -30.0]\nstart_right_deg = [30.0, 15.0, -20.0, 40.0, 50.0, -30.0]\n[input.udp]\nkey_file = "%s"\n' "$tmp/udp.key" >"$tmp/far.toml"
+cat "$tmp/live.toml" "$tmp/far.toml" >"$tmp/home.toml"
+for bus in sim canopen; do
+  hsock="$tmp/home-$bus.sock"
+  transport=()
+  [ $bus = canopen ] && transport=(--canopen-transport virtual)
+  "$bin/c3-teleop" --config "$tmp/home.toml" --bus $bus "${transport[@]}" \
+    --input udp:127.0.0.1:47$((RANDOM % 900 + 100)) --servo-on --control-socket "$hsock" \
+    --duration 60 --telemetry "$tmp/home-$bus.csv" >"$tmp/home-$bus.out" 2>&1 &
+  hpid=$!
+  hctl() { "$bin/c3-ctl" --socket "$hsock" --timeout-ms 10000 "$@"; }
+  for _ in $(seq 200); do
+    s=$(hctl status 2>/dev/null | /usr/bin/env python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])' 2>/dev/null)
+    [ "$s" = Standby ] && break
+    sleep 0.05
+  done
+  check "home $bus: Standby far from home (state $s)" test "$s" = Standby
+  hctl move-home both >"$tmp/home-$bus.json"
+  rc=$?
+  check "home $bus: move-home accepted, exit 0 (got $rc)" test $rc -eq 0
+  check "home $bus: reply has the planned duration" grep -q '"duration_s"' "$tmp/home-$bus.json"
+  for _ in $(seq 400); do
+    hctl status >"$tmp/home-st-$bus.json" 2>/dev/null
+    /usr/bin/env python3 -c 'import json,sys; sys.exit(0 if json.load(open(sys.argv[1]))["homes"]["done"] == 2 else 1)' "$tmp/home-st-$bus.json" && break
+    sleep 0.05
+  done
+  check "home $bus: both arms home, the measured joints within 0.1 deg" /usr/bin/env python3 -c '
+import json, sys
+s = json.load(open(sys.argv[1]))
+home = [0.0, 0.0, 0.0, 0.0, 90.0, 0.0]
+ok = s["homes"]["done"] == 2 and s["state"] == "Standby"
+for arm in ("left", "right"):
+    ok = ok and not s["arms"][arm]["homing"]
+    ok = ok and all(abs(q - h) < 0.1 for q, h in zip(s["arms"][arm]["q_act_deg"], home))
+sys.exit(0 if ok else 1)' "$tmp/home-st-$bus.json"
+  kill -TERM $hpid
+  wait $hpid
+  rc=$?
+  check "home $bus: SIGTERM, exit 0 (got $rc)" test $rc -eq 0
+  check "home $bus: events CSV has both home_done" test "$(grep -c ',home_done,' "$tmp/home-$bus-events.csv")" -eq 2
+done
 
 # --- live: CANopen master against 12 in-process fake CiA 402 drives ----------------------
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus canopen --canopen-transport virtual \

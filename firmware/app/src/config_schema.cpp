@@ -387,10 +387,11 @@ std::string ConfigSchema::to_markdown() const {
   std::ostringstream os;
   for (const Scope scope : {Scope::kDeployed, Scope::kOffline}) {
     if (scope == Scope::kOffline) {
-      os << "\n## Offline keys (simulation report only)\n\n"
-         << "Read by `--bus sim` (the SimBus plant, `sim.*`) and `--report` (`report.*`). A run "
-            "on real or mock drives ignores them with a warning, so a simulation-only value "
-            "can never stop a deployed controller from starting.\n\n";
+      os << "\n## Offline keys (simulated drives only)\n\n"
+         << "Read by `--bus sim` (the SimBus plant, `sim.*`) and `--report` (`report.*`), and "
+            "by the virtual CANopen rig (`sim.start_*`). A run on real or mock drives ignores "
+            "them with a warning, so a simulation-only value can never stop a deployed "
+            "controller from starting.\n\n";
     }
     os << "| key | type | unit | range | default | meaning |\n|---|---|---|---|---|---|\n";
     for (const auto& e : entries_) {

@@ -11,14 +11,14 @@
 // The same code runs live (LiveRuntime: RT thread on the periodic executive, IK thread on
 // a FrameSource) and in simulated time (SimDriver). See docs/realtime.md.
 //
-// Control API (servo_on/off, estop, reset, inject_fault, status): callable from any non-RT
-// thread; commands go through a lock-free queue (producers serialised by a spin flag on
-// the non-RT side), status is a seqlock snapshot refreshed every status_every_ticks.
-// The e-stop does not queue: it raises an atomic request that rt_step() reads first, so
-// it can never be refused by a full queue and takes effect at the next tick whatever else
-// is queued (ADR 0050). Every command gets an id; the RT task publishes its verdict per id
-// (accepted, or refused with a CommandReason) in a lock-free ring of the last
-// kOutcomesKept outcomes, which the caller polls with outcome() (ADR 0051).
+// Control API (servo_on/off, move_home, estop, reset, inject_fault, status): callable from any
+// non-RT thread; commands go through a lock-free queue (producers serialised by a spin flag on the
+// non-RT side), status is a seqlock snapshot refreshed every status_every_ticks. The e-stop does
+// not queue: it raises an atomic request that rt_step() reads first, so it can never be refused by
+// a full queue and takes effect at the next tick whatever else is queued (ADR 0050). Every command
+// gets an id; the RT task publishes its verdict per id (accepted, or refused with a CommandReason)
+// in a lock-free ring of the last kOutcomesKept outcomes, which the caller polls with outcome()
+// (ADR 0051).
 //
 // A Controller arms C3_ASSERT's latch mode for its lifetime (c3/core/assert.hpp): a failed
 // assert anywhere in the process then takes its call site's fallback, and the next
@@ -40,10 +40,12 @@
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
 #include "c3/hal/servo_bus.hpp"
+#include "c3/kin/mapping.hpp"
 #include "c3/kin/robot.hpp"
 #include "c3/rt/events.hpp"
 #include "c3/rt/ik_step.hpp"
 #include "c3/rt/interpolator.hpp"
+#include "c3/rt/joint_move.hpp"
 #include "c3/rt/seqlock.hpp"
 #include "c3/rt/sizes.hpp"
 #include "c3/rt/spsc_ring.hpp"
@@ -63,6 +65,16 @@ struct SlipBudget {
   int max_per_second = 20;
 };
 
+// Move-home (issue 10, ADR 0096): the pose the arms are brought to before teleoperation
+// and how fast. Speeds are fractions of Table 4.1 (the model's qd_max), never above the
+// supervisor's caps; accelerations fractions of the supervisor's acceleration caps.
+struct HomeConfig {
+  std::array<JointVec, kin::kArms> q{kin::default_teleop_home(), kin::default_teleop_home()};
+  double speed_fraction = 0.25;  // (0, 0.25]: ISO 10218-1's reduced speed, in joint space
+  double accel_fraction = 0.25;  // (0, 1]
+  double jerk_time_s = 0.05;     // jerk = acceleration / this
+};
+
 struct ControllerConfig {
   std::int64_t period_ns = cfg::kRtPeriodNs;
   std::array<bool, kin::kArms> arm_enabled{true, true};
@@ -75,6 +87,7 @@ struct ControllerConfig {
   double stale_min_s = 0.020;
   double stale_max_s = 0.100;
   SlipBudget slips{};
+  HomeConfig home{};
   double power_timeout_s = 3.0;             // servo on/off must complete within this
   double feedback_timeout_s = 0.020;        // powered and no new feedback sample for this long
   double following_error_max = 0.25;        // rad, |q_act - q_cmd| while powered
@@ -84,6 +97,18 @@ struct ControllerConfig {
   // then the interpolator's, the supervisor's and the IK step's validate().
   [[nodiscard]] ConfigError validate() const noexcept;
 };
+
+namespace detail {
+// Arm `Arm`'s home pose (home.left_deg / home.right_deg).
+template <std::size_t Arm>
+constexpr params::Param<ControllerConfig> home_pose(std::string_view key, std::string_view doc) {
+  return params::numbers_at<ControllerConfig>(
+             key, "deg", params::closed(-360.0, 360.0), doc, kin::kJointsPerArm,
+             [](const ControllerConfig& c, std::size_t i) { return c.home.q[Arm][i]; },
+             [](ControllerConfig& c, std::size_t i, double x) { c.home.q[Arm][i] = x; })
+      .scaled(params::kDeg);
+}
+}  // namespace detail
 
 // ControllerConfig's own parameters (rt.arms is bound by the app: a list of names).
 // One parameter per line: a table (ADR 0085).
@@ -99,6 +124,11 @@ inline constexpr std::array kControllerParams{
     params::number<&ControllerConfig::feedback_timeout_s>("rt.feedback_timeout_ms", "ms", params::closed(0.5, 1000.0), "powered and no new feedback for this long: Fault").scaled(params::kMs),
     params::number<&ControllerConfig::following_error_max>("rt.following_error_max_deg", "deg", params::closed(0.1, 170.0), "|q_act - q_cmd| beyond this while powered: Fault").scaled(params::kDeg),
     params::integer<&ControllerConfig::status_every_ticks>("rt.status_every_ticks", "ticks", params::closed(1, 100000), "status snapshot refresh period"),
+    detail::home_pose<0>("home.left_deg", "move-home: the left arm's home pose, J1..J6 (safe, its TCP in the safe box)"),
+    detail::home_pose<1>("home.right_deg", "move-home: the right arm's home pose, J1..J6 (safe, its TCP in the safe box)"),
+    params::number<&ControllerConfig::home, &HomeConfig::speed_fraction>("home.speed_fraction", "", params::above(0.0, 0.25), "move-home: joint speed as a fraction of Table 4.1's maximum (reduced speed)"),
+    params::number<&ControllerConfig::home, &HomeConfig::accel_fraction>("home.accel_fraction", "", params::above(0.0, 1.0), "move-home: joint acceleration as a fraction of the supervisor's cap"),
+    params::number<&ControllerConfig::home, &HomeConfig::jerk_time_s>("home.jerk_time_ms", "ms", params::closed(1.0, 1000.0), "move-home: time to reach full acceleration (jerk limit)").scaled(params::kMs),
 };
 // clang-format on
 
@@ -156,6 +186,9 @@ struct ControllerStatus {
   std::array<FaultRecord, rt::kStatusFaultsKept> faults{};  // newest at faults_count-1 % N
   std::uint32_t faults_count = 0;
   std::array<bool, kin::kArms> arm_following{};
+  std::array<bool, kin::kArms> arm_homing{};  // in a move-home (or stopping out of one)
+  std::uint64_t homes_done = 0;
+  std::uint64_t homes_aborted = 0;
   std::array<JointVec, kin::kArms> q_cmd{};
   std::array<JointVec, kin::kArms> q_act{};
   double min_distance = 0.0;
@@ -212,6 +245,24 @@ struct CommandTicket {
   std::uint64_t id = 0;
 };
 
+// What Controller::move_home() did: refused before queueing (reason != kNone; nothing was
+// queued, nothing moves), or queued (status kOk, id: the RT task's verdict follows as for
+// any command). Units: s.
+struct MoveRequest {
+  CommandTicket ticket{};
+  CommandReason reason = CommandReason::kNone;  // refused by the planner
+  PoseCheck blocked{};                          // kPathBlocked: the first unsafe pose on the path
+  double blocked_at = 0.0;  // kPathBlocked: where, as a fraction of the path [0, 1]
+  double duration_s = 0.0;  // the planned move (queued)
+};
+
+// A move-home the control thread planned for the RT task (Controller::move_home).
+struct HomePlan {
+  std::uint64_t id = 0;  // the command it belongs to
+  std::uint8_t arms = 0;
+  std::array<JointMove, kin::kArms> move{};
+};
+
 // Frozen-feedback watchdog (a feedback stage, controller_stages.hpp): true once the
 // powered controller saw no new feedback sample (sample_seq unchanged) for longer than the
 // timeout. Unpowered, it only follows along. RT-safe.
@@ -258,6 +309,19 @@ class Controller {
   // Queues k (kEstop: raises the e-stop request) and returns its id. Wait-free for the
   // e-stop; other kinds take a spin flag shared only with other non-RT callers.
   CommandTicket submit(CommandKind k) noexcept;
+  // Move-home of `arms` (kArm*Bit) to config().home.q, for the control thread (not RT; a
+  // few ms). Refused here, with the reason, unless the RT task last published Standby with
+  // those arms enabled and still; else it plans one synchronised jerk-limited move per arm
+  // (JointMove) from the commanded pose at the reduced speed of config().home, checks the
+  // path every kHomeCheckStep rad of the largest joint's travel with both arms (the other
+  // at its commanded pose) against the hard limits everywhere and the soft margins from
+  // the first pose clear of them on (an arm may leave a margin it rests in, never enter
+  // one), and queues it. The RT task accepts it only if the arms are still where it was
+  // planned from; the supervisor checks every tick of it, and a stop request, a servo-off
+  // or leaving Standby stops it (kHomeAborted).
+  MoveRequest move_home(std::uint8_t arms) noexcept;
+  static constexpr double kHomeCheckStep = 0.005;  // rad
+  static constexpr int kHomeCheckMaxPoses = 8192;
   // The RT task's verdict on command `id`: true and `out` filled once it decided, false
   // while it is still queued (or when kOutcomesKept newer commands have overwritten it).
   // An e-stop's outcome: see estop_taken().
@@ -288,7 +352,7 @@ class Controller {
   }
 
  private:
-  enum class ArmMode : std::uint8_t { kHold, kFollow, kStop };
+  enum class ArmMode : std::uint8_t { kHold, kFollow, kStop, kMove };
 
   // rt_step's stages, in its order (the decisions are in controller_stages.hpp).
   void take_estop(std::int64_t now_ns) noexcept;
@@ -307,6 +371,17 @@ class Controller {
   [[nodiscard]] CommandReason decide(const Command& c, std::int64_t now_ns) noexcept;
   [[nodiscard]] CommandReason start_servo_on(std::int64_t now_ns) noexcept;
   [[nodiscard]] CommandReason start_reset(std::int64_t now_ns) noexcept;
+  [[nodiscard]] CommandReason start_home(const Command& c, std::int64_t now_ns) noexcept;
+  // A move-home in progress stops (controlled) on a stop request, a servo-off or outside
+  // Standby.
+  void check_home(std::int64_t now_ns) noexcept;
+  // The move-home sample of arm a (mode kMove); at its end the arm holds at home.
+  void sample_home(std::size_t a, std::int64_t now_ns, JointVec& want) noexcept;
+  [[nodiscard]] MoveRequest plan_home(std::uint8_t arms, const RtPublished& p,
+                                      HomePlan& plan) const noexcept;
+  // First pose of the planned path that is unsafe (blocked.ok(): none).
+  [[nodiscard]] MoveRequest check_home_path(const RtPublished& p,
+                                            const HomePlan& plan) const noexcept;
   void record_outcome(const Command& c, CommandReason why, std::int64_t now_ns) noexcept;
   void take_targets(std::int64_t now_ns) noexcept;
   void enter(State next, FaultReason why, std::int64_t now_ns) noexcept;
@@ -333,11 +408,15 @@ class Controller {
   Supervisor sup_;
   std::array<ArmInterpolator, kin::kArms> interp_;
   std::array<ArmMode, kin::kArms> mode_{};
+  std::array<bool, kin::kArms> homing_{};  // in a move-home, or stopping out of one
+  std::array<JointMove, kin::kArms> home_move_{};
+  std::array<std::int64_t, kin::kArms> home_t0_ns_{};
   IkStep ik_;
 
   // Hand-offs.
   SpscRing<JointTarget, cfg::kTargetQueueCapacity> targets_;
   SpscRing<Command, rt::kCommandQueueCapacity> commands_;
+  Seqlock<HomePlan> home_plan_;  // written under command_lock_ with its command
   std::atomic_flag command_lock_ = ATOMIC_FLAG_INIT;
   std::atomic<std::uint64_t> command_id_{0};
   std::atomic<std::uint64_t> estop_req_{0};  // id of the newest e-stop request (0: none)

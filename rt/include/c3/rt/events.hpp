@@ -37,7 +37,13 @@ enum class EventKind : std::uint8_t {
   // Operator warnings (IK task, on the target; kin/warnings.hpp), when they start.
   kNearSingularity,  // value = kin::WarningBit set (wrist 1, elbow 2, shoulder 4)
   kNearLimit,        // joint within ik.warn_limit_margin_deg of its range: value = q, limit = end
+  // Move-home (the start is the accepted kCommand).
+  kHomeDone,     // the arm reached its home pose; value = the move's duration (s)
+  kHomeAborted,  // stopped before home: value = HomeAbort
 };
+
+// Why a move-home stopped before it arrived (kHomeAborted's value).
+enum class HomeAbort : std::uint8_t { kStopRequest = 1, kServoOff, kStateLeft };
 
 const char* to_string(EventKind k) noexcept;
 

@@ -3,7 +3,7 @@
 //   ServoOff --servo on, drives report on--> Standby --engaged hand target--> Teleop
 //   Teleop --no engaged hand / input stale / soft-limit stop request / servo off--> Stopping
 //   Stopping --all arms at rest--> Standby (or ServoOff when servo off was asked)
-//   Standby --servo off--> ServoOff
+//   Standby --servo off, at rest (a move-home stops first)--> ServoOff
 //   any --e-stop / drive or bus fault / slip budget / supervisor fault--> Fault
 //   Fault --reset (and the bus reports no fault)--> ServoOff
 //

@@ -197,6 +197,23 @@ enum SupervisorFlag : std::uint32_t {
 inline constexpr std::size_t kSupervisorFlagCount = 11;
 static_assert(kSupNonFinite == 1U << (kSupervisorFlagCount - 1), "kSupervisorFlagCount is stale");
 
+// What makes a pose of both arms at rest unsafe (Supervisor::pose_check), the first found
+// in this order.
+enum class PoseIssue : std::uint8_t {
+  kNone = 0,
+  kNonFinite,  // a joint is not a number
+  kRange,      // a joint outside its range (soft: inside the range margin)
+  kZone,       // in a forbidden zone (soft: within the zone margin, braking travel included)
+  kCellBox,    // a moving link point outside the cell box (soft: within its soft margin)
+  kDistance,   // the arms nearer than min_distance (soft: plus distance_soft_margin)
+};
+const char* to_string(PoseIssue p) noexcept;
+struct PoseCheck {
+  PoseIssue issue = PoseIssue::kNone;
+  std::uint8_t arm = 0;  // the arm it concerns (kDistance: both; arm 0)
+  [[nodiscard]] bool ok() const noexcept { return issue == PoseIssue::kNone; }
+};
+
 struct SupervisorResult {
   std::uint32_t flags = 0;    // SupervisorFlag bits, both arms
   bool stop_request = false;  // controlled stop wanted (soft prediction or hard brake)
@@ -275,6 +292,14 @@ class Supervisor {
   // Makes the proposal the commanded state; counters and events. Returns t.res.
   SupervisorResult commit(std::int64_t tick, std::int64_t now_ns, Tick& t,
                           EventSink* events) noexcept;
+
+  // Checks both arms at q, moving at qd (the zones' braking travel), against the hard limits
+  // or, with `soft`, against the soft margins the supervisor's predictions use. Reads only
+  // the config, never the commanded state: callable from any thread (the move-home
+  // planner runs it on the control thread). No allocation.
+  [[nodiscard]] PoseCheck pose_check(const std::array<JointVec, kin::kArms>& q,
+                                     const std::array<JointVec, kin::kArms>& qd,
+                                     bool soft) const noexcept;
 
   // Check a state without changing anything (used at servo-on and by tests).
   [[nodiscard]] FaultReason check_static(const std::array<JointVec, kin::kArms>& q) const noexcept;

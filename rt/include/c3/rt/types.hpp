@@ -41,7 +41,18 @@ struct RtPublished {
   std::uint64_t epoch = 0;                       // increments on each entry to Standby
   std::array<JointVec, kin::kArms> q_cmd{};      // commanded (supervised) positions
   std::array<bool, kin::kArms> arm_following{};  // arm is following targets in Teleop
+  // Arm is in a move-home (or stopping out of one): the IK task must not capture a clutch
+  // reference from a pose that is still moving.
+  std::array<bool, kin::kArms> arm_homing{};
 };
+
+// Which arms a command acts on: bit index(arm).
+inline constexpr std::uint8_t kArmLeftBit = 1U << 0;
+inline constexpr std::uint8_t kArmRightBit = 1U << 1;
+inline constexpr std::uint8_t kArmsBoth = kArmLeftBit | kArmRightBit;
+[[nodiscard]] constexpr bool has_arm(std::uint8_t arms, std::size_t a) noexcept {
+  return (arms & (1U << a)) != 0U;
+}
 
 enum class CommandKind : std::uint8_t {
   kNone = 0,
@@ -50,12 +61,14 @@ enum class CommandKind : std::uint8_t {
   kEstop,
   kReset,
   kInjectFault,  // tests/diagnostics: raise Fault(kCommandedFault)
+  kMoveHome,     // Standby: the planned move-home of Command::arms (Controller::move_home)
 };
 const char* to_string(CommandKind k) noexcept;
 
 struct Command {
   CommandKind kind = CommandKind::kNone;
-  std::uint64_t id = 0;  // caller's id, echoed in events
+  std::uint64_t id = 0;           // caller's id, echoed in events
+  std::uint8_t arms = kArmsBoth;  // kArm*Bit: the arms it acts on (kMoveHome)
 };
 
 // Why the RT task refused a command (kNone: accepted). Decided against the state the RT
@@ -71,6 +84,11 @@ enum class CommandReason : std::uint8_t {
   kEstopNewer,        // reset older than an e-stop the RT task already took: the e-stop wins
   kInvalid,           // kNone or an unknown kind
   kBusRefused,        // the bus refused the servo-on's power request or the fault reset
+  kNotStandby,        // move-home: only in Standby (powered, not teleoperating)
+  kBusy,              // move-home: an arm it names is already moving
+  kNoArm,             // move-home: no arm named, or one not enabled (rt.arms)
+  kPathBlocked,       // move-home: the path leaves the limits or enters a margin (planner)
+  kMoved,             // move-home: the arm moved between planning and the RT task's verdict
 };
 const char* to_string(CommandReason r) noexcept;
 
