@@ -1,5 +1,5 @@
 // c3-ctl: talk to a running c3-teleop over its control socket.
-//   c3-ctl [--socket PATH] [--timeout-ms N] servo-on|servo-off [both]
+//   c3-ctl [--socket PATH] [--timeout-ms N] servo-on|servo-off [left|right|both]
 //   c3-ctl [--socket PATH] [--timeout-ms N] move-home [left|right|both]
 //   c3-ctl [--socket PATH] estop|reset|status
 // Prints the controller's JSON reply. Exit codes:
@@ -21,7 +21,8 @@ namespace {
 int usage() {
   std::fprintf(stderr,
                "usage: c3-ctl [--socket PATH] [--timeout-ms N] COMMAND [ARG]\n"
-               "commands: servo-on [both], servo-off [both], move-home [left|right|both],\n"
+               "commands: servo-on [left|right|both], servo-off [left|right|both],\n"
+               "          move-home [left|right|both],\n"
                "          estop, reset, status\n"
                "default socket: %s\n",
                c3::app::default_control_socket().c_str());

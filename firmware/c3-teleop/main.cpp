@@ -86,7 +86,8 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
   switch (r) {
     case CommandReason::kNone: return "accepted";
     case CommandReason::kNotServoOff:
-      return "the controller is in " + state + "; servo-on needs ServoOff";
+      return "the controller is in " + state + "; servo-on waits for the stop to end";
+    case CommandReason::kAlreadyOn: return "the arms named are already on (or powering up)";
     case CommandReason::kInFault:
       return "the controller is in Fault (drives off): `c3-ctl reset` first";
     case CommandReason::kAlreadyRequested: return "a servo-on is already powering up the drives";
@@ -102,7 +103,8 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
       return "the controller is in " + state +
              "; move-home needs Standby (`c3-ctl servo-on`, not teleoperating)";
     case CommandReason::kBusy: return "an arm it names is already moving home";
-    case CommandReason::kNoArm: return "the arm is not enabled (rt.arms) or not powered";
+    case CommandReason::kNoArm:
+      return "the arm is not enabled (rt.arms), or not powered (move-home)";
     case CommandReason::kPathBlocked:
       return "the path to the home pose leaves the safety limits or enters a margin (see "
              "\"blocked\"); move the arm clear first";
@@ -363,18 +365,20 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     if (w[0] == "move-home") {
       return move_home_command(live.ctl, w);
     }
-    if (w.size() > 2 || (w.size() == 2 && w[1] != "both")) {
-      return nlohmann::json{{"ok", false},
-                            {"error",
-                             "servo commands act on the configured arms (rt.arms); the only "
-                             "argument accepted is 'both'"}};
+    if (w[0] == "servo-on" || w[0] == "servo-off") {
+      const std::optional<std::uint8_t> arms = arms_named(w);
+      if (w.size() > 2 || !arms) {
+        return nlohmann::json{{"ok", false}, {"error", "usage: " + w[0] + " [left|right|both]"}};
+      }
+      const rt::CommandKind k =
+          w[0] == "servo-on" ? rt::CommandKind::kServoOn : rt::CommandKind::kServoOff;
+      return await_verdict(live.ctl, w[0], live.ctl.submit(k, *arms), false);
+    }
+    if (w.size() > 1) {
+      return nlohmann::json{{"ok", false}, {"error", w[0] + " takes no argument"}};
     }
     if (w[0] == "estop")
       return queue_command(live.ctl, w[0], rt::CommandKind::kEstop);
-    if (w[0] == "servo-on")
-      return queue_command(live.ctl, w[0], rt::CommandKind::kServoOn);
-    if (w[0] == "servo-off")
-      return queue_command(live.ctl, w[0], rt::CommandKind::kServoOff);
     if (w[0] == "reset")
       return queue_command(live.ctl, w[0], rt::CommandKind::kReset);
     if (w[0] == "status") {

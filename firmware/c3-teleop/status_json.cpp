@@ -48,6 +48,7 @@ nlohmann::json arm_json(const rt::ControllerStatus& s, std::size_t a) {
   arm["power"] = hal::to_string(s.power[a]);
   arm["following"] = s.arm_following[a];
   arm["homing"] = s.arm_homing[a];
+  arm["servo"] = s.arm_servo[a];  // in the servo set: powered or powering up
   arm["q_cmd_deg"] = deg(s.q_cmd[a]);
   arm["q_act_deg"] = deg(s.q_act[a]);
   // The same names as ik.csv's <arm>_warn, as a list.

@@ -16,6 +16,10 @@ namespace {
 
 constexpr std::uint32_t kFatalBusFaults = ~static_cast<std::uint32_t>(hal::kFaultWarning);
 
+bool at_rest(const JointVec& qd) noexcept {
+  return std::all_of(qd.begin(), qd.end(), [](double v) { return v == 0.0; });
+}
+
 Pose3 to_pose3(const kin::Pose& p) noexcept {
   Pose3 o;
   for (int r = 0; r < 3; ++r) {
@@ -143,7 +147,7 @@ void Controller::set_runtime_info(bool rt_scheduling, bool simulated) noexcept {
   simulated_.store(simulated, std::memory_order_relaxed);
 }
 
-CommandTicket Controller::submit(CommandKind k) noexcept {
+CommandTicket Controller::submit(CommandKind k, std::uint8_t arms) noexcept {
   if (k == CommandKind::kEstop) {
     // No queue, no spin flag: a full queue or a preempted producer holding the flag must
     // not delay or refuse an e-stop. The request is the newest e-stop id (a monotonic max),
@@ -160,6 +164,7 @@ CommandTicket Controller::submit(CommandKind k) noexcept {
   }
   Command c;
   c.kind = k;
+  c.arms = arms;
   c.id = command_id_.fetch_add(1, std::memory_order_relaxed) + 1;
   const bool ok = commands_.try_push(c);
   command_lock_.clear(std::memory_order_release);
@@ -224,7 +229,7 @@ MoveRequest Controller::plan_home(std::uint8_t arms, const RtPublished& p,
     if (!has_arm(arms, a)) {
       continue;
     }
-    if (!cfg_.arm_enabled[a]) {
+    if (!cfg_.arm_enabled[a] || !p.arm_active[a]) {
       r.reason = CommandReason::kNoArm;
       return r;
     }
@@ -365,21 +370,42 @@ void Controller::take_estop(std::int64_t now_ns) noexcept {
   record_outcome(c, CommandReason::kNone, now_ns);
 }
 
+namespace {
+
+CommandReason servo_on_verdict(std::uint8_t arms, const CommandContext& ctx) noexcept {
+  if ((arms & ctx.enabled) == 0U) {
+    return CommandReason::kNoArm;
+  }
+  switch (ctx.state) {
+    case State::kFault: return CommandReason::kInFault;
+    case State::kServoOff:
+      return ctx.servo_on_pending ? CommandReason::kAlreadyRequested : CommandReason::kNone;
+    case State::kStopping: return CommandReason::kNotServoOff;
+    case State::kStandby:
+    case State::kTeleop:
+      return (arms & ctx.enabled & ~ctx.servo) == 0U ? CommandReason::kAlreadyOn
+                                                     : CommandReason::kNone;
+  }
+  return CommandReason::kInvalid;
+}
+
+CommandReason servo_off_verdict(std::uint8_t arms, const CommandContext& ctx) noexcept {
+  if ((arms & ctx.enabled) == 0U) {
+    return CommandReason::kNoArm;
+  }
+  const bool some = (arms & ctx.servo) != 0U;
+  if (is_powered_state(ctx.state) || (ctx.state == State::kServoOff && ctx.servo_on_pending)) {
+    return some ? CommandReason::kNone : CommandReason::kAlreadyOff;
+  }
+  return ctx.state == State::kFault ? CommandReason::kInFault : CommandReason::kAlreadyOff;
+}
+
+}  // namespace
+
 CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexcept {
   switch (c.kind) {
-    case CommandKind::kServoOn:
-      if (ctx.state == State::kFault) {
-        return CommandReason::kInFault;
-      }
-      if (ctx.state != State::kServoOff) {
-        return CommandReason::kNotServoOff;
-      }
-      return ctx.servo_on_pending ? CommandReason::kAlreadyRequested : CommandReason::kNone;
-    case CommandKind::kServoOff:
-      if (is_powered_state(ctx.state) || (ctx.state == State::kServoOff && ctx.servo_on_pending)) {
-        return CommandReason::kNone;
-      }
-      return ctx.state == State::kFault ? CommandReason::kInFault : CommandReason::kAlreadyOff;
+    case CommandKind::kServoOn: return servo_on_verdict(c.arms, ctx);
+    case CommandKind::kServoOff: return servo_off_verdict(c.arms, ctx);
     case CommandKind::kEstop: return CommandReason::kNone;
     case CommandKind::kReset:
       if (ctx.state != State::kFault) {
@@ -400,23 +426,18 @@ CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexc
 }
 
 CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept {
-  const CommandReason v = command_verdict(c, {state_, servo_on_req_, estop_taken_id_});
+  const std::uint8_t enabled = static_cast<std::uint8_t>((cfg_.arm_enabled[0] ? kArmLeftBit : 0U) |
+                                                         (cfg_.arm_enabled[1] ? kArmRightBit : 0U));
+  const CommandReason v =
+      command_verdict(c, {state_, servo_on_req_, estop_taken_id_, enabled, servo_mask()});
   if (v != CommandReason::kNone) {
     return v;
   }
+  const auto arms = static_cast<std::uint8_t>(c.arms & enabled);
   switch (c.kind) {
-    case CommandKind::kServoOn: return start_servo_on(now_ns);
-    case CommandKind::kServoOff:
-      if (state_ == State::kServoOff) {
-        // Still powering up: cancel it.
-        servo_on_req_ = false;
-        for (std::size_t a = 0; a < kin::kArms; ++a) {
-          power_off(a, now_ns);
-        }
-      } else {
-        servo_off_req_ = true;
-      }
-      return CommandReason::kNone;
+    case CommandKind::kServoOn:
+      return state_ == State::kServoOff ? start_servo_on(arms, now_ns) : join_arms(arms, now_ns);
+    case CommandKind::kServoOff: return start_servo_off(arms, now_ns);
     case CommandKind::kEstop:
       // Not queued any more (submit() raises estop_req_); kept for a Command pushed by hand.
       estop_latched_ = true;
@@ -499,12 +520,124 @@ void Controller::sample_home(std::size_t a, std::int64_t now_ns, JointVec& want)
   }
 }
 
-CommandReason Controller::start_servo_on(std::int64_t now_ns) noexcept {
+void Controller::clear_servo_set() noexcept {
+  servo_.fill(false);
+  joining_.fill(false);
+  leaving_.fill(false);
+}
+
+std::uint8_t Controller::servo_mask() const noexcept {
+  return static_cast<std::uint8_t>((servo_[0] ? kArmLeftBit : 0U) |
+                                   (servo_[1] ? kArmRightBit : 0U));
+}
+
+CommandReason Controller::join_arms(std::uint8_t arms, std::int64_t now_ns) noexcept {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (!has_arm(arms, a) || servo_[a]) {
+      continue;
+    }
+    const hal::BusStatus st = bus_.request_power(static_cast<kin::Arm>(a), true);
+    if (st != hal::BusStatus::kOk) {
+      note_bus_refusal(BusOp::kPowerOn, a, st, now_ns);
+      power_off(a, now_ns);
+      return CommandReason::kBusRefused;
+    }
+    servo_[a] = true;
+    joining_[a] = true;
+    join_req_ns_[a] = now_ns;
+  }
+  status_dirty_ = true;
+  return CommandReason::kNone;
+}
+
+CommandReason Controller::start_servo_off(std::uint8_t arms, std::int64_t now_ns) noexcept {
+  const auto staying = static_cast<std::uint8_t>(servo_mask() & ~arms);
+  if (state_ == State::kServoOff) {
+    // Still powering up: cancel it for these arms.
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
+      if (has_arm(arms, a) && servo_[a]) {
+        servo_[a] = false;
+        power_off(a, now_ns);
+      }
+    }
+    servo_on_req_ = servo_on_req_ && staying != 0U;
+    return CommandReason::kNone;
+  }
+  if (staying == 0U) {
+    servo_off_req_ = true;  // the whole session: controlled stop, then every arm off
+    return CommandReason::kNone;
+  }
+  // Some arms leave, the others go on: each leaving arm stops, then powers off
+  // (run_arm_power); one still powering up is switched off at once.
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (!has_arm(arms, a) || !servo_[a]) {
+      continue;
+    }
+    if (joining_[a]) {
+      joining_[a] = false;
+      servo_[a] = false;
+      power_off(a, now_ns);
+      continue;
+    }
+    if (mode_[a] == ArmMode::kMove) {
+      ++st_.homes_aborted;
+      emit(now_ns, EventKind::kHomeAborted, static_cast<std::uint8_t>(a),
+           static_cast<double>(HomeAbort::kServoOff));
+    }
+    leaving_[a] = true;
+    arm_stop(a);
+  }
+  status_dirty_ = true;
+  return CommandReason::kNone;
+}
+
+void Controller::run_arm_power(std::int64_t now_ns) noexcept {
+  if (!is_powered_state(state_)) {
+    return;
+  }
+  const auto timeout_ns = static_cast<std::int64_t>(cfg_.power_timeout_s * 1e9);
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (joining_[a] && fb_.power[a] == hal::PowerState::kOn) {
+      joining_[a] = false;
+      status_dirty_ = true;
+      const FaultReason f = sup_.reset_arm(a, measured_q(a), true);
+      if (f != FaultReason::kNone) {
+        enter(State::kFault, f, now_ns);
+        return;
+      }
+      interp_[a].reset(sup_.cmd(a).q);
+      mode_[a] = ArmMode::kHold;
+    } else if (joining_[a] && now_ns - join_req_ns_[a] > timeout_ns) {
+      joining_[a] = false;
+      servo_[a] = false;
+      ++st_.commands_refused;
+      emit(now_ns, EventKind::kCommandRefused, static_cast<std::uint8_t>(a),
+           static_cast<double>(CommandKind::kServoOn));
+      power_off(a, now_ns);
+    }
+    if (leaving_[a] && mode_[a] == ArmMode::kHold && at_rest(sup_.cmd(a).qd)) {
+      leaving_[a] = false;
+      servo_[a] = false;
+      homing_[a] = false;
+      status_dirty_ = true;
+      power_off(a, now_ns);
+      sup_.deactivate_arm(a, sup_.cmd(a).q);
+    }
+    if (!sup_.cmd(a).active) {
+      sup_.deactivate_arm(a, measured_q(a));  // follows its drives, for the distance check
+    }
+  }
+}
+
+CommandReason Controller::start_servo_on(std::uint8_t arms, std::int64_t now_ns) noexcept {
   servo_on_req_ = true;
   power_req_ns_ = now_ns;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    servo_[a] = has_arm(arms, a);
+  }
   bool refused = false;
   for (std::size_t a = 0; a < kin::kArms; ++a) {
-    if (cfg_.arm_enabled[a]) {
+    if (servo_[a]) {
       const hal::BusStatus st = bus_.request_power(static_cast<kin::Arm>(a), true);
       if (st != hal::BusStatus::kOk) {
         refused = true;
@@ -518,6 +651,7 @@ CommandReason Controller::start_servo_on(std::int64_t now_ns) noexcept {
   // Half a servo-on is no servo-on: switch off what may have started, refuse the command
   // at once (instead of waiting for the power timeout).
   servo_on_req_ = false;
+  servo_.fill(false);
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     power_off(a, now_ns);
   }
@@ -661,6 +795,7 @@ void Controller::enter_servo_off(std::int64_t now_ns) noexcept {
     mode_[a] = ArmMode::kHold;
     homing_[a] = false;
   }
+  clear_servo_set();
   servo_on_req_ = false;
   servo_off_req_ = false;
   reset_req_ = false;
@@ -673,7 +808,7 @@ void Controller::enter_standby(State prev, std::int64_t now_ns) noexcept {
       q[a] = measured_q(a);
     }
     for (std::size_t a = 0; a < kin::kArms; ++a) {
-      const FaultReason f = sup_.reset_arm(a, q[a], cfg_.arm_enabled[a]);
+      const FaultReason f = sup_.reset_arm(a, q[a], servo_[a]);
       if (f != FaultReason::kNone) {
         enter(State::kFault, f, now_ns);
         return;
@@ -720,6 +855,7 @@ void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
   st_.faults[st_.faults_count % rt::kStatusFaultsKept] = r;
   ++st_.faults_count;
   st_.last_fault = why;
+  clear_servo_set();
   servo_on_req_ = false;
   servo_off_req_ = false;
   reset_req_ = false;
@@ -759,8 +895,8 @@ void Controller::produce_wants(std::int64_t now_ns,
   if (state_ == State::kTeleop && segment_pending_) {
     segment_pending_ = false;
     for (std::size_t a = 0; a < kin::kArms; ++a) {
-      if (!sup_.cmd(a).active) {
-        continue;
+      if (!sup_.cmd(a).active || leaving_[a]) {
+        continue;  // a leaving arm stops, whatever its hand does
       }
       const ArmTarget& at = last_target_.arm[a];
       if (at.valid) {
@@ -823,6 +959,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     p.q_cmd[a] = sup_.cmd(a).q;
     p.arm_following[a] = mode_[a] == ArmMode::kFollow;
     p.arm_homing[a] = homing_[a];
+    p.arm_active[a] = sup_.cmd(a).active && !leaving_[a];  // a leaving arm disengages
   }
   published_.store(p);
 
@@ -864,6 +1001,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     for (std::size_t a = 0; a < kin::kArms; ++a) {
       st_.arm_following[a] = mode_[a] == ArmMode::kFollow;
       st_.arm_homing[a] = homing_[a];
+      st_.arm_servo[a] = servo_[a];
       st_.q_cmd[a] = sup_.cmd(a).q;
       for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
         st_.q_act[a][j] = fb_.q_rad[kin::joint_index(static_cast<kin::Arm>(a), j)];
@@ -987,7 +1125,7 @@ StateInputs Controller::state_inputs(bool slip_exceeded, bool bus_error,
   in.servo_off_requested = servo_off_req_;
   in.reset_requested = reset_req_;
   in.estop = estop_latched_;
-  const PowerSummary p = power_summary(fb_.power, cfg_.arm_enabled);
+  const PowerSummary p = power_summary(fb_.power, servo_);
   in.powered = p.powered;
   in.unpowered = p.unpowered;
   in.bus_fault = bus_fatal() || bus_error;
@@ -1026,6 +1164,7 @@ void Controller::run_timeouts(std::int64_t now_ns) noexcept {
   const auto timeout_ns = static_cast<std::int64_t>(cfg_.power_timeout_s * 1e9);
   if (state_ == State::kServoOff && servo_on_req_ && now_ns - power_req_ns_ > timeout_ns) {
     servo_on_req_ = false;
+    clear_servo_set();
     ++st_.commands_refused;
     emit(now_ns, EventKind::kCommandRefused, kBothArms, static_cast<double>(CommandKind::kServoOn));
     for (std::size_t a = 0; a < kin::kArms; ++a) {
@@ -1080,7 +1219,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
   engaged_ = false;
   if (have_target_) {
     for (std::size_t a = 0; a < kin::kArms; ++a) {
-      engaged_ = engaged_ || (cfg_.arm_enabled[a] && last_target_.arm[a].valid);
+      engaged_ = engaged_ || (sup_.cmd(a).active && !leaving_[a] && last_target_.arm[a].valid);
     }
   }
   for (std::size_t a = 0; a < kin::kArms; ++a) {
@@ -1089,6 +1228,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
   const bool stale = check_stale(now_ns);
   step_state(state_inputs(slip_exceeded, bus_error, stale), bus_error, now_ns);
   run_timeouts(now_ns);
+  run_arm_power(now_ns);
 
   check_home(now_ns);
   std::array<JointVec, kin::kArms> want{};

@@ -275,9 +275,10 @@ void IkStep::process_arm(std::size_t a, const comms::HandFrame& frame, const RtP
   const kin::Hand h = kin::hand_for_arm(cfg_.mapping.mode, static_cast<kin::Arm>(a));
   const comms::HandSample& hs = frame.hands[kin::index(h)];
   const bool usable = usable_sample(hs, cfg_.min_confidence);
-  // No clutch capture from an arm in a move-home: its commanded pose is still moving.
-  const bool allowed =
-      (rt.state == State::kStandby || rt.state == State::kTeleop) && !rt.arm_homing[a];
+  // Only a commanded arm engages (per-arm servo), and none in a move-home: its commanded
+  // pose is still moving.
+  const bool allowed = (rt.state == State::kStandby || rt.state == State::kTeleop) &&
+                       rt.arm_active[a] && !rt.arm_homing[a];
   if (!usable || !allowed) {
     if (s.engaged) {
       emit(events, EventKind::kHandLost, a, rt.tick, now_ns);

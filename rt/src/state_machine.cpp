@@ -42,6 +42,7 @@ const char* to_string(CommandReason r) noexcept {
     case CommandReason::kNoArm: return "no_arm";
     case CommandReason::kPathBlocked: return "path_blocked";
     case CommandReason::kMoved: return "moved";
+    case CommandReason::kAlreadyOn: return "already_on";
   }
   return "unknown";
 }

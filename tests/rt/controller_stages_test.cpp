@@ -20,17 +20,51 @@ Command cmd(CommandKind k, std::uint64_t id = 10) {
   return c;
 }
 
-TEST(CommandStage, ServoOnOnlyFromServoOffAndOnce) {
+Command arms(CommandKind k, std::uint8_t a) {
+  Command c = cmd(k);
+  c.arms = a;
+  return c;
+}
+
+TEST(CommandStage, ServoOnFromServoOffOnceOrForArmsNotYetOn) {
   EXPECT_EQ(command_verdict(cmd(CommandKind::kServoOn), {State::kServoOff, false, 0}),
             CommandReason::kNone);
   EXPECT_EQ(command_verdict(cmd(CommandKind::kServoOn), {State::kServoOff, true, 0}),
             CommandReason::kAlreadyRequested);
   EXPECT_EQ(command_verdict(cmd(CommandKind::kServoOn), {State::kFault, false, 0}),
             CommandReason::kInFault);
-  for (State s : {State::kStandby, State::kTeleop, State::kStopping}) {
+  for (State s : {State::kStandby, State::kTeleop}) {
+    // Every arm on already.
     EXPECT_EQ(command_verdict(cmd(CommandKind::kServoOn), {s, false, 0}),
-              CommandReason::kNotServoOff);
+              CommandReason::kAlreadyOn);
+    // The right arm joins a session of the left one; the left one is on already.
+    EXPECT_EQ(command_verdict(arms(CommandKind::kServoOn, kArmRightBit),
+                              {s, false, 0, kArmsBoth, kArmLeftBit}),
+              CommandReason::kNone);
+    EXPECT_EQ(command_verdict(arms(CommandKind::kServoOn, kArmLeftBit),
+                              {s, false, 0, kArmsBoth, kArmLeftBit}),
+              CommandReason::kAlreadyOn);
   }
+  EXPECT_EQ(command_verdict(cmd(CommandKind::kServoOn), {State::kStopping, false, 0}),
+            CommandReason::kNotServoOff);
+  // An arm outside rt.arms.
+  EXPECT_EQ(command_verdict(arms(CommandKind::kServoOn, kArmRightBit),
+                            {State::kServoOff, false, 0, kArmLeftBit, 0}),
+            CommandReason::kNoArm);
+  EXPECT_EQ(command_verdict(arms(CommandKind::kServoOn, 0), {State::kServoOff, false, 0}),
+            CommandReason::kNoArm);
+}
+
+TEST(CommandStage, ServoOffOfArmsInTheServoSet) {
+  EXPECT_EQ(command_verdict(arms(CommandKind::kServoOff, kArmRightBit),
+                            {State::kTeleop, false, 0, kArmsBoth, kArmLeftBit}),
+            CommandReason::kAlreadyOff);
+  EXPECT_EQ(command_verdict(arms(CommandKind::kServoOff, kArmLeftBit),
+                            {State::kTeleop, false, 0, kArmsBoth, kArmLeftBit}),
+            CommandReason::kNone);
+  EXPECT_EQ(command_verdict(arms(CommandKind::kServoOff, kArmRightBit),
+                            {State::kStandby, false, 0, kArmLeftBit, kArmLeftBit}),
+            CommandReason::kNoArm);
 }
 
 TEST(CommandStage, ServoOffWhilePoweredOrPoweringUp) {

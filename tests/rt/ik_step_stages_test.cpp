@@ -127,6 +127,7 @@ TEST(IkWarnStage, ConeAndNearLimitInTelemetryWithOneEventEach) {
   RtPublished rt;
   rt.state = State::kStandby;
   rt.epoch = 1;
+  rt.arm_active = {true, true};
   rt.q_cmd = {default_home_q(), default_home_q()};
   Events ev;
   JointTarget out;

@@ -51,8 +51,10 @@ check "bus-load: over the limit refused (exit 2)" test $? -eq 2
 # tests/rt).
 printf '[rt]\nperiod_ms = 1.0\nslip_max_consecutive = 1000\nslip_max_per_second = 100000\nfeedback_timeout_ms = 200.0\n[bus]\nexchange_period_ticks = 3\n[canopen]\nheartbeat_timeout_ms = 500\ntpdo_miss_limit = 10\n' >"$tmp/live.toml"
 sock="$tmp/c3.sock"
-"$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$rec" \
-  --control-socket "$sock" --duration 30 --telemetry "$tmp/tel.csv" >"$tmp/live.out" 2>&1 &
+# The replay loops: the commands below must not race the recording's end on a slow host.
+{ cat "$tmp/live.toml"; printf '[input.replay]\nloop = true\n'; } >"$tmp/loop.toml"
+"$bin/c3-teleop" --config "$tmp/loop.toml" --bus sim --input "replay:$rec" \
+  --control-socket "$sock" --duration 120 --telemetry "$tmp/tel.csv" >"$tmp/live.out" 2>&1 &
 pid=$!
 for _ in $(seq 100); do [ -S "$sock" ] && break; sleep 0.05; done
 check "live: control socket is there, mode 0600" test "$(stat -c %a "$sock" 2>/dev/null)" = 600
@@ -209,6 +211,27 @@ for arm in ("left", "right"):
     ok = ok and not s["arms"][arm]["homing"]
     ok = ok and all(abs(q - h) < 0.1 for q, h in zip(s["arms"][arm]["q_act_deg"], home))
 sys.exit(0 if ok else 1)' "$tmp/home-st-$bus.json"
+  # Per-arm servo: the left arm off while the right one stays on, then back on.
+  hctl servo-off left >"$tmp/off-left-$bus.json"
+  rc=$?
+  check "servo $bus: servo-off left accepted, exit 0 (got $rc)" test $rc -eq 0
+  arm_power() {  # ARM -> "servo power" of that arm
+    hctl status | /usr/bin/env python3 -c 'import json,sys; a=json.load(sys.stdin)["arms"][sys.argv[1]]; print(a["servo"], a["power"])' "$1"
+  }
+  for _ in $(seq 200); do p=$(arm_power left); [ "$p" = "False off" ] && break; sleep 0.05; done
+  check "servo $bus: the left arm off ($p)" test "$p" = "False off"
+  p=$(arm_power right)
+  check "servo $bus: the right arm still on ($p)" test "$p" = "True on"
+  check "servo $bus: still Standby" test "$(hctl status | /usr/bin/env python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')" = Standby
+  hctl servo-off left >"$tmp/off-left2-$bus.json"
+  rc=$?
+  check "servo $bus: servo-off left again refused, exit 2 (got $rc)" test $rc -eq 2
+  check "servo $bus: ... reason already_off" grep -q '"reason": "already_off"' "$tmp/off-left2-$bus.json"
+  hctl servo-on left >"$tmp/on-left-$bus.json"
+  rc=$?
+  check "servo $bus: servo-on left joins, exit 0 (got $rc)" test $rc -eq 0
+  for _ in $(seq 200); do p=$(arm_power left); [ "$p" = "True on" ] && break; sleep 0.05; done
+  check "servo $bus: the left arm on again ($p)" test "$p" = "True on"
   kill -TERM $hpid
   wait $hpid
   rc=$?

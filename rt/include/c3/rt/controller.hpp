@@ -187,6 +187,7 @@ struct ControllerStatus {
   std::uint32_t faults_count = 0;
   std::array<bool, kin::kArms> arm_following{};
   std::array<bool, kin::kArms> arm_homing{};  // in a move-home (or stopping out of one)
+  std::array<bool, kin::kArms> arm_servo{};   // in the servo set (powered or powering up)
   std::uint64_t homes_done = 0;
   std::uint64_t homes_aborted = 0;
   std::array<JointVec, kin::kArms> q_cmd{};
@@ -308,7 +309,9 @@ class Controller {
   CommandStatus command(CommandKind k) noexcept { return submit(k).status; }
   // Queues k (kEstop: raises the e-stop request) and returns its id. Wait-free for the
   // e-stop; other kinds take a spin flag shared only with other non-RT callers.
-  CommandTicket submit(CommandKind k) noexcept;
+  CommandTicket submit(CommandKind k) noexcept { return submit(k, kArmsBoth); }
+  // The same for the arms `arms` (kArm*Bit) of servo-on / servo-off.
+  CommandTicket submit(CommandKind k, std::uint8_t arms) noexcept;
   // Move-home of `arms` (kArm*Bit) to config().home.q, for the control thread (not RT; a
   // few ms). Refused here, with the reason, unless the RT task last published Standby with
   // those arms enabled and still; else it plans one synchronised jerk-limited move per arm
@@ -369,7 +372,15 @@ class Controller {
   void write_setpoints(std::int64_t now_ns) noexcept;
 
   [[nodiscard]] CommandReason decide(const Command& c, std::int64_t now_ns) noexcept;
-  [[nodiscard]] CommandReason start_servo_on(std::int64_t now_ns) noexcept;
+  [[nodiscard]] CommandReason start_servo_on(std::uint8_t arms, std::int64_t now_ns) noexcept;
+  // Servo-on of more arms while powered: they join the session once their drives are on.
+  [[nodiscard]] CommandReason join_arms(std::uint8_t arms, std::int64_t now_ns) noexcept;
+  [[nodiscard]] CommandReason start_servo_off(std::uint8_t arms, std::int64_t now_ns) noexcept;
+  // Per-arm power while powered: joining arms become active once on (or are refused at
+  // the power timeout); leaving arms power off once at rest; inactive arms follow feedback.
+  void run_arm_power(std::int64_t now_ns) noexcept;
+  [[nodiscard]] std::uint8_t servo_mask() const noexcept;
+  void clear_servo_set() noexcept;
   [[nodiscard]] CommandReason start_reset(std::int64_t now_ns) noexcept;
   [[nodiscard]] CommandReason start_home(const Command& c, std::int64_t now_ns) noexcept;
   // A move-home in progress stops (controlled) on a stop request, a servo-off or outside
@@ -408,7 +419,11 @@ class Controller {
   Supervisor sup_;
   std::array<ArmInterpolator, kin::kArms> interp_;
   std::array<ArmMode, kin::kArms> mode_{};
-  std::array<bool, kin::kArms> homing_{};  // in a move-home, or stopping out of one
+  std::array<bool, kin::kArms> homing_{};   // in a move-home, or stopping out of one
+  std::array<bool, kin::kArms> servo_{};    // servo set: powered or powering up
+  std::array<bool, kin::kArms> joining_{};  // powering up to join a powered session
+  std::array<std::int64_t, kin::kArms> join_req_ns_{};
+  std::array<bool, kin::kArms> leaving_{};  // stopping, then off (a partial servo-off)
   std::array<JointMove, kin::kArms> home_move_{};
   std::array<std::int64_t, kin::kArms> home_t0_ns_{};
   IkStep ik_;

@@ -29,8 +29,13 @@ struct CommandContext {
   State state = State::kServoOff;
   bool servo_on_pending = false;     // a servo-on is powering the drives up
   std::uint64_t estop_taken_id = 0;  // newest e-stop acted on
+  std::uint8_t enabled = kArmsBoth;  // kArm*Bit: rt.arms
+  std::uint8_t servo = kArmsBoth;    // kArm*Bit: arms powered or powering up (servo set)
 };
 // The verdict on `c` (kNone: accepted) before any effect; the shell then acts on it.
+// Servo-on/off act on c.arms & enabled (none: kNoArm). Servo-on in ServoOff powers those
+// arms; in Standby or Teleop it adds those not yet in the servo set (all in it:
+// kAlreadyOn). Servo-off takes arms out of the servo set (none in it: kAlreadyOff).
 [[nodiscard]] CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexcept;
 
 // Fault when too many releases were missed in a row or within the last second.

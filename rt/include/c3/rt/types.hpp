@@ -44,6 +44,8 @@ struct RtPublished {
   // Arm is in a move-home (or stopping out of one): the IK task must not capture a clutch
   // reference from a pose that is still moving.
   std::array<bool, kin::kArms> arm_homing{};
+  // Arm is commanded (powered, in the supervisor): only such an arm may be engaged.
+  std::array<bool, kin::kArms> arm_active{};
 };
 
 // Which arms a command acts on: bit index(arm).
@@ -67,8 +69,9 @@ const char* to_string(CommandKind k) noexcept;
 
 struct Command {
   CommandKind kind = CommandKind::kNone;
-  std::uint64_t id = 0;           // caller's id, echoed in events
-  std::uint8_t arms = kArmsBoth;  // kArm*Bit: the arms it acts on (kMoveHome)
+  std::uint64_t id = 0;  // caller's id, echoed in events
+  // kArm*Bit: the arms it acts on (servo-on/off, move-home); those of rt.arms among them.
+  std::uint8_t arms = kArmsBoth;
 };
 
 // Why the RT task refused a command (kNone: accepted). Decided against the state the RT
@@ -76,7 +79,7 @@ struct Command {
 // the caller's.
 enum class CommandReason : std::uint8_t {
   kNone = 0,
-  kNotServoOff,       // servo-on: only from ServoOff (already powered or stopping)
+  kNotServoOff,       // servo-on while Stopping (wait for the stop)
   kInFault,           // servo-on / servo-off in Fault: reset first (the drives are off)
   kAlreadyRequested,  // servo-on while one is still powering up
   kAlreadyOff,        // servo-off in ServoOff with nothing powering up
@@ -89,6 +92,7 @@ enum class CommandReason : std::uint8_t {
   kNoArm,             // move-home: no arm named, or one not enabled (rt.arms)
   kPathBlocked,       // move-home: the path leaves the limits or enters a margin (planner)
   kMoved,             // move-home: the arm moved between planning and the RT task's verdict
+  kAlreadyOn,         // servo-on of arms that are all powered (or powering up) already
 };
 const char* to_string(CommandReason r) noexcept;
 

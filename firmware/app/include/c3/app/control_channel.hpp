@@ -1,7 +1,8 @@
 // The control channel of a running controller: a Unix stream socket (mode 0600) on which
 // each connection sends one command line and receives one JSON line, then closes.
 //
-//   servo-on [both]   servo-off [both]   move-home [left|right|both]   estop   reset   status
+//   servo-on [left|right|both]   servo-off [left|right|both]   move-home [left|right|both]
+//   estop   reset   status
 //
 // Replies are JSON objects with at least {"ok": bool}; on failure {"ok": false,
 // "error": "..."}. `c3-ctl` is the client for people and scripts.
