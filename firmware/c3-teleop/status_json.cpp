@@ -49,6 +49,7 @@ nlohmann::json arm_json(const rt::ControllerStatus& s, std::size_t a) {
   arm["following"] = s.arm_following[a];
   arm["homing"] = s.arm_homing[a];
   arm["servo"] = s.arm_servo[a];  // in the servo set: powered or powering up
+  arm["activity"] = rt::to_string(s.arm_activity[a]);
   arm["q_cmd_deg"] = deg(s.q_cmd[a]);
   arm["q_act_deg"] = deg(s.q_act[a]);
   // The same names as ik.csv's <arm>_warn, as a list.

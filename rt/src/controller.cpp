@@ -520,6 +520,25 @@ void Controller::sample_home(std::size_t a, std::int64_t now_ns, JointVec& want)
   }
 }
 
+ArmActivity Controller::activity(std::size_t a) const noexcept {
+  if (!servo_[a]) {
+    return ArmActivity::kOff;
+  }
+  if (!sup_.cmd(a).active) {
+    return ArmActivity::kPoweringUp;
+  }
+  if (leaving_[a]) {
+    return ArmActivity::kLeaving;
+  }
+  switch (mode_[a]) {
+    case ArmMode::kHold: return ArmActivity::kHolding;
+    case ArmMode::kFollow: return ArmActivity::kFollowing;
+    case ArmMode::kMove: return ArmActivity::kHoming;
+    case ArmMode::kStop: return ArmActivity::kStopping;
+  }
+  return ArmActivity::kHolding;
+}
+
 void Controller::clear_servo_set() noexcept {
   servo_.fill(false);
   joining_.fill(false);
@@ -1002,6 +1021,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
       st_.arm_following[a] = mode_[a] == ArmMode::kFollow;
       st_.arm_homing[a] = homing_[a];
       st_.arm_servo[a] = servo_[a];
+      st_.arm_activity[a] = activity(a);
       st_.q_cmd[a] = sup_.cmd(a).q;
       for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
         st_.q_act[a][j] = fb_.q_rad[kin::joint_index(static_cast<kin::Arm>(a), j)];

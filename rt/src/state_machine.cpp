@@ -13,6 +13,19 @@ const char* to_string(State s) noexcept {
   return "unknown";
 }
 
+const char* to_string(ArmActivity a) noexcept {
+  switch (a) {
+    case ArmActivity::kOff: return "off";
+    case ArmActivity::kPoweringUp: return "powering_up";
+    case ArmActivity::kHolding: return "holding";
+    case ArmActivity::kFollowing: return "following";
+    case ArmActivity::kHoming: return "homing";
+    case ArmActivity::kStopping: return "stopping";
+    case ArmActivity::kLeaving: return "leaving";
+  }
+  return "unknown";
+}
+
 const char* to_string(CommandKind k) noexcept {
   switch (k) {
     case CommandKind::kNone: return "none";

@@ -88,6 +88,8 @@ TEST(MoveHome, BothArmsArriveTogetherAtReducedSpeedThenEngage) {
   const CommandOutcome o = verdict(r, req.ticket.id);
   ASSERT_TRUE(o.accepted()) << to_string(o.reason);
   EXPECT_TRUE(r.ctl->published().arm_homing[0]);
+  EXPECT_EQ(r.ctl->status().arm_activity[0], ArmActivity::kHoming);
+  EXPECT_EQ(r.ctl->status().arm_activity[1], ArmActivity::kHoming);
   const HomeConfig& hc = r.cfg.home;
   const kin::ArmModel& m = r.cfg.safety.model;
   const auto ticks = static_cast<int>(std::ceil(req.duration_s / 1e-4));
@@ -129,6 +131,7 @@ TEST(MoveHome, BothArmsArriveTogetherAtReducedSpeedThenEngage) {
     }
   }
   EXPECT_EQ(r.ctl->status().homes_done, 2U);
+  EXPECT_EQ(r.ctl->status().arm_activity[0], ArmActivity::kHolding);
   EXPECT_EQ(count_events(r, EventKind::kHomeDone), 2);
   Hands h;
   EXPECT_GE(r.ticks_until(State::kTeleop, 3000, &h), 0);

@@ -28,6 +28,8 @@ TEST(PerArmServo, TheLeftArmAloneIsPoweredAndTeleoperates) {
   EXPECT_EQ(s.power[1], hal::PowerState::kOff);
   EXPECT_TRUE(s.arm_servo[0]);
   EXPECT_FALSE(s.arm_servo[1]);
+  EXPECT_EQ(s.arm_activity[0], ArmActivity::kHolding);
+  EXPECT_EQ(s.arm_activity[1], ArmActivity::kOff);
   EXPECT_TRUE(r.ctl->published().arm_active[0]);
   EXPECT_FALSE(r.ctl->published().arm_active[1]);
   Hands h;
@@ -37,6 +39,8 @@ TEST(PerArmServo, TheLeftArmAloneIsPoweredAndTeleoperates) {
   s = r.ctl->status();
   EXPECT_TRUE(s.arm_following[0]);
   EXPECT_FALSE(s.arm_following[1]);
+  EXPECT_EQ(s.arm_activity[0], ArmActivity::kFollowing);
+  EXPECT_STREQ(to_string(s.arm_activity[1]), "off");
   EXPECT_FALSE(r.ctl->last_setpoints().active[1]);
   EXPECT_EQ(s.power[1], hal::PowerState::kOff);
 }
@@ -83,6 +87,8 @@ TEST(PerArmServo, TheLeftArmLeavesAndTheRightGoesOn) {
   Hands h;
   r.run_ms(100, &h);
   ASSERT_TRUE(decide(r, CommandKind::kServoOff, kArmLeftBit).accepted());
+  EXPECT_EQ(r.ctl->status().arm_activity[0], ArmActivity::kLeaving);
+  EXPECT_EQ(r.ctl->status().arm_activity[1], ArmActivity::kFollowing);
   int off = -1;
   for (int i = 0; i < 5000 && off < 0; ++i) {
     if (r.now >= r.next_frame_ns) {
@@ -98,7 +104,9 @@ TEST(PerArmServo, TheLeftArmLeavesAndTheRightGoesOn) {
   }
   // A controlled stop from a still hand: well inside 0.5 s.
   ASSERT_GE(off, 0);
+  r.run_ms(3, &h);  // the status is refreshed every 10 ticks
   EXPECT_FALSE(r.ctl->status().arm_servo[0]);
+  EXPECT_EQ(r.ctl->status().arm_activity[0], ArmActivity::kOff);
   EXPECT_FALSE(r.ctl->published().arm_active[0]);
   EXPECT_FALSE(r.ctl->last_setpoints().active[0]);
   // The last arm off: the whole session stops and powers off.

@@ -188,6 +188,7 @@ struct ControllerStatus {
   std::array<bool, kin::kArms> arm_following{};
   std::array<bool, kin::kArms> arm_homing{};  // in a move-home (or stopping out of one)
   std::array<bool, kin::kArms> arm_servo{};   // in the servo set (powered or powering up)
+  std::array<ArmActivity, kin::kArms> arm_activity{};
   std::uint64_t homes_done = 0;
   std::uint64_t homes_aborted = 0;
   std::array<JointVec, kin::kArms> q_cmd{};
@@ -380,6 +381,7 @@ class Controller {
   // the power timeout); leaving arms power off once at rest; inactive arms follow feedback.
   void run_arm_power(std::int64_t now_ns) noexcept;
   [[nodiscard]] std::uint8_t servo_mask() const noexcept;
+  [[nodiscard]] ArmActivity activity(std::size_t a) const noexcept;
   void clear_servo_set() noexcept;
   [[nodiscard]] CommandReason start_reset(std::int64_t now_ns) noexcept;
   [[nodiscard]] CommandReason start_home(const Command& c, std::int64_t now_ns) noexcept;

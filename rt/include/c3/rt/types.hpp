@@ -16,6 +16,18 @@ namespace c3::rt {
 enum class State : std::uint8_t { kServoOff = 0, kStandby, kTeleop, kStopping, kFault };
 const char* to_string(State s) noexcept;
 
+// What one arm is doing within the controller's state (status, c3-ctl status).
+enum class ArmActivity : std::uint8_t {
+  kOff = 0,     // not in the servo set
+  kPoweringUp,  // in the servo set, its drives not on yet (servo-on, or joining)
+  kHolding,     // commanded, at rest
+  kFollowing,   // following its hand's targets
+  kHoming,      // in a move-home
+  kStopping,    // a controlled stop (hand lost, stop request, move-home aborted)
+  kLeaving,     // a partial servo-off: stopping, then off
+};
+const char* to_string(ArmActivity a) noexcept;
+
 // One arm's target from the IK task for the segment that starts when the RT task takes it.
 struct ArmTarget {
   bool valid = false;  // false: no engaged hand (not captured, lost, IK failed) -> stop arm
