@@ -39,6 +39,26 @@ if("thread" IN_LIST C3_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(c3_comms_io PRIVATE ${C3_ASIO_TSAN_FLAGS})
 endif()
 
+# c3_dds: ROS 2 over DDS (comms/dds, docs/dds.md): the state publisher and the dds: input.
+# Eclipse Cyclone DDS from Debian (cyclonedds-dev; idlc from cyclonedds-tools). The ROS 2
+# message types are generated from idl/ros2_messages.idl (final extensibility = plain CDR,
+# as rmw_cyclonedds_cpp; no XTypes type information, so matching is by type name as with
+# ROS 2). Host code, never on an RT path.
+find_package(CycloneDDS REQUIRED GLOBAL)
+idlc_generate(TARGET c3_ros2_idl FILES idl/ros2_messages.idl DEFAULT_EXTENSIBILITY final
+              NO_TYPE_INFO)
+# The generated C is compiled once, here, without the project's warning set (not our code).
+add_library(c3_ros2_msgs STATIC)
+target_link_libraries(c3_ros2_msgs PRIVATE c3_ros2_idl PUBLIC CycloneDDS::ddsc)
+target_include_directories(c3_ros2_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+c3_module(dds HOST
+  SOURCES
+    src/dds/dds_config.cpp
+    src/dds/dds_bridge.cpp
+    src/dds/dds_source.cpp
+  PUBLIC c3::comms_io
+  PRIVATE c3_ros2_msgs CycloneDDS::ddsc)
+
 if(C3_FUZZ)
   # Coverage instrumentation for the parsers the fuzz targets drive (tests/comms/).
   target_compile_options(c3_comms PRIVATE -fsanitize=fuzzer-no-link)

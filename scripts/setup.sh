@@ -18,6 +18,8 @@ PACKAGES=(
   libeigen3-dev
   # host-side libraries (config, CLI, JSON, WebSocket, crypto)
   libtomlplusplus-dev libcli11-dev nlohmann-json3-dev libboost-dev libsodium-dev zlib1g-dev
+  # ROS 2 over DDS (comms/dds): Eclipse Cyclone DDS and its IDL compiler (idlc)
+  cyclonedds-dev cyclonedds-tools
   # reference kinematics for tests and benchmarks; the URDF test's parsers and check_urdf
   liborocos-kdl-dev libkdl-parser-dev liburdfdom-dev liburdfdom-tools
   # real-time and CAN tools, and the qemu guest for the real-kernel SocketCAN test

@@ -20,6 +20,8 @@
 #include <thread>
 
 #include "c3/app/control_channel.hpp"
+#include "c3/comms/dds_bridge.hpp"
+#include "c3/comms/dds_source.hpp"
 #include "c3/comms/source_spec.hpp"
 #include "c3/hal/canopen/bus_load.hpp"
 #include "c3/hal/canopen/stack.hpp"
@@ -30,6 +32,7 @@
 #include "c3/rt/live_runtime.hpp"
 #include "c3/rt/telemetry.hpp"
 
+#include "dds_publish.hpp"
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
@@ -238,7 +241,9 @@ int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
     std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
     return kExitUsage;
   }
-  source = comms::make_source(*spec, cfg.input, &err);
+  source = spec->kind == comms::SourceKind::kDds
+               ? comms::make_dds_source(*spec, cfg.input, cfg.dds, &err)
+               : comms::make_source(*spec, cfg.input, &err);
   if (!source || !source->start(&err)) {
     std::fprintf(stderr, "c3-teleop: input %s: %s\n", opt.input.c_str(), err.c_str());
     return kExitStartup;
@@ -356,7 +361,33 @@ struct Live {
   c3::hal::ServoBus& bus;
   c3::comms::InputSource& source;
   c3::rt::LiveRuntime& runtime;
+  c3::teleop::DdsStatePublisher* dds = nullptr;  // dds.enabled
 };
+
+// dds.enabled: the DDS bridge and what feeds it (the logger's tap, the status). Returns
+// false (with the message printed) if DDS could not start.
+struct LiveDds {
+  std::unique_ptr<c3::comms::DdsBridge> bridge;
+  std::unique_ptr<c3::teleop::DdsStatePublisher> publisher;
+};
+bool start_dds(const c3::teleop::TeleopConfig& cfg, c3::rt::TelemetryLogger& logger, LiveDds& out) {
+  if (!cfg.dds.enabled) {
+    return true;
+  }
+  std::string err;
+  out.bridge = c3::comms::DdsBridge::create(cfg.dds, &err);
+  if (!out.bridge) {
+    std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
+    return false;
+  }
+  out.publisher = std::make_unique<c3::teleop::DdsStatePublisher>(cfg, *out.bridge);
+  logger.set_tap(out.publisher->tap());
+  std::printf(
+      "c3-teleop: DDS on (domain %lld, namespace \"%s\"): joint_states, "
+      "joint_commands, tf, diagnostics, left/right_hand_target\n",
+      static_cast<long long>(cfg.dds.domain_id), cfg.dds.ros_namespace.c_str());
+  return true;
+}
 
 // The control channel's commands: servo-on, servo-off, move-home, estop, reset, status.
 c3::app::ControlServer::Handler control_handler(const Live& live) {
@@ -407,6 +438,9 @@ const char* run_until_stop(const Live& live, c3::rt::TelemetryLogger& logger, co
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     logger.drain(live.ctl);
     const rt::ControllerStatus st = live.ctl.status();
+    if (live.dds != nullptr) {
+      live.dds->on_status(st, live.source.status(), rt::monotonic_ns());
+    }
     if (st.state != last) {
       std::printf("c3-teleop: state %s -> %s\n", rt::to_string(last), rt::to_string(st.state));
       last = st.state;
@@ -485,6 +519,12 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus.close();
     return kExitStartup;
   }
+  LiveDds dds;
+  if (!start_dds(cfg, logger, dds)) {
+    source->stop();
+    bus.close();
+    return kExitStartup;
+  }
   rt::LiveRuntime runtime(*ctl, source->frames(), cfg.live);
   if (const rt::ExecStatus s = runtime.start(); s != rt::ExecStatus::kOk) {
     std::fprintf(stderr, "c3-teleop: the RT threads did not start: %s\n", rt::to_string(s));
@@ -492,7 +532,7 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus.close();
     return kExitStartup;
   }
-  const Live live{*ctl, bus, *source, runtime};
+  const Live live{*ctl, bus, *source, runtime, dds.publisher.get()};
   if (auto e = server.start(control_handler(live))) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();
@@ -513,6 +553,9 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   runtime.stop();
   logger.drain(*ctl);
   logger.close();
+  if (dds.bridge) {
+    dds.bridge->stop();  // after the last drain: what it posted is written
+  }
   source->stop();
   bus.close();
   std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),
@@ -539,7 +582,8 @@ std::optional<int> parse_command_line(int argc, char** argv, Options& opt) {
       ->check(CLI::IsMember({"socketcan", "virtual"}));
   app.add_flag("--bus-load", opt.bus_load,
                "with --bus canopen: print the bus load of the topology and exit");
-  app.add_option("--input", opt.input, "leap[:URL] | replay:FILE | shm:NAME | udp:[ADDR:]PORT");
+  app.add_option("--input", opt.input,
+                 "leap[:URL] | replay:FILE | shm:NAME | udp:[ADDR:]PORT | dds:TOPIC");
   app.add_option("--mode", opt.mode, "mirror | direct (overrides mapping.mode)")
       ->check(CLI::IsMember({"mirror", "direct"}));
   app.add_option("--report", opt.report_dir,

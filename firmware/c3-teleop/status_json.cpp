@@ -163,6 +163,11 @@ nlohmann::json input_status_json(const comms::SourceStatus& s) {
     udp[comms::to_string(static_cast<comms::DatagramStatus>(d))] = s.datagrams[d];
   }
   j["udp"] = udp;
+  j["dds"] = {{"wrong_frame", s.dds.wrong_frame},
+              {"bad_orientation", s.dds.bad_orientation},
+              {"foreign_writer", s.dds.foreign_writer},
+              {"stale", s.dds.stale},
+              {"writer_switches", s.dds.writer_switches}};
   const comms::ValidatorCounters& v = s.validation;
   j["validation"] = {{"frames_in", v.frames_in},
                      {"frames_accepted", v.frames_accepted},

@@ -188,6 +188,7 @@ void add_validators(app::ConfigSchema& s, TeleopConfig& c) {
   s.validator([&c] { return c.controller.validate(); })
       .validator([&c] { return c.live.validate(); })
       .validator([&c] { return c.input.validate(); })
+      .validator([&c] { return c.dds.validate(); })
       .validator([&c] { return params::check_ranges(kTeleopParams, c); })
       .validator([&c]() -> ConfigError {
         constexpr std::string_view kKey = params::key(kTeleopParams, "canopen.interfaces");
@@ -233,6 +234,7 @@ app::ConfigSchema build_schema(TeleopConfig& c, bool offline) {
   bind_ik(s, c.controller.ik);
   bind_buses(s, c);
   bind_input(s, c.input);
+  s.bind(comms::kDdsParams, c.dds);
   s.bind(kTeleopParams, c);
   s.bind(kReportParams, c.report);
   add_validators(s, c);

@@ -11,6 +11,7 @@
 #include <string_view>
 
 #include "c3/app/config_schema.hpp"
+#include "c3/comms/dds_config.hpp"
 #include "c3/comms/source_spec.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
@@ -76,6 +77,7 @@ struct TeleopConfig {
   std::vector<std::string> canopen_interfaces{"can0", "can1"};
   std::string canopen_log;  // candump log path; empty: none
   comms::InputConfig input{};
+  comms::DdsConfig dds{};  // ROS 2 over DDS: the state publisher and the dds: input
   ReportConfig report{};
   // Where the simulated arms stand at start (SimBus, the virtual CANopen rig): rad.
   std::array<rt::JointVec, kin::kArms> sim_start_q{kin::default_teleop_home(),

@@ -211,6 +211,8 @@ void for_each_table(F&& f) {
   f(
       comms::kShmParams, [](TeleopConfig & c) -> auto& { return c.input.shm; });
   f(
+      comms::kDdsParams, [](TeleopConfig & c) -> auto& { return c.dds; });
+  f(
       kTeleopParams, [](TeleopConfig & c) -> auto& { return c; });
   f(
       kReportParams, [](TeleopConfig & c) -> auto& { return c.report; });

@@ -59,6 +59,15 @@ std::string format_status(const SourceStatus& s) {
         << "\n";
     }
   }
+  for (const auto& [name, n] : {std::pair{"wrong_frame", s.dds.wrong_frame},
+                                {"bad_orientation", s.dds.bad_orientation},
+                                {"foreign_writer", s.dds.foreign_writer},
+                                {"stale", s.dds.stale},
+                                {"writer_switches", s.dds.writer_switches}}) {
+    if (n != 0) {
+      o << "input.dds." << name << " " << n << "\n";
+    }
+  }
   const ValidatorCounters& v = s.validation;
   o << "input.validation.frames_accepted " << v.frames_accepted << "\n";
   o << "input.validation.frames_rejected " << v.frames_rejected << "\n";

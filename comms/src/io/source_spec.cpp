@@ -7,7 +7,8 @@ namespace c3::comms {
 namespace {
 
 constexpr const char* kSpecHelp =
-    "expected leap, leap:ws://HOST[:PORT][/PATH], replay:FILE, shm:NAME or udp:[ADDR:]PORT";
+    "expected leap, leap:ws://HOST[:PORT][/PATH], replay:FILE, shm:NAME, udp:[ADDR:]PORT or "
+    "dds:TOPIC";
 
 bool parse_port(std::string_view s, std::uint16_t& out) {
   unsigned v = 0;
@@ -27,6 +28,7 @@ const char* to_string(SourceKind k) noexcept {
     case SourceKind::kReplay: return "replay";
     case SourceKind::kShm: return "shm";
     case SourceKind::kUdp: return "udp";
+    case SourceKind::kDds: return "dds";
   }
   return "unknown";
 }
@@ -104,6 +106,14 @@ std::optional<SourceSpec> parse_source_spec(std::string_view spec, std::string* 
     }
     return s;
   }
+  if (kind == "dds") {
+    if (arg.empty()) {
+      return fail("dds needs a ROS topic: dds:TOPIC (poses on TOPIC/left and TOPIC/right)");
+    }
+    s.kind = SourceKind::kDds;
+    s.topic = std::string(arg);
+    return s;
+  }
   return fail(kSpecHelp);
 }
 
@@ -128,6 +138,11 @@ std::unique_ptr<InputSource> make_source(const SourceSpec& spec, const InputConf
       return std::make_unique<ReplaySource>(spec.path, c.replay, c.validation);
     case SourceKind::kShm: return std::make_unique<ShmSource>(spec.shm_name, c.shm, c.validation);
     case SourceKind::kUdp: return std::make_unique<UdpSource>(spec.port, c.udp, c.validation);
+    case SourceKind::kDds:
+      if (error != nullptr) {
+        *error = "dds: inputs are built by make_dds_source (c3_dds)";
+      }
+      return nullptr;
   }
   return nullptr;
 }

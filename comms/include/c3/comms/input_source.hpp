@@ -36,6 +36,15 @@ enum class SourceState : std::uint8_t {
 
 const char* to_string(SourceState s) noexcept;
 
+// --input dds: samples dropped before validation (dds_source.hpp), by reason.
+struct DdsInputCounters {
+  std::uint64_t wrong_frame = 0;
+  std::uint64_t bad_orientation = 0;
+  std::uint64_t foreign_writer = 0;
+  std::uint64_t stale = 0;
+  std::uint64_t writer_switches = 0;  // a silent writer replaced by another one
+};
+
 struct SourceStatus {
   std::string spec;  // what was asked for, e.g. "replay:data/three-claps.v6.jsonl.gz"
   SourceState state = SourceState::kIdle;
@@ -53,6 +62,7 @@ struct SourceStatus {
   std::int64_t last_frame_ns = 0;  // CLOCK_MONOTONIC of the last published frame
   ParseCounters parse_errors{};
   std::array<std::uint64_t, kDatagramStatusCount> datagrams{};  // UDP, by status
+  DdsInputCounters dds{};                                       // DDS
   ValidatorCounters validation{};
 };
 

@@ -4,6 +4,8 @@
 //   replay:FILE     a .v6.jsonl or .v6.jsonl.gz recording
 //   shm:NAME        a bridge process's shared-memory mailbox (/dev/shm/NAME)
 //   udp:PORT        authenticated datagrams on UDP PORT (udp:ADDR:PORT binds ADDR)
+//   dds:TOPIC       ROS 2 PoseStamped on TOPIC/left and TOPIC/right (dds_source.hpp; built
+//                   by make_dds_source of target c3_dds, not by make_source)
 // parse_source_spec() checks the syntax and returns a clear error for a bad spec;
 // make_source() builds the InputSource (not started) with the settings of InputConfig.
 //
@@ -24,9 +26,9 @@
 
 namespace c3::comms {
 
-enum class SourceKind : std::uint8_t { kLeap, kReplay, kShm, kUdp };
+enum class SourceKind : std::uint8_t { kLeap, kReplay, kShm, kUdp, kDds };
 
-const char* to_string(SourceKind k) noexcept;  // "leap", "replay", "shm", "udp"
+const char* to_string(SourceKind k) noexcept;  // "leap", "replay", "shm", "udp", "dds"
 
 struct SourceSpec {
   SourceKind kind = SourceKind::kLeap;
@@ -36,6 +38,7 @@ struct SourceSpec {
   std::string shm_name;      // shm
   std::string bind_address;  // udp (empty: InputConfig::udp.bind_address)
   std::uint16_t port = 0;    // udp
+  std::string topic;         // dds: the ROS topic as given (relative or absolute)
 };
 
 // Every setting of every source, with defaults; the TOML loader maps [input.*] onto it.
@@ -52,7 +55,8 @@ struct InputConfig {
 std::optional<SourceSpec> parse_source_spec(std::string_view spec, std::string* error);
 
 // Builds the source for spec (a leap:URL overrides config.leap.url; udp:ADDR:PORT
-// overrides config.udp.bind_address). Returns nullptr with a message if config is invalid.
+// overrides config.udp.bind_address). Returns nullptr with a message if config is invalid,
+// and for dds: (make_dds_source builds that one: the DDS library stays out of this target).
 std::unique_ptr<InputSource> make_source(const SourceSpec& spec, const InputConfig& config,
                                          std::string* error);
 
