@@ -2,7 +2,8 @@
 # Does the DDS bridge change RT timing? The live controller (c3-teleop --bus sim, the
 # deployed 100 us period, a looping replay, servo on) runs ROUNDS times with DDS off and
 # ROUNDS times with DDS on and a subscriber taking every topic, alternating, each run
-# DURATION seconds with c3-jitter beside it on the same host. Prints, per run, the RT
+# DURATION seconds with c3-jitter beside it on the same host (on CPU 0; the RT task of
+# c3-teleop is on live.cpu, 1 by default). Prints, per run, the RT
 # task's own timing from `c3-ctl status` (wake-up latency mean and max, step time mean,
 # slips) and c3-jitter's wake-up latency (p99, max), then the medians per mode.
 #
@@ -23,7 +24,7 @@ export CYCLONEDDS_URI='<CycloneDDS><Domain><General><Interfaces><NetworkInterfac
 # The deployed period; the slip budget is widened so that a noisy host cannot end a run
 # (the slips are what is measured).
 base='[rt]
-slip_max_consecutive = 100000
+slip_max_consecutive = 1000
 slip_max_per_second = 100000
 [input.replay]
 loop = true
@@ -42,7 +43,7 @@ run() {  # run MODE N -> one line of figures
     --control-socket "$sock" --duration $((duration + 2)) >"$tmp/$mode-$n.out" 2>&1 &
   local pid=$!
   sleep 1
-  "$bin/c3-jitter" -i 100 -D "${duration}s" -q --json "$tmp/jit-$mode-$n.json" >/dev/null 2>&1 || true
+  "$bin/c3-jitter" -i 100 -a 0 -D "${duration}s" -q --json "$tmp/jit-$mode-$n.json" >/dev/null 2>&1 || true
   "$bin/c3-ctl" --socket "$sock" status >"$tmp/st-$mode-$n.json"
   wait "$pid" || true
   if [ "$mode" = on ]; then
