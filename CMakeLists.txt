@@ -18,6 +18,10 @@ option(C3_BUILD_TESTS "Build unit, integration and fuzz tests" ON)
 option(C3_BUILD_BENCHMARKS "Build Google Benchmark binaries" ON)
 option(C3_EIGEN_NO_MALLOC_CHECK "Compile with EIGEN_RUNTIME_NO_MALLOC so tests can forbid Eigen heap use" OFF)
 option(C3_FUZZ "Build libFuzzer targets (clang only)" OFF)
+# ROS 2 over DDS (comms/dds, docs/dds.md). Debian ships Cyclone DDS as a shared library
+# only, so the statically linked VM guest build (tests/vm) turns it off; c3-teleop then
+# refuses dds.enabled and --input dds: at start-up.
+option(C3_WITH_DDS "Build the DDS bridge (Eclipse Cyclone DDS)" ON)
 set(C3_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, 'address;undefined' or 'thread'")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)

@@ -28,6 +28,7 @@ c3_module(comms_io HOST
     src/io/leap_client.cpp
     src/io/net_sources.cpp
     src/io/source_spec.cpp
+    src/dds/dds_config.cpp
   PUBLIC c3::comms PkgConfig::SODIUM Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB)
 
@@ -43,21 +44,23 @@ endif()
 # Eclipse Cyclone DDS from Debian (cyclonedds-dev; idlc from cyclonedds-tools). The ROS 2
 # message types are generated from idl/ros2_messages.idl (final extensibility = plain CDR,
 # as rmw_cyclonedds_cpp; no XTypes type information, so matching is by type name as with
-# ROS 2). Host code, never on an RT path.
-find_package(CycloneDDS REQUIRED GLOBAL)
-idlc_generate(TARGET c3_ros2_idl FILES idl/ros2_messages.idl DEFAULT_EXTENSIBILITY final
-              NO_TYPE_INFO)
-# The generated C is compiled once, here, without the project's warning set (not our code).
-add_library(c3_ros2_msgs STATIC)
-target_link_libraries(c3_ros2_msgs PRIVATE c3_ros2_idl PUBLIC CycloneDDS::ddsc)
-target_include_directories(c3_ros2_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
-c3_module(dds HOST
-  SOURCES
-    src/dds/dds_config.cpp
-    src/dds/dds_bridge.cpp
-    src/dds/dds_source.cpp
-  PUBLIC c3::comms_io
-  PRIVATE c3_ros2_msgs CycloneDDS::ddsc)
+# ROS 2). Host code, never on an RT path. (dds_config.cpp, the dds.* keys and the ROS 2
+# name rules, is in c3_comms_io: a build without DDS still knows and refuses the keys.)
+if(C3_WITH_DDS)
+  find_package(CycloneDDS REQUIRED GLOBAL)
+  idlc_generate(TARGET c3_ros2_idl FILES idl/ros2_messages.idl DEFAULT_EXTENSIBILITY final
+                NO_TYPE_INFO)
+  # The generated C is compiled once, here, without the project's warnings (not our code).
+  add_library(c3_ros2_msgs STATIC)
+  target_link_libraries(c3_ros2_msgs PRIVATE c3_ros2_idl PUBLIC CycloneDDS::ddsc)
+  target_include_directories(c3_ros2_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+  c3_module(dds HOST
+    SOURCES
+      src/dds/dds_bridge.cpp
+      src/dds/dds_source.cpp
+    PUBLIC c3::comms_io
+    PRIVATE c3_ros2_msgs CycloneDDS::ddsc)
+endif()
 
 if(C3_FUZZ)
   # Coverage instrumentation for the parsers the fuzz targets drive (tests/comms/).

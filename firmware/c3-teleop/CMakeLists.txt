@@ -1,9 +1,18 @@
 # c3-teleop: the controller program (host code around the RT core).
 add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp tracking_report.cpp audit.cpp
-                                 status_json.cpp dds_publish.cpp)
+                                 status_json.cpp)
 target_include_directories(c3_teleop_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(c3_teleop_lib PUBLIC c3::app c3::rt c3::canopen c3::comms_io c3::dds
+target_link_libraries(c3_teleop_lib PUBLIC c3::app c3::rt c3::canopen c3::comms_io
                       PRIVATE c3::toml)
+# The DDS state publisher (docs/dds.md); without C3_WITH_DDS, C3_HAVE_DDS is 0 and
+# c3-teleop refuses dds.enabled and --input dds:.
+if(C3_WITH_DDS)
+  target_sources(c3_teleop_lib PRIVATE dds_publish.cpp)
+  target_link_libraries(c3_teleop_lib PUBLIC c3::dds)
+  target_compile_definitions(c3_teleop_lib PUBLIC C3_HAVE_DDS=1)
+else()
+  target_compile_definitions(c3_teleop_lib PUBLIC C3_HAVE_DDS=0)
+endif()
 c3_host_target(c3_teleop_lib)
 target_compile_options(c3_teleop_lib PRIVATE ${C3_ASIO_TSAN_FLAGS})
 

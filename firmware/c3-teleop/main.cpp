@@ -20,8 +20,6 @@
 #include <thread>
 
 #include "c3/app/control_channel.hpp"
-#include "c3/comms/dds_bridge.hpp"
-#include "c3/comms/dds_source.hpp"
 #include "c3/comms/source_spec.hpp"
 #include "c3/hal/canopen/bus_load.hpp"
 #include "c3/hal/canopen/stack.hpp"
@@ -32,10 +30,15 @@
 #include "c3/rt/live_runtime.hpp"
 #include "c3/rt/telemetry.hpp"
 
-#include "dds_publish.hpp"
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
+#if C3_HAVE_DDS
+#include "c3/comms/dds_bridge.hpp"
+#include "c3/comms/dds_source.hpp"
+
+#include "dds_publish.hpp"
+#endif
 
 namespace {
 
@@ -230,6 +233,21 @@ int open_bus(const c3::teleop::TeleopConfig& cfg, const Options& opt, LiveBus& o
   return kExitOk;
 }
 
+// The InputSource of spec (not started); nullptr with a message if it cannot be built.
+std::unique_ptr<c3::comms::InputSource> make_input(const c3::teleop::TeleopConfig& cfg,
+                                                   const c3::comms::SourceSpec& spec,
+                                                   std::string* err) {
+  if (spec.kind != c3::comms::SourceKind::kDds) {
+    return c3::comms::make_source(spec, cfg.input, err);
+  }
+#if C3_HAVE_DDS
+  return c3::comms::make_dds_source(spec, cfg.input, cfg.dds, err);
+#else
+  *err = "this c3-teleop was built without DDS (C3_WITH_DDS=OFF)";
+  return nullptr;
+#endif
+}
+
 // Parses --input and starts that source. Returns kExitOk or the exit code (the bus stays
 // open: the caller closes it).
 int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
@@ -241,9 +259,7 @@ int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
     std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
     return kExitUsage;
   }
-  source = spec->kind == comms::SourceKind::kDds
-               ? comms::make_dds_source(*spec, cfg.input, cfg.dds, &err)
-               : comms::make_source(*spec, cfg.input, &err);
+  source = make_input(cfg, *spec, &err);
   if (!source || !source->start(&err)) {
     std::fprintf(stderr, "c3-teleop: input %s: %s\n", opt.input.c_str(), err.c_str());
     return kExitStartup;
@@ -355,25 +371,42 @@ c3::app::ControlResponse move_home_command(c3::rt::Controller& ctl,
   return await_verdict(ctl, "move-home", r.ticket, false, {{"duration_s", r.duration_s}});
 }
 
+#if C3_HAVE_DDS
+using DdsPublisher = c3::teleop::DdsStatePublisher;
+#else
+struct DdsPublisher {};  // never made: the build has no DDS
+#endif
+
 // What the live controller is made of once it runs; the control handler reads it.
 struct Live {
   c3::rt::Controller& ctl;
   c3::hal::ServoBus& bus;
   c3::comms::InputSource& source;
   c3::rt::LiveRuntime& runtime;
-  c3::teleop::DdsStatePublisher* dds = nullptr;  // dds.enabled
+  DdsPublisher* dds = nullptr;  // dds.enabled
 };
 
-// dds.enabled: the DDS bridge and what feeds it (the logger's tap, the status). Returns
-// false (with the message printed) if DDS could not start.
+// dds.enabled: the DDS bridge and what feeds it (the logger's tap, the status).
 struct LiveDds {
+#if C3_HAVE_DDS
   std::unique_ptr<c3::comms::DdsBridge> bridge;
-  std::unique_ptr<c3::teleop::DdsStatePublisher> publisher;
+#endif
+  std::unique_ptr<DdsPublisher> publisher;
+  void stop() noexcept {
+#if C3_HAVE_DDS
+    if (bridge) {
+      bridge->stop();  // after the last drain: what it posted is written
+    }
+#endif
+  }
 };
+
+// Starts DDS if the config asks for it. False (with the message printed) if it cannot.
 bool start_dds(const c3::teleop::TeleopConfig& cfg, c3::rt::TelemetryLogger& logger, LiveDds& out) {
   if (!cfg.dds.enabled) {
     return true;
   }
+#if C3_HAVE_DDS
   std::string err;
   out.bridge = c3::comms::DdsBridge::create(cfg.dds, &err);
   if (!out.bridge) {
@@ -387,6 +420,26 @@ bool start_dds(const c3::teleop::TeleopConfig& cfg, c3::rt::TelemetryLogger& log
       "joint_commands, tf, diagnostics, left/right_hand_target\n",
       static_cast<long long>(cfg.dds.domain_id), cfg.dds.ros_namespace.c_str());
   return true;
+#else
+  (void)logger;
+  (void)out;
+  std::fprintf(stderr,
+               "c3-teleop: dds.enabled: this c3-teleop was built without DDS "
+               "(C3_WITH_DDS=OFF)\n");
+  return false;
+#endif
+}
+
+// Diagnostics over DDS at their rate (dds.enabled).
+void publish_status(const Live& live, const c3::rt::ControllerStatus& st) {
+#if C3_HAVE_DDS
+  if (live.dds != nullptr) {
+    live.dds->on_status(st, live.source.status(), c3::rt::monotonic_ns());
+  }
+#else
+  (void)live;
+  (void)st;
+#endif
 }
 
 // The control channel's commands: servo-on, servo-off, move-home, estop, reset, status.
@@ -438,9 +491,7 @@ const char* run_until_stop(const Live& live, c3::rt::TelemetryLogger& logger, co
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     logger.drain(live.ctl);
     const rt::ControllerStatus st = live.ctl.status();
-    if (live.dds != nullptr) {
-      live.dds->on_status(st, live.source.status(), rt::monotonic_ns());
-    }
+    publish_status(live, st);
     if (st.state != last) {
       std::printf("c3-teleop: state %s -> %s\n", rt::to_string(last), rt::to_string(st.state));
       last = st.state;
@@ -553,9 +604,7 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   runtime.stop();
   logger.drain(*ctl);
   logger.close();
-  if (dds.bridge) {
-    dds.bridge->stop();  // after the last drain: what it posted is written
-  }
+  dds.stop();
   source->stop();
   bus.close();
   std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),

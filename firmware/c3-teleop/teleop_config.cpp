@@ -189,6 +189,15 @@ void add_validators(app::ConfigSchema& s, TeleopConfig& c) {
       .validator([&c] { return c.live.validate(); })
       .validator([&c] { return c.input.validate(); })
       .validator([&c] { return c.dds.validate(); })
+      .validator([&c] {
+        // A build without DDS (C3_WITH_DDS=OFF, the static VM guest) knows the keys and
+        // refuses to be asked for DDS, before anything opens.
+        if (!C3_HAVE_DDS && c.dds.enabled) {
+          return ConfigError::bad(params::key(comms::kDdsParams, "dds.enabled"),
+                                  "this c3-teleop was built without DDS (C3_WITH_DDS=OFF)");
+        }
+        return ConfigError::none();
+      })
       .validator([&c] { return params::check_ranges(kTeleopParams, c); })
       .validator([&c]() -> ConfigError {
         constexpr std::string_view kKey = params::key(kTeleopParams, "canopen.interfaces");

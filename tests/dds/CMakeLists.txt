@@ -1,6 +1,9 @@
 # ROS 2 over DDS (docs/dds.md): the bridge's pure parts (names, frame assembly) as unit tests,
 # and two-process tests on loopback: c3-teleop with DDS on against dds_probe, a subscriber
 # and publisher written against the same IDL (tests/dds/dds_probe.cpp).
+if(NOT C3_WITH_DDS)
+  return()
+endif()
 c3_add_gtest(test_dds_unit SOURCES dds_unit_test.cpp LIBS c3::dds LABELS "unit")
 
 add_executable(dds_probe dds_probe.cpp)

@@ -24,7 +24,8 @@
 #   run_vm_test.sh <source dir> <guest build dir> <output dir>
 #
 # The guest binaries are built here, in their own sanitizer-free, statically linked build
-# tree (the dev/clang presets build everything with ASan). Prerequisites come from
+# tree (the dev/clang presets build everything with ASan), without DDS (Debian has no static
+# Cyclone DDS; the guest test does not use it). Prerequisites come from
 # scripts/setup.sh (qemu, busybox-static, cpio, can-utils, and the guest kernel fetched by
 # tests/vm/fetch_kernel.sh); a missing one fails the test, it is never skipped.
 set -euo pipefail
@@ -61,7 +62,7 @@ step "configure the guest build in $gbuild"
 rm -f "$gbuild/CMakeCache.txt"  # the static-link choices below must not come from an old cache
 cmake -S "$src" -B "$gbuild" -G Ninja \
   -DCMAKE_BUILD_TYPE=Release -DC3_SANITIZE= -DC3_BUILD_TESTS=OFF -DC3_BUILD_BENCHMARKS=OFF \
-  -DC3_EIGEN_NO_MALLOC_CHECK=OFF -DC3_TOML_HEADER_ONLY=ON -DZLIB_USE_STATIC_LIBS=ON \
+  -DC3_EIGEN_NO_MALLOC_CHECK=OFF -DC3_TOML_HEADER_ONLY=ON -DZLIB_USE_STATIC_LIBS=ON -DC3_WITH_DDS=OFF \
   "-Dpkgcfg_lib_SODIUM_sodium=$(pkg-config --variable=libdir libsodium)/libsodium.a" \
   -DCMAKE_C_COMPILER=gcc -DCMAKE_CXX_COMPILER=g++ \
   -DCMAKE_EXE_LINKER_FLAGS=-static >"$out/guest-configure.log" 2>&1 ||
