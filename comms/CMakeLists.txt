@@ -28,6 +28,7 @@ c3_module(comms_io HOST
     src/io/leap_client.cpp
     src/io/net_sources.cpp
     src/io/source_spec.cpp
+    src/dds/dds_config.cpp
   PUBLIC c3::comms PkgConfig::SODIUM Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB)
 
@@ -37,6 +38,28 @@ c3_module(comms_io HOST
 if("thread" IN_LIST C3_SANITIZE AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   set(C3_ASIO_TSAN_FLAGS -Wno-tsan CACHE INTERNAL "")
   target_compile_options(c3_comms_io PRIVATE ${C3_ASIO_TSAN_FLAGS})
+endif()
+
+# c3_dds: ROS 2 over DDS (comms/dds, docs/dds.md): the state publisher and the dds: input.
+# Eclipse Cyclone DDS from Debian (cyclonedds-dev; idlc from cyclonedds-tools). The ROS 2
+# message types are generated from idl/ros2_messages.idl (final extensibility = plain CDR,
+# as rmw_cyclonedds_cpp; no XTypes type information, so matching is by type name as with
+# ROS 2). Host code, never on an RT path. (dds_config.cpp, the dds.* keys and the ROS 2
+# name rules, is in c3_comms_io: a build without DDS still knows and refuses the keys.)
+if(C3_WITH_DDS)
+  find_package(CycloneDDS REQUIRED GLOBAL)
+  idlc_generate(TARGET c3_ros2_idl FILES idl/ros2_messages.idl DEFAULT_EXTENSIBILITY final
+                NO_TYPE_INFO)
+  # The generated C is compiled once, here, without the project's warnings (not our code).
+  add_library(c3_ros2_msgs STATIC)
+  target_link_libraries(c3_ros2_msgs PRIVATE c3_ros2_idl PUBLIC CycloneDDS::ddsc)
+  target_include_directories(c3_ros2_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+  c3_module(dds HOST
+    SOURCES
+      src/dds/dds_bridge.cpp
+      src/dds/dds_source.cpp
+    PUBLIC c3::comms_io
+    PRIVATE c3_ros2_msgs CycloneDDS::ddsc)
 endif()
 
 if(C3_FUZZ)

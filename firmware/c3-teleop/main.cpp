@@ -33,6 +33,12 @@
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
+#if C3_HAVE_DDS
+#include "c3/comms/dds_bridge.hpp"
+#include "c3/comms/dds_source.hpp"
+
+#include "dds_publish.hpp"
+#endif
 
 namespace {
 
@@ -227,6 +233,21 @@ int open_bus(const c3::teleop::TeleopConfig& cfg, const Options& opt, LiveBus& o
   return kExitOk;
 }
 
+// The InputSource of spec (not started); nullptr with a message if it cannot be built.
+std::unique_ptr<c3::comms::InputSource> make_input(const c3::teleop::TeleopConfig& cfg,
+                                                   const c3::comms::SourceSpec& spec,
+                                                   std::string* err) {
+  if (spec.kind != c3::comms::SourceKind::kDds) {
+    return c3::comms::make_source(spec, cfg.input, err);
+  }
+#if C3_HAVE_DDS
+  return c3::comms::make_dds_source(spec, cfg.input, cfg.dds, err);
+#else
+  *err = "this c3-teleop was built without DDS (C3_WITH_DDS=OFF)";
+  return nullptr;
+#endif
+}
+
 // Parses --input and starts that source. Returns kExitOk or the exit code (the bus stays
 // open: the caller closes it).
 int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
@@ -238,7 +259,7 @@ int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
     std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
     return kExitUsage;
   }
-  source = comms::make_source(*spec, cfg.input, &err);
+  source = make_input(cfg, *spec, &err);
   if (!source || !source->start(&err)) {
     std::fprintf(stderr, "c3-teleop: input %s: %s\n", opt.input.c_str(), err.c_str());
     return kExitStartup;
@@ -350,13 +371,76 @@ c3::app::ControlResponse move_home_command(c3::rt::Controller& ctl,
   return await_verdict(ctl, "move-home", r.ticket, false, {{"duration_s", r.duration_s}});
 }
 
+#if C3_HAVE_DDS
+using DdsPublisher = c3::teleop::DdsStatePublisher;
+#else
+struct DdsPublisher {};  // never made: the build has no DDS
+#endif
+
 // What the live controller is made of once it runs; the control handler reads it.
 struct Live {
   c3::rt::Controller& ctl;
   c3::hal::ServoBus& bus;
   c3::comms::InputSource& source;
   c3::rt::LiveRuntime& runtime;
+  DdsPublisher* dds = nullptr;  // dds.enabled
 };
+
+// dds.enabled: the DDS bridge and what feeds it (the logger's tap, the status).
+struct LiveDds {
+#if C3_HAVE_DDS
+  std::unique_ptr<c3::comms::DdsBridge> bridge;
+#endif
+  std::unique_ptr<DdsPublisher> publisher;
+  void stop() noexcept {
+#if C3_HAVE_DDS
+    if (bridge) {
+      bridge->stop();  // after the last drain: what it posted is written
+    }
+#endif
+  }
+};
+
+// Starts DDS if the config asks for it. False (with the message printed) if it cannot.
+bool start_dds(const c3::teleop::TeleopConfig& cfg, c3::rt::TelemetryLogger& logger, LiveDds& out) {
+  if (!cfg.dds.enabled) {
+    return true;
+  }
+#if C3_HAVE_DDS
+  std::string err;
+  out.bridge = c3::comms::DdsBridge::create(cfg.dds, &err);
+  if (!out.bridge) {
+    std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
+    return false;
+  }
+  out.publisher = std::make_unique<c3::teleop::DdsStatePublisher>(cfg, *out.bridge);
+  logger.set_tap(out.publisher->tap());
+  std::printf(
+      "c3-teleop: DDS on (domain %lld, namespace \"%s\"): joint_states, "
+      "joint_commands, tf, diagnostics, left/right_hand_target\n",
+      static_cast<long long>(cfg.dds.domain_id), cfg.dds.ros_namespace.c_str());
+  return true;
+#else
+  (void)logger;
+  (void)out;
+  std::fprintf(stderr,
+               "c3-teleop: dds.enabled: this c3-teleop was built without DDS "
+               "(C3_WITH_DDS=OFF)\n");
+  return false;
+#endif
+}
+
+// Diagnostics over DDS at their rate (dds.enabled).
+void publish_status(const Live& live, const c3::rt::ControllerStatus& st) {
+#if C3_HAVE_DDS
+  if (live.dds != nullptr) {
+    live.dds->on_status(st, live.source.status(), c3::rt::monotonic_ns());
+  }
+#else
+  (void)live;
+  (void)st;
+#endif
+}
 
 // The control channel's commands: servo-on, servo-off, move-home, estop, reset, status.
 c3::app::ControlServer::Handler control_handler(const Live& live) {
@@ -407,6 +491,7 @@ const char* run_until_stop(const Live& live, c3::rt::TelemetryLogger& logger, co
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
     logger.drain(live.ctl);
     const rt::ControllerStatus st = live.ctl.status();
+    publish_status(live, st);
     if (st.state != last) {
       std::printf("c3-teleop: state %s -> %s\n", rt::to_string(last), rt::to_string(st.state));
       last = st.state;
@@ -485,6 +570,12 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus.close();
     return kExitStartup;
   }
+  LiveDds dds;
+  if (!start_dds(cfg, logger, dds)) {
+    source->stop();
+    bus.close();
+    return kExitStartup;
+  }
   rt::LiveRuntime runtime(*ctl, source->frames(), cfg.live);
   if (const rt::ExecStatus s = runtime.start(); s != rt::ExecStatus::kOk) {
     std::fprintf(stderr, "c3-teleop: the RT threads did not start: %s\n", rt::to_string(s));
@@ -492,7 +583,7 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus.close();
     return kExitStartup;
   }
-  const Live live{*ctl, bus, *source, runtime};
+  const Live live{*ctl, bus, *source, runtime, dds.publisher.get()};
   if (auto e = server.start(control_handler(live))) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();
@@ -513,6 +604,7 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   runtime.stop();
   logger.drain(*ctl);
   logger.close();
+  dds.stop();
   source->stop();
   bus.close();
   std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),
@@ -539,7 +631,8 @@ std::optional<int> parse_command_line(int argc, char** argv, Options& opt) {
       ->check(CLI::IsMember({"socketcan", "virtual"}));
   app.add_flag("--bus-load", opt.bus_load,
                "with --bus canopen: print the bus load of the topology and exit");
-  app.add_option("--input", opt.input, "leap[:URL] | replay:FILE | shm:NAME | udp:[ADDR:]PORT");
+  app.add_option("--input", opt.input,
+                 "leap[:URL] | replay:FILE | shm:NAME | udp:[ADDR:]PORT | dds:TOPIC");
   app.add_option("--mode", opt.mode, "mirror | direct (overrides mapping.mode)")
       ->check(CLI::IsMember({"mirror", "direct"}));
   app.add_option("--report", opt.report_dir,
