@@ -37,11 +37,14 @@ comms::TransformMsg transform(std::string child, const kin::Pose& world_from) {
           quaternion(world_from.R)};
 }
 
-// The next due time after `due` was taken at t_ns: on the rate's grid unless the rows
-// jumped past several periods (then from t_ns).
+// The next due time after `due` was taken at t_ns: the first point of the rate's grid after
+// t_ns. The grid keeps its phase across missed ticks, so the streams of two rates that
+// started on the same row stay on common stamps (every tf stamp is a joint_states stamp).
 std::int64_t next_due(std::int64_t due, std::int64_t t_ns, std::int64_t period) noexcept {
-  const std::int64_t n = due + period;
-  return n > t_ns ? n : t_ns + period;
+  if (due <= 0) {
+    return t_ns + period;  // the first row
+  }
+  return due + period * ((t_ns - due) / period + 1);
 }
 
 comms::DiagStatusMsg controller_status(const rt::ControllerStatus& st) {

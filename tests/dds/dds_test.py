@@ -131,6 +131,21 @@ def rows_at(rows, t_s, tol=60e-6):
     return None
 
 
+def grid_rows(rows, period_s):
+    """The RT times of the telemetry rows the bridge takes at `period_s`: the first row,
+    then the first row at or after each point of a grid that keeps its phase
+    (dds_publish.cpp). A busy host that delays RT ticks leaves fewer rows, and so fewer
+    messages, than span / period."""
+    out, due = [], None
+    for r in rows:
+        t = r[0]
+        if due is None or t >= due - 5e-7:  # t_s has 100 ns resolution
+            out.append(t)
+            due = t + period_s if due is None else due + period_s * (
+                math.floor((t - due + 5e-7) / period_s) + 1)
+    return out
+
+
 def spawn(args, out):
     return subprocess.Popen(args, stdout=out, stderr=subprocess.STDOUT)
 
@@ -204,9 +219,6 @@ def state_publisher():
         check(f"{name}: stamps strictly increase", all(x > 0 for x in dt))
         med = statistics.median(dt)
         check(f"{name}: 250 Hz in RT time (median interval 4 ms)", abs(med - 0.004) < 1e-4, med)
-        span = (stamps[-1] - stamps[0]) * 1e-9
-        check(f"{name}: none lost ({len(msgs)} over {span:.2f} s)",
-              len(msgs) >= 0.99 * span / 0.004, (len(msgs), span))
     # Values: each message is one telemetry row (q_cmd and qd_cmd commanded, q_act measured),
     # and the stamps keep the rows' time differences: one clock offset for all, fixed from
     # the commanded messages while the arms move (each then matches one row only; the
@@ -230,6 +242,12 @@ def state_publisher():
                 if r is None or not same(pos, pick(r)) or (vel and not same(vel, r[2])):
                     bad += 1
             check(f"{name}: the row at each stamp has its values (and qd_cmd)", bad == 0, bad)
+            # None lost: every row on the grid from the first message received on (the
+            # subscriber may match the writer a few messages after it started).
+            first = msgs[0][0] * 1e-9 - off
+            want = sum(1 for t in grid_rows(rows, 0.004) if t >= first - 5e-7)
+            check(f"{name}: none lost ({len(msgs)} received, {want} rows on the grid)",
+                  len(msgs) == want, (len(msgs), want))
 
     # tf: world -> <arm>_tool0_measured is kin's FK of the measured joints at that stamp.
     tf = read_csv(os.path.join(d, "tf.csv"))
@@ -241,12 +259,18 @@ def state_publisher():
     tf_stamps = sorted({int(r[0]) for r in tf})
     med = statistics.median([(b - a) * 1e-9 for a, b in zip(tf_stamps, tf_stamps[1:])])
     check("tf: 50 Hz in RT time", abs(med - 0.02) < 5e-4, med)
+    # The measured joints at a tf stamp: the telemetry row at that RT time (the clock offset
+    # of joint_commands), and the joint_states message with that stamp (the two rates keep
+    # one grid).
     by_stamp = {m[0]: m for m in js}
+    check("tf: every tf stamp is a joint_states stamp",
+          all(int(r[0]) in by_stamp for r in tf), sum(int(r[0]) not in by_stamp for r in tf))
     checked = 0
     for r in tf[len(tf) // 2:]:
-        if r[2] != "left_tool0_measured" or int(r[0]) not in by_stamp or checked >= 5:
+        row = rows_at(rows, int(r[0]) * 1e-9 - off) if offsets else None
+        if r[2] != "left_tool0_measured" or row is None or checked >= 5:
             continue
-        q = by_stamp[int(r[0])][2][:6]
+        q = row[3][:6]
         fk = json.loads(subprocess.run([os.path.join(BIN, "c3-kin"), "fk"] +
                                        [repr(math.degrees(x)) for x in q],
                                        capture_output=True, text=True).stdout)
