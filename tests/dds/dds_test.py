@@ -263,8 +263,12 @@ def state_publisher():
     # of joint_commands), and the joint_states message with that stamp (the two rates keep
     # one grid).
     by_stamp = {m[0]: m for m in js}
+    # From the first joint_states message on: each topic's reader matches its writer at its
+    # own moment, so the first messages of one topic may predate the other's first.
+    later = [r for r in tf if int(r[0]) >= js[0][0]]
     check("tf: every tf stamp is a joint_states stamp",
-          all(int(r[0]) in by_stamp for r in tf), sum(int(r[0]) not in by_stamp for r in tf))
+          later and all(int(r[0]) in by_stamp for r in later),
+          sum(int(r[0]) not in by_stamp for r in later))
     checked = 0
     for r in tf[len(tf) // 2:]:
         row = rows_at(rows, int(r[0]) * 1e-9 - off) if offsets else None
