@@ -11,6 +11,7 @@ c3_module(rt RT
     src/ik_step.cpp
     src/interpolator.cpp
     src/jerk_profile.cpp
+    src/jog.cpp
     src/joint_move.cpp
     src/live_runtime.cpp
     src/sim_driver.cpp

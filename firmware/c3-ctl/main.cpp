@@ -1,7 +1,11 @@
 // c3-ctl: talk to a running c3-teleop over its control socket.
 //   c3-ctl [--socket PATH] [--timeout-ms N] servo-on|servo-off [left|right|both]
 //   c3-ctl [--socket PATH] [--timeout-ms N] move-home [left|right|both]
+//   c3-ctl [--socket PATH] [--hold S] jog left|right joint N SPEED
+//   c3-ctl [--socket PATH] [--hold S] jog left|right base|tool AXIS SPEED
 //   c3-ctl [--socket PATH] estop|reset|status
+// jog is hold-to-run: one line moves the arm for jog.timeout_ms; --hold S repeats it every
+// 15 ms for S seconds (or until Ctrl-C: the requests stop, and so does the arm).
 // Prints the controller's JSON reply. Exit codes:
 //   0  done: the RT task accepted the command (status: the controller answered)
 //   1  usage
@@ -10,9 +14,11 @@
 //   4  sent, outcome unknown: no reply in time, or the RT task had not decided yet
 //      ("pending": true). The controller may still act on it (an e-stop stays requested).
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <string>
+#include <thread>
 
 #include "c3/app/control_channel.hpp"
 
@@ -23,10 +29,62 @@ int usage() {
                "usage: c3-ctl [--socket PATH] [--timeout-ms N] COMMAND [ARG]\n"
                "commands: servo-on [left|right|both], servo-off [left|right|both],\n"
                "          move-home [left|right|both],\n"
+               "          jog left|right joint N SPEED | base|tool x|y|z|rx|ry|rz SPEED\n"
+               "              (SPEED in [-1, 1]; --hold S repeats it for S seconds)\n"
                "          estop, reset, status\n"
                "default socket: %s\n",
                c3::app::default_control_socket().c_str());
   return 1;
+}
+
+volatile std::sig_atomic_t g_stop = 0;
+extern "C" void on_stop(int) {
+  g_stop = 1;
+}
+
+// One request, retried while the server answers "busy" (it closed this connection unread
+// to make room for others: nothing was done) and the timeout lasts.
+c3::app::ControlReply request(const std::string& socket, const std::string& line, int timeout_ms) {
+  const auto t_end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  auto r = c3::app::control_request(socket, line, timeout_ms);
+  while (r.reply && r.reply->value("busy", false)) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+                          t_end - std::chrono::steady_clock::now())
+                          .count();
+    if (left <= 0) {
+      break;
+    }
+    r = c3::app::control_request(socket, line, static_cast<int>(left));
+  }
+  return r;
+}
+
+bool accepted(const c3::app::ControlReply& r) {
+  return r.reply && r.reply->value("ok", false);
+}
+
+// jog --hold S: the line every 15 ms until S seconds pass, Ctrl-C, or a refusal. Returns
+// the last result; `sent` counts the requests.
+c3::app::ControlReply hold(const std::string& socket, const std::string& line, int timeout_ms,
+                           double hold_s, int& sent) {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop;
+  sigemptyset(&sa.sa_mask);
+  (void)sigaction(SIGINT, &sa, nullptr);
+  (void)sigaction(SIGTERM, &sa, nullptr);
+  constexpr auto kPeriod = std::chrono::milliseconds(15);  // jog.timeout_ms is 40 by default
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto t_end = t0 + std::chrono::milliseconds(static_cast<long long>(hold_s * 1000.0));
+  auto next = t0;
+  c3::app::ControlReply r = request(socket, line, timeout_ms);
+  sent = 1;
+  while (accepted(r) && g_stop == 0 && std::chrono::steady_clock::now() < t_end) {
+    next += kPeriod;
+    std::this_thread::sleep_until(next);
+    r = request(socket, line, timeout_ms);
+    ++sent;
+  }
+  return r;
 }
 
 }  // namespace
@@ -34,6 +92,7 @@ int usage() {
 int main(int argc, char** argv) {
   std::string socket = c3::app::default_control_socket();
   int timeout_ms = 2000;
+  double hold_s = 0.0;
   std::string line;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -41,6 +100,11 @@ int main(int argc, char** argv) {
       socket = argv[++i];
     } else if (a == "--timeout-ms" && i + 1 < argc) {
       timeout_ms = std::atoi(argv[++i]);
+    } else if (a == "--hold" && i + 1 < argc) {
+      hold_s = std::atof(argv[++i]);
+      if (!(hold_s > 0.0 && hold_s <= 600.0)) {
+        return usage();
+      }
     } else if (a == "-h" || a == "--help") {
       usage();
       return 0;
@@ -53,18 +117,14 @@ int main(int argc, char** argv) {
   if (line.empty() || timeout_ms <= 0) {
     return usage();
   }
-  // A reply with "busy": the server closed this connection unread to make room for
-  // others (nothing was done): try again while the timeout lasts.
-  const auto t_end = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
-  auto r = c3::app::control_request(socket, line, timeout_ms);
-  while (r.reply && r.reply->value("busy", false)) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
-                          t_end - std::chrono::steady_clock::now())
-                          .count();
-    if (left <= 0) {
-      break;
-    }
-    r = c3::app::control_request(socket, line, static_cast<int>(left));
+  if (hold_s > 0.0 && line.rfind("jog ", 0) != 0) {
+    return usage();  // --hold is for jog only
+  }
+  int sent = 0;
+  auto r = hold_s > 0.0 ? hold(socket, line, timeout_ms, hold_s, sent)
+                        : request(socket, line, timeout_ms);
+  if (hold_s > 0.0 && r.reply) {
+    (*r.reply)["requests"] = sent;  // the last reply, and how many were sent
   }
   if (!r.reply) {
     if (r.sent) {

@@ -30,6 +30,7 @@
 #include "c3/rt/live_runtime.hpp"
 #include "c3/rt/telemetry.hpp"
 
+#include "jog_command.hpp"
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
@@ -107,10 +108,12 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
       return "the servo bus refused the request (see the status: bus_refusals)";
     case CommandReason::kNotStandby:
       return "the controller is in " + state +
-             "; move-home needs Standby (`c3-ctl servo-on`, not teleoperating)";
-    case CommandReason::kBusy: return "an arm it names is already moving home";
+             "; move-home and jog need Standby (`c3-ctl servo-on`, not teleoperating)";
+    case CommandReason::kBusy:
+      return "the arm is busy: moving home, in a controlled stop, leaving, or a servo-off is "
+             "pending";
     case CommandReason::kNoArm:
-      return "the arm is not enabled (rt.arms), or not powered (move-home)";
+      return "the arm is not enabled (rt.arms), or not powered (move-home, jog)";
     case CommandReason::kPathBlocked:
       return "the path to the home pose leaves the safety limits or enters a margin (see "
              "\"blocked\"); move the arm clear first";
@@ -377,6 +380,40 @@ using DdsPublisher = c3::teleop::DdsStatePublisher;
 struct DdsPublisher {};  // never made: the build has no DDS
 #endif
 
+// jog ARM ...: one hold-to-run request (jog_command.hpp), then the RT task's verdict.
+c3::app::ControlResponse jog_command(c3::rt::Controller& ctl, const std::vector<std::string>& w) {
+  using namespace c3;
+  std::string err;
+  const std::optional<rt::JogRequest> r = teleop::parse_jog(w, &err);
+  if (!r) {
+    return nlohmann::json{{"ok", false}, {"error", err}};
+  }
+  const std::uint64_t seq = ctl.jog(*r);
+  rt::Controller* c = &ctl;
+  const std::uint8_t arm = r->arm;
+  const nlohmann::json extra = {{"arm", arm == 0 ? "left" : "right"},
+                                {"frame", rt::to_string(r->frame)}};
+  return app::ControlResponse::deferred(
+      [c, seq, arm, extra](bool expired) -> std::optional<nlohmann::json> {
+        rt::CommandOutcome o;
+        if (c->jog_outcome(arm, seq, o)) {
+          nlohmann::json j = verdict_json("jog", seq, o);
+          j.update(extra);
+          return j;
+        }
+        if (!expired) {
+          return std::nullopt;
+        }
+        return nlohmann::json{
+            {"ok", false},
+            {"pending", true},
+            {"id", seq},
+            {"error", "jog: the RT task has not decided within " + std::to_string(kVerdictWaitMs) +
+                          " ms; without newer requests the arm does not move"}};
+      },
+      kVerdictWaitMs);
+}
+
 // What the live controller is made of once it runs; the control handler reads it.
 struct Live {
   c3::rt::Controller& ctl;
@@ -449,6 +486,9 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     if (w[0] == "move-home") {
       return move_home_command(live.ctl, w);
     }
+    if (w[0] == "jog") {
+      return jog_command(live.ctl, w);
+    }
     if (w[0] == "servo-on" || w[0] == "servo-off") {
       const std::optional<std::uint8_t> arms = arms_named(w);
       if (w.size() > 2 || !arms) {
@@ -475,8 +515,8 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     }
     return nlohmann::json{
         {"ok", false},
-        {"error",
-         "unknown command '" + w[0] + "' (servo-on, servo-off, move-home, estop, reset, status)"}};
+        {"error", "unknown command '" + w[0] +
+                      "' (servo-on, servo-off, move-home, jog, estop, reset, status)"}};
   };
 }
 

@@ -74,6 +74,7 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
   j["bus_faults"] = bus_faults(s.bus_faults);
   j["last_fault"] = rt::to_string(s.last_fault);
   j["homes"] = {{"done", s.homes_done}, {"aborted", s.homes_aborted}};
+  j["jogs"] = s.jogs;
   nlohmann::json faults = nlohmann::json::array();
   const std::uint32_t n =
       std::min<std::uint32_t>(s.faults_count, static_cast<std::uint32_t>(s.faults.size()));

@@ -101,6 +101,23 @@ JointVec default_home_q() noexcept {
   return kin::default_teleop_home();  // one start pose for kin's safe box and the RT core
 }
 
+// The jog's hold-to-run bound: from the last request to rest within kJogStopWithinS.
+ConfigError validate_jog(const ControllerConfig& c) {
+  SafetyConfig s = c.safety;
+  s.period_s = static_cast<double>(c.period_ns) * 1e-9;
+  const JointCaps caps = derive_caps(s);
+  const JogLimits l = jog_limits(c.jog, caps, c.safety.model.limits);
+  const double t = jog_stop_bound_s(c.jog, l, s.period_s);
+  if (t > kJogStopWithinS) {
+    return ConfigError::bad(params::key(kControllerParams, "jog.timeout_ms"),
+                            "jog.timeout_ms plus the stop from the jog speed takes up to " +
+                                std::to_string(static_cast<int>(std::ceil(t * 1e3))) +
+                                " ms, over the 100 ms of hold-to-run: lower jog.timeout_ms or "
+                                "jog.joint_speed_fraction");
+  }
+  return ConfigError::none();
+}
+
 ConfigError ControllerConfig::validate() const noexcept {
   if (ConfigError e = params::check_ranges(kControllerParams, *this); !e.ok()) {
     return e;
@@ -124,7 +141,10 @@ ConfigError ControllerConfig::validate() const noexcept {
   if (ConfigError e = ik.validate(); !e.ok()) {
     return e;
   }
-  return validate_home(*this);
+  if (ConfigError e = validate_home(*this); !e.ok()) {
+    return e;
+  }
+  return validate_jog(*this);
 }
 
 Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept
@@ -137,7 +157,9 @@ Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept
         return s;
       }()),
       interp_{ArmInterpolator(interp_config(cfg)), ArmInterpolator(interp_config(cfg))},
-      ik_(cfg.ik, cfg.safety.model, cfg.interp.min_segment_s, cfg.interp.max_segment_s) {
+      ik_(cfg.ik, cfg.safety.model, cfg.interp.min_segment_s, cfg.interp.max_segment_s),
+      jog_step_(cfg.safety.model, cfg.ik.dls,
+                jog_limits(cfg.jog, sup_.caps(), cfg.safety.model.limits)) {
   frame_interval_s_ = cfg.ik.nominal_segment_s;
   st_.timing.period_ns = cfg.period_ns;
 }
@@ -172,6 +194,27 @@ CommandTicket Controller::submit(CommandKind k, std::uint8_t arms) noexcept {
     return {CommandStatus::kQueueFull, 0};
   }
   return {CommandStatus::kOk, c.id};
+}
+
+std::uint64_t Controller::jog(JogRequest r) noexcept {
+  if (!valid(r)) {
+    return 0;
+  }
+  while (command_lock_.test_and_set(std::memory_order_acquire)) {
+  }
+  r.seq = jog_seq_.fetch_add(1, std::memory_order_relaxed) + 1;
+  jog_req_[r.arm].store(r);
+  command_lock_.clear(std::memory_order_release);
+  return r.seq;
+}
+
+bool Controller::jog_outcome(std::uint8_t arm, std::uint64_t seq,
+                             CommandOutcome& out) const noexcept {
+  if (arm >= kin::kArms) {
+    return false;
+  }
+  out = jog_ack_[arm].load();
+  return out.id >= seq && seq != 0;
 }
 
 MoveRequest Controller::move_home(std::uint8_t arms) noexcept {
@@ -402,6 +445,19 @@ CommandReason servo_off_verdict(std::uint8_t arms, const CommandContext& ctx) no
 
 }  // namespace
 
+CommandReason jog_verdict(State s, bool arm_active, bool arm_busy) noexcept {
+  if (s == State::kFault) {
+    return CommandReason::kInFault;
+  }
+  if (s != State::kStandby) {
+    return CommandReason::kNotStandby;
+  }
+  if (!arm_active) {
+    return CommandReason::kNoArm;
+  }
+  return arm_busy ? CommandReason::kBusy : CommandReason::kNone;
+}
+
 CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexcept {
   switch (c.kind) {
     case CommandKind::kServoOn: return servo_on_verdict(c.arms, ctx);
@@ -420,6 +476,7 @@ CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexc
         return CommandReason::kInFault;
       }
       return ctx.state == State::kStandby ? CommandReason::kNone : CommandReason::kNotStandby;
+    case CommandKind::kJog:  // never queued: Controller::jog() has a slot of its own
     case CommandKind::kNone: break;
   }
   return CommandReason::kInvalid;
@@ -445,6 +502,7 @@ CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept
     case CommandKind::kReset: return start_reset(now_ns);
     case CommandKind::kInjectFault: inject_fault_ = true; return CommandReason::kNone;
     case CommandKind::kMoveHome: return start_home(c, now_ns);
+    case CommandKind::kJog:
     case CommandKind::kNone: break;
   }
   return CommandReason::kInvalid;
@@ -513,10 +571,92 @@ void Controller::sample_home(std::size_t a, std::int64_t now_ns, JointVec& want)
   if (t >= home_move_[a].duration()) {
     mode_[a] = ArmMode::kHold;
     homing_[a] = false;
+    jogging_[a] = false;
     interp_[a].reset(want);
     ++st_.homes_done;
     status_dirty_ = true;
     emit(now_ns, EventKind::kHomeDone, static_cast<std::uint8_t>(a), home_move_[a].duration());
+  }
+}
+
+void Controller::take_jog_request(std::size_t a, const JogRequest& r,
+                                  std::int64_t now_ns) noexcept {
+  jog_seen_[a] = r.seq;
+  const bool active = cfg_.arm_enabled[a] && sup_.cmd(a).active;
+  const bool busy =
+      homing_[a] || leaving_[a] || servo_off_req_ || (mode_[a] != ArmMode::kHold && !jogging_[a]);
+  const CommandReason why = jog_verdict(state_, active, busy);
+  CommandOutcome o;
+  o.id = r.seq;
+  o.kind = CommandKind::kJog;
+  o.reason = why;
+  o.state = state_;
+  o.tick = tick_;
+  o.t_ns = now_ns;
+  jog_ack_[a].store(o);
+  if (why != CommandReason::kNone) {
+    return;
+  }
+  jog_[a] = r;
+  jog_deadline_ns_[a] = now_ns + static_cast<std::int64_t>(cfg_.jog.timeout_s * 1e9);
+  jog_releasing_[a] = false;  // a request during the release ramp resumes the jog
+  if (mode_[a] != ArmMode::kJog) {
+    // From rest, or from the stop of a previous jog: the ramp starts at the commanded state.
+    mode_[a] = ArmMode::kJog;
+    jogging_[a] = true;
+    ++st_.jogs;
+    status_dirty_ = true;
+    emit(now_ns, EventKind::kJogStarted, static_cast<std::uint8_t>(a),
+         static_cast<double>(r.frame));
+  }
+}
+
+void Controller::check_jog(std::int64_t now_ns) noexcept {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    JogRequest r;
+    // A request being written right now is taken at the next tick (100 us later).
+    if (jog_req_[a].try_load(r) && r.seq != 0 && r.seq != jog_seen_[a]) {
+      take_jog_request(a, r, now_ns);
+    }
+    if (mode_[a] != ArmMode::kJog || jog_releasing_[a]) {
+      continue;
+    }
+    JogEnd why{};
+    if (state_ != State::kStandby) {
+      why = JogEnd::kStateLeft;
+    } else if (servo_off_req_ || leaving_[a]) {
+      why = JogEnd::kServoOff;
+    } else if (last_sr_.stop_request) {
+      why = JogEnd::kStopRequest;
+    } else if (now_ns > jog_deadline_ns_[a]) {
+      why = JogEnd::kReleased;
+    } else {
+      continue;
+    }
+    // Released: the jog's own ramp brings every joint to rest together, so a Cartesian jog
+    // ends on its line. Otherwise the Stopping profile, as for any controlled stop.
+    // jogging_ stays set until the arm is at rest.
+    if (why == JogEnd::kReleased) {
+      jog_releasing_[a] = true;
+    } else {
+      mode_[a] = ArmMode::kStop;
+    }
+    status_dirty_ = true;
+    emit(now_ns, EventKind::kJogStopped, static_cast<std::uint8_t>(a), static_cast<double>(why));
+  }
+}
+
+void Controller::sample_jog(std::size_t a, JointVec& want) noexcept {
+  const ArmCmd& c = sup_.cmd(a);
+  const JointVec qd_des = jog_releasing_[a] ? JointVec{} : jog_step_.desired(jog_[a], c.q);
+  JointVec qd{};
+  jog_step_.advance(c.q, c.qd, qd_des, dt_, want, qd);
+  if (jog_releasing_[a] && at_rest(qd)) {
+    mode_[a] = ArmMode::kHold;
+    jogging_[a] = false;
+    jog_releasing_[a] = false;
+    interp_[a].reset(want);
+    status_dirty_ = true;
   }
 }
 
@@ -534,7 +674,8 @@ ArmActivity Controller::activity(std::size_t a) const noexcept {
     case ArmMode::kHold: return ArmActivity::kHolding;
     case ArmMode::kFollow: return ArmActivity::kFollowing;
     case ArmMode::kMove: return ArmActivity::kHoming;
-    case ArmMode::kStop: return ArmActivity::kStopping;
+    case ArmMode::kJog: return ArmActivity::kJogging;
+    case ArmMode::kStop: return jogging_[a] ? ArmActivity::kJogging : ArmActivity::kStopping;
   }
   return ArmActivity::kHolding;
 }
@@ -638,6 +779,7 @@ void Controller::run_arm_power(std::int64_t now_ns) noexcept {
       leaving_[a] = false;
       servo_[a] = false;
       homing_[a] = false;
+      jogging_[a] = false;
       status_dirty_ = true;
       power_off(a, now_ns);
       sup_.deactivate_arm(a, sup_.cmd(a).q);
@@ -813,6 +955,7 @@ void Controller::enter_servo_off(std::int64_t now_ns) noexcept {
     sup_.deactivate_arm(a, sup_.cmd(a).q);
     mode_[a] = ArmMode::kHold;
     homing_[a] = false;
+    jogging_[a] = false;
   }
   clear_servo_set();
   servo_on_req_ = false;
@@ -838,6 +981,7 @@ void Controller::enter_standby(State prev, std::int64_t now_ns) noexcept {
     interp_[a].reset(sup_.cmd(a).q);
     mode_[a] = ArmMode::kHold;
     homing_[a] = false;
+    jogging_[a] = false;
   }
   ++epoch_;
   have_target_ = false;
@@ -864,6 +1008,7 @@ void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
     sup_.deactivate_arm(a, sup_.cmd(a).q);
     mode_[a] = ArmMode::kHold;
     homing_[a] = false;
+    jogging_[a] = false;
   }
   last_fault_ = why;
   FaultRecord r;
@@ -943,6 +1088,7 @@ void Controller::produce_wants(std::int64_t now_ns,
     switch (mode_[a]) {
       case ArmMode::kHold: want[a] = c.q; break;
       case ArmMode::kMove: sample_home(a, now_ns, want[a]); break;
+      case ArmMode::kJog: sample_jog(a, want[a]); break;
       case ArmMode::kFollow: {
         JointVec qd{};
         interp_[a].sample(now_ns, want[a], qd);
@@ -959,6 +1105,7 @@ void Controller::produce_wants(std::int64_t now_ns,
         if (rest) {
           mode_[a] = ArmMode::kHold;
           homing_[a] = false;
+          jogging_[a] = false;
           interp_[a].reset(want[a]);
         }
         break;
@@ -977,7 +1124,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     p.q_cmd[a] = sup_.cmd(a).q;
     p.arm_following[a] = mode_[a] == ArmMode::kFollow;
-    p.arm_homing[a] = homing_[a];
+    p.arm_homing[a] = homing_[a] || jogging_[a];
     p.arm_active[a] = sup_.cmd(a).active && !leaving_[a];  // a leaving arm disengages
   }
   published_.store(p);
@@ -1243,7 +1390,8 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
     }
   }
   for (std::size_t a = 0; a < kin::kArms; ++a) {
-    engaged_ = engaged_ && !homing_[a];  // teleoperation waits for every move-home to end
+    // Teleoperation waits for every move-home and jog to end.
+    engaged_ = engaged_ && !homing_[a] && !jogging_[a];
   }
   const bool stale = check_stale(now_ns);
   step_state(state_inputs(slip_exceeded, bus_error, stale), bus_error, now_ns);
@@ -1251,6 +1399,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
   run_arm_power(now_ns);
 
   check_home(now_ns);
+  check_jog(now_ns);
   std::array<JointVec, kin::kArms> want{};
   produce_wants(now_ns, want);
   const SupervisorResult sr = sup_.step(tick_, now_ns, want, &rt_events_);

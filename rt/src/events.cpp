@@ -31,6 +31,8 @@ const char* to_string(EventKind k) noexcept {
     case EventKind::kNearLimit: return "near_limit";
     case EventKind::kHomeDone: return "home_done";
     case EventKind::kHomeAborted: return "home_aborted";
+    case EventKind::kJogStarted: return "jog_started";
+    case EventKind::kJogStopped: return "jog_stopped";
   }
   return "unknown";
 }

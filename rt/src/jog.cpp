@@ -37,24 +37,12 @@ JogLimits jog_limits(const JogConfig& c, const JointCaps& caps,
   return l;
 }
 
-double jerk_limited_stop_s(double v, double a, double a_stop, double jerk) noexcept {
-  // First the acceleration a (> 0: still speeding up) is brought to 0, which adds
-  // a^2 / (2 jerk) of speed; then the braking ramps to a_stop and back (trapezoidal) or,
-  // from a low speed, only part of the way (triangular).
-  const double t_turn = a / jerk;
-  const double v1 = v + a * a / (2.0 * jerk);
-  if (v1 >= a_stop * a_stop / jerk) {
-    return t_turn + v1 / a_stop + a_stop / jerk;
-  }
-  return t_turn + 2.0 * std::sqrt(v1 / jerk);
-}
-
-double jog_stop_bound_s(const JogConfig& c, const JogLimits& l, const JointCaps& caps,
-                        double dt) noexcept {
+double jog_stop_bound_s(const JogConfig& c, const JogLimits& l, double dt) noexcept {
+  // Released, the jog ramps every joint down together within its jog acceleration: from
+  // the jog speed that takes v / a at most, on the slowest joint.
   double stop = 0.0;
   for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
-    // The worst case: at the jog speed and still at the jog acceleration.
-    stop = std::max(stop, jerk_limited_stop_s(l.v[j], l.a[j], caps.a_stop[j], caps.jerk_stop[j]));
+    stop = std::max(stop, l.v[j] / l.a[j]);
   }
   // The tick that finds the deadline passed, and one of discretisation at each end.
   return c.timeout_s + 3.0 * dt + stop;
@@ -109,8 +97,9 @@ JointVec JogStep::desired(const JogRequest& r, const JointVec& q) const noexcept
     }
   }
   const double tcp = tcp_speed(q, qd) * scale;
-  if (tcp > lim_.tcp_speed) {
-    scale *= lim_.tcp_speed / tcp;
+  const double cap = lim_.tcp_speed * kJogTcpCapMargin;
+  if (tcp > cap) {
+    scale *= cap / tcp;
   }
   for (double& x : qd) {
     x *= scale;
@@ -130,7 +119,9 @@ void JogStep::advance(const JointVec& q, const JointVec& qd, const JointVec& qd_
   }
   for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
     qd_next[j] = qd[j] + s * (qd_des[j] - qd[j]);
-    q_next[j] = q[j] + 0.5 * (qd[j] + qd_next[j]) * dt;
+    // The supervisor takes (q_next - q) / dt as this tick's velocity: it must be qd_next,
+    // or the next tick would ramp from an average and brake at half the acceleration.
+    q_next[j] = q[j] + qd_next[j] * dt;
   }
 }
 

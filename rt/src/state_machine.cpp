@@ -22,6 +22,7 @@ const char* to_string(ArmActivity a) noexcept {
     case ArmActivity::kHoming: return "homing";
     case ArmActivity::kStopping: return "stopping";
     case ArmActivity::kLeaving: return "leaving";
+    case ArmActivity::kJogging: return "jogging";
   }
   return "unknown";
 }
@@ -35,6 +36,7 @@ const char* to_string(CommandKind k) noexcept {
     case CommandKind::kReset: return "reset";
     case CommandKind::kInjectFault: return "inject_fault";
     case CommandKind::kMoveHome: return "move_home";
+    case CommandKind::kJog: return "jog";
   }
   return "unknown";
 }

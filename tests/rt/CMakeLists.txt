@@ -8,7 +8,7 @@ c3_add_gtest(test_rt_unit
           ik_step_stages_test.cpp joint_move_test.cpp
   LIBS c3::rt)
 c3_add_gtest(test_rt_controller SOURCES controller_test.cpp bus_refusal_test.cpp move_home_test.cpp
-          per_arm_servo_test.cpp LIBS c3::rt)
+          per_arm_servo_test.cpp jog_test.cpp LIBS c3::rt)
 # C3_ASSERT in a TU compiled with NDEBUG (as a release build): default-mode death tests and
 # the Controller's Fault on a failed assert. Its own binary: NDEBUG stays out of the others.
 c3_add_gtest(test_rt_assert SOURCES assert_test.cpp LIBS c3::rt)

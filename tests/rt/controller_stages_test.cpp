@@ -191,3 +191,22 @@ TEST(StateStage, AssertFaultEntersFaultFromEveryStateButFault) {
 
 }  // namespace
 }  // namespace c3::rt
+
+namespace c3::rt {
+namespace {
+
+// Jog (ADR 0099): refused outside Standby (Fault first), for an unpowered arm, and for an
+// arm busy with something else; accepted otherwise (a running jog takes new requests).
+TEST(CommandStage, JogOnlyInStandbyForAPoweredFreeArm) {
+  EXPECT_EQ(jog_verdict(State::kStandby, true, false), CommandReason::kNone);
+  EXPECT_EQ(jog_verdict(State::kFault, true, false), CommandReason::kInFault);
+  for (const State s : {State::kServoOff, State::kTeleop, State::kStopping}) {
+    EXPECT_EQ(jog_verdict(s, true, false), CommandReason::kNotStandby) << to_string(s);
+  }
+  EXPECT_EQ(jog_verdict(State::kStandby, false, false), CommandReason::kNoArm);
+  EXPECT_EQ(jog_verdict(State::kStandby, true, true), CommandReason::kBusy);
+  EXPECT_EQ(jog_verdict(State::kFault, false, true), CommandReason::kInFault);
+}
+
+}  // namespace
+}  // namespace c3::rt

@@ -4,6 +4,7 @@ c3_add_gtest(test_teleop_config SOURCES teleop_config_test.cpp LIBS c3_teleop_li
 target_compile_definitions(test_teleop_config PRIVATE C3_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 c3_add_gtest(test_teleop_tracking SOURCES tracking_report_test.cpp LIBS c3_teleop_lib)
+c3_add_gtest(test_teleop_jog SOURCES jog_command_test.cpp LIBS c3_teleop_lib)
 
 c3_add_gtest(test_teleop_sim SOURCES sim_report_test.cpp LIBS c3_teleop_lib nlohmann_json::nlohmann_json
              LABELS "integration;slow" TIMEOUT 1200)

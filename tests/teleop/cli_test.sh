@@ -211,6 +211,25 @@ for arm in ("left", "right"):
     ok = ok and not s["arms"][arm]["homing"]
     ok = ok and all(abs(q - h) < 0.1 for q, h in zip(s["arms"][arm]["q_act_deg"], home))
 sys.exit(0 if ok else 1)' "$tmp/home-st-$bus.json"
+  # Jog (hold-to-run): the left J1 held for 0.4 s moves, then stops; the right arm stays.
+  jq() {  # the status value of a Python expression over it (s)
+    hctl status | /usr/bin/env python3 -c "import json,sys; s=json.load(sys.stdin); print($1)"
+  }
+  j1=$(jq 's["arms"]["left"]["q_cmd_deg"][0]')
+  r1=$(jq 's["arms"]["right"]["q_cmd_deg"]')
+  hctl --hold 0.4 jog left joint 1 0.5 >"$tmp/jog-$bus.json"
+  rc=$?
+  check "jog $bus: held 0.4 s, every request accepted, exit 0 (got $rc)" test $rc -eq 0
+  check "jog $bus: the reply names the arm and frame" grep -q '"frame": "joint"' "$tmp/jog-$bus.json"
+  for _ in $(seq 100); do [ "$(jq 's["arms"]["left"]["activity"]')" = holding ] && break; sleep 0.05; done
+  j2=$(jq 's["arms"]["left"]["q_cmd_deg"][0]')
+  check "jog $bus: left J1 moved ($j1 -> $j2 deg) and stopped" /usr/bin/env python3 -c "import sys; sys.exit(0 if $j2 - $j1 > 2.0 else 1)"
+  check "jog $bus: the right arm did not move" test "$(jq 's["arms"]["right"]["q_cmd_deg"]')" = "$r1"
+  check "jog $bus: counted" test "$(jq 's["jogs"]')" -ge 1
+  hctl jog left joint 9 0.5 >"$tmp/jog-bad-$bus.json" 2>&1
+  rc=$?
+  check "jog $bus: a bad jog line, exit 2 with the usage (got $rc)" test $rc -eq 2
+  check "jog $bus: ... usage" grep -q 'usage: jog' "$tmp/jog-bad-$bus.json"
   # Per-arm servo: the left arm off while the right one stays on, then back on.
   hctl servo-off left >"$tmp/off-left-$bus.json"
   rc=$?
@@ -222,6 +241,10 @@ sys.exit(0 if ok else 1)' "$tmp/home-st-$bus.json"
   check "servo $bus: the left arm off ($p)" test "$p" = "False off"
   p=$(arm_power right)
   check "servo $bus: the right arm still on ($p)" test "$p" = "True on"
+  hctl jog left joint 1 0.5 >"$tmp/jog-off-$bus.json"
+  rc=$?
+  check "jog $bus: the arm that is off refused, exit 2 (got $rc)" test $rc -eq 2
+  check "jog $bus: ... reason no_arm" grep -q '"reason": "no_arm"' "$tmp/jog-off-$bus.json"
   check "servo $bus: still Standby" test "$(hctl status | /usr/bin/env python3 -c 'import json,sys; print(json.load(sys.stdin)["state"])')" = Standby
   hctl servo-off left >"$tmp/off-left2-$bus.json"
   rc=$?

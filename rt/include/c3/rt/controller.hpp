@@ -45,6 +45,7 @@
 #include "c3/rt/events.hpp"
 #include "c3/rt/ik_step.hpp"
 #include "c3/rt/interpolator.hpp"
+#include "c3/rt/jog.hpp"
 #include "c3/rt/joint_move.hpp"
 #include "c3/rt/seqlock.hpp"
 #include "c3/rt/sizes.hpp"
@@ -88,6 +89,7 @@ struct ControllerConfig {
   double stale_max_s = 0.100;
   SlipBudget slips{};
   HomeConfig home{};
+  JogConfig jog{};
   double power_timeout_s = 3.0;             // servo on/off must complete within this
   double feedback_timeout_s = 0.020;        // powered and no new feedback sample for this long
   double following_error_max = 0.25;        // rad, |q_act - q_cmd| while powered
@@ -129,6 +131,11 @@ inline constexpr std::array kControllerParams{
     params::number<&ControllerConfig::home, &HomeConfig::speed_fraction>("home.speed_fraction", "", params::above(0.0, 0.25), "move-home: joint speed as a fraction of Table 4.1's maximum (reduced speed)"),
     params::number<&ControllerConfig::home, &HomeConfig::accel_fraction>("home.accel_fraction", "", params::above(0.0, 1.0), "move-home: joint acceleration as a fraction of the supervisor's cap"),
     params::number<&ControllerConfig::home, &HomeConfig::jerk_time_s>("home.jerk_time_ms", "ms", params::closed(1.0, 1000.0), "move-home: time to reach full acceleration (jerk limit)").scaled(params::kMs),
+    params::number<&ControllerConfig::jog, &JogConfig::joint_speed_fraction>("jog.joint_speed_fraction", "", params::above(0.0, 0.25), "jog: joint speed as a fraction of Table 4.1's maximum (reduced speed)"),
+    params::number<&ControllerConfig::jog, &JogConfig::tcp_speed>("jog.tcp_speed_mm_s", "mm/s", params::above(0.0, 250.0), "jog: Cartesian speed, and the TCP speed no jog exceeds (ISO 10218-1 reduced speed: 250 mm/s at most)").scaled(params::kMilli),
+    params::number<&ControllerConfig::jog, &JogConfig::angular_speed>("jog.angular_speed_deg_s", "deg/s", params::above(0.0, 90.0), "jog: Cartesian rotation rate").scaled(params::kDeg),
+    params::number<&ControllerConfig::jog, &JogConfig::accel_fraction>("jog.accel_fraction", "", params::above(0.0, 1.0), "jog: joint acceleration as a fraction of the supervisor's cap"),
+    params::number<&ControllerConfig::jog, &JogConfig::timeout_s>("jog.timeout_ms", "ms", params::closed(5.0, 80.0), "jog: no jog request for this long stops the arm (hold-to-run; with the stop it must fit in 100 ms)").scaled(params::kMs),
 };
 // clang-format on
 
@@ -191,6 +198,7 @@ struct ControllerStatus {
   std::array<ArmActivity, kin::kArms> arm_activity{};
   std::uint64_t homes_done = 0;
   std::uint64_t homes_aborted = 0;
+  std::uint64_t jogs = 0;  // jogs started (a stream of requests from rest is one jog)
   std::array<JointVec, kin::kArms> q_cmd{};
   std::array<JointVec, kin::kArms> q_act{};
   double min_distance = 0.0;
@@ -326,6 +334,15 @@ class Controller {
   MoveRequest move_home(std::uint8_t arms) noexcept;
   static constexpr double kHomeCheckStep = 0.005;  // rad
   static constexpr int kHomeCheckMaxPoses = 8192;
+  // A jog request (jog.hpp) for the RT task, from the control thread: stored in arm
+  // r.arm's slot with a new sequence number (returned; 0 and nothing stored when r is not
+  // valid). The RT task decides on it at its next tick (jog_outcome) and, if accepted, moves
+  // the arm until jog.timeout_ms pass without a newer request for that arm. Takes the spin
+  // flag shared with submit().
+  std::uint64_t jog(JogRequest r) noexcept;
+  // The RT task's verdict on arm `arm`'s jog request `seq`: true once decided (or
+  // superseded by a newer request of that arm, whose verdict `out` then holds).
+  bool jog_outcome(std::uint8_t arm, std::uint64_t seq, CommandOutcome& out) const noexcept;
   // The RT task's verdict on command `id`: true and `out` filled once it decided, false
   // while it is still queued (or when kOutcomesKept newer commands have overwritten it).
   // An e-stop's outcome: see estop_taken().
@@ -356,7 +373,7 @@ class Controller {
   }
 
  private:
-  enum class ArmMode : std::uint8_t { kHold, kFollow, kStop, kMove };
+  enum class ArmMode : std::uint8_t { kHold, kFollow, kStop, kMove, kJog };
 
   // rt_step's stages, in its order (the decisions are in controller_stages.hpp).
   void take_estop(std::int64_t now_ns) noexcept;
@@ -390,6 +407,12 @@ class Controller {
   void check_home(std::int64_t now_ns) noexcept;
   // The move-home sample of arm a (mode kMove); at its end the arm holds at home.
   void sample_home(std::size_t a, std::int64_t now_ns, JointVec& want) noexcept;
+  // Takes each arm's newest jog request (verdict, start, refresh) and ends a jog whose
+  // requests stopped, or on a stop request, a servo-off or outside Standby.
+  void check_jog(std::int64_t now_ns) noexcept;
+  void take_jog_request(std::size_t a, const JogRequest& r, std::int64_t now_ns) noexcept;
+  // The jog sample of arm a (mode kJog): one JogStep from the commanded state.
+  void sample_jog(std::size_t a, JointVec& want) noexcept;
   [[nodiscard]] MoveRequest plan_home(std::uint8_t arms, const RtPublished& p,
                                       HomePlan& plan) const noexcept;
   // First pose of the planned path that is unsafe (blocked.ok(): none).
@@ -425,15 +448,24 @@ class Controller {
   std::array<bool, kin::kArms> servo_{};    // servo set: powered or powering up
   std::array<bool, kin::kArms> joining_{};  // powering up to join a powered session
   std::array<std::int64_t, kin::kArms> join_req_ns_{};
-  std::array<bool, kin::kArms> leaving_{};  // stopping, then off (a partial servo-off)
+  std::array<bool, kin::kArms> leaving_{};        // stopping, then off (a partial servo-off)
+  std::array<bool, kin::kArms> jogging_{};        // in a jog, or stopping out of one
+  std::array<bool, kin::kArms> jog_releasing_{};  // released: ramping to rest
+  std::array<JogRequest, kin::kArms> jog_{};      // the request being followed
+  std::array<std::int64_t, kin::kArms> jog_deadline_ns_{};
+  std::array<std::uint64_t, kin::kArms> jog_seen_{};  // newest request seq taken
   std::array<JointMove, kin::kArms> home_move_{};
   std::array<std::int64_t, kin::kArms> home_t0_ns_{};
   IkStep ik_;
+  JogStep jog_step_;  // both arms share the model
 
   // Hand-offs.
   SpscRing<JointTarget, cfg::kTargetQueueCapacity> targets_;
   SpscRing<Command, rt::kCommandQueueCapacity> commands_;
   Seqlock<HomePlan> home_plan_;  // written under command_lock_ with its command
+  std::array<Seqlock<JogRequest>, kin::kArms> jog_req_;  // written under command_lock_
+  std::array<Seqlock<CommandOutcome>, kin::kArms> jog_ack_;
+  std::atomic<std::uint64_t> jog_seq_{0};
   std::atomic_flag command_lock_ = ATOMIC_FLAG_INIT;
   std::atomic<std::uint64_t> command_id_{0};
   std::atomic<std::uint64_t> estop_req_{0};  // id of the newest e-stop request (0: none)

@@ -38,6 +38,12 @@ struct CommandContext {
 // kAlreadyOn). Servo-off takes arms out of the servo set (none in it: kAlreadyOff).
 [[nodiscard]] CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexcept;
 
+// The verdict on a jog request of an arm: Fault -> kInFault; not Standby -> kNotStandby
+// (teleoperating, stopping, off); the arm not enabled or not powered -> kNoArm; the arm in a
+// move-home, a controlled stop of its own, leaving, or a servo-off pending -> kBusy. A jog
+// that is already running (or stopping out of a jog) takes a new request.
+[[nodiscard]] CommandReason jog_verdict(State s, bool arm_active, bool arm_busy) noexcept;
+
 // Fault when too many releases were missed in a row or within the last second.
 [[nodiscard]] bool slip_budget_exceeded(const TimingStats& t, const SlipBudget& b) noexcept;
 

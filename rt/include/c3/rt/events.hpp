@@ -40,10 +40,16 @@ enum class EventKind : std::uint8_t {
   // Move-home (the start is the accepted kCommand).
   kHomeDone,     // the arm reached its home pose; value = the move's duration (s)
   kHomeAborted,  // stopped before home: value = HomeAbort
+  // Jog (hold-to-run).
+  kJogStarted,  // an arm started jogging: value = JogFrame
+  kJogStopped,  // its jog ends (the Stopping profile follows): value = JogEnd
 };
 
 // Why a move-home stopped before it arrived (kHomeAborted's value).
 enum class HomeAbort : std::uint8_t { kStopRequest = 1, kServoOff, kStateLeft };
+// Why a jog ended (kJogStopped's value): the requests stopped coming (the button was
+// released, the client went away), or as a move-home is aborted.
+enum class JogEnd : std::uint8_t { kReleased = 1, kStopRequest, kServoOff, kStateLeft };
 
 const char* to_string(EventKind k) noexcept;
 

@@ -8,8 +8,10 @@
 //   tool   jog.tcp_speed_mm_s and jog.angular_speed_deg_s; tool: in the TCP's own frame
 // The operator's client repeats the request while the button is held; the RT task moves
 // the arm while requests keep coming and stops it (the Stopping profile) once none came
-// for jog.timeout_ms. Config is checked so that the arm is at rest within kJogStopWithinS
-// of the last request (ISO 10218-1 hold-to-run; JogConfig::validate).
+// for jog.timeout_ms: every joint is then ramped down together (the direction holds, so a
+// Cartesian jog ends on its line). Config is checked so that the arm is at rest within
+// kJogStopWithinS of the last request (ISO 10218-1 hold-to-run; ControllerConfig::validate).
+// A stop request, a servo-off or leaving Standby end a jog with the Stopping profile.
 //
 // JogStep is the motion of one tick: the joint velocity the request asks for, capped so
 // that every joint stays within its jog speed and the TCP within jog.tcp_speed_mm_s (the
@@ -25,6 +27,7 @@
 
 #include <array>
 #include <cstdint>
+#include <numbers>
 
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
@@ -39,6 +42,10 @@ namespace c3::rt {
 inline constexpr double kJogStopWithinS = 0.1;
 // ISO 10218-1's reduced speed: the TCP speed a jog may never exceed (m/s).
 inline constexpr double kReducedSpeedMS = 0.25;
+// The TCP cap is applied to the velocity at the start of each tick; over the tick the TCP
+// moves along a curve whose chord can be longer by a relative 1e-5 (measured). The cap
+// keeps this margin below jog.tcp_speed_mm_s so the distance per tick never exceeds it.
+inline constexpr double kJogTcpCapMargin = 0.999;
 
 enum class JogFrame : std::uint8_t { kJoint = 0, kBase, kTool };
 const char* to_string(JogFrame f) noexcept;  // "joint", "base", "tool"
@@ -55,9 +62,9 @@ struct JogRequest {
 struct JogConfig {
   double joint_speed_fraction = 0.1;  // (0, 0.25] of Table 4.1, never above the caps
   double tcp_speed = 0.25;            // m/s, (0, 0.25]: Cartesian jog speed and TCP cap
-  double angular_speed = 0.5;         // rad/s, Cartesian jog rotation rate
-  double accel_fraction = 0.25;       // (0, 1] of the supervisor's acceleration caps
-  double timeout_s = 0.04;            // no request for this long: the arm stops
+  double angular_speed = 30.0 * std::numbers::pi / 180.0;  // rad/s (30 deg/s), Cartesian rotation
+  double accel_fraction = 0.25;  // (0, 1] of the supervisor's acceleration caps
+  double timeout_s = 0.04;       // no request for this long: the arm stops
 };
 
 // The jog's own limits, derived from the config and the supervisor's caps.
@@ -70,13 +77,9 @@ struct JogLimits {
 JogLimits jog_limits(const JogConfig& c, const JointCaps& caps,
                      const kin::JointLimits& limits) noexcept;
 
-// The time (s) of a jerk-limited stop from speed v >= 0 with acceleration a >= 0 (still
-// speeding up), braking at up to a_stop with jerk `jerk`: the Stopping profile's.
-double jerk_limited_stop_s(double v, double a, double a_stop, double jerk) noexcept;
 // An upper bound of the time from the last request to rest (s): the timeout, the tick that
-// sees it, and the Stopping profile from the jog speed and acceleration.
-double jog_stop_bound_s(const JogConfig& c, const JogLimits& l, const JointCaps& caps,
-                        double dt) noexcept;
+// sees it, and the release ramp from the jog speed at the jog acceleration.
+double jog_stop_bound_s(const JogConfig& c, const JogLimits& l, double dt) noexcept;
 
 class JogStep {
  public:

@@ -25,6 +25,7 @@ enum class ArmActivity : std::uint8_t {
   kHoming,      // in a move-home
   kStopping,    // a controlled stop (hand lost, stop request, move-home aborted)
   kLeaving,     // a partial servo-off: stopping, then off
+  kJogging,     // in a jog (hold-to-run), or stopping out of one
 };
 const char* to_string(ArmActivity a) noexcept;
 
@@ -53,8 +54,8 @@ struct RtPublished {
   std::uint64_t epoch = 0;                       // increments on each entry to Standby
   std::array<JointVec, kin::kArms> q_cmd{};      // commanded (supervised) positions
   std::array<bool, kin::kArms> arm_following{};  // arm is following targets in Teleop
-  // Arm is in a move-home (or stopping out of one): the IK task must not capture a clutch
-  // reference from a pose that is still moving.
+  // Arm is in a move-home or a jog (or stopping out of one): the IK task must not capture
+  // a clutch reference from a pose that is still moving.
   std::array<bool, kin::kArms> arm_homing{};
   // Arm is commanded (powered, in the supervisor): only such an arm may be engaged.
   std::array<bool, kin::kArms> arm_active{};
@@ -76,6 +77,7 @@ enum class CommandKind : std::uint8_t {
   kReset,
   kInjectFault,  // tests/diagnostics: raise Fault(kCommandedFault)
   kMoveHome,     // Standby: the planned move-home of Command::arms (Controller::move_home)
+  kJog,          // Standby: a jog request (Controller::jog; not queued as a Command)
 };
 const char* to_string(CommandKind k) noexcept;
 

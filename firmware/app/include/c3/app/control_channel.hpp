@@ -2,6 +2,7 @@
 // each connection sends one command line and receives one JSON line, then closes.
 //
 //   servo-on [left|right|both]   servo-off [left|right|both]   move-home [left|right|both]
+//   jog left|right joint N SPEED | base|tool AXIS SPEED | base|tool VX VY VZ WX WY WZ
 //   estop   reset   status
 //
 // Replies are JSON objects with at least {"ok": bool}; on failure {"ok": false,
