@@ -618,7 +618,7 @@ void Controller::check_jog(std::int64_t now_ns) noexcept {
     if (jog_req_[a].try_load(r) && r.seq != 0 && r.seq != jog_seen_[a]) {
       take_jog_request(a, r, now_ns);
     }
-    if (mode_[a] != ArmMode::kJog || jog_releasing_[a]) {
+    if (mode_[a] != ArmMode::kJog) {
       continue;
     }
     JogEnd why{};
@@ -628,18 +628,19 @@ void Controller::check_jog(std::int64_t now_ns) noexcept {
       why = JogEnd::kServoOff;
     } else if (last_sr_.stop_request) {
       why = JogEnd::kStopRequest;
-    } else if (now_ns > jog_deadline_ns_[a]) {
+    } else if (!jog_releasing_[a] && now_ns > jog_deadline_ns_[a]) {
       why = JogEnd::kReleased;
     } else {
       continue;
     }
     // Released: the jog's own ramp brings every joint to rest together, so a Cartesian jog
-    // ends on its line. Otherwise the Stopping profile, as for any controlled stop.
-    // jogging_ stays set until the arm is at rest.
+    // ends on its line. Otherwise (also during that ramp) the Stopping profile, as for any
+    // controlled stop. jogging_ stays set until the arm is at rest.
     if (why == JogEnd::kReleased) {
       jog_releasing_[a] = true;
     } else {
       mode_[a] = ArmMode::kStop;
+      jog_releasing_[a] = false;
     }
     status_dirty_ = true;
     emit(now_ns, EventKind::kJogStopped, static_cast<std::uint8_t>(a), static_cast<double>(why));

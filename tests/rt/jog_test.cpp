@@ -368,5 +368,26 @@ TEST(Jog, AServoOffDuringAJogStopsTheArmFirst) {
   EXPECT_EQ(stopped[0].value, static_cast<double>(JogEnd::kServoOff));
 }
 
+TEST(Jog, AServoOffDuringTheReleaseRampTakesTheStoppingProfile) {
+  Rig r;
+  to_standby(r);
+  (void)hold(r, request(0, JogFrame::kJoint, 1, 1.0), 1000);
+  // The requests stopped: the release ramp begins once jog.timeout_ms have passed.
+  std::vector<Event> stopped;
+  for (int i = 0; i < 1000 && stopped.empty(); ++i) {
+    r.tick();
+    stopped = events(r, EventKind::kJogStopped);
+  }
+  ASSERT_EQ(stopped.size(), 1U);
+  EXPECT_EQ(stopped[0].value, static_cast<double>(JogEnd::kReleased));
+  ASSERT_EQ(r.ctl->status().arm_activity[0], ArmActivity::kJogging);  // ramping down
+  ASSERT_EQ(r.ctl->servo_off(), CommandStatus::kOk);
+  r.tick();
+  stopped = events(r, EventKind::kJogStopped);
+  ASSERT_EQ(stopped.size(), 1U);
+  EXPECT_EQ(stopped[0].value, static_cast<double>(JogEnd::kServoOff));
+  EXPECT_GE(r.ticks_until(State::kServoOff, 3 * kStopWithinTicks), 0);  // stopped, then off
+}
+
 }  // namespace
 }  // namespace c3::rt
