@@ -113,7 +113,7 @@ ConfigError validate_jog(const ControllerConfig& c) {
                             "jog.timeout_ms plus the stop from the jog speed takes up to " +
                                 std::to_string(static_cast<int>(std::ceil(t * 1e3))) +
                                 " ms, over the 100 ms of hold-to-run: lower jog.timeout_ms or "
-                                "jog.joint_speed_fraction");
+                                "jog.joint_speed_fraction (each RT tick counts: rt.period_ms)");
   }
   return ConfigError::none();
 }

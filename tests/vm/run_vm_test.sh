@@ -120,6 +120,9 @@ drive_master_timeout_ms = 1000
 frozen_cycles = 0
 power_step_timeout_ms = 2000
 log = "/tmp/teleop-can.log"
+[jog]
+# Hold-to-run within 100 ms (ADR 0099) with 10 ms ticks: 20 ms + 3 ticks + the 40 ms ramp.
+timeout_ms = 20.0
 TOML
 sed 's#/tmp/teleop-can.log#/tmp/estop-can.log#' "$root/etc/c3-vm.toml" >"$root/etc/c3-vm-estop.toml"
 # canplayer (dynamic) with its loader and libc, to replay the log inside the guest.
