@@ -17,7 +17,6 @@ namespace {
 
 using test_rig::Rig;
 
-constexpr std::int64_t kTick = 100'000;  // ns
 constexpr int kRequestEveryTicks = 150;  // 15 ms, as c3-ctl --hold
 constexpr int kStopWithinTicks = 1000;   // 100 ms: hold-to-run
 
