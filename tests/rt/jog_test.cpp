@@ -37,9 +37,7 @@ bool at_a_limit(const JogStep& step, const JointVec& q, const JointVec& qd) {
          std::abs(step.tcp_speed(q, qd) - step.limits().tcp_speed * kJogTcpCapMargin) < 1e-9;
 }
 
-kin::Vec6 twist(const JogStep& step, const ControllerConfig& c, const JointVec& q,
-                const JointVec& qd) {
-  (void)step;
+kin::Vec6 twist(const ControllerConfig& c, const JointVec& q, const JointVec& qd) {
   kin::Vec6 v;
   for (std::size_t j = 0; j < 6; ++j) {
     v[static_cast<Eigen::Index>(j)] = qd[j];
@@ -78,20 +76,20 @@ TEST(JogStep, CartesianJogsFollowTheirFrame) {
   // Base +x at full speed: the TCP twist is along +x only, as fast as the TCP cap and the
   // joints' jog speeds allow (here a joint's binds first: 0.196 m/s).
   JointVec qd = step.desired(request(0, JogFrame::kBase, 0, 1.0), q);
-  kin::Vec6 t = twist(step, c, q, qd);
+  kin::Vec6 t = twist(c, q, qd);
   EXPECT_GT(t[0], 0.1);
   EXPECT_LE(t[0], kReducedSpeedMS);
   EXPECT_NEAR(t.tail<5>().norm(), 0.0, 1e-6 * t[0]);
   EXPECT_TRUE(at_a_limit(step, q, qd));
   // Tool +z at 0.4: along the TCP's own z axis, in the base frame, at 0.4 x 250 mm/s.
   qd = step.desired(request(0, JogFrame::kTool, 2, 0.4), q);
-  t = twist(step, c, q, qd);
+  t = twist(c, q, qd);
   const kin::Vec3 z = kin::fk_tcp(c.safety.model, q).R.col(2);
   EXPECT_NEAR((t.head<3>() - 0.4 * 0.25 * z).norm(), 0.0, 1e-6);
   EXPECT_NEAR(t.tail<3>().norm(), 0.0, 1e-6);
   // Rotation about base z, the TCP point still.
   qd = step.desired(request(0, JogFrame::kBase, 5, -1.0), q);
-  t = twist(step, c, q, qd);
+  t = twist(c, q, qd);
   EXPECT_LT(t[5], -0.1);
   EXPECT_GE(t[5], -c.jog.angular_speed - 1e-9);
   EXPECT_NEAR(t.head<5>().norm(), 0.0, 1e-6);
@@ -100,7 +98,7 @@ TEST(JogStep, CartesianJogsFollowTheirFrame) {
   all.frame = JogFrame::kBase;
   all.axis = {1.0, 1.0, 1.0, 0.0, 0.0, 0.0};
   qd = step.desired(all, q);
-  t = twist(step, c, q, qd);
+  t = twist(c, q, qd);
   EXPECT_LE(t.head<3>().norm(), kReducedSpeedMS + 1e-9);
   EXPECT_NEAR(t[0], t[1], 1e-6);
   EXPECT_NEAR(t[0], t[2], 1e-6);
