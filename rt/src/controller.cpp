@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include "c3/core/assert.hpp"
 #include "c3/kin/cell.hpp"
@@ -108,11 +109,16 @@ ConfigError validate_jog(const ControllerConfig& c) {
   const JointCaps caps = derive_caps(s);
   const JogLimits l = jog_limits(c.jog, caps, c.safety.model.limits);
   const double t = jog_stop_bound_s(c.jog, l, s.period_s);
-  if (t > kJogStopWithinS) {
+  // Written so that a NaN bound (from caps another check has yet to refuse) is refused too.
+  if (!(t <= kJogStopWithinS)) {
+    // Extreme caps give bounds far beyond an integer of ms: those are said as such.
+    const std::string took =
+        std::isfinite(t) && t < 1e6
+            ? std::to_string(static_cast<long long>(std::ceil(t * 1e3))) + " ms"
+            : std::string("an unbounded time");
     return ConfigError::bad(params::key(kControllerParams, "jog.timeout_ms"),
-                            "jog.timeout_ms plus the stop from the jog speed takes up to " +
-                                std::to_string(static_cast<int>(std::ceil(t * 1e3))) +
-                                " ms, over the 100 ms of hold-to-run: lower jog.timeout_ms or "
+                            "jog.timeout_ms plus the stop from the jog speed takes up to " + took +
+                                ", over the 100 ms of hold-to-run: lower jog.timeout_ms or "
                                 "jog.joint_speed_fraction (each RT tick counts: rt.period_ms)");
   }
   return ConfigError::none();
