@@ -186,8 +186,12 @@ bool FrameValidator::source_clock_fast(const FrameCandidate& c, std::int64_t hos
     lead_host_ns_ = host_time_ns;
     lead_buckets_ = {};
   }
-  const double u = static_cast<double>(c.source_timestamp_us - lead_source_us_) * 1e3 -
-                   cfg_.source_time_scale * static_cast<double>(host_time_ns - lead_host_ns_);
+  // The lead is measured in host time (source time over the scale): it absorbs arrival
+  // jitter, which is host time, so a replay at 3x is not three times as sensitive to a
+  // late-scheduled receiver as a live tracker.
+  const double u =
+      static_cast<double>(c.source_timestamp_us - lead_source_us_) * 1e3 / cfg_.source_time_scale -
+      static_cast<double>(host_time_ns - lead_host_ns_);
   const std::int64_t width_ns =
       cfg_.source_lead_window_us * 1000 / static_cast<std::int64_t>(kLeadBuckets);
   const std::int64_t since = host_time_ns - lead_host_ns_;

@@ -629,6 +629,36 @@ TEST(ValidatorClockRate, ScaleAndOffAreHonoured) {
             std::string::npos);
 }
 
+// The lead is host time: a replay at 3x whose receiver falls 150 ms behind (a loaded host)
+// and catches up frame by frame is accepted, as a live stream would be, where measuring the
+// lead in source time made it 450 ms and rejected a third of a second of frames. A source
+// 30 % faster than its scale is still refused.
+TEST(ValidatorClockRate, TheLeadIsHostTimeAtAnyScale) {
+  constexpr std::int64_t kT0 = 10'000'000'000;
+  constexpr std::int64_t kHostDtNs = kDtUs * 1000 / 3;
+  auto late_then_catching_up = [&](int k) {
+    const std::int64_t on_time = kT0 + k * kHostDtNs;
+    const int behind = k - 100;  // 150 ms late at frame 100, on time again at frame 200
+    return behind >= 0 && behind < 100 ? on_time + (100 - behind) * 1'500'000 : on_time;
+  };
+  ValidatorConfig scaled;
+  scaled.source_time_scale = 3.0;
+  FrameValidator v(scaled);
+  std::int64_t last = 0;
+  EXPECT_EQ(feed_stream(v, 0, 600,
+                        [&](int k) {
+                          last = std::max(last + 1000, late_then_catching_up(k));
+                          return last;
+                        }),
+            600);
+  EXPECT_EQ(clock_fast_rejections(v), 0U);
+  FrameValidator fast(scaled);
+  EXPECT_LT(
+      feed_stream(fast, 0, 1200, [&](int k) { return kT0 + k * kDtUs * 1000 * 10 / 39; }),  // 3.9x
+      450);  // about the first 0.83 s of host time: 361 frames
+  EXPECT_GT(clock_fast_rejections(fast), 700U);
+}
+
 TEST(ValidatorConfig, DefaultsAreValidAndBadValuesNamed) {
   EXPECT_TRUE(ValidatorConfig{}.validate().ok());
   ValidatorConfig c;

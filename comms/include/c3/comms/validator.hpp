@@ -104,7 +104,8 @@ struct ValidatorConfig {
   // of the stream no longer than source_lead_window_us of host time, its source time ran
   // ahead of its arrival time by more than max_source_lead_us, measured from the window's
   // least-delayed frames (so late frames and stalls never count against a source). The
-  // lead absorbs arrival jitter and bursts; lead / window bounds
+  // lead is in host time (source time / source_time_scale) and absorbs arrival jitter and
+  // bursts; lead / window bounds
   // a sustained rate: a clock more than 25 % fast (defaults) is rejected. 0 disables, us.
   std::int64_t max_source_lead_us = 250'000;
   std::int64_t source_lead_window_us = 1'000'000;  // us of host time
