@@ -12,6 +12,7 @@ c3_module(rt RT
     src/interpolator.cpp
     src/jerk_profile.cpp
     src/jog.cpp
+    src/safety_io.cpp
     src/joint_move.cpp
     src/live_runtime.cpp
     src/sim_driver.cpp

@@ -4,6 +4,7 @@
 //   c3-ctl [--socket PATH] [--hold S] jog left|right joint N SPEED
 //   c3-ctl [--socket PATH] [--hold S] jog left|right base|tool AXIS SPEED
 //   c3-ctl [--socket PATH] estop|reset|status
+//   c3-ctl [--socket PATH] sim-io NAME STATE ...   (the simulated safety I/O node, --bus sim)
 // jog is hold-to-run: one line moves the arm for jog.timeout_ms; --hold S repeats it every
 // 15 ms for S seconds (or until Ctrl-C: the requests stop, and so does the arm).
 // Prints the controller's JSON reply. Exit codes:
@@ -32,6 +33,7 @@ int usage() {
                "          jog left|right joint N SPEED | base|tool x|y|z|rx|ry|rz SPEED\n"
                "              (SPEED in [-1, 1]; --hold S repeats it for S seconds)\n"
                "          estop, reset, status\n"
+               "          sim-io estop|enable|door|reset|node STATE ... (--bus sim only)\n"
                "default socket: %s\n",
                c3::app::default_control_socket().c_str());
   return 1;

@@ -31,6 +31,7 @@
 #include "c3/rt/telemetry.hpp"
 
 #include "jog_command.hpp"
+#include "sim_io_command.hpp"
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
@@ -119,6 +120,13 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
              "\"blocked\"); move the arm clear first";
     case CommandReason::kMoved:
       return "the arm moved between planning and the RT task's verdict; ask again";
+    case CommandReason::kNotEnabled:
+      return "the enabling switch is not held in its middle position (safety I/O)";
+    case CommandReason::kDoorOpen:
+      return "the cell door is open or the light curtain is broken (safety I/O)";
+    case CommandReason::kInputsUnhealthy:
+      return "the safety inputs are not healthy: release the e-stop (both channels; after a "
+             "discrepancy press and release it again) and check the I/O node (status: io)";
   }
   return "refused";
 }
@@ -178,6 +186,7 @@ struct Options {
 struct LiveBus {
   std::unique_ptr<c3::hal::ServoBus> bus;
   c3::hal::CanOpenStack* canopen = nullptr;  // no dynamic_cast: the HAL is built without RTTI
+  c3::hal::SimBus* sim = nullptr;            // --bus sim: its simulated I/O node (sim-io)
 };
 
 // The virtual rig (fake drives in-process) stands at sim.start_*_deg, as the SimBus
@@ -205,10 +214,24 @@ c3::hal::VirtualRigConfig virtual_rig(const c3::teleop::TeleopConfig& cfg) {
 int open_bus(const c3::teleop::TeleopConfig& cfg, const Options& opt, LiveBus& out) {
   using namespace c3;
   if (opt.bus == "sim") {
-    out.bus = std::make_unique<hal::SimBus>(cfg.sim);
+    auto sim = std::make_unique<hal::SimBus>(cfg.sim);
+    out.sim = sim.get();
+    out.bus = std::move(sim);
   } else if (opt.bus == "mock") {
-    out.bus = std::make_unique<hal::MockBus>();
+    auto mock = std::make_unique<hal::MockBus>();
+    if (cfg.controller.io.enabled) {  // a healthy I/O node that never changes
+      mock->set_io(true, true, rt::healthy_inputs(cfg.controller.io));
+    }
+    out.bus = std::move(mock);
   } else {
+    if (cfg.controller.io.enabled) {
+      // The CiA 401 node is not yet driven by the CANopen master: refuse rather than run a
+      // cell whose e-stop input nobody reads.
+      std::fprintf(stderr,
+                   "c3-teleop: safety_io.enabled: the CANopen bus does not drive a CiA 401 "
+                   "safety I/O node yet; use --bus sim or mock, or set it false\n");
+      return kExitStartup;
+    }
     hal::CanTransportKind kind{};
     if (!hal::parse_transport_kind(opt.canopen_transport, kind)) {
       std::fprintf(stderr, "c3-teleop: --canopen-transport must be socketcan or virtual\n");
@@ -420,7 +443,9 @@ struct Live {
   c3::hal::ServoBus& bus;
   c3::comms::InputSource& source;
   c3::rt::LiveRuntime& runtime;
-  DdsPublisher* dds = nullptr;  // dds.enabled
+  DdsPublisher* dds = nullptr;     // dds.enabled
+  c3::hal::SimBus* sim = nullptr;  // --bus sim
+  const c3::rt::SafetyIoConfig* io = nullptr;
 };
 
 // dds.enabled: the DDS bridge and what feeds it (the logger's tap, the status).
@@ -479,7 +504,30 @@ void publish_status(const Live& live, const c3::rt::ControllerStatus& st) {
 #endif
 }
 
-// The control channel's commands: servo-on, servo-off, move-home, estop, reset, status.
+// sim-io: the simulated safety I/O node's inputs (--bus sim with safety_io.enabled only).
+c3::app::ControlResponse sim_io_command(const Live& live, const std::vector<std::string>& w) {
+  using namespace c3;
+  if (live.sim == nullptr || !live.io->enabled) {
+    return nlohmann::json{{"ok", false},
+                          {"error",
+                           "sim-io sets the simulated safety I/O node: --bus sim with "
+                           "safety_io.enabled = true only"}};
+  }
+  std::string err;
+  const std::optional<teleop::SimIoChange> c =
+      teleop::parse_sim_io(w, *live.io, live.sim->io_inputs(), &err);
+  if (!c) {
+    return nlohmann::json{{"ok", false}, {"error", err}};
+  }
+  live.sim->set_io_inputs(c->inputs);
+  if (c->lost) {
+    live.sim->set_io_lost(*c->lost);
+  }
+  return nlohmann::json{{"ok", true}, {"command", "sim-io"}, {"inputs", c->inputs}};
+}
+
+// The control channel's commands: servo-on, servo-off, move-home, jog, estop, reset,
+// status, sim-io.
 c3::app::ControlServer::Handler control_handler(const Live& live) {
   using namespace c3;
   return [live](const std::vector<std::string>& w) -> app::ControlResponse {
@@ -488,6 +536,9 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     }
     if (w[0] == "jog") {
       return jog_command(live.ctl, w);
+    }
+    if (w[0] == "sim-io") {
+      return sim_io_command(live, w);
     }
     if (w[0] == "servo-on" || w[0] == "servo-off") {
       const std::optional<std::uint8_t> arms = arms_named(w);
@@ -516,7 +567,7 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     return nlohmann::json{
         {"ok", false},
         {"error", "unknown command '" + w[0] +
-                      "' (servo-on, servo-off, move-home, jog, estop, reset, status)"}};
+                      "' (servo-on, servo-off, move-home, jog, estop, reset, status, sim-io)"}};
   };
 }
 
@@ -623,7 +674,7 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus.close();
     return kExitStartup;
   }
-  const Live live{*ctl, bus, *source, runtime, dds.publisher.get()};
+  const Live live{*ctl, bus, *source, runtime, dds.publisher.get(), lb.sim, &cfg.controller.io};
   if (auto e = server.start(control_handler(live))) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();

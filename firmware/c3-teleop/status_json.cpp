@@ -75,6 +75,15 @@ nlohmann::json status_json(const rt::ControllerStatus& s) {
   j["last_fault"] = rt::to_string(s.last_fault);
   j["homes"] = {{"done", s.homes_done}, {"aborted", s.homes_aborted}};
   j["jogs"] = s.jogs;
+  if (s.io.monitored) {  // the safety I/O node (safety_io.enabled)
+    j["io"] = {{"node", s.io.lost ? "lost" : "ok"},
+               {"inputs", s.io.inputs},
+               {"estop", s.io.estop},
+               {"discrepancy", s.io.discrepancy},
+               {"enabled", s.io.enabled},
+               {"door_closed", s.io.door_closed},
+               {"motion_permitted", s.io.permits_motion()}};
+  }
   nlohmann::json faults = nlohmann::json::array();
   const std::uint32_t n =
       std::min<std::uint32_t>(s.faults_count, static_cast<std::uint32_t>(s.faults.size()));

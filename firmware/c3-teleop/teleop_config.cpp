@@ -147,6 +147,7 @@ void bind_rt(app::ConfigSchema& s, TeleopConfig& c) {
   bind_arms(s, c.controller);
   s.bind(rt::kExecutiveParams, c.live.rt).bind(rt::kLiveParams, c.live);
   s.bind(rt::kInterpolatorParams, c.controller.interp);
+  s.bind(rt::kSafetyIoParams, c.controller.io);
 }
 
 void bind_safety(app::ConfigSchema& s, rt::SafetyConfig& sf) {
@@ -330,6 +331,9 @@ ConfigError finalize(TeleopConfig& c) {
   c.sim.period_ns = k.period_ns;
   c.sim.transport_delay_s.fill(c.sim_transport_delay_s);
   c.sim.exchange_period_ticks = c.canopen.timing.sync_period_ticks;
+  // A simulated safety I/O node when the controller acts on one, at rest and healthy.
+  c.sim.io_node = k.io.enabled;
+  c.sim.io_initial_inputs = rt::healthy_inputs(k.io);
   if (!hal::parse_drive_interpolation(c.sim_drive_interpolation, c.sim.interpolation)) {
     return ConfigError::bad(params::key(kTeleopParams, "sim.drive_interpolation"),
                             "'" + c.sim_drive_interpolation + "' is not linear or cubic");

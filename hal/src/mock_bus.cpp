@@ -89,6 +89,18 @@ BusStatus MockBus::quick_stop(kin::Arm arm) noexcept {
   return BusStatus::kOk;
 }
 
+BusStatus MockBus::disable_now(kin::Arm arm) noexcept {
+  ++calls_.disable_now;
+  const std::size_t a = kin::index(arm);
+  power_hist_[power_hist_n_ % kPowerHistory] = PowerRequest{arm, false, last_ns_, false, true};
+  ++power_hist_n_;
+  quick_stopping_[a] = false;
+  if (fb_.power[a] != PowerState::kFault) {
+    fb_.power[a] = PowerState::kOff;
+  }
+  return BusStatus::kOk;
+}
+
 BusStatus MockBus::fault_reset() noexcept {
   ++calls_.fault_reset;
   if (st_fault_reset_ != BusStatus::kOk) {

@@ -78,7 +78,8 @@ ConfigError SimBusConfig::validate() const noexcept {
 
 SimBus::SimBus(const SimBusConfig& cfg) noexcept
     : cfg_(cfg),
-      exchange_ns_(std::max<std::int64_t>(1, cfg.exchange_period_ticks) * cfg.period_ns) {
+      exchange_ns_(std::max<std::int64_t>(1, cfg.exchange_period_ticks) * cfg.period_ns),
+      io_inputs_(cfg.io_initial_inputs) {
   set_state(cfg.initial_q);
 }
 
@@ -207,7 +208,16 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
       power_[a] = PowerState::kOff;
     }
   }
-  if (!frozen_ && sync_due(now_ns, feedback_sync_)) {  // the TPDOs of this SYNC
+  const bool sync = sync_due(now_ns, feedback_sync_);  // the TPDOs of this SYNC
+  if (sync && cfg_.io_node) {
+    last_.io.present = true;
+    last_.io.valid = !io_lost_.load(std::memory_order_relaxed);
+    if (last_.io.valid) {
+      last_.io.inputs = io_inputs_.load(std::memory_order_relaxed);
+      ++last_.io.sample_seq;
+    }
+  }
+  if (sync && !frozen_) {
     const double res = 2.0 * std::numbers::pi / static_cast<double>(cfg_.encoder_counts_per_rev);
     last_.timestamp_ns = now_ns;
     last_.sample_seq = ++seq_;
@@ -285,6 +295,7 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
       return BusStatus::kInvalidArgument;
     }
   }
+  io_outputs_.store(sp.io_outputs, std::memory_order_relaxed);
   double dt = static_cast<double>(cfg_.period_ns) * 1e-9;
   if (have_now_) {
     dt = std::clamp(static_cast<double>(now_ns - last_now_ns_) * 1e-9, 0.0, 0.01);
@@ -366,6 +377,21 @@ BusStatus SimBus::quick_stop(kin::Arm arm) noexcept {
   power_[a] = PowerState::kDisabling;
   power_pending_on_[a] = false;
   power_pending_off_[a] = false;
+  return BusStatus::kOk;
+}
+
+BusStatus SimBus::disable_now(kin::Arm arm) noexcept {
+  if (!open_) {
+    return BusStatus::kNotOpen;
+  }
+  const std::size_t a = kin::index(arm);
+  // Power off at once: integrate() then holds the axes with their brakes (velocity 0).
+  quick_stopping_[a] = false;
+  power_pending_on_[a] = false;
+  power_pending_off_[a] = false;
+  if (power_[a] != PowerState::kFault) {
+    power_[a] = PowerState::kOff;
+  }
   return BusStatus::kOk;
 }
 

@@ -144,6 +144,9 @@ ConfigError ControllerConfig::validate() const noexcept {
   if (ConfigError e = safety.validate(); !e.ok()) {
     return e;
   }
+  if (ConfigError e = io.validate(); !e.ok()) {
+    return e;
+  }
   if (ConfigError e = ik.validate(); !e.ok()) {
     return e;
   }
@@ -165,7 +168,8 @@ Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept
       interp_{ArmInterpolator(interp_config(cfg)), ArmInterpolator(interp_config(cfg))},
       ik_(cfg.ik, cfg.safety.model, cfg.interp.min_segment_s, cfg.interp.max_segment_s),
       jog_step_(cfg.safety.model, cfg.ik.dls,
-                jog_limits(cfg.jog, sup_.caps(), cfg.safety.model.limits)) {
+                jog_limits(cfg.jog, sup_.caps(), cfg.safety.model.limits)),
+      io_monitor_(cfg.io) {
   frame_interval_s_ = cfg.ik.nominal_segment_s;
   st_.timing.period_ns = cfg.period_ns;
 }
@@ -419,6 +423,40 @@ void Controller::take_estop(std::int64_t now_ns) noexcept {
   record_outcome(c, CommandReason::kNone, now_ns);
 }
 
+void Controller::take_safety_io(std::int64_t now_ns) noexcept {
+  const SafetyIoView was = io_;
+  io_ = io_monitor_.update(fb_.io, now_ns);
+  auto change = [&](bool before, bool now, SafetyInputChange on, SafetyInputChange off) {
+    if (before != now) {
+      status_dirty_ = true;
+      emit(now_ns, EventKind::kSafetyInput, kBothArms, static_cast<double>(now ? on : off));
+    }
+  };
+  change(was.lost, io_.lost, SafetyInputChange::kNodeLost, SafetyInputChange::kNodeBack);
+  change(was.estop, io_.estop, SafetyInputChange::kEstopPressed, SafetyInputChange::kEstopReleased);
+  change(was.discrepancy, io_.discrepancy, SafetyInputChange::kDiscrepancy,
+         SafetyInputChange::kDiscrepancyCleared);
+  change(was.enabled, io_.enabled, SafetyInputChange::kEnableHeld,
+         SafetyInputChange::kEnableReleased);
+  change(was.door_closed, io_.door_closed, SafetyInputChange::kDoorClosed,
+         SafetyInputChange::kDoorOpened);
+  if (!io_.reset_edge) {
+    return;
+  }
+  // The button is a reset command without an id (0): the same verdict, in the event's
+  // limit; an accepted one also counts and logs as a command.
+  Command c;
+  c.kind = CommandKind::kReset;
+  c.id = estop_taken_id_;  // never older than an e-stop taken: only the state and inputs decide
+  const CommandReason why = decide(c, now_ns);
+  emit(now_ns, EventKind::kSafetyInput, kBothArms,
+       static_cast<double>(SafetyInputChange::kResetPressed), static_cast<double>(why));
+  if (why == CommandReason::kNone) {
+    ++st_.commands_accepted;
+    emit(now_ns, EventKind::kCommand, kBothArms, static_cast<double>(CommandKind::kReset), 0.0);
+  }
+}
+
 namespace {
 
 CommandReason servo_on_verdict(std::uint8_t arms, const CommandContext& ctx) noexcept {
@@ -451,7 +489,8 @@ CommandReason servo_off_verdict(std::uint8_t arms, const CommandContext& ctx) no
 
 }  // namespace
 
-CommandReason jog_verdict(State s, bool arm_active, bool arm_busy) noexcept {
+CommandReason jog_verdict(State s, bool arm_active, bool arm_busy,
+                          CommandReason motion_block) noexcept {
   if (s == State::kFault) {
     return CommandReason::kInFault;
   }
@@ -461,7 +500,17 @@ CommandReason jog_verdict(State s, bool arm_active, bool arm_busy) noexcept {
   if (!arm_active) {
     return CommandReason::kNoArm;
   }
-  return arm_busy ? CommandReason::kBusy : CommandReason::kNone;
+  if (arm_busy) {
+    return CommandReason::kBusy;
+  }
+  return motion_block;
+}
+
+CommandReason motion_block(const SafetyIoView& io) noexcept {
+  if (!io.enabled) {
+    return CommandReason::kNotEnabled;
+  }
+  return io.door_closed ? CommandReason::kNone : CommandReason::kDoorOpen;
 }
 
 CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexcept {
@@ -475,13 +524,16 @@ CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexc
       }
       // The operator pressed e-stop after asking for this reset: the reset must not undo
       // it (the e-stop was taken first in this tick, ahead of the queue).
-      return c.id < ctx.estop_taken_id ? CommandReason::kEstopNewer : CommandReason::kNone;
+      if (c.id < ctx.estop_taken_id) {
+        return CommandReason::kEstopNewer;
+      }
+      return ctx.io_healthy ? CommandReason::kNone : CommandReason::kInputsUnhealthy;
     case CommandKind::kInjectFault: return CommandReason::kNone;
     case CommandKind::kMoveHome:
       if (ctx.state == State::kFault) {
         return CommandReason::kInFault;
       }
-      return ctx.state == State::kStandby ? CommandReason::kNone : CommandReason::kNotStandby;
+      return ctx.state == State::kStandby ? ctx.motion_block : CommandReason::kNotStandby;
     case CommandKind::kJog:  // never queued: Controller::jog() has a slot of its own
     case CommandKind::kNone: break;
   }
@@ -491,8 +543,8 @@ CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexc
 CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept {
   const std::uint8_t enabled = static_cast<std::uint8_t>((cfg_.arm_enabled[0] ? kArmLeftBit : 0U) |
                                                          (cfg_.arm_enabled[1] ? kArmRightBit : 0U));
-  const CommandReason v =
-      command_verdict(c, {state_, servo_on_req_, estop_taken_id_, enabled, servo_mask()});
+  const CommandReason v = command_verdict(c, {state_, servo_on_req_, estop_taken_id_, enabled,
+                                              servo_mask(), io_.healthy(), motion_block(io_)});
   if (v != CommandReason::kNone) {
     return v;
   }
@@ -557,6 +609,8 @@ void Controller::check_home(std::int64_t now_ns) noexcept {
     why = HomeAbort::kServoOff;
   } else if (last_sr_.stop_request) {
     why = HomeAbort::kStopRequest;
+  } else if (!io_.permits_motion()) {
+    why = HomeAbort::kGuard;
   } else {
     return;
   }
@@ -591,7 +645,7 @@ void Controller::take_jog_request(std::size_t a, const JogRequest& r,
   const bool active = cfg_.arm_enabled[a] && sup_.cmd(a).active;
   const bool busy =
       homing_[a] || leaving_[a] || servo_off_req_ || (mode_[a] != ArmMode::kHold && !jogging_[a]);
-  const CommandReason why = jog_verdict(state_, active, busy);
+  const CommandReason why = jog_verdict(state_, active, busy, motion_block(io_));
   CommandOutcome o;
   o.id = r.seq;
   o.kind = CommandKind::kJog;
@@ -634,6 +688,8 @@ void Controller::check_jog(std::int64_t now_ns) noexcept {
       why = JogEnd::kServoOff;
     } else if (last_sr_.stop_request) {
       why = JogEnd::kStopRequest;
+    } else if (!io_.permits_motion()) {
+      why = JogEnd::kGuard;
     } else if (!jog_releasing_[a] && now_ns > jog_deadline_ns_[a]) {
       why = JogEnd::kReleased;
     } else {
@@ -997,6 +1053,9 @@ void Controller::enter_standby(State prev, std::int64_t now_ns) noexcept {
 }
 
 void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
+  const bool estop = why == FaultReason::kEstop || why == FaultReason::kEstopInput ||
+                     why == FaultReason::kEstopDiscrepancy;
+  const bool cat0 = estop && cfg_.estop_category == 0;  // rt.estop_category
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     // Quick stop is the whole reaction (stop on the drives' ramp, then power off:
     // servo_bus.hpp); a servo off after it would be a normal disable on a bus that did
@@ -1004,7 +1063,10 @@ void Controller::enter_fault(FaultReason why, std::int64_t now_ns) noexcept {
     // refuses that too, nothing is left to ask it: the refusals are counted, evented and
     // in the status, and Fault stands (docs/safety.md).
     const auto arm = static_cast<kin::Arm>(a);
-    const hal::BusStatus qs = bus_.quick_stop(arm);
+    // Category 0 removes power at once; a bus that refuses it gets the quick stop (some
+    // stop is better than none).
+    const bool off_now = cat0 && bus_.disable_now(arm) == hal::BusStatus::kOk;
+    const hal::BusStatus qs = off_now ? hal::BusStatus::kOk : bus_.quick_stop(arm);
     if (qs != hal::BusStatus::kOk) {
       note_bus_refusal(BusOp::kQuickStop, a, qs, now_ns);
       const hal::BusStatus off = bus_.request_power(arm, false);
@@ -1168,6 +1230,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     st_.simulated = simulated_.load(std::memory_order_relaxed);
     st_.power = fb_.power;
     st_.bus_faults = fb_.faults;
+    st_.io = io_;
     st_.min_distance = sr.min_distance;
     st_.stop_requests = sup_.counters().stop_requests;
     st_.interventions = sup_.counters().by_flag;
@@ -1299,6 +1362,11 @@ StateInputs Controller::state_inputs(bool slip_exceeded, bool bus_error,
   in.servo_off_requested = servo_off_req_;
   in.reset_requested = reset_req_;
   in.estop = estop_latched_;
+  in.io_fault = io_.lost          ? FaultReason::kSafetyIoLost
+                : io_.discrepancy ? FaultReason::kEstopDiscrepancy
+                : io_.estop       ? FaultReason::kEstopInput
+                                  : FaultReason::kNone;
+  in.guard_stop = !io_.enabled || !io_.door_closed;
   const PowerSummary p = power_summary(fb_.power, servo_);
   in.powered = p.powered;
   in.unpowered = p.unpowered;
@@ -1367,6 +1435,11 @@ void Controller::write_setpoints(std::int64_t now_ns) noexcept {
       sp_.qd_rad_s[k] = c.qd[j];
     }
   }
+  bool servo_on = false;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    servo_on = servo_on || fb_.power[a] == hal::PowerState::kOn;
+  }
+  sp_.io_outputs = io_monitor_.lamps(servo_on, state_ == State::kTeleop, state_ == State::kFault);
   const hal::BusStatus st = bus_.write_setpoints(now_ns, sp_);
   if (st == hal::BusStatus::kOk) {
     write_refusals_in_row_ = 0;
@@ -1389,6 +1462,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
   handle_commands(now_ns);
 
   const bool bus_error = read_feedback(now_ns) || bus_refused_;
+  take_safety_io(now_ns);
   take_targets(now_ns);
   engaged_ = false;
   if (have_target_) {

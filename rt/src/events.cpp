@@ -33,6 +33,24 @@ const char* to_string(EventKind k) noexcept {
     case EventKind::kHomeAborted: return "home_aborted";
     case EventKind::kJogStarted: return "jog_started";
     case EventKind::kJogStopped: return "jog_stopped";
+    case EventKind::kSafetyInput: return "safety_input";
+  }
+  return "unknown";
+}
+
+const char* to_string(SafetyInputChange c) noexcept {
+  switch (c) {
+    case SafetyInputChange::kEstopPressed: return "estop_pressed";
+    case SafetyInputChange::kEstopReleased: return "estop_released";
+    case SafetyInputChange::kDiscrepancy: return "estop_discrepancy";
+    case SafetyInputChange::kDiscrepancyCleared: return "estop_discrepancy_cleared";
+    case SafetyInputChange::kNodeLost: return "io_node_lost";
+    case SafetyInputChange::kNodeBack: return "io_node_back";
+    case SafetyInputChange::kEnableReleased: return "enable_released";
+    case SafetyInputChange::kEnableHeld: return "enable_held";
+    case SafetyInputChange::kDoorOpened: return "door_opened";
+    case SafetyInputChange::kDoorClosed: return "door_closed";
+    case SafetyInputChange::kResetPressed: return "reset_pressed";
   }
   return "unknown";
 }

@@ -58,6 +58,9 @@ const char* to_string(CommandReason r) noexcept {
     case CommandReason::kPathBlocked: return "path_blocked";
     case CommandReason::kMoved: return "moved";
     case CommandReason::kAlreadyOn: return "already_on";
+    case CommandReason::kNotEnabled: return "not_enabled";
+    case CommandReason::kDoorOpen: return "door_open";
+    case CommandReason::kInputsUnhealthy: return "inputs_unhealthy";
   }
   return "unknown";
 }
@@ -67,6 +70,9 @@ Transition next_state(State s, const StateInputs& in) noexcept {
   if (s != State::kFault) {
     if (in.estop) {
       return {State::kFault, FaultReason::kEstop};
+    }
+    if (in.io_fault != FaultReason::kNone) {
+      return {State::kFault, in.io_fault};
     }
     if (in.bus_fault) {
       return {State::kFault, FaultReason::kDriveFault};
@@ -92,12 +98,12 @@ Transition next_state(State s, const StateInputs& in) noexcept {
       if (in.servo_off_requested) {
         return {in.at_rest ? State::kServoOff : State::kStandby, FaultReason::kNone};
       }
-      if (in.engaged && !in.stop_request) {
+      if (in.engaged && !in.stop_request && !in.guard_stop) {
         return {State::kTeleop, FaultReason::kNone};
       }
       return {State::kStandby, FaultReason::kNone};
     case State::kTeleop:
-      if (in.servo_off_requested || !in.engaged || in.stale || in.stop_request) {
+      if (in.servo_off_requested || !in.engaged || in.stale || in.stop_request || in.guard_stop) {
         return {State::kStopping, FaultReason::kNone};
       }
       return {State::kTeleop, FaultReason::kNone};
@@ -107,7 +113,7 @@ Transition next_state(State s, const StateInputs& in) noexcept {
       }
       return {State::kStopping, FaultReason::kNone};
     case State::kFault:
-      if (in.reset_requested && !in.estop && !in.bus_fault) {
+      if (in.reset_requested && !in.estop && !in.bus_fault && in.io_fault == FaultReason::kNone) {
         return {State::kServoOff, FaultReason::kNone};
       }
       return {State::kFault, FaultReason::kNone};

@@ -75,6 +75,9 @@ const char* to_string(FaultReason r) noexcept {
     case FaultReason::kFeedbackError: return "feedback_error";
     case FaultReason::kCommandedFault: return "commanded_fault";
     case FaultReason::kAssert: return "assert";
+    case FaultReason::kEstopInput: return "estop_input";
+    case FaultReason::kEstopDiscrepancy: return "estop_discrepancy";
+    case FaultReason::kSafetyIoLost: return "safety_io_lost";
   }
   return "unknown";
 }

@@ -126,6 +126,13 @@ void TelemetryLogger::write_event(const Event& e, const char* source) noexcept {
   } else if (e.kind == EventKind::kCommand || e.kind == EventKind::kCommandRefused) {
     std::fprintf(ev_, ",%s,%.9g\n", to_string(static_cast<CommandKind>(static_cast<int>(e.value))),
                  e.limit);
+  } else if (e.kind == EventKind::kSafetyInput) {
+    // The change by name; a reset press carries the verdict on it.
+    const auto change = static_cast<SafetyInputChange>(static_cast<int>(e.value));
+    std::fprintf(ev_, ",%s,%s\n", to_string(change),
+                 change == SafetyInputChange::kResetPressed
+                     ? to_string(static_cast<CommandReason>(static_cast<int>(e.limit)))
+                     : "");
   } else {
     std::fprintf(ev_, ",%.9g,%.9g\n", e.value, e.limit);
   }

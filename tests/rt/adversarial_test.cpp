@@ -267,6 +267,7 @@ class CheckedBus final : public hal::ServoBus {
     return inner_.request_power(a, on);
   }
   hal::BusStatus quick_stop(kin::Arm a) noexcept override { return inner_.quick_stop(a); }
+  hal::BusStatus disable_now(kin::Arm a) noexcept override { return inner_.disable_now(a); }
   hal::BusStatus fault_reset() noexcept override { return inner_.fault_reset(); }
   std::int32_t exchange_period_ticks() const noexcept override { return 1; }
   const char* name() const noexcept override { return "checked"; }

@@ -149,5 +149,136 @@ TEST(QuickStopOnFault, CanOpenDrivesGetQuickStopThenDisableVoltage) {
   stack->close();
 }
 
+// Stop category 0 (rt.estop_category = 0): an e-stop removes power at once, no ramp; any
+// other Fault is still the quick stop.
+ControllerConfig cat0_config() {
+  ControllerConfig c = default_controller_config();
+  c.estop_category = 0;
+  return c;
+}
+
+TEST(EstopCategory0, MockBusGetsDisableNowForTheEstopAndQuickStopForOtherFaults) {
+  Rig r(false, cat0_config());
+  r.to_teleop();
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
+  r.tick();
+  ASSERT_EQ(r.ctl->state(), State::kFault);
+  EXPECT_EQ(r.mock->calls().disable_now, 2U);
+  EXPECT_EQ(r.mock->calls().quick_stop, 0U);
+  for (const kin::Arm a : kArmsList) {
+    EXPECT_EQ(r.mock->feedback().power[kin::index(a)], hal::PowerState::kOff);
+  }
+  // Reset, on again: a commanded fault is category 1 whatever the e-stop's category.
+  ASSERT_EQ(r.ctl->reset(), CommandStatus::kOk);
+  r.tick();
+  r.to_teleop();
+  ASSERT_EQ(r.ctl->inject_fault(), CommandStatus::kOk);
+  r.tick();
+  ASSERT_EQ(r.ctl->state(), State::kFault);
+  EXPECT_EQ(r.mock->calls().disable_now, 2U);
+  EXPECT_EQ(r.mock->calls().quick_stop, 2U);
+}
+
+TEST(EstopCategory0, TheSimBusArmStopsDeadAndIsOffAtOnce) {
+  Rig r(true, cat0_config());
+  r.to_teleop();
+  Hands h;
+  for (int k = 0; k < 40; ++k) {  // sideways at 0.2 m/s: the arms move
+    h.left_mm[0] += 2.0;
+    h.right_mm[0] += 2.0;
+    r.run_ms(10.0, &h, 10'000'000);
+  }
+  ASSERT_EQ(r.ctl->state(), State::kTeleop);
+  double vmax = 0.0;
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
+    vmax = std::max(vmax, std::fabs(r.simbus->true_qd()[j]));
+  }
+  ASSERT_GT(vmax, 0.05) << "the arm must move for this test";
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
+  r.tick();
+  ASSERT_EQ(r.ctl->state(), State::kFault);
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
+    EXPECT_EQ(r.simbus->true_qd()[j], 0.0) << j;  // the brakes, not the ramp
+  }
+  hal::Feedback fb;
+  (void)r.bus->read_feedback(r.now, fb);
+  EXPECT_EQ(fb.power[0], hal::PowerState::kOff);
+  EXPECT_EQ(fb.power[1], hal::PowerState::kOff);
+}
+
+TEST(EstopCategory0, CanOpenDrivesGetDisableVoltageWithoutTheQuickStop) {
+  const hal::CanOpenConfig cc = hal::make_default_canopen_config();
+  hal::VirtualRigConfig rig;
+  rig.initial_q_rad = test_rig::home_all();
+  auto stack = hal::CanOpenStack::create(cc, hal::CanTransportKind::kVirtual, rig);
+  ASSERT_NE(stack, nullptr);
+  ASSERT_EQ(stack->open(), hal::BusStatus::kOk) << stack->master().boot_report().message;
+  auto ctlp = std::make_unique<Controller>(cat0_config(), *stack);  // large
+  Controller& ctl = *ctlp;
+  std::int64_t now = 1'000'000'000;
+  std::array<std::vector<std::uint16_t>, kin::kJoints> cws;
+  const auto tick = [&] {
+    ctl.rt_step(now, TickTiming{});
+    now += cfg::kRtPeriodNs;
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
+      const std::uint16_t cw = stack->drive(j)->controlword();
+      if (cws[j].empty() || cws[j].back() != cw) {
+        cws[j].push_back(cw);
+      }
+    }
+  };
+  ASSERT_EQ(ctl.servo_on(), CommandStatus::kOk);
+  for (int i = 0; i < 20000 && ctl.state() != State::kStandby; ++i) {
+    tick();
+  }
+  ASSERT_EQ(ctl.state(), State::kStandby) << "servo on over CANopen";
+  ASSERT_EQ(ctl.estop(), CommandStatus::kOk);
+  // The drives are off within two SYNC periods (the RPDO of the next SYNC, acted on at the
+  // one after), plus a tick.
+  int ticks = 0;
+  for (; ticks < 2000; ++ticks) {
+    tick();
+    bool all_off = true;
+    for (std::size_t j = 0; j < kin::kJoints; ++j) {
+      all_off = all_off && stack->drive(j)->state() == hal::co::Cia402State::kSwitchOnDisabled;
+    }
+    if (all_off) {
+      break;
+    }
+  }
+  EXPECT_EQ(ctl.state(), State::kFault);
+  EXPECT_LE(ticks, 2 * cc.timing.sync_period_ticks + 1);
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
+    SCOPED_TRACE(j);
+    const std::vector<std::uint16_t>& v = cws[j];
+    ASSERT_GE(v.size(), 2U);
+    EXPECT_EQ(v[v.size() - 2], hal::co::kCwEnableOperation);
+    EXPECT_EQ(v[v.size() - 1], hal::co::kCwDisableVoltage) << "a ramp came first";
+  }
+  // A quick stop asked now changes nothing: the category 0 stop stands.
+  EXPECT_EQ(stack->quick_stop(kin::Arm::kLeft), hal::BusStatus::kOk);
+  for (int i = 0; i < 100; ++i) {
+    tick();
+  }
+  EXPECT_EQ(cws[0].back(), hal::co::kCwDisableVoltage);
+  // Off: power may come back after a reset.
+  ASSERT_EQ(ctl.reset(), CommandStatus::kOk);
+  for (int i = 0; i < 20000 && ctl.state() != State::kServoOff; ++i) {
+    tick();
+  }
+  for (int i = 0; i < 4 * cc.timing.sync_period_ticks; ++i) {
+    tick();  // the drives' fault reset runs over a few SYNCs (servo-on waits for it)
+  }
+  ASSERT_EQ(ctl.servo_on(), CommandStatus::kOk);
+  for (int i = 0; i < 20000 && ctl.state() != State::kStandby; ++i) {
+    tick();
+  }
+  EXPECT_EQ(ctl.state(), State::kStandby)
+      << "servo on after a category 0 stop: " << to_string(ctl.state()) << " power "
+      << hal::to_string(ctl.status().power[0]) << " refusals " << ctl.status().bus_refusals.power_on
+      << " last fault " << to_string(ctl.last_fault());
+  stack->close();
+}
+
 }  // namespace
 }  // namespace c3::rt

@@ -27,6 +27,8 @@ enum In : std::uint32_t {
   kEngaged = 1 << 10,
   kStale = 1 << 11,
   kAtRest = 1 << 12,
+  kIoEstop = 1 << 13,  // the safety inputs: e-stop button (io_fault = kEstopInput)
+  kGuard = 1 << 14,    // enabling switch released or door open
 };
 
 StateInputs make(std::uint32_t m) {
@@ -44,6 +46,8 @@ StateInputs make(std::uint32_t m) {
   in.engaged = m & kEngaged;
   in.stale = m & kStale;
   in.at_rest = m & kAtRest;
+  in.io_fault = (m & kIoEstop) ? F::kEstopInput : F::kNone;
+  in.guard_stop = m & kGuard;
   return in;
 }
 
@@ -64,6 +68,8 @@ const Row kTable[] = {
     {S::kServoOff, kEstop, S::kFault, F::kEstop},
     {S::kServoOff, kBusFault, S::kFault, F::kDriveFault},
     {S::kServoOff, kFbErr, S::kServoOff, F::kNone},  // feedback watchdog only while powered
+    {S::kServoOff, kIoEstop, S::kFault, F::kEstopInput},
+    {S::kServoOff, kOnReq | kPowered | kGuard, S::kStandby, F::kNone},  // power is allowed
     // Standby
     {S::kStandby, 0, S::kStandby, F::kNone},
     {S::kStandby, kEngaged, S::kTeleop, F::kNone},
@@ -77,6 +83,9 @@ const Row kTable[] = {
     {S::kStandby, kSlips, S::kFault, F::kSlipBudget},
     {S::kStandby, kFbErr, S::kFault, F::kFeedbackError},
     {S::kStandby, kSupFault, S::kFault, F::kBrakeInsufficient},
+    {S::kStandby, kEngaged | kGuard, S::kStandby, F::kNone},  // no teleop without enabling
+    {S::kStandby, kIoEstop | kEngaged, S::kFault, F::kEstopInput},
+    {S::kStandby, kOffReq | kAtRest | kGuard, S::kServoOff, F::kNone},
     // Teleop
     {S::kTeleop, kEngaged, S::kTeleop, F::kNone},
     {S::kTeleop, 0, S::kStopping, F::kNone},                  // hand(s) lost
@@ -89,6 +98,9 @@ const Row kTable[] = {
     {S::kTeleop, kEngaged | kSupFault, S::kFault, F::kBrakeInsufficient},
     {S::kTeleop, kEngaged | kFbErr, S::kFault, F::kFeedbackError},
     {S::kTeleop, kEngaged | kEstop | kBusFault, S::kFault, F::kEstop},  // e-stop named first
+    {S::kTeleop, kEngaged | kGuard, S::kStopping, F::kNone},            // category 2: power kept
+    {S::kTeleop, kEngaged | kIoEstop, S::kFault, F::kEstopInput},
+    {S::kTeleop, kEngaged | kIoEstop | kBusFault, S::kFault, F::kEstopInput},
     // Stopping
     {S::kStopping, 0, S::kStopping, F::kNone},
     {S::kStopping, kEngaged, S::kStopping, F::kNone},  // no re-engage mid-stop
@@ -96,6 +108,8 @@ const Row kTable[] = {
     {S::kStopping, kAtRest | kOffReq, S::kServoOff, F::kNone},
     {S::kStopping, kEstop, S::kFault, F::kEstop},
     {S::kStopping, kBusFault | kAtRest, S::kFault, F::kDriveFault},
+    {S::kStopping, kAtRest | kGuard, S::kStandby, F::kNone},
+    {S::kStopping, kIoEstop, S::kFault, F::kEstopInput},
     // Fault
     {S::kFault, 0, S::kFault, F::kNone},
     {S::kFault, kOnReq | kPowered | kEngaged | kAtRest, S::kFault, F::kNone},  // only reset
@@ -103,6 +117,8 @@ const Row kTable[] = {
     {S::kFault, kResetReq | kEstop, S::kFault, F::kNone},     // e-stop still active
     {S::kFault, kResetReq | kBusFault, S::kFault, F::kNone},  // drive still in fault
     {S::kFault, kEstop | kSlips | kBusFault, S::kFault, F::kNone},
+    {S::kFault, kResetReq | kIoEstop, S::kFault, F::kNone},   // the button still down
+    {S::kFault, kResetReq | kGuard, S::kServoOff, F::kNone},  // a released switch is no fault
 };
 
 TEST(StateMachine, TransitionTable) {
@@ -115,7 +131,7 @@ TEST(StateMachine, TransitionTable) {
 
 TEST(StateMachine, EveryStateReachesFaultOnEstopWhateverElse) {
   for (S s : {S::kServoOff, S::kStandby, S::kTeleop, S::kStopping}) {
-    for (std::uint32_t m = 0; m < (1U << 13); m += 7) {
+    for (std::uint32_t m = 0; m < (1U << 15); m += 7) {
       const Transition t = next_state(s, make(m | kEstop));
       ASSERT_EQ(t.next, S::kFault);
       ASSERT_EQ(t.fault, F::kEstop);

@@ -92,6 +92,10 @@ BusStatus CanOpenBus::quick_stop(kin::Arm arm) noexcept {
   return impl_->cyclic.quick_stop(arm);
 }
 
+BusStatus CanOpenBus::disable_now(kin::Arm arm) noexcept {
+  return impl_->cyclic.disable_now(arm);
+}
+
 BusStatus CanOpenBus::fault_reset() noexcept {
   return impl_->cyclic.request_fault_reset();
 }

@@ -78,6 +78,10 @@ BusStatus CyclicExchange::request_power(kin::Arm arm, bool on) noexcept {
     return st;
   }
   ArmState& s = arms_[a];
+  if (s.intent == Intent::kDisableNow && (!on || s.power != PowerState::kOff)) {
+    // Stop category 0 stands until every drive is off; only then may servo on follow.
+    return on ? BusStatus::kFault : BusStatus::kOk;
+  }
   if (s.qs || s.intent == Intent::kQuickStop) {
     // A quick stop is a complete stop-then-power-off request: servo off cannot turn it
     // into a normal disable (0x0007 while the drive ramps), and servo on waits for it.
@@ -110,10 +114,28 @@ BusStatus CyclicExchange::quick_stop(kin::Arm arm) noexcept {
     return st;
   }
   ArmState& s = arms_[a];
+  if (s.intent == Intent::kDisableNow) {
+    return BusStatus::kOk;  // power is already being removed: no ramp now
+  }
   // Also in a fault reaction: the intent outlives the fault, so a fault reset during the
   // ramp does not end the quick stop early.
   begin_quick_stop(a, last_now_);
   s.intent = Intent::kQuickStop;
+  s.intent_ns = last_now_;
+  if (s.power == PowerState::kOn || s.power == PowerState::kEnabling) {
+    s.power = PowerState::kDisabling;
+  }
+  return BusStatus::kOk;
+}
+
+BusStatus CyclicExchange::disable_now(kin::Arm arm) noexcept {
+  std::size_t a = 0;
+  if (const BusStatus st = command_arm(arm, a); st != BusStatus::kOk) {
+    return st;
+  }
+  ArmState& s = arms_[a];
+  s.qs = false;  // no ramp: 0x0000 to every drive at the next exchange
+  s.intent = Intent::kDisableNow;
   s.intent_ns = last_now_;
   if (s.power == PowerState::kOn || s.power == PowerState::kEnabling) {
     s.power = PowerState::kDisabling;
@@ -133,7 +155,7 @@ bool CyclicExchange::begin_shutdown() noexcept {
   bool quick_stopping = false;
   for (ArmState& a : arms_) {
     quick_stopping = quick_stopping || a.qs;
-    if (a.intent != Intent::kQuickStop) {
+    if (a.intent != Intent::kQuickStop && a.intent != Intent::kDisableNow) {
       a.intent = Intent::kOff;
     }
   }
@@ -539,7 +561,9 @@ std::uint16_t CyclicExchange::node_controlword(Node& n, const ArmState& arm,
                                                std::int64_t now) noexcept {
   const std::int64_t since = std::max(n.state_since_ns, arm.intent_ns);
   std::uint16_t cw = co::kCwDisableVoltage;
-  if (arm.qs) {
+  if (arm.intent == Intent::kDisableNow) {
+    cw = co::kCwDisableVoltage;  // stop category 0, whatever state the drive is in
+  } else if (arm.qs) {
     cw = quick_stop_cw(n, arm, now);
   } else {
     switch (arm.intent) {
@@ -548,6 +572,7 @@ std::uint16_t CyclicExchange::node_controlword(Node& n, const ArmState& arm,
       case Intent::kQuickStop:  // (kQuickStop always runs with arm.qs)
         cw = disable_cw(n, since, now);
         break;
+      case Intent::kDisableNow: break;  // above
     }
   }
   // Fault reset: 0x0000 (bit 7 low), then the rising edge 0x0080, then 0x0000.
@@ -561,9 +586,11 @@ void CyclicExchange::step_arm_power(std::size_t a, std::int64_t now) noexcept {
   ArmState& arm = arms_[a];
   const bool stop = (m_.arm_faults(a) & kCanOpenStopFaults) != 0;
   if (stop) {
-    arm.intent = Intent::kOff;
+    if (arm.intent != Intent::kDisableNow) {  // a category 0 stop is not slowed to a ramp
+      arm.intent = Intent::kOff;
+      begin_quick_stop(a, now);
+    }
     arm.power = PowerState::kFault;
-    begin_quick_stop(a, now);
   }
   bool all_enabled = true;
   bool any_moving = false;

@@ -46,7 +46,8 @@ constexpr std::size_t kNodeIdSlots = 128;
 // The SYNC counter runs 1..240 (CiA 301, 0x1019).
 constexpr std::uint8_t kSyncCounterMax = 240;
 
-enum class Intent : std::uint8_t { kOff = 0, kOn, kQuickStop };
+// kDisableNow: stop category 0, 0x0000 to every drive of the arm (disable_now()).
+enum class Intent : std::uint8_t { kOff = 0, kOn, kQuickStop, kDisableNow };
 
 struct Node {
   // topology
@@ -184,6 +185,7 @@ class CyclicExchange {
   BusStatus write_setpoints(std::int64_t now, const Setpoints& sp) noexcept;
   BusStatus request_power(kin::Arm arm, bool on) noexcept;
   BusStatus quick_stop(kin::Arm arm) noexcept;
+  BusStatus disable_now(kin::Arm arm) noexcept;
   BusStatus request_fault_reset() noexcept;
 
   // For close(): every arm's intent becomes off, except a quick stop, which is finished.

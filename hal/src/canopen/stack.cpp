@@ -134,6 +134,10 @@ BusStatus CanOpenStack::quick_stop(kin::Arm arm) noexcept {
   return master_->quick_stop(arm);
 }
 
+BusStatus CanOpenStack::disable_now(kin::Arm arm) noexcept {
+  return master_->disable_now(arm);
+}
+
 BusStatus CanOpenStack::fault_reset() noexcept {
   return master_->fault_reset();
 }

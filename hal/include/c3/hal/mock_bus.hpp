@@ -29,14 +29,16 @@ struct MockCalls {
   std::uint64_t write_setpoints = 0;
   std::uint64_t request_power = 0;
   std::uint64_t quick_stop = 0;
+  std::uint64_t disable_now = 0;
   std::uint64_t fault_reset = 0;
 };
 
 struct PowerRequest {
   kin::Arm arm = kin::Arm::kLeft;
   bool on = false;
-  std::int64_t at_ns = 0;   // the last read/write time seen before the call
-  bool quick_stop = false;  // a quick_stop() call (on = false)
+  std::int64_t at_ns = 0;    // the last read/write time seen before the call
+  bool quick_stop = false;   // a quick_stop() call (on = false)
+  bool disable_now = false;  // a disable_now() call (on = false)
 };
 
 class MockBus final : public ServoBus {
@@ -49,6 +51,8 @@ class MockBus final : public ServoBus {
   BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
   BusStatus request_power(kin::Arm arm, bool on) noexcept override;
   BusStatus quick_stop(kin::Arm arm) noexcept override;
+  // Recorded in the power history (disable_now = true); the arm is off at once.
+  BusStatus disable_now(kin::Arm arm) noexcept override;
   BusStatus fault_reset() noexcept override;
   [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override {
     return exchange_ticks;
@@ -77,6 +81,14 @@ class MockBus final : public ServoBus {
   }
   void set_positions(const std::array<double, kin::kJoints>& q) noexcept { fb_.q_rad = q; }
   void freeze(bool frozen) noexcept { frozen_ = frozen; }  // sample_seq stops advancing
+  // The safety I/O node's sample served from now on (present, valid, input byte); each
+  // call is a new sample. The outputs written are in last_setpoints().io_outputs.
+  void set_io(bool present, bool valid, std::uint8_t inputs) noexcept {
+    fb_.io.present = present;
+    fb_.io.valid = valid;
+    fb_.io.inputs = inputs;
+    ++fb_.io.sample_seq;
+  }
 
   // --- Inspection ----------------------------------------------------------------------
   [[nodiscard]] const MockCalls& calls() const noexcept { return calls_; }

@@ -68,6 +68,16 @@ enum class PowerState : std::uint8_t {
 
 const char* to_string(PowerState s) noexcept;
 
+// The cell's safety I/O node as the bus last heard it (CiA 401: digital inputs 0x6000:01
+// in its TPDO1; SimBus and MockBus: a simulated node). The RT task makes sense of the bits
+// (rt/safety_io.hpp); the bus only says whether they can be trusted.
+struct SafetyIoSample {
+  bool present = false;          // the bus has an I/O node
+  bool valid = false;            // the node is operational and its inputs are fresh
+  std::uint8_t inputs = 0;       // digital inputs, 8 bits (0x6000:01)
+  std::uint64_t sample_seq = 0;  // increments with each input sample received
+};
+
 struct Feedback {
   std::int64_t timestamp_ns = 0;                // time of the newest sample
   std::uint64_t sample_seq = 0;                 // increments when new feedback arrived
@@ -76,12 +86,14 @@ struct Feedback {
   std::array<PowerState, kin::kArms> power{};
   std::uint32_t faults = kFaultNone;                       // BusFault bits, bus-wide, latched
   std::array<std::uint32_t, kin::kJoints> joint_faults{};  // per-joint BusFault bits
+  SafetyIoSample io{};
 };
 
 struct Setpoints {
   std::array<double, kin::kJoints> q_rad{};     // position setpoints (Epson q)
   std::array<double, kin::kJoints> qd_rad_s{};  // velocity feed-forward
   std::array<bool, kin::kArms> active{};        // false: hold, do not send for this arm
+  std::uint8_t io_outputs = 0;                  // the I/O node's digital outputs (0x6200:01)
 };
 
 class ServoBus {
@@ -114,6 +126,13 @@ class ServoBus {
   // kOff (or kFault) after it. A later request_power(false) must not turn it into a normal
   // disable; calling quick_stop again does not restart it. Also valid on an arm in fault.
   virtual BusStatus quick_stop(kin::Arm arm) noexcept = 0;
+  // Stop category 0 (an e-stop configured so, rt.estop_category = 0): power is removed
+  // from the arm's drives at once, without a ramp, and the brakes stop it (CiA 402 disable
+  // voltage 0x0000 at the next exchange). Feedback::power reads kOff once every drive
+  // reports it (kDisabling until then). It overrides a quick stop in progress; a later
+  // quick_stop or request_power(false) does not turn it into a ramp, and request_power(true)
+  // is refused (kFault) until the arm is off. Also valid on an arm in fault.
+  virtual BusStatus disable_now(kin::Arm arm) noexcept = 0;
   // Clear latched faults and reset faulted drives (CiA 402 fault reset).
   virtual BusStatus fault_reset() noexcept = 0;
 

@@ -20,6 +20,10 @@
 // off; power reads kDisabling meanwhile, request_power(false) changes nothing and
 // request_power(true) is refused (kFault) until the ramp has ended.
 //
+// With io_node, a simulated safety I/O node: its input byte (set_io_inputs, any thread) is
+// sampled at each SYNC into Feedback::io; set_io_lost makes it a silent node; the outputs
+// written in Setpoints::io_outputs are readable (io_outputs).
+//
 // Units: rad, rad/s, s, ns. RT safety: read_feedback/write_setpoints/request_power/
 // quick_stop/fault_reset are noexcept and allocation-free (storage is inline). The
 // injection calls are for tests and the simulation driver; call them from the thread that
@@ -27,6 +31,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <string_view>
 
@@ -65,6 +70,10 @@ struct SimBusConfig {
   // bus.exchange_period_ticks, so the simulated plant runs the deployed topology.
   std::int32_t exchange_period_ticks = 1;
   DriveInterpolation interpolation = DriveInterpolation::kLinear;
+  // A simulated safety I/O node (the app sets it from safety_io.enabled): its inputs are
+  // sampled at each SYNC, like the drives' feedback, starting from io_initial_inputs.
+  bool io_node = false;
+  std::uint8_t io_initial_inputs = 0;
   SimBusConfig() noexcept;
   // The ranges of kSimBusParams, then the derived fields (period, per-joint delays and
   // limits, start pose) and the loop bandwidth against the tick rate.
@@ -93,6 +102,7 @@ class SimBus final : public ServoBus {
   BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
   BusStatus request_power(kin::Arm arm, bool on) noexcept override;
   BusStatus quick_stop(kin::Arm arm) noexcept override;
+  BusStatus disable_now(kin::Arm arm) noexcept override;
   BusStatus fault_reset() noexcept override;
   [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override {
     return cfg_.exchange_period_ticks;
@@ -106,6 +116,19 @@ class SimBus final : public ServoBus {
   void inject_delay_spike(std::int64_t now_ns, double extra_s, double duration_s) noexcept;
   // Teleports the plant (test set-up): position and velocity of every joint.
   void set_state(const std::array<double, kin::kJoints>& q) noexcept;
+  // The simulated I/O node (io_node): its input byte, and whether it went silent (its
+  // samples then read invalid). Any thread: seen at the next SYNC.
+  void set_io_inputs(std::uint8_t bits) noexcept {
+    io_inputs_.store(bits, std::memory_order_relaxed);
+  }
+  void set_io_lost(bool lost) noexcept { io_lost_.store(lost, std::memory_order_relaxed); }
+  [[nodiscard]] std::uint8_t io_inputs() const noexcept {
+    return io_inputs_.load(std::memory_order_relaxed);
+  }
+  // The output byte last written (lamps, valves). Any thread.
+  [[nodiscard]] std::uint8_t io_outputs() const noexcept {
+    return io_outputs_.load(std::memory_order_relaxed);
+  }
 
   // --- Inspection (the plant's true, unquantised state) -------------------------------
   [[nodiscard]] const std::array<double, kin::kJoints>& true_q() const noexcept { return q_; }
@@ -163,6 +186,9 @@ class SimBus final : public ServoBus {
   std::array<double, kin::kJoints> seg_q1_{};  // ... to (q1, qd1) over exchange_ns_
   std::array<double, kin::kJoints> seg_qd1_{};
   std::int64_t seg_t0_ns_ = 0;
+  std::atomic<std::uint8_t> io_inputs_{0};
+  std::atomic<bool> io_lost_{false};
+  std::atomic<std::uint8_t> io_outputs_{0};
 };
 
 }  // namespace c3::hal

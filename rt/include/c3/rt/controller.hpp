@@ -47,6 +47,7 @@
 #include "c3/rt/interpolator.hpp"
 #include "c3/rt/jog.hpp"
 #include "c3/rt/joint_move.hpp"
+#include "c3/rt/safety_io.hpp"
 #include "c3/rt/seqlock.hpp"
 #include "c3/rt/sizes.hpp"
 #include "c3/rt/spsc_ring.hpp"
@@ -90,13 +91,18 @@ struct ControllerConfig {
   SlipBudget slips{};
   HomeConfig home{};
   JogConfig jog{};
+  SafetyIoConfig io{};  // the cell's safety I/O node (safety_io.*)
+  // Stop category of every e-stop (the command and the safety input, IEC 60204-1): 1 = the
+  // drives' quick stop ramp, then power off; 0 = power off at once, the brakes stop the arm.
+  // Every other Fault is category 1.
+  std::int32_t estop_category = 1;
   double power_timeout_s = 3.0;             // servo on/off must complete within this
   double feedback_timeout_s = 0.020;        // powered and no new feedback sample for this long
   double following_error_max = 0.25;        // rad, |q_act - q_cmd| while powered
   std::int32_t status_every_ticks = 10;     // status snapshot refresh (1 ms at 10 kHz)
   std::uint32_t telemetry_every_ticks = 1;  // RT telemetry row decimation in the ring
   // The ranges of kControllerParams, the arms (rt.arms), the staleness clamp (min <= max),
-  // then the interpolator's, the supervisor's and the IK step's validate().
+  // then the interpolator's, the supervisor's, the IK step's and the safety I/O's validate().
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
@@ -125,6 +131,7 @@ inline constexpr std::array kControllerParams{
     params::number<&ControllerConfig::power_timeout_s>("rt.power_timeout_ms", "ms", params::closed(10.0, 60000.0), "servo on/off must complete within this").scaled(params::kMs),
     params::number<&ControllerConfig::feedback_timeout_s>("rt.feedback_timeout_ms", "ms", params::closed(0.5, 1000.0), "powered and no new feedback for this long: Fault").scaled(params::kMs),
     params::number<&ControllerConfig::following_error_max>("rt.following_error_max_deg", "deg", params::closed(0.1, 170.0), "|q_act - q_cmd| beyond this while powered: Fault").scaled(params::kDeg),
+    params::integer<&ControllerConfig::estop_category>("rt.estop_category", "", params::closed(0, 1), "stop category of every e-stop, command or input: 1 = quick stop ramp, then power off; 0 = power off at once (brakes)"),
     params::integer<&ControllerConfig::status_every_ticks>("rt.status_every_ticks", "ticks", params::closed(1, 100000), "status snapshot refresh period"),
     detail::home_pose<0>("home.left_deg", "move-home: the left arm's home pose, J1..J6 (safe, its TCP in the safe box)"),
     detail::home_pose<1>("home.right_deg", "move-home: the right arm's home pose, J1..J6 (safe, its TCP in the safe box)"),
@@ -199,6 +206,7 @@ struct ControllerStatus {
   std::uint64_t homes_done = 0;
   std::uint64_t homes_aborted = 0;
   std::uint64_t jogs = 0;  // jogs started (a stream of requests from rest is one jog)
+  SafetyIoView io{};       // the safety inputs as the RT task read them this tick
   std::array<JointVec, kin::kArms> q_cmd{};
   std::array<JointVec, kin::kArms> q_act{};
   double min_distance = 0.0;
@@ -379,6 +387,9 @@ class Controller {
   void take_estop(std::int64_t now_ns) noexcept;
   void take_assert(std::int64_t now_ns) noexcept;
   void handle_commands(std::int64_t now_ns) noexcept;
+  // The safety inputs of this tick's feedback: the view, an event per change, and the reset
+  // button (a reset, if Fault and the inputs are healthy).
+  void take_safety_io(std::int64_t now_ns) noexcept;
   // Reads feedback, runs the watchdog and the following-error check; true on a bus I/O error.
   bool read_feedback(std::int64_t now_ns) noexcept;
   bool check_stale(std::int64_t now_ns) noexcept;
@@ -402,8 +413,8 @@ class Controller {
   void clear_servo_set() noexcept;
   [[nodiscard]] CommandReason start_reset(std::int64_t now_ns) noexcept;
   [[nodiscard]] CommandReason start_home(const Command& c, std::int64_t now_ns) noexcept;
-  // A move-home in progress stops (controlled) on a stop request, a servo-off or outside
-  // Standby.
+  // A move-home in progress stops (controlled) on a stop request, a servo-off, outside
+  // Standby, or when the enabling switch is released or the door opens.
   void check_home(std::int64_t now_ns) noexcept;
   // The move-home sample of arm a (mode kMove); at its end the arm holds at home.
   void sample_home(std::size_t a, std::int64_t now_ns, JointVec& want) noexcept;
@@ -458,6 +469,8 @@ class Controller {
   std::array<std::int64_t, kin::kArms> home_t0_ns_{};
   IkStep ik_;
   JogStep jog_step_;  // both arms share the model
+  SafetyIoMonitor io_monitor_;
+  SafetyIoView io_{};
 
   // Hand-offs.
   SpscRing<JointTarget, cfg::kTargetQueueCapacity> targets_;

@@ -18,6 +18,7 @@
 #include "c3/hal/servo_bus.hpp"
 #include "c3/kin/robot.hpp"
 #include "c3/rt/controller.hpp"
+#include "c3/rt/safety_io.hpp"
 #include "c3/rt/state_machine.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/types.hpp"
@@ -31,18 +32,28 @@ struct CommandContext {
   std::uint64_t estop_taken_id = 0;  // newest e-stop acted on
   std::uint8_t enabled = kArmsBoth;  // kArm*Bit: rt.arms
   std::uint8_t servo = kArmsBoth;    // kArm*Bit: arms powered or powering up (servo set)
+  bool io_healthy = true;            // SafetyIoView::healthy(): a reset may be accepted
+  CommandReason motion_block = CommandReason::kNone;  // why no motion may start (guards)
 };
 // The verdict on `c` (kNone: accepted) before any effect; the shell then acts on it.
 // Servo-on/off act on c.arms & enabled (none: kNoArm). Servo-on in ServoOff powers those
 // arms; in Standby or Teleop it adds those not yet in the servo set (all in it:
 // kAlreadyOn). Servo-off takes arms out of the servo set (none in it: kAlreadyOff).
+// Reset needs healthy safety inputs (kInputsUnhealthy); move-home needs the guards closed
+// (motion_block: kNotEnabled, kDoorOpen).
 [[nodiscard]] CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexcept;
 
 // The verdict on a jog request of an arm: Fault -> kInFault; not Standby -> kNotStandby
 // (teleoperating, stopping, off); the arm not enabled or not powered -> kNoArm; the arm in a
 // move-home, a controlled stop of its own, leaving, or a servo-off pending -> kBusy. A jog
-// that is already running (or stopping out of a jog) takes a new request.
-[[nodiscard]] CommandReason jog_verdict(State s, bool arm_active, bool arm_busy) noexcept;
+// that is already running (or stopping out of a jog) takes a new request; a guard open
+// (motion_block: kNotEnabled, kDoorOpen) refuses it.
+[[nodiscard]] CommandReason jog_verdict(State s, bool arm_active, bool arm_busy,
+                                        CommandReason motion_block = CommandReason::kNone) noexcept;
+
+// Why no motion may start (kNone: it may): the enabling switch not in its middle position
+// (kNotEnabled) or the door open (kDoorOpen). Unmonitored inputs never block.
+[[nodiscard]] CommandReason motion_block(const SafetyIoView& io) noexcept;
 
 // Fault when too many releases were missed in a row or within the last second.
 [[nodiscard]] bool slip_budget_exceeded(const TimingStats& t, const SlipBudget& b) noexcept;

@@ -43,13 +43,31 @@ enum class EventKind : std::uint8_t {
   // Jog (hold-to-run).
   kJogStarted,  // an arm started jogging: value = JogFrame
   kJogStopped,  // its jog ends (the Stopping profile follows): value = JogEnd
+  // Safety inputs (rt/safety_io.hpp): one event per change; value = SafetyInputChange.
+  kSafetyInput,
 };
 
 // Why a move-home stopped before it arrived (kHomeAborted's value).
-enum class HomeAbort : std::uint8_t { kStopRequest = 1, kServoOff, kStateLeft };
+// kGuard: the enabling switch was released or the door opened.
+enum class HomeAbort : std::uint8_t { kStopRequest = 1, kServoOff, kStateLeft, kGuard };
 // Why a jog ended (kJogStopped's value): the requests stopped coming (the button was
 // released, the client went away), or as a move-home is aborted.
-enum class JogEnd : std::uint8_t { kReleased = 1, kStopRequest, kServoOff, kStateLeft };
+enum class JogEnd : std::uint8_t { kReleased = 1, kStopRequest, kServoOff, kStateLeft, kGuard };
+// What changed in the safety inputs (kSafetyInput's value).
+enum class SafetyInputChange : std::uint8_t {
+  kEstopPressed = 1,
+  kEstopReleased,
+  kDiscrepancy,  // the e-stop channels disagreed too long
+  kDiscrepancyCleared,
+  kNodeLost,
+  kNodeBack,
+  kEnableReleased,  // the enabling switch left its middle position
+  kEnableHeld,
+  kDoorOpened,
+  kDoorClosed,
+  kResetPressed,
+};
+const char* to_string(SafetyInputChange c) noexcept;
 
 const char* to_string(EventKind k) noexcept;
 

@@ -171,9 +171,12 @@ enum class FaultReason : std::uint8_t {
   kDriveFault,
   kBusError,
   kSlipBudget,
-  kFeedbackError,   // following error / frozen feedback detected by the RT step
-  kCommandedFault,  // control API asked for it (test, operator)
-  kAssert,          // a C3_ASSERT failed (a programming error; the site is in the status)
+  kFeedbackError,     // following error / frozen feedback detected by the RT step
+  kCommandedFault,    // control API asked for it (test, operator)
+  kAssert,            // a C3_ASSERT failed (a programming error; the site is in the status)
+  kEstopInput,        // the e-stop button of the safety I/O (rt/safety_io.hpp)
+  kEstopDiscrepancy,  // its two channels disagreed longer than safety_io.discrepancy_ms
+  kSafetyIoLost,      // the safety I/O node went silent: its inputs cannot be trusted
 };
 const char* to_string(FaultReason r) noexcept;
 

@@ -107,6 +107,9 @@ enum class CommandReason : std::uint8_t {
   kPathBlocked,       // move-home: the path leaves the limits or enters a margin (planner)
   kMoved,             // move-home: the arm moved between planning and the RT task's verdict
   kAlreadyOn,         // servo-on of arms that are all powered (or powering up) already
+  kNotEnabled,        // move-home / jog: the enabling switch is not in its middle position
+  kDoorOpen,          // move-home / jog: the door is open or the light curtain broken
+  kInputsUnhealthy,   // reset: the e-stop is pressed, its channels disagree, or no I/O node
 };
 const char* to_string(CommandReason r) noexcept;
 

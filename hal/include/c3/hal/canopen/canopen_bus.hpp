@@ -136,6 +136,7 @@ class CanOpenBus final : public ServoBus {
   BusStatus write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept override;
   BusStatus request_power(kin::Arm arm, bool on) noexcept override;
   BusStatus quick_stop(kin::Arm arm) noexcept override;
+  BusStatus disable_now(kin::Arm arm) noexcept override;
   BusStatus fault_reset() noexcept override;
   [[nodiscard]] std::int32_t exchange_period_ticks() const noexcept override;
   [[nodiscard]] const char* name() const noexcept override { return "canopen"; }
