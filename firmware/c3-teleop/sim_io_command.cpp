@@ -1,5 +1,6 @@
 #include "sim_io_command.hpp"
 
+#include <array>
 #include <cstddef>
 
 namespace c3::teleop {
@@ -10,65 +11,61 @@ std::uint8_t with(std::uint8_t byte, std::int32_t bit, bool on) {
   return on ? static_cast<std::uint8_t>(byte | mask) : static_cast<std::uint8_t>(byte & ~mask);
 }
 
+// A one-bit input: its name, its key, and the states that read 1 and 0.
+struct Contact {
+  const char* name;
+  std::int32_t rt::SafetyIoConfig::*bit;
+  const char* key;
+  const char* one;
+  const char* zero;
+};
+constexpr std::array<Contact, 3> kContacts{{
+    {"enable", &rt::SafetyIoConfig::enable_bit, "safety_io.enable_bit", "held", "released"},
+    {"door", &rt::SafetyIoConfig::door_bit, "safety_io.door_bit", "closed", "open"},
+    {"reset", &rt::SafetyIoConfig::reset_bit, "safety_io.reset_bit", "down", "up"},
+}};
+
+// The e-stop: normally closed, so a pressed button opens both channels.
+bool apply_estop(const std::string& state, const rt::SafetyIoConfig& io, SimIoChange& c,
+                 std::string* error) {
+  if (state != "pressed" && state != "released" && state != "a-open" && state != "b-open") {
+    *error = "estop takes pressed, released, a-open or b-open, not '" + state + "'";
+    return false;
+  }
+  const bool a_closed = state == "released" || state == "b-open";
+  const bool b_closed = state == "released" || state == "a-open";
+  c.inputs = with(with(c.inputs, io.estop_a_bit, a_closed), io.estop_b_bit, b_closed);
+  return true;
+}
+
 // One NAME STATE pair into `c`; false with the reason.
 bool apply(const std::string& name, const std::string& state, const rt::SafetyIoConfig& io,
            SimIoChange& c, std::string* error) {
-  auto wired = [&](std::int32_t bit, const char* key) {
-    if (bit < 0) {
-      *error = name + " is not wired (" + key + " = -1)";
-      return false;
-    }
-    return true;
-  };
-  auto bad_state = [&](const char* states) {
-    *error = name + " takes " + states + ", not '" + state + "'";
-    return false;
-  };
   if (name == "estop") {
-    // Normally closed: a pressed button opens both channels.
-    const bool a_closed = state == "released" || state == "b-open";
-    const bool b_closed = state == "released" || state == "a-open";
-    if (state != "pressed" && state != "released" && state != "a-open" && state != "b-open") {
-      return bad_state("pressed, released, a-open or b-open");
-    }
-    c.inputs = with(with(c.inputs, io.estop_a_bit, a_closed), io.estop_b_bit, b_closed);
-    return true;
-  }
-  if (name == "enable") {
-    if (state != "held" && state != "released") {
-      return bad_state("held or released");
-    }
-    if (!wired(io.enable_bit, "safety_io.enable_bit")) {
-      return false;
-    }
-    c.inputs = with(c.inputs, io.enable_bit, state == "held");
-    return true;
-  }
-  if (name == "door") {
-    if (state != "open" && state != "closed") {
-      return bad_state("open or closed");
-    }
-    if (!wired(io.door_bit, "safety_io.door_bit")) {
-      return false;
-    }
-    c.inputs = with(c.inputs, io.door_bit, state == "closed");
-    return true;
-  }
-  if (name == "reset") {
-    if (state != "down" && state != "up") {
-      return bad_state("down or up");
-    }
-    if (!wired(io.reset_bit, "safety_io.reset_bit")) {
-      return false;
-    }
-    c.inputs = with(c.inputs, io.reset_bit, state == "down");
-    return true;
+    return apply_estop(state, io, c, error);
   }
   if (name == "node") {
     if (state != "lost" && state != "ok") {
-      return bad_state("lost or ok");
+      *error = "node takes lost or ok, not '" + state + "'";
+      return false;
     }
     c.lost = state == "lost";
+    return true;
+  }
+  for (const Contact& k : kContacts) {
+    if (name != k.name) {
+      continue;
+    }
+    if (state != k.one && state != k.zero) {
+      *error = name + " takes " + k.one + " or " + k.zero + ", not '" + state + "'";
+      return false;
+    }
+    const std::int32_t bit = io.*k.bit;
+    if (bit < 0) {
+      *error = name + " is not wired (" + k.key + " = -1)";
+      return false;
+    }
+    c.inputs = with(c.inputs, bit, state == k.one);
     return true;
   }
   *error = "unknown input '" + name + "' (estop, enable, door, reset, node)";

@@ -16,6 +16,10 @@ check() {  # check NAME CONDITION...
   if "$@"; then echo "ok   $name"; else echo "FAIL $name"; fail=1; fi
 }
 rec="$src/data/three-claps.v6.jsonl.gz"
+st_of() {  # st_of SOCKET EXPR: a Python expression over that controller's status (s)
+  "$bin/c3-ctl" --socket "$1" --timeout-ms 10000 status |
+    /usr/bin/env python3 -c "import json,sys; s=json.load(sys.stdin); print($2)"
+}
 
 # --- usage and configuration ---------------------------------------------------------
 "$bin/c3-teleop" --bus nonsense >/dev/null 2>&1
@@ -212,9 +216,7 @@ for arm in ("left", "right"):
     ok = ok and all(abs(q - h) < 0.1 for q, h in zip(s["arms"][arm]["q_act_deg"], home))
 sys.exit(0 if ok else 1)' "$tmp/home-st-$bus.json"
   # Jog (hold-to-run): the left J1 held for 0.4 s moves, then stops; the right arm stays.
-  jq() {  # the status value of a Python expression over it (s)
-    hctl status | /usr/bin/env python3 -c "import json,sys; s=json.load(sys.stdin); print($1)"
-  }
+  jq() { st_of "$hsock" "$1"; }
   j1=$(jq 's["arms"]["left"]["q_cmd_deg"][0]')
   r1=$(jq 's["arms"]["right"]["q_cmd_deg"]')
   hctl --hold 0.4 jog left joint 1 0.5 >"$tmp/jog-$bus.json"
@@ -269,9 +271,7 @@ isock="$tmp/io.sock"
   --servo-on --control-socket "$isock" --duration 60 --telemetry "$tmp/io.csv" >"$tmp/io.out" 2>&1 &
 ipid=$!
 ictl() { "$bin/c3-ctl" --socket "$isock" --timeout-ms 10000 "$@"; }
-ist() {  # the status value of a Python expression over it (s)
-  ictl status | /usr/bin/env python3 -c "import json,sys; s=json.load(sys.stdin); print($1)"
-}
+ist() { st_of "$isock" "$1"; }
 for _ in $(seq 200); do [ "$(ist 's["state"]' 2>/dev/null)" = Standby ] && break; sleep 0.05; done
 check "io: Standby with the node's inputs in the status" test "$(ist 's["io"]["node"], s["io"]["motion_permitted"]')" = "ok True"
 ictl sim-io enable released >/dev/null
@@ -298,7 +298,7 @@ check "io: released, then the reset button: ServoOff" test "$(ist 's["state"]')"
 ictl sim-io door ajar >"$tmp/io-bad.json" 2>&1
 rc=$?
 check "io: a bad sim-io line refused, exit 2 (got $rc)" test $rc -eq 2
-check "io: ... with the states it takes" grep -q 'open or closed' "$tmp/io-bad.json"
+check "io: ... with the states it takes" grep -q 'closed or open' "$tmp/io-bad.json"
 ictl sim-io node lost >/dev/null
 for _ in $(seq 100); do [ "$(ist 's["state"]')" = Fault ] && break; sleep 0.02; done
 check "io: the node goes silent: Fault (safety_io_lost)" test "$(ist 's["state"], s["last_fault"]')" = "Fault safety_io_lost"

@@ -189,6 +189,8 @@ void for_each_table(F&& f) {
   f(
       rt::kIkStepParams, [](TeleopConfig & c) -> auto& { return c.controller.ik; });
   f(
+      rt::kSafetyIoParams, [](TeleopConfig & c) -> auto& { return c.controller.io; });
+  f(
       kin::kMapperParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.mapping; });
   f(
       kin::kSelectorParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.selector; });
