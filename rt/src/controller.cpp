@@ -258,6 +258,21 @@ MoveRequest Controller::move_home(std::uint8_t arms) noexcept {
   return r;
 }
 
+namespace {
+
+// The move-home takes as long as its slowest arm (the arms' moves run side by side).
+double plan_duration(const HomePlan& plan) noexcept {
+  double t = 0.0;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (has_arm(plan.arms, a)) {
+      t = std::max(t, plan.move[a].duration());
+    }
+  }
+  return t;
+}
+
+}  // namespace
+
 MoveRequest Controller::plan_home(std::uint8_t arms, const RtPublished& p,
                                   HomePlan& plan) const noexcept {
   MoveRequest r;
@@ -286,7 +301,7 @@ MoveRequest Controller::plan_home(std::uint8_t arms, const RtPublished& p,
       r.reason = CommandReason::kNoArm;
       return r;
     }
-    if (p.arm_homing[a]) {
+    if (p.arm_moving[a]) {
       r.reason = CommandReason::kBusy;
       return r;
     }
@@ -294,8 +309,8 @@ MoveRequest Controller::plan_home(std::uint8_t arms, const RtPublished& p,
       r.reason = CommandReason::kInvalid;
       return r;
     }
-    r.duration_s = std::max(r.duration_s, plan.move[a].duration());
   }
+  r.duration_s = plan_duration(plan);
   return r;
 }
 
@@ -313,12 +328,7 @@ MoveRequest Controller::check_home_path(const RtPublished& p, const HomePlan& pl
   // distance is checked as it will be.
   const int n =
       std::clamp(static_cast<int>(std::ceil(travel / kHomeCheckStep)), 1, kHomeCheckMaxPoses);
-  double duration = 0.0;
-  for (std::size_t a = 0; a < kin::kArms; ++a) {
-    if (has_arm(plan.arms, a)) {
-      duration = std::max(duration, plan.move[a].duration());
-    }
-  }
+  const double duration = plan_duration(plan);
   bool clear = false;  // soft margins apply from the first pose clear of them on
   for (int i = 0; i <= n; ++i) {
     const double f = static_cast<double>(i) / n;
@@ -540,9 +550,16 @@ CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexc
   return CommandReason::kInvalid;
 }
 
+namespace {
+
+// kArm*Bit of the arms set in `on`.
+std::uint8_t arm_mask(const std::array<bool, kin::kArms>& on) noexcept {
+  return static_cast<std::uint8_t>((on[0] ? kArmLeftBit : 0U) | (on[1] ? kArmRightBit : 0U));
+}
+}  // namespace
+
 CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept {
-  const std::uint8_t enabled = static_cast<std::uint8_t>((cfg_.arm_enabled[0] ? kArmLeftBit : 0U) |
-                                                         (cfg_.arm_enabled[1] ? kArmRightBit : 0U));
+  const std::uint8_t enabled = arm_mask(cfg_.arm_enabled);
   const CommandReason v = command_verdict(c, {state_, servo_on_req_, estop_taken_id_, enabled,
                                               servo_mask(), io_.healthy(), motion_block(io_)});
   if (v != CommandReason::kNone) {
@@ -750,8 +767,7 @@ void Controller::clear_servo_set() noexcept {
 }
 
 std::uint8_t Controller::servo_mask() const noexcept {
-  return static_cast<std::uint8_t>((servo_[0] ? kArmLeftBit : 0U) |
-                                   (servo_[1] ? kArmRightBit : 0U));
+  return arm_mask(servo_);
 }
 
 CommandReason Controller::join_arms(std::uint8_t arms, std::int64_t now_ns) noexcept {
@@ -838,16 +854,16 @@ void Controller::run_arm_power(std::int64_t now_ns) noexcept {
            static_cast<double>(CommandKind::kServoOn));
       power_off(a, now_ns);
     }
-    if (leaving_[a] && mode_[a] == ArmMode::kHold && at_rest(sup_.cmd(a).qd)) {
+    const bool left = leaving_[a] && mode_[a] == ArmMode::kHold && at_rest(sup_.cmd(a).qd);
+    if (left) {
       leaving_[a] = false;
       servo_[a] = false;
       homing_[a] = false;
       jogging_[a] = false;
       status_dirty_ = true;
       power_off(a, now_ns);
-      sup_.deactivate_arm(a, sup_.cmd(a).q);
     }
-    if (!sup_.cmd(a).active) {
+    if (left || !sup_.cmd(a).active) {
       sup_.deactivate_arm(a, measured_q(a));  // follows its drives, for the distance check
     }
   }
@@ -1193,7 +1209,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     p.q_cmd[a] = sup_.cmd(a).q;
     p.arm_following[a] = mode_[a] == ArmMode::kFollow;
-    p.arm_homing[a] = homing_[a] || jogging_[a];
+    p.arm_moving[a] = homing_[a] || jogging_[a];
     p.arm_active[a] = sup_.cmd(a).active && !leaving_[a];  // a leaving arm disengages
   }
   published_.store(p);
@@ -1366,7 +1382,7 @@ StateInputs Controller::state_inputs(bool slip_exceeded, bool bus_error,
                 : io_.discrepancy ? FaultReason::kEstopDiscrepancy
                 : io_.estop       ? FaultReason::kEstopInput
                                   : FaultReason::kNone;
-  in.guard_stop = !io_.enabled || !io_.door_closed;
+  in.guard_stop = motion_block(io_) != CommandReason::kNone;  // enabling switch, door
   const PowerSummary p = power_summary(fb_.power, servo_);
   in.powered = p.powered;
   in.unpowered = p.unpowered;

@@ -278,7 +278,7 @@ void IkStep::process_arm(std::size_t a, const comms::HandFrame& frame, const RtP
   // Only a commanded arm engages (per-arm servo), and none in a move-home: its commanded
   // pose is still moving.
   const bool allowed = (rt.state == State::kStandby || rt.state == State::kTeleop) &&
-                       rt.arm_active[a] && !rt.arm_homing[a];
+                       rt.arm_active[a] && !rt.arm_moving[a];
   if (!usable || !allowed) {
     if (s.engaged) {
       emit(events, EventKind::kHandLost, a, rt.tick, now_ns);

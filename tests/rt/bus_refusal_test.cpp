@@ -10,20 +10,12 @@
 namespace c3::rt {
 namespace {
 
+using test_rig::decided;
 using test_rig::Rig;
 
 void to_standby(Rig& r) {
   ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
   ASSERT_GE(r.ticks_until(State::kStandby, 10), 0);
-}
-
-CommandOutcome decided(Rig& r, CommandKind k) {
-  const CommandTicket t = r.ctl->submit(k);
-  EXPECT_EQ(t.status, CommandStatus::kOk);
-  r.tick();
-  CommandOutcome o;
-  EXPECT_TRUE(r.ctl->outcome(t.id, o));
-  return o;
 }
 
 bool has_event(Rig& r, EventKind k, BusOp op) {

@@ -15,6 +15,7 @@
 namespace c3::rt {
 namespace {
 
+using test_rig::events;
 using test_rig::Rig;
 
 constexpr int kRequestEveryTicks = 150;  // 15 ms, as c3-ctl --hold
@@ -185,17 +186,6 @@ CommandOutcome jog_verdict_of(Rig& r, const JogRequest& req) {
   return o;
 }
 
-std::vector<Event> events(Rig& r, EventKind k) {
-  std::vector<Event> out;
-  Event e;
-  while (r.ctl->rt_events().try_pop(e)) {
-    if (e.kind == k) {
-      out.push_back(e);
-    }
-  }
-  return out;
-}
-
 // Holds `req` for `ticks` ticks (a request every 15 ms), checking every tick that only the
 // jogged arm moves and that its TCP stays within the reduced speed. Returns the TCP path.
 std::vector<kin::Vec3> hold(Rig& r, const JogRequest& req, int ticks) {
@@ -240,7 +230,7 @@ TEST(Jog, AJointJogMovesOneJointAndStopsWithin100msOfTheLastRequest) {
   const JogRequest req = request(0, JogFrame::kJoint, 2, 0.8);  // left J3
   ASSERT_TRUE(jog_verdict_of(r, req).accepted());
   EXPECT_EQ(r.ctl->status().arm_activity[0], ArmActivity::kJogging);
-  EXPECT_TRUE(r.ctl->published().arm_homing[0]);  // the clutch must not capture it
+  EXPECT_TRUE(r.ctl->published().arm_moving[0]);  // the clutch must not capture it
   (void)hold(r, req, 5000);                       // 0.5 s
   const int last_request_tick = 5000 - (5000 - 1) % kRequestEveryTicks - 1;
   const int n = ticks_to_rest(r, 0);
@@ -259,7 +249,7 @@ TEST(Jog, AJointJogMovesOneJointAndStopsWithin100msOfTheLastRequest) {
   const std::vector<Event> stopped = events(r, EventKind::kJogStopped);
   ASSERT_EQ(stopped.size(), 1U);
   EXPECT_EQ(stopped[0].value, static_cast<double>(JogEnd::kReleased));
-  EXPECT_FALSE(r.ctl->published().arm_homing[0]);
+  EXPECT_FALSE(r.ctl->published().arm_moving[0]);
 }
 
 TEST(Jog, BaseAndToolJogsMoveTheTcpStraight) {
@@ -340,7 +330,7 @@ TEST(Jog, AMoveHomeOrAJogMakesTheOtherBusy) {
   ASSERT_EQ(back.reason, CommandReason::kNone) << to_string(back.reason);
   r.tick();
   r.tick();
-  ASSERT_TRUE(r.ctl->published().arm_homing[0]);
+  ASSERT_TRUE(r.ctl->published().arm_moving[0]);
   EXPECT_EQ(jog_verdict_of(r, req).reason, CommandReason::kBusy);
 }
 

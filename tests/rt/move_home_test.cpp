@@ -87,7 +87,7 @@ TEST(MoveHome, BothArmsArriveTogetherAtReducedSpeedThenEngage) {
   ASSERT_GT(req.duration_s, 0.1);
   const CommandOutcome o = verdict(r, req.ticket.id);
   ASSERT_TRUE(o.accepted()) << to_string(o.reason);
-  EXPECT_TRUE(r.ctl->published().arm_homing[0]);
+  EXPECT_TRUE(r.ctl->published().arm_moving[0]);
   EXPECT_EQ(r.ctl->status().arm_activity[0], ArmActivity::kHoming);
   EXPECT_EQ(r.ctl->status().arm_activity[1], ArmActivity::kHoming);
   const HomeConfig& hc = r.cfg.home;
@@ -97,7 +97,7 @@ TEST(MoveHome, BothArmsArriveTogetherAtReducedSpeedThenEngage) {
   std::array<JointVec, kin::kArms> last_far{};  // tick each joint was last > 1e-6 from home
   double v_max_seen = 0.0;
   int n = 0;
-  while (r.ctl->published().arm_homing[0] || r.ctl->published().arm_homing[1]) {
+  while (r.ctl->published().arm_moving[0] || r.ctl->published().arm_moving[1]) {
     ASSERT_LT(n, ticks + 5) << "the move outlasts its plan";
     r.tick();
     ++n;
@@ -149,7 +149,7 @@ TEST(MoveHome, OneArmMovesAndTheOtherStays) {
   }
   EXPECT_EQ(r.ctl->status().q_cmd[0], far_pose()[0]);
   EXPECT_EQ(r.ctl->status().q_cmd[1], r.cfg.home.q[1]);
-  EXPECT_FALSE(r.ctl->published().arm_homing[1]);
+  EXPECT_FALSE(r.ctl->published().arm_moving[1]);
 }
 
 TEST(MoveHome, RefusedOutsideStandbyWhileMovingAndForNoArmMovingNothing) {
@@ -172,7 +172,7 @@ TEST(MoveHome, RefusedOutsideStandbyWhileMovingAndForNoArmMovingNothing) {
   ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
   r.tick();
   ASSERT_EQ(r.ctl->state(), State::kFault);
-  EXPECT_FALSE(r.ctl->published().arm_homing[0]);
+  EXPECT_FALSE(r.ctl->published().arm_moving[0]);
   EXPECT_EQ(r.ctl->move_home(kArmsBoth).reason, CommandReason::kInFault);
   // A queued kMoveHome without a plan (pushed by hand) is refused by the RT task too.
   ASSERT_EQ(r.ctl->reset(), CommandStatus::kOk);
@@ -246,7 +246,7 @@ TEST(MoveHome, ServoOffInTheMoveStopsItThenPowersOff) {
   for (int i = 0; i < 2000; ++i) {  // 0.2 s into the move: moving
     r.tick();
   }
-  ASSERT_TRUE(r.ctl->published().arm_homing[0]);
+  ASSERT_TRUE(r.ctl->published().arm_moving[0]);
   ASSERT_EQ(r.ctl->servo_off(), CommandStatus::kOk);
   r.tick();
   EXPECT_EQ(r.ctl->state(), State::kStandby);  // stopping first, powered

@@ -11,12 +11,7 @@ using test_rig::Hands;
 using test_rig::Rig;
 
 CommandOutcome decide(Rig& r, CommandKind k, std::uint8_t arms) {
-  const CommandTicket t = r.ctl->submit(k, arms);
-  EXPECT_EQ(t.status, CommandStatus::kOk);
-  r.tick();
-  CommandOutcome o;
-  EXPECT_TRUE(r.ctl->outcome(t.id, o));
-  return o;
+  return test_rig::decided(r, k, arms);
 }
 
 TEST(PerArmServo, TheLeftArmAloneIsPoweredAndTeleoperates) {

@@ -101,41 +101,62 @@ TEST(QuickStopOnFault, SimBusRampsTheMovingArmDownThenOff) {
   }
 }
 
-TEST(QuickStopOnFault, CanOpenDrivesGetQuickStopThenDisableVoltage) {
-  const hal::CanOpenConfig cc = hal::make_default_canopen_config();
-  hal::VirtualRigConfig rig;
-  rig.initial_q_rad = test_rig::home_all();
-  auto stack = hal::CanOpenStack::create(cc, hal::CanTransportKind::kVirtual, rig);
-  ASSERT_NE(stack, nullptr);
-  ASSERT_EQ(stack->open(), hal::BusStatus::kOk) << stack->master().boot_report().message;
-  auto ctlp = std::make_unique<Controller>(default_controller_config(), *stack);  // large
-  Controller& ctl = *ctlp;
-  std::int64_t now = 1'000'000'000;
-  const auto tick = [&] {
-    ctl.rt_step(now, TickTiming{});
+// A controller on the CANopen master with 12 fake CiA 402 drives on the virtual bus, both
+// arms at home. tick() also records every distinct controlword each drive was given.
+struct CanOpenRig {
+  explicit CanOpenRig(const ControllerConfig& c) {
+    hal::VirtualRigConfig rig;
+    rig.initial_q_rad = test_rig::home_all();
+    stack = hal::CanOpenStack::create(cc, hal::CanTransportKind::kVirtual, rig);
+    if (stack != nullptr && stack->open() == hal::BusStatus::kOk) {
+      ctl = std::make_unique<Controller>(c, *stack);  // too large for the stack
+    }
+  }
+  ~CanOpenRig() {
+    if (stack != nullptr) {
+      stack->close();
+    }
+  }
+  CanOpenRig(const CanOpenRig&) = delete;
+  CanOpenRig& operator=(const CanOpenRig&) = delete;
+
+  void tick() {
+    ctl->rt_step(now, TickTiming{});
     now += cfg::kRtPeriodNs;
-  };
-  // Every distinct controlword each drive was given, in order.
-  std::array<std::vector<std::uint16_t>, kin::kJoints> cws;
-  const auto record = [&] {
     for (std::size_t j = 0; j < kin::kJoints; ++j) {
       const std::uint16_t cw = stack->drive(j)->controlword();
       if (cws[j].empty() || cws[j].back() != cw) {
         cws[j].push_back(cw);
       }
     }
-  };
-  ASSERT_EQ(ctl.servo_on(), CommandStatus::kOk);
-  for (int i = 0; i < 20000 && ctl.state() != State::kStandby; ++i) {
-    tick();
-    record();
   }
-  ASSERT_EQ(ctl.state(), State::kStandby) << "servo on over CANopen";
-  ASSERT_EQ(ctl.estop(), CommandStatus::kOk);
+  // Ticks until the state is s (at most 2 s); whether it got there.
+  bool until(State s) {
+    for (int i = 0; i < 20000 && ctl->state() != s; ++i) {
+      tick();
+    }
+    return ctl->state() == s;
+  }
+
+  hal::CanOpenConfig cc = hal::make_default_canopen_config();
+  std::unique_ptr<hal::CanOpenStack> stack;
+  std::unique_ptr<Controller> ctl;  // null when the bus did not open
+  std::int64_t now = 1'000'000'000;
+  std::array<std::vector<std::uint16_t>, kin::kJoints> cws;
+};
+
+TEST(QuickStopOnFault, CanOpenDrivesGetQuickStopThenDisableVoltage) {
+  CanOpenRig r(default_controller_config());
+  ASSERT_NE(r.ctl, nullptr) << "the CANopen bus did not open";
+  ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
+  ASSERT_TRUE(r.until(State::kStandby)) << "servo on over CANopen";
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
   for (int i = 0; i < 2000; ++i) {  // 200 ms
-    tick();
-    record();
+    r.tick();
   }
+  const Controller& ctl = *r.ctl;
+  const auto& cws = r.cws;
+  const auto& stack = r.stack;
   EXPECT_EQ(ctl.state(), State::kFault);
   for (std::size_t j = 0; j < kin::kJoints; ++j) {
     SCOPED_TRACE(j);
@@ -146,7 +167,6 @@ TEST(QuickStopOnFault, CanOpenDrivesGetQuickStopThenDisableVoltage) {
     EXPECT_EQ(v[v.size() - 1], hal::co::kCwDisableVoltage);
     EXPECT_EQ(stack->drive(j)->state(), hal::co::Cia402State::kSwitchOnDisabled);
   }
-  stack->close();
 }
 
 // Stop category 0 (rt.estop_category = 0): an e-stop removes power at once, no ramp; any
@@ -207,77 +227,50 @@ TEST(EstopCategory0, TheSimBusArmStopsDeadAndIsOffAtOnce) {
 }
 
 TEST(EstopCategory0, CanOpenDrivesGetDisableVoltageWithoutTheQuickStop) {
-  const hal::CanOpenConfig cc = hal::make_default_canopen_config();
-  hal::VirtualRigConfig rig;
-  rig.initial_q_rad = test_rig::home_all();
-  auto stack = hal::CanOpenStack::create(cc, hal::CanTransportKind::kVirtual, rig);
-  ASSERT_NE(stack, nullptr);
-  ASSERT_EQ(stack->open(), hal::BusStatus::kOk) << stack->master().boot_report().message;
-  auto ctlp = std::make_unique<Controller>(cat0_config(), *stack);  // large
-  Controller& ctl = *ctlp;
-  std::int64_t now = 1'000'000'000;
-  std::array<std::vector<std::uint16_t>, kin::kJoints> cws;
-  const auto tick = [&] {
-    ctl.rt_step(now, TickTiming{});
-    now += cfg::kRtPeriodNs;
-    for (std::size_t j = 0; j < kin::kJoints; ++j) {
-      const std::uint16_t cw = stack->drive(j)->controlword();
-      if (cws[j].empty() || cws[j].back() != cw) {
-        cws[j].push_back(cw);
-      }
-    }
-  };
-  ASSERT_EQ(ctl.servo_on(), CommandStatus::kOk);
-  for (int i = 0; i < 20000 && ctl.state() != State::kStandby; ++i) {
-    tick();
-  }
-  ASSERT_EQ(ctl.state(), State::kStandby) << "servo on over CANopen";
-  ASSERT_EQ(ctl.estop(), CommandStatus::kOk);
+  CanOpenRig r(cat0_config());
+  ASSERT_NE(r.ctl, nullptr) << "the CANopen bus did not open";
+  ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
+  ASSERT_TRUE(r.until(State::kStandby)) << "servo on over CANopen";
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
   // The drives are off within two SYNC periods (the RPDO of the next SYNC, acted on at the
   // one after), plus a tick.
   int ticks = 0;
   for (; ticks < 2000; ++ticks) {
-    tick();
+    r.tick();
     bool all_off = true;
     for (std::size_t j = 0; j < kin::kJoints; ++j) {
-      all_off = all_off && stack->drive(j)->state() == hal::co::Cia402State::kSwitchOnDisabled;
+      all_off = all_off && r.stack->drive(j)->state() == hal::co::Cia402State::kSwitchOnDisabled;
     }
     if (all_off) {
       break;
     }
   }
-  EXPECT_EQ(ctl.state(), State::kFault);
-  EXPECT_LE(ticks, 2 * cc.timing.sync_period_ticks + 1);
+  EXPECT_EQ(r.ctl->state(), State::kFault);
+  EXPECT_LE(ticks, 2 * r.cc.timing.sync_period_ticks + 1);
   for (std::size_t j = 0; j < kin::kJoints; ++j) {
     SCOPED_TRACE(j);
-    const std::vector<std::uint16_t>& v = cws[j];
+    const std::vector<std::uint16_t>& v = r.cws[j];
     ASSERT_GE(v.size(), 2U);
     EXPECT_EQ(v[v.size() - 2], hal::co::kCwEnableOperation);
     EXPECT_EQ(v[v.size() - 1], hal::co::kCwDisableVoltage) << "a ramp came first";
   }
   // A quick stop asked now changes nothing: the category 0 stop stands.
-  EXPECT_EQ(stack->quick_stop(kin::Arm::kLeft), hal::BusStatus::kOk);
+  EXPECT_EQ(r.stack->quick_stop(kin::Arm::kLeft), hal::BusStatus::kOk);
   for (int i = 0; i < 100; ++i) {
-    tick();
+    r.tick();
   }
-  EXPECT_EQ(cws[0].back(), hal::co::kCwDisableVoltage);
-  // Off: power may come back after a reset.
-  ASSERT_EQ(ctl.reset(), CommandStatus::kOk);
-  for (int i = 0; i < 20000 && ctl.state() != State::kServoOff; ++i) {
-    tick();
+  EXPECT_EQ(r.cws[0].back(), hal::co::kCwDisableVoltage);
+  // Off: power may come back after a reset (once the drives' fault reset has run, over a
+  // few SYNCs: servo-on waits for it).
+  ASSERT_EQ(r.ctl->reset(), CommandStatus::kOk);
+  ASSERT_TRUE(r.until(State::kServoOff));
+  for (int i = 0; i < 4 * r.cc.timing.sync_period_ticks; ++i) {
+    r.tick();
   }
-  for (int i = 0; i < 4 * cc.timing.sync_period_ticks; ++i) {
-    tick();  // the drives' fault reset runs over a few SYNCs (servo-on waits for it)
-  }
-  ASSERT_EQ(ctl.servo_on(), CommandStatus::kOk);
-  for (int i = 0; i < 20000 && ctl.state() != State::kStandby; ++i) {
-    tick();
-  }
-  EXPECT_EQ(ctl.state(), State::kStandby)
-      << "servo on after a category 0 stop: " << to_string(ctl.state()) << " power "
-      << hal::to_string(ctl.status().power[0]) << " refusals " << ctl.status().bus_refusals.power_on
-      << " last fault " << to_string(ctl.last_fault());
-  stack->close();
+  ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
+  EXPECT_TRUE(r.until(State::kStandby))
+      << "servo on after a category 0 stop: " << to_string(r.ctl->state()) << ", "
+      << r.ctl->status().bus_refusals.power_on << " servo-on refusals";
 }
 
 }  // namespace

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <memory>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -101,5 +102,27 @@ struct Rig : Plant {
   std::int64_t next_frame_ns = 0;
   std::uint64_t seq = 0;
 };
+
+// Submits command k for `arms` and ticks once: the RT task's verdict on it.
+inline CommandOutcome decided(Rig& r, CommandKind k, std::uint8_t arms = kArmsBoth) {
+  const CommandTicket t = r.ctl->submit(k, arms);
+  EXPECT_EQ(t.status, CommandStatus::kOk);
+  r.tick();
+  CommandOutcome o;
+  EXPECT_TRUE(r.ctl->outcome(t.id, o));
+  return o;
+}
+
+// Drains the RT event ring: the events of kind k, in order (the others are dropped).
+inline std::vector<Event> events(Rig& r, EventKind k) {
+  std::vector<Event> out;
+  Event e;
+  while (r.ctl->rt_events().try_pop(e)) {
+    if (e.kind == k) {
+      out.push_back(e);
+    }
+  }
+  return out;
+}
 
 }  // namespace c3::rt::test_rig

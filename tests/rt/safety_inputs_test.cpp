@@ -14,6 +14,8 @@
 namespace c3::rt {
 namespace {
 
+using test_rig::decided;
+using test_rig::events;
 using test_rig::Hands;
 using test_rig::Rig;
 
@@ -38,26 +40,6 @@ struct IoRig : Rig {
   }
 };
 
-std::vector<Event> drain(Rig& r, EventKind k) {
-  std::vector<Event> out;
-  Event e;
-  while (r.ctl->rt_events().try_pop(e)) {
-    if (e.kind == k) {
-      out.push_back(e);
-    }
-  }
-  return out;
-}
-
-CommandOutcome outcome_of(Rig& r, CommandKind k) {
-  const CommandTicket t = r.ctl->submit(k);
-  EXPECT_EQ(t.status, CommandStatus::kOk);
-  r.tick();
-  CommandOutcome o;
-  EXPECT_TRUE(r.ctl->outcome(t.id, o));
-  return o;
-}
-
 TEST(SafetyInputs, TheEstopInputFaultsTheNextTickWithAQuickStopFromTeleop) {
   IoRig r;
   r.to_teleop();
@@ -69,12 +51,12 @@ TEST(SafetyInputs, TheEstopInputFaultsTheNextTickWithAQuickStopFromTeleop) {
   EXPECT_EQ(r.mock->quick_stops(kin::Arm::kLeft), qs_left + 1);  // stop category 1
   EXPECT_GE(r.mock->quick_stops(kin::Arm::kRight), 1U);
   // A reset while it is pressed is refused, and says why.
-  EXPECT_EQ(outcome_of(r, CommandKind::kReset).reason, CommandReason::kInputsUnhealthy);
+  EXPECT_EQ(decided(r, CommandKind::kReset).reason, CommandReason::kInputsUnhealthy);
   EXPECT_EQ(r.ctl->state(), State::kFault);
   // Released: accepted, ServoOff.
   r.set(kHealthy);
   r.tick();
-  EXPECT_TRUE(outcome_of(r, CommandKind::kReset).accepted());
+  EXPECT_TRUE(decided(r, CommandKind::kReset).accepted());
   EXPECT_EQ(r.ctl->state(), State::kServoOff);  // in the tick that took it
 }
 
@@ -87,8 +69,8 @@ TEST(SafetyInputs, TheEstopInputFaultsFromEveryStateIncludingServoOff) {
   EXPECT_EQ(r.ctl->state(), State::kFault);
   EXPECT_EQ(r.ctl->last_fault(), FaultReason::kEstopInput);
   // Servo-on is refused in Fault: no arm can be powered while the button is down.
-  EXPECT_EQ(outcome_of(r, CommandKind::kServoOn).reason, CommandReason::kInFault);
-  const std::vector<Event> ev = drain(r, EventKind::kSafetyInput);
+  EXPECT_EQ(decided(r, CommandKind::kServoOn).reason, CommandReason::kInFault);
+  const std::vector<Event> ev = events(r, EventKind::kSafetyInput);
   ASSERT_FALSE(ev.empty());
   EXPECT_EQ(ev.front().value, static_cast<double>(SafetyInputChange::kEstopPressed));
 }
@@ -105,13 +87,13 @@ TEST(SafetyInputs, ADiscrepancyKeepsTheCellInFaultUntilBothChannelsAreCycled) {
   EXPECT_TRUE(r.ctl->status().io.discrepancy);
   r.set(kHealthy);  // A closes: both closed, still not trusted
   r.tick();
-  EXPECT_EQ(outcome_of(r, CommandKind::kReset).reason, CommandReason::kInputsUnhealthy);
+  EXPECT_EQ(decided(r, CommandKind::kReset).reason, CommandReason::kInputsUnhealthy);
   r.set(kHealthy & ~(kA | kB));  // pressed on both channels, then released
   r.tick();
   r.set(kHealthy);
   r.tick();
   EXPECT_FALSE(r.ctl->status().io.discrepancy);
-  EXPECT_TRUE(outcome_of(r, CommandKind::kReset).accepted());
+  EXPECT_TRUE(decided(r, CommandKind::kReset).accepted());
   r.tick();
   EXPECT_EQ(r.ctl->state(), State::kServoOff);
 }
@@ -123,10 +105,10 @@ TEST(SafetyInputs, ALostNodeFaultsAndBlocksTheReset) {
   r.tick();
   EXPECT_EQ(r.ctl->state(), State::kFault);
   EXPECT_EQ(r.ctl->last_fault(), FaultReason::kSafetyIoLost);
-  EXPECT_EQ(outcome_of(r, CommandKind::kReset).reason, CommandReason::kInputsUnhealthy);
+  EXPECT_EQ(decided(r, CommandKind::kReset).reason, CommandReason::kInputsUnhealthy);
   r.set(kHealthy);
   r.tick();
-  EXPECT_TRUE(outcome_of(r, CommandKind::kReset).accepted());
+  EXPECT_TRUE(decided(r, CommandKind::kReset).accepted());
   // A bus with no node at all, while the controller is told to act on one: Fault.
   Rig none(false, io_config());
   none.tick();
@@ -171,7 +153,7 @@ TEST(SafetyInputs, AnOpenDoorStopsAJogAndRefusesNewMotionWithTheReason) {
   for (int i = 0; i < 100; ++i) {
     r.tick();
   }
-  (void)drain(r, EventKind::kNone);
+  (void)events(r, EventKind::kNone);
   r.set(kHealthy & ~kDoor);
   (void)r.ctl->jog(j);  // still held: the door wins
   r.tick();
@@ -221,7 +203,7 @@ TEST(SafetyInputs, TheResetButtonResetsOnItsPressOnlyWhenTheInputsAreHealthy) {
   r.tick();
   r.tick();
   EXPECT_EQ(r.ctl->state(), State::kFault);
-  std::vector<Event> ev = drain(r, EventKind::kSafetyInput);
+  std::vector<Event> ev = events(r, EventKind::kSafetyInput);
   bool refused = false;
   for (const Event& e : ev) {
     refused = refused || (e.value == static_cast<double>(SafetyInputChange::kResetPressed) &&

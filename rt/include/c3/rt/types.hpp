@@ -56,7 +56,7 @@ struct RtPublished {
   std::array<bool, kin::kArms> arm_following{};  // arm is following targets in Teleop
   // Arm is in a move-home or a jog (or stopping out of one): the IK task must not capture
   // a clutch reference from a pose that is still moving.
-  std::array<bool, kin::kArms> arm_homing{};
+  std::array<bool, kin::kArms> arm_moving{};
   // Arm is commanded (powered, in the supervisor): only such an arm may be engaged.
   std::array<bool, kin::kArms> arm_active{};
 };
