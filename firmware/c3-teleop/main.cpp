@@ -126,7 +126,8 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
       return "the cell door is open or the light curtain is broken (safety I/O)";
     case CommandReason::kInputsUnhealthy:
       return "the safety inputs are not healthy: release the e-stop (both channels; after a "
-             "discrepancy press and release it again) and check the I/O node (status: io)";
+             "discrepancy press and release it again), close the door, and check the I/O "
+             "node (status: io)";
   }
   return "refused";
 }

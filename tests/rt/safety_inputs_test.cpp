@@ -53,7 +53,10 @@ TEST(SafetyInputs, TheEstopInputFaultsTheNextTickWithAQuickStopFromTeleop) {
   // A reset while it is pressed is refused, and says why.
   EXPECT_EQ(decided(r, CommandKind::kReset).reason, CommandReason::kInputsUnhealthy);
   EXPECT_EQ(r.ctl->state(), State::kFault);
-  // Released: accepted, ServoOff.
+  // Released with the door open: still refused. Closed: accepted, ServoOff.
+  r.set(kHealthy & ~kDoor);
+  r.tick();
+  EXPECT_EQ(decided(r, CommandKind::kReset).reason, CommandReason::kInputsUnhealthy);
   r.set(kHealthy);
   r.tick();
   EXPECT_TRUE(decided(r, CommandKind::kReset).accepted());

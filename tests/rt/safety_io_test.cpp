@@ -114,6 +114,7 @@ TEST(SafetyIo, TheEnablingSwitchAndTheDoorGateMotionOnly) {
   EXPECT_TRUE(v.enabled);
   EXPECT_FALSE(v.door_closed);
   EXPECT_FALSE(v.permits_motion());
+  EXPECT_FALSE(v.healthy());  // an open door is not a cell to reset into
   // Not wired: never a stop.
   SafetyIoConfig c = enabled_config();
   c.enable_bit = -1;

@@ -9,6 +9,8 @@
 //   enabling switch released, or      -> category 2 controlled stop (Teleop -> Stopping, a
 //   the door / light curtain open        move-home or jog stops); no motion starts
 //   reset button (rising edge)        -> a reset, accepted only once every input is healthy
+//                                        (node there, e-stop released, no discrepancy,
+//                                        door closed)
 //
 // Wiring convention (a node's polarity object 0x6002 can invert any bit to meet it): e-stop
 // channels are normally closed (1 = not pressed, so a broken wire stops), the enabling
@@ -78,9 +80,13 @@ struct SafetyIoView {
   std::uint8_t inputs = 0;   // the raw byte of the newest valid sample
 
   // Motion may start and continue: every input healthy and the enabling switch held.
-  [[nodiscard]] bool permits_motion() const noexcept { return healthy() && enabled && door_closed; }
-  // A reset may be accepted: e-stop released on both channels, no discrepancy, node there.
-  [[nodiscard]] bool healthy() const noexcept { return !lost && !estop && !discrepancy; }
+  [[nodiscard]] bool permits_motion() const noexcept { return healthy() && enabled; }
+  // Every input healthy, so a reset may be accepted: the node there, the e-stop released on
+  // both channels without a discrepancy, the door closed. (The enabling switch is not one:
+  // released is its rest position.)
+  [[nodiscard]] bool healthy() const noexcept {
+    return !lost && !estop && !discrepancy && door_closed;
+  }
 };
 
 // The input byte of a healthy cell at rest: e-stop released on both channels, the enabling
