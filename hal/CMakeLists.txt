@@ -22,6 +22,7 @@ c3_module(canopen RT
     src/canopen/canopen_cyclic.cpp
     src/canopen/config.cpp
     src/canopen/fake_drive.cpp
+    src/canopen/fake_io_node.cpp
     src/canopen/protocol.cpp
     src/canopen/stack.cpp
   PUBLIC c3::hal c3::core Threads::Threads)

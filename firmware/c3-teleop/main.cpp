@@ -188,6 +188,7 @@ struct LiveBus {
   std::unique_ptr<c3::hal::ServoBus> bus;
   c3::hal::CanOpenStack* canopen = nullptr;  // no dynamic_cast: the HAL is built without RTTI
   c3::hal::SimBus* sim = nullptr;            // --bus sim: its simulated I/O node (sim-io)
+  c3::hal::FakeIoNode* io_node = nullptr;    // --bus canopen, virtual: the fake CiA 401 node
 };
 
 // The virtual rig (fake drives in-process) stands at sim.start_*_deg, as the SimBus
@@ -208,6 +209,7 @@ c3::hal::VirtualRigConfig virtual_rig(const c3::teleop::TeleopConfig& cfg) {
   }
   rig.drive.max_velocity_counts_s =
       std::max(rig.drive.max_velocity_counts_s, 1.5 * fastest_counts_s);
+  rig.io.initial_inputs = rt::healthy_inputs(cfg.controller.io);  // a healthy cell at rest
   return rig;
 }
 
@@ -225,14 +227,6 @@ int open_bus(const c3::teleop::TeleopConfig& cfg, const Options& opt, LiveBus& o
     }
     out.bus = std::move(mock);
   } else {
-    if (cfg.controller.io.enabled) {
-      // The CiA 401 node is not yet driven by the CANopen master: refuse rather than run a
-      // cell whose e-stop input nobody reads.
-      std::fprintf(stderr,
-                   "c3-teleop: safety_io.enabled: the CANopen bus does not drive a CiA 401 "
-                   "safety I/O node yet; use --bus sim or mock, or set it false\n");
-      return kExitStartup;
-    }
     hal::CanTransportKind kind{};
     if (!hal::parse_transport_kind(opt.canopen_transport, kind)) {
       std::fprintf(stderr, "c3-teleop: --canopen-transport must be socketcan or virtual\n");
@@ -245,6 +239,7 @@ int open_bus(const c3::teleop::TeleopConfig& cfg, const Options& opt, LiveBus& o
       return kExitStartup;
     }
     out.canopen = b.get();
+    out.io_node = b->io_node();
     out.bus = std::move(b);
   }
   std::printf("c3-teleop: opening the %s bus\n", out.bus->name());
@@ -444,8 +439,9 @@ struct Live {
   c3::hal::ServoBus& bus;
   c3::comms::InputSource& source;
   c3::rt::LiveRuntime& runtime;
-  DdsPublisher* dds = nullptr;     // dds.enabled
-  c3::hal::SimBus* sim = nullptr;  // --bus sim
+  DdsPublisher* dds = nullptr;             // dds.enabled
+  c3::hal::SimBus* sim = nullptr;          // --bus sim
+  c3::hal::FakeIoNode* io_node = nullptr;  // --bus canopen --canopen-transport virtual
   const c3::rt::SafetyIoConfig* io = nullptr;
 };
 
@@ -505,24 +501,32 @@ void publish_status(const Live& live, const c3::rt::ControllerStatus& st) {
 #endif
 }
 
-// sim-io: the simulated safety I/O node's inputs (--bus sim with safety_io.enabled only).
+// sim-io: the inputs of the simulated safety I/O node (--bus sim) or of the fake CiA 401
+// node (--bus canopen --canopen-transport virtual), with safety_io.enabled.
 c3::app::ControlResponse sim_io_command(const Live& live, const std::vector<std::string>& w) {
   using namespace c3;
-  if (live.sim == nullptr || !live.io->enabled) {
+  if ((live.sim == nullptr && live.io_node == nullptr) || !live.io->enabled) {
     return nlohmann::json{{"ok", false},
                           {"error",
-                           "sim-io sets the simulated safety I/O node: --bus sim with "
-                           "safety_io.enabled = true only"}};
+                           "sim-io sets a simulated safety I/O node: --bus sim, or --bus "
+                           "canopen --canopen-transport virtual, with safety_io.enabled = true"}};
   }
   std::string err;
-  const std::optional<teleop::SimIoChange> c =
-      teleop::parse_sim_io(w, *live.io, live.sim->io_inputs(), &err);
+  const std::uint8_t now = live.sim != nullptr ? live.sim->io_inputs() : live.io_node->inputs();
+  const std::optional<teleop::SimIoChange> c = teleop::parse_sim_io(w, *live.io, now, &err);
   if (!c) {
     return nlohmann::json{{"ok", false}, {"error", err}};
   }
-  live.sim->set_io_inputs(c->inputs);
-  if (c->lost) {
-    live.sim->set_io_lost(*c->lost);
+  if (live.sim != nullptr) {
+    live.sim->set_io_inputs(c->inputs);
+    if (c->lost) {
+      live.sim->set_io_lost(*c->lost);
+    }
+  } else {
+    live.io_node->set_inputs(c->inputs);
+    if (c->lost) {
+      live.io_node->set_silent(*c->lost);  // a silent node: no heartbeat, no TPDO
+    }
   }
   return nlohmann::json{{"ok", true}, {"command", "sim-io"}, {"inputs", c->inputs}};
 }
@@ -675,7 +679,8 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus.close();
     return kExitStartup;
   }
-  const Live live{*ctl, bus, *source, runtime, dds.publisher.get(), lb.sim, &cfg.controller.io};
+  const Live live{*ctl,   bus,        *source,           runtime, dds.publisher.get(),
+                  lb.sim, lb.io_node, &cfg.controller.io};
   if (auto e = server.start(control_handler(live))) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();

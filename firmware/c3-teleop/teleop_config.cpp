@@ -334,6 +334,7 @@ ConfigError finalize(TeleopConfig& c) {
   // A simulated safety I/O node when the controller acts on one, at rest and healthy.
   c.sim.io_node = k.io.enabled;
   c.sim.io_initial_inputs = rt::healthy_inputs(k.io);
+  c.canopen.io.enabled = k.io.enabled;  // the CiA 401 node on the CANopen bus
   if (!hal::parse_drive_interpolation(c.sim_drive_interpolation, c.sim.interpolation)) {
     return ConfigError::bad(params::key(kTeleopParams, "sim.drive_interpolation"),
                             "'" + c.sim_drive_interpolation + "' is not linear or cubic");

@@ -540,6 +540,104 @@ TEST(CanOpenBus, TorqueLessMappingCanFdAndSyncCounter) {
   EXPECT_EQ(r.fb.faults, 0U);
 }
 
+// --- the CiA 401 safety I/O node (issue 10, ADR 0100) ------------------------------------
+
+CanOpenConfig with_io_node() {
+  CanOpenConfig c = make_default_canopen_config();
+  c.io.enabled = true;
+  c.io.bus = 0;
+  c.io.node_id = 20;
+  return c;
+}
+
+TEST(CanOpenIoNode, BootsAndItsInputsAndOutputsTravelEverySync) {
+  VirtualRigConfig rig;
+  rig.io.initial_inputs = 0x17;
+  Rig r(with_io_node(), rig);
+  r.open();
+  FakeIoNode& io = *r.stack->io_node();
+  EXPECT_EQ(io.nmt_state(), co::NmtState::kOperational);
+  EXPECT_EQ(io.tpdo_type(), 1) << "the master asks for the inputs on every SYNC";
+  r.run(2 * kN);
+  EXPECT_TRUE(r.fb.io.present);
+  EXPECT_TRUE(r.fb.io.valid);
+  EXPECT_EQ(r.fb.io.inputs, 0x17);
+  // A change reaches the feedback within two SYNC cycles (sampled at one, read after it).
+  io.set_inputs(0x15);
+  const int n = r.until([&] { return r.fb.io.inputs == 0x15; }, 4 * kN);
+  EXPECT_GE(n, 1);
+  EXPECT_LE(n, 2 * kN);
+  // The outputs go out at the next exchange and are applied on receipt: within one SYNC
+  // period plus the wire and the node's step.
+  r.sp.io_outputs = 0x05;
+  const int m = r.until([&] { return io.outputs() == 0x05; }, 4 * kN);
+  EXPECT_GE(m, 1);
+  EXPECT_LE(m, 2 * kN);
+  // The drives are unaffected.
+  EXPECT_EQ(r.fb.faults, 0U) << std::hex << r.fb.faults;
+}
+
+TEST(CanOpenIoNode, ASilentNodeIsInvalidWithinTheHeartbeatTimeoutAndTheArmsAreNotStopped) {
+  Rig r(with_io_node());
+  r.open();
+  r.run(2 * kN);
+  ASSERT_TRUE(r.fb.io.valid);
+  r.stack->io_node()->set_silent(true);
+  const int n = r.until([&] { return !r.fb.io.valid; }, 2000);
+  ASSERT_GE(n, 1);
+  // Its TPDO1 misses (tpdo_miss_limit SYNC cycles) or its heartbeat (50 ms), whichever first.
+  EXPECT_LE(n, (r.cfg.timing.tpdo_miss_limit + 1) * kN);
+  // The HAL only reports it: the controller decides (Fault safety_io_lost).
+  EXPECT_EQ(r.fb.faults, 0U) << std::hex << r.fb.faults;
+  r.stack->io_node()->set_silent(false);
+  EXPECT_GE(r.until([&] { return r.fb.io.valid; }, 2000), 1);
+}
+
+TEST(CanOpenIoNode, TheNodeSwitchesItsOutputsOffWhenTheMasterGoesAway) {
+  Rig r(with_io_node());
+  r.open();
+  r.sp.io_outputs = 0x07;
+  r.run(4 * kN);
+  FakeIoNode& io = *r.stack->io_node();
+  ASSERT_EQ(io.outputs(), 0x07);
+  // The master stops (no more SYNC, RPDO or heartbeat): the world runs on without it.
+  r.stack->world()->advance_to(r.t + 500'000'000);  // 0.5 s
+  EXPECT_EQ(io.outputs(), 0x00) << "0x6206/0x6207 as the master configured them";
+  EXPECT_GE(io.counters().emcy, 1U);
+}
+
+TEST(CanOpenIoNode, BootNamesAMissingOrWrongIoNode) {
+  {
+    Rig r(with_io_node());
+    r.stack->io_node()->set_silent(true);
+    EXPECT_EQ(r.stack->open(), BusStatus::kTimeout);
+    const BootReport& rep = r.stack->master().boot_report();
+    EXPECT_NE(rep.message.find("20@can0 (the safety I/O node)"), std::string::npos) << rep.message;
+  }
+  {
+    // A drive at the I/O node's id: refused by the config check, naming the key.
+    CanOpenConfig c = with_io_node();
+    c.io.node_id = 3;
+    EXPECT_NE(c.validate().message().find("canopen.io_node_id"), std::string::npos);
+    c = with_io_node();
+    c.io.bus = 2;
+    EXPECT_NE(c.validate().message().find("canopen.io_bus"), std::string::npos);
+  }
+}
+
+TEST(CanOpenIoNode, TheCyclicPathDoesNotAllocate) {
+  Rig r(with_io_node());
+  r.open();
+  c3::test::NoAllocGuard guard;
+  for (int k = 0; k < 2000; ++k) {
+    r.sp.io_outputs = static_cast<std::uint8_t>(k / kN);
+    r.t += kTick;
+    (void)r.stack->read_feedback(r.t, r.fb);
+    (void)r.stack->write_setpoints(r.t, r.sp);
+  }
+  EXPECT_TRUE(r.fb.io.valid);
+}
+
 TEST(CanOpenStack, RefusesAnInvalidRig) {
   VirtualRigConfig rig;
   rig.drive.max_velocity_counts_s = -1.0;

@@ -104,9 +104,13 @@ TEST(QuickStopOnFault, SimBusRampsTheMovingArmDownThenOff) {
 // A controller on the CANopen master with 12 fake CiA 402 drives on the virtual bus, both
 // arms at home. tick() also records every distinct controlword each drive was given.
 struct CanOpenRig {
+  // With c.io.enabled, a fake CiA 401 safety I/O node (node 20 on can0) joins the drives,
+  // its inputs healthy.
   explicit CanOpenRig(const ControllerConfig& c) {
     hal::VirtualRigConfig rig;
     rig.initial_q_rad = test_rig::home_all();
+    cc.io.enabled = c.io.enabled;
+    rig.io.initial_inputs = healthy_inputs(c.io);
     stack = hal::CanOpenStack::create(cc, hal::CanTransportKind::kVirtual, rig);
     if (stack != nullptr && stack->open() == hal::BusStatus::kOk) {
       ctl = std::make_unique<Controller>(c, *stack);  // too large for the stack
@@ -271,6 +275,49 @@ TEST(EstopCategory0, CanOpenDrivesGetDisableVoltageWithoutTheQuickStop) {
   EXPECT_TRUE(r.until(State::kStandby))
       << "servo on after a category 0 stop: " << to_string(r.ctl->state()) << ", "
       << r.ctl->status().bus_refusals.power_on << " servo-on refusals";
+}
+
+// The safety inputs over CANopen (issue 10 item 2): the e-stop button on the fake CiA 401
+// node puts the controller in Fault within two SYNC cycles and a tick (sampled at one SYNC,
+// its TPDO read after it), and the lamps the controller lights reach the node's outputs.
+TEST(SafetyInputsOverCanOpen, TheEstopButtonFaultsWithinTwoSyncsAndTheLampsReachTheNode) {
+  ControllerConfig c = default_controller_config();
+  c.io.enabled = true;
+  CanOpenRig r(c);
+  ASSERT_NE(r.ctl, nullptr) << "the CANopen bus did not open: "
+                            << r.stack->master().boot_report().message;
+  hal::FakeIoNode& io = *r.stack->io_node();
+  ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
+  ASSERT_TRUE(r.until(State::kStandby)) << to_string(r.ctl->last_fault());
+  for (int i = 0; i < 3 * r.cc.timing.sync_period_ticks; ++i) {
+    r.tick();
+  }
+  EXPECT_EQ(io.outputs(), 1U << 0) << "the servo lamp";
+  EXPECT_TRUE(r.ctl->status().io.monitored);
+  io.set_inputs(static_cast<std::uint8_t>(healthy_inputs(c.io) & ~1U));  // channel A opens
+  int ticks = 0;
+  while (r.ctl->state() != State::kFault && ticks < 1000) {
+    r.tick();
+    ++ticks;
+  }
+  EXPECT_EQ(r.ctl->state(), State::kFault);
+  EXPECT_EQ(r.ctl->last_fault(), FaultReason::kEstopInput);
+  EXPECT_LE(ticks, 2 * r.cc.timing.sync_period_ticks + 1);
+  for (int i = 0; i < 3 * r.cc.timing.sync_period_ticks; ++i) {
+    r.tick();
+  }
+  EXPECT_EQ(io.outputs(), 1U << 2) << "the fault lamp alone";
+  // Released and the reset button pressed on the node: ServoOff.
+  io.set_inputs(healthy_inputs(c.io));
+  for (int i = 0; i < 3 * r.cc.timing.sync_period_ticks; ++i) {
+    r.tick();
+  }
+  io.set_inputs(static_cast<std::uint8_t>(healthy_inputs(c.io) | (1U << 3)));
+  EXPECT_TRUE(r.until(State::kServoOff));
+  // The node goes silent: Fault safety_io_lost.
+  io.set_silent(true);
+  EXPECT_TRUE(r.until(State::kFault));
+  EXPECT_EQ(r.ctl->last_fault(), FaultReason::kSafetyIoLost);
 }
 
 }  // namespace

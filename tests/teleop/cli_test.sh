@@ -264,58 +264,66 @@ sys.exit(0 if ok else 1)' "$tmp/home-st-$bus.json"
   check "home $bus: events CSV has both home_done" test "$(grep -c ',home_done,' "$tmp/home-$bus-events.csv")" -eq 2
 done
 
-# --- safety inputs: the simulated I/O node worked through c3-ctl sim-io -----------------
+# --- safety inputs: the simulated node (sim) and the fake CiA 401 node (canopen virtual),
+# worked through c3-ctl sim-io ----------------------------------------------------------
 { cat "$tmp/home.toml"; printf '[safety_io]\nenabled = true\n'; } >"$tmp/io.toml"
-isock="$tmp/io.sock"
-"$bin/c3-teleop" --config "$tmp/io.toml" --bus sim --input udp:127.0.0.1:47$((RANDOM % 900 + 100)) \
-  --servo-on --control-socket "$isock" --duration 60 --telemetry "$tmp/io.csv" >"$tmp/io.out" 2>&1 &
-ipid=$!
-ictl() { "$bin/c3-ctl" --socket "$isock" --timeout-ms 10000 "$@"; }
-ist() { st_of "$isock" "$1"; }
-for _ in $(seq 200); do [ "$(ist 's["state"]' 2>/dev/null)" = Standby ] && break; sleep 0.05; done
-check "io: Standby with the node's inputs in the status" test "$(ist 's["io"]["node"], s["io"]["motion_permitted"]')" = "ok True"
-ictl sim-io enable released >/dev/null
-rc=$?
-check "io: sim-io enable released, exit 0 (got $rc)" test $rc -eq 0
-for _ in $(seq 100); do [ "$(ist 's["io"]["enabled"]')" = False ] && break; sleep 0.02; done
-ictl jog left joint 1 0.5 >"$tmp/io-jog.json"
-rc=$?
-check "io: a jog with the enabling switch released refused, exit 2 (got $rc)" test $rc -eq 2
-check "io: ... reason not_enabled" grep -q '"reason": "not_enabled"' "$tmp/io-jog.json"
-ictl sim-io enable held estop pressed >/dev/null
-for _ in $(seq 100); do [ "$(ist 's["state"]')" = Fault ] && break; sleep 0.02; done
-check "io: the e-stop button: Fault (estop_input)" test "$(ist 's["state"], s["last_fault"]')" = "Fault estop_input"
-ictl reset >"$tmp/io-reset.json"
-rc=$?
-check "io: reset while the button is down refused, exit 2 (got $rc)" test $rc -eq 2
-check "io: ... reason inputs_unhealthy" grep -q '"reason": "inputs_unhealthy"' "$tmp/io-reset.json"
-ictl sim-io estop released >/dev/null
-for _ in $(seq 100); do [ "$(ist 's["io"]["estop"]')" = False ] && break; sleep 0.02; done
-ictl sim-io reset down >/dev/null
-for _ in $(seq 100); do [ "$(ist 's["state"]')" = ServoOff ] && break; sleep 0.02; done
-ictl sim-io reset up >/dev/null
-check "io: released, then the reset button: ServoOff" test "$(ist 's["state"]')" = ServoOff
-ictl sim-io door ajar >"$tmp/io-bad.json" 2>&1
-rc=$?
-check "io: a bad sim-io line refused, exit 2 (got $rc)" test $rc -eq 2
-check "io: ... with the states it takes" grep -q 'closed or open' "$tmp/io-bad.json"
-ictl sim-io node lost >/dev/null
-for _ in $(seq 100); do [ "$(ist 's["state"]')" = Fault ] && break; sleep 0.02; done
-check "io: the node goes silent: Fault (safety_io_lost)" test "$(ist 's["state"], s["last_fault"]')" = "Fault safety_io_lost"
-kill -TERM $ipid
-wait $ipid
-rc=$?
-check "io: SIGTERM in Fault, exit 4 (got $rc)" test $rc -eq 4
-check "io: the events CSV has the button's changes" grep -q ',safety_input,both,,estop_pressed,' "$tmp/io-events.csv"
-check "io: ... and the refused-then-accepted reset button" grep -q ',reset_pressed,accepted' "$tmp/io-events.csv"
+# The CANopen run also writes its candump log, to show the I/O node's traffic.
+sed "s|^\[canopen\]$|[canopen]\nlog = \"$tmp/io-canopen.log\"|" "$tmp/io.toml" >"$tmp/io-canopen.toml"
+for bus in sim canopen; do
+  isock="$tmp/io-$bus.sock"
+  conf="$tmp/io.toml"
+  transport=()
+  if [ $bus = canopen ]; then conf="$tmp/io-canopen.toml"; transport=(--canopen-transport virtual); fi
+  "$bin/c3-teleop" --config "$conf" --bus $bus "${transport[@]}" \
+    --input udp:127.0.0.1:47$((RANDOM % 900 + 100)) --servo-on --control-socket "$isock" \
+    --duration 60 --telemetry "$tmp/io-$bus.csv" >"$tmp/io-$bus.out" 2>&1 &
+  ipid=$!
+  ictl() { "$bin/c3-ctl" --socket "$isock" --timeout-ms 10000 "$@"; }
+  ist() { st_of "$isock" "$1"; }
+  for _ in $(seq 200); do [ "$(ist 's["state"]' 2>/dev/null)" = Standby ] && break; sleep 0.05; done
+  check "io $bus: Standby with the node's inputs in the status" test "$(ist 's["io"]["node"], s["io"]["motion_permitted"]')" = "ok True"
+  ictl sim-io enable released >/dev/null
+  rc=$?
+  check "io $bus: sim-io enable released, exit 0 (got $rc)" test $rc -eq 0
+  for _ in $(seq 100); do [ "$(ist 's["io"]["enabled"]')" = False ] && break; sleep 0.02; done
+  ictl jog left joint 1 0.5 >"$tmp/io-jog-$bus.json"
+  rc=$?
+  check "io $bus: a jog with the enabling switch released refused, exit 2 (got $rc)" test $rc -eq 2
+  check "io $bus: ... reason not_enabled" grep -q '"reason": "not_enabled"' "$tmp/io-jog-$bus.json"
+  ictl sim-io enable held estop pressed >/dev/null
+  for _ in $(seq 100); do [ "$(ist 's["state"]')" = Fault ] && break; sleep 0.02; done
+  check "io $bus: the e-stop button: Fault (estop_input)" test "$(ist 's["state"], s["last_fault"]')" = "Fault estop_input"
+  ictl reset >"$tmp/io-reset-$bus.json"
+  rc=$?
+  check "io $bus: reset while the button is down refused, exit 2 (got $rc)" test $rc -eq 2
+  check "io $bus: ... reason inputs_unhealthy" grep -q '"reason": "inputs_unhealthy"' "$tmp/io-reset-$bus.json"
+  ictl sim-io estop released >/dev/null
+  for _ in $(seq 100); do [ "$(ist 's["io"]["estop"]')" = False ] && break; sleep 0.02; done
+  ictl sim-io reset down >/dev/null
+  for _ in $(seq 100); do [ "$(ist 's["state"]')" = ServoOff ] && break; sleep 0.02; done
+  ictl sim-io reset up >/dev/null
+  check "io $bus: released, then the reset button: ServoOff" test "$(ist 's["state"]')" = ServoOff
+  ictl sim-io door ajar >"$tmp/io-bad-$bus.json" 2>&1
+  rc=$?
+  check "io $bus: a bad sim-io line refused, exit 2 (got $rc)" test $rc -eq 2
+  check "io $bus: ... with the states it takes" grep -q 'closed or open' "$tmp/io-bad-$bus.json"
+  ictl sim-io node lost >/dev/null
+  for _ in $(seq 200); do [ "$(ist 's["state"]')" = Fault ] && break; sleep 0.02; done
+  check "io $bus: the node goes silent: Fault (safety_io_lost)" test "$(ist 's["state"], s["last_fault"]')" = "Fault safety_io_lost"
+  kill -TERM $ipid
+  wait $ipid
+  rc=$?
+  check "io $bus: SIGTERM in Fault, exit 4 (got $rc)" test $rc -eq 4
+  check "io $bus: the events CSV has the button's changes" grep -q ',safety_input,both,,estop_pressed,' "$tmp/io-$bus-events.csv"
+  check "io $bus: ... and the refused-then-accepted reset button" grep -q ',reset_pressed,accepted' "$tmp/io-$bus-events.csv"
+done
+# candump -L lines "(t) can0 ID#DATA": the I/O node's TPDO1 (0x194, its inputs) and RPDO1
+# (0x214, the lamps) were on the bus.
+check "io canopen: the candump log has the node's inputs (TPDO1 0x194)" grep -q ' can0 194#' "$tmp/io-canopen.log"
+check "io canopen: ... and the lamps (RPDO1 0x214)" grep -q ' can0 214#' "$tmp/io-canopen.log"
 "$bin/c3-ctl" --socket "$tmp/none.sock" sim-io estop pressed >/dev/null 2>&1
 rc=$?
 check "io: sim-io with no controller: exit 3 (got $rc)" test $rc -eq 3
-"$bin/c3-teleop" --config "$tmp/io.toml" --bus canopen --canopen-transport virtual \
-  --input "replay:$rec" --control-socket "$tmp/io-co.sock" --duration 5 >"$tmp/io-co.out" 2>&1
-rc=$?
-check "io: the CANopen bus refuses safety_io.enabled, non-zero exit (got $rc)" test $rc -ne 0
-check "io: ... naming the key" grep -q 'safety_io.enabled' "$tmp/io-co.out"
 
 # --- live: CANopen master against 12 in-process fake CiA 402 drives ----------------------
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus canopen --canopen-transport virtual \

@@ -54,19 +54,22 @@ BusLoadReport compute_bus_load(const CanOpenConfig& config) noexcept {
     }
     l.cycle_us = cycle_us;
     const double nodes = static_cast<double>(l.nodes);
-    const double hb_per_cycle = nodes * cycle_us / (1000.0 * config.timing.drive_heartbeat_ms) +
-                                (config.timing.master_heartbeat_ms > 0
-                                     ? cycle_us / (1000.0 * config.timing.master_heartbeat_ms)
-                                     : 0.0);
+    const double io_nodes = config.io.enabled && config.io.bus == b ? 1.0 : 0.0;
+    const double hb_per_cycle =
+        (nodes + io_nodes) * cycle_us / (1000.0 * config.timing.drive_heartbeat_ms) +
+        (config.timing.master_heartbeat_ms > 0
+             ? cycle_us / (1000.0 * config.timing.master_heartbeat_ms)
+             : 0.0);
     const std::uint32_t dr = l.data_bitrate;
     // SYNC, NMT, heartbeat and SDO stay classic frames; PDOs use CAN FD when configured.
     l.sync = frame_class(1.0, config.timing.sync_counter ? 1U : 0U, false, bc.bitrate, 0);
     l.rpdo = frame_class(nodes, 6, bc.fd, bc.bitrate, dr);
     l.tpdo = frame_class(nodes, config.torque_feedback ? 8U : 6U, bc.fd, bc.bitrate, dr);
     l.heartbeat = frame_class(hb_per_cycle, 1, false, bc.bitrate, 0);
-    const FrameClassLoad* classes[] = {&l.sync, &l.rpdo, &l.tpdo, &l.heartbeat};
-    const bool fd_of[] = {false, bc.fd, bc.fd, false};
-    for (std::size_t k = 0; k < 4; ++k) {
+    l.io = frame_class(2.0 * io_nodes, 1, false, bc.bitrate, 0);
+    const FrameClassLoad* classes[] = {&l.sync, &l.rpdo, &l.tpdo, &l.heartbeat, &l.io};
+    const bool fd_of[] = {false, bc.fd, bc.fd, false, false};
+    for (std::size_t k = 0; k < 5; ++k) {
       const FrameClassLoad& c = *classes[k];
       l.frames_per_cycle += c.frames_per_cycle;
       l.bits_per_cycle_nominal += c.frames_per_cycle * c.bits_nominal;
@@ -74,7 +77,8 @@ BusLoadReport compute_bus_load(const CanOpenConfig& config) noexcept {
       l.busy_us_nominal += c.frames_per_cycle * time_us(c, false, bc.bitrate, dr, fd_of[k]);
       l.busy_us_worst += c.frames_per_cycle * c.time_worst_us;
     }
-    const double hb_frames_peak = nodes + (config.timing.master_heartbeat_ms > 0 ? 1.0 : 0.0);
+    const double hb_frames_peak =
+        nodes + io_nodes + (config.timing.master_heartbeat_ms > 0 ? 1.0 : 0.0);
     l.peak_cycle_us_worst =
         l.busy_us_worst + (hb_frames_peak - hb_per_cycle) * l.heartbeat.time_worst_us;
     l.load_nominal = l.busy_us_nominal / cycle_us;
@@ -117,9 +121,15 @@ std::string format_bus_load(const BusLoadReport& report, const CanOpenConfig& co
     const struct {
       const char* name;
       const FrameClassLoad* c;
-    } rows[] = {
-        {"SYNC", &l.sync}, {"RPDO1", &l.rpdo}, {"TPDO1", &l.tpdo}, {"heartbeat", &l.heartbeat}};
+    } rows[] = {{"SYNC", &l.sync},
+                {"RPDO1", &l.rpdo},
+                {"TPDO1", &l.tpdo},
+                {"heartbeat", &l.heartbeat},
+                {"I/O PDOs", &l.io}};
     for (const auto& row : rows) {
+      if (row.c == &l.io && l.io.frames_per_cycle == 0.0) {
+        continue;  // no safety I/O node on this bus
+      }
       std::snprintf(line, sizeof line, "  %-10s %10.2f %6u %10u / %-10u %10.1f\n", row.name,
                     row.c->frames_per_cycle, row.c->payload_bytes, row.c->bits_nominal,
                     row.c->bits_worst, row.c->time_worst_us);

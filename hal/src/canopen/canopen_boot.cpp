@@ -27,7 +27,7 @@ constexpr std::size_t kFormatBuffer = 512;
 constexpr std::uint8_t kOtherPdos = 3;  // PDOs 2..4, switched off
 constexpr std::uint32_t kDeviceProfileMask = 0xFFFFU;
 // The service channel hears 4 ids per node (TPDO1, EMCY, heartbeat, SDO response).
-static_assert(4 * kin::kJoints <= kMaxChannelFilters, "channel filter lists too short");
+static_assert(4 * (kin::kJoints + 1) <= kMaxChannelFilters, "channel filter lists too short");
 
 std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 std::string format(const char* fmt, ...) {
@@ -92,18 +92,22 @@ void BootSequence::boot_wait(std::size_t b, std::int64_t deadline) {
   m_.buses[b].service->wait_readable(std::clamp<std::int64_t>(left, 1, kBootPollNs));
 }
 
-// Waits until done(node) holds for every node, feeding frames to on_frame.
-template <class OnFrame, class Done>
-bool BootSequence::wait_all(std::int64_t deadline, OnFrame&& on_frame, Done&& done) {
+bool BootSequence::all_marked(const NodeMarks& ok) const noexcept {
+  bool all = !m_.io.enabled || ok.io;
+  for (const Node& n : m_.nodes) {
+    all = all && ok.joint[n.joint];
+  }
+  return all;
+}
+
+// Waits until every node is marked in ok, feeding frames to on_frame (which marks them).
+template <class OnFrame>
+bool BootSequence::wait_all(std::int64_t deadline, OnFrame&& on_frame, const NodeMarks& ok) {
   for (;;) {
     for (std::size_t b = 0; b < m_.bus_count; ++b) {
       service_poll(b, [&](const CanRxFrame& rx) { on_frame(b, rx); });
     }
-    bool all = true;
-    for (const Node& n : m_.nodes) {
-      all = all && done(n);
-    }
-    if (all) {
+    if (all_marked(ok)) {
       return true;
     }
     if (m_.transport.now_ns() >= deadline) {
@@ -113,12 +117,15 @@ bool BootSequence::wait_all(std::int64_t deadline, OnFrame&& on_frame, Done&& do
   }
 }
 
-std::string BootSequence::missing_nodes(const std::array<bool, kin::kJoints>& ok) const {
+std::string BootSequence::missing_nodes(const NodeMarks& ok) const {
   std::string s;
   for (const Node& n : m_.nodes) {
-    if (!ok[n.joint]) {
+    if (!ok.joint[n.joint]) {
       s += format("%s%u@%s", s.empty() ? "" : ", ", n.id, iface(n.bus));
     }
+  }
+  if (m_.io.enabled && !ok.io) {
+    s += format("%s%u@%s (the safety I/O node)", s.empty() ? "" : ", ", m_.io.id, iface(m_.io.bus));
   }
   return s;
 }
@@ -330,6 +337,43 @@ BusStatus BootSequence::await_csp_mode(const Node& n) {
   }
 }
 
+BusStatus BootSequence::configure_io_node() {
+  const Node n = m_.io.as_node();
+  const CanOpenTiming& t = m_.cfg.timing;
+  BusStatus st = BusStatus::kOk;
+  std::uint32_t v = 0;
+  if (!read(n, co::kObjDeviceType, 0, v, st)) {
+    return st;
+  }
+  if ((v & kDeviceProfileMask) != co::kDeviceProfile401) {
+    return fail(BusStatus::kFault, "device type", n.bus, n.id,
+                format("node %u on %s: device type 0x%08X is not a CiA 401 I/O node "
+                       "(canopen.io_node_id)",
+                       n.id, iface(n.bus), v));
+  }
+  const bool ok =
+      write(n, co::kObjProducerHeartbeat, 0, t.drive_heartbeat_ms, 2, st) &&
+      (t.drive_master_timeout_ms == 0 ||
+       write(n, co::kObjConsumerHeartbeat, 1,
+             (static_cast<std::uint32_t>(t.master_node_id) << 16U) | t.drive_master_timeout_ms, 4,
+             st)) &&
+      // On an error (the master's heartbeat lost) every output goes off: no lamp lies, no
+      // valve stays open for a master that is gone.
+      write(n, co::kObjOutputErrorMode, 1, 0xFF, 1, st) &&
+      write(n, co::kObjOutputErrorValue, 1, 0x00, 1, st) &&
+      // RPDO1: the outputs, applied on receipt (type 255).
+      write(n, co::kObjRpdoComm, 1, co::kCobInvalid | n.cob_rpdo, 4, st) &&
+      write(n, co::kObjRpdoComm, 2, 255, 1, st) && write(n, co::kObjRpdoMap, 0, 0, 1, st) &&
+      write(n, co::kObjRpdoMap, 1, co::pdo_map_entry(co::kObjDigitalOutputs, 1, 8), 4, st) &&
+      write(n, co::kObjRpdoMap, 0, 1, 1, st) && write(n, co::kObjRpdoComm, 1, n.cob_rpdo, 4, st) &&
+      // TPDO1: the inputs, on every SYNC (supervised like a drive's TPDO1).
+      write(n, co::kObjTpdoComm, 1, co::kCobInvalid | n.cob_tpdo, 4, st) &&
+      write(n, co::kObjTpdoComm, 2, 1, 1, st) && write(n, co::kObjTpdoMap, 0, 0, 1, st) &&
+      write(n, co::kObjTpdoMap, 1, co::pdo_map_entry(co::kObjDigitalInputs, 1, 8), 4, st) &&
+      write(n, co::kObjTpdoMap, 0, 1, 1, st) && write(n, co::kObjTpdoComm, 1, n.cob_tpdo, 4, st);
+  return ok ? BusStatus::kOk : st;
+}
+
 BusStatus BootSequence::configure_node(const Node& n, co::InterpolationPeriod ip) {
   BusStatus st = BusStatus::kOk;
   if (m_.cfg.boot.check_device_type && !check_device_type(n, st)) {
@@ -412,6 +456,10 @@ void BootSequence::build_topology() {
     (void)m_.buses[n.bus].joints.push_back(n.joint);
     m_.buses[n.bus].joint_of_node[n.id] = static_cast<std::int8_t>(j);
   }
+  m_.io = IoNode{};
+  m_.io.enabled = cfg.io.enabled;
+  m_.io.bus = cfg.io.bus;
+  m_.io.id = cfg.io.node_id;
 }
 
 // The cyclic channel hears only what the RT path handles; the service one also the SDO
@@ -433,6 +481,13 @@ BusStatus BootSequence::open_channels() {
       (void)svc.ids.push_back(co::kCobEmcy + n.id);
       (void)svc.ids.push_back(co::kCobHeartbeat + n.id);
       (void)svc.ids.push_back(co::kCobSdoTx + n.id);
+    }
+    if (m_.io.enabled && m_.io.bus == b) {  // the safety I/O node: 4 more of the 64
+      for (const std::uint32_t base : {co::kCobTpdo[0], co::kCobEmcy, co::kCobHeartbeat}) {
+        (void)cyc.ids.push_back(base + m_.io.id);
+        (void)svc.ids.push_back(base + m_.io.id);
+      }
+      (void)svc.ids.push_back(co::kCobSdoTx + m_.io.id);
     }
     for (auto* pair : {&m_.buses[b].service, &m_.buses[b].cyclic}) {
       std::unique_ptr<CanChannel> ch;
@@ -468,9 +523,18 @@ BusStatus BootSequence::open_log() {
 
 // A heartbeat heard during boot: records the node's NMT state; ok[joint] once it is want.
 void BootSequence::record_heartbeat(std::size_t b, const CanRxFrame& rx, NmtState want,
-                                    std::array<bool, kin::kJoints>& ok) {
+                                    NodeMarks& ok) {
   const CanFrame& f = rx.frame;
   if (f.id <= co::kCobHeartbeat || f.id > co::kCobHeartbeat + co::kMaxNodeId) {
+    return;
+  }
+  if (m_.io.enabled && b == m_.io.bus && f.id == co::kCobHeartbeat + m_.io.id) {
+    const auto hb = co::decode_heartbeat(f);
+    if (hb.ok()) {
+      m_.io.nmt = hb.value();
+      m_.io.hb_ns = rx.timestamp_ns;
+      ok.io = ok.io || hb.value() == want;
+    }
     return;
   }
   // joint_of_node is a signed index: -1 marks a node id with no joint.
@@ -482,19 +546,17 @@ void BootSequence::record_heartbeat(std::size_t b, const CanRxFrame& rx, NmtStat
     n.nmt = hb.value();
     n.hb_ns = rx.timestamp_ns;
     if (hb.value() == want) {
-      ok[static_cast<std::size_t>(j)] = true;
+      ok.joint[static_cast<std::size_t>(j)] = true;
     }
   }
 }
 
 // Waits for a heartbeat in state want from every node; names the silent ones on timeout.
 BusStatus BootSequence::await_heartbeats(NmtState want, std::int64_t timeout_ns, const char* step,
-                                         const char* heard, const char* after,
-                                         std::array<bool, kin::kJoints>& ok) {
+                                         const char* heard, const char* after, NodeMarks& ok) {
   if (wait_all(
           m_.transport.now_ns() + timeout_ns,
-          [&](std::size_t b, const CanRxFrame& rx) { record_heartbeat(b, rx, want, ok); },
-          [&](const Node& n) { return ok[n.joint]; })) {
+          [&](std::size_t b, const CanRxFrame& rx) { record_heartbeat(b, rx, want, ok); }, ok)) {
     return BusStatus::kOk;
   }
   return fail(BusStatus::kTimeout, step, -1, -1,
@@ -503,7 +565,7 @@ BusStatus BootSequence::await_heartbeats(NmtState want, std::int64_t timeout_ns,
 }
 
 // NMT reset communication, then every node's boot-up.
-BusStatus BootSequence::reset_and_await_bootup(std::array<bool, kin::kJoints>& ok) {
+BusStatus BootSequence::reset_and_await_bootup(NodeMarks& ok) {
   for (std::size_t b = 0; b < m_.bus_count; ++b) {
     if (!service_send(b, co::make_nmt(co::NmtCommand::kResetCommunication, 0))) {
       return fail(BusStatus::kIoError, "nmt", static_cast<int>(b), -1,
@@ -523,16 +585,26 @@ BusStatus BootSequence::configure_nodes() {
       return st;
     }
   }
-  return BusStatus::kOk;
+  return m_.io.enabled ? configure_io_node() : BusStatus::kOk;
 }
 
 // NMT start; every node must report operational.
-BusStatus BootSequence::start_and_await_operational(std::array<bool, kin::kJoints>& ok) {
-  ok.fill(false);
+BusStatus BootSequence::start_and_await_operational(NodeMarks& ok) {
+  ok.clear();
+  const auto start = [this](const Node& n) {
+    return service_send(n.bus, co::make_nmt(co::NmtCommand::kStart, n.id))
+               ? BusStatus::kOk
+               : fail(BusStatus::kIoError, "nmt", n.bus, n.id,
+                      format("node %u on %s: cannot send NMT start", n.id, iface(n.bus)));
+  };
   for (const Node& n : m_.nodes) {
-    if (!service_send(n.bus, co::make_nmt(co::NmtCommand::kStart, n.id))) {
-      return fail(BusStatus::kIoError, "nmt", n.bus, n.id,
-                  format("node %u on %s: cannot send NMT start", n.id, iface(n.bus)));
+    if (const BusStatus st = start(n); st != BusStatus::kOk) {
+      return st;
+    }
+  }
+  if (m_.io.enabled) {
+    if (const BusStatus st = start(m_.io.as_node()); st != BusStatus::kOk) {
+      return st;
     }
   }
   return await_heartbeats(NmtState::kOperational, m_.cfg.boot.start_timeout_ns, "start",
@@ -540,10 +612,18 @@ BusStatus BootSequence::start_and_await_operational(std::array<bool, kin::kJoint
 }
 
 // A TPDO1 heard after the boot SYNC: the node's first feedback; its target starts there.
-void BootSequence::record_first_tpdo(std::size_t b, const CanRxFrame& rx,
-                                     std::array<bool, kin::kJoints>& ok) {
+void BootSequence::record_first_tpdo(std::size_t b, const CanRxFrame& rx, NodeMarks& ok) {
   const CanFrame& f = rx.frame;
   const std::uint32_t nid = f.id & kNodeIdMask;
+  if (m_.io.enabled && b == m_.io.bus && f.id == co::kCobTpdo[0] + m_.io.id) {
+    if (f.len >= 1) {  // the inputs byte
+      m_.io.inputs = f.data[0];
+      m_.io.last_tpdo_ns = rx.timestamp_ns;
+      m_.io.heard = true;
+      ok.io = true;
+    }
+    return;
+  }
   if ((f.id & ~kNodeIdMask) != co::kCobTpdo[0] || m_.buses[b].joint_of_node[nid] < 0) {
     return;
   }
@@ -562,13 +642,13 @@ void BootSequence::record_first_tpdo(std::size_t b, const CanRxFrame& rx,
   n.last_cycle_target = n.pos;
   n.frozen_ref = n.pos;
   n.last_tpdo_ns = rx.timestamp_ns;
-  ok[n.joint] = true;
+  ok.joint[n.joint] = true;
 }
 
 // One SYNC (repeated until answered): every node's TPDO1 proves the PDO path and gives
 // the first feedback.
-BusStatus BootSequence::await_first_feedback(std::array<bool, kin::kJoints>& ok) {
-  ok.fill(false);
+BusStatus BootSequence::await_first_feedback(NodeMarks& ok) {
+  ok.clear();
   const std::int64_t timeout_ns = m_.cfg.boot.start_timeout_ns;
   const std::int64_t start_deadline = m_.transport.now_ns() + timeout_ns;
   std::int64_t next_sync = 0;
@@ -584,11 +664,7 @@ BusStatus BootSequence::await_first_feedback(std::array<bool, kin::kJoints>& ok)
     for (std::size_t b = 0; b < m_.bus_count; ++b) {
       service_poll(b, [&](const CanRxFrame& rx) { record_first_tpdo(b, rx, ok); });
     }
-    bool all = true;
-    for (const Node& n : m_.nodes) {
-      all = all && ok[n.joint];
-    }
-    if (all) {
+    if (all_marked(ok)) {
       return BusStatus::kOk;
     }
     if (now >= start_deadline) {
@@ -644,7 +720,7 @@ BusStatus BootSequence::open() {
   }
   derive_timing();
   build_topology();
-  std::array<bool, kin::kJoints> ok{};
+  NodeMarks ok{};
   if ((st = open_channels()) != BusStatus::kOk || (st = open_log()) != BusStatus::kOk ||
       (st = reset_and_await_bootup(ok)) != BusStatus::kOk ||
       (st = configure_nodes()) != BusStatus::kOk ||

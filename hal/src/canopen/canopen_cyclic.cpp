@@ -241,6 +241,7 @@ void CyclicExchange::start_supervision(std::int64_t now) noexcept {
     n.hb_ns = std::max(n.hb_ns, now);
     n.state_since_ns = now;
   }
+  m_.io.hb_ns = std::max(m_.io.hb_ns, now);
 }
 
 void CyclicExchange::supervise_heartbeats(std::int64_t now) noexcept {
@@ -357,6 +358,36 @@ void CyclicExchange::on_heartbeat(Node& n, const CanRxFrame& rx) noexcept {
   }
 }
 
+void CyclicExchange::on_io_frame(Bus& bus, const CanRxFrame& rx) noexcept {
+  IoNode& io = m_.io;
+  const CanFrame& f = rx.frame;
+  const std::uint32_t fn = f.id & ~kNodeIdMask;
+  if (fn == co::kCobTpdo[0]) {
+    if (f.len < 1) {
+      ++io.malformed;  // counted and dropped: the inputs stand as last read
+      return;
+    }
+    io.inputs = f.data[0];
+    io.last_tpdo_ns = rx.timestamp_ns;
+    io.heard = true;
+    ++io.tpdo_rx;
+    const std::int64_t age = rx.timestamp_ns - bus.sync_ns;
+    io.got_on_time = io.got_on_time || (bus.syncs > 0 && age >= 0 && age <= m_.deadline_ns);
+  } else if (fn == co::kCobHeartbeat) {
+    const auto h = co::decode_heartbeat(f);
+    if (!h.ok()) {
+      ++io.malformed;
+      return;
+    }
+    io.hb_ns = std::max(io.hb_ns, rx.timestamp_ns);
+    io.nmt = h.value();
+  } else if (fn == co::kCobEmcy) {
+    ++io.emcy_rx;
+  } else {
+    ++bus.unexpected;
+  }
+}
+
 void CyclicExchange::dispatch(std::size_t b, const CanRxFrame& rx) noexcept {
   Bus& bus = m_.buses[b];
   const CanFrame& f = rx.frame;
@@ -365,6 +396,10 @@ void CyclicExchange::dispatch(std::size_t b, const CanRxFrame& rx) noexcept {
     return;
   }
   const std::uint32_t nid = f.id & kNodeIdMask;
+  if (m_.io.enabled && b == m_.io.bus && nid == m_.io.id && !f.is_extended() && !f.is_rtr()) {
+    on_io_frame(bus, rx);
+    return;
+  }
   const std::uint32_t fn = f.id & ~kNodeIdMask;
   const int j = nid == 0 ? -1 : bus.joint_of_node[nid];
   if (f.is_extended() || f.is_rtr() || j < 0) {
@@ -386,6 +421,10 @@ void CyclicExchange::dispatch(std::size_t b, const CanRxFrame& rx) noexcept {
 // End of a SYNC cycle (at the exchange tick, before the next SYNC).
 void CyclicExchange::close_cycle() noexcept {
   const CanOpenConfig& cfg = m_.cfg;
+  if (m_.io.enabled && m_.buses[m_.io.bus].syncs > 0) {
+    m_.io.misses = m_.io.got_on_time ? 0 : m_.io.misses + 1;
+    m_.io.got_on_time = false;
+  }
   for (Node& n : m_.nodes) {
     if (m_.buses[n.bus].syncs == 0) {
       continue;
@@ -477,6 +516,15 @@ void CyclicExchange::fill(Feedback& out) const noexcept {
   out.faults = all;
   out.timestamp_ns = ts;
   out.sample_seq = sample_seq_;
+  // The safety I/O node: trusted while operational, its heartbeat fresh and its TPDO1 on
+  // time (a miss limit as for the drives). The controller judges the bits.
+  const IoNode& io = m_.io;
+  out.io.present = io.enabled;
+  out.io.valid = io.enabled && io.heard && io.nmt == NmtState::kOperational &&
+                 last_now_ - io.hb_ns <= m_.hb_timeout_ns &&
+                 io.misses < m_.cfg.timing.tpdo_miss_limit;
+  out.io.inputs = io.inputs;
+  out.io.sample_seq = io.tpdo_rx;
 }
 
 // --- power state machine ---------------------------------------------------------------
@@ -665,6 +713,7 @@ BusStatus CyclicExchange::write_setpoints(std::int64_t now, const Setpoints& sp)
   }
   sp_counts_ = counts;
   sp_active_ = sp.active;
+  m_.io.outputs = sp.io_outputs;
   const bool exchange = m_.is_exchange_tick(ticks_);
   ++ticks_;
   BusStatus st = BusStatus::kOk;
@@ -703,6 +752,13 @@ BusStatus CyclicExchange::send_exchange(std::size_t b, std::int64_t now) noexcep
       n.target = sp_counts_[j];
     }
     bus.tx[k++] = co::make_rpdo_csp(n.cob_rpdo, n.cw, n.target, bus.fd);
+  }
+  if (m_.io.enabled && m_.io.bus == b) {  // the outputs (lamps, valves), at every exchange
+    CanFrame& f = bus.tx[k++];
+    f = CanFrame{};
+    f.id = co::kCobRpdo[0] + m_.io.id;
+    f.len = 1;
+    f.data[0] = m_.io.outputs;
   }
   if (m_.master_hb_ns > 0 && now >= bus.next_master_hb_ns) {
     bus.tx[k++] = co::make_heartbeat(timing.master_node_id, NmtState::kOperational);

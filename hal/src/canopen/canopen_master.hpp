@@ -38,7 +38,7 @@ constexpr std::size_t kMaxRxBatchesPerRead = 4;  // 4 x kCanRxBatch frames per b
 // The first cyclic call drains what queued up since open() (heartbeats only: no SYNC was
 // sent), bounded by the kernel's default receive buffer (~555 frames) with a margin.
 constexpr std::size_t kMaxRxBatchesAtStart = 64;
-constexpr std::size_t kMaxTxPerBus = 1 + kin::kJoints + 1;  // SYNC + RPDOs + heartbeat
+constexpr std::size_t kMaxTxPerBus = 1 + kin::kJoints + 1 + 1;  // SYNC, RPDOs, I/O, heartbeat
 constexpr std::int64_t kMs = 1'000'000;
 // Node ids occupy the low 7 bits of a predefined-connection-set COB-ID (CiA 301).
 constexpr std::uint32_t kNodeIdMask = 0x7FU;
@@ -145,6 +145,33 @@ inline bool is_moving_state(co::Cia402State s) noexcept {
   return s == co::Cia402State::kOperationEnabled || s == co::Cia402State::kQuickStopActive;
 }
 
+// The CiA 401 safety I/O node (cfg.io): what the cyclic exchange knows of it.
+struct IoNode {
+  bool enabled = false;
+  std::uint8_t bus = 0;
+  std::uint8_t id = 0;
+  std::uint8_t inputs = 0;   // 0x6000:01, from its TPDO1
+  std::uint8_t outputs = 0;  // 0x6200:01, in its RPDO1 at each exchange
+  std::int64_t hb_ns = 0;
+  co::NmtState nmt = co::NmtState::kBootUp;
+  std::int64_t last_tpdo_ns = 0;
+  bool got_on_time = false;  // an on-time TPDO in the current SYNC cycle
+  std::int32_t misses = 0;   // consecutive cycles without one
+  bool heard = false;        // a TPDO since boot
+  std::uint64_t tpdo_rx = 0;
+  std::uint64_t malformed = 0;
+  std::uint64_t emcy_rx = 0;
+  // For the SDO helpers of boot, which address a node by bus and id.
+  [[nodiscard]] Node as_node() const noexcept {
+    Node n;
+    n.bus = bus;
+    n.id = id;
+    n.cob_tpdo = co::kCobTpdo[0] + id;
+    n.cob_rpdo = co::kCobRpdo[0] + id;
+    return n;
+  }
+};
+
 struct MasterState {
   MasterState(const CanOpenConfig& c, CanTransport& t) : cfg(c), transport(t) {}
 
@@ -152,6 +179,7 @@ struct MasterState {
   CanTransport& transport;
   bool open = false;
   std::array<Node, kin::kJoints> nodes{};
+  IoNode io{};
   std::array<Bus, hal::kMaxCanBuses> buses{};
   std::size_t bus_count = 0;
   // derived timing (set by boot from cfg.timing)
@@ -203,6 +231,8 @@ class CyclicExchange {
   void on_tpdo(Bus& bus, Node& n, const CanRxFrame& rx) noexcept;
   void on_emcy(Node& n, const CanFrame& f) noexcept;
   void on_heartbeat(Node& n, const CanRxFrame& rx) noexcept;
+  // A frame of the safety I/O node (TPDO1 inputs, heartbeat, EMCY).
+  void on_io_frame(Bus& bus, const CanRxFrame& rx) noexcept;
   void start_supervision(std::int64_t now) noexcept;
   void supervise_heartbeats(std::int64_t now) noexcept;
   void close_cycle() noexcept;
@@ -236,6 +266,16 @@ class CyclicExchange {
   std::int64_t reset_started_ns_ = 0;
 };
 
+// Which nodes a boot step has heard from: the drives by joint, and the safety I/O node.
+struct NodeMarks {
+  std::array<bool, kin::kJoints> joint{};
+  bool io = false;
+  void clear() noexcept {
+    joint.fill(false);
+    io = false;
+  }
+};
+
 // The host half: open() and close(). Not RT-safe (blocks on the transport, allocates).
 class BootSequence {
  public:
@@ -260,10 +300,10 @@ class BootSequence {
   void build_topology();
   BusStatus open_channels();
   BusStatus open_log();
-  BusStatus reset_and_await_bootup(std::array<bool, kin::kJoints>& ok);
+  BusStatus reset_and_await_bootup(NodeMarks& ok);
   BusStatus configure_nodes();
-  BusStatus start_and_await_operational(std::array<bool, kin::kJoints>& ok);
-  BusStatus await_first_feedback(std::array<bool, kin::kJoints>& ok);
+  BusStatus start_and_await_operational(NodeMarks& ok);
+  BusStatus await_first_feedback(NodeMarks& ok);
   void finish(std::int64_t t0);
 
   // configure_nodes stages, per node
@@ -274,6 +314,9 @@ class BootSequence {
   bool map_tpdo1(const Node& n, BusStatus& st);
   bool disable_other_pdos(const Node& n, BusStatus& st);
   BusStatus await_csp_mode(const Node& n);
+  // The safety I/O node (cfg.io): CiA 401 device type, heartbeats, TPDO1 = inputs on every
+  // SYNC, RPDO1 = outputs, outputs off on an error.
+  BusStatus configure_io_node();
 
   // service-channel I/O
   BusStatus fail(BusStatus status, const char* step, int bus, int node, std::string message);
@@ -282,15 +325,14 @@ class BootSequence {
   template <class F>
   void service_poll(std::size_t b, F&& on_frame);
   void boot_wait(std::size_t b, std::int64_t deadline);
-  template <class OnFrame, class Done>
-  bool wait_all(std::int64_t deadline, OnFrame&& on_frame, Done&& done);
+  template <class OnFrame>
+  bool wait_all(std::int64_t deadline, OnFrame&& on_frame, const NodeMarks& ok);
+  [[nodiscard]] bool all_marked(const NodeMarks& ok) const noexcept;
   BusStatus await_heartbeats(co::NmtState want, std::int64_t timeout_ns, const char* step,
-                             const char* heard, const char* after,
-                             std::array<bool, kin::kJoints>& ok);
-  void record_heartbeat(std::size_t b, const CanRxFrame& rx, co::NmtState want,
-                        std::array<bool, kin::kJoints>& ok);
-  void record_first_tpdo(std::size_t b, const CanRxFrame& rx, std::array<bool, kin::kJoints>& ok);
-  [[nodiscard]] std::string missing_nodes(const std::array<bool, kin::kJoints>& ok) const;
+                             const char* heard, const char* after, NodeMarks& ok);
+  void record_heartbeat(std::size_t b, const CanRxFrame& rx, co::NmtState want, NodeMarks& ok);
+  void record_first_tpdo(std::size_t b, const CanRxFrame& rx, NodeMarks& ok);
+  [[nodiscard]] std::string missing_nodes(const NodeMarks& ok) const;
   bool sdo_response(std::uint8_t node, const CanRxFrame& rx, std::uint16_t index, std::uint8_t sub,
                     bool upload, std::size_t b, SdoOutcome& out);
   SdoOutcome sdo(std::size_t b, std::uint8_t node, const CanFrame& request, std::uint16_t index,

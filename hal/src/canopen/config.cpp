@@ -196,10 +196,34 @@ ConfigError validate_boot_power(const CanOpenConfig& c) {
   return {};
 }
 
+// The safety I/O node: on an existing bus, with a node id no drive and not the master uses.
+ConfigError validate_io_node(const CanOpenConfig& c) {
+  if (!c.io.enabled) {
+    return {};
+  }
+  if (c.io.bus >= c.buses.size()) {
+    return ConfigError::bad(params::key(kCanOpenParams, "canopen.io_bus"),
+                            "no such bus (" + std::to_string(c.buses.size()) + " configured)");
+  }
+  if (!co::valid_node_id(c.io.node_id) || c.io.node_id == c.timing.master_node_id) {
+    return err(params::key(kCanOpenParams, "canopen.io_node_id"),
+               "must be 1..127 and not the master's node id");
+  }
+  for (const JointBinding& jb : c.joints) {
+    if (jb.bus == c.io.bus && jb.node_id == c.io.node_id) {
+      return ConfigError::bad(
+          params::key(kCanOpenParams, "canopen.io_node_id"),
+          "node " + std::to_string(c.io.node_id) + " is a drive on the same bus");
+    }
+  }
+  return {};
+}
+
 }  // namespace
 
 ConfigError CanOpenConfig::validate() const {
-  for (auto* stage : {&validate_buses, &validate_joints, &validate_timing, &validate_boot_power}) {
+  for (auto* stage : {&validate_buses, &validate_joints, &validate_timing, &validate_boot_power,
+                      &validate_io_node}) {
     if (ConfigError e = stage(*this); !e.ok()) {
       return e;
     }

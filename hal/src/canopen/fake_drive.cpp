@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "fake_slave.hpp"
+
 namespace c3::hal {
 
 using co::Cia402State;
@@ -233,21 +235,13 @@ void FakeDrive::step(std::int64_t now_ns) noexcept {
   if (!booted_) {
     return;
   }
-  if (heartbeat_ms_ > 0 && now_ns >= next_heartbeat_ns_) {
-    if (!heartbeat_muted_) {
-      send(co::make_heartbeat(cfg_.node_id, nmt_));
-      ++counters_.heartbeats;
-    }
-    next_heartbeat_ns_ += static_cast<std::int64_t>(heartbeat_ms_) * 1'000'000;
-    if (next_heartbeat_ns_ <= now_ns) {
-      next_heartbeat_ns_ = now_ns + static_cast<std::int64_t>(heartbeat_ms_) * 1'000'000;
-    }
+  if (fake_slave::heartbeat_due(now_ns, heartbeat_ms_, next_heartbeat_ns_) && !heartbeat_muted_) {
+    send(co::make_heartbeat(cfg_.node_id, nmt_));
+    ++counters_.heartbeats;
   }
   // Heartbeat consumer: the master's heartbeat, once seen, must keep coming.
-  const std::uint32_t consumer_ms = consumer_heartbeat_ & 0xFFFFU;
-  if (consumer_ms > 0 && master_heartbeat_ns_ >= 0 && !consumer_tripped_ &&
-      now_ns - master_heartbeat_ns_ > static_cast<std::int64_t>(consumer_ms) * 1'000'000) {
-    consumer_tripped_ = true;
+  if (fake_slave::consumer_timed_out(now_ns, consumer_heartbeat_, master_heartbeat_ns_,
+                                     consumer_tripped_)) {
     if (state_ == Cia402State::kOperationEnabled || state_ == Cia402State::kSwitchedOn ||
         state_ == Cia402State::kQuickStopActive) {
       inject_fault(co::kEmcyHeartbeatError);
@@ -263,29 +257,17 @@ void FakeDrive::handle(const CanRxFrame& rx, std::int64_t now_ns) noexcept {
   if (f.is_error() || f.is_extended() || f.is_rtr()) {
     return;
   }
-  if (f.id == co::kCobNmt) {
-    handle_nmt(f, now_ns);
-    return;
-  }
-  const std::uint32_t consumer_node = (consumer_heartbeat_ >> 16U) & 0x7FU;
-  if (consumer_node != 0 && f.id == co::kCobHeartbeat + consumer_node) {
-    master_heartbeat_ns_ = now_ns;
-    consumer_tripped_ = false;
-    return;
-  }
-  if (nmt_ == NmtState::kStopped) {
-    return;
-  }
-  if (f.id == co::kCobSdoRx + cfg_.node_id) {
-    handle_sdo(f);
-    return;
-  }
-  if (nmt_ != NmtState::kOperational) {
-    return;
-  }
-  if (f.id == (sync_cob_ & kCanSffMask)) {
-    handle_sync(now_ns);
-    return;
+  switch (fake_slave::classify(f.id, cfg_.node_id, consumer_heartbeat_, nmt_,
+                               sync_cob_ & kCanSffMask)) {
+    case fake_slave::Frame::kNmt: handle_nmt(f, now_ns); return;
+    case fake_slave::Frame::kConsumedHeartbeat:
+      master_heartbeat_ns_ = now_ns;
+      consumer_tripped_ = false;
+      return;
+    case fake_slave::Frame::kSdo: handle_sdo(f); return;
+    case fake_slave::Frame::kSync: handle_sync(now_ns); return;
+    case fake_slave::Frame::kIgnore: return;
+    case fake_slave::Frame::kPdo: break;
   }
   for (Pdo& p : rpdo_) {
     if ((p.cob_id & co::kCobInvalid) == 0 && f.id == (p.cob_id & kCanSffMask)) {
@@ -301,28 +283,18 @@ void FakeDrive::handle(const CanRxFrame& rx, std::int64_t now_ns) noexcept {
 }
 
 void FakeDrive::handle_nmt(const CanFrame& f, std::int64_t now_ns) noexcept {
-  const auto m = co::decode_nmt(f);
-  if (!m.ok() || (m.value().node != 0 && m.value().node != cfg_.node_id)) {
+  co::NmtCommand c{};
+  if (!fake_slave::nmt_command(f, cfg_.node_id, c) || fake_slave::nmt_state_change(c, nmt_)) {
     return;
   }
-  switch (m.value().command) {
-    case co::NmtCommand::kStart: nmt_ = NmtState::kOperational; break;
-    case co::NmtCommand::kStop: nmt_ = NmtState::kStopped; break;
-    case co::NmtCommand::kEnterPreOperational: nmt_ = NmtState::kPreOperational; break;
-    case co::NmtCommand::kResetNode:
-      reset_application();
-      reset_communication();
-      booted_ = false;
-      nmt_ = NmtState::kBootUp;
-      boot_at_ns_ = now_ns + cfg_.boot_delay_ns;
-      break;
-    case co::NmtCommand::kResetCommunication:
-      reset_communication();
-      booted_ = false;
-      nmt_ = NmtState::kBootUp;
-      boot_at_ns_ = now_ns + cfg_.reset_comm_delay_ns;
-      break;
+  const bool node = c == co::NmtCommand::kResetNode;
+  if (node) {
+    reset_application();  // reset node: the drive's objects too
   }
+  reset_communication();
+  booted_ = false;
+  nmt_ = NmtState::kBootUp;
+  boot_at_ns_ = now_ns + (node ? cfg_.boot_delay_ns : cfg_.reset_comm_delay_ns);
 }
 
 void FakeDrive::handle_sdo(const CanFrame& f) noexcept {

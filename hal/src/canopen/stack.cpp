@@ -76,6 +76,16 @@ std::unique_ptr<CanOpenStack> CanOpenStack::create(const CanOpenConfig& config,
     s->drives_.push_back(std::make_unique<FakeDrive>(dc, *s->ports_.back()));
     s->world_->add_participant(s->drives_.back().get());
   }
+  if (config.io.enabled && config.io.bus < nbus) {
+    ChannelOptions o =
+        FakeIoNode::default_rx_filter(config.io.node_id, config.timing.master_node_id);
+    o.fd = config.io.bus < config.buses.size() && config.buses[config.io.bus].fd;
+    s->ports_.push_back(s->world_->bus(config.io.bus).attach(o));
+    FakeIoNodeConfig ic = rig.io;
+    ic.node_id = config.io.node_id;
+    s->io_node_ = std::make_unique<FakeIoNode>(ic, *s->ports_.back());
+    s->world_->add_participant(s->io_node_.get());
+  }
   s->master_ = std::make_unique<CanOpenBus>(config, *s->world_);
   return s;
 }

@@ -113,6 +113,16 @@ struct CanOpenMonitorConfig {
   bool report_warnings = true;
 };
 
+// The cell's CiA 401 safety I/O node (issue 10, ADR 0100): on when the app's
+// safety_io.enabled is. Its TPDO1 carries the digital inputs (0x6000:01) on every SYNC, its
+// RPDO1 the outputs (0x6200:01); its heartbeat is guarded like a drive's, and on an error
+// (the master's heartbeat lost) it switches every output off (0x6206/0x6207).
+struct CanOpenIoNodeConfig {
+  bool enabled = false;
+  std::uint8_t bus = 0;       // index into CanOpenConfig::buses
+  std::uint8_t node_id = 20;  // unique on its bus, not a drive's or the master's
+};
+
 struct CandumpLogConfig {
   std::string path;                   // candump -L log of every frame; empty: no log
   std::size_t ring_capacity = 16384;  // frames buffered between the RT path and the writer
@@ -127,6 +137,7 @@ struct CanOpenConfig {
   CanOpenPowerConfig power;
   CanOpenMonitorConfig monitor;
   CandumpLogConfig log;
+  CanOpenIoNodeConfig io;
   double bus_load_limit = 0.70;  // open() refuses a topology above this worst-case load
 
   // The ranges of kCanOpenParams, then the topology (buses, joints: set in code, named by
@@ -146,6 +157,8 @@ inline constexpr std::array kCanOpenParams{
     params::number<&CanOpenConfig::timing, &CanOpenTiming::tpdo_deadline_fraction>("canopen.tpdo_deadline_fraction", "", params::closed(0.05, 1.0), "a TPDO is on time within this fraction of the SYNC period after its SYNC"),
     params::integer<&CanOpenConfig::timing, &CanOpenTiming::drive_master_timeout_ms>("canopen.drive_master_timeout_ms", "ms", params::closed(0, 60000), "0x1016: a drive faults when the master's heartbeat is missing this long (0: off)"),
     params::integer<&CanOpenConfig::monitor, &CanOpenMonitorConfig::frozen_cycles>("canopen.frozen_cycles", "cycles", params::closed(0, 10000), "feedback bit-identical this many SYNC cycles while the target moves: fault (0: off)"),
+    params::integer<&CanOpenConfig::io, &CanOpenIoNodeConfig::node_id>("canopen.io_node_id", "", params::closed(1, 127), "node id of the CiA 401 safety I/O node (used with safety_io.enabled)"),
+    params::integer<&CanOpenConfig::io, &CanOpenIoNodeConfig::bus>("canopen.io_bus", "", params::closed(0, 3), "bus of the safety I/O node: an index into the buses (0: can0)"),
     params::number<&CanOpenConfig::power, &CanOpenPowerConfig::step_timeout_ns>("canopen.power_step_timeout_ms", "ms", params::closed(1.0, 60000.0), "each CiA 402 power transition must show in the statusword within this").scaled(params::kMsToNs),
 };
 // clang-format on

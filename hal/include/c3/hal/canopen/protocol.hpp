@@ -64,6 +64,12 @@ inline constexpr std::uint16_t kObjInterpolationPeriod = 0x60C2;      // sub1 U8
 
 inline constexpr std::int8_t kModeCsp = 8;  // cyclic synchronous position
 inline constexpr std::uint32_t kDeviceProfile402 = 402;
+// CiA 401 generic I/O (the cell's safety I/O node).
+inline constexpr std::uint32_t kDeviceProfile401 = 401;
+inline constexpr std::uint16_t kObjDigitalInputs = 0x6000;     // sub1: U8, inputs 1..8
+inline constexpr std::uint16_t kObjDigitalOutputs = 0x6200;    // sub1: U8, outputs 1..8
+inline constexpr std::uint16_t kObjOutputErrorMode = 0x6206;   // sub1: U8, 1 = to error value
+inline constexpr std::uint16_t kObjOutputErrorValue = 0x6207;  // sub1: U8, outputs on error
 
 // PDO mapping entry 0xIIIISSLL (index, subindex, length in bits).
 constexpr std::uint32_t pdo_map_entry(std::uint16_t index, std::uint8_t sub,

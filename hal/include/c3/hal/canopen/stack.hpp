@@ -29,6 +29,7 @@
 #include "c3/hal/canopen/canopen_bus.hpp"
 #include "c3/hal/canopen/config.hpp"
 #include "c3/hal/canopen/fake_drive.hpp"
+#include "c3/hal/canopen/fake_io_node.hpp"
 #include "c3/hal/servo_bus.hpp"
 #include "c3/kin/robot.hpp"
 
@@ -46,6 +47,8 @@ struct VirtualRigConfig {
   VirtualBusConfig bus;   // the wire model of every virtual bus
   FakeDriveConfig drive;  // template for every drive (node id and start position are set)
   std::array<double, kin::kJoints> initial_q_rad{};  // where each joint stands at start
+  // The fake CiA 401 safety I/O node (with CanOpenConfig::io; its node id is set from it).
+  FakeIoNodeConfig io;
 };
 
 class CanOpenStack final : public ServoBus {
@@ -73,6 +76,8 @@ class CanOpenStack final : public ServoBus {
   // Virtual transport only (nullptr otherwise).
   VirtualCanWorld* world() noexcept { return world_.get(); }
   FakeDrive* drive(std::size_t joint) noexcept;
+  // The fake safety I/O node (virtual transport with CanOpenConfig::io; else nullptr).
+  FakeIoNode* io_node() noexcept { return io_node_.get(); }
 
  private:
   CanOpenStack() = default;
@@ -84,6 +89,7 @@ class CanOpenStack final : public ServoBus {
   std::unique_ptr<VirtualCanWorld> world_;
   std::vector<std::unique_ptr<VirtualCanPort>> ports_;
   std::vector<std::unique_ptr<FakeDrive>> drives_;
+  std::unique_ptr<FakeIoNode> io_node_;
   std::unique_ptr<CanOpenBus> master_;
   bool synced_ = false;
   std::int64_t offset_ns_ = 0;  // caller clock - world clock
