@@ -3,6 +3,11 @@
 //
 //   c3-fake-drive --iface vcan0 --nodes 1-6
 //   c3-fake-drive --iface can1 --nodes 1,2,3 --fd --seconds 60
+//   c3-fake-drive --iface vcan0 --nodes 1-6 --io-node 20 --io-inputs-file /tmp/io
+//
+// --io-node adds a fake CiA 401 safety I/O node (hal/.../fake_io_node.hpp); its input byte
+// starts at --io-inputs and, with --io-inputs-file, is read from that file (a number, 0..255)
+// every 10 ms, so a test can press its buttons from another process.
 //
 // Runs until SIGINT/SIGTERM (or --seconds), then prints each drive's counters. The drives
 // answer SDO, NMT, SYNC and RPDOs like the real ones the master configures; an SDO write of
@@ -21,6 +26,7 @@
 #include "c3/hal/can/socketcan.hpp"
 #include "c3/hal/canopen/config.hpp"
 #include "c3/hal/canopen/fake_drive.hpp"
+#include "c3/hal/canopen/fake_io_node.hpp"
 
 namespace {
 
@@ -68,6 +74,9 @@ struct Options {
   double start_counts = 0.0;
   std::vector<double> start_deg;
   double max_deg_s = 0.0;
+  int io_node = 0;  // 0: none
+  int io_inputs = 0x17;
+  std::string io_inputs_file;
 };
 
 void add_options(CLI::App& app, Options& o) {
@@ -93,6 +102,33 @@ void add_options(CLI::App& app, Options& o) {
       ->check(CLI::NonNegativeNumber);
   app.add_option("--seconds", o.seconds, "stop after this long (0: until SIGINT/SIGTERM)")
       ->capture_default_str();
+  app.add_option("--io-node", o.io_node,
+                 "also a fake CiA 401 safety I/O node with this id (0: none)")
+      ->check(CLI::Range(0, 127))
+      ->capture_default_str();
+  app.add_option("--io-inputs", o.io_inputs,
+                 "its input byte at start (0x17: e-stop released, enabling held, door "
+                 "closed with the default safety_io bits)")
+      ->check(CLI::Range(0, 255))
+      ->capture_default_str();
+  app.add_option("--io-inputs-file", o.io_inputs_file,
+                 "read the input byte from this file every 10 ms (absent: unchanged)");
+}
+
+// The input byte in `path` (decimal or 0x hex); false when absent or not a byte.
+bool read_inputs_file(const std::string& path, std::uint8_t& out) {
+  std::FILE* f = std::fopen(path.c_str(), "r");
+  if (f == nullptr) {
+    return false;
+  }
+  int v = -1;
+  const int n = std::fscanf(f, "%i", &v);
+  std::fclose(f);
+  if (n != 1 || v < 0 || v > 255) {
+    return false;
+  }
+  out = static_cast<std::uint8_t>(v);
+  return true;
 }
 
 // The drive model of node `id`, the index-th of --nodes; false (with the reason on
@@ -129,8 +165,30 @@ bool drive_config(const Options& o, std::uint8_t id, std::size_t index,
 struct Drives {
   std::vector<std::unique_ptr<c3::hal::SocketCanChannel>> channels;
   std::vector<std::unique_ptr<c3::hal::FakeDrive>> drives;
+  std::unique_ptr<c3::hal::FakeIoNode> io;  // --io-node
   std::vector<pollfd> fds;
 };
+
+// The --io-node socket and node; 0 or 1 (the socket did not open).
+int open_io_node(const Options& o, Drives& d) {
+  const auto id = static_cast<std::uint8_t>(o.io_node);
+  c3::hal::ChannelOptions co =
+      c3::hal::FakeIoNode::default_rx_filter(id, static_cast<std::uint8_t>(o.master_id));
+  co.fd = o.fd;
+  auto ch = std::make_unique<c3::hal::SocketCanChannel>(o.iface, co);
+  if (ch->status() != c3::hal::CanStatus::kOk) {
+    std::fprintf(stderr, "c3-fake-drive: I/O node %u: %s\n", id, ch->error_text().c_str());
+    return 1;
+  }
+  c3::hal::FakeIoNodeConfig ic;
+  ic.node_id = id;
+  ic.boot_delay_ns = static_cast<std::int64_t>(o.boot_ms * 1e6);
+  ic.initial_inputs = static_cast<std::uint8_t>(o.io_inputs);
+  d.fds.push_back(pollfd{ch->fd(), POLLIN, 0});
+  d.io = std::make_unique<c3::hal::FakeIoNode>(ic, *ch);
+  d.channels.push_back(std::move(ch));
+  return 0;
+}
 
 // 0, or the exit code (1 a socket did not open, 2 a bad drive option) after printing why.
 int open_drives(const Options& o, const std::vector<std::uint8_t>& ids, Drives& d) {
@@ -151,13 +209,15 @@ int open_drives(const Options& o, const std::vector<std::uint8_t>& ids, Drives& 
     d.drives.push_back(std::make_unique<c3::hal::FakeDrive>(dc, *ch));
     d.channels.push_back(std::move(ch));
   }
-  return 0;
+  return o.io_node > 0 ? open_io_node(o, d) : 0;
 }
 
 // Steps every drive on each frame, or every millisecond for heartbeats and motion, until
 // a signal or --seconds.
-void run_drives(Drives& d, double seconds) {
+void run_drives(Drives& d, const Options& o) {
+  const double seconds = o.seconds;
   const std::int64_t t0 = c3::hal::monotonic_now_ns();
+  std::int64_t next_read = t0;
   const std::int64_t end =
       seconds > 0.0 ? t0 + static_cast<std::int64_t>(seconds * 1e9) : INT64_MAX;
   while (!g_stop.load()) {
@@ -167,6 +227,16 @@ void run_drives(Drives& d, double seconds) {
     const std::int64_t now = c3::hal::monotonic_now_ns();
     for (auto& drive : d.drives) {
       drive->step(now);
+    }
+    if (d.io) {
+      std::uint8_t bits = 0;
+      if (!o.io_inputs_file.empty() && now >= next_read) {
+        next_read = now + 10'000'000;
+        if (read_inputs_file(o.io_inputs_file, bits)) {
+          d.io->set_inputs(bits);
+        }
+      }
+      d.io->step(now);
     }
     if (now >= end) {
       break;
@@ -186,6 +256,16 @@ void print_counters(const Drives& d) {
         static_cast<unsigned long long>(c.tpdos), static_cast<unsigned long long>(c.sdo_requests),
         static_cast<unsigned long long>(c.sdo_aborts), static_cast<unsigned long long>(c.emcy),
         static_cast<unsigned long long>(c.tx_failures));
+  }
+  if (d.io) {
+    const auto& c = d.io->counters();
+    std::printf(
+        "I/O node %3u: nmt %-15s inputs 0x%02X outputs 0x%02X syncs %llu tpdos %llu "
+        "rpdos %llu sdo %llu (aborts %llu) emcy %llu\n",
+        d.io->node_id(), c3::hal::co::to_string(d.io->nmt_state()), d.io->inputs(), d.io->outputs(),
+        static_cast<unsigned long long>(c.syncs), static_cast<unsigned long long>(c.tpdos),
+        static_cast<unsigned long long>(c.rpdos), static_cast<unsigned long long>(c.sdo_requests),
+        static_cast<unsigned long long>(c.sdo_aborts), static_cast<unsigned long long>(c.emcy));
   }
 }
 
@@ -218,7 +298,7 @@ int main(int argc, char** argv) {
   std::printf("c3-fake-drive: %zu node(s) on %s (%s)\n", d.drives.size(), o.iface.c_str(),
               o.nodes_arg.c_str());
   std::fflush(stdout);
-  run_drives(d, o.seconds);
+  run_drives(d, o);
   print_counters(d);
   return 0;
 }

@@ -6,8 +6,10 @@
 # candump log in the guest to prove the format. Then the controller itself: c3-teleop
 # --bus canopen on vcan0/vcan1 against 12 fresh fake drives, replaying the bundled
 # two-hand recording through servo on, teleoperation and a controlled stop; and once more
-# with `c3-ctl estop` during teleoperation. The host reads the guest console; the candump
-# logs of the check and of the e-stop run are copied out of the guest (gzip + base64
+# with `c3-ctl estop` during teleoperation, and once more with safety_io on: a fake CiA 401
+# safety I/O node (c3-fake-drive --io-node 20, its inputs from a file) whose e-stop button
+# is pressed during teleoperation. The host reads the guest console; the candump
+# logs of the check and of the e-stop runs are copied out of the guest (gzip + base64
 # between markers on the console) into the build tree and checked for the CiA 402 stop
 # sequences (check_cia402_stop.py: quick stop 0x0002, then 0x0000 only at standstill,
 # never 0x0007/0x0006 after a quick stop; the e-stop run: 0x000F -> 0x0002 -> 0x0000 on
@@ -125,6 +127,9 @@ log = "/tmp/teleop-can.log"
 timeout_ms = 20.0
 TOML
 sed 's#/tmp/teleop-can.log#/tmp/estop-can.log#' "$root/etc/c3-vm.toml" >"$root/etc/c3-vm-estop.toml"
+# The safety I/O run: the controller acts on the CiA 401 node (a c3-fake-drive process).
+{ sed 's#/tmp/teleop-can.log#/tmp/io-can.log#' "$root/etc/c3-vm.toml"
+  printf '[safety_io]\nenabled = true\n'; } >"$root/etc/c3-vm-io.toml"
 # canplayer (dynamic) with its loader and libc, to replay the log inside the guest.
 cp "$(command -v canplayer)" "$root/usr/bin/"
 for lib in $(ldd "$(command -v canplayer)" | grep -o '/[^ ]*'); do
@@ -233,7 +238,45 @@ if [ $ok = 1 ]; then
     echo "C3VM-ELOG-END"
   fi
 fi
-echo "C3VM-RESULT check=$check_rc canplayer=$play_rc teleop=$teleop_rc estop=$estop_rc"
+io_rc=99
+if [ $ok = 1 ]; then
+  # The e-stop button of the safety I/O node: a fake CiA 401 node (node 20 on vcan0, its
+  # inputs read from a file) is pressed while the arms teleoperate: Fault estop_input.
+  echo 23 >/tmp/io-inputs  # 0x17: e-stop released on both channels, enabling held, door closed
+  c3-fake-drive --iface vcan0 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 \
+    --io-node 20 --io-inputs-file /tmp/io-inputs >/tmp/ifd0.txt 2>&1 &
+  fd0=$!
+  c3-fake-drive --iface vcan1 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 >/tmp/ifd1.txt 2>&1 &
+  fd1=$!
+  c3-teleop --config /etc/c3-vm-io.toml --bus canopen --input replay:/data/three-claps.v6.jsonl.gz \
+    --servo-on --duration 60 --control-socket /tmp/c3i.sock --telemetry /tmp/itel.csv \
+    >/tmp/io.txt 2>&1 &
+  tp=$!
+  i=0
+  while [ $i -lt 600 ] && ! c3-ctl --socket /tmp/c3i.sock status 2>/dev/null | grep -q '"Teleop"'; do
+    sleep 0.1
+    i=$((i + 1))
+  done
+  sleep 0.3
+  echo 22 >/tmp/io-inputs  # 0x16: channel A opens
+  wait $tp
+  io_rc=$?
+  kill $fd0 $fd1
+  wait $fd0 $fd1
+  echo "C3VM: c3-teleop with the I/O node's e-stop (exit $io_rc):"
+  sed 's/^/C3VM:   /' /tmp/io.txt
+  echo "C3VM: fake nodes on vcan0:"; cat /tmp/ifd0.txt
+  echo "C3VM-I-SLIPS $(grep -c ',slip,' /tmp/itel-events.csv)"
+  grep ',fault,' /tmp/itel-events.csv | sed 's/^/C3VM-I-FAULT /'
+  grep -E ' (08[1-9A-F]|0[9A-F][0-9A-F])#' /tmp/io-can.log | sed 's/^/C3VM-I-EMCY /'
+  grep -q "stopped in Fault" /tmp/io.txt || io_rc=95
+  if [ -s /tmp/io-can.log ]; then
+    echo "C3VM-ILOG-BEGIN"
+    gzip -c /tmp/io-can.log | base64
+    echo "C3VM-ILOG-END"
+  fi
+fi
+echo "C3VM-RESULT check=$check_rc canplayer=$play_rc teleop=$teleop_rc estop=$estop_rc io=$io_rc"
 sync
 poweroff -f
 INIT
@@ -243,7 +286,8 @@ step "initramfs $(du -h "$out/initramfs.gz" | cut -f1)"
 
 # --- boot, and the guest's verdict ---------------------------------------------------------
 # classify PREFIX: prints "ok", "slow: ..." or "bad: ..." for one c3-teleop run of the guest
-# (T = teleoperation to ServoOff, E = the e-stop run), from its fault events and EMCYs.
+# (T = teleoperation to ServoOff, E = the e-stop run, I = the I/O node's e-stop run), from
+# its fault events and EMCYs.
 classify() {
   local p=$1 want=$2 txt=$console.txt slips faults first reason bits emcy_other
   slips=$(grep "^C3VM-$p-SLIPS " "$txt" | awk '{print $2}' || true)
@@ -258,12 +302,13 @@ classify() {
   # heartbeat) are a drive or controller problem, not the host's speed.
   emcy_other=$(grep "^C3VM-$p-EMCY " "$txt" | grep -vE '#3081' | grep -vE '#0000' | head -n3 || true)
   if [ "$want" = "none" ] && [ -z "$first" ]; then echo "ok"; return; fi
-  if [ "$want" = "estop" ] && [ "$reason" = "estop" ]; then echo "ok"; return; fi
+  if [ "$want" != "none" ] && [ "$reason" = "$want" ]; then echo "ok"; return; fi
   # timing-only bus bits: drive(1, via EMCY 0x8130), emergency(2, likewise), heartbeat lost
   # (4), feedback missing (8), rx overflow (0x80), protocol (0x800: a late heartbeat state),
   # warning (0x1000).
   local timing_bits=$((0x1 | 0x2 | 0x4 | 0x8 | 0x80 | 0x800 | 0x1000))
-  if [ "$reason" = "slip_budget" ] ||
+  # The I/O node silent on a host too slow for the guest (its TPDOs or heartbeat late).
+  if [ "$reason" = "slip_budget" ] || { [ "$reason" = "safety_io_lost" ] && [ "$slips" -gt 0 ]; } ||
     { [ "$reason" = "drive_fault" ] && [ "$slips" -gt 0 ] && [ -z "$emcy_other" ] &&
       [ $((bits & ~timing_bits)) -eq 0 ] && [ "$bits" -ne 0 ]; }; then
     echo "slow: $p run ended in Fault $reason (bus faults 0x$(printf '%X' "$bits")) after $slips slips"
@@ -288,11 +333,12 @@ for attempt in 1 2; do
   [ -n "$result" ] || die "the guest did not report a result; see $console"
   t_class=$(classify T none)
   e_class=$(classify E estop)
-  echo "vm-test: attempt $attempt: teleoperation: $t_class; e-stop run: $e_class"
-  case "$t_class$e_class" in
-    *bad:*) die "the controller misbehaved: $t_class; $e_class (guest: '$result')" ;;
+  i_class=$(classify I estop_input)
+  echo "vm-test: attempt $attempt: teleoperation: $t_class; e-stop run: $e_class; I/O e-stop run: $i_class"
+  case "$t_class$e_class$i_class" in
+    *bad:*) die "the controller misbehaved: $t_class; $e_class; $i_class (guest: '$result')" ;;
     *slow:*)
-      slow="$t_class; $e_class"
+      slow="$t_class; $e_class; $i_class"
       cp "$console" "$out/console-attempt$attempt.log"
       [ $attempt = 1 ] && { echo "vm-test: the host was too slow for the guest ($slow): retrying once"; continue; }
       ;;
@@ -304,7 +350,8 @@ done
 # --- the logs: format, traffic, CiA 402 stop sequences -------------------------------------
 log="$out/canopen-vm.candump.log"
 elog="$out/estop-vm.candump.log"
-rm -f "$log" "$elog"
+ilog="$out/io-estop-vm.candump.log"
+rm -f "$log" "$elog" "$ilog"
 extract() {  # extract BEGIN-MARKER END-MARKER FILE
   if grep -q "^$2\$" "$console.txt"; then
     sed -n "/^$1\$/,/^$2\$/p" "$console.txt" | sed '1d;$d' | base64 -d | gunzip >"$3" ||
@@ -313,6 +360,7 @@ extract() {  # extract BEGIN-MARKER END-MARKER FILE
 }
 extract C3VM-LOG-BEGIN C3VM-LOG-END "$log"
 extract C3VM-ELOG-BEGIN C3VM-ELOG-END "$elog"
+extract C3VM-ILOG-BEGIN C3VM-ILOG-END "$ilog"
 [ -s "$log" ] || die "no candump log came out of the guest"
 lines=$(wc -l <"$log")
 bad=$(grep -cvE '^\([0-9]{10}\.[0-9]{6}\) vcan[01] ([0-9A-F]{3}|[0-9A-F]{8})#([0-9A-F]{2})*$' "$log" || true)
@@ -340,8 +388,16 @@ fi
 # standstill (10 ms SYNC: 0.01 rad/s x 10 ms = 209 counts, x 2).
 python3 "$src/tests/vm/check_cia402_stop.py" "$elog" --estop --min-quick-stops 12 --max-step 420 ||
   die "CiA 402 e-stop sequence wrong in $elog"
+[ -s "$ilog" ] || die "no candump log of the I/O e-stop run came out of the guest"
+# The I/O node's e-stop: the same quick stop of all 12 drives; its TPDO1 (0x194) carried
+# the pressed button (0x16) and its RPDO1 (0x214) the lamps (servo on + teleop = 0x03).
+python3 "$src/tests/vm/check_cia402_stop.py" "$ilog" --estop --min-quick-stops 12 --max-step 420 ||
+  die "CiA 402 e-stop sequence wrong in $ilog"
+grep -qE ' vcan0 194#16$' "$ilog" || die "no TPDO1 of the I/O node with the e-stop pressed in $ilog"
+grep -qE ' vcan0 214#03$' "$ilog" || die "no RPDO1 to the I/O node with the teleop lamps in $ilog"
+echo "vm-test: I/O e-stop run: $ilog ($(grep -cE ' vcan0 194#' "$ilog") TPDO1 of the I/O node, $(grep -cE ' vcan0 214#' "$ilog") RPDO1 to it)"
 case "$result" in
-  "C3VM-RESULT check=0 canplayer=0 teleop=0 estop=4") ;;
-  *) die "guest reported '$result' (teleop = c3-teleop --bus canopen: 98 never reached Teleop, 97 did not end in ServoOff; estop = the e-stop run: 4 = ended in Fault as it must, 96 c3-ctl estop failed, 95 not in Fault)" ;;
+  "C3VM-RESULT check=0 canplayer=0 teleop=0 estop=4 io=4") ;;
+  *) die "guest reported '$result' (teleop = c3-teleop --bus canopen: 98 never reached Teleop, 97 did not end in ServoOff; estop = the e-stop run: 4 = ended in Fault as it must, 96 c3-ctl estop failed, 95 not in Fault; io = the I/O node's e-stop run, likewise)" ;;
 esac
 step "PASS"
