@@ -94,6 +94,29 @@ comms::DiagStatusMsg arm_status(const rt::ControllerStatus& st, std::size_t a) {
   return d;
 }
 
+// The safety inputs (safety_io.enabled): error while they stop the cell (e-stop, a
+// discrepancy, a silent node), warn while a guard holds motion back, else ok.
+comms::DiagStatusMsg safety_io_status(const rt::SafetyIoView& io) {
+  comms::DiagStatusMsg d;
+  d.name = "c3/safety_io";
+  d.hardware_id = "c3_cell/safety_io";
+  const bool stopping = io.lost || io.estop || io.discrepancy;
+  d.level = stopping               ? comms::DiagLevel::kError
+            : !io.permits_motion() ? comms::DiagLevel::kWarn
+                                   : comms::DiagLevel::kOk;
+  d.message = io.lost           ? "node lost"
+              : io.discrepancy  ? "e-stop channels disagree"
+              : io.estop        ? "e-stop pressed"
+              : !io.door_closed ? "door open"
+              : !io.enabled     ? "enabling switch released"
+                                : "ok";
+  auto flag = [](bool b) { return std::string(b ? "true" : "false"); };
+  d.values = {{"node", io.lost ? "lost" : "ok"}, {"inputs", std::to_string(io.inputs)},
+              {"estop", flag(io.estop)},         {"discrepancy", flag(io.discrepancy)},
+              {"enabled", flag(io.enabled)},     {"door_closed", flag(io.door_closed)}};
+  return d;
+}
+
 comms::DiagStatusMsg input_status(const comms::SourceStatus& in) {
   comms::DiagStatusMsg d;
   d.name = "c3/input";
@@ -209,6 +232,9 @@ void DdsStatePublisher::on_status(const rt::ControllerStatus& st, const comms::S
   d.status.push_back(controller_status(st));
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     d.status.push_back(arm_status(st, a));
+  }
+  if (st.io.monitored) {
+    d.status.push_back(safety_io_status(st.io));
   }
   d.status.push_back(input_status(input));
   const comms::DdsBridgeCounters c = bridge_.counters();

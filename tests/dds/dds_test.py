@@ -173,7 +173,9 @@ def state_publisher():
     os.makedirs(d)
     cfg = os.path.join(d, "dds.toml")
     with open(cfg, "w") as f:
-        f.write(LIVE + f'[dds]\nenabled = true\ndomain_id = {DOMAIN_A}\nnamespace = "/c3test"\n')
+        # safety_io on: the simulated node's state is a diagnostics status too.
+        f.write(LIVE + '[safety_io]\nenabled = true\n' +
+                f'[dds]\nenabled = true\ndomain_id = {DOMAIN_A}\nnamespace = "/c3test"\n')
     with open(os.path.join(d, "probe.out"), "w") as po:
         probe = spawn([PROBE, "listen", d, "--duration", "240", "--until-quiet", "3",
                        "--domain", str(DOMAIN_A), "--namespace", "/c3test"], po)
@@ -307,6 +309,10 @@ def state_publisher():
           any(r[1] == "c3/controller" and r[3] == "Teleop" for r in dg))
     check("diagnostics: the bridge dropped nothing",
           all("dropped=0" in r for r in dg if r[1] == "c3/dds"))
+    io = [r for r in dg if r[1] == "c3/safety_io"]
+    check("diagnostics: the safety inputs, ok (the simulated node healthy)",
+          io and all(r[3] == "ok" and "node=ok" in r and "estop=false" in r for r in io),
+          io[:1])
 
 
 # --- 2. hand input over DDS ------------------------------------------------------------
