@@ -214,7 +214,6 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
     last_.io.valid = !io_lost_.load(std::memory_order_relaxed);
     if (last_.io.valid) {
       last_.io.inputs = io_inputs_.load(std::memory_order_relaxed);
-      ++last_.io.sample_seq;
     }
   }
   if (sync && !frozen_) {

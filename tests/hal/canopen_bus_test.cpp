@@ -575,6 +575,15 @@ TEST(CanOpenIoNode, BootsAndItsInputsAndOutputsTravelEverySync) {
   EXPECT_LE(m, 2 * kN);
   // The drives are unaffected.
   EXPECT_EQ(r.fb.faults, 0U) << std::hex << r.fb.faults;
+  // The master's view of the node, as for a drive.
+  const CanOpenIoNodeDiag d = r.diag().io;
+  EXPECT_TRUE(d.enabled);
+  EXPECT_EQ(d.node_id, 20);
+  EXPECT_EQ(d.nmt, co::NmtState::kOperational);
+  EXPECT_EQ(d.inputs, 0x15);
+  EXPECT_EQ(d.outputs, 0x05);
+  EXPECT_GT(d.tpdo_received, 2U);
+  EXPECT_EQ(d.malformed, 0U);
 }
 
 TEST(CanOpenIoNode, ASilentNodeIsInvalidWithinTheHeartbeatTimeoutAndTheArmsAreNotStopped) {

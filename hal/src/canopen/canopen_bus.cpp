@@ -130,6 +130,10 @@ void CanOpenBus::diagnostics(CanOpenDiagnostics& out) const noexcept {
     // Cannot overflow: bus_count <= kMaxCanBuses, the capacity of out.buses.
     (void)out.buses.push_back(bus_diag(m.buses[b]));
   }
+  const canopen_internal::IoNode& io = m.io;
+  out.io = CanOpenIoNodeDiag{io.enabled, io.bus,          io.id,      io.nmt,
+                             io.inputs,  io.outputs,      io.tpdo_rx, io.malformed,
+                             io.emcy_rx, io.last_tpdo_ns, io.hb_ns};
   out.ticks = impl_->cyclic.ticks();
   out.exchanges = impl_->cyclic.exchanges();
   out.log_dropped = m.log.dropped();

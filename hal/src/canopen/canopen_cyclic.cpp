@@ -524,7 +524,6 @@ void CyclicExchange::fill(Feedback& out) const noexcept {
                  last_now_ - io.hb_ns <= m_.hb_timeout_ns &&
                  io.misses < m_.cfg.timing.tpdo_miss_limit;
   out.io.inputs = io.inputs;
-  out.io.sample_seq = io.tpdo_rx;
 }
 
 // --- power state machine ---------------------------------------------------------------

@@ -81,13 +81,12 @@ class MockBus final : public ServoBus {
   }
   void set_positions(const std::array<double, kin::kJoints>& q) noexcept { fb_.q_rad = q; }
   void freeze(bool frozen) noexcept { frozen_ = frozen; }  // sample_seq stops advancing
-  // The safety I/O node's sample served from now on (present, valid, input byte); each
-  // call is a new sample. The outputs written are in last_setpoints().io_outputs.
+  // The safety I/O node's sample served from now on (present, valid, input byte). The outputs
+  // written are in last_setpoints().io_outputs.
   void set_io(bool present, bool valid, std::uint8_t inputs) noexcept {
     fb_.io.present = present;
     fb_.io.valid = valid;
     fb_.io.inputs = inputs;
-    ++fb_.io.sample_seq;
   }
 
   // --- Inspection ----------------------------------------------------------------------

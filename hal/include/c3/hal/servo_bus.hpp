@@ -72,10 +72,9 @@ const char* to_string(PowerState s) noexcept;
 // in its TPDO1; SimBus and MockBus: a simulated node). The RT task makes sense of the bits
 // (rt/safety_io.hpp); the bus only says whether they can be trusted.
 struct SafetyIoSample {
-  bool present = false;          // the bus has an I/O node
-  bool valid = false;            // the node is operational and its inputs are fresh
-  std::uint8_t inputs = 0;       // digital inputs, 8 bits (0x6000:01)
-  std::uint64_t sample_seq = 0;  // increments with each input sample received
+  bool present = false;     // the bus has an I/O node
+  bool valid = false;       // the node is operational and its inputs are fresh
+  std::uint8_t inputs = 0;  // digital inputs, 8 bits (0x6000:01)
 };
 
 struct Feedback {

@@ -114,8 +114,24 @@ struct CanOpenBusDiag {
   std::uint32_t faults = 0;  // latched bus-level BusFault bits
 };
 
+// The safety I/O node (CanOpenConfig::io), as the master last heard it.
+struct CanOpenIoNodeDiag {
+  bool enabled = false;
+  std::uint8_t bus = 0;
+  std::uint8_t node_id = 0;
+  co::NmtState nmt = co::NmtState::kBootUp;
+  std::uint8_t inputs = 0;
+  std::uint8_t outputs = 0;
+  std::uint64_t tpdo_received = 0;
+  std::uint64_t malformed = 0;  // frames from it that did not decode (counted, dropped)
+  std::uint64_t emcy_received = 0;
+  std::int64_t last_tpdo_ns = 0;
+  std::int64_t last_heartbeat_ns = 0;
+};
+
 struct CanOpenDiagnostics {
   std::array<CanOpenNodeDiag, kin::kJoints> nodes{};  // index = joint
+  CanOpenIoNodeDiag io{};
   c3::FixedVector<CanOpenBusDiag, hal::kMaxCanBuses> buses;
   std::uint64_t ticks = 0;      // write_setpoints calls
   std::uint64_t exchanges = 0;  // SYNC cycles
