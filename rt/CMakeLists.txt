@@ -8,6 +8,7 @@ c3_module(rt RT
     src/events.cpp
     src/executive.cpp
     src/geometry.cpp
+    src/gripper.cpp
     src/ik_step.cpp
     src/interpolator.cpp
     src/jerk_profile.cpp

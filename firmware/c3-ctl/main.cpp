@@ -3,6 +3,7 @@
 //   c3-ctl [--socket PATH] [--timeout-ms N] move-home [left|right|both]
 //   c3-ctl [--socket PATH] [--hold S] jog left|right joint N SPEED
 //   c3-ctl [--socket PATH] [--hold S] jog left|right base|tool AXIS SPEED
+//   c3-ctl [--socket PATH] [--timeout-ms N] grip open|close [left|right|both]
 //   c3-ctl [--socket PATH] estop|reset|status
 //   c3-ctl [--socket PATH] sim-io NAME STATE ...   (the simulated safety I/O node, --bus sim)
 // jog is hold-to-run: one line moves the arm for jog.timeout_ms; --hold S repeats it every
@@ -29,7 +30,7 @@ int usage() {
   std::fprintf(stderr,
                "usage: c3-ctl [--socket PATH] [--timeout-ms N] COMMAND [ARG]\n"
                "commands: servo-on [left|right|both], servo-off [left|right|both],\n"
-               "          move-home [left|right|both],\n"
+               "          move-home [left|right|both], grip open|close [left|right|both],\n"
                "          jog left|right joint N SPEED | base|tool x|y|z|rx|ry|rz SPEED\n"
                "              (SPEED in [-1, 1]; --hold S repeats it for S seconds)\n"
                "          estop, reset, status\n"

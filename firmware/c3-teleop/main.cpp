@@ -128,6 +128,10 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
       return "the safety inputs are not healthy: release the e-stop (both channels; after a "
              "discrepancy press and release it again), close the door, and check the I/O "
              "node (status: io)";
+    case CommandReason::kNoGripper: return "this cell has no grippers (gripper.enabled = false)";
+    case CommandReason::kNotPowered:
+      return "the controller is in " + state +
+             "; grip needs Standby or Teleop (`c3-ctl servo-on`, not stopping)";
   }
   return "refused";
 }
@@ -531,7 +535,21 @@ c3::app::ControlResponse sim_io_command(const Live& live, const std::vector<std:
   return nlohmann::json{{"ok", true}, {"command", "sim-io"}, {"inputs", c->inputs}};
 }
 
-// The control channel's commands: servo-on, servo-off, move-home, jog, estop, reset,
+// grip open|close [left|right|both]: the RT task's verdict (Standby or Teleop, the arm
+// powered, the guards closed); the hand's next change of level overrides it again.
+c3::app::ControlResponse grip_command(c3::rt::Controller& ctl, const std::vector<std::string>& w) {
+  using namespace c3;
+  const std::vector<std::string> rest(w.begin() + (w.size() > 1 ? 1 : 0), w.end());
+  const std::optional<std::uint8_t> arms = arms_named(rest);
+  if (w.size() < 2 || w.size() > 3 || (w[1] != "open" && w[1] != "close") || !arms) {
+    return nlohmann::json{{"ok", false}, {"error", "usage: grip open|close [left|right|both]"}};
+  }
+  const rt::CommandKind k =
+      w[1] == "close" ? rt::CommandKind::kGripClose : rt::CommandKind::kGripOpen;
+  return await_verdict(ctl, "grip " + w[1], ctl.submit(k, *arms), false);
+}
+
+// The control channel's commands: servo-on, servo-off, move-home, jog, grip, estop, reset,
 // status, sim-io.
 c3::app::ControlServer::Handler control_handler(const Live& live) {
   using namespace c3;
@@ -544,6 +562,9 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     }
     if (w[0] == "sim-io") {
       return sim_io_command(live, w);
+    }
+    if (w[0] == "grip") {
+      return grip_command(live.ctl, w);
     }
     if (w[0] == "servo-on" || w[0] == "servo-off") {
       const std::optional<std::uint8_t> arms = arms_named(w);
@@ -571,8 +592,9 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     }
     return nlohmann::json{
         {"ok", false},
-        {"error", "unknown command '" + w[0] +
-                      "' (servo-on, servo-off, move-home, jog, estop, reset, status, sim-io)"}};
+        {"error",
+         "unknown command '" + w[0] +
+             "' (servo-on, servo-off, move-home, jog, grip, estop, reset, status, sim-io)"}};
   };
 }
 

@@ -52,6 +52,16 @@ nlohmann::json arm_json(const rt::ControllerStatus& s, std::size_t a) {
   arm["activity"] = rt::to_string(s.arm_activity[a]);
   arm["q_cmd_deg"] = deg(s.q_cmd[a]);
   arm["q_act_deg"] = deg(s.q_act[a]);
+  if (s.grippers_enabled) {  // gripper.enabled
+    const rt::GripperView& g = s.grippers[a];
+    arm["gripper"] = {{"command", g.closed ? "closed" : "open"},
+                      {"source", rt::to_string(g.source)},
+                      {"closes", g.closes},
+                      {"opens", g.opens}};
+    if (g.measured.present) {
+      arm["gripper"]["closed_fraction"] = g.measured.closed_fraction;
+    }
+  }
   // The same names as ik.csv's <arm>_warn, as a list.
   nlohmann::json names = nlohmann::json::array();
   kin::for_each_warning(kin::ArmWarnings::unpack(s.warnings[a]),

@@ -148,6 +148,11 @@ void bind_rt(app::ConfigSchema& s, TeleopConfig& c) {
   s.bind(rt::kExecutiveParams, c.live.rt).bind(rt::kLiveParams, c.live);
   s.bind(rt::kInterpolatorParams, c.controller.interp);
   s.bind(rt::kSafetyIoParams, c.controller.io);
+  s.bind(rt::kGripperParams, c.controller.gripper);
+  s.choice("gripper.input", &c.controller.gripper.input,
+           {{"grab", rt::GripInput::kGrab}, {"pinch", rt::GripInput::kPinch}},
+           "the hand's strength that closes the gripper: grab (a fist) or pinch (thumb and "
+           "index finger)");
 }
 
 void bind_safety(app::ConfigSchema& s, rt::SafetyConfig& sf) {
@@ -334,6 +339,7 @@ ConfigError finalize(TeleopConfig& c) {
   // A simulated safety I/O node when the controller acts on one, at rest and healthy.
   c.sim.io_node = k.io.enabled;
   c.sim.io_initial_inputs = rt::healthy_inputs(k.io);
+  c.sim.grippers = k.gripper.enabled;
   c.canopen.io.enabled = k.io.enabled;  // the CiA 401 node on the CANopen bus
   if (!hal::parse_drive_interpolation(c.sim_drive_interpolation, c.sim.interpolation)) {
     return ConfigError::bad(params::key(kTeleopParams, "sim.drive_interpolation"),

@@ -216,6 +216,11 @@ BusStatus SimBus::read_feedback(std::int64_t now_ns, Feedback& out) noexcept {
       last_.io.inputs = io_inputs_.load(std::memory_order_relaxed);
     }
   }
+  if (sync && cfg_.grippers) {
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
+      last_.grip[a] = GripperSample{true, jaw_[a]};
+    }
+  }
   if (sync && !frozen_) {
     const double res = 2.0 * std::numbers::pi / static_cast<double>(cfg_.encoder_counts_per_rev);
     last_.timestamp_ns = now_ns;
@@ -285,6 +290,16 @@ void SimBus::integrate(std::int64_t now_ns, double dt) noexcept {
   }
 }
 
+void SimBus::move_jaws(double dt) noexcept {
+  if (!cfg_.grippers) {
+    return;
+  }
+  const double step = dt / cfg_.gripper_stroke_s;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    jaw_[a] = grip_close_[a] ? std::min(1.0, jaw_[a] + step) : std::max(0.0, jaw_[a] - step);
+  }
+}
+
 BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noexcept {
   if (!open_) {
     return BusStatus::kNotOpen;
@@ -304,6 +319,8 @@ BusStatus SimBus::write_setpoints(std::int64_t now_ns, const Setpoints& sp) noex
 
   record_demand(now_ns, sp);
   integrate(now_ns, dt);
+  grip_close_ = sp.grip_close;
+  move_jaws(dt);
   // A quick stop is complete when every joint of the arm stands: then power off.
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     if (!quick_stopping_[a]) {

@@ -102,6 +102,37 @@ JointVec default_home_q() noexcept {
   return kin::default_teleop_home();  // one start pose for kin's safe box and the RT core
 }
 
+// The grippers' own checks, then their valves against the lamps: one output bit, one load.
+ConfigError validate_gripper(const ControllerConfig& c) {
+  if (ConfigError e = c.gripper.validate(); !e.ok()) {
+    return e;
+  }
+  if (!c.gripper.enabled) {
+    return ConfigError::none();
+  }
+  const std::array<std::pair<const char*, std::int32_t>, 3> lamps{
+      {{"safety_io.servo_lamp_bit", c.io.servo_lamp_bit},
+       {"safety_io.teleop_lamp_bit", c.io.teleop_lamp_bit},
+       {"safety_io.fault_lamp_bit", c.io.fault_lamp_bit}}};
+  const std::array<const char*, kin::kArms> keys{"gripper.left_valve_bit",
+                                                 "gripper.right_valve_bit"};
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (c.gripper.valve_bit(a) >= 0 && !c.io.enabled) {
+      // A valve is an output of the cell's I/O node, which only safety_io.enabled brings up
+      // (and supervises): without it the valve would be written nowhere.
+      return ConfigError::bad(keys[a],
+                              "the valves are outputs of the safety I/O node: set "
+                              "safety_io.enabled = true, or -1 for no valve");
+    }
+    for (const auto& [lamp, bit] : lamps) {
+      if (c.gripper.valve_bit(a) >= 0 && c.gripper.valve_bit(a) == bit) {
+        return ConfigError::bad(keys[a], "bit " + std::to_string(bit) + " is already " + lamp);
+      }
+    }
+  }
+  return ConfigError::none();
+}
+
 // The jog's hold-to-run bound: from the last request to rest within kJogStopWithinS.
 ConfigError validate_jog(const ControllerConfig& c) {
   SafetyConfig s = c.safety;
@@ -153,6 +184,9 @@ ConfigError ControllerConfig::validate() const noexcept {
   if (ConfigError e = validate_home(*this); !e.ok()) {
     return e;
   }
+  if (ConfigError e = validate_gripper(*this); !e.ok()) {
+    return e;
+  }
   return validate_jog(*this);
 }
 
@@ -169,7 +203,9 @@ Controller::Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept
       ik_(cfg.ik, cfg.safety.model, cfg.interp.min_segment_s, cfg.interp.max_segment_s),
       jog_step_(cfg.safety.model, cfg.ik.dls,
                 jog_limits(cfg.jog, sup_.caps(), cfg.safety.model.limits)),
-      io_monitor_(cfg.io) {
+      io_monitor_(cfg.io),
+      grip_hands_(cfg.gripper, cfg.ik.mapping.mode, cfg.ik.min_confidence),
+      grippers_(cfg.gripper) {
   frame_interval_s_ = cfg.ik.nominal_segment_s;
   st_.timing.period_ns = cfg.period_ns;
 }
@@ -516,6 +552,22 @@ CommandReason jog_verdict(State s, bool arm_active, bool arm_busy,
   return motion_block;
 }
 
+CommandReason grip_verdict(std::uint8_t arms, const CommandContext& ctx) noexcept {
+  if (!ctx.gripper) {
+    return CommandReason::kNoGripper;
+  }
+  if (ctx.state == State::kFault) {
+    return CommandReason::kInFault;
+  }
+  if (ctx.state != State::kStandby && ctx.state != State::kTeleop) {
+    return CommandReason::kNotPowered;
+  }
+  if ((arms & ctx.enabled & ctx.servo) == 0U) {
+    return CommandReason::kNoArm;
+  }
+  return ctx.motion_block;  // a gripper's jaws are motion: the guards hold them too
+}
+
 CommandReason motion_block(const SafetyIoView& io) noexcept {
   if (!io.enabled) {
     return CommandReason::kNotEnabled;
@@ -544,6 +596,8 @@ CommandReason command_verdict(const Command& c, const CommandContext& ctx) noexc
         return CommandReason::kInFault;
       }
       return ctx.state == State::kStandby ? ctx.motion_block : CommandReason::kNotStandby;
+    case CommandKind::kGripOpen:
+    case CommandKind::kGripClose: return grip_verdict(c.arms, ctx);
     case CommandKind::kJog:  // never queued: Controller::jog() has a slot of its own
     case CommandKind::kNone: break;
   }
@@ -560,8 +614,9 @@ std::uint8_t arm_mask(const std::array<bool, kin::kArms>& on) noexcept {
 
 CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept {
   const std::uint8_t enabled = arm_mask(cfg_.arm_enabled);
-  const CommandReason v = command_verdict(c, {state_, servo_on_req_, estop_taken_id_, enabled,
-                                              servo_mask(), io_.healthy(), motion_block(io_)});
+  const CommandReason v =
+      command_verdict(c, {state_, servo_on_req_, estop_taken_id_, enabled, servo_mask(),
+                          io_.healthy(), motion_block(io_), grippers_.enabled()});
   if (v != CommandReason::kNone) {
     return v;
   }
@@ -577,6 +632,11 @@ CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept
     case CommandKind::kReset: return start_reset(now_ns);
     case CommandKind::kInjectFault: inject_fault_ = true; return CommandReason::kNone;
     case CommandKind::kMoveHome: return start_home(c, now_ns);
+    case CommandKind::kGripOpen:
+    case CommandKind::kGripClose:
+      start_grip(static_cast<std::uint8_t>(arms & servo_mask()), c.kind == CommandKind::kGripClose,
+                 now_ns);
+      return CommandReason::kNone;
     case CommandKind::kJog:
     case CommandKind::kNone: break;
   }
@@ -1120,6 +1180,31 @@ JointVec Controller::measured_q(std::size_t a) const noexcept {
   return q;
 }
 
+void Controller::start_grip(std::uint8_t arms, bool close, std::int64_t now_ns) noexcept {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (has_arm(arms, a) && grippers_.command(a, close)) {
+      note_grip(a, now_ns);
+    }
+  }
+}
+
+void Controller::take_hand_grips(std::int64_t now_ns) noexcept {
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (state_ != State::kTeleop || mode_[a] != ArmMode::kFollow || leaving_[a]) {
+      grippers_.not_following(a);
+    } else if (grippers_.follow_hand(a, last_target_.arm[a].grip)) {
+      note_grip(a, now_ns);
+    }
+  }
+}
+
+void Controller::note_grip(std::size_t a, std::int64_t now_ns) noexcept {
+  const GripperView& g = grippers_.view(a);
+  status_dirty_ = true;
+  emit(now_ns, EventKind::kGrip, static_cast<std::uint8_t>(a), g.closed ? 1.0 : 0.0,
+       static_cast<double>(g.source));
+}
+
 void Controller::take_targets(std::int64_t now_ns) noexcept {
   JointTarget t;
   if (targets_.pop_latest(t) == 0) {
@@ -1226,6 +1311,10 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     t.wake_latency_ns = static_cast<std::int32_t>(st_.timing.wake_last_ns);
     for (std::size_t a = 0; a < kin::kArms; ++a) {
       t.interp_phase[a] = static_cast<std::uint8_t>(interp_[a].phase());
+      const GripperView& g = grippers_.view(a);
+      t.grip_closed[a] = g.closed;
+      t.grip_measured[a] =
+          g.measured.present ? static_cast<float>(g.measured.closed_fraction) : -1.0F;
       t.q_want[a] = want[a];
       t.q_cmd[a] = sup_.cmd(a).q;
       t.qd_cmd[a] = sup_.cmd(a).qd;
@@ -1247,6 +1336,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
     st_.power = fb_.power;
     st_.bus_faults = fb_.faults;
     st_.io = io_;
+    st_.grippers_enabled = grippers_.enabled();
     st_.min_distance = sr.min_distance;
     st_.stop_requests = sup_.counters().stop_requests;
     st_.interventions = sup_.counters().by_flag;
@@ -1255,6 +1345,7 @@ void Controller::publish(std::int64_t now_ns, const SupervisorResult& sr,
       st_.arm_homing[a] = homing_[a];
       st_.arm_servo[a] = servo_[a];
       st_.arm_activity[a] = activity(a);
+      st_.grippers[a] = grippers_.view(a);
       st_.q_cmd[a] = sup_.cmd(a).q;
       for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
         st_.q_act[a][j] = fb_.q_rad[kin::joint_index(static_cast<kin::Arm>(a), j)];
@@ -1455,7 +1546,10 @@ void Controller::write_setpoints(std::int64_t now_ns) noexcept {
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     servo_on = servo_on || fb_.power[a] == hal::PowerState::kOn;
   }
-  sp_.io_outputs = io_monitor_.lamps(servo_on, state_ == State::kTeleop, state_ == State::kFault);
+  sp_.io_outputs = static_cast<std::uint8_t>(
+      io_monitor_.lamps(servo_on, state_ == State::kTeleop, state_ == State::kFault) |
+      grippers_.valves());
+  sp_.grip_close = grippers_.close_commands();
   const hal::BusStatus st = bus_.write_setpoints(now_ns, sp_);
   if (st == hal::BusStatus::kOk) {
     write_refusals_in_row_ = 0;
@@ -1479,6 +1573,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
 
   const bool bus_error = read_feedback(now_ns) || bus_refused_;
   take_safety_io(now_ns);
+  grippers_.sense(fb_);
   take_targets(now_ns);
   engaged_ = false;
   if (have_target_) {
@@ -1499,6 +1594,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
   check_jog(now_ns);
   std::array<JointVec, kin::kArms> want{};
   produce_wants(now_ns, want);
+  take_hand_grips(now_ns);
   const SupervisorResult sr = sup_.step(tick_, now_ns, want, &rt_events_);
   write_setpoints(now_ns);
   last_sr_ = sr;
@@ -1514,6 +1610,10 @@ void Controller::ik_process(const comms::HandFrame& frame, std::int64_t now_ns,
   JointTarget t;
   IkTelemetry tel;
   ik_.process(frame, p, now_ns, t, tel, &ik_events_);
+  const std::array<GripLevel, kin::kArms> grip = grip_hands_.update(frame);
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    t.arm[a].grip = grip[a];
+  }
   tel.exec_ns = exec_ns;
   // The IK step's own counters belong to the IK thread; the RT task's status reads these.
   ik_frames_.store(ik_.frames(), std::memory_order_relaxed);

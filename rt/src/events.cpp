@@ -34,6 +34,7 @@ const char* to_string(EventKind k) noexcept {
     case EventKind::kJogStarted: return "jog_started";
     case EventKind::kJogStopped: return "jog_stopped";
     case EventKind::kSafetyInput: return "safety_input";
+    case EventKind::kGrip: return "grip";
   }
   return "unknown";
 }

@@ -37,6 +37,8 @@ const char* to_string(CommandKind k) noexcept {
     case CommandKind::kInjectFault: return "inject_fault";
     case CommandKind::kMoveHome: return "move_home";
     case CommandKind::kJog: return "jog";
+    case CommandKind::kGripOpen: return "grip_open";
+    case CommandKind::kGripClose: return "grip_close";
   }
   return "unknown";
 }
@@ -61,6 +63,8 @@ const char* to_string(CommandReason r) noexcept {
     case CommandReason::kNotEnabled: return "not_enabled";
     case CommandReason::kDoorOpen: return "door_open";
     case CommandReason::kInputsUnhealthy: return "inputs_unhealthy";
+    case CommandReason::kNoGripper: return "no_gripper";
+    case CommandReason::kNotPowered: return "not_powered";
   }
   return "unknown";
 }

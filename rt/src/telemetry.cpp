@@ -81,7 +81,8 @@ bool TelemetryLogger::write_headers() noexcept {
     header_joints(rt_, a, "qd_cmd");
     header_joints(rt_, a, "q_act");
   }
-  std::fprintf(rt_, "\n");
+  // Appended, so that the columns before keep their places.
+  std::fprintf(rt_, ",left_grip_closed,left_grip_measured,right_grip_closed,right_grip_measured\n");
   std::fprintf(ik_, "t_s,frame_seq,target_seq,exec_ns");
   for (const char* a : kArmName) {
     std::fprintf(
@@ -133,6 +134,9 @@ void TelemetryLogger::write_event(const Event& e, const char* source) noexcept {
                  change == SafetyInputChange::kResetPressed
                      ? to_string(static_cast<CommandReason>(static_cast<int>(e.limit)))
                      : "");
+  } else if (e.kind == EventKind::kGrip) {
+    std::fprintf(ev_, ",%s,%s\n", e.value != 0.0 ? "closed" : "open",
+                 to_string(static_cast<GripSource>(static_cast<int>(e.limit))));
   } else {
     std::fprintf(ev_, ",%.9g,%.9g\n", e.value, e.limit);
   }
@@ -162,6 +166,10 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
       write_joints(rt_, t.q_cmd[a]);
       write_joints(rt_, t.qd_cmd[a]);
       write_joints(rt_, t.q_act[a]);
+    }
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
+      std::fprintf(rt_, ",%d,%.3f", t.grip_closed[a] ? 1 : 0,
+                   static_cast<double>(t.grip_measured[a]));
     }
     std::fprintf(rt_, "\n");
     ++n_.rt_rows_written;

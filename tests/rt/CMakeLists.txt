@@ -5,10 +5,10 @@
 c3_add_gtest(test_rt_unit
   SOURCES interpolator_test.cpp jerk_profile_test.cpp geometry_test.cpp supervisor_test.cpp state_machine_test.cpp
           buses_test.cpp controller_stages_test.cpp supervisor_stages_test.cpp
-          ik_step_stages_test.cpp joint_move_test.cpp safety_io_test.cpp
+          ik_step_stages_test.cpp joint_move_test.cpp safety_io_test.cpp gripper_stages_test.cpp
   LIBS c3::rt)
 c3_add_gtest(test_rt_controller SOURCES controller_test.cpp bus_refusal_test.cpp move_home_test.cpp
-          per_arm_servo_test.cpp jog_test.cpp safety_inputs_test.cpp LIBS c3::rt)
+          per_arm_servo_test.cpp jog_test.cpp safety_inputs_test.cpp gripper_test.cpp LIBS c3::rt)
 # C3_ASSERT in a TU compiled with NDEBUG (as a release build): default-mode death tests and
 # the Controller's Fault on a failed assert. Its own binary: NDEBUG stays out of the others.
 c3_add_gtest(test_rt_assert SOURCES assert_test.cpp LIBS c3::rt)

@@ -39,6 +39,10 @@ struct Plant {
     opened = bus->open();
   }
 
+  // A SimBus of this config (its start pose and timing as given).
+  explicit Plant(const hal::SimBusConfig& sc)
+      : simbus(std::make_unique<hal::SimBus>(sc)), bus(simbus.get()), opened(bus->open()) {}
+
   std::unique_ptr<hal::MockBus> mock;
   std::unique_ptr<hal::SimBus> simbus;
   hal::ServoBus* bus = nullptr;

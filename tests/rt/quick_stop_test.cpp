@@ -320,5 +320,39 @@ TEST(SafetyInputsOverCanOpen, TheEstopButtonFaultsWithinTwoSyncsAndTheLampsReach
   EXPECT_EQ(r.ctl->last_fault(), FaultReason::kSafetyIoLost);
 }
 
+// The grippers' valves over CANopen (issue 10 item 3): a grip command's valve bit reaches
+// the fake CiA 401 node's outputs (0x6200:01, RPDO1) within two SYNCs and a tick, beside
+// the lamps, and stays there through an e-stop.
+TEST(GrippersOverCanOpen, TheValveBitReachesTheNodeWithinTwoSyncsAndHoldsThroughAnEstop) {
+  ControllerConfig c = default_controller_config();
+  c.io.enabled = true;
+  c.gripper.enabled = true;
+  CanOpenRig r(c);
+  ASSERT_NE(r.ctl, nullptr) << "the CANopen bus did not open: "
+                            << r.stack->master().boot_report().message;
+  hal::FakeIoNode& io = *r.stack->io_node();
+  ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
+  ASSERT_TRUE(r.until(State::kStandby)) << to_string(r.ctl->last_fault());
+  const CommandTicket t = r.ctl->submit(CommandKind::kGripClose, kArmRightBit);
+  ASSERT_EQ(t.status, CommandStatus::kOk);
+  const unsigned valve = 1U << c.gripper.right_valve_bit;
+  int ticks = 0;
+  while ((io.outputs() & valve) == 0U && ticks < 1000) {
+    r.tick();
+    ++ticks;
+  }
+  CommandOutcome o;
+  ASSERT_TRUE(r.ctl->outcome(t.id, o));
+  EXPECT_TRUE(o.accepted()) << to_string(o.reason);
+  EXPECT_LE(ticks, 2 * r.cc.timing.sync_period_ticks + 1);
+  EXPECT_EQ(io.outputs(), (1U << 0) | valve) << "the servo lamp and the right valve";
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
+  ASSERT_TRUE(r.until(State::kFault));
+  for (int i = 0; i < 3 * r.cc.timing.sync_period_ticks; ++i) {
+    r.tick();
+  }
+  EXPECT_EQ(io.outputs(), (1U << 2) | valve) << "the fault lamp, and the gripper still holds";
+}
+
 }  // namespace
 }  // namespace c3::rt

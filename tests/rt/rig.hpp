@@ -25,11 +25,15 @@ struct Hands {
   c3::Vec3 vel_mm_s{};
   std::int32_t left_id = 1;
   std::int32_t right_id = 2;
+  float left_grab = 0.0F;  // grab strengths, 0 open .. 1 fist
+  float right_grab = 0.0F;
 };
 
 struct Rig : Plant {
   explicit Rig(bool sim = false, ControllerConfig c = default_controller_config())
       : Plant(sim), cfg(c), ctl(std::make_unique<Controller>(cfg, *bus)) {}
+  Rig(const hal::SimBusConfig& sc, ControllerConfig c)
+      : Plant(sc), cfg(c), ctl(std::make_unique<Controller>(cfg, *bus)) {}
 
   void tick(const TickTiming& t = {}) {
     {
@@ -48,11 +52,13 @@ struct Rig : Plant {
     f.hands[0].palm_position_mm = h.left_mm;
     f.hands[0].palm_velocity_mm_s = h.vel_mm_s;
     f.hands[0].confidence = 1.0F;
+    f.hands[0].grab_strength = h.left_grab;
     f.hands[1].present = h.right;
     f.hands[1].tracking_id = h.right_id;
     f.hands[1].palm_position_mm = h.right_mm;
     f.hands[1].palm_velocity_mm_s = h.vel_mm_s;
     f.hands[1].confidence = 1.0F;
+    f.hands[1].grab_strength = h.right_grab;
     return f;
   }
 

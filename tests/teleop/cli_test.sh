@@ -265,8 +265,8 @@ sys.exit(0 if ok else 1)' "$tmp/home-st-$bus.json"
 done
 
 # --- safety inputs: the simulated node (sim) and the fake CiA 401 node (canopen virtual),
-# worked through c3-ctl sim-io ----------------------------------------------------------
-{ cat "$tmp/home.toml"; printf '[safety_io]\nenabled = true\n'; } >"$tmp/io.toml"
+# worked through c3-ctl sim-io; the grippers' valves on the same node (c3-ctl grip) -------
+{ cat "$tmp/home.toml"; printf '[safety_io]\nenabled = true\n[gripper]\nenabled = true\n'; } >"$tmp/io.toml"
 # The CANopen run also writes its candump log, to show the I/O node's traffic.
 sed "s|^\[canopen\]$|[canopen]\nlog = \"$tmp/io-canopen.log\"|" "$tmp/io.toml" >"$tmp/io-canopen.toml"
 for bus in sim canopen; do
@@ -282,6 +282,14 @@ for bus in sim canopen; do
   ist() { st_of "$isock" "$1"; }
   for _ in $(seq 200); do [ "$(ist 's["state"]' 2>/dev/null)" = Standby ] && break; sleep 0.05; done
   check "io $bus: Standby with the node's inputs in the status" test "$(ist 's["io"]["node"], s["io"]["motion_permitted"]')" = "ok True"
+  ictl grip close left >"$tmp/io-grip-$bus.json"
+  rc=$?
+  check "io $bus: grip close left in Standby, exit 0 (got $rc)" test $rc -eq 0
+  check "io $bus: ... the status has it closed by command" test "$(ist 's["arms"]["left"]["gripper"]["command"], s["arms"]["left"]["gripper"]["source"], s["arms"]["right"]["gripper"]["command"]')" = "closed command open"
+  ictl grip sideways >"$tmp/io-grip-bad-$bus.json"
+  rc=$?
+  check "io $bus: a bad grip line refused, exit 2 (got $rc)" test $rc -eq 2
+  check "io $bus: ... with its usage" grep -q 'usage: grip open|close' "$tmp/io-grip-bad-$bus.json"
   ictl sim-io enable released >/dev/null
   rc=$?
   check "io $bus: sim-io enable released, exit 0 (got $rc)" test $rc -eq 0
@@ -290,9 +298,17 @@ for bus in sim canopen; do
   rc=$?
   check "io $bus: a jog with the enabling switch released refused, exit 2 (got $rc)" test $rc -eq 2
   check "io $bus: ... reason not_enabled" grep -q '"reason": "not_enabled"' "$tmp/io-jog-$bus.json"
+  ictl grip open left >"$tmp/io-grip-ne-$bus.json"
+  rc=$?
+  check "io $bus: grip with the enabling switch released refused, exit 2 (got $rc)" test $rc -eq 2
+  check "io $bus: ... reason not_enabled" grep -q '"reason": "not_enabled"' "$tmp/io-grip-ne-$bus.json"
   ictl sim-io enable held estop pressed >/dev/null
   for _ in $(seq 100); do [ "$(ist 's["state"]')" = Fault ] && break; sleep 0.02; done
   check "io $bus: the e-stop button: Fault (estop_input)" test "$(ist 's["state"], s["last_fault"]')" = "Fault estop_input"
+  ictl grip open left >"$tmp/io-grip-f-$bus.json"
+  rc=$?
+  check "io $bus: grip in Fault refused, exit 2 (got $rc)" test $rc -eq 2
+  check "io $bus: ... reason in_fault, and the gripper still holds" test "$(grep -c '"reason": "in_fault"' "$tmp/io-grip-f-$bus.json") $(ist 's["arms"]["left"]["gripper"]["command"]')" = "1 closed"
   ictl reset >"$tmp/io-reset-$bus.json"
   rc=$?
   check "io $bus: reset while the button is down refused, exit 2 (got $rc)" test $rc -eq 2
@@ -316,11 +332,18 @@ for bus in sim canopen; do
   check "io $bus: SIGTERM in Fault, exit 4 (got $rc)" test $rc -eq 4
   check "io $bus: the events CSV has the button's changes" grep -q ',safety_input,both,,estop_pressed,' "$tmp/io-$bus-events.csv"
   check "io $bus: ... and the refused-then-accepted reset button" grep -q ',reset_pressed,accepted' "$tmp/io-$bus-events.csv"
+  check "io $bus: ... and the grip" grep -q ',grip,left,,closed,command' "$tmp/io-$bus-events.csv"
 done
+# The simulated grippers' jaws are measured: the telemetry's left_grip_measured reached 1.
+check "io sim: the telemetry has the left jaws closed" /usr/bin/env python3 -c "
+import csv,sys
+rows=list(csv.DictReader(open('$tmp/io-sim.csv')))
+sys.exit(0 if any(r['left_grip_closed']=='1' and float(r['left_grip_measured'])==1.0 for r in rows) else 1)"
 # candump -L lines "(t) can0 ID#DATA": the I/O node's TPDO1 (0x194, its inputs) and RPDO1
 # (0x214, the lamps) were on the bus.
 check "io canopen: the candump log has the node's inputs (TPDO1 0x194)" grep -q ' can0 194#' "$tmp/io-canopen.log"
 check "io canopen: ... and the lamps (RPDO1 0x214)" grep -q ' can0 214#' "$tmp/io-canopen.log"
+check "io canopen: ... with the left valve (bit 3) beside the servo lamp (bit 0): 214#09" grep -q ' can0 214#09' "$tmp/io-canopen.log"
 "$bin/c3-ctl" --socket "$tmp/none.sock" sim-io estop pressed >/dev/null 2>&1
 rc=$?
 check "io: sim-io with no controller: exit 3 (got $rc)" test $rc -eq 3

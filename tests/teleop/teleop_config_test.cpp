@@ -191,6 +191,8 @@ void for_each_table(F&& f) {
   f(
       rt::kSafetyIoParams, [](TeleopConfig & c) -> auto& { return c.controller.io; });
   f(
+      rt::kGripperParams, [](TeleopConfig & c) -> auto& { return c.controller.gripper; });
+  f(
       kin::kMapperParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.mapping; });
   f(
       kin::kSelectorParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.selector; });
@@ -222,7 +224,7 @@ void for_each_table(F&& f) {
 
 // The keys bound by hand (a list of names or polygons, an enumeration), not from a table.
 const std::set<std::string> kCustomKeys{"rt.arms", "safety.zones.left", "safety.zones.right",
-                                        "mapping.mode"};
+                                        "mapping.mode", "gripper.input"};
 
 std::set<std::string> declared_keys() {
   std::set<std::string> keys = kCustomKeys;

@@ -77,6 +77,13 @@ struct SafetyIoSample {
   std::uint8_t inputs = 0;  // digital inputs, 8 bits (0x6000:01)
 };
 
+// One arm's gripper jaws as the bus last heard them (SimBus: a simulated pneumatic gripper;
+// a bus without jaw sensors: not present).
+struct GripperSample {
+  bool present = false;          // the bus senses this gripper's jaws
+  double closed_fraction = 0.0;  // 0 fully open .. 1 fully closed (on a part: where it stops)
+};
+
 struct Feedback {
   std::int64_t timestamp_ns = 0;                // time of the newest sample
   std::uint64_t sample_seq = 0;                 // increments when new feedback arrived
@@ -86,6 +93,7 @@ struct Feedback {
   std::uint32_t faults = kFaultNone;                       // BusFault bits, bus-wide, latched
   std::array<std::uint32_t, kin::kJoints> joint_faults{};  // per-joint BusFault bits
   SafetyIoSample io{};
+  std::array<GripperSample, kin::kArms> grip{};
 };
 
 struct Setpoints {
@@ -93,6 +101,7 @@ struct Setpoints {
   std::array<double, kin::kJoints> qd_rad_s{};  // velocity feed-forward
   std::array<bool, kin::kArms> active{};        // false: hold, do not send for this arm
   std::uint8_t io_outputs = 0;                  // the I/O node's digital outputs (0x6200:01)
+  std::array<bool, kin::kArms> grip_close{};    // each arm's gripper commanded closed
 };
 
 class ServoBus {

@@ -24,6 +24,10 @@
 // sampled at each SYNC into Feedback::io; set_io_lost makes it a silent node; the outputs
 // written in Setpoints::io_outputs are readable (io_outputs).
 //
+// With grippers, a simulated pneumatic gripper per arm: its jaws travel between open (0)
+// and closed (1) in gripper_stroke_s toward Setpoints::grip_close, whatever the arm's power
+// (the valve, not the drives, moves them), sampled at each SYNC into Feedback::grip.
+//
 // Units: rad, rad/s, s, ns. RT safety: read_feedback/write_setpoints/request_power/
 // quick_stop/fault_reset are noexcept and allocation-free (storage is inline). The
 // injection calls are for tests and the simulation driver; call them from the thread that
@@ -74,6 +78,9 @@ struct SimBusConfig {
   // sampled at each SYNC, like the drives' feedback, starting from io_initial_inputs.
   bool io_node = false;
   std::uint8_t io_initial_inputs = 0;
+  // Simulated grippers (the app sets it from gripper.enabled) and their stroke time.
+  bool grippers = false;
+  double gripper_stroke_s = 0.15;
   SimBusConfig() noexcept;
   // The ranges of kSimBusParams, then the derived fields (period, per-joint delays and
   // limits, start pose) and the loop bandwidth against the tick rate.
@@ -89,6 +96,7 @@ inline constexpr std::array kSimBusParams{
     params::number<&SimBusConfig::velocity_feedforward>("sim.velocity_feedforward", "", params::closed(0.0, 1.0), "use of the setpoint velocity as feed-forward").offline(),
     params::integer<&SimBusConfig::encoder_counts_per_rev>("sim.encoder_counts_per_rev", "counts", params::closed(16, 1 << 30), "feedback quantisation").offline(),
     params::number<&SimBusConfig::enable_delay_s>("sim.enable_delay_ms", "ms", params::closed(0.0, 10000.0), "servo-on takes this long").scaled(params::kMs).offline(),
+    params::number<&SimBusConfig::gripper_stroke_s>("sim.gripper_stroke_ms", "ms", params::above(0.0, 10000.0), "a simulated gripper's jaws travel from open to closed (or back) in this time").scaled(params::kMs).offline(),
 };
 // clang-format on
 
@@ -149,6 +157,8 @@ class SimBus final : public ServoBus {
   void record_demand(std::int64_t now_ns, const Setpoints& sp) noexcept;
   // One step of the servo loops (and of quick stop ramps) over dt.
   void integrate(std::int64_t now_ns, double dt) noexcept;
+  // The grippers' jaws over dt toward the command.
+  void move_jaws(double dt) noexcept;
 
   SimBusConfig cfg_;
   bool open_ = false;
@@ -189,6 +199,8 @@ class SimBus final : public ServoBus {
   std::atomic<std::uint8_t> io_inputs_{0};
   std::atomic<bool> io_lost_{false};
   std::atomic<std::uint8_t> io_outputs_{0};
+  std::array<bool, kin::kArms> grip_close_{};
+  std::array<double, kin::kArms> jaw_{};  // 0 open .. 1 closed
 };
 
 }  // namespace c3::hal

@@ -43,6 +43,7 @@
 #include "c3/kin/mapping.hpp"
 #include "c3/kin/robot.hpp"
 #include "c3/rt/events.hpp"
+#include "c3/rt/gripper.hpp"
 #include "c3/rt/ik_step.hpp"
 #include "c3/rt/interpolator.hpp"
 #include "c3/rt/jog.hpp"
@@ -91,7 +92,8 @@ struct ControllerConfig {
   SlipBudget slips{};
   HomeConfig home{};
   JogConfig jog{};
-  SafetyIoConfig io{};  // the cell's safety I/O node (safety_io.*)
+  SafetyIoConfig io{};      // the cell's safety I/O node (safety_io.*)
+  GripperConfig gripper{};  // the arms' grippers (gripper.*)
   // Stop category of every e-stop (the command and the safety input, IEC 60204-1): 1 = the
   // drives' quick stop ramp, then power off; 0 = power off at once, the brakes stop the arm.
   // Every other Fault is category 1.
@@ -102,7 +104,8 @@ struct ControllerConfig {
   std::int32_t status_every_ticks = 10;     // status snapshot refresh (1 ms at 10 kHz)
   std::uint32_t telemetry_every_ticks = 1;  // RT telemetry row decimation in the ring
   // The ranges of kControllerParams, the arms (rt.arms), the staleness clamp (min <= max),
-  // then the interpolator's, the supervisor's, the IK step's and the safety I/O's validate().
+  // then the interpolator's, the supervisor's, the IK step's and the safety I/O's validate(),
+  // the grippers' (their valves on bits no lamp uses) and the jog's hold-to-run bound.
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
@@ -205,8 +208,10 @@ struct ControllerStatus {
   std::array<ArmActivity, kin::kArms> arm_activity{};
   std::uint64_t homes_done = 0;
   std::uint64_t homes_aborted = 0;
-  std::uint64_t jogs = 0;  // jogs started (a stream of requests from rest is one jog)
-  SafetyIoView io{};       // the safety inputs as the RT task read them this tick
+  std::uint64_t jogs = 0;         // jogs started (a stream of requests from rest is one jog)
+  SafetyIoView io{};              // the safety inputs as the RT task read them this tick
+  bool grippers_enabled = false;  // gripper.enabled
+  std::array<GripperView, kin::kArms> grippers{};  // each arm's gripper
   std::array<JointVec, kin::kArms> q_cmd{};
   std::array<JointVec, kin::kArms> q_act{};
   double min_distance = 0.0;
@@ -429,6 +434,11 @@ class Controller {
   // First pose of the planned path that is unsafe (blocked.ok(): none).
   [[nodiscard]] MoveRequest check_home_path(const RtPublished& p,
                                             const HomePlan& plan) const noexcept;
+  // A grip command the RT task accepted: the grippers of `arms` open or close.
+  void start_grip(std::uint8_t arms, bool close, std::int64_t now_ns) noexcept;
+  // The hand's gripper level of each arm that follows it in Teleop (Grippers::follow_hand).
+  void take_hand_grips(std::int64_t now_ns) noexcept;
+  void note_grip(std::size_t a, std::int64_t now_ns) noexcept;
   void record_outcome(const Command& c, CommandReason why, std::int64_t now_ns) noexcept;
   void take_targets(std::int64_t now_ns) noexcept;
   void enter(State next, FaultReason why, std::int64_t now_ns) noexcept;
@@ -471,6 +481,8 @@ class Controller {
   JogStep jog_step_;  // both arms share the model
   SafetyIoMonitor io_monitor_;
   SafetyIoView io_{};
+  GripHands grip_hands_;  // IK-thread state
+  Grippers grippers_;
 
   // Hand-offs.
   SpscRing<JointTarget, cfg::kTargetQueueCapacity> targets_;

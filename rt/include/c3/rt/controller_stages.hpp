@@ -34,6 +34,7 @@ struct CommandContext {
   std::uint8_t servo = kArmsBoth;    // kArm*Bit: arms powered or powering up (servo set)
   bool io_healthy = true;            // SafetyIoView::healthy(): a reset may be accepted
   CommandReason motion_block = CommandReason::kNone;  // why no motion may start (guards)
+  bool gripper = false;                               // gripper.enabled
 };
 // The verdict on `c` (kNone: accepted) before any effect; the shell then acts on it.
 // Servo-on/off act on c.arms & enabled (none: kNoArm). Servo-on in ServoOff powers those
@@ -50,6 +51,11 @@ struct CommandContext {
 // (motion_block: kNotEnabled, kDoorOpen) refuses it.
 [[nodiscard]] CommandReason jog_verdict(State s, bool arm_active, bool arm_busy,
                                         CommandReason motion_block = CommandReason::kNone) noexcept;
+
+// The verdict on a grip command (open or close) of `arms`: no grippers -> kNoGripper;
+// Fault -> kInFault; not Standby or Teleop -> kNotPowered; no arm of `arms` enabled and in
+// the servo set -> kNoArm; a guard open (motion_block) refuses it as it refuses motion.
+[[nodiscard]] CommandReason grip_verdict(std::uint8_t arms, const CommandContext& ctx) noexcept;
 
 // Why no motion may start (kNone: it may): the enabling switch not in its middle position
 // (kNotEnabled) or the door open (kDoorOpen). Unmonitored inputs never block.

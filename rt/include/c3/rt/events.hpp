@@ -45,6 +45,8 @@ enum class EventKind : std::uint8_t {
   kJogStopped,  // its jog ends (the Stopping profile follows): value = JogEnd
   // Safety inputs (rt/safety_io.hpp): one event per change; value = SafetyInputChange.
   kSafetyInput,
+  // A gripper's command changed: value 1 closed / 0 open, limit = GripSource.
+  kGrip,
 };
 
 // Why a move-home stopped before it arrived (kHomeAborted's value).

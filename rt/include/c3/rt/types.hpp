@@ -9,6 +9,7 @@
 
 #include "c3/core/config.hpp"
 #include "c3/kin/robot.hpp"
+#include "c3/rt/gripper.hpp"
 #include "c3/rt/interpolator.hpp"
 
 namespace c3::rt {
@@ -34,6 +35,9 @@ struct ArmTarget {
   bool valid = false;  // false: no engaged hand (not captured, lost, IK failed) -> stop arm
   JointVec q{};        // rad, Epson q: end of segment
   JointVec qd{};       // rad/s: end velocity (DLS from the palm velocity)
+  // The gripper level of the hand that drives this arm (GripHands; kUnknown: no opinion,
+  // or gripper.enabled false). The RT task applies it only while the arm follows.
+  GripLevel grip = GripLevel::kUnknown;
 };
 
 struct JointTarget {
@@ -78,6 +82,8 @@ enum class CommandKind : std::uint8_t {
   kInjectFault,  // tests/diagnostics: raise Fault(kCommandedFault)
   kMoveHome,     // Standby: the planned move-home of Command::arms (Controller::move_home)
   kJog,          // Standby: a jog request (Controller::jog; not queued as a Command)
+  kGripOpen,     // Standby or Teleop: open the grippers of Command::arms
+  kGripClose,    // Standby or Teleop: close them
 };
 const char* to_string(CommandKind k) noexcept;
 
@@ -110,6 +116,8 @@ enum class CommandReason : std::uint8_t {
   kNotEnabled,        // move-home / jog: the enabling switch is not in its middle position
   kDoorOpen,          // move-home / jog: the door is open or the light curtain broken
   kInputsUnhealthy,   // reset: the e-stop is pressed, its channels disagree, or no I/O node
+  kNoGripper,         // grip: gripper.enabled is false
+  kNotPowered,        // grip: only in Standby or Teleop (the cell powered, not stopping)
 };
 const char* to_string(CommandReason r) noexcept;
 
@@ -139,6 +147,8 @@ struct RtTelemetry {
   std::int32_t exec_ns = 0;                   // step execution time (live runtime)
   std::int32_t wake_latency_ns = 0;
   std::array<std::uint8_t, kin::kArms> interp_phase{};  // SegmentPhase after this tick
+  std::array<bool, kin::kArms> grip_closed{};           // gripper commanded closed
+  std::array<float, kin::kArms> grip_measured{};        // jaws 0 open .. 1 closed (-1: unsensed)
 };
 
 // One IK telemetry row per processed hand frame.
