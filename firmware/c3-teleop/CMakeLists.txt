@@ -1,5 +1,5 @@
 # c3-teleop: the controller program (host code around the RT core).
-add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp tracking_report.cpp audit.cpp
+add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp tracking_report.cpp gripper_report.cpp audit.cpp
                                  status_json.cpp jog_command.cpp
                                  sim_io_command.cpp)
 target_include_directories(c3_teleop_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

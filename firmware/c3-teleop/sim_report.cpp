@@ -27,6 +27,7 @@
 #include "c3/rt/telemetry.hpp"
 
 #include "audit.hpp"
+#include "gripper_report.hpp"
 #include "tracking_report.hpp"
 
 namespace c3::teleop {
@@ -1152,6 +1153,7 @@ void write_report_md(const TeleopConfig& cfg, const SimReportRequest& req,
   if (report.contains("bandwidth_rad_s")) {
     md_sweep(cfg, fig.sweep, md);
   }
+  md_grippers(report["grippers"], md);
   md_safety(audit, violations, run, report["rejections"], md);
   md_plan_limits(run, fig.held_back, md);
   md_goals(report["goals"], fig.held_back, md);
@@ -1187,6 +1189,7 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
   report["interventions"] = interventions_json(run);
   report["plan_limits"] = plan_limits_json(run, fig.held_back);
   report["rejections"] = rejections_json(recording);
+  report["grippers"] = grippers_json(cfg.controller.gripper.enabled, rec.rt, rec.events);
   report["violations"] = audit.violations();
   report["audit"] = {{"ticks_checked", audit.ticks_checked()},
                      {"min_arm_distance_m", audit.min_distance_m()},

@@ -325,5 +325,43 @@ TEST(SimReport, NoEngagedArmIsNotASuccess) {
   EXPECT_EQ(g.res.violations, 0U);
 }
 
+// The grippers in the report (issue 10 item 3): a right hand that makes a fist for 0.8 s
+// closes and opens the left arm's gripper (mirror mode) once each, by hand; the report
+// counts them, times the closed span, and the simulated jaws' arrival. Grippers off: the
+// report says so and nothing more.
+TEST(SimReport, TheGrippersCloseAndOpenWithTheHand) {
+  std::string content;
+  for (int i = 0; i < 300; ++i) {
+    const bool fist = i >= 100 && i < 180;
+    content += "{\"id\":" + std::to_string(1000 + i) +
+               ",\"timestamp\":" + std::to_string(5'000'000'000 + 10'000 * i) +
+               ",\"hands\":[{\"id\":7," + kStill + kRight +
+               "\"grabStrength\":" + (fist ? "1" : "0") +
+               ",\"palmPosition\":[0,200,0],\"palmNormal\":[0,-1,0],\"direction\":[0,0,-1],"
+               "\"confidence\":1}]}\n";
+  }
+  const Generated g = run_generated(
+      "grip", content, "[gripper]\nenabled = true\nleft_valve_bit = -1\nright_valve_bit = -1\n");
+  EXPECT_EQ(g.res.exit_code, 0) << g.res.message;
+  ASSERT_TRUE(g.report.is_object()) << g.res.message;
+  const json& left = g.report["grippers"]["left"];
+  EXPECT_EQ(left["closes"].get<int>(), 1);
+  EXPECT_EQ(left["opens"].get<int>(), 1);
+  EXPECT_EQ(left["by_hand"].get<int>(), 2);
+  EXPECT_EQ(left["by_command"].get<int>(), 0);
+  // Closed from the fist's dwell to the open hand's: the fist's 0.8 s, each change late by
+  // the same dwell (and a frame or tick of rounding).
+  EXPECT_NEAR(left["closed_s"].get<double>(), 0.8, 0.02);
+  EXPECT_NEAR(left["min_change_interval_s"].get<double>(), 0.8, 0.02);
+  // The simulated jaws: the 150 ms stroke, seen at the next SYNC (2.5 ms).
+  EXPECT_EQ(left["jaws"]["arrived"].get<int>(), 2);
+  EXPECT_GE(left["jaws"]["max_s"].get<double>(), 0.15);
+  EXPECT_LE(left["jaws"]["max_s"].get<double>(), 0.15 + 0.0026);
+  EXPECT_EQ(g.report["grippers"]["right"]["closes"].get<int>(), 0);
+  const Generated off = run_generated("grip-off", content);
+  ASSERT_TRUE(off.report.is_object()) << off.res.message;
+  EXPECT_EQ(off.report["grippers"], json({{"enabled", false}}));
+}
+
 }  // namespace
 }  // namespace c3::teleop
