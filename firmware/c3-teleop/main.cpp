@@ -130,8 +130,7 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
              "node (status: io)";
     case CommandReason::kNoGripper: return "this cell has no grippers (gripper.enabled = false)";
     case CommandReason::kNotPowered:
-      return "the controller is in " + state +
-             "; grip needs Standby or Teleop (`c3-ctl servo-on`, not stopping)";
+      return "the controller is in " + state + "; grip needs the arms powered (`c3-ctl servo-on`)";
   }
   return "refused";
 }
@@ -535,8 +534,8 @@ c3::app::ControlResponse sim_io_command(const Live& live, const std::vector<std:
   return nlohmann::json{{"ok", true}, {"command", "sim-io"}, {"inputs", c->inputs}};
 }
 
-// grip open|close [left|right|both]: the RT task's verdict (Standby or Teleop, the arm
-// powered, the guards closed); the hand's next change of level overrides it again.
+// grip open|close [left|right|both]: the RT task's verdict (powered: Standby, Teleop or
+// Stopping; the arm in the servo set, the guards closed); the hand's next change of level overrides it again.
 c3::app::ControlResponse grip_command(c3::rt::Controller& ctl, const std::vector<std::string>& w) {
   using namespace c3;
   const std::vector<std::string> rest(w.begin() + (w.size() > 1 ? 1 : 0), w.end());

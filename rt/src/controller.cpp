@@ -559,8 +559,8 @@ CommandReason grip_verdict(std::uint8_t arms, const CommandContext& ctx) noexcep
   if (ctx.state == State::kFault) {
     return CommandReason::kInFault;
   }
-  if (ctx.state != State::kStandby && ctx.state != State::kTeleop) {
-    return CommandReason::kNotPowered;
+  if (!is_powered_state(ctx.state)) {
+    return CommandReason::kNotPowered;  // ServoOff: nothing in the cell is supervised
   }
   if ((arms & ctx.enabled & ctx.servo) == 0U) {
     return CommandReason::kNoArm;

@@ -120,6 +120,12 @@ bool Grippers::follow_hand(std::size_t a, GripLevel hand) noexcept {
   if (!cfg_.enabled || hand == GripLevel::kUnknown || hand == hand_applied_[a]) {
     return false;
   }
+  if (hand_applied_[a] == GripLevel::kUnknown) {
+    // The first level since the arm began to follow is the baseline: a clutch (or a
+    // re-clutch with the hand open) never moves the jaws, only a change of the hand does.
+    hand_applied_[a] = hand;
+    return false;
+  }
   hand_applied_[a] = hand;
   return set(a, hand == GripLevel::kClosed, GripSource::kHand);
 }

@@ -146,6 +146,9 @@ TEST(GripHands, ALostHandOrANewTrackForgetsAndPinchCanDriveIt) {
 
 TEST(Grippers, TheHandAppliesOnItsChangesAndACommandStandsUntilTheNext) {
   Grippers g(on());
+  EXPECT_FALSE(g.follow_hand(0, GripLevel::kClosed)) << "the first level is the baseline";
+  EXPECT_FALSE(g.view(0).closed);
+  EXPECT_FALSE(g.follow_hand(0, GripLevel::kOpen));  // opened: already open
   EXPECT_TRUE(g.follow_hand(0, GripLevel::kClosed));
   EXPECT_TRUE(g.view(0).closed);
   EXPECT_EQ(g.view(0).source, GripSource::kHand);
@@ -163,9 +166,10 @@ TEST(Grippers, TheHandAppliesOnItsChangesAndACommandStandsUntilTheNext) {
   EXPECT_EQ(g.view(0).opens, 1U);
   // Unknown levels never act; an arm that stops following re-applies its hand's level.
   EXPECT_FALSE(g.follow_hand(1, GripLevel::kUnknown));
-  EXPECT_TRUE(g.command(0, false));
+  // A re-clutch: the hand's level there is a new baseline, whatever it is.
   g.not_following(0);
-  EXPECT_TRUE(g.follow_hand(0, GripLevel::kClosed)) << "the fist held at the next clutch";
+  EXPECT_FALSE(g.follow_hand(0, GripLevel::kOpen)) << "an open hand at the clutch drops nothing";
+  EXPECT_TRUE(g.view(0).closed);
   EXPECT_EQ(g.valves(), 1U << 3);
   EXPECT_TRUE(g.command(1, true));
   EXPECT_EQ(g.valves(), (1U << 3) | (1U << 4));
@@ -198,10 +202,10 @@ TEST(GripVerdict, StatesArmsGuardsAndTheCellsGrippers) {
   EXPECT_EQ(grip_verdict(kArmsBoth, ctx), CommandReason::kNone);
   ctx.state = State::kTeleop;
   EXPECT_EQ(grip_verdict(kArmLeftBit, ctx), CommandReason::kNone);
-  for (const State s : {State::kServoOff, State::kStopping}) {
-    ctx.state = s;
-    EXPECT_EQ(grip_verdict(kArmsBoth, ctx), CommandReason::kNotPowered) << to_string(s);
-  }
+  ctx.state = State::kStopping;  // a hand lost: the operator may still release the part
+  EXPECT_EQ(grip_verdict(kArmsBoth, ctx), CommandReason::kNone);
+  ctx.state = State::kServoOff;
+  EXPECT_EQ(grip_verdict(kArmsBoth, ctx), CommandReason::kNotPowered);
   ctx.state = State::kFault;
   EXPECT_EQ(grip_verdict(kArmsBoth, ctx), CommandReason::kInFault);
   ctx.state = State::kStandby;

@@ -61,7 +61,7 @@ TEST(GripperTeleop, AFistClosesTheGripperWithinTheDwellAndAFrameAndAnOpenHandOpe
   GripRig r;
   r.to_teleop();
   Hands h;  // mirror mode (default): the right hand drives the left arm
-  r.run_ms(50.0, &h);
+  r.run_ms(200.0, &h);  // the open hand's level settles: the baseline
   ASSERT_EQ(r.ctl->state(), State::kTeleop);
   ASSERT_EQ(r.valves(), 0U);
   (void)events(r, EventKind::kGrip);
@@ -94,6 +94,7 @@ TEST(GripperTeleop, AFlickeringHandDoesNotChatterTheValve) {
   GripRig r;
   r.to_teleop();
   Hands h;
+  r.run_ms(200.0, &h);  // the baseline: open
   (void)events(r, EventKind::kGrip);
   for (int i = 0; i < 40; ++i) {
     h.right_grab = (i % 2 == 0) ? 1.0F : 0.0F;
@@ -103,16 +104,34 @@ TEST(GripperTeleop, AFlickeringHandDoesNotChatterTheValve) {
   EXPECT_TRUE(events(r, EventKind::kGrip).empty());
 }
 
-TEST(GripperTeleop, AFistHeldAtTheClutchClosesItAndACommandStandsUntilTheHandChanges) {
+// Engaging (or re-clutching) never moves the jaws: a fist held at the clutch is the
+// baseline, and a hand re-acquired open after the gripper closed leaves it closed. A
+// command stands until the hand's level next changes.
+TEST(GripperTeleop, AClutchNeverMovesTheJawsAndACommandStandsUntilTheHandChanges) {
   GripRig r;
   ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
   ASSERT_GE(r.ticks_until(State::kStandby, 1000), 0);
   Hands h;
   h.right_grab = 1.0F;  // a fist from the first frame
   ASSERT_GE(r.ticks_until(State::kTeleop, 2000, &h), 0);
-  r.run_ms(static_cast<double>(r.cfg.gripper.dwell_s) * 1e3 + 20.0, &h);
-  EXPECT_EQ(r.valves(), kLeftValve) << "the fist at the clutch closes the gripper";
-  // The operator opens it from c3-ctl while the fist stays: it stays open.
+  r.run_ms(static_cast<double>(r.cfg.gripper.dwell_s) * 1e3 + 50.0, &h);
+  EXPECT_EQ(r.valves(), 0U) << "the fist at the clutch is where the hand starts";
+  h.right_grab = 0.0F;
+  r.run_ms(200.0, &h);
+  h.right_grab = 1.0F;
+  r.run_ms(200.0, &h);
+  ASSERT_EQ(r.valves(), kLeftValve) << "open, then a fist: closed";
+  // The hand leaves and comes back open (a new track): the gripper keeps the part.
+  r.run_ms(50.0, nullptr);
+  h.right_grab = 0.0F;
+  h.right_id = 12;
+  ASSERT_GE(r.ticks_until(State::kTeleop, 20000, &h), 0) << to_string(r.ctl->state());
+  r.run_ms(500.0, &h);
+  EXPECT_TRUE(r.ctl->status().arm_following[0]);
+  EXPECT_EQ(r.valves(), kLeftValve) << "an open hand at the re-clutch drops nothing";
+  // The operator opens it from c3-ctl while a fist is held: it stays open.
+  h.right_grab = 1.0F;
+  r.run_ms(200.0, &h);
   EXPECT_TRUE(decided(r, CommandKind::kGripOpen, kArmLeftBit).accepted());
   EXPECT_EQ(r.valves(), 0U);
   r.run_ms(500.0, &h);
@@ -186,6 +205,7 @@ TEST(GripperTeleop, OutsideTeleopTheHandNoLongerDrivesTheGripper) {
   GripRig r;
   r.to_teleop();
   Hands h;
+  r.run_ms(200.0, &h);  // the baseline: open
   r.set(r.healthy() & ~kEnable);
   ASSERT_GE(r.ticks_until(State::kStandby, 5000, &h), 0);
   h.right_grab = 1.0F;

@@ -38,3 +38,10 @@ add_test(NAME test_teleop_synth
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/synth_test.sh $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/synth)
 set_tests_properties(test_teleop_synth PROPERTIES LABELS "integration;slow" TIMEOUT 600 COST 90)
+# A whole operator's session on the virtual CANopen bus (issue 10): home, engage,
+# teleoperate, grip, controlled stop, e-stop, reset, servo off; the state sequence and the
+# CiA 402 / 401 traffic of its candump log (kept in the build dir: session/).
+add_test(NAME test_teleop_session
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/session_test.sh $<TARGET_FILE_DIR:c3-teleop>
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/session)
+set_tests_properties(test_teleop_session PROPERTIES LABELS integration TIMEOUT 600 COST 60)

@@ -8,17 +8,17 @@
 //                minimum dwell (the strength must stay past a threshold for dwell_s of frame
 //                time), so tracker noise cannot chatter the valve. GripHands runs one per
 //                arm on the hand that drives it and puts the level into ArmTarget::grip.
-//   Grippers     (RT task, every tick) holds each gripper's command. The hand's level
-//                applies while its arm follows it in Teleop, on a change of that level and
-//                when the arm starts following (so a fist held at the clutch closes the
-//                gripper); a command applies at once and stands until the hand's level next
-//                changes. It writes the pneumatic valves' output bits (0x6200:01, 1 =
-//                close) and Setpoints::grip_close.
+//   Grippers     (RT task, every tick) holds each gripper's command. While its arm
+//                follows the hand in Teleop, a change of the hand's level applies; the first
+//                level the hand shows after the arm began to follow is only the baseline,
+//                so engaging or re-clutching never moves the jaws (a re-clutch with an open
+//                hand must not drop the part). A command applies at once and stands until
+//                the hand's level next changes. It writes the pneumatic valves' output bits
+//                (0x6200:01, 1 = close) and Setpoints::grip_close.
 //
 // A gripper keeps its command through every stop and Fault: an e-stop must not drop what
-// it holds (docs/safety.md, "Grippers"). Nothing opens or closes one outside Standby and
-// Teleop: a command is refused there (Controller), and a hand drives it only while its arm
-// follows.
+// it holds (docs/safety.md). Nothing opens or closes one in ServoOff or Fault: a command is
+// refused there (Controller), and a hand drives it only while its arm follows.
 //
 // Units: s, ns; strengths 0..1. RT safety: every member is noexcept, allocation-free and
 // does no I/O.
@@ -127,11 +127,11 @@ class Grippers {
  public:
   explicit Grippers(const GripperConfig& cfg) noexcept : cfg_(cfg) {}
   [[nodiscard]] bool enabled() const noexcept { return cfg_.enabled; }
-  // Arm a follows its hand this tick and its newest target carries `hand`: the level
-  // applies if it is known and differs from the last one this arm's hand applied. True
-  // when the gripper's command changed.
+  // Arm a follows its hand this tick and its newest target carries `hand`: a known level
+  // that differs from this arm's hand's last one applies; the first known level since the
+  // arm began to follow is only recorded. True when the gripper's command changed.
   bool follow_hand(std::size_t a, GripLevel hand) noexcept;
-  // Arm a does not follow its hand this tick: the hand's next known level applies anew.
+  // Arm a does not follow its hand this tick: the hand's next known level is a new baseline.
   void not_following(std::size_t a) noexcept { hand_applied_[a] = GripLevel::kUnknown; }
   // A grip command for arm a (the Controller decided it may). True when it changed.
   bool command(std::size_t a, bool close) noexcept;

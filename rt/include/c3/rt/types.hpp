@@ -82,8 +82,8 @@ enum class CommandKind : std::uint8_t {
   kInjectFault,  // tests/diagnostics: raise Fault(kCommandedFault)
   kMoveHome,     // Standby: the planned move-home of Command::arms (Controller::move_home)
   kJog,          // Standby: a jog request (Controller::jog; not queued as a Command)
-  kGripOpen,     // Standby or Teleop: open the grippers of Command::arms
-  kGripClose,    // Standby or Teleop: close them
+  kGripOpen,     // powered (Standby, Teleop, Stopping): open the grippers of Command::arms
+  kGripClose,    // powered: close them
 };
 const char* to_string(CommandKind k) noexcept;
 
@@ -117,7 +117,7 @@ enum class CommandReason : std::uint8_t {
   kDoorOpen,          // move-home / jog: the door is open or the light curtain broken
   kInputsUnhealthy,   // reset: the e-stop is pressed, its channels disagree, or no I/O node
   kNoGripper,         // grip: gripper.enabled is false
-  kNotPowered,        // grip: only in Standby or Teleop (the cell powered, not stopping)
+  kNotPowered,        // grip: only while powered (Standby, Teleop, Stopping), not in ServoOff
 };
 const char* to_string(CommandReason r) noexcept;
 
