@@ -6,14 +6,16 @@
 # candump log in the guest to prove the format. Then the controller itself: c3-teleop
 # --bus canopen on vcan0/vcan1 against 12 fresh fake drives, replaying the bundled
 # two-hand recording through servo on, teleoperation and a controlled stop; and once more
-# with `c3-ctl estop` during teleoperation, and once more with safety_io on: a fake CiA 401
-# safety I/O node (c3-fake-drive --io-node 20, its inputs from a file) whose e-stop button
-# is pressed during teleoperation. The host reads the guest console; the candump
-# logs of the check and of the e-stop runs are copied out of the guest (gzip + base64
-# between markers on the console) into the build tree and checked for the CiA 402 stop
-# sequences (check_cia402_stop.py: quick stop 0x0002, then 0x0000 only at standstill,
-# never 0x0007/0x0006 after a quick stop; the e-stop run: 0x000F -> 0x0002 -> 0x0000 on
-# every drive).
+# with `c3-ctl estop` during teleoperation, and last a whole operator's session (issue 10)
+# with safety_io and the grippers on: a fake CiA 401 safety I/O node (c3-fake-drive
+# --io-node 20, its inputs from a file: the buttons), the arms far from home, move-home,
+# teleoperation, grip, the enabling switch, the e-stop button, reset, servo off. The host
+# reads the guest console; the candump logs of the check, of the e-stop run and of the
+# session (with its events) are copied out of the guest (gzip + base64 between markers on
+# the console) into the build tree and checked for the CiA 402 stop sequences
+# (check_cia402_stop.py: quick stop 0x0002, then 0x0000 only at standstill, never
+# 0x0007/0x0006 after a quick stop; the e-stop run: 0x000F -> 0x0002 -> 0x0000 on every
+# drive) and the session's states and CiA 402 / 401 traffic (tests/teleop/check_session.py).
 #
 # A TCG guest is no real-time system and a busy host slows it further (issue 15 item 9):
 # c3-teleop runs in the guest at a 10 ms RT period with SYNC every tick, and the outcome
@@ -129,7 +131,7 @@ TOML
 sed 's#/tmp/teleop-can.log#/tmp/estop-can.log#' "$root/etc/c3-vm.toml" >"$root/etc/c3-vm-estop.toml"
 # The safety I/O run: the controller acts on the CiA 401 node (a c3-fake-drive process).
 { sed 's#/tmp/teleop-can.log#/tmp/io-can.log#' "$root/etc/c3-vm.toml"
-  printf '[safety_io]\nenabled = true\n'; } >"$root/etc/c3-vm-io.toml"
+  printf '[safety_io]\nenabled = true\n[gripper]\nenabled = true\n[input.replay]\nloop = true\n'; } >"$root/etc/c3-vm-io.toml"
 # canplayer (dynamic) with its loader and libc, to replay the log inside the guest.
 cp "$(command -v canplayer)" "$root/usr/bin/"
 for lib in $(ldd "$(command -v canplayer)" | grep -o '/[^ ]*'); do
@@ -240,40 +242,80 @@ if [ $ok = 1 ]; then
 fi
 io_rc=99
 if [ $ok = 1 ]; then
-  # The e-stop button of the safety I/O node: a fake CiA 401 node (node 20 on vcan0, its
-  # inputs read from a file) is pressed while the arms teleoperate: Fault estop_input.
+  # A whole operator's session (issue 10), with the safety I/O node (c3-fake-drive --io-node
+  # 20 on vcan0, its inputs read from a file: the buttons) and the grippers' valves on it:
+  # the arms start far from home -> servo-on -> move-home -> the hands engage (Teleop) ->
+  # grip close both, grip open left -> the enabling switch released (controlled stop) ->
+  # the e-stop button (Fault) -> released, reset -> servo-on -> servo-off (ServoOff).
+  # The host checks the states and the CiA 402 / 401 traffic (tests/teleop/check_session.py).
   echo 23 >/tmp/io-inputs  # 0x17: e-stop released on both channels, enabling held, door closed
-  c3-fake-drive --iface vcan0 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 \
+  far=30,15,-20,40,50,-30
+  c3-fake-drive --iface vcan0 --nodes 1-6 --start-deg $far --max-deg-s 1200 \
     --io-node 20 --io-inputs-file /tmp/io-inputs >/tmp/ifd0.txt 2>&1 &
   fd0=$!
-  c3-fake-drive --iface vcan1 --nodes 1-6 --start-deg 0,0,0,0,90,0 --max-deg-s 1200 >/tmp/ifd1.txt 2>&1 &
+  c3-fake-drive --iface vcan1 --nodes 1-6 --start-deg $far --max-deg-s 1200 >/tmp/ifd1.txt 2>&1 &
   fd1=$!
   c3-teleop --config /etc/c3-vm-io.toml --bus canopen --input replay:/data/three-claps.v6.jsonl.gz \
-    --servo-on --duration 60 --control-socket /tmp/c3i.sock --telemetry /tmp/itel.csv \
-    >/tmp/io.txt 2>&1 &
+    --duration 240 --control-socket /tmp/c3i.sock --telemetry /tmp/itel.csv >/tmp/io.txt 2>&1 &
   tp=$!
-  i=0
-  while [ $i -lt 600 ] && ! c3-ctl --socket /tmp/c3i.sock status 2>/dev/null | grep -q '"Teleop"'; do
-    sleep 0.1
-    i=$((i + 1))
-  done
+  ictl() { c3-ctl --socket /tmp/c3i.sock --timeout-ms 10000 "$@" >>/tmp/io-ctl.txt 2>&1; }
+  # waitst PATTERN: until the (pretty-printed) status has PATTERN, at most 60 s
+  waitst() {
+    i=0
+    while [ $i -lt 600 ] && ! c3-ctl --socket /tmp/c3i.sock status 2>/dev/null | grep -q "$1"; do
+      sleep 0.1
+      i=$((i + 1))
+    done
+    [ $i -lt 600 ] || { echo "C3VM: the session never showed $1"; io_rc=94; }
+  }
+  session_ok=1
+  waitst '"state": "ServoOff"'
+  ictl servo-on || session_ok=0
+  waitst '"state": "Standby"'
+  ictl move-home both || session_ok=0
+  waitst '"done": 2'
+  waitst '"state": "Teleop"'
+  sleep 2
+  ictl grip close both || session_ok=0
   sleep 0.3
-  echo 22 >/tmp/io-inputs  # 0x16: channel A opens
+  ictl grip open left || session_ok=0
+  sleep 0.3
+  echo 19 >/tmp/io-inputs  # 0x13: the enabling switch released
+  waitst '"enabled": false'
+  waitst '"state": "Standby"'
+  sleep 0.5
+  echo 16 >/tmp/io-inputs  # 0x10: the e-stop pressed (both channels open)
+  waitst '"state": "Fault"'
+  sleep 0.5
+  echo 19 >/tmp/io-inputs  # released
+  waitst '"estop": false'
+  ictl reset || session_ok=0
+  waitst '"state": "ServoOff"'
+  ictl servo-on || session_ok=0
+  waitst '"state": "Standby"'
+  ictl servo-off || session_ok=0
+  waitst '"state": "ServoOff"'
+  kill -TERM $tp
   wait $tp
   io_rc=$?
+  [ $session_ok = 1 ] || io_rc=93
   kill $fd0 $fd1
   wait $fd0 $fd1
-  echo "C3VM: c3-teleop with the I/O node's e-stop (exit $io_rc):"
+  echo "C3VM: the session (exit $io_rc); c3-ctl said:"
+  sed 's/^/C3VM:   /' /tmp/io-ctl.txt | grep -E '"(accepted|refused|reason|error)"' || true
   sed 's/^/C3VM:   /' /tmp/io.txt
   echo "C3VM: fake nodes on vcan0:"; cat /tmp/ifd0.txt
   echo "C3VM-I-SLIPS $(grep -c ',slip,' /tmp/itel-events.csv)"
   grep ',fault,' /tmp/itel-events.csv | sed 's/^/C3VM-I-FAULT /'
   grep -E ' (08[1-9A-F]|0[9A-F][0-9A-F])#' /tmp/io-can.log | sed 's/^/C3VM-I-EMCY /'
-  grep -q "stopped in Fault" /tmp/io.txt || io_rc=95
+  grep -q "stopped in ServoOff" /tmp/io.txt || [ $io_rc != 0 ] || io_rc=92
   if [ -s /tmp/io-can.log ]; then
     echo "C3VM-ILOG-BEGIN"
     gzip -c /tmp/io-can.log | base64
     echo "C3VM-ILOG-END"
+    echo "C3VM-IEV-BEGIN"
+    gzip -c /tmp/itel-events.csv | base64
+    echo "C3VM-IEV-END"
   fi
 fi
 echo "C3VM-RESULT check=$check_rc canplayer=$play_rc teleop=$teleop_rc estop=$estop_rc io=$io_rc"
@@ -286,7 +328,7 @@ step "initramfs $(du -h "$out/initramfs.gz" | cut -f1)"
 
 # --- boot, and the guest's verdict ---------------------------------------------------------
 # classify PREFIX: prints "ok", "slow: ..." or "bad: ..." for one c3-teleop run of the guest
-# (T = teleoperation to ServoOff, E = the e-stop run, I = the I/O node's e-stop run), from
+# (T = teleoperation to ServoOff, E = the e-stop run, I = the whole session), from
 # its fault events and EMCYs.
 classify() {
   local p=$1 want=$2 txt=$console.txt slips faults first reason bits emcy_other
@@ -334,7 +376,7 @@ for attempt in 1 2; do
   t_class=$(classify T none)
   e_class=$(classify E estop)
   i_class=$(classify I estop_input)
-  echo "vm-test: attempt $attempt: teleoperation: $t_class; e-stop run: $e_class; I/O e-stop run: $i_class"
+  echo "vm-test: attempt $attempt: teleoperation: $t_class; e-stop run: $e_class; session: $i_class"
   case "$t_class$e_class$i_class" in
     *bad:*) die "the controller misbehaved: $t_class; $e_class; $i_class (guest: '$result')" ;;
     *slow:*)
@@ -350,8 +392,9 @@ done
 # --- the logs: format, traffic, CiA 402 stop sequences -------------------------------------
 log="$out/canopen-vm.candump.log"
 elog="$out/estop-vm.candump.log"
-ilog="$out/io-estop-vm.candump.log"
-rm -f "$log" "$elog" "$ilog"
+ilog="$out/session-vm.candump.log"
+iev="$out/session-vm-events.csv"
+rm -f "$log" "$elog" "$ilog" "$iev"
 extract() {  # extract BEGIN-MARKER END-MARKER FILE
   if grep -q "^$2\$" "$console.txt"; then
     sed -n "/^$1\$/,/^$2\$/p" "$console.txt" | sed '1d;$d' | base64 -d | gunzip >"$3" ||
@@ -361,6 +404,7 @@ extract() {  # extract BEGIN-MARKER END-MARKER FILE
 extract C3VM-LOG-BEGIN C3VM-LOG-END "$log"
 extract C3VM-ELOG-BEGIN C3VM-ELOG-END "$elog"
 extract C3VM-ILOG-BEGIN C3VM-ILOG-END "$ilog"
+extract C3VM-IEV-BEGIN C3VM-IEV-END "$iev"
 [ -s "$log" ] || die "no candump log came out of the guest"
 lines=$(wc -l <"$log")
 bad=$(grep -cvE '^\([0-9]{10}\.[0-9]{6}\) vcan[01] ([0-9A-F]{3}|[0-9A-F]{8})#([0-9A-F]{2})*$' "$log" || true)
@@ -388,16 +432,17 @@ fi
 # standstill (10 ms SYNC: 0.01 rad/s x 10 ms = 209 counts, x 2).
 python3 "$src/tests/vm/check_cia402_stop.py" "$elog" --estop --min-quick-stops 12 --max-step 420 ||
   die "CiA 402 e-stop sequence wrong in $elog"
-[ -s "$ilog" ] || die "no candump log of the I/O e-stop run came out of the guest"
-# The I/O node's e-stop: the same quick stop of all 12 drives; its TPDO1 (0x194) carried
-# the pressed button (0x16) and its RPDO1 (0x214) the lamps (servo on + teleop = 0x03).
-python3 "$src/tests/vm/check_cia402_stop.py" "$ilog" --estop --min-quick-stops 12 --max-step 420 ||
-  die "CiA 402 e-stop sequence wrong in $ilog"
-grep -qE ' vcan0 194#16$' "$ilog" || die "no TPDO1 of the I/O node with the e-stop pressed in $ilog"
-grep -qE ' vcan0 214#03$' "$ilog" || die "no RPDO1 to the I/O node with the teleop lamps in $ilog"
-echo "vm-test: I/O e-stop run: $ilog ($(grep -cE ' vcan0 194#' "$ilog") TPDO1 of the I/O node, $(grep -cE ' vcan0 214#' "$ilog") RPDO1 to it)"
+[ -s "$ilog" ] && [ -s "$iev" ] || die "no candump log or events of the session came out of the guest"
+# The session: its states, grips, the one fault (estop_input) and the CiA 402 / 401
+# traffic in order, as on the virtual bus (test_teleop_session); the quick stops of the
+# e-stop reach standstill before 0x0000 (10 ms SYNC: 209 counts, x 2).
+python3 "$src/tests/teleop/check_session.py" "$iev" "$ilog" vcan0 vcan1 ||
+  die "the session's states or traffic are wrong ($iev, $ilog)"
+python3 "$src/tests/vm/check_cia402_stop.py" "$ilog" --min-quick-stops 12 --max-step 420 ||
+  die "CiA 402 stop sequence wrong in $ilog"
+echo "vm-test: the session: $ilog ($(grep -cE ' vcan0 194#' "$ilog") TPDO1 of the I/O node, $(grep -cE ' vcan0 214#' "$ilog") RPDO1 to it)"
 case "$result" in
-  "C3VM-RESULT check=0 canplayer=0 teleop=0 estop=4 io=4") ;;
-  *) die "guest reported '$result' (teleop = c3-teleop --bus canopen: 98 never reached Teleop, 97 did not end in ServoOff; estop = the e-stop run: 4 = ended in Fault as it must, 96 c3-ctl estop failed, 95 not in Fault; io = the I/O node's e-stop run, likewise)" ;;
+  "C3VM-RESULT check=0 canplayer=0 teleop=0 estop=4 io=0") ;;
+  *) die "guest reported '$result' (teleop = c3-teleop --bus canopen: 98 never reached Teleop, 97 did not end in ServoOff; estop = the e-stop run: 4 = ended in Fault as it must, 96 c3-ctl estop failed, 95 not in Fault; io = the session: 0 = ended in ServoOff, 94 a state never came, 93 a command refused, 92 did not end in ServoOff)" ;;
 esac
 step "PASS"
