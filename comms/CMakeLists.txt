@@ -22,6 +22,7 @@ c3_module(comms_io HOST
   SOURCES
     src/io/leap_json.cpp
     src/io/recording.cpp
+    src/io/frame_recorder.cpp
     src/io/udp.cpp
     src/io/input_source.cpp
     src/io/replay_source.cpp

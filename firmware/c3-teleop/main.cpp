@@ -28,6 +28,7 @@
 #include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/live_runtime.hpp"
+#include "session_record.hpp"
 #include "c3/rt/telemetry.hpp"
 
 #include "jog_command.hpp"
@@ -180,6 +181,7 @@ struct Options {
   std::string mode;
   std::string report_dir;
   std::string telemetry;
+  std::string record_dir;
   std::string control_socket;
   double duration_s = 0.0;
   bool servo_on = false;
@@ -276,7 +278,8 @@ std::unique_ptr<c3::comms::InputSource> make_input(const c3::teleop::TeleopConfi
 // Parses --input and starts that source. Returns kExitOk or the exit code (the bus stays
 // open: the caller closes it).
 int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
-                std::unique_ptr<c3::comms::InputSource>& source) {
+                std::unique_ptr<c3::comms::InputSource>& source,
+                c3::teleop::SessionRecord* record) {
   using namespace c3;
   std::string err;
   const auto spec = comms::parse_source_spec(opt.input, &err);
@@ -285,6 +288,9 @@ int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
     return kExitUsage;
   }
   source = make_input(cfg, *spec, &err);
+  if (source && record != nullptr) {
+    record->attach(*source);  // before the input thread runs: every frame is recorded
+  }
   if (!source || !source->start(&err)) {
     std::fprintf(stderr, "c3-teleop: input %s: %s\n", opt.input.c_str(), err.c_str());
     return kExitStartup;
@@ -292,17 +298,18 @@ int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
   return kExitOk;
 }
 
-// The telemetry logger: CSV files beside --telemetry FILE, else only the tap (status).
-bool open_telemetry(c3::rt::TelemetryLogger& logger, const Options& opt) {
+// The telemetry logger: CSV files beside `csv` (--telemetry FILE, or --record's), else only
+// the tap (status).
+bool open_telemetry(c3::rt::TelemetryLogger& logger, const std::string& csv) {
   c3::rt::LoggerOptions lo;
   lo.t0_ns = c3::rt::monotonic_ns();
-  if (opt.telemetry.empty()) {
+  if (csv.empty()) {
     logger.open_tap_only(lo);
     return true;
   }
-  const std::filesystem::path p(opt.telemetry);
+  const std::filesystem::path p(csv);
   const std::string stem = (p.parent_path() / p.stem()).string();
-  if (!logger.open_files(opt.telemetry.c_str(), (stem + "-ik.csv").c_str(),
+  if (!logger.open_files(csv.c_str(), (stem + "-ik.csv").c_str(),
                          (stem + "-events.csv").c_str(), lo)) {
     std::fprintf(stderr, "c3-teleop: telemetry: %s\n", logger.error());
     return false;
@@ -670,19 +677,34 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     return kExitStartup;
   }
+  std::unique_ptr<teleop::SessionRecord> record;
+  if (!opt.record_dir.empty()) {
+    record = std::make_unique<teleop::SessionRecord>();
+    std::string err;
+    const nlohmann::json what = {{"input", opt.input},
+                                 {"bus", opt.bus},
+                                 {"canopen_transport", opt.canopen_transport},
+                                 {"config_file", opt.config_file},
+                                 {"mode", kin::to_string(cfg.controller.ik.mapping.mode)},
+                                 {"rt_period_ns", cfg.controller.period_ns}};
+    if (!record->open(opt.record_dir, what, &err)) {
+      std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
+      return kExitStartup;
+    }
+  }
   LiveBus lb;
   if (const int rc = open_bus(cfg, opt, lb); rc != kExitOk) {
     return rc;
   }
   hal::ServoBus& bus = *lb.bus;
   std::unique_ptr<comms::InputSource> source;
-  if (const int rc = start_input(cfg, opt, source); rc != kExitOk) {
+  if (const int rc = start_input(cfg, opt, source, record.get()); rc != kExitOk) {
     bus.close();
     return rc;
   }
   auto ctl = std::make_unique<rt::Controller>(cfg.controller, bus);
   rt::TelemetryLogger logger;
-  if (!open_telemetry(logger, opt)) {
+  if (!open_telemetry(logger, record ? record->telemetry_csv() : opt.telemetry)) {
     source->stop();
     bus.close();
     return kExitStartup;
@@ -727,6 +749,16 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   bus.close();
   std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),
               teleop::status_summary(st).c_str());
+  if (record) {
+    std::string err;
+    if (!record->finish(st, source->status(), &err)) {
+      std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
+      return kExitStartup;
+    }
+    std::printf("c3-teleop: session recorded in %s (frames.v6.jsonl.gz, telemetry, "
+                "session.json)\n",
+                opt.record_dir.c_str());
+  }
   // A Fault that an operator reset during the run is not the run's outcome.
   return st.state == rt::State::kFault ? kExitFault : kExitOk;
 }
@@ -758,6 +790,10 @@ std::optional<int> parse_command_line(int argc, char** argv, Options& opt) {
                  "report.json, report.md and plots into DIR");
   app.add_option("--telemetry", opt.telemetry,
                  "write the RT telemetry CSV to FILE (and FILE-ik.csv, FILE-events.csv)");
+  app.add_option("--record", opt.record_dir,
+                 "live: keep the session in DIR: every frame the validator saw "
+                 "(frames.v6.jsonl.gz, replayable), the telemetry and events, session.json")
+      ->excludes("--telemetry");
   app.add_option("--control-socket", opt.control_socket, "control socket path (live)");
   app.add_option("--duration", opt.duration_s, "live: stop after this many seconds")
       ->check(CLI::NonNegativeNumber);
@@ -816,6 +852,10 @@ int run_command(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     return kExitUsage;
   }
   if (!opt.report_dir.empty()) {
+    if (!opt.record_dir.empty()) {
+      std::fprintf(stderr, "c3-teleop: --record is for a live run, not --report\n");
+      return kExitUsage;
+    }
     return write_sim_report(cfg, opt);
   }
   return run_live(cfg, opt);

@@ -63,3 +63,5 @@ if(C3_FUZZ)
   set_tests_properties(fuzz.leap_json fuzz.udp_datagram PROPERTIES
     LABELS "fuzz" FIXTURES_REQUIRED fuzz_corpus TIMEOUT 300)
 endif()
+# --record's frames file (issue 10 item 4): a candidate writes and reads back bit for bit.
+c3_add_gtest(test_comms_frame_recorder SOURCES frame_recorder_test.cpp LIBS c3::comms_io LABELS "unit")

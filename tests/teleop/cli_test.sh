@@ -348,6 +348,55 @@ check "io canopen: ... with the left valve (bit 3) beside the servo lamp (bit 0)
 rc=$?
 check "io: sim-io with no controller: exit 3 (got $rc)" test $rc -eq 3
 
+# --- --record DIR (issue 10 item 4): a live session kept, replayed in simulated time -------
+# The recording with one hand the validator rejects (confidence 5): recorded, flagged.
+/usr/bin/env python3 - "$rec" "$tmp/rec-in.v6.jsonl" <<'PY'
+import gzip, json, sys
+lines = [l for l in gzip.open(sys.argv[1], "rt") if '"hands"' in l]
+bad = json.loads(lines[200])
+bad["hands"][0]["confidence"] = 5
+lines[200] = json.dumps(bad) + "\n"
+open(sys.argv[2], "w").writelines(lines)
+PY
+"$bin/c3-teleop" --config "$tmp/live.toml" --bus sim --input "replay:$tmp/rec-in.v6.jsonl" \
+  --servo-on --record "$tmp/session" --control-socket "$tmp/rec.sock" >"$tmp/rec.out" 2>&1
+rc=$?
+check "record: the live run ends with the replay, exit 0 (got $rc)" test $rc -eq 0
+check "record: the directory has the frames, the telemetry and session.json" test -s "$tmp/session/frames.v6.jsonl.gz" -a -s "$tmp/session/telemetry.csv" -a -s "$tmp/session/telemetry-events.csv" -a -s "$tmp/session/session.json"
+check "record: every frame the validator saw, the rejected one flagged" /usr/bin/env python3 - "$tmp/session" "$tmp/rec-in.v6.jsonl" <<'PY'
+import gzip, json, sys
+d = sys.argv[1]
+rows = [json.loads(l) for l in gzip.open(d + "/frames.v6.jsonl.gz", "rt")]
+src = [json.loads(l) for l in open(sys.argv[2])]
+s = json.load(open(d + "/session.json"))
+# The hand with confidence 5 is dropped from its frame: the frame is flagged with it.
+rejected = [r for r in rows if not r["c3"]["accepted"] or r["c3"]["hands_rejected"] != 0]
+ok = (len(rows) == len(src) == s["frames"]["recorded"] == s["input"]["frames_in"]
+      and len(rejected) == 1 and rejected[0]["id"] == src[200]["id"]
+      and rejected[0]["c3"]["hands_rejected"] == 1
+      and s["input"]["validation"]["hands_rejected"] == 1
+      and s["finished"] and s["frames"]["complete"] and s["final_state"] == "ServoOff")
+sys.exit(0 if ok else f"{len(rows)} rows, {len(src)} source frames, session {s['frames']}, rejected {rejected[:1]}")
+PY
+# Replayed in simulated time, the recorded session gives the same setpoint sequence, tick
+# by tick, as the frames it was made from.
+"$bin/c3-teleop" --bus sim --input "replay:$tmp/session/frames.v6.jsonl.gz" --report "$tmp/rep-rec" \
+  --telemetry "$tmp/rep-rec/tel.csv" --no-plots >/dev/null 2>&1
+"$bin/c3-teleop" --bus sim --input "replay:$tmp/rec-in.v6.jsonl" --report "$tmp/rep-src" \
+  --telemetry "$tmp/rep-src/tel.csv" --no-plots >/dev/null 2>&1
+check "record: replayed, the same setpoints tick by tick as its source" cmp -s "$tmp/rep-rec/tel.csv" "$tmp/rep-src/tel.csv"
+check "record: ... and a setpoint sequence that is not empty" test "$(wc -l <"$tmp/rep-rec/tel.csv")" -gt 1000
+"$bin/c3-teleop" --bus sim --input "replay:$rec" --record "$tmp/x" --telemetry "$tmp/x.csv" >/dev/null 2>&1
+rc=$?
+check "record: with --telemetry too, a usage error, exit 1 (got $rc)" test $rc -eq 1
+"$bin/c3-teleop" --bus sim --input "replay:$rec" --record "$tmp/x" --report "$tmp/y" >/dev/null 2>&1
+rc=$?
+check "record: with --report, a usage error, exit 1 (got $rc)" test $rc -eq 1
+"$bin/c3-teleop" --bus sim --input "replay:$rec" --record /proc/c3-no/where --control-socket "$tmp/rec2.sock" >"$tmp/rec-bad.out" 2>&1
+rc=$?
+check "record: a directory that cannot be made, exit 3 with the path (got $rc)" test $rc -eq 3
+check "record: ... named" grep -q "/proc/c3-no/where" "$tmp/rec-bad.out"
+
 # --- live: CANopen master against 12 in-process fake CiA 402 drives ----------------------
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus canopen --canopen-transport virtual \
   --input "replay:$rec" --control-socket "$tmp/co.sock" --servo-on --duration 20 \

@@ -155,6 +155,9 @@ SourceStatus InputSource::status() const {
 bool InputSource::submit(const FrameCandidate& c, std::int64_t host_time_ns) {
   HandFrame f;
   const Verdict v = validator_.validate(c, host_time_ns, f);
+  if (candidate_observer_) {
+    candidate_observer_(c, host_time_ns, v);
+  }
   update([&](SourceStatus& s) {
     ++s.frames_in;
     if (v.accepted) {

@@ -72,6 +72,9 @@ std::string format_status(const SourceStatus& s);
 class InputSource {
  public:
   using FrameObserver = std::function<void(const HandFrame&)>;
+  // Every candidate the validator judged, with its verdict (--record). Input thread.
+  using CandidateObserver =
+      std::function<void(const FrameCandidate&, std::int64_t host_time_ns, const Verdict&)>;
 
   InputSource(std::string spec, const ValidatorConfig& validation);
   virtual ~InputSource();
@@ -91,6 +94,11 @@ class InputSource {
   // Called on the input thread with every published frame (logging, a bridge's output,
   // tests). Set before start().
   void set_observer(FrameObserver observer) { observer_ = std::move(observer); }
+  // Called on the input thread with every candidate and the validator's verdict on it,
+  // before it is published (recording a session). Set before start().
+  void set_candidate_observer(CandidateObserver observer) {
+    candidate_observer_ = std::move(observer);
+  }
 
  protected:
   // The thread body; returns when st is stopped or the source is done.
@@ -116,6 +124,7 @@ class InputSource {
   FrameMailbox mailbox_;
   FrameValidator validator_;
   FrameObserver observer_;
+  CandidateObserver candidate_observer_;
   mutable std::mutex status_mu_;  // guards status_ (input thread vs status readers; non-RT)
   SourceStatus status_;
   std::jthread thread_;

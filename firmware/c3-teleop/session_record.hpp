@@ -1,0 +1,43 @@
+// --record DIR (issue 10 item 4): a live session kept so that it can be replayed and
+// analysed. DIR gets
+//   frames.v6.jsonl.gz   every frame the validator saw, rejected ones flagged (FrameRecorder):
+//                        `--input replay:DIR/frames.v6.jsonl.gz` plays it back
+//   telemetry.csv, telemetry-ik.csv, telemetry-events.csv   the RT and IK telemetry, events
+//   session.json         what ran (input, bus, config file, start time) and, at the end, the
+//                        frames recorded and rejected, the final state and the counters
+// Host code on the program's threads (the frames on the input thread); never on the RT path.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "c3/comms/frame_recorder.hpp"
+#include "c3/comms/input_source.hpp"
+#include "c3/rt/controller.hpp"
+
+namespace c3::teleop {
+
+class SessionRecord {
+ public:
+  // Creates DIR (and its parents) and the frames file, and writes session.json with
+  // `what` (input, bus, config, ...). False with a message naming the path.
+  bool open(const std::string& dir, nlohmann::json what, std::string* error);
+  // Records every candidate `source` validates; before source.start().
+  void attach(comms::InputSource& source);
+  // Where the telemetry CSV goes (its -ik and -events files beside it).
+  [[nodiscard]] std::string telemetry_csv() const { return (dir_ / "telemetry.csv").string(); }
+  // After the input thread has stopped: closes the frames file and completes session.json.
+  // False (with the message) if the frames file could not be completed.
+  bool finish(const rt::ControllerStatus& st, const comms::SourceStatus& input, std::string* error);
+
+ private:
+  bool write_json(std::string* error) const;
+
+  std::filesystem::path dir_;
+  nlohmann::json session_;
+  comms::FrameRecorder frames_;
+};
+
+}  // namespace c3::teleop
