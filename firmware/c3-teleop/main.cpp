@@ -28,10 +28,10 @@
 #include "c3/kin/robot.hpp"
 #include "c3/rt/clock.hpp"
 #include "c3/rt/live_runtime.hpp"
-#include "session_record.hpp"
 #include "c3/rt/telemetry.hpp"
 
 #include "jog_command.hpp"
+#include "session_record.hpp"
 #include "sim_io_command.hpp"
 #include "sim_report.hpp"
 #include "status_json.hpp"
@@ -309,8 +309,8 @@ bool open_telemetry(c3::rt::TelemetryLogger& logger, const std::string& csv) {
   }
   const std::filesystem::path p(csv);
   const std::string stem = (p.parent_path() / p.stem()).string();
-  if (!logger.open_files(csv.c_str(), (stem + "-ik.csv").c_str(),
-                         (stem + "-events.csv").c_str(), lo)) {
+  if (!logger.open_files(csv.c_str(), (stem + "-ik.csv").c_str(), (stem + "-events.csv").c_str(),
+                         lo)) {
     std::fprintf(stderr, "c3-teleop: telemetry: %s\n", logger.error());
     return false;
   }
@@ -542,7 +542,8 @@ c3::app::ControlResponse sim_io_command(const Live& live, const std::vector<std:
 }
 
 // grip open|close [left|right|both]: the RT task's verdict (powered: Standby, Teleop or
-// Stopping; the arm in the servo set, the guards closed); the hand's next change of level overrides it again.
+// Stopping; the arm in the servo set, the guards closed); the hand's next change of level overrides
+// it again.
 c3::app::ControlResponse grip_command(c3::rt::Controller& ctl, const std::vector<std::string>& w) {
   using namespace c3;
   const std::vector<std::string> rest(w.begin() + (w.size() > 1 ? 1 : 0), w.end());
@@ -663,6 +664,38 @@ c3::rt::ControllerStatus servo_off_and_wait(const c3::teleop::TeleopConfig& cfg,
   return st;
 }
 
+// --record DIR: the session's directory, frames file and session.json, before anything
+// runs. Null (with the message printed) if it cannot be made.
+std::unique_ptr<c3::teleop::SessionRecord> open_record(const c3::teleop::TeleopConfig& cfg,
+                                                       const Options& opt) {
+  auto record = std::make_unique<c3::teleop::SessionRecord>();
+  std::string err;
+  const nlohmann::json what = {{"input", opt.input},
+                               {"bus", opt.bus},
+                               {"canopen_transport", opt.canopen_transport},
+                               {"config_file", opt.config_file},
+                               {"mode", c3::kin::to_string(cfg.controller.ik.mapping.mode)},
+                               {"rt_period_ns", cfg.controller.period_ns}};
+  if (!record->open(opt.record_dir, what, &err)) {
+    std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
+    return nullptr;
+  }
+  return record;
+}
+
+// After the run: the frames file closed, session.json completed. False (printed) on error.
+bool finish_record(c3::teleop::SessionRecord& record, const c3::rt::ControllerStatus& st,
+                   const c3::comms::InputSource& source, const Options& opt) {
+  std::string err;
+  if (!record.finish(st, source.status(), &err)) {
+    std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
+    return false;
+  }
+  std::printf("c3-teleop: session recorded in %s (frames.v6.jsonl.gz, telemetry, session.json)\n",
+              opt.record_dir.c_str());
+  return true;
+}
+
 // The live controller: control socket, bus, input, RT threads, control channel; runs until
 // asked to stop, then a controlled stop. Returns the exit code.
 int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
@@ -678,19 +711,8 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     return kExitStartup;
   }
   std::unique_ptr<teleop::SessionRecord> record;
-  if (!opt.record_dir.empty()) {
-    record = std::make_unique<teleop::SessionRecord>();
-    std::string err;
-    const nlohmann::json what = {{"input", opt.input},
-                                 {"bus", opt.bus},
-                                 {"canopen_transport", opt.canopen_transport},
-                                 {"config_file", opt.config_file},
-                                 {"mode", kin::to_string(cfg.controller.ik.mapping.mode)},
-                                 {"rt_period_ns", cfg.controller.period_ns}};
-    if (!record->open(opt.record_dir, what, &err)) {
-      std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
-      return kExitStartup;
-    }
+  if (!opt.record_dir.empty() && !(record = open_record(cfg, opt))) {
+    return kExitStartup;
   }
   LiveBus lb;
   if (const int rc = open_bus(cfg, opt, lb); rc != kExitOk) {
@@ -749,15 +771,8 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   bus.close();
   std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),
               teleop::status_summary(st).c_str());
-  if (record) {
-    std::string err;
-    if (!record->finish(st, source->status(), &err)) {
-      std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
-      return kExitStartup;
-    }
-    std::printf("c3-teleop: session recorded in %s (frames.v6.jsonl.gz, telemetry, "
-                "session.json)\n",
-                opt.record_dir.c_str());
+  if (record && !finish_record(*record, st, *source, opt)) {
+    return kExitStartup;
   }
   // A Fault that an operator reset during the run is not the run's outcome.
   return st.state == rt::State::kFault ? kExitFault : kExitOk;

@@ -32,10 +32,8 @@ bool SessionRecord::open(const std::string& dir, nlohmann::json what, std::strin
 }
 
 void SessionRecord::attach(comms::InputSource& source) {
-  source.set_candidate_observer(
-      [this](const comms::FrameCandidate& c, std::int64_t host_ns, const comms::Verdict& v) {
-        frames_.write(c, host_ns, v);
-      });
+  source.set_candidate_observer([this](const comms::FrameCandidate& c, std::int64_t host_ns,
+                                       const comms::Verdict& v) { frames_.write(c, host_ns, v); });
 }
 
 bool SessionRecord::finish(const rt::ControllerStatus& st, const comms::SourceStatus& input,
@@ -53,8 +51,8 @@ bool SessionRecord::finish(const rt::ControllerStatus& st, const comms::SourceSt
     return false;
   }
   if (!closed || frames_.failed() != 0) {
-    *error = "--record: " + std::to_string(frames_.failed()) +
-             " frames could not be written to " + (dir_ / "frames.v6.jsonl.gz").string();
+    *error = "--record: " + std::to_string(frames_.failed()) + " frames could not be written to " +
+             (dir_ / "frames.v6.jsonl.gz").string();
     return false;
   }
   return true;

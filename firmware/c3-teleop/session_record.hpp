@@ -9,9 +9,8 @@
 #pragma once
 
 #include <filesystem>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "c3/comms/frame_recorder.hpp"
 #include "c3/comms/input_source.hpp"

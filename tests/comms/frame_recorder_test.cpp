@@ -2,6 +2,8 @@
 // field by field and to the last bit of every double; untyped hands stay untyped, the
 // extended-finger count survives, the "c3" flags say what the live validator decided; a
 // recorded file loads as a recording.
+#include "c3/comms/frame_recorder.hpp"
+
 #include <unistd.h>
 
 #include <cmath>
@@ -11,7 +13,6 @@
 
 #include <gtest/gtest.h>
 
-#include "c3/comms/frame_recorder.hpp"
 #include "c3/comms/leap_json.hpp"
 #include "c3/comms/recording.hpp"
 
@@ -84,8 +85,9 @@ TEST(FrameRecorder, ANonFiniteValueIsWrittenAsNullAndRefusedByTheParser) {
 }
 
 TEST(FrameRecorder, AWrittenFileLoadsAsARecording) {
-  const std::filesystem::path p = std::filesystem::temp_directory_path() /
-                                  ("c3-frame-recorder-" + std::to_string(getpid()) + ".v6.jsonl.gz");
+  const std::filesystem::path p =
+      std::filesystem::temp_directory_path() /
+      ("c3-frame-recorder-" + std::to_string(getpid()) + ".v6.jsonl.gz");
   FrameRecorder r;
   std::string err;
   ASSERT_TRUE(r.open(p.string(), &err)) << err;

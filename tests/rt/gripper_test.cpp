@@ -60,7 +60,7 @@ struct GripRig : Rig {
 TEST(GripperTeleop, AFistClosesTheGripperWithinTheDwellAndAFrameAndAnOpenHandOpensIt) {
   GripRig r;
   r.to_teleop();
-  Hands h;  // mirror mode (default): the right hand drives the left arm
+  Hands h;              // mirror mode (default): the right hand drives the left arm
   r.run_ms(200.0, &h);  // the open hand's level settles: the baseline
   ASSERT_EQ(r.ctl->state(), State::kTeleop);
   ASSERT_EQ(r.valves(), 0U);

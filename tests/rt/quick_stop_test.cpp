@@ -277,6 +277,21 @@ TEST(EstopCategory0, CanOpenDrivesGetDisableVoltageWithoutTheQuickStop) {
       << r.ctl->status().bus_refusals.power_on << " servo-on refusals";
 }
 
+// A rig whose bus opened with the fake CiA 401 node, powered up to Standby.
+::testing::AssertionResult powered_with_io_node(CanOpenRig& r) {
+  if (r.ctl == nullptr) {
+    return ::testing::AssertionFailure()
+           << "the CANopen bus did not open: " << r.stack->master().boot_report().message;
+  }
+  if (r.stack->io_node() == nullptr) {
+    return ::testing::AssertionFailure() << "no fake I/O node on the rig";
+  }
+  if (r.ctl->servo_on() != CommandStatus::kOk || !r.until(State::kStandby)) {
+    return ::testing::AssertionFailure() << "servo on: " << to_string(r.ctl->last_fault());
+  }
+  return ::testing::AssertionSuccess();
+}
+
 // The safety inputs over CANopen (issue 10 item 2): the e-stop button on the fake CiA 401
 // node puts the controller in Fault within two SYNC cycles and a tick (sampled at one SYNC,
 // its TPDO read after it), and the lamps the controller lights reach the node's outputs.
@@ -284,11 +299,8 @@ TEST(SafetyInputsOverCanOpen, TheEstopButtonFaultsWithinTwoSyncsAndTheLampsReach
   ControllerConfig c = default_controller_config();
   c.io.enabled = true;
   CanOpenRig r(c);
-  ASSERT_NE(r.ctl, nullptr) << "the CANopen bus did not open: "
-                            << r.stack->master().boot_report().message;
+  ASSERT_TRUE(powered_with_io_node(r));
   hal::FakeIoNode& io = *r.stack->io_node();
-  ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
-  ASSERT_TRUE(r.until(State::kStandby)) << to_string(r.ctl->last_fault());
   for (int i = 0; i < 3 * r.cc.timing.sync_period_ticks; ++i) {
     r.tick();
   }
@@ -328,11 +340,8 @@ TEST(GrippersOverCanOpen, TheValveBitReachesTheNodeWithinTwoSyncsAndHoldsThrough
   c.io.enabled = true;
   c.gripper.enabled = true;
   CanOpenRig r(c);
-  ASSERT_NE(r.ctl, nullptr) << "the CANopen bus did not open: "
-                            << r.stack->master().boot_report().message;
+  ASSERT_TRUE(powered_with_io_node(r));
   hal::FakeIoNode& io = *r.stack->io_node();
-  ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
-  ASSERT_TRUE(r.until(State::kStandby)) << to_string(r.ctl->last_fault());
   const CommandTicket t = r.ctl->submit(CommandKind::kGripClose, kArmRightBit);
   ASSERT_EQ(t.status, CommandStatus::kOk);
   const unsigned valve = 1U << c.gripper.right_valve_bit;

@@ -85,7 +85,8 @@ void FrameRecorder::write(const FrameCandidate& c, std::int64_t host_time_ns,
   try {
     std::string line = candidate_line(c, host_time_ns, v);
     line += '\n';
-    const int n = gzwrite(static_cast<gzFile>(gz_), line.data(), static_cast<unsigned>(line.size()));
+    const int n =
+        gzwrite(static_cast<gzFile>(gz_), line.data(), static_cast<unsigned>(line.size()));
     if (n != static_cast<int>(line.size())) {
       ++failed_;
       return;

@@ -53,8 +53,9 @@ struct CommandContext {
                                         CommandReason motion_block = CommandReason::kNone) noexcept;
 
 // The verdict on a grip command (open or close) of `arms`: no grippers -> kNoGripper;
-// Fault -> kInFault; ServoOff -> kNotPowered (Standby, Teleop and Stopping take it); no arm of `arms` enabled and in
-// the servo set -> kNoArm; a guard open (motion_block) refuses it as it refuses motion.
+// Fault -> kInFault; ServoOff -> kNotPowered (Standby, Teleop and Stopping take it); no arm of
+// `arms` enabled and in the servo set -> kNoArm; a guard open (motion_block) refuses it as it
+// refuses motion.
 [[nodiscard]] CommandReason grip_verdict(std::uint8_t arms, const CommandContext& ctx) noexcept;
 
 // Why no motion may start (kNone: it may): the enabling switch not in its middle position
