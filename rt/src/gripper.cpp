@@ -99,7 +99,8 @@ std::array<GripLevel, kin::kArms> GripHands::update(const comms::HandFrame& f) n
         continue;
       }
     }
-    const double s = input_ == GripInput::kGrab ? hs.grab_strength : hs.pinch_strength;
+    const auto s =
+        static_cast<double>(input_ == GripInput::kGrab ? hs.grab_strength : hs.pinch_strength);
     out[a] = decider_[a].update(s, f.timestamp_ns);
   }
   return out;
