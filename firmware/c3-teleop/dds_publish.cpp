@@ -91,6 +91,16 @@ comms::DiagStatusMsg arm_status(const rt::ControllerStatus& st, std::size_t a) {
               {"homing", st.arm_homing[a] ? "true" : "false"},
               {"warnings", std::to_string(st.warnings[a])},
               {"interventions", std::to_string(interventions)}};
+  if (st.grippers_enabled) {  // gripper.enabled: its command, who set it, and the jaws
+    const rt::GripperView& g = st.grippers[a];
+    d.values.push_back({"gripper", g.closed ? "closed" : "open"});
+    d.values.push_back({"gripper_source", rt::to_string(g.source)});
+    d.values.push_back({"gripper_closes", std::to_string(g.closes)});
+    d.values.push_back({"gripper_opens", std::to_string(g.opens)});
+    if (g.measured.present) {
+      d.values.push_back({"gripper_closed_fraction", std::to_string(g.measured.closed_fraction)});
+    }
+  }
   return d;
 }
 

@@ -173,8 +173,9 @@ def state_publisher():
     os.makedirs(d)
     cfg = os.path.join(d, "dds.toml")
     with open(cfg, "w") as f:
-        # safety_io on: the simulated node's state is a diagnostics status too.
-        f.write(LIVE + '[safety_io]\nenabled = true\n' +
+        # safety_io on: the simulated node's state is a diagnostics status too; so are the
+        # grippers (their valves on the node's outputs), in each arm's status.
+        f.write(LIVE + '[safety_io]\nenabled = true\n[gripper]\nenabled = true\n' +
                 f'[dds]\nenabled = true\ndomain_id = {DOMAIN_A}\nnamespace = "/c3test"\n')
     with open(os.path.join(d, "probe.out"), "w") as po:
         probe = spawn([PROBE, "listen", d, "--duration", "240", "--until-quiet", "3",
@@ -309,6 +310,12 @@ def state_publisher():
           any(r[1] == "c3/controller" and r[3] == "Teleop" for r in dg))
     check("diagnostics: the bridge dropped nothing",
           all("dropped=0" in r for r in dg if r[1] == "c3/dds"))
+    arms = [r for r in dg if r[1] in ("c3/left_arm", "c3/right_arm")]
+    check("diagnostics: each arm's gripper, its command, source and the simulated jaws",
+          arms and all(any(v in ("gripper=open", "gripper=closed") for v in r) and
+                       any(v.startswith("gripper_source=") for v in r) and
+                       any(v.startswith("gripper_closed_fraction=") for v in r) for r in arms),
+          arms[:1])
     io = [r for r in dg if r[1] == "c3/safety_io"]
     check("diagnostics: the safety inputs, ok (the simulated node healthy)",
           io and all(r[3] == "ok" and "node=ok" in r and "estop=false" in r for r in io),
