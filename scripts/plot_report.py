@@ -1,7 +1,11 @@
 #!/usr/bin/python3
-"""Plots of a c3-teleop simulation report, after the seed's Chapter 5 figures.
+"""Plots of a c3-teleop report (a simulation or a recorded session), after the seed's
+Chapter 5 figures.
 
-Usage: /usr/bin/python3 scripts/plot_report.py REPORT_DIR
+Usage: /usr/bin/python3 scripts/plot_report.py REPORT_DIR [PLANT]
+
+PLANT names the plant series in the legends: "simulated servo" (the default) or, for a
+live session (c3-teleop --analyse), "measured".
 
 Reads the CSV files c3-teleop writes into REPORT_DIR (schemas in docs/operator.md):
   frames_<arm>.csv  one row per tracker frame: desired, commanded and plant pose, IK target
@@ -64,7 +68,7 @@ def plot_series(fr, tk, arm, keys, labels, unit, title, out, angles=False):
         ax.plot(tk["t_s"], cmd, "-", lw=1.0, color="tab:red", label="commanded")
         if plant is not None:
             ax.plot(tk["t_s"], plant, "-", lw=0.8, color="tab:green", alpha=0.8,
-                    label="plant (simulated servo)")
+                    label=f"plant ({PLANT})")
         ax.set_ylabel(f"{label} [{unit}]")
         ax.grid(True, alpha=0.3)
     axes[0].legend(loc="upper right", fontsize=8)
@@ -128,11 +132,17 @@ def plot_bode(bd, out):
     plt.close(fig)
 
 
+PLANT = "simulated servo"
+
+
 def main():
-    if len(sys.argv) != 2:
+    global PLANT
+    if len(sys.argv) not in (2, 3):
         print(__doc__)
         return 1
     d = sys.argv[1]
+    if len(sys.argv) == 3:
+        PLANT = sys.argv[2]
     made = []
     for arm in ("left", "right"):
         fpath = os.path.join(d, f"frames_{arm}.csv")

@@ -1,7 +1,8 @@
 # c3-teleop: the controller program (host code around the RT core).
 add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp tracking_report.cpp gripper_report.cpp audit.cpp
                                  status_json.cpp jog_command.cpp session_record.cpp
-                                 sim_io_command.cpp)
+                                 sim_io_command.cpp
+                                 session_analysis.cpp telemetry_reader.cpp)
 target_include_directories(c3_teleop_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(c3_teleop_lib PUBLIC c3::app c3::rt c3::canopen c3::comms_io
                       PRIVATE c3::toml)

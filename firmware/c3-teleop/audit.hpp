@@ -26,6 +26,9 @@ class SafetyAudit {
 
   // Feed every RT telemetry row in order (one per tick).
   void add(const rt::RtTelemetry& row);
+  // A hole in the rows (ticks missing): the next row has no predecessor to take speed and
+  // acceleration from.
+  void restart() { have1_ = have2_ = have_tip_ = false; }
 
   // Violations by kind ("joint_range", "joint_velocity", "joint_acceleration", "zone",
   // "arm_distance", "cell_box", "tcp_speed"); every kind is present, zero when clean.

@@ -31,6 +31,7 @@
 #include "c3/rt/telemetry.hpp"
 
 #include "jog_command.hpp"
+#include "session_analysis.hpp"
 #include "session_record.hpp"
 #include "sim_io_command.hpp"
 #include "sim_report.hpp"
@@ -182,6 +183,8 @@ struct Options {
   std::string report_dir;
   std::string telemetry;
   std::string record_dir;
+  std::string analyse_dir;
+  std::string effective_config;  // --record: the configuration as TOML, for DIR/config.toml
   std::string control_socket;
   double duration_s = 0.0;
   bool servo_on = false;
@@ -676,7 +679,7 @@ std::unique_ptr<c3::teleop::SessionRecord> open_record(const c3::teleop::TeleopC
                                {"config_file", opt.config_file},
                                {"mode", c3::kin::to_string(cfg.controller.ik.mapping.mode)},
                                {"rt_period_ns", cfg.controller.period_ns}};
-  if (!record->open(opt.record_dir, what, &err)) {
+  if (!record->open(opt.record_dir, what, opt.effective_config, &err)) {
     std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
     return nullptr;
   }
@@ -685,9 +688,12 @@ std::unique_ptr<c3::teleop::SessionRecord> open_record(const c3::teleop::TeleopC
 
 // After the run: the frames file closed, session.json completed. False (printed) on error.
 bool finish_record(c3::teleop::SessionRecord& record, const c3::rt::ControllerStatus& st,
-                   const c3::comms::InputSource& source, const Options& opt) {
+                   const c3::rt::Controller& ctl, const c3::comms::InputSource& source,
+                   const Options& opt) {
   std::string err;
-  if (!record.finish(st, source.status(), &err)) {
+  if (!record.finish(st, source.status(),
+                     {ctl.interpolator(0).plan_limits(), ctl.interpolator(1).plan_limits()},
+                     &err)) {
     std::fprintf(stderr, "c3-teleop: %s\n", err.c_str());
     return false;
   }
@@ -771,7 +777,7 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   bus.close();
   std::printf("c3-teleop: stopped in %s; %s\n", rt::to_string(st.state),
               teleop::status_summary(st).c_str());
-  if (record && !finish_record(*record, st, *source, opt)) {
+  if (record && !finish_record(*record, st, *ctl, *source, opt)) {
     return kExitStartup;
   }
   // A Fault that an operator reset during the run is not the run's outcome.
@@ -809,6 +815,11 @@ std::optional<int> parse_command_line(int argc, char** argv, Options& opt) {
                  "live: keep the session in DIR: every frame the validator saw "
                  "(frames.v6.jsonl.gz, replayable), the telemetry and events, session.json")
       ->excludes("--telemetry");
+  app.add_option("--analyse", opt.analyse_dir,
+                 "the report of a session recorded with --record DIR: report.json, report.md "
+                 "and plots into DIR, the plant figures from the drives' measured feedback "
+                 "(config: DIR/config.toml unless --config)")
+      ->excludes("--record", "--report", "--input", "--telemetry", "--bus-load");
   app.add_option("--control-socket", opt.control_socket, "control socket path (live)");
   app.add_option("--duration", opt.duration_s, "live: stop after this many seconds")
       ->check(CLI::NonNegativeNumber);
@@ -856,11 +867,26 @@ int write_sim_report(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
   return res.exit_code;
 }
 
+// --analyse DIR: the report of a recorded live session.
+int analyse_session(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
+  c3::teleop::AnalyseRequest req;
+  req.session_dir = opt.analyse_dir;
+  req.plot_script = opt.no_plots ? std::string() : default_plot_script();
+  std::printf("c3-teleop: analysing the session in %s\n", req.session_dir.c_str());
+  const auto res = c3::teleop::run_session_analysis(cfg, req);
+  const bool failed = res.exit_code == kExitStartup || res.exit_code == kExitNothingEvaluated;
+  std::fprintf(failed ? stderr : stdout, "c3-teleop: %s\n", res.message.c_str());
+  return res.exit_code;
+}
+
 // What the options ask for once the configuration stands: the bus load, the report or the
 // live controller.
 int run_command(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   if (opt.bus_load) {
     return print_bus_load(cfg, opt);
+  }
+  if (!opt.analyse_dir.empty()) {
+    return analyse_session(cfg, opt);
   }
   if (opt.input.empty()) {
     std::fprintf(stderr, "c3-teleop: --input is required (see --help)\n");
@@ -888,8 +914,12 @@ int main(int argc, char** argv) {
   // Offline keys (sim.*, report.*) only where they are read: with simulated drives, the
   // SimBus or the virtual CANopen rig (ADR 0072, 0096). A run on real or mock drives
   // ignores them, so they can never stop it from starting.
-  const bool simulated_drives =
-      opt.bus == "sim" || (opt.bus == "canopen" && opt.canopen_transport == "virtual");
+  // An analysis reads report.* (and the recorded sim.* keys) like a simulation report.
+  const bool simulated_drives = opt.bus == "sim" || !opt.analyse_dir.empty() ||
+                                (opt.bus == "canopen" && opt.canopen_transport == "virtual");
+  if (!opt.analyse_dir.empty() && opt.config_file.empty()) {
+    opt.config_file = c3::teleop::session_config_file(opt.analyse_dir);
+  }
   c3::app::ConfigSchema schema = c3::teleop::build_schema(*cfg, simulated_drives);
   if (!opt.config_file.empty()) {
     if (auto e = schema.load_file(opt.config_file)) {
@@ -924,6 +954,9 @@ int main(int argc, char** argv) {
   if (opt.print_config_md) {
     std::printf("%s", schema.to_markdown().c_str());
     return kExitOk;
+  }
+  if (!opt.record_dir.empty()) {
+    opt.effective_config = schema.to_toml();
   }
   return run_command(*cfg, opt);
 }

@@ -4,10 +4,14 @@
 //                        `--input replay:DIR/frames.v6.jsonl.gz` plays it back
 //   telemetry.csv, telemetry-ik.csv, telemetry-events.csv   the RT and IK telemetry, events
 //   session.json         what ran (input, bus, config file, start time) and, at the end, the
-//                        frames recorded and rejected, the final state and the counters
+//                        frames recorded and rejected, the final state, the counters and
+//                        the interpolator's plan limits per arm
+//   config.toml          the configuration the session ran with, every key (--print-config)
+// `c3-teleop --analyse DIR` reads them back (session_analysis.hpp).
 // Host code on the program's threads (the frames on the input thread); never on the RT path.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -21,15 +25,17 @@ namespace c3::teleop {
 class SessionRecord {
  public:
   // Creates DIR (and its parents) and the frames file, and writes session.json with
-  // `what` (input, bus, config, ...). False with a message naming the path.
-  bool open(const std::string& dir, nlohmann::json what, std::string* error);
+  // `what` (input, bus, config, ...) and config.toml. False with a message naming the path.
+  bool open(const std::string& dir, nlohmann::json what, const std::string& config_toml,
+            std::string* error);
   // Records every candidate `source` validates; before source.start().
   void attach(comms::InputSource& source);
   // Where the telemetry CSV goes (its -ik and -events files beside it).
   [[nodiscard]] std::string telemetry_csv() const { return (dir_ / "telemetry.csv").string(); }
   // After the input thread has stopped: closes the frames file and completes session.json.
   // False (with the message) if the frames file could not be completed.
-  bool finish(const rt::ControllerStatus& st, const comms::SourceStatus& input, std::string* error);
+  bool finish(const rt::ControllerStatus& st, const comms::SourceStatus& input,
+              const std::array<rt::PlanLimitCounts, kin::kArms>& plan, std::string* error);
 
  private:
   bool write_json(std::string* error) const;
@@ -38,5 +44,9 @@ class SessionRecord {
   nlohmann::json session_;
   comms::FrameRecorder frames_;
 };
+
+// session.json's "plan_limits" of one arm, and back (missing keys read as 0).
+nlohmann::json plan_limits_json(const rt::PlanLimitCounts& p);
+rt::PlanLimitCounts plan_limits_from_json(const nlohmann::json& j);
 
 }  // namespace c3::teleop

@@ -28,6 +28,8 @@
 
 #include "audit.hpp"
 #include "gripper_report.hpp"
+#include "session_analysis.hpp"
+#include "status_json.hpp"
 #include "tracking_report.hpp"
 
 namespace c3::teleop {
@@ -41,14 +43,9 @@ using P3 = c3::Vec3;
 constexpr const char* kArmName[2] = {"left", "right"};
 constexpr double kRad2Deg = 180.0 / std::numbers::pi;
 
-// The supervisor's intervention kinds by SupervisorFlag bit, as report keys (report.json
-// and report.md) and as words (the sweep's "limited by").
-constexpr const char* kFlagKeys[] = {"joint_velocity_cap", "joint_acceleration_cap",
-                                     "joint_range",        "tcp_speed_cap",
-                                     "zone_brake",         "box_brake",
-                                     "distance_brake",     "zone_prediction",
-                                     "box_prediction",     "distance_prediction",
-                                     "non_finite_target"};
+// The supervisor's intervention kinds by SupervisorFlag bit as words (the sweep's "limited
+// by"), beside their keys (status_json.hpp).
+constexpr const auto& kFlagKeys = kInterventionKeys;
 constexpr const char* kFlagWords[] = {"joint velocity cap", "joint acceleration cap",
                                       "joint range",        "TCP speed cap",
                                       "zone brake",         "box brake",
@@ -632,8 +629,10 @@ bool has_hands(const comms::Recording& recording, SimReportResult& res) {
 
 // The run as a whole: recording, mode, frame timing, ticks, losses, final state.
 json run_json(const TeleopConfig& cfg, const SimReportRequest& req,
-              const comms::Recording& recording, const RunOutcome& run, bool ended_in_fault) {
+              const comms::Recording& recording, const RunOutcome& run, bool ended_in_fault,
+              const json& live) {
   json report;
+  report["source"] = live.is_null() ? "simulation" : "live session";
   report["recording"] = fs::path(req.recording).filename().string();
   report["mode"] = kin::to_string(cfg.controller.ik.mapping.mode);
   report["frames"] = recording.frames.size();
@@ -643,11 +642,18 @@ json run_json(const TeleopConfig& cfg, const SimReportRequest& req,
       {"median", static_cast<double>(recording.stats.interval_median_us) * 1e-3},
       {"max", static_cast<double>(recording.stats.interval_max_us) * 1e-3}};
   report["resyncs"] = recording.stats.resyncs;
-  report["simulated_ticks"] = run.ticks;
+  report[live.is_null() ? "simulated_ticks" : "ticks"] = run.ticks;
   // Times the controller saw its input stop (stale) or a hand go (the clock jumps of a
   // recording are gaps, so each shows here).
   report["input_losses"] = run.status.stale_events + run.status.hand_lost_events;
   report["rt_period_us"] = cfg.controller.period_ns / 1000;
+  report["final_state"] = rt::to_string(run.status.state);
+  report["ended_in_fault"] = ended_in_fault;
+  if (!live.is_null()) {  // the plant is the drives themselves: their measured feedback
+    report["session"] = live;
+    report["plant"] = {{"measured", true}, {"bus", live.value("bus", std::string())}};
+    return report;
+  }
   // The simulated plant: the deployed topology unless the config says otherwise.
   const hal::SimBusConfig& sim = cfg.sim;
   report["plant"] = {{"exchange_period_ticks", sim.exchange_period_ticks},
@@ -656,8 +662,6 @@ json run_json(const TeleopConfig& cfg, const SimReportRequest& req,
                      {"drive_interpolation", hal::to_string(sim.interpolation)},
                      {"transport_delay_ms", cfg.sim_transport_delay_s * 1e3},
                      {"natural_freq_hz", sim.natural_freq_hz}};
-  report["final_state"] = rt::to_string(run.status.state);
-  report["ended_in_fault"] = ended_in_fault;
   return report;
 }
 
@@ -868,8 +872,10 @@ std::vector<std::string> run_plots(const SimReportRequest& req, json& report) {
   if (req.plot_script.empty()) {
     return plots;
   }
+  const char* plant =
+      report.value("source", std::string()) == "live session" ? "measured" : "simulated servo";
   const std::string cmdline =
-      "/usr/bin/python3 '" + req.plot_script + "' '" + req.report_dir + "' 2>&1";
+      "/usr/bin/python3 '" + req.plot_script + "' '" + req.report_dir + "' '" + plant + "' 2>&1";
   if (FILE* p = popen(cmdline.c_str(), "r")) {
     char line[1024];
     while (std::fgets(line, sizeof(line), p) != nullptr) {
@@ -956,21 +962,41 @@ std::string plant_sentence(const TeleopConfig& cfg) {
   return s.str();
 }
 
+// A live session's source and plant in a paragraph: what ran, and what the report's
+// telemetry lacks (rows the logger lost, releases the RT task skipped).
+std::string session_sentence(const json& session) {
+  std::ostringstream s;
+  s << "A live session (`--record`): bus " << session.value("bus", std::string("?")) << ", input `"
+    << session.value("input", std::string("?")) << "`"
+    << (session.value("finished", false) ? "" : "; it did not finish (no final counters)")
+    << ". Plant: the drives' measured feedback (q_act), not a simulation. Telemetry: "
+    << session.value("ticks_lost", 0) << " RT rows lost by the logger, "
+    << session.value("releases_skipped", 0)
+    << " releases skipped by the RT task (both held from the row before).";
+  return s.str();
+}
+
 // What the report is about (recording, mode, run) and how its figures are measured.
 void md_intro(const TeleopConfig& cfg, const comms::Recording& recording, const RunOutcome& run,
               const json& report, std::ostringstream& md) {
-  md << "# Simulation report: " << report["recording"].get<std::string>() << "\n\n"
+  const bool live = report.contains("session");
+  md << (live ? "# Session report: " : "# Simulation report: ")
+     << (live ? report["session"].value("dir", std::string())
+              : report["recording"].get<std::string>())
+     << "\n\n"
      << "Mode " << report["mode"].get<std::string>() << ", " << recording.frames.size()
      << " frames over " << fmt(recording.stats.duration_s()) << " s (frame interval median "
      << fmt(static_cast<double>(recording.stats.interval_median_us) * 1e-3) << " ms, max "
      << fmt(static_cast<double>(recording.stats.interval_max_us) * 1e-3) << " ms), " << run.ticks
      << " RT ticks of " << cfg.controller.period_ns / 1000
-     << " us in simulated time. Final state: " << rt::to_string(run.status.state) << ".\n\n"
-     << plant_sentence(cfg) << "\n\n"
+     << (live ? " us recorded" : " us in simulated time")
+     << ". Final state: " << rt::to_string(run.status.state) << ".\n\n"
+     << (live ? session_sentence(report["session"]) : plant_sentence(cfg)) << "\n\n"
      << "Errors are measured at each frame's time between the frame's desired TCP pose (the "
-        "mapping's output) and the commanded (supervised setpoint) or plant (simulated servo) "
-        "TCP pose, in the arm's base frame. Latency per frame is the seed's measure (Fig. 5.1): "
-        "the time until the commanded TCP comes within "
+        "mapping's output) and the commanded (supervised setpoint) or plant ("
+     << (live ? "measured" : "simulated servo")
+     << ") TCP pose, in the arm's base frame. Latency per frame is the seed's measure (Fig. "
+        "5.1): the time until the commanded TCP comes within "
      << fmt(cfg.report.latency_tolerance_mm, 1)
      << " mm of the frame's desired position, or its closest approach within "
      << fmt(cfg.report.latency_window_s * 1e3, 0) << " ms.\n\n";
@@ -1162,6 +1188,67 @@ void write_report_md(const TeleopConfig& cfg, const SimReportRequest& req,
   mo << md.str();
 }
 
+// The console line and the exit code of a written report.
+void set_outcome(const SimReportRequest& req, const Figures& fig, SimReportResult& res) {
+  std::ostringstream msg;
+  msg << "report written to " << req.report_dir << " (report.json, report.md, " << fig.plots.size()
+      << " plots); violations " << res.violations;
+  res.message = msg.str();
+  const bool evaluated = fig.arms.am[0].active || fig.arms.am[1].active;
+  if (!evaluated) {
+    res.message += "; but no frame was evaluated: no hand engaged either arm's clutch";
+  }
+  if (res.violations != 0) {
+    res.exit_code = 5;
+  } else if (res.ended_in_fault) {
+    res.exit_code = 4;
+  } else if (!evaluated) {
+    res.exit_code = 6;
+  }
+}
+
+// The figures of a run, however it came about (`live`: null for a simulation, else what
+// the session was), into report.json and report.md; `rec` and `run` as the run left them.
+SimReportResult write_report(const TeleopConfig& cfg, const SimReportRequest& req,
+                             const comms::Recording& recording, const Recorder& rec,
+                             const RunOutcome& run, const SafetyAudit& audit, const json& live) {
+  SimReportResult res;
+  const bool faulted = std::any_of(rec.rt.begin(), rec.rt.end(), [](const rt::RtTelemetry& r) {
+    return r.state == rt::State::kFault;
+  });
+  // A simulation should never fault; a live session may have, and been reset by its
+  // operator (an e-stop is part of a session): there only the final state is its outcome.
+  res.ended_in_fault = run.status.state == rt::State::kFault || (live.is_null() && faulted);
+  json report = run_json(cfg, req, recording, run, res.ended_in_fault, live);
+  report["faulted_during_run"] = faulted;
+  Figures fig;
+  arm_figures(cfg, rec, run, fig.arms, report);
+  report["interventions"] = interventions_json(run);
+  report["plan_limits"] = plan_limits_json(run, fig.held_back);
+  report["rejections"] = rejections_json(recording);
+  report["grippers"] = grippers_json(cfg.controller.gripper.enabled, rec.rt, rec.events);
+  report["violations"] = audit.violations();
+  report["audit"] = {{"ticks_checked", audit.ticks_checked()},
+                     {"min_arm_distance_m", audit.min_distance_m()},
+                     {"first_violation", audit.first()}};
+  res.violations = audit.total();
+  if (cfg.report.sweep && live.is_null()) {  // the sweep is a simulation of its own
+    fig.sweep = run_sweep(cfg);
+    sweep_json(cfg, req, fig.sweep, report);
+  }
+  write_arm_csvs(cfg, req, rec, fig.arms);
+  fig.plots = run_plots(req, report);
+  report["plots"] = fig.plots;
+  report["goals"] = goals_json(report, fig.arms, res.violations);
+  {
+    std::ofstream jo(fs::path(req.report_dir) / "report.json");
+    jo << report.dump(2) << "\n";
+  }
+  write_report_md(cfg, req, recording, run, audit, res.violations, fig, report);
+  set_outcome(req, fig, res);
+  return res;
+}
+
 SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req) {
   SimReportResult res;
   comms::Recording recording;
@@ -1179,54 +1266,109 @@ SimReportResult run_report(const TeleopConfig& cfg, const SimReportRequest& req)
     res.message = run.error;
     return res;
   }
-  res.ended_in_fault = run.status.state == rt::State::kFault ||
-                       std::any_of(rec.rt.begin(), rec.rt.end(), [](const rt::RtTelemetry& r) {
-                         return r.state == rt::State::kFault;
-                       });
-  json report = run_json(cfg, req, recording, run, res.ended_in_fault);
-  Figures fig;
-  arm_figures(cfg, rec, run, fig.arms, report);
-  report["interventions"] = interventions_json(run);
-  report["plan_limits"] = plan_limits_json(run, fig.held_back);
-  report["rejections"] = rejections_json(recording);
-  report["grippers"] = grippers_json(cfg.controller.gripper.enabled, rec.rt, rec.events);
-  report["violations"] = audit.violations();
-  report["audit"] = {{"ticks_checked", audit.ticks_checked()},
-                     {"min_arm_distance_m", audit.min_distance_m()},
-                     {"first_violation", audit.first()}};
-  res.violations = audit.total();
-  if (cfg.report.sweep) {
-    fig.sweep = run_sweep(cfg);
-    sweep_json(cfg, req, fig.sweep, report);
+  return write_report(cfg, req, recording, rec, run, audit, json());
+}
+
+// The audit over the rows as recorded: consecutive ticks are consecutive setpoints; a row
+// the logger lost breaks the chain (nothing is derived across the hole).
+void audit_rows(const std::vector<rt::RtTelemetry>& rows, SafetyAudit& audit) {
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (i > 0 && rows[i].tick != rows[i - 1].tick + 1) {
+      audit.restart();
+    }
+    audit.add(rows[i]);
   }
-  write_arm_csvs(cfg, req, rec, fig.arms);
-  fig.plots = run_plots(req, report);
-  report["plots"] = fig.plots;
-  report["goals"] = goals_json(report, fig.arms, res.violations);
-  {
-    std::ofstream jo(fs::path(req.report_dir) / "report.json");
-    jo << report.dump(2) << "\n";
+}
+
+// What the report says of the session itself (report.json "session").
+json session_info(const std::string& dir, const RecordedSession& ses, const GridHoles& holes) {
+  const json& s = ses.session;
+  fs::path name = fs::path(dir).lexically_normal();
+  if (name.filename().empty()) {  // "DIR/"
+    name = name.parent_path();
   }
-  write_report_md(cfg, req, recording, run, audit, res.violations, fig, report);
-  std::ostringstream msg;
-  msg << "report written to " << req.report_dir << " (report.json, report.md, " << fig.plots.size()
-      << " plots); violations " << res.violations;
-  res.message = msg.str();
-  const bool evaluated = fig.arms.am[0].active || fig.arms.am[1].active;
-  if (!evaluated) {
-    res.message += "; but no frame was evaluated: no hand engaged either arm's clutch";
+  return {{"dir", name.filename().string()},
+          {"bus", s.value("bus", std::string())},
+          // At the end the input's spec is inside its final status.
+          {"input", s.contains("input") && s["input"].is_object()
+                        ? s["input"].value("spec", std::string())
+                        : s.value("input", std::string())},
+          {"started_unix_s", s.value("started_unix_s", std::int64_t{0})},
+          {"finished", ses.finished},
+          {"rows", ses.tel.rt.size()},
+          {"ticks_lost", holes.ticks_lost},
+          {"releases_skipped", holes.releases_skipped}};
+}
+
+// The recorded frames, for the report's frame figures and rejections (the validator run
+// again over what it saw live).
+bool load_frames(const TeleopConfig& cfg, const std::string& path, comms::Recording& out,
+                 SimReportResult& res) {
+  comms::LoadOptions lo;
+  lo.validation = cfg.input.validation;
+  std::string err;
+  auto loaded = comms::load_recording(path, lo, &err);
+  if (!loaded) {
+    res.exit_code = 3;
+    res.message = "cannot load " + path + ": " + err;
+    return false;
   }
-  if (res.violations != 0) {
-    res.exit_code = 5;
-  } else if (res.ended_in_fault) {
-    res.exit_code = 4;
-  } else if (!evaluated) {
-    res.exit_code = 6;
+  out = std::move(loaded.value());
+  return true;
+}
+
+SimReportResult analyse(const TeleopConfig& cfg, const AnalyseRequest& areq) {
+  SimReportResult res;
+  RecordedSession ses;
+  if (auto e = load_session(areq.session_dir, ses)) {
+    res.exit_code = 3;
+    res.message = *e;
+    return res;
   }
-  return res;
+  if (ses.tel.rt.empty()) {
+    res.exit_code = 3;
+    res.message = areq.session_dir + ": the telemetry has no RT rows";
+    return res;
+  }
+  SimReportRequest req;
+  req.recording = (fs::path(areq.session_dir) /
+                   ses.session.value("frames_file", std::string("frames.v6.jsonl.gz")))
+                      .string();
+  req.report_dir = areq.session_dir;
+  req.plot_script = areq.plot_script;
+  comms::Recording recording;
+  if (!load_frames(cfg, req.recording, recording, res) || !has_hands(recording, res)) {
+    return res;
+  }
+  SafetyAudit audit(cfg.controller);
+  audit_rows(ses.tel.rt, audit);
+  GridHoles holes;
+  Recorder rec;
+  rec.rt = on_tick_grid(ses.tel.rt, cfg.controller.period_ns, holes);
+  rec.ik = std::move(ses.tel.ik);
+  rec.events = std::move(ses.tel.events);
+  RunOutcome run;
+  run.status = ses.status;  // the counters (zero when the session did not finish)
+  run.status.state = ses.finished ? ses.status.state : ses.tel.rt.back().state;
+  run.plan = ses.plan;
+  run.interp.fill(rt::interpolator_config(cfg.controller));
+  run.ticks = ses.tel.rt.size();
+  return write_report(cfg, req, recording, rec, run, audit,
+                      session_info(areq.session_dir, ses, holes));
 }
 
 }  // namespace
+
+SimReportResult run_session_analysis(const TeleopConfig& cfg, const AnalyseRequest& req) {
+  try {
+    return analyse(cfg, req);
+  } catch (const std::bad_alloc&) {
+    SimReportResult res;
+    res.exit_code = 3;
+    res.message = "out of memory analysing " + req.session_dir;
+    return res;
+  }
+}
 
 SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& req) {
   // report.max_simulated_ms bounds what a recording can ask for; this is the backstop for

@@ -49,4 +49,16 @@ inline constexpr ReportGoals kReportGoals{};
 
 SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& req);
 
+// c3-teleop --analyse DIR (issue 10 item 4): the same report of a live session recorded
+// with --record DIR, from its telemetry (session_analysis.hpp): the commanded figures from
+// the setpoints the controller sent, the plant figures from the drives' measured feedback
+// (q_act), the independent audit on every recorded tick. Written into DIR. Exit codes as
+// run_sim_report's: 3 a file missing or malformed (named, with its line), 4 the session
+// ended in Fault, 5 violations, 6 nothing to evaluate.
+struct AnalyseRequest {
+  std::string session_dir;
+  std::string plot_script;  // empty: no plots
+};
+SimReportResult run_session_analysis(const TeleopConfig& cfg, const AnalyseRequest& req);
+
 }  // namespace c3::teleop

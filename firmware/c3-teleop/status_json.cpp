@@ -12,14 +12,6 @@ namespace c3::teleop {
 namespace {
 
 constexpr const char* kArm[2] = {"left", "right"};
-constexpr const char* kFlag[rt::kSupervisorFlagCount] = {
-    "joint_velocity_cap", "joint_acceleration_cap",
-    "joint_range",        "tcp_speed_cap",
-    "zone_brake",         "box_brake",
-    "distance_brake",     "zone_prediction",
-    "box_prediction",     "distance_prediction",
-    "non_finite_target"};
-
 nlohmann::json deg(const rt::JointVec& q) {
   nlohmann::json a = nlohmann::json::array();
   for (double x : q) {
@@ -68,7 +60,7 @@ nlohmann::json arm_json(const rt::ControllerStatus& s, std::size_t a) {
                         [&names](const char* name) { names.push_back(name); });
   arm["warnings"] = names;
   for (std::size_t b = 0; b < rt::kSupervisorFlagCount; ++b) {
-    arm["interventions"][kFlag[b]] = s.interventions[a][b];
+    arm["interventions"][kInterventionKeys[b]] = s.interventions[a][b];
   }
   return arm;
 }

@@ -45,6 +45,39 @@ std::size_t format_warnings(const ArmWarnings& w, char* buf, std::size_t n) noex
   return len;
 }
 
+bool parse_warnings(std::string_view names, ArmWarnings& out) noexcept {
+  ArmWarnings w;
+  while (!names.empty()) {
+    const std::size_t plus = names.find('+');
+    const std::string_view name = names.substr(0, plus);
+    bool known = false;
+    for (const WarningBit b : kWarningBits) {
+      if (name == to_string(b)) {
+        w.singular = static_cast<std::uint8_t>(w.singular | b);
+        known = true;
+      }
+    }
+    for (std::size_t j = 0; j < kJointsPerArm; ++j) {
+      if (name == kNearLimitNames[j]) {
+        w.near_limit = static_cast<std::uint8_t>(w.near_limit | (1U << j));
+        known = true;
+      }
+    }
+    if (!known) {
+      return false;
+    }
+    if (plus == std::string_view::npos) {
+      break;
+    }
+    names = names.substr(plus + 1);
+    if (names.empty()) {  // "wrist+": a name is missing
+      return false;
+    }
+  }
+  out = w;
+  return true;
+}
+
 const char* to_string(WarningBit b) noexcept {
   switch (b) {
     case kWarnWrist: return "wrist";

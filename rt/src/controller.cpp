@@ -87,6 +87,10 @@ ConfigError validate_home(const ControllerConfig& c) noexcept {
 
 }  // namespace
 
+InterpolatorConfig interpolator_config(const ControllerConfig& c) noexcept {
+  return interp_config(c);
+}
+
 ControllerConfig default_controller_config() noexcept {
   ControllerConfig c;
   add_default_zones(c.safety);

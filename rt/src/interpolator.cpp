@@ -8,6 +8,17 @@
 
 namespace c3::rt {
 
+const char* to_string(SegmentPhase p) noexcept {
+  switch (p) {
+    case SegmentPhase::kHold: return "hold";
+    case SegmentPhase::kCubic: return "cubic";
+    case SegmentPhase::kRamp: return "ramp";
+    case SegmentPhase::kCatchUp: return "catch_up";
+    case SegmentPhase::kOnLine: return "on_line";
+  }
+  return "unknown";
+}
+
 Cubic make_cubic(double theta0, double thetadot0, double thetaf, double thetadotf,
                  double tf) noexcept {
   const double d = thetaf - theta0;

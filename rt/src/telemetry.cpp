@@ -82,7 +82,8 @@ bool TelemetryLogger::write_headers() noexcept {
     header_joints(rt_, a, "q_act");
   }
   // Appended, so that the columns before keep their places.
-  std::fprintf(rt_, ",left_grip_closed,left_grip_measured,right_grip_closed,right_grip_measured\n");
+  std::fprintf(rt_, ",left_grip_closed,left_grip_measured,right_grip_closed,right_grip_measured");
+  std::fprintf(rt_, ",left_phase,right_phase\n");
   std::fprintf(ik_, "t_s,frame_seq,target_seq,exec_ns");
   for (const char* a : kArmName) {
     std::fprintf(
@@ -92,7 +93,7 @@ bool TelemetryLogger::write_headers() noexcept {
     header_joints(ik_, a, "qd_tgt");
   }
   // Appended, so that the columns before keep their places.
-  std::fprintf(ik_, ",left_warn,right_warn\n");
+  std::fprintf(ik_, ",left_warn,right_warn,segment_s\n");
   std::fprintf(ev_, "t_s,tick,source,kind,arm,joint,value,limit\n");
   return true;
 }
@@ -171,7 +172,8 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
       std::fprintf(rt_, ",%d,%.3f", t.grip_closed[a] ? 1 : 0,
                    static_cast<double>(t.grip_measured[a]));
     }
-    std::fprintf(rt_, "\n");
+    std::fprintf(rt_, ",%s,%s\n", to_string(static_cast<SegmentPhase>(t.interp_phase[0])),
+                 to_string(static_cast<SegmentPhase>(t.interp_phase[1])));
     ++n_.rt_rows_written;
   }
   IkTelemetry k;
@@ -201,7 +203,7 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
       (void)kin::format_warnings(kin::ArmWarnings::unpack(k.warnings[a]), w.data(), w.size());
       std::fprintf(ik_, ",%s", w.data());
     }
-    std::fprintf(ik_, "\n");
+    std::fprintf(ik_, ",%.9g\n", k.segment_s);
   }
   Event e;
   while (c.rt_events().try_pop(e)) {

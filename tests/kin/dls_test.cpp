@@ -207,4 +207,22 @@ TEST(Warnings, SingularitiesAndRangeEnds) {
   EXPECT_STREQ(buf.data(), "");
 }
 
+// parse_warnings reads format_warnings' names back (telemetry ik.csv, --analyse).
+TEST(Warnings, NamesParseBack) {
+  ArmWarnings w;
+  w.singular = kWarnWrist | kWarnShoulder | kWarnCone;
+  w.near_limit = 0b100001;
+  std::array<char, 64> buf{};
+  (void)format_warnings(w, buf.data(), buf.size());
+  ArmWarnings back{};
+  ASSERT_TRUE(parse_warnings(buf.data(), back)) << buf.data();
+  EXPECT_EQ(back.packed(), w.packed());
+  ASSERT_TRUE(parse_warnings("", back));
+  EXPECT_EQ(back.packed(), 0U);
+  back.singular = kWarnElbow;
+  EXPECT_FALSE(parse_warnings("wrist+j7", back));
+  EXPECT_FALSE(parse_warnings("wrist+", back));
+  EXPECT_EQ(back.singular, kWarnElbow);  // untouched on a bad name
+}
+
 }  // namespace

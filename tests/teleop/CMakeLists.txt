@@ -6,6 +6,8 @@ target_compile_definitions(test_teleop_config PRIVATE C3_SOURCE_DIR="${CMAKE_SOU
 c3_add_gtest(test_teleop_tracking SOURCES tracking_report_test.cpp LIBS c3_teleop_lib)
 c3_add_gtest(test_teleop_jog SOURCES jog_command_test.cpp LIBS c3_teleop_lib)
 c3_add_gtest(test_teleop_sim_io SOURCES sim_io_command_test.cpp LIBS c3_teleop_lib)
+c3_add_gtest(test_teleop_session_analysis SOURCES session_analysis_test.cpp LIBS c3_teleop_lib)
+target_compile_definitions(test_teleop_session_analysis PRIVATE C3_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
 
 c3_add_gtest(test_teleop_sim SOURCES sim_report_test.cpp LIBS c3_teleop_lib nlohmann_json::nlohmann_json
              LABELS "integration;slow" TIMEOUT 1200)

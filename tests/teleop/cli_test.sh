@@ -396,6 +396,32 @@ check "record: with --report, a usage error, exit 1 (got $rc)" test $rc -eq 1
 rc=$?
 check "record: a directory that cannot be made, exit 3 with the path (got $rc)" test $rc -eq 3
 check "record: ... named" grep -q "/proc/c3-no/where" "$tmp/rec-bad.out"
+# --analyse DIR: the recorded session's report, with the configuration it ran with.
+check "record: the session's configuration kept in config.toml" grep -q '^period_ms = 1' "$tmp/session/config.toml"
+"$bin/c3-teleop" --analyse "$tmp/session" --no-plots >"$tmp/an.out" 2>&1
+rc=$?
+check "analyse: the report of the recorded session, exit 0 (got $rc)" test $rc -eq 0
+check "analyse: report.json and report.md in the session's directory, from its config" /usr/bin/env python3 -c "
+import json, os, sys
+r = json.load(open('$tmp/session/report.json'))
+ok = (os.path.getsize('$tmp/session/report.md') > 0 and r['source'] == 'live session'
+      and r['rt_period_us'] == 1000 and r['left']['frames_evaluated'] > 100
+      and r['rejections']['strength_out_of_range'] == 1 and r['session']['finished'])
+sys.exit(0 if ok else 1)"
+mkdir -p "$tmp/not-a-session"
+"$bin/c3-teleop" --analyse "$tmp/not-a-session" >"$tmp/an-bad.out" 2>&1
+rc=$?
+check "analyse: a directory without session.json, exit 3 (got $rc)" test $rc -eq 3
+check "... which names the file" grep -q "not-a-session/session.json" "$tmp/an-bad.out"
+cp -r "$tmp/session" "$tmp/session-bad"
+sed -i '5s/^[^,]*,/0.0x,/' "$tmp/session-bad/telemetry.csv"
+"$bin/c3-teleop" --analyse "$tmp/session-bad" >"$tmp/an-bad.out" 2>&1
+rc=$?
+check "analyse: a telemetry row that does not parse, exit 3 (got $rc)" test $rc -eq 3
+check "... with its file, line and column" grep -q "telemetry.csv:5: column t_s: not a number: '0.0x'" "$tmp/an-bad.out"
+"$bin/c3-teleop" --analyse "$tmp/session" --input "replay:$rec" >/dev/null 2>&1
+rc=$?
+check "analyse: with --input, a usage error, exit 1 (got $rc)" test $rc -eq 1
 
 # --- live: CANopen master against 12 in-process fake CiA 402 drives ----------------------
 "$bin/c3-teleop" --config "$tmp/live.toml" --bus canopen --canopen-transport virtual \

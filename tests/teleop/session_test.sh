@@ -61,7 +61,7 @@ loop = true
 EOF
 "$bin/c3-teleop" --config "$tmp/session.toml" --bus canopen --canopen-transport virtual \
   --input "replay:$rec" --control-socket "$sock" --duration 240 \
-  --telemetry "$out/session.csv" >"$out/session.out" 2>&1 &
+  --record "$out/record" >"$out/session.out" 2>&1 &
 pid=$!
 ctl() { "$bin/c3-ctl" --socket "$sock" --timeout-ms 10000 "$@"; }
 st() {  # st EXPR: a Python expression over the status (s)
@@ -129,5 +129,33 @@ check "SIGTERM in ServoOff: exit 0 (got $rc)" test $rc -eq 0
 # The sequence of states, the grips, the one fault, and the CiA 402 / 401 traffic in order
 # (check_session.py says what it expects; the qemu test runs it on its session too).
 check "the states, the grips and the CiA 402 / 401 traffic of the session" \
-  $py python3 "$src/tests/teleop/check_session.py" "$out/session-events.csv" "$log"
+  $py python3 "$src/tests/teleop/check_session.py" "$out/record/telemetry-events.csv" "$log"
+
+# The recorded session's report (--analyse): both arms teleoperated, the plant figures from
+# the fake drives' feedback, the fault during the session reported but not its outcome
+# (it ended in ServoOff), the grippers' commands counted, and no violation in the audit.
+"$bin/c3-teleop" --analyse "$out/record" --no-plots >"$out/analyse.out" 2>&1
+rc=$?
+check "analyse: the session's report, exit 0 (got $rc)" test $rc -eq 0
+check "analyse: report.json of the live session" $py python3 - "$out/record/report.json" <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+problems = []
+def want(cond, what):
+    if not cond:
+        problems.append(what)
+want(r["source"] == "live session" and r["plant"]["measured"], "a live session, plant measured")
+want(r["session"]["bus"] == "canopen" and r["session"]["finished"], f"session {r['session']}")
+want(r["rt_period_us"] == 1000, "the recorded config (rt.period_ms 1) was used")
+want(r["faulted_during_run"] and not r["ended_in_fault"], "faulted during the run, not at its end")
+want(r["violations"] and sum(r["violations"].values()) == 0, f"violations {r['violations']}")
+for arm in ("left", "right"):
+    want(r[arm]["frames_evaluated"] > 20, f"{arm}: {r[arm]['frames_evaluated']} frames evaluated")
+    want(r[arm]["plant"]["position_error_mm"]["x"]["n"] > 20, f"{arm}: plant figures")
+want(r["grippers"]["left"]["by_command"] == 2 and r["grippers"]["right"]["by_command"] == 1,
+     f"grippers {r['grippers']}")
+want(r["plan_limits"]["left"]["segments"] > 0, "the plan limits from session.json")
+sys.exit("; ".join(problems) if problems else 0)
+PY
+check "analyse: report.md says it is a session and its plant is measured" grep -q "Plant: the drives' measured feedback" "$out/record/report.md"
 exit $fail

@@ -16,6 +16,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <string_view>
 
 #include "c3/kin/c3_model.hpp"
 #include "c3/kin/dls.hpp"
@@ -85,5 +86,9 @@ void for_each_warning(const ArmWarnings& w, F&& f) {
 // The warnings as names joined by '+' ("wrist+cone+j5"; "" for none) into buf (always
 // terminated, truncated to n - 1 characters). Returns the length written.
 std::size_t format_warnings(const ArmWarnings& w, char* buf, std::size_t n) noexcept;
+
+// The inverse of format_warnings: "wrist+cone+j5" (or "") into `out`. False, and `out`
+// untouched, on a name that is not a warning's.
+bool parse_warnings(std::string_view names, ArmWarnings& out) noexcept;
 
 }  // namespace c3::kin

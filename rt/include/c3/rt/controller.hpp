@@ -299,6 +299,10 @@ class FeedbackWatchdog {
   std::int64_t last_change_ns_ = 0;
 };
 
+// The interpolator configuration a Controller with `c` runs each arm with: c.interp with
+// its zero (default) caps derived from the supervisor's. Pure.
+InterpolatorConfig interpolator_config(const ControllerConfig& c) noexcept;
+
 class Controller {
  public:
   Controller(const ControllerConfig& cfg, hal::ServoBus& bus) noexcept;

@@ -123,6 +123,8 @@ enum class SegmentPhase : std::uint8_t {
   kCatchUp,   // target out of the cubic's reach: a jerk-limited plan onto its line
   kOnLine,    // the catch-up plan arrived: on the target line until it stops
 };
+// "hold", "cubic", "ramp", "catch_up", "on_line" (telemetry.csv's <arm>_phase).
+const char* to_string(SegmentPhase p) noexcept;
 
 // Peak |velocity| and |acceleration| of a cubic over [0, tf].
 struct CubicPeaks {

@@ -7,7 +7,10 @@
 //     t_s, tick, state, sup_flags, min_dist_m, target_seq, exec_ns, wake_ns,
 //     then for arm in (left, right):
 //       <arm>_q_want1..6 (rad, interpolator output), <arm>_q_cmd1..6 (rad, supervised
-//       setpoint), <arm>_qd_cmd1..6 (rad/s), <arm>_q_act1..6 (rad, feedback)
+//       setpoint), <arm>_qd_cmd1..6 (rad/s), <arm>_q_act1..6 (rad, feedback),
+//     then left_grip_closed, left_grip_measured, right_grip_closed, right_grip_measured
+//       (1/0; jaws 0 open .. 1 closed, -1 unsensed), then left_phase, right_phase (the
+//       interpolator's SegmentPhase after the tick: hold, cubic, ramp, catch_up, on_line)
 //   ik.csv         one row per hand frame processed:
 //     t_s (frame time), frame_seq, target_seq, exec_ns, then for arm in (left, right):
 //       <arm>_valid, <arm>_status (IkArmStatus name), <arm>_x_des, _y_des, _z_des (m, TCP
@@ -15,10 +18,12 @@
 //       <arm>_q_tgt1..6 (rad, selected IK target), <arm>_qd_tgt1..6 (rad/s, end velocity),
 //     then left_warn, right_warn: the target's operator warnings (kin/warnings.hpp) as
 //       names joined by '+' (wrist, elbow, shoulder, cone, j1..j6 near a range end), or empty
+//     then segment_s (s, the targets' segment duration)
 //   events.csv     t_s, tick, source (rt|ik), kind, arm (left|right|both), joint (1..6 or
 //                  empty), value, limit
 // t_s = (t_ns - t0_ns) / 1e9 with t0_ns given to open() (e.g. the first frame's time).
-// state is the State name (ServoOff, Standby, Teleop, Stopping, Fault).
+// Columns are only ever appended; firmware/c3-teleop/telemetry_reader.hpp reads the files back by
+// name. state is the State name (ServoOff, Standby, Teleop, Stopping, Fault).
 //
 // RT safety: NOT RT-safe (file I/O). Run it on the logger thread or, in simulation, from
 // the SimDriver hook. Errors: open() returns false and errno-style text in error().
