@@ -2,10 +2,10 @@
 add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp tracking_report.cpp gripper_report.cpp audit.cpp
                                  status_json.cpp jog_command.cpp session_record.cpp
                                  sim_io_command.cpp
-                                 session_analysis.cpp telemetry_reader.cpp)
+                                 session_analysis.cpp telemetry_reader.cpp ui_server.cpp)
 target_include_directories(c3_teleop_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(c3_teleop_lib PUBLIC c3::app c3::rt c3::canopen c3::comms_io
-                      PRIVATE c3::toml)
+                      PRIVATE c3::toml PkgConfig::SODIUM Boost::headers)
 # The DDS state publisher (docs/dds.md); without C3_WITH_DDS, C3_HAVE_DDS is 0 and
 # c3-teleop refuses dds.enabled and --input dds:.
 if(C3_WITH_DDS)

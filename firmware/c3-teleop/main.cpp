@@ -561,6 +561,16 @@ c3::app::ControlResponse grip_command(c3::rt::Controller& ctl, const std::vector
 
 // The control channel's commands: servo-on, servo-off, move-home, jog, grip, estop, reset,
 // status, sim-io.
+// `c3-ctl status`'s reply (and the operator page's status stream).
+nlohmann::json status_reply(const Live& live) {
+  nlohmann::json j = c3::teleop::status_json(live.ctl.status());
+  j["ok"] = true;
+  j["bus"] = live.bus.name();
+  j["input"] = c3::teleop::input_status_json(live.source.status());
+  j["scheduling"] = {{"rt", live.runtime.report().rt_scheduling}};
+  return j;
+}
+
 c3::app::ControlServer::Handler control_handler(const Live& live) {
   using namespace c3;
   return [live](const std::vector<std::string>& w) -> app::ControlResponse {
@@ -593,12 +603,7 @@ c3::app::ControlServer::Handler control_handler(const Live& live) {
     if (w[0] == "reset")
       return queue_command(live.ctl, w[0], rt::CommandKind::kReset);
     if (w[0] == "status") {
-      nlohmann::json j = teleop::status_json(live.ctl.status());
-      j["ok"] = true;
-      j["bus"] = live.bus.name();
-      j["input"] = teleop::input_status_json(live.source.status());
-      j["scheduling"] = {{"rt", live.runtime.report().rt_scheduling}};
-      return j;
+      return status_reply(live);
     }
     return nlohmann::json{
         {"ok", false},
@@ -702,6 +707,34 @@ bool finish_record(c3::teleop::SessionRecord& record, const c3::rt::ControllerSt
   return true;
 }
 
+// ui.enabled: the operator page, beside the control socket and with its handler. A page
+// that cannot listen is said loudly and the controller runs on without it: the page is a
+// view and a console, the safety functions do not depend on it (ADR 0105).
+std::unique_ptr<c3::teleop::UiServer> start_ui(const c3::teleop::UiConfig& cfg, const Live& live) {
+  if (!cfg.enabled) {
+    return nullptr;
+  }
+  auto ui = std::make_unique<c3::teleop::UiServer>(cfg, control_handler(live),
+                                                   [live] { return status_reply(live); });
+  if (auto e = ui->start()) {
+    std::fprintf(stderr,
+                 "c3-teleop: WARNING: no operator page: %s (ui.enabled = false to not ask)\n",
+                 e->c_str());
+    return nullptr;
+  }
+  std::printf("c3-teleop: operator page %s (action token %s)\n", ui->url().c_str(),
+              ui->token().c_str());
+  if (!ui->loopback()) {
+    std::fprintf(stderr,
+                 "c3-teleop: WARNING: the operator page listens on %s, reachable from other "
+                 "machines: anyone there sees the cell and can press its e-stop; actions need "
+                 "the token. Prefer loopback and an ssh tunnel (docs/operator.md)\n",
+                 cfg.listen.c_str());
+  }
+  std::fflush(stdout);
+  return ui;
+}
+
 // The live controller: control socket, bus, input, RT threads, control channel; runs until
 // asked to stop, then a controlled stop. Returns the exit code.
 int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
@@ -762,13 +795,14 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   std::printf("c3-teleop: running (bus %s, input %s, mode %s); control: c3-ctl --socket %s\n",
               bus.name(), opt.input.c_str(), kin::to_string(cfg.controller.ik.mapping.mode),
               sock.c_str());
-  if (opt.servo_on || cfg.servo_on_at_start) {
+  std::unique_ptr<teleop::UiServer> ui = start_ui(cfg.ui, live);
+  if (opt.servo_on || cfg.servo_on_at_start)
     (void)ctl->servo_on();
-  }
   const char* why = run_until_stop(live, logger, opt);
   std::printf("c3-teleop: %s: controlled stop and servo off\n", why);
   const rt::ControllerStatus st = servo_off_and_wait(cfg, *ctl, logger);
   server.stop();
+  ui.reset();  // the page, like the control socket, takes no more actions
   runtime.stop();
   logger.drain(*ctl);
   logger.close();

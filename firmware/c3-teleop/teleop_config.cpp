@@ -149,6 +149,7 @@ void bind_rt(app::ConfigSchema& s, TeleopConfig& c) {
   s.bind(rt::kInterpolatorParams, c.controller.interp);
   s.bind(rt::kSafetyIoParams, c.controller.io);
   s.bind(rt::kGripperParams, c.controller.gripper);
+  s.bind(kUiParams, c.ui);
   s.choice("gripper.input", &c.controller.gripper.input,
            {{"grab", rt::GripInput::kGrab}, {"pinch", rt::GripInput::kPinch}},
            "the hand's strength that closes the gripper: grab (a fist) or pinch (thumb and "
@@ -195,6 +196,7 @@ void add_validators(app::ConfigSchema& s, TeleopConfig& c) {
       .validator([&c] { return c.live.validate(); })
       .validator([&c] { return c.input.validate(); })
       .validator([&c] { return c.dds.validate(); })
+      .validator([&c] { return c.ui.validate(); })
       .validator([&c] {
         // A build without DDS (C3_WITH_DDS=OFF, the static VM guest) knows the keys and
         // refuses to be asked for DDS, before anything opens.

@@ -20,6 +20,8 @@
 #include "c3/rt/controller.hpp"
 #include "c3/rt/live_runtime.hpp"
 
+#include "ui_server.hpp"
+
 namespace c3::teleop {
 
 // The simulation report's own parameters (docs/operator.md).
@@ -79,6 +81,7 @@ struct TeleopConfig {
   comms::InputConfig input{};
   comms::DdsConfig dds{};  // ROS 2 over DDS: the state publisher and the dds: input
   ReportConfig report{};
+  UiConfig ui{};  // the operator page (ui_server.hpp)
   // Where the simulated arms stand at start (SimBus, the virtual CANopen rig): rad.
   std::array<rt::JointVec, kin::kArms> sim_start_q{kin::default_teleop_home(),
                                                    kin::default_teleop_home()};

@@ -6,7 +6,9 @@ target_compile_definitions(test_teleop_config PRIVATE C3_SOURCE_DIR="${CMAKE_SOU
 c3_add_gtest(test_teleop_tracking SOURCES tracking_report_test.cpp LIBS c3_teleop_lib)
 c3_add_gtest(test_teleop_jog SOURCES jog_command_test.cpp LIBS c3_teleop_lib)
 c3_add_gtest(test_teleop_sim_io SOURCES sim_io_command_test.cpp LIBS c3_teleop_lib)
-c3_add_gtest(test_teleop_session_analysis SOURCES session_analysis_test.cpp LIBS c3_teleop_lib)
+c3_add_gtest(test_teleop_ui_message SOURCES ui_message_test.cpp LIBS c3_teleop_lib)
+c3_add_gtest(test_teleop_session_analysis SOURCES session_analysis_test.cpp
+             LIBS c3_teleop_lib nlohmann_json::nlohmann_json LABELS integration)
 target_compile_definitions(test_teleop_session_analysis PRIVATE C3_DATA_DIR="${CMAKE_SOURCE_DIR}/data")
 
 c3_add_gtest(test_teleop_sim SOURCES sim_report_test.cpp LIBS c3_teleop_lib nlohmann_json::nlohmann_json
@@ -47,3 +49,9 @@ add_test(NAME test_teleop_session
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/session_test.sh $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/session)
 set_tests_properties(test_teleop_session PROPERTIES LABELS integration TIMEOUT 600 COST 60)
+# The operator page's server (issue 12): the page, the status stream, actions and their
+# token, the e-stop without one, and bad clients, against a live c3-teleop on SimBus.
+add_test(NAME test_teleop_ui
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/ui_test.py $<TARGET_FILE_DIR:c3-teleop>
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/ui)
+set_tests_properties(test_teleop_ui PROPERTIES LABELS integration TIMEOUT 300)

@@ -1,7 +1,8 @@
 // Reading a run's telemetry back (firmware/c3-teleop/telemetry_reader.hpp) and putting a
 // live session's RT rows on the tick grid (session_analysis.hpp): the rows the logger wrote
 // come back as they were (to the precision it prints), a file it did not write is refused
-// with its line and column, and holes in the rows are counted and held.
+// with its line and column, holes in the rows are counted and held, and the report made
+// from a simulated run's files is that run's report.
 #include "session_analysis.hpp"
 
 #include <unistd.h>
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 
 #include <gtest/gtest.h>
 
@@ -17,6 +19,7 @@
 #include "c3/rt/sim_driver.hpp"
 #include "c3/rt/telemetry.hpp"
 
+#include "sim_report.hpp"
 #include "telemetry_reader.hpp"
 #include "teleop_config.hpp"
 
@@ -24,6 +27,7 @@ namespace c3::teleop {
 namespace {
 
 namespace fs = std::filesystem;
+using nlohmann::json;
 
 struct Tapped {
   TelemetryFiles rows;
@@ -226,6 +230,77 @@ TEST(OnTickGrid, LostRowsAndSkippedReleasesAreHeldAndCounted) {
     EXPECT_EQ(g[i].q_cmd[0][0], want[i]) << i;
   }
   EXPECT_TRUE(on_tick_grid({}, kP, holes).empty());
+}
+
+// c3-teleop --analyse (issue 10 item 4) reads a run back from its telemetry files: given
+// the files of a simulated run, as a session directory, it must give that run's figures
+// (to the precision the files keep: 1 um for the desired pose, a tick for latency), the
+// same audit and the same grippers.
+TEST(SessionAnalysis, TheTelemetryOfASimulatedRunGivesItsFigures) {
+  auto cfg = std::make_unique<TeleopConfig>();
+  app::ConfigSchema schema = build_schema(*cfg);
+  ASSERT_FALSE(schema.load_string("[report]\nsweep = false\n").has_value());
+  ASSERT_TRUE(finalize(*cfg).ok());
+  const fs::path dir = fs::temp_directory_path() / ("c3-analyse-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  SimReportRequest req;
+  req.recording = std::string(C3_DATA_DIR) + "/three-claps.v6.jsonl.gz";
+  req.report_dir = (dir / "sim").string();
+  req.telemetry_csv = (dir / "session" / "telemetry.csv").string();
+  fs::create_directories(dir / "session");
+  const SimReportResult sim = run_sim_report(*cfg, req);
+  ASSERT_EQ(sim.exit_code, 0) << sim.message;
+  // The session directory --record would have left (frames_file may be a path elsewhere).
+  std::ofstream(dir / "session" / "session.json") << json({{"bus", "sim"},
+                                                           {"input", "replay:" + req.recording},
+                                                           {"frames_file", req.recording},
+                                                           {"telemetry", "telemetry.csv"},
+                                                           {"finished", false}})
+                                                         .dump();
+  const SimReportResult an =
+      run_session_analysis(*cfg, AnalyseRequest{(dir / "session").string(), ""});
+  ASSERT_EQ(an.exit_code, 0) << an.message;
+  std::ifstream si(dir / "sim" / "report.json");
+  std::ifstream ai(dir / "session" / "report.json");
+  const json a = json::parse(si, nullptr, false);
+  const json b = json::parse(ai, nullptr, false);
+  fs::remove_all(dir);
+  ASSERT_TRUE(a.is_object());
+  ASSERT_TRUE(b.is_object());
+  EXPECT_EQ(b["source"], "live session");
+  EXPECT_EQ(b["session"]["ticks_lost"], 0);
+  EXPECT_EQ(b["violations"], a["violations"]);
+  EXPECT_EQ(b["audit"]["ticks_checked"], a["audit"]["ticks_checked"]);
+  EXPECT_NEAR(b["audit"]["min_arm_distance_m"].get<double>(),
+              a["audit"]["min_arm_distance_m"].get<double>(), 1e-6);
+  EXPECT_EQ(b["grippers"], a["grippers"]);
+  for (const char* arm : {"left", "right"}) {
+    SCOPED_TRACE(arm);
+    EXPECT_EQ(b[arm]["frames_evaluated"], a[arm]["frames_evaluated"]);
+    EXPECT_GT(a[arm]["frames_evaluated"].get<int>(), 300);
+    EXPECT_EQ(b[arm]["within_caps"]["frames"], a[arm]["within_caps"]["frames"]);
+    EXPECT_EQ(b[arm]["catch_up"]["episodes"], a[arm]["catch_up"]["episodes"]);
+    for (const char* part : {"commanded", "plant"}) {
+      const json& x = a[arm][part];
+      const json& y = b[arm][part];
+      for (const char* ax : {"x", "y", "z"}) {
+        for (const char* st : {"mean", "max"}) {
+          EXPECT_NEAR(y["position_error_mm"][ax][st].get<double>(),
+                      x["position_error_mm"][ax][st].get<double>(), 2e-3)
+              << part << " " << ax << " " << st;
+        }
+      }
+      for (const char* an_ : {"roll", "pitch", "yaw"}) {
+        EXPECT_NEAR(y["orientation_error_deg"][an_]["mean"].get<double>(),
+                    x["orientation_error_deg"][an_]["mean"].get<double>(), 1e-3)
+            << part << " " << an_;
+      }
+      EXPECT_NEAR(y["latency_ms"]["mean"].get<double>(), x["latency_ms"]["mean"].get<double>(), 0.1)
+          << part;
+      EXPECT_NEAR(y["latency_ms"]["max"].get<double>(), x["latency_ms"]["max"].get<double>(), 0.2)
+          << part;
+    }
+  }
 }
 
 }  // namespace

@@ -1,0 +1,531 @@
+#include "ui_server.hpp"
+
+#include <sodium.h>
+
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
+#include <charconv>
+#include <chrono>
+#include <deque>
+#include <fstream>
+#include <set>
+
+#include "ui_page.hpp"
+
+namespace c3::teleop {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+namespace websocket = beast::websocket;
+namespace net = boost::asio;
+using tcp = net::ip::tcp;  // NOLINT(readability-identifier-naming): Asio's own name
+using nlohmann::json;
+
+namespace {
+
+constexpr auto kRequestTimeout = std::chrono::seconds(5);  // an HTTP request must arrive in this
+constexpr std::size_t kMaxQueuedReplies = 16;  // replies a client has not taken: then closed
+
+// "ADDRESS:PORT" (IPv6 as [ADDRESS]:PORT) into an endpoint; false if it is not one.
+bool parse_listen(const std::string& s, tcp::endpoint& out) {
+  const std::size_t colon = s.rfind(':');
+  if (colon == std::string::npos || colon + 1 >= s.size()) {
+    return false;
+  }
+  std::string host = s.substr(0, colon);
+  if (host.size() > 2 && host.front() == '[' && host.back() == ']') {
+    host = host.substr(1, host.size() - 2);
+  }
+  boost::system::error_code ec;
+  const net::ip::address addr = net::ip::make_address(host, ec);
+  if (ec) {
+    return false;
+  }
+  int port = -1;
+  const char* first = s.data() + colon + 1;
+  const char* last = s.data() + s.size();
+  const auto r = std::from_chars(first, last, port);
+  if (r.ec != std::errc() || r.ptr != last || port < 0 || port > 65535) {
+    return false;
+  }
+  out = tcp::endpoint(addr, static_cast<std::uint16_t>(port));
+  return true;
+}
+
+bool same_token(const std::string& a, const std::string& b) {
+  return !b.empty() && a.size() == b.size() && sodium_memcmp(a.data(), b.data(), a.size()) == 0;
+}
+
+}  // namespace
+
+ConfigError UiConfig::validate() const {
+  if (ConfigError e = params::check_ranges(kUiParams, *this); !e.ok()) {
+    return e;
+  }
+  tcp::endpoint ep;
+  if (!parse_listen(listen, ep)) {
+    return ConfigError::bad(params::key(kUiParams, "ui.listen"),
+                            "'" + listen + "' is not ADDRESS:PORT (an IP address, port 0-65535)");
+  }
+  return ConfigError::none();
+}
+
+UiAction parse_ui_message(const std::string& text, const std::string& token) {
+  UiAction a;
+  const json j = json::parse(text, nullptr, false);
+  if (!j.is_object() || !j.contains("cmd") || !j["cmd"].is_string()) {
+    a.error = "not a command: a JSON object with \"cmd\" is expected";
+    return a;
+  }
+  const std::string cmd = j["cmd"].get<std::string>();
+  const bool with_arm = cmd == "servo-on" || cmd == "servo-off" || cmd == "move-home";
+  if (!with_arm && cmd != "estop" && cmd != "reset") {
+    a.error = "unknown command '" + cmd.substr(0, 32) +
+              "' (estop, servo-on, servo-off, move-home, reset)";
+    return a;
+  }
+  a.words.push_back(cmd);
+  if (with_arm && j.contains("arm")) {
+    const json& arm = j["arm"];
+    if (!arm.is_string() || (arm != "left" && arm != "right" && arm != "both")) {
+      a.words.clear();
+      a.error = "arm: left, right or both";
+      return a;
+    }
+    a.words.push_back(arm.get<std::string>());
+  }
+  // The e-stop works without a token, whatever else the message holds.
+  if (cmd != "estop") {
+    const std::string given =
+        j.contains("token") && j["token"].is_string() ? j["token"].get<std::string>() : "";
+    if (!same_token(given, token)) {
+      a.words.clear();
+      a.token_refused = true;
+      a.error = "refused: this action needs the token c3-teleop printed at start-up";
+    }
+  }
+  return a;
+}
+
+// --- the server ----------------------------------------------------------------------
+
+class UiServer::Impl {
+ public:
+  struct Counters {
+    std::atomic<std::uint64_t> connections{0}, refused_full{0}, bad_requests{0}, messages{0},
+        bad_messages{0}, refused_token{0}, frames_dropped{0}, slow_closed{0}, actions{0};
+  };
+
+  Impl(const UiConfig& c, const Handler& h, const StatusFn& st, const std::string& t)
+      : cfg(c), handler(h), status(st), token(t), acceptor(io), tick(io) {}
+
+  void accept();
+  void broadcast();
+  // The server's own counters, in every status frame (the page shows them; tests read them).
+  [[nodiscard]] json counters_json() const {
+    return {{"connections", n.connections.load()},
+            {"refused_full", n.refused_full.load()},
+            {"bad_requests", n.bad_requests.load()},
+            {"messages", n.messages.load()},
+            {"bad_messages", n.bad_messages.load()},
+            {"refused_token", n.refused_token.load()},
+            {"frames_dropped", n.frames_dropped.load()},
+            {"slow_closed", n.slow_closed.load()},
+            {"actions", n.actions.load()},
+            {"pages", pages.size()}};
+  }
+
+  const UiConfig& cfg;
+  const Handler& handler;
+  const StatusFn& status;
+  const std::string& token;
+  net::io_context io;
+  tcp::acceptor acceptor;
+  net::steady_timer tick;
+  std::size_t open = 0;  // connections open (io thread)
+  std::set<std::shared_ptr<class WsSession>> pages;
+  std::set<class HttpSession*> requests;  // registered by each HttpSession while it lives
+  Counters n;
+};
+
+using Impl = UiServer::Impl;
+
+// One WebSocket page: status frames out (dropped while it is still writing one), action
+// messages in, their replies queued (bounded).
+class WsSession : public std::enable_shared_from_this<WsSession> {
+ public:
+  WsSession(beast::tcp_stream stream, Impl& s) : ws_(std::move(stream)), s_(s), poll_(s.io) {}
+
+  void start(http::request<http::string_body> req) {
+    beast::get_lowest_layer(ws_).expires_never();
+    ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
+    ws_.read_message_max(static_cast<std::size_t>(s_.cfg.max_message_bytes));
+    ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) {
+      if (!ec) {
+        self->s_.pages.insert(self);
+        self->last_taken_ = std::chrono::steady_clock::now();
+        self->read();
+      } else {
+        self->close();
+      }
+    });
+  }
+
+  // A status frame, unless the previous write is still going (a slow reader).
+  void offer_status(const std::shared_ptr<const std::string>& frame) {
+    if (writing_) {
+      ++s_.n.frames_dropped;
+      const auto behind = std::chrono::steady_clock::now() - last_taken_;
+      if (behind > std::chrono::duration<double>(s_.cfg.slow_reader_s)) {
+        ++s_.n.slow_closed;
+        close();
+      }
+      return;
+    }
+    write(frame);
+  }
+
+  void close() {
+    if (closed_) {
+      return;
+    }
+    closed_ = true;
+    s_.pages.erase(shared_from_this());
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).socket().close(ec);
+  }
+
+  ~WsSession() { --s_.open; }
+
+ private:
+  void read() {
+    ws_.async_read(
+        in_, [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_read(ec); });
+  }
+
+  void on_read(beast::error_code ec) {
+    if (ec) {
+      if (ec == websocket::error::message_too_big) {
+        ++s_.n.bad_messages;
+      }
+      return close();
+    }
+    ++s_.n.messages;
+    const std::string text = beast::buffers_to_string(in_.data());
+    in_.consume(in_.size());
+    const json j = json::parse(text, nullptr, false);
+    const json id = j.is_object() && j.contains("id") ? j["id"] : json();
+    const UiAction a = parse_ui_message(text, s_.token);
+    if (!a.error.empty()) {
+      ++(a.token_refused ? s_.n.refused_token : s_.n.bad_messages);
+      reply(id, {{"ok", false}, {"error", a.error}});
+      return read();
+    }
+    ++s_.n.actions;
+    app::ControlResponse r = s_.handler(a.words);
+    if (r.poll) {
+      await(id, std::move(r.poll),
+            std::chrono::steady_clock::now() + std::chrono::milliseconds(r.wait_ms));
+    } else {
+      reply(id, r.reply);
+    }
+    read();
+  }
+
+  // A deferred verdict: polled every 2 ms on the server's thread until it is there.
+  void await(json id, app::ControlResponse::Poll poll, std::chrono::steady_clock::time_point end) {
+    const bool expired = std::chrono::steady_clock::now() >= end;
+    if (std::optional<json> done = poll(expired)) {
+      return reply(id, *done);
+    }
+    poll_.expires_after(std::chrono::milliseconds(2));
+    poll_.async_wait(
+        [self = shared_from_this(), id, poll = std::move(poll), end](beast::error_code ec) mutable {
+          if (!ec && !self->closed_) {
+            self->await(id, std::move(poll), end);
+          }
+        });
+  }
+
+  void reply(const json& id, const json& body) {
+    if (replies_.size() >= kMaxQueuedReplies) {
+      return close();  // it sends actions and never reads their replies
+    }
+    replies_.push_back(
+        std::make_shared<const std::string>(json{{"id", id}, {"reply", body}}.dump()));
+    if (!writing_) {
+      write_next_reply();
+    }
+  }
+
+  void write_next_reply() {
+    if (replies_.empty()) {
+      return;
+    }
+    std::shared_ptr<const std::string> r = replies_.front();
+    replies_.pop_front();
+    write(r);
+  }
+
+  void write(const std::shared_ptr<const std::string>& text) {
+    writing_ = true;
+    ws_.text(true);
+    ws_.async_write(net::buffer(*text),
+                    [self = shared_from_this(), text](beast::error_code ec, std::size_t) {
+                      self->writing_ = false;
+                      if (ec) {
+                        return self->close();
+                      }
+                      self->last_taken_ = std::chrono::steady_clock::now();
+                      self->write_next_reply();
+                    });
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  Impl& s_;
+  net::steady_timer poll_;
+  beast::flat_buffer in_;
+  std::deque<std::shared_ptr<const std::string>> replies_;
+  std::chrono::steady_clock::time_point last_taken_{};
+  bool writing_ = false;
+  bool closed_ = false;
+};
+
+// One HTTP connection: a request within the limits and the timeout, answered, or upgraded
+// to a page's WebSocket at /ws.
+class HttpSession : public std::enable_shared_from_this<HttpSession> {
+ public:
+  HttpSession(tcp::socket socket, Impl& s) : stream_(std::move(socket)), s_(s) {
+    s_.requests.insert(this);
+  }
+  ~HttpSession() {
+    s_.requests.erase(this);
+    if (!upgraded_) {
+      --s_.open;
+    }
+  }
+  HttpSession(const HttpSession&) = delete;
+  HttpSession& operator=(const HttpSession&) = delete;
+
+  void close() {
+    if (!upgraded_) {
+      stream_.close();
+    }
+  }
+
+  void start() {
+    parser_.emplace();
+    parser_->header_limit(static_cast<std::uint32_t>(s_.cfg.max_message_bytes));
+    parser_->body_limit(static_cast<std::uint64_t>(s_.cfg.max_message_bytes));
+    stream_.expires_after(kRequestTimeout);
+    http::async_read(
+        stream_, buf_, *parser_,
+        [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_request(ec); });
+  }
+
+ private:
+  void on_request(beast::error_code ec) {
+    if (ec) {
+      if (ec == beast::error::timeout) {
+        ++s_.n.bad_requests;  // it did not finish its request in time: closed
+      } else if (ec != http::error::end_of_stream && ec != net::error::operation_aborted) {
+        ++s_.n.bad_requests;  // malformed or over the limits
+        respond(http::status::bad_request, "text/plain", "bad request\n", false);
+      }
+      return;
+    }
+    http::request<http::string_body> req = parser_->release();
+    if (websocket::is_upgrade(req) && req.target() == "/ws") {
+      upgraded_ = true;
+      std::make_shared<WsSession>(std::move(stream_), s_)->start(std::move(req));
+      return;
+    }
+    if (req.method() != http::verb::get) {
+      ++s_.n.bad_requests;
+      return respond(http::status::method_not_allowed, "text/plain", "GET only\n", false);
+    }
+    if (req.target() == "/" || req.target() == "/index.html") {
+      return respond(http::status::ok, "text/html; charset=utf-8", std::string(kUiPage),
+                     req.keep_alive());
+    }
+    if (req.target() == "/status") {
+      return respond(http::status::ok, "application/json", s_.status().dump() + "\n",
+                     req.keep_alive());
+    }
+    ++s_.n.bad_requests;
+    respond(http::status::not_found, "text/plain", "not found\n", req.keep_alive());
+  }
+
+  void respond(http::status st, const char* type, std::string body, bool keep_alive) {
+    auto res = std::make_shared<http::response<http::string_body>>(st, 11);
+    res->set(http::field::server, "c3-teleop");
+    res->set(http::field::content_type, type);
+    res->set(http::field::cache_control, "no-store");
+    res->keep_alive(keep_alive);
+    res->body() = std::move(body);
+    res->prepare_payload();
+    stream_.expires_after(kRequestTimeout);
+    http::async_write(stream_, *res,
+                      [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
+                        if (!ec && res->keep_alive()) {
+                          self->start();
+                        } else {
+                          beast::error_code ignored;
+                          self->stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+                        }
+                      });
+  }
+
+  beast::tcp_stream stream_;
+  Impl& s_;
+  beast::flat_buffer buf_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  bool upgraded_ = false;
+};
+
+void UiServer::Impl::accept() {
+  acceptor.async_accept([this](beast::error_code ec, tcp::socket socket) {
+    if (ec) {
+      if (ec != net::error::operation_aborted) {
+        accept();
+      }
+      return;
+    }
+    ++n.connections;
+    if (open >= static_cast<std::size_t>(cfg.max_clients)) {
+      ++n.refused_full;  // closed at once: the ones already served keep their place
+      beast::error_code ignored;
+      socket.close(ignored);
+    } else {
+      ++open;
+      std::make_shared<HttpSession>(std::move(socket), *this)->start();
+    }
+    accept();
+  });
+}
+
+void UiServer::Impl::broadcast() {
+  if (!pages.empty()) {
+    const auto frame = std::make_shared<const std::string>(
+        json{{"status", status()}, {"server", counters_json()}}.dump());
+    // A copy: a page closed for being slow leaves the set meanwhile.
+    const std::set<std::shared_ptr<WsSession>> now = pages;
+    for (const auto& p : now) {
+      p->offer_status(frame);
+    }
+  }
+  tick.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(1.0 / cfg.rate_hz)));
+  tick.async_wait([this](beast::error_code ec) {
+    if (!ec) {
+      broadcast();
+    }
+  });
+}
+
+UiServer::UiServer(UiConfig cfg, Handler handler, StatusFn status)
+    : cfg_(std::move(cfg)), handler_(std::move(handler)), status_(std::move(status)) {}
+
+UiServer::~UiServer() {
+  stop();
+}
+
+std::optional<std::string> UiServer::start() {
+  if (!cfg_.token_file.empty()) {
+    std::ifstream in(cfg_.token_file);
+    if (!in || !std::getline(in, token_) || token_.size() < 16) {
+      return "ui.token_file " + cfg_.token_file + ": cannot read a token of 16 characters or more";
+    }
+  } else {
+    if (sodium_init() < 0) {
+      return "libsodium did not initialise: no random token";
+    }
+    std::array<unsigned char, 16> raw{};
+    randombytes_buf(raw.data(), raw.size());
+    std::array<char, 2 * 16 + 1> hex{};
+    sodium_bin2hex(hex.data(), hex.size(), raw.data(), raw.size());
+    token_ = hex.data();
+  }
+  tcp::endpoint ep;
+  (void)parse_listen(cfg_.listen, ep);  // validated with the config
+  loopback_ = ep.address().is_loopback();
+  impl_ = std::make_unique<Impl>(cfg_, handler_, status_, token_);
+  beast::error_code ec;
+  impl_->acceptor.open(ep.protocol(), ec);
+  if (!ec) {
+    impl_->acceptor.set_option(net::socket_base::reuse_address(true), ec);
+  }
+  if (!ec) {
+    impl_->acceptor.bind(ep, ec);
+  }
+  if (!ec) {
+    impl_->acceptor.listen(net::socket_base::max_listen_connections, ec);
+  }
+  if (ec) {
+    impl_.reset();
+    return "ui.listen " + cfg_.listen + ": " + ec.message();
+  }
+  impl_->accept();
+  impl_->broadcast();
+  thread_ = std::thread([this] { impl_->io.run(); });
+  return std::nullopt;
+}
+
+void UiServer::stop() {
+  if (!impl_) {
+    return;
+  }
+  // Everything closed on the server's thread; run() then returns once the handlers of the
+  // closed connections have run, and nothing is left that could touch what goes next.
+  net::post(impl_->io, [this] {
+    beast::error_code ec;
+    impl_->acceptor.close(ec);
+    impl_->tick.cancel();
+    const auto pages = impl_->pages;
+    for (const auto& p : pages) {
+      p->close();
+    }
+    const auto requests = impl_->requests;
+    for (HttpSession* r : requests) {
+      r->close();
+    }
+  });
+  if (thread_.joinable()) {
+    thread_.join();
+  }
+  impl_.reset();
+}
+
+std::string UiServer::url() const {
+  if (!impl_) {
+    return {};
+  }
+  beast::error_code ec;
+  const tcp::endpoint ep = impl_->acceptor.local_endpoint(ec);
+  const std::string host =
+      ep.address().is_v6() ? "[" + ep.address().to_string() + "]" : ep.address().to_string();
+  return "http://" + host + ":" + std::to_string(ep.port()) + "/";
+}
+
+UiCounters UiServer::counters() const {
+  UiCounters c;
+  if (!impl_) {
+    return c;
+  }
+  const Impl::Counters& n = impl_->n;
+  c.connections = n.connections;
+  c.refused_full = n.refused_full;
+  c.bad_requests = n.bad_requests;
+  c.messages = n.messages;
+  c.bad_messages = n.bad_messages;
+  c.refused_token = n.refused_token;
+  c.frames_dropped = n.frames_dropped;
+  c.slow_closed = n.slow_closed;
+  c.actions = n.actions;
+  return c;
+}
+
+}  // namespace c3::teleop

@@ -1,0 +1,118 @@
+// The operator page (issue 12): an HTTP + WebSocket endpoint on its own normal-priority
+// thread (Boost.Beast, one io_context). It serves the page at "/", the status as JSON at
+// "/status", and at "/ws" a WebSocket that pushes the status at ui.rate_hz and takes
+// actions as JSON messages:
+//   {"id": N, "cmd": "estop"}                                       no token needed
+//   {"id": N, "cmd": "servo-on"|"servo-off"|"move-home", "arm": "left"|"right"|"both",
+//    "token": T}
+//   {"id": N, "cmd": "reset", "token": T}
+// answered with {"reply": {...the c3-ctl reply...}, "id": N}. The actions go through the
+// same handler as the control socket (c3-ctl), so their verdicts are the RT task's.
+//
+// It reads only the controller's published status (a seqlock snapshot) and the handler's
+// replies: nothing here can delay the RT task. Bad input is refused or dropped and never
+// blocks: a request larger than the limits, garbage, a message that is not one of the
+// above (an error reply), more than ui.max_clients connections (closed at once), a client
+// that does not finish its request (timeout), a slow reader (status frames it cannot take
+// are dropped, and after ui.slow_reader_ms behind it is closed).
+//
+// The token: ui.token_file's first line, else 32 random hex digits made at start-up and
+// printed. Actions other than the e-stop need it; compared in constant time.
+//
+// Host code (allocates, sockets); never on the RT path. Errors: start() returns the text.
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "c3/app/control_channel.hpp"
+#include "c3/core/params.hpp"
+
+namespace c3::teleop {
+
+struct UiConfig {
+  bool enabled = true;
+  std::string listen = "127.0.0.1:8080";  // address:port (port 0: any free port, printed)
+  std::string token_file;                 // empty: a token made at start-up, printed
+  std::int32_t max_clients = 8;
+  double rate_hz = 30.0;
+  std::int32_t max_message_bytes = 4096;
+  double slow_reader_s = 5.0;
+  [[nodiscard]] ConfigError validate() const;
+};
+
+// One parameter per line: a table (ADR 0085).
+// clang-format off
+inline constexpr std::array kUiParams{
+    params::flag<&UiConfig::enabled>("ui.enabled", "serve the operator page (HTTP + WebSocket; docs/operator.md)"),
+    params::text<&UiConfig::listen>("ui.listen", "address:port of the page; anything but loopback needs care (the token guards actions, not the view)"),
+    params::text<&UiConfig::token_file>("ui.token_file", "file whose first line is the action token (empty: a random token printed at start-up)"),
+    params::integer<&UiConfig::max_clients>("ui.max_clients", "", params::closed(1, 64), "page connections served at once; more are closed at once"),
+    params::number<&UiConfig::rate_hz>("ui.rate_hz", "Hz", params::closed(1.0, 60.0), "status pushed to each page"),
+    params::integer<&UiConfig::max_message_bytes>("ui.max_message_bytes", "B", params::closed(256, 65536), "largest request or message taken from a page; larger: refused and closed"),
+    params::number<&UiConfig::slow_reader_s>("ui.slow_reader_ms", "ms", params::closed(100.0, 60000.0), "a page that takes no status for this long is closed").scaled(params::kMs),
+};
+// clang-format on
+
+struct UiCounters {
+  std::uint64_t connections = 0;     // accepted (HTTP or WebSocket)
+  std::uint64_t refused_full = 0;    // closed at once: max_clients reached
+  std::uint64_t bad_requests = 0;    // malformed, oversized or unknown requests
+  std::uint64_t messages = 0;        // WebSocket messages taken
+  std::uint64_t bad_messages = 0;    // not JSON, unknown command, missing fields
+  std::uint64_t refused_token = 0;   // actions without the right token
+  std::uint64_t frames_dropped = 0;  // status frames a slow reader could not take
+  std::uint64_t slow_closed = 0;     // slow readers closed
+  std::uint64_t actions = 0;         // actions handed to the handler
+};
+
+class UiServer {
+ public:
+  using Handler = app::ControlServer::Handler;  // the control socket's: words -> reply
+  using StatusFn = std::function<nlohmann::json()>;
+
+  UiServer(UiConfig cfg, Handler handler, StatusFn status);
+  ~UiServer();
+  UiServer(const UiServer&) = delete;
+  UiServer& operator=(const UiServer&) = delete;
+
+  // Reads or makes the token, binds, listens and starts the thread. The error text names
+  // the address or the file.
+  [[nodiscard]] std::optional<std::string> start();
+  void stop();
+
+  [[nodiscard]] std::string url() const;  // "http://ADDRESS:PORT/" (the port bound)
+  [[nodiscard]] const std::string& token() const { return token_; }
+  [[nodiscard]] bool loopback() const { return loopback_; }
+  [[nodiscard]] UiCounters counters() const;
+
+  class Impl;
+
+ private:
+  UiConfig cfg_;
+  Handler handler_;
+  StatusFn status_;
+  std::string token_;
+  bool loopback_ = true;
+  std::unique_ptr<Impl> impl_;
+  std::thread thread_;
+};
+
+// The action a page's message asks for, as the control socket's words, or the reason it is
+// refused ("unknown command", "token"): the page protocol's rules, testable alone.
+struct UiAction {
+  std::vector<std::string> words;
+  std::string error;  // non-empty: refused
+  bool token_refused = false;
+};
+UiAction parse_ui_message(const std::string& text, const std::string& token);
+
+}  // namespace c3::teleop
