@@ -2,6 +2,7 @@
 c3_module(hal RT
   SOURCES
     src/servo_bus.cpp
+    src/electric_gripper.cpp
     src/sim_bus.cpp
     src/mock_bus.cpp
   PUBLIC c3::core c3::kin)

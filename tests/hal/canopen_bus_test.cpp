@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 
 #include "c3/hal/can/can_frame.hpp"
+#include "c3/hal/canopen/bus_load.hpp"
 #include "c3/hal/canopen/stack.hpp"
 #include "c3/hal/sizes.hpp"
 #include "c3/kin/robot.hpp"
@@ -645,6 +646,232 @@ TEST(CanOpenIoNode, TheCyclicPathDoesNotAllocate) {
     (void)r.stack->write_setpoints(r.t, r.sp);
   }
   EXPECT_TRUE(r.fb.io.valid);
+}
+
+// --- electric grippers (ADR 0103) -------------------------------------------------------
+
+CanOpenConfig with_grippers() {
+  CanOpenConfig c = make_default_canopen_config();
+  c.grippers.enabled = true;
+  c.grippers.left_node_id = 7;   // on can0 beside the left arm's drives 1..6
+  c.grippers.right_node_id = 7;  // on can1
+  c.grippers.drive.open_width_m = 0.080;
+  c.grippers.drive.closed_width_m = 0.010;
+  c.grippers.drive.counts_per_m = 1.0e6;
+  c.grippers.drive.speed_m_s = 0.35;  // 70 mm stroke in 0.2 s
+  c.grippers.drive.accel_m_s2 = 5.0;
+  c.grippers.drive.force_fraction = 0.3;
+  return c;
+}
+
+TEST(CanOpenGripper, BootsInProfilePositionWithItsProfileAndForceAndEnablesAtOnce) {
+  Rig r(with_grippers());
+  r.open();
+  const ElectricGripperConfig& d = r.cfg.grippers.drive;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    FakeDrive& g = *r.stack->gripper(a);
+    EXPECT_EQ(g.nmt_state(), co::NmtState::kOperational);
+    EXPECT_EQ(g.mode_display(), co::kModeProfilePosition);
+    EXPECT_EQ(g.profile_velocity(), 350'000U);
+    EXPECT_EQ(g.profile_acceleration(), d.accel_counts_s2());
+    EXPECT_EQ(g.profile_deceleration(), d.accel_counts_s2());
+    EXPECT_EQ(g.max_torque_permille(), 300U) << "30 % of rated torque is 300 per mille";
+    EXPECT_EQ(g.heartbeat_period_ms(), r.cfg.timing.drive_heartbeat_ms);
+  }
+  // Enabled within a few SYNCs, the arms still off: the gripper's power is its own. Three
+  // CiA 402 steps, each seen in a TPDO1 that comes every kGripperPdoEverySyncs SYNCs.
+  const int n = r.until(
+      [&] {
+        return r.stack->gripper(0)->state() == Cia402State::kOperationEnabled &&
+               r.stack->gripper(1)->state() == Cia402State::kOperationEnabled && r.fb.grip[0].valid;
+      },
+      40 * kN);
+  ASSERT_GT(n, 0);
+  EXPECT_LE(n, (4 * kGripperPdoEverySyncs + 2) * kN);
+  EXPECT_EQ(r.fb.power[0], PowerState::kOff);
+  EXPECT_TRUE(r.fb.grip[0].present);
+  EXPECT_NEAR(r.fb.grip[0].closed_fraction, 0.0, 1e-9) << "it starts at the open width";
+  EXPECT_EQ(r.fb.grip[0].faults, 0U);
+  EXPECT_EQ(r.fb.faults, 0U) << std::hex << r.fb.faults;
+  // Enabled where they stand: no set-point until a command changes.
+  r.run(10 * kN);
+  EXPECT_EQ(r.stack->gripper(0)->counters().set_points, 0U);
+  const CanOpenGripperDiag gd = r.diag().grippers[1];
+  EXPECT_TRUE(gd.enabled);
+  EXPECT_EQ(gd.node_id, 7);
+  EXPECT_EQ(gd.bus, 1);
+  EXPECT_EQ(gd.state, Cia402State::kOperationEnabled);
+  EXPECT_GT(gd.tpdo_received, 4U);  // every kGripperPdoEverySyncs SYNCs
+}
+
+// Both grippers enabled and reporting (the arms need not be on).
+void grippers_ready(Rig& r) {
+  ASSERT_GT(r.until([&] { return r.fb.grip[0].valid && r.fb.grip[1].valid; }, 40 * kN), 0);
+}
+
+// Ticks until arm a's fake gripper has acknowledged `count` set-points.
+int until_set_point(Rig& r, std::size_t a, std::uint64_t count) {
+  return r.until([&] { return r.stack->gripper(a)->counters().set_points >= count; }, 20 * kN);
+}
+
+TEST(CanOpenGripper, AGripCommandIsANewSetPointWithinThreeSyncsAndTheJawsGetThere) {
+  Rig r(with_grippers());
+  r.open();
+  grippers_ready(r);
+  FakeDrive& g = *r.stack->gripper(0);
+  r.sp.grip_close = {true, false};
+  const int n = until_set_point(r, 0, 1);
+  ASSERT_GT(n, 0);
+  // Sent at the next exchange, taken at the SYNC after it, acknowledged in the TPDO of the
+  // one after: within three SYNC cycles.
+  EXPECT_LE(n, 3 * kN);
+  EXPECT_EQ(g.target_counts(), 10'000) << "the closed width, 10 mm";
+  EXPECT_NE(g.controlword() & co::kCwPpChangeImmediately, 0);
+  // The master lowers bit 4 once it sees the acknowledge (its TPDO1 every
+  // kGripperPdoEverySyncs SYNCs); the drive then drops bit 12.
+  const int lowered = r.until([&] { return (g.controlword() & co::kCwPpNewSetPoint) == 0; },
+                              (2 * kGripperPdoEverySyncs + 2) * kN);
+  EXPECT_GT(lowered, 0);
+  EXPECT_GT(r.until([&] { return !g.set_point_acknowledged(); }, 4 * kN), 0);
+  // 70 mm at 350 mm/s: 0.2 s = 2000 ticks, plus the ramps and a SYNC of reporting.
+  const int m = r.until([&] { return r.fb.grip[0].closed_fraction >= 1.0; }, 4000);
+  ASSERT_GT(m, 0);
+  EXPECT_GT(m + n, 1800) << "at the profile speed, not at once";
+  EXPECT_NE(g.statusword() & co::kSwTargetReached, 0);
+  EXPECT_EQ(r.stack->gripper(1)->counters().set_points, 0U) << "the right gripper was not asked";
+  // Open again: a second set-point, to the open width.
+  r.sp.grip_close = {false, false};
+  ASSERT_GT(until_set_point(r, 0, 2), 0);
+  EXPECT_EQ(g.target_counts(), 80'000);
+  EXPECT_GT(r.until([&] { return r.fb.grip[0].closed_fraction <= 0.0; }, 4000), 0);
+  EXPECT_EQ(r.diag().grippers[0].set_points, 2U);
+  EXPECT_EQ(r.fb.grip[0].faults, 0U);
+}
+
+TEST(CanOpenGripper, APartStopsTheJawsForceLimited) {
+  Rig r(with_grippers());
+  r.open();
+  grippers_ready(r);
+  FakeDrive& g = *r.stack->gripper(1);
+  g.set_part(true, 45'000);  // a 45 mm part: half way between 80 and 10 mm
+  r.sp.grip_close = {false, true};
+  ASSERT_GT(until_set_point(r, 1, 1), 0);
+  r.run(4000);
+  EXPECT_TRUE(g.part_blocks());
+  EXPECT_NEAR(r.fb.grip[1].closed_fraction, 0.5, 1e-3);
+  EXPECT_TRUE(r.fb.grip[1].valid);
+  EXPECT_EQ(g.statusword() & co::kSwTargetReached, 0) << "the closed width is not reached";
+  EXPECT_EQ(r.fb.faults, 0U);
+}
+
+TEST(CanOpenGripper, KeepsItsGripThroughTheArmsQuickStopAndCategoryZeroStop) {
+  Rig r(with_grippers());
+  r.open();
+  r.power_on();
+  grippers_ready(r);
+  r.sp.grip_close = {true, true};
+  ASSERT_GT(until_set_point(r, 0, 1), 0);
+  r.run(3000);
+  ASSERT_GE(r.fb.grip[0].closed_fraction, 1.0);
+  ASSERT_EQ(r.stack->quick_stop(kin::Arm::kLeft), BusStatus::kOk);
+  ASSERT_EQ(r.stack->disable_now(kin::Arm::kRight), BusStatus::kOk);
+  r.sp.active = {false, false};
+  EXPECT_GT(
+      r.until(
+          [&] { return r.fb.power[0] == PowerState::kOff && r.fb.power[1] == PowerState::kOff; },
+          400 * kN),
+      0);
+  r.run(20 * kN);
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    EXPECT_EQ(r.stack->gripper(a)->state(), Cia402State::kOperationEnabled) << a;
+    EXPECT_EQ(r.stack->gripper(a)->target_counts(), 10'000) << a;
+    EXPECT_GE(r.fb.grip[a].closed_fraction, 1.0) << a;
+    EXPECT_EQ(r.stack->gripper(a)->counters().set_points, 1U) << "nothing re-commanded it";
+  }
+}
+
+TEST(CanOpenGripper, ASilentGripperIsReportedAndTheArmsAreNotStopped) {
+  Rig r(with_grippers());
+  r.open();
+  r.power_on();
+  grippers_ready(r);
+  r.stack->gripper(0)->set_silent(true);
+  const int n = r.until([&] { return (r.fb.grip[0].faults & kFaultHeartbeatLost) != 0; }, 2000);
+  ASSERT_GT(n, 0);
+  EXPECT_LE(n, (r.cfg.timing.heartbeat_timeout_ms + 5) * 10) << "within the heartbeat timeout";
+  EXPECT_FALSE(r.fb.grip[0].valid);
+  EXPECT_NE(r.fb.grip[0].faults & kFaultFeedbackMissing, 0U);
+  EXPECT_TRUE(r.fb.grip[1].valid);
+  EXPECT_EQ(r.fb.faults, 0U) << "the gripper's faults are its own";
+  EXPECT_EQ(r.fb.power[0], PowerState::kOn);
+  EXPECT_EQ(r.fb.power[1], PowerState::kOn);
+  EXPECT_NE(r.diag().grippers[0].faults & kFaultHeartbeatLost, 0U);
+  // Back, and a fault reset clears what no longer holds.
+  r.stack->gripper(0)->set_silent(false);
+  r.run(10 * kN);
+  ASSERT_EQ(r.stack->fault_reset(), BusStatus::kOk);
+  EXPECT_GT(r.until([&] { return r.fb.grip[0].faults == 0 && r.fb.grip[0].valid; }, 20 * kN), 0);
+}
+
+TEST(CanOpenGripper, ConfigRefusalsNameTheKey) {
+  const auto refusal = [](const CanOpenConfig& c) { return c.validate().message(); };
+  CanOpenConfig c = with_grippers();
+  EXPECT_TRUE(c.validate().ok()) << refusal(c);
+  c.grippers.drive.closed_width_m = 0.080;
+  EXPECT_NE(refusal(c).find("gripper.closed_width_mm"), std::string::npos) << refusal(c);
+  c = with_grippers();
+  c.grippers.drive.speed_m_s = 0.0;
+  EXPECT_NE(refusal(c).find("gripper.speed_mm_s"), std::string::npos) << refusal(c);
+  c = with_grippers();
+  c.grippers.drive.force_fraction = 1.5;
+  EXPECT_NE(refusal(c).find("gripper.force_percent"), std::string::npos) << refusal(c);
+  c = with_grippers();
+  c.grippers.left_node_id = 3;  // the left arm's third drive
+  EXPECT_NE(refusal(c).find("canopen.gripper_left_node_id"), std::string::npos) << refusal(c);
+  EXPECT_NE(refusal(c).find("a drive's node id"), std::string::npos) << refusal(c);
+  c = with_grippers();
+  c.io.enabled = true;
+  c.io.bus = 1;
+  c.io.node_id = 7;
+  EXPECT_NE(refusal(c).find("canopen.gripper_right_node_id"), std::string::npos) << refusal(c);
+  c = with_grippers();
+  c.grippers.right_node_id = 127;
+  EXPECT_NE(refusal(c).find("master"), std::string::npos) << refusal(c);
+  // Both arms on one bus: the two grippers need two ids.
+  c = with_grippers();
+  c.buses.resize(1);
+  for (std::size_t j = 0; j < kin::kJoints; ++j) {
+    c.joints[j].bus = 0;
+    c.joints[j].node_id = static_cast<std::uint8_t>(j + 1);
+  }
+  c.grippers.left_node_id = 20;
+  c.grippers.right_node_id = 20;
+  c.bus_load_limit = 1.0;
+  EXPECT_NE(refusal(c).find("left gripper"), std::string::npos) << refusal(c);
+}
+
+TEST(CanOpenGripper, ItsPdosAreInTheBusLoad) {
+  const BusLoadReport without = compute_bus_load(make_default_canopen_config());
+  const BusLoadReport with = compute_bus_load(with_grippers());
+  ASSERT_EQ(with.buses.size(), 2U);
+  EXPECT_EQ(with.buses[0].grip.frames_per_cycle, 2.0 / kGripperPdoEverySyncs);
+  EXPECT_EQ(with.buses[0].grip.payload_bytes, 6U);
+  EXPECT_GT(with.buses[0].load_worst, without.buses[0].load_worst);
+  EXPECT_TRUE(with.within_limit) << format_bus_load(with, with_grippers());
+  EXPECT_NE(format_bus_load(with, with_grippers()).find("grip PDOs"), std::string::npos);
+}
+
+TEST(CanOpenGripper, TheCyclicPathDoesNotAllocate) {
+  Rig r(with_grippers());
+  r.open();
+  c3::test::NoAllocGuard guard;
+  for (int k = 0; k < 4000; ++k) {
+    r.sp.grip_close = {k / 1000 % 2 == 1, k / 1500 % 2 == 1};
+    r.t += kTick;
+    (void)r.stack->read_feedback(r.t, r.fb);
+    (void)r.stack->write_setpoints(r.t, r.sp);
+  }
+  EXPECT_GE(r.stack->gripper(0)->counters().set_points, 2U);
 }
 
 TEST(CanOpenStack, RefusesAnInvalidRig) {

@@ -6,6 +6,7 @@
 
 #include "c3/hal/can/can_timing.hpp"
 #include "c3/hal/sizes.hpp"
+#include "c3/kin/robot.hpp"
 
 namespace c3::hal {
 
@@ -55,8 +56,12 @@ BusLoadReport compute_bus_load(const CanOpenConfig& config) noexcept {
     l.cycle_us = cycle_us;
     const double nodes = static_cast<double>(l.nodes);
     const double io_nodes = config.io.enabled && config.io.bus == b ? 1.0 : 0.0;
+    double grip_nodes = 0.0;
+    for (std::size_t a = 0; a < kin::kArms; ++a) {
+      grip_nodes += config.grippers.enabled && config.gripper_bus(a) == b ? 1.0 : 0.0;
+    }
     const double hb_per_cycle =
-        (nodes + io_nodes) * cycle_us / (1000.0 * config.timing.drive_heartbeat_ms) +
+        (nodes + io_nodes + grip_nodes) * cycle_us / (1000.0 * config.timing.drive_heartbeat_ms) +
         (config.timing.master_heartbeat_ms > 0
              ? cycle_us / (1000.0 * config.timing.master_heartbeat_ms)
              : 0.0);
@@ -67,9 +72,11 @@ BusLoadReport compute_bus_load(const CanOpenConfig& config) noexcept {
     l.tpdo = frame_class(nodes, config.torque_feedback ? 8U : 6U, bc.fd, bc.bitrate, dr);
     l.heartbeat = frame_class(hb_per_cycle, 1, false, bc.bitrate, 0);
     l.io = frame_class(2.0 * io_nodes, 1, false, bc.bitrate, 0);
-    const FrameClassLoad* classes[] = {&l.sync, &l.rpdo, &l.tpdo, &l.heartbeat, &l.io};
-    const bool fd_of[] = {false, bc.fd, bc.fd, false, false};
-    for (std::size_t k = 0; k < 5; ++k) {
+    // Every kGripperPdoEverySyncs SYNCs on average; a command's RPDO1 at once (the peak).
+    l.grip = frame_class(2.0 * grip_nodes / kGripperPdoEverySyncs, 6, bc.fd, bc.bitrate, dr);
+    const FrameClassLoad* classes[] = {&l.sync, &l.rpdo, &l.tpdo, &l.heartbeat, &l.io, &l.grip};
+    const bool fd_of[] = {false, bc.fd, bc.fd, false, false, bc.fd};
+    for (std::size_t k = 0; k < 6; ++k) {
       const FrameClassLoad& c = *classes[k];
       l.frames_per_cycle += c.frames_per_cycle;
       l.bits_per_cycle_nominal += c.frames_per_cycle * c.bits_nominal;
@@ -78,9 +85,10 @@ BusLoadReport compute_bus_load(const CanOpenConfig& config) noexcept {
       l.busy_us_worst += c.frames_per_cycle * c.time_worst_us;
     }
     const double hb_frames_peak =
-        nodes + io_nodes + (config.timing.master_heartbeat_ms > 0 ? 1.0 : 0.0);
-    l.peak_cycle_us_worst =
-        l.busy_us_worst + (hb_frames_peak - hb_per_cycle) * l.heartbeat.time_worst_us;
+        nodes + io_nodes + grip_nodes + (config.timing.master_heartbeat_ms > 0 ? 1.0 : 0.0);
+    l.peak_cycle_us_worst = l.busy_us_worst +
+                            (hb_frames_peak - hb_per_cycle) * l.heartbeat.time_worst_us +
+                            (2.0 * grip_nodes - l.grip.frames_per_cycle) * l.grip.time_worst_us;
     l.load_nominal = l.busy_us_nominal / cycle_us;
     l.load_worst = l.busy_us_worst / cycle_us;
     l.peak_cycle_load = l.peak_cycle_us_worst / cycle_us;
@@ -121,14 +129,11 @@ std::string format_bus_load(const BusLoadReport& report, const CanOpenConfig& co
     const struct {
       const char* name;
       const FrameClassLoad* c;
-    } rows[] = {{"SYNC", &l.sync},
-                {"RPDO1", &l.rpdo},
-                {"TPDO1", &l.tpdo},
-                {"heartbeat", &l.heartbeat},
-                {"I/O PDOs", &l.io}};
+    } rows[] = {{"SYNC", &l.sync},           {"RPDO1", &l.rpdo},  {"TPDO1", &l.tpdo},
+                {"heartbeat", &l.heartbeat}, {"I/O PDOs", &l.io}, {"grip PDOs", &l.grip}};
     for (const auto& row : rows) {
-      if (row.c == &l.io && l.io.frames_per_cycle == 0.0) {
-        continue;  // no safety I/O node on this bus
+      if ((row.c == &l.io || row.c == &l.grip) && row.c->frames_per_cycle == 0.0) {
+        continue;  // no safety I/O node / no gripper on this bus
       }
       std::snprintf(line, sizeof line, "  %-10s %10.2f %6u %10u / %-10u %10.1f\n", row.name,
                     row.c->frames_per_cycle, row.c->payload_bytes, row.c->bits_nominal,

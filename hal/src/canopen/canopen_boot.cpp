@@ -27,7 +27,8 @@ constexpr std::size_t kFormatBuffer = 512;
 constexpr std::uint8_t kOtherPdos = 3;  // PDOs 2..4, switched off
 constexpr std::uint32_t kDeviceProfileMask = 0xFFFFU;
 // The service channel hears 4 ids per node (TPDO1, EMCY, heartbeat, SDO response).
-static_assert(4 * (kin::kJoints + 1) <= kMaxChannelFilters, "channel filter lists too short");
+static_assert(4 * (kin::kJoints + 1 + kin::kArms) <= kMaxChannelFilters,
+              "channel filter lists too short");
 
 std::string format(const char* fmt, ...) __attribute__((format(printf, 1, 2)));
 std::string format(const char* fmt, ...) {
@@ -97,6 +98,9 @@ bool BootSequence::all_marked(const NodeMarks& ok) const noexcept {
   for (const Node& n : m_.nodes) {
     all = all && ok.joint[n.joint];
   }
+  for (const GripNode& g : m_.grips) {
+    all = all && (!g.enabled || ok.grip[g.arm]);
+  }
   return all;
 }
 
@@ -126,6 +130,12 @@ std::string BootSequence::missing_nodes(const NodeMarks& ok) const {
   }
   if (m_.io.enabled && !ok.io) {
     s += format("%s%u@%s (the safety I/O node)", s.empty() ? "" : ", ", m_.io.id, iface(m_.io.bus));
+  }
+  for (const GripNode& g : m_.grips) {
+    if (g.enabled && !ok.grip[g.arm]) {
+      s += format("%s%u@%s (the %s gripper)", s.empty() ? "" : ", ", g.id, iface(g.bus),
+                  g.arm == 0 ? "left" : "right");
+    }
   }
   return s;
 }
@@ -287,12 +297,11 @@ bool BootSequence::map_rpdo1(const Node& n, BusStatus& st) {
          write(n, co::kObjRpdoMap, 0, 2, 1, st) && write(n, co::kObjRpdoComm, 1, n.cob_rpdo, 4, st);
 }
 
-// TPDO1: statusword + position actual (+ torque actual), on every SYNC.
-bool BootSequence::map_tpdo1(const Node& n, BusStatus& st) {
-  const bool torque = m_.cfg.torque_feedback;
+// TPDO1: statusword + position actual (+ torque actual), every `every` SYNCs.
+bool BootSequence::map_tpdo1(const Node& n, bool torque, BusStatus& st, std::uint8_t every) {
   const std::uint8_t entries = torque ? 3 : 2;
   return write(n, co::kObjTpdoComm, 1, co::kCobInvalid | n.cob_tpdo, 4, st) &&
-         write(n, co::kObjTpdoComm, 2, 1, 1, st) && write(n, co::kObjTpdoMap, 0, 0, 1, st) &&
+         write(n, co::kObjTpdoComm, 2, every, 1, st) && write(n, co::kObjTpdoMap, 0, 0, 1, st) &&
          write(n, co::kObjTpdoMap, 1, co::pdo_map_entry(co::kObjStatusword, 0, 16), 4, st) &&
          write(n, co::kObjTpdoMap, 2, co::pdo_map_entry(co::kObjPositionActual, 0, 32), 4, st) &&
          (!torque ||
@@ -315,7 +324,7 @@ bool BootSequence::disable_other_pdos(const Node& n, BusStatus& st) {
 }
 
 // The mode switch must show in 0x6061 before the drive may be enabled.
-BusStatus BootSequence::await_csp_mode(const Node& n) {
+BusStatus BootSequence::await_mode(const Node& n, std::int8_t mode, const char* name) {
   BusStatus st = BusStatus::kOk;
   std::uint32_t v = 0;
   const std::int64_t deadline = m_.transport.now_ns() + m_.cfg.boot.mode_check_timeout_ns;
@@ -323,15 +332,17 @@ BusStatus BootSequence::await_csp_mode(const Node& n) {
     if (!read(n, co::kObjModesOfOperationDisplay, 0, v, st)) {
       return st;
     }
-    if (static_cast<std::int8_t>(v & 0xFFU) == co::kModeCsp) {
+    if (static_cast<std::int8_t>(v & 0xFFU) == mode) {
       return BusStatus::kOk;
     }
     if (m_.transport.now_ns() >= deadline) {
       return fail(BusStatus::kFault, "mode check", n.bus, n.id,
-                  format("node %u on %s: 0x6061 shows mode %d, not 8 (CSP), %lld ms after "
-                         "0x6060 = 8",
+                  format("node %u on %s: 0x6061 shows mode %d, not %d (%s), %lld ms after "
+                         "0x6060 = %d",
                          n.id, iface(n.bus), static_cast<int>(static_cast<std::int8_t>(v)),
-                         static_cast<long long>(m_.cfg.boot.mode_check_timeout_ns / kMs)));
+                         static_cast<int>(mode), name,
+                         static_cast<long long>(m_.cfg.boot.mode_check_timeout_ns / kMs),
+                         static_cast<int>(mode)));
     }
     m_.transport.wait_until(m_.transport.now_ns() + kModePollNs);
   }
@@ -379,11 +390,36 @@ BusStatus BootSequence::configure_node(const Node& n, co::InterpolationPeriod ip
   if (m_.cfg.boot.check_device_type && !check_device_type(n, st)) {
     return st;
   }
-  if (!configure_timing(n, ip, st) || !map_rpdo1(n, st) || !map_tpdo1(n, st) ||
-      !disable_other_pdos(n, st)) {
+  if (!configure_timing(n, ip, st) || !map_rpdo1(n, st) ||
+      !map_tpdo1(n, m_.cfg.torque_feedback, st) || !disable_other_pdos(n, st)) {
     return st;
   }
-  return await_csp_mode(n);
+  return await_mode(n, co::kModeCsp, "CSP");
+}
+
+BusStatus BootSequence::configure_grip_node(const GripNode& g) {
+  const Node n = g.as_node();
+  const ElectricGripperConfig& d = m_.cfg.grippers.drive;
+  BusStatus st = BusStatus::kOk;
+  if (m_.cfg.boot.check_device_type && !check_device_type(n, st)) {
+    return st;
+  }
+  // No 0x1016 consumer of the master's heartbeat: a gripper that loses the master keeps
+  // its grip (its own heartbeat still tells the master it is alive).
+  const bool ok = write(n, co::kObjProducerHeartbeat, 0, m_.cfg.timing.drive_heartbeat_ms, 2, st) &&
+                  write(n, co::kObjModesOfOperation, 0,
+                        static_cast<std::uint8_t>(co::kModeProfilePosition), 1, st) &&
+                  write(n, co::kObjProfileVelocity, 0, d.speed_counts_s(), 4, st) &&
+                  write(n, co::kObjProfileAcceleration, 0, d.accel_counts_s2(), 4, st) &&
+                  write(n, co::kObjProfileDeceleration, 0, d.accel_counts_s2(), 4, st) &&
+                  write(n, co::kObjMaxTorque, 0, d.max_torque_permille(), 2, st) &&
+                  map_rpdo1(n, st) &&
+                  map_tpdo1(n, false, st, static_cast<std::uint8_t>(kGripperPdoEverySyncs)) &&
+                  disable_other_pdos(n, st);
+  if (!ok) {
+    return st;
+  }
+  return await_mode(n, co::kModeProfilePosition, "profile position");
 }
 
 // --- open() stages ---------------------------------------------------------------------
@@ -460,6 +496,16 @@ void BootSequence::build_topology() {
   m_.io.enabled = cfg.io.enabled;
   m_.io.bus = cfg.io.bus;
   m_.io.id = cfg.io.node_id;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    GripNode& g = m_.grips[a];
+    g = GripNode{};
+    g.enabled = cfg.grippers.enabled;
+    g.arm = static_cast<std::uint8_t>(a);
+    g.bus = cfg.gripper_bus(a);
+    g.id = cfg.grippers.node_id(a);
+    g.cob_tpdo = co::kCobTpdo[0] + g.id;
+    g.cob_rpdo = co::kCobRpdo[0] + g.id;
+  }
 }
 
 // The cyclic channel hears only what the RT path handles; the service one also the SDO
@@ -488,6 +534,15 @@ BusStatus BootSequence::open_channels() {
         (void)svc.ids.push_back(base + m_.io.id);
       }
       (void)svc.ids.push_back(co::kCobSdoTx + m_.io.id);
+    }
+    for (const GripNode& g : m_.grips) {  // the grippers: 4 more each
+      if (g.enabled && g.bus == b) {
+        for (const std::uint32_t base : {co::kCobTpdo[0], co::kCobEmcy, co::kCobHeartbeat}) {
+          (void)cyc.ids.push_back(base + g.id);
+          (void)svc.ids.push_back(base + g.id);
+        }
+        (void)svc.ids.push_back(co::kCobSdoTx + g.id);
+      }
     }
     for (auto* pair : {&m_.buses[b].service, &m_.buses[b].cyclic}) {
       std::unique_ptr<CanChannel> ch;
@@ -534,6 +589,15 @@ void BootSequence::record_heartbeat(std::size_t b, const CanRxFrame& rx, NmtStat
       m_.io.nmt = hb.value();
       m_.io.hb_ns = rx.timestamp_ns;
       ok.io = ok.io || hb.value() == want;
+    }
+    return;
+  }
+  if (GripNode* g = m_.grip_at(b, f.id - co::kCobHeartbeat)) {
+    const auto hb = co::decode_heartbeat(f);
+    if (hb.ok()) {
+      g->nmt = hb.value();
+      g->hb_ns = rx.timestamp_ns;
+      ok.grip[g->arm] = ok.grip[g->arm] || hb.value() == want;
     }
     return;
   }
@@ -585,7 +649,19 @@ BusStatus BootSequence::configure_nodes() {
       return st;
     }
   }
-  return m_.io.enabled ? configure_io_node() : BusStatus::kOk;
+  if (m_.io.enabled) {
+    if (const BusStatus st = configure_io_node(); st != BusStatus::kOk) {
+      return st;
+    }
+  }
+  for (const GripNode& g : m_.grips) {
+    if (g.enabled) {
+      if (const BusStatus st = configure_grip_node(g); st != BusStatus::kOk) {
+        return st;
+      }
+    }
+  }
+  return BusStatus::kOk;
 }
 
 // NMT start; every node must report operational.
@@ -607,6 +683,13 @@ BusStatus BootSequence::start_and_await_operational(NodeMarks& ok) {
       return st;
     }
   }
+  for (const GripNode& g : m_.grips) {
+    if (g.enabled) {
+      if (const BusStatus st = start(g.as_node()); st != BusStatus::kOk) {
+        return st;
+      }
+    }
+  }
   return await_heartbeats(NmtState::kOperational, m_.cfg.boot.start_timeout_ns, "start",
                           "operational heartbeat", "NMT start", ok);
 }
@@ -621,6 +704,20 @@ void BootSequence::record_first_tpdo(std::size_t b, const CanRxFrame& rx, NodeMa
       m_.io.last_tpdo_ns = rx.timestamp_ns;
       m_.io.heard = true;
       ok.io = true;
+    }
+    return;
+  }
+  GripNode* g = m_.grip_at(b, nid);
+  if (g != nullptr && f.id == g->cob_tpdo) {
+    const auto fb = co::decode_tpdo_csp(f, false);
+    if (fb.ok()) {  // the gripper holds where it stands until a command changes
+      g->sw = fb.value().statusword;
+      g->state = co::decode_statusword(g->sw);
+      g->pos = fb.value().position_counts;
+      g->target = g->pos;
+      g->last_tpdo_ns = rx.timestamp_ns;
+      g->heard = true;
+      ok.grip[g->arm] = true;
     }
     return;
   }
@@ -685,6 +782,11 @@ void BootSequence::finish(std::int64_t t0) {
     if (is_faulted(n.state)) {
       // Not a boot failure: the fault is reported and a fault reset may clear it.
       n.faults |= kFaultDrive;
+    }
+  }
+  for (GripNode& g : m_.grips) {
+    if (g.enabled && is_faulted(g.state)) {
+      g.faults |= kFaultDrive;  // reported; a fault reset may clear it
     }
   }
   for (std::size_t b = 0; b < m_.bus_count; ++b) {

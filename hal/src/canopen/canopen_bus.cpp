@@ -134,6 +134,12 @@ void CanOpenBus::diagnostics(CanOpenDiagnostics& out) const noexcept {
   out.io = CanOpenIoNodeDiag{io.enabled, io.bus,          io.id,      io.nmt,
                              io.inputs,  io.outputs,      io.tpdo_rx, io.malformed,
                              io.emcy_rx, io.last_tpdo_ns, io.hb_ns};
+  for (const canopen_internal::GripNode& g : m.grips) {
+    out.grippers[g.arm] = CanOpenGripperDiag{
+        g.enabled, g.bus,         g.id,      g.state,     g.nmt,          g.sw,
+        g.cw,      g.pos,         g.target,  g.emcy_code, g.faults,       g.set_points,
+        g.tpdo_rx, g.tpdo_missed, g.emcy_rx, g.malformed, g.last_tpdo_ns, g.hb_ns};
+  }
   out.ticks = impl_->cyclic.ticks();
   out.exchanges = impl_->cyclic.exchanges();
   out.log_dropped = m.log.dropped();

@@ -242,12 +242,21 @@ void CyclicExchange::start_supervision(std::int64_t now) noexcept {
     n.state_since_ns = now;
   }
   m_.io.hb_ns = std::max(m_.io.hb_ns, now);
+  for (GripNode& g : m_.grips) {
+    g.hb_ns = std::max(g.hb_ns, now);
+    g.state_since_ns = now;
+  }
 }
 
 void CyclicExchange::supervise_heartbeats(std::int64_t now) noexcept {
   for (Node& n : m_.nodes) {
     if (now - n.hb_ns > m_.hb_timeout_ns) {
       n.faults |= kFaultHeartbeatLost;
+    }
+  }
+  for (GripNode& g : m_.grips) {
+    if (g.enabled && now - g.hb_ns > m_.hb_timeout_ns) {
+      g.faults |= kFaultHeartbeatLost;  // the gripper's own: reported, never an arm stop
     }
   }
 }
@@ -388,6 +397,62 @@ void CyclicExchange::on_io_frame(Bus& bus, const CanRxFrame& rx) noexcept {
   }
 }
 
+void CyclicExchange::on_grip_tpdo(Bus& bus, GripNode& g, const CanRxFrame& rx) noexcept {
+  const auto r = co::decode_tpdo_csp(rx.frame, false);  // statusword + position, 6 bytes
+  if (!r.ok()) {
+    ++g.malformed;
+    g.faults |= kFaultProtocol;
+    return;
+  }
+  ++g.tpdo_rx;
+  g.sw = r.value().statusword;
+  g.pos = r.value().position_counts;
+  g.last_tpdo_ns = rx.timestamp_ns;
+  g.heard = true;
+  const std::int64_t age = rx.timestamp_ns - bus.sync_ns;
+  g.got_on_time = g.got_on_time || (bus.syncs > 0 && age >= 0 && age <= m_.deadline_ns);
+  const Cia402State s = co::decode_statusword(g.sw);
+  if (s != g.state) {
+    g.state = s;
+    g.state_since_ns = rx.timestamp_ns;
+  }
+  if (is_faulted(s)) {
+    g.faults |= kFaultDrive;
+  }
+}
+
+void CyclicExchange::on_grip_frame(Bus& bus, GripNode& g, const CanRxFrame& rx) noexcept {
+  const CanFrame& f = rx.frame;
+  const std::uint32_t fn = f.id & ~kNodeIdMask;
+  if (f.id == g.cob_tpdo) {
+    on_grip_tpdo(bus, g, rx);
+  } else if (fn == co::kCobHeartbeat) {
+    const auto h = co::decode_heartbeat(f);
+    if (!h.ok()) {
+      ++g.malformed;
+      g.faults |= kFaultProtocol;
+      return;
+    }
+    g.hb_ns = std::max(g.hb_ns, rx.timestamp_ns);
+    g.nmt = h.value();
+    if (h.value() != NmtState::kOperational) {
+      g.faults |= kFaultProtocol;  // rebooted or left operational
+    }
+  } else if (fn == co::kCobEmcy) {
+    const auto e = co::decode_emcy(f);
+    ++g.emcy_rx;
+    if (!e.ok()) {
+      ++g.malformed;
+      g.faults |= kFaultProtocol;
+    } else if (e.value().error_code != co::kEmcyNoError) {
+      g.emcy_code = e.value().error_code;
+      g.faults |= kFaultEmergency;
+    }
+  } else {
+    ++bus.unexpected;
+  }
+}
+
 void CyclicExchange::dispatch(std::size_t b, const CanRxFrame& rx) noexcept {
   Bus& bus = m_.buses[b];
   const CanFrame& f = rx.frame;
@@ -398,6 +463,10 @@ void CyclicExchange::dispatch(std::size_t b, const CanRxFrame& rx) noexcept {
   const std::uint32_t nid = f.id & kNodeIdMask;
   if (m_.io.enabled && b == m_.io.bus && nid == m_.io.id && !f.is_extended() && !f.is_rtr()) {
     on_io_frame(bus, rx);
+    return;
+  }
+  if (GripNode* g = f.is_extended() || f.is_rtr() ? nullptr : m_.grip_at(b, nid)) {
+    on_grip_frame(bus, *g, rx);
     return;
   }
   const std::uint32_t fn = f.id & ~kNodeIdMask;
@@ -418,9 +487,27 @@ void CyclicExchange::dispatch(std::size_t b, const CanRxFrame& rx) noexcept {
   }
 }
 
+void CyclicExchange::close_grip_cycles() noexcept {
+  for (GripNode& g : m_.grips) {
+    if (!g.enabled || m_.buses[g.bus].syncs == 0) {
+      continue;
+    }
+    if (g.got_on_time) {
+      g.misses = 0;
+    } else {
+      ++g.tpdo_missed;
+      if (++g.misses >= kGripperPdoEverySyncs * m_.cfg.timing.tpdo_miss_limit) {
+        g.faults |= kFaultFeedbackMissing;
+      }
+    }
+    g.got_on_time = false;
+  }
+}
+
 // End of a SYNC cycle (at the exchange tick, before the next SYNC).
 void CyclicExchange::close_cycle() noexcept {
   const CanOpenConfig& cfg = m_.cfg;
+  close_grip_cycles();
   if (m_.io.enabled && m_.buses[m_.io.bus].syncs > 0) {
     m_.io.misses = m_.io.got_on_time ? 0 : m_.io.misses + 1;
     m_.io.got_on_time = false;
@@ -458,8 +545,32 @@ void CyclicExchange::close_cycle() noexcept {
   }
 }
 
+// A fault reset clears a gripper's faults as a drive's: what still holds stays latched.
+void CyclicExchange::reset_grip_faults(std::int64_t now, bool phase_start) noexcept {
+  for (GripNode& g : m_.grips) {
+    if (!phase_start) {
+      if (!is_faulted(g.state)) {
+        g.faults &= ~kFaultDrive;
+      }
+      continue;
+    }
+    std::uint32_t keep = 0;
+    if (now - g.hb_ns > m_.hb_timeout_ns) {
+      keep |= kFaultHeartbeatLost;
+    }
+    if (g.misses >= kGripperPdoEverySyncs) {  // (its TPDO1 comes every few SYNCs)
+      keep |= kFaultFeedbackMissing;
+    }
+    if (is_faulted(g.state)) {
+      keep |= kFaultDrive;
+    }
+    g.faults &= keep;
+  }
+}
+
 void CyclicExchange::process_reset(std::int64_t now) noexcept {
   if (reset_requested_) {
+    reset_grip_faults(now, true);
     reset_requested_ = false;
     reset_phase_ = 1;
     reset_started_ns_ = now;
@@ -482,6 +593,7 @@ void CyclicExchange::process_reset(std::int64_t now) noexcept {
       m_.buses[b].faults &= m_.buses[b].bus_off ? kFaultBusOff : 0U;
     }
   } else if (reset_phase_ >= 3) {
+    reset_grip_faults(now, false);
     bool any_faulted = false;
     for (Node& n : m_.nodes) {
       if (is_faulted(n.state)) {
@@ -524,6 +636,25 @@ void CyclicExchange::fill(Feedback& out) const noexcept {
                  last_now_ - io.hb_ns <= m_.hb_timeout_ns &&
                  io.misses < m_.cfg.timing.tpdo_miss_limit;
   out.io.inputs = io.inputs;
+  fill_grips(out);
+}
+
+void CyclicExchange::fill_grips(Feedback& out) const noexcept {
+  for (const GripNode& g : m_.grips) {
+    GripperSample& s = out.grip[g.arm];
+    if (!g.enabled) {
+      s = GripperSample{};
+      continue;
+    }
+    s.present = true;
+    s.closed_fraction = m_.cfg.grippers.drive.closed_fraction(g.pos);
+    // Trusted while operational, heard lately, on time and enabled.
+    s.valid = g.heard && g.nmt == NmtState::kOperational &&
+              last_now_ - g.hb_ns <= m_.hb_timeout_ns &&
+              g.misses < kGripperPdoEverySyncs * m_.cfg.timing.tpdo_miss_limit &&
+              g.state == Cia402State::kOperationEnabled;
+    s.faults = g.faults;
+  }
 }
 
 // --- power state machine ---------------------------------------------------------------
@@ -685,9 +816,81 @@ void CyclicExchange::step_arm_power(std::size_t a, std::int64_t now) noexcept {
   }
 }
 
+// Profile position handshake (CiA 402): bit 4 high with the new target until the drive
+// acknowledges (statusword bit 12), then bit 4 low until it clears bit 12; only then the
+// next set-point. Bit 5 (change immediately): a new command replaces one under way.
+std::uint16_t CyclicExchange::grip_set_point_cw(GripNode& g, std::int64_t now) noexcept {
+  std::uint16_t cw = co::kCwEnableOperation | co::kCwPpChangeImmediately;
+  const bool ack = (g.sw & co::kSwPpSetPointAck) != 0;
+  if (g.pending) {
+    if (ack) {
+      g.pending = false;
+      g.await_ack_low = true;
+      return cw;
+    }
+    if (now - g.set_point_ns > m_.cfg.power.step_timeout_ns) {
+      g.faults |= kFaultPowerTimeout;  // not acknowledged in time: still asking
+    }
+    return static_cast<std::uint16_t>(cw | co::kCwPpNewSetPoint);
+  }
+  if (g.await_ack_low && !ack) {
+    g.await_ack_low = false;
+  }
+  if (!g.await_ack_low && g.have_command && (g.want_close != g.issued_close || g.reissue)) {
+    g.reissue = false;
+    const ElectricGripperConfig& d = m_.cfg.grippers.drive;
+    g.issued_close = g.want_close;
+    g.target = g.want_close ? d.closed_counts() : d.open_counts();
+    g.pending = true;
+    g.set_point_ns = now;
+    ++g.set_points;
+    cw = static_cast<std::uint16_t>(cw | co::kCwPpNewSetPoint);
+  }
+  return cw;
+}
+
+// A gripper is walked up to operation enabled and kept there, whatever its arm does: it
+// holds its part through servo off, stops and faults (ADR 0103). A faulted one waits for a
+// fault reset; one that does not reach operation enabled in time latches
+// kFaultPowerTimeout (its own).
+void CyclicExchange::step_grip(GripNode& g, std::int64_t now) noexcept {
+  std::uint16_t cw = co::kCwDisableVoltage;
+  switch (g.state) {
+    case Cia402State::kSwitchOnDisabled: cw = co::kCwShutdown; break;
+    case Cia402State::kReadyToSwitchOn: cw = co::kCwSwitchOn; break;
+    case Cia402State::kSwitchedOn:
+      g.target = g.pos;  // enabled where it stands: no jump
+      cw = co::kCwEnableOperation;
+      break;
+    case Cia402State::kOperationEnabled: cw = grip_set_point_cw(g, now); break;
+    case Cia402State::kQuickStopActive: cw = co::kCwEnableOperation; break;
+    default: cw = co::kCwDisableVoltage; break;
+  }
+  if (g.state != Cia402State::kOperationEnabled) {
+    // Enabled again (after a fault reset) the drive stands where it is: the standing
+    // command is issued anew then. Before the first set-point there is none (at start the
+    // jaws stay put).
+    g.pending = false;
+    g.await_ack_low = false;
+    g.reissue = g.set_points > 0;
+    if (!is_faulted(g.state) && now - g.state_since_ns > m_.cfg.power.step_timeout_ns) {
+      g.faults |= kFaultPowerTimeout;
+    }
+  }
+  if (reset_phase_ == 2 && is_faulted(g.state)) {
+    cw = co::kCwFaultReset;
+  }
+  g.cw = cw;
+}
+
 void CyclicExchange::step_power(std::int64_t now) noexcept {
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     step_arm_power(a, now);
+  }
+  for (GripNode& g : m_.grips) {
+    if (g.enabled) {
+      step_grip(g, now);
+    }
   }
   if (reset_phase_ == 1 || reset_phase_ == 2) {
     ++reset_phase_;
@@ -713,6 +916,13 @@ BusStatus CyclicExchange::write_setpoints(std::int64_t now, const Setpoints& sp)
   sp_counts_ = counts;
   sp_active_ = sp.active;
   m_.io.outputs = sp.io_outputs;
+  for (GripNode& g : m_.grips) {
+    g.want_close = sp.grip_close[g.arm];
+    if (!g.have_command) {  // the first command is the baseline: the jaws stay put
+      g.have_command = true;
+      g.issued_close = g.want_close;
+    }
+  }
   const bool exchange = m_.is_exchange_tick(ticks_);
   ++ticks_;
   BusStatus st = BusStatus::kOk;
@@ -758,6 +968,15 @@ BusStatus CyclicExchange::send_exchange(std::size_t b, std::int64_t now) noexcep
     f.id = co::kCobRpdo[0] + m_.io.id;
     f.len = 1;
     f.data[0] = m_.io.outputs;
+  }
+  for (GripNode& g : m_.grips) {  // controlword + target, like a drive's RPDO1
+    const bool due =
+        bus.syncs % kGripperPdoEverySyncs == 0 || g.cw != g.sent_cw || g.target != g.sent_target;
+    if (g.enabled && g.bus == b && due) {
+      bus.tx[k++] = co::make_rpdo_csp(g.cob_rpdo, g.cw, g.target, bus.fd);
+      g.sent_cw = g.cw;
+      g.sent_target = g.target;
+    }
   }
   if (m_.master_hb_ns > 0 && now >= bus.next_master_hb_ns) {
     bus.tx[k++] = co::make_heartbeat(timing.master_node_id, NmtState::kOperational);

@@ -38,7 +38,8 @@ constexpr std::size_t kMaxRxBatchesPerRead = 4;  // 4 x kCanRxBatch frames per b
 // The first cyclic call drains what queued up since open() (heartbeats only: no SYNC was
 // sent), bounded by the kernel's default receive buffer (~555 frames) with a margin.
 constexpr std::size_t kMaxRxBatchesAtStart = 64;
-constexpr std::size_t kMaxTxPerBus = 1 + kin::kJoints + 1 + 1;  // SYNC, RPDOs, I/O, heartbeat
+// SYNC, the drives' RPDOs, the I/O node's, the grippers', the master heartbeat.
+constexpr std::size_t kMaxTxPerBus = 1 + kin::kJoints + 1 + kin::kArms + 1;
 constexpr std::int64_t kMs = 1'000'000;
 // Node ids occupy the low 7 bits of a predefined-connection-set COB-ID (CiA 301).
 constexpr std::uint32_t kNodeIdMask = 0x7FU;
@@ -172,6 +173,58 @@ struct IoNode {
   }
 };
 
+// An electric gripper (cfg.grippers, ADR 0103): a CiA 402 drive in profile position mode.
+// Its power follows only its own state (enabled from the first exchange on, whatever the
+// arms do); Setpoints::grip_close becomes a set-point at the open or the closed width.
+struct GripNode {
+  bool enabled = false;
+  std::uint8_t arm = 0;
+  std::uint8_t bus = 0;
+  std::uint8_t id = 0;
+  std::uint32_t cob_tpdo = 0;
+  std::uint32_t cob_rpdo = 0;
+  // feedback
+  std::uint16_t sw = 0;
+  co::Cia402State state = co::Cia402State::kUnknown;
+  std::int64_t state_since_ns = 0;
+  std::int32_t pos = 0;
+  std::int64_t last_tpdo_ns = 0;
+  bool got_on_time = false;  // an on-time TPDO in the current SYNC cycle
+  std::int32_t misses = 0;   // consecutive cycles without one
+  bool heard = false;        // a TPDO since boot
+  std::int64_t hb_ns = 0;
+  co::NmtState nmt = co::NmtState::kBootUp;
+  std::uint16_t emcy_code = 0;
+  // command
+  std::uint16_t cw = 0;
+  std::int32_t target = 0;    // 0x607A in its RPDO1
+  std::uint16_t sent_cw = 0;  // the RPDO1 last sent: a change goes out at once
+  std::int32_t sent_target = 0;
+  bool have_command = false;      // a Setpoints::grip_close seen: the first is the baseline
+  bool want_close = false;        // the newest Setpoints::grip_close
+  bool issued_close = false;      // what the newest set-point asked for
+  bool pending = false;           // bit 4 set, until the drive acknowledges (bit 12)
+  bool await_ack_low = false;     // bit 4 cleared, until the drive clears bit 12
+  bool reissue = false;           // the drive was out of operation enabled: command it again
+  std::int64_t set_point_ns = 0;  // when the pending set-point went out
+  std::uint32_t faults = 0;       // latched BusFault bits (the gripper's own)
+  // counters
+  std::uint64_t set_points = 0;
+  std::uint64_t tpdo_rx = 0;
+  std::uint64_t tpdo_missed = 0;
+  std::uint64_t emcy_rx = 0;
+  std::uint64_t malformed = 0;
+  // For the SDO helpers of boot, which address a node by bus and id.
+  [[nodiscard]] Node as_node() const noexcept {
+    Node n;
+    n.bus = bus;
+    n.id = id;
+    n.cob_tpdo = cob_tpdo;
+    n.cob_rpdo = cob_rpdo;
+    return n;
+  }
+};
+
 struct MasterState {
   MasterState(const CanOpenConfig& c, CanTransport& t) : cfg(c), transport(t) {}
 
@@ -180,6 +233,7 @@ struct MasterState {
   bool open = false;
   std::array<Node, kin::kJoints> nodes{};
   IoNode io{};
+  std::array<GripNode, kin::kArms> grips{};
   std::array<Bus, hal::kMaxCanBuses> buses{};
   std::size_t bus_count = 0;
   // derived timing (set by boot from cfg.timing)
@@ -192,6 +246,15 @@ struct MasterState {
   // RT-safe. A full log ring drops the frame and counts it (CandumpLog::dropped()), which
   // diagnostics report: the log is a record, never a reason to stall the exchange.
   void log_frame(std::size_t b, std::int64_t t, const CanFrame& f) noexcept;
+  // The electric gripper with node id `id` on bus b, or nullptr. RT-safe.
+  [[nodiscard]] GripNode* grip_at(std::size_t b, std::uint32_t id) noexcept {
+    for (GripNode& g : grips) {
+      if (g.enabled && g.bus == b && g.id == id) {
+        return &g;
+      }
+    }
+    return nullptr;
+  }
   // The latched faults of arm a's nodes and of the buses they sit on. RT-safe.
   [[nodiscard]] std::uint32_t arm_faults(std::size_t a) const noexcept;
   // True on the ticks at which SYNC and the RPDOs go out (every sync_period_ticks).
@@ -233,6 +296,12 @@ class CyclicExchange {
   void on_heartbeat(Node& n, const CanRxFrame& rx) noexcept;
   // A frame of the safety I/O node (TPDO1 inputs, heartbeat, EMCY).
   void on_io_frame(Bus& bus, const CanRxFrame& rx) noexcept;
+  // A frame of an electric gripper (TPDO1 statusword + position, heartbeat, EMCY).
+  void on_grip_frame(Bus& bus, GripNode& g, const CanRxFrame& rx) noexcept;
+  void on_grip_tpdo(Bus& bus, GripNode& g, const CanRxFrame& rx) noexcept;
+  void close_grip_cycles() noexcept;
+  void reset_grip_faults(std::int64_t now, bool phase_start) noexcept;
+  void fill_grips(Feedback& out) const noexcept;
   void start_supervision(std::int64_t now) noexcept;
   void supervise_heartbeats(std::int64_t now) noexcept;
   void close_cycle() noexcept;
@@ -241,6 +310,9 @@ class CyclicExchange {
   // power state machine
   void step_power(std::int64_t now) noexcept;
   void step_arm_power(std::size_t a, std::int64_t now) noexcept;
+  // The grippers' own power state machine and set-point handshake (never the arms').
+  void step_grip(GripNode& g, std::int64_t now) noexcept;
+  std::uint16_t grip_set_point_cw(GripNode& g, std::int64_t now) noexcept;
   std::uint16_t node_controlword(Node& n, const ArmState& arm, std::int64_t now) noexcept;
   std::uint16_t enable_cw(Node& n, std::int64_t since, std::int64_t now) noexcept;
   std::uint16_t disable_cw(Node& n, std::int64_t since, std::int64_t now) noexcept;
@@ -270,9 +342,11 @@ class CyclicExchange {
 struct NodeMarks {
   std::array<bool, kin::kJoints> joint{};
   bool io = false;
+  std::array<bool, kin::kArms> grip{};
   void clear() noexcept {
     joint.fill(false);
     io = false;
+    grip.fill(false);
   }
 };
 
@@ -311,9 +385,13 @@ class BootSequence {
   bool check_device_type(const Node& n, BusStatus& st);
   bool configure_timing(const Node& n, co::InterpolationPeriod ip, BusStatus& st);
   bool map_rpdo1(const Node& n, BusStatus& st);
-  bool map_tpdo1(const Node& n, BusStatus& st);
+  bool map_tpdo1(const Node& n, bool torque, BusStatus& st, std::uint8_t every = 1);
   bool disable_other_pdos(const Node& n, BusStatus& st);
-  BusStatus await_csp_mode(const Node& n);
+  BusStatus await_mode(const Node& n, std::int8_t mode, const char* name);
+  // An electric gripper: CiA 402 device type, its heartbeat, profile position with the
+  // profile and the force of cfg.grippers.drive, RPDO1 = controlword + target, TPDO1 =
+  // statusword + position on every SYNC. No consumer of the master's heartbeat (ADR 0103).
+  BusStatus configure_grip_node(const GripNode& g);
   // The safety I/O node (cfg.io): CiA 401 device type, heartbeats, TPDO1 = inputs on every
   // SYNC, RPDO1 = outputs, outputs off on an error.
   BusStatus configure_io_node();

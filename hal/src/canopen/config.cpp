@@ -219,11 +219,55 @@ ConfigError validate_io_node(const CanOpenConfig& c) {
   return {};
 }
 
+// Why arm a's gripper may not have node id `id` on bus `bus`, or nullptr.
+const char* gripper_id_clash(const CanOpenConfig& c, std::size_t a) {
+  const std::uint8_t id = c.grippers.node_id(a);
+  const std::uint8_t bus = c.gripper_bus(a);
+  if (id == c.timing.master_node_id) {
+    return "is the master's node id";
+  }
+  for (const JointBinding& jb : c.joints) {
+    if (jb.bus == bus && jb.node_id == id) {
+      return "is a drive's node id on the same bus";
+    }
+  }
+  if (c.io.enabled && c.io.bus == bus && c.io.node_id == id) {
+    return "is the safety I/O node's (canopen.io_node_id) on the same bus";
+  }
+  if (a == 1 && c.gripper_bus(0) == bus && c.grippers.node_id(0) == id) {
+    return "is the left gripper's on the same bus";
+  }
+  return nullptr;
+}
+
+// The electric grippers: their drive parameters, and node ids nobody else on the bus has.
+ConfigError validate_grippers(const CanOpenConfig& c) {
+  if (!c.grippers.enabled) {
+    return {};
+  }
+  if (ConfigError e = c.grippers.drive.validate(); !e.ok()) {
+    return e;
+  }
+  constexpr std::array<std::string_view, kin::kArms> kKeys{
+      params::key(kCanOpenParams, "canopen.gripper_left_node_id"),
+      params::key(kCanOpenParams, "canopen.gripper_right_node_id")};
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (!co::valid_node_id(c.grippers.node_id(a))) {
+      return err(kKeys[a], "must be 1..127");
+    }
+    if (const char* why = gripper_id_clash(c, a)) {
+      return ConfigError::bad(kKeys[a], "node " + std::to_string(c.grippers.node_id(a)) + " " +
+                                            why + " (" + c.buses[c.gripper_bus(a)].interface + ")");
+    }
+  }
+  return {};
+}
+
 }  // namespace
 
 ConfigError CanOpenConfig::validate() const {
   for (auto* stage : {&validate_buses, &validate_joints, &validate_timing, &validate_boot_power,
-                      &validate_io_node}) {
+                      &validate_io_node, &validate_grippers}) {
     if (ConfigError e = stage(*this); !e.ok()) {
       return e;
     }

@@ -101,6 +101,14 @@ void FakeDrive::reset_application() noexcept {
   seg_start_ = pos_;
   seg_end_ = pos_;
   target_ = static_cast<std::int32_t>(std::lround(pos_));
+  pp_target_ = pos_;
+  pp_ack_ = false;
+  pp_prev_new_set_point_ = false;
+  pp_blocked_ = false;
+  profile_velocity_ = 100'000;
+  profile_accel_ = 1'000'000;
+  profile_decel_ = 1'000'000;
+  max_torque_ = 1000;
 }
 
 void FakeDrive::reset_communication() noexcept {
@@ -147,6 +155,16 @@ std::uint16_t FakeDrive::statusword() const noexcept {
       sw = static_cast<std::uint16_t>(sw | co::kSwCspFollowingError);
     }
     if (std::abs(demand_ - pos_) < 100.0) {
+      sw = static_cast<std::uint16_t>(sw | co::kSwTargetReached);
+    }
+  }
+  if (profile_mode()) {
+    if (pp_ack_) {
+      sw = static_cast<std::uint16_t>(sw | co::kSwPpSetPointAck);
+    }
+    if (pp_blocked_) {
+      sw = static_cast<std::uint16_t>(sw | co::kSwInternalLimit);  // on the part, at 0x6072
+    } else if (vel_ == 0.0 && std::abs(pp_target_ - pos_) < 0.5) {
       sw = static_cast<std::uint16_t>(sw | co::kSwTargetReached);
     }
   }
@@ -222,6 +240,7 @@ void FakeDrive::step(std::int64_t now_ns) noexcept {
       break;
     }
   }
+  update_set_point();  // after the whole RPDO (controlword and target) is in
   if (!booted_ && now_ns >= boot_at_ns_) {
     booted_ = true;
     nmt_ = NmtState::kPreOperational;
@@ -427,6 +446,8 @@ void FakeDrive::send_tpdo(std::size_t n) noexcept {
 }
 
 void FakeDrive::hold_here() noexcept {
+  pp_target_ = pos_;
+  pp_blocked_ = false;
   demand_ = pos_;
   seg_start_ = pos_;
   seg_end_ = pos_;
@@ -542,6 +563,11 @@ void FakeDrive::advance_motion(std::int64_t now_ns) noexcept {
   if (state_ == Cia402State::kFaultReactionActive && now_ns >= fault_reaction_until_ns_) {
     state_ = Cia402State::kFault;
   }
+  if (profile_mode()) {
+    advance_profile(dt);
+    return;
+  }
+  pp_blocked_ = false;
   if (state_ == Cia402State::kOperationEnabled) {
     const double period = static_cast<double>(interpolation_period_ns()) * 1e-9;
     const double s =
@@ -592,6 +618,49 @@ void FakeDrive::advance_motion(std::int64_t now_ns) noexcept {
     vel_ = 0.0;  // not enabled: the brake holds the axis
     demand_ = pos_;
   }
+}
+
+// A set-point is taken on the rising edge of bit 4 and acknowledged (bit 12) until bit 4
+// falls; a new one needs bit 4 low first (CiA 402 profile position handshake).
+void FakeDrive::update_set_point() noexcept {
+  const bool new_set_point = (controlword_ & co::kCwPpNewSetPoint) != 0;
+  if (!profile_mode() || ignore_controlword_) {
+    pp_ack_ = false;
+  } else if (new_set_point && !pp_prev_new_set_point_ && !pp_ack_) {
+    pp_target_ = static_cast<double>(target_);
+    pp_ack_ = true;
+    pp_blocked_ = false;
+    ++counters_.set_points;
+  } else if (!new_set_point) {
+    pp_ack_ = false;
+  }
+  pp_prev_new_set_point_ = new_set_point;
+}
+
+// Toward the set-point at the profile velocity, accelerating at 0x6083 and braking on
+// 0x6084 so as to stand at the goal; a part below the start stops a closing motion there.
+void FakeDrive::advance_profile(double dt) noexcept {
+  double goal = pp_target_;
+  const bool meets_part = part_present_ && pos_ >= part_counts_ && goal < part_counts_;
+  if (meets_part) {
+    goal = part_counts_;
+  }
+  const double err = goal - pos_;
+  const double brake = std::max(1.0, static_cast<double>(profile_decel_));
+  const double v_goal = std::copysign(
+      std::min(static_cast<double>(profile_velocity_), std::sqrt(2.0 * brake * std::abs(err))),
+      err);
+  const double dv_max = std::max(static_cast<double>(profile_accel_), brake) * dt;
+  vel_ += std::clamp(v_goal - vel_, -dv_max, dv_max);
+  const double step = vel_ * dt;
+  if (err == 0.0 || std::abs(step) >= std::abs(err) || step * err < 0.0) {
+    pos_ = goal;
+    vel_ = 0.0;
+  } else {
+    pos_ += step;
+  }
+  pp_blocked_ = meets_part && pos_ == goal;
+  demand_ = pos_;
 }
 
 FakeDrive::ValueType FakeDrive::mappable_type(std::uint32_t entry, bool rpdo) const noexcept {
@@ -751,6 +820,9 @@ std::uint32_t FakeDrive::read_drive_object(std::uint16_t index, std::uint8_t sub
     case co::kObjVelocityActual:
       return only_sub0(u(static_cast<std::int32_t>(std::lround(frozen_ ? 0.0 : vel_))), 4);
     case co::kObjTorqueActual: {
+      if (profile_mode()) {  // on a part: the limit; moving or standing free: nothing
+        return only_sub0(pp_blocked_ ? max_torque_ : 0U, 2);
+      }
       const double t =
           std::clamp(cfg_.torque_permille_per_count * (demand_ - pos_), -3000.0, 3000.0);
       return only_sub0(static_cast<std::uint16_t>(static_cast<std::int16_t>(std::lround(t))), 2);
@@ -758,6 +830,10 @@ std::uint32_t FakeDrive::read_drive_object(std::uint16_t index, std::uint8_t sub
     case co::kObjTargetPosition: return only_sub0(u(target_), 4);
     case co::kObjQuickStopDecel: return only_sub0(qs_decel_, 4);
     case co::kObjQuickStopOptionCode: return only_sub0(static_cast<std::uint16_t>(qs_option_), 2);
+    case co::kObjMaxTorque:
+    case co::kObjProfileVelocity:
+    case co::kObjProfileAcceleration:
+    case co::kObjProfileDeceleration: return read_profile_object(index, sub, value, size);
     case co::kObjInterpolationPeriod:
       switch (sub) {
         case 0: return give(2, 1, value, size);
@@ -765,6 +841,40 @@ std::uint32_t FakeDrive::read_drive_object(std::uint16_t index, std::uint8_t sub
         case 2: return give(static_cast<std::uint8_t>(ip_exponent_), 1, value, size);
         default: return co::kSdoAbortNoSubindex;
       }
+    default: return co::kSdoAbortNoObject;
+  }
+}
+
+std::uint32_t FakeDrive::read_profile_object(std::uint16_t index, std::uint8_t sub,
+                                             std::uint32_t& value,
+                                             std::uint8_t& size) const noexcept {
+  if (sub != 0) {
+    return co::kSdoAbortNoSubindex;
+  }
+  switch (index) {
+    case co::kObjMaxTorque: return give(max_torque_, 2, value, size);
+    case co::kObjProfileVelocity: return give(profile_velocity_, 4, value, size);
+    case co::kObjProfileAcceleration: return give(profile_accel_, 4, value, size);
+    default: return give(profile_decel_, 4, value, size);  // co::kObjProfileDeceleration
+  }
+}
+
+std::uint32_t FakeDrive::write_profile_object(std::uint16_t index, std::uint32_t value) noexcept {
+  switch (index) {
+    case co::kObjMaxTorque:
+      if (value > 3000U) {
+        return co::kSdoAbortValueRange;  // 300 % of rated: the fake's peak
+      }
+      max_torque_ = static_cast<std::uint16_t>(value);
+      return 0;
+    case co::kObjProfileVelocity: profile_velocity_ = value; return 0;
+    case co::kObjProfileAcceleration:
+    case co::kObjProfileDeceleration:
+      if (value == 0) {
+        return co::kSdoAbortValueRange;
+      }
+      (index == co::kObjProfileAcceleration ? profile_accel_ : profile_decel_) = value;
+      return 0;
     default: return co::kSdoAbortNoObject;
   }
 }
@@ -884,8 +994,8 @@ std::uint32_t FakeDrive::write_mode_object(std::uint16_t index, std::uint8_t sub
   const auto i8 = static_cast<std::int8_t>(static_cast<std::uint8_t>(value));
   switch (index) {
     case co::kObjModesOfOperation:
-      if (i8 != co::kModeCsp && i8 != 0) {
-        return co::kSdoAbortValueRange;  // this drive offers CSP only
+      if (i8 != co::kModeCsp && i8 != co::kModeProfilePosition && i8 != 0) {
+        return co::kSdoAbortValueRange;  // this drive offers CSP and profile position
       }
       if (state_ == Cia402State::kOperationEnabled && i8 != mode_) {
         return co::kSdoAbortDeviceState;
@@ -933,6 +1043,10 @@ std::uint32_t FakeDrive::write_drive_object(std::uint16_t index, std::uint8_t su
       fe_timeout_ms_ = static_cast<std::uint16_t>(value);
       return 0;
     case co::kObjTargetPosition: target_ = static_cast<std::int32_t>(value); return 0;
+    case co::kObjMaxTorque:
+    case co::kObjProfileVelocity:
+    case co::kObjProfileAcceleration:
+    case co::kObjProfileDeceleration: return write_profile_object(index, value);
     case co::kObjQuickStopDecel:
       if (value == 0) {
         return co::kSdoAbortValueRange;

@@ -86,8 +86,31 @@ std::unique_ptr<CanOpenStack> CanOpenStack::create(const CanOpenConfig& config,
     s->io_node_ = std::make_unique<FakeIoNode>(ic, *s->ports_.back());
     s->world_->add_participant(s->io_node_.get());
   }
+  if (config.grippers.enabled) {
+    s->add_fake_grippers(config, rig);
+  }
   s->master_ = std::make_unique<CanOpenBus>(config, *s->world_);
   return s;
+}
+
+void CanOpenStack::add_fake_grippers(const CanOpenConfig& config, const VirtualRigConfig& rig) {
+  const std::size_t nbus = config.buses.empty() ? 1 : config.buses.size();  // as create()
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    const std::uint8_t b = config.gripper_bus(a);
+    if (b >= nbus) {
+      continue;  // invalid topology: open() refuses it with the config error
+    }
+    ChannelOptions o =
+        FakeDrive::default_rx_filter(config.grippers.node_id(a), config.timing.master_node_id);
+    o.fd = b < config.buses.size() && config.buses[b].fd;
+    ports_.push_back(world_->bus(b).attach(o));
+    FakeDriveConfig dc = rig.gripper;
+    dc.node_id = config.grippers.node_id(a);
+    dc.fd = o.fd;
+    dc.initial_position_counts = config.grippers.drive.open_counts();
+    grippers_.push_back(std::make_unique<FakeDrive>(dc, *ports_.back()));
+    world_->add_participant(grippers_.back().get());
+  }
 }
 
 CanOpenStack::~CanOpenStack() {

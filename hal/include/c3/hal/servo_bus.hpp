@@ -77,11 +77,15 @@ struct SafetyIoSample {
   std::uint8_t inputs = 0;  // digital inputs, 8 bits (0x6000:01)
 };
 
-// One arm's gripper jaws as the bus last heard them (SimBus: a simulated pneumatic gripper;
-// a bus without jaw sensors: not present).
+// One arm's gripper jaws as the bus last heard them (SimBus: a simulated gripper; CanOpenBus:
+// an electric gripper's drive, ADR 0103; a bus without jaw sensors: not present).
+// A gripper's faults are its own: they are not in Feedback::faults, so they never stop or
+// move an arm (the controller reports them; docs/safety.md).
 struct GripperSample {
   bool present = false;          // the bus senses this gripper's jaws
   double closed_fraction = 0.0;  // 0 fully open .. 1 fully closed (on a part: where it stops)
+  bool valid = true;             // its node is heard and enabled (false: the fraction is stale)
+  std::uint32_t faults = 0;      // BusFault bits of the gripper's node, latched like a drive's
 };
 
 struct Feedback {

@@ -39,7 +39,9 @@ struct BusLoad {
   std::uint32_t nodes = 0;
   double cycle_us = 0.0;  // SYNC period
   FrameClassLoad sync, rpdo, tpdo, heartbeat;
-  FrameClassLoad io;  // the safety I/O node's TPDO1 + RPDO1 (1 byte each), on its bus only
+  FrameClassLoad io;    // the safety I/O node's TPDO1 + RPDO1 (1 byte each), on its bus only
+  FrameClassLoad grip;  // the electric grippers' RPDO1 + TPDO1 (6 bytes each, every
+                        // kGripperPdoEverySyncs SYNCs on average), on their bus
   double frames_per_cycle = 0.0;  // all frames (heartbeats averaged)
   double bits_per_cycle_nominal = 0.0;
   double bits_per_cycle_worst = 0.0;

@@ -129,9 +129,33 @@ struct CanOpenIoNodeDiag {
   std::int64_t last_heartbeat_ns = 0;
 };
 
+// An electric gripper's drive (CanOpenConfig::grippers, ADR 0103), as the master last
+// heard it. Its faults are its own: reported here and in Feedback::grip, never an arm stop.
+struct CanOpenGripperDiag {
+  bool enabled = false;
+  std::uint8_t bus = 0;
+  std::uint8_t node_id = 0;
+  co::Cia402State state = co::Cia402State::kUnknown;
+  co::NmtState nmt = co::NmtState::kBootUp;
+  std::uint16_t statusword = 0;
+  std::uint16_t controlword = 0;
+  std::int32_t position_counts = 0;
+  std::int32_t target_counts = 0;
+  std::uint16_t last_emcy_code = 0;
+  std::uint32_t faults = 0;      // latched BusFault bits of this node
+  std::uint64_t set_points = 0;  // profile position set-points issued
+  std::uint64_t tpdo_received = 0;
+  std::uint64_t tpdo_missed = 0;  // SYNC cycles without an on-time TPDO
+  std::uint64_t emcy_received = 0;
+  std::uint64_t malformed = 0;
+  std::int64_t last_tpdo_ns = 0;
+  std::int64_t last_heartbeat_ns = 0;
+};
+
 struct CanOpenDiagnostics {
   std::array<CanOpenNodeDiag, kin::kJoints> nodes{};  // index = joint
   CanOpenIoNodeDiag io{};
+  std::array<CanOpenGripperDiag, kin::kArms> grippers{};  // index = arm
   c3::FixedVector<CanOpenBusDiag, hal::kMaxCanBuses> buses;
   std::uint64_t ticks = 0;      // write_setpoints calls
   std::uint64_t exchanges = 0;  // SYNC cycles

@@ -20,6 +20,7 @@
 #include "c3/core/config.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
+#include "c3/hal/electric_gripper.hpp"
 #include "c3/hal/sizes.hpp"
 #include "c3/kin/robot.hpp"
 
@@ -123,6 +124,27 @@ struct CanOpenIoNodeConfig {
   std::uint8_t node_id = 20;  // unique on its bus, not a drive's or the master's
 };
 
+// The electric grippers (ADR 0103): on when the app's gripper.enabled is and gripper.kind
+// is "electric". Arm a's gripper is a CiA 402 drive in profile position mode (0x6060 = 1)
+// on the bus of the arm's first joint, booted and supervised like a drive but enabled at
+// boot and never switched by the arms' power, stops or faults: it keeps its command.
+// A gripper's PDOs need not travel at every SYNC (its jaws take tenths of a second, and the
+// default topology has no room for 2 more frames per cycle): its TPDO1 comes every this
+// many SYNCs (transmission type), its RPDO1 at the same rate and at once when the command
+// changes. Feedback-missing counts in these longer cycles.
+inline constexpr std::int32_t kGripperPdoEverySyncs = 4;
+
+struct CanOpenGripperConfig {
+  bool enabled = false;
+  std::uint8_t left_node_id =
+      7;  // unique on its bus: not a drive's, the I/O node's or the master's
+  std::uint8_t right_node_id = 7;
+  ElectricGripperConfig drive;  // widths, scaling, profile and force (gripper.* keys)
+  [[nodiscard]] std::uint8_t node_id(std::size_t arm) const noexcept {
+    return arm == 0 ? left_node_id : right_node_id;
+  }
+};
+
 struct CandumpLogConfig {
   std::string path;                   // candump -L log of every frame; empty: no log
   std::size_t ring_capacity = 16384;  // frames buffered between the RT path and the writer
@@ -138,11 +160,16 @@ struct CanOpenConfig {
   CanOpenMonitorConfig monitor;
   CandumpLogConfig log;
   CanOpenIoNodeConfig io;
+  CanOpenGripperConfig grippers;
   double bus_load_limit = 0.70;  // open() refuses a topology above this worst-case load
 
   // The ranges of kCanOpenParams, then the topology (buses, joints: set in code, named by
   // their fields), the SYNC period the drives can be given, and the timeouts against it.
   [[nodiscard]] ConfigError validate() const;
+  // The bus arm a's electric gripper is on: that of the arm's first joint.
+  [[nodiscard]] std::uint8_t gripper_bus(std::size_t arm) const noexcept {
+    return joints[arm * kin::kJointsPerArm].bus;
+  }
 };
 
 // The CANopen master's parameters. bus.exchange_period_ticks is the one exchange period of
@@ -159,6 +186,8 @@ inline constexpr std::array kCanOpenParams{
     params::integer<&CanOpenConfig::monitor, &CanOpenMonitorConfig::frozen_cycles>("canopen.frozen_cycles", "cycles", params::closed(0, 10000), "feedback bit-identical this many SYNC cycles while the target moves: fault (0: off)"),
     params::integer<&CanOpenConfig::io, &CanOpenIoNodeConfig::node_id>("canopen.io_node_id", "", params::closed(1, 127), "node id of the CiA 401 safety I/O node (used with safety_io.enabled)"),
     params::integer<&CanOpenConfig::io, &CanOpenIoNodeConfig::bus>("canopen.io_bus", "", params::closed(0, 3), "bus of the safety I/O node: an index into the buses (0: can0)"),
+    params::integer<&CanOpenConfig::grippers, &CanOpenGripperConfig::left_node_id>("canopen.gripper_left_node_id", "", params::closed(1, 127), "node id of the left arm's electric gripper drive, on the left arm's bus (used with gripper.kind = \"electric\")"),
+    params::integer<&CanOpenConfig::grippers, &CanOpenGripperConfig::right_node_id>("canopen.gripper_right_node_id", "", params::closed(1, 127), "node id of the right arm's electric gripper drive, on the right arm's bus"),
     params::number<&CanOpenConfig::power, &CanOpenPowerConfig::step_timeout_ns>("canopen.power_step_timeout_ms", "ms", params::closed(1.0, 60000.0), "each CiA 402 power transition must show in the statusword within this").scaled(params::kMsToNs),
 };
 // clang-format on

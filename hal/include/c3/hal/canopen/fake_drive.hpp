@@ -21,14 +21,23 @@
 //    (statusword bit 10 "target reached" once at standstill) until 0x0000 (-> switch on
 //    disabled) or 0x000F (-> operation enabled, at standstill only). Other codes are
 //    refused with an SDO abort (value range);
+//  - profile position mode (0x6060 = 1; an electric gripper, ADR 0103): a rising edge of
+//    controlword bit 4 (new set-point) takes 0x607A as the target and sets statusword bit
+//    12 (set-point acknowledge) until bit 4 falls; the set-point always acts at once (as
+//    with bit 5, change immediately, which the master sends). The axis moves toward it at
+//    the profile velocity 0x6081 with the acceleration 0x6083 and deceleration 0x6084, and
+//    statusword bit 10 (target reached) is set when it stands there. set_part() puts a
+//    part between the jaws: a motion toward lower counts (closing) stops at it, the torque
+//    actual reads the limit 0x6072 (force limited), bit 11 (internal limit) is set and bit
+//    10 is not (the target was not reached);
 //  - fault injection: inject_fault() (or an SDO write of the error code to 0x2F00) runs
 //    the fault reaction, sends EMCY and enters Fault; warning, forced following error,
 //    frozen position, muted TPDOs, muted heartbeat and a silent (dead) node.
 //
 // Object dictionary subset: 0x1000, 0x1001, 0x1005, 0x1006, 0x1016, 0x1017, 0x1018,
 // 0x1019, 0x1400-0x1403, 0x1600-0x1603, 0x1800-0x1803, 0x1A00-0x1A03, 0x2F00, 0x603F,
-// 0x6040, 0x6041, 0x605A, 0x6060, 0x6061, 0x6064, 0x6065, 0x6066, 0x606C, 0x6077, 0x607A, 0x6085,
-// 0x60C2 (docs/canopen.md lists types and access).
+// 0x6040, 0x6041, 0x605A, 0x6060, 0x6061, 0x6064, 0x6065, 0x6066, 0x606C, 0x6072, 0x6077, 0x607A,
+// 0x6081, 0x6083, 0x6084, 0x6085, 0x60C2 (docs/canopen.md lists types and access).
 //
 // RT safety: step() does not allocate and does not block (it only uses the channel's
 // non-blocking send/receive). Threading: one thread steps a drive.
@@ -78,6 +87,7 @@ struct FakeDriveCounters {
   std::uint64_t emcy = 0;
   std::uint64_t heartbeats = 0;
   std::uint64_t tx_failures = 0;  // frames the channel would not queue
+  std::uint64_t set_points = 0;   // profile position set-points acknowledged
 };
 
 class FakeDrive final : public SimParticipant {
@@ -99,6 +109,12 @@ class FakeDrive final : public SimParticipant {
   void power_cycle() noexcept;  // as if switched off and on: reset node, boot again
   void emit_emcy(std::uint16_t code) noexcept { send_emcy(code); }  // EMCY, no state change
   void set_ignore_controlword(bool on) noexcept { ignore_controlword_ = on; }  // stuck drive
+  // Profile position: a part whose surface is at position_counts (its width, on a
+  // gripper) stops a closing motion there (present false: no part).
+  void set_part(bool present, std::int32_t position_counts) noexcept {
+    part_present_ = present;
+    part_counts_ = static_cast<double>(position_counts);
+  }
 
   // --- observation ---------------------------------------------------------------------------
   [[nodiscard]] std::uint8_t node_id() const noexcept { return cfg_.node_id; }
@@ -113,6 +129,14 @@ class FakeDrive final : public SimParticipant {
   [[nodiscard]] std::uint16_t heartbeat_period_ms() const noexcept { return heartbeat_ms_; }
   [[nodiscard]] std::int64_t interpolation_period_ns() const noexcept;
   [[nodiscard]] const FakeDriveCounters& counters() const noexcept { return counters_; }
+  // Profile position
+  [[nodiscard]] double profile_target_counts() const noexcept { return pp_target_; }
+  [[nodiscard]] bool set_point_acknowledged() const noexcept { return pp_ack_; }
+  [[nodiscard]] bool part_blocks() const noexcept { return pp_blocked_; }
+  [[nodiscard]] std::uint32_t profile_velocity() const noexcept { return profile_velocity_; }
+  [[nodiscard]] std::uint32_t profile_acceleration() const noexcept { return profile_accel_; }
+  [[nodiscard]] std::uint32_t profile_deceleration() const noexcept { return profile_decel_; }
+  [[nodiscard]] std::uint16_t max_torque_permille() const noexcept { return max_torque_; }
 
   // The COB-IDs this drive listens to with the default PDO COB-IDs, for exact receive
   // filters: NMT, SYNC, RPDO1..4, SDO request, and the master's heartbeat.
@@ -149,6 +173,12 @@ class FakeDrive final : public SimParticipant {
   void hold_here() noexcept;    // stop where the axis stands (brake)
   void clear_fault() noexcept;  // fault reset: to switch on disabled, error cleared
   void advance_motion(std::int64_t now_ns) noexcept;
+  void advance_profile(double dt) noexcept;  // profile position: toward pp_target_
+  void update_set_point() noexcept;          // profile position: the bit 4 / bit 12 handshake
+  [[nodiscard]] bool profile_mode() const noexcept {
+    return state_ == co::Cia402State::kOperationEnabled &&
+           mode_display_ == co::kModeProfilePosition;
+  }
   void send(const CanFrame& f) noexcept;
   void send_emcy(std::uint16_t code) noexcept;
 
@@ -182,6 +212,9 @@ class FakeDrive final : public SimParticipant {
                                   std::uint32_t value) noexcept;
   std::uint32_t write_drive_object(std::uint16_t index, std::uint8_t sub,
                                    std::uint32_t value) noexcept;
+  std::uint32_t read_profile_object(std::uint16_t index, std::uint8_t sub, std::uint32_t& value,
+                                    std::uint8_t& size) const noexcept;
+  std::uint32_t write_profile_object(std::uint16_t index, std::uint32_t value) noexcept;
   [[nodiscard]] ValueType mappable_type(std::uint32_t entry, bool rpdo) const noexcept;
   std::uint32_t check_mapping(const Pdo& p, std::uint8_t count, bool rpdo) const noexcept;
 
@@ -235,6 +268,18 @@ class FakeDrive final : public SimParticipant {
   bool following_error_ = false;
   std::int64_t fault_reaction_until_ns_ = 0;
   double frozen_pos_ = 0.0;
+
+  // profile position
+  double pp_target_ = 0.0;
+  bool pp_ack_ = false;
+  bool pp_prev_new_set_point_ = false;
+  bool pp_blocked_ = false;
+  bool part_present_ = false;
+  double part_counts_ = 0.0;
+  std::uint32_t profile_velocity_ = 100'000;
+  std::uint32_t profile_accel_ = 1'000'000;
+  std::uint32_t profile_decel_ = 1'000'000;
+  std::uint16_t max_torque_ = 1000;
 
   // injection
   bool warning_ = false;

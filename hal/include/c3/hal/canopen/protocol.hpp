@@ -61,8 +61,14 @@ inline constexpr std::uint16_t kObjTargetPosition = 0x607A;           // I32, co
 inline constexpr std::uint16_t kObjQuickStopOptionCode = 0x605A;      // I16
 inline constexpr std::uint16_t kObjQuickStopDecel = 0x6085;           // U32, counts/s^2
 inline constexpr std::uint16_t kObjInterpolationPeriod = 0x60C2;      // sub1 U8 value, sub2 I8 exp
+// Profile position (an electric gripper, ADR 0103).
+inline constexpr std::uint16_t kObjMaxTorque = 0x6072;            // U16, per mille of rated
+inline constexpr std::uint16_t kObjProfileVelocity = 0x6081;      // U32, counts/s
+inline constexpr std::uint16_t kObjProfileAcceleration = 0x6083;  // U32, counts/s^2
+inline constexpr std::uint16_t kObjProfileDeceleration = 0x6084;  // U32, counts/s^2
 
 inline constexpr std::int8_t kModeCsp = 8;  // cyclic synchronous position
+inline constexpr std::int8_t kModeProfilePosition = 1;
 inline constexpr std::uint32_t kDeviceProfile402 = 402;
 // CiA 401 generic I/O (the cell's safety I/O node).
 inline constexpr std::uint32_t kDeviceProfile401 = 401;
@@ -216,6 +222,7 @@ inline constexpr std::uint16_t kSwTargetReached = 1U << 10;
 inline constexpr std::uint16_t kSwInternalLimit = 1U << 11;
 inline constexpr std::uint16_t kSwCspFollowing = 1U << 12;       // CSP: drive follows target
 inline constexpr std::uint16_t kSwCspFollowingError = 1U << 13;  // CSP: following error
+inline constexpr std::uint16_t kSwPpSetPointAck = 1U << 12;  // profile position: set-point taken
 
 // The statusword a drive in state s reports (state bits only; for the fake drive).
 std::uint16_t statusword_for(Cia402State s) noexcept;
@@ -228,6 +235,9 @@ inline constexpr std::uint16_t kCwEnableOperation = 0x000F;
 inline constexpr std::uint16_t kCwDisableVoltage = 0x0000;
 inline constexpr std::uint16_t kCwQuickStop = 0x0002;
 inline constexpr std::uint16_t kCwFaultReset = 0x0080;  // acts on the rising edge of bit 7
+// Profile position: a rising edge of bit 4 hands the drive 0x607A; bit 5 makes it act at once.
+inline constexpr std::uint16_t kCwPpNewSetPoint = 1U << 4;
+inline constexpr std::uint16_t kCwPpChangeImmediately = 1U << 5;
 
 enum class Cia402Command : std::uint8_t {
   kNone = 0,  // no transition (or a pattern the state does not accept)

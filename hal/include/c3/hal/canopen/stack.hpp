@@ -49,6 +49,10 @@ struct VirtualRigConfig {
   std::array<double, kin::kJoints> initial_q_rad{};  // where each joint stands at start
   // The fake CiA 401 safety I/O node (with CanOpenConfig::io; its node id is set from it).
   FakeIoNodeConfig io;
+  // The fake electric grippers (with CanOpenConfig::grippers): FakeDrives in profile
+  // position mode once the master configures them; node id set from the config, and they
+  // start at the open width.
+  FakeDriveConfig gripper;
 };
 
 class CanOpenStack final : public ServoBus {
@@ -78,10 +82,16 @@ class CanOpenStack final : public ServoBus {
   FakeDrive* drive(std::size_t joint) noexcept;
   // The fake safety I/O node (virtual transport with CanOpenConfig::io; else nullptr).
   FakeIoNode* io_node() noexcept { return io_node_.get(); }
+  // Arm a's fake electric gripper (virtual transport with CanOpenConfig::grippers; else
+  // nullptr).
+  FakeDrive* gripper(std::size_t arm) noexcept {
+    return arm < grippers_.size() ? grippers_[arm].get() : nullptr;
+  }
 
  private:
   CanOpenStack() = default;
   [[nodiscard]] std::int64_t to_world(std::int64_t now_ns) noexcept;
+  void add_fake_grippers(const CanOpenConfig& config, const VirtualRigConfig& rig);
 
   CanTransportKind kind_ = CanTransportKind::kSocketCan;
   // Destruction order matters: the master closes through the transport and the ports.
@@ -90,6 +100,7 @@ class CanOpenStack final : public ServoBus {
   std::vector<std::unique_ptr<VirtualCanPort>> ports_;
   std::vector<std::unique_ptr<FakeDrive>> drives_;
   std::unique_ptr<FakeIoNode> io_node_;
+  std::vector<std::unique_ptr<FakeDrive>> grippers_;  // index = arm
   std::unique_ptr<CanOpenBus> master_;
   bool synced_ = false;
   std::int64_t offset_ns_ = 0;  // caller clock - world clock
