@@ -131,7 +131,7 @@ TEST(FakeDrive, SdoServerReadsWritesAndAborts) {
   EXPECT_EQ(b.abort_of(b.write(0x6041, 0, 0, 2)), co::kSdoAbortReadOnly);
   EXPECT_EQ(b.abort_of(b.read(0x2F00, 0)), co::kSdoAbortWriteOnly);
   EXPECT_EQ(b.abort_of(b.write(0x1017, 0, 20, 4)), co::kSdoAbortLength);
-  EXPECT_EQ(b.abort_of(b.write(0x6060, 0, 1, 1)), co::kSdoAbortValueRange);  // PP: not offered
+  EXPECT_EQ(b.abort_of(b.write(0x6060, 0, 3, 1)), co::kSdoAbortValueRange);  // PV: not offered
   b.expect_written(0x1017, 0, 20, 2);
   EXPECT_EQ(b.drive->heartbeat_period_ms(), 20);
   b.expect_written(0x6060, 0, 8, 1);
@@ -266,6 +266,118 @@ TEST(FakeDrive, PowerStateMachineAndCspFollowing) {
   cycle(b, co::kCwShutdown, target + 100000);
   EXPECT_EQ(b.drive->state(), Cia402State::kReadyToSwitchOn);
   EXPECT_DOUBLE_EQ(b.drive->position_counts(), held);
+}
+
+// --- profile position (an electric gripper, ADR 0103) ----------------------------------
+
+// The PDOs of setup_csp, in profile position mode with a profile of 100 000 counts/s and
+// 1e6 counts/s^2, enabled at 80 000 counts (an 80 mm open gripper at 1 count/um).
+void setup_pp(DriveBench& b) {
+  setup_csp(b);
+  b.send(co::make_nmt(co::NmtCommand::kEnterPreOperational, 5));
+  b.run_ms(1);
+  b.expect_written(0x6060, 0, 1, 1);
+  b.expect_written(0x6081, 0, 100'000, 4);
+  b.expect_written(0x6083, 0, 1'000'000, 4);
+  b.expect_written(0x6084, 0, 1'000'000, 4);
+  b.expect_written(0x6072, 0, 300, 2);
+  b.send(co::make_nmt(co::NmtCommand::kStart, 5));
+  b.run_ms(1);
+  for (const std::uint16_t cw :
+       {co::kCwShutdown, co::kCwSwitchOn, co::kCwEnableOperation, co::kCwEnableOperation}) {
+    cycle(b, cw, 80'000);
+  }
+  ASSERT_EQ(b.drive->state(), Cia402State::kOperationEnabled);
+  ASSERT_EQ(b.drive->mode_display(), co::kModeProfilePosition);
+}
+
+std::uint16_t tpdo_statusword(const DriveBench& b) {
+  const auto fb = co::decode_tpdo_csp(b.last(0x185)->frame, false);
+  EXPECT_TRUE(fb.ok());
+  return fb.ok() ? fb.value().statusword : 0;
+}
+
+constexpr std::uint16_t kCwPpGo =
+    co::kCwEnableOperation | co::kCwPpNewSetPoint | co::kCwPpChangeImmediately;
+constexpr std::uint16_t kCwPpHold = co::kCwEnableOperation | co::kCwPpChangeImmediately;
+
+TEST(FakeDrive, ProfilePositionHandshakeAndTargetReached) {
+  FakeDriveConfig c;
+  c.initial_position_counts = 80'000;
+  DriveBench b(c);
+  setup_pp(b);
+  EXPECT_EQ(b.read(0x6072, 0).value, 300U);
+  // A target without bit 4 is no set-point: nothing moves.
+  cycle(b, kCwPpHold, 10'000);
+  cycle(b, kCwPpHold, 10'000);
+  EXPECT_DOUBLE_EQ(b.drive->position_counts(), 80'000.0);
+  EXPECT_NE(tpdo_statusword(b) & co::kSwTargetReached, 0) << "standing at its old target";
+  // Bit 4 rises with the target: taken and acknowledged (bit 12) at the SYNC that applies it,
+  // and the TPDO1 of the next SYNC shows it (a TPDO samples the drive at its SYNC).
+  cycle(b, kCwPpGo, 10'000);
+  cycle(b, kCwPpGo, 10'000);
+  EXPECT_TRUE(b.drive->set_point_acknowledged());
+  EXPECT_EQ(b.drive->counters().set_points, 1U);
+  cycle(b, kCwPpGo, 10'000);
+  EXPECT_NE(tpdo_statusword(b) & co::kSwPpSetPointAck, 0);
+  EXPECT_EQ(tpdo_statusword(b) & co::kSwTargetReached, 0) << "under way";
+  // Bit 4 held high is not a second set-point; lowered, the acknowledge drops.
+  cycle(b, kCwPpGo, 50'000);
+  cycle(b, kCwPpGo, 50'000);
+  EXPECT_EQ(b.drive->counters().set_points, 1U);
+  EXPECT_DOUBLE_EQ(b.drive->profile_target_counts(), 10'000.0);
+  cycle(b, kCwPpHold, 50'000);
+  cycle(b, kCwPpHold, 50'000);
+  EXPECT_FALSE(b.drive->set_point_acknowledged());
+  // At most the profile velocity: 70 000 counts at 100 000 counts/s take at least 0.7 s.
+  const double at = b.drive->position_counts();
+  cycle(b, kCwPpHold, 50'000);
+  const double step = at - b.drive->position_counts();
+  EXPECT_GT(step, 0.0);
+  EXPECT_LE(step, 100'000.0 * 0.0025 + 1.0);
+  for (int k = 0; k < 400 && b.drive->position_counts() > 10'000.0; ++k) {
+    cycle(b, kCwPpHold, 50'000);
+  }
+  cycle(b, kCwPpHold, 50'000);
+  EXPECT_DOUBLE_EQ(b.drive->position_counts(), 10'000.0);
+  EXPECT_NE(tpdo_statusword(b) & co::kSwTargetReached, 0);
+  // A new set-point (bit 4 rising again) to the open width.
+  cycle(b, kCwPpGo, 80'000);
+  cycle(b, kCwPpGo, 80'000);
+  EXPECT_EQ(b.drive->counters().set_points, 2U);
+  EXPECT_DOUBLE_EQ(b.drive->profile_target_counts(), 80'000.0);
+}
+
+TEST(FakeDrive, APartStopsAClosingProfileAtTheForceLimit) {
+  FakeDriveConfig c;
+  c.initial_position_counts = 80'000;
+  DriveBench b(c);
+  setup_pp(b);
+  b.drive->set_part(true, 30'000);
+  cycle(b, kCwPpGo, 10'000);
+  cycle(b, kCwPpGo, 10'000);
+  for (int k = 0; k < 400; ++k) {
+    cycle(b, kCwPpHold, 10'000);
+  }
+  EXPECT_DOUBLE_EQ(b.drive->position_counts(), 30'000.0) << "the jaws stop on the part";
+  EXPECT_TRUE(b.drive->part_blocks());
+  const std::uint16_t sw = tpdo_statusword(b);
+  EXPECT_EQ(sw & co::kSwTargetReached, 0);
+  EXPECT_NE(sw & co::kSwInternalLimit, 0);
+  EXPECT_EQ(static_cast<std::int16_t>(b.read(0x6077, 0).value), 300) << "torque at 0x6072";
+  // Opening is free; the part no longer blocks once the jaws move away.
+  cycle(b, kCwPpGo, 80'000);
+  cycle(b, kCwPpGo, 80'000);
+  for (int k = 0; k < 400; ++k) {
+    cycle(b, kCwPpHold, 80'000);
+  }
+  EXPECT_DOUBLE_EQ(b.drive->position_counts(), 80'000.0);
+  EXPECT_FALSE(b.drive->part_blocks());
+  // Refusals: a mode the drive does not offer, a zero acceleration, an absurd torque.
+  b.send(co::make_nmt(co::NmtCommand::kEnterPreOperational, 5));
+  b.run_ms(1);
+  EXPECT_EQ(b.abort_of(b.write(0x6083, 0, 0, 4)), co::kSdoAbortValueRange);
+  EXPECT_EQ(b.abort_of(b.write(0x6072, 0, 5000, 2)), co::kSdoAbortValueRange);
 }
 
 TEST(FakeDrive, QuickStopRampsDownThenDisables) {
