@@ -911,6 +911,11 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e.message().c_str());
     return kExitConfig;
   }
+  if (auto e = c3::teleop::check_bus_grippers(*cfg, opt.bus, schema)) {
+    std::fprintf(stderr, "c3-teleop: bad configuration for --bus %s: %s\n", opt.bus.c_str(),
+                 e->to_string().c_str());
+    return kExitConfig;
+  }
   if (auto e = c3::teleop::check_bus_timing(*cfg, opt.bus, schema)) {
     std::fprintf(stderr, "c3-teleop: bad configuration for --bus %s: %s\n", opt.bus.c_str(),
                  e->to_string().c_str());

@@ -153,6 +153,12 @@ void bind_rt(app::ConfigSchema& s, TeleopConfig& c) {
            {{"grab", rt::GripInput::kGrab}, {"pinch", rt::GripInput::kPinch}},
            "the hand's strength that closes the gripper: grab (a fist) or pinch (thumb and "
            "index finger)");
+  s.choice("gripper.kind", &c.controller.gripper.kind,
+           {{"pneumatic", rt::GripKind::kPneumatic}, {"electric", rt::GripKind::kElectric}},
+           "pneumatic: a valve bit of the safety I/O node (gripper.*_valve_bit); electric: a "
+           "CiA 402 drive per arm in profile position mode (canopen.gripper_*_node_id, "
+           "gripper.*_width_mm; --bus canopen or sim)");
+  s.bind(hal::kElectricGripperParams, c.controller.gripper.electric);
 }
 
 void bind_safety(app::ConfigSchema& s, rt::SafetyConfig& sf) {
@@ -256,6 +262,19 @@ app::ConfigSchema build_schema(TeleopConfig& c, bool offline) {
   return s;
 }
 
+std::optional<ConfigError> check_bus_grippers(const TeleopConfig& c, std::string_view bus,
+                                              const app::ConfigSchema& schema) {
+  const rt::GripperConfig& g = c.controller.gripper;
+  if (g.enabled && g.kind == rt::GripKind::kElectric && bus != "canopen" && bus != "sim") {
+    return schema.resolve(
+        ConfigError::bad("gripper.kind",
+                         "\"electric\" grippers are CiA 402 drives on the CANopen bus: --bus "
+                         "canopen (or sim, which simulates them), not --bus " +
+                             std::string(bus)));
+  }
+  return std::nullopt;
+}
+
 std::optional<ConfigError> check_bus_timing(const TeleopConfig& c, std::string_view bus,
                                             const app::ConfigSchema& schema) {
   const rt::ControllerConfig& k = c.controller;
@@ -341,6 +360,12 @@ ConfigError finalize(TeleopConfig& c) {
   c.sim.io_initial_inputs = rt::healthy_inputs(k.io);
   c.sim.grippers = k.gripper.enabled;
   c.canopen.io.enabled = k.io.enabled;  // the CiA 401 node on the CANopen bus
+  // Electric grippers: one drive per arm on the CANopen bus, simulated alike by the SimBus.
+  const bool electric = k.gripper.enabled && k.gripper.kind == rt::GripKind::kElectric;
+  c.canopen.grippers.enabled = electric;
+  c.canopen.grippers.drive = k.gripper.electric;
+  c.sim.gripper_electric = electric;
+  c.sim.electric = k.gripper.electric;
   if (!hal::parse_drive_interpolation(c.sim_drive_interpolation, c.sim.interpolation)) {
     return ConfigError::bad(params::key(kTeleopParams, "sim.drive_interpolation"),
                             "'" + c.sim_drive_interpolation + "' is not linear or cubic");

@@ -134,4 +134,10 @@ app::ConfigSchema build_schema(TeleopConfig& c, bool offline = true);
 std::optional<ConfigError> check_bus_timing(const TeleopConfig& c, std::string_view bus,
                                             const app::ConfigSchema& schema);
 
+// The grippers the chosen bus must realise: an electric gripper (gripper.kind) is a drive
+// on the CANopen bus, which --bus canopen drives and --bus sim simulates; --bus mock has
+// none, so a controller would command jaws that exist nowhere. Call after finalize().
+std::optional<ConfigError> check_bus_grippers(const TeleopConfig& c, std::string_view bus,
+                                              const app::ConfigSchema& schema);
+
 }  // namespace c3::teleop

@@ -51,6 +51,11 @@ ConfigError SimBusConfig::validate() const noexcept {
   if (period_ns < cfg::kMinRtPeriodNs || period_ns > cfg::kMaxRtPeriodNs) {
     return ConfigError::bad("rt.period_ms", "outside the RT period range");
   }
+  if (grippers && gripper_electric) {
+    if (ConfigError e = electric.validate(); !e.ok()) {
+      return e;
+    }
+  }
   const double max_delay =
       static_cast<double>(kSimDelayTicksMax - 1) * static_cast<double>(period_ns) * 1e-9;
   for (std::size_t k = 0; k < kin::kJoints; ++k) {
@@ -294,7 +299,9 @@ void SimBus::move_jaws(double dt) noexcept {
   if (!cfg_.grippers) {
     return;
   }
-  const double step = dt / cfg_.gripper_stroke_s;
+  // Pneumatic: the valve's stroke time; electric: the stroke at the profile speed.
+  const double stroke_s = cfg_.gripper_electric ? cfg_.electric.stroke_s() : cfg_.gripper_stroke_s;
+  const double step = dt / stroke_s;
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     jaw_[a] = grip_close_[a] ? std::min(1.0, jaw_[a] + step) : std::max(0.0, jaw_[a] - step);
   }

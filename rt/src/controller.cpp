@@ -103,6 +103,7 @@ JointVec default_home_q() noexcept {
 }
 
 // The grippers' own checks, then their valves against the lamps: one output bit, one load.
+// (An electric gripper has no valve: valve_bit() is -1 and the loop below passes.)
 ConfigError validate_gripper(const ControllerConfig& c) {
   if (ConfigError e = c.gripper.validate(); !e.ok()) {
     return e;

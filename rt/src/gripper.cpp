@@ -16,6 +16,14 @@ ConfigError GripperConfig::validate() const noexcept {
     return ConfigError::bad("gripper.open_below", "must be below gripper.close_above (" +
                                                       std::to_string(close_above) + ")");
   }
+  // The electric keys' ranges always (as every declared key's), the rest of the drive's
+  // checks only where it is used.
+  if (ConfigError e = params::check_ranges(hal::kElectricGripperParams, electric); !e.ok()) {
+    return e;
+  }
+  if (kind == GripKind::kElectric) {
+    return electric.validate();  // (no valves)
+  }
   if (left_valve_bit >= 0 && left_valve_bit == right_valve_bit) {
     return ConfigError::bad("gripper.right_valve_bit",
                             "bit " + std::to_string(right_valve_bit) +
@@ -29,6 +37,14 @@ const char* to_string(GripLevel g) noexcept {
     case GripLevel::kUnknown: return "unknown";
     case GripLevel::kOpen: return "open";
     case GripLevel::kClosed: return "closed";
+  }
+  return "?";
+}
+
+const char* to_string(GripKind k) noexcept {
+  switch (k) {
+    case GripKind::kPneumatic: return "pneumatic";
+    case GripKind::kElectric: return "electric";
   }
   return "?";
 }

@@ -254,5 +254,45 @@ TEST(GripperSim, TheJawsCloseWithinTheStrokeAndTwoSyncs) {
   EXPECT_FALSE(newest.grip_closed[1]);
 }
 
+// ADR 0103: with gripper.kind = "electric" the SimBus moves the jaws at the drive's profile
+// speed between the widths (not sim.gripper_stroke_ms), and no valve bit is written: the
+// default valve bits are ignored and the I/O node is not needed.
+TEST(GripperSim, AnElectricGripperMovesAtItsProfileSpeedAndHasNoValve) {
+  hal::SimBusConfig sc;
+  sc.initial_q = test_rig::home_all();
+  sc.enable_delay_s = 0.002;
+  sc.exchange_period_ticks = 25;
+  sc.grippers = true;
+  sc.gripper_stroke_s = 0.05;  // the pneumatic stroke: not this one
+  sc.gripper_electric = true;
+  sc.electric.open_width_m = 0.080;
+  sc.electric.closed_width_m = 0.010;
+  sc.electric.speed_m_s = 0.35;  // 70 mm in 0.2 s
+  ControllerConfig c = default_controller_config();
+  c.gripper.enabled = true;
+  c.gripper.kind = GripKind::kElectric;
+  c.gripper.electric = sc.electric;
+  ASSERT_TRUE(c.validate().ok()) << c.validate().message() << ": electric needs no I/O node";
+  Rig r(sc, c);
+  ASSERT_EQ(r.opened, hal::BusStatus::kOk);
+  ASSERT_EQ(r.ctl->servo_on(), CommandStatus::kOk);
+  ASSERT_GE(r.ticks_until(State::kStandby, 2000), 0);
+  ASSERT_TRUE(decided(r, CommandKind::kGripClose, kArmLeftBit).accepted());
+  const int stroke_ticks = 2000;
+  int ticks = 0;
+  while (r.ctl->status().grippers[0].measured.closed_fraction < 1.0 && ticks < 10 * stroke_ticks) {
+    r.tick();
+    ++ticks;
+  }
+  EXPECT_GE(ticks, stroke_ticks - 2 * 25) << "at the profile speed";
+  EXPECT_LE(ticks, stroke_ticks + 2 * 25 + c.status_every_ticks);
+  EXPECT_EQ(r.ctl->last_setpoints().io_outputs & (kLeftValve | kRightValve), 0U)
+      << "an electric gripper has no valve (the default valve bits are not written)";
+  EXPECT_TRUE(r.ctl->last_setpoints().grip_close[0]);
+  // A bad width is refused with its key.
+  c.gripper.electric.closed_width_m = 0.090;
+  EXPECT_EQ(c.validate().key, "gripper.closed_width_mm");
+}
+
 }  // namespace
 }  // namespace c3::rt

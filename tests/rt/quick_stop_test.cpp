@@ -111,6 +111,9 @@ struct CanOpenRig {
     rig.initial_q_rad = test_rig::home_all();
     cc.io.enabled = c.io.enabled;
     rig.io.initial_inputs = healthy_inputs(c.io);
+    // Electric grippers (ADR 0103): a fake CiA 402 drive per arm, node 7 on each arm's bus.
+    cc.grippers.enabled = c.gripper.enabled && c.gripper.kind == GripKind::kElectric;
+    cc.grippers.drive = c.gripper.electric;
     stack = hal::CanOpenStack::create(cc, hal::CanTransportKind::kVirtual, rig);
     if (stack != nullptr && stack->open() == hal::BusStatus::kOk) {
       ctl = std::make_unique<Controller>(c, *stack);  // too large for the stack
@@ -125,7 +128,10 @@ struct CanOpenRig {
   CanOpenRig& operator=(const CanOpenRig&) = delete;
 
   void tick() {
-    ctl->rt_step(now, TickTiming{});
+    {
+      c3::test::NoAllocGuard g;  // the RT step, the bus's cyclic path included
+      ctl->rt_step(now, TickTiming{});
+    }
     now += cfg::kRtPeriodNs;
     for (std::size_t j = 0; j < kin::kJoints; ++j) {
       const std::uint16_t cw = stack->drive(j)->controlword();
@@ -361,6 +367,106 @@ TEST(GrippersOverCanOpen, TheValveBitReachesTheNodeWithinTwoSyncsAndHoldsThrough
     r.tick();
   }
   EXPECT_EQ(io.outputs(), (1U << 2) | valve) << "the fault lamp, and the gripper still holds";
+}
+
+ControllerConfig with_electric_grippers() {
+  ControllerConfig c = default_controller_config();
+  c.gripper.enabled = true;
+  c.gripper.kind = GripKind::kElectric;
+  c.gripper.electric.open_width_m = 0.080;
+  c.gripper.electric.closed_width_m = 0.010;
+  c.gripper.electric.speed_m_s = 0.35;  // 70 mm in 0.2 s
+  c.gripper.electric.accel_m_s2 = 5.0;
+  return c;
+}
+
+::testing::AssertionResult powered_with_electric_grippers(CanOpenRig& r) {
+  if (r.ctl == nullptr) {
+    return ::testing::AssertionFailure()
+           << "the CANopen bus did not open: " << r.stack->master().boot_report().message;
+  }
+  if (r.stack->gripper(0) == nullptr || r.stack->gripper(1) == nullptr) {
+    return ::testing::AssertionFailure() << "no fake grippers on the rig";
+  }
+  if (r.ctl->servo_on() != CommandStatus::kOk || !r.until(State::kStandby)) {
+    return ::testing::AssertionFailure() << "servo on: " << to_string(r.ctl->last_fault());
+  }
+  for (int i = 0; i < 20000 && !(r.ctl->status().grippers[0].measured.valid &&
+                                 r.ctl->status().grippers[1].measured.valid);
+       ++i) {
+    r.tick();
+  }
+  if (!r.ctl->status().grippers[0].measured.valid || !r.ctl->status().grippers[1].measured.valid) {
+    return ::testing::AssertionFailure() << "the grippers did not come up";
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// ADR 0103: an electric gripper over CANopen. A grip command becomes a profile position
+// set-point on the right arm's gripper drive within three SYNCs and a tick, the jaws close
+// at the profile speed (the left one stops on a part), and an e-stop changes nothing of
+// either: the drives keep their set-points and stay enabled while the arms go off.
+TEST(GrippersOverCanOpen, AnElectricGripperTakesASetPointAndHoldsThroughAnEstop) {
+  const ControllerConfig c = with_electric_grippers();
+  CanOpenRig r(c);
+  ASSERT_TRUE(powered_with_electric_grippers(r));
+  hal::FakeDrive& right = *r.stack->gripper(1);
+  hal::FakeDrive& left = *r.stack->gripper(0);
+  left.set_part(true, 45'000);  // a 45 mm part in the left jaws
+  const CommandTicket t = r.ctl->submit(CommandKind::kGripClose, kArmRightBit | kArmLeftBit);
+  ASSERT_EQ(t.status, CommandStatus::kOk);
+  int ticks = 0;
+  while (right.counters().set_points == 0U && ticks < 1000) {
+    r.tick();
+    ++ticks;
+  }
+  CommandOutcome o;
+  ASSERT_TRUE(r.ctl->outcome(t.id, o));
+  EXPECT_TRUE(o.accepted()) << to_string(o.reason);
+  EXPECT_LE(ticks, 3 * r.cc.timing.sync_period_ticks + 1);
+  EXPECT_EQ(right.target_counts(), 10'000) << "the closed width";
+  while (r.ctl->status().grippers[1].measured.closed_fraction < 1.0 && ticks < 20000) {
+    r.tick();
+    ++ticks;
+  }
+  EXPECT_GE(ticks, 1800) << "the jaws move at the profile speed";
+  EXPECT_LE(ticks, 3000);
+  for (int i = 0; i < 500; ++i) {
+    r.tick();
+  }
+  EXPECT_NEAR(r.ctl->status().grippers[0].measured.closed_fraction, 0.5, 1e-3) << "on the part";
+  ASSERT_EQ(r.ctl->estop(), CommandStatus::kOk);
+  ASSERT_TRUE(r.until(State::kFault));
+  for (int i = 0; i < 4000; ++i) {  // 0.4 s: the arms' quick stop and disable are over
+    r.tick();
+  }
+  EXPECT_EQ(r.ctl->status().power[0], hal::PowerState::kOff);
+  for (hal::FakeDrive* g : {&left, &right}) {
+    EXPECT_EQ(g->state(), hal::co::Cia402State::kOperationEnabled) << "the gripper keeps its power";
+    EXPECT_EQ(g->target_counts(), 10'000);
+    EXPECT_EQ(g->counters().set_points, 1U) << "nothing commanded it again";
+  }
+  EXPECT_GE(r.ctl->status().grippers[1].measured.closed_fraction, 1.0);
+  EXPECT_TRUE(left.part_blocks()) << "still pressing on the part";
+}
+
+// A lost gripper node is the gripper's fault: reported in its sample (status, telemetry),
+// and the controller neither faults nor stops an arm for it (ADR 0103).
+TEST(GrippersOverCanOpen, ASilentElectricGripperIsReportedAndNoArmStops) {
+  CanOpenRig r(with_electric_grippers());
+  ASSERT_TRUE(powered_with_electric_grippers(r));
+  r.stack->gripper(0)->set_silent(true);
+  int ticks = 0;
+  while ((r.ctl->status().grippers[0].measured.faults & hal::kFaultHeartbeatLost) == 0U &&
+         ticks < 5000) {
+    r.tick();
+    ++ticks;
+  }
+  EXPECT_LE(ticks, 10 * r.cc.timing.heartbeat_timeout_ms + 2 * r.cc.timing.sync_period_ticks);
+  EXPECT_FALSE(r.ctl->status().grippers[0].measured.valid);
+  EXPECT_EQ(r.ctl->state(), State::kStandby);
+  EXPECT_EQ(r.ctl->status().power[0], hal::PowerState::kOn);
+  EXPECT_EQ(r.ctl->status().power[1], hal::PowerState::kOn);
 }
 
 }  // namespace

@@ -110,6 +110,64 @@ TEST(TeleopConfig, CrossFieldErrorsNameTheRealKeyAndLine) {
   }
 }
 
+// ADR 0103: electric grippers. A bad width, a node id another node has, or a bus without
+// the drives refuse to start, naming the key and the line; pneumatic keeps needing the I/O
+// node for its valves.
+TEST(TeleopConfig, ElectricGrippersAreCheckedAtLoad) {
+#define C3_ELECTRIC "[gripper]\nenabled = true\nkind = \"electric\"\n"
+  const std::string electric = C3_ELECTRIC;
+  const BadCase cases[] = {
+      {C3_ELECTRIC "open_width_mm = 50.0\nclosed_width_mm = 60.0\n", "gripper.closed_width_mm", 5,
+       "below gripper.open_width_mm"},
+      {C3_ELECTRIC "force_percent = 0.0\n", "gripper.force_percent", 4, "outside"},
+      {C3_ELECTRIC "[canopen]\ngripper_left_node_id = 3\n", "canopen.gripper_left_node_id", 5,
+       "a drive's node id"},
+      {C3_ELECTRIC "[canopen]\ngripper_right_node_id = 127\n", "canopen.gripper_right_node_id", 5,
+       "master"},
+      {"[gripper]\nkind = \"hydraulic\"\n", "gripper.kind", 2, "pneumatic"},
+  };
+#undef C3_ELECTRIC
+  for (const BadCase& c : cases) {
+    Loaded l;
+    const auto e = l.schema.load_string(c.text, "g.toml");
+    ASSERT_TRUE(e.has_value()) << c.text;
+    EXPECT_EQ(e->key, c.key) << c.text << " -> " << e->to_string();
+    EXPECT_EQ(e->line, c.line) << c.text << " -> " << e->to_string();
+    EXPECT_NE(e->to_string().find(c.reason), std::string::npos) << e->to_string();
+  }
+  {
+    // Pneumatic (the default kind): the valves are the I/O node's outputs.
+    Loaded l;
+    const auto e = l.schema.load_string("[gripper]\nenabled = true\n", "g.toml");
+    ASSERT_TRUE(e.has_value());
+    EXPECT_EQ(e->key, "gripper.left_valve_bit");
+    EXPECT_NE(e->reason.find("safety_io.enabled"), std::string::npos) << e->reason;
+  }
+  {
+    // Electric needs no I/O node; its drives reach the CANopen master and the SimBus.
+    Loaded l;
+    ASSERT_FALSE(l.schema.load_string(electric + "speed_mm_s = 200.0\n", "g.toml").has_value());
+    ASSERT_TRUE(finalize(*l.cfg).ok());
+    EXPECT_TRUE(l.cfg->canopen.grippers.enabled);
+    EXPECT_NEAR(l.cfg->canopen.grippers.drive.speed_m_s, 0.2, 1e-12);
+    EXPECT_EQ(l.cfg->canopen.grippers.left_node_id, 7);
+    EXPECT_TRUE(l.cfg->sim.gripper_electric);
+    EXPECT_FALSE(check_bus_grippers(*l.cfg, "canopen", l.schema).has_value());
+    EXPECT_FALSE(check_bus_grippers(*l.cfg, "sim", l.schema).has_value());
+    const auto e = check_bus_grippers(*l.cfg, "mock", l.schema);
+    ASSERT_TRUE(e.has_value());
+    EXPECT_EQ(e->key, "gripper.kind");
+    EXPECT_EQ(e->line, 3);
+    EXPECT_NE(e->reason.find("--bus canopen"), std::string::npos) << e->reason;
+  }
+  {
+    Loaded l;  // the default: pneumatic, no drive on the bus
+    ASSERT_TRUE(finalize(*l.cfg).ok());
+    EXPECT_FALSE(l.cfg->canopen.grippers.enabled);
+    EXPECT_FALSE(check_bus_grippers(*l.cfg, "mock", l.schema).has_value());
+  }
+}
+
 // Issue 15: rt.period_ms = 1 alone makes the CANopen SYNC period 25 ms (25 ticks), longer
 // than the 20 ms feedback timeout: every servo-on faulted. Refused at load naming the key
 // and line; consistent timing passes. Issue 14: one exchange period for every bus, so the
@@ -193,6 +251,9 @@ void for_each_table(F&& f) {
   f(
       rt::kGripperParams, [](TeleopConfig & c) -> auto& { return c.controller.gripper; });
   f(
+      hal::kElectricGripperParams,
+      [](TeleopConfig & c) -> auto& { return c.controller.gripper.electric; });
+  f(
       kin::kMapperParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.mapping; });
   f(
       kin::kSelectorParams, [](TeleopConfig & c) -> auto& { return c.controller.ik.selector; });
@@ -223,8 +284,8 @@ void for_each_table(F&& f) {
 }
 
 // The keys bound by hand (a list of names or polygons, an enumeration), not from a table.
-const std::set<std::string> kCustomKeys{"rt.arms", "safety.zones.left", "safety.zones.right",
-                                        "mapping.mode", "gripper.input"};
+const std::set<std::string> kCustomKeys{"rt.arms",      "safety.zones.left", "safety.zones.right",
+                                        "mapping.mode", "gripper.input",     "gripper.kind"};
 
 std::set<std::string> declared_keys() {
   std::set<std::string> keys = kCustomKeys;

@@ -26,7 +26,9 @@
 //
 // With grippers, a simulated pneumatic gripper per arm: its jaws travel between open (0)
 // and closed (1) in gripper_stroke_s toward Setpoints::grip_close, whatever the arm's power
-// (the valve, not the drives, moves them), sampled at each SYNC into Feedback::grip.
+// (the valve, not the drives, moves them), sampled at each SYNC into Feedback::grip. With
+// gripper_electric, an electric one instead (ADR 0103): the jaws travel between the open
+// and the closed width of `electric` at its profile speed (the ramps neglected).
 //
 // Units: rad, rad/s, s, ns. RT safety: read_feedback/write_setpoints/request_power/
 // quick_stop/fault_reset are noexcept and allocation-free (storage is inline). The
@@ -42,6 +44,7 @@
 #include "c3/core/config.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
+#include "c3/hal/electric_gripper.hpp"
 #include "c3/hal/servo_bus.hpp"
 #include "c3/kin/robot.hpp"
 
@@ -81,6 +84,9 @@ struct SimBusConfig {
   // Simulated grippers (the app sets it from gripper.enabled) and their stroke time.
   bool grippers = false;
   double gripper_stroke_s = 0.15;
+  // Electric grippers (the app sets them from gripper.kind and the gripper.* widths).
+  bool gripper_electric = false;
+  ElectricGripperConfig electric;
   SimBusConfig() noexcept;
   // The ranges of kSimBusParams, then the derived fields (period, per-joint delays and
   // limits, start pose) and the loop bandwidth against the tick rate.

@@ -30,6 +30,7 @@
 #include "c3/comms/hand_frame.hpp"
 #include "c3/core/config_error.hpp"
 #include "c3/core/params.hpp"
+#include "c3/hal/electric_gripper.hpp"
 #include "c3/hal/servo_bus.hpp"
 #include "c3/kin/mapping.hpp"
 #include "c3/kin/robot.hpp"
@@ -37,23 +38,33 @@
 namespace c3::rt {
 
 enum class GripInput : std::uint8_t { kGrab = 0, kPinch };  // which strength drives it
+// What closes the jaws: a valve on the I/O node (ADR 0101) or a CiA 402 drive (ADR 0103).
+enum class GripKind : std::uint8_t { kPneumatic = 0, kElectric };
 
 struct GripperConfig {
   bool enabled = false;  // the arms carry grippers and the controller drives them
   GripInput input = GripInput::kGrab;
-  double close_above = 0.8;  // strength at or above which the hand means "closed"
-  double open_below = 0.3;   // strength at or below which it means "open"
-  double dwell_s = 0.1;      // a new level must hold this long (frame time) to count
-  // Output bits of the I/O node's 0x6200:01 driving each arm's valve (-1: none, e.g. an
-  // electric gripper or a test cell without the node).
+  double close_above = 0.8;              // strength at or above which the hand means "closed"
+  double open_below = 0.3;               // strength at or below which it means "open"
+  double dwell_s = 0.1;                  // a new level must hold this long (frame time) to count
+  GripKind kind = GripKind::kPneumatic;  // gripper.kind, bound by the app (a name)
+  // Output bits of the I/O node's 0x6200:01 driving each arm's valve (-1: none, e.g. a
+  // test cell without the node). Pneumatic only.
   std::int32_t left_valve_bit = 3;
   std::int32_t right_valve_bit = 4;
+  // The electric gripper's drive (gripper.kind = "electric"; kElectricGripperParams).
+  hal::ElectricGripperConfig electric;
+  // The valve bit of arm a's gripper; -1 for none, and for every electric gripper (it has
+  // no valve: Setpoints::grip_close reaches its drive).
   [[nodiscard]] std::int32_t valve_bit(std::size_t arm) const noexcept {
+    if (kind == GripKind::kElectric) {
+      return -1;
+    }
     return arm == 0 ? left_valve_bit : right_valve_bit;
   }
 
-  // The ranges of kGripperParams, open_below < close_above, and the two valves on
-  // different bits.
+  // The ranges of kGripperParams, open_below < close_above, the two valves on different
+  // bits (pneumatic), the electric drive's parameters (electric).
   [[nodiscard]] ConfigError validate() const noexcept;
 };
 
@@ -71,6 +82,7 @@ inline constexpr std::array kGripperParams{
 
 enum class GripLevel : std::uint8_t { kUnknown = 0, kOpen, kClosed };
 const char* to_string(GripLevel g) noexcept;  // "unknown", "open", "closed"
+const char* to_string(GripKind k) noexcept;   // "pneumatic", "electric"
 
 // Who set a gripper's command last.
 enum class GripSource : std::uint8_t { kNone = 0, kHand, kCommand };
