@@ -4,6 +4,11 @@
 //   c3-fake-drive --iface vcan0 --nodes 1-6
 //   c3-fake-drive --iface can1 --nodes 1,2,3 --fd --seconds 60
 //   c3-fake-drive --iface vcan0 --nodes 1-6 --io-node 20 --io-inputs-file /tmp/io
+//   c3-fake-drive --iface vcan0 --nodes 1-6 --gripper-node 7
+//
+// --gripper-node adds a fake electric gripper (ADR 0103): a FakeDrive like the others,
+// which the master puts in profile position mode, standing at --gripper-start-counts (the
+// open width in counts: 80 mm at 1000 counts/mm by default).
 //
 // --io-node adds a fake CiA 401 safety I/O node (hal/.../fake_io_node.hpp); its input byte
 // starts at --io-inputs and, with --io-inputs-file, is read from that file (a number, 0..255)
@@ -74,7 +79,9 @@ struct Options {
   double start_counts = 0.0;
   std::vector<double> start_deg;
   double max_deg_s = 0.0;
-  int io_node = 0;  // 0: none
+  int io_node = 0;       // 0: none
+  int gripper_node = 0;  // 0: none
+  int gripper_start_counts = 80'000;
   int io_inputs = 0x17;
   std::string io_inputs_file;
 };
@@ -101,6 +108,13 @@ void add_options(CLI::App& app, Options& o) {
                  "0: the drive's default, about 550 deg/s)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--seconds", o.seconds, "stop after this long (0: until SIGINT/SIGTERM)")
+      ->capture_default_str();
+  app.add_option("--gripper-node", o.gripper_node,
+                 "node id of a fake electric gripper (CiA 402, profile position; 0: none)")
+      ->check(CLI::Range(0, 127))
+      ->capture_default_str();
+  app.add_option("--gripper-start-counts", o.gripper_start_counts,
+                 "the gripper's initial position: its open width in counts")
       ->capture_default_str();
   app.add_option("--io-node", o.io_node,
                  "also a fake CiA 401 safety I/O node with this id (0: none)")
@@ -191,7 +205,16 @@ int open_io_node(const Options& o, Drives& d) {
 }
 
 // 0, or the exit code (1 a socket did not open, 2 a bad drive option) after printing why.
-int open_drives(const Options& o, const std::vector<std::uint8_t>& ids, Drives& d) {
+int open_drives(const Options& o, std::vector<std::uint8_t> ids, Drives& d) {
+  if (o.gripper_node > 0) {
+    for (const std::uint8_t id : ids) {
+      if (id == o.gripper_node) {
+        std::fprintf(stderr, "c3-fake-drive: --gripper-node %d is in --nodes\n", o.gripper_node);
+        return 2;
+      }
+    }
+    ids.push_back(static_cast<std::uint8_t>(o.gripper_node));  // a drive too, the last one
+  }
   for (const std::uint8_t id : ids) {
     c3::hal::ChannelOptions co =
         c3::hal::FakeDrive::default_rx_filter(id, static_cast<std::uint8_t>(o.master_id));
@@ -202,8 +225,12 @@ int open_drives(const Options& o, const std::vector<std::uint8_t>& ids, Drives& 
       return 1;
     }
     c3::hal::FakeDriveConfig dc;
-    if (!drive_config(o, id, d.drives.size(), dc)) {
+    const bool gripper = o.gripper_node > 0 && d.drives.size() + 1 == ids.size();
+    if (!drive_config(o, id, gripper ? 0 : d.drives.size(), dc)) {
       return 2;
+    }
+    if (gripper) {
+      dc.initial_position_counts = o.gripper_start_counts;
     }
     d.fds.push_back(pollfd{ch->fd(), POLLIN, 0});
     d.drives.push_back(std::make_unique<c3::hal::FakeDrive>(dc, *ch));

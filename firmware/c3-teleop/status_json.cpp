@@ -60,6 +60,9 @@ nlohmann::json arm_json(const rt::ControllerStatus& s, std::size_t a) {
                       {"opens", g.opens}};
     if (g.measured.present) {
       arm["gripper"]["closed_fraction"] = g.measured.closed_fraction;
+      // An electric gripper's drive (ADR 0103): its own health, never an arm stop.
+      arm["gripper"]["valid"] = g.measured.valid;
+      arm["gripper"]["faults"] = g.measured.faults;
     }
   }
   // The same names as ik.csv's <arm>_warn, as a list.

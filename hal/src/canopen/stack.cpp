@@ -39,6 +39,10 @@ std::unique_ptr<CanOpenStack> CanOpenStack::create(const CanOpenConfig& config,
       why = rig.drive.validate();
       prefix = "rig.drive.";
     }
+    if (why.ok() && config.grippers.enabled) {
+      why = rig.gripper.validate();
+      prefix = "rig.gripper.";
+    }
     if (!why.ok()) {
       if (error != nullptr) {
         *error = std::string(prefix) + why.message();

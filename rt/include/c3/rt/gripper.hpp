@@ -14,7 +14,8 @@
 //                so engaging or re-clutching never moves the jaws (a re-clutch with an open
 //                hand must not drop the part). A command applies at once and stands until
 //                the hand's level next changes. It writes the pneumatic valves' output bits
-//                (0x6200:01, 1 = close) and Setpoints::grip_close.
+//                (0x6200:01, 1 = close) and Setpoints::grip_close, which an electric
+//                gripper's drive takes as a set-point (gripper.kind, ADR 0103).
 //
 // A gripper keeps its command through every stop and Fault: an e-stop must not drop what
 // it holds (docs/safety.md). Nothing opens or closes one in ServoOff or Fault: a command is
