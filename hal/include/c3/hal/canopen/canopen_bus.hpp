@@ -21,6 +21,12 @@
 //                        sync_period_ticks calls, the first call included) send SYNC then
 //                        one RPDO per node (controlword + target) and, when due, the
 //                        master heartbeat, in one batch per bus.
+// Electric grippers (config grippers, ADR 0103): one more CiA 402 node per arm, booted in
+// profile position mode (0x6060 = 1, 0x6081/0x6083/0x6084, 0x6072, no 0x1016), enabled from
+// the first exchange and never switched by the arms' power, stops or faults; a change of
+// Setpoints::grip_close is a set-point (bit 4 + 5, statusword bit 12 acknowledge); its
+// PDOs every kGripperPdoEverySyncs SYNCs; its faults only in Feedback::grip and
+// diagnostics().grippers, never in Feedback::faults.
 // Setpoints reach the drives one SYNC period after they are sent (synchronous RPDO, acted
 // on at the next SYNC); feedback is sampled by the drives at SYNC.
 //
