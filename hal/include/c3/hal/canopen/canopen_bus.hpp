@@ -21,6 +21,12 @@
 //                        sync_period_ticks calls, the first call included) send SYNC then
 //                        one RPDO per node (controlword + target) and, when due, the
 //                        master heartbeat, in one batch per bus.
+// Electric grippers (config grippers, ADR 0103): one more CiA 402 node per arm, booted in
+// profile position mode (0x6060 = 1, 0x6081/0x6083/0x6084, 0x6072, no 0x1016), enabled from
+// the first exchange and never switched by the arms' power, stops or faults; a change of
+// Setpoints::grip_close is a set-point (bit 4 + 5, statusword bit 12 acknowledge); its
+// PDOs every kGripperPdoEverySyncs SYNCs; its faults only in Feedback::grip and
+// diagnostics().grippers, never in Feedback::faults.
 // Setpoints reach the drives one SYNC period after they are sent (synchronous RPDO, acted
 // on at the next SYNC); feedback is sampled by the drives at SYNC.
 //
@@ -129,9 +135,33 @@ struct CanOpenIoNodeDiag {
   std::int64_t last_heartbeat_ns = 0;
 };
 
+// An electric gripper's drive (CanOpenConfig::grippers, ADR 0103), as the master last
+// heard it. Its faults are its own: reported here and in Feedback::grip, never an arm stop.
+struct CanOpenGripperDiag {
+  bool enabled = false;
+  std::uint8_t bus = 0;
+  std::uint8_t node_id = 0;
+  co::Cia402State state = co::Cia402State::kUnknown;
+  co::NmtState nmt = co::NmtState::kBootUp;
+  std::uint16_t statusword = 0;
+  std::uint16_t controlword = 0;
+  std::int32_t position_counts = 0;
+  std::int32_t target_counts = 0;
+  std::uint16_t last_emcy_code = 0;
+  std::uint32_t faults = 0;      // latched BusFault bits of this node
+  std::uint64_t set_points = 0;  // profile position set-points issued
+  std::uint64_t tpdo_received = 0;
+  std::uint64_t tpdo_missed = 0;  // SYNC cycles without an on-time TPDO
+  std::uint64_t emcy_received = 0;
+  std::uint64_t malformed = 0;
+  std::int64_t last_tpdo_ns = 0;
+  std::int64_t last_heartbeat_ns = 0;
+};
+
 struct CanOpenDiagnostics {
   std::array<CanOpenNodeDiag, kin::kJoints> nodes{};  // index = joint
   CanOpenIoNodeDiag io{};
+  std::array<CanOpenGripperDiag, kin::kArms> grippers{};  // index = arm
   c3::FixedVector<CanOpenBusDiag, hal::kMaxCanBuses> buses;
   std::uint64_t ticks = 0;      // write_setpoints calls
   std::uint64_t exchanges = 0;  // SYNC cycles
