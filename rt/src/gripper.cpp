@@ -154,6 +154,12 @@ bool Grippers::command(std::size_t a, bool close) noexcept {
 void Grippers::sense(const hal::Feedback& fb) noexcept {
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     view_[a].measured = fb.grip[a];
+    const hal::GripperSample& g = fb.grip[a];
+    if (cfg_.enabled && cfg_.kind == GripKind::kElectric && !adopted_[a] && g.present && g.valid) {
+      // Not a change by anyone (no close or open counted): what the drive already holds.
+      adopted_[a] = true;
+      view_[a].closed = g.closed_fraction >= 0.5;
+    }
   }
 }
 

@@ -106,8 +106,10 @@ TEST(QuickStopOnFault, SimBusRampsTheMovingArmDownThenOff) {
 struct CanOpenRig {
   // With c.io.enabled, a fake CiA 401 safety I/O node (node 20 on can0) joins the drives,
   // its inputs healthy.
-  explicit CanOpenRig(const ControllerConfig& c) {
+  explicit CanOpenRig(const ControllerConfig& c,
+                      std::array<bool, kin::kArms> grippers_closed = {}) {
     hal::VirtualRigConfig rig;
+    rig.gripper_start_closed = grippers_closed;
     rig.initial_q_rad = test_rig::home_all();
     cc.io.enabled = c.io.enabled;
     rig.io.initial_inputs = healthy_inputs(c.io);
@@ -448,6 +450,41 @@ TEST(GrippersOverCanOpen, AnElectricGripperTakesASetPointAndHoldsThroughAnEstop)
   }
   EXPECT_GE(r.ctl->status().grippers[1].measured.closed_fraction, 1.0);
   EXPECT_TRUE(left.part_blocks()) << "still pressing on the part";
+}
+
+// A gripper drive that holds a part when the controller starts (its jaws closed): the
+// controller takes that as the gripper's command without moving it, so that `grip open`
+// opens it (a first version believed every gripper open at start, and `grip open` then
+// changed nothing).
+TEST(GrippersOverCanOpen, AnElectricGripperClosedAtStartIsKnownClosedAndOpensOnCommand) {
+  CanOpenRig r(with_electric_grippers(), {true, false});
+  ASSERT_TRUE(powered_with_electric_grippers(r));
+  hal::FakeDrive& left = *r.stack->gripper(0);
+  EXPECT_TRUE(r.ctl->status().grippers[0].closed) << "the jaws' state, taken as the command";
+  EXPECT_FALSE(r.ctl->status().grippers[1].closed);
+  EXPECT_EQ(r.ctl->status().grippers[0].closes, 0U) << "nobody closed it";
+  EXPECT_NEAR(r.ctl->status().grippers[0].measured.closed_fraction, 1.0, 1e-9);
+  const std::uint64_t before = left.counters().set_points;
+  const CommandTicket t = r.ctl->submit(CommandKind::kGripOpen, kArmLeftBit);
+  ASSERT_EQ(t.status, CommandStatus::kOk);
+  int ticks = 0;
+  while (left.counters().set_points == before && ticks < 1000) {
+    r.tick();
+    ++ticks;
+  }
+  CommandOutcome o;
+  ASSERT_TRUE(r.ctl->outcome(t.id, o));
+  EXPECT_TRUE(o.accepted()) << to_string(o.reason);
+  EXPECT_LE(ticks, 5 * r.cc.timing.sync_period_ticks + 1)
+      << "a set-point within the gripper's PDO period";
+  EXPECT_EQ(left.target_counts(), 80'000) << "the open width";
+  while (r.ctl->status().grippers[0].measured.closed_fraction > 0.0 && ticks < 20000) {
+    r.tick();
+    ++ticks;
+  }
+  EXPECT_NEAR(r.ctl->status().grippers[0].measured.closed_fraction, 0.0, 1e-9) << "opened";
+  EXPECT_FALSE(r.ctl->status().grippers[0].closed);
+  EXPECT_EQ(r.ctl->status().grippers[0].opens, 1U);
 }
 
 // A lost gripper node is the gripper's fault: reported in its sample (status, telemetry),

@@ -860,6 +860,13 @@ void CyclicExchange::step_grip(GripNode& g, std::int64_t now) noexcept {
     case Cia402State::kReadyToSwitchOn: cw = co::kCwSwitchOn; break;
     case Cia402State::kSwitchedOn:
       g.target = g.pos;  // enabled where it stands: no jump
+      if (!g.have_command) {
+        // The first enable: what the jaws hold is the baseline (closed at or beyond half
+        // way), so a gripper holding a part at start keeps it until it is told to open,
+        // and then opens (the controller takes the same state from Feedback::grip).
+        g.have_command = true;
+        g.issued_close = m_.cfg.grippers.drive.closed_fraction(g.pos) >= 0.5;
+      }
       cw = co::kCwEnableOperation;
       break;
     case Cia402State::kOperationEnabled: cw = grip_set_point_cw(g, now); break;
@@ -918,10 +925,6 @@ BusStatus CyclicExchange::write_setpoints(std::int64_t now, const Setpoints& sp)
   m_.io.outputs = sp.io_outputs;
   for (GripNode& g : m_.grips) {
     g.want_close = sp.grip_close[g.arm];
-    if (!g.have_command) {  // the first command is the baseline: the jaws stay put
-      g.have_command = true;
-      g.issued_close = g.want_close;
-    }
   }
   const bool exchange = m_.is_exchange_tick(ticks_);
   ++ticks_;

@@ -200,7 +200,7 @@ struct GripNode {
   std::int32_t target = 0;    // 0x607A in its RPDO1
   std::uint16_t sent_cw = 0;  // the RPDO1 last sent: a change goes out at once
   std::int32_t sent_target = 0;
-  bool have_command = false;      // a Setpoints::grip_close seen: the first is the baseline
+  bool have_command = false;      // enabled once: issued_close holds the jaws' state then
   bool want_close = false;        // the newest Setpoints::grip_close
   bool issued_close = false;      // what the newest set-point asked for
   bool pending = false;           // bit 4 set, until the drive acknowledges (bit 12)

@@ -111,7 +111,8 @@ void CanOpenStack::add_fake_grippers(const CanOpenConfig& config, const VirtualR
     FakeDriveConfig dc = rig.gripper;
     dc.node_id = config.grippers.node_id(a);
     dc.fd = o.fd;
-    dc.initial_position_counts = config.grippers.drive.open_counts();
+    dc.initial_position_counts = rig.gripper_start_closed[a] ? config.grippers.drive.closed_counts()
+                                                             : config.grippers.drive.open_counts();
     grippers_.push_back(std::make_unique<FakeDrive>(dc, *ports_.back()));
     world_->add_participant(grippers_.back().get());
   }

@@ -148,7 +148,9 @@ class Grippers {
   void not_following(std::size_t a) noexcept { hand_applied_[a] = GripLevel::kUnknown; }
   // A grip command for arm a (the Controller decided it may). True when it changed.
   bool command(std::size_t a, bool close) noexcept;
-  // The jaws as the bus last reported them.
+  // The jaws as the bus last reported them. An electric gripper's first valid sample sets
+  // its command (closed at or beyond half way): a drive that holds a part at start is
+  // known closed, so that `grip open` opens it; its jaws do not move for this.
   void sense(const hal::Feedback& fb) noexcept;
   // The valve bits of 0x6200:01 for this tick (none with gripper.enabled false).
   [[nodiscard]] std::uint8_t valves() const noexcept;
@@ -162,6 +164,7 @@ class Grippers {
   GripperConfig cfg_;
   std::array<GripperView, kin::kArms> view_{};
   std::array<GripLevel, kin::kArms> hand_applied_{};
+  std::array<bool, kin::kArms> adopted_{};  // electric: the jaws' state taken as the command
 };
 
 }  // namespace c3::rt

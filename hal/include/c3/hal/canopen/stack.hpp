@@ -53,6 +53,9 @@ struct VirtualRigConfig {
   // position mode once the master configures them; node id set from the config, and they
   // start at the open width.
   FakeDriveConfig gripper;
+  // Where each fake gripper's jaws stand at start: open (false) or closed (true: it holds a
+  // part from before the controller started).
+  std::array<bool, kin::kArms> gripper_start_closed{};
 };
 
 class CanOpenStack final : public ServoBus {
