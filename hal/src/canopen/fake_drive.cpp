@@ -624,15 +624,14 @@ void FakeDrive::advance_motion(std::int64_t now_ns) noexcept {
 // falls; a new one needs bit 4 low first (CiA 402 profile position handshake).
 void FakeDrive::update_set_point() noexcept {
   const bool new_set_point = (controlword_ & co::kCwPpNewSetPoint) != 0;
-  if (!profile_mode() || ignore_controlword_) {
-    pp_ack_ = false;
-  } else if (new_set_point && !pp_prev_new_set_point_ && !pp_ack_) {
+  const bool listening = profile_mode() && !ignore_controlword_;
+  if (!listening || !new_set_point) {
+    pp_ack_ = false;  // bit 4 low (or not in profile position): the acknowledge drops
+  } else if (!pp_prev_new_set_point_ && !pp_ack_) {
     pp_target_ = static_cast<double>(target_);
     pp_ack_ = true;
     pp_blocked_ = false;
     ++counters_.set_points;
-  } else if (!new_set_point) {
-    pp_ack_ = false;
   }
   pp_prev_new_set_point_ = new_set_point;
 }
