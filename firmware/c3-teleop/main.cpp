@@ -133,6 +133,9 @@ std::string refusal_text(c3::rt::CommandReason r, c3::rt::State s) {
     case CommandReason::kNoGripper: return "this cell has no grippers (gripper.enabled = false)";
     case CommandReason::kNotPowered:
       return "the controller is in " + state + "; grip needs the arms powered (`c3-ctl servo-on`)";
+    case CommandReason::kGripperUnavailable:
+      return "that arm's gripper drive is not available (lost, faulted or not enabled: status "
+             "arms.<arm>.gripper.valid and faults)";
   }
   return "refused";
 }

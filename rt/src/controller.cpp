@@ -570,6 +570,9 @@ CommandReason grip_verdict(std::uint8_t arms, const CommandContext& ctx) noexcep
   if ((arms & ctx.enabled & ctx.servo) == 0U) {
     return CommandReason::kNoArm;
   }
+  if ((arms & ctx.enabled & ctx.grip_unavailable) != 0U) {
+    return CommandReason::kGripperUnavailable;  // its drive would not take the set-point
+  }
   return ctx.motion_block;  // a gripper's jaws are motion: the guards hold them too
 }
 
@@ -619,9 +622,9 @@ std::uint8_t arm_mask(const std::array<bool, kin::kArms>& on) noexcept {
 
 CommandReason Controller::decide(const Command& c, std::int64_t now_ns) noexcept {
   const std::uint8_t enabled = arm_mask(cfg_.arm_enabled);
-  const CommandReason v =
-      command_verdict(c, {state_, servo_on_req_, estop_taken_id_, enabled, servo_mask(),
-                          io_.healthy(), motion_block(io_), grippers_.enabled()});
+  const CommandReason v = command_verdict(
+      c, {state_, servo_on_req_, estop_taken_id_, enabled, servo_mask(), io_.healthy(),
+          motion_block(io_), grippers_.enabled(), grippers_.unavailable()});
   if (v != CommandReason::kNone) {
     return v;
   }
@@ -1537,6 +1540,19 @@ void Controller::run_timeouts(std::int64_t now_ns) noexcept {
   }
 }
 
+// An event when a sensed gripper becomes unavailable or available again.
+void Controller::report_gripper_state(std::int64_t now_ns) noexcept {
+  const std::uint8_t now = grippers_.unavailable();
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    const bool was = (grip_unavailable_ & (1U << a)) != 0U;
+    const bool is = (now & (1U << a)) != 0U;
+    if (was != is) {
+      emit(now_ns, EventKind::kGripperState, static_cast<std::uint8_t>(a), is ? 1.0 : 0.0);
+    }
+  }
+  grip_unavailable_ = now;
+}
+
 void Controller::write_setpoints(std::int64_t now_ns) noexcept {
   for (std::size_t a = 0; a < kin::kArms; ++a) {
     const ArmCmd& c = sup_.cmd(a);
@@ -1579,6 +1595,7 @@ void Controller::rt_step(std::int64_t now_ns, const TickTiming& timing) noexcept
   const bool bus_error = read_feedback(now_ns) || bus_refused_;
   take_safety_io(now_ns);
   grippers_.sense(fb_);
+  report_gripper_state(now_ns);
   take_targets(now_ns);
   engaged_ = false;
   if (have_target_) {

@@ -35,6 +35,7 @@ const char* to_string(EventKind k) noexcept {
     case EventKind::kJogStopped: return "jog_stopped";
     case EventKind::kSafetyInput: return "safety_input";
     case EventKind::kGrip: return "grip";
+    case EventKind::kGripperState: return "gripper_state";
   }
   return "unknown";
 }

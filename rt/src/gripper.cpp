@@ -163,6 +163,17 @@ void Grippers::sense(const hal::Feedback& fb) noexcept {
   }
 }
 
+std::uint8_t Grippers::unavailable() const noexcept {
+  std::uint8_t m = 0;
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    const hal::GripperSample& g = view_[a].measured;
+    if (cfg_.enabled && g.present && !g.valid) {
+      m = static_cast<std::uint8_t>(m | (1U << a));
+    }
+  }
+  return m;
+}
+
 std::uint8_t Grippers::valves() const noexcept {
   std::uint8_t b = 0;
   for (std::size_t a = 0; a < kin::kArms; ++a) {

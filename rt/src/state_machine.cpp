@@ -65,6 +65,7 @@ const char* to_string(CommandReason r) noexcept {
     case CommandReason::kInputsUnhealthy: return "inputs_unhealthy";
     case CommandReason::kNoGripper: return "no_gripper";
     case CommandReason::kNotPowered: return "not_powered";
+    case CommandReason::kGripperUnavailable: return "gripper_unavailable";
   }
   return "unknown";
 }

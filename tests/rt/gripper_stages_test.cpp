@@ -214,6 +214,12 @@ TEST(GripVerdict, StatesArmsGuardsAndTheCellsGrippers) {
   ctx.enabled = kArmLeftBit;  // and the right arm is not in rt.arms
   EXPECT_EQ(grip_verdict(kArmRightBit, ctx), CommandReason::kNoArm);
   ctx.enabled = kArmsBoth;
+  ctx.servo = kArmsBoth;
+  ctx.grip_unavailable = kArmLeftBit;  // the left gripper's drive is not heard
+  EXPECT_EQ(grip_verdict(kArmLeftBit, ctx), CommandReason::kGripperUnavailable);
+  EXPECT_EQ(grip_verdict(kArmsBoth, ctx), CommandReason::kGripperUnavailable);
+  EXPECT_EQ(grip_verdict(kArmRightBit, ctx), CommandReason::kNone);
+  ctx.grip_unavailable = 0;
   ctx.motion_block = CommandReason::kDoorOpen;
   EXPECT_EQ(grip_verdict(kArmRightBit, ctx), CommandReason::kDoorOpen);
   ctx.gripper = false;

@@ -492,6 +492,8 @@ TEST(GrippersOverCanOpen, AnElectricGripperClosedAtStartIsKnownClosedAndOpensOnC
 TEST(GrippersOverCanOpen, ASilentElectricGripperIsReportedAndNoArmStops) {
   CanOpenRig r(with_electric_grippers());
   ASSERT_TRUE(powered_with_electric_grippers(r));
+  for (Event e; r.ctl->rt_events().try_pop(e);) {
+  }  // the ring empty: the event below has room
   r.stack->gripper(0)->set_silent(true);
   int ticks = 0;
   while ((r.ctl->status().grippers[0].measured.faults & hal::kFaultHeartbeatLost) == 0U &&
@@ -502,6 +504,26 @@ TEST(GrippersOverCanOpen, ASilentElectricGripperIsReportedAndNoArmStops) {
   EXPECT_LE(ticks, 10 * r.cc.timing.heartbeat_timeout_ms + 2 * r.cc.timing.sync_period_ticks);
   EXPECT_FALSE(r.ctl->status().grippers[0].measured.valid);
   EXPECT_EQ(r.ctl->state(), State::kStandby);
+  // A grip command for it is refused with the reason, and moves nothing; the other
+  // gripper still takes one.
+  const CommandTicket t = r.ctl->submit(CommandKind::kGripClose, kArmLeftBit);
+  ASSERT_EQ(t.status, CommandStatus::kOk);
+  r.tick();
+  CommandOutcome o;
+  ASSERT_TRUE(r.ctl->outcome(t.id, o));
+  EXPECT_EQ(o.reason, CommandReason::kGripperUnavailable) << to_string(o.reason);
+  EXPECT_FALSE(r.ctl->status().grippers[0].closed);
+  const CommandTicket t2 = r.ctl->submit(CommandKind::kGripClose, kArmRightBit);
+  r.tick();
+  ASSERT_TRUE(r.ctl->outcome(t2.id, o));
+  EXPECT_TRUE(o.accepted()) << to_string(o.reason);
+  // The event says when it went (drained like the logger does).
+  bool event = false;
+  Event e;
+  while (r.ctl->rt_events().try_pop(e)) {
+    event = event || (e.kind == EventKind::kGripperState && e.arm == 0 && e.value == 1.0);
+  }
+  EXPECT_TRUE(event) << "a gripper_state event for the left gripper";
   EXPECT_EQ(r.ctl->status().power[0], hal::PowerState::kOn);
   EXPECT_EQ(r.ctl->status().power[1], hal::PowerState::kOn);
 }

@@ -408,6 +408,7 @@ class Controller {
   // Servo-on and reset timeouts; unpowered arms' commanded state follows feedback.
   void run_timeouts(std::int64_t now_ns) noexcept;
   void write_setpoints(std::int64_t now_ns) noexcept;
+  void report_gripper_state(std::int64_t now_ns) noexcept;
 
   [[nodiscard]] CommandReason decide(const Command& c, std::int64_t now_ns) noexcept;
   [[nodiscard]] CommandReason start_servo_on(std::uint8_t arms, std::int64_t now_ns) noexcept;
@@ -539,8 +540,9 @@ class Controller {
   static constexpr double kIntervalTake = 0.1;
   FeedbackWatchdog fb_watchdog_{};
   bool feedback_error_ = false;
-  bool bus_refused_ = false;   // the bus refused a power-off and its quick stop, or writes
-  bool assert_fault_ = false;  // a C3_ASSERT failed (latched until a reset)
+  std::uint8_t grip_unavailable_ = 0;  // Grippers::unavailable() at the last tick
+  bool bus_refused_ = false;           // the bus refused a power-off and its quick stop, or writes
+  bool assert_fault_ = false;          // a C3_ASSERT failed (latched until a reset)
   // Refused write_setpoints in a row; this many make a bus fault (a bus that takes no
   // setpoints; an occasional refusal, e.g. a full transmit queue, is only counted).
   std::int32_t write_refusals_in_row_ = 0;

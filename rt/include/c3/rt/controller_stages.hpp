@@ -35,6 +35,7 @@ struct CommandContext {
   bool io_healthy = true;            // SafetyIoView::healthy(): a reset may be accepted
   CommandReason motion_block = CommandReason::kNone;  // why no motion may start (guards)
   bool gripper = false;                               // gripper.enabled
+  std::uint8_t grip_unavailable = 0;  // kArm*Bit: a sensed gripper that is not valid (its drive)
 };
 // The verdict on `c` (kNone: accepted) before any effect; the shell then acts on it.
 // Servo-on/off act on c.arms & enabled (none: kNoArm). Servo-on in ServoOff powers those

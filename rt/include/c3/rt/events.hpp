@@ -47,6 +47,9 @@ enum class EventKind : std::uint8_t {
   kSafetyInput,
   // A gripper's command changed: value 1 closed / 0 open, limit = GripSource.
   kGrip,
+  // A sensed gripper became unavailable (value 1: its drive lost, faulted or not enabled;
+  // grip commands for it are refused) or available again (value 0).
+  kGripperState,
 };
 
 // Why a move-home stopped before it arrived (kHomeAborted's value).

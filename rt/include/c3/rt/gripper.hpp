@@ -157,6 +157,9 @@ class Grippers {
   // Setpoints::grip_close for this tick.
   [[nodiscard]] std::array<bool, kin::kArms> close_commands() const noexcept;
   [[nodiscard]] const GripperView& view(std::size_t a) const noexcept { return view_[a]; }
+  // kArm*Bit of the grippers the bus senses and does not trust now (an electric gripper's
+  // drive lost, faulted or not enabled): a grip command for them is refused.
+  [[nodiscard]] std::uint8_t unavailable() const noexcept;
 
  private:
   bool set(std::size_t a, bool close, GripSource src) noexcept;

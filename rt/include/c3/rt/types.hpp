@@ -99,25 +99,26 @@ struct Command {
 // the caller's.
 enum class CommandReason : std::uint8_t {
   kNone = 0,
-  kNotServoOff,       // servo-on while Stopping (wait for the stop)
-  kInFault,           // servo-on / servo-off in Fault: reset first (the drives are off)
-  kAlreadyRequested,  // servo-on while one is still powering up
-  kAlreadyOff,        // servo-off in ServoOff with nothing powering up
-  kNotInFault,        // reset outside Fault: nothing to reset
-  kEstopNewer,        // reset older than an e-stop the RT task already took: the e-stop wins
-  kInvalid,           // kNone or an unknown kind
-  kBusRefused,        // the bus refused the servo-on's power request or the fault reset
-  kNotStandby,        // move-home: only in Standby (powered, not teleoperating)
-  kBusy,              // move-home: an arm it names is already moving
-  kNoArm,             // move-home: no arm named, or one not enabled (rt.arms)
-  kPathBlocked,       // move-home: the path leaves the limits or enters a margin (planner)
-  kMoved,             // move-home: the arm moved between planning and the RT task's verdict
-  kAlreadyOn,         // servo-on of arms that are all powered (or powering up) already
-  kNotEnabled,        // move-home / jog: the enabling switch is not in its middle position
-  kDoorOpen,          // move-home / jog: the door is open or the light curtain broken
-  kInputsUnhealthy,   // reset: the e-stop is pressed, its channels disagree, or no I/O node
-  kNoGripper,         // grip: gripper.enabled is false
-  kNotPowered,        // grip: only while powered (Standby, Teleop, Stopping), not in ServoOff
+  kNotServoOff,         // servo-on while Stopping (wait for the stop)
+  kInFault,             // servo-on / servo-off in Fault: reset first (the drives are off)
+  kAlreadyRequested,    // servo-on while one is still powering up
+  kAlreadyOff,          // servo-off in ServoOff with nothing powering up
+  kNotInFault,          // reset outside Fault: nothing to reset
+  kEstopNewer,          // reset older than an e-stop the RT task already took: the e-stop wins
+  kInvalid,             // kNone or an unknown kind
+  kBusRefused,          // the bus refused the servo-on's power request or the fault reset
+  kNotStandby,          // move-home: only in Standby (powered, not teleoperating)
+  kBusy,                // move-home: an arm it names is already moving
+  kNoArm,               // move-home: no arm named, or one not enabled (rt.arms)
+  kPathBlocked,         // move-home: the path leaves the limits or enters a margin (planner)
+  kMoved,               // move-home: the arm moved between planning and the RT task's verdict
+  kAlreadyOn,           // servo-on of arms that are all powered (or powering up) already
+  kNotEnabled,          // move-home / jog: the enabling switch is not in its middle position
+  kDoorOpen,            // move-home / jog: the door is open or the light curtain broken
+  kInputsUnhealthy,     // reset: the e-stop is pressed, its channels disagree, or no I/O node
+  kNoGripper,           // grip: gripper.enabled is false
+  kNotPowered,          // grip: only while powered (Standby, Teleop, Stopping), not in ServoOff
+  kGripperUnavailable,  // grip: the arm's gripper drive is not heard or not enabled (electric)
 };
 const char* to_string(CommandReason r) noexcept;
 
