@@ -281,6 +281,8 @@ void for_each_table(F&& f) {
       kTeleopParams, [](TeleopConfig & c) -> auto& { return c; });
   f(
       kReportParams, [](TeleopConfig & c) -> auto& { return c.report; });
+  f(
+      kUiParams, [](TeleopConfig & c) -> auto& { return c.ui; });
 }
 
 // The keys bound by hand (a list of names or polygons, an enumeration), not from a table.
