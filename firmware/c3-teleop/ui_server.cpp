@@ -28,6 +28,7 @@ namespace {
 
 constexpr auto kRequestTimeout = std::chrono::seconds(5);  // an HTTP request must arrive in this
 constexpr std::size_t kMaxQueuedReplies = 16;  // replies a client has not taken: then closed
+constexpr auto kAcceptRetry = std::chrono::milliseconds(50);  // after an accept error
 
 // "ADDRESS:PORT" (IPv6 as [ADDRESS]:PORT) into an endpoint; false if it is not one.
 bool parse_listen(const std::string& s, tcp::endpoint& out) {
@@ -120,7 +121,7 @@ class UiServer::Impl {
   };
 
   Impl(const UiConfig& c, const Handler& h, const StatusFn& st, const std::string& t)
-      : cfg(c), handler(h), status(st), token(t), acceptor(io), tick(io) {}
+      : cfg(c), handler(h), status(st), token(t), acceptor(io), tick(io), retry(io) {}
 
   void accept();
   void broadcast();
@@ -145,7 +146,9 @@ class UiServer::Impl {
   net::io_context io;
   tcp::acceptor acceptor;
   net::steady_timer tick;
-  std::size_t open = 0;  // connections open (io thread)
+  net::steady_timer retry;  // the next accept after an error (no spinning on EMFILE)
+  bool stopping = false;    // set by stop(): no handler starts anything new after it
+  std::size_t open = 0;     // connections open (io thread)
   std::set<std::shared_ptr<class WsSession>> pages;
   std::set<class HttpSession*> requests;  // registered by each HttpSession while it lives
   Counters n;
@@ -163,19 +166,24 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     beast::get_lowest_layer(ws_).expires_never();
     ws_.set_option(websocket::stream_base::timeout::suggested(beast::role_type::server));
     ws_.read_message_max(static_cast<std::size_t>(s_.cfg.max_message_bytes));
+    // In the set from the start, so that stop() closes a page still in its handshake too;
+    // status frames wait for the handshake to end.
+    s_.pages.insert(shared_from_this());
     ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) {
-      if (!ec) {
-        self->s_.pages.insert(self);
-        self->last_taken_ = std::chrono::steady_clock::now();
-        self->read();
-      } else {
-        self->close();
+      if (ec || self->closed_) {
+        return self->close();
       }
+      self->accepted_ = true;
+      self->last_taken_ = std::chrono::steady_clock::now();
+      self->read();
     });
   }
 
   // A status frame, unless the previous write is still going (a slow reader).
   void offer_status(const std::shared_ptr<const std::string>& frame) {
+    if (!accepted_ || closed_) {
+      return;
+    }
     if (writing_) {
       ++s_.n.frames_dropped;
       const auto behind = std::chrono::steady_clock::now() - last_taken_;
@@ -290,6 +298,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   beast::flat_buffer in_;
   std::deque<std::shared_ptr<const std::string>> replies_;
   std::chrono::steady_clock::time_point last_taken_{};
+  bool accepted_ = false;
   bool writing_ = false;
   bool closed_ = false;
 };
@@ -370,7 +379,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     stream_.expires_after(kRequestTimeout);
     http::async_write(stream_, *res,
                       [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
-                        if (!ec && res->keep_alive()) {
+                        if (!ec && res->keep_alive() && !self->s_.stopping) {
                           self->start();
                         } else {
                           beast::error_code ignored;
@@ -388,10 +397,18 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
 
 void UiServer::Impl::accept() {
   acceptor.async_accept([this](beast::error_code ec, tcp::socket socket) {
+    if (stopping) {
+      return;  // the socket, if any, closes with it
+    }
     if (ec) {
-      if (ec != net::error::operation_aborted) {
-        accept();
-      }
+      // Out of descriptors, a connection reset before it was taken: try again shortly,
+      // without spinning on an error that lasts.
+      retry.expires_after(kAcceptRetry);
+      retry.async_wait([this](beast::error_code e) {
+        if (!e && !stopping) {
+          accept();
+        }
+      });
       return;
     }
     ++n.connections;
@@ -408,6 +425,9 @@ void UiServer::Impl::accept() {
 }
 
 void UiServer::Impl::broadcast() {
+  if (stopping) {
+    return;  // a tick that had already fired when stop() cancelled the timer
+  }
   if (!pages.empty()) {
     const auto frame = std::make_shared<const std::string>(
         json{{"status", status()}, {"server", counters_json()}}.dump());
@@ -481,9 +501,11 @@ void UiServer::stop() {
   // Everything closed on the server's thread; run() then returns once the handlers of the
   // closed connections have run, and nothing is left that could touch what goes next.
   net::post(impl_->io, [this] {
+    impl_->stopping = true;
     beast::error_code ec;
     impl_->acceptor.close(ec);
     impl_->tick.cancel();
+    impl_->retry.cancel();
     const auto pages = impl_->pages;
     for (const auto& p : pages) {
       p->close();
