@@ -2,8 +2,22 @@
 add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp tracking_report.cpp gripper_report.cpp audit.cpp
                                  status_json.cpp jog_command.cpp session_record.cpp
                                  sim_io_command.cpp
-                                 session_analysis.cpp telemetry_reader.cpp ui_server.cpp)
+                                 session_analysis.cpp telemetry_reader.cpp ui_server.cpp ui_scene.cpp)
 target_include_directories(c3_teleop_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# The operator page's files (ui/), compiled in: the page needs nothing at run time but the
+# controller (and three.js, from Debian's libjs-three, read at start-up: ui.three_js_file).
+set(C3_UI_FILES index.html style.css console.js scene.js charts.js)
+list(TRANSFORM C3_UI_FILES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ui/ OUTPUT_VARIABLE C3_UI_PATHS)
+add_custom_command(
+  OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/ui_assets.hpp
+  COMMAND ${CMAKE_COMMAND} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/ui_assets.hpp
+          "-DNAMES=${C3_UI_FILES}" -DDIR=${CMAKE_CURRENT_SOURCE_DIR}/ui
+          -P ${PROJECT_SOURCE_DIR}/cmake/C3EmbedText.cmake
+  DEPENDS ${C3_UI_PATHS} ${PROJECT_SOURCE_DIR}/cmake/C3EmbedText.cmake
+  COMMENT "Embedding the operator page (ui/)"
+  VERBATIM)
+target_sources(c3_teleop_lib PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/ui_assets.hpp)
+target_include_directories(c3_teleop_lib PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(c3_teleop_lib PUBLIC c3::app c3::rt c3::canopen c3::comms_io
                       PRIVATE c3::toml PkgConfig::SODIUM Boost::headers)
 # The DDS state publisher (docs/dds.md); without C3_WITH_DDS, C3_HAVE_DDS is 0 and

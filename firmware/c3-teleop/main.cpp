@@ -37,6 +37,7 @@
 #include "sim_report.hpp"
 #include "status_json.hpp"
 #include "teleop_config.hpp"
+#include "ui_scene.hpp"
 #if C3_HAVE_DDS
 #include "c3/comms/dds_bridge.hpp"
 #include "c3/comms/dds_source.hpp"
@@ -713,17 +714,34 @@ bool finish_record(c3::teleop::SessionRecord& record, const c3::rt::ControllerSt
 // ui.enabled: the operator page, beside the control socket and with its handler. A page
 // that cannot listen is said loudly and the controller runs on without it: the page is a
 // view and a console, the safety functions do not depend on it (ADR 0105).
-std::unique_ptr<c3::teleop::UiServer> start_ui(const c3::teleop::UiConfig& cfg, const Live& live) {
+struct LiveUi {
+  std::unique_ptr<c3::teleop::SceneTracker> scene;  // the logger's tap: outlives the logger's use
+  std::unique_ptr<c3::teleop::UiServer> server;
+};
+
+LiveUi start_ui(const c3::teleop::TeleopConfig& tc, const Live& live,
+                c3::rt::TelemetryLogger& logger) {
+  const c3::teleop::UiConfig& cfg = tc.ui;
+  LiveUi out;
   if (!cfg.enabled) {
-    return nullptr;
+    return out;
   }
-  auto ui = std::make_unique<c3::teleop::UiServer>(cfg, control_handler(live),
-                                                   [live] { return status_reply(live); });
+  out.scene = std::make_unique<c3::teleop::SceneTracker>(tc);
+  logger.set_tap(out.scene->tap(logger.tap()));
+  c3::teleop::SceneTracker* scene = out.scene.get();
+  auto ui = std::make_unique<c3::teleop::UiServer>(
+      cfg, control_handler(live),
+      c3::teleop::UiServer::Sources{[live] { return status_reply(live); },
+                                    [scene] { return scene->scene(); },
+                                    c3::teleop::scene_model(tc)});
   if (auto e = ui->start()) {
     std::fprintf(stderr,
                  "c3-teleop: WARNING: no operator page: %s (ui.enabled = false to not ask)\n",
                  e->c_str());
-    return nullptr;
+    return out;
+  }
+  for (const std::string& w : ui->warnings()) {
+    std::fprintf(stderr, "c3-teleop: WARNING: %s\n", w.c_str());
   }
   std::printf("c3-teleop: operator page %s (action token %s)\n", ui->url().c_str(),
               ui->token().c_str());
@@ -735,7 +753,8 @@ std::unique_ptr<c3::teleop::UiServer> start_ui(const c3::teleop::UiConfig& cfg, 
                  cfg.listen.c_str());
   }
   std::fflush(stdout);
-  return ui;
+  out.server = std::move(ui);
+  return out;
 }
 
 // The live controller: control socket, bus, input, RT threads, control channel; runs until
@@ -798,14 +817,14 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   std::printf("c3-teleop: running (bus %s, input %s, mode %s); control: c3-ctl --socket %s\n",
               bus.name(), opt.input.c_str(), kin::to_string(cfg.controller.ik.mapping.mode),
               sock.c_str());
-  std::unique_ptr<teleop::UiServer> ui = start_ui(cfg.ui, live);
+  LiveUi ui = start_ui(cfg, live, logger);
   if (opt.servo_on || cfg.servo_on_at_start)
     (void)ctl->servo_on();
   const char* why = run_until_stop(live, logger, opt);
   std::printf("c3-teleop: %s: controlled stop and servo off\n", why);
   const rt::ControllerStatus st = servo_off_and_wait(cfg, *ctl, logger);
   server.stop();
-  ui.reset();  // the page, like the control socket, takes no more actions
+  ui.server.reset();  // the page, like the control socket, takes no more actions
   runtime.stop();
   logger.drain(*ctl);
   logger.close();

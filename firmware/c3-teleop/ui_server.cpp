@@ -10,10 +10,11 @@
 #include <charconv>
 #include <chrono>
 #include <deque>
+#include <filesystem>
 #include <fstream>
 #include <set>
 
-#include "ui_page.hpp"
+#include "ui_assets.hpp"
 
 namespace c3::teleop {
 
@@ -29,6 +30,37 @@ namespace {
 constexpr auto kRequestTimeout = std::chrono::seconds(5);  // an HTTP request must arrive in this
 constexpr std::size_t kMaxQueuedReplies = 16;  // replies a client has not taken: then closed
 constexpr auto kAcceptRetry = std::chrono::milliseconds(50);  // after an accept error
+constexpr std::uintmax_t kMaxThreeJsBytes = 8U << 20;          // three.min.js is ~0.6 MB
+
+const char* content_type(std::string_view file) {
+  if (file.ends_with(".html")) {
+    return "text/html; charset=utf-8";
+  }
+  if (file.ends_with(".css")) {
+    return "text/css";
+  }
+  return "text/javascript";
+}
+
+// ui.three_js_file's text, or empty with the reason in `warnings` (the page then says that
+// its 3D view is missing; the rest of it works).
+std::string read_three_js(const std::string& path, std::vector<std::string>& warnings) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  std::ifstream in(path, std::ios::binary);
+  if (ec || !in || size == 0 || size > kMaxThreeJsBytes) {
+    warnings.push_back("ui.three_js_file " + path +
+                       ": not readable (apt-get install libjs-three): the page has no 3D view");
+    return {};
+  }
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  if (!in) {
+    warnings.push_back("ui.three_js_file " + path + ": read failed: the page has no 3D view");
+    return {};
+  }
+  return text;
+}
 
 // "ADDRESS:PORT" (IPv6 as [ADDRESS]:PORT) into an endpoint; false if it is not one.
 bool parse_listen(const std::string& s, tcp::endpoint& out) {
@@ -120,8 +152,19 @@ class UiServer::Impl {
         bad_messages{0}, refused_token{0}, frames_dropped{0}, slow_closed{0}, actions{0};
   };
 
-  Impl(const UiConfig& c, const Handler& h, const StatusFn& st, const std::string& t)
-      : cfg(c), handler(h), status(st), token(t), acceptor(io), tick(io), retry(io) {}
+  Impl(const UiConfig& c, const Handler& h, const Sources& src, const std::string& three,
+       const std::string& t)
+      : cfg(c),
+        handler(h),
+        status(src.status),
+        scene(src.scene),
+        model_frame(std::make_shared<const std::string>(json{{"model", src.model}}.dump())),
+        model_body(src.model.dump() + "\n"),
+        three_js(three),
+        token(t),
+        acceptor(io),
+        tick(io),
+        retry(io) {}
 
   void accept();
   void broadcast();
@@ -142,6 +185,10 @@ class UiServer::Impl {
   const UiConfig& cfg;
   const Handler& handler;
   const StatusFn& status;
+  const StatusFn& scene;
+  const std::shared_ptr<const std::string> model_frame;  // {"model": ...}: first on every page
+  const std::string model_body;
+  const std::string& three_js;  // empty: not readable (the page runs without its 3D view)
   const std::string& token;
   net::io_context io;
   tcp::acceptor acceptor;
@@ -175,6 +222,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       }
       self->accepted_ = true;
       self->last_taken_ = std::chrono::steady_clock::now();
+      self->write(self->s_.model_frame);  // the cell's model first: the page draws from it
       self->read();
     });
   }
@@ -356,9 +404,18 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       ++s_.n.bad_requests;
       return respond(http::status::method_not_allowed, "text/plain", "GET only\n", false);
     }
-    if (req.target() == "/" || req.target() == "/index.html") {
-      return respond(http::status::ok, "text/html; charset=utf-8", std::string(kUiPage),
-                     req.keep_alive());
+    if (req.target() == "/model") {
+      return respond(http::status::ok, "application/json", s_.model_body, req.keep_alive());
+    }
+    if (req.target() == "/three.min.js" && !s_.three_js.empty()) {
+      return respond(http::status::ok, "text/javascript", s_.three_js, req.keep_alive());
+    }
+    const std::string_view target(req.target().data(), req.target().size());
+    const std::string_view name = target == "/" ? "index.html" : target.substr(1);
+    for (const auto& [file, text] : kUiAssets) {
+      if (file == name) {
+        return respond(http::status::ok, content_type(file), std::string(text), req.keep_alive());
+      }
     }
     if (req.target() == "/status") {
       return respond(http::status::ok, "application/json", s_.status().dump() + "\n",
@@ -430,7 +487,8 @@ void UiServer::Impl::broadcast() {
   }
   if (!pages.empty()) {
     const auto frame = std::make_shared<const std::string>(
-        json{{"status", status()}, {"server", counters_json()}}.dump());
+        scene ? json{{"status", status()}, {"scene", scene()}, {"server", counters_json()}}.dump()
+              : json{{"status", status()}, {"server", counters_json()}}.dump());
     // A copy: a page closed for being slow leaves the set meanwhile.
     const std::set<std::shared_ptr<WsSession>> now = pages;
     for (const auto& p : now) {
@@ -446,8 +504,8 @@ void UiServer::Impl::broadcast() {
   });
 }
 
-UiServer::UiServer(UiConfig cfg, Handler handler, StatusFn status)
-    : cfg_(std::move(cfg)), handler_(std::move(handler)), status_(std::move(status)) {}
+UiServer::UiServer(UiConfig cfg, Handler handler, Sources sources)
+    : cfg_(std::move(cfg)), handler_(std::move(handler)), sources_(std::move(sources)) {}
 
 UiServer::~UiServer() {
   stop();
@@ -472,7 +530,8 @@ std::optional<std::string> UiServer::start() {
   tcp::endpoint ep;
   (void)parse_listen(cfg_.listen, ep);  // validated with the config
   loopback_ = ep.address().is_loopback();
-  impl_ = std::make_unique<Impl>(cfg_, handler_, status_, token_);
+  three_js_ = read_three_js(cfg_.three_js_file, warnings_);
+  impl_ = std::make_unique<Impl>(cfg_, handler_, sources_, three_js_, token_);
   beast::error_code ec;
   impl_->acceptor.open(ep.protocol(), ec);
   if (!ec) {

@@ -1,7 +1,9 @@
 // The operator page (issue 12): an HTTP + WebSocket endpoint on its own normal-priority
 // thread (Boost.Beast, one io_context). It serves the page at "/", the status as JSON at
-// "/status", and at "/ws" a WebSocket that pushes the status at ui.rate_hz and takes
-// actions as JSON messages:
+// "/status", the cell's model at "/model" (the page's files, compiled in from ui/, and
+// three.js from ui.three_js_file at their names), and at "/ws" a WebSocket that sends the
+// model once, then pushes {"status", "scene", "server"} at ui.rate_hz and takes actions as
+// JSON messages (the JSON: docs/operator.md, "The page's data"):
 //   {"id": N, "cmd": "estop"}                                       no token needed
 //   {"id": N, "cmd": "servo-on"|"servo-off"|"move-home", "arm": "left"|"right"|"both",
 //    "token": T}
@@ -42,6 +44,7 @@ struct UiConfig {
   bool enabled = true;
   std::string listen = "127.0.0.1:8080";  // address:port (port 0: any free port, printed)
   std::string token_file;                 // empty: a token made at start-up, printed
+  std::string three_js_file = "/usr/share/javascript/three/three.min.js";  // libjs-three
   std::int32_t max_clients = 8;
   double rate_hz = 30.0;
   std::int32_t max_message_bytes = 4096;
@@ -55,6 +58,7 @@ inline constexpr std::array kUiParams{
     params::flag<&UiConfig::enabled>("ui.enabled", "serve the operator page (HTTP + WebSocket; docs/operator.md)"),
     params::text<&UiConfig::listen>("ui.listen", "address:port of the page; anything but loopback needs care (the token guards actions, not the view)"),
     params::text<&UiConfig::token_file>("ui.token_file", "file whose first line is the action token (empty: a random token printed at start-up)"),
+    params::text<&UiConfig::three_js_file>("ui.three_js_file", "three.js (UMD build, global THREE) for the page's 3D view; Debian's libjs-three. Unreadable: the page runs without the 3D view, said at start-up"),
     params::integer<&UiConfig::max_clients>("ui.max_clients", "", params::closed(1, 64), "page connections served at once; more are closed at once"),
     params::number<&UiConfig::rate_hz>("ui.rate_hz", "Hz", params::closed(1.0, 60.0), "status pushed to each page"),
     params::integer<&UiConfig::max_message_bytes>("ui.max_message_bytes", "B", params::closed(256, 65536), "largest request or message taken from a page; larger: refused and closed"),
@@ -78,8 +82,15 @@ class UiServer {
  public:
   using Handler = app::ControlServer::Handler;  // the control socket's: words -> reply
   using StatusFn = std::function<nlohmann::json()>;
+  // What the page shows: the status (as c3-ctl status), the scene (ui_scene.hpp), called on
+  // the server's thread at every push; the model, once.
+  struct Sources {
+    StatusFn status;
+    StatusFn scene;  // empty: no "scene" in the frames
+    nlohmann::json model = nlohmann::json::object();
+  };
 
-  UiServer(UiConfig cfg, Handler handler, StatusFn status);
+  UiServer(UiConfig cfg, Handler handler, Sources sources);
   ~UiServer();
   UiServer(const UiServer&) = delete;
   UiServer& operator=(const UiServer&) = delete;
@@ -87,6 +98,8 @@ class UiServer {
   // Reads or makes the token, binds, listens and starts the thread. The error text names
   // the address or the file.
   [[nodiscard]] std::optional<std::string> start();
+  // Set by start(): what the page lacks but can run without (three.js not readable).
+  [[nodiscard]] const std::vector<std::string>& warnings() const { return warnings_; }
   void stop();
 
   [[nodiscard]] std::string url() const;  // "http://ADDRESS:PORT/" (the port bound)
@@ -99,7 +112,9 @@ class UiServer {
  private:
   UiConfig cfg_;
   Handler handler_;
-  StatusFn status_;
+  Sources sources_;
+  std::string three_js_;
+  std::vector<std::string> warnings_;
   std::string token_;
   bool loopback_ = true;
   std::unique_ptr<Impl> impl_;

@@ -61,7 +61,8 @@ TEST(UiServer, StopsWhateverItsClientsAreDoingAndWhereverItsTimerIs) {
   cfg.rate_hz = 60.0;  // the timer fires as often as it can: the race is hit if it is there
   int stopped = 0;
   for (int i = 0; i < 150; ++i) {
-    UiServer ui(cfg, ok_handler, [] { return nlohmann::json{{"state", "ServoOff"}}; });
+    UiServer ui(cfg, ok_handler,
+                UiServer::Sources{[] { return nlohmann::json{{"state", "ServoOff"}}; }, {}, {}});
     ASSERT_EQ(ui.start(), std::nullopt);
     const char* client = kClients[i % std::size(kClients)];
     const int fd = client != nullptr ? connect_and_send(port_of(ui.url()), client) : -1;
@@ -79,7 +80,7 @@ TEST(UiServer, StopsWhateverItsClientsAreDoingAndWhereverItsTimerIs) {
 TEST(UiServer, AStoppedServerRefusesConnections) {
   UiConfig cfg;
   cfg.listen = "127.0.0.1:0";
-  UiServer ui(cfg, ok_handler, [] { return nlohmann::json::object(); });
+  UiServer ui(cfg, ok_handler, UiServer::Sources{[] { return nlohmann::json::object(); }, {}, {}});
   ASSERT_EQ(ui.start(), std::nullopt);
   const int port = port_of(ui.url());
   const int before = connect_and_send(port, "");

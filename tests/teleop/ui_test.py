@@ -85,7 +85,9 @@ class Ws:
         return out
 
     def recv(self):
-        """The next text message as JSON; ConnectionError when the server closes."""
+        """The next text message as JSON (its fragments joined); ConnectionError when the
+        server closes."""
+        message, text = b"", False
         while True:
             b0, b1 = self._take(2)
             n = b1 & 0x7F
@@ -98,7 +100,11 @@ class Ws:
             if op == 8:
                 raise ConnectionError("close frame")
             if op == 1:
-                return json.loads(payload)
+                message, text = payload, True
+            elif op == 0:
+                message += payload
+            if op in (0, 1) and text and b0 & 0x80:
+                return json.loads(message)
 
     def until(self, pred, seconds=20):
         end = time.monotonic() + seconds

@@ -72,6 +72,7 @@ class TelemetryLogger {
   // Without files: drain() only feeds the tap (and counts).
   void open_tap_only(const LoggerOptions& opt) noexcept;
   void set_tap(const LoggerTap& tap) noexcept { tap_ = tap; }
+  [[nodiscard]] const LoggerTap& tap() const noexcept { return tap_; }
   // Drains everything currently in the controller's rings. Returns rows+events taken.
   std::uint64_t drain(Controller& c) noexcept;
   void close() noexcept;

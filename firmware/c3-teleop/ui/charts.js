@@ -1,0 +1,2 @@
+"use strict";
+// Zone maps and strip charts.

@@ -1,0 +1,2 @@
+"use strict";
+// The 3D view of the cell (three.js): filled in by scene.js.

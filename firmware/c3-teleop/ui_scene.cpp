@@ -1,0 +1,275 @@
+#include "ui_scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "c3/kin/fk.hpp"
+#include "c3/kin/orientation.hpp"
+#include "c3/rt/supervisor.hpp"
+
+namespace c3::teleop {
+namespace {
+
+using nlohmann::json;
+constexpr const char* kArmName[kin::kArms] = {"left", "right"};
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+json vec(const kin::Vec3& v) {
+  return json::array({v.x(), v.y(), v.z()});
+}
+
+json vec(const c3::Vec3& v) {
+  return json::array({v.x, v.y, v.z});
+}
+
+json frame(const kin::Pose& p) {
+  json r = json::array();
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      r.push_back(p.R(i, j));
+    }
+  }
+  return {{"p", vec(p.t)}, {"R", r}};
+}
+
+template <typename A>
+json scaled(const A& a, double k) {
+  json r = json::array();
+  for (const double x : a) {
+    r.push_back(x * k);
+  }
+  return r;
+}
+
+// The axis-aligned world box of a base-frame box (the bases are rotated by multiples of
+// 90 degrees about world axes, so the corners' bounds are the box itself).
+json world_box(const kin::Pose& world_from_base, const kin::Box& b) {
+  kin::Vec3 lo = kin::Vec3::Constant(1e9);
+  kin::Vec3 hi = kin::Vec3::Constant(-1e9);
+  for (int c = 0; c < 8; ++c) {
+    const kin::Vec3 p{(c & 1) != 0 ? b.hi.x() : b.lo.x(), (c & 2) != 0 ? b.hi.y() : b.lo.y(),
+                      (c & 4) != 0 ? b.hi.z() : b.lo.z()};
+    const kin::Vec3 w = world_from_base * p;
+    lo = lo.cwiseMin(w);
+    hi = hi.cwiseMax(w);
+  }
+  return {{"lo", vec(lo)}, {"hi", vec(hi)}};
+}
+
+json zones(const FixedVector<rt::Zone, rt::kMaxZonesPerArm>& zs) {
+  json out = json::array();
+  for (std::size_t i = 0; i < zs.size(); ++i) {
+    json v = json::array();
+    for (std::size_t k = 0; k < zs[i].vertices.size(); ++k) {
+      v.push_back({zs[i].vertices[k].u * kDeg, zs[i].vertices[k].v * kDeg});
+    }
+    out.push_back(
+        {{"plane", zs[i].plane == rt::ZonePlane::kQ1Q2 ? "q1q2" : "q2q3"}, {"vertices_deg", v}});
+  }
+  return out;
+}
+
+kin::JointArray joints(const rt::JointVec& q) {
+  kin::JointArray out{};
+  std::copy(q.begin(), q.end(), out.begin());
+  return out;
+}
+
+json points(const kin::ArmKinematics& k) {
+  json out = json::array();
+  for (const kin::Vec3& p : k.point) {
+    out.push_back(vec(p));
+  }
+  return out;
+}
+
+// Closest points of segments p1q1 and p2q2 (Ericson, Real-Time Collision Detection 5.1.9).
+std::pair<kin::Vec3, kin::Vec3> closest_on_segments(const kin::Vec3& p1, const kin::Vec3& q1,
+                                                    const kin::Vec3& p2, const kin::Vec3& q2) {
+  const kin::Vec3 d1 = q1 - p1;
+  const kin::Vec3 d2 = q2 - p2;
+  const kin::Vec3 r = p1 - p2;
+  const double a = d1.squaredNorm();
+  const double e = d2.squaredNorm();
+  const double f = d2.dot(r);
+  constexpr double kEps = 1e-12;
+  double s = 0.0;
+  double t = 0.0;
+  if (a <= kEps && e <= kEps) {
+    return {p1, p2};
+  }
+  if (a <= kEps) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = d1.dot(r);
+    if (e <= kEps) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = d1.dot(d2);
+      const double denom = a * e - b * b;
+      s = denom > kEps ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0.0) {
+        t = 0.0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1.0) {
+        t = 1.0;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return {p1 + d1 * s, p2 + d2 * t};
+}
+
+}  // namespace
+
+json scene_model(const TeleopConfig& cfg) {
+  const rt::ControllerConfig& c = cfg.controller;
+  const kin::CellModel cell = kin::make_cell(c.ik.cell, c.safety.model);
+  json arms = json::object();
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    const kin::JointLimits& lim = cell.arm[a].limits;
+    rt::JointVec cap{};
+    for (std::size_t j = 0; j < cap.size(); ++j) {
+      cap[j] = lim.qd_max[j] * c.safety.velocity_fraction[j];
+    }
+    arms[kArmName[a]] = {
+        {"world_from_base", frame(cell.world_from_base[a])},
+        {"capsule_radius_m", c.safety.capsule_radius},
+        {"safe_box_world", world_box(cell.world_from_base[a], c.ik.mapping.safe_box[a])},
+        {"zones", zones(c.safety.zones[a])},
+        {"q_min_deg", scaled(lim.q_min, kDeg)},
+        {"q_max_deg", scaled(lim.q_max, kDeg)},
+        {"qd_cap_deg_s", scaled(cap, kDeg)},
+    };
+  }
+  return {{"arms", arms},
+          {"cell_box_world",
+           {{"lo", vec(c.safety.box_min)}, {"hi", vec(c.safety.box_max)}}},
+          {"min_distance_m", c.safety.min_distance},
+          {"rate_hz", cfg.ui.rate_hz}};
+}
+
+SceneTracker::SceneTracker(const TeleopConfig& cfg)
+    : cell_(kin::make_cell(cfg.controller.ik.cell, cfg.controller.safety.model)),
+      radius_(cfg.controller.safety.capsule_radius),
+      period_s_(static_cast<double>(cfg.controller.period_ns) * 1e-9) {}
+
+rt::LoggerTap SceneTracker::tap(const rt::LoggerTap& next) noexcept {
+  next_ = next;
+  return {this, &SceneTracker::on_rt, &SceneTracker::on_ik, &SceneTracker::on_event};
+}
+
+void SceneTracker::on_rt(void* ctx, const rt::RtTelemetry& row) {
+  auto* self = static_cast<SceneTracker*>(ctx);
+  {
+    const std::lock_guard<std::mutex> lock(self->m_);
+    // A new target taken: its hand frame's age now, plus the segment the interpolator
+    // takes to reach it, is how long the hand's motion took to become setpoints.
+    if (self->have_rt_ && row.target_seq != self->rt_.target_seq) {
+      for (const rt::IkTelemetry& k : self->history_) {
+        if (k.target_seq == row.target_seq && k.frame_time_ns != 0) {
+          for (std::size_t a = 0; a < kin::kArms; ++a) {
+            if (k.valid[a]) {
+              self->latency_ms_[a] =
+                  static_cast<double>(row.t_ns - k.frame_time_ns) * 1e-6 + k.segment_s * 1e3;
+            }
+          }
+        }
+      }
+    }
+    self->rt_ = row;
+    self->have_rt_ = true;
+  }
+  if (self->next_.rt != nullptr) {
+    self->next_.rt(self->next_.ctx, row);
+  }
+}
+
+void SceneTracker::on_ik(void* ctx, const rt::IkTelemetry& row) {
+  auto* self = static_cast<SceneTracker*>(ctx);
+  {
+    const std::lock_guard<std::mutex> lock(self->m_);
+    self->ik_ = row;
+    self->have_ik_ = true;
+    self->history_[self->history_next_] = row;
+    self->history_next_ = (self->history_next_ + 1) % kIkHistory;
+  }
+  if (self->next_.ik != nullptr) {
+    self->next_.ik(self->next_.ctx, row);
+  }
+}
+
+void SceneTracker::on_event(void* ctx, const rt::Event& e, bool from_ik) {
+  auto* self = static_cast<SceneTracker*>(ctx);
+  if (self->next_.event != nullptr) {
+    self->next_.event(self->next_.ctx, e, from_ik);
+  }
+}
+
+json SceneTracker::scene() const {
+  rt::RtTelemetry r;
+  rt::IkTelemetry k;
+  std::array<double, kin::kArms> latency{};
+  bool have_ik = false;
+  {
+    const std::lock_guard<std::mutex> lock(m_);
+    if (!have_rt_) {
+      return nullptr;
+    }
+    r = rt_;
+    k = ik_;
+    have_ik = have_ik_;
+    latency = latency_ms_;
+  }
+  std::array<kin::ArmKinematics, kin::kArms> cmd;
+  json arms = json::object();
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    cmd[a] = kin::fk_all_world(cell_.arm[a], cell_.world_from_base[a], joints(r.q_cmd[a]));
+    const kin::ArmKinematics act =
+        kin::fk_all_world(cell_.arm[a], cell_.world_from_base[a], joints(r.q_act[a]));
+    json arm = {{"cmd_points", points(cmd[a])},
+                {"act_points", points(act)},
+                {"q_cmd_deg", scaled(r.q_cmd[a], kDeg)},
+                {"q_act_deg", scaled(r.q_act[a], kDeg)},
+                {"qd_cmd_deg_s", scaled(r.qd_cmd[a], kDeg)},
+                {"target", nullptr},
+                {"pos_error_mm", nullptr},
+                {"ori_error_deg", nullptr},
+                {"latency_ms", latency[a] >= 0.0 ? json(latency[a]) : json(nullptr)}};
+    if (have_ik && k.valid[a]) {
+      kin::Pose des_base;
+      des_base.t = kin::Vec3{k.pos_des[a][0], k.pos_des[a][1], k.pos_des[a][2]};
+      des_base.R = kin::rotation_from_euler_xyz(
+          kin::Vec3{k.rpy_des[a][0], k.rpy_des[a][1], k.rpy_des[a][2]});
+      const kin::Pose& base = cell_.world_from_base[a];
+      kin::Pose des;
+      des.R = base.R * des_base.R;
+      des.t = base * des_base.t;
+      arm["target"] = frame(des);
+      arm["pos_error_mm"] = (des.t - cmd[a].tcp.t).norm() * 1e3;
+      const double c = std::clamp(((des.R.transpose() * cmd[a].tcp.R).trace() - 1.0) / 2.0, -1.0, 1.0);
+      arm["ori_error_deg"] = std::acos(c) * kDeg;
+    }
+    arms[kArmName[a]] = std::move(arm);
+  }
+  // The pair of capsules nearest each other, and the closest points of their axes: the
+  // line the page draws, with the distance between the surfaces the supervisor keeps.
+  double best = 1e9;
+  json closest = nullptr;
+  for (std::size_t i = 0; i < kin::kArmSegments; ++i) {
+    for (std::size_t j = 0; j < kin::kArmSegments; ++j) {
+      const auto [pa, pb] = closest_on_segments(cmd[0].point[i], cmd[0].point[i + 1],
+                                                cmd[1].point[j], cmd[1].point[j + 1]);
+      const double d = (pa - pb).norm() - radius_[i] - radius_[j];
+      if (d < best) {
+        best = d;
+        closest = {{"a", vec(pa)}, {"b", vec(pb)}, {"distance_m", d}};
+      }
+    }
+  }
+  return {{"t_s", static_cast<double>(r.tick) * period_s_}, {"arms", arms}, {"closest", closest}};
+}
+
+}  // namespace c3::teleop
