@@ -36,7 +36,8 @@ set(CPACK_PACKAGING_INSTALL_PREFIX ${CMAKE_INSTALL_PREFIX})
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION misc)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
-set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "can-utils, rt-tests, python3-matplotlib, python3-numpy")
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS
+    "can-utils, rt-tests, python3-matplotlib, python3-numpy, libjs-three")
 # The config and the service options are the site's: dpkg keeps local edits on upgrade.
 set(_c3_deb ${PROJECT_BINARY_DIR}/deb)
 file(WRITE ${_c3_deb}/conffiles

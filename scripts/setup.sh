@@ -30,6 +30,8 @@ PACKAGES=(
   python3 python3-matplotlib python3-numpy
   # c3_kin_cli_test.py reads the URDF's YAML parameters
   python3-yaml
+  # the operator page's 3D view (three.js, served by c3-teleop) and its headless browser test
+  libjs-three chromium chromium-driver
 )
 
 export DEBIAN_FRONTEND=noninteractive
