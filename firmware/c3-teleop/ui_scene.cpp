@@ -76,12 +76,27 @@ kin::JointArray joints(const rt::JointVec& q) {
   return out;
 }
 
-json points(const kin::ArmKinematics& k) {
+// The supervisor's link points of one arm at q (cell frame): the capsules it checks.
+rt::LinkPoints body(const rt::SafetyConfig& s, std::size_t arm, const rt::JointVec& q) {
+  rt::LinkPoints p{};
+  rt::link_points(s.model, s.mount[arm], s.tool_length, q, p);
+  return p;
+}
+
+json points(const rt::LinkPoints& pts) {
   json out = json::array();
-  for (const kin::Vec3& p : k.point) {
+  for (const c3::Vec3& p : pts) {
     out.push_back(vec(p));
   }
   return out;
+}
+
+json mount_frame(const rt::Pose3& m) {
+  return {{"p", vec(m.t)}, {"R", m.r}};
+}
+
+kin::Vec3 eig(const c3::Vec3& v) {
+  return {v.x, v.y, v.z};
 }
 
 // Closest points of segments p1q1 and p2q2 (Ericson, Real-Time Collision Detection 5.1.9).
@@ -135,7 +150,7 @@ json scene_model(const TeleopConfig& cfg) {
       cap[j] = lim.qd_max[j] * c.safety.velocity_fraction[j];
     }
     arms[kArmName[a]] = {
-        {"world_from_base", frame(cell.world_from_base[a])},
+        {"world_from_base", mount_frame(c.safety.mount[a])},
         {"capsule_radius_m", c.safety.capsule_radius},
         {"safe_box_world", world_box(cell.world_from_base[a], c.ik.mapping.safe_box[a])},
         {"zones", zones(c.safety.zones[a])},
@@ -153,7 +168,7 @@ json scene_model(const TeleopConfig& cfg) {
 
 SceneTracker::SceneTracker(const TeleopConfig& cfg)
     : cell_(kin::make_cell(cfg.controller.ik.cell, cfg.controller.safety.model)),
-      radius_(cfg.controller.safety.capsule_radius),
+      safety_(cfg.controller.safety),
       period_s_(static_cast<double>(cfg.controller.period_ns) * 1e-9) {}
 
 rt::LoggerTap SceneTracker::tap(const rt::LoggerTap& next) noexcept {
@@ -223,14 +238,12 @@ json SceneTracker::scene() const {
     have_ik = have_ik_;
     latency = latency_ms_;
   }
-  std::array<kin::ArmKinematics, kin::kArms> cmd;
+  std::array<rt::LinkPoints, kin::kArms> cmd{};
   json arms = json::object();
   for (std::size_t a = 0; a < kin::kArms; ++a) {
-    cmd[a] = kin::fk_all_world(cell_.arm[a], cell_.world_from_base[a], joints(r.q_cmd[a]));
-    const kin::ArmKinematics act =
-        kin::fk_all_world(cell_.arm[a], cell_.world_from_base[a], joints(r.q_act[a]));
+    cmd[a] = body(safety_, a, r.q_cmd[a]);
     json arm = {{"cmd_points", points(cmd[a])},
-                {"act_points", points(act)},
+                {"act_points", points(body(safety_, a, r.q_act[a]))},
                 {"q_cmd_deg", scaled(r.q_cmd[a], kDeg)},
                 {"q_act_deg", scaled(r.q_act[a], kDeg)},
                 {"qd_cmd_deg_s", scaled(r.qd_cmd[a], kDeg)},
@@ -248,8 +261,11 @@ json SceneTracker::scene() const {
       des.R = base.R * des_base.R;
       des.t = base * des_base.t;
       arm["target"] = frame(des);
-      arm["pos_error_mm"] = (des.t - cmd[a].tcp.t).norm() * 1e3;
-      const double c = std::clamp(((des.R.transpose() * cmd[a].tcp.R).trace() - 1.0) / 2.0, -1.0, 1.0);
+      // The commanded TCP as the IK sees it (its cell and tool), against the hand's target.
+      const kin::Pose tcp = base * kin::fk_tcp(cell_.arm[a], joints(r.q_cmd[a]));
+      arm["pos_error_mm"] = (des.t - tcp.t).norm() * 1e3;
+      const double c =
+          std::clamp(((des.R.transpose() * tcp.R).trace() - 1.0) / 2.0, -1.0, 1.0);
       arm["ori_error_deg"] = std::acos(c) * kDeg;
     }
     arms[kArmName[a]] = std::move(arm);
@@ -258,11 +274,12 @@ json SceneTracker::scene() const {
   // line the page draws, with the distance between the surfaces the supervisor keeps.
   double best = 1e9;
   json closest = nullptr;
-  for (std::size_t i = 0; i < kin::kArmSegments; ++i) {
-    for (std::size_t j = 0; j < kin::kArmSegments; ++j) {
-      const auto [pa, pb] = closest_on_segments(cmd[0].point[i], cmd[0].point[i + 1],
-                                                cmd[1].point[j], cmd[1].point[j + 1]);
-      const double d = (pa - pb).norm() - radius_[i] - radius_[j];
+  const auto& radius = safety_.capsule_radius;
+  for (std::size_t i = 0; i < rt::kCapsuleCount; ++i) {
+    for (std::size_t j = 0; j < rt::kCapsuleCount; ++j) {
+      const auto [pa, pb] = closest_on_segments(eig(cmd[0][i]), eig(cmd[0][i + 1]),
+                                                eig(cmd[1][j]), eig(cmd[1][j + 1]));
+      const double d = (pa - pb).norm() - radius[i] - radius[j];
       if (d < best) {
         best = d;
         closest = {{"a", vec(pa)}, {"b", vec(pb)}, {"distance_m", d}};

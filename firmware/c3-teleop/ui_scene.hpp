@@ -2,7 +2,7 @@
 // status push. Both come from the kin model the supervisor checks with, so the page shows
 // the capsules the supervisor keeps apart, not a picture of its own.
 //
-//   scene_model(cfg)   the arms' bases, capsule radii, safe boxes and the cell box (world,
+//   scene_model(cfg)   the arms' mounts, capsule radii, safe boxes and the cell box (world,
 //                      m), the forbidden zones (deg), joint ranges and speed caps.
 //   SceneTracker       a LoggerTap (chained before any other, e.g. DDS): keeps the newest
 //                      RT row, the newest IK row and each arm's pipeline latency, and makes
@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 
 #include "c3/kin/cell.hpp"
+#include "c3/rt/supervisor.hpp"
 #include "c3/rt/telemetry.hpp"
 #include "teleop_config.hpp"
 
@@ -46,8 +47,8 @@ class SceneTracker {
   // the pipeline (frame time -> taken + its segment).
   static constexpr std::size_t kIkHistory = 64;
 
-  kin::CellModel cell_;
-  std::array<double, rt::kCapsuleCount> radius_{};
+  kin::CellModel cell_;     // the IK's: targets and the TCP
+  rt::SafetyConfig safety_;  // the supervisor's: mounts, link points, capsule radii
   double period_s_ = 0.0;
   rt::LoggerTap next_{};
 
