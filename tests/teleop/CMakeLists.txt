@@ -56,3 +56,12 @@ add_test(NAME test_teleop_ui
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/ui_test.py $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/ui)
 set_tests_properties(test_teleop_ui PROPERTIES LABELS integration TIMEOUT 300)
+# The operator page in a real browser (issue 12): Debian's chromium headless through
+# chromedriver (W3C WebDriver; WebGL on SwiftShader), against a live c3-teleop on SimBus: the
+# page goes live, its 3D view holds both arms, the state shown follows c3-ctl, actions need
+# the token, the e-stop does not; screenshots in browser/. Fails if chromium or chromedriver
+# is missing (scripts/setup.sh installs them).
+add_test(NAME test_teleop_ui_browser
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/ui_browser_test.py $<TARGET_FILE_DIR:c3-teleop>
+                 ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/browser)
+set_tests_properties(test_teleop_ui_browser PROPERTIES LABELS integration TIMEOUT 300)
