@@ -163,6 +163,7 @@ json scene_model(const TeleopConfig& cfg) {
           {"cell_box_world",
            {{"lo", vec(c.safety.box_min)}, {"hi", vec(c.safety.box_max)}}},
           {"min_distance_m", c.safety.min_distance},
+          {"zone_margin_deg", c.safety.zone_margin * kDeg},
           {"rate_hz", cfg.ui.rate_hz}};
 }
 
@@ -193,6 +194,9 @@ void SceneTracker::on_rt(void* ctx, const rt::RtTelemetry& row) {
           }
         }
       }
+    }
+    if (row.state != rt::State::kTeleop) {
+      self->latency_ms_.fill(-1.0);  // nothing followed: no latency to show
     }
     self->rt_ = row;
     self->have_rt_ = true;
