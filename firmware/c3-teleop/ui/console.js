@@ -14,8 +14,38 @@ function rows(table, pairs) {
     return tr;
   }));
 }
+// What changed since the last status, as lines in #events: the state machine's
+// transitions, each fault (by its tick), each arm's activity and interventions by kind.
+let last = null;
+const seenFaults = new Set();
+function happenings(s) {
+  const out = [];
+  if (!last || last.state !== s.state) out.push("state " + (last ? last.state : "?") + " -> " + s.state);
+  for (const f of s.faults) {
+    const key = f.tick + ":" + f.reason;
+    if (!seenFaults.has(key)) { seenFaults.add(key); out.push("fault " + f.reason + " (tick " + f.tick + ")"); }
+  }
+  for (const arm of ["left", "right"]) {
+    const a = s.arms[arm], b = last && last.arms[arm];
+    if (b && a.activity !== b.activity) out.push(arm + ": " + b.activity + " -> " + a.activity);
+    for (const [kind, n] of Object.entries(a.interventions || {})) {
+      const before = b && b.interventions ? b.interventions[kind] : n;
+      if (n > before) out.push(arm + ": intervention " + kind + " +" + (n - before) + " (" + n + ")");
+    }
+  }
+  last = s;
+  return out;
+}
 function show(s) {
   window.c3Status = s;
+  const now = new Date().toLocaleTimeString();
+  const ev = $("events");
+  for (const line of happenings(s)) {
+    const d = document.createElement("div");
+    d.textContent = now + "  " + line;
+    ev.prepend(d);
+    while (ev.childElementCount > 200) ev.lastChild.remove();
+  }
   const st = $("state"); st.textContent = s.state; st.className = s.state;
   $("fault").textContent = s.state === "Fault" ? "fault: " + s.last_fault : "";
   for (const arm of ["left", "right"]) {
@@ -23,7 +53,9 @@ function show(s) {
     const p = [["activity", a.activity], ["power", a.power], ["following", a.following],
                ["q_cmd [deg]", a.q_cmd_deg.map((x) => x.toFixed(1)).join(" ")],
                ["q_act [deg]", a.q_act_deg.map((x) => x.toFixed(1)).join(" ")],
-               ["warnings", a.warnings.join(", ") || "none"]];
+               ["warnings", a.warnings.join(", ") || "none"],
+               ["interventions", Object.entries(a.interventions || {}).filter(([, n]) => n > 0)
+                 .map(([k, n]) => k + " " + n).join(", ") || "none"]];
     if (a.gripper) p.push(["gripper", a.gripper.command + " (" + a.gripper.source + ")"]);
     rows($("arm-" + arm).querySelector("table"), p);
   }
