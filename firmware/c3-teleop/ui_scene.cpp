@@ -160,8 +160,7 @@ json scene_model(const TeleopConfig& cfg) {
     };
   }
   return {{"arms", arms},
-          {"cell_box_world",
-           {{"lo", vec(c.safety.box_min)}, {"hi", vec(c.safety.box_max)}}},
+          {"cell_box_world", {{"lo", vec(c.safety.box_min)}, {"hi", vec(c.safety.box_max)}}},
           {"min_distance_m", c.safety.min_distance},
           {"zone_margin_deg", c.safety.zone_margin * kDeg},
           {"rate_hz", cfg.ui.rate_hz}};
@@ -268,8 +267,7 @@ json SceneTracker::scene() const {
       // The commanded TCP as the IK sees it (its cell and tool), against the hand's target.
       const kin::Pose tcp = base * kin::fk_tcp(cell_.arm[a], joints(r.q_cmd[a]));
       arm["pos_error_mm"] = (des.t - tcp.t).norm() * 1e3;
-      const double c =
-          std::clamp(((des.R.transpose() * tcp.R).trace() - 1.0) / 2.0, -1.0, 1.0);
+      const double c = std::clamp(((des.R.transpose() * tcp.R).trace() - 1.0) / 2.0, -1.0, 1.0);
       arm["ori_error_deg"] = std::acos(c) * kDeg;
     }
     arms[kArmName[a]] = std::move(arm);
@@ -281,8 +279,8 @@ json SceneTracker::scene() const {
   const auto& radius = safety_.capsule_radius;
   for (std::size_t i = 0; i < rt::kCapsuleCount; ++i) {
     for (std::size_t j = 0; j < rt::kCapsuleCount; ++j) {
-      const auto [pa, pb] = closest_on_segments(eig(cmd[0][i]), eig(cmd[0][i + 1]),
-                                                eig(cmd[1][j]), eig(cmd[1][j + 1]));
+      const auto [pa, pb] = closest_on_segments(eig(cmd[0][i]), eig(cmd[0][i + 1]), eig(cmd[1][j]),
+                                                eig(cmd[1][j + 1]));
       const double d = (pa - pb).norm() - radius[i] - radius[j];
       if (d < best) {
         best = d;

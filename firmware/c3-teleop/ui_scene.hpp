@@ -21,6 +21,7 @@
 #include "c3/kin/cell.hpp"
 #include "c3/rt/supervisor.hpp"
 #include "c3/rt/telemetry.hpp"
+
 #include "teleop_config.hpp"
 
 namespace c3::teleop {
@@ -47,7 +48,7 @@ class SceneTracker {
   // the pipeline (frame time -> taken + its segment).
   static constexpr std::size_t kIkHistory = 64;
 
-  kin::CellModel cell_;     // the IK's: targets and the TCP
+  kin::CellModel cell_;      // the IK's: targets and the TCP
   rt::SafetyConfig safety_;  // the supervisor's: mounts, link points, capsule radii
   double period_s_ = 0.0;
   rt::LoggerTap next_{};

@@ -30,7 +30,7 @@ namespace {
 constexpr auto kRequestTimeout = std::chrono::seconds(5);  // an HTTP request must arrive in this
 constexpr std::size_t kMaxQueuedReplies = 16;  // replies a client has not taken: then closed
 constexpr auto kAcceptRetry = std::chrono::milliseconds(50);  // after an accept error
-constexpr std::uintmax_t kMaxThreeJsBytes = 8U << 20;          // three.min.js is ~0.6 MB
+constexpr std::uintmax_t kMaxThreeJsBytes = 8U << 20;         // three.min.js is ~0.6 MB
 
 const char* content_type(std::string_view file) {
   if (file.ends_with(".html")) {

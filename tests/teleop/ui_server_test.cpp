@@ -62,7 +62,11 @@ TEST(UiServer, StopsWhateverItsClientsAreDoingAndWhereverItsTimerIs) {
   int stopped = 0;
   for (int i = 0; i < 150; ++i) {
     UiServer ui(cfg, ok_handler,
-                UiServer::Sources{[] { return nlohmann::json{{"state", "ServoOff"}}; }, {}, {}});
+                UiServer::Sources{[] {
+                                    return nlohmann::json{{"state", "ServoOff"}};
+                                  },
+                                  {},
+                                  {}});
     ASSERT_EQ(ui.start(), std::nullopt);
     const char* client = kClients[i % std::size(kClients)];
     const int fd = client != nullptr ? connect_and_send(port_of(ui.url()), client) : -1;
