@@ -30,7 +30,10 @@ namespace {
 constexpr auto kRequestTimeout = std::chrono::seconds(5);  // an HTTP request must arrive in this
 constexpr std::size_t kMaxQueuedReplies = 16;  // replies a client has not taken: then closed
 constexpr auto kAcceptRetry = std::chrono::milliseconds(50);  // after an accept error
-constexpr std::uintmax_t kMaxThreeJsBytes = 8U << 20;         // three.min.js is ~0.6 MB
+// HTTP connections per page allowed at once: a browser loads the page's files over up to
+// six, so two browsers must not fill the server before their WebSockets open.
+constexpr std::size_t kHttpPerPage = 4;
+constexpr std::uintmax_t kMaxThreeJsBytes = 8U << 20;  // three.min.js is ~0.6 MB
 
 const char* content_type(std::string_view file) {
   if (file.ends_with(".html")) {
@@ -195,7 +198,7 @@ class UiServer::Impl {
   net::steady_timer tick;
   net::steady_timer retry;  // the next accept after an error (no spinning on EMFILE)
   bool stopping = false;    // set by stop(): no handler starts anything new after it
-  std::size_t open = 0;     // connections open (io thread)
+  std::size_t open = 0;     // HTTP connections open, upgraded ones while they upgrade (io thread)
   std::set<std::shared_ptr<class WsSession>> pages;
   std::set<class HttpSession*> requests;  // registered by each HttpSession while it lives
   Counters n;
@@ -254,7 +257,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     beast::get_lowest_layer(ws_).socket().close(ec);
   }
 
-  ~WsSession() { --s_.open; }
+  ~WsSession() = default;
 
  private:
   void read() {
@@ -360,9 +363,7 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   }
   ~HttpSession() {
     s_.requests.erase(this);
-    if (!upgraded_) {
-      --s_.open;
-    }
+    --s_.open;
   }
   HttpSession(const HttpSession&) = delete;
   HttpSession& operator=(const HttpSession&) = delete;
@@ -387,7 +388,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   void on_request(beast::error_code ec) {
     if (ec) {
       if (ec == beast::error::timeout) {
-        ++s_.n.bad_requests;  // it did not finish its request in time: closed
+        // Half a request in time: a bad one. Nothing at all: a browser's idle keep-alive
+        // connection, closed without counting.
+        if (parser_->got_some() || buf_.size() > 0) {
+          ++s_.n.bad_requests;
+        }
       } else if (ec != http::error::end_of_stream && ec != net::error::operation_aborted) {
         ++s_.n.bad_requests;  // malformed or over the limits
         respond(http::status::bad_request, "text/plain", "bad request\n", false);
@@ -396,6 +401,11 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     }
     http::request<http::string_body> req = parser_->release();
     if (websocket::is_upgrade(req) && req.target() == "/ws") {
+      if (s_.pages.size() >= static_cast<std::size_t>(s_.cfg.max_clients)) {
+        ++s_.n.refused_full;  // the pages already open keep their place
+        return respond(http::status::service_unavailable, "text/plain",
+                       "too many pages open (ui.max_clients)\n", false);
+      }
       upgraded_ = true;
       std::make_shared<WsSession>(std::move(stream_), s_)->start(std::move(req));
       return;
@@ -469,7 +479,7 @@ void UiServer::Impl::accept() {
       return;
     }
     ++n.connections;
-    if (open >= static_cast<std::size_t>(cfg.max_clients)) {
+    if (open >= kHttpPerPage * static_cast<std::size_t>(cfg.max_clients)) {
       ++n.refused_full;  // closed at once: the ones already served keep their place
       beast::error_code ignored;
       socket.close(ignored);

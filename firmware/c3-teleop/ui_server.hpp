@@ -14,7 +14,8 @@
 // It reads only the controller's published status (a seqlock snapshot) and the handler's
 // replies: nothing here can delay the RT task. Bad input is refused or dropped and never
 // blocks: a request larger than the limits, garbage, a message that is not one of the
-// above (an error reply), more than ui.max_clients connections (closed at once), a client
+// above (an error reply), more than ui.max_clients pages (HTTP 503) or 4 HTTP connections
+// per page (closed at once), a client
 // that does not finish its request (timeout), a slow reader (status frames it cannot take
 // are dropped, and after ui.slow_reader_ms behind it is closed).
 //
@@ -59,7 +60,7 @@ inline constexpr std::array kUiParams{
     params::text<&UiConfig::listen>("ui.listen", "address:port of the page; anything but loopback needs care (the token guards actions, not the view)"),
     params::text<&UiConfig::token_file>("ui.token_file", "file whose first line is the action token (empty: a random token printed at start-up)"),
     params::text<&UiConfig::three_js_file>("ui.three_js_file", "three.js (UMD build, global THREE) for the page's 3D view; Debian's libjs-three. Unreadable: the page runs without the 3D view, said at start-up"),
-    params::integer<&UiConfig::max_clients>("ui.max_clients", "", params::closed(1, 64), "page connections served at once; more are closed at once"),
+    params::integer<&UiConfig::max_clients>("ui.max_clients", "", params::closed(1, 64), "pages (WebSockets) served at once; one more is refused (HTTP 503). HTTP connections: 4 per page at most, more closed at once"),
     params::number<&UiConfig::rate_hz>("ui.rate_hz", "Hz", params::closed(1.0, 60.0), "status pushed to each page"),
     params::integer<&UiConfig::max_message_bytes>("ui.max_message_bytes", "B", params::closed(256, 65536), "largest request or message taken from a page; larger: refused and closed"),
     params::number<&UiConfig::slow_reader_s>("ui.slow_reader_ms", "ms", params::closed(100.0, 60000.0), "a page that takes no status for this long is closed").scaled(params::kMs),
@@ -68,7 +69,7 @@ inline constexpr std::array kUiParams{
 
 struct UiCounters {
   std::uint64_t connections = 0;     // accepted (HTTP or WebSocket)
-  std::uint64_t refused_full = 0;    // closed at once: max_clients reached
+  std::uint64_t refused_full = 0;    // refused: max_clients pages or their HTTP connections
   std::uint64_t bad_requests = 0;    // malformed, oversized or unknown requests
   std::uint64_t messages = 0;        // WebSocket messages taken
   std::uint64_t bad_messages = 0;    // not JSON, unknown command, missing fields

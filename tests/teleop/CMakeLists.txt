@@ -7,7 +7,8 @@ c3_add_gtest(test_teleop_tracking SOURCES tracking_report_test.cpp LIBS c3_teleo
 c3_add_gtest(test_teleop_jog SOURCES jog_command_test.cpp LIBS c3_teleop_lib)
 c3_add_gtest(test_teleop_sim_io SOURCES sim_io_command_test.cpp LIBS c3_teleop_lib)
 c3_add_gtest(test_teleop_ui_message SOURCES ui_message_test.cpp LIBS c3_teleop_lib)
-c3_add_gtest(test_teleop_ui_server SOURCES ui_server_test.cpp LIBS c3_teleop_lib TIMEOUT 120)
+c3_add_gtest(test_teleop_ui_server SOURCES ui_server_test.cpp ui_scene_test.cpp LIBS c3_teleop_lib
+             TIMEOUT 120)
 c3_add_gtest(test_teleop_session_analysis SOURCES session_analysis_test.cpp
              LIBS c3_teleop_lib nlohmann_json::nlohmann_json LABELS integration)
 target_compile_definitions(test_teleop_session_analysis PRIVATE C3_DATA_DIR="${CMAKE_SOURCE_DIR}/data")

@@ -2,7 +2,8 @@
 """The operator page's server (firmware/c3-teleop/ui_server.hpp) against a live c3-teleop on
 SimBus: the page and /status, the status stream over the WebSocket, actions with and without
 the token, the e-stop without one, and bad clients (garbage, oversized requests and
-messages, more connections than ui.max_clients, a reader that never reads), none of which
+messages, more pages than ui.max_clients and more connections than 4 per page, a reader
+that never reads), none of which
 may stop the controller from answering or the e-stop from working.
 
 Usage: ui_test.py BIN_DIR SOURCE_DIR WORK_DIR   (standard library only)
@@ -221,8 +222,23 @@ def run(out, sock):
     check("GET /status: the controller's status as JSON", json.loads(body).get("state") == "ServoOff", body[:200])
 
     ws = Ws(port)
+    first = ws.recv()
+    check("the WebSocket's first message is the cell's model, both arms in it",
+          "model" in first and set(first["model"]["arms"]) == {"left", "right"}, str(first)[:200])
     m = ws.until(lambda m: "status" in m)
     check("the WebSocket pushes the status", m is not None and m["status"]["state"] == "ServoOff")
+    sc = m and m.get("scene")
+    check("... with the scene: 7 link points per arm, commanded and measured",
+          sc is not None and all(len(sc["arms"][a][k]) == 7 for a in ("left", "right")
+                                 for k in ("cmd_points", "act_points")), str(sc)[:200])
+    check("... and the closest pair at the supervisor's distance (at rest: the same tick's)",
+          sc is not None and abs(sc["closest"]["distance_m"] - m["status"]["min_arm_distance_m"]) < 5e-4,
+          sc and (sc["closest"], m["status"]["min_arm_distance_m"]))
+    for path, kind in (("/console.js", b"javascript"), ("/style.css", b"text/css"), ("/model", b"json")):
+        r = http(port, f"GET {path} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        check(f"GET {path}: served", b" 200 " in r.split(b"\r\n")[0] and kind in r.partition(b"\r\n\r\n")[0], r[:120])
+    r = http(port, b"GET /../etc/passwd HTTP/1.1\r\nHost: x\r\n\r\n")
+    check("GET of a file the page does not have: 404", b" 404 " in r.split(b"\r\n")[0], r[:120])
     ws.send({"id": 1, "cmd": "servo-on", "arm": "left"})
     r = ws.until(lambda m: m.get("id") == 1)
     check("servo-on without the token: refused", r and not r["reply"]["ok"] and "token" in r["reply"]["error"], r)
@@ -261,7 +277,15 @@ def run(out, sock):
     check("... the controller did not take it as an e-stop", ctl(sock, "status").get("state") == "Standby")
     slow = Ws(port, rcvbuf=4096)  # never reads: the server drops its frames, then closes it
     hogs.append(slow)
-    for _ in range(6):  # more than ui.max_clients (4): the extra ones are closed at once
+    pages = [Ws(port), Ws(port)]  # with ws and slow: ui.max_clients (4) pages open
+    try:
+        Ws(port)
+        refused = ""
+    except ConnectionError as e:
+        refused = str(e)
+    check("a page beyond ui.max_clients: refused (503)", " 503 " in refused, refused[:80])
+    hogs.extend(p.s for p in pages)
+    for _ in range(4 * 4 + 2):  # more than 4 HTTP connections per page: closed at once
         try:
             hogs.append(socket.create_connection(("127.0.0.1", port), timeout=5))
         except OSError:
@@ -270,7 +294,7 @@ def run(out, sock):
     check("with the server full, the open page still gets the status", ws.until(lambda m: "status" in m) is not None)
     check("... and c3-ctl still answers", ctl(sock, "status").get("ok") is True)
     m = ws.until(lambda m: "server" in m and m["server"]["refused_full"] >= 1)
-    check("... the connections beyond ui.max_clients were closed at once", m is not None)
+    check("... the connections beyond 4 per page were closed at once", m is not None and m["server"]["refused_full"] >= 2, m and m["server"])
     for h in hogs[1:]:
         h.close()
     # The slow reader: once its buffers are full, its frames are dropped and after
