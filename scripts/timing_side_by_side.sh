@@ -55,14 +55,20 @@ start_clients() {  # N OUT
     return
   fi
   local url="" i
-  for i in $(seq 100); do  # the page's address, once c3-teleop has printed it
+  for i in $(seq 300); do  # the page's address, once c3-teleop has printed it
     url=$(grep -o 'operator page http://[0-9.:]*/' "$out" | cut -d' ' -f3 || true)
     [ -n "$url" ] && break
     sleep 0.1
   done
   : >"$tmp/clients-$n"
+  if [ -z "$url" ]; then
+    echo "timing_side_by_side.sh: c3-teleop printed no page address:" >&2
+    cat "$out" >&2
+    return 1
+  fi
   for b in 1 2; do
     chromium --headless=new --no-sandbox --use-angle=swiftshader --enable-unsafe-swiftshader \
+      --disable-dev-shm-usage --no-first-run --mute-audio \
       --user-data-dir="$tmp/browser-$n-$b" --window-size=1400,1800 "$url" >/dev/null 2>&1 &
     echo $! >>"$tmp/clients-$n"
   done
@@ -113,7 +119,7 @@ rec=data/three-claps.v6.jsonl.gz
 run() {  # run MODE N -> one line of figures
   local mode=$1 n=$2 sock="$tmp/$1-$2.sock"
   "$bin/c3-teleop" --config "$tmp/$mode.toml" --bus sim --input "replay:$rec" --servo-on \
-    --control-socket "$sock" --duration $((duration + 2)) >"$tmp/$mode-$n.out" 2>&1 &
+    --control-socket "$sock" --duration $((duration + 15)) >"$tmp/$mode-$n.out" 2>&1 &
   local pid=$!
   if [ "$mode" = on ]; then
     start_clients "$n" "$tmp/$mode-$n.out"
@@ -125,6 +131,7 @@ run() {  # run MODE N -> one line of figures
   if [ "$mode" = on ]; then
     got=$(client_figure "$n")
   fi
+  kill -TERM "$pid" 2>/dev/null || true  # the figures are taken: a controlled stop now
   wait "$pid" || true
   if [ "$mode" = on ]; then
     kill $(cat "$tmp/clients-$n") 2>/dev/null || true
