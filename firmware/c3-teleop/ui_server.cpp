@@ -45,26 +45,6 @@ const char* content_type(std::string_view file) {
   return "text/javascript";
 }
 
-// ui.three_js_file's text, or empty with the reason in `warnings` (the page then says that
-// its 3D view is missing; the rest of it works).
-std::string read_three_js(const std::string& path, std::vector<std::string>& warnings) {
-  std::error_code ec;
-  const std::uintmax_t size = std::filesystem::file_size(path, ec);
-  std::ifstream in(path, std::ios::binary);
-  if (ec || !in || size == 0 || size > kMaxThreeJsBytes) {
-    warnings.push_back("ui.three_js_file " + path +
-                       ": not readable (apt-get install libjs-three): the page has no 3D view");
-    return {};
-  }
-  std::string text(static_cast<std::size_t>(size), '\0');
-  in.read(text.data(), static_cast<std::streamsize>(size));
-  if (!in) {
-    warnings.push_back("ui.three_js_file " + path + ": read failed: the page has no 3D view");
-    return {};
-  }
-  return text;
-}
-
 // "ADDRESS:PORT" (IPv6 as [ADDRESS]:PORT) into an endpoint; false if it is not one.
 bool parse_listen(const std::string& s, tcp::endpoint& out) {
   const std::size_t colon = s.rfind(':');
@@ -96,6 +76,24 @@ bool same_token(const std::string& a, const std::string& b) {
 }
 
 }  // namespace
+
+std::string read_three_js(const std::string& path, std::vector<std::string>& warnings) {
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  std::ifstream in(path, std::ios::binary);
+  if (ec || !in || size == 0 || size > kMaxThreeJsBytes) {
+    warnings.push_back("ui.three_js_file " + path +
+                       ": not readable (apt-get install libjs-three): the page has no 3D view");
+    return {};
+  }
+  std::string text(static_cast<std::size_t>(size), '\0');
+  in.read(text.data(), static_cast<std::streamsize>(size));
+  if (!in) {
+    warnings.push_back("ui.three_js_file " + path + ": read failed: the page has no 3D view");
+    return {};
+  }
+  return text;
+}
 
 ConfigError UiConfig::validate() const {
   if (ConfigError e = params::check_ranges(kUiParams, *this); !e.ok()) {

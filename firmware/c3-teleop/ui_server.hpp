@@ -122,6 +122,10 @@ class UiServer {
   std::thread thread_;
 };
 
+// ui.three_js_file's text, or empty with the reason in `warnings` (the page then says that
+// its 3D view is missing; the rest of it works). The server's and report.html's.
+std::string read_three_js(const std::string& path, std::vector<std::string>& warnings);
+
 // The action a page's message asks for, as the control socket's words, or the reason it is
 // refused ("unknown command", "token"): the page protocol's rules, testable alone.
 struct UiAction {
