@@ -2,11 +2,13 @@
 add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp tracking_report.cpp gripper_report.cpp audit.cpp
                                  status_json.cpp jog_command.cpp session_record.cpp
                                  sim_io_command.cpp
-                                 session_analysis.cpp telemetry_reader.cpp ui_server.cpp ui_scene.cpp)
+                                 session_analysis.cpp telemetry_reader.cpp ui_server.cpp ui_scene.cpp
+                                 report_html.cpp)
 target_include_directories(c3_teleop_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The operator page's files (ui/), compiled in: the page needs nothing at run time but the
 # controller (and three.js, from Debian's libjs-three, read at start-up: ui.three_js_file).
-set(C3_UI_FILES index.html style.css console.js scene.js charts.js)
+# player.js is report.html's stand-in for console.js (report_html.hpp).
+set(C3_UI_FILES index.html style.css console.js scene.js charts.js player.js)
 list(TRANSFORM C3_UI_FILES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/ui/ OUTPUT_VARIABLE C3_UI_PATHS)
 add_custom_command(
   OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/ui_assets.hpp

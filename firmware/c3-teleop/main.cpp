@@ -901,6 +901,13 @@ int print_bus_load(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
   return r.within_limit ? kExitOk : kExitConfig;
 }
 
+// What a written report lacks but stands without (report.html without its 3D view).
+void print_warnings(const c3::teleop::SimReportResult& res) {
+  for (const std::string& w : res.warnings) {
+    std::fprintf(stderr, "c3-teleop: warning: %s\n", w.c_str());
+  }
+}
+
 // --report DIR: the simulation report of a replayed recording.
 int write_sim_report(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
   if (opt.bus != "sim" || opt.input.rfind("replay:", 0) != 0) {
@@ -915,6 +922,7 @@ int write_sim_report(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
   std::printf("c3-teleop: simulating %s (mode %s) in simulated time\n", req.recording.c_str(),
               c3::kin::to_string(cfg.controller.ik.mapping.mode));
   const auto res = c3::teleop::run_sim_report(cfg, req);
+  print_warnings(res);
   // A report that could not be made (exit 3: recording, directory, memory) or that has
   // nothing in it (6) is an error: stderr. A finished one (0, 4, 5) says where it is on
   // stdout.
@@ -930,6 +938,7 @@ int analyse_session(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
   req.plot_script = opt.no_plots ? std::string() : default_plot_script();
   std::printf("c3-teleop: analysing the session in %s\n", req.session_dir.c_str());
   const auto res = c3::teleop::run_session_analysis(cfg, req);
+  print_warnings(res);
   const bool failed = res.exit_code == kExitStartup || res.exit_code == kExitNothingEvaluated;
   std::fprintf(failed ? stderr : stdout, "c3-teleop: %s\n", res.message.c_str());
   return res.exit_code;

@@ -28,6 +28,7 @@
 
 #include "audit.hpp"
 #include "gripper_report.hpp"
+#include "report_html.hpp"
 #include "session_analysis.hpp"
 #include "status_json.hpp"
 #include "tracking_report.hpp"
@@ -1191,8 +1192,8 @@ void write_report_md(const TeleopConfig& cfg, const SimReportRequest& req,
 // The console line and the exit code of a written report.
 void set_outcome(const SimReportRequest& req, const Figures& fig, SimReportResult& res) {
   std::ostringstream msg;
-  msg << "report written to " << req.report_dir << " (report.json, report.md, " << fig.plots.size()
-      << " plots); violations " << res.violations;
+  msg << "report written to " << req.report_dir << " (report.json, report.md, report.html, "
+      << fig.plots.size() << " plots); violations " << res.violations;
   res.message = msg.str();
   const bool evaluated = fig.arms.am[0].active || fig.arms.am[1].active;
   if (!evaluated) {
@@ -1245,6 +1246,12 @@ SimReportResult write_report(const TeleopConfig& cfg, const SimReportRequest& re
     jo << report.dump(2) << "\n";
   }
   write_report_md(cfg, req, recording, run, audit, res.violations, fig, report);
+  // The run played back in the operator page's view (report_html.hpp): without it the
+  // report stands, so a file that cannot be written is a warning.
+  const ReportHtml html{req.report_dir, report, report_frames(cfg, rec.rt, rec.ik), fig.plots};
+  if (auto e = write_report_html(cfg, html, res.warnings)) {
+    res.warnings.push_back(*e);
+  }
   set_outcome(req, fig, res);
   return res;
 }

@@ -6,13 +6,15 @@
 //   (Fig. 5.1), the joints (5.9-5.14), and the x-axis frequency response with its -3 dB
 //   bandwidth from a sine sweep (5.15);
 // plus an independent safety audit (violations), the supervisor's interventions and the
-// input rejections. Writes report.json, report.md, CSVs and PNG plots into the directory.
+// input rejections. Writes report.json, report.md, report.html (the run played back in the
+// operator page's view: report_html.hpp), CSVs and PNG plots into the directory.
 //
 // Host code, not RT.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "teleop_config.hpp"
 
@@ -26,8 +28,9 @@ struct SimReportRequest {
 };
 
 struct SimReportResult {
-  int exit_code = 0;    // 0 ok; see main.cpp for the others
-  std::string message;  // one line for the console
+  int exit_code = 0;                  // 0 ok; see main.cpp for the others
+  std::string message;                // one line for the console
+  std::vector<std::string> warnings;  // what the report lacks but stands without (report.html)
   std::uint64_t violations = 0;
   bool ended_in_fault = false;
 };
