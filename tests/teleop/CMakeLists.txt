@@ -66,3 +66,13 @@ add_test(NAME test_teleop_ui_browser
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/ui_browser_test.py $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/browser)
 set_tests_properties(test_teleop_ui_browser PROPERTIES LABELS integration TIMEOUT 300)
+# report.html (issue 12 item 4): c3-teleop --report on three-claps, the file opened from the
+# disk (file://) in headless chromium: the 3D view holds both arms, seeking the timeline
+# moves the arms drawn and the state shown to that frame, a scrub back leaves the charts
+# with nothing later, play runs on; without three.js a warning and a page that still plays.
+# Screenshots in report-browser/. Fails if chromium or chromedriver is missing.
+add_test(NAME test_teleop_report_browser
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/report_browser_test.py
+                 $<TARGET_FILE_DIR:c3-teleop> ${CMAKE_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/report-browser)
+set_tests_properties(test_teleop_report_browser PROPERTIES LABELS integration TIMEOUT 600)

@@ -386,6 +386,23 @@ PY
   --telemetry "$tmp/rep-src/tel.csv" --no-plots >/dev/null 2>&1
 check "record: replayed, the same setpoints tick by tick as its source" cmp -s "$tmp/rep-rec/tel.csv" "$tmp/rep-src/tel.csv"
 check "record: ... and a setpoint sequence that is not empty" test "$(wc -l <"$tmp/rep-rec/tel.csv")" -gt 1000
+# report.html: the run's scenes at ui.rate_hz (30 Hz) over its telemetry's time, parsed from
+# the page's data element, and three.js inline (report_browser_test.py plays it).
+check "report: report.html holds a frame per 1/30 s of the run, and three.js" /usr/bin/env python3 - "$tmp/rep-src" <<'PY'
+import csv, json, math, sys
+d = sys.argv[1]
+html = open(d + "/report.html", encoding="utf-8").read()
+tag = '<script type="application/json" id="c3-report">'
+i = html.rindex(tag) + len(tag)
+data = json.loads(html[i:html.index("</script>", i)])
+t = [float(r["t_s"]) for r in csv.DictReader(open(d + "/tel.csv"))]
+want = math.floor((t[-1] - t[0]) * 30 + 1e-9) + 1
+frames = data["frames"]
+ok = (abs(len(frames) - want) <= 1 and data["model"]["rate_hz"] == 30
+      and all(set(f) == {"scene", "state", "t_s"} for f in frames)
+      and frames[-1]["state"] == "ServoOff" and 'REVISION="' in html)
+sys.exit(0 if ok else f"{len(frames)} frames, {want} expected over {t[-1] - t[0]:.4f} s")
+PY
 "$bin/c3-teleop" --bus sim --input "replay:$rec" --record "$tmp/x" --telemetry "$tmp/x.csv" >/dev/null 2>&1
 rc=$?
 check "record: with --telemetry too, a usage error, exit 1 (got $rc)" test $rc -eq 1
@@ -401,10 +418,11 @@ check "record: the session's configuration kept in config.toml" grep -q '^period
 "$bin/c3-teleop" --analyse "$tmp/session" --no-plots >"$tmp/an.out" 2>&1
 rc=$?
 check "analyse: the report of the recorded session, exit 0 (got $rc)" test $rc -eq 0
-check "analyse: report.json and report.md in the session's directory, from its config" /usr/bin/env python3 -c "
+check "analyse: report.json, report.md and report.html in the session's directory, from its config" /usr/bin/env python3 -c "
 import json, os, sys
 r = json.load(open('$tmp/session/report.json'))
 ok = (os.path.getsize('$tmp/session/report.md') > 0 and r['source'] == 'live session'
+      and os.path.getsize('$tmp/session/report.html') > 0
       and r['rt_period_us'] == 1000 and r['left']['frames_evaluated'] > 100
       and r['rejections']['strength_out_of_range'] == 1 and r['session']['finished'])
 sys.exit(0 if ok else 1)"
