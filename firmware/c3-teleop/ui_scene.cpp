@@ -180,22 +180,17 @@ void SceneTracker::on_rt(void* ctx, const rt::RtTelemetry& row) {
   auto* self = static_cast<SceneTracker*>(ctx);
   {
     const std::lock_guard<std::mutex> lock(self->m_);
-    // A new target taken: its hand frame's age now, plus the segment the interpolator
-    // takes to reach it, is how long the hand's motion took to become setpoints.
-    if (self->have_rt_ && row.target_seq != self->rt_.target_seq) {
-      for (const rt::IkTelemetry& k : self->history_) {
-        if (k.target_seq == row.target_seq && k.frame_time_ns != 0) {
-          for (std::size_t a = 0; a < kin::kArms; ++a) {
-            if (k.valid[a]) {
-              self->latency_ms_[a] =
-                  static_cast<double>(row.t_ns - k.frame_time_ns) * 1e-6 + k.segment_s * 1e3;
-            }
-          }
-        }
-      }
-    }
+    // A new target taken: matched with its IK row now if the logger has drained it, else
+    // when it comes (the logger drains the RT rows of a batch before its IK rows).
     if (row.state != rt::State::kTeleop) {
       self->latency_ms_.fill(-1.0);  // nothing followed: no latency to show
+    } else if (self->have_rt_ && row.target_seq != self->rt_.target_seq) {
+      const Take take{row.target_seq, row.t_ns};
+      self->takes_[self->takes_next_] = take;
+      self->takes_next_ = (self->takes_next_ + 1) % kTakes;
+      for (const rt::IkTelemetry& k : self->history_) {
+        self->time_pipeline(k, take);
+      }
     }
     self->rt_ = row;
     self->have_rt_ = true;
@@ -213,9 +208,25 @@ void SceneTracker::on_ik(void* ctx, const rt::IkTelemetry& row) {
     self->have_ik_ = true;
     self->history_[self->history_next_] = row;
     self->history_next_ = (self->history_next_ + 1) % kIkHistory;
+    for (const Take& t : self->takes_) {
+      self->time_pipeline(row, t);
+    }
   }
   if (self->next_.ik != nullptr) {
     self->next_.ik(self->next_.ctx, row);
+  }
+}
+
+// The hand frame's age when the RT task took its target, plus the segment the interpolator
+// takes to reach it: how long the hand's motion took to become setpoints.
+void SceneTracker::time_pipeline(const rt::IkTelemetry& k, const Take& t) noexcept {
+  if (t.seq != k.target_seq || k.target_seq == 0 || k.frame_time_ns == 0) {
+    return;
+  }
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    if (k.valid[a]) {
+      latency_ms_[a] = static_cast<double>(t.t_ns - k.frame_time_ns) * 1e-6 + k.segment_s * 1e3;
+    }
   }
 }
 

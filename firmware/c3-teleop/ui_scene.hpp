@@ -61,6 +61,17 @@ class SceneTracker {
   std::array<rt::IkTelemetry, kIkHistory> history_{};
   std::size_t history_next_ = 0;
   std::array<double, kin::kArms> latency_ms_{-1.0, -1.0};  // < 0: none yet
+  // The targets the RT task took in Teleop lately, and when: the IK rows of a batch come
+  // after its RT rows, so a take waits here for its row.
+  struct Take {
+    std::uint64_t seq = 0;
+    std::int64_t t_ns = 0;
+  };
+  static constexpr std::size_t kTakes = 16;
+  std::array<Take, kTakes> takes_{};
+  std::size_t takes_next_ = 0;
+  // Sets the arms' latency when `t` took `k`'s target (under m_).
+  void time_pipeline(const rt::IkTelemetry& k, const Take& t) noexcept;
 };
 
 }  // namespace c3::teleop

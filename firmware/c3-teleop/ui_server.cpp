@@ -33,7 +33,7 @@ constexpr auto kAcceptRetry = std::chrono::milliseconds(50);  // after an accept
 // HTTP connections per page allowed at once: a browser loads the page's files over up to
 // six, so two browsers must not fill the server before their WebSockets open.
 constexpr std::size_t kHttpPerPage = 4;
-constexpr std::uintmax_t kMaxThreeJsBytes = 8U << 20;  // three.min.js is ~0.6 MB
+constexpr std::uintmax_t kMaxThreeJsBytes = 8U << 20;  // three.min.js (r111) is 0.85 MB
 
 const char* content_type(std::string_view file) {
   if (file.ends_with(".html")) {

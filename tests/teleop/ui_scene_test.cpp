@@ -110,6 +110,19 @@ TEST(UiScene, TargetErrorsAndLatencyOfATakenTarget) {
   EXPECT_TRUE(s["arms"]["left"]["latency_ms"].is_null());
 }
 
+// The logger drains a batch's RT rows before its IK rows: the take waits for its row.
+TEST(UiScene, ATakeDrainedBeforeItsIkRowIsTimedWhenTheRowComes) {
+  const TeleopConfig cfg;
+  SceneTracker t(cfg);
+  const rt::LoggerTap tap = t.tap({});
+  tap.rt(tap.ctx, row(10, 6, rt::State::kTeleop));
+  tap.rt(tap.ctx, row(40, 7, rt::State::kTeleop));
+  tap.rt(tap.ctx, row(41, 7, rt::State::kTeleop));
+  EXPECT_TRUE(t.scene()["arms"]["left"]["latency_ms"].is_null());
+  tap.ik(tap.ctx, target_at_left_tcp(cfg));
+  EXPECT_NEAR(t.scene()["arms"]["left"]["latency_ms"].get<double>(), 13.0, 1e-9);
+}
+
 TEST(UiScene, RecordsGoOnToTheNextTap) {
   const TeleopConfig cfg;
   SceneTracker t(cfg);

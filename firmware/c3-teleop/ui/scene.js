@@ -145,8 +145,10 @@
       world.add(commanded, measured, target);
       view.arms[arm] = { commanded: commanded, measured: measured, target: target };
     }
-    const line = new THREE.Line(new THREE.BufferGeometry().setFromPoints([new THREE.Vector3(), new THREE.Vector3()]),
-      new THREE.LineBasicMaterial({ color: 0xff5252 }));
+    const ends = new THREE.BufferGeometry();
+    ends.setAttribute("position", new THREE.Float32BufferAttribute(new Float32Array(6), 3));
+    const line = new THREE.Line(ends, new THREE.LineBasicMaterial({ color: 0xff5252 }));
+    line.frustumCulled = false;  // its ends move every frame: no stale bounding sphere
     line.visible = false;
     world.add(line);
     view.closestLine = line;
@@ -181,7 +183,9 @@
     view.closest = c;
     view.closestLine.visible = !!c;
     if (c) {
-      view.closestLine.geometry.setFromPoints([v3(c.a), v3(c.b)]);
+      const pos = view.closestLine.geometry.attributes.position;  // updated in place
+      pos.array.set([c.a[0], c.a[1], c.a[2], c.b[0], c.b[1], c.b[2]]);
+      pos.needsUpdate = true;
       label.dataset.mid = JSON.stringify([(c.a[0] + c.b[0]) / 2, (c.a[1] + c.b[1]) / 2, (c.a[2] + c.b[2]) / 2]);
       label.textContent = (c.distance_m * 1000).toFixed(0) + " mm";
     }
