@@ -18,44 +18,9 @@ double dot(const P3& a, const P3& b) {
   return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
 }
 
-// Closest distance between segments [p0, p1] and [q0, q1] (Ericson, Real-Time Collision
-// Detection, 5.1.9), written here again on purpose: the audit shares no code with the
-// supervisor.
+// Closest distance between segments [p0, p1] and [q0, q1].
 double segment_distance(const P3& p0, const P3& p1, const P3& q0, const P3& q1) {
-  const P3 d1 = sub(p1, p0);
-  const P3 d2 = sub(q1, q0);
-  const P3 r = sub(p0, q0);
-  const double a = dot(d1, d1);
-  const double e = dot(d2, d2);
-  const double f = dot(d2, r);
-  double s = 0.0;
-  double t = 0.0;
-  constexpr double kEps = 1e-12;
-  if (a <= kEps && e <= kEps) {
-    return std::sqrt(dot(r, r));
-  }
-  if (a <= kEps) {
-    t = std::clamp(f / e, 0.0, 1.0);
-  } else {
-    const double c = dot(d1, r);
-    if (e <= kEps) {
-      s = std::clamp(-c / a, 0.0, 1.0);
-    } else {
-      const double b = dot(d1, d2);
-      const double den = a * e - b * b;
-      s = den > kEps ? std::clamp((b * f - c * e) / den, 0.0, 1.0) : 0.0;
-      t = (b * s + f) / e;
-      if (t < 0.0) {
-        t = 0.0;
-        s = std::clamp(-c / a, 0.0, 1.0);
-      } else if (t > 1.0) {
-        t = 1.0;
-        s = std::clamp((b - c) / a, 0.0, 1.0);
-      }
-    }
-  }
-  const P3 cp = {p0[0] + d1[0] * s, p0[1] + d1[1] * s, p0[2] + d1[2] * s};
-  const P3 cq = {q0[0] + d2[0] * t, q0[1] + d2[1] * t, q0[2] + d2[2] * t};
+  const auto [cp, cq] = segment_closest_points(p0, p1, q0, q1);
   const P3 d = sub(cp, cq);
   return std::sqrt(dot(d, d));
 }
@@ -107,6 +72,47 @@ std::array<P3, 7> chain(const kin::ArmModel& m, const rt::Pose3& mount, double t
 }
 
 }  // namespace
+
+std::pair<SegmentPoint, SegmentPoint> segment_closest_points(const SegmentPoint& p0,
+                                                             const SegmentPoint& p1,
+                                                             const SegmentPoint& q0,
+                                                             const SegmentPoint& q1) {
+  using P3 = SegmentPoint;
+  const P3 d1 = sub(p1, p0);
+  const P3 d2 = sub(q1, q0);
+  const P3 r = sub(p0, q0);
+  const double a = dot(d1, d1);
+  const double e = dot(d2, d2);
+  const double f = dot(d2, r);
+  double s = 0.0;
+  double t = 0.0;
+  constexpr double kEps = 1e-12;
+  if (a <= kEps && e <= kEps) {
+    return {p0, q0};
+  }
+  if (a <= kEps) {
+    t = std::clamp(f / e, 0.0, 1.0);
+  } else {
+    const double c = dot(d1, r);
+    if (e <= kEps) {
+      s = std::clamp(-c / a, 0.0, 1.0);
+    } else {
+      const double b = dot(d1, d2);
+      const double den = a * e - b * b;
+      s = den > kEps ? std::clamp((b * f - c * e) / den, 0.0, 1.0) : 0.0;
+      t = (b * s + f) / e;
+      if (t < 0.0) {
+        t = 0.0;
+        s = std::clamp(-c / a, 0.0, 1.0);
+      } else if (t > 1.0) {
+        t = 1.0;
+        s = std::clamp((b - c) / a, 0.0, 1.0);
+      }
+    }
+  }
+  return {P3{p0[0] + d1[0] * s, p0[1] + d1[1] * s, p0[2] + d1[2] * s},
+          P3{q0[0] + d2[0] * t, q0[1] + d2[1] * t, q0[2] + d2[2] * t}};
+}
 
 SafetyAudit::SafetyAudit(const rt::ControllerConfig& cfg)
     : cfg_(cfg), dt_(static_cast<double>(cfg.period_ns) * 1e-9) {

@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <utility>
 
 #include "c3/rt/controller.hpp"
 #include "c3/rt/types.hpp"
@@ -57,5 +58,14 @@ class SafetyAudit {
   std::array<std::array<double, 3>, 2> prev_tip_{};
   bool have_tip_ = false;
 };
+
+// Closest points of segments [p0, p1] and [q0, q1] (Ericson, Real-Time Collision Detection,
+// 5.1.9), the audit's own: it shares no code with the supervisor. The operator page's
+// closest pair uses it too. Units: those of the points.
+using SegmentPoint = std::array<double, 3>;
+std::pair<SegmentPoint, SegmentPoint> segment_closest_points(const SegmentPoint& p0,
+                                                             const SegmentPoint& p1,
+                                                             const SegmentPoint& q0,
+                                                             const SegmentPoint& q1);
 
 }  // namespace c3::teleop

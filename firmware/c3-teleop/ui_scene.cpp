@@ -8,6 +8,8 @@
 #include "c3/kin/orientation.hpp"
 #include "c3/rt/supervisor.hpp"
 
+#include "audit.hpp"
+
 namespace c3::teleop {
 namespace {
 
@@ -95,46 +97,12 @@ json mount_frame(const rt::Pose3& m) {
   return {{"p", vec(m.t)}, {"R", m.r}};
 }
 
-kin::Vec3 eig(const c3::Vec3& v) {
+SegmentPoint seg(const c3::Vec3& v) {
   return {v.x, v.y, v.z};
 }
 
-// Closest points of segments p1q1 and p2q2 (Ericson, Real-Time Collision Detection 5.1.9).
-std::pair<kin::Vec3, kin::Vec3> closest_on_segments(const kin::Vec3& p1, const kin::Vec3& q1,
-                                                    const kin::Vec3& p2, const kin::Vec3& q2) {
-  const kin::Vec3 d1 = q1 - p1;
-  const kin::Vec3 d2 = q2 - p2;
-  const kin::Vec3 r = p1 - p2;
-  const double a = d1.squaredNorm();
-  const double e = d2.squaredNorm();
-  const double f = d2.dot(r);
-  constexpr double kEps = 1e-12;
-  double s = 0.0;
-  double t = 0.0;
-  if (a <= kEps && e <= kEps) {
-    return {p1, p2};
-  }
-  if (a <= kEps) {
-    t = std::clamp(f / e, 0.0, 1.0);
-  } else {
-    const double c = d1.dot(r);
-    if (e <= kEps) {
-      s = std::clamp(-c / a, 0.0, 1.0);
-    } else {
-      const double b = d1.dot(d2);
-      const double denom = a * e - b * b;
-      s = denom > kEps ? std::clamp((b * f - c * e) / denom, 0.0, 1.0) : 0.0;
-      t = (b * s + f) / e;
-      if (t < 0.0) {
-        t = 0.0;
-        s = std::clamp(-c / a, 0.0, 1.0);
-      } else if (t > 1.0) {
-        t = 1.0;
-        s = std::clamp((b - c) / a, 0.0, 1.0);
-      }
-    }
-  }
-  return {p1 + d1 * s, p2 + d2 * t};
+kin::Vec3 eig(const SegmentPoint& p) {
+  return {p[0], p[1], p[2]};
 }
 
 }  // namespace
@@ -290,8 +258,11 @@ json SceneTracker::scene() const {
   const auto& radius = safety_.capsule_radius;
   for (std::size_t i = 0; i < rt::kCapsuleCount; ++i) {
     for (std::size_t j = 0; j < rt::kCapsuleCount; ++j) {
-      const auto [pa, pb] = closest_on_segments(eig(cmd[0][i]), eig(cmd[0][i + 1]), eig(cmd[1][j]),
-                                                eig(cmd[1][j + 1]));
+      // The audit's closest points: the page's line is not the supervisor's own code.
+      const auto [sa, sb] = segment_closest_points(seg(cmd[0][i]), seg(cmd[0][i + 1]),
+                                                   seg(cmd[1][j]), seg(cmd[1][j + 1]));
+      const kin::Vec3 pa = eig(sa);
+      const kin::Vec3 pb = eig(sb);
       const double d = (pa - pb).norm() - radius[i] - radius[j];
       if (d < best) {
         best = d;
