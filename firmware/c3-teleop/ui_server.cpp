@@ -503,8 +503,14 @@ void UiServer::Impl::broadcast() {
       p->offer_status(frame);
     }
   }
-  tick.expires_after(std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-      std::chrono::duration<double>(1.0 / cfg.rate_hz)));
+  // On a fixed grid (the last deadline plus a period), so that the time spent making the
+  // frames does not lower the rate; a grid that fell behind (a stalled host) starts again
+  // from now rather than bursting to catch up.
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(1.0 / cfg.rate_hz));
+  const auto now = std::chrono::steady_clock::now();
+  const auto next = tick.expiry() + period;
+  tick.expires_at(next > now ? next : now + period);
   tick.async_wait([this](beast::error_code ec) {
     if (!ec) {
       broadcast();
