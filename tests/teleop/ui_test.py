@@ -293,8 +293,9 @@ def run(out, sock):
     # The page already open keeps its stream, the control socket answers.
     check("with the server full, the open page still gets the status", ws.until(lambda m: "status" in m) is not None)
     check("... and c3-ctl still answers", ctl(sock, "status").get("ok") is True)
-    m = ws.until(lambda m: "server" in m and m["server"]["refused_full"] >= 1)
-    check("... the connections beyond 4 per page were closed at once", m is not None and m["server"]["refused_full"] >= 2, m and m["server"])
+    # The page too many (1) and the connections beyond the bound (2 of the 18).
+    m = ws.until(lambda m: "server" in m and m["server"]["refused_full"] >= 3)
+    check("... the connections beyond 4 per page were closed at once", m is not None, m and m["server"])
     for h in hogs[1:]:
         h.close()
     # The slow reader: once its buffers are full, its frames are dropped and after
