@@ -77,7 +77,6 @@ std::pair<SegmentPoint, SegmentPoint> segment_closest_points(const SegmentPoint&
                                                              const SegmentPoint& p1,
                                                              const SegmentPoint& q0,
                                                              const SegmentPoint& q1) {
-  using P3 = SegmentPoint;
   const P3 d1 = sub(p1, p0);
   const P3 d2 = sub(q1, q0);
   const P3 r = sub(p0, q0);
