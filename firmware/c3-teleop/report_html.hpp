@@ -10,7 +10,7 @@
 //                                and the plots.
 //
 // The data (in <script type="application/json" id="c3-report">; the page's contract is
-// /work/ui-contract/CONTRACT.md): {"model": M, "frames": [{"scene": S, "state": name,
+// docs/operator.md, "The page's data"): {"model": M, "frames": [{"scene": S, "state": name,
 // "t_s": s}, ...], "title": text}. Numbers are rounded to 1e-4 of their unit (0.1 mm in
 // positions, 1e-4 deg and s): what the page draws, at a third of the file's size.
 //

@@ -8,7 +8,7 @@ charts (charts.js) with the frames up to the time shown only; play advances the 
 second report with ui.three_js_file unreadable: c3-teleop warns (exit 0) and the page says
 so and plays without its 3D view. Screenshots in WORK_DIR.
 
-The contracts it reads: /work/ui-contract/CONTRACT.md (window.c3ui.view, window.c3ui.charts)
+The contracts it reads: docs/operator.md, "The page's data" (window.c3ui.view, window.c3ui.charts)
 and player.js's window.c3report = {frames, index, error, seek(k)}, #timeline, #play, #t,
 #state; the data in <script type="application/json" id="c3-report">.
 

@@ -5,7 +5,7 @@ page connects and shows the controller's state, its 3D view holds both arms (Web
 SwiftShader), the state shown follows a c3-ctl command, actions without the token are
 refused and with it taken, the e-stop works without one; screenshots are kept in WORK_DIR.
 
-The page's JS contract it reads: /work/ui-contract/CONTRACT.md (#state, #link, #token,
+The page's JS contract it reads: docs/operator.md, "The page's data" (#state, #link, #token,
 #estop, button[data-cmd][data-arm], window.c3Status, window.c3LastReply, window.c3ui.view).
 
 Usage: ui_browser_test.py BIN_DIR SOURCE_DIR WORK_DIR   (standard library only)
@@ -240,7 +240,7 @@ def run(wd, got, sock):
                             and (v["renders"] or 0) > 0 else None)(wd.js(VIEW)), 30, 0.2) or wd.js(VIEW)
     if v["missing"]:
         check("the 3D view: window.c3ui.view is set", False,
-              "window.c3ui.view is missing: scene.js has not set it (CONTRACT.md: "
+              "window.c3ui.view is missing: scene.js has not set it (docs/operator.md, The page's data: "
               "{ready, error, arms.{left,right}.{commanded,measured,target}, drawn(), renders})")
     else:
         check("the 3D view is ready (window.c3ui.view.ready === true)", v["ready"] is True,

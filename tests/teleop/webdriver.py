@@ -174,7 +174,7 @@ class WebDriver:
         shutil.rmtree(self.profile, ignore_errors=True)
 
 
-# scene.js's window.c3ui.view as plain data (CONTRACT.md): ready, error, renders, and per
+# scene.js's window.c3ui.view as plain data (docs/operator.md, "The page's data"): ready, error, renders, and per
 # arm whether arms.<arm>.commanded is a THREE.Group with children.
 VIEW = r"""
 const v = window.c3ui && window.c3ui.view;

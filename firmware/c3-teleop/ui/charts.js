@@ -1,5 +1,5 @@
 "use strict";
-// Zone maps and strip charts (plain 2D canvas; the contract is /work/ui-contract/CONTRACT.md).
+// Zone maps and strip charts (plain 2D canvas; the contract is docs/operator.md, "The page's data").
 // Every scene frame goes into fixed-size rings (memory never grows with run time); the
 // canvases are redrawn at most once per animation frame, not once per message, so a busy
 // page costs the browser the same whatever ui.rate_hz is.
