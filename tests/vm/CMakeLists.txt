@@ -8,7 +8,9 @@ add_test(NAME vm_socketcan
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/run_vm_test.sh ${CMAKE_SOURCE_DIR}
                  ${CMAKE_BINARY_DIR}/vm-guest ${CMAKE_BINARY_DIR}/vm)
 # No COST: it builds its static guest binaries itself, and started first (beside the
-# heaviest tests) that build alone took 720 s in CI. Last in the order it builds on a quiet
-# host; the timeout leaves room for a busy one.
+# heaviest tests) that build alone took 720 s in CI. RUN_SERIAL: ctest runs it alone. Beside
+# the sanitizer tests and headless Chromium, the emulated guest ran 13 times slower (37 s
+# alone, past qemu's 300 s beside them, with the CTest cost data of an earlier run placing
+# it first), and the session's 60 s waits for a state ran out on a controller doing right.
 set_tests_properties(vm_socketcan PROPERTIES LABELS "vm" TIMEOUT 1800 RESOURCE_LOCK vm_guest
-                                            SKIP_RETURN_CODE 77)
+                                            SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
