@@ -761,6 +761,8 @@ void arm_figures(const TeleopConfig& cfg, const Recorder& rec, const RunOutcome&
       ja["plant"] = error_block(rec, af.frames[a], a, af.plant[a], lopt, nullptr);
       ja.update(split_json(rec, af, a, lopt));
       ja["catch_up"] = catch_up_json(catch_up_episodes(rec.rt, rec.ik, a, run.interp[a], dt));
+      // What the plans aimed at (interp.catch_up_to_rest; ADR 0107).
+      ja["catch_up"]["aim"] = run.interp[a].catch_up_to_rest ? "rest" : "line";
     }
     ja["warned_targets"] = warned_targets_json(rec, a);
     report[kArmName[a]] = ja;
@@ -1024,8 +1026,10 @@ void md_split(const json& arm, std::ostringstream& md) {
        << fmt(worst(c, "orientation_error_deg", "mean")) << " |\n";
   }
   const json& cu = arm["catch_up"];
-  md << "\nCatch-up: " << cu["episodes"].get<std::size_t>() << " episodes, "
-     << fmt(cu["time_ms"]["mean"]) << " ms mean, " << fmt(cu["time_ms"]["max"])
+  md << "\nCatch-up (plans aimed "
+     << (cu["aim"] == "rest" ? "at each frame's target at rest" : "onto each frame's moving line")
+     << ", interp.catch_up_to_rest; ADR 0107): " << cu["episodes"].get<std::size_t>()
+     << " episodes, " << fmt(cu["time_ms"]["mean"]) << " ms mean, " << fmt(cu["time_ms"]["max"])
      << " ms max; against the non-causal bound (same caps, whole future known; "
      << cu["bounded"].get<std::size_t>() << " bounded) " << fmt(cu["total_ratio_to_bound"])
      << "x in total, per episode " << fmt(cu["ratio_to_bound"]["mean"]) << "x mean / "
@@ -1146,6 +1150,13 @@ void md_goals(const json& goals, const std::array<std::string, 2>& held_back,
         const std::size_t a = it.key() == "left" ? 0 : 1;
         if (!g.value().get<bool>() && !held_back[a].empty()) {
           md << " (held back by the " << kArmName[a] << " arm's " << held_back[a] << ")";
+        }
+        if (!g.value().get<bool>() &&
+            (g.key() == "catch_up_le_1.2x_bound" || g.key() == "overshoot_le_2mm")) {
+          // The two goals on the frames beyond the caps pull against each other (ADR 0107).
+          md << "; no causal plan can meet this and "
+             << (g.key() == "overshoot_le_2mm" ? "catch_up_le_1.2x_bound" : "overshoot_le_2mm")
+             << " on every input (ADR 0107)";
         }
         md << "\n";
       }

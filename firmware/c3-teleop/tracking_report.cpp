@@ -31,8 +31,9 @@ std::size_t take_row(const std::vector<rt::RtTelemetry>& rt, std::uint64_t seq, 
 
 // A frame's target line as the interpolator receives it.
 struct Line {
-  double t_take = 0.0;  // s, the anchor of the segments planned toward it
-  double t_pass = 0.0;  // s, when the line passes q
+  std::uint64_t seq = 0;  // the IK row's target_seq
+  double t_take = 0.0;    // s, the anchor of the segments planned toward it
+  double t_pass = 0.0;    // s, when the line passes q
   rt::JointVec q{};
   rt::JointVec v{};
 };
@@ -51,6 +52,7 @@ std::vector<Line> target_lines(const std::vector<rt::RtTelemetry>& rt,
       break;
     }
     Line l;
+    l.seq = k.target_seq;
     l.t_take = static_cast<double>(rt[i].t_ns) * 1e-9 - dt;
     l.t_pass = l.t_take + std::clamp(k.segment_s, cfg.min_segment_s, cfg.max_segment_s);
     l.q = k.q_target[arm];
@@ -123,7 +125,8 @@ std::vector<CatchUpEpisode> catch_up_episodes(const std::vector<rt::RtTelemetry>
       continue;
     }
     // The interpolator stays in catch-up, re-planning at every frame, until a plan puts the
-    // arm on its target line: the episode ends on the first tick in another phase.
+    // arm on its target line or a frame's cubic fits: the episode ends on the first tick
+    // in another phase.
     std::size_t e = i;
     while (e < rt.size() && catching_up(rt[e], arm)) {
       ++e;
@@ -140,6 +143,15 @@ std::vector<CatchUpEpisode> catch_up_episodes(const std::vector<rt::RtTelemetry>
     CatchUpEpisode ep;
     ep.t_start = static_cast<double>(s.t_ns) * 1e-9;
     ep.duration = static_cast<double>(rt[e].t_ns - s.t_ns) * 1e-9;
+    if (rt[e].interp_phase[arm] == static_cast<std::uint8_t>(rt::SegmentPhase::kCubic)) {
+      // A frame's cubic took over: the arm is on the desired trajectory when that cubic
+      // ends on its target, not when it starts (ADR 0107).
+      const auto l = std::find_if(lines.begin(), lines.end(),
+                                  [&](const Line& x) { return x.seq == rt[e].target_seq; });
+      if (l != lines.end()) {
+        ep.duration = std::max(ep.duration, l->t_pass - ep.t_start);
+      }
+    }
     ep.bound = episode_bound(lines, ep.t_start, s.q_cmd[arm], s.qd_cmd[arm], qdd, cfg);
     out.push_back(ep);
     i = e;

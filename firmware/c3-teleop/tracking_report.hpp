@@ -20,8 +20,9 @@ namespace c3::teleop {
 std::vector<bool> frames_within_caps(const std::vector<rt::RtTelemetry>& rt,
                                      const std::vector<rt::IkTelemetry>& ik, std::size_t arm);
 
-// One catch-up episode: from the tick whose frame did not fit until a catch-up plan put
-// the arm on its target line (the interpolator re-plans at every frame meanwhile).
+// One catch-up episode: from the tick whose frame did not fit until the arm is on its
+// target line again: a catch-up plan arrived on it, or a frame's cubic took over and ended
+// on its target (the interpolator re-plans at every frame meanwhile; ADR 0107).
 struct CatchUpEpisode {
   double t_start = 0.0;   // s, the state the first plan started from
   double duration = 0.0;  // s, the causal controller's catch-up time

@@ -165,9 +165,18 @@ void ArmInterpolator::start_segment(std::int64_t now_ns, const JointVec& q0, con
                                     double duration_s) noexcept {
   const double tf0 = std::clamp(duration_s, cfg_.min_segment_s, cfg_.max_segment_s);
   if (phase_ == SegmentPhase::kCatchUp) {
-    // Once behind, the arm catches up until it is on a target line again: every frame
-    // re-plans onto its own line, and only then may a cubic take over (ADR 0091).
+    // Once behind, the arm catches up until it is on a target line again (ADR 0091), or
+    // until a frame's own cubic fits the caps unstretched (ADR 0107): that cubic ends on
+    // its target at the frame's time, so it puts the arm on the desired trajectory as
+    // surely as a plan's arrival. A stretched cubic would lag; it does not end catch-up.
     ++limits_.segments;
+    const Candidate c = stretched_cubics(cfg_, q0, qd0, qf, qdf, tf0, 1.0);
+    if (c.excess <= 1.0 + 1e-9) {
+      t0_ns_ = now_ns;
+      seg_ = c.cubic;
+      phase_ = SegmentPhase::kCubic;
+      return;
+    }
     start_catch_up(now_ns, q0, qd0, qdd0, qf, qdf, tf0);
     return;
   }
@@ -225,7 +234,9 @@ void ArmInterpolator::start_catch_up(std::int64_t now_ns, const JointVec& q0, co
                                      double tf) noexcept {
   ++limits_.catch_ups;
   for (std::size_t j = 0; j < kin::kJointsPerArm; ++j) {
-    const double v_cap = kLineSpeedShare * cfg_.vel_limit[j];
+    // To rest: the "line" stands still at q_f, so the plan brakes in time for the latest
+    // target whatever the hand does next (ADR 0107).
+    const double v_cap = cfg_.catch_up_to_rest ? 0.0 : kLineSpeedShare * cfg_.vel_limit[j];
     cu_line_v_[j] = std::clamp(qdf[j], -v_cap, v_cap);
     cu_line_q_[j] = qf[j] - cu_line_v_[j] * tf;  // the line passes q_f at t_f
   }

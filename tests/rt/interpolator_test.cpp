@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
 
@@ -281,6 +282,134 @@ TEST(ArmInterpolator, CatchUpReplannedEveryFrameStaysSmoothOntoAMovingTarget) {
     EXPECT_LE(passed, 2.0 * cfg.end_overshoot_rad) << j;
     EXPECT_NEAR(q[j], target, cfg.end_overshoot_rad) << j;
   }
+}
+
+// Frames every 10 ms of one target moving at `speed` (all joints) from 0 until `t_stop`,
+// then still; each frame re-plans from the commanded state, as the Controller does.
+Trace run_frames(const InterpolatorConfig& cfg, double speed, double t_stop, int frames) {
+  ArmInterpolator ip(cfg);
+  JointVec q{}, qd{}, qdd{};
+  ip.reset(q);
+  Trace all;
+  std::int64_t now = 0;
+  for (int f = 0; f < frames; ++f) {
+    const double t = f * 0.01;
+    JointVec qf{}, vf{};
+    qf.fill(speed * std::min(t, t_stop));
+    vf.fill(t < t_stop ? speed : 0.0);
+    ip.start_segment(f == 0 ? now : now - kTick, q, qd, qdd, qf, vf, 0.01);
+    const Trace tr = run_ticks(ip, now, 100);
+    all.q.insert(all.q.end(), tr.q.begin(), tr.q.end());
+    all.qd.insert(all.qd.end(), tr.qd.begin(), tr.qd.end());
+    all.phase.insert(all.phase.end(), tr.phase.begin(), tr.phase.end());
+    q = tr.q.back();
+    qd = tr.qd.back();
+    for (std::size_t j = 0; j < 6; ++j) {
+      qdd[j] = (qd[j] - tr.qd[tr.qd.size() - 2][j]) / 1e-4;
+    }
+    now += 100 * kTick;
+  }
+  return all;
+}
+
+InterpolatorConfig same_caps() {
+  InterpolatorConfig cfg;
+  cfg.vel_limit.fill(5.0);
+  cfg.accel_limit.fill(45.0);
+  return cfg;
+}
+
+std::size_t first_tick_out_of_catch_up(const Trace& tr) {
+  std::size_t k = 0;
+  while (k < tr.phase.size() && tr.phase[k] != SegmentPhase::kCatchUp) {
+    ++k;
+  }
+  while (k < tr.phase.size() && tr.phase[k] == SegmentPhase::kCatchUp) {
+    ++k;
+  }
+  return k;
+}
+
+TEST(ArmInterpolator, CatchUpEndsAtTheFirstFrameWhoseOwnCubicFits) {
+  // A far target: catch-up. Mid-plan, while the joints cruise, a frame asks for the next
+  // 10 ms of that same cruise: its cubic fits unstretched, so it ends catch-up and ends on
+  // its target (ADR 0107). A frame asking to stop dead from the cruise does not fit: the
+  // arm stays in catch-up.
+  const InterpolatorConfig cfg = same_caps();
+  for (const bool fits : {true, false}) {
+    ArmInterpolator ip(cfg);
+    JointVec z{}, qf{};
+    ip.reset(z);
+    qf.fill(1.0);  // cruise at 5 rad/s from about 0.11 s to 0.20 s
+    ip.start_segment(0, z, z, z, qf, z, 0.01);
+    ASSERT_EQ(ip.phase(), SegmentPhase::kCatchUp);
+    const std::int64_t now = 1500 * kTick;  // 0.15 s
+    JointVec q{}, qd{};
+    ip.sample(now, q, qd);
+    ASSERT_EQ(ip.phase(), SegmentPhase::kCatchUp);
+    ASSERT_NEAR(qd[0], cfg.vel_limit[0], 1e-9) << "cruising";
+    JointVec next{}, v_next{};
+    for (std::size_t j = 0; j < 6; ++j) {
+      next[j] = q[j] + qd[j] * 0.01;
+      v_next[j] = fits ? qd[j] : 0.0;
+    }
+    ip.start_segment(now, q, qd, z, next, v_next, 0.01);
+    if (!fits) {
+      EXPECT_EQ(ip.phase(), SegmentPhase::kCatchUp);
+      continue;
+    }
+    EXPECT_EQ(ip.phase(), SegmentPhase::kCubic);
+    JointVec q_end{}, qd_end{};
+    ip.sample(now + 100 * kTick, q_end, qd_end);
+    for (std::size_t j = 0; j < 6; ++j) {
+      EXPECT_NEAR(q_end[j], next[j], 1e-9) << j;
+      EXPECT_NEAR(qd_end[j], qd[j], 1e-9) << j;
+    }
+  }
+}
+
+TEST(ArmInterpolator, CatchUpToRestNeverPassesAHandThatStopsTheLineIsOnItSooner) {
+  // A hand faster than the arm's acceleration allows (4 rad/s from rest in one frame).
+  // The two aims of catch-up (ADR 0107), side by side on the same frames:
+  //  - the hand stops dead at 0.32 rad while the arm still catches up: aiming onto the
+  //    moving line, the arm is too fast to stop and passes the stop; aiming at the target
+  //    at rest, it never passes it;
+  //  - the hand keeps moving: onto the line, the arm is back on the desired trajectory
+  //    sooner than when it aims at rest (it then trails by its braking distance).
+  InterpolatorConfig line = same_caps();
+  InterpolatorConfig rest = same_caps();
+  rest.catch_up_to_rest = true;
+  const double speed = 4.0;
+  const double stop = 0.15;  // the arm is not yet on the line: it moves faster than the hand
+  double passed_line = 0.0;
+  double passed_rest = 0.0;
+  const Trace tl = run_frames(line, speed, stop, 60);
+  const Trace tr = run_frames(rest, speed, stop, 60);
+  expect_within_caps(tl, line);
+  expect_within_caps(tr, rest);
+  for (std::size_t k = 0; k < tl.q.size(); ++k) {
+    passed_line = std::max(passed_line, tl.q[k][0] - speed * stop);
+    passed_rest = std::max(passed_rest, tr.q[k][0] - speed * stop);
+  }
+  EXPECT_GT(passed_line, 0.01) << "too fast to stop in time";
+  // At rest: only what the last cubics' curvature adds (12 urad here, 0.006 mm at 0.5 m).
+  EXPECT_LE(passed_rest, 1e-4);
+  std::printf("passed the stop: onto the line %.4f rad, to rest %.6f rad\n", passed_line,
+              passed_rest);
+  EXPECT_NEAR(tl.q.back()[0], speed * stop, 1e-6);
+  EXPECT_NEAR(tr.q.back()[0], speed * stop, 1e-6);
+
+  const Trace ml = run_frames(line, speed, 1.0, 60);
+  const Trace mr = run_frames(rest, speed, 1.0, 60);
+  expect_within_caps(ml, line);
+  expect_within_caps(mr, rest);
+  const std::size_t k_line = first_tick_out_of_catch_up(ml);
+  const std::size_t k_rest = first_tick_out_of_catch_up(mr);
+  ASSERT_LT(k_line, ml.q.size()) << "the line policy caught up";
+  EXPECT_LT(k_line, k_rest);
+  // Once out of catch-up on the line, the arm follows the hand to within a frame's travel.
+  const double t_end = 0.59;
+  EXPECT_NEAR(ml.q.back()[0], speed * t_end, 1e-3);
 }
 
 }  // namespace

@@ -125,6 +125,7 @@ void expect_goals(const json& j, const char* arm, const GoalFigures& allowed) {
   EXPECT_EQ(v["latency_max_le_25ms"], f.latency_max_ms <= g.latency_max_max_ms) << arm;
   // The rest: catch-up against its bound, and the overshoot over every frame.
   const json& cu = j[arm]["catch_up"];
+  EXPECT_EQ(cu["aim"], "line") << arm << ": the default aim (ADR 0107)";
   EXPECT_EQ(v["catch_up_le_1.2x_bound"],
             cu["total_ratio_to_bound"].get<double>() <= g.catch_up_ratio_max)
       << arm;

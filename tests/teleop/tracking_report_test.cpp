@@ -97,5 +97,35 @@ TEST(CatchUpEpisodes, FromRestOntoAStillTargetTheBoundIsTheMinimumTime) {
   EXPECT_GT(eps[0].duration / eps[0].bound, 1.0);
 }
 
+TEST(CatchUpEpisodes, ACubicThatTakesOverEndsTheEpisodeWhereItEndsOnItsTarget) {
+  rt::InterpolatorConfig cfg;
+  cfg.vel_limit.fill(2.0);
+  cfg.accel_limit.fill(20.0);
+  // Frame 1 is caught up from tick 10; frame 2, taken at tick 510, fits as a cubic of
+  // 10 ms: the arm is on the desired trajectory at tick 609 (the cubic's end, ADR 0107),
+  // not at tick 510 where the cubic starts.
+  std::vector<rt::IkTelemetry> ik(2);
+  for (std::size_t k = 0; k < 2; ++k) {
+    ik[k].target_seq = k + 1;
+    ik[k].valid[0] = true;
+    ik[k].q_target[0].fill(0.5);
+    ik[k].segment_s = 0.01;
+  }
+  std::vector<rt::RtTelemetry> rt;
+  for (std::int64_t i = 0; i < 10; ++i) {
+    rt.push_back(row(i, rt::SegmentPhase::kHold, 0.0, 0.0, 0));
+  }
+  for (std::int64_t i = 10; i < 510; ++i) {
+    rt.push_back(row(i, rt::SegmentPhase::kCatchUp, 0.1, 1.0, 1));
+  }
+  for (std::int64_t i = 510; i < 700; ++i) {
+    rt.push_back(row(i, rt::SegmentPhase::kCubic, 0.45, 0.5, 2));
+  }
+  const auto eps = catch_up_episodes(rt, ik, 0, cfg, 1e-4);
+  ASSERT_EQ(eps.size(), 1U);
+  EXPECT_NEAR(eps[0].t_start, 9 * 1e-4, 1e-12);
+  EXPECT_NEAR(eps[0].duration, (509 + 100 - 9) * 1e-4, 1e-9);
+}
+
 }  // namespace
 }  // namespace c3::teleop

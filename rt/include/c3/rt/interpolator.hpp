@@ -97,6 +97,14 @@ struct InterpolatorConfig {
   double vel_limit_fraction = 0.95;
   double max_stretch = 3.0;
   double catch_up_jerk_time_s = 0.002;
+  // What a catch-up plan aims at (ADR 0107). false: the frame's moving target line, the
+  // shortest catch-up when the hand keeps moving; when it stops dead the arm, on the line
+  // at speed v, passes the stop by about v^2 / (2 accel_limit). true: the frame's target at
+  // rest, so the arm never passes a target the hand stops at, and trails a moving hand by
+  // its braking distance until a frame's own cubic fits again. No causal plan can have
+  // both (ADR 0107). Catch-up ends, either way, at a plan's arrival or at the first frame
+  // whose cubic fits unstretched.
+  bool catch_up_to_rest = false;
   // The ranges of kInterpolatorParams, max >= min segment, and the per-joint limits the
   // Controller fills in (accel_limit, vel_limit: >= 0).
   [[nodiscard]] ConfigError validate() const noexcept;
@@ -112,6 +120,7 @@ inline constexpr std::array kInterpolatorParams{
     params::number<&InterpolatorConfig::end_overshoot_rad>("interp.end_overshoot_mrad", "mrad", params::closed(0.01, 100.0), "a segment may end faster than its target by at most what brakes within this (else it is slowed down or caught up)").scaled(params::kMilli),
     params::number<&InterpolatorConfig::vel_limit_fraction>("interp.vel_limit_fraction", "", params::above(0.0, 1.0), "a segment's planned joint speed stays within this fraction of the supervisor's caps"),
     params::number<&InterpolatorConfig::catch_up_jerk_time_s>("interp.catch_up_jerk_time_ms", "ms", params::closed(0.5, 500.0), "catch-up plans ramp the acceleration from 0 to the limit in at least this (jerk cap = acceleration limit / this; ADR 0091)").scaled(params::kMs),
+    params::flag<&InterpolatorConfig::catch_up_to_rest>("interp.catch_up_to_rest", "catch-up plans aim at the frame's target at rest (never passing a hand that stops) instead of onto its moving line (the shortest catch-up); ADR 0107"),
     params::number<&InterpolatorConfig::max_stretch>("interp.max_stretch", "", params::closed(1.0, 1000.0), "an infeasible segment is slowed down, all joints together, by up to this factor before catch-up tracking takes over (ADR 0046)"),
 };
 // clang-format on
