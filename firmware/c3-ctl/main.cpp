@@ -2,6 +2,8 @@
 //   c3-ctl [--socket PATH] [--timeout-ms N] servo-on|servo-off [left|right|both]
 //   c3-ctl [--socket PATH] [--timeout-ms N] move-home [left|right|both]
 //   c3-ctl [--socket PATH] [--hold S] jog left|right joint N SPEED
+//   (options come before the command: every word from the command on is the command's, so
+//   negative speeds need no quoting)
 //   c3-ctl [--socket PATH] [--hold S] jog left|right base|tool AXIS SPEED
 //   c3-ctl [--socket PATH] [--timeout-ms N] grip open|close [left|right|both]
 //   c3-ctl [--socket PATH] estop|reset|status
@@ -15,9 +17,12 @@
 //   3  no controller reachable: the command was not sent, nothing happened
 //   4  sent, outcome unknown: no reply in time, or the RT task had not decided yet
 //      ("pending": true). The controller may still act on it (an e-stop stays requested).
+#include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <thread>
@@ -90,6 +95,14 @@ c3::app::ControlReply hold(const std::string& socket, const std::string& line, i
   return r;
 }
 
+// A whole word as a number (strtod/strtol accept trailing text and atoi says 0 for none).
+bool whole_number(const char* w, double& out) {
+  char* end = nullptr;
+  errno = 0;
+  out = std::strtod(w, &end);
+  return end != w && *end == '\0' && errno == 0 && std::isfinite(out);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -97,25 +110,38 @@ int main(int argc, char** argv) {
   int timeout_ms = 2000;
   double hold_s = 0.0;
   std::string line;
-  for (int i = 1; i < argc; ++i) {
+  // Options come before the command; from the command's first word on, every word is the
+  // command's, so that a negative speed ("jog left joint 1 -0.2") is an argument and not an
+  // option. "--" also ends the options.
+  int i = 1;
+  for (; i < argc && argv[i][0] == '-'; ++i) {
     const std::string a = argv[i];
+    double v = 0.0;
+    if (a == "--") {
+      ++i;
+      break;
+    }
     if (a == "--socket" && i + 1 < argc) {
       socket = argv[++i];
     } else if (a == "--timeout-ms" && i + 1 < argc) {
-      timeout_ms = std::atoi(argv[++i]);
-    } else if (a == "--hold" && i + 1 < argc) {
-      hold_s = std::atof(argv[++i]);
-      if (!(hold_s > 0.0 && hold_s <= 600.0)) {
+      if (!whole_number(argv[++i], v) || v < 1.0 || v > 600000.0) {
         return usage();
       }
+      timeout_ms = static_cast<int>(v);
+    } else if (a == "--hold" && i + 1 < argc) {
+      if (!whole_number(argv[++i], v) || !(v > 0.0 && v <= 600.0)) {
+        return usage();
+      }
+      hold_s = v;
     } else if (a == "-h" || a == "--help") {
       usage();
       return 0;
-    } else if (!a.empty() && a[0] == '-') {
-      return usage();
     } else {
-      line += (line.empty() ? "" : " ") + a;
+      return usage();
     }
+  }
+  for (; i < argc; ++i) {
+    line += (line.empty() ? "" : " ") + std::string(argv[i]);
   }
   if (line.empty() || timeout_ms <= 0) {
     return usage();

@@ -18,7 +18,10 @@ bool fraction(const std::string& w, double& out) {
   const char* end = w.data() + w.size();
   const char* b = w.data();
   if (b != end && *b == '+') {
-    ++b;  // "+1" reads as 1 (std::from_chars takes no sign)
+    ++b;  // "+1" reads as 1 (std::from_chars takes no '+')
+    if (b != end && *b == '-') {
+      return false;  // "+-1" is no number: from_chars alone would read it as -1
+    }
   }
   const auto [p, ec] = std::from_chars(b, end, out);
   return ec == std::errc{} && p == end && std::isfinite(out) && std::abs(out) <= 1.0;

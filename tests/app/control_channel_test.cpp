@@ -79,7 +79,11 @@ TEST(ControlChannel, RoundTripAndErrors) {
   EXPECT_FALSE((*r2.reply)["ok"].get<bool>());
   auto r3 = c3::app::control_request(path, "boom");
   ASSERT_TRUE(r3.reply);
-  EXPECT_EQ((*r3.reply)["error"], "handler failed");
+  // A handler's exception is the controller's business: the reply says so in its own words
+  // and the text goes to the log (issue 30 item 8).
+  EXPECT_EQ((*r3.reply)["reason"], "internal_error");
+  EXPECT_EQ(r3.reply->at("error").get<std::string>().find("handler failed"), std::string::npos);
+  EXPECT_NE(r3.reply->at("error").get<std::string>().find("'boom'"), std::string::npos);
   auto r4 = c3::app::control_request(path, "   ");
   ASSERT_TRUE(r4.reply);
   EXPECT_EQ((*r4.reply)["error"], "empty command");
@@ -88,6 +92,22 @@ TEST(ControlChannel, RoundTripAndErrors) {
   auto r5 = c3::app::control_request(path, "status");
   EXPECT_FALSE(r5.reply);
   EXPECT_NE(r5.error.find("connect"), std::string::npos);
+}
+
+// A client's bytes echoed in a reply that are not UTF-8 made nlohmann's dump() throw, and
+// its type_error text ("[json.exception.type_error.316] ...") was the reply (issue 30 item 8).
+TEST(ControlChannel, RepliesNeverCarryTheJsonLibrarysText) {
+  const std::string path = tmp_path("utf8");
+  c3::app::ControlServer server(path, [](const std::vector<std::string>& w) -> nlohmann::json {
+    return {{"ok", false}, {"error", "unknown command '" + w[0] + "'"}};
+  });
+  ASSERT_FALSE(server.start());
+  const auto r = c3::app::control_request(path, "\xff\xfe\xc3 x");
+  ASSERT_TRUE(r.reply) << r.error;
+  const std::string e = r.reply->at("error").get<std::string>();
+  EXPECT_EQ(e.find("json.exception"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown command '\xef\xbf\xbd"), std::string::npos) << e;  // U+FFFD
+  server.stop();
 }
 
 }  // namespace

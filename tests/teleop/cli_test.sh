@@ -228,6 +228,16 @@ sys.exit(0 if ok else 1)' "$tmp/home-st-$bus.json"
   check "jog $bus: left J1 moved ($j1 -> $j2 deg) and stopped" /usr/bin/env python3 -c "import sys; sys.exit(0 if $j2 - $j1 > 2.0 else 1)"
   check "jog $bus: the right arm did not move" test "$(jq 's["arms"]["right"]["q_cmd_deg"]')" = "$r1"
   check "jog $bus: counted" test "$(jq 's["jogs"]')" -ge 1
+  # Backwards: a negative speed is the command's argument, not an option (issue 30 item 6).
+  hctl --hold 0.4 jog left joint 1 -0.5 >"$tmp/jog-back-$bus.json"
+  rc=$?
+  check "jog $bus: a negative speed held 0.4 s, exit 0 (got $rc)" test $rc -eq 0
+  for _ in $(seq 100); do [ "$(jq 's["arms"]["left"]["activity"]')" = holding ] && break; sleep 0.05; done
+  j3=$(jq 's["arms"]["left"]["q_cmd_deg"][0]')
+  check "jog $bus: left J1 moved back ($j2 -> $j3 deg)" /usr/bin/env python3 -c "import sys; sys.exit(0 if $j2 - $j3 > 2.0 else 1)"
+  hctl jog left joint 1 +-0.5 >"$tmp/jog-plusminus-$bus.json" 2>&1
+  rc=$?
+  check "jog $bus: '+-0.5' is no speed, exit 2 (got $rc)" test $rc -eq 2
   hctl jog left joint 9 0.5 >"$tmp/jog-bad-$bus.json" 2>&1
   rc=$?
   check "jog $bus: a bad jog line, exit 2 with the usage (got $rc)" test $rc -eq 2

@@ -36,12 +36,26 @@ TEST(JogCommand, JointBaseToolAndTwist) {
 }
 
 TEST(JogCommand, EverythingElseIsAUsageError) {
-  for (const char* bad :
-       {"jog", "jog left", "jog both joint 1 0.5", "jog left joint 0 0.5", "jog left joint 7 0.5",
-        "jog left joint 12 0.5", "jog left joint 1 1.5", "jog left joint 1 nan",
-        "jog left joint 1 inf", "jog left joint 1 0.5x", "jog left world x 0.5",
-        "jog left base w 0.5", "jog left base x", "jog left tool 1 0 0 0 0",
-        "jog left tool 1 0 0 0 0 2", "jog left joint 1 0.5 extra"}) {
+  for (const char* bad : {"jog",
+                          "jog left",
+                          "jog both joint 1 0.5",
+                          "jog left joint 0 0.5",
+                          "jog left joint 7 0.5",
+                          "jog left joint 12 0.5",
+                          "jog left joint 1 1.5",
+                          "jog left joint 1 nan",
+                          "jog left joint 1 inf",
+                          "jog left joint 1 0.5x",
+                          "jog left world x 0.5",
+                          "jog left base w 0.5",
+                          "jog left base x",
+                          "jog left tool 1 0 0 0 0",
+                          "jog left tool 1 0 0 0 0 2",
+                          "jog left joint 1 0.5 extra",
+                          "jog left joint 1 +-1",
+                          "jog left joint 1 ++1",
+                          "jog left base x +-0.5",
+                          "jog left tool 0 0 0 0 0 +-0.1"}) {
     std::string err;
     EXPECT_FALSE(parse_jog(words(bad), &err).has_value()) << bad;
     EXPECT_NE(err.find("usage: jog"), std::string::npos) << bad;

@@ -46,6 +46,25 @@ std::string errno_text(const char* what) {
   return std::string(what) + ": " + std::strerror(errno);
 }
 
+// A reply as its line. Invalid UTF-8 (a client's bytes echoed in an error) becomes U+FFFD
+// rather than an exception: the reply always goes out, and never as nlohmann's own text.
+std::string reply_line(const nlohmann::json& j) {
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + "\n";
+}
+
+// A handler that threw: the operator gets what happened in the controller's words, the
+// log gets the exception's text (a library's message is no answer to a command).
+nlohmann::json internal_error(const std::string& line, const std::exception& e) {
+  const auto w = split_words(line);
+  const std::string cmd = w.empty() ? std::string() : w[0].substr(0, 32);
+  std::fprintf(stderr, "c3 control: '%s' failed inside the controller: %s\n", cmd.c_str(),
+               e.what());
+  return {{"ok", false},
+          {"reason", "internal_error"},
+          {"error", "the controller could not handle '" + cmd +
+                        "' (internal error, see its log); check `c3-ctl status`"}};
+}
+
 }  // namespace
 
 std::string default_control_socket() {
@@ -461,7 +480,7 @@ void ControlServer::EventLoop::poll_deferred(std::int64_t now) {
     try {
       j = c.poll(expired);
     } catch (const std::exception& e) {
-      j = nlohmann::json{{"ok", false}, {"error", e.what()}};
+      j = internal_error(c.line, e);
     }
     if (!j && expired) {
       j = nlohmann::json{{"ok", false}, {"error", "no reply from the handler in time"}};
@@ -549,12 +568,12 @@ void ControlServer::EventLoop::dispatch(Conn& c, std::int64_t now) {
       reply(c, r.reply, now);
     }
   } catch (const std::exception& e) {
-    error_reply(c, e.what(), now);
+    reply(c, internal_error(c.line, e), now);
   }
 }
 
 void ControlServer::EventLoop::reply(Conn& c, const nlohmann::json& j, std::int64_t now) {
-  c.out = j.dump() + "\n";
+  c.out = reply_line(j);
   c.out_off = 0;
   c.phase = Phase::kWrite;
   c.deadline_ms = now + timeout_;
@@ -592,7 +611,7 @@ void ControlServer::EventLoop::drop(Conn& c, const std::string& text, bool busy)
     if (busy) {
       j["busy"] = true;  // nothing was done: the client may try again
     }
-    const std::string out = j.dump() + "\n";
+    const std::string out = reply_line(j);
     // Unchecked: the connection closes next whatever send() did; a client that did not
     // read in time gets nothing, as promised (no retry, no wait).
     [[maybe_unused]] auto n = ::send(c.fd, out.data(), out.size(), MSG_NOSIGNAL | MSG_DONTWAIT);
@@ -674,8 +693,9 @@ ControlReply control_request(const std::string& path, const std::string& line, i
   ::close(fd);
   try {
     return {nlohmann::json::parse(in.substr(0, in.find('\n'))), "", true};
-  } catch (const std::exception& e) {
-    return {std::nullopt, std::string("malformed reply: ") + e.what(), true};
+  } catch (const std::exception&) {
+    // nlohmann's text names its own internals, not what the operator can act on.
+    return {std::nullopt, "malformed reply from the controller: not one JSON line", true};
   }
 }
 
