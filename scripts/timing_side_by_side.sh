@@ -86,7 +86,7 @@ client_figure() {  # N
 import base64, json, os, socket, struct, sys
 host, port = sys.argv[1].split("/")[2].split(":")
 s = socket.create_connection((host, int(port)), timeout=5)
-s.sendall(f"GET /ws HTTP/1.1\r\nHost: x\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+s.sendall(f"GET /ws HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
           f"Sec-WebSocket-Key: {base64.b64encode(os.urandom(16)).decode()}\r\n"
           "Sec-WebSocket-Version: 13\r\n\r\n".encode())
 buf = b""

@@ -2,16 +2,19 @@
 
 #include <sodium.h>
 
+#include <algorithm>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
+#include <cctype>
 #include <charconv>
 #include <chrono>
 #include <deque>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 
 #include "ui_assets.hpp"
@@ -27,11 +30,17 @@ using nlohmann::json;
 
 namespace {
 
-constexpr auto kRequestTimeout = std::chrono::seconds(5);  // an HTTP request must arrive in this
+// A request must be read in this from the accept (a browser sends it at once: a client still
+// writing its headers after it trickles, or is half-open), the next one on a keep-alive
+// connection in kIdleDeadline from the last answer, and an answer taken in kWriteDeadline.
+constexpr auto kHeaderDeadline = std::chrono::seconds(3);
+constexpr auto kIdleDeadline = std::chrono::seconds(5);
+constexpr auto kWriteDeadline = std::chrono::seconds(5);
 constexpr std::size_t kMaxQueuedReplies = 16;  // replies a client has not taken: then closed
 constexpr auto kAcceptRetry = std::chrono::milliseconds(50);  // after an accept error
 // HTTP connections per page allowed at once: a browser loads the page's files over up to
-// six, so two browsers must not fill the server before their WebSockets open.
+// six, so two browsers must not fill the server before their WebSockets open. A source
+// address may hold half of them, so that one source cannot take them all from the others.
 constexpr std::size_t kHttpPerPage = 4;
 constexpr std::uintmax_t kMaxThreeJsBytes = 8U << 20;  // three.min.js (r111) is 0.85 MB
 
@@ -75,6 +84,99 @@ bool same_token(const std::string& a, const std::string& b) {
   return !b.empty() && a.size() == b.size() && sodium_memcmp(a.data(), b.data(), a.size()) == 0;
 }
 
+std::string lower(std::string_view s) {
+  std::string out(s);
+  std::ranges::transform(out, out.begin(), [](char c) {
+    return static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  });
+  return out;
+}
+
+// "host[:port]" as a browser writes it in Host: a name or IPv4 address (letters, digits,
+// '.', '-'), or an [IPv6] address; a port 1-65535 if any. No scheme, path or wildcard.
+bool valid_host_entry(std::string_view s) {
+  std::string_view host = s;
+  std::string_view port;
+  if (s.starts_with('[')) {
+    const std::size_t close = s.find(']');
+    if (close == std::string_view::npos) {
+      return false;
+    }
+    boost::system::error_code ec;
+    (void)net::ip::make_address_v6(std::string(s.substr(1, close - 1)), ec);
+    if (ec) {
+      return false;
+    }
+    host = {};
+    const std::string_view rest = s.substr(close + 1);
+    if (!rest.empty()) {
+      if (!rest.starts_with(':')) {
+        return false;
+      }
+      port = rest.substr(1);
+      if (port.empty()) {
+        return false;
+      }
+    }
+  } else {
+    const std::size_t colon = s.find(':');
+    if (colon != std::string_view::npos) {
+      host = s.substr(0, colon);
+      port = s.substr(colon + 1);
+      if (port.empty()) {
+        return false;
+      }
+    }
+    if (host.empty() || host.front() == '.' || host.front() == '-' ||
+        !std::ranges::all_of(host, [](char c) {
+          return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '.' || c == '-';
+        })) {
+      return false;
+    }
+  }
+  if (!port.empty()) {
+    int p = 0;
+    const auto r = std::from_chars(port.data(), port.data() + port.size(), p);
+    if (r.ec != std::errc() || r.ptr != port.data() + port.size() || p < 1 || p > 65535) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// The value of `name` in a query string ("a=1&token=T"), percent-decoded; empty if absent or
+// badly encoded (the page encodes it with encodeURIComponent).
+std::string query_value(std::string_view query, std::string_view name) {
+  while (!query.empty()) {
+    const std::size_t amp = query.find('&');
+    const std::string_view pair = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
+    if (pair.size() <= name.size() || !pair.starts_with(name) || pair[name.size()] != '=') {
+      continue;
+    }
+    const std::string_view v = pair.substr(name.size() + 1);
+    std::string out;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      if (v[i] != '%') {
+        out += v[i] == '+' ? ' ' : v[i];
+        continue;
+      }
+      unsigned byte = 0;
+      if (i + 2 >= v.size()) {
+        return {};
+      }
+      const auto r = std::from_chars(v.data() + i + 1, v.data() + i + 3, byte, 16);
+      if (r.ec != std::errc() || r.ptr != v.data() + i + 3) {
+        return {};
+      }
+      out += static_cast<char>(byte);
+      i += 2;
+    }
+    return out;
+  }
+  return {};
+}
+
 }  // namespace
 
 std::string read_three_js(const std::string& path, std::vector<std::string>& warnings) {
@@ -104,7 +206,64 @@ ConfigError UiConfig::validate() const {
     return ConfigError::bad(params::key(kUiParams, "ui.listen"),
                             "'" + listen + "' is not ADDRESS:PORT (an IP address, port 0-65535)");
   }
+  for (const std::string& h : allowed_hosts) {
+    if (!valid_host_entry(h)) {
+      return ConfigError::bad(params::key(kUiParams, "ui.allowed_hosts"),
+                              "'" + h +
+                                  "' is not host[:port] (a name, an IPv4 address or an [IPv6] "
+                                  "one, a port 1-65535; no scheme, path or wildcard)");
+    }
+  }
   return ConfigError::none();
+}
+
+std::vector<std::string> ui_hosts(const std::vector<std::string>& allowed,
+                                  const std::string& address, std::uint16_t port) {
+  std::vector<std::string> out;
+  out.reserve(allowed.size() + 4);
+  for (const std::string& h : allowed) {
+    out.push_back(lower(h));
+  }
+  const std::string p = ":" + std::to_string(port);
+  boost::system::error_code ec;
+  const net::ip::address a = net::ip::make_address(address, ec);
+  if (ec) {
+    return out;
+  }
+  out.push_back(lower(a.is_v6() ? "[" + a.to_string() + "]" + p : a.to_string() + p));
+  // Every address includes loopback: its names too (the address itself is no Host a
+  // browser sends; the machine's others are ui.allowed_hosts').
+  if (a.is_loopback() || a.is_unspecified()) {
+    for (const char* name : {"localhost", "127.0.0.1", "[::1]"}) {
+      out.push_back(name + p);
+    }
+  }
+  return out;
+}
+
+UiOrigin check_host_origin(std::string_view host, const std::string_view* origin,
+                           const std::vector<std::string>& hosts) {
+  const auto ours = [&hosts](std::string_view h) {
+    return std::ranges::find(hosts, lower(h)) != hosts.end();
+  };
+  if (host.empty() || !ours(host)) {
+    return UiOrigin::kBadHost;
+  }
+  if (origin != nullptr) {
+    const std::string o = lower(*origin);
+    std::string_view rest;
+    if (o.starts_with("http://")) {
+      rest = std::string_view(o).substr(7);
+    } else if (o.starts_with("https://")) {
+      rest = std::string_view(o).substr(8);
+    } else {
+      return UiOrigin::kBadOrigin;  // "null" (a sandbox, a file), file://, anything else
+    }
+    if (rest.empty() || !ours(rest)) {
+      return UiOrigin::kBadOrigin;
+    }
+  }
+  return UiOrigin::kOk;
 }
 
 UiAction parse_ui_message(const std::string& text, const std::string& token) {
@@ -149,8 +308,9 @@ UiAction parse_ui_message(const std::string& text, const std::string& token) {
 class UiServer::Impl {
  public:
   struct Counters {
-    std::atomic<std::uint64_t> connections{0}, refused_full{0}, bad_requests{0}, messages{0},
-        bad_messages{0}, refused_token{0}, frames_dropped{0}, slow_closed{0}, actions{0};
+    std::atomic<std::uint64_t> connections{0}, refused_full{0}, refused_host{0}, refused_origin{0},
+        evicted{0}, bad_requests{0}, messages{0}, bad_messages{0}, refused_token{0},
+        frames_dropped{0}, slow_closed{0}, actions{0};
   };
 
   Impl(const UiConfig& c, const Handler& h, const Sources& src, const std::string& three,
@@ -168,11 +328,16 @@ class UiServer::Impl {
         retry(io) {}
 
   void accept();
+  // Takes `socket` if there is room for it, closing the idlest connection if that makes room.
+  void admit(tcp::socket socket);
   void broadcast();
   // The server's own counters, in every status frame (the page shows them; tests read them).
   [[nodiscard]] json counters_json() const {
     return {{"connections", n.connections.load()},
             {"refused_full", n.refused_full.load()},
+            {"refused_host", n.refused_host.load()},
+            {"refused_origin", n.refused_origin.load()},
+            {"evicted", n.evicted.load()},
             {"bad_requests", n.bad_requests.load()},
             {"messages", n.messages.load()},
             {"bad_messages", n.bad_messages.load()},
@@ -194,11 +359,14 @@ class UiServer::Impl {
   net::io_context io;
   tcp::acceptor acceptor;
   net::steady_timer tick;
-  net::steady_timer retry;  // the next accept after an error (no spinning on EMFILE)
-  bool stopping = false;    // set by stop(): no handler starts anything new after it
-  std::size_t open = 0;     // HTTP connections open, upgraded ones while they upgrade (io thread)
+  net::steady_timer retry;         // the next accept after an error (no spinning on EMFILE)
+  bool stopping = false;           // set by stop(): no handler starts anything new after it
+  std::vector<std::string> hosts;  // ui_hosts(), set by start() once bound
   std::set<std::shared_ptr<class WsSession>> pages;
-  std::set<class HttpSession*> requests;  // registered by each HttpSession while it lives
+  // The HTTP connections that count (each HttpSession while it lives and is not evicted) and
+  // how many of them each source address holds. io thread only.
+  std::set<class HttpSession*> requests;
+  std::map<net::ip::address, std::size_t> per_source;
   Counters n;
 };
 
@@ -352,17 +520,16 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   bool closed_ = false;
 };
 
-// One HTTP connection: a request within the limits and the timeout, answered, or upgraded
+// One HTTP connection: a request within the limits and the deadlines, answered, or upgraded
 // to a page's WebSocket at /ws.
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
-  HttpSession(tcp::socket socket, Impl& s) : stream_(std::move(socket)), s_(s) {
+  HttpSession(tcp::socket socket, net::ip::address source, Impl& s)
+      : stream_(std::move(socket)), source_(std::move(source)), s_(s) {
     s_.requests.insert(this);
+    ++s_.per_source[source_];
   }
-  ~HttpSession() {
-    s_.requests.erase(this);
-    --s_.open;
-  }
+  ~HttpSession() { detach(); }
   HttpSession(const HttpSession&) = delete;
   HttpSession& operator=(const HttpSession&) = delete;
 
@@ -372,17 +539,45 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     }
   }
 
+  // Closed to make room for a newer connection: it no longer counts from now on.
+  void evict() {
+    detach();
+    close();
+  }
+
+  [[nodiscard]] const net::ip::address& source() const { return source_; }
+  // The idlest first: waiting for a request before answering one, then the longest.
+  [[nodiscard]] bool idler_than(const HttpSession& o) const {
+    return writing_ != o.writing_ ? !writing_ : since_ < o.since_;
+  }
+
   void start() {
     parser_.emplace();
     parser_->header_limit(static_cast<std::uint32_t>(s_.cfg.max_message_bytes));
     parser_->body_limit(static_cast<std::uint64_t>(s_.cfg.max_message_bytes));
-    stream_.expires_after(kRequestTimeout);
+    // From the accept for the first request (a deadline for the whole of it, not per read:
+    // a byte now and then does not extend it), from the last answer for the next.
+    stream_.expires_after(answered_ ? kIdleDeadline : kHeaderDeadline);
+    writing_ = false;
+    since_ = std::chrono::steady_clock::now();
     http::async_read(
         stream_, buf_, *parser_,
         [self = shared_from_this()](beast::error_code ec, std::size_t) { self->on_request(ec); });
   }
 
  private:
+  void detach() {
+    if (!attached_) {
+      return;
+    }
+    attached_ = false;
+    s_.requests.erase(this);
+    const auto it = s_.per_source.find(source_);
+    if (it != s_.per_source.end() && --it->second == 0) {
+      s_.per_source.erase(it);
+    }
+  }
+
   void on_request(beast::error_code ec) {
     if (ec) {
       if (ec == beast::error::timeout) {
@@ -391,15 +586,43 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
         if (parser_->got_some() || buf_.size() > 0) {
           ++s_.n.bad_requests;
         }
-      } else if (ec != http::error::end_of_stream && ec != net::error::operation_aborted) {
+      } else if (ec != http::error::end_of_stream && ec != net::error::operation_aborted &&
+                 attached_) {
         ++s_.n.bad_requests;  // malformed or over the limits
         respond(http::status::bad_request, "text/plain", "bad request\n", false);
       }
       return;
     }
     http::request<http::string_body> req = parser_->release();
-    if (websocket::is_upgrade(req) && req.target() == "/ws") {
-      if (s_.pages.size() >= static_cast<std::size_t>(s_.cfg.max_clients)) {
+    // Whose request: a page of another origin, or a name rebound to this address, is
+    // refused before anything is served or upgraded.
+    const auto header = [&req](http::field f) {
+      const auto v = req[f];
+      return std::string_view(v.data(), v.size());
+    };
+    const std::string_view origin = header(http::field::origin);
+    const bool has_origin = req.count(http::field::origin) > 0;
+    const UiOrigin who = req.count(http::field::host) != 1 || req.count(http::field::origin) > 1
+                             ? UiOrigin::kBadHost
+                             : check_host_origin(header(http::field::host),
+                                                 has_origin ? &origin : nullptr, s_.hosts);
+    if (who != UiOrigin::kOk) {
+      const bool bad_host = who == UiOrigin::kBadHost;
+      ++(bad_host ? s_.n.refused_host : s_.n.refused_origin);
+      return respond(http::status::forbidden, "text/plain",
+                     bad_host ? "not a host of this page (ui.allowed_hosts)\n"
+                              : "not this page's origin (ui.allowed_hosts)\n",
+                     false);
+    }
+    const std::string_view target(req.target().data(), req.target().size());
+    const std::size_t q = target.find('?');
+    if (websocket::is_upgrade(req) && target.substr(0, q) == "/ws") {
+      // The token in the handshake keeps the operator a place that strangers cannot take.
+      const bool with_token = q != std::string_view::npos &&
+                              same_token(query_value(target.substr(q + 1), "token"), s_.token);
+      const std::size_t places =
+          static_cast<std::size_t>(s_.cfg.max_clients) + (with_token ? kTokenPages : 0);
+      if (s_.pages.size() >= places) {
         ++s_.n.refused_full;  // the pages already open keep their place
         return respond(http::status::service_unavailable, "text/plain",
                        "too many pages open (ui.max_clients)\n", false);
@@ -418,7 +641,6 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     if (req.target() == "/three.min.js" && !s_.three_js.empty()) {
       return respond(http::status::ok, "text/javascript", s_.three_js, req.keep_alive());
     }
-    const std::string_view target(req.target().data(), req.target().size());
     const std::string_view name = target == "/" ? "index.html" : target.substr(1);
     for (const auto& [file, text] : kUiAssets) {
       if (file == name) {
@@ -441,10 +663,13 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     res->keep_alive(keep_alive);
     res->body() = std::move(body);
     res->prepare_payload();
-    stream_.expires_after(kRequestTimeout);
+    stream_.expires_after(kWriteDeadline);
+    writing_ = true;
+    since_ = std::chrono::steady_clock::now();
     http::async_write(stream_, *res,
                       [self = shared_from_this(), res](beast::error_code ec, std::size_t) {
-                        if (!ec && res->keep_alive() && !self->s_.stopping) {
+                        self->answered_ = true;
+                        if (!ec && res->keep_alive() && !self->s_.stopping && self->attached_) {
                           self->start();
                         } else {
                           beast::error_code ignored;
@@ -454,11 +679,55 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   }
 
   beast::tcp_stream stream_;
+  const net::ip::address source_;
   Impl& s_;
   beast::flat_buffer buf_;
   std::optional<http::request_parser<http::string_body>> parser_;
+  std::chrono::steady_clock::time_point since_{};  // the current wait or answer began
+  bool writing_ = false;                           // answering (else waiting for a request)
+  bool answered_ = false;  // a request answered: the next one has kIdleDeadline
+  bool attached_ = true;   // counts in s_.requests and s_.per_source
   bool upgraded_ = false;
 };
+
+void UiServer::Impl::admit(tcp::socket socket) {
+  beast::error_code ec;
+  const tcp::endpoint peer = socket.remote_endpoint(ec);
+  if (ec) {
+    return;  // reset before it was taken: closed with `socket`
+  }
+  const std::size_t total = kHttpPerPage * static_cast<std::size_t>(cfg.max_clients);
+  const std::size_t per_one = std::max<std::size_t>(1, total / 2);
+  const auto held = [this](const net::ip::address& a) {
+    const auto it = per_source.find(a);
+    return it == per_source.end() ? std::size_t{0} : it->second;
+  };
+  // Room is made from the source that is over its share, else from the one that holds the
+  // most: a flood from one address evicts its own connections, and the newest (a request
+  // that has just come) is the last to go.
+  std::optional<net::ip::address> from;
+  if (held(peer.address()) >= per_one) {
+    from = peer.address();
+  } else if (requests.size() >= total) {
+    from = std::ranges::max_element(per_source, {}, [](const auto& e) { return e.second; })->first;
+  }
+  if (from) {
+    HttpSession* idlest = nullptr;
+    for (HttpSession* r : requests) {
+      if (r->source() == *from && (idlest == nullptr || r->idler_than(*idlest))) {
+        idlest = r;
+      }
+    }
+    if (idlest == nullptr) {
+      ++n.refused_full;  // cannot happen while the counts hold; refuse rather than exceed
+      socket.close(ec);
+      return;
+    }
+    ++n.evicted;
+    idlest->evict();
+  }
+  std::make_shared<HttpSession>(std::move(socket), peer.address(), *this)->start();
+}
 
 void UiServer::Impl::accept() {
   acceptor.async_accept([this](beast::error_code ec, tcp::socket socket) {
@@ -477,14 +746,7 @@ void UiServer::Impl::accept() {
       return;
     }
     ++n.connections;
-    if (open >= kHttpPerPage * static_cast<std::size_t>(cfg.max_clients)) {
-      ++n.refused_full;  // closed at once: the ones already served keep their place
-      beast::error_code ignored;
-      socket.close(ignored);
-    } else {
-      ++open;
-      std::make_shared<HttpSession>(std::move(socket), *this)->start();
-    }
+    admit(std::move(socket));
     accept();
   });
 }
@@ -561,6 +823,8 @@ std::optional<std::string> UiServer::start() {
     impl_.reset();
     return "ui.listen " + cfg_.listen + ": " + ec.message();
   }
+  const tcp::endpoint bound = impl_->acceptor.local_endpoint(ec);
+  impl_->hosts = ui_hosts(cfg_.allowed_hosts, bound.address().to_string(), bound.port());
   impl_->accept();
   impl_->broadcast();
   thread_ = std::thread([this] { impl_->io.run(); });
@@ -613,6 +877,9 @@ UiCounters UiServer::counters() const {
   const Impl::Counters& n = impl_->n;
   c.connections = n.connections;
   c.refused_full = n.refused_full;
+  c.refused_host = n.refused_host;
+  c.refused_origin = n.refused_origin;
+  c.evicted = n.evicted;
   c.bad_requests = n.bad_requests;
   c.messages = n.messages;
   c.bad_messages = n.bad_messages;

@@ -14,13 +14,28 @@
 // It reads only the controller's published status (a seqlock snapshot) and the handler's
 // replies: nothing here can delay the RT task. Bad input is refused or dropped and never
 // blocks: a request larger than the limits, garbage, a message that is not one of the
-// above (an error reply), more than ui.max_clients pages (HTTP 503) or 4 HTTP connections
-// per page (closed at once), a client
-// that does not finish its request (timeout), a slow reader (status frames it cannot take
-// are dropped, and after ui.slow_reader_ms behind it is closed).
+// above (an error reply), a slow reader (status frames it cannot take are dropped, and
+// after ui.slow_reader_ms behind it is closed).
+//
+// Whoever connects (issue 30, ADR 0109): every request, the WebSocket's handshake too, must
+// name one of the page's hosts in Host (ui.allowed_hosts and the bound address's names,
+// ui_hosts()) and, if it carries an Origin, come from http(s)://<one of them>; else 403, never
+// upgraded, counted (refused_host, refused_origin). So no other web page the operator opens,
+// and no DNS-rebound name, can watch the cell, send its e-stop or take the page's slots.
+// Limits, none of which can starve the operator:
+//  - ui.max_clients pages (WebSockets) without the token, one more answered 503; a page that
+//    presents the token (/ws?token=T) has kTokenPages more places kept for it;
+//  - 4 HTTP connections per page in all, half of them per source address; a connection
+//    beyond either closes the idlest one (waiting for a request, the longest), of the source
+//    holding the most: a flood of idle or trickling connections evicts its own, never the
+//    request that just arrived (counted: evicted);
+//  - a request must be read within kHeaderDeadline of the accept, the next one on a
+//    keep-alive connection within kIdleDeadline of the last answer.
 //
 // The token: ui.token_file's first line, else 32 random hex digits made at start-up and
-// printed. Actions other than the e-stop need it; compared in constant time.
+// printed. Actions other than the e-stop need it; compared in constant time. The page takes
+// it from its field, or from its address's fragment (http://HOST:PORT/#token=T, never sent
+// to the server), and presents it in the WebSocket's handshake for the kept places.
 //
 // Host code (allocates, sockets); never on the RT path. Errors: start() returns the text.
 #pragma once
@@ -33,6 +48,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -50,6 +66,9 @@ struct UiConfig {
   double rate_hz = 30.0;
   std::int32_t max_message_bytes = 4096;
   double slow_reader_s = 5.0;
+  // host[:port] as a browser writes it in Host (no port: the scheme's default), accepted
+  // besides the bound address's names (ui_hosts()): a reverse proxy's or an ssh tunnel's.
+  std::vector<std::string> allowed_hosts;
   [[nodiscard]] ConfigError validate() const;
 };
 
@@ -60,16 +79,20 @@ inline constexpr std::array kUiParams{
     params::text<&UiConfig::listen>("ui.listen", "address:port of the page; anything but loopback needs care (the token guards actions, not the view)"),
     params::text<&UiConfig::token_file>("ui.token_file", "file whose first line is the action token (empty: a random token printed at start-up)"),
     params::text<&UiConfig::three_js_file>("ui.three_js_file", "three.js (UMD build, global THREE) for the page's 3D view; Debian's libjs-three. Unreadable: the page runs without the 3D view, said at start-up"),
-    params::integer<&UiConfig::max_clients>("ui.max_clients", "", params::closed(1, 64), "pages (WebSockets) served at once; one more is refused (HTTP 503). HTTP connections: 4 per page at most, more closed at once"),
+    params::integer<&UiConfig::max_clients>("ui.max_clients", "", params::closed(1, 64), "pages (WebSockets) served at once; one more is refused (HTTP 503), but 2 more are kept for pages with the token. HTTP connections: 4 per page, half of them per source address; one more closes the idlest"),
     params::number<&UiConfig::rate_hz>("ui.rate_hz", "Hz", params::closed(1.0, 60.0), "status pushed to each page"),
     params::integer<&UiConfig::max_message_bytes>("ui.max_message_bytes", "B", params::closed(256, 65536), "largest request or message taken from a page; larger: refused and closed"),
     params::number<&UiConfig::slow_reader_s>("ui.slow_reader_ms", "ms", params::closed(100.0, 60000.0), "a page that takes no status for this long is closed").scaled(params::kMs),
+    params::texts<&UiConfig::allowed_hosts>("ui.allowed_hosts", "host[:port] names (as in the browser's address bar) the page also answers for, beside its bound address (and localhost, 127.0.0.1, [::1] on loopback): an ssh tunnel's or a reverse proxy's. Other Host or Origin: 403"),
 };
 // clang-format on
 
 struct UiCounters {
   std::uint64_t connections = 0;     // accepted (HTTP or WebSocket)
-  std::uint64_t refused_full = 0;    // refused: max_clients pages or their HTTP connections
+  std::uint64_t refused_full = 0;    // refused: max_clients pages (or nothing left to evict)
+  std::uint64_t refused_host = 0;    // 403: a Host that is not one of the page's
+  std::uint64_t refused_origin = 0;  // 403: an Origin that is not the page's own
+  std::uint64_t evicted = 0;         // idle HTTP connections closed for a newer one
   std::uint64_t bad_requests = 0;    // malformed, oversized or unknown requests
   std::uint64_t messages = 0;        // WebSocket messages taken
   std::uint64_t bad_messages = 0;    // not JSON, unknown command, missing fields
@@ -134,5 +157,24 @@ struct UiAction {
   bool token_refused = false;
 };
 UiAction parse_ui_message(const std::string& text, const std::string& token);
+
+// Places kept for pages that present the token, beyond ui.max_clients: the operator's page
+// and its reload while the old one is still closing.
+inline constexpr std::size_t kTokenPages = 2;
+
+// The Host values the page answers for, lower case: `allowed` (ui.allowed_hosts), then the
+// bound address with its port ("127.0.0.1:8080", "[::1]:8080"), and when that is loopback
+// or every address, localhost, 127.0.0.1 and [::1] with the port.
+std::vector<std::string> ui_hosts(const std::vector<std::string>& allowed,
+                                  const std::string& address, std::uint16_t port);
+
+// Whether a request may be served for its Host and Origin headers: Host must be one of
+// `hosts` (ui_hosts(), case-insensitive); an Origin, if given, must be "http://" or
+// "https://" and one of them ("null", file://, another host or port: refused). A request
+// without an Origin is not a browser's cross-origin one (browsers send it on every
+// WebSocket handshake and cross-origin request): it is taken. No state; any thread.
+enum class UiOrigin : std::uint8_t { kOk, kBadHost, kBadOrigin };
+UiOrigin check_host_origin(std::string_view host, const std::string_view* origin,
+                           const std::vector<std::string>& hosts);
 
 }  // namespace c3::teleop

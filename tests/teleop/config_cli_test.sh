@@ -2,7 +2,8 @@
 # c3-teleop's configuration and load errors at the command line (issue 15): a missing
 # config file is a bad configuration (exit 2) like any other; timing that the chosen bus
 # cannot keep is refused at load (exit 2, naming key and line); load errors go to stderr
-# (a recording that cannot be loaded, a gzip with trailing data: exit 3), stdout stays
+# (a recording that cannot be loaded, a gzip with trailing data: exit 3), a bad
+# ui.allowed_hosts refused like any key, stdout stays
 # clean. No live run: nothing here depends on the machine's speed.
 # Usage: config_cli_test.sh BIN_DIR SOURCE_DIR
 set -uo pipefail
@@ -50,6 +51,19 @@ printf '[input.validation]\ngap_interval_ms = 2000.0\n' >"$tmp/cross.toml"
 rc=$?
 check "cross-field error: exit 2 (got $rc)" test $rc -eq 2
 check "cross-field error: real key and line" grep -q "cross.toml:2: key 'input.validation.max_jump_ms'" "$tmp/cross.err"
+
+# ui.allowed_hosts (issue 30): a value that is no host[:port] refuses to start, naming line,
+# key and why; a good list is taken.
+printf '[ui]\n# a tunnel and a URL by mistake\nallowed_hosts = ["localhost:9000", "http://cell.example/"]\n' \
+  >"$tmp/hosts.toml"
+"$bin/c3-teleop" --config "$tmp/hosts.toml" --print-config >/dev/null 2>"$tmp/hosts.err"
+rc=$?
+check "ui.allowed_hosts with a URL: exit 2 (got $rc)" test $rc -eq 2
+check "ui.allowed_hosts with a URL: line, key and reason" \
+  grep -q "hosts.toml:3: key 'ui.allowed_hosts': 'http://cell.example/' is not host\[:port\]" "$tmp/hosts.err"
+printf '[ui]\nallowed_hosts = ["localhost:9000", "cell.example"]\n' >"$tmp/hosts-ok.toml"
+"$bin/c3-teleop" --config "$tmp/hosts-ok.toml" --print-config >/dev/null 2>&1
+check "ui.allowed_hosts with a tunnel and a proxy's name: accepted" test $? -eq 0
 
 # Load errors of the report go to stderr, exit 3.
 "$bin/c3-teleop" --bus sim --input "replay:$tmp/none.v6.jsonl" --report "$tmp/r1" --no-plots \

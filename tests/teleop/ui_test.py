@@ -3,8 +3,9 @@
 SimBus: the page and /status, the status stream over the WebSocket, actions with and without
 the token, the e-stop without one, and bad clients (garbage, oversized requests and
 messages, more pages than ui.max_clients and more connections than 4 per page, a reader
-that never reads), none of which
-may stop the controller from answering or the e-stop from working.
+that never reads), none of which may stop the controller from answering or the e-stop from
+working; and (issue 30) another origin or host name refused with 403, the token taken in
+the WebSocket's handshake.
 
 Usage: ui_test.py BIN_DIR SOURCE_DIR WORK_DIR   (standard library only)
 """
@@ -43,7 +44,7 @@ def wait_until(pred, seconds):
 class Ws:
     """A minimal WebSocket client (RFC 6455): text frames, masked as a client must."""
 
-    def __init__(self, port, path="/ws", rcvbuf=0):
+    def __init__(self, port, path="/ws", rcvbuf=0, origin=None):
         self.s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
         if rcvbuf:  # before connect, so that the window stays small
             self.s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
@@ -52,7 +53,8 @@ class Ws:
         key = base64.b64encode(os.urandom(16)).decode()
         self.s.sendall((f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
                         f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
-                        "Sec-WebSocket-Version: 13\r\n\r\n").encode())
+                        "Sec-WebSocket-Version: 13\r\n"
+                        + (f"Origin: {origin}\r\n" if origin else "") + "\r\n").encode())
         head = b""
         while b"\r\n\r\n" not in head:
             chunk = self.s.recv(1)
@@ -140,6 +142,11 @@ def http(port, raw):
     return out
 
 
+def get(port, path, extra=""):
+    """A GET of path as a browser on the page's own address sends it (Host: 127.0.0.1:PORT)."""
+    return f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\n{extra}\r\n".encode()
+
+
 def ctl(sock, *args):
     p = subprocess.run([os.path.join(BIN, "c3-ctl"), "--socket", sock, *args],
                        capture_output=True, text=True, timeout=30)
@@ -215,9 +222,9 @@ def run(out, sock):
     if not got:
         return
     port, token = got
-    page = http(port, b"GET / HTTP/1.1\r\nHost: x\r\n\r\n")
+    page = http(port, get(port, "/"))
     check("GET / serves the page, with its e-stop", b" 200 " in page.split(b"\r\n")[0] and b"E-STOP" in page)
-    st = http(port, b"GET /status HTTP/1.1\r\nHost: x\r\n\r\n")
+    st = http(port, get(port, "/status"))
     body = st.partition(b"\r\n\r\n")[2]
     check("GET /status: the controller's status as JSON", json.loads(body).get("state") == "ServoOff", body[:200])
 
@@ -235,10 +242,24 @@ def run(out, sock):
           sc is not None and abs(sc["closest"]["distance_m"] - m["status"]["min_arm_distance_m"]) < 5e-4,
           sc and (sc["closest"], m["status"]["min_arm_distance_m"]))
     for path, kind in (("/console.js", b"javascript"), ("/style.css", b"text/css"), ("/model", b"json")):
-        r = http(port, f"GET {path} HTTP/1.1\r\nHost: x\r\n\r\n".encode())
+        r = http(port, get(port, path))
         check(f"GET {path}: served", b" 200 " in r.split(b"\r\n")[0] and kind in r.partition(b"\r\n\r\n")[0], r[:120])
-    r = http(port, b"GET /../etc/passwd HTTP/1.1\r\nHost: x\r\n\r\n")
+    r = http(port, get(port, "/../etc/passwd"))
     check("GET of a file the page does not have: 404", b" 404 " in r.split(b"\r\n")[0], r[:120])
+    # Issue 30: another origin's page, a rebound name: 403, never upgraded; the token in the
+    # handshake (as the page sends it from #token=T) is a page like any other.
+    try:
+        Ws(port, origin="http://evil.example")
+        refused = ""
+    except ConnectionError as e:
+        refused = str(e)
+    check("a WebSocket from another origin: 403, not upgraded", " 403 " in refused, refused[:80])
+    r = http(port, b"GET /status HTTP/1.1\r\nHost: evil.example\r\n\r\n")
+    check("GET /status for another host name (DNS rebinding): 403", b" 403 " in r.split(b"\r\n")[0], r[:80])
+    own = Ws(port, path="/ws?token=" + token, origin=f"http://127.0.0.1:{port}")
+    check("the page's own origin with the token in the handshake: upgraded, the model first",
+          "model" in own.recv())
+    own.close()
     ws.send({"id": 1, "cmd": "servo-on", "arm": "left"})
     r = ws.until(lambda m: m.get("id") == 1)
     check("servo-on without the token: refused", r and not r["reply"]["ok"] and "token" in r["reply"]["error"], r)
@@ -264,7 +285,7 @@ def run(out, sock):
     hogs = []
     r = http(port, b"\x16\x03\x01garbage that is no HTTP\r\n\r\n")
     check("garbage on the HTTP port: 400", b" 400 " in r.split(b"\r\n")[0], r[:80])
-    r = http(port, b"GET / HTTP/1.1\r\nHost: x\r\nX-Big: " + b"a" * 5000 + b"\r\n\r\n")
+    r = http(port, get(port, "/", "X-Big: " + "a" * 5000 + "\r\n"))
     check("a header over ui.max_message_bytes: 400", b" 400 " in r.split(b"\r\n")[0], r[:80])
     big = Ws(port)
     big.send({"id": 10, "cmd": "estop", "pad": "x" * 2000})
@@ -285,7 +306,7 @@ def run(out, sock):
         refused = str(e)
     check("a page beyond ui.max_clients: refused (503)", " 503 " in refused, refused[:80])
     hogs.extend(p.s for p in pages)
-    for _ in range(4 * 4 + 2):  # more than 4 HTTP connections per page: closed at once
+    for _ in range(4 * 4 + 2):  # more than 4 HTTP connections per page: the idlest closed
         try:
             hogs.append(socket.create_connection(("127.0.0.1", port), timeout=5))
         except OSError:
@@ -293,9 +314,11 @@ def run(out, sock):
     # The page already open keeps its stream, the control socket answers.
     check("with the server full, the open page still gets the status", ws.until(lambda m: "status" in m) is not None)
     check("... and c3-ctl still answers", ctl(sock, "status").get("ok") is True)
-    # The page too many (1) and the connections beyond the bound (2 of the 18).
-    m = ws.until(lambda m: "server" in m and m["server"]["refused_full"] >= 3)
-    check("... the connections beyond 4 per page were closed at once", m is not None, m and m["server"])
+    # The page too many (1); the 18 idle connections, over half of 4 per page from one
+    # address, closed the oldest of their own to make room.
+    m = ws.until(lambda m: "server" in m and m["server"]["refused_full"] >= 1
+                 and m["server"]["evicted"] >= 10)
+    check("... the connections beyond their share closed the idlest", m is not None, m and m["server"])
     for h in hogs[1:]:
         h.close()
     # The slow reader: once its buffers are full, its frames are dropped and after
@@ -303,6 +326,9 @@ def run(out, sock):
     m = ws.until(lambda m: "server" in m and m["server"]["slow_closed"] >= 1, 120)
     check("the reader that never reads: its frames dropped, then closed",
           m is not None and m["server"]["frames_dropped"] >= 1, m and m["server"])
+    check("... the other origin and host counted apart",
+          m is not None and m["server"]["refused_origin"] == 1 and m["server"]["refused_host"] == 1,
+          m and m["server"])
     check("... the bad requests and messages counted",
           m is not None and m["server"]["bad_requests"] >= 2 and m["server"]["bad_messages"] >= 4
           and m["server"]["refused_token"] == 2, m and m["server"])

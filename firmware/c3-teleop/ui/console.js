@@ -71,8 +71,15 @@ function send(cmd, arm) {
   if (cmd !== "estop") m.token = $("token").value;
   ws.send(JSON.stringify(m));
 }
+// The token in the handshake keeps this page a place that pages without it cannot take
+// (ui_server.hpp): the one typed in, or the one in the address's fragment (#token=T: never
+// sent to the server, dropped from the address bar once read).
+const fromHash = new URLSearchParams(location.hash.slice(1)).get("token");
+if (fromHash) { $("token").value = fromHash; history.replaceState(null, "", location.pathname + location.search); }
 function connect() {
-  ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws");
+  const t = $("token").value;
+  ws = new WebSocket((location.protocol === "https:" ? "wss://" : "ws://") + location.host + "/ws" +
+                     (t ? "?token=" + encodeURIComponent(t) : ""));
   ws.onopen = () => { $("link").textContent = "live"; };
   ws.onclose = () => { $("link").textContent = "disconnected: retrying"; setTimeout(connect, 1000); };
   ws.onmessage = (ev) => {
