@@ -29,8 +29,9 @@
 //    beyond either closes the idlest one (waiting for a request, the longest), of the source
 //    holding the most: a flood of idle or trickling connections evicts its own, never the
 //    request that just arrived (counted: evicted);
-//  - a request must be read within kHeaderDeadline of the accept, the next one on a
-//    keep-alive connection within kIdleDeadline of the last answer.
+//  - a request must be read within 3 s of the accept (kHeaderDeadline: a trickling or
+//    half-open client is closed), the next one on a keep-alive connection within 5 s of the
+//    last answer (kIdleDeadline).
 //
 // The token: ui.token_file's first line, else 32 random hex digits made at start-up and
 // printed. Actions other than the e-stop need it; compared in constant time. The page takes
