@@ -745,6 +745,9 @@ LiveUi start_ui(const c3::teleop::TeleopConfig& tc, const Live& live,
   }
   std::printf("c3-teleop: operator page %s (action token %s)\n", ui->url().c_str(),
               ui->token().c_str());
+  // The address with the token after '#' (never sent over the wire): the page takes it, acts
+  // with it and keeps the operator's place when strangers hold every other (ADR 0109).
+  std::printf("c3-teleop: open %s#token=%s\n", ui->url().c_str(), ui->token().c_str());
   if (!ui->loopback()) {
     std::fprintf(stderr,
                  "c3-teleop: WARNING: the operator page listens on %s, reachable from other "
