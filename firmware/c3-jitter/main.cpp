@@ -13,6 +13,8 @@
 //   -i/--interval US  -p/--priority N  -a/--affinity CPU  -D/--duration TIME  -l/--loops N
 //   -h/--histogram US (dump a histogram of wake-up latency, 1 us buckets, up to US)
 //   --histfile PATH (the histogram goes there instead of stdout)  --json PATH  -q/--quiet
+//   --latency US (PM QoS: /dev/cpu_dma_latency held at US for the run, default 0)
+//   --laptop (leave /dev/cpu_dma_latency alone)
 // Own flags: --work full|empty, --png PATH (plot via /usr/bin/python3 + matplotlib),
 //   --exec-histfile PATH (the execution-time histogram, same format), --require-rt.
 // Exit: 0 ok; 1 bad arguments; 2 the executive could not start; 3 cycles slipped.
@@ -174,6 +176,8 @@ struct Options {
   std::string work = "full";
   bool quiet = false;
   bool require_rt = false;
+  int latency_us = 0;   // PM QoS: /dev/cpu_dma_latency held at this for the run
+  bool laptop = false;  // leave /dev/cpu_dma_latency alone
 };
 
 void add_options(CLI::App& app, Options& o) {
@@ -199,6 +203,10 @@ void add_options(CLI::App& app, Options& o) {
       ->check(CLI::IsMember({"full", "empty"}));
   app.add_flag("-q,--quiet", o.quiet, "print only the summary at the end");
   app.add_flag("--require-rt", o.require_rt, "refuse to run without SCHED_FIFO and mlockall");
+  app.add_option("--latency", o.latency_us,
+                 "PM QoS: hold /dev/cpu_dma_latency at US for the run (default 0, as cyclictest)")
+      ->check(CLI::Range(0, 100000));
+  app.add_flag("--laptop", o.laptop, "leave /dev/cpu_dma_latency alone (cyclictest's --laptop)");
 }
 
 // The controller on a MockBus, for --work full brought to Teleop in simulated time with
@@ -252,6 +260,7 @@ c3::rt::ExecutiveConfig exec_config(const Options& o, std::int64_t period_ns,
   ec.loops = o.loops;
   ec.duration_ns = o.loops > 0 ? 0 : duration_ns;
   ec.require_rt = o.require_rt;
+  ec.cpu_dma_latency_us = o.laptop ? -1 : o.latency_us;
   ec.name = "c3-jitter";
   return ec;
 }
@@ -323,6 +332,7 @@ void print_summary(const Options& o, const Results& r, bool full) {
               static_cast<unsigned long long>(s.cycles), o.interval_us, o.priority, o.cpu,
               o.work.c_str(), r.report.fifo ? "SCHED_FIFO" : "SCHED_OTHER (not permitted!)",
               r.report.mlocked ? ", mlockall" : ", memory NOT locked");
+  std::printf("c3-jitter: %s\n", r.report.pm_qos_note.data());
   std::printf("%-14s %9s %9s %9s %9s %9s %9s %9s\n", "(us)", "min", "avg", "p50", "p99", "p99.9",
               "p99.99", "max");
   auto row = [](const char* name, const Pct& p) {
@@ -377,6 +387,8 @@ void write_json(const Options& o, const Results& r) {
        {{"fifo", r.report.fifo},
         {"mlocked", r.report.mlocked},
         {"affinity", r.report.affinity},
+        {"pm_qos_us", r.report.pm_qos_us},  // -1: not held
+        {"pm_qos", r.report.pm_qos_note.data()},
         {"note", r.report.note.data()}}},
       {"wakeup_ns", to_json(r.wake)},
       {"exec_ns", to_json(r.exec)},

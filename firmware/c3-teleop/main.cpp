@@ -571,7 +571,12 @@ nlohmann::json status_reply(const Live& live) {
   j["ok"] = true;
   j["bus"] = live.bus.name();
   j["input"] = c3::teleop::input_status_json(live.source.status());
-  j["scheduling"] = {{"rt", live.runtime.report().rt_scheduling}};
+  const c3::rt::SchedulingReport& rt = live.runtime.report().rt;
+  j["scheduling"] = {{"rt", live.runtime.report().rt_scheduling},
+                     {"pm_qos",
+                      {{"held", rt.pm_qos_us >= 0},
+                       {"cpu_dma_latency_us", rt.pm_qos_us},
+                       {"note", rt.pm_qos_note.data()}}}};
   return j;
 }
 

@@ -1,8 +1,10 @@
 #include "c3/rt/executive.hpp"
 
 #include <alloca.h>
+#include <fcntl.h>
 #include <sched.h>
 #include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -164,6 +166,25 @@ ExecStatus spawn_thread(pthread_t& t, void* (*fn)(void*), void* arg, int priorit
   return ExecStatus::kOk;
 }
 
+int hold_cpu_dma_latency(const char* path, int latency_us, std::array<char, 128>& note) noexcept {
+  const int fd = ::open(path, O_RDWR | O_CLOEXEC);
+  if (fd < 0) {
+    std::snprintf(note.data(), note.size(), "PM QoS NOT held: %s: %s (idle states unbounded)", path,
+                  std::strerror(errno));
+    return -1;
+  }
+  // The binary form: a native s32 (the ASCII form would need hex).
+  const auto v = static_cast<std::int32_t>(latency_us);
+  if (::write(fd, &v, sizeof(v)) != static_cast<ssize_t>(sizeof(v))) {
+    std::snprintf(note.data(), note.size(), "PM QoS NOT held: writing %s: %s", path,
+                  std::strerror(errno));
+    ::close(fd);
+    return -1;
+  }
+  std::snprintf(note.data(), note.size(), "PM QoS: %s held at %d us", path, latency_us);
+  return fd;
+}
+
 PeriodicExecutive::~PeriodicExecutive() {
   request_stop();
   join();
@@ -196,6 +217,14 @@ ExecStatus PeriodicExecutive::start(const ExecutiveConfig& cfg, CycleFn fn, void
       return ExecStatus::kRtNotPermitted;
     }
   }
+  if (cfg.cpu_dma_latency_us >= 0) {
+    pm_qos_fd_ =
+        hold_cpu_dma_latency("/dev/cpu_dma_latency", cfg.cpu_dma_latency_us, report_.pm_qos_note);
+    report_.pm_qos_us = pm_qos_fd_ >= 0 ? cfg.cpu_dma_latency_us : -1;
+  } else {
+    std::snprintf(report_.pm_qos_note.data(), report_.pm_qos_note.size(),
+                  "PM QoS left alone (rt.cpu_dma_latency_us = -1)");
+  }
   // Touch the sample buffer so the RT loop never page-faults on it.
   for (std::size_t i = 0; i < capacity_; i += 512) {
     samples_[i] = CycleSample{};
@@ -203,12 +232,12 @@ ExecStatus PeriodicExecutive::start(const ExecutiveConfig& cfg, CycleFn fn, void
   const ExecStatus s = spawn_thread(thread_, &PeriodicExecutive::thread_main, this, cfg.priority,
                                     cfg.cpu, cfg.stack_bytes, cfg.require_rt, cfg.name, report_);
   if (s != ExecStatus::kOk) {
+    release_pm_qos();
     return s;
   }
-  if (!report_.mlocked) {
-    const std::size_t n = std::strlen(report_.note.data());
-    std::snprintf(report_.note.data() + n, report_.note.size() - n, "; mlockall not permitted");
-  }
+  const std::size_t n = std::strlen(report_.note.data());
+  std::snprintf(report_.note.data() + n, report_.note.size() - n, "%s; %s",
+                report_.mlocked ? "" : "; mlockall not permitted", report_.pm_qos_note.data());
   joinable_ = true;
   return ExecStatus::kOk;
 }
@@ -217,6 +246,14 @@ void PeriodicExecutive::join() noexcept {
   if (joinable_) {
     pthread_join(thread_, nullptr);
     joinable_ = false;
+  }
+  release_pm_qos();
+}
+
+void PeriodicExecutive::release_pm_qos() noexcept {
+  if (pm_qos_fd_ >= 0) {
+    ::close(pm_qos_fd_);  // ends the request: the idle states are the system's again
+    pm_qos_fd_ = -1;
   }
 }
 

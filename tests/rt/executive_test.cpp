@@ -5,10 +5,14 @@
 // never removes them, so these hold on any machine.
 #include "c3/rt/executive.hpp"
 
+#include <fcntl.h>
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cstdint>
+#include <cstdio>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -134,6 +138,67 @@ TEST(Executive, ControllerFaultsOnAStallOfManyPeriods) {
   EXPECT_EQ(ctl->state(), State::kFault);
   EXPECT_EQ(ctl->last_fault(), FaultReason::kSlipBudget);
   EXPECT_GE(ctl->status().timing.missed_releases, 10U * kStallNs / kPeriodNs);
+}
+
+// PM QoS (issue 28 item 1): the request is the value written to the file, held while the fd
+// stays open. A regular file stands in for /dev/cpu_dma_latency so that the test runs as
+// any user.
+TEST(PmQos, HoldWritesTheValueAsAnS32AndSaysWhatItHeld) {
+  const std::string path = "/tmp/c3-test-pmqos-" + std::to_string(getpid());
+  const int seed = ::open(path.c_str(), O_CREAT | O_TRUNC | O_WRONLY, 0600);
+  ASSERT_GE(seed, 0);
+  ::close(seed);
+  std::array<char, 128> note{};
+  const int fd = hold_cpu_dma_latency(path.c_str(), 7, note);
+  ASSERT_GE(fd, 0) << note.data();
+  ::close(fd);
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  ASSERT_NE(f, nullptr);
+  std::int32_t v = -1;
+  EXPECT_EQ(std::fread(&v, sizeof(v), 1, f), 1U);
+  std::fclose(f);
+  EXPECT_EQ(v, 7);
+  EXPECT_NE(std::string(note.data()).find("held at 7 us"), std::string::npos) << note.data();
+  ::unlink(path.c_str());
+}
+
+TEST(PmQos, AFileThatCannotBeOpenedIsSaidNotHeld) {
+  std::array<char, 128> note{};
+  EXPECT_LT(hold_cpu_dma_latency("/nonexistent/cpu_dma_latency", 0, note), 0);
+  EXPECT_NE(std::string(note.data()).find("NOT held"), std::string::npos) << note.data();
+}
+
+void idle_cycle(void* /*ctx*/, std::int64_t /*now_ns*/, const TickTiming& /*t*/) noexcept {}
+
+// The executive holds it from start() to join(); -1 leaves it alone and says so.
+TEST(PmQos, TheExecutiveHoldsItWhileRunningOrSaysWhy) {
+  ExecutiveConfig e = test_config(50);
+  e.cpu_dma_latency_us = 0;
+  PeriodicExecutive ex;
+  ASSERT_EQ(ex.start(e, &idle_cycle, nullptr), ExecStatus::kOk);
+  const SchedulingReport r = ex.report();
+  // While it runs, the kernel's aggregate is the lowest request: 0 if ours is held.
+  std::int32_t now_us = -1;
+  if (const int fd = ::open("/dev/cpu_dma_latency", O_RDONLY | O_CLOEXEC); fd >= 0) {
+    EXPECT_EQ(::read(fd, &now_us, sizeof(now_us)), static_cast<ssize_t>(sizeof(now_us)));
+    ::close(fd);
+  }
+  ex.join();
+  const std::string note = r.note.data();
+  EXPECT_NE(note.find("PM QoS"), std::string::npos) << note;
+  if (r.pm_qos_us >= 0) {
+    EXPECT_EQ(r.pm_qos_us, 0);
+    EXPECT_EQ(now_us, 0);
+    EXPECT_NE(note.find("held at 0 us"), std::string::npos) << note;
+  } else {
+    EXPECT_NE(note.find("NOT held"), std::string::npos) << note;  // not root: said, not fatal
+  }
+  e.cpu_dma_latency_us = -1;
+  PeriodicExecutive alone;
+  ASSERT_EQ(alone.start(e, &idle_cycle, nullptr), ExecStatus::kOk);
+  alone.join();
+  EXPECT_EQ(alone.report().pm_qos_us, -1);
+  EXPECT_NE(std::string(alone.report().pm_qos_note.data()).find("left alone"), std::string::npos);
 }
 
 }  // namespace

@@ -38,7 +38,11 @@ struct ExecutiveConfig {
   int cpu = cfg::kRtTask.cpu;                          // -1: no pinning
   std::size_t stack_bytes = cfg::kRtTask.stack_bytes;  // thread stack, prefaulted
   bool lock_memory = true;                             // mlockall(MCL_CURRENT | MCL_FUTURE)
-  bool require_rt = false;       // fail start() when SCHED_FIFO is not permitted
+  bool require_rt = false;  // fail start() when SCHED_FIFO is not permitted
+  // PM QoS: /dev/cpu_dma_latency held at this value (us) from start() to join(), so that no
+  // CPU enters an idle state whose exit latency exceeds it (cyclictest holds 0 the same
+  // way). -1: left alone. Not holding it is reported, never fatal (ADR 0111).
+  int cpu_dma_latency_us = 0;
   std::int64_t loops = 0;        // stop after this many cycles (0: no limit)
   std::int64_t duration_ns = 0;  // stop after this long (0: no limit)
   const char* name = "c3-rt";
@@ -54,6 +58,7 @@ inline constexpr std::array kExecutiveParams{
     params::integer<&ExecutiveConfig::cpu>("rt.cpu", "", params::below(-1, CPU_SETSIZE), "RT task CPU (-1: no pinning)"),
     params::integer<&ExecutiveConfig::stack_bytes>("rt.stack_bytes", "bytes", params::closed(64.0 * 1024, 64.0 * 1024 * 1024), "RT task stack (prefaulted)"),
     params::flag<&ExecutiveConfig::lock_memory>("rt.lock_memory", "mlockall before the first tick"),
+    params::integer<&ExecutiveConfig::cpu_dma_latency_us>("rt.cpu_dma_latency_us", "us", params::closed(-1, 100000), "PM QoS held while the RT task runs: the longest idle-state exit latency any CPU may take (0: no deep C-state; -1: leave /dev/cpu_dma_latency alone)"),
     params::flag<&ExecutiveConfig::require_rt>("rt.require_rt", "refuse to start without SCHED_FIFO (else: run with normal scheduling, reported at start and in status)"),
 };
 // clang-format on
@@ -64,7 +69,10 @@ struct SchedulingReport {
   bool mlocked = false;   // mlockall succeeded (or was not asked)
   int priority = 0;
   int cpu = -1;
-  std::array<char, 192> note{};  // human-readable summary, always filled
+  int pm_qos_us = -1;            // the cpu_dma_latency value held; -1: none held
+  std::array<char, 256> note{};  // human-readable summary, always filled
+  // The PM QoS line: what is held, or why not (asked for and refused, or left alone).
+  std::array<char, 128> pm_qos_note{};
 };
 
 struct CycleSample {
@@ -123,6 +131,7 @@ class PeriodicExecutive {
  private:
   static void* thread_main(void* self) noexcept;
   void loop() noexcept;
+  void release_pm_qos() noexcept;
 
   ExecutiveConfig cfg_{};
   CycleFn fn_ = nullptr;
@@ -132,10 +141,16 @@ class PeriodicExecutive {
   std::size_t samples_n_ = 0;
   pthread_t thread_{};
   bool joinable_ = false;
+  int pm_qos_fd_ = -1;  // open while the PM QoS request is held
   std::atomic<bool> stop_{false};
   SchedulingReport report_{};
   ExecutiveStats stats_{};
 };
+
+// PM QoS (the kernel's pm_qos_interface): opens `path` (/dev/cpu_dma_latency) and writes
+// `latency_us`; the request holds while the returned fd stays open and ends when it is
+// closed. -1 when it could not be held; `note` says what happened either way. NOT RT-safe.
+int hold_cpu_dma_latency(const char* path, int latency_us, std::array<char, 128>& note) noexcept;
 
 // Creates a thread with SCHED_FIFO `priority` (falling back to normal scheduling when not
 // permitted, unless require_rt) pinned to `cpu` (-1: none). Fills `report`. NOT RT-safe.
