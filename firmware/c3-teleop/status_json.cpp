@@ -158,6 +158,11 @@ nlohmann::json input_status_json(const comms::SourceStatus& s) {
   j["stalls"] = s.stalls;
   j["loops"] = s.loops;
   j["last_frame_ns"] = s.last_frame_ns;
+  // ADR 0110: input arriving but every frame refused is a state of its own, not
+  // "streaming": refused_streak counts the frames since the last accepted one.
+  j["refused_streak"] = s.refused_streak;
+  j["starved"] = s.starved;
+  j["starvations"] = s.starvations;
   if (s.protocol_version != 0) {
     j["protocol_version"] = s.protocol_version;
   }
@@ -182,7 +187,9 @@ nlohmann::json input_status_json(const comms::SourceStatus& s) {
               {"bad_orientation", s.dds.bad_orientation},
               {"foreign_writer", s.dds.foreign_writer},
               {"stale", s.dds.stale},
-              {"writer_switches", s.dds.writer_switches}};
+              {"writer_switches", s.dds.writer_switches},
+              {"refused", s.dds.refused},
+              {"resyncs", s.dds.resyncs}};
   const comms::ValidatorCounters& v = s.validation;
   j["validation"] = {{"frames_in", v.frames_in},
                      {"frames_accepted", v.frames_accepted},

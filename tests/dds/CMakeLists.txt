@@ -5,6 +5,9 @@ if(NOT C3_WITH_DDS)
   return()
 endif()
 c3_add_gtest(test_dds_unit SOURCES dds_unit_test.cpp LIBS c3::dds LABELS "unit")
+# The dds: input against hostile writers in one process (loopback; docs/dds.md, ADR 0110).
+c3_add_gtest(test_dds_source SOURCES dds_source_test.cpp LIBS c3::dds c3_ros2_msgs
+             LABELS "integration")
 
 add_executable(dds_probe dds_probe.cpp)
 target_link_libraries(dds_probe PRIVATE c3::comms_io c3_ros2_msgs c3::dds CLI11::CLI11 Eigen3::Eigen)

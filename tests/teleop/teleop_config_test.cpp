@@ -466,6 +466,25 @@ TEST(StatusJson, InputStatusCarriesUdpParserAndValidatorCounters) {
   EXPECT_EQ(j["validation"]["resyncs"], 1);
 }
 
+// A source that refuses every frame is visible as such (ADR 0110), and so are the dds:
+// assembler's resyncs and refused samples.
+TEST(StatusJson, InputStarvationAndDdsResyncs) {
+  comms::SourceStatus s;
+  s.state = comms::SourceState::kStalled;
+  s.refused_streak = 121;
+  s.starved = true;
+  s.starvations = 1;
+  s.dds.refused = 7;
+  s.dds.resyncs = 2;
+  const nlohmann::json j = input_status_json(s);
+  EXPECT_EQ(j["state"], "stalled");
+  EXPECT_EQ(j["refused_streak"], 121);
+  EXPECT_EQ(j["starved"], true);
+  EXPECT_EQ(j["starvations"], 1);
+  EXPECT_EQ(j["dds"]["refused"], 7);
+  EXPECT_EQ(j["dds"]["resyncs"], 2);
+}
+
 // Each arm's warnings in c3-ctl status: the IK task's packed bits as a list of names.
 TEST(StatusJson, ArmWarningsAsNames) {
   rt::ControllerStatus s;

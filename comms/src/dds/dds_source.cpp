@@ -44,7 +44,7 @@ void palm_axes(const RosQuaternion& q, Vec3& normal, Vec3& direction) noexcept {
 // --- HandFrameAssembler ---------------------------------------------------------------
 
 bool HandFrameAssembler::live(std::size_t h, std::int64_t now_ns) const noexcept {
-  return hands_[h].seen && now_ns - hands_[h].last.arrival_ns <= hand_timeout_ns_;
+  return hands_[h].seen && now_ns - hands_[h].arrival_ns <= hand_timeout_ns_;
 }
 
 bool HandFrameAssembler::complete(std::int64_t now_ns) const noexcept {
@@ -56,6 +56,19 @@ bool HandFrameAssembler::complete(std::int64_t now_ns) const noexcept {
   return true;
 }
 
+// The stamp a hand's next sample must be newer than: its newest sample not refused.
+std::int64_t HandFrameAssembler::newest_us(std::size_t h) const noexcept {
+  const Hand& hd = hands_[h];
+  std::int64_t t = std::numeric_limits<std::int64_t>::min();
+  if (hd.has_ref) {
+    t = hd.ref.stamp_us;
+  }
+  if (hd.carried && hd.next.stamp_us > t) {
+    t = hd.next.stamp_us;
+  }
+  return t;
+}
+
 void HandFrameAssembler::open(const HandPoseSample& s) noexcept {
   open_ = true;
   open_stamp_us_ = s.stamp_us;
@@ -64,25 +77,61 @@ void HandFrameAssembler::open(const HandPoseSample& s) noexcept {
   in_open_[s.hand] = true;
 }
 
+// Everything kept from earlier samples goes: the frame clock, both hands' references and
+// carried samples, the open frame; new tracking ids make the validator start new tracks.
+void HandFrameAssembler::restart() noexcept {
+  last_frame_stamp_us_ = std::numeric_limits<std::int64_t>::min();
+  open_ = false;
+  in_open_ = {};
+  for (std::size_t h = 0; h < hands_.size(); ++h) {
+    new_track(h);
+  }
+  behind_run_ = 0;
+  ++resyncs_;
+}
+
+// s becomes its hand's next sample; the velocity is from the hand's accepted reference.
+void HandFrameAssembler::take(const HandPoseSample& s) noexcept {
+  Hand& h = hands_[s.hand];
+  h.velocity_mm_s = Vec3{};
+  if (h.has_ref && s.stamp_us > h.ref.stamp_us) {
+    // A non-finite position (the validator refuses it) gives no velocity, and since only
+    // accepted samples become the reference, a refused one (NaN, 1e308 m, a teleport) never
+    // enters the next sample's velocity.
+    const Vec3 d = s.position_m - h.ref.position_m;
+    const double dt = static_cast<double>(s.stamp_us - h.ref.stamp_us) * 1e-6;
+    const Vec3 v = (1000.0 / dt) * d;
+    if (std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z)) {
+      h.velocity_mm_s = v;
+    }
+  }
+  h.next = s;
+  h.carried = true;
+}
+
 HandFrameAssembler::Ready HandFrameAssembler::add(const HandPoseSample& s) {
+  Ready r;
   Hand& h = hands_[s.hand];
   if (!live(s.hand, s.arrival_ns)) {
-    h.tracking_id = next_tracking_id_++;  // (re)appeared: a new hand for the validator
-    h.velocity_mm_s = Vec3{};
-  } else if (s.stamp_us > h.last.stamp_us) {
-    // After a non-finite position (the validator rejects it) the difference would carry the
-    // NaN into the next, good sample: start the velocity again instead.
-    const Vec3 d = s.position_m - h.last.position_m;
-    const double dt = static_cast<double>(s.stamp_us - h.last.stamp_us) * 1e-6;
-    const bool finite = std::isfinite(d.x) && std::isfinite(d.y) && std::isfinite(d.z);
-    h.velocity_mm_s = finite ? (1000.0 / dt) * d : Vec3{};
+    new_track(s.hand);  // (re)appeared: a new hand for the validator
   }
-  h.last = s;
   h.seen = true;
-  Ready r;
-  if (s.stamp_us <= last_frame_stamp_us_ || (open_ && s.stamp_us < open_stamp_us_)) {
+  h.arrival_ns = s.arrival_ns;
+  const bool stale = s.stamp_us <= newest_us(s.hand);
+  const bool behind =
+      stale || s.stamp_us <= last_frame_stamp_us_ || (open_ && s.stamp_us < open_stamp_us_);
+  if (behind && ++behind_run_ >= resync_samples_) {
+    restart();  // the stream restarted below what is kept: follow it from this sample
+    r.resync = true;
+  } else if (stale) {
+    r.stale = true;
+    return r;
+  } else if (behind) {
+    take(s);
     return r;  // carried into the next frame only
   }
+  behind_run_ = 0;
+  take(s);
   if (open_ && s.stamp_us == open_stamp_us_) {
     in_open_[s.hand] = true;
   } else {
@@ -108,31 +157,76 @@ std::int64_t HandFrameAssembler::deadline_ns() const noexcept {
   return open_ ? open_since_ns_ + pair_wait_ns_ : std::numeric_limits<std::int64_t>::max();
 }
 
+void HandFrameAssembler::new_track(std::size_t hand) noexcept {
+  Hand& h = hands_[hand];
+  h.tracking_id = next_tracking_id_++;
+  h.velocity_mm_s = Vec3{};
+  h.has_ref = false;
+  h.carried = false;
+}
+
 void HandFrameAssembler::reacquire(std::size_t hand) noexcept {
-  hands_[hand].tracking_id = next_tracking_id_++;
-  hands_[hand].velocity_mm_s = Vec3{};
+  new_track(hand);
+  // The frame clock came partly from the old writer's stamps; the validator starts its
+  // timing afresh at the same time (the caller marks the discontinuity).
+  last_frame_stamp_us_ = std::numeric_limits<std::int64_t>::min();
 }
 
 FrameCandidate HandFrameAssembler::build(std::int64_t now_ns) {
   FrameCandidate c;
   c.source_timestamp_us = open_stamp_us_;
   c.source_frame_id = ++frame_id_;
+  Built& b = built_[static_cast<std::size_t>(frame_id_) % built_.size()];
+  b = Built{};
+  b.frame_id = frame_id_;
+  b.stamp_us = open_stamp_us_;
   for (std::size_t i = 0; i < hands_.size(); ++i) {
-    if (!in_open_[i] && !live(i, now_ns)) {
+    const Hand& h = hands_[i];
+    if (!h.carried || (!in_open_[i] && !live(i, now_ns))) {
       continue;
     }
-    const Hand& h = hands_[i];
     CandidateHand& out = c.hands[c.hand_count++];
     out.type = i == 0 ? HandType::kLeft : HandType::kRight;
     out.tracking_id = h.tracking_id;
-    out.palm_position_mm = 1000.0 * h.last.position_m;
+    out.palm_position_mm = 1000.0 * h.next.position_m;
     out.palm_velocity_mm_s = h.velocity_mm_s;
-    palm_axes(h.last.orientation, out.palm_normal, out.direction);
+    palm_axes(h.next.orientation, out.palm_normal, out.direction);
     out.confidence = 1.0;
+    b.used[i] = true;
+    b.sample[i] = h.next;
   }
   open_ = false;
-  last_frame_stamp_us_ = open_stamp_us_;
   return c;
+}
+
+void HandFrameAssembler::judged(const FrameCandidate& c, bool accepted,
+                                const HandFrame& published) noexcept {
+  const Built& b = built_[static_cast<std::size_t>(c.source_frame_id) % built_.size()];
+  if (b.frame_id != c.source_frame_id || c.source_frame_id == 0) {
+    return;
+  }
+  if (accepted) {
+    last_frame_stamp_us_ = std::max(last_frame_stamp_us_, b.stamp_us);
+  }
+  for (std::size_t i = 0; i < hands_.size(); ++i) {
+    if (!b.used[i]) {
+      continue;
+    }
+    Hand& h = hands_[i];
+    const HandPoseSample& smp = b.sample[i];
+    const bool same = h.carried && h.next.stamp_us == smp.stamp_us;
+    if (accepted && published.hands[i].present) {
+      if (!h.has_ref || smp.stamp_us > h.ref.stamp_us) {
+        h.ref = smp;
+        h.has_ref = true;
+      }
+    } else if (same && (accepted || smp.stamp_us == b.stamp_us)) {
+      // Refused: this hand (a per-hand reason), or the frame at this sample's own stamp
+      // (a whole-frame reason is the stamp's). A hand only carried into a refused frame is
+      // not the cause and stays.
+      h.carried = false;
+    }
+  }
 }
 
 // --- DdsSource ------------------------------------------------------------------------
@@ -149,7 +243,8 @@ class DdsSource final : public InputSource {
         topic_(std::move(topic)),
         cfg_(dds),
         assembler_(static_cast<std::int64_t>(dds.input_pair_wait_s * 1e9),
-                   static_cast<std::int64_t>(dds.input_hand_timeout_s * 1e9)) {}
+                   static_cast<std::int64_t>(dds.input_hand_timeout_s * 1e9),
+                   kResyncSamplesPerFrame * validation.resync_frames) {}
   ~DdsSource() override { stop(); }
 
  protected:
@@ -161,13 +256,16 @@ class DdsSource final : public InputSource {
     Entity reader;
     dds_instance_handle_t writer = 0;  // the writer this hand follows (0: none yet)
     std::int64_t writer_seen_ns = 0;
-    std::int64_t last_stamp_us = std::numeric_limits<std::int64_t>::min();
   };
+  // Samples per validator resync frame after which the assembler follows a restarted
+  // clock: one per hand.
+  static constexpr std::int32_t kResyncSamplesPerFrame = 2;
   void take(std::size_t hand);
   void on_sample(std::size_t hand, const geometry_msgs_msg_dds__PoseStamped_& m,
                  const dds_sample_info_t& info, std::int64_t now_ns);
   bool accept_writer(std::size_t hand, dds_instance_handle_t writer, std::int64_t now_ns);
   void submit_ready(const HandFrameAssembler::Ready& r, std::int64_t now_ns);
+  void submit_judged(const FrameCandidate& c, std::int64_t now_ns);
 
   std::string topic_;
   DdsConfig cfg_;
@@ -226,8 +324,7 @@ bool DdsSource::accept_writer(std::size_t hand, dds_instance_handle_t writer, st
   }
   if (hr.writer != 0) {
     update([](SourceStatus& s) { ++s.dds.writer_switches; });
-    assembler_.reacquire(hand);
-    hr.last_stamp_us = std::numeric_limits<std::int64_t>::min();  // the new writer's clock
+    assembler_.reacquire(hand);  // the new writer's clock and track
     stream_reset();
   }
   hr.writer = writer;
@@ -255,15 +352,10 @@ void DdsSource::on_sample(std::size_t hand, const geometry_msgs_msg_dds__PoseSta
   }
   s.stamp_us = static_cast<std::int64_t>(m.header.stamp.sec) * 1'000'000 +
                static_cast<std::int64_t>(m.header.stamp.nanosec / 1000U);
-  HandReader& hr = hands_[hand];
-  if (s.stamp_us <= hr.last_stamp_us) {
-    update([](SourceStatus& st) { ++st.dds.stale; });
-    return;
-  }
-  hr.last_stamp_us = s.stamp_us;
   s.position_m = {m.pose.position.x, m.pose.position.y, m.pose.position.z};
   s.arrival_ns = now_ns;
   last_sample_ns_ = now_ns;
+  note_input(now_ns);
   if (!streaming_ || stalled_) {
     streaming_ = true;
     stalled_ = false;
@@ -273,8 +365,26 @@ void DdsSource::on_sample(std::size_t hand, const geometry_msgs_msg_dds__PoseSta
 }
 
 void DdsSource::submit_ready(const HandFrameAssembler::Ready& r, std::int64_t now_ns) {
+  if (r.stale) {
+    update([](SourceStatus& st) { ++st.dds.stale; });
+  }
+  if (r.resync) {
+    // The stream restarted below what the assembler held: the validator starts afresh too.
+    update([](SourceStatus& st) { ++st.dds.resyncs; });
+    stream_reset();
+  }
   for (std::size_t i = 0; i < r.count; ++i) {
-    (void)submit(r.frame[i], now_ns);
+    submit_judged(r.frame[i], now_ns);
+  }
+}
+
+// Validates c and tells the assembler, so that a refused sample leaves no state there.
+void DdsSource::submit_judged(const FrameCandidate& c, std::int64_t now_ns) {
+  HandFrame f;
+  const Verdict v = submit(c, now_ns, f);
+  assembler_.judged(c, v.accepted, f);
+  if (const std::uint64_t n = v.accepted ? v.hands_rejected : c.hand_count; n != 0) {
+    update([n](SourceStatus& st) { st.dds.refused += n; });
   }
 }
 
@@ -316,8 +426,9 @@ void DdsSource::run(std::stop_token st) {
     }
     const std::int64_t after = monotonic_now_ns();
     if (const std::optional<FrameCandidate> f = assembler_.poll(after)) {
-      (void)submit(*f, after);
+      submit_judged(*f, after);
     }
+    check_starved(after, stall_ns);
     if (streaming_ && !stalled_ && after - last_sample_ns_ > stall_ns) {
       stalled_ = true;
       update([](SourceStatus& s) {

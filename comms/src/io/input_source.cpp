@@ -47,6 +47,9 @@ std::string format_status(const SourceStatus& s) {
     o << "input.shm_rejected " << s.shm_rejected << "\n";
   }
   o << "input.last_frame_ns " << s.last_frame_ns << "\n";
+  o << "input.refused_streak " << s.refused_streak << "\n";
+  o << "input.starved " << (s.starved ? 1 : 0) << "\n";
+  o << "input.starvations " << s.starvations << "\n";
   for (std::size_t i = 1; i < kParseStatusCount; ++i) {
     if (s.parse_errors[i] != 0) {
       o << "input.parse_error." << to_string(static_cast<ParseStatus>(i)) << " "
@@ -63,7 +66,9 @@ std::string format_status(const SourceStatus& s) {
                                 {"bad_orientation", s.dds.bad_orientation},
                                 {"foreign_writer", s.dds.foreign_writer},
                                 {"stale", s.dds.stale},
-                                {"writer_switches", s.dds.writer_switches}}) {
+                                {"writer_switches", s.dds.writer_switches},
+                                {"refused", s.dds.refused},
+                                {"resyncs", s.dds.resyncs}}) {
     if (n != 0) {
       o << "input.dds." << name << " " << n << "\n";
     }
@@ -154,24 +159,61 @@ SourceStatus InputSource::status() const {
 
 bool InputSource::submit(const FrameCandidate& c, std::int64_t host_time_ns) {
   HandFrame f;
+  return submit(c, host_time_ns, f).accepted;
+}
+
+Verdict InputSource::submit(const FrameCandidate& c, std::int64_t host_time_ns, HandFrame& f) {
+  note_input(host_time_ns);
   const Verdict v = validator_.validate(c, host_time_ns, f);
   if (candidate_observer_) {
     candidate_observer_(c, host_time_ns, v);
   }
   update([&](SourceStatus& s) {
     ++s.frames_in;
-    if (v.accepted) {
-      s.last_frame_ns = host_time_ns;
+    if (!v.accepted) {
+      ++s.refused_streak;
+      return;
+    }
+    s.last_frame_ns = host_time_ns;
+    s.refused_streak = 0;
+    if (s.starved) {
+      s.starved = false;
+      if (s.state == SourceState::kStalled) {
+        s.state = SourceState::kStreaming;
+      }
     }
   });
   if (!v.accepted) {
-    return false;
+    return v;
   }
+  starving_since_ns_ = 0;
   mailbox_.publish(f);
   if (observer_) {
     observer_(f);
   }
-  return true;
+  return v;
+}
+
+void InputSource::note_input(std::int64_t now_ns) noexcept {
+  last_input_ns_ = now_ns;
+  if (starving_since_ns_ == 0) {
+    starving_since_ns_ = now_ns;
+  }
+}
+
+void InputSource::check_starved(std::int64_t now_ns, std::int64_t stall_ns) {
+  // Only while input keeps coming: a silent source is the source's own stall.
+  if (starving_since_ns_ == 0 || now_ns - last_input_ns_ > stall_ns ||
+      now_ns - starving_since_ns_ <= stall_ns) {
+    return;
+  }
+  update([](SourceStatus& s) {
+    if (!s.starved) {
+      s.starved = true;
+      ++s.starvations;
+      s.state = SourceState::kStalled;
+    }
+  });
 }
 
 void InputSource::set_state(SourceState st) {

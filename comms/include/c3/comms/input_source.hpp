@@ -43,6 +43,8 @@ struct DdsInputCounters {
   std::uint64_t foreign_writer = 0;
   std::uint64_t stale = 0;
   std::uint64_t writer_switches = 0;  // a silent writer replaced by another one
+  std::uint64_t refused = 0;          // samples the validator refused (their frame or their hand)
+  std::uint64_t resyncs = 0;          // assembler restarts: resync_samples samples made no frame
 };
 
 struct SourceStatus {
@@ -60,6 +62,12 @@ struct SourceStatus {
   std::uint64_t loops = 0;         // replay loops completed
   std::uint64_t shm_rejected = 0;  // shm frames failing the field check before validation
   std::int64_t last_frame_ns = 0;  // CLOCK_MONOTONIC of the last published frame
+  // Every source (ADR 0110): frames refused since the last accepted one, and whether input
+  // has kept arriving with no frame accepted for longer than the stall timeout (a source
+  // that refuses everything is visible, not "streaming"); starvations counts the onsets.
+  std::uint64_t refused_streak = 0;
+  bool starved = false;
+  std::uint64_t starvations = 0;
   ParseCounters parse_errors{};
   std::array<std::uint64_t, kDatagramStatusCount> datagrams{};  // UDP, by status
   DdsInputCounters dds{};                                       // DDS
@@ -108,6 +116,16 @@ class InputSource {
 
   // Validates c and publishes it if accepted; host_time_ns: CLOCK_MONOTONIC of receipt.
   bool submit(const FrameCandidate& c, std::int64_t host_time_ns);
+  // The same, with the verdict and the published frame (valid when accepted), for a source
+  // that keeps state per sample and must commit it only from accepted ones (ADR 0110).
+  Verdict submit(const FrameCandidate& c, std::int64_t host_time_ns, HandFrame& published);
+  // Input that may make frames arrived (a sample, a datagram, a message that passed the
+  // source's own checks): see SourceStatus::starved.
+  // submit() counts as input by itself.
+  void note_input(std::int64_t now_ns) noexcept;
+  // Called from the source's loop: input keeps arriving but no frame was accepted for
+  // longer than stall_ns (since the last accepted frame, or the first input after it).
+  void check_starved(std::int64_t now_ns, std::int64_t stall_ns);
   // The stream restarted (new connection): see FrameValidator::mark_discontinuity().
   void stream_reset() noexcept { validator_.mark_discontinuity(); }
 
@@ -129,6 +147,9 @@ class InputSource {
   SourceStatus status_;
   std::jthread thread_;
   std::atomic<bool> running_{false};
+  // Input thread only (submit, note_input, check_starved).
+  std::int64_t last_input_ns_ = 0;
+  std::int64_t starving_since_ns_ = 0;  // first input after the last accepted frame (0: none)
 };
 
 }  // namespace c3::comms
