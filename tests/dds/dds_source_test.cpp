@@ -167,6 +167,7 @@ TEST_F(DdsSourceTest, AFarFutureStampDoesNotFreezeTheInput) {
   EXPECT_GE(after.published - before.published, static_cast<std::uint64_t>(kN - 2));
   EXPECT_EQ(after.validation.rejected(RejectReason::kTimestampJump), 1U);
   EXPECT_EQ(after.validation.frames_rejected, 1U);
+  EXPECT_EQ(after.validation.rejected(RejectReason::kHostTimeBackwards), 0U);
   EXPECT_EQ(after.state, SourceState::kStreaming);
   EXPECT_FALSE(after.starved);
 }
@@ -284,6 +285,25 @@ TEST_F(DdsSourceTest, AWriterWhoseClockSteppedBackIsFollowedAgain) {
   EXPECT_EQ(after.dds.resyncs, 1U);
   EXPECT_EQ(after.published - before.published, static_cast<std::uint64_t>(kN - 5));
   EXPECT_GT(after.validation.acquisitions, before.validation.acquisitions);  // re-capture
+}
+
+TEST_F(DdsSourceTest, ABurstOfGoodSamplesIsAccepted) {
+  // Samples taken in one batch (a burst the network held back, a receiver scheduled late)
+  // got one host time: every frame after the first was refused as host_time_backwards.
+  Writer w(test_domain());
+  ASSERT_TRUE(w.ok() && w.wait_matched());
+  for (int i = 0; i < 10; ++i) {
+    w.send(0, kStamp0Us + i * 10'000, 0.0);
+    pace();
+  }
+  const SourceStatus before = settle(10);
+  for (int i = 10; i < 20; ++i) {  // 100 ms of stamps at once: within the lead allowed
+    w.send(0, kStamp0Us + i * 10'000, 0.0);
+  }
+  const SourceStatus after = settle(20);
+  report("burst", after);
+  EXPECT_EQ(after.validation.rejected(RejectReason::kHostTimeBackwards), 0U);
+  EXPECT_EQ(after.published - before.published, 10U);
 }
 
 TEST_F(DdsSourceTest, ASourceThatRefusesEverythingIsStarvedNotStreaming) {

@@ -274,6 +274,7 @@ class DdsSource final : public InputSource {
   Entity waitset_;
   std::array<HandReader, 2> hands_{};
   std::int64_t last_sample_ns_ = 0;
+  std::int64_t last_arrival_ns_ = 0;  // host time given to the last sample or polled frame
   bool streaming_ = false;
   bool stalled_ = false;
 };
@@ -398,9 +399,13 @@ void DdsSource::take(std::size_t hand) {
     if (n <= 0) {
       return;
     }
-    const std::int64_t now = monotonic_now_ns();
     for (dds_return_t i = 0; i < n; ++i) {
       if (infos[static_cast<std::size_t>(i)].valid_data) {
+        // Strictly increasing arrival times: the samples of one batch (a burst, or a
+        // receiver scheduled late) would otherwise share one host time, and the validator
+        // refuses the second frame of a host time (host_time_backwards) though it is good.
+        const std::int64_t now = std::max(monotonic_now_ns(), last_arrival_ns_ + 1);
+        last_arrival_ns_ = now;
         on_sample(hand,
                   *static_cast<const geometry_msgs_msg_dds__PoseStamped_*>(
                       samples[static_cast<std::size_t>(i)]),
@@ -424,8 +429,9 @@ void DdsSource::run(std::stop_token st) {
     for (std::size_t h = 0; h < hands_.size(); ++h) {
       take(h);
     }
-    const std::int64_t after = monotonic_now_ns();
+    const std::int64_t after = std::max(monotonic_now_ns(), last_arrival_ns_ + 1);
     if (const std::optional<FrameCandidate> f = assembler_.poll(after)) {
+      last_arrival_ns_ = after;
       submit_judged(*f, after);
     }
     check_starved(after, stall_ns);
