@@ -183,6 +183,7 @@ nlohmann::json input_status_json(const comms::SourceStatus& s) {
     udp[comms::to_string(static_cast<comms::DatagramStatus>(d))] = s.datagrams[d];
   }
   j["udp"] = udp;
+  j["udp_resyncs"] = s.udp_resyncs;
   j["dds"] = {{"wrong_frame", s.dds.wrong_frame},
               {"bad_orientation", s.dds.bad_orientation},
               {"foreign_writer", s.dds.foreign_writer},

@@ -16,6 +16,7 @@
 #include <fstream>
 #include <memory>
 #include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -284,6 +285,76 @@ TEST_F(ReceiverTest, OnlyACommittedSequenceMovesTheWindow) {
   rx_.commit();
   EXPECT_EQ(rx_.highest_sequence(), 8U);
   EXPECT_EQ(feed(build(7, now_us_, k)), DatagramStatus::kLate);
+}
+
+// ADR 0110: a sender below the window re-synchronises after kResyncDatagrams datagrams
+// that could only come from a live sender (sequence and send time increasing, send time
+// later than every accepted one, within the skew), and a replay never qualifies.
+TEST_F(ReceiverTest, AValidFarAheadSequenceLocksTheSenderOutOnlyBriefly) {
+  const UdpKey k = key_of(1);
+  std::int64_t t = now_us_;
+  for (std::uint64_t q = 100; q < 110; ++q) {
+    EXPECT_EQ(feed(build(q, t += 10'000, k)), DatagramStatus::kOk);
+  }
+  // Someone with the key: a valid frame with sequence near 2^64, accepted.
+  EXPECT_EQ(feed(build(UINT64_MAX - 10, t += 10'000, k)), DatagramStatus::kOk);
+  EXPECT_EQ(rx_.highest_sequence(), UINT64_MAX - 10);
+  // The real sender: refused twice, then followed (before ADR 0110: refused for good).
+  int replayed = 0;
+  int ok = 0;
+  int resynced = 0;
+  for (std::uint64_t q = 110; q < 130; ++q) {
+    now_us_ = t += 10'000;
+    const DatagramStatus st = feed(build(q, t, k));
+    replayed += st == DatagramStatus::kReplayed ? 1 : 0;
+    ok += st == DatagramStatus::kOk ? 1 : 0;
+    resynced += rx_.resynced() ? 1 : 0;
+  }
+  EXPECT_EQ(replayed, DatagramReceiver::kResyncDatagrams - 1);
+  EXPECT_EQ(ok, 20 - (DatagramReceiver::kResyncDatagrams - 1));
+  EXPECT_EQ(resynced, 1);
+  EXPECT_EQ(rx_.resyncs(), 1U);
+  EXPECT_EQ(rx_.highest_sequence(), 129U);
+}
+
+TEST_F(ReceiverTest, ASenderRestartedBelowTheWindowIsFollowedAgain) {
+  const UdpKey k = key_of(1);
+  std::int64_t t = now_us_;
+  for (std::uint64_t q = 1'000'000; q < 1'000'050; ++q) {
+    EXPECT_EQ(feed(build(q, t += 10'000, k)), DatagramStatus::kOk);
+  }
+  // Restarted with a lower sequence (its wall clock was stepped back), sending on.
+  int refused = 0;
+  for (std::uint64_t q = 500; q < 550; ++q) {
+    now_us_ = t += 10'000;
+    refused += feed(build(q, t, k)) != DatagramStatus::kOk ? 1 : 0;
+  }
+  EXPECT_EQ(refused, DatagramReceiver::kResyncDatagrams - 1);
+  EXPECT_EQ(rx_.highest_sequence(), 549U);
+}
+
+TEST_F(ReceiverTest, AReplayOfCapturedTrafficNeverReopensTheWindow) {
+  const UdpKey k = key_of(1);
+  std::int64_t t = now_us_;
+  std::vector<Built> captured;
+  for (std::uint64_t q = 100; q < 200; ++q) {
+    captured.push_back(build(q, t += 10'000, k));
+    EXPECT_EQ(feed(captured.back()), DatagramStatus::kOk);
+  }
+  // Lock the window far ahead (a key holder), then replay every capture, twice: their
+  // send times are not later than the newest accepted one, so none counts for a resync.
+  EXPECT_EQ(feed(build(UINT64_MAX - 1, t, k)), DatagramStatus::kOk);
+  for (int round = 0; round < 2; ++round) {
+    for (const Built& b : captured) {
+      EXPECT_NE(feed(b), DatagramStatus::kOk);
+    }
+  }
+  EXPECT_EQ(rx_.resyncs(), 0U);
+  // Nor do datagrams whose send time is outside the skew (a sender with a wrong clock).
+  for (std::uint64_t q = 300; q < 310; ++q) {
+    EXPECT_NE(feed(build(q, t + 5'000'000 + static_cast<std::int64_t>(q), k)), DatagramStatus::kOk);
+  }
+  EXPECT_EQ(rx_.resyncs(), 0U);
 }
 
 // --- key files --------------------------------------------------------------------------

@@ -62,6 +62,9 @@ std::string format_status(const SourceStatus& s) {
         << "\n";
     }
   }
+  if (s.udp_resyncs != 0) {
+    o << "input.udp_resyncs " << s.udp_resyncs << "\n";
+  }
   for (const auto& [name, n] : {std::pair{"wrong_frame", s.dds.wrong_frame},
                                 {"bad_orientation", s.dds.bad_orientation},
                                 {"foreign_writer", s.dds.foreign_writer},
@@ -217,7 +220,11 @@ void InputSource::check_starved(std::int64_t now_ns, std::int64_t stall_ns) {
 }
 
 void InputSource::set_state(SourceState st) {
-  update([&](SourceStatus& s) { s.state = st; });
+  update([&](SourceStatus& s) {
+    // A starved source stays stalled until a frame is accepted (submit() ends it), however
+    // often its input arrives.
+    s.state = st == SourceState::kStreaming && s.starved ? SourceState::kStalled : st;
+  });
 }
 
 void InputSource::set_error(std::string message) {

@@ -335,6 +335,7 @@ class LeapSession {
     if (!conn_ || !conn_->open) {
       return;
     }
+    src_.check_starved(monotonic_now_ns(), cfg().stall_timeout_ms * 1'000'000);
     const auto quiet_ms =
         std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - last_frame_).count();
     if (!stalled_ && quiet_ms > cfg().stall_timeout_ms) {

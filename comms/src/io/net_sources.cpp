@@ -184,7 +184,12 @@ void UdpSource::run(std::stop_token st) {
       update([&](SourceStatus& s) {
         ++s.messages;
         s.datagrams = receiver_->counts();
+        s.udp_resyncs = receiver_->resyncs();
       });
+      if (ds == DatagramStatus::kReplayed || ds == DatagramStatus::kLate ||
+          ds == DatagramStatus::kClockSkew) {
+        note_input(host_ns);  // the sender's, authenticated, but refused: see starved
+      }
       if (ds == DatagramStatus::kOk) {
         last_ok = now;
         if (stalled || !streaming) {
@@ -192,11 +197,15 @@ void UdpSource::run(std::stop_token st) {
           streaming = true;
           set_state(SourceState::kStreaming);
         }
+        if (receiver_->resynced()) {
+          stream_reset();  // the sender's sequence restarted: a new stream (ADR 0110)
+        }
         if (submit(c, host_ns)) {
           receiver_->commit();  // only a valid frame moves the replay window
         }
       }
     }
+    check_starved(monotonic_now_ns(), std::int64_t{cfg_.stall_timeout_ms} * 1'000'000);
     const auto quiet_ms =
         std::chrono::duration_cast<std::chrono::milliseconds>(now - last_ok).count();
     if (streaming && !stalled && quiet_ms > cfg_.stall_timeout_ms) {
@@ -288,6 +297,7 @@ void ShmSource::run(std::stop_token st) {
       // The bridge's receive time is this host's CLOCK_MONOTONIC too, and closer to the
       // tracker than ours.
       submit(c, f.timestamp_ns);
+      check_starved(monotonic_now_ns(), std::int64_t{cfg_.stall_timeout_ms} * 1'000'000);
       continue;
     }
     if (ws == WaitStatus::kClosed || ws == WaitStatus::kCorrupt) {
@@ -298,6 +308,7 @@ void ShmSource::run(std::stop_token st) {
       set_state(SourceState::kBackoff);
       continue;
     }
+    check_starved(monotonic_now_ns(), std::int64_t{cfg_.stall_timeout_ms} * 1'000'000);
     const auto quiet_ms =
         std::chrono::duration_cast<std::chrono::milliseconds>(now - last_frame).count();
     if (!stalled && quiet_ms > cfg_.stall_timeout_ms) {

@@ -7,6 +7,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <bit>
 #include <cerrno>
 #include <charconv>
@@ -450,6 +451,7 @@ DatagramStatus DatagramReceiver::process(const sockaddr* from, socklen_t from_le
     return done(DatagramStatus::kOversize);
   }
   pending_seq_ = 0;
+  resynced_ = false;
   DatagramHeader h;
   FrameCandidate c;
   const DatagramStatus s = decode_datagram(bytes.first(received_len), key_, h, c);
@@ -459,18 +461,26 @@ DatagramStatus DatagramReceiver::process(const sockaddr* from, socklen_t from_le
   if (h.sender_id != sender_id_) {
     return done(DatagramStatus::kWrongSender);
   }
-  const DatagramStatus w = window_.check(h.sequence);
+  // |send - now| > max, computed without overflow for any (authenticated but arbitrary)
+  // send time and any clock value.
+  bool skew_ok = true;
+  if (max_skew_us_ > 0) {
+    std::int64_t diff = 0;
+    skew_ok = !__builtin_sub_overflow(h.send_time_unix_us, now_unix_us, &diff) &&
+              diff <= max_skew_us_ && diff >= -max_skew_us_;
+  }
+  DatagramStatus w = window_.check(h.sequence);
+  if (w != DatagramStatus::kOk && resync_candidate(h, skew_ok)) {
+    window_ = ReplayWindow{};  // follow the sender from here
+    resynced_ = true;
+    ++resyncs_;
+    w = DatagramStatus::kOk;
+  }
   if (w == DatagramStatus::kReplayed) {
     return done(w);
   }
-  // |send - now| > max, computed without overflow for any (authenticated but arbitrary)
-  // send time and any clock value.
-  if (max_skew_us_ > 0) {
-    std::int64_t diff = 0;
-    if (__builtin_sub_overflow(h.send_time_unix_us, now_unix_us, &diff) || diff > max_skew_us_ ||
-        diff < -max_skew_us_) {
-      return done(DatagramStatus::kClockSkew);
-    }
+  if (!skew_ok) {
+    return done(DatagramStatus::kClockSkew);
   }
   if (w == DatagramStatus::kLate) {
     window_.accept(h.sequence);  // so that its copy counts as replayed; highest stays
@@ -479,14 +489,35 @@ DatagramStatus DatagramReceiver::process(const sockaddr* from, socklen_t from_le
   // The window moves only in commit(), once the validator accepted the frame: an
   // authenticated datagram with a refused frame must not push it (issue 15).
   pending_seq_ = h.sequence;
+  pending_send_us_ = h.send_time_unix_us;
   out = c;
   return done(DatagramStatus::kOk);
+}
+
+bool DatagramReceiver::resync_candidate(const DatagramHeader& h, bool skew_ok) noexcept {
+  const bool newer = h.send_time_unix_us > newest_send_us_;
+  const bool follows =
+      resync_run_ == 0 || (h.sequence > resync_seq_ && h.send_time_unix_us > resync_send_us_);
+  if (!skew_ok || !newer || newest_send_us_ == std::numeric_limits<std::int64_t>::min()) {
+    resync_run_ = 0;
+    return false;
+  }
+  resync_run_ = follows ? resync_run_ + 1 : 1;
+  resync_seq_ = h.sequence;
+  resync_send_us_ = h.send_time_unix_us;
+  if (resync_run_ < kResyncDatagrams) {
+    return false;
+  }
+  resync_run_ = 0;
+  return true;
 }
 
 void DatagramReceiver::commit() noexcept {
   if (pending_seq_ != 0) {
     window_.accept(pending_seq_);
+    newest_send_us_ = std::max(newest_send_us_, pending_send_us_);
     pending_seq_ = 0;
+    resync_run_ = 0;
   }
 }
 

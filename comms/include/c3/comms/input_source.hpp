@@ -70,7 +70,8 @@ struct SourceStatus {
   std::uint64_t starvations = 0;
   ParseCounters parse_errors{};
   std::array<std::uint64_t, kDatagramStatusCount> datagrams{};  // UDP, by status
-  DdsInputCounters dds{};                                       // DDS
+  std::uint64_t udp_resyncs = 0;  // UDP: the replay window followed a restarted sequence
+  DdsInputCounters dds{};         // DDS
   ValidatorCounters validation{};
 };
 

@@ -24,6 +24,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string>
 #include <string_view>
@@ -162,13 +163,36 @@ class DatagramReceiver {
   }
   [[nodiscard]] std::uint64_t highest_sequence() const noexcept { return window_.highest(); }
 
+  // Re-synchronisation (ADR 0110): a sender whose sequence is below the window (it
+  // restarted with its wall clock stepped back, or someone with the key pushed the window
+  // far ahead) is followed again after kResyncDatagrams consecutive authenticated datagrams
+  // below the window whose sequence and send time both increase, whose send time passes
+  // the skew check and is later than that of every datagram accepted so far. A capture
+  // of accepted traffic can never qualify (its send times are not later), so a replay
+  // still cannot reopen the window. The last of them restarts the window and is kOk with
+  // resynced() true (the source marks a stream discontinuity).
+  static constexpr int kResyncDatagrams = 3;
+  [[nodiscard]] bool resynced() const noexcept { return resynced_; }
+  [[nodiscard]] std::uint64_t resyncs() const noexcept { return resyncs_; }
+
  private:
+  // Whether a datagram below the window counts towards a resync (and counts it).
+  bool resync_candidate(const DatagramHeader& h, bool skew_ok) noexcept;
+
   UdpKey key_;
   AllowList allow_;
   std::uint32_t sender_id_;
   std::int64_t max_skew_us_;
   ReplayWindow window_;
   std::uint64_t pending_seq_ = 0;  // sequence of the last kOk datagram, 0: none
+  std::int64_t pending_send_us_ = 0;
+  // Send time of the newest datagram committed (accepted), INT64_MIN: none yet.
+  std::int64_t newest_send_us_ = std::numeric_limits<std::int64_t>::min();
+  int resync_run_ = 0;  // consecutive resync candidates
+  std::uint64_t resync_seq_ = 0;
+  std::int64_t resync_send_us_ = 0;
+  bool resynced_ = false;
+  std::uint64_t resyncs_ = 0;
   std::array<std::uint64_t, kDatagramStatusCount> counts_{};
 };
 
