@@ -25,6 +25,7 @@ option(C3_WITH_DDS "Build the DDS bridge (Eclipse Cyclone DDS)" ON)
 set(C3_SANITIZE "" CACHE STRING "Sanitizers for every target: empty, 'address;undefined' or 'thread'")
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(C3Ccache)
 include(C3Sanitizers)
 include(C3Flags)
 include(C3Dependencies)

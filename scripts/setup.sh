@@ -11,6 +11,8 @@ fi
 PACKAGES=(
   # toolchain
   build-essential cmake ninja-build pkg-config git
+  # rebuilds of unchanged sources, also in a fresh clone on the same machine (cmake/C3Ccache.cmake)
+  ccache
   g++-12 clang-14 libclang-rt-14-dev clang-format-14 clang-tidy-14
   # test and benchmark frameworks
   libgtest-dev libgmock-dev libbenchmark-dev valgrind
