@@ -31,7 +31,8 @@ c3_module(comms_io HOST
     src/io/source_spec.cpp
     src/dds/dds_config.cpp
   PUBLIC c3::comms PkgConfig::SODIUM Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB)
+  PRIVATE nlohmann_json::nlohmann_json Boost::headers ZLIB::ZLIB
+          c3::app)  # safe_file.hpp: the recorder's and the loader's files (ADR 0108)
 
 # g++ 12 refuses std::atomic_thread_fence under -fsanitize=thread (-Wtsan); Boost.Asio uses
 # fences in its handler invocation. Our io_contexts run on one thread each, so nothing

@@ -16,7 +16,9 @@ and writes PNGs next to them. Needs Debian's python3-matplotlib (hence /usr/bin/
 import csv
 import math
 import os
+import stat
 import sys
+import tempfile
 
 import matplotlib
 
@@ -25,14 +27,39 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+# The folder may be a session folder from someone else (ADR 0108): a CSV is read only if
+# it is a regular file of bounded size (a symlink, FIFO or device there is refused), and a
+# figure replaces what had its name (written beside it, then renamed) instead of writing
+# through a symlink planted there.
+MAX_CSV_BYTES = 1 << 30
+
+
 def read_csv(path):
-    with open(path, newline="") as f:
+    fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    st = os.fstat(fd)
+    if not stat.S_ISREG(st.st_mode) or st.st_size > MAX_CSV_BYTES:
+        os.close(fd)
+        raise OSError(f"{path}: not a regular file of at most {MAX_CSV_BYTES} bytes")
+    os.set_blocking(fd, True)
+    with os.fdopen(fd, newline="") as f:
         rows = list(csv.DictReader(f))
     cols = {}
     for r in rows:
         for k, v in r.items():
             cols.setdefault(k, []).append(float(v) if v not in ("", None) else math.nan)
     return cols
+
+
+def save(fig, out):
+    fd, tmp = tempfile.mkstemp(dir=os.path.dirname(out) or ".", prefix=".plot-", suffix=".png")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            fig.savefig(f, format="png", dpi=110)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, out)
+    except BaseException:
+        os.unlink(tmp)
+        raise
 
 
 def unwrap_deg(values):
@@ -75,7 +102,7 @@ def plot_series(fr, tk, arm, keys, labels, unit, title, out, angles=False):
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"{title}: {arm} arm")
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    save(fig, out)
     plt.close(fig)
 
 
@@ -93,7 +120,7 @@ def plot_joints(fr, tk, arm, out):
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(f"Joints, desired vs commanded (seed Fig. 5.9-5.14): {arm} arm")
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    save(fig, out)
     plt.close(fig)
 
 
@@ -106,7 +133,7 @@ def plot_latency(fr, arm, out):
     ax.grid(True, alpha=0.3)
     ax.set_title(f"Input-to-output delay per frame (seed Fig. 5.1): {arm} arm")
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    save(fig, out)
     plt.close(fig)
 
 
@@ -128,7 +155,7 @@ def plot_bode(bd, out):
     a2.grid(True, which="both", alpha=0.3)
     fig.suptitle("x-axis frequency response, desired -> commanded / plant (seed Fig. 5.15)")
     fig.tight_layout()
-    fig.savefig(out, dpi=110)
+    save(fig, out)
     plt.close(fig)
 
 
@@ -147,7 +174,7 @@ def main():
     for arm in ("left", "right"):
         fpath = os.path.join(d, f"frames_{arm}.csv")
         tpath = os.path.join(d, f"ticks_{arm}.csv")
-        if not (os.path.exists(fpath) and os.path.exists(tpath)):
+        if not (os.path.lexists(fpath) and os.path.lexists(tpath)):
             continue
         fr, tk = read_csv(fpath), read_csv(tpath)
         if not fr.get("t_s"):
@@ -167,7 +194,7 @@ def main():
         plot_joints(fr, tk, arm, out)
         made.append(out)
     bpath = os.path.join(d, "bode.csv")
-    if os.path.exists(bpath):
+    if os.path.lexists(bpath):
         out = os.path.join(d, "fig5_15_bode.png")
         plot_bode(read_csv(bpath), out)
         made.append(out)

@@ -120,7 +120,7 @@ SafetyAudit::SafetyAudit(const rt::ControllerConfig& cfg)
     acap_[j] = cfg.safety.model.limits.qd_max[j] / cfg.safety.accel_ramp_s[j];
   }
   for (const char* k : {"joint_range", "joint_velocity", "joint_acceleration", "zone",
-                        "arm_distance", "cell_box", "tcp_speed"}) {
+                        "arm_distance", "cell_box", "tcp_speed", "measured_not_finite"}) {
     v_[k] = 0;
   }
 }
@@ -142,7 +142,23 @@ void SafetyAudit::flag(const char* kind, const rt::RtTelemetry& row, std::size_t
   }
 }
 
+void SafetyAudit::check_measured(const rt::RtTelemetry& row) {
+  // A measured value that is not a number hides the plant from every check: on every row,
+  // whatever the state (a live session's feedback, or a file from someone else).
+  for (std::size_t a = 0; a < kin::kArms; ++a) {
+    for (std::size_t j = 0; j < 6; ++j) {
+      if (!std::isfinite(row.q_act[a][j])) {
+        flag("measured_not_finite", row, a, static_cast<int>(j));
+      }
+    }
+    if (!std::isfinite(row.grip_measured[a])) {
+      flag("measured_not_finite", row, a, -1);
+    }
+  }
+}
+
 void SafetyAudit::add(const rt::RtTelemetry& row) {
+  check_measured(row);
   const bool cmd = commanding(row.state);
   if (!cmd) {
     have1_ = have2_ = have_tip_ = false;

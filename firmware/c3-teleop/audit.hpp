@@ -5,7 +5,10 @@
 // never have let out: outside Epson's joint ranges, faster or more accelerated than the
 // caps, inside a forbidden zone, closer to the other arm than the minimum distance, a link
 // point outside the cell box, or a tool tip faster than the TCP cap (a hard limit since
-// ADR 0060, checked here from consecutive setpoints with kin's FK).
+// ADR 0060, checked here from consecutive setpoints with kin's FK). A measured value
+// (q_act, the gripper's measured position) that is not finite is a violation too
+// (measured_not_finite), on every row: a report must not read as clean when it could not see the
+// plant (ADR 0108).
 //
 // Host code (report generation), not RT.
 #pragma once
@@ -32,7 +35,8 @@ class SafetyAudit {
   void restart() { have1_ = have2_ = have_tip_ = false; }
 
   // Violations by kind ("joint_range", "joint_velocity", "joint_acceleration", "zone",
-  // "arm_distance", "cell_box", "tcp_speed"); every kind is present, zero when clean.
+  // "arm_distance", "cell_box", "tcp_speed", "measured_not_finite"); every kind is present,
+  // zero when clean.
   [[nodiscard]] const std::map<std::string, std::uint64_t>& violations() const { return v_; }
   [[nodiscard]] std::uint64_t total() const;
   [[nodiscard]] std::uint64_t ticks_checked() const { return checked_; }
@@ -42,6 +46,7 @@ class SafetyAudit {
 
  private:
   void flag(const char* kind, const rt::RtTelemetry& row, std::size_t arm, int joint);
+  void check_measured(const rt::RtTelemetry& row);
 
   rt::ControllerConfig cfg_;
   double dt_;

@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "c3/app/control_channel.hpp"
+#include "c3/app/safe_file.hpp"
 #include "c3/comms/source_spec.hpp"
 #include "c3/hal/canopen/bus_load.hpp"
 #include "c3/hal/canopen/stack.hpp"
@@ -307,9 +308,10 @@ int start_input(const c3::teleop::TeleopConfig& cfg, const Options& opt,
 
 // The telemetry logger: CSV files beside `csv` (--telemetry FILE, or --record's), else only
 // the tap (status).
-bool open_telemetry(c3::rt::TelemetryLogger& logger, const std::string& csv) {
+bool open_telemetry(c3::rt::TelemetryLogger& logger, const std::string& csv, bool create_new) {
   c3::rt::LoggerOptions lo;
   lo.t0_ns = c3::rt::monotonic_ns();
+  lo.create_new = create_new;  // --record: new files only (ADR 0108)
   if (csv.empty()) {
     logger.open_tap_only(lo);
     return true;
@@ -787,7 +789,8 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
   }
   auto ctl = std::make_unique<rt::Controller>(cfg.controller, bus);
   rt::TelemetryLogger logger;
-  if (!open_telemetry(logger, record ? record->telemetry_csv() : opt.telemetry)) {
+  if (!open_telemetry(logger, record ? record->telemetry_csv() : opt.telemetry,
+                      record != nullptr)) {
     source->stop();
     bus.close();
     return kExitStartup;
@@ -874,7 +877,7 @@ std::optional<int> parse_command_line(int argc, char** argv, Options& opt) {
   app.add_option("--analyse", opt.analyse_dir,
                  "the report of a session recorded with --record DIR: report.json, report.md "
                  "and plots into DIR, the plant figures from the drives' measured feedback "
-                 "(config: DIR/config.toml unless --config)")
+                 "(config: DIR/config.toml unless --config; a session without it is refused)")
       ->excludes("--record", "--report", "--input", "--telemetry", "--bus-load");
   app.add_option("--control-socket", opt.control_socket, "control socket path (live)");
   app.add_option("--duration", opt.duration_s, "live: stop after this many seconds")
@@ -935,6 +938,7 @@ int write_sim_report(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
 int analyse_session(const c3::teleop::TeleopConfig& cfg, const Options& opt) {
   c3::teleop::AnalyseRequest req;
   req.session_dir = opt.analyse_dir;
+  req.config_file = opt.config_file;
   req.plot_script = opt.no_plots ? std::string() : default_plot_script();
   std::printf("c3-teleop: analysing the session in %s\n", req.session_dir.c_str());
   const auto res = c3::teleop::run_session_analysis(cfg, req);
@@ -982,12 +986,25 @@ int main(int argc, char** argv) {
   // An analysis reads report.* (and the recorded sim.* keys) like a simulation report.
   const bool simulated_drives = opt.bus == "sim" || !opt.analyse_dir.empty() ||
                                 (opt.bus == "canopen" && opt.canopen_transport == "virtual");
+  // --analyse: the session's own configuration, or --config; never the defaults (ADR 0108).
+  // It is read as a regular file of the folder (no symlink followed), like every other file.
+  std::optional<std::string> session_config;
   if (!opt.analyse_dir.empty() && opt.config_file.empty()) {
-    opt.config_file = c3::teleop::session_config_file(opt.analyse_dir);
+    std::string err;
+    const std::optional<std::string> p = c3::teleop::session_config_file(opt.analyse_dir, &err);
+    if (p) {
+      session_config = c3::app::read_regular_file(*p, c3::teleop::kMaxConfigBytes, &err);
+    }
+    if (!session_config) {
+      std::fprintf(stderr, "c3-teleop: --analyse: cannot read %s\n", err.c_str());
+      return kExitStartup;
+    }
+    opt.config_file = *p;
   }
   c3::app::ConfigSchema schema = c3::teleop::build_schema(*cfg, simulated_drives);
   if (!opt.config_file.empty()) {
-    if (auto e = schema.load_file(opt.config_file)) {
+    if (auto e = session_config ? schema.load_string(*session_config, opt.config_file)
+                                : schema.load_file(opt.config_file)) {
       std::fprintf(stderr, "c3-teleop: bad configuration: %s\n", e->to_string().c_str());
       return kExitConfig;
     }

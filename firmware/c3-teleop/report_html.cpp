@@ -6,10 +6,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <initializer_list>
 #include <string_view>
 
+#include "c3/app/safe_file.hpp"
 #include "c3/rt/telemetry.hpp"
 
 #include "ui_assets.hpp"
@@ -335,11 +335,9 @@ std::optional<std::string> write_report_html(const TeleopConfig& cfg, const Repo
           json_for_html({{"title", title}, {"model", model}, {"frames", in.frames}}) +
           "</script>\n</body>\n</html>\n";
   const fs::path path = fs::path(in.dir) / "report.html";
-  std::ofstream out(path, std::ios::binary);
-  out << page;
-  out.close();
-  if (!out) {
-    return "cannot write " + path.string();
+  // Replaced, never written through (safe_file.hpp): the folder may be someone else's.
+  if (auto e = app::replace_file(path.string(), page)) {
+    return "cannot write " + *e;
   }
   return std::nullopt;
 }

@@ -1,8 +1,11 @@
 #include "session_record.hpp"
 
+#include <cerrno>
 #include <chrono>
-#include <fstream>
-#include <system_error>
+#include <cstdio>
+#include <cstring>
+
+#include "c3/app/safe_file.hpp"
 
 #include "status_json.hpp"
 
@@ -13,20 +16,27 @@ namespace fs = std::filesystem;
 bool SessionRecord::open(const std::string& dir, nlohmann::json what,
                          const std::string& config_toml, std::string* error) {
   dir_ = dir;
-  std::error_code ec;
-  fs::create_directories(dir_, ec);
-  if (ec) {
-    *error = "--record " + dir + ": " + ec.message();
+  // A new folder, or an empty one: a session is never written over another (ADR 0108), and
+  // every file is created new (O_EXCL | O_NOFOLLOW), so nothing planted there is followed.
+  if (auto e = app::make_empty_dir(dir)) {
+    *error = "--record " + *e;
     return false;
   }
   if (!frames_.open((dir_ / "frames.v6.jsonl.gz").string(), error)) {
     return false;
   }
   {
-    std::ofstream cfg(dir_ / "config.toml");
-    cfg << "# c3-teleop configuration of this recorded session\n" << config_toml;
-    if (!cfg) {
-      *error = "cannot write " + (dir_ / "config.toml").string();
+    const std::string p = (dir_ / "config.toml").string();
+    const std::string text = "# c3-teleop configuration of this recorded session\n" + config_toml;
+    std::FILE* f = app::fopen_new(p, error);
+    if (f == nullptr) {
+      *error = "cannot write " + *error;
+      return false;
+    }
+    const bool ok = std::fwrite(text.data(), 1, text.size(), f) == text.size();
+    const int err = errno;
+    if (std::fclose(f) != 0 || !ok) {
+      *error = "cannot write " + p + ": " + std::strerror(ok ? errno : err);
       return false;
     }
   }
@@ -55,6 +65,9 @@ bool SessionRecord::finish(const rt::ControllerStatus& st, const comms::SourceSt
                         {"rejected", frames_.rejected()},
                         {"write_failures", frames_.failed()},
                         {"complete", closed && frames_.failed() == 0}};
+  if (!frames_.first_error().empty()) {
+    session_["frames"]["first_write_error"] = frames_.first_error();
+  }
   session_["final_state"] = rt::to_string(st.state);
   session_["status"] = status_json(st);
   session_["input"] = input_status_json(input);
@@ -73,11 +86,10 @@ bool SessionRecord::finish(const rt::ControllerStatus& st, const comms::SourceSt
 }
 
 bool SessionRecord::write_json(std::string* error) const {
-  const fs::path p = dir_ / "session.json";
-  std::ofstream out(p);
-  out << session_.dump(2) << "\n";
-  if (!out) {
-    *error = "cannot write " + p.string();
+  // Replaced whole (a temporary renamed over it): a full disk leaves the session.json of the
+  // start, complete, never a truncated one.
+  if (auto e = app::replace_file((dir_ / "session.json").string(), session_.dump(2) + "\n")) {
+    *error = "cannot write " + *e;
     return false;
   }
   return true;
@@ -87,17 +99,6 @@ nlohmann::json plan_limits_json(const rt::PlanLimitCounts& p) {
   return {{"segments", p.segments},           {"stretched", p.stretched},
           {"catch_ups", p.catch_ups},         {"unsynchronised", p.unsynchronised},
           {"accel_limited", p.accel_limited}, {"vel_limited", p.vel_limited}};
-}
-
-rt::PlanLimitCounts plan_limits_from_json(const nlohmann::json& j) {
-  rt::PlanLimitCounts p;
-  p.segments = j.value("segments", std::uint64_t{0});
-  p.stretched = j.value("stretched", std::uint64_t{0});
-  p.catch_ups = j.value("catch_ups", std::uint64_t{0});
-  p.unsynchronised = j.value("unsynchronised", std::uint64_t{0});
-  p.accel_limited = j.value("accel_limited", p.accel_limited);
-  p.vel_limited = j.value("vel_limited", p.vel_limited);
-  return p;
 }
 
 }  // namespace c3::teleop

@@ -25,12 +25,15 @@ namespace c3::teleop {
 class SessionRecord {
  public:
   // Creates DIR (and its parents) and the frames file, and writes session.json with
-  // `what` (input, bus, config, ...) and config.toml. False with a message naming the path.
+  // `what` (input, bus, config, ...) and config.toml. DIR must be new or an empty directory:
+  // an existing session is never overwritten (ADR 0108); every file is created new
+  // (O_EXCL | O_NOFOLLOW). False with a message naming the path.
   bool open(const std::string& dir, nlohmann::json what, const std::string& config_toml,
             std::string* error);
   // Records every candidate `source` validates; before source.start().
   void attach(comms::InputSource& source);
-  // Where the telemetry CSV goes (its -ik and -events files beside it).
+  // Where the telemetry CSV goes (its -ik and -events files beside it; open them with
+  // LoggerOptions::create_new).
   [[nodiscard]] std::string telemetry_csv() const { return (dir_ / "telemetry.csv").string(); }
   // After the input thread has stopped: closes the frames file and completes session.json.
   // False (with the message) if the frames file could not be completed.
@@ -45,8 +48,8 @@ class SessionRecord {
   comms::FrameRecorder frames_;
 };
 
-// session.json's "plan_limits" of one arm, and back (missing keys read as 0).
+// session.json's "plan_limits" of one arm (read back, with its types checked, by
+// session_analysis.cpp).
 nlohmann::json plan_limits_json(const rt::PlanLimitCounts& p);
-rt::PlanLimitCounts plan_limits_from_json(const nlohmann::json& j);
 
 }  // namespace c3::teleop

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iterator>
 #include <memory>
 #include <new>
@@ -15,6 +14,7 @@
 #include <vector>
 
 #include "c3/app/metrics.hpp"
+#include "c3/app/safe_file.hpp"
 #include "c3/comms/recording.hpp"
 #include "c3/hal/sim_bus.hpp"
 #include "c3/hal/sizes.hpp"
@@ -465,10 +465,13 @@ Sweep run_sweep(const TeleopConfig& cfg) {
 
 // --- outputs -------------------------------------------------------------------------
 
-void write_frames_csv(const fs::path& path, const Recorder& rec, const std::vector<std::size_t>& ks,
-                      std::size_t arm, const PoseSeries& cmd, const PoseSeries& plant,
-                      const std::vector<double>& lat) {
-  std::ofstream o(path);
+// Every file of the report replaces what had its name (safe_file.hpp): a report directory
+// can be a session folder from someone else, whose symlinks must not be written through.
+std::optional<std::string> write_frames_csv(const fs::path& path, const Recorder& rec,
+                                            const std::vector<std::size_t>& ks, std::size_t arm,
+                                            const PoseSeries& cmd, const PoseSeries& plant,
+                                            const std::vector<double>& lat) {
+  std::ostringstream o;
   o << "t_s";
   for (const char* who : {"des", "cmd", "plant"}) {
     for (const char* c : {"x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"}) {
@@ -511,12 +514,14 @@ void write_frames_csv(const fs::path& path, const Recorder& rec, const std::vect
     put(n < lat.size() ? lat[n] * 1e3 : 0.0);
     o << "\n";
   }
+  return app::replace_file(path.string(), o.str());
 }
 
-void write_ticks_csv(const fs::path& path, const Recorder& rec, std::size_t arm,
-                     const PoseSeries& cmd, const PoseSeries& plant, int decimation, double t_from,
-                     double t_to) {
-  std::ofstream o(path);
+std::optional<std::string> write_ticks_csv(const fs::path& path, const Recorder& rec,
+                                           std::size_t arm, const PoseSeries& cmd,
+                                           const PoseSeries& plant, int decimation, double t_from,
+                                           double t_to) {
+  std::ostringstream o;
   o << "t_s";
   for (const char* who : {"cmd", "plant"}) {
     for (const char* c : {"x_mm", "y_mm", "z_mm", "roll_deg", "pitch_deg", "yaw_deg"}) {
@@ -555,6 +560,7 @@ void write_ticks_csv(const fs::path& path, const Recorder& rec, std::size_t arm,
       put(r.q_act[arm][j] * kRad2Deg);
     o << "\n";
   }
+  return app::replace_file(path.string(), o.str());
 }
 
 std::string fmt(double v, int prec = 2) {
@@ -843,29 +849,39 @@ void sweep_json(const TeleopConfig& cfg, const SimReportRequest& req, const Swee
       {"axis", std::string(1, "xyz"[sw.axis]) + " (arm base frame; the hand's x)"},
       {"amplitude_mm", cfg.report.sweep_amplitude_mm},
       {"limited_by", sw.limited_by}};
-  std::ofstream bo(fs::path(req.report_dir) / "bode.csv");
+  std::ostringstream bo;
   bo << "omega_rad_s,gain_cmd,phase_cmd_deg,gain_plant,phase_plant_deg,sup_flags\n";
   for (const auto& p : sw.points) {
     bo << p.omega << "," << p.gain_cmd << "," << p.phase_cmd_deg << "," << p.gain_plant << ","
        << p.phase_plant_deg << "," << p.sup_flags << "\n";
   }
+  if (auto e = app::replace_file((fs::path(req.report_dir) / "bode.csv").string(), bo.str())) {
+    report["bandwidth_error"] = "cannot write bode.csv: " + *e;
+  }
 }
 
-// frames_<arm>.csv and ticks_<arm>.csv of each driven arm, for the plots.
-void write_arm_csvs(const TeleopConfig& cfg, const SimReportRequest& req, const Recorder& rec,
-                    const ArmFigures& af) {
+// frames_<arm>.csv and ticks_<arm>.csv of each driven arm, for the plots. The first file
+// that could not be written, if any.
+std::optional<std::string> write_arm_csvs(const TeleopConfig& cfg, const SimReportRequest& req,
+                                          const Recorder& rec, const ArmFigures& af) {
   for (std::size_t a = 0; a < 2; ++a) {
     if (!af.am[a].active) {
       continue;
     }
     const fs::path dir(req.report_dir);
-    write_frames_csv(dir / ("frames_" + std::string(kArmName[a]) + ".csv"), rec, af.frames[a], a,
-                     af.cmd[a], af.plant[a], af.am[a].latency_s);
+    if (auto e = write_frames_csv(dir / ("frames_" + std::string(kArmName[a]) + ".csv"), rec,
+                                  af.frames[a], a, af.cmd[a], af.plant[a], af.am[a].latency_s)) {
+      return e;
+    }
     const double tf = static_cast<double>(rec.ik[af.frames[a].front()].frame_time_ns) * 1e-9;
     const double tl = static_cast<double>(rec.ik[af.frames[a].back()].frame_time_ns) * 1e-9;
-    write_ticks_csv(dir / ("ticks_" + std::string(kArmName[a]) + ".csv"), rec, a, af.cmd[a],
-                    af.plant[a], cfg.report.tick_csv_decimation, tf - 0.05, tl + 0.2);
+    if (auto e =
+            write_ticks_csv(dir / ("ticks_" + std::string(kArmName[a]) + ".csv"), rec, a, af.cmd[a],
+                            af.plant[a], cfg.report.tick_csv_decimation, tf - 0.05, tl + 0.2)) {
+      return e;
+    }
   }
+  return std::nullopt;
 }
 
 // Runs the plot script over the report directory; returns the PNGs it wrote. Its other
@@ -970,7 +986,8 @@ std::string plant_sentence(const TeleopConfig& cfg) {
 std::string session_sentence(const json& session) {
   std::ostringstream s;
   s << "A live session (`--record`): bus " << session.value("bus", std::string("?")) << ", input `"
-    << session.value("input", std::string("?")) << "`"
+    << session.value("input", std::string("?")) << "`, configuration `"
+    << session.value("config", std::string("?")) << "`"
     << (session.value("finished", false) ? "" : "; it did not finish (no final counters)")
     << ". Plant: the drives' measured feedback (q_act), not a simulation. Telemetry: "
     << session.value("ticks_lost", 0) << " RT rows lost by the logger, "
@@ -1181,10 +1198,10 @@ struct Figures {
   std::vector<std::string> plots;
 };
 
-void write_report_md(const TeleopConfig& cfg, const SimReportRequest& req,
-                     const comms::Recording& recording, const RunOutcome& run,
-                     const SafetyAudit& audit, std::uint64_t violations, const Figures& fig,
-                     const json& report) {
+std::optional<std::string> write_report_md(const TeleopConfig& cfg, const SimReportRequest& req,
+                                           const comms::Recording& recording, const RunOutcome& run,
+                                           const SafetyAudit& audit, std::uint64_t violations,
+                                           const Figures& fig, const json& report) {
   std::ostringstream md;
   md_intro(cfg, recording, run, report, md);
   md_arms(fig.arms, report, md);
@@ -1196,8 +1213,7 @@ void write_report_md(const TeleopConfig& cfg, const SimReportRequest& req,
   md_plan_limits(run, fig.held_back, md);
   md_goals(report["goals"], fig.held_back, md);
   md_plots(fig.plots, md);
-  std::ofstream mo(fs::path(req.report_dir) / "report.md");
-  mo << md.str();
+  return app::replace_file((fs::path(req.report_dir) / "report.md").string(), md.str());
 }
 
 // The console line and the exit code of a written report.
@@ -1248,15 +1264,25 @@ SimReportResult write_report(const TeleopConfig& cfg, const SimReportRequest& re
     fig.sweep = run_sweep(cfg);
     sweep_json(cfg, req, fig.sweep, report);
   }
-  write_arm_csvs(cfg, req, rec, fig.arms);
+  // A report that cannot be written is not a report (exit 3); report.html is a warning.
+  const auto cannot_write = [&](const std::string& e) {
+    res.exit_code = 3;
+    res.message = "cannot write the report: " + e;
+    return res;
+  };
+  if (auto e = write_arm_csvs(cfg, req, rec, fig.arms)) {
+    return cannot_write(*e);
+  }
   fig.plots = run_plots(req, report);
   report["plots"] = fig.plots;
   report["goals"] = goals_json(report, fig.arms, res.violations);
-  {
-    std::ofstream jo(fs::path(req.report_dir) / "report.json");
-    jo << report.dump(2) << "\n";
+  if (auto e = app::replace_file((fs::path(req.report_dir) / "report.json").string(),
+                                 report.dump(2) + "\n")) {
+    return cannot_write(*e);
   }
-  write_report_md(cfg, req, recording, run, audit, res.violations, fig, report);
+  if (auto e = write_report_md(cfg, req, recording, run, audit, res.violations, fig, report)) {
+    return cannot_write(*e);
+  }
   // The run played back in the operator page's view (report_html.hpp): without it the
   // report stands, so a file that cannot be written is a warning.
   const ReportHtml html{req.report_dir, report, report_frames(cfg, rec.rt, rec.ik), fig.plots};
@@ -1299,19 +1325,17 @@ void audit_rows(const std::vector<rt::RtTelemetry>& rows, SafetyAudit& audit) {
 }
 
 // What the report says of the session itself (report.json "session").
-json session_info(const std::string& dir, const RecordedSession& ses, const GridHoles& holes) {
-  const json& s = ses.session;
+json session_info(const AnalyseRequest& req, const RecordedSession& ses, const GridHoles& holes) {
+  const std::string& dir = req.session_dir;
   fs::path name = fs::path(dir).lexically_normal();
   if (name.filename().empty()) {  // "DIR/"
     name = name.parent_path();
   }
   return {{"dir", name.filename().string()},
-          {"bus", s.value("bus", std::string())},
-          // At the end the input's spec is inside its final status.
-          {"input", s.contains("input") && s["input"].is_object()
-                        ? s["input"].value("spec", std::string())
-                        : s.value("input", std::string())},
-          {"started_unix_s", s.value("started_unix_s", std::int64_t{0})},
+          {"bus", ses.bus},
+          {"input", ses.input},
+          {"config", req.config_file},
+          {"started_unix_s", ses.started_unix_s},
           {"finished", ses.finished},
           {"rows", ses.tel.rt.size()},
           {"ticks_lost", holes.ticks_lost},
@@ -1324,6 +1348,7 @@ bool load_frames(const TeleopConfig& cfg, const std::string& path, comms::Record
                  SimReportResult& res) {
   comms::LoadOptions lo;
   lo.validation = cfg.input.validation;
+  lo.follow_links = false;  // the session folder may be someone else's (ADR 0108)
   std::string err;
   auto loaded = comms::load_recording(path, lo, &err);
   if (!loaded) {
@@ -1348,10 +1373,13 @@ SimReportResult analyse(const TeleopConfig& cfg, const AnalyseRequest& areq) {
     res.message = areq.session_dir + ": the telemetry has no RT rows";
     return res;
   }
+  if (auto e = check_tick_grid(ses.tel.rt, cfg.controller.period_ns)) {
+    res.exit_code = 3;
+    res.message = (fs::path(areq.session_dir) / "telemetry.csv").string() + ": " + *e;
+    return res;
+  }
   SimReportRequest req;
-  req.recording = (fs::path(areq.session_dir) /
-                   ses.session.value("frames_file", std::string("frames.v6.jsonl.gz")))
-                      .string();
+  req.recording = ses.frames_file;
   req.report_dir = areq.session_dir;
   req.plot_script = areq.plot_script;
   comms::Recording recording;
@@ -1371,8 +1399,7 @@ SimReportResult analyse(const TeleopConfig& cfg, const AnalyseRequest& areq) {
   run.plan = ses.plan;
   run.interp.fill(rt::interpolator_config(cfg.controller));
   run.ticks = ses.tel.rt.size();
-  return write_report(cfg, req, recording, rec, run, audit,
-                      session_info(areq.session_dir, ses, holes));
+  return write_report(cfg, req, recording, rec, run, audit, session_info(areq, ses, holes));
 }
 
 }  // namespace

@@ -61,6 +61,7 @@ SimReportResult run_sim_report(const TeleopConfig& cfg, const SimReportRequest& 
 struct AnalyseRequest {
   std::string session_dir;
   std::string plot_script;  // empty: no plots
+  std::string config_file;  // the configuration `cfg` came from, named in the report
 };
 SimReportResult run_session_analysis(const TeleopConfig& cfg, const AnalyseRequest& req);
 

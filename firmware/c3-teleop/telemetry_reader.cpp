@@ -1,12 +1,17 @@
 #include "telemetry_reader.hpp"
 
+#include <unistd.h>
+
 #include <array>
 #include <charconv>
 #include <cmath>
-#include <fstream>
+#include <cstdio>
+#include <cstdlib>
 #include <string_view>
+#include <type_traits>
 #include <unordered_map>
 
+#include "c3/app/safe_file.hpp"
 #include "c3/kin/warnings.hpp"
 #include "c3/rt/gripper.hpp"
 #include "c3/rt/ik_step.hpp"
@@ -34,11 +39,33 @@ std::optional<E> from_name(std::string_view name) {
 // first error sticks (and names the file, line and column); later reads return defaults.
 class CsvReader {
  public:
+  CsvReader() = default;
+  CsvReader(const CsvReader&) = delete;
+  CsvReader& operator=(const CsvReader&) = delete;
+  ~CsvReader() {
+    if (in_ != nullptr) {
+      std::fclose(in_);
+    }
+    std::free(buf_);  // NOLINT(cppcoreguidelines-no-malloc): getline(3)'s buffer
+  }
+
+  // Only a regular file of at most kMaxTelemetryBytes (safe_file.hpp): a FIFO there would
+  // block the read, /dev/zero fill the memory, a symlink read a file outside the folder.
   std::optional<std::string> open(const std::string& path) {
     path_ = path;
-    in_.open(path);
-    if (!in_ || !std::getline(in_, line_)) {
+    std::string err;
+    const std::optional<app::RegularFile> f =
+        app::open_regular_file(path, kMaxTelemetryBytes, &err);
+    if (!f) {
+      return "cannot read " + err;
+    }
+    in_ = ::fdopen(f->fd, "r");
+    if (in_ == nullptr) {
+      ::close(f->fd);
       return "cannot read " + path;
+    }
+    if (!read_line()) {
+      return "cannot read " + path + ": no header line";
     }
     line_no_ = 1;
     split();
@@ -61,7 +88,7 @@ class CsvReader {
 
   // The next non-empty line; false at the end or after an error.
   bool next() {
-    while (!error_ && std::getline(in_, line_)) {
+    while (!error_ && read_line()) {
       ++line_no_;
       if (line_.empty()) {
         continue;
@@ -100,8 +127,16 @@ class CsvReader {
     return v;
   }
 
-  // ns from a t_s column.
-  std::int64_t time_ns(std::size_t col) { return std::llround(number(col) * 1e9); }
+  // ns from a t_s column: finite and within +-kMaxTelemetryTimeS (so that every difference
+  // of two times fits in an int64 of ns).
+  std::int64_t time_ns(std::size_t col) {
+    const double t = number(col);
+    if (!(std::abs(t) <= kMaxTelemetryTimeS)) {
+      fail_at(col, "not a time within +-" + std::to_string(kMaxTelemetryTimeS) + " s");
+      return 0;
+    }
+    return std::llround(t * 1e9);
+  }
 
   template <typename E>
   E named(std::size_t col) {
@@ -123,7 +158,27 @@ class CsvReader {
 
   [[nodiscard]] const std::optional<std::string>& error() const { return error_; }
 
+  void fail(const std::string& column, const std::string& why) {
+    if (!error_) {
+      error_ = path_ + ":" + std::to_string(line_no_) + ": " +
+               (column.empty() ? std::string() : "column " + column + ": ") + why;
+    }
+  }
+
  private:
+  // The next line into line_, without its line end; false at the end of the file.
+  bool read_line() {
+    const ssize_t n = ::getline(&buf_, &cap_, in_);
+    if (n < 0) {
+      return false;
+    }
+    line_.assign(buf_, static_cast<std::size_t>(n));
+    if (!line_.empty() && line_.back() == '\n') {
+      line_.pop_back();
+    }
+    return true;
+  }
+
   void split() {
     fields_.clear();
     std::string_view rest(line_);
@@ -140,15 +195,10 @@ class CsvReader {
     }
   }
 
-  void fail(const std::string& column, const std::string& why) {
-    if (!error_) {
-      error_ = path_ + ":" + std::to_string(line_no_) + ": " +
-               (column.empty() ? std::string() : "column " + column + ": ") + why;
-    }
-  }
-
   std::string path_;
-  std::ifstream in_;
+  std::FILE* in_ = nullptr;
+  char* buf_ = nullptr;
+  std::size_t cap_ = 0;
   std::string line_;
   std::size_t line_no_ = 0;
   std::vector<std::string_view> fields_;
@@ -348,7 +398,19 @@ std::optional<std::string> read_rows(const std::string& path, std::vector<Row>& 
   }
   const Columns cols(f);
   while (f.next()) {
-    out.push_back(cols.row(f));
+    Row r = cols.row(f);
+    if constexpr (std::is_same_v<Row, rt::RtTelemetry>) {
+      // The RT rows are the ticks in order: the report's grid is laid on their times.
+      if (!out.empty() && r.tick <= out.back().tick) {
+        f.fail("tick", "not after the row before (" + std::to_string(out.back().tick) + ")");
+      } else if (!out.empty() && r.t_ns < out.back().t_ns) {
+        f.fail("t_s", "goes back in time from the row before");
+      }
+    }
+    if (f.error()) {
+      break;
+    }
+    out.push_back(r);
   }
   return f.error();
 }

@@ -8,9 +8,15 @@
 // read, IkTelemetry's exec_ns too; an event's source (rt or ik) is not kept. Times are ns
 // since the logger's t0 (t_s * 1e9, rounded): the RT and IK rows share that clock.
 //
+// The files may come from someone else (--analyse of a folder handed over, ADR 0108): each
+// must be a regular file (no symlink, FIFO or device) of at most kMaxTelemetryBytes; every
+// time finite and within +-kMaxTelemetryTimeS; the RT rows in order (tick increasing, t_s
+// not decreasing). Anything else is refused with its line, like a value that does not parse.
+//
 // Host code (allocates, reads files); never on the RT path.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -20,6 +26,9 @@
 #include "c3/rt/types.hpp"
 
 namespace c3::teleop {
+
+inline constexpr std::size_t kMaxTelemetryBytes = std::size_t{4} << 30;  // per file
+inline constexpr double kMaxTelemetryTimeS = 1e7;                        // about 115 days
 
 struct TelemetryFiles {
   std::vector<rt::RtTelemetry> rt;

@@ -1,5 +1,8 @@
 #include "c3/rt/telemetry.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
 
@@ -11,11 +14,25 @@ namespace {
 
 constexpr std::array<const char*, kin::kArms> kArmName{"left", "right"};
 
+// create_new: a new file only (O_EXCL | O_NOFOLLOW, LoggerOptions). A tiny POSIX call in
+// place: rt does not link the host helpers (c3/app/safe_file.hpp).
 template <std::size_t N>
-std::FILE* open_path(const char* path, std::array<char, N>& err) noexcept {
-  std::FILE* f = std::fopen(path, "w");
+std::FILE* open_path(const char* path, bool create_new, std::array<char, N>& err) noexcept {
+  std::FILE* f = nullptr;
+  if (create_new) {
+    const int fd = ::open(path, O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    f = fd >= 0 ? ::fdopen(fd, "w") : nullptr;
+    if (fd >= 0 && f == nullptr) {
+      const int e = errno;
+      ::close(fd);
+      errno = e;
+    }
+  } else {
+    f = std::fopen(path, "w");
+  }
   if (f == nullptr) {
-    std::snprintf(err.data(), err.size(), "cannot open %s: %s", path, std::strerror(errno));
+    std::snprintf(err.data(), err.size(), "cannot open %s: %s", path,
+                  errno == EEXIST ? "already exists (not overwritten)" : std::strerror(errno));
   }
   return f;
 }
@@ -62,9 +79,13 @@ bool TelemetryLogger::open_files(const char* telemetry_csv, const char* ik_csv,
                                  const char* events_csv, const LoggerOptions& opt) noexcept {
   open_tap_only(opt);
   active_ = false;
-  rt_ = open_path(telemetry_csv, err_);
-  ik_ = rt_ != nullptr ? open_path(ik_csv, err_) : nullptr;
-  ev_ = ik_ != nullptr ? open_path(events_csv, err_) : nullptr;
+  write_err_[0] = '\0';
+  std::snprintf(path_[0].data(), path_[0].size(), "%s", telemetry_csv);
+  std::snprintf(path_[1].data(), path_[1].size(), "%s", ik_csv);
+  std::snprintf(path_[2].data(), path_[2].size(), "%s", events_csv);
+  rt_ = open_path(telemetry_csv, opt.create_new, err_);
+  ik_ = rt_ != nullptr ? open_path(ik_csv, opt.create_new, err_) : nullptr;
+  ev_ = ik_ != nullptr ? open_path(events_csv, opt.create_new, err_) : nullptr;
   if (ev_ == nullptr) {
     close();
     return false;
@@ -95,16 +116,38 @@ bool TelemetryLogger::write_headers() noexcept {
   // Appended, so that the columns before keep their places.
   std::fprintf(ik_, ",left_warn,right_warn,segment_s\n");
   std::fprintf(ev_, "t_s,tick,source,kind,arm,joint,value,limit\n");
+  for (std::FILE* f : {rt_, ik_, ev_}) {
+    check_written(f);
+  }
   return true;
+}
+
+void TelemetryLogger::check_written(std::FILE* f) noexcept {
+  // errno is the failed write's: this runs right after the fprintf calls of one record.
+  if (write_err_[0] != '\0' || f == nullptr || std::ferror(f) == 0) {
+    return;
+  }
+  const int e = errno;
+  const std::size_t i = f == rt_ ? 0 : f == ik_ ? 1 : 2;
+  std::snprintf(write_err_.data(), write_err_.size(), "cannot write %s: %s", path_[i].data(),
+                std::strerror(e));
+  std::fprintf(stderr, "telemetry: %s (the telemetry is incomplete from here on)\n",
+               write_err_.data());
 }
 
 void TelemetryLogger::close() noexcept {
   active_ = false;
-  for (std::FILE** f : {&rt_, &ik_, &ev_}) {
-    if (*f != nullptr) {
-      std::fclose(*f);
-      *f = nullptr;
+  for (std::FILE** file : {&rt_, &ik_, &ev_}) {
+    std::FILE*& f = *file;
+    if (f == nullptr) {
+      continue;
     }
+    // The last buffered rows are written here: a failure is said like any other.
+    if (std::fflush(f) != 0 || std::ferror(f) != 0) {
+      check_written(f);
+    }
+    std::fclose(f);
+    f = nullptr;
   }
 }
 
@@ -141,6 +184,7 @@ void TelemetryLogger::write_event(const Event& e, const char* source) noexcept {
   } else {
     std::fprintf(ev_, ",%.9g,%.9g\n", e.value, e.limit);
   }
+  check_written(ev_);
   ++n_.events;
 }
 
@@ -174,6 +218,7 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
     }
     std::fprintf(rt_, ",%s,%s\n", to_string(static_cast<SegmentPhase>(t.interp_phase[0])),
                  to_string(static_cast<SegmentPhase>(t.interp_phase[1])));
+    check_written(rt_);
     ++n_.rt_rows_written;
   }
   IkTelemetry k;
@@ -204,6 +249,7 @@ std::uint64_t TelemetryLogger::drain(Controller& c) noexcept {
       std::fprintf(ik_, ",%s", w.data());
     }
     std::fprintf(ik_, ",%.9g\n", k.segment_s);
+    check_written(ik_);
   }
   Event e;
   while (c.rt_events().try_pop(e)) {

@@ -236,6 +236,83 @@ TEST(OnTickGrid, LostRowsAndSkippedReleasesAreHeldAndCounted) {
 // the files of a simulated run, as a session directory, it must give that run's figures
 // (to the precision the files keep: 1 um for the desired pose, a tick for latency), the
 // same audit and the same grippers.
+// A session folder from someone else (issue 30 item 4): a wrong-typed field is an error
+// naming the file and the field, never nlohmann's type_error; a path is never followed out.
+TEST(SessionAnalysis, AMalformedSessionJsonIsAnErrorNamingTheField) {
+  const fs::path dir = fs::temp_directory_path() / ("c3-bad-session-" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::vector<std::pair<json, std::string>> cases = {
+      {{{"telemetry", 5}}, "field telemetry: a string"},
+      {{{"finished", "yes"}}, "field finished: true or false"},
+      {{{"finished", true}, {"status", 5}}, "field status: an object"},
+      {{{"finished", true}, {"plan_limits", {{"left", 3}}}}, "field plan_limits.left"},
+      {{{"finished", true}, {"plan_limits", {{"right", {{"accel_limited", {1, 2}}}}}}},
+       "field plan_limits.right.accel_limited: a list of 6 counts"},
+      {{{"finished", true}, {"status", {{"counters", {{"stale_events", -3}}}}}},
+       "field status.counters.stale_events"},
+      {{{"input", {{"spec", 7}}}}, "field input.spec"},
+      {{{"telemetry", "../../../etc/passwd"}}, "not a plain file name"},
+      {{{"frames_file", "/etc/passwd"}}, "not a plain file name"},
+  };
+  for (const auto& [j, want] : cases) {
+    SCOPED_TRACE(j.dump());
+    fs::remove(dir / "session.json");
+    std::ofstream(dir / "session.json") << j.dump();
+    RecordedSession ses;
+    const auto e = load_session(dir.string(), ses);
+    ASSERT_TRUE(e.has_value());
+    EXPECT_NE(e->find("session.json: field"), std::string::npos) << *e;
+    EXPECT_NE(e->find(want), std::string::npos) << *e;
+  }
+  fs::remove_all(dir);
+}
+
+// Times the grid cannot hold in proportion to the rows are refused, never allocated.
+TEST(OnTickGrid, ASpanOutOfProportionToTheRowsIsRefused) {
+  constexpr std::int64_t kP = 100'000;
+  std::vector<rt::RtTelemetry> rows(3);
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    rows[i].tick = static_cast<std::int64_t>(i);
+    rows[i].t_ns = static_cast<std::int64_t>(i) * kP;
+  }
+  EXPECT_FALSE(check_tick_grid(rows, kP).has_value());
+  rows.back().t_ns = 9'000'000LL * 1'000'000'000LL;  // 9e6 s later
+  const auto e = check_tick_grid(rows, kP);
+  ASSERT_TRUE(e.has_value());
+  EXPECT_NE(e->find("periods"), std::string::npos) << *e;
+  GridHoles holes;
+  EXPECT_TRUE(on_tick_grid(rows, kP, holes).empty());
+}
+
+TEST_F(TelemetryFilesTest, TimesMustBeFiniteAndInOrder) {
+  (void)simulate();
+  std::ifstream in(path("telemetry.csv"));
+  std::string header;
+  std::string r1;
+  std::string r2;
+  std::getline(in, header);
+  std::getline(in, r1);
+  std::getline(in, r2);
+  in.close();
+  const auto with_t = [](const std::string& row, const std::string& t) {
+    return t + row.substr(row.find(','));
+  };
+  TelemetryFiles back;
+  for (const auto& [rows, want] : std::vector<std::pair<std::string, std::string>>{
+           {with_t(r1, "-1e300") + "\n" + r2, "telemetry.csv:2: column t_s: not a time"},
+           {with_t(r1, "inf") + "\n" + r2, "telemetry.csv:2: column t_s: not a time"},
+           {r2 + "\n" + r1, "telemetry.csv:3: column tick: not after the row before"},
+           {r1 + "\n" + with_t(r2, "-1"), "telemetry.csv:3: column t_s: goes back"}}) {
+    fs::remove(path("telemetry.csv"));
+    write("telemetry.csv", header + "\n" + rows + "\n");
+    const auto e = read_telemetry(path("telemetry.csv"), path("telemetry-ik.csv"),
+                                  path("telemetry-events.csv"), back);
+    ASSERT_TRUE(e.has_value()) << want;
+    EXPECT_NE(e->find(want), std::string::npos) << *e;
+  }
+}
+
 TEST(SessionAnalysis, TheTelemetryOfASimulatedRunGivesItsFigures) {
   auto cfg = std::make_unique<TeleopConfig>();
   app::ConfigSchema schema = build_schema(*cfg);
@@ -250,15 +327,16 @@ TEST(SessionAnalysis, TheTelemetryOfASimulatedRunGivesItsFigures) {
   fs::create_directories(dir / "session");
   const SimReportResult sim = run_sim_report(*cfg, req);
   ASSERT_EQ(sim.exit_code, 0) << sim.message;
-  // The session directory --record would have left (frames_file may be a path elsewhere).
+  // The session directory --record would have left (its files are read only from there).
+  fs::copy_file(req.recording, dir / "session" / "frames.v6.jsonl.gz");
   std::ofstream(dir / "session" / "session.json") << json({{"bus", "sim"},
                                                            {"input", "replay:" + req.recording},
-                                                           {"frames_file", req.recording},
+                                                           {"frames_file", "frames.v6.jsonl.gz"},
                                                            {"telemetry", "telemetry.csv"},
                                                            {"finished", false}})
                                                          .dump();
   const SimReportResult an =
-      run_session_analysis(*cfg, AnalyseRequest{(dir / "session").string(), ""});
+      run_session_analysis(*cfg, AnalyseRequest{(dir / "session").string(), "", ""});
   ASSERT_EQ(an.exit_code, 0) << an.message;
   std::ifstream si(dir / "sim" / "report.json");
   std::ifstream ai(dir / "session" / "report.json");

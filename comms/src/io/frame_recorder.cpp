@@ -1,8 +1,14 @@
 #include "c3/comms/frame_recorder.hpp"
 
+#include <unistd.h>
 #include <zlib.h>
 
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <nlohmann/json.hpp>
+
+#include "c3/app/safe_file.hpp"
 
 namespace c3::comms {
 namespace {
@@ -63,15 +69,25 @@ FrameRecorder::~FrameRecorder() {
 
 bool FrameRecorder::open(const std::string& path, std::string* error) {
   (void)close();
-  gzFile f = gzopen(path.c_str(), "wb6");
+  // A new file only (safe_file.hpp): a symlink or FIFO planted at the name is refused.
+  std::string err;
+  const int fd = app::create_new_file(path, &err);
+  gzFile f = fd >= 0 ? gzdopen(fd, "wb6") : nullptr;
   if (f == nullptr) {
+    if (fd >= 0) {
+      ::close(fd);
+      err = path + ": " + std::strerror(ENOMEM);
+    }
     if (error != nullptr) {
-      *error = "cannot create " + path;
+      *error = "cannot create " + err;
     }
     return false;
   }
   (void)gzbuffer(f, 1U << 16);
   gz_ = f;
+  path_ = path;
+  first_error_.clear();
+  said_ = false;
   written_ = rejected_ = failed_ = 0;
   return true;
 }
@@ -88,11 +104,11 @@ void FrameRecorder::write(const FrameCandidate& c, std::int64_t host_time_ns,
     const int n =
         gzwrite(static_cast<gzFile>(gz_), line.data(), static_cast<unsigned>(line.size()));
     if (n != static_cast<int>(line.size())) {
-      ++failed_;
+      note_failure();
       return;
     }
   } catch (...) {  // out of memory building the line: counted, the input goes on
-    ++failed_;
+    note_failure("out of memory");
     return;
   }
   ++written_;
@@ -107,7 +123,34 @@ bool FrameRecorder::close() noexcept {
   }
   const int rc = gzclose(static_cast<gzFile>(gz_));
   gz_ = nullptr;
+  if (rc != Z_OK && !said_) {
+    note_failure(rc == Z_ERRNO ? std::strerror(errno) : "cannot complete the gzip stream");
+    --failed_;  // the file, not a frame
+  }
   return rc == Z_OK;
+}
+
+void FrameRecorder::note_failure(const char* why) noexcept {
+  ++failed_;
+  if (said_) {
+    return;
+  }
+  said_ = true;
+  // errno is the failed write's when zlib says Z_ERRNO (it writes only when its buffer fills).
+  const int e = errno;
+  int zerr = Z_OK;
+  const char* text = why;
+  if (text == nullptr && gz_ != nullptr) {
+    const char* z = gzerror(static_cast<gzFile>(gz_), &zerr);
+    text = zerr == Z_ERRNO ? std::strerror(e) : z;
+  }
+  text = text != nullptr ? text : "write failed";
+  std::fprintf(stderr, "frames: cannot write %s: %s (frames are lost from here on)\n",
+               path_.c_str(), text);
+  try {
+    first_error_ = "cannot write " + path_ + ": " + text;
+  } catch (...) {  // out of memory: said on stderr above; failed() still counts
+  }
 }
 
 }  // namespace c3::comms

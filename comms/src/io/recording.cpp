@@ -1,12 +1,16 @@
 #include "c3/comms/recording.hpp"
 
+#include <unistd.h>
 #include <zlib.h>
 
 #include <algorithm>
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <optional>
 
+#include "c3/app/safe_file.hpp"
 #include "c3/kin/robot.hpp"
 
 namespace c3::comms {
@@ -25,15 +29,26 @@ const char* to_string(LoadStatus s) noexcept {
 
 namespace {
 
-// The whole file, raw, up to max_bytes (a gzip file is much smaller than its content).
+// The whole file, raw, up to max_bytes (a gzip file is much smaller than its content). Only
+// a regular file (safe_file.hpp): a FIFO would block the open, /dev/zero fill the memory.
 LoadStatus read_raw(const std::string& path, std::string& raw, std::string* error,
-                    std::size_t max_bytes) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) {
+                    std::size_t max_bytes, bool follow_links) {
+  std::string err;
+  const std::optional<app::RegularFile> rf = app::open_regular_file(
+      path, SIZE_MAX, &err, follow_links ? app::Links::kFollow : app::Links::kRefuse);
+  if (!rf) {
     if (error != nullptr) {
-      *error = path + ": " + (errno != 0 ? std::strerror(errno) : "cannot open");
+      *error = err;
     }
     return LoadStatus::kOpenFailed;
+  }
+  std::FILE* f = rf->size <= max_bytes ? ::fdopen(rf->fd, "rb") : nullptr;
+  if (f == nullptr) {
+    ::close(rf->fd);
+    if (error != nullptr) {
+      *error = path + ": larger than " + std::to_string(max_bytes) + " bytes";
+    }
+    return rf->size <= max_bytes ? LoadStatus::kOpenFailed : LoadStatus::kTooLarge;
   }
   std::vector<char> buf(1U << 16);
   for (;;) {
@@ -125,10 +140,11 @@ LoadStatus gunzip(const std::string& path, const std::string& raw, std::string& 
 }  // namespace
 
 LoadStatus read_lines(const std::string& path, std::vector<std::string>& lines, std::string* error,
-                      std::size_t max_bytes) {
+                      std::size_t max_bytes, bool follow_links) {
   lines.clear();
   std::string raw;
-  if (const LoadStatus st = read_raw(path, raw, error, max_bytes); st != LoadStatus::kOk) {
+  if (const LoadStatus st = read_raw(path, raw, error, max_bytes, follow_links);
+      st != LoadStatus::kOk) {
     return st;
   }
   std::string data;
@@ -287,7 +303,7 @@ c3::Result<Recording, LoadStatus> load_recording(const std::string& path,
     return LoadStatus::kBadConfig;
   }
   std::vector<std::string> lines;
-  const LoadStatus ls = read_lines(path, lines, error, options.max_bytes);
+  const LoadStatus ls = read_lines(path, lines, error, options.max_bytes, options.follow_links);
   if (ls != LoadStatus::kOk) {
     return ls;
   }

@@ -109,12 +109,14 @@ std::optional<std::string> replace_file(const std::string& path, std::string_vie
 }
 
 std::optional<RegularFile> open_regular_file(const std::string& path, std::size_t max_bytes,
-                                             std::string* error) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
+                                             std::string* error, Links links) {
+  const int fd = ::open(
+      path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC | (links == Links::kRefuse ? O_NOFOLLOW : 0));
   if (fd < 0) {
     const int err = errno;
     // O_NOFOLLOW on a symlink: ELOOP, which would read as "too many levels of links".
-    *error = err == ELOOP ? path + ": a symlink (not followed)" : errno_text(path, err);
+    *error = err == ELOOP && links == Links::kRefuse ? path + ": a symlink (not followed)"
+                                                     : errno_text(path, err);
     return std::nullopt;
   }
   struct stat st {};
@@ -144,8 +146,8 @@ std::optional<RegularFile> open_regular_file(const std::string& path, std::size_
 }
 
 std::optional<std::string> read_regular_file(const std::string& path, std::size_t max_bytes,
-                                             std::string* error) {
-  const std::optional<RegularFile> f = open_regular_file(path, max_bytes, error);
+                                             std::string* error, Links links) {
+  const std::optional<RegularFile> f = open_regular_file(path, max_bytes, error, links);
   if (!f) {
     return std::nullopt;
   }

@@ -12,7 +12,9 @@
 // live validator rejected and when each frame arrived (CLOCK_MONOTONIC, ns).
 //
 // Host only (target c3_comms_io): the input thread calls write() (zlib buffers the file;
-// no RT path). Errors are values: a failed write is counted, never thrown.
+// no RT path). Errors are values: a failed write is counted, never thrown; the first one is
+// also said at once, once, on stderr with the path and the errno text (first_error()), so
+// that a full disk is known when it happens, not at the end of the session.
 #pragma once
 
 #include <cstdint>
@@ -33,7 +35,8 @@ class FrameRecorder {
   FrameRecorder& operator=(const FrameRecorder&) = delete;
   ~FrameRecorder();
 
-  // Creates (or truncates) the gzip file; false with a message naming it.
+  // Creates the gzip file, which must be new (O_EXCL | O_NOFOLLOW: a file, symlink or FIFO
+  // already at the path is refused, never written through); false with a message naming it.
   bool open(const std::string& path, std::string* error);
   // One line; counted as written or failed.
   void write(const FrameCandidate& c, std::int64_t host_time_ns, const Verdict& v) noexcept;
@@ -43,9 +46,17 @@ class FrameRecorder {
   [[nodiscard]] std::uint64_t written() const noexcept { return written_; }
   [[nodiscard]] std::uint64_t rejected() const noexcept { return rejected_; }
   [[nodiscard]] std::uint64_t failed() const noexcept { return failed_; }
+  // The first failure ("cannot write DIR/frames.v6.jsonl.gz: No space left on device"), ""
+  // while none. Read after the input thread has stopped.
+  [[nodiscard]] const std::string& first_error() const noexcept { return first_error_; }
 
  private:
+  void note_failure(const char* why = nullptr) noexcept;
+
   void* gz_ = nullptr;  // gzFile
+  std::string path_;
+  std::string first_error_;
+  bool said_ = false;  // the first failure was said on stderr
   std::uint64_t written_ = 0;
   std::uint64_t rejected_ = 0;  // of those written, frames the validator rejected
   std::uint64_t failed_ = 0;

@@ -39,15 +39,21 @@ enum class [[nodiscard]] LoadStatus : std::uint8_t{
 const char* to_string(LoadStatus s) noexcept;
 
 // Reads a text file (plain or gzip) into lines, without their line ends. error receives a
-// message naming the file and the cause.
+// message naming the file and the cause. Only a regular file is read (a FIFO or a device is
+// kOpenFailed); a symlink as the file is followed unless !follow_links.
 LoadStatus read_lines(const std::string& path, std::vector<std::string>& lines,
-                      std::string* error = nullptr, std::size_t max_bytes = 512U << 20);
+                      std::string* error = nullptr, std::size_t max_bytes = 512U << 20,
+                      bool follow_links = true);
 
 struct LoadOptions {
   ValidatorConfig validation{};
   std::int64_t start_ns = 0;           // timestamp_ns of the first frame
   std::size_t max_frames = 0;          // stop after this many accepted frames (0: all)
   std::size_t max_bytes = 512U << 20;  // refuse bigger files (decompressed)
+  // A symlink as the file is followed (a file the user named) unless false (a file in a
+  // folder from someone else, ADR 0108). Either way only a regular file is read: a FIFO or
+  // a device is refused before anything blocks or fills memory.
+  bool follow_links = true;
 };
 
 struct RecordingStats {

@@ -40,6 +40,10 @@ namespace c3::rt {
 struct LoggerOptions {
   std::uint32_t rt_decimation = 1;  // write every N-th RT row (1 = all)
   std::int64_t t0_ns = 0;
+  // The files must be new (O_CREAT | O_EXCL | O_NOFOLLOW): a file, symlink or FIFO already
+  // at a path is refused, never written through (--record, into a folder that may hold
+  // what someone else put there; ADR 0108). Else an existing file is truncated.
+  bool create_new = false;
 };
 
 // Optional consumer of every record the logger drains (e.g. the simulation report), called
@@ -78,6 +82,10 @@ class TelemetryLogger {
   void close() noexcept;
   [[nodiscard]] const LoggerCounters& counters() const noexcept { return n_; }
   [[nodiscard]] const char* error() const noexcept { return err_.data(); }
+  // The first write that failed ("cannot write PATH: No space left on device"), "" while
+  // none has. It is also said at once, once, on stderr: the files are incomplete from
+  // there on, and a run must not learn that only at its end (issue 30 item 8).
+  [[nodiscard]] const char* write_error() const noexcept { return write_err_.data(); }
 
   // SimDriver hook: ctx = TelemetryLogger*.
   static void sim_hook(void* ctx, Controller& c, std::int64_t now_ns) noexcept;
@@ -86,6 +94,8 @@ class TelemetryLogger {
   void write_event(const Event& e, const char* source) noexcept;
 
   bool write_headers() noexcept;
+  // After writing to `f` (one of the three files): the first failure noted and said.
+  void check_written(std::FILE* f) noexcept;
 
   LoggerTap tap_{};
   bool active_ = false;
@@ -95,6 +105,8 @@ class TelemetryLogger {
   LoggerOptions opt_{};
   LoggerCounters n_{};
   std::array<char, 1200> err_{};
+  std::array<std::array<char, 1024>, 3> path_{};  // rt, ik, events
+  std::array<char, 1200> write_err_{};
 };
 
 }  // namespace c3::rt

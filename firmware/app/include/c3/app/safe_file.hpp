@@ -42,17 +42,22 @@ struct RegularFile {
   std::size_t size = 0;
 };
 
+// Whether a symlink named by the path's last component is followed: kRefuse for files in a
+// folder from someone else, kFollow for a file the user named on the command line (it must
+// still be a regular file).
+enum class Links { kRefuse, kFollow };
+
 // Opens `path` for reading if it is a regular file (not a symlink, FIFO, device or
 // directory) of at most `max_bytes`. The fd is blocking again when returned; the caller
 // closes it. nullopt with *error set otherwise ("PATH: not a regular file (a FIFO)",
 // "PATH: 5000000 bytes, more than the 4096 allowed").
 std::optional<RegularFile> open_regular_file(const std::string& path, std::size_t max_bytes,
-                                             std::string* error);
+                                             std::string* error, Links links = Links::kRefuse);
 
 // The whole of a regular file of at most `max_bytes` (open_regular_file, then read; a file
 // that grows past the cap while read is refused too). nullopt with *error set.
 std::optional<std::string> read_regular_file(const std::string& path, std::size_t max_bytes,
-                                             std::string* error);
+                                             std::string* error, Links links = Links::kRefuse);
 
 // A plain file name: not empty, no '/', not "." or "..", no control characters.
 bool is_plain_file_name(std::string_view name);
