@@ -214,6 +214,14 @@ std::optional<std::string> read_session_json(const fs::path& p, json& out) {
 }  // namespace
 
 std::optional<std::string> session_config_file(const std::string& dir, std::string* error) {
+  // A folder that is not a session at all says so first (its config is not the point).
+  const std::string sj = (fs::path(dir) / "session.json").string();
+  if (const auto f = app::open_regular_file(sj, kMaxSessionJsonBytes, error)) {
+    ::close(f->fd);
+  } else {
+    *error += " (not a directory written by --record?)";
+    return std::nullopt;
+  }
   const std::string p = (fs::path(dir) / "config.toml").string();
   const std::optional<app::RegularFile> f = app::open_regular_file(p, kMaxConfigBytes, error);
   if (!f) {

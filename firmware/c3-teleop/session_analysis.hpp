@@ -36,7 +36,7 @@ inline constexpr std::int64_t kGridSlack = 100'000;
 // DIR/config.toml, the configuration the session ran with; nullopt with *error set when it
 // is missing or not a regular file: an analysis with the defaults in place of the session's
 // limits would report violations the session never had, so there is no fallback (give
-// --config FILE).
+// --config FILE). A DIR without a regular session.json is that error first.
 std::optional<std::string> session_config_file(const std::string& dir, std::string* error);
 
 struct RecordedSession {

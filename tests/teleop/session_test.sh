@@ -37,6 +37,7 @@ rec="$src/data/three-claps.v6.jsonl.gz"
 log="$out/session.candump.log"
 sock="$tmp/session.sock"
 rm -f "$log"
+rm -rf "$out/record"  # --record needs a new folder (ADR 0108); the last run's is ours
 cat >"$tmp/session.toml" <<EOF
 [rt]
 period_ms = 1.0

@@ -202,7 +202,7 @@ std::optional<std::string> make_empty_dir(const std::string& dir_in) {
     if (!parent.empty()) {
       std::filesystem::create_directories(parent, ec);
       if (ec) {
-        return parent.string() + ": " + ec.message();
+        return dir + ": cannot make " + parent.string() + ": " + ec.message();
       }
     }
     if (::mkdir(dir.c_str(), 0755) == 0) {
