@@ -30,6 +30,13 @@ add_test(NAME test_teleop_config_cli
          COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/config_cli_test.sh $<TARGET_FILE_DIR:c3-teleop>
                  ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_teleop_config_cli PROPERTIES LABELS integration TIMEOUT 300)
+# Session folders from someone else (issue 30, ADR 0108): symlinks, FIFOs, /dev/zero,
+# wrong-typed session.json fields, ../ paths, bad times, a missing config, inf q_act, and
+# --record into an existing folder; exit codes, messages, the outside files unchanged.
+add_test(NAME test_teleop_hostile_session
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile_session_test.py
+                 $<TARGET_FILE_DIR:c3-teleop> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_teleop_hostile_session PROPERTIES LABELS integration TIMEOUT 900)
 # A live c3-teleop stopped with SIGSTOP for 1.2 s must fault on its slip budget (exit 77:
 # the host itself stalled it for too long to tell; CTest reports that as skipped).
 add_test(NAME test_teleop_stall
