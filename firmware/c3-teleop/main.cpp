@@ -462,6 +462,8 @@ struct Live {
   c3::hal::SimBus* sim = nullptr;          // --bus sim
   c3::hal::FakeIoNode* io_node = nullptr;  // --bus canopen --canopen-transport virtual
   const c3::rt::SafetyIoConfig* io = nullptr;
+  const c3::rt::TelemetryLogger* logger = nullptr;     // its write errors, in the status
+  const c3::teleop::SessionRecord* record = nullptr;  // --record
 };
 
 // dds.enabled: the DDS bridge and what feeds it (the logger's tap, the status).
@@ -574,6 +576,15 @@ nlohmann::json status_reply(const Live& live) {
   j["bus"] = live.bus.name();
   j["input"] = c3::teleop::input_status_json(live.source.status());
   const c3::rt::SchedulingReport& rt = live.runtime.report().rt;
+  if (live.record != nullptr && live.logger != nullptr) {
+    // A failed write is said at once on stderr and stays visible here (issue 30 item 8).
+    const std::string tel = live.logger->write_error();
+    const std::uint64_t frames = live.record->frame_write_failures();
+    j["record"] = {{"dir", live.record->dir().string()},
+                   {"complete_so_far", tel.empty() && frames == 0},
+                   {"telemetry_write_error", tel},
+                   {"frame_write_failures", frames}};
+  }
   j["scheduling"] = {{"rt", live.runtime.report().rt_scheduling},
                      {"pm_qos",
                       {{"held", rt.pm_qos_us >= 0},
@@ -817,7 +828,7 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     return kExitStartup;
   }
   const Live live{*ctl,   bus,        *source,           runtime, dds.publisher.get(),
-                  lb.sim, lb.io_node, &cfg.controller.io};
+                  lb.sim, lb.io_node, &cfg.controller.io, &logger, record.get()};
   if (auto e = server.start(control_handler(live))) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();

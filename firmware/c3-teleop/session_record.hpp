@@ -35,6 +35,9 @@ class SessionRecord {
   // Where the telemetry CSV goes (its -ik and -events files beside it; open them with
   // LoggerOptions::create_new).
   [[nodiscard]] std::string telemetry_csv() const { return (dir_ / "telemetry.csv").string(); }
+  [[nodiscard]] const std::filesystem::path& dir() const { return dir_; }
+  // Frames that could not be written so far; any thread may ask (the status reply).
+  [[nodiscard]] std::uint64_t frame_write_failures() const { return frames_.failed(); }
   // After the input thread has stopped: closes the frames file and completes session.json.
   // False (with the message) if the frames file could not be completed.
   bool finish(const rt::ControllerStatus& st, const comms::SourceStatus& input,

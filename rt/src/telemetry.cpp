@@ -80,6 +80,7 @@ bool TelemetryLogger::open_files(const char* telemetry_csv, const char* ik_csv,
   open_tap_only(opt);
   active_ = false;
   write_err_[0] = '\0';
+  write_failed_.store(false, std::memory_order_relaxed);  // before any thread asks
   std::snprintf(path_[0].data(), path_[0].size(), "%s", telemetry_csv);
   std::snprintf(path_[1].data(), path_[1].size(), "%s", ik_csv);
   std::snprintf(path_[2].data(), path_[2].size(), "%s", events_csv);
@@ -131,6 +132,7 @@ void TelemetryLogger::check_written(std::FILE* f) noexcept {
   const std::size_t i = f == rt_ ? 0 : f == ik_ ? 1 : 2;
   std::snprintf(write_err_.data(), write_err_.size(), "cannot write %s: %s", path_[i].data(),
                 std::strerror(e));
+  write_failed_.store(true, std::memory_order_release);
   std::fprintf(stderr, "telemetry: %s (the telemetry is incomplete from here on)\n",
                write_err_.data());
 }

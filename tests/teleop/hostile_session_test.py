@@ -25,6 +25,7 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
 
 GUARD_S = 60  # a run that takes longer hangs (a clean analysis takes seconds)
 
@@ -186,6 +187,33 @@ def body(teleop, src, tmp):
           said != [] and stop >= 0 and out.find(said[0]) < stop, out[-1500:])
     complete = load_json(os.path.join(full, "session.json")).get("finished") is True
     check("record: ... and session.json is complete", complete)
+    # ... and `c3-ctl status` shows it while the session runs (until SIGTERM stops it).
+    full2 = os.path.join(tmp, "full2")
+    sock = os.path.join(tmp, "s2.sock")
+    ctl = os.path.join(os.path.dirname(teleop), "c3-ctl")
+    looping = os.path.join(tmp, "looping.toml")  # runs until stopped: the replay loops
+    with open(cfg) as f, open(looping, "w") as g:
+        g.write(f.read() + "[input.replay]\nloop = true\n")
+    args = [looping if a == cfg else a for a in live[:-4]]
+    p = subprocess.Popen(args + ["--control-socket", sock, "--record", full2],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                         start_new_session=True, preexec_fn=small_files)
+    shown = None
+    try:
+        deadline = time.monotonic() + GUARD_S  # a guard against a hang, not a measure
+        while time.monotonic() < deadline and p.poll() is None:
+            r = subprocess.run([ctl, "--socket", sock, "status"], capture_output=True, text=True)
+            rec_st = json.loads(r.stdout).get("record", {}) if r.returncode == 0 else {}
+            if rec_st.get("telemetry_write_error"):
+                shown = rec_st
+                break
+            time.sleep(0.1)
+    finally:
+        os.killpg(p.pid, signal.SIGTERM)
+        p.wait()
+    check("record: ... and `c3-ctl status` shows the failed write while it runs",
+          shown is not None and "File too large" in shown["telemetry_write_error"] and
+          shown["complete_so_far"] is False and shown["dir"] == full2, str(shown))
 
     # --- item 1: --analyse never writes through symlinks in the folder -----------------
     plant_outside()

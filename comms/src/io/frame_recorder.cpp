@@ -88,7 +88,8 @@ bool FrameRecorder::open(const std::string& path, std::string* error) {
   path_ = path;
   first_error_.clear();
   said_ = false;
-  written_ = rejected_ = failed_ = 0;
+  written_ = rejected_ = 0;
+  failed_.store(0, std::memory_order_relaxed);
   return true;
 }
 

@@ -17,6 +17,7 @@
 // that a full disk is known when it happens, not at the end of the session.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <string>
 
@@ -45,7 +46,10 @@ class FrameRecorder {
 
   [[nodiscard]] std::uint64_t written() const noexcept { return written_; }
   [[nodiscard]] std::uint64_t rejected() const noexcept { return rejected_; }
-  [[nodiscard]] std::uint64_t failed() const noexcept { return failed_; }
+  // Any thread may ask (the live status reply).
+  [[nodiscard]] std::uint64_t failed() const noexcept {
+    return failed_.load(std::memory_order_relaxed);
+  }
   // The first failure ("cannot write DIR/frames.v6.jsonl.gz: No space left on device"), ""
   // while none. Read after the input thread has stopped.
   [[nodiscard]] const std::string& first_error() const noexcept { return first_error_; }
@@ -59,7 +63,7 @@ class FrameRecorder {
   bool said_ = false;  // the first failure was said on stderr
   std::uint64_t written_ = 0;
   std::uint64_t rejected_ = 0;  // of those written, frames the validator rejected
-  std::uint64_t failed_ = 0;
+  std::atomic<std::uint64_t> failed_{0};  // written by the input thread only
 };
 
 }  // namespace c3::comms

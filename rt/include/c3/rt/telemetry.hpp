@@ -30,6 +30,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <cstdio>
 
@@ -85,7 +86,10 @@ class TelemetryLogger {
   // The first write that failed ("cannot write PATH: No space left on device"), "" while
   // none has. It is also said at once, once, on stderr: the files are incomplete from
   // there on, and a run must not learn that only at its end (issue 30 item 8).
-  [[nodiscard]] const char* write_error() const noexcept { return write_err_.data(); }
+  // Any thread may ask (the status reply): the text is written once, before the flag.
+  [[nodiscard]] const char* write_error() const noexcept {
+    return write_failed_.load(std::memory_order_acquire) ? write_err_.data() : "";
+  }
 
   // SimDriver hook: ctx = TelemetryLogger*.
   static void sim_hook(void* ctx, Controller& c, std::int64_t now_ns) noexcept;
@@ -107,6 +111,7 @@ class TelemetryLogger {
   std::array<char, 1200> err_{};
   std::array<std::array<char, 1024>, 3> path_{};  // rt, ik, events
   std::array<char, 1200> write_err_{};
+  std::atomic<bool> write_failed_{false};  // write_err_ is set (release: the text first)
 };
 
 }  // namespace c3::rt
