@@ -37,6 +37,14 @@ add_test(NAME test_teleop_hostile_session
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/hostile_session_test.py
                  $<TARGET_FILE_DIR:c3-teleop> ${CMAKE_SOURCE_DIR})
 set_tests_properties(test_teleop_hostile_session PROPERTIES LABELS integration TIMEOUT 900)
+# docs/operator.md's quick start as written (issue 28 item 3): servo-on, status, the page,
+# e-stop, reset, a session that lasts past two loops of the replay (exit 77: the host
+# stalled it past its slip budget; CTest reports that as skipped).
+add_test(NAME test_teleop_quick_start
+         COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/quick_start_test.py
+                 $<TARGET_FILE_DIR:c3-teleop> ${CMAKE_SOURCE_DIR})
+set_tests_properties(test_teleop_quick_start PROPERTIES LABELS integration TIMEOUT 300
+                     SKIP_RETURN_CODE 77)
 # A live c3-teleop stopped with SIGSTOP for 1.2 s must fault on its slip budget (exit 77:
 # the host itself stalled it for too long to tell; CTest reports that as skipped).
 add_test(NAME test_teleop_stall
