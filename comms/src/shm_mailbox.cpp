@@ -242,6 +242,7 @@ void ShmMailboxReader::close() noexcept {
     munmap(const_cast<ShmRegion*>(region_), sizeof(ShmRegion));
     region_ = nullptr;
   }
+  refused_seq_ = 0;  // the next region's writer numbers its frames afresh
 }
 
 std::int32_t ShmMailboxReader::writer_pid() const noexcept {
@@ -263,7 +264,8 @@ WaitStatus ShmMailboxReader::wait_impl(std::uint64_t after_seq, std::int64_t tim
     return WaitStatus::kCorrupt;
   }
   const std::int64_t deadline = timeout_ns > 0 ? monotonic_now_ns() + timeout_ns : 0;
-  std::uint64_t after = after_seq;
+  // A refused frame is never the caller's: its sequence is not passed back as after_seq.
+  std::uint64_t after = after_seq > refused_seq_ ? after_seq : refused_seq_;
   for (;;) {
     const std::int64_t left = timeout_ns > 0 ? deadline - monotonic_now_ns() : 0;
     HandFrame f;
@@ -277,6 +279,7 @@ WaitStatus ShmMailboxReader::wait_impl(std::uint64_t after_seq, std::int64_t tim
       rejected_.fetch_add(1, std::memory_order_relaxed);
       last_reason_.store(static_cast<std::uint8_t>(r), std::memory_order_relaxed);
       after = f.sequence;  // skip it; wait for the next one within the same deadline
+      refused_seq_ = f.sequence;
       if (timeout_ns > 0 && monotonic_now_ns() < deadline) {
         continue;
       }

@@ -241,6 +241,11 @@ TEST(ShmMailbox, FramesWithBadFieldsFromTheOtherProcessAreSkipped) {
   EXPECT_EQ(r.wait_next(0, 0, f), WaitStatus::kTimeout);  // seq 3 has a NaN: skipped
   EXPECT_EQ(r.rejected_frames(), 1U);
   EXPECT_EQ(r.last_rejection(), RejectReason::kNonFinite);
+  // Waited for again (the caller still has no newer frame than 0), it is not counted again
+  // (ADR 0110: a refused frame was counted at every 20 ms timeout until the next frame).
+  EXPECT_EQ(r.wait_next(0, 0, f), WaitStatus::kTimeout);
+  EXPECT_EQ(r.wait_next(0, 1'000'000, f), WaitStatus::kTimeout);
+  EXPECT_EQ(r.rejected_frames(), 1U);
   ASSERT_TRUE(w.write_line("go"));
   ASSERT_EQ(r.wait_next(0, 5'000'000'000, f), WaitStatus::kOk);
   EXPECT_EQ(f.sequence, 4U);

@@ -274,7 +274,11 @@ void ShmSource::run(std::stop_token st) {
     const WaitStatus ws = reader.wait_next(after, 20'000'000, f);
     const auto now = std::chrono::steady_clock::now();
     if (const std::uint64_t r = reader.rejected_frames() - rejected_before; r != 0) {
-      update([&](SourceStatus& s) { s.shm_rejected += r; });
+      update([&](SourceStatus& s) {
+        s.shm_rejected += r;
+        s.refused_streak += r;
+      });
+      note_input(monotonic_now_ns());  // the writer's, refused: see starved (ADR 0110)
     }
     if (ws == WaitStatus::kOk) {
       after = f.sequence;

@@ -127,6 +127,9 @@ class ShmMailboxReader final : public FrameSource {
   int errno_ = 0;
   std::atomic<std::uint64_t> rejected_{0};
   std::atomic<std::uint8_t> last_reason_{0};
+  // The sequence of the last frame refused by the field check (0: none): later waits skip
+  // it, so it is counted once, not again at every timeout until the writer's next frame.
+  std::uint64_t refused_seq_ = 0;
 };
 
 // "NAME" or "/NAME" -> "/NAME" into out (capacity >= 202); false if the name is bad.
