@@ -56,8 +56,8 @@ bool ReplaySource::prepare(std::string* error) {
   return true;
 }
 
-void ReplaySource::run(std::stop_token st) {
-  // First pass: parse every line once (the file is small), keep the frames.
+// Parses every line once (the file is small) and keeps the frames; counts the rest.
+std::vector<FrameCandidate> ReplaySource::parse_lines() {
   std::vector<FrameCandidate> frames;
   frames.reserve(lines_.size());
   ParsedMessage msg;
@@ -81,6 +81,11 @@ void ReplaySource::run(std::stop_token st) {
     }
   }
   lines_.clear();
+  return frames;
+}
+
+void ReplaySource::run(std::stop_token st) {
+  const std::vector<FrameCandidate> frames = parse_lines();
   if (frames.empty()) {
     set_error(path_ + ": no frames");
     set_state(SourceState::kFailed);
@@ -96,7 +101,16 @@ void ReplaySource::run(std::stop_token st) {
   // One typical interval between the last frame of a loop and the first of the next.
   const std::int64_t gap_us =
       frames.size() > 1 ? span_us / static_cast<std::int64_t>(frames.size() - 1) : 10'000;
-  const auto t0 = std::chrono::steady_clock::now();
+  // Pacing: a frame is due at its stamp's distance from the anchor, the last frame that was
+  // in step (its stamp at most max_jump_us after the anchor's) or accepted. A frame out of
+  // step (a stamp far ahead or behind: the validator refuses it as a jump) is not waited
+  // for and leaves the anchor alone, so one far-future stamp cannot hold the replay up and
+  // the frames after it keep their timing (ADR 0110). A clock that really restarted is
+  // anchored again by its resync frame, the first of it to be accepted.
+  std::int64_t anchor_us = first_us;
+  auto anchor_at = std::chrono::steady_clock::now();
+  const std::int64_t max_step_us = validator_config().max_jump_us;
+  constexpr std::int64_t kStarvedNs = 250'000'000;  // refused for this long: starved
   for (std::uint64_t loop = 0; !st.stop_requested(); ++loop) {
     const std::int64_t loop_us = static_cast<std::int64_t>(loop) * (span_us + gap_us);
     for (const FrameCandidate& f0 : frames) {
@@ -111,15 +125,23 @@ void ReplaySource::run(std::stop_token st) {
           f.hands[i].tracking_id = loop_id(f.hands[i].tracking_id, loop);
         }
       }
-      if (!cfg_.fast) {
-        const double at_us = static_cast<double>(f.source_timestamp_us - first_us) / cfg_.speed;
-        const auto due = t0 + std::chrono::microseconds(static_cast<std::int64_t>(at_us));
+      const std::int64_t step_us = f.source_timestamp_us - anchor_us;
+      const bool in_step = step_us >= 0 && step_us <= max_step_us;
+      auto due = std::chrono::steady_clock::now();
+      if (!cfg_.fast && in_step) {
+        due = anchor_at + std::chrono::microseconds(
+                              static_cast<std::int64_t>(static_cast<double>(step_us) / cfg_.speed));
         std::unique_lock<std::mutex> lock(mu);
         if (cv.wait_until(lock, st, due, [] { return false; }); st.stop_requested()) {
           return;
         }
       }
-      submit(f, monotonic_now_ns());
+      const bool accepted = submit(f, monotonic_now_ns());
+      if (in_step || accepted) {
+        anchor_us = f.source_timestamp_us;
+        anchor_at = due;
+      }
+      check_starved(monotonic_now_ns(), kStarvedNs);
     }
     update([](SourceStatus& s) { ++s.loops; });
     if (!cfg_.loop) {

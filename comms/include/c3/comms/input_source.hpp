@@ -127,6 +127,9 @@ class InputSource {
   // Called from the source's loop: input keeps arriving but no frame was accepted for
   // longer than stall_ns (since the last accepted frame, or the first input after it).
   void check_starved(std::int64_t now_ns, std::int64_t stall_ns);
+  [[nodiscard]] const ValidatorConfig& validator_config() const noexcept {
+    return validator_.config();
+  }
   // The stream restarted (new connection): see FrameValidator::mark_discontinuity().
   void stream_reset() noexcept { validator_.mark_discontinuity(); }
 

@@ -53,6 +53,8 @@ class ReplaySource final : public InputSource {
   void run(std::stop_token st) override;
 
  private:
+  std::vector<FrameCandidate> parse_lines();
+
   std::string path_;
   ReplayConfig cfg_;
   std::vector<std::string> lines_;
