@@ -65,3 +65,10 @@ if(C3_FUZZ)
 endif()
 # --record's frames file (issue 10 item 4): a candidate writes and reads back bit for bit.
 c3_add_gtest(test_comms_frame_recorder SOURCES frame_recorder_test.cpp LIBS c3::comms_io LABELS "unit")
+
+# Hostile publishers through the real UDP, shm, Leap and replay sources (issue 30 item 7,
+# ADR 0110): what was sent against what each source counted.
+c3_add_gtest(test_comms_hostile SOURCES hostile_test.cpp LIBS c3::comms_io Boost::headers
+             LABELS "integration")
+target_compile_definitions(test_comms_hostile PRIVATE C3_SHM_WRITER="$<TARGET_FILE:comms_shm_writer>")
+add_dependencies(test_comms_hostile comms_shm_writer)

@@ -5,6 +5,10 @@
 //   comms_shm_writer NAME crash       publish one frame, print "ready", exit without close
 //   comms_shm_writer NAME nan         publish a frame with a NaN position, then a good one,
 //                                     print "ready", wait for stdin to close, close
+//   comms_shm_writer NAME script      print "ready", then publish one frame per stdin line
+//                                     "TS ID X" (source stamp us, frame id, right palm x mm;
+//                                     "nan" allowed), host time now; close at EOF
+#include <time.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -66,6 +70,38 @@ int main(int argc, char** argv) {
     (void)!std::fgets(buf, sizeof(buf), stdin);  // the test says "go"
     w.publish(c3::comms::test::make_checked_frame(4));
     while (std::fgets(buf, sizeof(buf), stdin) != nullptr) {
+    }
+    w.close();
+    return 0;
+  }
+  if (std::strcmp(mode, "script") == 0) {
+    std::printf("ready\n");
+    std::fflush(stdout);
+    char line[256];
+    std::uint64_t seq = 0;
+    while (std::fgets(line, sizeof(line), stdin) != nullptr) {
+      long long ts = 0;
+      long long id = 0;
+      double x = 0.0;
+      if (std::sscanf(line, "%lld %lld %lf", &ts, &id, &x) != 3) {
+        continue;
+      }
+      timespec now{};
+      clock_gettime(CLOCK_MONOTONIC, &now);
+      c3::comms::HandFrame f;
+      f.sequence = ++seq;
+      f.timestamp_ns = static_cast<std::int64_t>(now.tv_sec) * 1'000'000'000 + now.tv_nsec;
+      f.source_timestamp_us = ts;
+      f.source_frame_id = id;
+      c3::comms::HandSample& h = f.hands[1];
+      h.present = true;
+      h.tracking_id = 7;
+      h.palm_position_mm = {x, 200.0, 0.0};
+      h.palm_normal = {0.0, -1.0, 0.0};
+      h.direction = {0.0, 0.0, -1.0};
+      h.confidence = 1.0F;
+      h.extended_fingers = 5;
+      w.publish(f);
     }
     w.close();
     return 0;
