@@ -12,6 +12,7 @@
 // --pause-after/--pause-ms stop sending for a while, keeping the connection (stall tests).
 //
 // Exit codes: 0 after SIGINT/SIGTERM, 1 bad arguments or recording, 2 cannot listen.
+#include <algorithm>
 #include <CLI/CLI.hpp>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
@@ -55,12 +56,19 @@ struct Options {
 struct Frame {
   std::string text;  // the line as recorded
   std::int64_t timestamp_us = 0;
+  std::int64_t pace_us = 0;  // when it is sent, from the first frame (before --speed)
 };
+
+// A step between two stamps longer than this (or backwards) is not waited for: the frame
+// after it is sent at once, and the pacing goes on from there. One stamp far ahead in a file
+// from someone else would otherwise hold the replay for as long (issue 30, ADR 0110).
+constexpr std::int64_t kMaxPaceStepUs = 1'000'000;
 
 struct Recording {
   std::vector<Frame> frames;
   std::int64_t span_us = 0;  // last - first timestamp
   std::int64_t gap_us = 0;   // one typical interval, between loops
+  std::int64_t pace_span_us = 0;  // the last frame's pace_us
   std::int64_t id_span = 0;
 };
 
@@ -170,8 +178,9 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Due time of frame index_ in loop loop_.
   Clock::time_point due() const {
-    const std::int64_t rel = rec_.frames[index_].timestamp_us - rec_.frames.front().timestamp_us +
-                             static_cast<std::int64_t>(loop_) * (rec_.span_us + rec_.gap_us);
+    const std::int64_t loop_us = std::clamp<std::int64_t>(rec_.gap_us, 0, kMaxPaceStepUs);
+    const std::int64_t rel = rec_.frames[index_].pace_us +
+                             static_cast<std::int64_t>(loop_) * (rec_.pace_span_us + loop_us);
     const auto us = static_cast<std::int64_t>(static_cast<double>(rel) / opt_.speed);
     return t0_ + std::chrono::microseconds(us) + paused_total_;
   }
@@ -301,7 +310,13 @@ bool load(const std::string& path, Recording& rec, std::string& err) {
       first_id = msg.frame.source_frame_id;
     }
     last_id = msg.frame.source_frame_id;
-    rec.frames.push_back(Frame{std::move(line), msg.frame.source_timestamp_us});
+    const std::int64_t t = msg.frame.source_timestamp_us;
+    std::int64_t pace = 0;
+    if (!rec.frames.empty()) {
+      const std::int64_t step = t - rec.frames.back().timestamp_us;
+      pace = rec.frames.back().pace_us + (step >= 0 && step <= kMaxPaceStepUs ? step : 0);
+    }
+    rec.frames.push_back(Frame{std::move(line), t, pace});
   }
   if (rec.frames.empty()) {
     err = path + ": no frames";
@@ -312,6 +327,7 @@ bool load(const std::string& path, Recording& rec, std::string& err) {
                    ? rec.span_us / static_cast<std::int64_t>(rec.frames.size() - 1)
                    : 10'000;
   rec.id_span = last_id - first_id;
+  rec.pace_span_us = rec.frames.back().pace_us;
   return true;
 }
 

@@ -242,6 +242,55 @@ std::unique_ptr<InputSource> leap_source(int port, InputConfig cfg = {}) {
   return src;
 }
 
+// One frame of a recording from someone else stamped 10^6 s ahead: c3-leap-replay paced by
+// the stamps and waited for it as long, and the client got nothing after it. The frame is
+// now sent at once, refused by the client's validator as a jump, and the frames after it
+// keep their pace (issue 30, ADR 0110).
+TEST(LeapClient, AFarFutureStampInTheFileDoesNotHoldTheServerUp) {
+  std::vector<std::string> lines;
+  ASSERT_EQ(read_lines(kClaps, lines), LoadStatus::kOk);
+  const std::string key = "\"timestamp\":";
+  std::size_t framed = 0;
+  for (std::string& line : lines) {
+    const std::size_t at = line.find(key);
+    if (at == std::string::npos || ++framed != 50) {
+      continue;
+    }
+    const std::size_t b = at + key.size();
+    const std::size_t e = line.find_first_not_of("0123456789", b);
+    const long long t = std::stoll(line.substr(b, e - b));
+    line.replace(b, e - b, std::to_string(t + 1'000'000'000'000LL));
+  }
+  ASSERT_GE(framed, 400U);
+  const std::string path = "/tmp/c3-test-far-future-" + std::to_string(getpid()) + ".v6.jsonl";
+  {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    for (const std::string& line : lines) {
+      std::fprintf(f, "%s\n", line.c_str());
+    }
+    std::fclose(f);
+  }
+  Child server;
+  ASSERT_TRUE(server.start({C3_LEAP_REPLAY, path, "--port", "0", "--quiet", "--speed", "3"}));
+  const std::string line = server.read_line();
+  const auto colon = line.rfind(':');
+  ASSERT_NE(colon, std::string::npos) << line;
+  InputConfig cfg;
+  cfg.validation.source_time_scale = 3.0;
+  auto src = leap_source(std::atoi(line.c_str() + colon + 1), cfg);
+  Tap tap;
+  src->set_observer(tap.observer());
+  std::string err;
+  ASSERT_TRUE(src->start(&err)) << err;
+  // Every frame but the far one arrives (a guard of a minute; the file plays in 1.2 s).
+  EXPECT_TRUE(eventually([&] { return tap.size() >= 400; })) << format_status(src->status());
+  src->stop();
+  server.kill(SIGTERM);
+  server.wait();
+  ::unlink(path.c_str());
+}
+
 TEST(LeapClient, ReceivesEveryFrameInOrderAndReconnectsAfterServerRestart) {
   Child server;
   const int port = start_server(server, 0, {"--loop", "--speed", "3"});
