@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -112,7 +113,7 @@ bool load_config(const std::string& path, rtc::AuditTarget& t) {
       std::fprintf(stderr, "c3-rtcheck: config: rt.period_ms must be in [0.02, 10]\n");
       return false;
     }
-    t.period_ns = static_cast<std::int64_t>(*ms * 1e6 + 0.5);
+    t.period_ns = std::llround(*ms * 1e6);
   }
   return read_int_key(root, "rt.cpu", -1, CPU_SETSIZE - 1, t.rt_cpu) &&
          read_int_key(root, "rt.priority", 1, 99, t.rt_priority) &&
