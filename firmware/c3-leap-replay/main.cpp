@@ -12,8 +12,8 @@
 // --pause-after/--pause-ms stop sending for a while, keeping the connection (stall tests).
 //
 // Exit codes: 0 after SIGINT/SIGTERM, 1 bad arguments or recording, 2 cannot listen.
-#include <algorithm>
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <boost/asio/ip/tcp.hpp>
 #include <boost/asio/signal_set.hpp>
 #include <boost/asio/steady_timer.hpp>
@@ -66,8 +66,8 @@ constexpr std::int64_t kMaxPaceStepUs = 1'000'000;
 
 struct Recording {
   std::vector<Frame> frames;
-  std::int64_t span_us = 0;  // last - first timestamp
-  std::int64_t gap_us = 0;   // one typical interval, between loops
+  std::int64_t span_us = 0;       // last - first timestamp
+  std::int64_t gap_us = 0;        // one typical interval, between loops
   std::int64_t pace_span_us = 0;  // the last frame's pace_us
   std::int64_t id_span = 0;
 };

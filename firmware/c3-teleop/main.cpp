@@ -462,7 +462,7 @@ struct Live {
   c3::hal::SimBus* sim = nullptr;          // --bus sim
   c3::hal::FakeIoNode* io_node = nullptr;  // --bus canopen --canopen-transport virtual
   const c3::rt::SafetyIoConfig* io = nullptr;
-  const c3::rt::TelemetryLogger* logger = nullptr;     // its write errors, in the status
+  const c3::rt::TelemetryLogger* logger = nullptr;    // its write errors, in the status
   const c3::teleop::SessionRecord* record = nullptr;  // --record
 };
 
@@ -827,8 +827,16 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus.close();
     return kExitStartup;
   }
-  const Live live{*ctl,   bus,        *source,           runtime, dds.publisher.get(),
-                  lb.sim, lb.io_node, &cfg.controller.io, &logger, record.get()};
+  const Live live{*ctl,
+                  bus,
+                  *source,
+                  runtime,
+                  dds.publisher.get(),
+                  lb.sim,
+                  lb.io_node,
+                  &cfg.controller.io,
+                  &logger,
+                  record.get()};
   if (auto e = server.start(control_handler(live))) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();

@@ -62,7 +62,7 @@ class FrameRecorder {
   std::string first_error_;
   bool said_ = false;  // the first failure was said on stderr
   std::uint64_t written_ = 0;
-  std::uint64_t rejected_ = 0;  // of those written, frames the validator rejected
+  std::uint64_t rejected_ = 0;            // of those written, frames the validator rejected
   std::atomic<std::uint64_t> failed_{0};  // written by the input thread only
 };
 
