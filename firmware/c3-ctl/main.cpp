@@ -141,7 +141,12 @@ int main(int argc, char** argv) {
     }
   }
   for (; i < argc; ++i) {
-    line += (line.empty() ? "" : " ") + std::string(argv[i]);
+    // Appended in two steps: `"" + std::string` trips g++ 12's -Wrestrict at -O3 (a false
+    // positive of its std::string inlining; the vm test builds c3-ctl at -O3).
+    if (!line.empty()) {
+      line += ' ';
+    }
+    line += argv[i];
   }
   if (line.empty() || timeout_ms <= 0) {
     return usage();

@@ -806,43 +806,32 @@ int run_live(c3::teleop::TeleopConfig& cfg, const Options& opt) {
     bus.close();
     return rc;
   }
+  const auto not_started = [&] {  // the input and the bus run: both end before the exit
+    source->stop();
+    bus.close();
+    return kExitStartup;
+  };
   auto ctl = std::make_unique<rt::Controller>(cfg.controller, bus);
   rt::TelemetryLogger logger;
-  if (!open_telemetry(logger, record ? record->telemetry_csv() : opt.telemetry,
-                      record != nullptr)) {
-    source->stop();
-    bus.close();
-    return kExitStartup;
-  }
   LiveDds dds;
-  if (!start_dds(cfg, logger, dds)) {
-    source->stop();
-    bus.close();
-    return kExitStartup;
+  if (!open_telemetry(logger, record ? record->telemetry_csv() : opt.telemetry,
+                      record != nullptr) ||
+      !start_dds(cfg, logger, dds)) {
+    return not_started();
   }
   rt::LiveRuntime runtime(*ctl, source->frames(), cfg.live);
   if (const rt::ExecStatus s = runtime.start(); s != rt::ExecStatus::kOk) {
     std::fprintf(stderr, "c3-teleop: the RT threads did not start: %s\n", rt::to_string(s));
-    source->stop();
-    bus.close();
-    return kExitStartup;
+    return not_started();
   }
-  const Live live{*ctl,
-                  bus,
-                  *source,
-                  runtime,
-                  dds.publisher.get(),
-                  lb.sim,
-                  lb.io_node,
-                  &cfg.controller.io,
-                  &logger,
-                  record.get()};
+  Live live{*ctl,   bus,        *source,           runtime, dds.publisher.get(),
+            lb.sim, lb.io_node, &cfg.controller.io};
+  live.logger = &logger;
+  live.record = record.get();
   if (auto e = server.start(control_handler(live))) {
     std::fprintf(stderr, "c3-teleop: control socket: %s\n", e->c_str());
     runtime.stop();
-    source->stop();
-    bus.close();
-    return kExitStartup;
+    return not_started();
   }
   std::printf("c3-teleop: running (bus %s, input %s, mode %s); control: c3-ctl --socket %s\n",
               bus.name(), opt.input.c_str(), kin::to_string(cfg.controller.ik.mapping.mode),
