@@ -2,7 +2,7 @@
 add_library(c3_teleop_lib STATIC teleop_config.cpp sim_report.cpp tracking_report.cpp gripper_report.cpp audit.cpp
                                  status_json.cpp jog_command.cpp session_record.cpp
                                  sim_io_command.cpp
-                                 session_analysis.cpp telemetry_reader.cpp ui_server.cpp ui_scene.cpp
+                                 session_analysis.cpp telemetry_reader.cpp ui_server.cpp ui_request.cpp ui_scene.cpp
                                  report_html.cpp)
 target_include_directories(c3_teleop_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # The operator page's files (ui/), compiled in: the page needs nothing at run time but the

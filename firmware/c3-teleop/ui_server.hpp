@@ -178,4 +178,15 @@ enum class UiOrigin : std::uint8_t { kOk, kBadHost, kBadOrigin };
 UiOrigin check_host_origin(std::string_view host, const std::string_view* origin,
                            const std::vector<std::string>& hosts);
 
+// "host[:port]" as a browser writes it in Host: a name or IPv4 address, or an [IPv6] one, a
+// port 1-65535 if any; no scheme, path or wildcard (ui.allowed_hosts' entries).
+bool valid_host_entry(std::string_view s);
+
+// Whether `given` is the token (constant time; an empty token matches nothing).
+bool same_token(const std::string& given, const std::string& token);
+
+// The value of `name` in a query string ("a=1&token=T"), percent-decoded; empty if absent or
+// badly encoded.
+std::string query_value(std::string_view query, std::string_view name);
+
 }  // namespace c3::teleop
