@@ -66,9 +66,15 @@ std::string cpu_list_string(std::vector<int> v) {
     while (j + 1 < v.size() && v[j + 1] == v[j] + 1) {
       ++j;
     }
-    out += (out.empty() ? "" : ",") + std::to_string(v[i]);
+    // Appended piece by piece: `"," + std::to_string` trips g++ 12's -Wrestrict at -O3 (a
+    // false positive of its std::string inlining; the controller-PC build is -O3).
+    if (!out.empty()) {
+      out += ',';
+    }
+    out += std::to_string(v[i]);
     if (j > i) {
-      out += "-" + std::to_string(v[j]);
+      out += '-';
+      out += std::to_string(v[j]);
     }
     i = j + 1;
   }
@@ -456,19 +462,23 @@ Check check_throttling(const HostFiles& f) {
   Check c = make("rt_throttling", "RT throttling off (sched_rt_runtime_us)");
   const auto runtime = read_trim(f, "/proc/sys/kernel/sched_rt_runtime_us");
   const auto period = read_trim(f, "/proc/sys/kernel/sched_rt_period_us");
-  const auto r = runtime ? to_int(*runtime) : std::nullopt;
-  const auto p = period ? to_int(*period) : std::nullopt;
-  if (!r || !p) {
-    return unknown(std::move(c), !r ? "/proc/sys/kernel/sched_rt_runtime_us"
-                                    : "/proc/sys/kernel/sched_rt_period_us");
+  const auto r_read = runtime ? to_int(*runtime) : std::nullopt;
+  const auto p_read = period ? to_int(*period) : std::nullopt;
+  if (!r_read || !p_read) {
+    return unknown(std::move(c), !r_read ? "/proc/sys/kernel/sched_rt_runtime_us"
+                                         : "/proc/sys/kernel/sched_rt_period_us");
   }
+  // Plain values from here: g++ 12 at -O3 cannot see through the optionals (a false
+  // -Wmaybe-uninitialized).
+  const long long r = *r_read;
+  const long long p = *p_read;
   c.found =
-      "sched_rt_runtime_us " + std::to_string(*r) + ", sched_rt_period_us " + std::to_string(*p);
-  const bool ok = *r < 0 || *r >= *p;
+      "sched_rt_runtime_us " + std::to_string(r) + ", sched_rt_period_us " + std::to_string(p);
+  const bool ok = r < 0 || r >= p;
   c.verdict = ok ? Verdict::kOk : Verdict::kWarn;
   if (!ok) {
-    c.found += ": once the RT threads of a CPU use " + std::to_string(*r) + " us of a " +
-               std::to_string(*p) + " us window, they are stopped for " + std::to_string(*p - *r) +
+    c.found += ": once the RT threads of a CPU use " + std::to_string(r) + " us of a " +
+               std::to_string(p) + " us window, they are stopped for " + std::to_string(p - r) +
                " us (hundreds of missed releases: a slip-budget fault)";
     c.fix =
         "sysctl kernel.sched_rt_runtime_us=-1 (/etc/sysctl.d/), as tuned realtime does; only "
