@@ -34,6 +34,7 @@
 #include "c3/comms/net_sources.hpp"
 #include "c3/comms/source_spec.hpp"
 
+#include "eventually.hpp"
 #include "process.hpp"
 
 namespace c3::comms {
@@ -44,17 +45,7 @@ constexpr int kStallMs = 100;                      // every source's stall timeo
 constexpr int kFlood = 500;                        // 10 kHz: stamps 0.1 ms apart, sent at once
 constexpr int kGood = 10;                          // good samples after each hostile one
 
-template <class Pred>
-bool eventually(Pred p, int ms = 20'000) {  // a hang guard, not a speed check
-  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-  while (std::chrono::steady_clock::now() < until) {
-    if (p()) {
-      return true;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  return p();
-}
+using test::eventually;
 
 // One sample of the right hand: source stamp, frame id, palm x (y 200 mm, z 0).
 struct Sample {

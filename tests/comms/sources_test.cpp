@@ -17,6 +17,7 @@
 #include "c3/kin/robot.hpp"
 #include "c3/test/alloc_guard.hpp"
 
+#include "eventually.hpp"
 #include "process.hpp"
 
 namespace c3::comms {
@@ -26,17 +27,7 @@ using test::Child;
 
 const std::string kClaps = std::string(C3_DATA_DIR) + "/three-claps.v6.jsonl.gz";
 
-template <class Pred>
-bool eventually(Pred p, int ms = 60'000) {  // a hang guard, not a speed check
-  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-  while (std::chrono::steady_clock::now() < until) {
-    if (p()) {
-      return true;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return p();
-}
+using test::eventually;
 
 // Frames seen by an observer, in order.
 struct Tap {

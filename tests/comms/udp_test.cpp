@@ -24,6 +24,8 @@
 #include "c3/kin/robot.hpp"
 #include "c3/test/alloc_guard.hpp"
 
+#include "eventually.hpp"
+
 namespace c3::comms {
 namespace {
 
@@ -420,17 +422,7 @@ HandFrame sample_frame(std::int64_t k) {
   return f;
 }
 
-template <class Pred>
-bool eventually(Pred p, int ms = 30'000) {  // a hang guard, not a speed check
-  const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(ms);
-  while (std::chrono::steady_clock::now() < until) {
-    if (p()) {
-      return true;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  return p();
-}
+using test::eventually;
 
 TEST(UdpSource, LocalhostEndToEndWithAttacks) {
   const UdpKey key = key_of(3);
